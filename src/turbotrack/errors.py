@@ -1,0 +1,31 @@
+"""Exceptions and warnings of turbotrack. Each subclasses a built-in so callers can catch broadly."""
+
+from __future__ import annotations
+
+
+class TurbotrackError(Exception):
+    """Base class of every turbotrack error."""
+
+
+class EngineDefinitionError(TurbotrackError, ValueError):
+    """An engine definition file is malformed or incomplete (the message names the field)."""
+
+
+class EnvelopeError(TurbotrackError, ValueError):
+    """An operating point or input outside the supported range (the message names it and the range)."""
+
+
+class MatchingError(TurbotrackError, RuntimeError):
+    """The Newton-Raphson matching did not converge; ``result`` holds the solver diagnostics."""
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result
+
+
+class SurgeError(MatchingError):
+    """The matched operating point lies beyond a compressor's surge line."""
+
+
+class OffMapWarning(UserWarning):
+    """A converged operating point reads a component map outside its tabulated range."""
