@@ -1,0 +1,31 @@
+"""turbotrack: model-based thrust estimation for aircraft turbofan engines.
+
+A nonlinear component-level model of a two-spool mixed-flow afterburning turbofan (real gas
+properties, scaled maps, Newton-Raphson matching), compiled with numba, with the tracking filters
+that keep an onboard copy of it matched to the real engine.
+
+Quick start::
+
+    from turbotrack import EngineModel
+    engine = EngineModel()                  # the packaged reference engine, sized at design
+    p = engine.trim(alt_m=5000, mach=0.9, n1=0.95)
+    print(p.Fn, p.station("4")["Tt_K"])
+"""
+
+from .atmosphere import FlightCondition, flight_condition
+from .engine.definition import EngineDefinition, load_engine, parse_engine
+from .engine.layout import HEALTH_NAMES, STATIONS
+from .engine.model import EngineModel, OperatingPoint, SolverResult
+from .errors import (
+    EngineDefinitionError, EnvelopeError, MatchingError, OffMapWarning, SurgeError, TurbotrackError,
+)
+from .health import health_vector
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",
+    "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES", "STATIONS",
+    "health_vector", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
+    "SurgeError", "OffMapWarning", "__version__",
+]

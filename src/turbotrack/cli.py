@@ -1,0 +1,153 @@
+"""The ``turbotrack`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+
+from .errors import TurbotrackError
+
+
+def _engine(path):
+    from .engine.model import EngineModel
+    return EngineModel(path)
+
+
+def _print_point(p, title):
+    d = p.to_dict()
+    print(title)
+    print(f"  converged {d['converged']} in {d['iterations']} iterations "
+          f"(residual {d['residual_norm']:.1e})")
+    print(f"  Fn {d['Fn_N'] / 1e3:9.3f} kN   Fg {d['Fg_N'] / 1e3:9.3f} kN   "
+          f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN")
+    print(f"  Wf {d['Wf_kg_s']:8.4f} kg/s   A8 {d['A8_m2']:.4f} m2   "
+          f"TSFC {d['TSFC_kg_N_s'] * 1e6:6.2f} g/(kN s)   BPR {d['BPR']:.4f}")
+    print(f"  W2 {d['W2_kg_s']:8.3f} kg/s   N1 {d['N1_rpm']:8.1f} rpm   N2 {d['N2_rpm']:8.1f} rpm"
+          f"   T4 {d['T4_K']:7.1f} K")
+    print(f"  fan PR {d['fan']['PR']:.3f} eff {d['fan']['eff']:.4f} SM {d['fan']['surge_margin']:.3f}"
+          f"   HPC PR {d['hpc']['PR']:.3f} eff {d['hpc']['eff']:.4f} SM {d['hpc']['surge_margin']:.3f}")
+    print(f"  HPT PR {d['hpt']['PR']:.3f} eff {d['hpt']['eff']:.4f}   "
+          f"LPT PR {d['lpt']['PR']:.3f} eff {d['lpt']['eff']:.4f}   "
+          f"nozzle {'choked' if d['nozzle']['choked'] else 'unchoked'}")
+    print("  station      W [kg/s]     Pt [kPa]      Tt [K]     FAR")
+    for s, v in d["stations"].items():
+        print(f"  {s:>6} {v['W_kg_s']:13.4f} {v['Pt_Pa'] / 1e3:12.3f} {v['Tt_K']:11.2f} "
+              f"{v['FAR']:8.5f}")
+    for msg in d["diagnostics"]:
+        print(f"  note: {msg}")
+
+
+def _cmd_design(args):
+    engine = _engine(args.engine)
+    p = engine.design_point
+    if args.json:
+        d = p.to_dict()
+        d["engine"] = engine.definition.name
+        d["areas_m2"] = engine.design_areas()
+        d["map_scalars"] = engine.map_scalars()
+        print(json.dumps(d, indent=2))
+    else:
+        _print_point(p, f"Design point of {engine.definition.name} "
+                        f"(H {p.alt_m:.0f} m, Ma {p.mach:.2f})")
+        print("  areas [m2]: " + ", ".join(f"{k} {v:.4f}" for k, v in engine.design_areas().items()))
+    return 0
+
+
+def _parse_health(items):
+    health = {}
+    for item in items or []:
+        if "=" not in item:
+            raise TurbotrackError(f"--health expects NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            health[k.strip()] = float(v)
+        except ValueError:
+            raise TurbotrackError(f"--health {k}: {v!r} is not a number") from None
+    return health
+
+
+def _cmd_trim(args):
+    engine = _engine(args.engine)
+    kw = dict(health=_parse_health(args.health))
+    if args.wf is not None:
+        kw.update(wf=args.wf, a8=args.a8)
+    elif args.n1 is not None:
+        kw.update(n1=args.n1, a8=args.a8)
+    else:
+        kw.update(t4=args.t4, a8=args.a8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        p = engine.trim(args.alt, args.mach, args.dT, **kw)
+    if args.json:
+        print(json.dumps(p.to_dict(), indent=2))
+    else:
+        _print_point(p, f"Trim at H {args.alt:.0f} m, Ma {args.mach:.3f}")
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return 0
+
+
+def _cmd_bench(args):
+    from .bench import run_benchmarks
+    res = run_benchmarks(repeats=args.repeats)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        for k, v in res.items():
+            print(f"  {k:28s} {v}")
+    return 0
+
+
+def _cmd_run(args):
+    from .mainjob import main_job
+    return main_job(args.out)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    p = sub.add_parser("design", help="size the engine at its design point and print it")
+    p.add_argument("--engine", help="engine definition file (TOML); default the reference engine")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("trim", help="a steady operating point")
+    p.add_argument("--alt", type=float, required=True, help="altitude [m]")
+    p.add_argument("--mach", type=float, required=True, help="flight Mach number [-]")
+    p.add_argument("--dT", type=float, default=0.0, help="ISA temperature offset [K]")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--wf", type=float, help="main fuel flow [kg/s] (with --a8)")
+    g.add_argument("--n1", type=float, help="fan speed target [fraction of design N1]")
+    g.add_argument("--t4", type=float, help="burner exit temperature target [K]")
+    p.add_argument("--a8", type=float, help="nozzle throat area [m^2] (default: design A8)")
+    p.add_argument("--health", nargs="*", metavar="NAME=VALUE",
+                   help="health modifiers, e.g. fan_eff=-0.01")
+    p.add_argument("--engine", help="engine definition file (TOML)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_trim)
+
+    p = sub.add_parser("bench", help="speed benchmarks (median of repeats, one core)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--repeats", type=int, default=5, help="repeats per figure")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("run", help="the main job (what `make run` does)")
+    p.add_argument("--out", default="turbotrack-out", help="output folder")
+    p.set_defaults(func=_cmd_run)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except TurbotrackError as exc:
+        print(f"turbotrack {args.cmd}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,253 @@
+"""Pure physics kernels of the engine components (compiled with numba).
+
+Each kernel maps inlet total conditions, its parameters and its health modifiers to outlet
+conditions and a few scalars. None solves a matching problem, reads a file or keeps state: the
+cycle (:mod:`turbotrack.engine.cycle`) wires them station to station and the solver closes the
+loop. Units: SI throughout (K, Pa, kg/s, J/kg, W, m^2); spool speeds in rpm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from ..gas.thermo import T_from_h, T_from_phi, gamma, gas_R, h, phi
+from ..maps.interp import compressor_read, turbine_read
+
+T_STD = 288.15  # [K] reference temperature of corrected quantities
+P_STD = 101325.0  # [Pa] reference pressure of corrected quantities
+
+_jit = numba.njit(cache=True, fastmath=False)
+
+
+@_jit
+def inlet_recovery(mach):
+    """Total-pressure recovery of the inlet [-] (MIL-E-5008B): 1 up to Ma 1, then
+    1 - 0.075 (Ma - 1)^1.35."""
+    if mach <= 1.0:
+        return 1.0
+    return 1.0 - 0.075 * (mach - 1.0) ** 1.35
+
+
+@_jit
+def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m, r_stall):
+    """A compressor on its scaled map.
+
+    Parameters: Tt_in [K], Pt_in [Pa] inlet totals (air, FAR 0); N [rpm] shaft speed; rline [-] the
+    map R-line; s_nc [1/rpm], s_wc [-], s_pr [-], s_eff [-] the map scalars; d_eff, d_flow [-] the
+    health modifiers; m the map tuple; r_stall [-] the surge line's R-line.
+
+    Returns (W [kg/s], Tt_out [K], Pt_out [Pa], dh [J/kg], PR [-], eff [-], Nc_map [-],
+    Wc [kg/s] corrected flow, surge margin [-], off-map code).
+    """
+    theta = Tt_in / T_STD
+    delta = Pt_in / P_STD
+    nc_map = s_nc * N / math.sqrt(theta)
+    wc_m, pr_m, eff_m, code = compressor_read(m, nc_map, rline)
+    wc = s_wc * wc_m * (1.0 + d_flow)
+    pr = s_pr * (pr_m - 1.0) + 1.0
+    eff = s_eff * eff_m * (1.0 + d_eff)
+    W = wc * delta / math.sqrt(theta)
+    R = gas_R(0.0)
+    h_in = h(Tt_in, 0.0)
+    T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr ** 0.2857)
+    dh = (h(T_is, 0.0) - h_in) / eff
+    Tt_out = T_from_h(h_in + dh, 0.0, T_is)
+    # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
+    wc_s, pr_s, eff_s, code_s = compressor_read(m, nc_map, r_stall)
+    pr_surge = s_pr * (pr_s - 1.0) + 1.0
+    wc_surge = s_wc * wc_s * (1.0 + d_flow)
+    sm = (pr_surge / wc_surge) / (pr / wc) - 1.0
+    return W, Tt_out, Pt_in * pr, dh, pr, eff, nc_map, wc, sm, code
+
+
+@_jit
+def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, m):
+    """A turbine on its scaled map.
+
+    Parameters: Tt_in [K], Pt_in [Pa], far [-] inlet; N [rpm]; pr [-] total pressure ratio
+    (inlet/exit); s_np [1/rpm*sqrt(K)] speed scalar (map speed in percent), s_wp [-] flow scalar,
+    s_pr [-] so PR_map = 1 + s_pr (PR - 1), s_eff [-]; d_eff, d_flow [-] health; m the map tuple.
+
+    Returns (W_map [kg/s] the flow the map passes, Tt_out [K], Pt_out [Pa], dh [J/kg] specific work,
+    eff [-], Np_map [%], off-map code).
+    """
+    np_map = s_np * N / math.sqrt(Tt_in)
+    pr_map = 1.0 + s_pr * (pr - 1.0)
+    wp_m, eff_m, code = turbine_read(m, np_map, pr_map)
+    W = s_wp * wp_m * (1.0 + d_flow) * Pt_in / math.sqrt(Tt_in)
+    eff = s_eff * eff_m * (1.0 + d_eff)
+    R = gas_R(far)
+    h_in = h(Tt_in, far)
+    T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr ** -0.25)
+    dh = eff * (h_in - h(T_is, far))
+    Tt_out = T_from_h(h_in - dh, far, T_is)
+    return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
+
+
+@_jit
+def burner(W_in, Tt_in, far_in, Wf, eff, lhv):
+    """Heat addition by burning fuel (main burner or afterburner), fuel enthalpy at 298.15 K.
+
+    W_in [kg/s] inlet flow (air + fuel already burnt), Tt_in [K], far_in [-] inlet fuel-air ratio,
+    Wf [kg/s] fuel added, eff [-] combustion efficiency, lhv [J/kg] lower heating value.
+    Returns (W_out [kg/s], Tt_out [K], far_out [-]).
+    """
+    W_air = W_in / (1.0 + far_in)
+    far_out = far_in + Wf / W_air
+    W_out = W_in + Wf
+    h_out = (W_in * h(Tt_in, far_in) + eff * Wf * lhv) / W_out
+    Tt_out = T_from_h(h_out, far_out, Tt_in + 0.9 * Wf * lhv / (W_out * 1200.0))
+    return W_out, Tt_out, far_out
+
+
+@_jit
+def static_from_total(Tt, Pt, far, Ts):
+    """Static state on the isentrope of (Tt, Pt) at static temperature Ts [K].
+
+    Returns (Ps [Pa], V [m/s], flux rho*V [kg/s/m^2], Mach [-])."""
+    R = gas_R(far)
+    dh = h(Tt, far) - h(Ts, far)
+    V = math.sqrt(2.0 * dh) if dh > 0.0 else 0.0
+    Ps = Pt * math.exp((phi(Ts, far) - phi(Tt, far)) / R)
+    a = math.sqrt(gamma(Ts, far) * R * Ts)
+    return Ps, V, Ps / (R * Ts) * V, V / a
+
+
+@_jit
+def sonic_temperature(Tt, far):
+    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K]."""
+    R = gas_R(far)
+    ht = h(Tt, far)
+    Ts = Tt / 1.2
+    for _ in range(30):
+        g = gamma(Ts, far)
+        f = 2.0 * (ht - h(Ts, far)) - g * R * Ts
+        # d/dTs: -2 cp - g R (gamma's own derivative neglected: Newton still converges)
+        cpv = g * R / (g - 1.0)
+        dT = f / (2.0 * cpv + g * R)
+        Ts += dT
+        if abs(dT) < 1e-10 * Ts:
+            break
+    return Ts
+
+
+@_jit
+def subsonic_static(W, A, Tt, Pt, far):
+    """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2].
+
+    Returns (Ps [Pa], V [m/s], Mach [-], excess [-]); excess is 0 where a subsonic solution exists
+    and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the state is sonic).
+    """
+    target = W / A
+    Ts_star = sonic_temperature(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    if target >= flux_s:
+        return Ps_s, V_s, M_s, target / flux_s - 1.0
+    # constant-gamma guess of Mach from the flow function, then Newton on Ts with secant slope
+    g = gamma(Tt, far)
+    R = gas_R(far)
+    ff = target * math.sqrt(R * Tt) / Pt
+    M = 0.3
+    for _ in range(8):
+        k = 1.0 + 0.5 * (g - 1.0) * M * M
+        f = math.sqrt(g) * M * k ** (-(g + 1.0) / (2.0 * (g - 1.0)))
+        df = f * (1.0 / M - (g + 1.0) * 0.5 * M / k)
+        M = min(max(M - (f - ff) / df, 1e-4), 0.99)
+    Ts = Tt / (1.0 + 0.5 * (g - 1.0) * M * M)
+    Ts = max(Ts, Ts_star * 1.0000001)
+    for _ in range(40):
+        Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+        dT = 1e-6 * Ts
+        Ps2, V2, flux2, M2 = static_from_total(Tt, Pt, far, Ts + dT)
+        dflux = (flux2 - flux) / dT
+        step = (target - flux) / dflux
+        Ts_new = Ts + step
+        if Ts_new <= Ts_star:
+            Ts_new = 0.5 * (Ts + Ts_star)
+        if Ts_new >= Tt:
+            Ts_new = 0.5 * (Ts + Tt)
+        if abs(Ts_new - Ts) < 1e-11 * Ts:
+            Ts = Ts_new
+            break
+        Ts = Ts_new
+    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    return Ps, V, M, 0.0
+
+
+@_jit
+def mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2):
+    """Constant-area complete mixing of two streams; mass, energy and momentum conserved.
+
+    Inlets: flow W [kg/s], total temperature Tt [K], fuel-air ratio far [-], static pressure Ps [Pa],
+    velocity V [m/s], area A [m^2] of the core (1) and bypass (2) streams. The exit area is A1 + A2.
+    Returns (W [kg/s], Tt [K], Pt [Pa], far [-], Ps [Pa], V [m/s], Mach [-], excess [-]); excess > 0
+    when the mixed flow cannot pass the area subsonically.
+    """
+    W = W1 + W2
+    air = W1 / (1.0 + far1) + W2 / (1.0 + far2)
+    far = W / air - 1.0
+    # total enthalpy flux (h here is static sensible h + V^2/2 at the inlets = h(Tt))
+    ht = (W1 * h(Tt1, far1) + W2 * h(Tt2, far2)) / W
+    Tt = T_from_h(ht, far, (W1 * Tt1 + W2 * Tt2) / W)
+    A = A1 + A2
+    imp = Ps1 * A1 + W1 * V1 + Ps2 * A2 + W2 * V2
+    R = gas_R(far)
+    # solve W (R Ts/V + V) = imp for V on the subsonic branch
+    Ts_star = sonic_temperature(Tt, far)
+    V_star = math.sqrt(2.0 * (ht - h(Ts_star, far)))
+    # the impulse function W (R Ts / V + V) is smallest at Mach 1: below that no solution
+    g_star = imp / W - (R * Ts_star / V_star + V_star)
+    if g_star <= 0.0:
+        Ps = W * R * Ts_star / (V_star * A)
+        Pt = Ps * math.exp((phi(Tt, far) - phi(Ts_star, far)) / R)
+        return W, Tt, Pt, far, Ps, V_star, 1.0, -g_star / (imp / W)
+    V = (W1 * V1 + W2 * V2) / W
+    V = min(max(V, 1.0), 0.95 * V_star)
+    for _ in range(50):
+        Ts = T_from_h(ht - 0.5 * V * V, far, Tt - 0.5 * V * V / 1100.0)
+        f = R * Ts / V + V - imp / W
+        cpv = gamma(Ts, far) * R / (gamma(Ts, far) - 1.0)
+        dTs = -V / cpv
+        df = R * dTs / V - R * Ts / (V * V) + 1.0
+        V_new = V - f / df
+        if V_new >= V_star:
+            V_new = 0.5 * (V + V_star)
+        if V_new <= 0.0:
+            V_new = 0.5 * V
+        if abs(V_new - V) < 1e-12 * V_star:
+            V = V_new
+            break
+        V = V_new
+    Ts = T_from_h(ht - 0.5 * V * V, far, Tt - 0.5 * V * V / 1100.0)
+    Ps = W * R * Ts / (V * A)
+    Pt = Ps * math.exp((phi(Tt, far) - phi(Ts, far)) / R)
+    M = V / math.sqrt(gamma(Ts, far) * R * Ts)
+    return W, Tt, Pt, far, Ps, V, M, 0.0
+
+
+@_jit
+def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
+    """Convergent nozzle of throat area A8 [m^2] exhausting to Pamb [Pa].
+
+    Inlet totals Tt [K], Pt [Pa], far [-]; cv [-] velocity coefficient applied to the ideal jet
+    velocity. Returns (W [kg/s] flow the throat passes, Fg [N] gross thrust including the pressure
+    term when choked, Ps8 [Pa], V8 [m/s] actual jet velocity, choked flag 1.0/0.0).
+    """
+    Ts_star = sonic_temperature(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    if Ps_s >= Pamb:
+        W = flux_s * A8
+        V8 = cv * V_s
+        return W, W * V8 + (Ps_s - Pamb) * A8, Ps_s, V8, 1.0
+    R = gas_R(far)
+    if Pt <= Pamb:
+        # no expansion possible: reverse-flow guard, a continuous negative capacity
+        W = -A8 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
+        return W, 0.0, Pamb, 0.0, 0.0
+    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    W = Pamb / (R * Ts) * V * A8
+    V8 = cv * V
+    return W, W * V8, Pamb, V8, 0.0

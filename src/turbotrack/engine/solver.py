@@ -1,0 +1,238 @@
+"""Newton-Raphson matching of the engine (compiled).
+
+The matching problem is explicit: a subset ``free`` of the full unknown vector (layout
+``X_*``) is solved so that the residual slots ``res_slots`` of ``out`` (and, optionally, one target
+residual ``(out[target_slot] - target) / target_scale``) vanish. Unknowns are normalised by
+``xscale``, kept inside ``[xlo, xhi]`` and stepped with damping:
+
+- the Newton step is limited to ``max_step`` (infinity norm, normalised units),
+- a backtracking line search halves it (up to 8 times) until the residual norm decreases,
+- the Jacobian is a forward-difference one (step 1e-6 normalised), refreshed every iteration
+  (``jac_mode=0``), or computed once and then corrected by Broyden rank-one updates
+  (``jac_mode=1``), or taken as given in ``J`` and Broyden-updated (``jac_mode=2``, the transient
+  warm start: a step then costs a few residual evaluations).
+
+Status codes returned: 0 converged, 1 iteration limit, 2 singular Jacobian, 3 non-finite residual,
+4 line search stalled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .cycle import evaluate
+
+STATUS_TEXT = (
+    "converged",
+    "iteration limit reached",
+    "singular Jacobian (the unknowns do not determine the residuals)",
+    "non-finite residual (a component left its physical range)",
+    "line search stalled (no descent direction)",
+)
+
+_jit = numba.njit(cache=True)
+
+
+@_jit
+def _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
+               u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r):
+    for i in range(free.size):
+        x[free[i]] = z[i] * xscale[i]
+    evaluate(x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out)
+    nr = res_slots.size
+    for i in range(nr):
+        r[i] = out[res_slots[i]]
+    if target_slot >= 0:
+        r[nr] = (out[target_slot] - target) / target_scale
+    norm = 0.0
+    for i in range(free.size):
+        a = abs(r[i])
+        if not (a < 1e300):
+            return math.inf
+        if a > norm:
+            norm = a
+    return norm
+
+
+@_jit
+def _lu_solve(A, b, dx, M):
+    """Solve A dx = b by Gaussian elimination with partial pivoting (A copied into M).
+    Returns False when A is singular."""
+    n = b.size
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = A[i, j]
+        dx[i] = b[i]
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big < 1e-14:
+            return False
+        if p != k:
+            for j in range(n):
+                t = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = t
+            t = dx[k]
+            dx[k] = dx[p]
+            dx[p] = t
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            dx[i] -= f * dx[k]
+    for i in range(n - 1, -1, -1):
+        s = dx[i]
+        for j in range(i + 1, n):
+            s -= M[i, j] * dx[j]
+        dx[i] = s / M[i, i]
+    return True
+
+
+@_jit
+def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
+                 u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, zt, rt):
+    n = z.size
+    for j in range(n):
+        for i in range(n):
+            zt[i] = z[i]
+        dz = 1e-6 * max(1.0, abs(z[j]))
+        zt[j] = z[j] + dz
+        _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
+                   u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
+        for i in range(n):
+            J[i, j] = (rt[i] - r[i]) / dz
+    return n
+
+
+@_jit
+def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
+           u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, tol, maxit, max_step, jac_mode):
+    """Solve the matching problem in place.
+
+    x [8] full unknown vector, updated (its fixed entries are inputs); free [n] indices of the
+    unknowns solved; xscale, xlo, xhi [n] their scales and bounds (physical units); res_slots
+    indices of ``out`` holding residuals; target_slot (-1 for none), target, target_scale the
+    optional target residual; u, fc, hp, prm, maps as for :func:`evaluate`; out filled with the
+    final evaluation; J [n, n] Jacobian (in/out, normalised units); tol max-norm residual
+    tolerance; maxit iteration limit; max_step step limit; jac_mode see the module docstring.
+
+    Returns (status, iterations, residual max-norm, residual evaluations).
+    """
+    n = free.size
+    z = np.empty(n)
+    zt = np.empty(n)
+    r = np.empty(n)
+    rt = np.empty(n)
+    dz = np.empty(n)
+    M = np.empty((n, n))
+    for i in range(n):
+        z[i] = x[free[i]] / xscale[i]
+    nev = 1
+    norm = _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
+                      u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r)
+    if not (norm < math.inf):
+        return 3, 0, norm, nev
+    if norm < tol:
+        return 0, 0, norm, nev
+    fresh = False
+    if jac_mode != 2:
+        nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
+                            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, zt, rt)
+        fresh = True
+    for it in range(1, maxit + 1):
+        if not _lu_solve(J, r, dz, M):
+            if fresh:
+                return 2, it, norm, nev
+            nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
+                                target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out,
+                                J, zt, rt)
+            fresh = True
+            if not _lu_solve(J, r, dz, M):
+                return 2, it, norm, nev
+        big = 0.0
+        for i in range(n):
+            dz[i] = -dz[i]
+            if abs(dz[i]) > big:
+                big = abs(dz[i])
+        scale = 1.0
+        if big > max_step:
+            scale = max_step / big
+        # backtracking line search
+        accepted = False
+        alpha = scale
+        for ls in range(9):
+            for i in range(n):
+                v = z[i] + alpha * dz[i]
+                lo = xlo[i] / xscale[i]
+                hi = xhi[i] / xscale[i]
+                if v < lo:
+                    v = lo
+                if v > hi:
+                    v = hi
+                zt[i] = v
+            nev += 1
+            nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
+                            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
+            if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            if not fresh:
+                # the Broyden Jacobian went stale: refresh it and retry from the same point
+                _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
+                           u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r)
+                nev += 1 + _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
+                                        target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m,
+                                        lpt_m, out, J, zt, rt)
+                fresh = True
+                continue
+            # leave x and out at the best point found
+            _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
+                       u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r)
+            return 4, it, norm, nev + 1
+        if nt < tol:
+            # out already holds the evaluation at zt
+            for i in range(n):
+                z[i] = zt[i]
+            return 0, it, nt, nev
+        if jac_mode == 0:
+            for i in range(n):
+                z[i] = zt[i]
+                r[i] = rt[i]
+            norm = nt
+            nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
+                                target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out,
+                                J, zt, rt)
+            # restore out to the accepted point's evaluation for consistency of the next step
+            fresh = True
+        else:
+            # Broyden rank-one update: J += (dr - J ds) ds^T / (ds^T ds)
+            ss = 0.0
+            for i in range(n):
+                dz[i] = zt[i] - z[i]
+                ss += dz[i] * dz[i]
+            if ss > 0.0:
+                for i in range(n):
+                    jd = 0.0
+                    for j in range(n):
+                        jd += J[i, j] * dz[j]
+                    c = (rt[i] - r[i] - jd) / ss
+                    for j in range(n):
+                        J[i, j] += c * dz[j]
+            for i in range(n):
+                z[i] = zt[i]
+                r[i] = rt[i]
+            norm = nt
+            fresh = False
+    _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
+               u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r)
+    return 1, maxit, norm, nev + 1

@@ -1,0 +1,304 @@
+"""Numba kernels for reading component maps.
+
+Everything here is ``@numba.njit(cache=True)`` and allocation free, so the kernels can be called
+from inside the engine's compiled residual function.
+
+Interpolation scheme (:func:`interp2`)
+--------------------------------------
+Tensor-product piecewise cubic Hermite interpolation on a rectilinear, possibly non-uniform grid.
+In one dimension, on the interval ``[x_i, x_i+1]`` with ``t = (x - x_i)/h``::
+
+    g(x) = h00(t) f_i + h h10(t) d_i + h01(t) f_i+1 + h h11(t) d_i+1
+
+where the nodal slopes ``d`` are finite differences of the table values: the non-uniform
+three-point (second-order) central formula at interior nodes and the three-point one-sided formula
+at the two end nodes (the two-point difference when an axis has only two nodes). Outside the axis
+range the function continues as the straight line through the edge value with the edge slope,
+``g(x) = f_end + d_end (x - x_end)``.
+
+Every step is linear in the table values, so ``g(x) = sum_k w_k(x) f_k`` with at most four nonzero
+weights, each of which is a C1 function of ``x`` (cubic Hermite pieces share value and slope at the
+nodes; the extrapolation lines continue the edge value and slope). The 2-D interpolant is the
+tensor product ``f(x, y) = sum_kl wx_k(x) wy_l(y) T[k, l]`` (16 terms), i.e. bicubic Hermite with
+the cross derivative taken as the product of the two finite-difference operators. Consequences:
+
+* exact at the nodes (the weights are exactly 0 and 1 there);
+* C1 continuous everywhere, including across the table edges;
+* reproduces a bilinear function exactly, on and off the table (the finite-difference slopes are
+  exact for linear data), and any function that is quadratic in each variable exactly inside;
+* linear (bilinear in the corner regions) extrapolation, so a Newton solver that wanders off the
+  map sees a smooth function with nonzero slope rather than a clipped, flat one.
+
+Map tuples
+----------
+``m`` is the tuple returned by ``CompressorMap.arrays()`` / ``TurbineMap.arrays()``:
+compressor ``(nc_axis, rline_axis, wc, pr, eff)``, turbine ``(np_axis, pr_axis, wp, eff, eff)``
+(C-contiguous float64; the 2-D tables are indexed ``[x_index, y_index]``).
+
+Off-map codes (:func:`offmap_code`): 0 inside (edges included), otherwise the OR of
+``OFFMAP_X_LOW`` (1), ``OFFMAP_X_HIGH`` (2), ``OFFMAP_Y_LOW`` (4), ``OFFMAP_Y_HIGH`` (8).
+"""
+
+from __future__ import annotations
+
+import numba
+
+__all__ = [
+    "OFFMAP_X_LOW",
+    "OFFMAP_X_HIGH",
+    "OFFMAP_Y_LOW",
+    "OFFMAP_Y_HIGH",
+    "interp2",
+    "offmap_code",
+    "compressor_read",
+    "turbine_read",
+    "surge_pressure_ratio_and_flow",
+    "compressor_read_scaled",
+    "turbine_read_scaled",
+]
+
+OFFMAP_X_LOW = 1
+OFFMAP_X_HIGH = 2
+OFFMAP_Y_LOW = 4
+OFFMAP_Y_HIGH = 8
+
+
+@numba.njit(cache=True, inline="always")
+def _slope_coefs(xa, m):
+    """Finite-difference slope at node ``m``: ``d_m = c0 f[s] + c1 f[s+1] + c2 f[s+2]``.
+
+    Returns ``(s, c0, c1, c2)``. Three-point non-uniform central formula at interior nodes,
+    three-point one-sided formula at the ends, two-point difference for a two-node axis.
+    """
+    n = xa.shape[0]
+    if n == 2:
+        r = 1.0 / (xa[1] - xa[0])
+        return 0, -r, r, 0.0
+    # one division per slope: r = 1 / (h0 h1 (h0 + h1))
+    if m == 0:
+        h0 = xa[1] - xa[0]
+        h1 = xa[2] - xa[1]
+        hs = h0 + h1
+        r = 1.0 / (h0 * h1 * hs)
+        return 0, -(2.0 * h0 + h1) * h1 * r, hs * hs * r, -h0 * h0 * r
+    if m == n - 1:
+        h0 = xa[n - 2] - xa[n - 3]
+        h1 = xa[n - 1] - xa[n - 2]
+        hs = h0 + h1
+        r = 1.0 / (h0 * h1 * hs)
+        return n - 3, h1 * h1 * r, -hs * hs * r, (h0 + 2.0 * h1) * h0 * r
+    h0 = xa[m] - xa[m - 1]
+    h1 = xa[m + 1] - xa[m]
+    r = 1.0 / (h0 * h1 * (h0 + h1))
+    return m - 1, -h1 * h1 * r, (h1 - h0) * (h0 + h1) * r, h0 * h0 * r
+
+
+@numba.njit(cache=True, inline="always")
+def _acc(w0, w1, w2, w3, slot, v):
+    """Add ``v`` to weight number ``slot`` of the 4-weight window."""
+    if slot == 0:
+        w0 += v
+    elif slot == 1:
+        w1 += v
+    elif slot == 2:
+        w2 += v
+    else:
+        w3 += v
+    return w0, w1, w2, w3
+
+
+@numba.njit(cache=True, inline="always")
+def _acc_slope(w0, w1, w2, w3, k0, xa, m, scale):
+    """Add ``scale * d_m`` (as weights on the table values) to the window starting at ``k0``."""
+    s, c0, c1, c2 = _slope_coefs(xa, m)
+    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s - k0, scale * c0)
+    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s + 1 - k0, scale * c1)
+    if xa.shape[0] > 2:
+        w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s + 2 - k0, scale * c2)
+    return w0, w1, w2, w3
+
+
+@numba.njit(cache=True, inline="always")
+def _find_interval(xa, x):
+    """Index ``i`` in ``[0, n-2]`` with ``xa[i] <= x < xa[i+1]`` (clamped at the ends)."""
+    n = xa.shape[0]
+    lo = 0
+    hi = n - 1
+    if x <= xa[0]:
+        return 0
+    if x >= xa[n - 1]:
+        return n - 2
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if xa[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, inline="always")
+def _weights(xa, x):
+    """1-D interpolation weights: ``g(x) = sum_a w_a f[k0 + a]``, ``a = 0..3``.
+
+    Returns ``(k0, w0, w1, w2, w3)``; weights for nodes beyond the axis (``n < 4``) are zero.
+    """
+    n = xa.shape[0]
+    w0 = 0.0
+    w1 = 0.0
+    w2 = 0.0
+    w3 = 0.0
+    if x < xa[0]:
+        k0 = 0
+        w0 = 1.0
+        w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, 0, x - xa[0])
+        return k0, w0, w1, w2, w3
+    if x > xa[n - 1]:
+        k0 = n - 4 if n >= 4 else 0
+        w0, w1, w2, w3 = _acc(w0, w1, w2, w3, n - 1 - k0, 1.0)
+        w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, n - 1, x - xa[n - 1])
+        return k0, w0, w1, w2, w3
+    i = _find_interval(xa, x)
+    if n >= 4:
+        k0 = i - 1
+        if k0 < 0:
+            k0 = 0
+        if k0 > n - 4:
+            k0 = n - 4
+    else:
+        k0 = 0
+    h = xa[i + 1] - xa[i]
+    t = (x - xa[i]) / h
+    u = 1.0 - t
+    h00 = (1.0 + 2.0 * t) * u * u
+    h10 = t * u * u
+    h01 = t * t * (3.0 - 2.0 * t)
+    h11 = -t * t * u
+    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, i - k0, h00)
+    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, i + 1 - k0, h01)
+    w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, i, h * h10)
+    w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, i + 1, h * h11)
+    return k0, w0, w1, w2, w3
+
+
+@numba.njit(cache=True, inline="always")
+def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
+    """``sum_ab wx_a wy_b table[kx + a, ky + b]`` over the valid part of the 4x4 window."""
+    nx = table.shape[0]
+    ny = table.shape[1]
+    if nx - kx >= 4 and ny - ky >= 4:  # full 4x4 window (every axis with >= 4 nodes): unrolled
+        r0 = (wy0 * table[kx, ky] + wy1 * table[kx, ky + 1]
+              + wy2 * table[kx, ky + 2] + wy3 * table[kx, ky + 3])
+        r1 = (wy0 * table[kx + 1, ky] + wy1 * table[kx + 1, ky + 1]
+              + wy2 * table[kx + 1, ky + 2] + wy3 * table[kx + 1, ky + 3])
+        r2 = (wy0 * table[kx + 2, ky] + wy1 * table[kx + 2, ky + 1]
+              + wy2 * table[kx + 2, ky + 2] + wy3 * table[kx + 2, ky + 3])
+        r3 = (wy0 * table[kx + 3, ky] + wy1 * table[kx + 3, ky + 1]
+              + wy2 * table[kx + 3, ky + 2] + wy3 * table[kx + 3, ky + 3])
+        return wx0 * r0 + wx1 * r1 + wx2 * r2 + wx3 * r3
+    wx = (wx0, wx1, wx2, wx3)
+    wy = (wy0, wy1, wy2, wy3)
+    ax = min(4, nx - kx)
+    ay = min(4, ny - ky)
+    acc = 0.0
+    for a in range(ax):
+        row = 0.0
+        for b in range(ay):
+            row += wy[b] * table[kx + a, ky + b]
+        acc += wx[a] * row
+    return acc
+
+
+@numba.njit(cache=True)
+def interp2(xa, ya, table, x, y):
+    """Tensor-product C1 cubic Hermite interpolation of ``table[len(xa), len(ya)]`` at ``(x, y)``.
+
+    Linear extrapolation (edge value + edge slope) outside the table. See the module docstring.
+    """
+    kx, wx0, wx1, wx2, wx3 = _weights(xa, x)
+    ky, wy0, wy1, wy2, wy3 = _weights(ya, y)
+    return _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+
+
+@numba.njit(cache=True)
+def offmap_code(xa, ya, x, y):
+    """0 when ``(x, y)`` lies inside the table (edges included), else a bit code:
+    1 x below range, 2 x above, 4 y below, 8 y above (NaN counts as off the map, codes 1 and 4)."""
+    code = 0
+    if not x >= xa[0]:
+        code |= OFFMAP_X_LOW
+    elif x > xa[xa.shape[0] - 1]:
+        code |= OFFMAP_X_HIGH
+    if not y >= ya[0]:
+        code |= OFFMAP_Y_LOW
+    elif y > ya[ya.shape[0] - 1]:
+        code |= OFFMAP_Y_HIGH
+    return code
+
+
+@numba.njit(cache=True)
+def compressor_read(m, nc_map, rline):
+    """Read a compressor map tuple ``(nc_axis, rline_axis, wc, pr, eff)`` at map coordinates.
+
+    Returns ``(wc_map, pr_map, eff_map, code)`` (unscaled map values; ``code`` from
+    :func:`offmap_code` with x = corrected speed NcMap, y = R-line).
+    """
+    xa = m[0]
+    ya = m[1]
+    kx, wx0, wx1, wx2, wx3 = _weights(xa, nc_map)
+    ky, wy0, wy1, wy2, wy3 = _weights(ya, rline)
+    wc = _apply(m[2], kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    pr = _apply(m[3], kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    eff = _apply(m[4], kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    return wc, pr, eff, offmap_code(xa, ya, nc_map, rline)
+
+
+@numba.njit(cache=True)
+def turbine_read(m, np_map, pr_map):
+    """Read a turbine map tuple ``(np_axis, pr_axis, wp, eff, eff)`` at map coordinates.
+
+    ``np_map`` is in percent of the map's design speed, ``pr_map`` the map total pressure ratio.
+    Returns ``(wp_map, eff_map, code)`` (unscaled; x = NpMap, y = PRmap in ``code``).
+    """
+    xa = m[0]
+    ya = m[1]
+    kx, wx0, wx1, wx2, wx3 = _weights(xa, np_map)
+    ky, wy0, wy1, wy2, wy3 = _weights(ya, pr_map)
+    wp = _apply(m[2], kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    eff = _apply(m[3], kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    return wp, eff, offmap_code(xa, ya, np_map, pr_map)
+
+
+@numba.njit(cache=True)
+def surge_pressure_ratio_and_flow(m, nc_map, rline_stall=1.0):
+    """Map corrected flow and pressure ratio on the surge (stall) line at speed ``nc_map``.
+
+    Reads the compressor map tuple at ``(nc_map, rline_stall)``; returns
+    ``(wc_map_surge, pr_map_surge)`` (unscaled map values: apply the same scalars as for the
+    operating point, ``PR = s_pr*(PRmap - 1) + 1``, ``Wc = s_wc*WcMap``). ``rline_stall`` defaults
+    to 1.0, the stall line of every packaged map; pass ``CompressorMap.rline_stall`` otherwise.
+    """
+    wc, pr, eff, code = compressor_read(m, nc_map, rline_stall)
+    return wc, pr
+
+
+@numba.njit(cache=True)
+def compressor_read_scaled(m, s_nc, s_wc, s_pr, s_eff, nc, rline):
+    """Scaled compressor read: ``Nc_map = s_nc*nc``, then
+    ``Wc = s_wc*WcMap``, ``PR = s_pr*(PRmap - 1) + 1``, ``eff = s_eff*effMap``.
+
+    Returns ``(wc, pr, eff, code)`` with ``code`` about the map coordinates ``(s_nc*nc, rline)``.
+    """
+    wc, pr, eff, code = compressor_read(m, s_nc * nc, rline)
+    return s_wc * wc, s_pr * (pr - 1.0) + 1.0, s_eff * eff, code
+
+
+@numba.njit(cache=True)
+def turbine_read_scaled(m, s_np, s_pr, s_wp, s_eff, np_, pr):
+    """Scaled turbine read: ``Np_map = s_np*np_``, ``PR_map = 1 + s_pr*(pr - 1)``, then
+    ``Wp = s_wp*WpMap``, ``eff = s_eff*effMap``.
+
+    Returns ``(wp, eff, code)`` with ``code`` about the map coordinates ``(Np_map, PR_map)``.
+    """
+    wp, eff, code = turbine_read(m, s_np * np_, 1.0 + s_pr * (pr - 1.0))
+    return s_wp * wp, s_eff * eff, code
