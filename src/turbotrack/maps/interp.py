@@ -1,7 +1,9 @@
 """Numba kernels for reading component maps.
 
-Everything here is ``@numba.njit(cache=True)`` and allocation free, so the kernels can be called
-from inside the engine's compiled residual function.
+Everything here is ``@numba.njit(cache=True, error_model="numpy")`` and allocation free, so the
+kernels can be called from inside the engine's compiled residual function (the private helpers are
+also ``inline="always"``). Axes are validated strictly increasing by the loader, so no division by
+zero can occur; with ``error_model="numpy"`` it would give inf/NaN rather than raise.
 
 Interpolation scheme (:func:`interp2`)
 --------------------------------------
@@ -63,7 +65,7 @@ OFFMAP_Y_LOW = 4
 OFFMAP_Y_HIGH = 8
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _slope_coefs(xa, m):
     """Finite-difference slope at node ``m``: ``d_m = c0 f[s] + c1 f[s+1] + c2 f[s+2]``.
 
@@ -93,7 +95,7 @@ def _slope_coefs(xa, m):
     return m - 1, -h1 * h1 * r, (h1 - h0) * (h0 + h1) * r, h0 * h0 * r
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _acc(w0, w1, w2, w3, slot, v):
     """Add ``v`` to weight number ``slot`` of the 4-weight window."""
     if slot == 0:
@@ -107,7 +109,7 @@ def _acc(w0, w1, w2, w3, slot, v):
     return w0, w1, w2, w3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _acc_slope(w0, w1, w2, w3, k0, xa, m, scale):
     """Add ``scale * d_m`` (as weights on the table values) to the window starting at ``k0``."""
     s, c0, c1, c2 = _slope_coefs(xa, m)
@@ -118,7 +120,7 @@ def _acc_slope(w0, w1, w2, w3, k0, xa, m, scale):
     return w0, w1, w2, w3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _find_interval(xa, x):
     """Index ``i`` in ``[0, n-2]`` with ``xa[i] <= x < xa[i+1]`` (clamped at the ends)."""
     n = xa.shape[0]
@@ -137,7 +139,7 @@ def _find_interval(xa, x):
     return lo
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _weights(xa, x):
     """1-D interpolation weights: ``g(x) = sum_a w_a f[k0 + a]``, ``a = 0..3``.
 
@@ -181,7 +183,7 @@ def _weights(xa, x):
     return k0, w0, w1, w2, w3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
     """``sum_ab wx_a wy_b table[kx + a, ky + b]`` over the valid part of the 4x4 window."""
     nx = table.shape[0]
@@ -209,7 +211,7 @@ def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
     return acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def interp2(xa, ya, table, x, y):
     """Tensor-product C1 cubic Hermite interpolation of ``table[len(xa), len(ya)]`` at ``(x, y)``.
 
@@ -220,7 +222,7 @@ def interp2(xa, ya, table, x, y):
     return _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def offmap_code(xa, ya, x, y):
     """0 when ``(x, y)`` lies inside the table (edges included), else a bit code:
     1 x below range, 2 x above, 4 y below, 8 y above (NaN counts as off the map, codes 1 and 4)."""
@@ -236,7 +238,7 @@ def offmap_code(xa, ya, x, y):
     return code
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def compressor_read(m, nc_map, rline):
     """Read a compressor map tuple ``(nc_axis, rline_axis, wc, pr, eff)`` at map coordinates.
 
@@ -253,7 +255,7 @@ def compressor_read(m, nc_map, rline):
     return wc, pr, eff, offmap_code(xa, ya, nc_map, rline)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def turbine_read(m, np_map, pr_map):
     """Read a turbine map tuple ``(np_axis, pr_axis, wp, eff, eff)`` at map coordinates.
 
@@ -269,7 +271,7 @@ def turbine_read(m, np_map, pr_map):
     return wp, eff, offmap_code(xa, ya, np_map, pr_map)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def surge_pressure_ratio_and_flow(m, nc_map, rline_stall=1.0):
     """Map corrected flow and pressure ratio on the surge (stall) line at speed ``nc_map``.
 
@@ -282,7 +284,7 @@ def surge_pressure_ratio_and_flow(m, nc_map, rline_stall=1.0):
     return wc, pr
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def compressor_read_scaled(m, s_nc, s_wc, s_pr, s_eff, nc, rline):
     """Scaled compressor read: ``Nc_map = s_nc*nc``, then
     ``Wc = s_wc*WcMap``, ``PR = s_pr*(PRmap - 1) + 1``, ``eff = s_eff*effMap``.
@@ -293,7 +295,7 @@ def compressor_read_scaled(m, s_nc, s_wc, s_pr, s_eff, nc, rline):
     return s_wc * wc, s_pr * (pr - 1.0) + 1.0, s_eff * eff, code
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def turbine_read_scaled(m, s_np, s_pr, s_wp, s_eff, np_, pr):
     """Scaled turbine read: ``Np_map = s_np*np_``, ``PR_map = 1 + s_pr*(pr - 1)``, then
     ``Wp = s_wp*WpMap``, ``eff = s_eff*effMap``.

@@ -1,0 +1,110 @@
+"""Rotor dynamics of the two spools and the fixed-step transient step (compiled).
+
+States are the spool speeds N1, N2 [rpm]; the other matching unknowns (fan R-line, BPR, HPC R-line,
+HPT and LPT pressure ratios) stay algebraic and are solved at every evaluation of the state
+derivative, warm-started from the last solution with the Jacobian kept and Broyden-updated between
+calls (so a derivative costs a few cycle evaluations). The shaft torque balance gives
+
+    dN/dt = (30 / pi) * (P_turbine * eta_mech - P_compressor) / (J * omega)      [rpm/s]
+
+Integration: Heun's method (explicit trapezoidal, 2nd order). The spool eigenvalues of this class of
+engine are -1 to -10 rad/s, so at the 0.02 s control step |lambda dt| <= 0.2, well inside the
+explicit stability region (|lambda dt| < 2), and the second order makes the step error
+O(dt^2): halving the step changes a throttle response by far less than its 0.2 % budget, while
+costing two algebraic solves per step (an implicit method would cost more Jacobians for no gain at
+these stiffness ratios).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import layout as L
+from .solver import newton
+
+FREE_TRANSIENT = np.array([L.X_RFAN, L.X_BPR, L.X_RHPC, L.X_PRHPT, L.X_PRLPT], dtype=np.int64)
+RES_TRANSIENT = np.array([L.O_R_HPC_FLOW, L.O_R_HPT_FLOW, L.O_R_LPT_FLOW, L.O_R_MIXER_PS,
+                          L.O_R_NOZZLE_FLOW], dtype=np.int64)
+RPM_PER_RAD_S = 30.0 / math.pi
+
+_jit = numba.njit(cache=True)
+
+
+@_jit
+def derivatives(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi,
+                tol, maxit, jac_mode, dN):
+    """Solve the algebraic unknowns at speeds (N1, N2) [rpm] and return the spool accelerations.
+
+    x [8] carries the algebraic unknowns (warm start, updated); u [3] the inputs (u[U_WF] is used
+    as the fuel flow); dN [2] receives dN1/dt, dN2/dt [rpm/s]. J [5, 5] is the kept Jacobian;
+    jac_mode 1 computes it afresh, 2 reuses it with Broyden updates. xscale, xlo, xhi are those of
+    the five free unknowns. Returns (status, iterations, residual evaluations) of the solve.
+    """
+    x[L.X_N1] = N1
+    x[L.X_N2] = N2
+    x[L.X_WF] = u[L.U_WF]
+    status, it, norm, nev = newton(x, FREE_TRANSIENT, xscale, xlo, xhi, RES_TRANSIENT, -1, 0.0, 1.0,
+                                   u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, tol, maxit,
+                                   0.2, jac_mode)
+    dN[0] = RPM_PER_RAD_S * out[L.O_LP_TORQUE] / prm[L.P_J_LP]
+    dN[1] = RPM_PER_RAD_S * out[L.O_HP_TORQUE] / prm[L.P_J_HP]
+    return status, it, nev
+
+
+@_jit
+def step(N, dt, substeps, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi,
+         tol, maxit, jac_ok, work):
+    """Advance the spool speeds N [2] (in place) by ``dt`` [s] in ``substeps`` Heun steps.
+
+    The inputs u, flight condition fc and health hp are held over the step. ``out`` ends with the
+    evaluation at the new speeds (so it describes the engine at the end of the step). ``jac_ok``
+    False makes the first solve compute a fresh Jacobian. ``work`` [6] is scratch.
+    Returns (status, total iterations, total residual evaluations); status != 0 means a solve
+    failed (then N holds the last good speeds).
+    """
+    h = dt / substeps
+    its = 0
+    nevs = 0
+    mode = 2 if jac_ok else 1
+    k1 = work[0:2]
+    k2 = work[2:4]
+    n0 = work[4:6]
+    for s in range(substeps):
+        n0[0] = N[0]
+        n0[1] = N[1]
+        st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
+                                  xscale, xlo, xhi, tol, maxit, mode, k1)
+        its += it
+        nevs += nev
+        if st != 0:
+            st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m,
+                                      out, J, xscale, xlo, xhi, tol, maxit, 1, k1)
+            its += it
+            nevs += nev
+            if st != 0:
+                return st, its, nevs
+        mode = 2
+        st, it, nev = derivatives(n0[0] + h * k1[0], n0[1] + h * k1[1], x, u, fc, hp, prm, fan_m,
+                                  hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi, tol, maxit, 2, k2)
+        its += it
+        nevs += nev
+        if st != 0:
+            st, it, nev = derivatives(n0[0] + h * k1[0], n0[1] + h * k1[1], x, u, fc, hp, prm,
+                                      fan_m, hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi, tol,
+                                      maxit, 1, k2)
+            its += it
+            nevs += nev
+            if st != 0:
+                return st, its, nevs
+        N[0] = n0[0] + 0.5 * h * (k1[0] + k2[0])
+        N[1] = n0[1] + 0.5 * h * (k1[1] + k2[1])
+    # leave out (and x) describing the engine at the new speeds
+    st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
+                              xscale, xlo, xhi, tol, maxit, 2, k1)
+    if st != 0:
+        st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
+                                  xscale, xlo, xhi, tol, maxit, 1, k1)
+    return st, its + it, nevs + nev
