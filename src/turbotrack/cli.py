@@ -15,6 +15,10 @@ def _engine(path):
     return EngineModel(path)
 
 
+def _tsfc(v):
+    return "   n/a" if v is None else f"{v * 1e6:6.2f}"
+
+
 def _print_point(p, title):
     d = p.to_dict()
     print(title)
@@ -23,7 +27,7 @@ def _print_point(p, title):
     print(f"  Fn {d['Fn_N'] / 1e3:9.3f} kN   Fg {d['Fg_N'] / 1e3:9.3f} kN   "
           f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN")
     print(f"  Wf {d['Wf_kg_s']:8.4f} kg/s   A8 {d['A8_m2']:.4f} m2   "
-          f"TSFC {d['TSFC_kg_N_s'] * 1e6:6.2f} g/(kN s)   BPR {d['BPR']:.4f}")
+          f"TSFC {_tsfc(d['TSFC_kg_N_s'])} g/(kN s)   BPR {d['BPR']:.4f}")
     print(f"  W2 {d['W2_kg_s']:8.3f} kg/s   N1 {d['N1_rpm']:8.1f} rpm   N2 {d['N2_rpm']:8.1f} rpm"
           f"   T4 {d['T4_K']:7.1f} K")
     print(f"  fan PR {d['fan']['PR']:.3f} eff {d['fan']['eff']:.4f} SM {d['fan']['surge_margin']:.3f}"

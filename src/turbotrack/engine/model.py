@@ -89,7 +89,8 @@ class OperatingPoint:
             "health": self.health,
             "Fn_N": float(o[L.O_FN]), "Fg_N": float(o[L.O_FG]), "ram_drag_N": float(o[L.O_RAM_DRAG]),
             "Wf_kg_s": float(o[L.O_WF]), "Wfab_kg_s": float(o[L.O_WFAB]), "A8_m2": float(o[L.O_A8]),
-            "TSFC_kg_N_s": float(o[L.O_TSFC]), "BPR": float(o[L.O_BPR]),
+            "TSFC_kg_N_s": float(o[L.O_TSFC]) if math.isfinite(o[L.O_TSFC]) else None,
+            "BPR": float(o[L.O_BPR]),
             "W2_kg_s": self.station("2")["W_kg_s"],
             "N1_rpm": float(o[L.O_N1]), "N2_rpm": float(o[L.O_N2]), "T4_K": self.T4,
             "fan": {"PR": float(o[L.O_FAN_PR]), "eff": float(o[L.O_FAN_EFF]),
@@ -287,6 +288,8 @@ class EngineModel:
                 else:
                     yval = out[ys]
                 msgs.extend(describe_offmap(code, mo, float(out[xs]), float(yval)))
+        if out[L.O_FN] <= 0.0:
+            msgs.append("net thrust not positive (ram drag exceeds gross thrust): TSFC undefined")
         if out[L.O_OFF_MIX]:
             msgs.append("mixer: a stream cannot pass its entry area subsonically")
         if out[L.O_T_RANGE]:
@@ -310,7 +313,9 @@ class EngineModel:
                 f"{p.solver.iterations} iterations, residual {p.solver.residual_norm:.2e} "
                 f"(worst: {worst}){extra}", p)
         out = p.out
-        if not all(math.isfinite(v) for v in out):
+        finite = np.isfinite(out)
+        finite[L.O_TSFC] = True  # infinite where the net thrust is not positive (documented)
+        if not finite.all():
             raise MatchingError(f"trim at {where} produced non-finite values", p)
         for name, slot, rslot in (("fan", L.O_FAN_RLINE, L.P_FAN_RSTALL),
                                   ("HPC", L.O_HPC_RLINE, L.P_HPC_RSTALL)):
@@ -319,7 +324,7 @@ class EngineModel:
                                  f"(R-line {out[slot]:.3f} < {self.data.prm[rslot]:.2f})", p)
         if out[L.O_OFF_MIX] or out[L.O_T_RANGE]:
             raise MatchingError(f"trim at {where}: " + "; ".join(p.solver.diagnostics), p)
-        if p.solver.diagnostics:
+        if any(out[slot] for slot, *_ in _MAP_SLOTS):
             warnings.warn(f"trim at {where}: " + "; ".join(p.solver.diagnostics), OffMapWarning,
                           stacklevel=3)
 

@@ -1,9 +1,9 @@
 """Numba kernels for reading component maps.
 
 Everything here is ``@numba.njit(cache=True, error_model="numpy")`` and allocation free, so the
-kernels can be called from inside the engine's compiled residual function (the private helpers are
-also ``inline="always"``). Axes are validated strictly increasing by the loader, so no division by
-zero can occur; with ``error_model="numpy"`` it would give inf/NaN rather than raise.
+kernels can be called from inside the engine's compiled residual function (the small private
+helpers are also ``inline="always"``). The loader validates the axes strictly increasing, so no
+division by zero can occur; with ``error_model="numpy"`` it would give inf/NaN rather than raise.
 
 Interpolation scheme (:func:`interp2`)
 --------------------------------------
@@ -96,31 +96,6 @@ def _slope_coefs(xa, m):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _acc(w0, w1, w2, w3, slot, v):
-    """Add ``v`` to weight number ``slot`` of the 4-weight window."""
-    if slot == 0:
-        w0 += v
-    elif slot == 1:
-        w1 += v
-    elif slot == 2:
-        w2 += v
-    else:
-        w3 += v
-    return w0, w1, w2, w3
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _acc_slope(w0, w1, w2, w3, k0, xa, m, scale):
-    """Add ``scale * d_m`` (as weights on the table values) to the window starting at ``k0``."""
-    s, c0, c1, c2 = _slope_coefs(xa, m)
-    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s - k0, scale * c0)
-    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s + 1 - k0, scale * c1)
-    if xa.shape[0] > 2:
-        w0, w1, w2, w3 = _acc(w0, w1, w2, w3, s + 2 - k0, scale * c2)
-    return w0, w1, w2, w3
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
 def _find_interval(xa, x):
     """Index ``i`` in ``[0, n-2]`` with ``xa[i] <= x < xa[i+1]`` (clamped at the ends)."""
     n = xa.shape[0]
@@ -139,27 +114,29 @@ def _find_interval(xa, x):
     return lo
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, error_model="numpy")
 def _weights(xa, x):
     """1-D interpolation weights: ``g(x) = sum_a w_a f[k0 + a]``, ``a = 0..3``.
 
     Returns ``(k0, w0, w1, w2, w3)``; weights for nodes beyond the axis (``n < 4``) are zero.
+    The window start is ``k0 = clip(i - 1, 0, n - 4)`` for interval ``i``, which holds every node
+    that the values and the two finite-difference slopes of the interval use.
     """
     n = xa.shape[0]
-    w0 = 0.0
-    w1 = 0.0
-    w2 = 0.0
-    w3 = 0.0
     if x < xa[0]:
-        k0 = 0
-        w0 = 1.0
-        w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, 0, x - xa[0])
-        return k0, w0, w1, w2, w3
+        # g = f_0 + d_0 (x - x_0); the slope stencil starts at node 0 = k0
+        s, c0, c1, c2 = _slope_coefs(xa, 0)
+        dx = x - xa[0]
+        return 0, 1.0 + dx * c0, dx * c1, dx * c2, 0.0
     if x > xa[n - 1]:
-        k0 = n - 4 if n >= 4 else 0
-        w0, w1, w2, w3 = _acc(w0, w1, w2, w3, n - 1 - k0, 1.0)
-        w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, n - 1, x - xa[n - 1])
-        return k0, w0, w1, w2, w3
+        # g = f_n-1 + d_n-1 (x - x_n-1); the slope stencil ends at node n-1
+        s, c0, c1, c2 = _slope_coefs(xa, n - 1)
+        dx = x - xa[n - 1]
+        if n >= 4:
+            return n - 4, 0.0, dx * c0, dx * c1, 1.0 + dx * c2
+        if n == 3:
+            return 0, dx * c0, dx * c1, 1.0 + dx * c2, 0.0
+        return 0, dx * c0, 1.0 + dx * c1, 0.0, 0.0
     i = _find_interval(xa, x)
     if n >= 4:
         k0 = i - 1
@@ -173,13 +150,44 @@ def _weights(xa, x):
     t = (x - xa[i]) / h
     u = 1.0 - t
     h00 = (1.0 + 2.0 * t) * u * u
-    h10 = t * u * u
     h01 = t * t * (3.0 - 2.0 * t)
-    h11 = -t * t * u
-    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, i - k0, h00)
-    w0, w1, w2, w3 = _acc(w0, w1, w2, w3, i + 1 - k0, h01)
-    w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, i, h * h10)
-    w0, w1, w2, w3 = _acc_slope(w0, w1, w2, w3, k0, xa, i + 1, h * h11)
+    sa = h * t * u * u      # h * h10(t), multiplies d_i
+    sb = -h * t * t * u     # h * h11(t), multiplies d_i+1
+    ka, a0, a1, a2 = _slope_coefs(xa, i)
+    kb, b0, b1, b2 = _slope_coefs(xa, i + 1)
+    p = i - k0              # slot of node i: 0, 1 or 2
+    if p == 0:
+        w0 = h00
+        w1 = h01
+        w2 = 0.0
+        w3 = 0.0
+    elif p == 1:
+        w0 = 0.0
+        w1 = h00
+        w2 = h01
+        w3 = 0.0
+    else:
+        w0 = 0.0
+        w1 = 0.0
+        w2 = h00
+        w3 = h01
+    # slope stencils start at slot 0 or 1 of the window
+    if ka == k0:
+        w0 += sa * a0
+        w1 += sa * a1
+        w2 += sa * a2
+    else:
+        w1 += sa * a0
+        w2 += sa * a1
+        w3 += sa * a2
+    if kb == k0:
+        w0 += sb * b0
+        w1 += sb * b1
+        w2 += sb * b2
+    else:
+        w1 += sb * b0
+        w2 += sb * b1
+        w3 += sb * b2
     return k0, w0, w1, w2, w3
 
 
