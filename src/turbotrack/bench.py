@@ -1,0 +1,76 @@
+"""The benchmark command (``turbotrack bench``): speed figures of ../spec/performance.md.
+
+Each figure is the median of ``repeats`` repeats on one core after a warm-up that excludes the
+just-in-time compile, which is measured on its own (``compile_s``: a fresh interpreter with an
+empty numba cache directory, building the engine and trimming one point).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+
+_COLD_POINTS = [(0.0, 0.0, 1.0), (0.0, 0.0, 0.8), (5000.0, 1.0, 0.95), (11000.0, 0.9, 0.9),
+                (15000.0, 1.6, 1.0), (3000.0, 0.5, 0.7), (8000.0, 1.2, 0.85), (0.0, 0.9, 0.9)]
+
+
+def _median_time(fn, repeats, inner=1):
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - t) / inner)
+    return statistics.median(times)
+
+
+def bench_compile() -> float:
+    """Seconds to import, size the engine and trim one point with an empty numba cache."""
+    code = ("from turbotrack import EngineModel; e = EngineModel(); e.trim(5000.0, 0.8, n1=0.9)")
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], env=env, check=True)
+        return time.perf_counter() - t
+
+
+def bench_trim(repeats: int = 5) -> dict:
+    from .engine.model import EngineModel
+    engine = EngineModel()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for alt, mach, n1 in _COLD_POINTS:  # warm-up (compile or load from cache)
+            engine.trim(alt, mach, n1=n1)
+
+        def cold():
+            for alt, mach, n1 in _COLD_POINTS:
+                engine.trim(alt, mach, n1=n1)
+        cold_s = _median_time(cold, repeats) / len(_COLD_POINTS)
+        base = engine.trim(5000.0, 0.8, n1=0.9)
+        neighbours = [0.9 + 0.002 * k for k in range(1, 11)]
+
+        def warm():
+            for n1 in neighbours:
+                engine.trim(5000.0, 0.8, n1=n1, guess=base)
+        warm_s = _median_time(warm, repeats) / len(neighbours)
+    return {"trim_cold_ms": round(cold_s * 1e3, 4), "trim_warm_us": round(warm_s * 1e6, 2)}
+
+
+def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
+    """All benchmark figures as a dict (units in the key names)."""
+    res = {}
+    if compile_time:
+        res["compile_s"] = round(bench_compile(), 3)
+    res.update(bench_trim(repeats))
+    try:
+        from .simulation.bench import bench_transient  # added with the transient simulation
+    except ImportError:
+        pass
+    else:
+        res.update(bench_transient(repeats))
+    return res

@@ -1,0 +1,218 @@
+"""One engine in time: the Python wrapper of the compiled transient step.
+
+:class:`TransientEngine` keeps the state of one simulated engine (spool speeds N1, N2 [rpm], the
+warm-started algebraic unknowns and the kept Jacobian of the matching solve), its current inputs
+(Wf [kg/s], A8 [m^2], Wfab [kg/s]), flight condition (H [m], Ma [-], dT [K]) and health (the 8
+fractional modifiers), and advances it by a fixed step with
+:func:`turbotrack.engine.dynamics.step` (Heun's method, 2nd order; see that module for why it is
+stable and accurate at the 0.02 s step). Inputs, flight condition and health may change between
+steps; the flight-condition vector is rebuilt only when (H, Ma, dT) change.
+
+A failed Newton solve raises :class:`TransientError` saying when (simulated time), where (flight
+condition, speeds, inputs) and why (the solver's message); the engine keeps the last good state.
+
+Example::
+
+    engine = EngineModel()
+    sim = TransientEngine(engine, engine.trim(0, 0, n1=0.9))
+    sim.set_inputs(wf=1.2)
+    for _ in range(100):
+        sim.advance()
+    print(sim.t, sim.N1, sim.output("FN"))
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import layout as L
+from .design import fc_array
+from .dynamics import FREE_TRANSIENT, step
+from .solver import STATUS_TEXT
+from ..atmosphere import flight_condition
+from ..errors import EnvelopeError, MatchingError
+from ..health import health_vector
+
+DT_DEFAULT = 0.02  # the paper's sample time [s]
+
+
+class TransientError(MatchingError):
+    """The matching solve failed during a transient step.
+
+    Attributes: ``time`` [s] the simulated time at the start of the failed step, ``where`` a dict
+    (alt_m, mach, N1_rpm, N2_rpm, Wf_kg_s, A8_m2, Wfab_kg_s), ``why`` the solver message,
+    ``status`` the solver status code.
+    """
+
+    def __init__(self, message, time, where, why, status):
+        super().__init__(message)
+        self.time = time
+        self.where = where
+        self.why = why
+        self.status = status
+
+    def to_dict(self) -> dict:
+        return {"type": type(self).__name__, "message": str(self), "time_s": self.time,
+                "where": self.where, "why": self.why, "status": self.status}
+
+
+class TransientEngine:
+    """The state of one engine advanced at a fixed step.
+
+    Parameters
+    ----------
+    engine : EngineModel
+        The engine model (design data, maps, scales).
+    point : OperatingPoint, optional
+        The starting point (a trim); default the engine's design point. Its speeds, algebraic
+        unknowns, inputs, flight condition and health become the initial state.
+    dt : float
+        Step [s] (default 0.02 s).
+    substeps : int
+        Heun sub-steps per step (the engine integrates at dt / substeps).
+    tol, maxit :
+        Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
+    """
+
+    def __init__(self, engine, point=None, *, dt: float = DT_DEFAULT, substeps: int = 1,
+                 tol: float = 1e-10, maxit: int = 30):
+        if point is None:
+            point = engine.design_point
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.5):
+            raise EnvelopeError(f"dt = {dt!r} s is outside (0, 0.5] s")
+        if not (isinstance(substeps, int) and 1 <= substeps <= 100):
+            raise EnvelopeError(f"substeps = {substeps!r} must be an integer in [1, 100]")
+        self.engine = engine
+        self.dt = float(dt)
+        self.substeps = substeps
+        self.tol = float(tol)
+        self.maxit = int(maxit)
+        d = engine.data
+        self._prm = d.prm
+        self._maps = d.maps
+        self._xscale = np.ascontiguousarray(engine.xscale[FREE_TRANSIENT])
+        self._xlo = np.ascontiguousarray(engine.xlo[FREE_TRANSIENT])
+        self._xhi = np.ascontiguousarray(engine.xhi[FREE_TRANSIENT])
+        self._J = np.zeros((5, 5))
+        self._work = np.zeros(6)
+        self._jac_ok = False
+        self.x = np.array(point.x, dtype=np.float64)
+        self.N = np.array([point.x[L.X_N1], point.x[L.X_N2]], dtype=np.float64)
+        self.u = np.array(point.u, dtype=np.float64)
+        self.fc = np.array(point.fc, dtype=np.float64)
+        self.hp = health_vector(point.health)
+        self.out = np.array(point.out, dtype=np.float64)
+        self._fc_key = (point.alt_m, point.mach, point.dT_K)
+        self.t = 0.0
+        self.last_iterations = 0
+        self.last_evaluations = 0
+
+    # ------------------------------------------------------------------ inputs
+    def set_inputs(self, wf: float | None = None, a8: float | None = None,
+                   wfab: float | None = None) -> None:
+        """Set the engine inputs held over the next step: wf [kg/s], a8 [m^2], wfab [kg/s]."""
+        for slot, name, v in ((L.U_WF, "wf", wf), (L.U_A8, "a8", a8), (L.U_WFAB, "wfab", wfab)):
+            if v is None:
+                continue
+            v = float(v)
+            if not math.isfinite(v) or v < 0.0 or (v == 0.0 and slot != L.U_WFAB):
+                raise EnvelopeError(f"input {name} = {v!r} at t = {self.t:.3f} s must be finite "
+                                    "and positive")
+            self.u[slot] = v
+
+    def set_flight_condition(self, alt_m: float, mach: float, dT_K: float = 0.0) -> None:
+        """Set the flight condition (H [m], Ma [-], ISA offset [K]); rebuilt only on change."""
+        key = (float(alt_m), float(mach), float(dT_K))
+        if key != self._fc_key:
+            self.fc[:] = fc_array(flight_condition(*key))
+            self._fc_key = key
+
+    def set_health(self, health) -> None:
+        """Set the 8 health modifiers (a mapping name -> value or an 8-vector)."""
+        if isinstance(health, np.ndarray) and health.shape == (L.N_HEALTH,):
+            if not np.all(np.isfinite(health)):
+                raise EnvelopeError(f"non-finite health vector at t = {self.t:.3f} s")
+            self.hp[:] = health
+        else:
+            self.hp[:] = health_vector(health)
+
+    @property
+    def flight(self) -> tuple:
+        """(alt_m, mach, dT_K) of the current flight condition."""
+        return self._fc_key
+
+    # ------------------------------------------------------------------ state
+    @property
+    def N1(self) -> float:
+        """Fan spool speed [rpm]."""
+        return float(self.N[0])
+
+    @property
+    def N2(self) -> float:
+        """Core spool speed [rpm]."""
+        return float(self.N[1])
+
+    def output(self, name: str) -> float:
+        """A scalar output by its layout name (``'FN'``, ``'FAN_SM'``, ``'T_RANGE'``...)."""
+        key = name.upper()
+        if key not in L.OUT_NAMES:
+            raise KeyError(f"unknown output {name!r}")
+        return float(self.out[getattr(L, "O_" + key)])
+
+    def station(self, s: str) -> dict:
+        """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` at the current state."""
+        if s not in L.STATIONS:
+            raise KeyError(f"unknown station {s!r} (stations: {', '.join(L.STATIONS)})")
+        i = L.STATIONS.index(s)
+        return {"Pt_Pa": float(self.out[L.station_slot(i, L.SPT)]),
+                "Tt_K": float(self.out[L.station_slot(i, L.STT)]),
+                "W_kg_s": float(self.out[L.station_slot(i, L.SW)]),
+                "FAR": float(self.out[L.station_slot(i, L.SFAR)])}
+
+    def where(self) -> dict:
+        """The current flight condition, speeds and inputs (for diagnostics)."""
+        alt, mach, dT = self._fc_key
+        return {"alt_m": alt, "mach": mach, "dT_K": dT, "N1_rpm": self.N1, "N2_rpm": self.N2,
+                "Wf_kg_s": float(self.u[L.U_WF]), "A8_m2": float(self.u[L.U_A8]),
+                "Wfab_kg_s": float(self.u[L.U_WFAB])}
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, dt: float | None = None) -> int:
+        """Advance by ``dt`` [s] (default the fixed step). Returns the Newton iterations used.
+
+        Raises :class:`TransientError` when the matching fails (state left at the last good step).
+        """
+        h = self.dt if dt is None else float(dt)
+        N0 = self.N.copy()
+        x0 = self.x.copy()
+        out0 = self.out.copy()
+        st, it, nev = step(self.N, h, self.substeps, self.x, self.u, self.fc, self.hp, self._prm,
+                           self._maps[0], self._maps[1], self._maps[2], self._maps[3], self.out,
+                           self._J, self._xscale, self._xlo, self._xhi, self.tol, self.maxit,
+                           self._jac_ok, self._work)
+        ok = st == 0 and math.isfinite(self.N[0]) and math.isfinite(self.N[1]) \
+            and self.N[0] > 0 and self.N[1] > 0
+        if not ok:
+            self.N[:] = N0
+            self.x[:] = x0
+            self.out[:] = out0
+            self._jac_ok = False
+            why = STATUS_TEXT[st] if st != 0 else "non-finite or negative spool speed"
+            w = self.where()
+            raise TransientError(
+                f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
+                f"Ma {w['mach']:.3f}, N1 {w['N1_rpm']:.1f} rpm, N2 {w['N2_rpm']:.1f} rpm, "
+                f"Wf {w['Wf_kg_s']:.4f} kg/s, A8 {w['A8_m2']:.4f} m2, "
+                f"Wfab {w['Wfab_kg_s']:.4f} kg/s): {why}", self.t, w, why, int(st))
+        self._jac_ok = True
+        self.t += h
+        self.last_iterations = int(it)
+        self.last_evaluations = int(nev)
+        return int(it)
+
+
+EngineSimulator = TransientEngine
+
+__all__ = ["TransientEngine", "EngineSimulator", "TransientError", "DT_DEFAULT"]

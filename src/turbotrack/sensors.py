@@ -1,0 +1,160 @@
+"""Sensor models: what the controller and the estimators see of the engine.
+
+A :class:`Sensor` reads one value of the engine's output vector (a spool speed, a station total
+pressure or temperature, a static pressure ...) and passes it through, in this order:
+
+1. an optional first-order lag of time constant ``lag_s`` [s] (discretised exactly at the step:
+   y += (1 - exp(-dt / tau)) (x - y), initialised at the first true value);
+2. noise: ``'gaussian'`` (standard deviation ``amplitude`` * value) or ``'uniform'`` (in
+   +- ``amplitude`` * value), ``amplitude`` a fraction of the value, drawn from a seeded
+   :class:`numpy.random.Generator`;
+3. an optional quantization to a multiple of ``quantum`` (in the sensor's unit).
+
+Names: ``N1``, ``N2`` [rpm]; ``P<st>`` / ``T<st>`` / ``W<st>`` the total pressure [Pa], total
+temperature [K] and flow [kg/s] of any station of :data:`turbotrack.engine.layout.STATIONS`
+(``P3``, ``T5``, ``P21``, ``T6c``...); ``Ps6c``, ``Ps16``, ``Ps8`` static pressures [Pa]; the paper's
+aliases ``T46`` (= ``T5``) and ``P46`` (= ``P5``); and any scalar output of the layout by its name
+(``FAN_SM``...). The default set is the paper's: N1, N2, P3, T5 (T46).
+
+Room for faults: :meth:`Sensor.read` is the one place where a bias, drift or stuck value would go.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .engine import layout as L
+from .errors import TurbotrackError
+
+DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
+ALIASES = {"T46": "T5", "P46": "P5"}
+NOISE_KINDS = ("none", "gaussian", "uniform")
+
+
+class SensorError(TurbotrackError, ValueError):
+    """A sensor is misconfigured, or read a non-finite value (the message names it and the time)."""
+
+
+def resolve(name: str) -> tuple[int, str]:
+    """The slot in the output vector and the unit of sensor ``name``.
+
+    Raises :class:`SensorError` for an unknown name (the message lists what is allowed).
+    """
+    if not isinstance(name, str):
+        raise SensorError(f"sensor name must be a string, got {name!r}")
+    key = ALIASES.get(name, name)
+    if key == "N1":
+        return L.O_N1, "rpm"
+    if key == "N2":
+        return L.O_N2, "rpm"
+    for prefix, slot in (("Ps", None),):
+        if key.startswith(prefix) and key[2:] in ("6c", "16", "8"):
+            return {"6c": L.O_PS6C, "16": L.O_PS16, "8": L.O_PS8}[key[2:]], "Pa"
+    if key[:1] in ("P", "T", "W") and key[1:] in L.STATIONS:
+        var, unit = {"P": (L.SPT, "Pa"), "T": (L.STT, "K"), "W": (L.SW, "kg/s")}[key[0]]
+        return L.station_slot(L.STATIONS.index(key[1:]), var), unit
+    if key.upper() in L.OUT_NAMES:
+        return getattr(L, "O_" + key.upper()), "-"
+    raise SensorError(
+        f"unknown sensor {name!r}: use N1, N2, P<st>, T<st>, W<st> with a station of "
+        f"{', '.join(L.STATIONS)}, Ps6c, Ps16, Ps8, the aliases T46/P46, or an output name")
+
+
+@dataclass
+class Sensor:
+    """One sensor: a true value -> lag -> noise -> quantization.
+
+    Parameters: name (see the module), noise ('none', 'gaussian', 'uniform'), amplitude [-]
+    fraction of the value, lag_s [s] first-order time constant (0: none), quantum [sensor unit]
+    (0: none).
+    """
+
+    name: str
+    noise: str = "none"
+    amplitude: float = 0.0
+    lag_s: float = 0.0
+    quantum: float = 0.0
+
+    def __post_init__(self):
+        self.slot, self.unit = resolve(self.name)
+        if self.noise not in NOISE_KINDS:
+            raise SensorError(f"sensor {self.name}: noise {self.noise!r} is not one of "
+                              f"{', '.join(NOISE_KINDS)}")
+        for field, v, hi in (("amplitude", self.amplitude, 0.5), ("lag_s", self.lag_s, 10.0)):
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or v > hi:
+                raise SensorError(f"sensor {self.name}: {field} = {v!r} is outside [0, {hi}]")
+        if not isinstance(self.quantum, (int, float)) or not math.isfinite(self.quantum) \
+                or self.quantum < 0:
+            raise SensorError(f"sensor {self.name}: quantum = {self.quantum!r} must be >= 0")
+        self._y = None
+
+    def reset(self) -> None:
+        """Forget the lag state."""
+        self._y = None
+
+    def read(self, out: np.ndarray, dt: float, rng: np.random.Generator, t: float = 0.0) -> float:
+        """The measured value from the engine output vector ``out`` after a step ``dt`` [s]."""
+        x = float(out[self.slot])
+        if not math.isfinite(x):
+            raise SensorError(f"sensor {self.name} reads a non-finite true value ({x!r}) at "
+                              f"t = {t:.3f} s")
+        if self.lag_s > 0.0:
+            if self._y is None:
+                self._y = x
+            else:
+                self._y += (1.0 - math.exp(-dt / self.lag_s)) * (x - self._y)
+            y = self._y
+        else:
+            y = x
+        if self.noise == "gaussian" and self.amplitude > 0.0:
+            y += self.amplitude * abs(y) * rng.standard_normal()
+        elif self.noise == "uniform" and self.amplitude > 0.0:
+            y += self.amplitude * abs(y) * rng.uniform(-1.0, 1.0)
+        if self.quantum > 0.0:
+            y = self.quantum * round(y / self.quantum)
+        if not math.isfinite(y):
+            raise SensorError(f"sensor {self.name} produced a non-finite value at t = {t:.3f} s")
+        return y
+
+
+class SensorSet:
+    """A set of sensors sharing one random generator.
+
+    Parameters: sensors (names or :class:`Sensor` objects; default N1, N2, P3, T5), noise,
+    amplitude, lag_s, quantum (applied to the sensors given by name), seed (int) or rng (a
+    :class:`numpy.random.Generator`; one of them, default seed 0).
+    """
+
+    def __init__(self, sensors: Sequence = DEFAULT_SENSORS, *, noise: str = "none",
+                 amplitude: float = 0.0, lag_s: float = 0.0, quantum: float = 0.0,
+                 seed: int | None = 0, rng: np.random.Generator | None = None):
+        self.sensors = [s if isinstance(s, Sensor) else
+                        Sensor(s, noise=noise, amplitude=amplitude, lag_s=lag_s, quantum=quantum)
+                        for s in sensors]
+        names = [s.name for s in self.sensors]
+        if len(set(names)) != len(names):
+            raise SensorError(f"duplicate sensor names in {names}")
+        self.seed = seed
+        self.rng = rng if rng is not None else np.random.default_rng(seed)
+
+    @property
+    def names(self) -> list[str]:
+        return [s.name for s in self.sensors]
+
+    @property
+    def units(self) -> list[str]:
+        return [s.unit for s in self.sensors]
+
+    def measure(self, out: np.ndarray, dt: float = 0.02, t: float = 0.0) -> np.ndarray:
+        """All measured values (in the order of :attr:`names`)."""
+        return np.array([s.read(out, dt, self.rng, t) for s in self.sensors])
+
+    def measure_dict(self, out: np.ndarray, dt: float = 0.02, t: float = 0.0) -> dict:
+        return dict(zip(self.names, self.measure(out, dt, t)))
+
+
+__all__ = ["Sensor", "SensorSet", "SensorError", "DEFAULT_SENSORS", "ALIASES", "resolve"]

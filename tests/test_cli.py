@@ -1,0 +1,64 @@
+"""Every CLI command of the README runs (through the entry point's main())."""
+
+import json
+
+import pytest
+
+from turbotrack.cli import main
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_design_json(capsys):
+    d = _json(capsys, ["design", "--json"])
+    for key in ("converged", "iterations", "Fn_N", "Fg_N", "ram_drag_N", "Wf_kg_s", "A8_m2",
+                "TSFC_kg_N_s", "BPR", "W2_kg_s", "N1_rpm", "N2_rpm", "T4_K", "stations"):
+        assert key in d, key
+    for s in ("2", "21", "13", "16", "3", "4", "45", "5", "6c", "6", "7", "8"):
+        assert set(d["stations"][s]) >= {"Pt_Pa", "Tt_K", "W_kg_s"}
+    assert d["converged"] and 65e3 < d["Fn_N"] < 85e3
+
+
+def test_design_text(capsys):
+    assert main(["design"]) == 0
+    assert "Design point" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [
+    ["--n1", "0.95"],
+    ["--t4", "1500"],
+    ["--wf", "1.2", "--a8", "0.2"],
+])
+def test_trim_json(capsys, argv):
+    d = _json(capsys, ["trim", "--alt", "5000", "--mach", "1.0", *argv, "--json"])
+    assert d["converged"] and d["Fn_N"] > 0
+
+
+def test_trim_with_health_and_text(capsys):
+    assert main(["trim", "--alt", "5000", "--mach", "1.0", "--n1", "0.95",
+                 "--health", "hpc_eff=-0.01"]) == 0
+    assert "Trim at H 5000 m" in capsys.readouterr().out
+
+
+def test_trim_errors(capsys):
+    assert main(["trim", "--alt", "30000", "--mach", "0.5", "--n1", "0.9"]) == 2
+    assert "alt" in capsys.readouterr().err
+    assert main(["trim", "--alt", "0", "--mach", "0", "--wf", "-1"]) == 2
+    assert "wf" in capsys.readouterr().err
+    assert main(["trim", "--alt", "0", "--mach", "0", "--n1", "0.9", "--health", "bad=1"]) == 2
+    assert "unknown health parameter" in capsys.readouterr().err
+
+
+def test_bench_json(capsys, monkeypatch):
+    import turbotrack.bench as b
+    monkeypatch.setattr(b, "bench_compile", lambda: 0.0)   # measured for real by `turbotrack bench`
+    d = _json(capsys, ["bench", "--json", "--repeats", "1"])
+    assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
+
+
+def test_run(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "design.json").exists() and (tmp_path / "offdesign.csv").exists()
