@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from ..gas.thermo import T_from_h, T_from_phi, gamma, gas_R, h, phi
+from ..gas.thermo import T_from_h, T_from_phi, cp, gamma, gas_R, h, phi
 from ..maps.interp import compressor_read, turbine_read
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
@@ -134,41 +134,86 @@ def sonic_temperature(Tt, far):
 
 
 @_jit
+def _sonic_state(Tt, Pt, far):
+    Ts = sonic_temperature(Tt, far)
+    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    return Ts, Ps, V, flux
+
+
+@_jit
 def subsonic_static(W, A, Tt, Pt, far):
     """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2].
+
+    Newton on the static temperature with the analytic slope
+    d ln(rho V)/d Ts = cp/(R Ts) - 1/Ts - cp/V^2 (negative on the subsonic branch, zero at Mach 1),
+    started from the constant-gamma solution of the flow function.
 
     Returns (Ps [Pa], V [m/s], Mach [-], excess [-]); excess is 0 where a subsonic solution exists
     and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the state is sonic).
     """
     target = W / A
-    Ts_star = sonic_temperature(Tt, far)
-    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
-    if target >= flux_s:
-        return Ps_s, V_s, M_s, target / flux_s - 1.0
-    # constant-gamma guess of Mach from the flow function, then Newton on Ts with secant slope
-    g = gamma(Tt, far)
     R = gas_R(far)
+    g = gamma(Tt, far)
     ff = target * math.sqrt(R * Tt) / Pt
-    M = 0.3
-    for _ in range(8):
-        k = 1.0 + 0.5 * (g - 1.0) * M * M
-        f = math.sqrt(g) * M * k ** (-(g + 1.0) / (2.0 * (g - 1.0)))
-        df = f * (1.0 / M - (g + 1.0) * 0.5 * M / k)
-        M = min(max(M - (f - ff) / df, 1e-4), 0.99)
-    Ts = Tt / (1.0 + 0.5 * (g - 1.0) * M * M)
-    Ts = max(Ts, Ts_star * 1.0000001)
-    for _ in range(40):
+    gm = (g + 1.0) / (2.0 * (g - 1.0))
+    ff_max = math.sqrt(g) * (0.5 * (g + 1.0)) ** (-gm)
+    ht = h(Tt, far)
+    phit = phi(Tt, far)
+    ln_target = math.log(target)
+    if ff < 0.995 * ff_max:
+        M = min(0.3, ff / ff_max)
+        for _ in range(30):
+            k = 1.0 + 0.5 * (g - 1.0) * M * M
+            f = math.sqrt(g) * M * k ** (-gm)
+            df = f * (1.0 / M - (g + 1.0) * 0.5 * M / k)
+            dM = (ff - f) / df
+            M = min(max(M + dM, 1e-6), 0.999)
+            if abs(dM) < 1e-6 * M:
+                break
+        Ts = Tt / (1.0 + 0.5 * (g - 1.0) * M * M)
+        ok = False
+        for _ in range(30):
+            hs = h(Ts, far)
+            cps = cp(Ts, far)
+            V2 = 2.0 * (ht - hs)
+            if V2 <= 0.0:
+                Ts = Tt * (1.0 - 1e-9)
+                V2 = 2.0 * cps * Tt * 1e-9
+            Ps = Pt * math.exp((phi(Ts, far) - phit) / R)
+            lnflux = math.log(Ps / (R * Ts) * math.sqrt(V2))
+            slope = cps / (R * Ts) - 1.0 / Ts - cps / V2
+            if slope >= 0.0:
+                break  # at or past Mach 1: go to the sonic check below
+            dT = (ln_target - lnflux) / slope
+            Ts_new = Ts + dT
+            if Ts_new >= Tt:
+                Ts_new = 0.5 * (Ts + Tt)
+            if abs(Ts_new - Ts) < 1e-12 * Ts:
+                Ts = Ts_new
+                ok = True
+                break
+            Ts = Ts_new
+        if ok:
+            Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+            return Ps, V, M, 0.0
+    # near or beyond choking: bracket with the exact sonic state
+    Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
+    if target >= flux_s:
+        return Ps_s, V_s, 1.0, target / flux_s - 1.0
+    lo, hi = Ts_s, Tt
+    Ts = Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s)
+    for _ in range(200):
         Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-        dT = 1e-6 * Ts
-        Ps2, V2, flux2, M2 = static_from_total(Tt, Pt, far, Ts + dT)
-        dflux = (flux2 - flux) / dT
-        step = (target - flux) / dflux
-        Ts_new = Ts + step
-        if Ts_new <= Ts_star:
-            Ts_new = 0.5 * (Ts + Ts_star)
-        if Ts_new >= Tt:
-            Ts_new = 0.5 * (Ts + Tt)
-        if abs(Ts_new - Ts) < 1e-11 * Ts:
+        if flux > target:
+            lo = Ts
+        else:
+            hi = Ts
+        cps = cp(Ts, far)
+        slope = cps / (R * Ts) - 1.0 / Ts - cps / max(V * V, 1e-30)
+        Ts_new = Ts + (ln_target - math.log(flux)) / slope if slope < 0.0 else 0.5 * (lo + hi)
+        if not (lo < Ts_new < hi):
+            Ts_new = 0.5 * (lo + hi)
+        if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
             Ts = Ts_new
             break
         Ts = Ts_new
@@ -182,45 +227,71 @@ def mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2):
 
     Inlets: flow W [kg/s], total temperature Tt [K], fuel-air ratio far [-], static pressure Ps [Pa],
     velocity V [m/s], area A [m^2] of the core (1) and bypass (2) streams. The exit area is A1 + A2.
+    The exit state solves W (R Ts / V + V) = impulse on the subsonic branch, Newton on the exit
+    static temperature Ts (V from the energy equation).
     Returns (W [kg/s], Tt [K], Pt [Pa], far [-], Ps [Pa], V [m/s], Mach [-], excess [-]); excess > 0
-    when the mixed flow cannot pass the area subsonically.
+    when the mixed flow cannot pass the area subsonically (then the sonic state is returned).
     """
     W = W1 + W2
     air = W1 / (1.0 + far1) + W2 / (1.0 + far2)
     far = W / air - 1.0
-    # total enthalpy flux (h here is static sensible h + V^2/2 at the inlets = h(Tt))
     ht = (W1 * h(Tt1, far1) + W2 * h(Tt2, far2)) / W
     Tt = T_from_h(ht, far, (W1 * Tt1 + W2 * Tt2) / W)
     A = A1 + A2
-    imp = Ps1 * A1 + W1 * V1 + Ps2 * A2 + W2 * V2
+    imp = (Ps1 * A1 + W1 * V1 + Ps2 * A2 + W2 * V2) / W
     R = gas_R(far)
-    # solve W (R Ts/V + V) = imp for V on the subsonic branch
-    Ts_star = sonic_temperature(Tt, far)
-    V_star = math.sqrt(2.0 * (ht - h(Ts_star, far)))
-    # the impulse function W (R Ts / V + V) is smallest at Mach 1: below that no solution
-    g_star = imp / W - (R * Ts_star / V_star + V_star)
-    if g_star <= 0.0:
-        Ps = W * R * Ts_star / (V_star * A)
-        Pt = Ps * math.exp((phi(Tt, far) - phi(Ts_star, far)) / R)
-        return W, Tt, Pt, far, Ps, V_star, 1.0, -g_star / (imp / W)
-    V = (W1 * V1 + W2 * V2) / W
-    V = min(max(V, 1.0), 0.95 * V_star)
-    for _ in range(50):
-        Ts = T_from_h(ht - 0.5 * V * V, far, Tt - 0.5 * V * V / 1100.0)
-        f = R * Ts / V + V - imp / W
-        cpv = gamma(Ts, far) * R / (gamma(Ts, far) - 1.0)
-        dTs = -V / cpv
-        df = R * dTs / V - R * Ts / (V * V) + 1.0
-        V_new = V - f / df
-        if V_new >= V_star:
-            V_new = 0.5 * (V + V_star)
-        if V_new <= 0.0:
-            V_new = 0.5 * V
-        if abs(V_new - V) < 1e-12 * V_star:
-            V = V_new
+    Vg = (W1 * V1 + W2 * V2) / W
+    Ts = Tt - 0.5 * Vg * Vg / cp(Tt, far)
+    ok = False
+    for _ in range(40):
+        hs = h(Ts, far)
+        cps = cp(Ts, far)
+        V2s = 2.0 * (ht - hs)
+        if V2s <= 0.0:
+            Ts = Tt * (1.0 - 1e-6)
+            continue
+        V = math.sqrt(V2s)
+        f = R * Ts / V + V - imp
+        dV = -cps / V
+        df = R / V - R * Ts / (V * V) * dV + dV
+        if df <= 0.0:
+            break  # at or past Mach 1
+        Ts_new = Ts - f / df
+        if Ts_new >= Tt:
+            Ts_new = 0.5 * (Ts + Tt)
+        if abs(Ts_new - Ts) < 1e-12 * Ts:
+            Ts = Ts_new
+            ok = True
             break
-        V = V_new
-    Ts = T_from_h(ht - 0.5 * V * V, far, Tt - 0.5 * V * V / 1100.0)
+        Ts = Ts_new
+    if not ok:
+        Ts_s = sonic_temperature(Tt, far)
+        V_s = math.sqrt(2.0 * (ht - h(Ts_s, far)))
+        g_star = imp - (R * Ts_s / V_s + V_s)
+        if g_star <= 0.0:
+            Ps = W * R * Ts_s / (V_s * A)
+            Pt = Ps * math.exp((phi(Tt, far) - phi(Ts_s, far)) / R)
+            return W, Tt, Pt, far, Ps, V_s, 1.0, -g_star / imp
+        # bisection-safeguarded Newton between the sonic and the stagnation temperature
+        lo, hi = Ts_s, Tt
+        Ts = 0.5 * (lo + hi)
+        for _ in range(200):
+            V = math.sqrt(max(2.0 * (ht - h(Ts, far)), 1e-30))
+            f = R * Ts / V + V - imp
+            if f > 0.0:
+                hi = Ts
+            else:
+                lo = Ts
+            dV = -cp(Ts, far) / V
+            df = R / V - R * Ts / (V * V) * dV + dV
+            Ts_new = Ts - f / df if df > 0.0 else 0.5 * (lo + hi)
+            if not (lo < Ts_new < hi):
+                Ts_new = 0.5 * (lo + hi)
+            if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
+                Ts = Ts_new
+                break
+            Ts = Ts_new
+    V = math.sqrt(max(2.0 * (ht - h(Ts, far)), 0.0))
     Ps = W * R * Ts / (V * A)
     Pt = Ps * math.exp((phi(Tt, far) - phi(Ts, far)) / R)
     M = V / math.sqrt(gamma(Ts, far) * R * Ts)

@@ -182,7 +182,7 @@ class LinearModel:
         return ct.ss(self.A, Bf, Cf, Df, states=list(self.states),
                      inputs=list(self.inputs) + list(self.tuners),
                      outputs=list(self.outputs) + list(self.unmeasured),
-                     name=self.label or None)
+                     name=self.label.replace(".", "p") or None)
 
     def augmented(self):
         """The paper's eq. (3), tuners as constant states: (Abar, Bbar, Cbar, Dbar, Czbar, Dzbar).
@@ -498,10 +498,16 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
 
 
 # ---------------------------------------------------------------------------- analysis
-def observability(model: LinearModel) -> tuple[int, float]:
-    """(rank, condition number) of the observability matrix of the augmented model (eq. 3)
-    [Cbar; Cbar Abar; ...], normalized coordinates; the condition number is the ratio of its
-    largest to smallest singular value (inf when rank deficient)."""
+def observability(model: LinearModel) -> dict:
+    """Observability of the augmented model (eq. 3: states + tuners, measured outputs y).
+
+    Returns a dict: ``rank`` of the observability matrix O = [Cbar; Cbar Abar; ...; Cbar Abar^(n-1)]
+    (normalized coordinates), ``n`` the number of augmented states, ``cond`` the ratio of O's
+    largest to smallest singular value, and ``cond_dc`` that of the PBH matrix at s = 0,
+    [[A, G], [C, H]] (the tuners are the modes at s = 0; the spool modes are always observable when
+    N1 and N2 are measured). ``cond`` grows like |lambda|^(n-1) with the spool eigenvalues, so
+    ``cond_dc`` is the better-scaled measure of how well the tuners can be told apart.
+    """
     Abar, _, Cbar, *_ = model.augmented()
     n = Abar.shape[0]
     blocks = [Cbar]
@@ -512,7 +518,10 @@ def observability(model: LinearModel) -> tuple[int, float]:
     tol = sv[0] * max(O.shape) * np.finfo(float).eps
     rank = int(np.sum(sv > tol))
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    return rank, cond
+    P = np.block([[model.A, model.G], [model.C, model.H]])
+    svp = np.linalg.svd(P, compute_uv=False)
+    cond_dc = float(svp[0] / svp[-1]) if svp.size and svp[-1] > 0 else math.inf
+    return {"rank": rank, "n": n, "cond": cond, "cond_dc": cond_dc}
 
 
 def _fmt_matrix(name, M, rows, cols, w=10):

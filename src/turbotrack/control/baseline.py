@@ -1,0 +1,242 @@
+"""The baseline engine control and the thrust loop (sample time 0.02 s).
+
+What the controller sees: the measured N1, N2 [rpm], P3 [Pa], T5 [K] (the sensors, noise and all),
+the air data of the flight condition (altitude [m], Mach [-], T2 [K]: a FADEC has its own T2
+probe and the aircraft's air data), the PLA [deg] and, in thrust mode, the thrust signal it is
+given [N] (the true thrust now, an estimated one later). Never the true engine state.
+
+Architecture (one Wf demand, min/max selection of incremental loops)::
+
+    Wf_gov  = Wf + Wf * (Kp * de + Ki * dt * e)       governor: e = N1c demand - N1c  (speed)
+                                                      or e = (Fn demand - Fn) / Fn_design (thrust)
+    Wf_N2   = Wf + Wf * (Kp_n2 * de2 + Ki_n2 * dt * e2)   e2 = (N2max - N2) / N2_design
+    Wf_T5   = Wf + Wf * (Kp_t5 * de5 + Ki_t5 * dt * e5)   e5 = (T5max - T5) / T5_design
+    Wf_new  = max(min(Wf_gov, Wf_N2, Wf_T5, r_acc(N2c) P3), r_dec(N2c) P3, Wf_floor)
+
+Every loop is in velocity (incremental) form on the one shared fuel flow, so a loop that is not
+selected cannot wind up (the usual anti-windup of min-selection fuel controls); the gains multiply
+the current Wf, which flattens the ten-fold change of the speed-to-fuel gain between idle and
+maximum power (a gain schedule in one line).
+
+Gains, chosen on the reference engine (fuel-to-corrected-speed gain dN1c/(dWf/Wf) about 0.3 at
+PLA 70 and 0.14-0.3 lower down, LP-spool time constant 0.2-0.6 s): Kp = 3, Ki = 15 /s give a
+crossover near 4 rad/s, no overshoot and a PLA 40 -> 70 settling (2 %) of about 2 s (Kp 1.5 /
+Ki 6 took 4.4 s; Kp 4 / Ki 25 1.4 s but rides the N2 limiter in every slam); the
+limiters use Kp 2, Ki 20 /s (faster than the governor, so a limit is held within a fraction of a
+per cent). Thrust loop: Kp = 1.2, Ki = 6 /s on the thrust error normalised by the design thrust
+(the thrust-to-fuel gain is about 2.5 times the speed-to-fuel one).
+
+Limits: N2 <= 1.04 design N2 (physical), T5 <= 1.08 design T5 (the measured LPT exit temperature
+standing in for T4; at 5 km Ma 1 and full dry power the engine runs at 1.064 design T5, so the P2
+scenario is governed by the fan speed), acceleration Wf/P3 <= 1.5 x the steady operating line,
+deceleration Wf/P3 >= 0.4 x the steady line (flame-out margin).
+
+Afterburner (PLA 70-115): Wfab = ab_fraction(PLA) * r_ab * P3, with r_ab sized at the design point
+so the full afterburner heats the mixed stream to T7 = 2000 K (an energy balance with a mean cp),
+and A8 opened in proportion to keep the LP turbine pressure ratio: A8 = A8_dry * (1 + k_a8 *
+ab_fraction) with 1 + k_a8 = sqrt(T7max / T6_design) (a choked throat passes W ~ A8 Pt / sqrt(Tt)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..engine import layout as L
+from .schedules import (
+    PLA_MAX_DRY, WfP3Schedule, a8_schedule, ab_fraction, pla_to_n1c, theta2,
+)
+
+T7_MAX = 2000.0      # afterburner exit temperature limit [K]
+CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J/kg/K]
+
+
+class SpeedController:
+    """The baseline control: corrected fan speed scheduled on PLA, PI governor on Wf, limiters.
+
+    Parameters
+    ----------
+    engine : EngineModel
+        The (healthy) engine the schedules are built from.
+    dt : float
+        Sample time [s] (0.02 s).
+    kp, ki :
+        Governor gains [-] and [1/s] (relative Wf change per unit error).
+    n2_max, t5_max :
+        Limits as fractions of the design N2 and the design T5.
+    """
+
+    mode = "speed"
+
+    def __init__(self, engine, dt: float = 0.02, *, kp: float = 3.0, ki: float = 15.0,
+                 kp_lim: float = 2.0, ki_lim: float = 20.0, n2_max: float = 1.04,
+                 t5_max: float = 1.08, k_acc: float = 1.5, k_dec: float = 0.4,
+                 a8_open_at_idle: float = 0.08, schedule: WfP3Schedule | None = None):
+        d = engine.data
+        p = d.prm
+        dp = engine.design_point
+        self.engine = engine
+        self.dt = float(dt)
+        self.kp, self.ki = float(kp), float(ki)
+        self.kp_lim, self.ki_lim = float(kp_lim), float(ki_lim)
+        self.N1d = float(p[L.P_D_N1])
+        self.N2d = float(p[L.P_D_N2])
+        self.T5d = float(dp.station("5")["Tt_K"])
+        self.Wfd = float(d.u[L.U_WF])
+        self.A8d = float(d.u[L.U_A8])
+        self.n2_max = n2_max * self.N2d
+        self.t5_max = t5_max * self.T5d
+        self.a8_open_at_idle = a8_open_at_idle
+        self.wf_floor = 0.02 * self.Wfd
+        self.schedule = schedule or WfP3Schedule.from_engine(engine, k_acc=k_acc, k_dec=k_dec)
+        # afterburner sizing at design: full AB heats the mixed stream to T7_MAX
+        s6 = dp.station("6")
+        ab_eff = float(p[L.P_AB_EFF])
+        wfab_full = s6["W_kg_s"] * CP_MIXED * (T7_MAX - s6["Tt_K"]) / (ab_eff * float(p[L.P_LHV]))
+        self.r_ab = wfab_full / dp.station("3")["Pt_Pa"]
+        self.k_a8 = math.sqrt(T7_MAX / s6["Tt_K"]) - 1.0
+        self.wf = self.Wfd
+        self._e = None
+        self._e2 = None
+        self._e5 = None
+        self.last = {}
+
+    # ------------------------------------------------------------------ helpers
+    def n1c_demand(self, pla: float) -> float:
+        """Corrected fan speed demand [fraction] at PLA [deg]."""
+        return pla_to_n1c(pla)
+
+    def a8_demand(self, pla: float, ab: float) -> float:
+        """Nozzle throat area [m^2]: the dry schedule, opened with the afterburner."""
+        return a8_schedule(pla, self.A8d, self.a8_open_at_idle) * (1.0 + self.k_a8 * ab)
+
+    def reset(self, wf: float) -> None:
+        """Start from a fuel flow wf [kg/s] (a trim) with no loop history (bumpless)."""
+        self.wf = float(wf)
+        self._e = self._e2 = self._e5 = None
+
+    def _governor_error(self, pla, meas, air, thrust):
+        n1c = meas["N1"] / (self.N1d * theta2(air["T2"]))
+        dem = self.n1c_demand(pla)
+        self.last["N1c_demand"] = dem
+        self.last["N1c"] = n1c
+        return dem - n1c
+
+    # ------------------------------------------------------------------ one sample
+    def step(self, pla: float, meas: dict, air: dict, thrust: float | None = None):
+        """One control sample. ``meas``: N1 [rpm], N2 [rpm], P3 [Pa], T5 [K]; ``air``: alt_m [m],
+        mach [-], T2 [K]; ``thrust`` [N] the thrust signal (thrust mode). Returns (Wf [kg/s],
+        A8 [m^2], Wfab [kg/s])."""
+        dt = self.dt
+        wf = self.wf
+        e = self._governor_error(pla, meas, air, thrust)
+        e2 = (self.n2_max - meas["N2"]) / self.N2d
+        e5 = (self.t5_max - meas["T5"]) / self.T5d
+        if self._e is None:
+            self._e, self._e2, self._e5 = e, e2, e5
+        c_gov = wf * (1.0 + self.kp * (e - self._e) + self.ki * dt * e)
+        c_n2 = wf * (1.0 + self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
+        c_t5 = wf * (1.0 + self.kp_lim * (e5 - self._e5) + self.ki_lim * dt * e5)
+        self._e, self._e2, self._e5 = e, e2, e5
+        n2c = meas["N2"] / (self.N2d * theta2(air["T2"]))
+        rmin, rmax = self.schedule.limits(n2c)
+        p3 = meas["P3"]
+        cands = (c_gov, c_n2, c_t5, rmax * p3)
+        k = int(np.argmin(cands))
+        new = cands[k]
+        active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]
+        lo = max(rmin * p3, self.wf_floor)
+        if new < lo:
+            new, active = lo, "deceleration"
+        self.wf = new
+        ab = ab_fraction(pla)
+        wfab = ab * self.r_ab * p3
+        a8 = self.a8_demand(pla, ab)
+        self.last["active"] = active
+        return new, a8, wfab
+
+
+class ThrustController(SpeedController):
+    """The thrust loop: a PI on Wf driving a thrust signal to a demand scheduled on PLA and flight
+    condition (from the healthy engine, :class:`ThrustDemand`), the same limiters underneath.
+
+    Above PLA 70 the thrust demand is held at the maximum-dry one and the afterburner is added open
+    loop as in the speed control (the loop then trims the dry part).
+    """
+
+    mode = "thrust"
+
+    def __init__(self, engine, dt: float = 0.02, *, kp: float = 1.2, ki: float = 6.0,
+                 demand=None, **kw):
+        super().__init__(engine, dt, kp=kp, ki=ki, **kw)
+        self.Fnd = float(engine.design_point.Fn)
+        self.demand = demand or ThrustDemand(engine, a8_open_at_idle=self.a8_open_at_idle)
+
+    def _governor_error(self, pla, meas, air, thrust):
+        if thrust is None or not math.isfinite(thrust):
+            raise ValueError(f"thrust mode needs a finite thrust signal, got {thrust!r}")
+        dem = self.demand(min(pla, PLA_MAX_DRY), air["alt_m"], air["mach"])
+        self.last["Fn_demand"] = dem
+        return (dem - thrust) / self.Fnd
+
+
+class ThrustDemand:
+    """Net thrust demand [N] on (PLA, altitude, Mach) from trims of the healthy engine at
+    N1c = pla_to_n1c(PLA) with the dry A8 schedule.
+
+    Trims are computed lazily on a grid (``alt_step`` [m], ``mach_step`` [-], the PLA grid [deg]),
+    cached per grid node, and interpolated bilinearly in (altitude, Mach) and linearly in PLA.
+    """
+
+    def __init__(self, engine, pla_grid=None, alt_step: float = 1000.0, mach_step: float = 0.1,
+                 a8_open_at_idle: float = 0.08):
+        self.engine = engine
+        self.pla = np.asarray(pla_grid if pla_grid is not None else np.linspace(20.0, 70.0, 11))
+        self.alt_step = float(alt_step)
+        self.mach_step = float(mach_step)
+        self.a8_open_at_idle = a8_open_at_idle
+        self._nodes = {}
+
+    def node(self, i: int, j: int) -> np.ndarray:
+        """Thrust [N] over the PLA grid at altitude i * alt_step, Mach j * mach_step."""
+        key = (i, j)
+        if key not in self._nodes:
+            from ..atmosphere import flight_condition
+            alt, mach = i * self.alt_step, j * self.mach_step
+            th = theta2(flight_condition(alt, mach).Tt_K)
+            a8d = self.engine.data.u[L.U_A8]
+            fn = np.empty(self.pla.size)
+            guess = None
+            for k in range(self.pla.size - 1, -1, -1):
+                pla = float(self.pla[k])
+                pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th,
+                                      a8=a8_schedule(pla, a8d, self.a8_open_at_idle),
+                                      guess=guess, check=False)
+                if not pt.solver.converged and guess is not None:
+                    pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th,
+                                          a8=a8_schedule(pla, a8d, self.a8_open_at_idle),
+                                          check=False)
+                if not pt.solver.converged:
+                    raise RuntimeError(f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
+                                       f"PLA {pla:.1f} deg failed: {pt.solver.message}")
+                guess = pt
+                fn[k] = pt.Fn
+            self._nodes[key] = fn
+        return self._nodes[key]
+
+    def __call__(self, pla: float, alt_m: float, mach: float) -> float:
+        a = alt_m / self.alt_step
+        m = mach / self.mach_step
+        i0, j0 = int(math.floor(a)), int(math.floor(m))
+        fa, fm = a - i0, m - j0
+        val = 0.0
+        for di, wa in ((0, 1.0 - fa), (1, fa)):
+            for dj, wm in ((0, 1.0 - fm), (1, fm)):
+                w = wa * wm
+                if w > 1e-12:
+                    val += w * float(np.interp(pla, self.pla, self.node(i0 + di, j0 + dj)))
+        return val
+
+
+__all__ = ["SpeedController", "ThrustController", "ThrustDemand", "T7_MAX"]

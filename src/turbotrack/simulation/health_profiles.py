@@ -1,0 +1,81 @@
+"""Time-varying health: the 8 modifiers as inputs made of steps, ramps and sequences of them.
+
+A :class:`HealthProfile` is an initial health (mapping name -> fractional modifier) plus a list of
+:class:`HealthEvent`; events add up (they are cumulative): a ``step`` adds ``delta`` at ``t_s``, a
+``ramp`` adds it linearly over [``t_s``, ``t_s + duration_s``]. The paper's sequence (-0.1 % steps
+of the fan, LPT, HPC and HPT efficiencies every 5 s from t = 5 s) is :func:`paper_sequence`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..engine.layout import HEALTH_NAMES, N_HEALTH
+from ..health import health_vector
+
+EVENT_KINDS = ("step", "ramp")
+PAPER_ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")
+
+
+@dataclass(frozen=True)
+class HealthEvent:
+    """One change of one modifier: ``name``, ``kind`` ('step' or 'ramp'), ``t_s`` [s] start,
+    ``delta`` [-] fractional change, ``duration_s`` [s] ramp length (0 for a step)."""
+
+    name: str
+    kind: str
+    t_s: float
+    delta: float
+    duration_s: float = 0.0
+
+    def __post_init__(self):
+        if self.name not in HEALTH_NAMES:
+            raise ValueError(f"unknown health parameter {self.name!r} "
+                             f"(allowed: {', '.join(HEALTH_NAMES)})")
+        if self.kind not in EVENT_KINDS:
+            raise ValueError(f"health event kind {self.kind!r} is not one of step, ramp")
+        if self.kind == "ramp" and not self.duration_s > 0:
+            raise ValueError("a ramp needs duration_s > 0")
+
+    def amount(self, t: float) -> float:
+        """The part of ``delta`` applied at time t [s]."""
+        if t < self.t_s:
+            return 0.0
+        if self.kind == "step" or t >= self.t_s + self.duration_s:
+            return self.delta
+        return self.delta * (t - self.t_s) / self.duration_s
+
+
+@dataclass(frozen=True)
+class HealthProfile:
+    """Initial health plus cumulative events; :meth:`value` is the 8-vector at a time."""
+
+    initial: dict = field(default_factory=dict)
+    events: tuple = ()
+
+    def __post_init__(self):
+        health_vector(self.initial)  # validates names and range
+
+    def value(self, t: float) -> np.ndarray:
+        """The 8 health modifiers [-] at time t [s] (checked against the allowed range)."""
+        v = health_vector(self.initial)
+        for e in self.events:
+            v[HEALTH_NAMES.index(e.name)] += e.amount(t)
+        return health_vector(v)
+
+    def change_times(self) -> list[float]:
+        """The times [s] at which some event starts."""
+        return sorted({e.t_s for e in self.events})
+
+
+def paper_sequence(start_s: float = 5.0, interval_s: float = 5.0, delta: float = -0.001,
+                   order=PAPER_ORDER, initial=None) -> HealthProfile:
+    """The paper's cumulative steps: ``delta`` on each of ``order`` every ``interval_s`` [s]."""
+    events = tuple(HealthEvent(n, "step", start_s + i * interval_s, delta)
+                   for i, n in enumerate(order))
+    return HealthProfile(dict(initial or {}), events)
+
+
+__all__ = ["HealthEvent", "HealthProfile", "paper_sequence", "EVENT_KINDS", "N_HEALTH"]

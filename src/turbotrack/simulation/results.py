@@ -1,0 +1,214 @@
+"""Results of a run: labelled, unit-carrying time series, DataFrame, CSV / Parquet, plot.
+
+Row k is the engine at time t_k = k dt: the true state (thrust, speeds, T4, surge margins) and the
+measured sensors at t_k, the inputs, flight condition and health applied over [t_k, t_k + dt]
+(the commands the controller computed from those measurements), and the solver effort of the step
+that brought the engine to t_k.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One column: name, unit, description."""
+
+    name: str
+    unit: str
+    description: str
+
+
+class Results:
+    """Time series of one run.
+
+    Attributes: ``signals`` (name -> :class:`Signal`), ``data`` (name -> numpy array), ``scenario``
+    (its name), ``error`` (None, or the dict of the error that stopped the run), ``meta`` (dict).
+    Access a series by ``results["Fn"]``; ``results.units["Fn"]`` is its unit.
+    """
+
+    def __init__(self, signals, n_rows: int, scenario: str = "", meta=None):
+        self.signals = {s.name: s for s in signals}
+        self._buf = {s.name: np.full(n_rows, np.nan) for s in signals}
+        self.active = np.empty(n_rows, dtype=object)
+        self.n = 0
+        self.scenario = scenario
+        self.error = None
+        self.meta = dict(meta or {})
+
+    # ------------------------------------------------------------------ filling
+    def append(self, row: dict, active: str = "") -> None:
+        k = self.n
+        for name, v in row.items():
+            self._buf[name][k] = v
+        self.active[k] = active
+        self.n += 1
+
+    # ------------------------------------------------------------------ access
+    @property
+    def data(self) -> dict:
+        return {k: v[:self.n] for k, v in self._buf.items()}
+
+    @property
+    def units(self) -> dict:
+        return {k: s.unit for k, s in self.signals.items()}
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.signals)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "active":
+            return self.active[:self.n]
+        return self._buf[name][:self.n]
+
+    def __len__(self) -> int:
+        return self.n
+
+    @property
+    def completed(self) -> bool:
+        return self.error is None
+
+    def at(self, t: float) -> int:
+        """Index of the row nearest to time t [s]."""
+        return int(np.argmin(np.abs(self["t"] - t)))
+
+    def mean(self, name: str, t0: float, t1: float) -> float:
+        """Mean of a series over t0 <= t <= t1 [s]."""
+        t = self["t"]
+        m = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        return float(np.mean(self[name][m]))
+
+    # ------------------------------------------------------------------ export
+    def to_dataframe(self):
+        """A pandas DataFrame (columns the signal names, plus 'active' the limiting loop);
+        ``df.attrs['units']`` and ``df.attrs['descriptions']`` carry the labels."""
+        import pandas as pd
+        df = pd.DataFrame(self.data)
+        df["active"] = self["active"].astype(str)
+        df.attrs["units"] = dict(self.units, active="-")
+        df.attrs["descriptions"] = {k: s.description for k, s in self.signals.items()}
+        df.attrs["scenario"] = self.scenario
+        return df
+
+    def summary(self) -> dict:
+        """A JSON-ready summary: scenario, rows, duration, error, meta, units."""
+        t = self["t"]
+        return {"scenario": self.scenario, "completed": self.completed, "rows": self.n,
+                "t_end_s": float(t[-1]) if self.n else None, "error": self.error,
+                "meta": self.meta,
+                "signals": {k: {"unit": s.unit, "description": s.description}
+                            for k, s in self.signals.items()}}
+
+    def write(self, out_dir, stem: str | None = None, parquet: bool = True) -> dict:
+        """Write ``<stem>.csv`` (header ``name [unit]``), ``<stem>.parquet`` (units in the schema
+        metadata) and ``<stem>_summary.json`` into ``out_dir``. Returns name -> path."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        stem = stem or (self.scenario or "results")
+        df = self.to_dataframe()
+        paths = {}
+        csv = df.rename(columns={c: f"{c} [{df.attrs['units'][c]}]" for c in df.columns})
+        paths["csv"] = out / f"{stem}.csv"
+        csv.to_csv(paths["csv"], index=False, float_format="%.10g")
+        if parquet:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+            table = pa.Table.from_pandas(df, preserve_index=False)
+            md = dict(table.schema.metadata or {})
+            md[b"turbotrack.units"] = json.dumps(df.attrs["units"]).encode()
+            md[b"turbotrack.scenario"] = str(self.scenario).encode()
+            table = table.replace_schema_metadata(md)
+            paths["parquet"] = out / f"{stem}.parquet"
+            pq.write_table(table, paths["parquet"])
+        paths["summary"] = out / f"{stem}_summary.json"
+        paths["summary"].write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n",
+                                    encoding="utf-8")
+        return paths
+
+    def plot(self, path, title: str | None = None):
+        """A PNG of the main signals: PLA, thrust, speeds, fuel/A8, T4/T5, margins, flight
+        condition and health. Returns the path."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        t = self["t"]
+        fig, axs = plt.subplots(4, 2, figsize=(12, 11), sharex=True)
+        ax = axs.ravel()
+
+        def lab(n):
+            return f"{n} [{self.signals[n].unit}]"
+
+        ax[0].plot(t, self["PLA"], "k")
+        ax[0].set_ylabel(lab("PLA"))
+        ax[1].plot(t, self["Fn"] / 1e3, label="true Fn")
+        if "Fn_demand" in self.signals and np.isfinite(self["Fn_demand"]).any():
+            ax[1].plot(t, self["Fn_demand"] / 1e3, "--", label="demand")
+        ax[1].set_ylabel("Fn [kN]")
+        ax[1].legend(loc="best", fontsize=8)
+        ax[2].plot(t, self["N1"], label="N1")
+        ax[2].plot(t, self["N2"], label="N2")
+        ax[2].set_ylabel("speed [rpm]")
+        ax[2].legend(loc="best", fontsize=8)
+        ax[3].plot(t, self["Wf"], label=lab("Wf"))
+        ax[3].plot(t, self["Wfab"], label=lab("Wfab"))
+        a = ax[3].twinx()
+        a.plot(t, self["A8"], "g:", label=lab("A8"))
+        a.set_ylabel(lab("A8"))
+        ax[3].set_ylabel("fuel [kg/s]")
+        ax[3].legend(loc="best", fontsize=8)
+        ax[4].plot(t, self["T4"], label="T4")
+        if "meas_T5" in self.signals:
+            ax[4].plot(t, self["meas_T5"], label="T5 (sensor)")
+        ax[4].set_ylabel("temperature [K]")
+        ax[4].legend(loc="best", fontsize=8)
+        ax[5].plot(t, self["fan_SM"], label="fan")
+        ax[5].plot(t, self["HPC_SM"], label="HPC")
+        ax[5].set_ylabel("surge margin [-]")
+        ax[5].legend(loc="best", fontsize=8)
+        ax[6].plot(t, self["alt"] / 1e3, label="H [km]")
+        ax[6].plot(t, self["Mach"], label="Ma [-]")
+        ax[6].legend(loc="best", fontsize=8)
+        ax[6].set_ylabel("flight condition")
+        for n in ("fan_eff", "fan_flow", "hpc_eff", "hpc_flow", "hpt_eff", "hpt_flow",
+                  "lpt_eff", "lpt_flow"):
+            y = self[n]
+            if np.any(y != 0):
+                ax[7].plot(t, 100 * y, label=n)
+        ax[7].set_ylabel("health [%]")
+        if ax[7].lines:
+            ax[7].legend(loc="best", fontsize=8)
+        for a_ in axs[-1]:
+            a_.set_xlabel("t [s]")
+        for a_ in ax:
+            a_.grid(True, alpha=0.3)
+        ttl = title or f"scenario {self.scenario}"
+        if self.error:
+            ttl += f" - STOPPED at t = {self.error.get('time_s', float('nan')):.2f} s"
+        fig.suptitle(ttl)
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        return Path(path)
+
+
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, (np.floating, float)):
+        v = float(o)
+        return v if math.isfinite(v) else None
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
+
+
+__all__ = ["Results", "Signal"]

@@ -1,0 +1,238 @@
+"""The closed-loop runner: scenario -> engine + sensors + controller -> :class:`Results`.
+
+At every sample t_k = k dt (dt the scenario's, 0.02 s by default): the sensors read the engine,
+the controller computes Wf, A8, Wfab from the measurements (plus air data and, in thrust mode, the
+thrust signal), the row is recorded, and the engine is advanced to t_k+1 under those inputs and the
+flight condition and health of t_k. The run starts from a trim of the engine (with the health of
+t = 0) at the scenario's initial flight condition and PLA, so a constant scenario stays put.
+
+A failed matching solve (or a non-finite sensor) stops the run with :class:`SimulationError`,
+whose ``results`` keep everything up to that point and record the error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..engine import layout as L
+from ..engine.model import EngineModel
+from ..engine.transient import TransientEngine, TransientError
+from ..errors import MatchingError, TurbotrackError
+from ..health import health_dict
+from ..sensors import DEFAULT_SENSORS, Sensor, SensorError, SensorSet
+from ..control.baseline import SpeedController, ThrustController
+from ..control.schedules import pla_to_n1c, theta2
+from ..atmosphere import flight_condition
+from ..engine.design import fc_array
+from .progress import ProgressBar
+from .results import Results, Signal
+from .scenario import Scenario, ScenarioError, load_scenario
+
+_HEALTH_NAMES = L.HEALTH_NAMES
+
+
+class SimulationError(TurbotrackError, RuntimeError):
+    """A run stopped early; ``results`` hold the rows up to the failure, ``cause`` the error."""
+
+    def __init__(self, message, results, cause=None):
+        super().__init__(message)
+        self.results = results
+        self.cause = cause
+
+
+def _signals(sensors: SensorSet):
+    s = [Signal("t", "s", "time"),
+         Signal("PLA", "deg", "power lever angle"),
+         Signal("alt", "m", "altitude"),
+         Signal("Mach", "-", "flight Mach number"),
+         Signal("Wf", "kg/s", "main fuel flow (command over the next step)"),
+         Signal("A8", "m^2", "nozzle throat area (command over the next step)"),
+         Signal("Wfab", "kg/s", "afterburner fuel flow (command over the next step)")]
+    s += [Signal(n, "-", f"health modifier {n} (fraction)") for n in _HEALTH_NAMES]
+    s += [Signal("Fn", "N", "true net thrust"),
+          Signal("N1", "rpm", "true fan spool speed"),
+          Signal("N2", "rpm", "true core spool speed"),
+          Signal("T4", "K", "true burner exit total temperature"),
+          Signal("T5", "K", "true LPT exit total temperature (T46)"),
+          Signal("P3", "Pa", "true HPC exit total pressure"),
+          Signal("fan_SM", "-", "fan surge margin"),
+          Signal("HPC_SM", "-", "HPC surge margin"),
+          Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
+          Signal("N1c", "-", "measured corrected fan speed (fraction of design)"),
+          Signal("Fn_demand", "N", "thrust demand (thrust mode)"),
+          Signal("thrust_signal", "N", "thrust signal given to the thrust loop")]
+    s += [Signal(f"meas_{sn.name}", sn.unit, f"sensor {sn.name} (measured)")
+          for sn in sensors.sensors]
+    s += [Signal("iterations", "-", "Newton iterations of the step that reached t"),
+          Signal("evaluations", "-", "cycle evaluations of the step that reached t")]
+    return s
+
+
+def _sensor_set(cfg) -> SensorSet:
+    names = list(cfg.names) + [n for n in DEFAULT_SENSORS if n not in cfg.names]
+    sens = [Sensor(n, noise=cfg.noise, amplitude=cfg.amplitude, lag_s=cfg.lag_s,
+                   quantum=cfg.quantum.get(n, 0.0)) for n in names]
+    return SensorSet(sens, seed=cfg.seed)
+
+
+def _initial_point(engine, sc: Scenario, ctrl, hp):
+    pla0, alt0, m0 = sc.pla(0.0), sc.alt(0.0), sc.mach(0.0)
+    h = health_dict(hp)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if sc.mode == "fuel":
+            a8 = sc.a8(0.0) if sc.a8 is not None else None
+            return engine.trim(alt0, m0, sc.dT_K, wf=sc.wf(0.0), a8=a8, health=h)
+        th = theta2(flight_condition(alt0, m0, sc.dT_K).Tt_K)
+        from ..control.schedules import ab_fraction
+        ab = ab_fraction(pla0)
+        a8 = ctrl.a8_demand(pla0, ab)
+        if sc.mode == "thrust" and ab == 0.0:
+            fn = ctrl.demand(pla0, alt0, m0)
+            return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
+        p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
+        for _ in range(3 if ab > 0 else 0):
+            wfab = ab * ctrl.r_ab * p.station("3")["Pt_Pa"]
+            p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
+                            health=h, guess=p)
+        return p
+
+
+def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool = False,
+                 controller=None) -> Results:
+    """Run a scenario (a :class:`Scenario` or a path / packaged name) and return its results.
+
+    Raises :class:`ScenarioError` for an invalid scenario (before anything runs) and
+    :class:`SimulationError` (with ``.results``) when the run stops early.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    engine = engine or EngineModel()
+    dt = sc.dt_s
+    if controller is None and sc.mode != "fuel":
+        cls = ThrustController if sc.mode == "thrust" else SpeedController
+        controller = cls(engine, dt)
+    sensors = _sensor_set(sc.sensors)
+    hp0 = sc.health.value(0.0)
+    try:
+        p0 = _initial_point(engine, sc, controller, hp0)
+    except MatchingError as exc:
+        res = Results(_signals(sensors), 0, sc.name)
+        res.error = {"type": type(exc).__name__, "message": f"initial trim failed: {exc}",
+                     "time_s": 0.0}
+        raise SimulationError(f"scenario {sc.name}: initial trim failed: {exc}", res, exc) from exc
+    sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
+    if controller is not None:
+        controller.reset(p0.u[L.U_WF])
+    n = sc.n_steps
+    res = Results(_signals(sensors), n + 1, sc.name,
+                  meta={"mode": sc.mode, "dt_s": dt, "substeps": sc.substeps,
+                        "duration_s": sc.duration_s, "seed": sc.sensors.seed,
+                        "noise": sc.sensors.noise, "amplitude": sc.sensors.amplitude,
+                        "source": sc.source, "estimators": list(sc.estimators)})
+    bar = ProgressBar(n, f"{sc.name}", enabled=progress)
+    sensor_names = sensors.names
+    i_t5 = L.station_slot(L.S5, L.STT)
+    i_t4 = L.station_slot(L.S4, L.STT)
+    i_p3 = L.station_slot(L.S3, L.SPT)
+    wall0 = time.perf_counter()
+    it = nev = 0
+    err = None
+    for k in range(n + 1):
+        t = k * dt
+        pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
+        hp = sc.health.value(t)
+        out = sim.out
+        try:
+            meas_v = sensors.measure(out, dt, t)
+        except SensorError as exc:
+            err = exc
+            break
+        meas = dict(zip(sensor_names, meas_v))
+        fc = sim.flight
+        air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[L.FC_TT])}
+        fn_true = float(out[L.O_FN])
+        if controller is not None:
+            wf, a8, wfab = controller.step(pla, meas, air, fn_true)
+            last = controller.last
+            active = last.get("active", "")
+        else:
+            wf = sc.wf(t)
+            a8 = sc.a8(t) if sc.a8 is not None else engine.data.u[L.U_A8]
+            wfab, last, active = 0.0, {}, "open loop"
+        row = {"t": t, "PLA": pla, "alt": alt, "Mach": mach, "Wf": wf, "A8": a8, "Wfab": wfab,
+               "Fn": fn_true, "N1": out[L.O_N1], "N2": out[L.O_N2], "T4": out[i_t4],
+               "T5": out[i_t5], "P3": out[i_p3], "fan_SM": out[L.O_FAN_SM],
+               "HPC_SM": out[L.O_HPC_SM], "iterations": it, "evaluations": nev,
+               "N1c_demand": last.get("N1c_demand", math.nan), "N1c": last.get("N1c", math.nan),
+               "Fn_demand": last.get("Fn_demand", math.nan),
+               "thrust_signal": fn_true if sc.mode == "thrust" else math.nan}
+        for name, v in zip(_HEALTH_NAMES, hp):
+            row[name] = v
+        for name, v in zip(sensor_names, meas_v):
+            row["meas_" + name] = v
+        res.append(row, active)
+        if k == n:
+            break
+        try:
+            sim.set_flight_condition(alt, mach, sc.dT_K)
+            sim.set_health(hp)
+            sim.set_inputs(wf, a8, wfab)
+            sim.advance()
+        except (TransientError, TurbotrackError) as exc:
+            err = exc
+            break
+        it, nev = sim.last_iterations, sim.last_evaluations
+        bar.update(k + 1)
+    bar.close()
+    wall = time.perf_counter() - wall0
+    res.meta["wall_s"] = wall
+    res.meta["realtime_factor"] = (res.n - 1) * dt / wall if wall > 0 and res.n > 1 else None
+    if err is not None:
+        if isinstance(err, TransientError):
+            res.error = err.to_dict()
+        else:
+            res.error = {"type": type(err).__name__, "message": str(err), "time_s": t}
+        raise SimulationError(f"scenario {sc.name} stopped: {err}", res, err) from err
+    return res
+
+
+def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stream=None) -> int:
+    """What ``turbotrack simulate SCENARIO [--out DIR]`` does: run the scenario, write
+    ``<name>.csv``, ``<name>.parquet``, ``<name>.png`` and ``<name>_summary.json`` in ``out_dir``
+    (default ``turbotrack-out/<name>``). Returns 0 on success, 1 when the run stopped early (the
+    partial results and the error are written), 2 for an invalid scenario (nothing runs)."""
+    import sys
+    stream = stream or sys.stderr
+    try:
+        sc = load_scenario(scenario_path)
+    except ScenarioError as exc:
+        print(f"turbotrack simulate: invalid scenario: {exc}", file=stream)
+        return 2
+    out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
+    code = 0
+    try:
+        res = run_scenario(sc, progress=progress)
+    except SimulationError as exc:
+        res = exc.results
+        code = 1
+        print(f"turbotrack simulate: {exc}", file=stream)
+    paths = res.write(out, sc.name)
+    if res.n > 1:
+        paths["png"] = res.plot(out / f"{sc.name}.png")
+    summary = json.loads(paths["summary"].read_text())
+    summary["files"] = {k: str(v) for k, v in paths.items()}
+    paths["summary"].write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    if code == 0:
+        rt = res.meta.get("realtime_factor")
+        print(f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
+              f"real-time factor {rt:.1f}; wrote {out}", file=stream)
+    return code
+
+
+__all__ = ["run_scenario", "simulate_command", "SimulationError"]

@@ -1,0 +1,342 @@
+"""Scenario files (TOML): what happens to the engine in a run, validated on load.
+
+Layout (every field but ``duration_s`` optional; units in the key names)::
+
+    name = "P1"
+    description = "..."
+    duration_s = 30.0            # (0, 3600]
+    dt_s = 0.02                  # control and engine step, (0, 0.1]
+    substeps = 1                 # engine Heun sub-steps per step, [1, 50]
+
+    [control]
+    mode = "speed"               # speed | thrust | fuel (open loop: the wf_kg_s / a8_m2 profiles)
+    thrust_signal = "true"       # the thrust the thrust loop is given (estimators: a later issue)
+
+    [profiles]                   # piecewise linear [[t_s, value], ...], times increasing; held
+    pla_deg = [[0, 70], [10, 70]]    # outside; a single number is a constant
+    alt_m = 0.0
+    mach = 0.0
+    dT_K = 0.0                   # constant ISA offset
+    wf_kg_s = ...                # fuel mode only
+    a8_m2 = ...                  # fuel mode only (default design A8)
+
+    [health]
+    initial = { fan_eff = -0.001 }
+    [[health.events]]            # cumulative; kind step | ramp
+    name = "fan_eff"
+    kind = "step"
+    t_s = 5.0
+    delta = -0.001
+    duration_s = 0.0             # ramps only
+
+    [sensors]
+    names = ["N1", "N2", "P3", "T5"]   # extra names are recorded too; the controller always reads
+    noise = "none"               # none | gaussian | uniform   N1, N2, P3, T5
+    amplitude = 0.0              # fraction of the value, [0, 0.5]
+    seed = 0
+    lag_s = 0.0
+    quantum = {}                 # per-sensor quantization step in its unit, e.g. { T5 = 0.1 }
+
+    [[estimators]]               # reserved for the estimators of a later issue: kept as given
+
+Any unknown key, wrong type or value out of range raises :class:`ScenarioError` naming the field
+(e.g. ``profiles.pla_deg[2]``), before anything runs.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..atmosphere import ALT_RANGE, MACH_RANGE
+from ..engine.layout import HEALTH_NAMES
+from ..errors import TurbotrackError
+from ..health import HEALTH_LIMIT
+from ..sensors import DEFAULT_SENSORS, NOISE_KINDS, SensorError, resolve
+from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
+
+
+class ScenarioError(TurbotrackError, ValueError):
+    """A scenario file or table is invalid (the message names the field)."""
+
+
+MODES = ("speed", "thrust", "fuel")
+THRUST_SIGNALS = ("true",)
+_TOP = {"name", "description", "duration_s", "dt_s", "substeps", "control", "profiles", "health",
+        "sensors", "estimators"}
+_CONTROL = {"mode", "thrust_signal"}
+_PROFILES = {"pla_deg": (20.0, 115.0), "alt_m": ALT_RANGE, "mach": MACH_RANGE,
+             "dT_K": (-80.0, 80.0), "wf_kg_s": (1e-4, 20.0), "a8_m2": (1e-3, 10.0)}
+_HEALTH = {"initial", "events"}
+_EVENT = {"name", "kind", "t_s", "delta", "duration_s"}
+_SENSORS = {"names", "noise", "amplitude", "seed", "lag_s", "quantum"}
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A piecewise linear signal: breakpoint times [s] and values; held outside."""
+
+    t: tuple
+    v: tuple
+
+    def __call__(self, t: float) -> float:
+        if len(self.t) == 1:
+            return self.v[0]
+        return float(np.interp(t, self.t, self.v))
+
+    @classmethod
+    def constant(cls, v: float) -> "Profile":
+        return cls((0.0,), (float(v),))
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    names: tuple = DEFAULT_SENSORS
+    noise: str = "none"
+    amplitude: float = 0.0
+    seed: int = 0
+    lag_s: float = 0.0
+    quantum: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module for the file format)."""
+
+    name: str
+    duration_s: float
+    dt_s: float = 0.02
+    substeps: int = 1
+    description: str = ""
+    mode: str = "speed"
+    thrust_signal: str = "true"
+    pla: Profile = Profile.constant(70.0)
+    alt: Profile = Profile.constant(0.0)
+    mach: Profile = Profile.constant(0.0)
+    dT_K: float = 0.0
+    wf: Profile | None = None
+    a8: Profile | None = None
+    health: HealthProfile = HealthProfile()
+    sensors: SensorConfig = SensorConfig()
+    estimators: tuple = ()
+    source: str = ""
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration_s / self.dt_s))
+
+    def with_changes(self, **kw) -> "Scenario":
+        """A copy with some fields replaced (re-validated through :func:`parse_scenario` is not
+        done: use for programmatic variants such as a different seed or step)."""
+        from dataclasses import replace
+        return replace(self, **kw)
+
+
+# ---------------------------------------------------------------------- validation helpers
+def _unknown(table: dict, allowed: set, where: str):
+    extra = sorted(set(table) - allowed)
+    if extra:
+        loc = f"{where}." if where else ""
+        raise ScenarioError(f"unknown key {loc}{extra[0]} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _table(d, key, where):
+    v = d.get(key, {})
+    if not isinstance(v, dict):
+        raise ScenarioError(f"{where} must be a table, got {type(v).__name__}")
+    return v
+
+
+def _number(v, where, lo=-math.inf, hi=math.inf, lo_open=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{where} must be a number, got {v!r}")
+    v = float(v)
+    if not math.isfinite(v) or v > hi or v < lo or (lo_open and v == lo):
+        lb = "(" if lo_open else "["
+        raise ScenarioError(f"{where} = {v!r} is outside the allowed range {lb}{lo:g}, {hi:g}]")
+    return v
+
+
+def _string(v, where, choices=None):
+    if not isinstance(v, str):
+        raise ScenarioError(f"{where} must be a string, got {v!r}")
+    if choices is not None and v not in choices:
+        raise ScenarioError(f"{where} = {v!r} is not one of {', '.join(choices)}")
+    return v
+
+
+def _profile(v, where, lo, hi, duration):
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return Profile.constant(_number(v, where, lo, hi))
+    if not isinstance(v, list) or not v:
+        raise ScenarioError(f"{where} must be a number or a non-empty list of [t_s, value] pairs")
+    ts, vs = [], []
+    for i, pair in enumerate(v):
+        w = f"{where}[{i}]"
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ScenarioError(f"{w} must be a [t_s, value] pair, got {pair!r}")
+        t = _number(pair[0], f"{w} time", 0.0, duration)
+        if ts and t < ts[-1]:
+            raise ScenarioError(f"{w} time {t:g} s is before the previous breakpoint "
+                                f"{ts[-1]:g} s (times must not decrease)")
+        ts.append(t)
+        vs.append(_number(pair[1], f"{w} value", lo, hi))
+    return Profile(tuple(ts), tuple(vs))
+
+
+# ---------------------------------------------------------------------- parsing
+def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
+    """A :class:`Scenario` from a parsed TOML table; raises :class:`ScenarioError`."""
+    if not isinstance(d, dict):
+        raise ScenarioError("a scenario must be a table")
+    _unknown(d, _TOP, "")
+    if "duration_s" not in d:
+        raise ScenarioError("duration_s is required")
+    duration = _number(d["duration_s"], "duration_s", 0.0, 3600.0, lo_open=True)
+    dt = _number(d.get("dt_s", 0.02), "dt_s", 0.0, 0.1, lo_open=True)
+    if duration < dt:
+        raise ScenarioError(f"duration_s = {duration:g} is shorter than dt_s = {dt:g}")
+    sub = d.get("substeps", 1)
+    if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 50:
+        raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
+    name = _string(d.get("name", Path(source).stem), "name")
+    desc = _string(d.get("description", ""), "description")
+
+    ctl = _table(d, "control", "control")
+    _unknown(ctl, _CONTROL, "control")
+    mode = _string(ctl.get("mode", "speed"), "control.mode", MODES)
+    signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal", THRUST_SIGNALS)
+
+    prof = _table(d, "profiles", "profiles")
+    _unknown(prof, set(_PROFILES), "profiles")
+    p = {k: _profile(prof[k], f"profiles.{k}", *_PROFILES[k], duration)
+         for k in _PROFILES if k in prof}
+    if "dT_K" in p and len(p["dT_K"].t) > 1:
+        raise ScenarioError("profiles.dT_K must be a constant number")
+    if mode == "fuel":
+        if "wf_kg_s" not in p:
+            raise ScenarioError("profiles.wf_kg_s is required with control.mode = 'fuel'")
+    else:
+        for k in ("wf_kg_s", "a8_m2"):
+            if k in p:
+                raise ScenarioError(f"profiles.{k} is only allowed with control.mode = 'fuel'")
+
+    ht = _table(d, "health", "health")
+    _unknown(ht, _HEALTH, "health")
+    initial = _table(ht, "initial", "health.initial")
+    for k, v in initial.items():
+        if k not in HEALTH_NAMES:
+            raise ScenarioError(f"health.initial.{k}: unknown health parameter "
+                                f"(allowed: {', '.join(HEALTH_NAMES)})")
+        _number(v, f"health.initial.{k}", -HEALTH_LIMIT, HEALTH_LIMIT)
+    events = ht.get("events", [])
+    if not isinstance(events, list):
+        raise ScenarioError("health.events must be an array of tables ([[health.events]])")
+    evs = []
+    for i, e in enumerate(events):
+        w = f"health.events[{i}]"
+        if not isinstance(e, dict):
+            raise ScenarioError(f"{w} must be a table")
+        _unknown(e, _EVENT, w)
+        for req in ("name", "t_s", "delta"):
+            if req not in e:
+                raise ScenarioError(f"{w}.{req} is required")
+        nm = _string(e["name"], f"{w}.name", HEALTH_NAMES)
+        kind = _string(e.get("kind", "step"), f"{w}.kind", EVENT_KINDS)
+        t = _number(e["t_s"], f"{w}.t_s", 0.0, duration)
+        delta = _number(e["delta"], f"{w}.delta", -HEALTH_LIMIT, HEALTH_LIMIT)
+        dur = _number(e.get("duration_s", 0.0), f"{w}.duration_s", 0.0, 3600.0)
+        if kind == "ramp" and dur <= 0:
+            raise ScenarioError(f"{w}.duration_s must be > 0 for a ramp")
+        if kind == "step" and dur != 0:
+            raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
+        evs.append(HealthEvent(nm, kind, t, delta, dur))
+    hprof = HealthProfile({k: float(v) for k, v in initial.items()}, tuple(evs))
+    # the cumulative health must stay in range over the run
+    total = dict(hprof.initial)
+    for e in evs:
+        total[e.name] = total.get(e.name, 0.0) + e.delta
+        if abs(total[e.name]) > HEALTH_LIMIT:
+            raise ScenarioError(f"health: cumulative {e.name} reaches {total[e.name]:g}, outside "
+                                f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]")
+
+    st = _table(d, "sensors", "sensors")
+    _unknown(st, _SENSORS, "sensors")
+    names = st.get("names", list(DEFAULT_SENSORS))
+    if not isinstance(names, list) or not names:
+        raise ScenarioError("sensors.names must be a non-empty list of sensor names")
+    for i, n in enumerate(names):
+        try:
+            resolve(n)
+        except SensorError as exc:
+            raise ScenarioError(f"sensors.names[{i}]: {exc}") from None
+    if len(set(names)) != len(names):
+        raise ScenarioError("sensors.names has duplicates")
+    noise = _string(st.get("noise", "none"), "sensors.noise", NOISE_KINDS)
+    amp = _number(st.get("amplitude", 0.0), "sensors.amplitude", 0.0, 0.5)
+    seed = st.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"sensors.seed must be a non-negative integer, got {seed!r}")
+    lag = _number(st.get("lag_s", 0.0), "sensors.lag_s", 0.0, 10.0)
+    quantum = _table(st, "quantum", "sensors.quantum")
+    for k, v in quantum.items():
+        if k not in names and k not in DEFAULT_SENSORS:
+            raise ScenarioError(f"sensors.quantum.{k}: not a sensor of this scenario")
+        _number(v, f"sensors.quantum.{k}", 0.0)
+    scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()})
+
+    est = d.get("estimators", [])
+    if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
+        raise ScenarioError("estimators must be an array of tables ([[estimators]])")
+
+    return Scenario(name=name, duration_s=duration, dt_s=dt, substeps=sub, description=desc,
+                    mode=mode, thrust_signal=signal,
+                    pla=p.get("pla_deg", Profile.constant(70.0)),
+                    alt=p.get("alt_m", Profile.constant(0.0)),
+                    mach=p.get("mach", Profile.constant(0.0)),
+                    dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
+                    wf=p.get("wf_kg_s"), a8=p.get("a8_m2"), health=hprof, sensors=scfg,
+                    estimators=tuple(est), source=source)
+
+
+def load_scenario(path) -> Scenario:
+    """Load and validate a scenario file; ``path`` a file path or the name of a packaged scenario
+    (``'P1'``, ``'P2'``, ``'P5'``). Raises :class:`ScenarioError`."""
+    text, source = _read(path)
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    try:
+        return parse_scenario(d, source)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def packaged_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    root = resources.files("turbotrack") / "scenarios"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def _read(path):
+    p = Path(str(path))
+    if p.is_file():
+        return p.read_text(encoding="utf-8"), str(p)
+    name = str(path)
+    if name.endswith(".toml"):
+        name = name[:-5]
+    res = resources.files("turbotrack") / "scenarios" / f"{name}.toml"
+    if "/" not in name and res.is_file():
+        return res.read_text(encoding="utf-8"), f"{name}.toml (packaged)"
+    raise ScenarioError(f"scenario file {path!s} not found (packaged scenarios: "
+                        f"{', '.join(packaged_scenarios())})")
+
+
+__all__ = ["Scenario", "ScenarioError", "Profile", "SensorConfig", "load_scenario",
+           "parse_scenario", "packaged_scenarios", "MODES"]
