@@ -221,16 +221,9 @@ def test_paper_model():
     assert observability(pm.model)["rank"] == 6
 
 
-def test_design_eigenvalues_with_proposed_inertias():
-    """Inertias J_lp = 24.8, J_hp = 13.2 kg m^2 put the design-point eigenvalues on the paper's."""
-    eng = EngineModel(load_engine(None).replace(J_lp=24.8, J_hp=13.2))
-    ev = np.sort(linearize(eng, step=3e-5).eigenvalues().real)[::-1]
-    assert np.all(np.abs(ev / PAPER_EIGS - 1) < 0.3)
-
-
-@pytest.mark.xfail(strict=True, reason="reference.toml inertias (3.5, 1.2 kg m^2) give -12 and "
-                   "-43 rad/s; the spec's -1.6/-4.2 needs about 24.8 and 13.2 (issue 4 note)")
 def test_reference_engine_eigenvalues_within_30_percent_of_paper(design_model):
+    """The inertias of reference.toml (24.8, 13.2 kg m^2) put the design-point eigenvalues on the
+    paper's (-1.6, -4.2 rad/s)."""
     ev = np.sort(design_model.eigenvalues().real)[::-1]
     assert np.all(np.abs(ev / PAPER_EIGS - 1) < 0.3)
 
