@@ -62,3 +62,19 @@ def test_bench_json(capsys, monkeypatch):
 def test_run(tmp_path, capsys):
     assert main(["run", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "design.json").exists() and (tmp_path / "offdesign.csv").exists()
+
+
+def test_linearize_json(capsys):
+    d = _json(capsys, ["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--json"])
+    for key in ("states", "inputs", "outputs", "A", "B", "C", "D", "eigenvalues_real",
+                "eigenvalues_imag"):
+        assert key in d, key
+    assert d["states"] == ["N1", "N2"] and all(v < 0 for v in d["eigenvalues_real"])
+
+
+def test_linearize_text_and_errors(capsys):
+    assert main(["linearize", "--alt", "5000", "--mach", "1", "--pla", "60",
+                 "--health", "fan_eff", "hpc_flow"]) == 0
+    assert "eigen" in capsys.readouterr().out.lower()
+    assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--health", "nope"]) == 2
+    assert "nope" in capsys.readouterr().err

@@ -20,12 +20,13 @@ from .errors import (
     EngineDefinitionError, EnvelopeError, MatchingError, OffMapWarning, SurgeError, TurbotrackError,
 )
 from .health import health_vector
+from .linear import LinearModel, linearize, paper_model
 
 __version__ = "0.1.0"
 
 __all__ = [
     "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",
     "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES", "STATIONS",
-    "health_vector", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
+    "health_vector", "LinearModel", "linearize", "paper_model", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
     "SurgeError", "OffMapWarning", "__version__",
 ]

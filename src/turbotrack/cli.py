@@ -93,6 +93,23 @@ def _cmd_trim(args):
     return 0
 
 
+def _cmd_linearize(args):
+    from .linear import linearize, linearize_report
+    engine = _engine(args.engine)
+    tuners = tuple(args.health) if args.health else None
+    kw = {} if tuners is None else {"tuners": tuners}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = linearize(engine, alt_m=args.alt, mach=args.mach, pla=args.pla, **kw)
+    if args.json:
+        print(json.dumps(model.to_dict(), indent=2))
+    else:
+        print(linearize_report(model))
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return 0
+
+
 def _cmd_bench(args):
     from .bench import run_benchmarks
     res = run_benchmarks(repeats=args.repeats)
@@ -132,6 +149,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engine", help="engine definition file (TOML)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_trim)
+
+    p = sub.add_parser("linearize", help="normalized state-space model at an operating point")
+    p.add_argument("--alt", type=float, required=True, help="altitude [m]")
+    p.add_argument("--mach", type=float, required=True, help="flight Mach number [-]")
+    p.add_argument("--pla", type=float, required=True, help="power lever angle [deg] (20 idle, 70 max dry)")
+    p.add_argument("--health", nargs="*", metavar="NAME",
+                   help="health parameters of the G, H, M matrices (default: the paper's tuners "
+                        "fan_eff hpc_eff lpt_eff hpt_eff)")
+    p.add_argument("--engine", help="engine definition file (TOML)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_linearize)
 
     p = sub.add_parser("bench", help="speed benchmarks (median of repeats, one core)")
     p.add_argument("--json", action="store_true", help="print JSON")
