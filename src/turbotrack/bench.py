@@ -61,16 +61,33 @@ def bench_trim(repeats: int = 5) -> dict:
     return {"trim_cold_ms": round(cold_s * 1e3, 4), "trim_warm_us": round(warm_s * 1e6, 2)}
 
 
+def bench_transient(repeats: int = 5, steps: int = 2000) -> dict:
+    """One 0.02 s step of the engine model alone, during a throttle transient (fuel stepping
+    between two levels every 1 s so the matching always has work to do)."""
+    from .engine.model import EngineModel
+    from .engine.transient import TransientEngine
+    engine = EngineModel()
+    p = engine.trim(0.0, 0.0, n1=0.95)
+    sim = TransientEngine(engine, p)
+    wf_lo, wf_hi = p.WF, 1.1 * p.WF
+    for _ in range(100):
+        sim.advance()
+
+    def run():
+        for k in range(steps):
+            if k % 50 == 0:
+                sim.set_inputs(wf=wf_hi if (k // 50) % 2 == 0 else wf_lo)
+            sim.advance()
+    per_step = _median_time(run, repeats) / steps
+    return {"step_us": round(per_step * 1e6, 2),
+            "engine_realtime_factor": round(sim.dt / per_step, 1)}
+
+
 def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
     """All benchmark figures as a dict (units in the key names)."""
     res = {}
     if compile_time:
         res["compile_s"] = round(bench_compile(), 3)
     res.update(bench_trim(repeats))
-    try:
-        from .simulation.bench import bench_transient  # added with the transient simulation
-    except ImportError:
-        pass
-    else:
-        res.update(bench_transient(repeats))
+    res.update(bench_transient(repeats))
     return res

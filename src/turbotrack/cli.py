@@ -110,6 +110,11 @@ def _cmd_linearize(args):
     return 0
 
 
+def _cmd_simulate(args):
+    from .simulation.runner import simulate_command
+    return simulate_command(args.scenario, args.out, progress=not args.no_progress)
+
+
 def _cmd_bench(args):
     from .bench import run_benchmarks
     res = run_benchmarks(repeats=args.repeats)
@@ -160,6 +165,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engine", help="engine definition file (TOML)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_linearize)
+
+    p = sub.add_parser("simulate", help="run a scenario file (or a packaged one: P1, P2, P5)")
+    p.add_argument("scenario", help="scenario TOML file or packaged name")
+    p.add_argument("--out", default=None, help="output folder (default turbotrack-out/<name>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("bench", help="speed benchmarks (median of repeats, one core)")
     p.add_argument("--json", action="store_true", help="print JSON")

@@ -19,16 +19,18 @@ the current Wf, which flattens the ten-fold change of the speed-to-fuel gain bet
 maximum power (a gain schedule in one line).
 
 Gains, chosen on the reference engine (fuel-to-corrected-speed gain dN1c/(dWf/Wf) about 0.3 at
-PLA 70 and 0.14-0.3 lower down, LP-spool time constant 0.2-0.6 s): Kp = 3, Ki = 15 /s give a
-crossover near 4 rad/s, no overshoot and a PLA 40 -> 70 settling (2 %) of about 2 s (Kp 1.5 /
-Ki 6 took 4.4 s; Kp 4 / Ki 25 1.4 s but rides the N2 limiter in every slam); the
+PLA 70 and 0.14-0.3 lower down, spool eigenvalues about -1.6 and -4.2 rad/s at design):
+Kp = 6, Ki = 10 /s settle PLA 40 -> 70 (2 % band) in about 3.5 s with no overshoot, 70 -> 40 in
+about 5.7 s (slow tail at low power, where the fuel-to-speed gain is smallest), idle -> max dry in
+about 3.2 s to 95 % (riding the T5 limiter and the acceleration schedule); Kp 3 / Ki 4 took 6 s,
+Kp 3 / Ki 15 overshot by 1 %; the
 limiters use Kp 2, Ki 20 /s (faster than the governor, so a limit is held within a fraction of a
-per cent). Thrust loop: Kp = 1.2, Ki = 6 /s on the thrust error normalised by the design thrust
+per cent). Thrust loop: Kp = 2.4, Ki = 4 /s on the thrust error normalised by the design thrust
 (the thrust-to-fuel gain is about 2.5 times the speed-to-fuel one).
 
 Limits: N2 <= 1.04 design N2 (physical), T5 <= 1.08 design T5 (the measured LPT exit temperature
 standing in for T4; at 5 km Ma 1 and full dry power the engine runs at 1.064 design T5, so the P2
-scenario is governed by the fan speed), acceleration Wf/P3 <= 1.5 x the steady operating line,
+scenario is governed by the fan speed), acceleration Wf/P3 <= 2.0 x the steady operating line,
 deceleration Wf/P3 >= 0.4 x the steady line (flame-out margin).
 
 Afterburner (PLA 70-115): Wfab = ab_fraction(PLA) * r_ab * P3, with r_ab sized at the design point
@@ -69,10 +71,10 @@ class SpeedController:
 
     mode = "speed"
 
-    def __init__(self, engine, dt: float = 0.02, *, kp: float = 3.0, ki: float = 15.0,
+    def __init__(self, engine, dt: float = 0.02, *, kp: float = 6.0, ki: float = 10.0,
                  kp_lim: float = 2.0, ki_lim: float = 20.0, n2_max: float = 1.04,
-                 t5_max: float = 1.08, k_acc: float = 1.5, k_dec: float = 0.4,
-                 a8_open_at_idle: float = 0.08, schedule: WfP3Schedule | None = None):
+                 t5_max: float = 1.08, k_acc: float = 2.0, k_dec: float = 0.4,
+                 a8_open_at_idle: float = 0.08, e_clip: float = 1.0, schedule: WfP3Schedule | None = None):
         d = engine.data
         p = d.prm
         dp = engine.design_point
@@ -89,6 +91,7 @@ class SpeedController:
         self.t5_max = t5_max * self.T5d
         self.a8_open_at_idle = a8_open_at_idle
         self.wf_floor = 0.02 * self.Wfd
+        self.e_clip = float(e_clip)
         self.schedule = schedule or WfP3Schedule.from_engine(engine, k_acc=k_acc, k_dec=k_dec)
         # afterburner sizing at design: full AB heats the mixed stream to T7_MAX
         s6 = dp.station("6")
@@ -131,6 +134,7 @@ class SpeedController:
         dt = self.dt
         wf = self.wf
         e = self._governor_error(pla, meas, air, thrust)
+        e = min(max(e, -self.e_clip), self.e_clip)
         e2 = (self.n2_max - meas["N2"]) / self.N2d
         e5 = (self.t5_max - meas["T5"]) / self.T5d
         if self._e is None:
@@ -167,7 +171,7 @@ class ThrustController(SpeedController):
 
     mode = "thrust"
 
-    def __init__(self, engine, dt: float = 0.02, *, kp: float = 1.2, ki: float = 6.0,
+    def __init__(self, engine, dt: float = 0.02, *, kp: float = 2.4, ki: float = 4.0,
                  demand=None, **kw):
         super().__init__(engine, dt, kp=kp, ki=ki, **kw)
         self.Fnd = float(engine.design_point.Fn)

@@ -11,7 +11,7 @@ Power lever angle (PLA) [deg]: 20 idle, 70 maximum dry, 70-115 afterburner (mini
 - :func:`ab_fraction`: afterburner demand 0 at PLA 70 to 1 at PLA 115.
 - :class:`WfP3Schedule`: acceleration / deceleration limits in ratio units Wf/P3 [kg/s/Pa] as a
   function of corrected core speed, built from the steady operating line of the healthy engine
-  (the ratio on the line times ``k_acc`` = 1.5 and ``k_dec`` = 0.4).
+  (the ratio on the line times ``k_acc`` = 2.0 and ``k_dec`` = 0.4).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ class WfP3Schedule:
     the operating line at those speeds, k_acc, k_dec the multipliers of the limits.
     """
 
-    def __init__(self, n2c, ratio, k_acc: float = 1.5, k_dec: float = 0.4):
+    def __init__(self, n2c, ratio, k_acc: float = 2.0, k_dec: float = 0.4):
         self.n2c = np.asarray(n2c, dtype=float)
         self.ratio = np.asarray(ratio, dtype=float)
         self.k_acc = float(k_acc)

@@ -1,0 +1,19 @@
+"""Tracking filters: the Kalman tracking filter (KTF) and the controller tracking filter (CTF),
+behind one interface, with their design routines."""
+
+from .base import (
+    DEFAULT_TUNERS, EstimatorError, OnboardModel, TrackingFilter, estimator_names, make_estimator,
+)
+from .ctf import CTFCore, ControllerTrackingFilter
+from .design import (
+    ctf_augmented, ctf_discrete_closed_loop, ctf_gains, discretize_filter, ktf_augmented, ktf_gain,
+    ktf_gain_discrete,
+)
+from .ktf import KalmanTrackingFilter, KTFCore
+
+__all__ = [
+    "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "KTFCore", "CTFCore",
+    "OnboardModel", "EstimatorError", "make_estimator", "estimator_names", "DEFAULT_TUNERS",
+    "ktf_augmented", "ktf_gain", "ktf_gain_discrete", "discretize_filter", "ctf_augmented",
+    "ctf_gains", "ctf_discrete_closed_loop",
+]

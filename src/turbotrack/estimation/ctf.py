@@ -1,0 +1,112 @@
+"""The controller tracking filter (paper section 3).
+
+Tracking as output regulation: the tuners are the control inputs of the onboard model, the
+sensor errors e = (y_engine - y_model) / y_model are regulated to zero by an augmented LQR with
+integral action, designed from our own linearization at an operating point (the design point by
+default): the plant (Ap, Bp, Cp, Dp) = (A, G, C, H) of the normalized linear model, the augmented
+system on [d(dx_m)/dt; e] with Bbar = [Bp; -Dp], and ``d_eta = Ke int(e) + Kx dx_m`` (eq. 13).
+
+Implementation at the sample dt (velocity form, so the Kx term acts on the change of the model
+state and the integral holds the steady state):
+
+    eta[k+1] = clip(eta[k] + dt Ke e[k] + Kx (dx_m[k] - dx_m[k-1]), bounds)
+
+Clipping the tuner state itself is the anti-windup: the integral cannot run past a bound.
+
+Choosing Q and R: Q weights [d(dx_m)/dt (n), e (m)], R the tuner rates. The error weight sets how
+fast the onboard model is pulled onto the engine: the default ``Q = diag(1e-6 I2, 2e3 I4)``,
+``R = I4`` gives a slowest closed-loop time constant of about 0.6 s (the paper's printed gains:
+about 0.5 s) while the fastest pole stays below 40 rad/s, a small fraction of the 0.02 s sample's
+Nyquist rate (see ``discrete_closed_loop_max_eig``). Raise q_e for faster tracking and more noise,
+lower it for smoother tuners.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
+from .design import ctf_discrete_closed_loop, ctf_gains
+from ..engine import layout as L
+from ..sensors import DEFAULT_SENSORS
+
+DEFAULT_QE = 2.0e3
+DEFAULT_QX = 1.0e-6
+
+
+class CTFCore:
+    """The linear law of the CTF, independent of what produces the tracking error."""
+
+    def __init__(self, Ke, Kx, dt, bounds):
+        self.Ke = np.asarray(Ke, float)
+        self.Kx = np.asarray(Kx, float)
+        self.dt = float(dt)
+        self.lo, self.hi = bounds
+        self.eta = np.zeros(self.Ke.shape[0])
+        self._dx_prev = None
+
+    def update(self, e, dx):
+        """One sample: tracking error e [m] and model state deviation dx [n], normalized."""
+        if self._dx_prev is None:
+            self._dx_prev = np.array(dx, float)
+        eta = self.eta + self.dt * (self.Ke @ e) + self.Kx @ (dx - self._dx_prev)
+        self.eta = np.clip(eta, self.lo, self.hi)
+        self._dx_prev = np.array(dx, float)
+        return self.eta
+
+
+@register("CTF")
+class ControllerTrackingFilter(TrackingFilter):
+    """CTF on the nonlinear onboard model (one model only).
+
+    Parameters (besides those of :class:`TrackingFilter`): ``Q`` [(n+m) x (n+m)] or None for the
+    default, ``R`` [p x p] or scalar, ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
+    design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones).
+    """
+
+    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
+                 Q=None, R=1.0, bounds=(-0.1, 0.1), linear_model=None, gains=None, dt=0.02,
+                 diverge_limit=0.2, name=None):
+        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
+                         diverge_limit=diverge_limit, name=name)
+        from ..linear import linearize
+        lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
+                                       unmeasured=("Fn",))
+        self.linear_model = lm
+        n, p, m = lm.A.shape[0], len(tuners), len(sensors)
+        if Q is None:
+            Q = np.diag([DEFAULT_QX] * n + [DEFAULT_QE] * m)
+        R = np.eye(p) * R if np.isscalar(R) else np.asarray(R, float)
+        self.Q, self.R = np.asarray(Q, float), R
+        if gains is None:
+            Ke, Kx, _, self.eig_c = ctf_gains(lm.A, lm.G, lm.C, lm.H, self.Q, R)
+        else:
+            Ke, Kx = (np.asarray(g, float) for g in gains)
+            self.eig_c = None
+        lo, hi = bounds
+        if not (lo < 0 < hi):
+            raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
+        self.core = CTFCore(Ke, Kx, dt, (lo, hi))
+        self.onboard = OnboardModel(engine, self.point, tuners, sensors, dt)
+        self._x0 = np.array([lm.x0[0], lm.x0[1]], float)
+        self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
+            ctf_discrete_closed_loop(lm.A, lm.G, lm.C, lm.H, Ke, Kx, dt)))))
+
+    def _update(self, y, u, flight):
+        ob = self.onboard
+        ob.advance(u, flight, self.core.eta)
+        y_m = ob.y
+        e = (y - y_m) / y_m
+        self._innovation = e
+        self._thrust = ob.thrust
+        dx = ob.speeds / self._x0 - 1.0
+        self._tuners = self.core.update(e, dx).copy()
+
+    @property
+    def gains(self) -> dict:
+        return {"Ke": self.core.Ke.copy(), "Kx": self.core.Kx.copy()}
+
+    @property
+    def model_outputs(self) -> np.ndarray:
+        """Sensor values of the onboard model."""
+        return self.onboard.y.copy()

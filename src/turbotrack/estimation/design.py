@@ -1,0 +1,159 @@
+"""Design routines of the tracking filters: free functions with explicit signatures.
+
+Riccati equations are solved by scipy (``solve_continuous_are`` / ``solve_discrete_are``), not by
+hand. Return orders are documented and fixed, in the manner of ``lqr(A, B, Q, R) -> K, S, E``.
+
+KTF (paper section 2): the augmented model of eq. (3), tuners as constant states,
+``Abar = [[A, G], [0, 0]]``, ``Cbar = [C, H]``; the continuous steady-state Kalman gain
+``Kf = P Cbar' R^-1`` with ``Abar P + P Abar' - P Cbar' R^-1 Cbar P + Q = 0``.
+
+Discretization for the 0.02 s sample: the continuous filter
+``xhat' = (Abar - Kf Cbar) xhat + Kf r`` (r the normalized innovation source, held over a sample)
+is discretized exactly by the zero-order hold, ``xhat[k+1] = Phi xhat[k] + Gamma r[k]`` with
+``Phi = expm(F dt)``, ``Gamma = (int_0^dt expm(F s) ds) Kf``, F = Abar - Kf Cbar (one matrix
+exponential of the block matrix [[F, Kf], [0, 0]]). A discrete-time design (``ktf_gain_discrete``:
+the plant discretized by ZOH, process noise by Van Loan's method, R/dt for sampled white noise) is
+the alternative.
+
+CTF (paper section 3): the augmented system on [d(dx_m)/dt; e] with e = y_engine - y_model,
+``Abar = [[Ap, 0], [-Cp, 0]]``, ``Bbar = [Bp; -Dp]`` (the printed paper drops the -Dp, which makes
+the pair uncontrollable), an LQR ``u = Kbar xbar`` with ``Kbar = -R^-1 Bbar' P = [Kx, Ke]``, so
+``d_eta/dt = Kx d(dx_m)/dt + Ke e`` and ``d_eta = Ke int(e) + Kx dx_m`` (eq. 13).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
+
+
+def _sym(M):
+    return 0.5 * (M + M.T)
+
+
+def ktf_augmented(A, G, C, H):
+    """The KTF's augmented model of eq. (3): (Abar, Cbar), tuners as constant states."""
+    A, G, C, H = (np.atleast_2d(np.asarray(m, float)) for m in (A, G, C, H))
+    n, p = A.shape[0], G.shape[1]
+    Abar = np.block([[A, G], [np.zeros((p, n)), np.zeros((p, p))]])
+    Cbar = np.hstack([C, H])
+    return Abar, Cbar
+
+
+def ktf_gain(Abar, Cbar, Q, R):
+    """Continuous steady-state Kalman gain.
+
+    Returns (Kf, P, E): the gain [n x m], the error covariance (CARE solution) and the
+    eigenvalues of Abar - Kf Cbar.
+    """
+    Abar, Cbar, Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (Abar, Cbar, Q, R))
+    P = _sym(solve_continuous_are(Abar.T, Cbar.T, Q, R))
+    Kf = P @ Cbar.T @ np.linalg.inv(R)
+    return Kf, P, np.linalg.eigvals(Abar - Kf @ Cbar)
+
+
+def discretize_filter(Abar, Cbar, Kf, dt):
+    """Zero-order-hold discretization of the continuous filter with innovation source held.
+
+    Returns (Phi, Gamma) with xhat[k+1] = Phi xhat[k] + Gamma r[k].
+    """
+    F = Abar - Kf @ Cbar
+    n, m = Kf.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = F * dt
+    M[:n, n:] = Kf * dt
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+def ktf_gain_discrete(Abar, Cbar, Q, R, dt):
+    """Discrete-time steady-state Kalman filter of the sampled augmented model.
+
+    The plant is discretized by ZOH, its continuous process-noise intensity Q by Van Loan's
+    method, the measurement noise as R/dt (white noise averaged over a sample).
+    Returns (L, Phi, P, E): the (a posteriori, 'current estimator') gain, the transition matrix,
+    the a priori covariance and the eigenvalues of Phi - Phi L Cbar... i.e. of (I - L Cbar) Phi.
+    """
+    Abar, Cbar, Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (Abar, Cbar, Q, R))
+    n = Abar.shape[0]
+    V = np.zeros((2 * n, 2 * n))
+    V[:n, :n] = -Abar * dt
+    V[:n, n:] = Q * dt
+    V[n:, n:] = Abar.T * dt
+    EV = expm(V)
+    Phi = EV[n:, n:].T
+    Qd = _sym(Phi @ EV[:n, n:])
+    Rd = R / dt
+    P = _sym(solve_discrete_are(Phi.T, Cbar.T, Qd, Rd))
+    L = P @ Cbar.T @ np.linalg.inv(Cbar @ P @ Cbar.T + Rd)
+    E = np.linalg.eigvals((np.eye(n) - L @ Cbar) @ Phi)
+    return L, Phi, P, E
+
+
+def ctf_augmented(Ap, Bp, Cp, Dp):
+    """The CTF's augmented system (Abar, Bbar) on [d(dx_m)/dt; e], with Bbar = [Bp; -Dp]."""
+    Ap, Bp, Cp, Dp = (np.atleast_2d(np.asarray(m, float)) for m in (Ap, Bp, Cp, Dp))
+    n, m = Ap.shape[0], Cp.shape[0]
+    Abar = np.block([[Ap, np.zeros((n, m))], [-Cp, np.zeros((m, m))]])
+    Bbar = np.vstack([Bp, -Dp])
+    return Abar, Bbar
+
+
+def ctf_gains(Ap, Bp, Cp, Dp, Q, R):
+    """LQR design of the controller tracking filter.
+
+    Q [(n+m) x (n+m)] weights [d(dx_m)/dt; e], R [p x p] weights d_eta/dt.
+    Returns (Ke, Kx, P, E): Ke [p x m], Kx [p x n] with d_eta = Ke int(e) + Kx dx_m, the CARE
+    solution and the closed-loop eigenvalues of Abar + Bbar [Kx, Ke].
+    """
+    Abar, Bbar = ctf_augmented(Ap, Bp, Cp, Dp)
+    Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (Q, R))
+    if np.linalg.matrix_rank(_ctrb(Abar, Bbar)) < Abar.shape[0]:
+        raise ValueError("the CTF's augmented pair (Abar, Bbar) is not controllable: the tuners "
+                         "cannot drive every sensor error to zero (check the tuner choice)")
+    P = _sym(solve_continuous_are(Abar, Bbar, Q, R))
+    K = -np.linalg.solve(R, Bbar.T @ P)
+    n = np.atleast_2d(Ap).shape[0]
+    Kx, Ke = K[:, :n], K[:, n:]
+    return Ke, Kx, P, np.linalg.eigvals(Abar + Bbar @ K)
+
+
+def _ctrb(A, B):
+    blocks = [B]
+    for _ in range(A.shape[0] - 1):
+        blocks.append(A @ blocks[-1])
+    return np.hstack(blocks)
+
+
+def ctf_discrete_closed_loop(Ap, Bp, Cp, Dp, Ke, Kx, dt):
+    """Closed-loop transition matrix of the CTF as implemented at sample time ``dt`` on the linear
+    plant (ZOH over a sample, tuners updated in velocity form):
+
+        e[k]     = y_e - Cp x[k] - Dp eta[k]
+        eta[k+1] = eta[k] + dt Ke e[k] + Kx (x[k] - x[k-1])
+        x[k+1]   = Phi x[k] + Gam eta[k+1]
+
+    State [x[k], x[k-1], eta[k]]; a constant y_e only shifts the equilibrium. Its eigenvalues
+    must lie inside the unit circle.
+    """
+    Ap, Bp, Cp, Dp, Ke, Kx = (np.atleast_2d(np.asarray(m, float)) for m in (Ap, Bp, Cp, Dp, Ke, Kx))
+    n, p = Ap.shape[0], Bp.shape[1]
+    M = np.zeros((n + p, n + p))
+    M[:n, :n] = Ap * dt
+    M[:n, n:] = Bp * dt
+    E = expm(M)
+    Phi, Gam = E[:n, :n], E[:n, n:]
+    # eta[k+1] = (I - dt Ke Dp) eta[k] + (Kx - dt Ke Cp) x[k] - Kx x[k-1]
+    Ee = np.eye(p) - dt * Ke @ Dp
+    Ex = Kx - dt * Ke @ Cp
+    Exm = -Kx
+    T = np.zeros((2 * n + p, 2 * n + p))
+    # x[k+1] = Phi x + Gam eta[k+1]
+    T[:n, :n] = Phi + Gam @ Ex
+    T[:n, n:2 * n] = Gam @ Exm
+    T[:n, 2 * n:] = Gam @ Ee
+    T[n:2 * n, :n] = np.eye(n)
+    T[2 * n:, :n] = Ex
+    T[2 * n:, n:2 * n] = Exm
+    T[2 * n:, 2 * n:] = Ee
+    return T

@@ -1,0 +1,134 @@
+"""The Kalman tracking filter (paper section 2).
+
+Designed once at an operating point (the design point by default) from our own linearization:
+the augmented model of eq. (3) with the tuners as constant states, the continuous steady-state
+Kalman gain from Q, R (the paper's Q = 0.002^2 I6, R = 0.002^2 I4 by default), discretized by the
+zero-order hold for the sample (``design="continuous"``, see
+:func:`~turbotrack.estimation.design.discretize_filter`) or designed in discrete time
+(``design="discrete"``).
+
+A nominal (healthy) nonlinear model runs with the engine's inputs; the filter is driven by the
+normalized difference r = (y_engine - y_nominal) / y_nominal. Estimation modes:
+
+- ``"indirect"`` (default, the paper's simulations): the estimated tuners set the health of an
+  onboard nonlinear model, whose thrust is the estimate (two models run: nominal and onboard);
+- ``"direct"``: thrust from the augmented model's unmeasured-output rows,
+  F = F_nominal (1 + Cz_bar xhat).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..engine import layout as L
+from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
+from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
+from ..sensors import DEFAULT_SENSORS
+
+PAPER_Q = 0.002 ** 2
+PAPER_R = 0.002 ** 2
+
+
+class KTFCore:
+    """The linear part of the KTF, independent of what produces the residual.
+
+    xhat[k+1] = Phi xhat[k] + Gamma r[k]  (continuous design, ZOH) or the discrete
+    predictor-corrector (discrete design). State [dx (n), eta (p)], normalized units.
+    """
+
+    def __init__(self, A, G, C, H, Cz, M, Q, R, dt, design="continuous"):
+        self.Abar, self.Cbar = ktf_augmented(A, G, C, H)
+        self.Czbar = np.hstack([np.atleast_2d(Cz), np.atleast_2d(M)])
+        self.n = np.atleast_2d(A).shape[0]
+        self.design = design
+        if design == "continuous":
+            self.K, self.P, self.eig_c = ktf_gain(self.Abar, self.Cbar, Q, R)
+            self.Phi, self.Gamma = discretize_filter(self.Abar, self.Cbar, self.K, dt)
+        elif design == "discrete":
+            self.K, self.Phi_p, self.P, _ = ktf_gain_discrete(self.Abar, self.Cbar, Q, R, dt)
+            self.eig_c = None
+        else:
+            raise ValueError(f"design = {design!r}: use 'continuous' or 'discrete'")
+        self.xhat = np.zeros(self.Abar.shape[0])
+        self.innovation = np.zeros(self.Cbar.shape[0])
+
+    @property
+    def eig_discrete(self):
+        if self.design == "continuous":
+            return np.linalg.eigvals(self.Phi)
+        n = self.Abar.shape[0]
+        return np.linalg.eigvals((np.eye(n) - self.K @ self.Cbar) @ self.Phi_p)
+
+    def update(self, r):
+        """One sample with the normalized residual r; returns xhat after the update."""
+        self.innovation = r - self.Cbar @ self.xhat
+        if self.design == "continuous":
+            self.xhat = self.Phi @ self.xhat + self.Gamma @ r
+        else:
+            xpost = self.xhat + self.K @ self.innovation
+            self.xhat = self.Phi_p @ xpost
+        return self.xhat
+
+    @property
+    def tuners(self):
+        return self.xhat[self.n:]
+
+    @property
+    def z(self):
+        """Normalized unmeasured outputs (thrust first) of the augmented model."""
+        return self.Czbar @ self.xhat
+
+
+@register("KTF")
+class KalmanTrackingFilter(TrackingFilter):
+    """KTF on the nonlinear onboard model.
+
+    Parameters (besides those of :class:`TrackingFilter`): ``Q`` [6x6] or scalar (times I),
+    ``R`` [4x4] or scalar, ``mode`` 'indirect' | 'direct', ``design`` 'continuous' | 'discrete',
+    ``linear_model`` a :class:`~turbotrack.linear.LinearModel` to design from (default: our own
+    linearization at ``point``, with the chosen tuners and sensors).
+    """
+
+    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
+                 Q=PAPER_Q, R=PAPER_R, mode="indirect", design="continuous", linear_model=None,
+                 dt=0.02, diverge_limit=0.2, name=None):
+        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
+                         diverge_limit=diverge_limit, name=name)
+        if mode not in ("indirect", "direct"):
+            raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
+        from ..linear import linearize
+        lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
+                                       unmeasured=("Fn",))
+        self.linear_model = lm
+        n, p, m = lm.A.shape[0], len(tuners), len(sensors)
+        Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
+        R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
+        self.Q, self.R = Q, R
+        self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
+        self.mode = mode
+        self.nominal = OnboardModel(engine, self.point, tuners, sensors, dt)
+        self.onboard = OnboardModel(engine, self.point, tuners, sensors, dt) if mode == "indirect" else None
+
+    def _update(self, y, u, flight):
+        self.nominal.advance(u, flight)
+        y_nom = self.nominal.y
+        r = (y - y_nom) / y_nom
+        self.core.update(r)
+        self._innovation = self.core.innovation
+        self._tuners = self.core.tuners.copy()
+        if self.onboard is not None:
+            self.onboard.advance(u, flight, self._tuners)
+            self._thrust = self.onboard.thrust
+        else:
+            self._thrust = self.nominal.thrust * (1.0 + float(self.core.z[0]))
+
+    @property
+    def gains(self) -> dict:
+        g = {"K": self.core.K, "Phi": getattr(self.core, "Phi", None),
+             "Gamma": getattr(self.core, "Gamma", None)}
+        return {k: v.copy() for k, v in g.items() if v is not None}
+
+    @property
+    def model_outputs(self) -> np.ndarray:
+        """Sensor values of the onboard model (indirect) or the nominal model (direct)."""
+        return (self.onboard or self.nominal).y.copy()
