@@ -97,13 +97,16 @@ class TrackingFilter(ABC):
     """Base class of the constant-gain tracking filters.
 
     Subclasses implement :meth:`_update` and set ``self._tuners``, ``self._thrust`` and
-    ``self._innovation``.
+    ``self._innovation``. ``point`` is the operating point the filter is designed at (default the
+    engine's design point), ``start`` the healthy operating point its onboard model(s) start from
+    (default ``point``).
     """
 
     kind = "?"
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 dt: float = 0.02, diverge_limit: float = 0.2, name: str | None = None):
+                 dt: float = 0.02, diverge_limit: float = 0.2, name: str | None = None,
+                 start=None):
         for t in tuners:
             if t not in L.HEALTH_NAMES:
                 raise EstimatorError(f"unknown tuner {t!r} (allowed: {', '.join(L.HEALTH_NAMES)})")
@@ -113,6 +116,8 @@ class TrackingFilter(ABC):
             raise EstimatorError(f"dt = {dt!r} s must be in (0, 0.5]")
         self.engine = engine
         self.point = engine.design_point if point is None else point
+        # where the onboard model(s) start: a healthy operating point (default the design one)
+        self.start = self.point if start is None else start
         self.tuner_names = tuple(tuners)
         self.sensor_names = tuple(sensors)
         self.dt = float(dt)
@@ -120,7 +125,7 @@ class TrackingFilter(ABC):
         self.name = name or self.kind
         self.t = 0.0
         self._tuners = np.zeros(len(tuners))
-        self._thrust = float(self.point.out[L.O_FN])
+        self._thrust = float(self.start.out[L.O_FN])
         self._innovation = np.zeros(len(sensors))
 
     # ------------------------------------------------------------------ the interface

@@ -59,23 +59,23 @@ class CTFCore:
 class ControllerTrackingFilter(TrackingFilter):
     """CTF on the nonlinear onboard model (one model only).
 
-    Parameters (besides those of :class:`TrackingFilter`): ``Q`` [(n+m) x (n+m)] or None for the
-    default, ``R`` [p x p] or scalar, ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
+    Parameters (besides those of :class:`TrackingFilter`): ``Q`` [(n+m) x (n+m)], or None for
+    diag(1e-6 I_n, q_e I_m) with ``q_e`` the error weight, ``R`` [p x p] or scalar, ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
     design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones).
     """
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 Q=None, R=1.0, bounds=(-0.1, 0.1), linear_model=None, gains=None, dt=0.02,
-                 diverge_limit=0.2, name=None):
+                 Q=None, q_e=DEFAULT_QE, R=1.0, bounds=(-0.1, 0.1), linear_model=None,
+                 gains=None, dt=0.02, diverge_limit=0.2, name=None, start=None):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name)
+                         diverge_limit=diverge_limit, name=name, start=start)
         from ..linear import linearize
         lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
                                        unmeasured=("Fn",))
         self.linear_model = lm
         n, p, m = lm.A.shape[0], len(tuners), len(sensors)
         if Q is None:
-            Q = np.diag([DEFAULT_QX] * n + [DEFAULT_QE] * m)
+            Q = np.diag([DEFAULT_QX] * n + [float(q_e)] * m)
         R = np.eye(p) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = np.asarray(Q, float), R
         if gains is None:
@@ -87,7 +87,7 @@ class ControllerTrackingFilter(TrackingFilter):
         if not (lo < 0 < hi):
             raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
         self.core = CTFCore(Ke, Kx, dt, (lo, hi))
-        self.onboard = OnboardModel(engine, self.point, tuners, sensors, dt)
+        self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt)
         self._x0 = np.array([lm.x0[0], lm.x0[1]], float)
         self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
             ctf_discrete_closed_loop(lm.A, lm.G, lm.C, lm.H, Ke, Kx, dt)))))

@@ -91,9 +91,9 @@ class KalmanTrackingFilter(TrackingFilter):
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  Q=PAPER_Q, R=PAPER_R, mode="indirect", design="continuous", linear_model=None,
-                 dt=0.02, diverge_limit=0.2, name=None):
+                 dt=0.02, diverge_limit=0.2, name=None, start=None):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name)
+                         diverge_limit=diverge_limit, name=name, start=start)
         if mode not in ("indirect", "direct"):
             raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
         from ..linear import linearize
@@ -106,8 +106,8 @@ class KalmanTrackingFilter(TrackingFilter):
         self.Q, self.R = Q, R
         self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
         self.mode = mode
-        self.nominal = OnboardModel(engine, self.point, tuners, sensors, dt)
-        self.onboard = OnboardModel(engine, self.point, tuners, sensors, dt) if mode == "indirect" else None
+        self.nominal = OnboardModel(engine, self.start, tuners, sensors, dt)
+        self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt) if mode == "indirect" else None
 
     def _update(self, y, u, flight):
         self.nominal.advance(u, flight)

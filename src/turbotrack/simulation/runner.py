@@ -74,6 +74,43 @@ def _signals(sensors: SensorSet):
     return s
 
 
+def _estimator_signals(est):
+    s = [Signal(f"Fn_{est.name}", "N", f"net thrust estimated by {est.name}")]
+    s += [Signal(f"{est.name}_{t}", "-", f"{est.name} tuner estimate {t} (fraction)")
+          for t in est.tuner_names]
+    s += [Signal(f"{est.name}_e_{n}", "-", f"{est.name} normalized innovation / tracking error of {n}")
+          for n in est.sensor_names]
+    s += [Signal(f"{est.name}_y_{n}", _unit(n), f"{est.name} model output {n}")
+          for n in est.sensor_names]
+    return s
+
+
+def _unit(name):
+    from ..sensors import resolve
+    return resolve(name)[1]
+
+
+def _build_estimators(engine, sc, p0):
+    """The scenario's estimators: designed at the engine design point (or the run's initial
+    point), their onboard models started from the healthy engine at the run's initial inputs."""
+    from ..estimation import make_estimator
+    if not sc.estimators:
+        return []
+    if any(abs(v) > 0 for v in p0.health.values()):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.WF, a8=p0.A8, wfab=p0.WFAB,
+                                guess=p0)
+    else:
+        start = p0
+    ests = []
+    for cfg in sc.estimators:
+        point = engine.design_point if cfg.design_point == "design" else start
+        ests.append(make_estimator(cfg.kind, engine, point, start=start, dt=sc.dt_s,
+                                   **cfg.settings()))
+    return ests
+
+
 def _sensor_set(cfg) -> SensorSet:
     names = list(cfg.names) + [n for n in DEFAULT_SENSORS if n not in cfg.names]
     sens = [Sensor(n, noise=cfg.noise, amplitude=cfg.amplitude, lag_s=cfg.lag_s,
@@ -129,8 +166,20 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
     if controller is not None:
         controller.reset(p0.u[L.U_WF])
+    try:
+        estimators = _build_estimators(engine, sc, p0)
+    except MatchingError as exc:
+        res = Results(_signals(sensors), 0, sc.name)
+        res.error = {"type": type(exc).__name__, "message": f"estimator set-up failed: {exc}",
+                     "time_s": 0.0}
+        raise SimulationError(f"scenario {sc.name}: estimator set-up failed: {exc}", res, exc) from exc
+    by_name = {e.name: e for e in estimators}
+    signal_source = by_name.get(sc.thrust_signal)
     n = sc.n_steps
-    res = Results(_signals(sensors), n + 1, sc.name,
+    signals = _signals(sensors)
+    for e in estimators:
+        signals += _estimator_signals(e)
+    res = Results(signals, n + 1, sc.name,
                   meta={"mode": sc.mode, "dt_s": dt, "substeps": sc.substeps,
                         "duration_s": sc.duration_s, "seed": sc.sensors.seed,
                         "noise": sc.sensors.noise, "amplitude": sc.sensors.amplitude,
@@ -143,6 +192,8 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     wall0 = time.perf_counter()
     it = nev = 0
     err = None
+    u_prev = (float(p0.u[L.U_WF]), float(p0.u[L.U_A8]), float(p0.u[L.U_WFAB]))
+    flight_prev = sim.flight
     for k in range(n + 1):
         t = k * dt
         pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
@@ -157,8 +208,16 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
         fc = sim.flight
         air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[L.FC_TT])}
         fn_true = float(out[L.O_FN])
+        if k > 0:
+            try:
+                for est in estimators:
+                    est.step([meas[nm] for nm in est.sensor_names], u_prev, flight_prev)
+            except TurbotrackError as exc:
+                err = exc
+                break
+        fn_signal = signal_source.thrust if signal_source is not None else fn_true
         if controller is not None:
-            wf, a8, wfab = controller.step(pla, meas, air, fn_true)
+            wf, a8, wfab = controller.step(pla, meas, air, fn_signal)
             last = controller.last
             active = last.get("active", "")
         else:
@@ -171,7 +230,15 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
                "HPC_SM": out[L.O_HPC_SM], "iterations": it, "evaluations": nev,
                "N1c_demand": last.get("N1c_demand", math.nan), "N1c": last.get("N1c", math.nan),
                "Fn_demand": last.get("Fn_demand", math.nan),
-               "thrust_signal": fn_true if sc.mode == "thrust" else math.nan}
+               "thrust_signal": fn_signal if sc.mode == "thrust" else math.nan}
+        for est in estimators:
+            nm = est.name
+            row["Fn_" + nm] = est.thrust
+            for tn, v in zip(est.tuner_names, est.tuners):
+                row[f"{nm}_{tn}"] = v
+            for sn, v, ym in zip(est.sensor_names, est.innovation, est.model_outputs):
+                row[f"{nm}_e_{sn}"] = v
+                row[f"{nm}_y_{sn}"] = ym
         for name, v in zip(_HEALTH_NAMES, hp):
             row[name] = v
         for name, v in zip(sensor_names, meas_v):
@@ -184,6 +251,8 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             sim.set_health(hp)
             sim.set_inputs(wf, a8, wfab)
             sim.advance()
+            u_prev = (float(sim.u[L.U_WF]), float(sim.u[L.U_A8]), float(sim.u[L.U_WFAB]))
+            flight_prev = sim.flight
         except (TransientError, TurbotrackError) as exc:
             err = exc
             break

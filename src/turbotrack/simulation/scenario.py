@@ -10,7 +10,7 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
 
     [control]
     mode = "speed"               # speed | thrust | fuel (open loop: the wf_kg_s / a8_m2 profiles)
-    thrust_signal = "true"       # the thrust the thrust loop is given (estimators: a later issue)
+    thrust_signal = "true"       # the thrust the thrust loop is given: "true" or an estimator's name
 
     [profiles]                   # piecewise linear [[t_s, value], ...], times increasing; held
     pla_deg = [[0, 70], [10, 70]]    # outside; a single number is a constant
@@ -37,7 +37,16 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     lag_s = 0.0
     quantum = {}                 # per-sensor quantization step in its unit, e.g. { T5 = 0.1 }
 
-    [[estimators]]               # reserved for the estimators of a later issue: kept as given
+    [[estimators]]               # tracking filters run on the same engine, side by side
+    kind = "KTF"                 # KTF | CTF
+    name = "KTF"                 # label, unique (default: the kind)
+    mode = "indirect"            # KTF only: indirect | direct
+    design = "continuous"        # KTF only: continuous (ZOH-discretized) | discrete
+    q = 4e-6                     # KTF: Q = q I6 (default 0.002^2); CTF: error weight q_e (2e3)
+    r = 4e-6                     # KTF: R = r I4 (default 0.002^2); CTF: tuner-rate weight (1)
+    bounds = [-0.1, 0.1]         # CTF only: tuner bounds (anti-windup)
+    tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]
+    design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
 
 Any unknown key, wrong type or value out of range raises :class:`ScenarioError` naming the field
 (e.g. ``profiles.pla_deg[2]``), before anything runs.
@@ -67,6 +76,90 @@ class ScenarioError(TurbotrackError, ValueError):
 
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
+ESTIMATOR_KINDS = ("KTF", "CTF")
+_ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point"}
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """One tracking filter of a scenario (see the module docstring for the fields)."""
+
+    kind: str
+    name: str
+    mode: str = "indirect"
+    design: str = "continuous"
+    q: float | None = None
+    r: float | None = None
+    bounds: tuple = (-0.1, 0.1)
+    tuners: tuple = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
+    design_point: str = "design"
+
+    def settings(self) -> dict:
+        """Keyword arguments of the estimator's constructor."""
+        kw = {"tuners": self.tuners, "name": self.name}
+        if self.kind == "KTF":
+            kw.update(mode=self.mode, design=self.design)
+            if self.q is not None:
+                kw["Q"] = self.q
+            if self.r is not None:
+                kw["R"] = self.r
+        else:
+            kw["bounds"] = self.bounds
+            if self.q is not None:
+                kw["q_e"] = self.q
+            if self.r is not None:
+                kw["R"] = self.r
+        return kw
+
+
+def _estimators(est) -> tuple:
+    if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
+        raise ScenarioError("estimators must be an array of tables ([[estimators]])")
+    out, names = [], set()
+    for i, e in enumerate(est):
+        where = f"estimators[{i}]"
+        _unknown(e, _ESTIMATOR_KEYS, where)
+        if "kind" not in e:
+            raise ScenarioError(f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)})")
+        kind = _string(e["kind"], f"{where}.kind", ESTIMATOR_KINDS)
+        name = _string(e.get("name", kind), f"{where}.name")
+        if name in names or name == "true":
+            raise ScenarioError(f"{where}.name = {name!r} is not unique")
+        names.add(name)
+        kw = {"kind": kind, "name": name}
+        if kind == "KTF":
+            kw["mode"] = _string(e.get("mode", "indirect"), f"{where}.mode", ("indirect", "direct"))
+            kw["design"] = _string(e.get("design", "continuous"), f"{where}.design",
+                                   ("continuous", "discrete"))
+        else:
+            for k in ("mode", "design"):
+                if k in e:
+                    raise ScenarioError(f"{where}.{k} is a KTF setting, not a CTF one")
+            b = e.get("bounds", [-0.1, 0.1])
+            if not isinstance(b, list) or len(b) != 2:
+                raise ScenarioError(f"{where}.bounds must be [lo, hi]")
+            lo = _number(b[0], f"{where}.bounds[0]", -0.5, 0.0, lo_open=False)
+            hi = _number(b[1], f"{where}.bounds[1]", 0.0, 0.5)
+            if not (lo < 0.0 < hi):
+                raise ScenarioError(f"{where}.bounds = {b!r}: need lo < 0 < hi")
+            kw["bounds"] = (lo, hi)
+        if "q" in e:
+            kw["q"] = _number(e["q"], f"{where}.q", 0.0, 1e12, lo_open=True)
+        if "r" in e:
+            kw["r"] = _number(e["r"], f"{where}.r", 0.0, 1e12, lo_open=True)
+        if "tuners" in e:
+            t = e["tuners"]
+            if not isinstance(t, list) or not t:
+                raise ScenarioError(f"{where}.tuners must be a non-empty list of health names")
+            for j, n in enumerate(t):
+                _string(n, f"{where}.tuners[{j}]", HEALTH_NAMES)
+            kw["tuners"] = tuple(t)
+        kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
+                                     ("design", "initial"))
+        out.append(EstimatorConfig(**kw))
+    return tuple(out)
+
+
 _TOP = {"name", "description", "duration_s", "dt_s", "substeps", "control", "profiles", "health",
         "sensors", "estimators"}
 _CONTROL = {"mode", "thrust_signal"}
@@ -210,7 +303,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     ctl = _table(d, "control", "control")
     _unknown(ctl, _CONTROL, "control")
     mode = _string(ctl.get("mode", "speed"), "control.mode", MODES)
-    signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal", THRUST_SIGNALS)
+    signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal")
 
     prof = _table(d, "profiles", "profiles")
     _unknown(prof, set(_PROFILES), "profiles")
@@ -290,9 +383,12 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         _number(v, f"sensors.quantum.{k}", 0.0)
     scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()})
 
-    est = d.get("estimators", [])
-    if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
-        raise ScenarioError("estimators must be an array of tables ([[estimators]])")
+    est = _estimators(d.get("estimators", []))
+    if signal != "true" and signal not in {e.name for e in est}:
+        raise ScenarioError(f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
+                            f"the scenario's estimators ({', '.join(e.name for e in est) or 'none'})")
+    if signal != "true" and mode != "thrust":
+        raise ScenarioError("control.thrust_signal names an estimator: that needs control.mode = 'thrust'")
 
     return Scenario(name=name, duration_s=duration, dt_s=dt, substeps=sub, description=desc,
                     mode=mode, thrust_signal=signal,
