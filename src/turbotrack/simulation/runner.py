@@ -12,6 +12,7 @@ whose ``results`` keep everything up to that point and record the error.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -183,7 +184,9 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
                   meta={"mode": sc.mode, "dt_s": dt, "substeps": sc.substeps,
                         "duration_s": sc.duration_s, "seed": sc.sensors.seed,
                         "noise": sc.sensors.noise, "amplitude": sc.sensors.amplitude,
-                        "source": sc.source, "estimators": list(sc.estimators)})
+                        "source": sc.source,
+                        "estimators": [dataclasses.asdict(e) for e in sc.estimators],
+                        "thrust_signal": sc.thrust_signal})
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
     sensor_names = sensors.names
     i_t5 = L.station_slot(L.S5, L.STT)
