@@ -96,6 +96,12 @@ class OnboardModel:
 class TrackingFilter(ABC):
     """Base class of the constant-gain tracking filters.
 
+    ``diverge_limit`` [-]: a normalized innovation (KTF) or tracking error (CTF) of any sensor
+    beyond it stops the estimator with :class:`EstimatorError` (default 5 %: the engine and its
+    model see the same inputs, so a healthy filter stays within fractions of a percent even
+    through throttle and flight transients; an unstable one limit-cycles between its tuner bounds
+    with errors of several percent).
+
     Subclasses implement :meth:`_update` and set ``self._tuners``, ``self._thrust`` and
     ``self._innovation``. ``point`` is the operating point the filter is designed at (default the
     engine's design point), ``start`` the healthy operating point its onboard model(s) start from
@@ -105,7 +111,7 @@ class TrackingFilter(ABC):
     kind = "?"
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 dt: float = 0.02, diverge_limit: float = 0.2, name: str | None = None,
+                 dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
                  start=None):
         for t in tuners:
             if t not in L.HEALTH_NAMES:

@@ -9,9 +9,10 @@ system on [d(dx_m)/dt; e] with Bbar = [Bp; -Dp], and ``d_eta = Ke int(e) + Kx dx
 Implementation at the sample dt (velocity form, so the Kx term acts on the change of the model
 state and the integral holds the steady state):
 
-    eta[k+1] = clip(eta[k] + dt Ke e[k] + Kx (dx_m[k] - dx_m[k-1]), bounds)
+    eta[k+1] = clip(eta[k] + dt Ke e[k] + Kx (xi[k] - xi[k-1]), bounds)
 
-Clipping the tuner state itself is the anti-windup: the integral cannot run past a bound.
+with xi the tuner-driven model state (see :class:`CTFCore` for why not the onboard model's raw
+speeds). Clipping the tuner state itself is the anti-windup: the integral cannot run past a bound.
 
 Choosing Q and R: Q weights [d(dx_m)/dt (n), e (m)], R the tuner rates. The error weight sets how
 fast the onboard model is pulled onto the engine: the default ``Q = diag(1e-6 I2, 2e3 I4)``,
@@ -24,6 +25,7 @@ lower it for smoother tuners.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .design import ctf_discrete_closed_loop, ctf_gains
@@ -35,24 +37,60 @@ DEFAULT_QX = 1.0e-6
 
 
 class CTFCore:
-    """The linear law of the CTF, independent of what produces the tracking error."""
+    """The linear law of the CTF, independent of what produces the tracking error.
 
-    def __init__(self, Ke, Kx, dt, bounds):
+    ``eta[k+1] = clip(eta[k] + dt Ke e[k] + Kx (xi[k] - xi[k-1]), bounds)``. What ``xi`` is, the
+    state deviation the Kx term acts on, is the ``state`` option:
+
+    - ``"internal"`` (default): the tuner-driven part of the model state, from the design model
+      itself, ``xi[k+1] = Phi xi[k] + Gam eta[k+1]`` (ZOH of (Ap, Bp)). This is what the LQR was
+      designed on (eq. 8 has the tuners as its only input); the engine inputs, which move the
+      onboard model's speeds by tens of percent in a throttle or flight transient, do not leak
+      into the tuners.
+    - ``"model"``: the onboard model's own speed deviation (the literal reading of eq. 13), passed
+      to :meth:`update` as ``dx``. In a transient its input-driven part drives the tuners to their
+      bounds (measured on P5: thrust errors of about 2 %); kept for comparison.
+    """
+
+    def __init__(self, Ke, Kx, dt, bounds, Ap=None, Bp=None, state="internal"):
         self.Ke = np.asarray(Ke, float)
         self.Kx = np.asarray(Kx, float)
         self.dt = float(dt)
         self.lo, self.hi = bounds
         self.eta = np.zeros(self.Ke.shape[0])
-        self._dx_prev = None
+        if state not in ("internal", "model"):
+            raise ValueError(f"state = {state!r}: use 'internal' or 'model'")
+        self.state = state
+        n = self.Kx.shape[1]
+        if state == "internal":
+            if Ap is None or Bp is None:
+                raise ValueError("state = 'internal' needs the design model's Ap, Bp")
+            self.Phi, self.Gam = _zoh(np.asarray(Ap, float), np.asarray(Bp, float), self.dt)
+        self.xi = np.zeros(n)
+        self._xi_prev = None
 
-    def update(self, e, dx):
-        """One sample: tracking error e [m] and model state deviation dx [n], normalized."""
-        if self._dx_prev is None:
-            self._dx_prev = np.array(dx, float)
-        eta = self.eta + self.dt * (self.Ke @ e) + self.Kx @ (dx - self._dx_prev)
+    def update(self, e, dx=None):
+        """One sample: tracking error e [m] (normalized); ``dx`` [n] the model state deviation
+        (``state='model'`` only). Returns the new tuners."""
+        if self.state == "model":
+            self.xi = np.array(dx, float)
+        if self._xi_prev is None:
+            self._xi_prev = self.xi.copy()
+        eta = self.eta + self.dt * (self.Ke @ e) + self.Kx @ (self.xi - self._xi_prev)
         self.eta = np.clip(eta, self.lo, self.hi)
-        self._dx_prev = np.array(dx, float)
+        self._xi_prev = self.xi.copy()
+        if self.state == "internal":
+            self.xi = self.Phi @ self.xi + self.Gam @ self.eta
         return self.eta
+
+
+def _zoh(A, B, dt):
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A * dt
+    M[:n, n:] = B * dt
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
 
 
 @register("CTF")
@@ -61,12 +99,14 @@ class ControllerTrackingFilter(TrackingFilter):
 
     Parameters (besides those of :class:`TrackingFilter`): ``Q`` [(n+m) x (n+m)], or None for
     diag(1e-6 I_n, q_e I_m) with ``q_e`` the error weight, ``R`` [p x p] or scalar, ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
-    design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones).
+    design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones),
+    ``state`` what the Kx term acts on (see :class:`CTFCore`).
     """
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  Q=None, q_e=DEFAULT_QE, R=1.0, bounds=(-0.1, 0.1), linear_model=None,
-                 gains=None, dt=0.02, diverge_limit=0.2, name=None, start=None):
+                 gains=None, state="internal", dt=0.02, diverge_limit=0.05, name=None,
+                 start=None):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
                          diverge_limit=diverge_limit, name=name, start=start)
         from ..linear import linearize
@@ -86,7 +126,7 @@ class ControllerTrackingFilter(TrackingFilter):
         lo, hi = bounds
         if not (lo < 0 < hi):
             raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
-        self.core = CTFCore(Ke, Kx, dt, (lo, hi))
+        self.core = CTFCore(Ke, Kx, dt, (lo, hi), lm.A, lm.G, state)
         self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt)
         self._x0 = np.array([lm.x0[0], lm.x0[1]], float)
         self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
@@ -99,7 +139,7 @@ class ControllerTrackingFilter(TrackingFilter):
         e = (y - y_m) / y_m
         self._innovation = e
         self._thrust = ob.thrust
-        dx = ob.speeds / self._x0 - 1.0
+        dx = ob.speeds / self._x0 - 1.0 if self.core.state == "model" else None
         self._tuners = self.core.update(e, dx).copy()
 
     @property

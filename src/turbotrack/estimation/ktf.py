@@ -91,7 +91,7 @@ class KalmanTrackingFilter(TrackingFilter):
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  Q=PAPER_Q, R=PAPER_R, mode="indirect", design="continuous", linear_model=None,
-                 dt=0.02, diverge_limit=0.2, name=None, start=None):
+                 dt=0.02, diverge_limit=0.05, name=None, start=None):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
                          diverge_limit=diverge_limit, name=name, start=start)
         if mode not in ("indirect", "direct"):
