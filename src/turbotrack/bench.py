@@ -83,6 +83,17 @@ def bench_transient(repeats: int = 5, steps: int = 2000) -> dict:
             "engine_realtime_factor": round(sim.dt / per_step, 1)}
 
 
+def bench_loop(repeats: int = 3) -> dict:
+    """The whole loop of scenario P1: the real engine, sensors, the baseline control, and both
+    filters side by side (KTF: nominal + onboard model; CTF: onboard model), 30 simulated s."""
+    from .engine.model import EngineModel
+    from .simulation.runner import run_scenario
+    engine = EngineModel()
+    run_scenario("P1", engine)                       # warm-up
+    rts = [run_scenario("P1", engine).meta["realtime_factor"] for _ in range(repeats)]
+    return {"loop_realtime_factor": round(statistics.median(rts), 1)}
+
+
 def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
     """All benchmark figures as a dict (units in the key names)."""
     res = {}
@@ -90,4 +101,5 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
         res["compile_s"] = round(bench_compile(), 3)
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
+    res.update(bench_loop(max(1, min(repeats, 3))))
     return res

@@ -140,7 +140,7 @@ class TrackingFilter(ABC):
         u = (Wf [kg/s], A8 [m^2], Wfab [kg/s]) and flight = (H [m], Ma [-], dT [K]).
         Returns the estimated net thrust [N]."""
         y = np.asarray(y, dtype=np.float64)
-        if y.shape != (len(self.sensor_names),) or not np.all(np.isfinite(y)):
+        if y.shape != (len(self.sensor_names),) or not np.isfinite(y).all():
             raise EstimatorError(f"{self.name}: measurement at t = {self.t:.3f} s must be "
                                  f"{len(self.sensor_names)} finite values ({', '.join(self.sensor_names)}), "
                                  f"got {y!r}", self.t, self.name)
@@ -150,10 +150,10 @@ class TrackingFilter(ABC):
             raise EstimatorError(f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}",
                                  self.t, self.name) from exc
         self.t += self.dt
-        if not math.isfinite(self._thrust) or not np.all(np.isfinite(self._tuners)):
+        if not math.isfinite(self._thrust) or not np.isfinite(self._tuners).all():
             raise EstimatorError(f"{self.name}: non-finite estimate at t = {self.t:.3f} s",
                                  self.t, self.name)
-        worst = float(np.max(np.abs(self._innovation)))
+        worst = float(np.abs(self._innovation).max())
         if worst > self.diverge_limit:
             k = int(np.argmax(np.abs(self._innovation)))
             raise EstimatorError(

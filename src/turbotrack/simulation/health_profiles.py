@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.layout import HEALTH_NAMES, N_HEALTH
-from ..health import health_vector
+from ..health import HEALTH_LIMIT, health_vector
 
 EVENT_KINDS = ("step", "ramp")
 PAPER_ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")
@@ -56,14 +56,17 @@ class HealthProfile:
     events: tuple = ()
 
     def __post_init__(self):
-        health_vector(self.initial)  # validates names and range
+        object.__setattr__(self, "_v0", health_vector(self.initial))  # validates names, range
+        object.__setattr__(self, "_idx", tuple(HEALTH_NAMES.index(e.name) for e in self.events))
 
     def value(self, t: float) -> np.ndarray:
         """The 8 health modifiers [-] at time t [s] (checked against the allowed range)."""
-        v = health_vector(self.initial)
-        for e in self.events:
-            v[HEALTH_NAMES.index(e.name)] += e.amount(t)
-        return health_vector(v)
+        v = self._v0.copy()
+        for i, e in zip(self._idx, self.events):
+            v[i] += e.amount(t)
+        if np.abs(v).max() > HEALTH_LIMIT:
+            return health_vector(v)   # raises, naming the parameter
+        return v
 
     def change_times(self) -> list[float]:
         """The times [s] at which some event starts."""

@@ -251,7 +251,8 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             break
         try:
             sim.set_flight_condition(alt, mach, sc.dT_K)
-            sim.set_health(hp)
+            if not np.array_equal(hp, sim.hp):
+                sim.set_health(hp)
             sim.set_inputs(wf, a8, wfab)
             sim.advance()
             u_prev = (float(sim.u[L.U_WF]), float(sim.u[L.U_A8]), float(sim.u[L.U_WFAB]))

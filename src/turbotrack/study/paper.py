@@ -1,0 +1,398 @@
+"""The paper study (``turbotrack paper``): the experiments P1-P6 of ../shared/spec/experiments.md,
+each open loop (the baseline speed control, both filters side by side on one engine) and closed
+loop (one run per filter, each closing the thrust loop on its own estimate), their metrics, the
+paper's five claims with verdicts, the figures and one HTML report.
+
+Runs (P3 and P4 are views of the P1 runs): P1, P2, P5, P6 x (open, closed KTF, closed CTF) = 12
+runs, 540 simulated seconds in the full study, 150 in ``--quick``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..simulation.health_profiles import HealthEvent, HealthProfile
+from ..simulation.progress import ProgressBar
+from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario
+from . import metrics as M
+
+FILTERS = ("KTF", "CTF")
+LOOPS = ("open_loop", "closed_loop")
+SENSORS = ("N1", "N2", "P3", "T5")
+DEFAULT_OUT = Path("turbotrack-out") / "paper"
+NOISE_KIND = "uniform"       # P6: uniform in +- amplitude * value
+NOISE_AMPLITUDE = 0.005      # 0.5 % of each measured value (the paper's Fig. 12)
+SEEDS = {"P1": 1, "P2": 1, "P5": 1, "P6": 6}   # sensor-noise seeds (only P6 has noise on)
+_ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")   # the paper's degradation order
+_SHORT = {"fan_eff": "fan", "lpt_eff": "LPT", "hpc_eff": "HPC", "hpt_eff": "HPT"}
+
+
+@dataclass
+class Experiment:
+    """One run set: ``scenario`` (open loop, both filters), the event times cutting its plateaus,
+    labels for the events and plateaus, and what the paper compares."""
+
+    id: str
+    figure: str
+    title: str
+    scenario: Scenario
+    events: tuple
+    event_labels: tuple
+    plateau_labels: tuple
+    transient: bool = False
+    views: tuple = ()          # P3, P4 (views of this run)
+    runs: dict = field(default_factory=dict)   # loop -> Results (open) / {filter: Results}
+
+
+# ---------------------------------------------------------------------------- scenarios
+def _degradation(t0: float, step: float) -> HealthProfile:
+    return HealthProfile({}, tuple(HealthEvent(n, "step", t0 + i * step, -0.001)
+                                   for i, n in enumerate(_ORDER)))
+
+
+def build_experiments(quick: bool = False) -> dict[str, Experiment]:
+    """The run sets P1, P2, P5, P6 (open-loop scenarios with both filters). ``quick``: the
+    degradation interval 2 s instead of 5 / 10 s (10 s runs) and a 20 s P5."""
+    p1 = load_scenario("P1")
+    ests = p1.estimators
+    if {e.name for e in ests} != set(FILTERS):
+        raise RuntimeError("packaged P1 must carry the KTF and CTF estimators")
+    p2 = load_scenario("P2")
+    p5 = load_scenario("P5")
+    if not p2.estimators:
+        p2 = p2.with_changes(estimators=ests)
+    if not p5.estimators:
+        p5 = p5.with_changes(estimators=ests)
+    if quick:
+        p1 = p1.with_changes(duration_s=10.0, health=_degradation(2.0, 2.0))
+        p2 = p2.with_changes(duration_s=10.0, health=_degradation(2.0, 2.0))
+        p5 = p5.with_changes(
+            duration_s=20.0,
+            pla=Profile((0.0, 2.0, 3.0, 6.0, 7.0), (70.0, 70.0, 40.0, 40.0, 70.0)),
+            mach=Profile((0.0, 9.0, 13.0), (0.0, 0.0, 1.0)),
+            alt=Profile((0.0, 13.0, 17.0), (0.0, 0.0, 5000.0)))
+        p5_events = (2.0, 6.0, 9.0, 13.0)
+    else:
+        p5_events = (5.0, 17.0, 30.0, 44.0)
+    p1 = p1.with_changes(sensors=_sensors(p1.sensors, SEEDS["P1"]))
+    p2 = p2.with_changes(sensors=_sensors(p2.sensors, SEEDS["P2"]))
+    p5 = p5.with_changes(sensors=_sensors(p5.sensors, SEEDS["P5"]))
+    p6 = p1.with_changes(name="P6", sensors=_sensors(p1.sensors, SEEDS["P6"], NOISE_KIND,
+                                                      NOISE_AMPLITUDE),
+                         description=p1.description + " With uniform sensor noise of amplitude "
+                         "0.5 % of each measured value.")
+
+    def deg_events(sc):
+        return tuple(e.t_s for e in sc.health.events)
+
+    ev_lab = tuple(f"{_SHORT[n]} -0.1 %" for n in _ORDER)
+    pl_lab = ("healthy", "+fan", "+LPT", "+HPC", "+HPT (all four)")
+    p5_ev_lab = ("PLA 70->40", "PLA 40->70", "Ma 0->1", "H 0->5 km")
+    p5_pl_lab = ("PLA 70", "PLA 40", "PLA 70", "end of Ma ramp (H 0, Ma 1)", "H 5 km, Ma 1")
+    return {
+        "P1": Experiment("P1", "Fig. 7", "design point (H 0, Ma 0, PLA 70 deg)", p1,
+                         deg_events(p1), ev_lab, pl_lab, views=("P3", "P4")),
+        "P2": Experiment("P2", "Fig. 8", "off design (H 5 km, Ma 1, PLA 70 deg)", p2,
+                         deg_events(p2), ev_lab, pl_lab),
+        "P5": Experiment("P5", "Fig. 11", "transients, all four efficiencies -0.1 %", p5,
+                         p5_events, p5_ev_lab, p5_pl_lab, transient=True),
+        "P6": Experiment("P6", "Fig. 12", "design point with 0.5 % sensor noise", p6,
+                         deg_events(p6), ev_lab, pl_lab),
+    }
+
+
+def _sensors(cfg: SensorConfig, seed, noise=None, amplitude=None) -> SensorConfig:
+    return SensorConfig(cfg.names, noise if noise is not None else cfg.noise,
+                        amplitude if amplitude is not None else cfg.amplitude, seed, cfg.lag_s,
+                        dict(cfg.quantum))
+
+
+def closed_loop(sc: Scenario, name: str) -> Scenario:
+    """The scenario with the thrust loop closed on the estimator ``name`` (the only one run)."""
+    est = tuple(e for e in sc.estimators if e.name == name)
+    return sc.with_changes(mode="thrust", thrust_signal=name, estimators=est)
+
+
+# ---------------------------------------------------------------------------- metrics
+def filter_metrics(res, name: str, exp: Experiment, y_design: dict, noise: bool) -> dict:
+    """The metrics of one filter in one run."""
+    t = res["t"]
+    t_end = float(exp.scenario.duration_s)
+    e = M.thrust_error_pct(res[f"Fn_{name}"], res["Fn"])
+    out = {"steady_error_pct": M.steady_errors(t, e, exp.events, t_end),
+           "peak_error_pct": M.peak_error(t, e),
+           "settling_time_s": M.settling_times(t, e, exp.events, t_end)}
+    if exp.transient:
+        out["transient_peak_error_pct"] = M.peak_error(t, e, exp.events[0])
+    if noise:
+        per = M.noise_std(t, e, exp.events, t_end)
+        out["noise_std_per_plateau_pct"] = per
+        out["noise_std_pct"] = float(np.nanmean(per))
+    out["tracking_rms_pct"] = {s: M.tracking_rms_pct(res[f"meas_{s}"], res[f"{name}_y_{s}"],
+                                                     y_design[s], t) for s in SENSORS}
+    tun = {}
+    for h in ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"):
+        est, true = res[f"{name}_{h}"], res[h]
+        tun[h] = {"final_pct": 100.0 * float(np.mean(est[t >= t_end - M.STEADY_WINDOW_S - 1e-9])),
+                  "true_final_pct": 100.0 * float(true[-1]),
+                  "rms_error_pct": 100.0 * float(np.sqrt(np.mean((est - true)[t >= 1.0] ** 2))),
+                  "reversals": M.oscillation_count(est, tol=1e-7),
+                  "overshoot_pct": M.overshoot_pct(est, true, t, exp.events, t_end)}
+    out["tuners"] = tun
+    return out
+
+
+def run_metrics(res, exp: Experiment) -> dict:
+    """Quantities of a run that do not depend on a filter: the true thrust per plateau."""
+    t = res["t"]
+    fn = M.steady_errors(t, res["Fn"], exp.events, exp.scenario.duration_s)
+    return {"true_thrust_kN": [v / 1e3 for v in fn],
+            "true_thrust_change_pct": [100.0 * (v - fn[0]) / fn[0] for v in fn],
+            "wall_s": res.meta.get("wall_s"), "realtime_factor": res.meta.get("realtime_factor")}
+
+
+def experiment_metrics(exp: Experiment, y_design: dict) -> dict:
+    """metrics[loop][filter] of one run set, plus the per-run quantities under loop['runs']."""
+    noise = exp.scenario.sensors.noise != "none" and exp.scenario.sensors.amplitude > 0
+    d = {"figure": exp.figure, "title": exp.title, "events_s": list(exp.events),
+         "event_labels": list(exp.event_labels), "plateaus": list(exp.plateau_labels),
+         "duration_s": exp.scenario.duration_s, "seed": exp.scenario.sensors.seed,
+         "noise": {"kind": exp.scenario.sensors.noise,
+                   "amplitude": exp.scenario.sensors.amplitude}}
+    op = exp.runs["open_loop"]
+    d["open_loop"] = {f: filter_metrics(op, f, exp, y_design, noise) for f in FILTERS}
+    d["open_loop"]["run"] = run_metrics(op, exp)
+    cl = exp.runs["closed_loop"]
+    d["closed_loop"] = {f: filter_metrics(cl[f], f, exp, y_design, noise) for f in FILTERS}
+    d["closed_loop"]["run"] = {f: run_metrics(cl[f], exp) for f in FILTERS}
+    if noise:
+        for loop in LOOPS:
+            d[loop]["noise_ratio_ctf_ktf"] = M.noise_ratio(
+                d[loop]["CTF"]["noise_std_per_plateau_pct"],
+                d[loop]["KTF"]["noise_std_per_plateau_pct"])
+    return d
+
+
+def view_metrics(src: dict, which: str) -> dict:
+    """P3 (tuners) and P4 (tracking) as views of the P1 metrics."""
+    d = {"figure": "Fig. 9" if which == "P3" else "Fig. 10",
+         "title": ("CTF tuner estimates vs the true efficiency deltas (view of P1)" if which == "P3"
+                   else "measured outputs of the engine and the onboard model (view of P1)"),
+         "view_of": "P1", "events_s": src["events_s"], "plateaus": src["plateaus"],
+         "duration_s": src["duration_s"], "seed": src["seed"]}
+    for loop in LOOPS:
+        d[loop] = {}
+        for f in FILTERS:
+            m = src[loop][f]
+            v = {"steady_error_pct": m["steady_error_pct"], "peak_error_pct": m["peak_error_pct"]}
+            if which == "P3":
+                v["tuners"] = m["tuners"]
+            else:
+                v["tracking_rms_pct"] = m["tracking_rms_pct"]
+            d[loop][f] = v
+    return d
+
+
+# ---------------------------------------------------------------------------- set-up
+def setup_info(engine) -> dict:
+    """Engine, design-point linear model (A, B, C, D, eigenvalues) and the filters' gains."""
+    from ..estimation import make_estimator
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ktf = make_estimator("KTF", engine, engine.design_point, dt=0.02)
+        ctf = make_estimator("CTF", engine, engine.design_point, dt=0.02)
+    lm = ctf.linear_model
+    d = engine.design_point
+    ev = np.linalg.eigvals(np.asarray(lm.A))
+    return {
+        "engine": {"name": engine.definition.name, "sha256": engine.definition.sha256,
+                   "Fn_kN": d.FN / 1e3, "Wf_kg_s": d.WF, "A8_m2": d.A8, "T4_K": d.T4,
+                   "N1_rpm": float(lm.x0[0]), "N2_rpm": float(lm.x0[1])},
+        "linear_model": {"states": list(lm.states), "inputs": list(lm.inputs),
+                         "outputs": list(lm.outputs), "tuners": list(lm.tuners),
+                         "A": np.asarray(lm.A).tolist(), "B": np.asarray(lm.B).tolist(),
+                         "C": np.asarray(lm.C).tolist(), "D": np.asarray(lm.D).tolist(),
+                         "eigenvalues": [[float(v.real), float(v.imag)] for v in ev],
+                         "y_design": dict(zip(lm.outputs, map(float, lm.y0)))},
+        "gains": {"Kf": np.asarray(ktf.gains["K"]).tolist(),
+                  "Ke": np.asarray(ctf.gains["Ke"]).tolist(),
+                  "Kx": np.asarray(ctf.gains["Kx"]).tolist(),
+                  "ktf_filter_eigenvalues": [[float(np.real(v)), float(np.imag(v))]
+                                             for v in np.atleast_1d(ktf.core.eig_c)],
+                  "ctf_loop_eigenvalues": [[float(np.real(v)), float(np.imag(v))]
+                                           for v in np.atleast_1d(ctf.eig_c)],
+                  "ktf_rows": list(lm.states) + list(lm.tuners), "ktf_cols": list(lm.outputs),
+                  "Q_ktf": float(ktf.Q[0, 0]), "R_ktf": float(ktf.R[0, 0])},
+    }
+
+
+# ---------------------------------------------------------------------------- the study
+def _write_csv(path: Path, metrics: dict):
+    rows = []
+    for ex in ("P1", "P2", "P3", "P4", "P5", "P6"):
+        for loop in LOOPS:
+            for f in FILTERS:
+                m = metrics[ex][loop][f]
+                for k, v in m.items():
+                    if isinstance(v, list):
+                        rows += [(ex, loop, f, k, i, x) for i, x in enumerate(v)]
+                    elif isinstance(v, dict):
+                        for kk, vv in v.items():
+                            if isinstance(vv, dict):
+                                rows += [(ex, loop, f, f"{k}.{kk}.{k3}", "", v3)
+                                         for k3, v3 in vv.items()]
+                            else:
+                                rows.append((ex, loop, f, f"{k}.{kk}", "", vv))
+                    else:
+                        rows.append((ex, loop, f, k, "", v))
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["experiment", "loop", "filter", "metric", "plateau", "value"])
+        for r in rows:
+            v = r[-1]
+            w.writerow(list(r[:-1]) + ["" if v is None else (f"{v:.8g}" if isinstance(v, float)
+                                                              else v)])
+
+
+def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
+              figures: bool = True, report: bool = True) -> dict:
+    """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}."""
+    from .. import __version__
+    from ..engine.model import EngineModel
+    from ..simulation.runner import run_scenario
+    from .claims import evaluate_claims
+    stream = stream or sys.stderr
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    engine = EngineModel()
+    setup = setup_info(engine)
+    y_design = setup["linear_model"]["y_design"]
+    exps = build_experiments(quick)
+    jobs = []
+    for ex in exps.values():
+        jobs.append((ex, "open_loop", None, ex.scenario))
+        for f in FILTERS:
+            jobs.append((ex, "closed_loop", f, closed_loop(ex.scenario, f)))
+    total = sum(j[3].n_steps for j in jobs)
+    bar = ProgressBar(total, "paper", enabled=progress, delay_s=0.0, stream=stream)
+    done = 0
+    run_wall = {}
+    t_runs = time.perf_counter()
+    for ex, loop, f, sc in jobs:
+        key = f"{ex.id} {loop}" + (f" {f}" if f else "")
+        bar.label = f"paper {key:22s}"
+        bar.update(done)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = run_scenario(sc, engine)
+        run_wall[key] = res.meta.get("wall_s")
+        if f is None:
+            ex.runs[loop] = res
+        else:
+            ex.runs.setdefault(loop, {})[f] = res
+        done += sc.n_steps
+        bar.update(done)
+    bar.label = "paper done"
+    bar.close()
+    runs_s = time.perf_counter() - t_runs
+
+    metrics = {k: experiment_metrics(ex, y_design) for k, ex in exps.items()}
+    metrics["P3"] = view_metrics(metrics["P1"], "P3")
+    metrics["P4"] = view_metrics(metrics["P1"], "P4")
+    metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
+    claims = evaluate_claims(metrics)
+    timing = {"runs_s": runs_s, "per_run_s": run_wall,
+              "simulated_s": sum(j[3].duration_s for j in jobs)}
+    paths = {}
+    if figures:
+        from ..report.figures import make_figures
+        t0 = time.perf_counter()
+        paths["figures"] = make_figures(exps, out)
+        timing["figures_s"] = time.perf_counter() - t0
+    timing["study_s"] = time.perf_counter() - t_start
+    doc = {"version": __version__,
+           "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
+           "quick": bool(quick), "seeds": {k: exps[k].scenario.sensors.seed for k in exps},
+           "sensor_noise_P6": {"kind": NOISE_KIND, "amplitude": NOISE_AMPLITUDE},
+           "definitions": {"e_F": "(F_est - F_e) / F_e in percent",
+                           "steady_error_pct": f"mean of e_F over the last {M.STEADY_WINDOW_S:g} s "
+                                               "of each plateau (one per plateau, the first the "
+                                               "healthy engine before the first event)",
+                           "peak_error_pct": f"max |e_F| for t >= {M.STARTUP_S:g} s",
+                           "settling_time_s": f"after each event, until |e_F - steady| stays within "
+                                              f"{M.SETTLING_BAND_PCT:g} % (null: never)",
+                           "noise_std_pct": "std of e_F over the last half of each plateau, "
+                                            "mean over plateaus",
+                           "tracking_rms_pct": "RMS of (y_sensor - y_model) / y_design for "
+                                               f"t >= {M.STARTUP_S:g} s",
+                           "loops": "open_loop: speed control, both filters on one engine; "
+                                    "closed_loop: one run per filter, the thrust loop closed on "
+                                    "its own estimate"},
+           "timing": timing}
+    doc.update(metrics)
+    doc = M.finite_or_none(doc)
+    paths["metrics_json"] = out / "metrics.json"
+    paths["metrics_json"].write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    _write_csv(out / "metrics.csv", doc)
+    paths["metrics_csv"] = out / "metrics.csv"
+    paths["claims_json"] = out / "claims.json"
+    paths["claims_json"].write_text(json.dumps(M.finite_or_none(claims), indent=2) + "\n",
+                                    encoding="utf-8")
+    if report:
+        from ..report.html import write_report
+        timing["study_s"] = time.perf_counter() - t_start
+        paths["report"] = write_report(out / "report.html", doc, claims, setup,
+                                       paths.get("figures", {}), timing)
+    timing["study_s"] = time.perf_counter() - t_start
+    return {"metrics": doc, "claims": claims, "paths": paths, "timing": timing, "setup": setup}
+
+
+def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stream=None) -> int:
+    """What ``turbotrack paper [--out DIR] [--quick]`` does. Returns 0 on success, 1 when a run
+    stopped early (the message says which)."""
+    from ..simulation.runner import SimulationError
+    stream = stream or sys.stderr
+    try:
+        r = run_study(out_dir, quick=quick, progress=progress, stream=stream)
+    except SimulationError as exc:
+        print(f"turbotrack paper: a run stopped: {exc}", file=stream)
+        return 1
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    m = r["metrics"]
+    print(f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
+          f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}", file=stream)
+    for ex in ("P1", "P2", "P5", "P6"):
+        for loop in LOOPS:
+            s = "  ".join(f"{f} " + " ".join(f"{v:+.4f}" if v is not None else "n/a"
+                                            for v in m[ex][loop][f]["steady_error_pct"])
+                          for f in FILTERS)
+            print(f"  {ex} {loop:11s} steady e_F [%]: {s}", file=stream)
+    for c in r["claims"]["claims"]:
+        print(f"  claim {c['id']}: {c['verdict']:14s} {c['claim']}", file=stream)
+    return 0
+
+
+def bench_paper() -> float:
+    """Wall seconds of the full study (runs, metrics, figures, report) into a temporary folder,
+    after a warm-up that compiles (or loads) the engine."""
+    from ..engine.model import EngineModel
+    EngineModel().trim(0.0, 0.0, n1=0.9)
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        run_study(tmp, quick=False, progress=False)
+        return time.perf_counter() - t
+
+
+__all__ = ["build_experiments", "closed_loop", "run_study", "paper_command", "bench_paper",
+           "setup_info", "Experiment", "FILTERS", "LOOPS", "SEEDS", "NOISE_AMPLITUDE"]
