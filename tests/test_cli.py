@@ -78,3 +78,35 @@ def test_linearize_text_and_errors(capsys):
     assert "eigen" in capsys.readouterr().out.lower()
     assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--health", "nope"]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+def test_simulate_with_estimators(tmp_path, capsys):
+    sc = tmp_path / "short.toml"
+    sc.write_text('''name = "short"
+duration_s = 3.0
+[profiles]
+pla_deg = 70.0
+[[health.events]]
+name = "hpc_eff"
+t_s = 1.0
+delta = -0.001
+[[estimators]]
+kind = "KTF"
+mode = "direct"
+[[estimators]]
+kind = "CTF"
+''')
+    out = tmp_path / "out"
+    assert main(["simulate", str(sc), "--out", str(out), "--no-progress"]) == 0
+    for suffix in (".csv", ".parquet", ".png", "_summary.json"):
+        assert (out / f"short{suffix}").exists(), suffix
+    header = (out / "short.csv").read_text().splitlines()[0]
+    assert "Fn_KTF [N]" in header and "CTF_hpc_eff [-]" in header
+
+
+def test_simulate_invalid_scenario(tmp_path, capsys):
+    sc = tmp_path / "bad.toml"
+    sc.write_text('name = "bad"\nduration_s = 3.0\n[profiles]\npla_deg = 300.0\n')
+    assert main(["simulate", str(sc), "--out", str(tmp_path / "o")]) == 2
+    assert "pla_deg" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

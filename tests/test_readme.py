@@ -26,7 +26,7 @@ def test_usage_lines_parse():
     for line in block.strip().splitlines():
         words = line.split()
         assert words[0] == "turbotrack" and words[1] in subs, line
-        opts = set(re.findall(r"--[a-z0-9]+", line))
+        opts = set(re.findall(r"--[a-z0-9][a-z0-9-]*", line))
         known = {o for a in subs[words[1]]._actions for o in a.option_strings}
         assert opts <= known, (line, opts - known)
 
@@ -42,3 +42,13 @@ def test_there_are_examples():
 @pytest.mark.parametrize("cmd", EXAMPLES)
 def test_inline_examples_run(cmd, capsys):
     assert main(shlex.split(cmd)[1:]) == 0
+
+
+def test_toml_blocks_are_valid_scenarios():
+    import tomllib
+    from turbotrack.simulation.scenario import parse_scenario
+    blocks = re.findall(r"```toml\n(.*?)```", README, re.S)
+    assert blocks
+    for text in blocks:
+        sc = parse_scenario(tomllib.loads(text), "README.md")
+        assert sc.duration_s > 0

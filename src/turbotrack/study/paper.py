@@ -292,7 +292,6 @@ def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=N
     for ex, loop, f, sc in jobs:
         key = f"{ex.id} {loop}" + (f" {f}" if f else "")
         bar.label = f"paper {key:22s}"
-        bar.update(done)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = run_scenario(sc, engine)
