@@ -54,9 +54,13 @@ def test_trim_errors(capsys):
 
 def test_bench_json(capsys, monkeypatch):
     import turbotrack.bench as b
+    import turbotrack.study.paper as sp
     monkeypatch.setattr(b, "bench_compile", lambda: 0.0)   # measured for real by `turbotrack bench`
+    monkeypatch.setattr(sp, "bench_paper", lambda: 0.0)    # likewise (the full study, ~10-30 s)
     d = _json(capsys, ["bench", "--json", "--repeats", "1"])
     assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
+    assert d["step_us"] > 0 and d["engine_realtime_factor"] > 0 and d["loop_realtime_factor"] > 0
+    assert "paper_study_s" in d
 
 
 def test_run(tmp_path, capsys):

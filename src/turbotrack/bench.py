@@ -94,7 +94,7 @@ def bench_loop(repeats: int = 3) -> dict:
     return {"loop_realtime_factor": round(statistics.median(rts), 1)}
 
 
-def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
+def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = True) -> dict:
     """All benchmark figures as a dict (units in the key names)."""
     res = {}
     if compile_time:
@@ -102,4 +102,7 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True) -> dict:
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
     res.update(bench_loop(max(1, min(repeats, 3))))
+    if paper:
+        from .study.paper import bench_paper
+        res["paper_study_s"] = round(bench_paper(), 2)
     return res

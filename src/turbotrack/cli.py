@@ -126,6 +126,11 @@ def _cmd_bench(args):
     return 0
 
 
+def _cmd_paper(args):
+    from .study.paper import paper_command
+    return paper_command(args.out, quick=args.quick, progress=not args.no_progress)
+
+
 def _cmd_run(args):
     from .mainjob import main_job
     return main_job(args.out)
@@ -176,6 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--repeats", type=int, default=5, help="repeats per figure")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("paper", help="the paper study: experiments P1-P6 open and closed loop, "
+                                     "metrics, claims, figures and report.html")
+    p.add_argument("--out", default=None, help="output folder (default turbotrack-out/paper)")
+    p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser("run", help="the main job (what `make run` does)")
     p.add_argument("--out", default="turbotrack-out", help="output folder")

@@ -54,6 +54,9 @@ T7_MAX = 2000.0      # afterburner exit temperature limit [K]
 CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J/kg/K]
 
 
+SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor increments
+
+
 class SpeedController:
     """The baseline control: corrected fan speed scheduled on PLA, PI governor on Wf, limiters.
 
@@ -67,6 +70,10 @@ class SpeedController:
         Governor gains [-] and [1/s] (relative Wf change per unit error).
     n2_max, t5_max :
         Limits as fractions of the design N2 and the design T5.
+    lim_band :
+        A limiter loop takes part in the min-select only when its margin to the limit is below
+        this fraction of the design value (2 %): far from a limit, its noisy increments would
+        otherwise bias the selected fuel flow downwards.
     """
 
     mode = "speed"
@@ -74,7 +81,8 @@ class SpeedController:
     def __init__(self, engine, dt: float = 0.02, *, kp: float = 6.0, ki: float = 10.0,
                  kp_lim: float = 2.0, ki_lim: float = 20.0, n2_max: float = 1.04,
                  t5_max: float = 1.08, k_acc: float = 2.0, k_dec: float = 0.4,
-                 a8_open_at_idle: float = 0.08, e_clip: float = 1.0, schedule: WfP3Schedule | None = None):
+                 a8_open_at_idle: float = 0.08, e_clip: float = 1.0, lim_band: float = 0.02,
+                 schedule: WfP3Schedule | None = None):
         d = engine.data
         p = d.prm
         dp = engine.design_point
@@ -92,6 +100,7 @@ class SpeedController:
         self.a8_open_at_idle = a8_open_at_idle
         self.wf_floor = 0.02 * self.Wfd
         self.e_clip = float(e_clip)
+        self.lim_band = float(lim_band)
         self.schedule = schedule or WfP3Schedule.from_engine(engine, k_acc=k_acc, k_dec=k_dec)
         # afterburner sizing at design: full AB heats the mixed stream to T7_MAX
         s6 = dp.station("6")
@@ -100,6 +109,7 @@ class SpeedController:
         self.r_ab = wfab_full / dp.station("3")["Pt_Pa"]
         self.k_a8 = math.sqrt(T7_MAX / s6["Tt_K"]) - 1.0
         self.wf = self.Wfd
+        self._scale = self.Wfd
         self._e = None
         self._e2 = None
         self._e5 = None
@@ -117,6 +127,7 @@ class SpeedController:
     def reset(self, wf: float) -> None:
         """Start from a fuel flow wf [kg/s] (a trim) with no loop history (bumpless)."""
         self.wf = float(wf)
+        self._scale = float(wf)
         self._e = self._e2 = self._e5 = None
 
     def _governor_error(self, pla, meas, air, thrust):
@@ -139,14 +150,24 @@ class SpeedController:
         e5 = (self.t5_max - meas["T5"]) / self.T5d
         if self._e is None:
             self._e, self._e2, self._e5 = e, e2, e5
-        c_gov = wf * (1.0 + self.kp * (e - self._e) + self.ki * dt * e)
-        c_n2 = wf * (1.0 + self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
-        c_t5 = wf * (1.0 + self.kp_lim * (e5 - self._e5) + self.ki_lim * dt * e5)
+        # increments are relative to a smoothed fuel flow (time constant SCALE_TAU): scaling them by
+        # the current wf itself would make the update multiplicative, and zero-mean sensor noise
+        # would then drift the fuel flow down by about (kp de)^2 / 2 per sample
+        self._scale += (wf - self._scale) * min(1.0, dt / SCALE_TAU)
+        sc = self._scale
+        c_gov = wf + sc * (self.kp * (e - self._e) + self.ki * dt * e)
+        c_n2 = wf + sc * (self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
+        c_t5 = wf + sc * (self.kp_lim * (e5 - self._e5) + self.ki_lim * dt * e5)
         self._e, self._e2, self._e5 = e, e2, e5
         n2c = meas["N2"] / (self.N2d * theta2(air["T2"]))
         rmin, rmax = self.schedule.limits(n2c)
         p3 = meas["P3"]
-        cands = (c_gov, c_n2, c_t5, rmax * p3)
+        # a limiter competes in the min-select only within lim_band of its limit: with noisy
+        # sensors, a min over several incremental (velocity-form) demands picks the most negative
+        # noise increment every sample, and that bias would integrate into the fuel flow
+        inf = math.inf
+        cands = (c_gov, c_n2 if e2 < self.lim_band else inf,
+                 c_t5 if e5 < self.lim_band else inf, rmax * p3)
         k = int(np.argmin(cands))
         new = cands[k]
         active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]

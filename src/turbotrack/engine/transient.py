@@ -29,13 +29,15 @@ import numpy as np
 
 from . import layout as L
 from .design import fc_array
-from .dynamics import FREE_TRANSIENT, step
+from . import tstep as T
+from .dynamics import FREE_TRANSIENT
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError
 from ..health import health_vector
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
+_tstep = T.tstep
 
 
 class TransientError(MatchingError):
@@ -92,22 +94,51 @@ class TransientEngine:
         d = engine.data
         self._prm = d.prm
         self._maps = d.maps
-        self._xscale = np.ascontiguousarray(engine.xscale[FREE_TRANSIENT])
-        self._xlo = np.ascontiguousarray(engine.xlo[FREE_TRANSIENT])
-        self._xhi = np.ascontiguousarray(engine.xhi[FREE_TRANSIENT])
-        self._J = np.zeros((5, 5))
-        self._work = np.zeros(6)
-        self._jac_ok = False
-        self.x = np.array(point.x, dtype=np.float64)
-        self.N = np.array([point.x[L.X_N1], point.x[L.X_N2]], dtype=np.float64)
-        self.u = np.array(point.u, dtype=np.float64)
-        self.fc = np.array(point.fc, dtype=np.float64)
-        self.hp = health_vector(point.health)
-        self.out = np.array(point.out, dtype=np.float64)
+        # all state of the compiled step lives in one flat buffer (see engine/tstep.py); the
+        # public arrays N, x, u, fc, hp, out are views into it
+        fb = np.zeros(T.F_SIZE)
+        self._fb = fb
+        self._mb = T.pack_constants(d.prm, d.maps)
+        self._N = fb[T.F_N:T.F_N + 2]
+        self._x = fb[T.F_X:T.F_X + L.N_X]
+        self._u = fb[T.F_U:T.F_U + L.N_U]
+        self._fc = fb[T.F_FC:T.F_FC + L.N_FC]
+        self._hp = fb[T.F_HP:T.F_HP + L.N_HEALTH]
+        self._out = fb[T.F_OUT:T.F_OUT + L.N_OUT]
+        self._flags = fb[T.F_FLAGS:T.F_FLAGS + 3]
+        self._xscale = fb[T.F_XSCALE:T.F_XSCALE + 5]
+        self._xlo = fb[T.F_XLO:T.F_XLO + 5]
+        self._xhi = fb[T.F_XHI:T.F_XHI + 5]
+        self._xscale[:] = engine.xscale[FREE_TRANSIENT]
+        self._xlo[:] = engine.xlo[FREE_TRANSIENT]
+        self._xhi[:] = engine.xhi[FREE_TRANSIENT]
+        fb[T.F_PSCALE:T.F_PSCALE + T.NP] = (engine.xscale[L.X_N1], engine.xscale[L.X_N2],
+                                            engine.xscale[L.X_WF], d.prm[L.P_D_A8])
+        self._x[:] = point.x
+        self._N[:] = (point.x[L.X_N1], point.x[L.X_N2])
+        self._u[:] = point.u
+        self._fc[:] = point.fc
+        self._hp[:] = health_vector(point.health)
+        self._out[:] = point.out
         self._fc_key = (point.alt_m, point.mach, point.dT_K)
         self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
+
+    # the public state arrays: views into the step's buffer (assigning copies into it)
+    def _setter(name):
+        def fset(self, value):
+            getattr(self, name)[:] = value
+            self._flags[2] = 0.0   # x/out no longer known to be a converged solution
+        return fset
+
+    N = property(lambda self: self._N, _setter("_N"), doc="Spool speeds N1, N2 [rpm].")
+    x = property(lambda self: self._x, _setter("_x"), doc="Matching unknowns (layout X_*).")
+    u = property(lambda self: self._u, _setter("_u"), doc="Inputs Wf [kg/s], A8 [m^2], Wfab [kg/s].")
+    fc = property(lambda self: self._fc, _setter("_fc"), doc="Flight-condition vector.")
+    hp = property(lambda self: self._hp, _setter("_hp"), doc="Health modifiers.")
+    out = property(lambda self: self._out, _setter("_out"), doc="Outputs (layout O_*).")
+    del _setter
 
     # ------------------------------------------------------------------ inputs
     def set_inputs(self, wf: float | None = None, a8: float | None = None,
@@ -185,32 +216,20 @@ class TransientEngine:
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
         h = self.dt if dt is None else float(dt)
-        N0 = self.N.copy()
-        x0 = self.x.copy()
-        out0 = self.out.copy()
-        st, it, nev = step(self.N, h, self.substeps, self.x, self.u, self.fc, self.hp, self._prm,
-                           self._maps[0], self._maps[1], self._maps[2], self._maps[3], self.out,
-                           self._J, self._xscale, self._xlo, self._xhi, self.tol, self.maxit,
-                           self._jac_ok, self._work)
-        ok = st == 0 and math.isfinite(self.N[0]) and math.isfinite(self.N[1]) \
-            and self.N[0] > 0 and self.N[1] > 0
-        if not ok:
-            self.N[:] = N0
-            self.x[:] = x0
-            self.out[:] = out0
-            self._jac_ok = False
-            why = STATUS_TEXT[st] if st != 0 else "non-finite or negative spool speed"
+        st, it, nev = _tstep(self._fb, self._mb, h, self.substeps, self.tol, self.maxit)
+        if st != 0:
+            # the compiled step has restored N, x and out to the last good state
+            why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
             w = self.where()
             raise TransientError(
                 f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
                 f"Ma {w['mach']:.3f}, N1 {w['N1_rpm']:.1f} rpm, N2 {w['N2_rpm']:.1f} rpm, "
                 f"Wf {w['Wf_kg_s']:.4f} kg/s, A8 {w['A8_m2']:.4f} m2, "
                 f"Wfab {w['Wfab_kg_s']:.4f} kg/s): {why}", self.t, w, why, int(st))
-        self._jac_ok = True
         self.t += h
-        self.last_iterations = int(it)
-        self.last_evaluations = int(nev)
-        return int(it)
+        self.last_iterations = it
+        self.last_evaluations = nev
+        return it
 
 
 EngineSimulator = TransientEngine

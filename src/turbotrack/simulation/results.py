@@ -148,6 +148,9 @@ class Results:
         ax[0].plot(t, self["PLA"], "k")
         ax[0].set_ylabel(lab("PLA"))
         ax[1].plot(t, self["Fn"] / 1e3, label="true Fn")
+        for name in self.signals:
+            if name.startswith("Fn_") and name != "Fn_demand":
+                ax[1].plot(t, self[name] / 1e3, ":", label=f"{name[3:]} estimate")
         if "Fn_demand" in self.signals and np.isfinite(self["Fn_demand"]).any():
             ax[1].plot(t, self["Fn_demand"] / 1e3, "--", label="demand")
         ax[1].set_ylabel("Fn [kN]")

@@ -1,0 +1,207 @@
+"""Figures of the paper study, in the manner of the paper's Figs. 7-12 (PNG and SVG).
+
+Each thrust figure has two columns (open loop: speed control, both filters on one engine; closed
+loop: one run per filter, the thrust loop closed on its own estimate) and two rows: the thrust
+(true and estimated) and, underneath, the estimation error e_F in percent, since the errors are
+small against the thrust. Degradation (or transient) events are marked with vertical lines.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+COLORS = {"true": "black", "KTF": "tab:blue", "CTF": "tab:red"}
+STYLES = {"KTF": "--", "CTF": "-."}
+SENSOR_LABEL = {"N1": "N1 [rpm]", "N2": "N2 [rpm]", "P3": "P3 [kPa]", "T5": "T46 = T5 [K]"}
+SENSOR_SCALE = {"N1": 1.0, "N2": 1.0, "P3": 1e-3, "T5": 1.0}
+TUNER_LABEL = {"fan_eff": "fan efficiency", "hpc_eff": "HPC efficiency",
+               "lpt_eff": "LPT efficiency", "hpt_eff": "HPT efficiency"}
+DPI = 100
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _events(ax, exp, labels=True):
+    """Vertical lines at the events; labels above the axes (outside the curves)."""
+    tr = ax.get_xaxis_transform()
+    for t, lab in zip(exp.events, exp.event_labels):
+        ax.axvline(t, color="0.45", lw=0.9, ls=":", zorder=0)
+        if labels:
+            ax.text(t, 1.01, lab, transform=tr, va="bottom", ha="center", fontsize=7.5,
+                    color="0.25")
+
+
+def _plain(ax):
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+    ax.grid(True, alpha=0.3)
+
+
+def _thrust_column(axs, runs, exp, loop, filters):
+    """runs: filter -> Results (closed loop) or one Results for all (open loop)."""
+    a_f, a_e = axs
+    if loop == "open_loop":
+        r = runs
+        a_f.plot(r["t"], r["Fn"] / 1e3, color=COLORS["true"], lw=1.6, label="F_e (true)")
+        for f in filters:
+            a_f.plot(r["t"], r[f"Fn_{f}"] / 1e3, STYLES[f], color=COLORS[f], lw=1.2,
+                     label=f"F_{f} (estimate)")
+            a_e.plot(r["t"], 100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"], color=COLORS[f], lw=1.0,
+                     label=f"{f}")
+        a_f.set_title("open loop (speed control, both filters on one engine)", fontsize=9.5,
+                      pad=16)
+    else:
+        for f in filters:
+            r = runs[f]
+            a_f.plot(r["t"], r["Fn"] / 1e3, color=COLORS[f], lw=1.6, alpha=0.45,
+                     label=f"F_e, loop on {f}")
+            a_f.plot(r["t"], r[f"Fn_{f}"] / 1e3, STYLES[f], color=COLORS[f], lw=1.2,
+                     label=f"F_{f} (estimate)")
+            a_e.plot(r["t"], 100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"], color=COLORS[f], lw=1.0,
+                     label=f"{f} (own loop)")
+        a_f.set_title("closed loop on the estimated thrust (one run per filter)",
+                      fontsize=9.5, pad=16)
+    a_f.set_ylabel("net thrust [kN]")
+    a_e.set_ylabel("e_F = (F_est - F_e) / F_e [%]")
+    a_e.axhline(0.0, color="0.6", lw=0.7)
+    a_e.set_xlabel("time t [s]")
+    for a in (a_f, a_e):
+        _plain(a)
+    a_f.legend(loc="best", fontsize=7.5, framealpha=0.85)
+    a_e.legend(loc="best", fontsize=7.5, framealpha=0.85)
+
+
+def _error_ylim(axs_e, runs_all, filters, t0=1.0):
+    """A common error axis for both columns, from the errors after start-up (robust to the first
+    samples)."""
+    vals = []
+    for r, fs in runs_all:
+        m = r["t"] >= t0
+        for f in fs:
+            vals.append(np.abs(100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"])[m])
+    v = np.concatenate(vals) if vals else np.array([1.0])
+    lim = float(np.nanmax(v)) * 1.15 or 1e-3
+    for a in axs_e:
+        a.set_ylim(-lim, lim)
+
+
+def thrust_figure(exp, path_stem: Path, filters=("KTF", "CTF"), flight_panel=False):
+    """Thrust true vs estimated with the error panel underneath, open and closed loop."""
+    plt = _plt()
+    rows = 3 if flight_panel else 2
+    ratios = [2.2, 1.6, 1.2] if flight_panel else [2.2, 1.6]
+    fig, axs = plt.subplots(rows, 2, figsize=(13, 3.0 * rows + 0.6), sharex=True,
+                            gridspec_kw={"height_ratios": ratios})
+    _thrust_column(axs[:2, 0], exp.runs["open_loop"], exp, "open_loop", filters)
+    _thrust_column(axs[:2, 1], exp.runs["closed_loop"], exp, "closed_loop", filters)
+    _error_ylim(axs[1, :], [(exp.runs["open_loop"], filters)] +
+                [(exp.runs["closed_loop"][f], (f,)) for f in filters], filters)
+    if flight_panel:
+        for j, r in enumerate((exp.runs["open_loop"], exp.runs["closed_loop"]["CTF"])):
+            a = axs[2, j]
+            a.plot(r["t"], r["PLA"], color="tab:green", label="PLA [deg]")
+            a.plot(r["t"], 10 * r["Mach"], color="tab:purple", label="10 x Mach [-]")
+            a.plot(r["t"], r["alt"] / 100, color="tab:brown", label="altitude [100 m]")
+            a.set_ylabel("flight condition")
+            a.set_xlabel("time t [s]")
+            a.legend(loc="center right", fontsize=7.5)
+            _plain(a)
+        axs[1, 0].set_xlabel("")
+        axs[1, 1].set_xlabel("")
+    for a in axs.ravel():
+        _events(a, exp, labels=(a in axs[0]))
+    fig.suptitle(f"{exp.id} ({exp.figure} of the paper): {exp.title}", fontsize=12)
+    fig.tight_layout()
+    return _save(fig, path_stem)
+
+
+def tuner_figure(exp, path_stem: Path):
+    """P3 (Fig. 9): the CTF tuner estimates against the true efficiency deltas (KTF thin)."""
+    plt = _plt()
+    r = exp.runs["open_loop"]
+    fig, axs = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    for a, h in zip(axs.ravel(), ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")):
+        a.plot(r["t"], 100 * r[h], color=COLORS["true"], lw=1.8, label="true delta")
+        a.plot(r["t"], 100 * r[f"CTF_{h}"], color=COLORS["CTF"], lw=1.2, label="CTF estimate")
+        a.plot(r["t"], 100 * r[f"KTF_{h}"], STYLES["KTF"], color=COLORS["KTF"], lw=0.9,
+               alpha=0.8, label="KTF estimate")
+        a.set_title(TUNER_LABEL[h], fontsize=10)
+        a.set_ylabel("efficiency delta [%]")
+        _plain(a)
+        _events(a, exp, labels=False)
+    for a in axs[1]:
+        a.set_xlabel("time t [s]")
+    axs[0, 0].legend(loc="lower left", fontsize=8)
+    fig.suptitle(f"P3 (Fig. 9): tuner estimates at the design point (view of the P1 open-loop "
+                 f"run); dotted lines: degradation steps fan, LPT, HPC, HPT", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path_stem)
+
+
+def tracking_figure(exp, path_stem: Path, filt="CTF"):
+    """P4 (Fig. 10): measured outputs of the engine and of the onboard model under the CTF,
+    with the residual (y_engine - y_model) / y_engine underneath each."""
+    plt = _plt()
+    r = exp.runs["open_loop"]
+    fig, axs = plt.subplots(4, 2, figsize=(12, 9), sharex=True,
+                            gridspec_kw={"height_ratios": [2, 1, 2, 1]})
+    for k, s in enumerate(("N1", "N2", "P3", "T5")):
+        row, col = 2 * (k // 2), k % 2
+        a, b = axs[row, col], axs[row + 1, col]
+        sc = SENSOR_SCALE[s]
+        a.plot(r["t"], sc * r[f"meas_{s}"], color=COLORS["true"], lw=1.8, label="engine (sensor)")
+        a.plot(r["t"], sc * r[f"{filt}_y_{s}"], "--", color=COLORS[filt], lw=1.2,
+               label=f"onboard model ({filt})")
+        a.set_ylabel(SENSOR_LABEL[s])
+        a.legend(loc="best", fontsize=7.5)
+        b.plot(r["t"], 100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"]) / r[f"meas_{s}"],
+               color=COLORS[filt], lw=1.0)
+        b.axhline(0, color="0.6", lw=0.7)
+        b.set_ylabel("residual [%]")
+        m = r["t"] >= 1.0
+        lim = 1.15 * float(np.max(np.abs(100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"])
+                                         / r[f"meas_{s}"])[m])) or 1e-4
+        b.set_ylim(-lim, lim)
+        for x in (a, b):
+            _plain(x)
+            _events(x, exp, labels=False)
+    for a in axs[-1]:
+        a.set_xlabel("time t [s]")
+    fig.suptitle("P4 (Fig. 10): measured outputs tracked by the CTF's onboard model at the design "
+                 "point (view of the P1 open-loop run)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path_stem)
+
+
+def _save(fig, stem: Path) -> dict:
+    plt = _plt()
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png, svg = stem.with_suffix(".png"), stem.with_suffix(".svg")
+    fig.savefig(png, dpi=DPI)
+    fig.savefig(svg)
+    plt.close(fig)
+    return {"png": png, "svg": svg}
+
+
+def make_figures(exps: dict, out_dir) -> dict:
+    """All figures of the study into ``out_dir``: name -> {'png', 'svg'}; keys fig_p1 ... fig_p6
+    in the order of the paper (Figs. 7-12)."""
+    out = Path(out_dir)
+    return {
+        "fig_p1": thrust_figure(exps["P1"], out / "fig_p1_design_point"),
+        "fig_p2": thrust_figure(exps["P2"], out / "fig_p2_off_design"),
+        "fig_p3": tuner_figure(exps["P1"], out / "fig_p3_tuners"),
+        "fig_p4": tracking_figure(exps["P1"], out / "fig_p4_tracking"),
+        "fig_p5": thrust_figure(exps["P5"], out / "fig_p5_transients", flight_panel=True),
+        "fig_p6": thrust_figure(exps["P6"], out / "fig_p6_sensor_noise"),
+    }
+
+
+__all__ = ["make_figures", "thrust_figure", "tuner_figure", "tracking_figure"]

@@ -1,0 +1,266 @@
+"""The paper study: metrics (unit tests on synthetic signals), `turbotrack paper --quick` (structure
+and values of metrics.json, claims recomputed from the numbers, figures) and the report in a real
+headless browser (Debian's chromium; the test fails, not skips, when it is missing)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from turbotrack.study import metrics as M
+
+EXPERIMENTS = ("P1", "P2", "P3", "P4", "P5", "P6")
+LOOPS = ("open_loop", "closed_loop")
+FILTERS = ("KTF", "CTF")
+CHROMIUM = "/usr/bin/chromium"
+
+
+# ----------------------------------------------------------------------------- metrics (unit)
+def test_thrust_error_pct():
+    e = M.thrust_error_pct([101.0, 99.0, 100.0], [100.0, 100.0, 100.0])
+    assert np.allclose(e, [1.0, -1.0, 0.0])
+
+
+def test_plateaus():
+    assert M.plateaus([5, 10], 20.0) == [(0.0, 5.0), (5.0, 10.0), (10.0, 20.0)]
+    assert M.plateaus([10, 5, 5, 25], 20.0) == [(0.0, 5.0), (5.0, 10.0), (10.0, 20.0)]
+
+
+def test_steady_errors_piecewise_constant():
+    t = np.arange(0, 15.0 + 1e-9, 0.02)
+    e = np.where(t < 5, 0.0, np.where(t < 10, 0.3, -0.2))
+    e = e + np.where((t >= 5) & (t < 5.5), 5.0, 0.0)       # a transient that must not count
+    ss = M.steady_errors(t, e, [5.0, 10.0])
+    assert len(ss) == 3
+    assert ss == pytest.approx([0.0, 0.3, -0.2], abs=1e-12)
+
+
+def test_steady_error_window_is_last_second():
+    t = np.arange(0, 4.0 + 1e-9, 0.02)
+    e = t.copy()                                   # mean of t over [1, 2) is 1.49 (samples)
+    ss = M.steady_errors(t, e, [2.0], t_end=4.0)
+    assert ss[0] == pytest.approx(np.mean(t[(t >= 1 - 1e-9) & (t < 2 - 1e-9)]))
+    assert ss[1] == pytest.approx(np.mean(t[t >= 3 - 1e-9]))
+
+
+def test_peak_error_skips_startup():
+    t = np.arange(0, 10.0, 0.02)
+    e = np.zeros_like(t)
+    e[t < 0.5] = 9.0
+    e[np.argmin(abs(t - 4.0))] = -0.7
+    assert M.peak_error(t, e) == pytest.approx(0.7)
+    assert M.peak_error(t, e, t0=0.0) == pytest.approx(9.0)
+
+
+def test_settling_time_exponential():
+    dt, tau, a = 0.001, 0.5, 0.2
+    t = np.arange(0, 20.0, dt)
+    e = np.where(t < 5, 0.0, 0.1 + a * np.exp(-(t - 5) / tau))
+    ts = M.settling_time(t, e, 5.0, 20.0, final=0.1, band=0.02)
+    assert ts == pytest.approx(tau * math.log(a / 0.02), abs=2 * dt)
+    # a step the error never leaves the band for settles at once; one still moving is NaN
+    assert M.settling_time(t, np.zeros_like(t), 5.0, 20.0) == 0.0
+    assert math.isnan(M.settling_time(t, t, 5.0, 20.0, final=0.0))
+    st = M.settling_times(t, e, [5.0])
+    assert len(st) == 1 and st[0] == pytest.approx(tau * math.log(a / 0.02), abs=2 * dt)
+
+
+def test_noise_std_and_ratio():
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 20.0, 0.02)
+    e = np.where(t < 10, 0.0, 1.0) + 0.05 * rng.standard_normal(t.size)
+    s = M.noise_std(t, e, [10.0])
+    assert len(s) == 2
+    assert s == pytest.approx([0.05, 0.05], rel=0.2)
+    assert M.noise_ratio([0.2, 0.4], [0.1, 0.2]) == pytest.approx(2.0)
+    assert math.isnan(M.noise_ratio([0.1], [0.0]))
+
+
+def test_tracking_rms_and_oscillations():
+    y = np.full(100, 1000.0)
+    ym = y - np.where(np.arange(100) % 2 == 0, 1.0, -1.0)    # +-1 on a design value of 500
+    assert M.tracking_rms_pct(y, ym, 500.0) == pytest.approx(0.2)
+    t = np.linspace(0, 10, 100)
+    assert M.tracking_rms_pct(y, ym * 0 + y, 500.0, t) == 0.0
+    assert M.oscillation_count([0, 1, 2, 1, 0, 1]) == 2
+    assert M.oscillation_count([0, 1, 2, 3]) == 0
+
+
+def test_overshoot():
+    t = np.arange(0, 10.0, 0.1)
+    true = np.where(t < 5, 0.0, -1.0)
+    est = np.where(t < 5, 0.0, -1.0)
+    est[(t > 6) & (t < 6.5)] = -1.5                         # 50 % beyond the -1 step
+    assert M.overshoot_pct(est, true, t, [5.0]) == pytest.approx(50.0)
+    assert M.overshoot_pct(true, true, t, [5.0]) == 0.0
+
+
+def test_finite_or_none():
+    d = M.finite_or_none({"a": [1.0, float("nan")], "b": np.float64(2.0), "c": np.inf})
+    assert d == {"a": [1.0, None], "b": 2.0, "c": None}
+
+
+# ----------------------------------------------------------------------------- the quick study
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    from turbotrack import cli
+    choices = cli.build_parser()._subparsers._group_actions[0].choices
+    t = time.perf_counter()
+    if "paper" in choices:
+        rc = cli.main(["paper", "--quick", "--out", str(out)])
+    else:   # until the CLI carries the subcommand (see test_cli_has_paper)
+        from turbotrack.study.paper import paper_command
+        rc = paper_command(str(out), quick=True, progress=False)
+    wall = time.perf_counter() - t
+    return {"rc": rc, "out": out, "wall": wall,
+            "metrics": json.loads((out / "metrics.json").read_text()),
+            "claims": json.loads((out / "claims.json").read_text())}
+
+
+def test_cli_has_paper():
+    from turbotrack import cli
+    choices = cli.build_parser()._subparsers._group_actions[0].choices
+    assert "paper" in choices, "cli.py lacks the `paper` subcommand"
+
+
+def test_quick_study_runs(quick_study):
+    assert quick_study["rc"] == 0
+    assert quick_study["wall"] < 60.0, f"quick study took {quick_study['wall']:.1f} s"
+    out = quick_study["out"]
+    for name in ("metrics.json", "metrics.csv", "claims.json", "report.html"):
+        assert (out / name).stat().st_size > 0, name
+    pngs = sorted(out.glob("fig_*.png"))
+    svgs = sorted(out.glob("fig_*.svg"))
+    assert len(pngs) == 6 and len(svgs) == 6
+    import matplotlib.image as mpimg
+    for p in pngs:
+        img = mpimg.imread(p)
+        assert img.shape[0] > 300 and img.shape[1] > 600, p
+        assert float(np.std(img)) > 0.01, f"{p} looks blank"
+    for s in svgs:
+        assert s.read_text()[:200].lstrip().startswith(("<?xml", "<svg"))
+
+
+def _finite(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def test_metrics_structure_and_ranges(quick_study):
+    import turbotrack
+    from turbotrack.engine.model import EngineModel
+    m = quick_study["metrics"]
+    assert m["version"] == turbotrack.__version__
+    assert re.fullmatch(r"[0-9a-f]{64}", m["engine"]["sha256"])
+    assert m["engine"]["sha256"] == EngineModel().definition.sha256
+    assert m["quick"] is True
+    assert set(m["seeds"]) >= {"P1", "P2", "P5", "P6"}
+    assert all(isinstance(v, int) for v in m["seeds"].values())
+    assert m["sensor_noise_P6"] == {"kind": "uniform", "amplitude": 0.005}
+    for ex in EXPERIMENTS:
+        n_plateaus = len(m[ex]["plateaus"])
+        assert n_plateaus == len(m[ex]["events_s"]) + 1 == 5
+        for loop in LOOPS:
+            for f in FILTERS:
+                d = m[ex][loop][f]
+                ss = d["steady_error_pct"]
+                assert isinstance(ss, list) and len(ss) == n_plateaus, (ex, loop, f)
+                assert all(_finite(v) and abs(v) < 1.0 for v in ss), (ex, loop, f, ss)
+                assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < 2.0
+                assert d["peak_error_pct"] >= max(abs(v) for v in ss[1:]) - 1e-9
+                if ex == "P6":
+                    assert _finite(d["noise_std_pct"]) and 1e-4 < d["noise_std_pct"] < 1.0
+    # the healthy plateau of the noise-free design-point runs: both filters exact to 1e-3 %
+    for f in FILTERS:
+        assert abs(m["P1"]["open_loop"][f]["steady_error_pct"][0]) < 1e-3
+    # the CTF tracks the measured outputs (P4) to well under a percent
+    for s, v in m["P4"]["open_loop"]["CTF"]["tracking_rms_pct"].items():
+        assert _finite(v) and v < 0.5, s
+    # open loop the true thrust rises with the degradations (speed control holds N1c; this
+    # mixed-flow engine at fixed A8)
+    for ex in ("P1", "P2"):
+        assert m[ex]["open_loop"]["run"]["true_thrust_change_pct"][-1] > 0
+    # P6 has noise, P1 none: the noise is what makes the difference
+    for f in FILTERS:
+        assert "noise_std_pct" not in m["P1"]["open_loop"][f]
+    assert _finite(m["P6"]["open_loop"]["noise_ratio_ctf_ktf"])
+
+
+def test_claims_are_computed_from_the_numbers(quick_study):
+    from turbotrack.study.claims import CTF_BIAS_MAX_PCT, CTF_KTF_FACTOR, KTF_BIAS_MIN_PCT, \
+        evaluate_claims
+    m, c = quick_study["metrics"], quick_study["claims"]
+    ids = [x["id"] for x in c["claims"]]
+    assert ids == [1, 2, 3, 4, 5]
+    for x in c["claims"]:
+        assert x["verdict"] in ("holds", "does not hold", "not measurable")
+        assert x["rule"] and set(x["loops"]) == set(LOOPS)
+    # the claims file is what the rules give on the metrics file
+    again = json.loads(json.dumps(M.finite_or_none(evaluate_claims(m))))
+    assert [x["verdict"] for x in again["claims"]] == [x["verdict"] for x in c["claims"]]
+    # claim 2 by hand from the metrics, open loop
+    k = m["P2"]["open_loop"]["KTF"]["steady_error_pct"][-1]
+    t = m["P2"]["open_loop"]["CTF"]["steady_error_pct"][-1]
+    expect = ("holds" if abs(k) > KTF_BIAS_MIN_PCT and abs(t) <= CTF_BIAS_MAX_PCT
+              and abs(t) <= abs(k) / CTF_KTF_FACTOR else "does not hold")
+    c2 = c["claims"][1]["loops"]["open_loop"]
+    assert c2["verdict"] == expect
+    assert c2["numbers"]["KTF_last_steady_pct"] == pytest.approx(k)
+    # changing the numbers changes the verdict (the rule is not a constant)
+    import copy
+    fake = copy.deepcopy(m)
+    fake["P6"]["open_loop"]["KTF"]["noise_std_pct"] = 0.1
+    fake["P6"]["open_loop"]["CTF"]["noise_std_pct"] = 0.1
+    assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "holds"
+    fake["P6"]["open_loop"]["CTF"]["noise_std_pct"] = 1.0
+    assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "does not hold"
+    fake["P6"]["open_loop"]["CTF"]["noise_std_pct"] = None
+    assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "not measurable"
+
+
+def test_metrics_csv(quick_study):
+    with open(quick_study["out"] / "metrics.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and set(rows[0]) == {"experiment", "loop", "filter", "metric", "plateau", "value"}
+    ss = [r for r in rows if r["experiment"] == "P2" and r["loop"] == "open_loop"
+          and r["filter"] == "KTF" and r["metric"] == "steady_error_pct"]
+    vals = quick_study["metrics"]["P2"]["open_loop"]["KTF"]["steady_error_pct"]
+    assert [float(r["value"]) for r in ss] == pytest.approx(vals, rel=1e-6, abs=1e-12)
+
+
+# ----------------------------------------------------------------------------- the browser
+def test_report_in_headless_chromium(quick_study, tmp_path):
+    assert os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK), (
+        f"{CHROMIUM} is missing: apt-get install -y chromium (Debian's package)")
+    report = quick_study["out"] / "report.html"
+    text = report.read_text()
+    n_img = len(re.findall(r"<img\b", text))
+    n_tab = len(re.findall(r"<table\b", text))
+    assert n_img == 6 and n_tab > 10
+    assert "src=\"http" not in text and "href=\"http" not in text     # self-contained
+    profile = tmp_path / "chromium-profile"
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           "--no-first-run", f"--user-data-dir={profile}", "--virtual-time-budget=5000",
+           "--dump-dom", report.resolve().as_uri()]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    mt = re.search(r'<p id="load-summary"([^>]*)>', p.stdout)
+    assert mt, "no load summary in the dumped DOM"
+    attrs = dict(re.findall(r'data-([a-z-]+)="(\d+)"', mt.group(1)))
+    assert attrs, f"the page's script did not run: {mt.group(0)}"
+    assert int(attrs["images-total"]) == n_img
+    assert int(attrs["images-loaded"]) == n_img, attrs
+    assert int(attrs["tables-total"]) == n_tab
+    assert int(attrs["tables-filled"]) == n_tab, attrs
+    shutil.rmtree(profile, ignore_errors=True)
