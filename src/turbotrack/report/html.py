@@ -227,6 +227,8 @@ def _claims(claims) -> str:
                     if not isinstance(v, (list, dict))}
             nums.append(f"<b>{_e(loop.replace('_', ' '))}</b> ({_verdict(x['verdict'])}): " +
                         ", ".join(f"{_e(k)} = {_fmt(v)}" for k, v in flat.items()))
+        if c.get("note"):
+            nums.append(f"<i>{_e(c['note'])}</i>")
         rows.append([str(c["id"]), _e(c["claim"]), _e(c["rule"]), "<br>".join(nums),
                      _verdict(c["verdict"])])
     return (f"<p>{_e(claims['rule_overall'])}.</p>" +

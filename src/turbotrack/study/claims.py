@@ -51,6 +51,22 @@ RULES = {
 }
 
 
+NOTES = {
+    2: "Why the KTF keeps almost no error at P2 on this engine: at H 5 km, Ma 1, PLA 70 the speed "
+       "control holds the design corrected fan speed, so the engine runs at the design point's "
+       "corrected (non-dimensional) operating point. The model has no Reynolds-number effects and "
+       "an inlet recovery of 1 up to Ma 1, so its normalized linear model there is close to the "
+       "design one, and a KTF designed at the design point fits it. At non-similar points the "
+       "design-point KTF does keep a bias: see P5_PLA40_* (PLA 40 at sea level) and, at fixed "
+       "physical N1 = 10 000 rpm at H 5 km, Ma 1, a DC analysis of the two linear models predicts "
+       "0.048 % (measured in an open-loop fuel-flow run: 0.042 % after 50 s).",
+    5: "The default CTF design (error weight q_e = 2e3, slowest closed-loop time constant 0.54 s, "
+       "fastest pole -37 rad/s, close to the paper's printed gains) tracks faster than the KTF "
+       "with the paper's Q, R, whose slowest mode is 34 s, and so passes more sensor noise. A "
+       "lower q_e trades tracking speed for noise.",
+}
+
+
 def _finite(*vals) -> bool:
     return all(v is not None and isinstance(v, (int, float)) and math.isfinite(v) for v in vals)
 
@@ -81,6 +97,14 @@ def claim2(metrics, loop) -> tuple[str, dict]:
     nums = {"KTF_last_steady_pct": k[-1] if k else None,
             "CTF_last_steady_pct": c[-1] if c else None,
             "KTF_steady_pct": k, "CTF_steady_pct": c}
+    # supplementary evidence, not part of the rule: P5's PLA 40 plateau is off design in power
+    # setting (a non-similar operating point), unlike P2 whose speed control holds the design
+    # corrected fan speed (see NOTES[2])
+    k5 = _get(metrics, "P5", loop, "KTF", "steady_error_pct")
+    c5 = _get(metrics, "P5", loop, "CTF", "steady_error_pct")
+    if k5 and c5 and len(k5) > 1 and len(c5) > 1:
+        nums["P5_PLA40_KTF_steady_pct"] = k5[1]
+        nums["P5_PLA40_CTF_steady_pct"] = c5[1]
     kv, cv = nums["KTF_last_steady_pct"], nums["CTF_last_steady_pct"]
     if not _finite(kv, cv):
         return NA, nums
@@ -153,13 +177,16 @@ def evaluate_claims(metrics: dict) -> dict:
         for loop in LOOPS:
             v, nums = judge(metrics, loop)
             loops[loop] = {"verdict": v, "numbers": nums}
-        out.append({"id": i, "claim": CLAIMS[i], "rule": RULES[i],
-                    "experiments": _EXPERIMENTS[i], "loops": loops,
-                    "verdict": overall(x["verdict"] for x in loops.values())})
+        item = {"id": i, "claim": CLAIMS[i], "rule": RULES[i],
+                "experiments": _EXPERIMENTS[i], "loops": loops,
+                "verdict": overall(x["verdict"] for x in loops.values())}
+        if i in NOTES:
+            item["note"] = NOTES[i]
+        out.append(item)
     return {"rule_overall": "per loop mode by the claim's rule; overall 'holds' when it holds in "
                             "every loop mode where it is measurable, 'does not hold' when it fails "
                             "in any, 'not measurable' when none could be judged",
             "claims": out}
 
 
-__all__ = ["evaluate_claims", "CLAIMS", "RULES", "HOLDS", "FAILS", "NA", "overall"]
+__all__ = ["evaluate_claims", "CLAIMS", "RULES", "NOTES", "HOLDS", "FAILS", "NA", "overall"]
