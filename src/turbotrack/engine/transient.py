@@ -8,6 +8,12 @@ fractional modifiers), and advances it by a fixed step with
 stable and accurate at the 0.02 s step). Inputs, flight condition and health may change between
 steps; the flight-condition vector is rebuilt only when (H, Ma, dT) change.
 
+The step itself is :func:`turbotrack.engine.tstep.tstep`, the same Heun integration with a tangent
+predictor for the algebraic unknowns, no re-evaluation of an unchanged converged point, and all
+state in one flat buffer (``N``, ``x``, ``u``, ``fc``, ``hp`` and ``out`` are views into it: change
+them in place or by assignment, never rebind the views). Changing ``x`` or ``out`` in place between
+steps is not detected; assign them (``sim.x = ...``) to make the next step re-evaluate.
+
 A failed Newton solve raises :class:`TransientError` saying when (simulated time), where (flight
 condition, speeds, inputs) and why (the solver's message); the engine keeps the last good state.
 
@@ -76,10 +82,12 @@ class TransientEngine:
         Heun sub-steps per step (the engine integrates at dt / substeps).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
+        The default 1e-8 moves a PLA step response by < 3e-9 (N1, N2), < 3e-8 (T5) and < 2e-7
+        (surge margins) relative to 1e-10, for two fewer cycle evaluations a step.
     """
 
     def __init__(self, engine, point=None, *, dt: float = DT_DEFAULT, substeps: int = 1,
-                 tol: float = 1e-10, maxit: int = 30):
+                 tol: float = 1e-8, maxit: int = 30):
         if point is None:
             point = engine.design_point
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.5):

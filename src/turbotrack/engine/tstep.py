@@ -41,9 +41,6 @@ NF = 5          # algebraic unknowns of the transient solve
 NP = 4          # predictor parameters: N1, N2, Wf, A8
 MAX_STEP = 0.2  # Newton step limit (normalised units), as in dynamics.derivatives
 STATUS_BAD_SPEED = 5
-import os
-UPDATE_MODE = int(os.environ.get('TT_UPD', '1'))
-CORRECT = int(os.environ.get('TT_CORR', '1'))
 
 # ---------------------------------------------------------------- layout of fb (float64)
 F_N = 0
@@ -153,7 +150,7 @@ def _converged(z, r, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same):
         fcc[i] = fc[i]
     for i in range(L.N_HEALTH):
         hpc[i] = hp[i]
-    if same and (UPDATE_MODE & 2) and flags[0] != 0.0:
+    if same and flags[0] != 0.0:
         ss = pp
         for j in range(NF):
             ss += (z[j] - zc[j]) ** 2
@@ -257,7 +254,7 @@ def _solve(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, G, xsc
                 if v > hi:
                     v = hi
                 ztan[i] = v
-            usec = CORRECT and corr[3 * NF + kind] != 0.0
+            usec = corr[3 * NF + kind] != 0.0
             for i in range(n):
                 v = ztan[i]
                 if usec:
@@ -288,7 +285,7 @@ def _solve(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, G, xsc
                           u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, r)
     if not (norm < math.inf):
         return 3, 0, nev
-    if predicted and same and (UPDATE_MODE & 1):
+    if predicted and same:
         # secant (Broyden) update of [J G] with the step (sz, dp) from the last solution
         ss = pp
         for i in range(n):

@@ -54,7 +54,9 @@ T_MAX = 2400.0
 
 _T_CLAMP_LO = 150.0
 _T_CLAMP_HI = 6000.0
-_RTOL = 1e-10  # Newton step tolerance, relative to T (quadratic: final error ~1e-20)
+_RTOL = 1e-6  # Newton step tolerance, relative to T (quadratic: the error left after a step
+# dT is ~ |dcp/dT| dT^2 / (2 cp) < 1e-13 T for |dT| <= 1e-6 T, so the returned Tn is exact to
+# round-off while the confirming extra iteration of a 1e-10 test is saved)
 _MAXIT = 20
 
 _R_AIR = float(R_AIR)
