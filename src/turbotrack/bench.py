@@ -89,7 +89,8 @@ def bench_loop(repeats: int = 3) -> dict:
     from .engine.model import EngineModel
     from .simulation.runner import run_scenario
     engine = EngineModel()
-    run_scenario("P1", engine)                       # warm-up
+    for _ in range(3):                               # warm-up (loads, caches, first calls)
+        run_scenario("P1", engine)
     rts = [run_scenario("P1", engine).meta["realtime_factor"] for _ in range(repeats)]
     return {"loop_realtime_factor": round(statistics.median(rts), 1)}
 
@@ -101,7 +102,7 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
         res["compile_s"] = round(bench_compile(), 3)
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
-    res.update(bench_loop(max(1, min(repeats, 3))))
+    res.update(bench_loop(max(1, repeats)))
     if paper:
         from .study.paper import bench_paper
         res["paper_study_s"] = round(bench_paper(), 2)

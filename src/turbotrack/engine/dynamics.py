@@ -1,4 +1,5 @@
-"""Rotor dynamics of the two spools and the fixed-step transient step (compiled).
+"""Rotor dynamics of the two spools (compiled); the fixed-step integration it sets out is
+implemented by :mod:`turbotrack.engine.tstep`.
 
 States are the spool speeds N1, N2 [rpm]; the other matching unknowns (fan R-line, BPR, HPC R-line,
 HPT and LPT pressure ratios) stay algebraic and are solved at every evaluation of the state
@@ -52,59 +53,3 @@ def derivatives(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, x
     dN[0] = RPM_PER_RAD_S * out[L.O_LP_TORQUE] / prm[L.P_J_LP]
     dN[1] = RPM_PER_RAD_S * out[L.O_HP_TORQUE] / prm[L.P_J_HP]
     return status, it, nev
-
-
-@_jit
-def step(N, dt, substeps, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi,
-         tol, maxit, jac_ok, work):
-    """Advance the spool speeds N [2] (in place) by ``dt`` [s] in ``substeps`` Heun steps.
-
-    The inputs u, flight condition fc and health hp are held over the step. ``out`` ends with the
-    evaluation at the new speeds (so it describes the engine at the end of the step). ``jac_ok``
-    False makes the first solve compute a fresh Jacobian. ``work`` [6] is scratch.
-    Returns (status, total iterations, total residual evaluations); status != 0 means a solve
-    failed (then N holds the last good speeds).
-    """
-    h = dt / substeps
-    its = 0
-    nevs = 0
-    mode = 2 if jac_ok else 1
-    k1 = work[0:2]
-    k2 = work[2:4]
-    n0 = work[4:6]
-    for s in range(substeps):
-        n0[0] = N[0]
-        n0[1] = N[1]
-        st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
-                                  xscale, xlo, xhi, tol, maxit, mode, k1)
-        its += it
-        nevs += nev
-        if st != 0:
-            st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m,
-                                      out, J, xscale, xlo, xhi, tol, maxit, 1, k1)
-            its += it
-            nevs += nev
-            if st != 0:
-                return st, its, nevs
-        mode = 2
-        st, it, nev = derivatives(n0[0] + h * k1[0], n0[1] + h * k1[1], x, u, fc, hp, prm, fan_m,
-                                  hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi, tol, maxit, 2, k2)
-        its += it
-        nevs += nev
-        if st != 0:
-            st, it, nev = derivatives(n0[0] + h * k1[0], n0[1] + h * k1[1], x, u, fc, hp, prm,
-                                      fan_m, hpc_m, hpt_m, lpt_m, out, J, xscale, xlo, xhi, tol,
-                                      maxit, 1, k2)
-            its += it
-            nevs += nev
-            if st != 0:
-                return st, its, nevs
-        N[0] = n0[0] + 0.5 * h * (k1[0] + k2[0])
-        N[1] = n0[1] + 0.5 * h * (k1[1] + k2[1])
-    # leave out (and x) describing the engine at the new speeds
-    st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
-                              xscale, xlo, xhi, tol, maxit, 2, k1)
-    if st != 0:
-        st, it, nev = derivatives(N[0], N[1], x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J,
-                                  xscale, xlo, xhi, tol, maxit, 1, k1)
-    return st, its + it, nevs + nev

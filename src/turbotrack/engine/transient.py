@@ -4,7 +4,7 @@
 warm-started algebraic unknowns and the kept Jacobian of the matching solve), its current inputs
 (Wf [kg/s], A8 [m^2], Wfab [kg/s]), flight condition (H [m], Ma [-], dT [K]) and health (the 8
 fractional modifiers), and advances it by a fixed step with
-:func:`turbotrack.engine.dynamics.step` (Heun's method, 2nd order; see that module for why it is
+:mod:`turbotrack.engine.dynamics` (Heun's method, 2nd order; see that module for why it is
 stable and accurate at the 0.02 s step). Inputs, flight condition and health may change between
 steps; the flight-condition vector is rebuilt only when (H, Ma, dT) change.
 

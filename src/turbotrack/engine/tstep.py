@@ -1,6 +1,6 @@
 """The compiled fixed-step transient step of :class:`turbotrack.engine.transient.TransientEngine`.
 
-Same integration as :func:`turbotrack.engine.dynamics.step` (Heun's method, three algebraic
+Same integration as :mod:`turbotrack.engine.dynamics` (Heun's method, three algebraic
 solves a step: the two stages and a final solve at the new speeds), made cheaper where it can be
 without changing what is solved (every solve still converges to the same tolerance):
 

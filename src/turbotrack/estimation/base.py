@@ -66,18 +66,15 @@ class OnboardModel:
         self.sim = TransientEngine(engine, point, dt=dt)
         self.tuner_idx = np.array([L.HEALTH_NAMES.index(t) for t in tuners], dtype=np.int64)
         self.sensor_slots = np.array([resolve(s)[0] for s in sensors], dtype=np.int64)
-        self.hp = np.zeros(L.N_HEALTH)
+        self.sim.hp[:] = 0.0          # the onboard model starts healthy; only tuners move
 
     def advance(self, u, flight, tuners=None):
         """One step with inputs u = (Wf, A8, Wfab) [kg/s, m^2, kg/s] at flight = (H, Ma, dT)."""
         sim = self.sim
-        sim.u[L.U_WF] = u[0]
-        sim.u[L.U_A8] = u[1]
-        sim.u[L.U_WFAB] = u[2]
+        sim.u[:3] = u
         sim.set_flight_condition(*flight)
         if tuners is not None:
-            self.hp[self.tuner_idx] = tuners
-            sim.hp[:] = self.hp
+            sim.hp[self.tuner_idx] = tuners
         sim.advance()
 
     @property

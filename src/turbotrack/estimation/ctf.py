@@ -77,7 +77,7 @@ class CTFCore:
         if self._xi_prev is None:
             self._xi_prev = self.xi.copy()
         eta = self.eta + self.dt * (self.Ke @ e) + self.Kx @ (self.xi - self._xi_prev)
-        self.eta = np.clip(eta, self.lo, self.hi)
+        self.eta = np.minimum(np.maximum(eta, self.lo), self.hi)
         self._xi_prev = self.xi.copy()
         if self.state == "internal":
             self.xi = self.Phi @ self.xi + self.Gam @ self.eta

@@ -35,7 +35,8 @@ class Results:
 
     def __init__(self, signals, n_rows: int, scenario: str = "", meta=None):
         self.signals = {s.name: s for s in signals}
-        self._buf = {s.name: np.full(n_rows, np.nan) for s in signals}
+        self._table = np.full((n_rows, len(self.signals)), np.nan)
+        self._buf = {name: self._table[:, j] for j, name in enumerate(self.signals)}
         self.active = np.empty(n_rows, dtype=object)
         self.n = 0
         self.scenario = scenario
@@ -44,10 +45,17 @@ class Results:
 
     # ------------------------------------------------------------------ filling
     def append(self, row: dict, active: str = "") -> None:
+        """Append one row given as a mapping name -> value (missing names stay NaN)."""
         k = self.n
         for name, v in row.items():
             self._buf[name][k] = v
         self.active[k] = active
+        self.n += 1
+
+    def append_values(self, values, active: str = "") -> None:
+        """Append one row given as the values of every signal, in the order of ``signals``."""
+        self._table[self.n] = values
+        self.active[self.n] = active
         self.n += 1
 
     # ------------------------------------------------------------------ access

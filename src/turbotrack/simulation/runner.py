@@ -227,26 +227,20 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             wf = sc.wf(t)
             a8 = sc.a8(t) if sc.a8 is not None else engine.data.u[L.U_A8]
             wfab, last, active = 0.0, {}, "open loop"
-        row = {"t": t, "PLA": pla, "alt": alt, "Mach": mach, "Wf": wf, "A8": a8, "Wfab": wfab,
-               "Fn": fn_true, "N1": out[L.O_N1], "N2": out[L.O_N2], "T4": out[i_t4],
-               "T5": out[i_t5], "P3": out[i_p3], "fan_SM": out[L.O_FAN_SM],
-               "HPC_SM": out[L.O_HPC_SM], "iterations": it, "evaluations": nev,
-               "N1c_demand": last.get("N1c_demand", math.nan), "N1c": last.get("N1c", math.nan),
-               "Fn_demand": last.get("Fn_demand", math.nan),
-               "thrust_signal": fn_signal if sc.mode == "thrust" else math.nan}
+        # one row, in the order of _signals() then _estimator_signals()
+        row = [t, pla, alt, mach, wf, a8, wfab, *hp,
+               fn_true, out[L.O_N1], out[L.O_N2], out[i_t4], out[i_t5], out[i_p3],
+               out[L.O_FAN_SM], out[L.O_HPC_SM],
+               last.get("N1c_demand", math.nan), last.get("N1c", math.nan),
+               last.get("Fn_demand", math.nan),
+               fn_signal if sc.mode == "thrust" else math.nan,
+               *meas_v, it, nev]
         for est in estimators:
-            nm = est.name
-            row["Fn_" + nm] = est.thrust
-            for tn, v in zip(est.tuner_names, est.tuners):
-                row[f"{nm}_{tn}"] = v
-            for sn, v, ym in zip(est.sensor_names, est.innovation, est.model_outputs):
-                row[f"{nm}_e_{sn}"] = v
-                row[f"{nm}_y_{sn}"] = ym
-        for name, v in zip(_HEALTH_NAMES, hp):
-            row[name] = v
-        for name, v in zip(sensor_names, meas_v):
-            row["meas_" + name] = v
-        res.append(row, active)
+            row.append(est.thrust)
+            row.extend(est.tuners)
+            row.extend(est.innovation)
+            row.extend(est.model_outputs)
+        res.append_values(row, active)
         if k == n:
             break
         try:
