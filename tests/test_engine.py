@@ -87,6 +87,11 @@ def _conservation(engine, p):
     errs["hpt_flow"] = (p.HPT_WMAP - W["4"]) / W["4"]
     errs["lpt_flow"] = (p.LPT_WMAP - W["45"]) / W["45"]
     errs["mixer_ps"] = (p.PS16 - p.PS6C) / p.PS6C
+    # mixer momentum (constant area): Ps A + W V conserved
+    a6c, a16 = prm[L.P_A6C], prm[L.P_A16]
+    imp_in = p.PS6C * a6c + W["6c"] * p.V6C + p.PS16 * a16 + W["16"] * p.V16
+    imp_out = p.PS6 * (a6c + a16) + W["6"] * p.V6
+    errs["mixer_momentum"] = imp_out / imp_in - 1.0
     return errs
 
 

@@ -204,6 +204,10 @@ def evaluate(x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out):
     out[L.O_M6C] = M6c
     out[L.O_M16] = M16
     out[L.O_M6] = M6
+    out[L.O_PS6] = Ps6
+    out[L.O_V6C] = V6c
+    out[L.O_V16] = V16
+    out[L.O_V6] = V6
     out[L.O_PS8] = Ps8
     out[L.O_V8] = V8
     out[L.O_NOZ_CHOKED] = choked

@@ -68,7 +68,8 @@ _O = list("R_" + n.upper() for n in RESIDUAL_NAMES) + [
     "HPT_PR", "HPT_EFF", "HPT_NP", "HPT_PWR", "HPT_WMAP",
     "LPT_PR", "LPT_EFF", "LPT_NP", "LPT_PWR", "LPT_WMAP",
     "LP_NET_PWR", "HP_NET_PWR", "LP_TORQUE", "HP_TORQUE",
-    "PS6C", "PS16", "M6C", "M16", "M6", "PS8", "V8", "NOZ_CHOKED", "W8_CAP",
+    "PS6C", "PS16", "M6C", "M16", "M6", "PS6", "V6C", "V16", "V6", "PS8", "V8", "NOZ_CHOKED",
+    "W8_CAP",
     "OFF_FAN", "OFF_HPC", "OFF_HPT", "OFF_LPT", "OFF_MIX", "T_RANGE",
 ]
 for _i, _n in enumerate(_O):
