@@ -113,6 +113,58 @@ def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_s
 
 
 @_jit
+def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot,
+                        target, target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out,
+                        zt, rt, norm, tol):
+    """Take the Newton direction ``-dz`` (dz holds J^-1 r on entry), limited to ``max_step``
+    (infinity norm), clipped to the bounds and halved up to 8 times until the residual max-norm
+    decreases. Returns (accepted, new norm, evaluations); zt, rt, out hold the last trial."""
+    n = z.size
+    big = 0.0
+    for i in range(n):
+        dz[i] = -dz[i]
+        if abs(dz[i]) > big:
+            big = abs(dz[i])
+    alpha = max_step / big if big > max_step else 1.0
+    nt = math.inf
+    for ls in range(9):
+        for i in range(n):
+            v = z[i] + alpha * dz[i]
+            lo = xlo[i] / xscale[i]
+            hi = xhi[i] / xscale[i]
+            if v < lo:
+                v = lo
+            if v > hi:
+                v = hi
+            zt[i] = v
+        nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
+                        u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
+        if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
+            return True, nt, ls + 1
+        alpha *= 0.5
+    return False, nt, 9
+
+
+@_jit
+def _broyden_update(J, z, zt, r, rt, dz):
+    """Broyden's rank-one update J += (dr - J ds) ds^T / (ds^T ds) with ds = zt - z (dz is
+    scratch)."""
+    n = z.size
+    ss = 0.0
+    for i in range(n):
+        dz[i] = zt[i] - z[i]
+        ss += dz[i] * dz[i]
+    if ss > 0.0:
+        for i in range(n):
+            jd = 0.0
+            for j in range(n):
+                jd += J[i, j] * dz[j]
+            c = (rt[i] - r[i] - jd) / ss
+            for j in range(n):
+                J[i, j] += c * dz[j]
+
+
+@_jit
 def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, tol, maxit, max_step, jac_mode):
     """Solve the matching problem in place.
@@ -157,34 +209,10 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
             fresh = True
             if not _lu_solve(J, r, dz, M):
                 return 2, it, norm, nev
-        big = 0.0
-        for i in range(n):
-            dz[i] = -dz[i]
-            if abs(dz[i]) > big:
-                big = abs(dz[i])
-        scale = 1.0
-        if big > max_step:
-            scale = max_step / big
-        # backtracking line search
-        accepted = False
-        alpha = scale
-        for ls in range(9):
-            for i in range(n):
-                v = z[i] + alpha * dz[i]
-                lo = xlo[i] / xscale[i]
-                hi = xhi[i] / xscale[i]
-                if v < lo:
-                    v = lo
-                if v > hi:
-                    v = hi
-                zt[i] = v
-            nev += 1
-            nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
-                            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
-            if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
-                accepted = True
-                break
-            alpha *= 0.5
+        accepted, nt, k = _damped_line_search(
+            z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot, target,
+            target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, zt, rt, norm, tol)
+        nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
@@ -215,19 +243,7 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
             # restore out to the accepted point's evaluation for consistency of the next step
             fresh = True
         else:
-            # Broyden rank-one update: J += (dr - J ds) ds^T / (ds^T ds)
-            ss = 0.0
-            for i in range(n):
-                dz[i] = zt[i] - z[i]
-                ss += dz[i] * dz[i]
-            if ss > 0.0:
-                for i in range(n):
-                    jd = 0.0
-                    for j in range(n):
-                        jd += J[i, j] * dz[j]
-                    c = (rt[i] - r[i] - jd) / ss
-                    for j in range(n):
-                        J[i, j] += c * dz[j]
+            _broyden_update(J, z, zt, r, rt, dz)
             for i in range(n):
                 z[i] = zt[i]
                 r[i] = rt[i]

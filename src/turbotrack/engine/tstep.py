@@ -33,7 +33,7 @@ import numpy as np
 from . import layout as L
 from .cycle import evaluate
 from .dynamics import FREE_TRANSIENT, RES_TRANSIENT, RPM_PER_RAD_S
-from .solver import _fd_jacobian, _lu_solve, _residuals
+from .solver import _broyden_update, _damped_line_search, _fd_jacobian, _lu_solve, _residuals
 
 _jit = numba.njit(cache=True)
 
@@ -323,34 +323,10 @@ def _solve(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, G, xsc
             if not _lu_solve(J, r, dz, M):
                 flags[0] = 0.0
                 return 2, it, nev
-        big = 0.0
-        for i in range(n):
-            dz[i] = -dz[i]
-            if abs(dz[i]) > big:
-                big = abs(dz[i])
-        scale = 1.0
-        if big > MAX_STEP:
-            scale = MAX_STEP / big
-        accepted = False
-        alpha = scale
-        nt = math.inf
-        for ls in range(9):
-            for i in range(n):
-                v = z[i] + alpha * dz[i]
-                lo = xlo[i] / xscale[i]
-                hi = xhi[i] / xscale[i]
-                if v < lo:
-                    v = lo
-                if v > hi:
-                    v = hi
-                zt[i] = v
-            nev += 1
-            nt = _residuals(zt, x, FREE_TRANSIENT, xscale, RES_TRANSIENT, -1, 0.0, 1.0,
-                            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
-            if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
-                accepted = True
-                break
-            alpha *= 0.5
+        accepted, nt, k = _damped_line_search(
+            z, dz, MAX_STEP, xlo, xhi, x, FREE_TRANSIENT, xscale, RES_TRANSIENT, -1, 0.0, 1.0,
+            u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, zt, rt, norm, tol)
+        nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
@@ -367,19 +343,7 @@ def _solve(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, G, xsc
             _converged(zt, rt, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same)
             _record(zt, ztan, corr, kind, predicted and same)
             return 0, it, nev
-        # Broyden rank-one update of J
-        ss = 0.0
-        for i in range(n):
-            dz[i] = zt[i] - z[i]
-            ss += dz[i] * dz[i]
-        if ss > 0.0:
-            for i in range(n):
-                jd = 0.0
-                for j in range(n):
-                    jd += J[i, j] * dz[j]
-                c = (rt[i] - r[i] - jd) / ss
-                for j in range(n):
-                    J[i, j] += c * dz[j]
+        _broyden_update(J, z, zt, r, rt, dz)
         for i in range(n):
             z[i] = zt[i]
             r[i] = rt[i]
