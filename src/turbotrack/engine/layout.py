@@ -84,6 +84,16 @@ def station_slot(station: int, var: int) -> int:
     return O_STATIONS + station * N_SV + var
 
 
+def station_dict(out, s: str) -> dict:
+    """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` ('2', '21', ..., '6c', '8') of an
+    output vector."""
+    if s not in STATIONS:
+        raise KeyError(f"unknown station {s!r} (stations: {', '.join(STATIONS)})")
+    i = STATIONS.index(s)
+    return {"Pt_Pa": float(out[station_slot(i, SPT)]), "Tt_K": float(out[station_slot(i, STT)]),
+            "W_kg_s": float(out[station_slot(i, SW)]), "FAR": float(out[station_slot(i, SFAR)])}
+
+
 # ---------------------------------------------------------------- matching unknowns (full set)
 UNKNOWN_NAMES = ("N1", "N2", "fan_rline", "BPR", "hpc_rline", "hpt_pr", "lpt_pr", "Wf")
 X_N1, X_N2, X_RFAN, X_BPR, X_RHPC, X_PRHPT, X_PRLPT, X_WF = range(8)

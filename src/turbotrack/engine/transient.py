@@ -202,13 +202,7 @@ class TransientEngine:
 
     def station(self, s: str) -> dict:
         """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` at the current state."""
-        if s not in L.STATIONS:
-            raise KeyError(f"unknown station {s!r} (stations: {', '.join(L.STATIONS)})")
-        i = L.STATIONS.index(s)
-        return {"Pt_Pa": float(self.out[L.station_slot(i, L.SPT)]),
-                "Tt_K": float(self.out[L.station_slot(i, L.STT)]),
-                "W_kg_s": float(self.out[L.station_slot(i, L.SW)]),
-                "FAR": float(self.out[L.station_slot(i, L.SFAR)])}
+        return L.station_dict(self.out, s)
 
     def where(self) -> dict:
         """The current flight condition, speeds and inputs (for diagnostics)."""

@@ -25,10 +25,9 @@ lower it for smoother tuners.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
-from .design import ctf_discrete_closed_loop, ctf_gains
+from .design import ctf_discrete_closed_loop, ctf_gains, zoh
 from ..engine import layout as L
 from ..sensors import DEFAULT_SENSORS
 
@@ -65,7 +64,7 @@ class CTFCore:
         if state == "internal":
             if Ap is None or Bp is None:
                 raise ValueError("state = 'internal' needs the design model's Ap, Bp")
-            self.Phi, self.Gam = _zoh(np.asarray(Ap, float), np.asarray(Bp, float), self.dt)
+            self.Phi, self.Gam = zoh(np.asarray(Ap, float), np.asarray(Bp, float), self.dt)
         self.xi = np.zeros(n)
         self._xi_prev = None
 
@@ -82,15 +81,6 @@ class CTFCore:
         if self.state == "internal":
             self.xi = self.Phi @ self.xi + self.Gam @ self.eta
         return self.eta
-
-
-def _zoh(A, B, dt):
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A * dt
-    M[:n, n:] = B * dt
-    E = expm(M)
-    return E[:n, :n], E[:n, n:]
 
 
 @register("CTF")

@@ -27,6 +27,17 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
 
+def zoh(A, B, dt):
+    """Zero-order-hold discretization of x' = A x + B u at sample ``dt`` [s]: (Phi, Gamma)."""
+    A, B = (np.atleast_2d(np.asarray(m, float)) for m in (A, B))
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A * dt
+    M[:n, n:] = B * dt
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
 def _sym(M):
     return 0.5 * (M + M.T)
 
@@ -57,13 +68,7 @@ def discretize_filter(Abar, Cbar, Kf, dt):
 
     Returns (Phi, Gamma) with xhat[k+1] = Phi xhat[k] + Gamma r[k].
     """
-    F = Abar - Kf @ Cbar
-    n, m = Kf.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = F * dt
-    M[:n, n:] = Kf * dt
-    E = expm(M)
-    return E[:n, :n], E[:n, n:]
+    return zoh(Abar - Kf @ Cbar, Kf, dt)
 
 
 def ktf_gain_discrete(Abar, Cbar, Q, R, dt):
@@ -138,11 +143,7 @@ def ctf_discrete_closed_loop(Ap, Bp, Cp, Dp, Ke, Kx, dt):
     """
     Ap, Bp, Cp, Dp, Ke, Kx = (np.atleast_2d(np.asarray(m, float)) for m in (Ap, Bp, Cp, Dp, Ke, Kx))
     n, p = Ap.shape[0], Bp.shape[1]
-    M = np.zeros((n + p, n + p))
-    M[:n, :n] = Ap * dt
-    M[:n, n:] = Bp * dt
-    E = expm(M)
-    Phi, Gam = E[:n, :n], E[:n, n:]
+    Phi, Gam = zoh(Ap, Bp, dt)
     # eta[k+1] = (I - dt Ke Dp) eta[k] + (Kx - dt Ke Cp) x[k] - Kx x[k-1]
     Ee = np.eye(p) - dt * Ke @ Dp
     Ex = Kx - dt * Ke @ Cp

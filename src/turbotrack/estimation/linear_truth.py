@@ -9,26 +9,17 @@ deviation is zero); the CTF tracks the truth with a linear onboard copy whose tu
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from .ctf import CTFCore
+from .design import zoh
 from .ktf import KTFCore
-
-
-def _zoh(A, B, dt):
-    n, m = A.shape[0], B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A * dt
-    M[:n, n:] = B * dt
-    E = expm(M)
-    return E[:n, :n], E[:n, n:]
 
 
 def run_ktf_linear(core: KTFCore, A, G, C, H, Cz, M, eta, dt, steps):
     """Truth with health ``eta`` from t = 0; returns (tuner history [steps, p],
     thrust error history [steps] = zhat - z in normalized units)."""
     A, G, C, H, Cz, M = (np.atleast_2d(np.asarray(a, float)) for a in (A, G, C, H, Cz, M))
-    Phi, Gam = _zoh(A, G, dt)
+    Phi, Gam = zoh(A, G, dt)
     x = np.zeros(A.shape[0])
     tun, err = np.zeros((steps, G.shape[1])), np.zeros(steps)
     for k in range(steps):
@@ -44,7 +35,7 @@ def run_ctf_linear(core: CTFCore, A, G, C, H, Cz, M, eta, dt, steps):
     """Truth with health ``eta`` and a linear onboard model driven by the CTF's tuners; returns
     (tuner history, thrust error history, tracking error history [steps, m])."""
     A, G, C, H, Cz, M = (np.atleast_2d(np.asarray(a, float)) for a in (A, G, C, H, Cz, M))
-    Phi, Gam = _zoh(A, G, dt)
+    Phi, Gam = zoh(A, G, dt)
     x = np.zeros(A.shape[0])
     xm = np.zeros(A.shape[0])
     p, m = G.shape[1], C.shape[0]
