@@ -188,8 +188,20 @@ class EngineModel:
         free = free.astype(np.int64)
         res_slots = _RES_SLOTS
         out = np.zeros(L.N_OUT)
-        status, it, norm, nev = self._solve(x, free, res_slots, target_slot, target, tscale, u, fc,
-                                            hp, out, tol, maxit)
+        if guess is not None:
+            # warm start: one finite-difference Jacobian, then Broyden updates; a fresh
+            # Jacobian every iteration from the same start if that does not converge
+            x0 = x.copy()
+            status, it, norm, nev = self._solve(x, free, res_slots, target_slot, target, tscale,
+                                                u, fc, hp, out, tol, maxit, jac_mode=1)
+            if status != 0:
+                x[:] = x0
+                status, it2, norm, nev2 = self._solve(x, free, res_slots, target_slot, target,
+                                                      tscale, u, fc, hp, out, tol, maxit)
+                it, nev = it + it2, nev + nev2
+        else:
+            status, it, norm, nev = self._solve(x, free, res_slots, target_slot, target, tscale,
+                                                u, fc, hp, out, tol, maxit)
         if status != 0 and guess is None:
             status, it, norm, nev, x, out = self._continuation(
                 x, free, res_slots, target_slot, target, tscale, u, fc, hp, tol, maxit, n1, it, nev)
