@@ -131,6 +131,11 @@ def _cmd_paper(args):
     return paper_command(args.out, quick=args.quick, progress=not args.no_progress)
 
 
+def _cmd_study(args):
+    from .study.beyond import study_command
+    return study_command(args.name, args.out, quick=args.quick)
+
+
 def _cmd_run(args):
     from .mainjob import main_job
     return main_job(args.out)
@@ -188,6 +193,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser("study", help="a study beyond the paper: B1 realistic wear, B2 off-design "
+                                     "grid with design-point and local filters, B3 abrupt fault")
+    p.add_argument("name", choices=("B1", "B2", "B3"), help="which study")
+    p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
+    p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
+    p.set_defaults(func=_cmd_study)
 
     p = sub.add_parser("run", help="the main job (what `make run` does)")
     p.add_argument("--out", default="turbotrack-out", help="output folder")

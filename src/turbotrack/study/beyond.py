@@ -1,0 +1,217 @@
+"""Studies beyond the paper (../spec/experiments.md, B1-B3): what users of the toolkit need next.
+
+- **B1, realistic wear**: 1-3 % drops of the efficiencies AND flow capacities of all four
+  turbomachines (8 health parameters), tracked with the paper's 4 efficiency tuners: the
+  underdetermined case of a real engine. The tuners absorb what they can; the thrust error that is
+  left is the figure of merit.
+- **B2, an off-design grid**: H x Ma x PLA across the envelope, all four efficiencies -0.1 %,
+  filters designed at the design point (the paper's) next to filters designed at the local
+  operating point (what a gain schedule gives there). Maps the KTF's bias against the distance
+  from the design point and shows what scheduling buys.
+- **B3, an abrupt single-component fault**: a 2 % step of one efficiency; the delay of each
+  filter and how the fault smears across the other tuners.
+
+Each study runs scenarios through :func:`turbotrack.simulation.run_scenario` (speed control, so
+every filter watches the same engine) and writes ``<id>.json`` and ``<id>.csv`` (and a figure for
+B2) into the output folder. ``quick`` shortens them for the tests.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..atmosphere import flight_condition
+from ..engine.model import EngineModel
+from ..errors import TurbotrackError
+from ..simulation.runner import SimulationError, run_scenario
+from ..simulation.scenario import parse_scenario
+from .metrics import settling_time, thrust_error_pct
+
+TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
+#: B1's wear [fraction]: within the 1-3 % of the spec, flows included
+WEAR = {"fan_eff": -0.02, "fan_flow": -0.02, "hpc_eff": -0.02, "hpc_flow": -0.03,
+        "hpt_eff": -0.015, "hpt_flow": -0.01, "lpt_eff": -0.01, "lpt_flow": -0.01}
+B3_FAULT = 0.02
+
+
+def _final_error(res, name, window_s=1.0):
+    t = res["t"]
+    e = thrust_error_pct(res["Fn_" + name], res["Fn"])
+    return float(np.mean(e[t >= t[-1] - window_s + 1e-9]))
+
+
+def _run(d, engine):
+    """Run a scenario table; (results, None) or (partial results, error text)."""
+    try:
+        return run_scenario(parse_scenario(d, d["name"]), engine), None
+    except SimulationError as exc:
+        return exc.results, str(exc)
+    except TurbotrackError as exc:
+        return None, str(exc)
+
+
+# ------------------------------------------------------------------ B1
+def study_b1(engine=None, quick=False) -> dict:
+    """Realistic wear ramped in over 10 s (2 s quick), at the design point and at H 5 km, Ma 1."""
+    engine = engine or EngineModel()
+    t0, ramp, dur = (1.0, 2.0, 12.0) if quick else (2.0, 10.0, 60.0)
+    rows = []
+    for alt, mach in ((0.0, 0.0), (5000.0, 1.0)):
+        d = {"name": f"B1_H{alt:.0f}_M{mach:.1f}", "duration_s": dur,
+             "profiles": {"pla_deg": 70.0, "alt_m": alt, "mach": mach},
+             "health": {"events": [{"name": n, "kind": "ramp", "t_s": t0, "delta": v,
+                                    "duration_s": ramp} for n, v in WEAR.items()]},
+             "estimators": [{"kind": "KTF"}, {"kind": "CTF"},
+                            {"kind": "CTF", "name": "CTF_wide", "bounds": [-0.3, 0.3]}]}
+        res, err = _run(d, engine)
+        row = {"alt_m": alt, "mach": mach, "error": err}
+        if res is not None and err is None:
+            for f in ("KTF", "CTF", "CTF_wide"):
+                row[f"{f}_final_error_pct"] = _final_error(res, f)
+                for tn in TUNERS:
+                    row[f"{f}_{tn}_pct"] = 100.0 * float(res[f"{f}_{tn}"][-1])
+                row[f"{f}_max_residual_pct"] = 100.0 * max(
+                    abs(float(res[f"{f}_e_{s}"][-1])) for s in ("N1", "N2", "P3", "T5"))
+            row["true_thrust_change_pct"] = 100.0 * (res["Fn"][-1] / res["Fn"][0] - 1.0)
+        rows.append(row)
+    return {"id": "B1", "wear": WEAR,
+            "filters": {"KTF": "paper's Q, R", "CTF": "tuner bounds +-10 %",
+                        "CTF_wide": "tuner bounds +-30 %"}, "ramp_s": [t0, t0 + ramp], "duration_s": dur,
+            "tuners": TUNERS, "rows": rows}
+
+
+# ------------------------------------------------------------------ B2
+def _grid(quick):
+    if quick:
+        return [(0.0, 0.0, 70.0), (8000.0, 1.0, 55.0)]
+    return [(alt, mach, pla) for alt in (0.0, 4000.0, 8000.0, 12000.0)
+            for mach in (0.0, 0.5, 1.0, 1.5) for pla in (45.0, 70.0)]
+
+
+def study_b2(engine=None, quick=False) -> dict:
+    """The off-design grid with design-point and locally designed filters."""
+    engine = engine or EngineModel()
+    t0, dur = (1.0, 8.0) if quick else (2.0, 40.0)
+    rows = []
+    for alt, mach, pla in _grid(quick):
+        d = {"name": f"B2_H{alt:.0f}_M{mach:.1f}_P{pla:.0f}", "duration_s": dur,
+             "profiles": {"pla_deg": pla, "alt_m": alt, "mach": mach},
+             "health": {"events": [{"name": n, "t_s": t0, "delta": -0.001} for n in TUNERS]},
+             "estimators": [{"kind": "KTF"}, {"kind": "CTF"},
+                            {"kind": "KTF", "name": "KTF_local", "design_point": "initial"},
+                            {"kind": "CTF", "name": "CTF_local", "design_point": "initial"}]}
+        res, err = _run(d, engine)
+        row = {"alt_m": alt, "mach": mach, "pla_deg": pla, "error": err}
+        if res is not None and err is None:
+            row["N1c"] = float(res["N1c"][-1])
+            row["T2_over_design"] = flight_condition(alt, mach).Tt_K / 288.15
+            for f in ("KTF", "CTF", "KTF_local", "CTF_local"):
+                row[f"{f}_final_error_pct"] = _final_error(res, f)
+        rows.append(row)
+    return {"id": "B2", "duration_s": dur, "degradation": {n: -0.001 for n in TUNERS},
+            "filters": {"KTF": "designed at the design point", "CTF": "designed at the design point",
+                        "KTF_local": "designed at the run's operating point",
+                        "CTF_local": "designed at the run's operating point"},
+            "rows": rows}
+
+
+# ------------------------------------------------------------------ B3
+def study_b3(engine=None, quick=False) -> dict:
+    """A 2 % step of one efficiency at a time, at the design point."""
+    engine = engine or EngineModel()
+    t0, dur = (1.0, 10.0) if quick else (5.0, 40.0)
+    faults = TUNERS[:1] if quick else TUNERS
+    rows = []
+    for fault in faults:
+        d = {"name": f"B3_{fault}", "duration_s": dur, "profiles": {"pla_deg": 70.0},
+             "health": {"events": [{"name": fault, "t_s": t0, "delta": -B3_FAULT}]},
+             "estimators": [{"kind": "KTF"}, {"kind": "CTF"}]}
+        res, err = _run(d, engine)
+        row = {"fault": fault, "size_pct": -100.0 * B3_FAULT, "error": err}
+        if res is not None and err is None:
+            t = res["t"]
+            for f in ("KTF", "CTF"):
+                e = thrust_error_pct(res["Fn_" + f], res["Fn"])
+                row[f"{f}_final_error_pct"] = _final_error(res, f)
+                row[f"{f}_peak_error_pct"] = float(np.max(np.abs(e[t >= t0])))
+                row[f"{f}_delay_s"] = settling_time(t, e, t0, float(t[-1]))
+                est = {tn: float(res[f"{f}_{tn}"][-1]) for tn in TUNERS}
+                own = est[fault]
+                row[f"{f}_own_tuner_pct"] = 100.0 * own
+                # smearing: the largest excursion of another tuner after the fault, relative to
+                # the fault size
+                others = [tn for tn in TUNERS if tn != fault]
+                row[f"{f}_smear_peak_pct_of_fault"] = 100.0 * max(
+                    float(np.max(np.abs(res[f"{f}_{tn}"][t >= t0]))) for tn in others) / B3_FAULT
+                row[f"{f}_smear_final_pct_of_fault"] = 100.0 * max(
+                    abs(est[tn]) for tn in others) / B3_FAULT
+        rows.append(row)
+    return {"id": "B3", "duration_s": dur, "fault_at_s": t0, "rows": rows}
+
+
+STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3}
+
+
+def _write(out: Path, doc: dict):
+    out.mkdir(parents=True, exist_ok=True)
+    sid = doc["id"]
+    (out / f"{sid}.json").write_text(json.dumps(doc, indent=2) + "\n")
+    keys = sorted({k for r in doc["rows"] for k in r})
+    with open(out / f"{sid}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(doc["rows"])
+    if sid == "B2":
+        _b2_figure(out / "B2.png", doc)
+
+
+def _b2_figure(path, doc):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = [r for r in doc["rows"] if r.get("error") is None]
+    labels = [f"H{r['alt_m'] / 1000:.0f} Ma{r['mach']:.1f} P{r['pla_deg']:.0f}" for r in rows]
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(rows) + 2), 4.2))
+    for k, (f, style) in enumerate((("KTF", "o"), ("KTF_local", "s"), ("CTF", "^"),
+                                    ("CTF_local", "v"))):
+        ax.plot(x, [abs(r[f + "_final_error_pct"]) for r in rows], style, label=f, ms=5)
+    ax.set_yscale("symlog", linthresh=1e-4)
+    ax.set_xticks(x, labels, rotation=70, fontsize=7)
+    ax.set_ylabel("|steady thrust error| [%]")
+    ax.set_title("B2: thrust estimation error across the envelope (all efficiencies -0.1 %)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def study_command(name: str, out_dir=None, quick: bool = False, stream=None) -> int:
+    """What ``turbotrack study NAME [--out DIR] [--quick]`` does."""
+    import sys
+    stream = stream or sys.stderr
+    if name not in STUDIES:
+        print(f"turbotrack study: unknown study {name!r} (known: {', '.join(STUDIES)})",
+              file=stream)
+        return 2
+    out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies"
+    t = time.perf_counter()
+    doc = STUDIES[name](quick=quick)
+    doc["wall_s"] = time.perf_counter() - t
+    _write(out, doc)
+    failed = [r for r in doc["rows"] if r.get("error")]
+    for r in doc["rows"]:
+        print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                               for k, v in r.items() if v is not None), file=stream)
+    print(f"turbotrack study {name}: {len(doc['rows'])} runs ({len(failed)} failed) in "
+          f"{doc['wall_s']:.1f} s; wrote {out / (name + '.json')}", file=stream)
+    return 0
+
+
+__all__ = ["study_b1", "study_b2", "study_b3", "study_command", "STUDIES", "WEAR"]

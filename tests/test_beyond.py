@@ -1,0 +1,53 @@
+"""Studies beyond the paper (quick versions): they run, and their numbers say what they should."""
+
+import json
+
+import numpy as np
+import pytest
+
+from turbotrack import EngineModel
+from turbotrack.cli import main
+from turbotrack.study.beyond import study_b1, study_b2, study_b3
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return EngineModel()
+
+
+def test_b2_local_design_removes_part_power_bias(engine):
+    doc = study_b2(engine, quick=True)
+    rows = {(r["alt_m"], r["pla_deg"]): r for r in doc["rows"]}
+    assert all(r["error"] is None for r in doc["rows"])
+    part = rows[(8000.0, 55.0)]             # H 8 km, Ma 1, PLA 55: away from the design point
+    # the design-point KTF keeps a bias there; designed locally, and the CTF, much less
+    assert abs(part["KTF_final_error_pct"]) > 0.02
+    assert abs(part["KTF_local_final_error_pct"]) < abs(part["KTF_final_error_pct"]) / 2
+    assert abs(part["CTF_final_error_pct"]) < abs(part["KTF_final_error_pct"]) / 10
+
+
+def test_b3_ctf_finds_a_single_fault(engine):
+    doc = study_b3(engine, quick=True)
+    r = doc["rows"][0]
+    assert r["error"] is None and r["fault"] == "fan_eff"
+    assert r["CTF_own_tuner_pct"] == pytest.approx(-2.0, rel=1e-3)
+    assert r["CTF_smear_final_pct_of_fault"] < 1.0 and r["CTF_delay_s"] < 5.0
+    # the KTF (slowest mode about 34 s) takes longer to settle than the CTF (0.54 s)
+    assert r["KTF_delay_s"] > r["CTF_delay_s"]
+
+
+def test_b1_wear_runs_and_reports(engine):
+    doc = study_b1(engine, quick=True)
+    assert len(doc["rows"]) == 2 and all(r["error"] is None for r in doc["rows"])
+    for r in doc["rows"]:
+        for f in ("KTF", "CTF", "CTF_wide"):
+            assert np.isfinite(r[f + "_final_error_pct"])
+        # the CTF's tuners stay inside their bounds (anti-windup)
+        assert all(abs(r[f"CTF_{t}_pct"]) <= 10.0 + 1e-9
+                   for t in ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"))
+
+
+def test_study_command(tmp_path, capsys):
+    assert main(["study", "B3", "--quick", "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "B3.json").read_text())
+    assert doc["id"] == "B3" and (tmp_path / "B3.csv").exists()
