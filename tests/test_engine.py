@@ -167,11 +167,15 @@ def test_efficiency_drop_directions(engine, name):
     assert np.sign(at_n1.FG - base.FG) == np.sign(_st(at_n1, "7")["Pt_Pa"] - _st(base, "7")["Pt_Pa"])
 
 
-def test_fn_and_t4_targets(engine):
+def test_fn_t4_t5_n2_targets(engine):
     p = engine.trim(2000.0, 0.4, t4=1450.0)
     assert p.T4 == pytest.approx(1450.0, rel=1e-8)
     q = engine.trim(2000.0, 0.4, fn=0.9 * p.FN)
     assert q.FN == pytest.approx(0.9 * p.FN, rel=1e-8)
+    r = engine.trim(2000.0, 0.4, t5=1050.0)
+    assert _st(r, "5")["Tt_K"] == pytest.approx(1050.0, rel=1e-8)
+    n = engine.trim(2000.0, 0.4, n2=0.97)
+    assert n.N2 == pytest.approx(0.97 * 13500.0, rel=1e-12)
 
 
 def test_envelope_grid_converges_or_fails_clearly(engine):

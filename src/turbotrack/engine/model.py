@@ -143,14 +143,14 @@ class EngineModel:
 
     def trim(self, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0, *,
              wf: float | None = None, a8: float | None = None, wfab: float = 0.0,
-             n1: float | None = None, t4: float | None = None, fn: float | None = None,
-             health=None, guess: OperatingPoint | None = None, tol: float = 1e-10,
+             n1: float | None = None, n2: float | None = None, t4: float | None = None,
+             t5: float | None = None, fn: float | None = None, health=None, guess: OperatingPoint | None = None, tol: float = 1e-10,
              maxit: int = 60, check: bool = True) -> OperatingPoint:
         """A steady operating point.
 
-        Driven either by the inputs (``wf`` [kg/s] main fuel flow) or by one target: ``n1``
-        [fraction of design N1], ``t4`` [K] burner exit temperature, or ``fn`` [N] net thrust (then
-        ``wf`` is solved). ``a8`` [m^2] nozzle throat area (default the design A8), ``wfab`` [kg/s]
+        Driven either by the inputs (``wf`` [kg/s] main fuel flow) or by one target: ``n1`` or
+        ``n2`` [fraction of design N1 or N2], ``t4`` [K] burner exit or ``t5`` [K] LPT exit
+        temperature, or ``fn`` [N] net thrust (then ``wf`` is solved). ``a8`` [m^2] nozzle throat area (default the design A8), ``wfab`` [kg/s]
         afterburner fuel, ``health`` a mapping of the 8 modifiers, ``guess`` a neighbouring point to
         start from (warm start). Raises :class:`MatchingError` when the solve fails,
         :class:`SurgeError` when the point is beyond a surge line, :class:`EnvelopeError` on bad
@@ -160,9 +160,10 @@ class EngineModel:
         fc = fc_array(fc_obj)
         hp = health_vector(health)
         d = self.data
-        targets = [k for k, v in (("wf", wf), ("n1", n1), ("t4", t4), ("fn", fn)) if v is not None]
+        targets = [k for k, v in (("wf", wf), ("n1", n1), ("n2", n2), ("t4", t4), ("t5", t5),
+                                  ("fn", fn)) if v is not None]
         if len(targets) != 1:
-            raise EnvelopeError("give exactly one of wf (fuel flow), n1, t4 or fn "
+            raise EnvelopeError("give exactly one of wf (fuel flow), n1, n2, t4, t5 or fn "
                                 f"(got {', '.join(targets) or 'none'})")
         a8 = d.u[L.U_A8] if a8 is None else _positive("a8", a8, 0.1 * d.u[L.U_A8], 5 * d.u[L.U_A8])
         wfab = _positive("wfab", wfab, 0.0, 10.0 * d.prm[L.P_D_WF], allow_zero=True)
@@ -177,11 +178,18 @@ class EngineModel:
             n1 = _positive("n1", n1, 0.1, 1.3)
             x[L.X_N1] = n1 * d.prm[L.P_D_N1]
             free = np.arange(1, 8)
+        elif n2 is not None:
+            n2 = _positive("n2", n2, 0.2, 1.3)
+            x[L.X_N2] = n2 * d.prm[L.P_D_N2]
+            free = np.array([0, 2, 3, 4, 5, 6, 7])
         else:
             free = np.arange(0, 8)
             if t4 is not None:
                 t4 = _positive("t4", t4, 700.0, 2300.0)
                 target_slot, target, tscale = L.station_slot(L.S4, L.STT), t4, d.prm[L.P_D_T4]
+            elif t5 is not None:
+                t5 = _positive("t5", t5, 400.0, 2000.0)
+                target_slot, target, tscale = L.station_slot(L.S5, L.STT), t5, d.prm[L.P_D_T4]
             else:
                 fn = _positive("fn", fn, 0.01 * d.prm[L.P_D_FN], 3.0 * d.prm[L.P_D_FN])
                 target_slot, target, tscale = L.O_FN, fn, d.prm[L.P_D_FN]

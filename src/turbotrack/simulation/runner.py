@@ -135,11 +135,26 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
             fn = ctrl.demand(pla0, alt0, m0)
             return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
         p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
+        p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
         for _ in range(3 if ab > 0 else 0):
             wfab = ab * ctrl.r_ab * p.station("3")["Pt_Pa"]
             p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
                             health=h, guess=p)
         return p
+
+
+def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
+    """The steady point the speed control settles on: the scheduled-speed trim ``p``, or, where
+    that exceeds the N2 or T5 limit, the trim on the limit that needs the least fuel."""
+    if ctrl is None:
+        return p
+    cands = [p]
+    if p.N2 > ctrl.n2_max:
+        cands.append(engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
+                                 guess=p))
+    if p.station("5")["Tt_K"] > ctrl.t5_max:
+        cands.append(engine.trim(alt, mach, dT, t5=ctrl.t5_max, a8=a8, health=h, guess=p))
+    return min(cands, key=lambda q: q.WF)
 
 
 def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool = False,
