@@ -57,6 +57,7 @@ def test_bench_json(capsys, monkeypatch):
     import turbotrack.study.paper as sp
     monkeypatch.setattr(b, "bench_compile", lambda: 0.0)   # measured for real by `turbotrack bench`
     monkeypatch.setattr(sp, "bench_paper", lambda: 0.0)    # likewise (the full study, ~10-30 s)
+    monkeypatch.setattr(b, "bench_montecarlo", lambda: {"montecarlo_runs_per_min": 0.0})
     d = _json(capsys, ["bench", "--json", "--repeats", "1"])
     assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
     assert d["step_us"] > 0 and d["engine_realtime_factor"] > 0 and d["loop_realtime_factor"] > 0
@@ -114,3 +115,29 @@ def test_simulate_invalid_scenario(tmp_path, capsys):
     assert main(["simulate", str(sc), "--out", str(tmp_path / "o")]) == 2
     assert "pla_deg" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_montecarlo_streams_runs(tmp_path, capsys):
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "B4", "--runs", "3", "--scatter", "0.003", "--workers", "1",
+                 "--seed", "5", "--out", str(out), "--no-progress"]) == 0
+    rows = (out / "runs.csv").read_text().splitlines()
+    assert len(rows) == 4 and "KTF_final_error_pct" in rows[0]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["runs"] == 3 and s["failed"] == 0 and s["spec"]["seed"] == 5
+    assert s["final_error_pct"]["CTF"]["n"] == 3
+
+
+def test_montecarlo_same_seed_same_draws(tmp_path):
+    from turbotrack.batch.montecarlo import MonteCarloSpec, _draws
+    a = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
+    b = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
+    c = list(_draws(MonteCarloSpec("B4", runs=4, seed=10, scatter=0.01)))
+    assert a == b and a != c
+    assert all(abs(v) <= 0.03 for _, _, h in a for v in h.values())
+
+
+def test_montecarlo_bad_input(capsys):
+    assert main(["montecarlo", "B4", "--runs", "0"]) == 2
+    assert "runs" in capsys.readouterr().err
+    assert main(["montecarlo", "nosuch", "--runs", "2"]) == 2

@@ -95,6 +95,17 @@ def bench_loop(repeats: int = 3) -> dict:
     return {"loop_realtime_factor": round(statistics.median(rts), 1)}
 
 
+def bench_montecarlo(runs: int = 8, workers: int = 2) -> dict:
+    """60 s scenario runs per minute with the batch engine: scenario B4 (both filters, 0.5 %
+    sensor noise) over ``runs`` seeds on ``workers`` processes (their start-up included)."""
+    import tempfile
+    from .batch import MonteCarloSpec, run_montecarlo
+    with tempfile.TemporaryDirectory() as tmp:
+        s = run_montecarlo(MonteCarloSpec("B4", runs=runs, seed=1, scatter=0.005,
+                                          workers=workers), tmp)
+    return {"montecarlo_runs_per_min": round(s["runs_per_min"], 1)}
+
+
 def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = True) -> dict:
     """All benchmark figures as a dict (units in the key names)."""
     res = {}
@@ -103,6 +114,7 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
     res.update(bench_loop(max(1, repeats)))
+    res.update(bench_montecarlo())
     if paper:
         from .study.paper import bench_paper
         res["paper_study_s"] = round(bench_paper(), 2)

@@ -136,6 +136,13 @@ def _cmd_study(args):
     return study_command(args.name, args.out, quick=args.quick)
 
 
+def _cmd_montecarlo(args):
+    from .batch import montecarlo_command
+    return montecarlo_command(args.scenario, args.runs, args.seed, args.scatter, args.noise,
+                              args.amplitude, args.workers, args.out,
+                              progress=not args.no_progress)
+
+
 def _cmd_run(args):
     from .mainjob import main_job
     return main_job(args.out)
@@ -200,6 +207,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
     p.set_defaults(func=_cmd_study)
+
+    p = sub.add_parser("montecarlo", help="Monte Carlo over noise seeds and fleet health scatter")
+    p.add_argument("scenario", help="scenario TOML file or packaged name (e.g. B4)")
+    p.add_argument("--runs", type=int, default=100, help="number of runs")
+    p.add_argument("--seed", type=int, default=0, help="master seed (recorded)")
+    p.add_argument("--scatter", type=float, default=0.0,
+                   help="1-sigma initial health scatter of each of the 8 modifiers [fraction]")
+    p.add_argument("--noise", choices=("none", "gaussian", "uniform"), default=None,
+                   help="sensor noise kind (default: the scenario's)")
+    p.add_argument("--amplitude", type=float, default=None,
+                   help="sensor noise amplitude [fraction of the value] (default: the scenario's)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes")
+    p.add_argument("--out", default=None, help="output folder (default turbotrack-out/montecarlo)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_montecarlo)
 
     p = sub.add_parser("run", help="the main job (what `make run` does)")
     p.add_argument("--out", default="turbotrack-out", help="output folder")
