@@ -16,7 +16,10 @@ temperature [K] and flow [kg/s] of any station of :data:`turbotrack.engine.layou
 aliases ``T46`` (= ``T5``) and ``P46`` (= ``P5``); and any scalar output of the layout by its name
 (``FAN_SM``...). The default set is the paper's: N1, N2, P3, T5 (T46).
 
-Room for faults: :meth:`Sensor.read` is the one place where a bias, drift or stuck value would go.
+Faults (:class:`SensorFault`, applied last, from ``t_s`` for ``duration_s`` or to the end):
+``bias`` (reads value x (1 + ``value``)), ``drift`` (x (1 + ``value`` (t - t_s)), ``value`` per
+second), ``stuck`` (holds the reading of t_s) and ``dropout`` (the signal is lost and reads 0, a
+failed-low channel).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from .errors import TurbotrackError
 DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
 ALIASES = {"T46": "T5", "P46": "P5"}
 NOISE_KINDS = ("none", "gaussian", "uniform")
+FAULT_KINDS = ("bias", "drift", "stuck", "dropout")
 
 
 class SensorError(TurbotrackError, ValueError):
@@ -64,6 +68,34 @@ def resolve(name: str) -> tuple[int, str]:
         f"{', '.join(L.STATIONS)}, Ps6c, Ps16, Ps8, the aliases T46/P46, or an output name")
 
 
+@dataclass(frozen=True)
+class SensorFault:
+    """A fault of one sensor: ``kind`` in FAULT_KINDS, from ``t_s`` [s] for ``duration_s`` [s]
+    (0: to the end); ``value`` the bias [fraction of the value] or the drift rate [fraction/s]."""
+
+    sensor: str
+    kind: str
+    t_s: float
+    value: float = 0.0
+    duration_s: float = 0.0
+
+    def __post_init__(self):
+        resolve(self.sensor)
+        if self.kind not in FAULT_KINDS:
+            raise SensorError(f"sensor fault of {self.sensor}: kind {self.kind!r} is not one of "
+                              f"{', '.join(FAULT_KINDS)}")
+        for field, v in (("t_s", self.t_s), ("value", self.value),
+                         ("duration_s", self.duration_s)):
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise SensorError(f"sensor fault of {self.sensor}: {field} = {v!r} must be finite")
+        if self.t_s < 0 or self.duration_s < 0:
+            raise SensorError(f"sensor fault of {self.sensor}: t_s and duration_s must be >= 0")
+
+    def active(self, t: float) -> bool:
+        return t >= self.t_s - 1e-9 and (self.duration_s == 0.0
+                                         or t < self.t_s + self.duration_s - 1e-9)
+
+
 @dataclass
 class Sensor:
     """One sensor: a true value -> lag -> noise -> quantization.
@@ -78,9 +110,11 @@ class Sensor:
     amplitude: float = 0.0
     lag_s: float = 0.0
     quantum: float = 0.0
+    faults: tuple = ()
 
     def __post_init__(self):
         self.slot, self.unit = resolve(self.name)
+        self._stuck = {}
         if self.noise not in NOISE_KINDS:
             raise SensorError(f"sensor {self.name}: noise {self.noise!r} is not one of "
                               f"{', '.join(NOISE_KINDS)}")
@@ -93,8 +127,9 @@ class Sensor:
         self._y = None
 
     def reset(self) -> None:
-        """Forget the lag state."""
+        """Forget the lag state and any stuck value."""
         self._y = None
+        self._stuck = {}
 
     def read(self, out: np.ndarray, dt: float, rng: np.random.Generator, t: float = 0.0) -> float:
         """The measured value from the engine output vector ``out`` after a step ``dt`` [s]."""
@@ -116,6 +151,16 @@ class Sensor:
             y += self.amplitude * abs(y) * rng.uniform(-1.0, 1.0)
         if self.quantum > 0.0:
             y = self.quantum * round(y / self.quantum)
+        for k, f in enumerate(self.faults):
+            if f.active(t):
+                if f.kind == "bias":
+                    y *= 1.0 + f.value
+                elif f.kind == "drift":
+                    y *= 1.0 + f.value * (t - f.t_s)
+                elif f.kind == "stuck":
+                    y = self._stuck.setdefault(k, y)
+                else:
+                    y = 0.0
         if not math.isfinite(y):
             raise SensorError(f"sensor {self.name} produced a non-finite value at t = {t:.3f} s")
         return y
@@ -157,4 +202,4 @@ class SensorSet:
         return dict(zip(self.names, self.measure(out, dt, t)))
 
 
-__all__ = ["Sensor", "SensorSet", "SensorError", "DEFAULT_SENSORS", "ALIASES", "resolve"]
+__all__ = ["Sensor", "SensorSet", "SensorError", "SensorFault", "FAULT_KINDS", "DEFAULT_SENSORS", "ALIASES", "resolve"]

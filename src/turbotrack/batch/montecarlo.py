@@ -20,7 +20,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -83,9 +83,8 @@ def _one(args):
     i, noise_seed, health, noise, amplitude = args
     sc = _WORKER["scenario"]
     sens = sc.sensors
-    sens = type(sens)(sens.names, noise or sens.noise,
-                      sens.amplitude if amplitude is None else amplitude, noise_seed,
-                      sens.lag_s, sens.quantum)
+    sens = replace(sens, noise=noise or sens.noise, seed=noise_seed,
+                   amplitude=sens.amplitude if amplitude is None else amplitude)
     init = dict(sc.health.initial)
     for k, v in health.items():
         init[k] = init.get(k, 0.0) + v

@@ -93,6 +93,12 @@ class OnboardModel:
 class TrackingFilter(ABC):
     """Base class of the constant-gain tracking filters.
 
+    ``fault_limit`` [-], ``fault_persist_s`` [s]: sensor-fault screening (see :meth:`_screen`;
+    2 % for 3 samples by default, 0 disables it). With as many tuners
+    as sensors the residuals carry no redundancy: a sensor bias can be matched exactly by the
+    tuners, so a fast filter (the CTF) must catch it at its onset, before it has been absorbed,
+    and a slow drift is not caught at all (measured in study B6).
+
     ``diverge_limit`` [-]: a normalized innovation (KTF) or tracking error (CTF) of any sensor
     beyond it stops the estimator with :class:`EstimatorError` (default 5 %: the engine and its
     model see the same inputs, so a healthy filter stays within fractions of a percent even
@@ -109,7 +115,7 @@ class TrackingFilter(ABC):
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
-                 start=None):
+                 start=None, fault_limit: float = 0.02, fault_persist_s: float = 0.06):
         for t in tuners:
             if t not in L.HEALTH_NAMES:
                 raise EstimatorError(f"unknown tuner {t!r} (allowed: {', '.join(L.HEALTH_NAMES)})")
@@ -130,6 +136,15 @@ class TrackingFilter(ABC):
         self._tuners = np.zeros(len(tuners))
         self._thrust = float(self.start.out[L.O_FN])
         self._innovation = np.zeros(len(sensors))
+        if not (0.0 <= fault_limit < 1.0 and 0.0 <= fault_persist_s <= 10.0):
+            raise EstimatorError(f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
+                                 f"and fault_persist_s = {fault_persist_s!r} in [0, 10] s")
+        self.fault_limit = float(fault_limit)
+        self.fault_persist_s = float(fault_persist_s)
+        self._failed = np.zeros(len(sensors), dtype=bool)
+        self._held = np.zeros(len(sensors), dtype=bool)
+        self._over_s = np.zeros(len(sensors))
+        self.fault_events: list[dict] = []
 
     # ------------------------------------------------------------------ the interface
     def step(self, y, u, flight) -> float:
@@ -141,27 +156,70 @@ class TrackingFilter(ABC):
             raise EstimatorError(f"{self.name}: measurement at t = {self.t:.3f} s must be "
                                  f"{len(self.sensor_names)} finite values ({', '.join(self.sensor_names)}), "
                                  f"got {y!r}", self.t, self.name)
+        if self.fault_limit > 0.0 and self.t > 0.0:
+            self._screen(y)
+        failed = self._failed
+        if self._held.any():
+            self._failed = failed | self._held    # what _update sees as not to be used
         try:
             self._update(y, u, flight)
         except TransientError as exc:
             raise EstimatorError(f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}",
                                  self.t, self.name) from exc
+        finally:
+            self._failed = failed
         self.t += self.dt
         if not math.isfinite(self._thrust) or not np.isfinite(self._tuners).all():
             raise EstimatorError(f"{self.name}: non-finite estimate at t = {self.t:.3f} s",
                                  self.t, self.name)
-        worst = float(np.abs(self._innovation).max())
+        a = np.abs(self._innovation)
+        worst = float(a.max())
         if worst > self.diverge_limit:
-            k = int(np.argmax(np.abs(self._innovation)))
+            k = int(np.argmax(a))
             raise EstimatorError(
                 f"{self.name}: tracking error diverged at t = {self.t:.3f} s: "
                 f"{self.sensor_names[k]} off by {100 * worst:.1f} % (limit "
                 f"{100 * self.diverge_limit:.0f} %)", self.t, self.name)
         return self._thrust
 
+    def _screen(self, y) -> None:
+        """Sensor-fault screening before the update, against the filter's last model output y_m.
+
+        d = |y / y_m - 1| per sensor. When exactly one sensor is off by more than ``fault_limit``
+        while every other agrees within half of it, that sensor is held out of this update (the
+        filter uses its own prediction instead); if that lasts ``fault_persist_s``, or at once when
+        it is off by more than ``diverge_limit`` (a dropout, a gross bias), the sensor is declared
+        failed for good and the event recorded in :attr:`fault_events`. A health change moves
+        several sensors together and a noise spike lasts one sample, so neither is declared."""
+        dev = np.abs(y / self.model_outputs - 1.0)
+        dev[self._failed] = 0.0
+        self._held[:] = False
+        over = dev > self.fault_limit
+        if over.sum() != 1 or not (dev[~over] < 0.5 * self.fault_limit).all():
+            self._over_s[:] = 0.0
+            return
+        i = int(np.argmax(over))
+        self._over_s[np.arange(dev.size) != i] = 0.0
+        self._over_s[i] += self.dt
+        if dev[i] > self.diverge_limit or self._over_s[i] >= self.fault_persist_s - 1e-12:
+            self._failed[i] = True
+            self.fault_events.append({
+                "time_s": round(self.t, 6), "sensor": self.sensor_names[i],
+                "deviation": float(y[i] / self.model_outputs[i] - 1.0),
+                "kind": "gross" if dev[i] > self.diverge_limit else "persistent"})
+        else:
+            self._held[i] = True
+
+    @property
+    def failed_sensors(self) -> np.ndarray:
+        """Per sensor: True once it has been declared failed (read-only)."""
+        v = self._failed.copy()
+        v.setflags(write=False)
+        return v
+
     @abstractmethod
     def _update(self, y, u, flight):
-        ...
+        """One sample; failed sensors (``self._failed``) must not drive the estimate."""
 
     @property
     def tuners(self) -> np.ndarray:
@@ -181,6 +239,11 @@ class TrackingFilter(ABC):
         v = self._innovation.copy()
         v.setflags(write=False)
         return v
+
+    @property
+    @abstractmethod
+    def model_outputs(self) -> np.ndarray:
+        """The filter's model prediction of the sensors at the last sample [sensor units]."""
 
     @property
     @abstractmethod

@@ -96,9 +96,9 @@ class ControllerTrackingFilter(TrackingFilter):
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  Q=None, q_e=DEFAULT_QE, R=1.0, bounds=(-0.1, 0.1), linear_model=None,
                  gains=None, state="internal", dt=0.02, diverge_limit=0.05, name=None,
-                 start=None):
+                 start=None, **faults):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name, start=start)
+                         diverge_limit=diverge_limit, name=name, start=start, **faults)
         from ..linear import linearize
         lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
                                        unmeasured=("Fn",))
@@ -127,6 +127,7 @@ class ControllerTrackingFilter(TrackingFilter):
         ob.advance(u, flight, self.core.eta)
         y_m = ob.y
         e = (y - y_m) / y_m
+        e[self._failed] = 0.0       # a failed sensor no longer drives the tuners
         self._innovation = e
         self._thrust = ob.thrust
         dx = ob.speeds / self._x0 - 1.0 if self.core.state == "model" else None

@@ -91,9 +91,9 @@ class KalmanTrackingFilter(TrackingFilter):
 
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  Q=PAPER_Q, R=PAPER_R, mode="indirect", design="continuous", linear_model=None,
-                 dt=0.02, diverge_limit=0.05, name=None, start=None):
+                 dt=0.02, diverge_limit=0.05, name=None, start=None, **faults):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name, start=start)
+                         diverge_limit=diverge_limit, name=name, start=start, **faults)
         if mode not in ("indirect", "direct"):
             raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
         from ..linear import linearize
@@ -113,6 +113,8 @@ class KalmanTrackingFilter(TrackingFilter):
         self.nominal.advance(u, flight)
         y_nom = self.nominal.y
         r = (y - y_nom) / y_nom
+        if self._failed.any():      # a failed sensor is replaced by the filter's prediction
+            r[self._failed] = (self.core.Cbar @ self.core.xhat)[self._failed]
         self.core.update(r)
         self._innovation = self.core.innovation
         self._tuners = self.core.tuners.copy()

@@ -83,6 +83,8 @@ def _estimator_signals(est):
           for n in est.sensor_names]
     s += [Signal(f"{est.name}_y_{n}", _unit(n), f"{est.name} model output {n}")
           for n in est.sensor_names]
+    s += [Signal(f"{est.name}_failed_{n}", "-", f"{est.name} has declared sensor {n} failed (1)")
+          for n in est.sensor_names]
     return s
 
 
@@ -114,8 +116,10 @@ def _build_estimators(engine, sc, p0):
 
 def _sensor_set(cfg) -> SensorSet:
     names = list(cfg.names) + [n for n in DEFAULT_SENSORS if n not in cfg.names]
+    faults = getattr(cfg, "faults", ())
     sens = [Sensor(n, noise=cfg.noise, amplitude=cfg.amplitude, lag_s=cfg.lag_s,
-                   quantum=cfg.quantum.get(n, 0.0)) for n in names]
+                   quantum=cfg.quantum.get(n, 0.0),
+                   faults=tuple(f for f in faults if f.sensor == n)) for n in names]
     return SensorSet(sens, seed=cfg.seed)
 
 
@@ -255,6 +259,7 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             row.extend(est.tuners)
             row.extend(est.innovation)
             row.extend(est.model_outputs)
+            row.extend(est.failed_sensors)
         res.append_values(row, active)
         if k == n:
             break
@@ -273,6 +278,7 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
         bar.update(k + 1)
     bar.close()
     wall = time.perf_counter() - wall0
+    res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in estimators}
     res.meta["wall_s"] = wall
     res.meta["realtime_factor"] = (res.n - 1) * dt / wall if wall > 0 and res.n > 1 else None
     if err is not None:

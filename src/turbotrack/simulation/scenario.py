@@ -36,6 +36,12 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     seed = 0
     lag_s = 0.0
     quantum = {}                 # per-sensor quantization step in its unit, e.g. { T5 = 0.1 }
+    [[sensors.faults]]           # bias | drift | stuck | dropout, from t_s (for duration_s)
+    sensor = "T5"
+    kind = "bias"
+    t_s = 10.0
+    value = 0.02                 # bias: fraction of the value; drift: fraction per second
+    duration_s = 0.0             # 0: to the end
 
     [[estimators]]               # tracking filters run on the same engine, side by side
     kind = "KTF"                 # KTF | CTF
@@ -47,6 +53,8 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     bounds = [-0.1, 0.1]         # CTF only: tuner bounds (anti-windup)
     tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
+    fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
+    fault_persist_s = 0.06       # ... for 3 samples declares that sensor failed (fault_limit 0: off)
 
 Any unknown key, wrong type or value out of range raises :class:`ScenarioError` naming the field
 (e.g. ``profiles.pla_deg[2]``), before anything runs.
@@ -66,7 +74,7 @@ from ..atmosphere import ALT_RANGE, MACH_RANGE
 from ..engine.layout import HEALTH_NAMES
 from ..errors import TurbotrackError
 from ..health import HEALTH_LIMIT
-from ..sensors import DEFAULT_SENSORS, NOISE_KINDS, SensorError, resolve
+from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
 
 
@@ -77,7 +85,8 @@ class ScenarioError(TurbotrackError, ValueError):
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
 ESTIMATOR_KINDS = ("KTF", "CTF")
-_ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point"}
+_ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point",
+                   "fault_limit", "fault_persist_s"}
 
 
 @dataclass(frozen=True)
@@ -93,10 +102,13 @@ class EstimatorConfig:
     bounds: tuple = (-0.1, 0.1)
     tuners: tuple = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
     design_point: str = "design"
+    fault_limit: float = 0.02
+    fault_persist_s: float = 0.06
 
     def settings(self) -> dict:
         """Keyword arguments of the estimator's constructor."""
-        kw = {"tuners": self.tuners, "name": self.name}
+        kw = {"tuners": self.tuners, "name": self.name, "fault_limit": self.fault_limit,
+              "fault_persist_s": self.fault_persist_s}
         if self.kind == "KTF":
             kw.update(mode=self.mode, design=self.design)
             if self.q is not None:
@@ -156,6 +168,9 @@ def _estimators(est) -> tuple:
             kw["tuners"] = tuple(t)
         kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
                                      ("design", "initial"))
+        kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
+        kw["fault_persist_s"] = _number(e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s",
+                                        0.0, 10.0)
         out.append(EstimatorConfig(**kw))
     return tuple(out)
 
@@ -167,7 +182,8 @@ _PROFILES = {"pla_deg": (20.0, 115.0), "alt_m": ALT_RANGE, "mach": MACH_RANGE,
              "dT_K": (-80.0, 80.0), "wf_kg_s": (1e-4, 20.0), "a8_m2": (1e-3, 10.0)}
 _HEALTH = {"initial", "events"}
 _EVENT = {"name", "kind", "t_s", "delta", "duration_s"}
-_SENSORS = {"names", "noise", "amplitude", "seed", "lag_s", "quantum"}
+_SENSORS = {"names", "noise", "amplitude", "seed", "lag_s", "quantum", "faults"}
+_FAULT = {"sensor", "kind", "t_s", "value", "duration_s"}
 
 
 @dataclass(frozen=True)
@@ -195,6 +211,7 @@ class SensorConfig:
     seed: int = 0
     lag_s: float = 0.0
     quantum: dict = field(default_factory=dict)
+    faults: tuple = ()          # SensorFault
 
 
 @dataclass(frozen=True)
@@ -381,7 +398,26 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         if k not in names and k not in DEFAULT_SENSORS:
             raise ScenarioError(f"sensors.quantum.{k}: not a sensor of this scenario")
         _number(v, f"sensors.quantum.{k}", 0.0)
-    scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()})
+    faults = st.get("faults", [])
+    if not isinstance(faults, list) or not all(isinstance(f, dict) for f in faults):
+        raise ScenarioError("sensors.faults must be an array of tables ([[sensors.faults]])")
+    fl = []
+    for i, f in enumerate(faults):
+        where = f"sensors.faults[{i}]"
+        _unknown(f, _FAULT, where)
+        for key in ("sensor", "kind", "t_s"):
+            if key not in f:
+                raise ScenarioError(f"{where}.{key} is missing")
+        sname = _string(f["sensor"], f"{where}.sensor")
+        if sname not in names and sname not in DEFAULT_SENSORS:
+            raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
+        kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
+        t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
+        value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
+        dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
+        fl.append(SensorFault(sname, kind, t_s, value, dur))
+    scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()},
+                        tuple(fl))
 
     est = _estimators(d.get("estimators", []))
     if signal != "true" and signal not in {e.name for e in est}:

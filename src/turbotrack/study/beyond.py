@@ -10,6 +10,8 @@
   from the design point and shows what scheduling buys.
 - **B3, an abrupt single-component fault**: a 2 % step of one efficiency; the delay of each
   filter and how the fault smears across the other tuners.
+- **B6, sensor faults** (bias, drift, stuck, dropout): each filter's sensor-fault screening on
+  and off; an estimator that feeds a thrust loop must not follow a failed sensor silently.
 
 Each study runs scenarios through :func:`turbotrack.simulation.run_scenario` (speed control, so
 every filter watches the same engine) and writes ``<id>.json`` and ``<id>.csv`` (and a figure for
@@ -154,7 +156,45 @@ def study_b3(engine=None, quick=False) -> dict:
     return {"id": "B3", "duration_s": dur, "fault_at_s": t0, "rows": rows}
 
 
-STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3}
+# ------------------------------------------------------------------ B6
+B6_FAULTS = (("T5", "bias", 0.03), ("P3", "bias", -0.025), ("P3", "bias", 0.01),
+             ("P3", "drift", 0.005), ("N2", "stuck", 0.0), ("T5", "dropout", 0.0),
+             ("N1", "dropout", 0.0))
+
+
+def study_b6(engine=None, quick=False) -> dict:
+    """Sensor faults at the design point (after a -0.2 % HPC efficiency step at 5 s, the fault at
+    15 s), each run with the filters' fault screening on and, as the reference, off."""
+    engine = engine or EngineModel()
+    dur, t_f = (20.0, 15.0) if not quick else (8.0, 4.0)
+    faults = B6_FAULTS if not quick else B6_FAULTS[:1] + B6_FAULTS[5:6]
+    rows = []
+    for sensor, kind, value in faults:
+        for screening in (True, False):
+            fl = 0.02 if screening else 0.0
+            d = {"name": f"B6_{sensor}_{kind}", "duration_s": dur, "profiles": {"pla_deg": 70.0},
+                 "health": {"events": [{"name": "hpc_eff", "t_s": 2.0, "delta": -0.002}]},
+                 "sensors": {"faults": [{"sensor": sensor, "kind": kind, "t_s": t_f,
+                                         "value": value}]},
+                 "estimators": [{"kind": "KTF", "fault_limit": fl},
+                                {"kind": "CTF", "fault_limit": fl}]}
+            res, err = _run(d, engine)
+            row = {"sensor": sensor, "fault": kind, "value": value, "screening": screening,
+                   "error": err}
+            if res is not None and err is None:
+                t = res["t"]
+                for f in ("KTF", "CTF"):
+                    e = thrust_error_pct(res["Fn_" + f], res["Fn"])
+                    row[f"{f}_final_error_pct"] = _final_error(res, f)
+                    row[f"{f}_peak_error_after_fault_pct"] = float(np.max(np.abs(e[t >= t_f])))
+                    ev = res.meta["sensor_faults_declared"][f]
+                    row[f"{f}_declared"] = ";".join(f"{x['sensor']}@{x['time_s']:.2f}s"
+                                                    for x in ev)
+            rows.append(row)
+    return {"id": "B6", "duration_s": dur, "fault_at_s": t_f, "rows": rows}
+
+
+STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B6": study_b6}
 
 
 def _write(out: Path, doc: dict):
@@ -214,4 +254,4 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None) -> 
     return 0
 
 
-__all__ = ["study_b1", "study_b2", "study_b3", "study_command", "STUDIES", "WEAR"]
+__all__ = ["study_b1", "study_b2", "study_b3", "study_b6", "study_command", "STUDIES", "WEAR"]

@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -112,9 +112,8 @@ def build_experiments(quick: bool = False) -> dict[str, Experiment]:
 
 
 def _sensors(cfg: SensorConfig, seed, noise=None, amplitude=None) -> SensorConfig:
-    return SensorConfig(cfg.names, noise if noise is not None else cfg.noise,
-                        amplitude if amplitude is not None else cfg.amplitude, seed, cfg.lag_s,
-                        dict(cfg.quantum))
+    return replace(cfg, noise=noise if noise is not None else cfg.noise, seed=seed,
+                   amplitude=amplitude if amplitude is not None else cfg.amplitude)
 
 
 def closed_loop(sc: Scenario, name: str) -> Scenario:

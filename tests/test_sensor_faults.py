@@ -1,0 +1,96 @@
+"""Sensor faults (bias, drift, stuck, dropout) and the filters' fault screening."""
+
+import numpy as np
+import pytest
+
+from turbotrack import EngineModel
+from turbotrack.engine import layout as L
+from turbotrack.sensors import Sensor, SensorError, SensorFault
+from turbotrack.simulation.runner import SimulationError, run_scenario
+from turbotrack.simulation.scenario import ScenarioError, parse_scenario
+from turbotrack.study.beyond import study_b6
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return EngineModel()
+
+
+def test_fault_kinds_act_on_the_reading():
+    out = np.zeros(L.N_OUT)
+    out[L.O_N1] = 10000.0
+    rng = np.random.default_rng(0)
+    cases = {"bias": (SensorFault("N1", "bias", 1.0, 0.02), 10200.0),
+             "drift": (SensorFault("N1", "drift", 1.0, 0.01), 10000.0 * (1 + 0.01 * 2.0)),
+             "dropout": (SensorFault("N1", "dropout", 1.0), 0.0)}
+    for kind, (f, expected) in cases.items():
+        s = Sensor("N1", faults=(f,))
+        assert s.read(out, 0.02, rng, t=0.5) == 10000.0          # before the onset
+        assert s.read(out, 0.02, rng, t=3.0) == pytest.approx(expected), kind
+    s = Sensor("N1", faults=(SensorFault("N1", "stuck", 1.0, duration_s=1.0),))
+    s.read(out, 0.02, rng, t=1.0)
+    out[L.O_N1] = 9000.0
+    assert s.read(out, 0.02, rng, t=1.5) == 10000.0               # held
+    assert s.read(out, 0.02, rng, t=2.5) == 9000.0                # fault over
+    with pytest.raises(SensorError, match="kind"):
+        SensorFault("N1", "melted", 1.0)
+
+
+def test_scenario_fault_errors_name_the_field():
+    base = {"name": "x", "duration_s": 2.0}
+    with pytest.raises(ScenarioError, match=r"sensors.faults\[0\].kind"):
+        parse_scenario({**base, "sensors": {"faults": [{"sensor": "T5", "kind": "x", "t_s": 1}]}})
+    with pytest.raises(ScenarioError, match=r"sensors.faults\[0\].t_s"):
+        parse_scenario({**base, "sensors": {"faults": [{"sensor": "T5", "kind": "bias"}]}})
+    with pytest.raises(ScenarioError, match=r"sensors.faults\[0\].sensor"):
+        parse_scenario({**base, "sensors": {"faults": [{"sensor": "T3", "kind": "bias",
+                                                         "t_s": 1.0}]}})
+
+
+def _run(engine, fault, screening=True, duration=8.0):
+    fl = 0.02 if screening else 0.0
+    d = {"name": "sf", "duration_s": duration, "profiles": {"pla_deg": 70.0},
+         "sensors": {"faults": [fault]},
+         "estimators": [{"kind": "KTF", "fault_limit": fl}, {"kind": "CTF", "fault_limit": fl}]}
+    return run_scenario(parse_scenario(d), engine)
+
+
+def test_bias_is_declared_and_not_followed(engine):
+    fault = {"sensor": "T5", "kind": "bias", "t_s": 3.0, "value": 0.03}
+    on = _run(engine, fault)
+    off = _run(engine, fault, screening=False)
+    for f in ("KTF", "CTF"):
+        ev = on.meta["sensor_faults_declared"][f]
+        assert [e["sensor"] for e in ev] == ["T5"] and 3.0 <= ev[0]["time_s"] <= 3.1
+        assert on[f"{f}_failed_T5"][-1] == 1.0 and on[f"{f}_failed_P3"][-1] == 0.0
+        e_on = abs(on["Fn_" + f][-1] / on["Fn"][-1] - 1)
+        e_off = abs(off["Fn_" + f][-1] / off["Fn"][-1] - 1)
+        assert e_on < 1e-4 < 1e-3 < e_off        # screened: ~0; followed: ~1 %
+
+
+def test_dropout_is_declared_at_once_else_the_run_stops(engine):
+    fault = {"sensor": "N1", "kind": "dropout", "t_s": 3.0}
+    res = _run(engine, fault, duration=5.0)
+    for f in ("KTF", "CTF"):
+        ev = res.meta["sensor_faults_declared"][f]
+        assert ev[0]["sensor"] == "N1" and ev[0]["kind"] == "gross"
+    with pytest.raises(SimulationError, match="diverged"):
+        _run(engine, fault, screening=False, duration=5.0)
+
+
+def test_no_false_alarm_with_noise_and_health_steps(engine):
+    d = {"name": "quiet", "duration_s": 6.0, "profiles": {"pla_deg": 70.0},
+         "health": {"events": [{"name": "hpt_eff", "t_s": 2.0, "delta": -0.02}]},
+         "sensors": {"noise": "uniform", "amplitude": 0.005, "seed": 3},
+         "estimators": [{"kind": "KTF"}, {"kind": "CTF"}]}
+    res = run_scenario(parse_scenario(d), engine)
+    assert res.meta["sensor_faults_declared"] == {"KTF": [], "CTF": []}
+
+
+def test_b6_quick(engine):
+    doc = study_b6(engine, quick=True)
+    rows = {(r["fault"], r["screening"]): r for r in doc["rows"]}
+    assert rows[("bias", True)]["CTF_declared"].startswith("T5@")
+    assert abs(rows[("bias", True)]["CTF_final_error_pct"]) < 0.01
+    assert abs(rows[("bias", False)]["CTF_final_error_pct"]) > 0.1
+    assert rows[("dropout", False)]["error"] and "diverged" in rows[("dropout", False)]["error"]
