@@ -132,5 +132,8 @@ class KalmanTrackingFilter(TrackingFilter):
 
     @property
     def model_outputs(self) -> np.ndarray:
-        """Sensor values of the onboard model (indirect) or the nominal model (direct)."""
-        return (self.onboard or self.nominal).y.copy()
+        """The filter's prediction of the sensors: the onboard model's outputs (indirect), or the
+        nominal model's corrected by the augmented model, y_nom (1 + Cbar xhat) (direct)."""
+        if self.onboard is not None:
+            return self.onboard.y.copy()
+        return self.nominal.y * (1.0 + self.core.Cbar @ self.core.xhat)
