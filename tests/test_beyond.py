@@ -51,3 +51,22 @@ def test_study_command(tmp_path, capsys):
     assert main(["study", "B3", "--quick", "--out", str(tmp_path)]) == 0
     doc = json.loads((tmp_path / "B3.json").read_text())
     assert doc["id"] == "B3" and (tmp_path / "B3.csv").exists()
+
+
+def test_b5_ekf_removes_the_part_power_bias(engine):
+    """P5's PLA 40 plateau (off design in power): the design-point KTF keeps a bias, the EKF
+    (gain redesigned every 1 s on the nonlinear model) does not (quick: 0.081 % vs 0.005 %)."""
+    from turbotrack.study.beyond import study_b5
+    doc = study_b5(engine, quick=True)
+    p5 = next(r for r in doc["rows"] if r["experiment"] == "P5")
+    assert p5["error"] is None
+    ktf, ekf = p5["KTF_steady_error_pct"][1], p5["EKF_steady_error_pct"][1]
+    assert abs(ekf) < abs(ktf) / 5
+    p6 = next(r for r in doc["rows"] if r["experiment"] == "P6")
+    assert 0 < p6["EKF_noise_std_pct"] < 0.2
+
+
+def test_ekf_rejects_bad_settings(engine):
+    from turbotrack.estimation import make_estimator
+    with pytest.raises(ValueError, match="relin_s"):
+        make_estimator("EKF", engine, relin_s=-1.0)

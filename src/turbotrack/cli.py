@@ -203,8 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("study", help="a study beyond the paper: B1 realistic wear, B2 off-design "
                                      "grid with design-point and local filters, B3 abrupt fault, "
-                                     "B6 sensor faults")
-    p.add_argument("name", choices=("B1", "B2", "B3", "B6"), help="which study")
+                                     "B5 an EKF next to the paper's filters, B6 sensor faults")
+    p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6"), help="which study")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
     p.set_defaults(func=_cmd_study)

@@ -9,10 +9,11 @@ from .design import (
     ctf_augmented, ctf_discrete_closed_loop, ctf_gains, discretize_filter, ktf_augmented, ktf_gain,
     ktf_gain_discrete,
 )
+from .ekf import ExtendedKalmanFilter
 from .ktf import KalmanTrackingFilter, KTFCore
 
 __all__ = [
-    "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "KTFCore", "CTFCore",
+    "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "ExtendedKalmanFilter", "KTFCore", "CTFCore",
     "OnboardModel", "EstimatorError", "make_estimator", "estimator_names", "DEFAULT_TUNERS",
     "ktf_augmented", "ktf_gain", "ktf_gain_discrete", "discretize_filter", "ctf_augmented",
     "ctf_gains", "ctf_discrete_closed_loop",

@@ -44,13 +44,13 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     duration_s = 0.0             # 0: to the end
 
     [[estimators]]               # tracking filters run on the same engine, side by side
-    kind = "KTF"                 # KTF | CTF
+    kind = "KTF"                 # KTF | CTF | EKF
     name = "KTF"                 # label, unique (default: the kind)
     mode = "indirect"            # KTF only: indirect | direct
     design = "continuous"        # KTF only: continuous (ZOH-discretized) | discrete
-    q = 4e-6                     # KTF: Q = q I6 (default 0.002^2); CTF: error weight q_e (2e3)
-    r = 4e-6                     # KTF: R = r I4 (default 0.002^2); CTF: tuner-rate weight (1)
-    bounds = [-0.1, 0.1]         # CTF only: tuner bounds (anti-windup)
+    q = 4e-6                     # KTF, EKF: Q = q I6 (default 0.002^2); CTF: error weight q_e (2e3)
+    r = 4e-6                     # KTF, EKF: R = r I4 (default 0.002^2); CTF: tuner-rate weight (1)
+    bounds = [-0.1, 0.1]         # CTF, EKF: tuner bounds (CTF default +-0.1, EKF +-0.2)
     tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
     fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
@@ -84,7 +84,7 @@ class ScenarioError(TurbotrackError, ValueError):
 
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
-ESTIMATOR_KINDS = ("KTF", "CTF")
+ESTIMATOR_KINDS = ("KTF", "CTF", "EKF")
 _ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point",
                    "fault_limit", "fault_persist_s"}
 
@@ -111,17 +111,24 @@ class EstimatorConfig:
               "fault_persist_s": self.fault_persist_s}
         if self.kind == "KTF":
             kw.update(mode=self.mode, design=self.design)
+        else:
+            kw["bounds"] = self.bounds
+        if kind_is_kalman(self.kind):
             if self.q is not None:
                 kw["Q"] = self.q
             if self.r is not None:
                 kw["R"] = self.r
         else:
-            kw["bounds"] = self.bounds
             if self.q is not None:
                 kw["q_e"] = self.q
             if self.r is not None:
                 kw["R"] = self.r
         return kw
+
+
+def kind_is_kalman(kind: str) -> bool:
+    """KTF and EKF take Q, R (q, r in a scenario); the CTF takes the error weight q_e."""
+    return kind in ("KTF", "EKF")
 
 
 def _estimators(est) -> tuple:
@@ -146,8 +153,8 @@ def _estimators(est) -> tuple:
         else:
             for k in ("mode", "design"):
                 if k in e:
-                    raise ScenarioError(f"{where}.{k} is a KTF setting, not a CTF one")
-            b = e.get("bounds", [-0.1, 0.1])
+                    raise ScenarioError(f"{where}.{k} is a KTF setting, not a {kind} one")
+            b = e.get("bounds", [-0.1, 0.1] if kind == "CTF" else [-0.2, 0.2])
             if not isinstance(b, list) or len(b) != 2:
                 raise ScenarioError(f"{where}.bounds must be [lo, hi]")
             lo = _number(b[0], f"{where}.bounds[0]", -0.5, 0.0, lo_open=False)

@@ -10,6 +10,8 @@
   from the design point and shows what scheduling buys.
 - **B3, an abrupt single-component fault**: a 2 % step of one efficiency; the delay of each
   filter and how the fault smears across the other tuners.
+- **B5, another estimator**: an extended Kalman filter on the nonlinear onboard model, on the
+  paper's experiments next to the KTF and the CTF (optimal tuner selection is not done yet).
 - **B6, sensor faults** (bias, drift, stuck, dropout): each filter's sensor-fault screening on
   and off; an estimator that feeds a thrust loop must not follow a failed sensor silently.
 
@@ -194,7 +196,47 @@ def study_b6(engine=None, quick=False) -> dict:
     return {"id": "B6", "duration_s": dur, "fault_at_s": t_f, "rows": rows}
 
 
-STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B6": study_b6}
+# ------------------------------------------------------------------ B5
+def study_b5(engine=None, quick=False) -> dict:
+    """The paper's experiments P1, P2, P5, P6 (open loop) with an extended Kalman filter on the
+    nonlinear onboard model (gain redesigned every 1 s) next to the KTF and the CTF."""
+    from dataclasses import replace
+    from .metrics import noise_std, steady_errors
+    from .paper import build_experiments
+    from ..simulation.scenario import EstimatorConfig
+    engine = engine or EngineModel()
+    rows = []
+    for exp_id, exp in build_experiments(quick).items():
+        sc = exp.scenario
+        ekf = EstimatorConfig(kind="EKF", name="EKF", bounds=(-0.2, 0.2))
+        sc = replace(sc, estimators=tuple(sc.estimators) + (ekf,))
+        res, err = _run_scenario_obj(sc, engine)
+        row = {"experiment": exp_id, "error": err}
+        if res is not None and err is None:
+            t = res["t"]
+            for f in ("KTF", "CTF", "EKF"):
+                e = thrust_error_pct(res["Fn_" + f], res["Fn"])
+                row[f"{f}_steady_error_pct"] = [round(v, 6) for v in
+                                                steady_errors(t, e, exp.events)]
+                row[f"{f}_peak_error_pct"] = float(np.max(np.abs(e[t >= 1.0])))
+                if exp_id == "P6":
+                    row[f"{f}_noise_std_pct"] = float(np.nanmean(noise_std(t, e, exp.events)))
+        rows.append(row)
+    return {"id": "B5", "filters": {"KTF": "paper's, designed at the design point",
+                                    "CTF": "ours, designed at the design point",
+                                    "EKF": "nonlinear onboard model, discrete Kalman gain "
+                                           "redesigned every 1 s at the current point"},
+            "rows": rows}
+
+
+def _run_scenario_obj(sc, engine):
+    try:
+        return run_scenario(sc, engine), None
+    except SimulationError as exc:
+        return exc.results, str(exc)
+
+
+STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B5": study_b5, "B6": study_b6}
 
 
 def _write(out: Path, doc: dict):
@@ -254,4 +296,4 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None) -> 
     return 0
 
 
-__all__ = ["study_b1", "study_b2", "study_b3", "study_b6", "study_command", "STUDIES", "WEAR"]
+__all__ = ["study_b1", "study_b2", "study_b3", "study_b5", "study_b6", "study_command", "STUDIES", "WEAR"]

@@ -1,0 +1,106 @@
+"""An extended Kalman filter on the nonlinear onboard model (study B5: a state-of-the-art
+comparison for the paper's two filters).
+
+The state is the onboard model's own: its spool speeds N1, N2 and the tuners (random walks). The
+nonlinear model propagates it over the sample with the engine's inputs and predicts the sensors;
+the normalized innovation e = (y - y_model) / y_model corrects it with the a-posteriori gain L of
+a discrete Kalman filter (:func:`~turbotrack.estimation.design.ktf_gain_discrete`, the paper's
+Q and R) designed on the model linearized at the filter's current operating point (its inputs,
+flight condition and tuner estimates), redesigned every ``relin_s`` seconds: a constant-gain EKF
+between redesigns (after Kobayashi, Simon and Litt 2005, the paper's reference [3]). Because it
+corrects the nonlinear model with its own innovation, a persistent sensor error keeps moving the
+tuners (as the CTF's integral does) and no design-point bias is left; because of the paper's
+small Q it is about as slow as the KTF.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
+from .design import ktf_augmented, ktf_gain_discrete
+from ..engine import layout as L
+from ..errors import TurbotrackError
+from ..sensors import DEFAULT_SENSORS
+
+PAPER_Q = 0.002 ** 2
+PAPER_R = 0.002 ** 2
+
+
+@register("EKF")
+class ExtendedKalmanFilter(TrackingFilter):
+    """EKF on the nonlinear onboard model (one model).
+
+    Parameters (besides those of :class:`TrackingFilter`): ``Q`` (scalar times I, or a matrix
+    over [N1, N2, tuners]), ``R`` (scalar or matrix), ``relin_s`` [s] the redesign interval
+    (0: keep the gain of ``point``), ``bounds`` of the tuners.
+    """
+
+    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
+                 Q=PAPER_Q, R=PAPER_R, relin_s=1.0, bounds=(-0.2, 0.2), dt=0.02,
+                 diverge_limit=0.05, name=None, start=None, **faults):
+        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
+                         diverge_limit=diverge_limit, name=name, start=start, **faults)
+        n, p, m = 2, len(tuners), len(sensors)
+        self.Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
+        self.R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
+        if not (isinstance(relin_s, (int, float)) and 0.0 <= relin_s <= 3600.0):
+            raise ValueError(f"relin_s = {relin_s!r} must be in [0, 3600] s")
+        self.relin_s = float(relin_s)
+        self.lo, self.hi = bounds
+        self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt)
+        self.eta = np.zeros(p)
+        self.redesigns = 0
+        self.redesign_failures = 0
+        self._since = 0.0
+        self._design(self.point)
+
+    def _design(self, point):
+        from ..linear import linearize
+        lm = linearize(self.engine, point, tuners=self.tuner_names, outputs=self.sensor_names,
+                       unmeasured=("Fn",), step=3e-5)
+        Abar, Cbar = ktf_augmented(lm.A, lm.G, lm.C, lm.H)
+        self.L, _, _, self.eig_d = ktf_gain_discrete(Abar, Cbar, self.Q, self.R, self.dt)
+        self.linear_model = lm
+
+    def _redesign(self, u, flight):
+        """Redesign the gain at the current inputs, flight condition and tuner estimates."""
+        health = {t: float(v) for t, v in zip(self.tuner_names, self.eta)}
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p = self.engine.trim(flight[0], flight[1], flight[2], wf=u[0], a8=u[1],
+                                     wfab=u[2], health=health)
+                self._design(p)
+            self.redesigns += 1
+        except (TurbotrackError, ValueError, np.linalg.LinAlgError):
+            self.redesign_failures += 1   # keep the last gain
+
+    def _update(self, y, u, flight):
+        ob = self.onboard
+        ob.advance(u, flight, self.eta)            # prediction with the nonlinear model
+        y_m = ob.y
+        e = (y - y_m) / y_m
+        e[self._failed] = 0.0
+        self._innovation = e
+        self._thrust = ob.thrust
+        dx = self.L @ e                            # correction, normalized [dN1, dN2, d_eta]
+        sim = ob.sim
+        sim.N = sim.N * (1.0 + dx[:2])
+        self.eta = np.minimum(np.maximum(self.eta + dx[2:], self.lo), self.hi)
+        self._tuners = self.eta.copy()
+        self._since += self.dt
+        if self.relin_s > 0.0 and self._since >= self.relin_s - 1e-9:
+            self._since = 0.0
+            self._redesign(u, flight)
+
+    @property
+    def gains(self) -> dict:
+        return {"L": self.L.copy()}
+
+    @property
+    def model_outputs(self) -> np.ndarray:
+        return self.onboard.y.copy()
