@@ -183,7 +183,7 @@ def test_closed_thrust_loop_on_an_estimate(engine):
 def test_estimator_config_errors():
     base = {"name": "x", "duration_s": 1.0}
     with pytest.raises(ScenarioError, match=r"estimators\[0\].kind"):
-        parse_scenario({**base, "estimators": [{"kind": "EKF"}]})
+        parse_scenario({**base, "estimators": [{"kind": "UKF"}]})
     with pytest.raises(ScenarioError, match=r"control.thrust_signal"):
         parse_scenario({**base, "control": {"mode": "thrust", "thrust_signal": "KTF"}})
     with pytest.raises(ScenarioError, match=r"estimators\[0\].bounds"):
@@ -202,4 +202,4 @@ def test_estimator_interface_and_bad_measurement(engine):
     with pytest.raises(EstimatorError, match="unknown tuner"):
         make_estimator("CTF", engine, tuners=("fan_effic",))
     with pytest.raises(EstimatorError, match="unknown estimator"):
-        make_estimator("EKF", engine)
+        make_estimator("UKF", engine)
