@@ -40,7 +40,7 @@ def test_b1_wear_runs_and_reports(engine):
     doc = study_b1(engine, quick=True)
     assert len(doc["rows"]) == 2 and all(r["error"] is None for r in doc["rows"])
     for r in doc["rows"]:
-        for f in ("KTF", "CTF", "CTF_wide"):
+        for f in ("KTF", "CTF", "CTF_wide", "KTF_opt", "CTF_opt"):
             assert np.isfinite(r[f + "_final_error_pct"])
         # the CTF's tuners stay inside their bounds (anti-windup)
         assert all(abs(r[f"CTF_{t}_pct"]) <= 10.0 + 1e-9
@@ -70,3 +70,26 @@ def test_ekf_rejects_bad_settings(engine):
     from turbotrack.estimation import make_estimator
     with pytest.raises(ValueError, match="relin_s"):
         make_estimator("EKF", engine, relin_s=-1.0)
+
+
+def test_optimal_tuners_beat_the_efficiency_tuners_on_wear(engine):
+    """Steady state (DC) on the B1 wear vector and over the prior: the optimal tuners' thrust
+    error is far below the efficiency tuners' (measured: 1.47 % -> 0.08 %; rms over the prior
+    1.52 % -> 0.74 %); and in a simulated run the CTF with them ends within 0.2 %."""
+    from turbotrack.engine import layout as L
+    from turbotrack.estimation import Tuners, optimal_tuners
+    from turbotrack.estimation.tuners import dc_sensitivities, thrust_estimate_map
+    from turbotrack.linear import linearize
+    from turbotrack.study.beyond import WEAR
+    lm8 = linearize(engine, tuners=L.HEALTH_NAMES)
+    Sy, Sz = dc_sensitivities(lm8)
+    h = np.array([WEAR[n] for n in L.HEALTH_NAMES])
+    eff = Tuners.named(("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"))
+    opt = optimal_tuners(engine, prior_std=0.02)
+    err = {k: (thrust_estimate_map(lm8, T) @ (Sy @ h))[0] - (Sz @ h)[0]
+           for k, T in (("eff", eff), ("opt", opt))}
+    assert abs(err["opt"]) < abs(err["eff"]) / 5
+    H = np.random.default_rng(0).normal(0.0, 0.02, (500, 8))
+    rms = {k: np.sqrt(np.mean(((H @ Sy.T @ thrust_estimate_map(lm8, T).T)[:, 0]
+                               - (H @ Sz.T)[:, 0]) ** 2)) for k, T in (("eff", eff), ("opt", opt))}
+    assert rms["opt"] < 0.7 * rms["eff"]

@@ -188,6 +188,12 @@ def test_estimator_config_errors():
         parse_scenario({**base, "control": {"mode": "thrust", "thrust_signal": "KTF"}})
     with pytest.raises(ScenarioError, match=r"estimators\[0\].bounds"):
         parse_scenario({**base, "estimators": [{"kind": "CTF", "bounds": [0.1, 0.2]}]})
+    with pytest.raises(ScenarioError, match=r"estimators\[0\].prior_std needs"):
+        parse_scenario({**base, "estimators": [{"kind": "CTF", "prior_std": 0.01}]})
+    with pytest.raises(ScenarioError, match=r"estimators\[0\].tuners = 'optimal' is for"):
+        parse_scenario({**base, "estimators": [{"kind": "EKF", "tuners": "optimal"}]})
+    ok = parse_scenario({**base, "estimators": [{"kind": "CTF", "tuners": "optimal"}]})
+    assert ok.estimators[0].tuners == ("optimal",) and ok.estimators[0].prior_std == 0.02
     with pytest.raises(ScenarioError, match=r"estimators\[1\].name"):
         parse_scenario({**base, "estimators": [{"kind": "CTF"}, {"kind": "CTF"}]})
 

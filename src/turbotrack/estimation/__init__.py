@@ -11,10 +11,11 @@ from .design import (
 )
 from .ekf import ExtendedKalmanFilter
 from .ktf import KalmanTrackingFilter, KTFCore
+from .tuners import Tuners, optimal_tuners
 
 __all__ = [
     "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "ExtendedKalmanFilter", "KTFCore", "CTFCore",
     "OnboardModel", "EstimatorError", "make_estimator", "estimator_names", "DEFAULT_TUNERS",
     "ktf_augmented", "ktf_gain", "ktf_gain_discrete", "discretize_filter", "ctf_augmented",
-    "ctf_gains", "ctf_discrete_closed_loop",
+    "ctf_gains", "ctf_discrete_closed_loop", "Tuners", "optimal_tuners",
 ]

@@ -22,6 +22,7 @@ from ..engine import layout as L
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS, resolve
+from .tuners import Tuners
 
 DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")   # the paper's, in its order
 
@@ -64,7 +65,7 @@ class OnboardModel:
 
     def __init__(self, engine, point, tuners, sensors, dt):
         self.sim = TransientEngine(engine, point, dt=dt)
-        self.tuner_idx = np.array([L.HEALTH_NAMES.index(t) for t in tuners], dtype=np.int64)
+        self.tuners = tuners if isinstance(tuners, Tuners) else Tuners.named(tuners)
         self.sensor_slots = np.array([resolve(s)[0] for s in sensors], dtype=np.int64)
         self.sim.hp[:] = 0.0          # the onboard model starts healthy; only tuners move
 
@@ -74,7 +75,7 @@ class OnboardModel:
         sim.u[:3] = u
         sim.set_flight_condition(*flight)
         if tuners is not None:
-            sim.hp[self.tuner_idx] = tuners
+            sim.hp[:] = self.tuners.matrix @ tuners
         sim.advance()
 
     @property
@@ -116,9 +117,14 @@ class TrackingFilter(ABC):
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
                  start=None, fault_limit: float = 0.02, fault_persist_s: float = 0.06):
-        for t in tuners:
-            if t not in L.HEALTH_NAMES:
-                raise EstimatorError(f"unknown tuner {t!r} (allowed: {', '.join(L.HEALTH_NAMES)})")
+        if not isinstance(tuners, Tuners):
+            for t in tuners:
+                if t not in L.HEALTH_NAMES:
+                    raise EstimatorError(
+                        f"unknown tuner {t!r} (allowed: {', '.join(L.HEALTH_NAMES)})")
+            tuners = Tuners.named(tuners)
+        self.tuner_set = tuners
+        tuners = tuners.names
         for s in sensors:
             resolve(s)
         if not (isinstance(dt, (int, float)) and 0 < dt <= 0.5):

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
+from .tuners import linear_model_for
 from .design import ctf_discrete_closed_loop, ctf_gains, zoh
 from ..engine import layout as L
 from ..sensors import DEFAULT_SENSORS
@@ -99,11 +100,9 @@ class ControllerTrackingFilter(TrackingFilter):
                  start=None, **faults):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
                          diverge_limit=diverge_limit, name=name, start=start, **faults)
-        from ..linear import linearize
-        lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
-                                       unmeasured=("Fn",))
+        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, sensors)
         self.linear_model = lm
-        n, p, m = lm.A.shape[0], len(tuners), len(sensors)
+        n, p, m = lm.A.shape[0], len(self.tuner_names), len(sensors)
         if Q is None:
             Q = np.diag([DEFAULT_QX] * n + [float(q_e)] * m)
         R = np.eye(p) * R if np.isscalar(R) else np.asarray(R, float)
@@ -117,7 +116,7 @@ class ControllerTrackingFilter(TrackingFilter):
         if not (lo < 0 < hi):
             raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
         self.core = CTFCore(Ke, Kx, dt, (lo, hi), lm.A, lm.G, state)
-        self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, sensors, dt)
         self._x0 = np.array([lm.x0[0], lm.x0[1]], float)
         self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
             ctf_discrete_closed_loop(lm.A, lm.G, lm.C, lm.H, Ke, Kx, dt)))))

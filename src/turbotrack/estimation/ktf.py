@@ -22,6 +22,7 @@ import numpy as np
 
 from ..engine import layout as L
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
+from .tuners import linear_model_for
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
 from ..sensors import DEFAULT_SENSORS
 
@@ -96,18 +97,16 @@ class KalmanTrackingFilter(TrackingFilter):
                          diverge_limit=diverge_limit, name=name, start=start, **faults)
         if mode not in ("indirect", "direct"):
             raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
-        from ..linear import linearize
-        lm = linear_model or linearize(engine, self.point, tuners=tuners, outputs=sensors,
-                                       unmeasured=("Fn",))
+        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, sensors)
         self.linear_model = lm
-        n, p, m = lm.A.shape[0], len(tuners), len(sensors)
+        n, p, m = lm.A.shape[0], len(self.tuner_names), len(sensors)
         Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
         R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = Q, R
         self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
         self.mode = mode
-        self.nominal = OnboardModel(engine, self.start, tuners, sensors, dt)
-        self.onboard = OnboardModel(engine, self.start, tuners, sensors, dt) if mode == "indirect" else None
+        self.nominal = OnboardModel(engine, self.start, self.tuner_set, sensors, dt)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, sensors, dt) if mode == "indirect" else None
 
     def _update(self, y, u, flight):
         self.nominal.advance(u, flight)

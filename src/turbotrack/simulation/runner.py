@@ -109,8 +109,11 @@ def _build_estimators(engine, sc, p0):
     ests = []
     for cfg in sc.estimators:
         point = engine.design_point if cfg.design_point == "design" else start
-        ests.append(make_estimator(cfg.kind, engine, point, start=start, dt=sc.dt_s,
-                                   **cfg.settings()))
+        kw = cfg.settings()
+        if cfg.tuners == ("optimal",):
+            from ..estimation import optimal_tuners
+            kw["tuners"] = optimal_tuners(engine, point, cfg.prior_std)
+        ests.append(make_estimator(cfg.kind, engine, point, start=start, dt=sc.dt_s, **kw))
     return ests
 
 

@@ -51,7 +51,8 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     q = 4e-6                     # KTF, EKF: Q = q I6 (default 0.002^2); CTF: error weight q_e (2e3)
     r = 4e-6                     # KTF, EKF: R = r I4 (default 0.002^2); CTF: tuner-rate weight (1)
     bounds = [-0.1, 0.1]         # CTF, EKF: tuner bounds (CTF default +-0.1, EKF +-0.2)
-    tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]
+    tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]   # or "optimal" (KTF, CTF; with
+    prior_std = 0.02             # the prior std of every health parameter: study B5)
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
     fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
     fault_persist_s = 0.06       # ... for 3 samples declares that sensor failed (fault_limit 0: off)
@@ -86,7 +87,7 @@ MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
 ESTIMATOR_KINDS = ("KTF", "CTF", "EKF")
 _ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point",
-                   "fault_limit", "fault_persist_s"}
+                   "fault_limit", "fault_persist_s", "prior_std"}
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,7 @@ class EstimatorConfig:
     design_point: str = "design"
     fault_limit: float = 0.02
     fault_persist_s: float = 0.06
+    prior_std: float = 0.02
 
     def settings(self) -> dict:
         """Keyword arguments of the estimator's constructor."""
@@ -166,10 +168,19 @@ def _estimators(est) -> tuple:
             kw["q"] = _number(e["q"], f"{where}.q", 0.0, 1e12, lo_open=True)
         if "r" in e:
             kw["r"] = _number(e["r"], f"{where}.r", 0.0, 1e12, lo_open=True)
-        if "tuners" in e:
+        if e.get("tuners") == "optimal":
+            if kind == "EKF":
+                raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
+            kw["tuners"] = ("optimal",)
+            kw["prior_std"] = _number(e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2,
+                                      lo_open=True)
+        elif "prior_std" in e:
+            raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
+        elif "tuners" in e:
             t = e["tuners"]
             if not isinstance(t, list) or not t:
-                raise ScenarioError(f"{where}.tuners must be a non-empty list of health names")
+                raise ScenarioError(f"{where}.tuners must be 'optimal' or a non-empty list of "
+                                    "health names")
             for j, n in enumerate(t):
                 _string(n, f"{where}.tuners[{j}]", HEALTH_NAMES)
             kw["tuners"] = tuple(t)

@@ -10,8 +10,10 @@
   from the design point and shows what scheduling buys.
 - **B3, an abrupt single-component fault**: a 2 % step of one efficiency; the delay of each
   filter and how the fault smears across the other tuners.
-- **B5, another estimator**: an extended Kalman filter on the nonlinear onboard model, on the
-  paper's experiments next to the KTF and the CTF (optimal tuner selection is not done yet).
+- **B5, the state of the art**: an extended Kalman filter on the nonlinear onboard model, on the
+  paper's experiments next to the KTF and the CTF; and optimal tuners
+  (:func:`~turbotrack.estimation.optimal_tuners`, combinations of all 8 health parameters), run in
+  B1 next to the paper's efficiency tuners.
 - **B6, sensor faults** (bias, drift, stuck, dropout): each filter's sensor-fault screening on
   and off; an estimator that feeds a thrust loop must not follow a failed sensor silently.
 
@@ -71,13 +73,17 @@ def study_b1(engine=None, quick=False) -> dict:
              "health": {"events": [{"name": n, "kind": "ramp", "t_s": t0, "delta": v,
                                     "duration_s": ramp} for n, v in WEAR.items()]},
              "estimators": [{"kind": "KTF"}, {"kind": "CTF"},
-                            {"kind": "CTF", "name": "CTF_wide", "bounds": [-0.3, 0.3]}]}
+                            {"kind": "CTF", "name": "CTF_wide", "bounds": [-0.3, 0.3]},
+                            {"kind": "KTF", "name": "KTF_opt", "tuners": "optimal"},
+                            {"kind": "CTF", "name": "CTF_opt", "tuners": "optimal",
+                             "bounds": [-0.3, 0.3]}]}
         res, err = _run(d, engine)
         row = {"alt_m": alt, "mach": mach, "error": err}
         if res is not None and err is None:
-            for f in ("KTF", "CTF", "CTF_wide"):
+            for f in ("KTF", "CTF", "CTF_wide", "KTF_opt", "CTF_opt"):
                 row[f"{f}_final_error_pct"] = _final_error(res, f)
-                for tn in TUNERS:
+                names = TUNERS if not f.endswith("_opt") else ("q1", "q2", "q3", "q4")
+                for tn in names:
                     row[f"{f}_{tn}_pct"] = 100.0 * float(res[f"{f}_{tn}"][-1])
                 row[f"{f}_max_residual_pct"] = 100.0 * max(
                     abs(float(res[f"{f}_e_{s}"][-1])) for s in ("N1", "N2", "P3", "T5"))
@@ -85,7 +91,9 @@ def study_b1(engine=None, quick=False) -> dict:
         rows.append(row)
     return {"id": "B1", "wear": WEAR,
             "filters": {"KTF": "paper's Q, R", "CTF": "tuner bounds +-10 %",
-                        "CTF_wide": "tuner bounds +-30 %"}, "ramp_s": [t0, t0 + ramp], "duration_s": dur,
+                        "CTF_wide": "tuner bounds +-30 %",
+                        "KTF_opt": "optimal tuners (prior std 2 % on all 8 parameters)",
+                        "CTF_opt": "optimal tuners, bounds +-30 %"}, "ramp_s": [t0, t0 + ramp], "duration_s": dur,
             "tuners": TUNERS, "rows": rows}
 
 
