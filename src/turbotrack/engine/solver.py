@@ -113,6 +113,20 @@ def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_s
 
 
 @_jit
+def clipped_step(z, dz, alpha, xlo, xhi, xscale, zt):
+    """zt = z + alpha dz, each component clipped to its bounds [xlo, xhi] / xscale (normalised)."""
+    for i in range(z.size):
+        v = z[i] + alpha * dz[i]
+        lo = xlo[i] / xscale[i]
+        hi = xhi[i] / xscale[i]
+        if v < lo:
+            v = lo
+        if v > hi:
+            v = hi
+        zt[i] = v
+
+
+@_jit
 def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot,
                         target, target_scale, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out,
                         zt, rt, norm, tol):
@@ -128,15 +142,7 @@ def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, t
     alpha = max_step / big if big > max_step else 1.0
     nt = math.inf
     for ls in range(9):
-        for i in range(n):
-            v = z[i] + alpha * dz[i]
-            lo = xlo[i] / xscale[i]
-            hi = xhi[i] / xscale[i]
-            if v < lo:
-                v = lo
-            if v > hi:
-                v = hi
-            zt[i] = v
+        clipped_step(z, dz, alpha, xlo, xhi, xscale, zt)
         nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
                         u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, rt)
         if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):

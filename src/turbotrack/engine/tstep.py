@@ -33,7 +33,9 @@ import numpy as np
 from . import layout as L
 from .cycle import evaluate
 from .dynamics import FREE_TRANSIENT, RES_TRANSIENT, RPM_PER_RAD_S
-from .solver import _broyden_update, _damped_line_search, _fd_jacobian, _lu_solve, _residuals
+from .solver import (
+    _broyden_update, _damped_line_search, _fd_jacobian, _lu_solve, _residuals, clipped_step,
+)
 
 _jit = numba.njit(cache=True)
 
@@ -245,15 +247,7 @@ def _solve(N1, N2, x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out, J, G, xsc
             sc = 1.0
             if big > MAX_STEP:
                 sc = MAX_STEP / big
-            for i in range(n):
-                v = z[i] - sc * dz[i]
-                lo = xlo[i] / xscale[i]
-                hi = xhi[i] / xscale[i]
-                if v < lo:
-                    v = lo
-                if v > hi:
-                    v = hi
-                ztan[i] = v
+            clipped_step(z, dz, -sc, xlo, xhi, xscale, ztan)
             usec = corr[3 * NF + kind] != 0.0
             for i in range(n):
                 v = ztan[i]

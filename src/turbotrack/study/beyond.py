@@ -54,11 +54,10 @@ def _final_error(res, name, window_s=1.0):
 def _run(d, engine):
     """Run a scenario table; (results, None) or (partial results, error text)."""
     try:
-        return run_scenario(parse_scenario(d, d["name"]), engine), None
-    except SimulationError as exc:
-        return exc.results, str(exc)
+        sc = parse_scenario(d, d["name"])
     except TurbotrackError as exc:
         return None, str(exc)
+    return _run_scenario_obj(sc, engine)
 
 
 # ------------------------------------------------------------------ B1
@@ -238,10 +237,13 @@ def study_b5(engine=None, quick=False) -> dict:
 
 
 def _run_scenario_obj(sc, engine):
+    """Run a scenario; (results, None) or (partial results or None, error text)."""
     try:
         return run_scenario(sc, engine), None
     except SimulationError as exc:
         return exc.results, str(exc)
+    except TurbotrackError as exc:
+        return None, str(exc)
 
 
 STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B5": study_b5, "B6": study_b6}
