@@ -14,7 +14,7 @@ Quick start::
 
 from .atmosphere import FlightCondition, flight_condition
 from .engine.definition import EngineDefinition, load_engine, parse_engine
-from .engine.layout import HEALTH_NAMES, STATIONS
+from .engine.layout import HEALTH_NAMES
 from .engine.model import EngineModel, OperatingPoint, SolverResult
 from .errors import (
     EngineDefinitionError, EnvelopeError, MatchingError, OffMapWarning, SurgeError, TurbotrackError,
@@ -26,7 +26,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",
-    "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES", "STATIONS",
+    "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES",
     "health_vector", "LinearModel", "linearize", "paper_model", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
     "SurgeError", "OffMapWarning", "__version__",
 ]

@@ -10,11 +10,13 @@ pressure or temperature, a static pressure ...) and passes it through, in this o
    :class:`numpy.random.Generator`;
 3. an optional quantization to a multiple of ``quantum`` (in the sensor's unit).
 
-Names: ``N1``, ``N2`` [rpm]; ``P<st>`` / ``T<st>`` / ``W<st>`` the total pressure [Pa], total
-temperature [K] and flow [kg/s] of any station of :data:`turbotrack.engine.layout.STATIONS`
-(``P3``, ``T5``, ``P21``, ``T6c``...); ``Ps6c``, ``Ps16``, ``Ps8`` static pressures [Pa]; the paper's
-aliases ``T46`` (= ``T5``) and ``P46`` (= ``P5``); and any scalar output of the layout by its name
-(``FAN_SM``...). The default set is the paper's: N1, N2, P3, T5 (T46).
+Names: any output of the engine's registry (``EngineModel.outputs()``): shaft speeds (``N1``,
+``N2`` [rpm]), ``P<st>`` / ``T<st>`` / ``W<st>`` the total pressure [Pa], total temperature [K]
+and flow [kg/s] of any station of the engine (``P3``, ``T5``, ``P21``, ``T6c``...), static
+pressures where an element knows them (``Ps6c``, ``Ps16``, ``Ps8``), component outputs
+(``fan_SM``...); on engines with a station 5 the paper's aliases ``T46`` (= ``T5``) and ``P46``
+(= ``P5``). Names resolve against the engine a sensor is built for (the reference engine by
+default). The default set is the paper's: N1, N2, P3, T5 (T46).
 
 Faults (:class:`SensorFault`, applied last, from ``t_s`` for ``duration_s`` or to the end):
 ``bias`` (reads value x (1 + ``value``)), ``drift`` (x (1 + ``value`` (t - t_s)), ``value`` per
@@ -30,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engine import layout as L
+from functools import lru_cache
+
 from .errors import TurbotrackError
 
 DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
@@ -43,29 +46,32 @@ class SensorError(TurbotrackError, ValueError):
     """A sensor is misconfigured, or read a non-finite value (the message names it and the time)."""
 
 
-def resolve(name: str) -> tuple[int, str]:
-    """The slot in the output vector and the unit of sensor ``name``.
+@lru_cache(maxsize=1)
+def reference_arch():
+    """The reference engine's architecture (built on first use; no sizing)."""
+    from .engine.definition import load_engine
+    return load_engine("reference").arch
 
-    Raises :class:`SensorError` for an unknown name (the message lists what is allowed).
+
+def resolve(name: str, arch=None) -> tuple[int, str]:
+    """The slot in the output vector and the unit of sensor ``name`` on the engine of ``arch``
+    (an :class:`~turbotrack.engine.arch.Architecture`; default the reference engine's).
+
+    Raises :class:`SensorError` for an unknown name.
     """
     if not isinstance(name, str):
         raise SensorError(f"sensor name must be a string, got {name!r}")
-    key = ALIASES.get(name, name)
-    if key == "N1":
-        return L.O_N1, "rpm"
-    if key == "N2":
-        return L.O_N2, "rpm"
-    for prefix, slot in (("Ps", None),):
-        if key.startswith(prefix) and key[2:] in ("6c", "16", "8"):
-            return {"6c": L.O_PS6C, "16": L.O_PS16, "8": L.O_PS8}[key[2:]], "Pa"
-    if key[:1] in ("P", "T", "W") and key[1:] in L.STATIONS:
-        var, unit = {"P": (L.SPT, "Pa"), "T": (L.STT, "K"), "W": (L.SW, "kg/s")}[key[0]]
-        return L.station_slot(L.STATIONS.index(key[1:]), var), unit
-    if key.upper() in L.OUT_NAMES:
-        return getattr(L, "O_" + key.upper()), "-"
-    raise SensorError(
-        f"unknown sensor {name!r}: use N1, N2, P<st>, T<st>, W<st> with a station of "
-        f"{', '.join(L.STATIONS)}, Ps6c, Ps16, Ps8, the aliases T46/P46, or an output name")
+    arch = arch if arch is not None else reference_arch()
+    key = ALIASES.get(name, name) if name not in arch.outputs else name
+    try:
+        o = arch.resolve(key)
+    except KeyError:
+        speeds = ", ".join(s.speed for s in arch.shafts)
+        raise SensorError(
+            f"unknown sensor {name!r} of engine {arch.name!r}: use a shaft speed ({speeds}), "
+            f"P<st>, T<st>, W<st> with a station of {', '.join(arch.stations)}, or another output "
+            "name (EngineModel.outputs())") from None
+    return o.slot, o.unit
 
 
 @dataclass(frozen=True)
@@ -80,7 +86,6 @@ class SensorFault:
     duration_s: float = 0.0
 
     def __post_init__(self):
-        resolve(self.sensor)
         if self.kind not in FAULT_KINDS:
             raise SensorError(f"sensor fault of {self.sensor}: kind {self.kind!r} is not one of "
                               f"{', '.join(FAULT_KINDS)}")
@@ -111,9 +116,10 @@ class Sensor:
     lag_s: float = 0.0
     quantum: float = 0.0
     faults: tuple = ()
+    arch: object = None
 
     def __post_init__(self):
-        self.slot, self.unit = resolve(self.name)
+        self.slot, self.unit = resolve(self.name, self.arch)
         self._stuck = {}
         if self.noise not in NOISE_KINDS:
             raise SensorError(f"sensor {self.name}: noise {self.noise!r} is not one of "
@@ -171,14 +177,16 @@ class SensorSet:
 
     Parameters: sensors (names or :class:`Sensor` objects; default N1, N2, P3, T5), noise,
     amplitude, lag_s, quantum (applied to the sensors given by name), seed (int) or rng (a
-    :class:`numpy.random.Generator`; one of them, default seed 0).
+    :class:`numpy.random.Generator`; one of them, default seed 0), arch (the engine's
+    architecture the names resolve against; default the reference engine's).
     """
 
     def __init__(self, sensors: Sequence = DEFAULT_SENSORS, *, noise: str = "none",
                  amplitude: float = 0.0, lag_s: float = 0.0, quantum: float = 0.0,
-                 seed: int | None = 0, rng: np.random.Generator | None = None):
+                 seed: int | None = 0, rng: np.random.Generator | None = None, arch=None):
         self.sensors = [s if isinstance(s, Sensor) else
-                        Sensor(s, noise=noise, amplitude=amplitude, lag_s=lag_s, quantum=quantum)
+                        Sensor(s, noise=noise, amplitude=amplitude, lag_s=lag_s, quantum=quantum,
+                               arch=arch)
                         for s in sensors]
         names = [s.name for s in self.sensors]
         if len(set(names)) != len(names):

@@ -322,3 +322,74 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
     W = Pamb / (R * Ts) * V * A8
     V8 = cv * V
     return W, W * V8, Pamb, V8, 0.0
+
+
+@_jit
+def supersonic_static(W, A, Tt, Pt, far):
+    """Supersonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2]
+    (the branch below the sonic temperature). Bisection-safeguarded Newton on the static
+    temperature between 0.2 Tt and the sonic temperature.
+
+    Returns (Ps [Pa], V [m/s], Mach [-], excess [-]); excess = W/W_choked - 1 > 0 when the area
+    cannot pass the flow at all (then the sonic state is returned).
+    """
+    target = W / A
+    R = gas_R(far)
+    Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
+    if target >= flux_s:
+        return Ps_s, V_s, 1.0, target / flux_s - 1.0
+    ln_target = math.log(target)
+    lo, hi = 0.2 * Tt, Ts_s       # flux rises with Ts on the supersonic branch
+    Ts = 0.5 * (lo + hi)
+    for _ in range(200):
+        Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+        if flux < target:
+            lo = Ts
+        else:
+            hi = Ts
+        cps = cp(Ts, far)
+        slope = cps / (R * Ts) - 1.0 / Ts - cps / max(V * V, 1e-30)
+        Ts_new = Ts + (ln_target - math.log(flux)) / slope if slope > 0.0 else 0.5 * (lo + hi)
+        if not (lo < Ts_new < hi):
+            Ts_new = 0.5 * (lo + hi)
+        if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
+            Ts = Ts_new
+            break
+        Ts = Ts_new
+    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    return Ps, V, M, 0.0
+
+
+@_jit
+def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
+    """Convergent-divergent nozzle, throat area A8 [m^2], exit area A9 [m^2], exhausting to Pamb.
+
+    Choked throat (the ambient pressure below the exit pressure of the subsonic isentropic solution
+    for the area ratio): the throat passes the sonic flux times A8 and the flow expands
+    isentropically to the supersonic exit state at A9 (over- or under-expanded; shocks inside the
+    nozzle are not modelled, as in pyCycle's CD nozzle); gross thrust W cv V9 + (Ps9 - Pamb) A9.
+    Otherwise a venturi: subsonic throughout, the exit static pressure equals Pamb and the flow is
+    what A9 passes at that state. cv [-] is the velocity coefficient.
+
+    Returns (W [kg/s] throat capacity, Fg [N], Ps8 [Pa], V8 [m/s] at the throat, choked flag,
+    Ps9 [Pa], V9 [m/s] (actual), M9 [-] at the exit).
+    """
+    Ts_star = sonic_temperature(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    W_ch = flux_s * A8
+    # exit static pressure of the subsonic (venturi) branch at the choked flow
+    Ps_sub, V_sub, M_sub, ex = subsonic_static(W_ch, A9, Tt, Pt, far)
+    if Pamb <= Ps_sub:
+        Ps9, V9, M9, ex9 = supersonic_static(W_ch, A9, Tt, Pt, far)
+        V9a = cv * V9
+        return W_ch, W_ch * V9a + (Ps9 - Pamb) * A9, Ps_s, V_s, 1.0, Ps9, V9a, M9
+    R = gas_R(far)
+    if Pt <= Pamb:
+        W = -A9 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
+        return W, 0.0, Pamb, 0.0, 0.0, Pamb, 0.0, 0.0
+    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    W = Pamb / (R * Ts) * V * A9
+    V9a = cv * V
+    a = math.sqrt(gamma(Ts, far) * R * Ts)
+    return W, W * V9a, Pamb, V, 0.0, Pamb, V9a, V / a

@@ -1,23 +1,34 @@
-"""The two-spool mixed-flow afterburning turbofan, wired station to station (compiled).
+"""One pass through any engine: the compiled element interpreter.
 
-:func:`evaluate` takes one full guess of the matching unknowns and fills ``out`` (layout in
-:mod:`turbotrack.engine.layout`) with every station, the performance figures and the seven
-normalised residuals of the matching problem:
+:func:`evaluate` walks the element table ``tab`` built from the engine's graph
+(:mod:`turbotrack.engine.arch`) in flow order. Each element reads its inlet station(s) from ``out``,
+its unknown and actuator from ``x``, its parameters from ``prm`` and its health modifiers from
+``hp``, calls its pure kernel (:mod:`turbotrack.engine.components`) and writes its outlet
+station(s), its outputs and its residual into ``out``. The shafts then close the power balances.
+
+Why an interpreter and not generated code: one compiled function serves every architecture (one
+compile, one on-disk cache, no code generation at run time), and the dispatch on a dozen element
+types costs a few branches per element against the microseconds of gas properties and map reads
+in the kernels (measured in the benchmark against the hand-wired 0.1 cycle).
+
+Residuals (normalised by design values):
 
 =============  ===================================================  ==========================
-residual        meaning                                              normalised by
+element         residual                                             normalised by
 =============  ===================================================  ==========================
-hpc_flow        HPC map flow - core flow leaving the splitter         design core flow
-hpt_flow        HPT map flow - flow arriving at the HPT               design W4
-lpt_flow        LPT map flow - flow arriving at the LPT               design W45
-mixer_ps        bypass static pressure - core static pressure         design core Ps at mixer
-nozzle_flow     nozzle throat capacity - flow arriving at the nozzle  design W7
-lp_power        LPT power x mech. eff. - fan power                    design fan power
-hp_power        HPT power x mech. eff. - HPC power                    design HPC power
+compressor      map flow - flow arriving (not the flow-setting one)  design inlet flow
+turbine         map flow - flow arriving                             design inlet flow
+mixer           bypass static pressure - core static pressure        design core Ps
+nozzle          throat capacity - flow arriving                      design flow
+shaft           turbine power x mech. eff. - compressor power        design compressor power
+                - offtake
 =============  ===================================================  ==========================
 
-A subsonic mixer entry that the flow cannot reach adds its excess to ``mixer_ps`` so the solver
-still sees a continuous residual that points back to the physical branch.
+A subsonic mixer entry that the flow cannot reach adds its excess to the mixer residual so the
+solver still sees a continuous residual that points back to the physical branch.
+
+To add an element type: its kernel in :mod:`~turbotrack.engine.components`, one ``elif`` branch
+below that calls it, and its registration in :mod:`~turbotrack.engine.elements`.
 """
 
 from __future__ import annotations
@@ -28,7 +39,8 @@ import numba
 
 from . import layout as L
 from .components import (
-    burner, compressor, inlet_recovery, mixer, nozzle_convergent, subsonic_static, turbine,
+    burner, compressor, inlet_recovery, mixer, nozzle_cd, nozzle_convergent, subsonic_static,
+    turbine,
 )
 from ..gas.thermo import T_MAX, T_MIN
 
@@ -36,8 +48,8 @@ _jit = numba.njit(cache=True)
 
 
 @_jit
-def _station(out, s, W, Pt, Tt, far):
-    base = L.O_STATIONS + s * L.N_SV
+def _set(out, st0, s, W, Pt, Tt, far):
+    base = st0 + s * L.N_SV
     out[base + L.SW] = W
     out[base + L.SPT] = Pt
     out[base + L.STT] = Tt
@@ -45,176 +57,202 @@ def _station(out, s, W, Pt, Tt, far):
 
 
 @_jit
-def evaluate(x, u, fc, hp, prm, fan_m, hpc_m, hpt_m, lpt_m, out):
+def evaluate(x, fc, hp, prm, tab, maps, out):
     """One pass through the engine.
 
-    x [8]: N1 [rpm], N2 [rpm], fan R-line [-], BPR [-], HPC R-line [-], HPT PR [-], LPT PR [-],
-    Wf [kg/s] (the last is used instead of u[U_WF] so that fuel can be an unknown).
-    u [3]: Wf [kg/s] (ignored, see x), A8 [m^2], afterburner fuel [kg/s].
-    fc [6]: flight condition Ts [K], Ps [Pa], Tt [K], Pt [Pa], V [m/s], Mach [-].
-    hp [8]: health modifiers (fan_eff, fan_flow, hpc_eff, hpc_flow, hpt_eff, hpt_flow, lpt_eff,
-    lpt_flow) [-]. prm: engine parameters. *_m: map tuples. out: filled in place.
+    x: the full unknown vector (shaft speeds [rpm], algebraic unknowns, actuators: fuel flows
+    [kg/s], nozzle areas [m^2]; order and names from the architecture). fc [6]: flight condition
+    Ts [K], Ps [Pa], Tt [K], Pt [Pa], V [m/s], Mach [-]. hp: health modifiers [-]. prm: engine
+    parameters. tab: the element and shaft table. maps: tuple of map tuples. out: filled in place.
     """
-    N1 = x[L.X_N1]
-    N2 = x[L.X_N2]
-    bpr = x[L.X_BPR]
-    Wf = x[L.X_WF]
-    A8 = u[L.U_A8]
-    Wfab = u[L.U_WFAB]
-    t_bad = 0.0
-
-    # ---- free stream and inlet
-    Tt0 = fc[L.FC_TT]
-    Pt0 = fc[L.FC_PT]
+    nel = tab[L.TB_NEL]
+    nsh = tab[L.TB_NSH]
+    st0 = tab[L.TB_ST0]
+    e0 = tab[L.TB_EL0]
+    s0 = e0 + nel * L.NE
+    out[L.G_FG] = 0.0
+    out[L.G_RAM] = 0.0
+    out[L.G_WFUEL] = 0.0
+    out[L.G_T_RANGE] = 0.0
+    out[L.G_OFF_MIX] = 0.0
+    for k in range(nsh):
+        so = tab[s0 + k * L.NSH + L.SH_OO]
+        out[so + L.SO_COMP] = 0.0
+        out[so + L.SO_TURB] = 0.0
+        out[so + L.SO_SPEED] = x[tab[s0 + k * L.NSH + L.SH_XO]]
     Pamb = fc[L.FC_PS]
-    V0 = fc[L.FC_V]
-    Tt2 = Tt0
-    Pt2 = Pt0 * inlet_recovery(fc[L.FC_MACH])
 
-    # ---- fan
-    W2, Tt21, Pt21, dh_fan, pr_f, eff_f, nc_f, wc_f, sm_f, off_f = compressor(
-        Tt2, Pt2, N1, x[L.X_RFAN], prm[L.P_FAN_SNC], prm[L.P_FAN_SWC], prm[L.P_FAN_SPR],
-        prm[L.P_FAN_SEFF], hp[L.H_FAN_EFF], hp[L.H_FAN_FLOW], fan_m, prm[L.P_FAN_RSTALL])
-    P_fan = W2 * dh_fan
-    _station(out, L.S0, W2, Pt0, Tt0, 0.0)
-    _station(out, L.S2, W2, Pt2, Tt2, 0.0)
-    _station(out, L.S21, W2, Pt21, Tt21, 0.0)
+    for e in range(nel):
+        r = e0 + e * L.NE
+        typ = tab[r + L.E_TYPE]
+        po = tab[r + L.E_PO]
+        oo = tab[r + L.E_OO]
+        si = st0 + tab[r + L.E_IN] * L.N_SV
+        W = out[si + L.SW]
+        Pt = out[si + L.SPT]
+        Tt = out[si + L.STT]
+        far = out[si + L.SFAR]
+        so_out = tab[r + L.E_OUT]
 
-    # ---- splitter
-    W_core = W2 / (1.0 + bpr)
-    W13 = W2 - W_core
-    _station(out, L.S13, W13, Pt21, Tt21, 0.0)
+        if typ == L.T_INLET:
+            rec = 1.0
+            if prm[po] == 0.0:
+                rec = inlet_recovery(fc[L.FC_MACH])
+            _set(out, st0, tab[r + L.E_IN], 0.0, fc[L.FC_PT], fc[L.FC_TT], 0.0)
+            _set(out, st0, so_out, 0.0, fc[L.FC_PT] * rec, fc[L.FC_TT], 0.0)
+            out[oo] = rec
 
-    # ---- HPC
-    W25, Tt3, Pt3, dh_hpc, pr_c, eff_c, nc_c, wc_c, sm_c, off_c = compressor(
-        Tt21, Pt21, N2, x[L.X_RHPC], prm[L.P_HPC_SNC], prm[L.P_HPC_SWC], prm[L.P_HPC_SPR],
-        prm[L.P_HPC_SEFF], hp[L.H_HPC_EFF], hp[L.H_HPC_FLOW], hpc_m, prm[L.P_HPC_RSTALL])
-    P_hpc = W_core * dh_hpc
-    _station(out, L.S3, W_core, Pt3, Tt3, 0.0)
+        elif typ == L.T_COMPRESSOR:
+            sh = tab[r + L.E_SHAFT]
+            ho = tab[r + L.E_HO]
+            rline = x[tab[r + L.E_XO]]
+            Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
+                Tt, Pt, out[sh + L.SO_SPEED], rline, prm[po], prm[po + 1], prm[po + 2],
+                prm[po + 3], hp[ho], hp[ho + 1], maps[tab[r + L.E_MAP]], prm[po + 4])
+            if tab[r + L.E_FLAG] != 0:
+                W = Wm
+                out[si + L.SW] = W
+            else:
+                out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 5]
+            P = W * dh
+            out[sh + L.SO_COMP] += P
+            _set(out, st0, so_out, W, Pt_o, Tt_o, far)
+            out[oo] = pr
+            out[oo + 1] = eff
+            out[oo + 2] = nc
+            out[oo + 3] = rline
+            out[oo + 4] = sm
+            out[oo + 5] = wc
+            out[oo + 6] = P
+            out[oo + 7] = Wm
+            out[oo + 8] = off
 
-    # ---- main burner
-    W4, Tt4, far4 = burner(W_core, Tt3, 0.0, Wf, prm[L.P_BURN_EFF], prm[L.P_LHV])
-    Pt4 = Pt3 * (1.0 - prm[L.P_BURN_DP])
-    _station(out, L.S4, W4, Pt4, Tt4, far4)
-    if Tt4 > T_MAX or Tt4 < T_MIN:
-        t_bad = Tt4
+        elif typ == L.T_SPLITTER:
+            bpr = x[tab[r + L.E_XO]]
+            W_core = W / (1.0 + bpr)
+            _set(out, st0, so_out, W_core, Pt, Tt, far)
+            _set(out, st0, tab[r + L.E_OUT2], W - W_core, Pt, Tt, far)
+            out[oo] = bpr
 
-    # ---- HPT
-    W4m, Tt45, Pt45, dh_hpt, eff_ht, np_ht, off_ht = turbine(
-        Tt4, Pt4, far4, N2, x[L.X_PRHPT], prm[L.P_HPT_SNP], prm[L.P_HPT_SWP], prm[L.P_HPT_SPR],
-        prm[L.P_HPT_SEFF], hp[L.H_HPT_EFF], hp[L.H_HPT_FLOW], hpt_m)
-    P_hpt = W4 * dh_hpt
-    _station(out, L.S45, W4, Pt45, Tt45, far4)
+        elif typ == L.T_DUCT:
+            _set(out, st0, so_out, W, Pt * (1.0 - prm[po]), Tt, far)
 
-    # ---- LPT
-    W45m, Tt5, Pt5, dh_lpt, eff_lt, np_lt, off_lt = turbine(
-        Tt45, Pt45, far4, N1, x[L.X_PRLPT], prm[L.P_LPT_SNP], prm[L.P_LPT_SWP], prm[L.P_LPT_SPR],
-        prm[L.P_LPT_SEFF], hp[L.H_LPT_EFF], hp[L.H_LPT_FLOW], lpt_m)
-    P_lpt = W4 * dh_lpt
-    _station(out, L.S5, W4, Pt5, Tt5, far4)
+        elif typ == L.T_BURNER:
+            Wf = x[tab[r + L.E_AO]]
+            W4, Tt4, far4 = burner(W, Tt, far, Wf, prm[po], prm[po + 2])
+            _set(out, st0, so_out, W4, Pt * (1.0 - prm[po + 1]), Tt4, far4)
+            if Tt4 > T_MAX or Tt4 < T_MIN:
+                out[L.G_T_RANGE] = Tt4
+            out[L.G_WFUEL] += Wf
+            out[oo] = Wf
+            out[oo + 1] = far4
 
-    # ---- ducts
-    Pt6c = Pt5 * (1.0 - prm[L.P_CORE_DP])
-    Pt16 = Pt21 * (1.0 - prm[L.P_BYP_DP])
-    _station(out, L.S6C, W4, Pt6c, Tt5, far4)
-    _station(out, L.S16, W13, Pt16, Tt21, 0.0)
+        elif typ == L.T_TURBINE:
+            sh = tab[r + L.E_SHAFT]
+            ho = tab[r + L.E_HO]
+            pr = x[tab[r + L.E_XO]]
+            Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
+                Tt, Pt, far, out[sh + L.SO_SPEED], pr, prm[po], prm[po + 1], prm[po + 2],
+                prm[po + 3], hp[ho], hp[ho + 1], maps[tab[r + L.E_MAP]])
+            P = W * dh
+            out[sh + L.SO_TURB] += P
+            out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
+            _set(out, st0, so_out, W, Pt_o, Tt_o, far)
+            out[oo] = pr
+            out[oo + 1] = eff
+            out[oo + 2] = np_
+            out[oo + 3] = P
+            out[oo + 4] = Wm
+            out[oo + 5] = off
 
-    # ---- mixer
-    Ps6c, V6c, M6c, x6c = subsonic_static(W4, prm[L.P_A6C], Tt5, Pt6c, far4)
-    if W13 > 0.0:
-        Ps16, V16, M16, x16 = subsonic_static(W13, prm[L.P_A16], Tt21, Pt16, 0.0)
-    else:
-        Ps16, V16, M16, x16 = Pt16, 0.0, 0.0, 0.0
-    W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(
-        W4, Tt5, far4, Ps6c, V6c, prm[L.P_A6C], W13, Tt21, 0.0, Ps16, V16, prm[L.P_A16])
-    _station(out, L.S6, W6, Pt6, Tt6, far6)
+        elif typ == L.T_MIXER:
+            sb = st0 + tab[r + L.E_IN2] * L.N_SV
+            Wb = out[sb + L.SW]
+            Ptb = out[sb + L.SPT]
+            Ttb = out[sb + L.STT]
+            farb = out[sb + L.SFAR]
+            A1 = prm[po]
+            A2 = prm[po + 1]
+            Ps1, V1, M1, x1 = subsonic_static(W, A1, Tt, Pt, far)
+            if Wb > 0.0:
+                Ps2, V2, M2, x2 = subsonic_static(Wb, A2, Ttb, Ptb, farb)
+            else:
+                Ps2, V2, M2, x2 = Ptb, 0.0, 0.0, 0.0
+            W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(
+                W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2)
+            _set(out, st0, so_out, W6, Pt6, Tt6, far6)
+            out[tab[r + L.E_RO]] = (Ps2 - Ps1) / prm[po + 2] + x2 - x1 + x6
+            if x1 > 0.0 or x2 > 0.0 or x6 > 0.0:
+                out[L.G_OFF_MIX] = 1.0
+            out[oo] = Ps1
+            out[oo + 1] = Ps2
+            out[oo + 2] = M1
+            out[oo + 3] = M2
+            out[oo + 4] = M6
+            out[oo + 5] = Ps6
+            out[oo + 6] = V1
+            out[oo + 7] = V2
+            out[oo + 8] = V6
 
-    # ---- afterburner: dry loss plus the fundamental (Rayleigh, low Mach) heat-addition loss
-    if Wfab > 0.0:
-        W7, Tt7, far7 = burner(W6, Tt6, far6, Wfab, prm[L.P_AB_EFF], prm[L.P_LHV])
-        rayleigh = 0.5 * 1.3 * M6 * M6 * (Tt7 / Tt6 - 1.0)
-        Pt7 = Pt6 * (1.0 - prm[L.P_AB_DP]) * (1.0 - rayleigh)
-        if Tt7 > T_MAX:
-            t_bad = Tt7
-    else:
-        W7, Tt7, far7 = W6, Tt6, far6
-        Pt7 = Pt6 * (1.0 - prm[L.P_AB_DP])
-    _station(out, L.S7, W7, Pt7, Tt7, far7)
+        elif typ == L.T_AFTERBURNER:
+            Wfab = x[tab[r + L.E_AO]]
+            if Wfab > 0.0:
+                W7, Tt7, far7 = burner(W, Tt, far, Wfab, prm[po + 1], prm[po + 2])
+                # dry loss plus the fundamental (Rayleigh, low Mach) heat-addition loss
+                mi = tab[r + L.E_FLAG]
+                Mi = out[mi] if mi >= 0 else 0.0
+                rayleigh = 0.5 * 1.3 * Mi * Mi * (Tt7 / Tt - 1.0)
+                Pt7 = Pt * (1.0 - prm[po]) * (1.0 - rayleigh)
+                if Tt7 > T_MAX:
+                    out[L.G_T_RANGE] = Tt7
+            else:
+                W7, Tt7, far7 = W, Tt, far
+                Pt7 = Pt * (1.0 - prm[po])
+            _set(out, st0, so_out, W7, Pt7, Tt7, far7)
+            out[L.G_WFUEL] += Wfab
+            out[oo] = Wfab
 
-    # ---- nozzle and thrust
-    W8cap, Fg, Ps8, V8, choked = nozzle_convergent(Tt7, Pt7, far7, A8, Pamb, prm[L.P_NOZ_CV])
-    _station(out, L.S8, W7, Pt7, Tt7, far7)
-    ram = W2 * V0
-    Fn = Fg - ram
+        elif typ == L.T_NOZZLE:
+            ao = tab[r + L.E_AO]
+            A8 = x[ao] if ao >= 0 else prm[po + 2]
+            if tab[r + L.E_FLAG] == 1:
+                Wcap, Fg, Ps8, V8, choked, Ps9, V9, M9 = nozzle_cd(
+                    Tt, Pt, far, A8, prm[po + 3], Pamb, prm[po])
+            else:
+                Wcap, Fg, Ps8, V8, choked = nozzle_convergent(Tt, Pt, far, A8, Pamb, prm[po])
+                Ps9, V9, M9 = Ps8, V8, 0.0
+            _set(out, st0, so_out, W, Pt, Tt, far)
+            out[tab[r + L.E_RO]] = (Wcap - W) / prm[po + 1]
+            out[L.G_FG] += Fg
+            out[oo] = A8
+            out[oo + 1] = Ps8
+            out[oo + 2] = V8
+            out[oo + 3] = choked
+            out[oo + 4] = Wcap
+            out[oo + 5] = Fg
+            out[oo + 6] = Ps9
+            out[oo + 7] = V9
+            out[oo + 8] = M9
 
-    # ---- residuals
-    out[L.O_R_HPC_FLOW] = (W25 - W_core) / prm[L.P_D_WCORE]
-    out[L.O_R_HPT_FLOW] = (W4m - W4) / prm[L.P_D_W4]
-    out[L.O_R_LPT_FLOW] = (W45m - W4) / prm[L.P_D_W45]
-    out[L.O_R_MIXER_PS] = (Ps16 - Ps6c) / prm[L.P_D_PS6C] + x16 - x6c + x6
-    out[L.O_R_NOZZLE_FLOW] = (W8cap - W7) / prm[L.P_D_W7]
-    lp_net = P_lpt * prm[L.P_MECH_LP] - P_fan
-    hp_net = P_hpt * prm[L.P_MECH_HP] - P_hpc
-    out[L.O_R_LP_POWER] = lp_net / prm[L.P_D_PFAN]
-    out[L.O_R_HP_POWER] = hp_net / prm[L.P_D_PHPC]
+    # inlets: the flow set downstream, and its ram drag
+    for e in range(nel):
+        r = e0 + e * L.NE
+        if tab[r + L.E_TYPE] == L.T_INLET:
+            W = out[st0 + tab[r + L.E_OUT] * L.N_SV + L.SW]
+            out[st0 + tab[r + L.E_IN] * L.N_SV + L.SW] = W
+            out[L.G_RAM] += W * fc[L.FC_V]
 
-    # ---- performance
-    out[L.O_FN] = Fn
-    out[L.O_FG] = Fg
-    out[L.O_RAM_DRAG] = ram
-    out[L.O_WF] = Wf
-    out[L.O_A8] = A8
-    out[L.O_WFAB] = Wfab
-    out[L.O_TSFC] = (Wf + Wfab) / Fn if Fn > 0.0 else math.inf
-    out[L.O_BPR] = bpr
-    out[L.O_N1] = N1
-    out[L.O_N2] = N2
-    out[L.O_FAN_PR] = pr_f
-    out[L.O_FAN_EFF] = eff_f
-    out[L.O_FAN_NC] = nc_f
-    out[L.O_FAN_RLINE] = x[L.X_RFAN]
-    out[L.O_FAN_SM] = sm_f
-    out[L.O_FAN_WC] = wc_f
-    out[L.O_FAN_PWR] = P_fan
-    out[L.O_HPC_PR] = pr_c
-    out[L.O_HPC_EFF] = eff_c
-    out[L.O_HPC_NC] = nc_c
-    out[L.O_HPC_RLINE] = x[L.X_RHPC]
-    out[L.O_HPC_SM] = sm_c
-    out[L.O_HPC_WC] = wc_c
-    out[L.O_HPC_PWR] = P_hpc
-    out[L.O_HPT_PR] = x[L.X_PRHPT]
-    out[L.O_HPT_EFF] = eff_ht
-    out[L.O_HPT_NP] = np_ht
-    out[L.O_HPT_PWR] = P_hpt
-    out[L.O_HPT_WMAP] = W4m
-    out[L.O_LPT_PR] = x[L.X_PRLPT]
-    out[L.O_LPT_EFF] = eff_lt
-    out[L.O_LPT_NP] = np_lt
-    out[L.O_LPT_PWR] = P_lpt
-    out[L.O_LPT_WMAP] = W45m
-    out[L.O_LP_NET_PWR] = lp_net
-    out[L.O_HP_NET_PWR] = hp_net
-    w1 = N1 * math.pi / 30.0
-    w2 = N2 * math.pi / 30.0
-    out[L.O_LP_TORQUE] = lp_net / w1 if w1 > 0.0 else 0.0
-    out[L.O_HP_TORQUE] = hp_net / w2 if w2 > 0.0 else 0.0
-    out[L.O_PS6C] = Ps6c
-    out[L.O_PS16] = Ps16
-    out[L.O_M6C] = M6c
-    out[L.O_M16] = M16
-    out[L.O_M6] = M6
-    out[L.O_PS6] = Ps6
-    out[L.O_V6C] = V6c
-    out[L.O_V16] = V16
-    out[L.O_V6] = V6
-    out[L.O_PS8] = Ps8
-    out[L.O_V8] = V8
-    out[L.O_NOZ_CHOKED] = choked
-    out[L.O_W8_CAP] = W8cap
-    out[L.O_OFF_FAN] = off_f
-    out[L.O_OFF_HPC] = off_c
-    out[L.O_OFF_HPT] = off_ht
-    out[L.O_OFF_LPT] = off_lt
-    out[L.O_OFF_MIX] = 1.0 if (x6c > 0.0 or x16 > 0.0 or x6 > 0.0) else 0.0
-    out[L.O_T_RANGE] = t_bad
+    # shafts: power balances and torques
+    for k in range(nsh):
+        b = s0 + k * L.NSH
+        so = tab[b + L.SH_OO]
+        sp = tab[b + L.SH_PO]
+        net = out[so + L.SO_TURB] * prm[sp + L.SP_MECH] - out[so + L.SO_COMP] - prm[sp + L.SP_OFFTAKE]
+        out[so + L.SO_NET] = net
+        out[tab[b + L.SH_RO]] = net / prm[sp + L.SP_SCALE]
+        w = out[so + L.SO_SPEED] * math.pi / 30.0
+        out[so + L.SO_TORQUE] = net / w if w > 0.0 else 0.0
+
+    Fn = out[L.G_FG] - out[L.G_RAM]
+    out[L.G_FN] = Fn
+    out[L.G_TSFC] = out[L.G_WFUEL] / Fn if Fn > 0.0 else math.inf

@@ -1,104 +1,76 @@
-"""Index layout of the flat float64 arrays that cross into the compiled inner loop.
+"""Fixed index layout of the flat arrays that cross into the compiled inner loop.
 
-The compiled kernels take plain arrays; these module-level integers (frozen as constants by numba)
-name their slots. Three arrays:
+An engine is a graph of elements (see :mod:`turbotrack.engine.arch`); its compiled form is a
+table of integers (``tab``) read by the element interpreter :func:`turbotrack.engine.cycle.evaluate`,
+a parameter vector ``prm`` and the output vector ``out``. Where each element, shaft and station
+keeps its values in those arrays is decided when the graph is built; this module holds only the
+constants that are the same for every engine:
 
-- ``prm``: engine parameters fixed at design (map scalars, areas, losses, design values);
-- ``out``: everything one cycle evaluation produces (residuals, performance, stations);
-- the unknown vector of the matching problem (see :mod:`turbotrack.engine.solver`).
+- the flight-condition vector ``fc`` (``FC_*``);
+- the engine-wide outputs at the head of ``out`` (``G_*``);
+- the columns of one element row and one shaft row of ``tab`` (``E_*``, ``SH_*``) and the element
+  type codes (``T_*``);
+- the four values of a flow station (``SW, SPT, STT, SFAR``).
 
-Labelled Python objects (:class:`~turbotrack.engine.model.OperatingPoint`) are built from ``out``
-outside the compiled loop.
+Names meet slots in one place only, the output registry of the architecture
+(:class:`turbotrack.engine.arch.Architecture`); the layers above the engine speak names.
 """
 
 from __future__ import annotations
-
-# ---------------------------------------------------------------- health modifiers (8)
-HEALTH_NAMES = (
-    "fan_eff", "fan_flow", "hpc_eff", "hpc_flow", "hpt_eff", "hpt_flow", "lpt_eff", "lpt_flow",
-)
-H_FAN_EFF, H_FAN_FLOW, H_HPC_EFF, H_HPC_FLOW, H_HPT_EFF, H_HPT_FLOW, H_LPT_EFF, H_LPT_FLOW = range(8)
-N_HEALTH = 8
 
 # ---------------------------------------------------------------- flight condition vector
 FC_TS, FC_PS, FC_TT, FC_PT, FC_V, FC_MACH = range(6)
 N_FC = 6
 
-# ---------------------------------------------------------------- engine parameters (prm)
-_P = [
-    # fan map scalars and design corrected speed
-    "FAN_SNC", "FAN_SWC", "FAN_SPR", "FAN_SEFF",
-    "HPC_SNC", "HPC_SWC", "HPC_SPR", "HPC_SEFF",
-    "HPT_SNP", "HPT_SWP", "HPT_SPR", "HPT_SEFF",
-    "LPT_SNP", "LPT_SWP", "LPT_SPR", "LPT_SEFF",
-    # losses and efficiencies
-    "BURN_EFF", "BURN_DP", "LHV", "MECH_LP", "MECH_HP", "BYP_DP", "CORE_DP",
-    "AB_DP", "AB_EFF", "NOZ_CV",
-    # areas fixed at design [m^2]
-    "A6C", "A16", "A6",
-    # design values used to normalise residuals and unknowns
-    "D_N1", "D_N2", "D_W2", "D_WCORE", "D_W4", "D_W45", "D_W7", "D_PFAN", "D_PHPC",
-    "D_PS6C", "D_T4", "D_FN", "D_WF", "D_A8", "D_BPR", "D_RFAN", "D_RHPC", "D_PRHPT", "D_PRLPT",
-    # rotor inertias [kg m^2]
-    "J_LP", "J_HP",
-    # map stall lines
-    "FAN_RSTALL", "HPC_RSTALL",
-]
-for _i, _n in enumerate(_P):
-    globals()["P_" + _n] = _i
-N_PRM = len(_P)
-PRM_NAMES = tuple(_P)
+# ---------------------------------------------------------------- engine-wide outputs (head of out)
+G_FN, G_FG, G_RAM, G_WFUEL, G_TSFC, G_T_RANGE, G_OFF_MIX = range(7)
+N_GLOBAL = 7
 
-# ---------------------------------------------------------------- stations in ``out``
-STATIONS = ("0", "2", "21", "13", "16", "3", "4", "45", "5", "6c", "6", "7", "8")
-(S0, S2, S21, S13, S16, S3, S4, S45, S5, S6C, S6, S7, S8) = range(len(STATIONS))
-N_STATIONS = len(STATIONS)
-# per station: W [kg/s], Pt [Pa], Tt [K], FAR [-]
+# ---------------------------------------------------------------- flow station values
 SW, SPT, STT, SFAR = range(4)
 N_SV = 4
 
-# ---------------------------------------------------------------- scalar outputs in ``out``
-# residuals first (normalised), in this order
-RESIDUAL_NAMES = ("hpc_flow", "hpt_flow", "lpt_flow", "mixer_ps", "nozzle_flow", "lp_power", "hp_power")
-N_RES = 7
-_O = list("R_" + n.upper() for n in RESIDUAL_NAMES) + [
-    "FN", "FG", "RAM_DRAG", "WF", "A8", "WFAB", "TSFC", "BPR", "N1", "N2",
-    "FAN_PR", "FAN_EFF", "FAN_NC", "FAN_RLINE", "FAN_SM", "FAN_WC", "FAN_PWR",
-    "HPC_PR", "HPC_EFF", "HPC_NC", "HPC_RLINE", "HPC_SM", "HPC_WC", "HPC_PWR",
-    "HPT_PR", "HPT_EFF", "HPT_NP", "HPT_PWR", "HPT_WMAP",
-    "LPT_PR", "LPT_EFF", "LPT_NP", "LPT_PWR", "LPT_WMAP",
-    "LP_NET_PWR", "HP_NET_PWR", "LP_TORQUE", "HP_TORQUE",
-    "PS6C", "PS16", "M6C", "M16", "M6", "PS6", "V6C", "V16", "V6", "PS8", "V8", "NOZ_CHOKED",
-    "W8_CAP",
-    "OFF_FAN", "OFF_HPC", "OFF_HPT", "OFF_LPT", "OFF_MIX", "T_RANGE",
-]
-for _i, _n in enumerate(_O):
-    globals()["O_" + _n] = _i
-O_STATIONS = len(_O)
-N_OUT = O_STATIONS + N_STATIONS * N_SV
-OUT_NAMES = tuple(_O)
+# ---------------------------------------------------------------- element types (codes in tab)
+T_INLET, T_COMPRESSOR, T_SPLITTER, T_DUCT, T_BURNER, T_TURBINE, T_MIXER, T_AFTERBURNER, \
+    T_NOZZLE, T_BLEED = range(10)
 
+# ---------------------------------------------------------------- one element row of tab
+E_TYPE = 0     # type code
+E_PO = 1       # offset of its parameters in prm
+E_OO = 2       # offset of its outputs in out
+E_XO = 3       # index in x of its algebraic unknown (-1: none)
+E_RO = 4       # index in out of its residual (-1: none)
+E_IN = 5       # inlet station (index), second inlet (-1), outlet station, second outlet (-1)
+E_IN2 = 6
+E_OUT = 7
+E_OUT2 = 8
+E_MAP = 9      # map index (-1: none)
+E_SHAFT = 10   # offset in out of its shaft's outputs (-1: none)
+E_HO = 11      # offset in hp of its two health modifiers (eff, flow) (-1: none)
+E_AO = 12      # index in x of its actuator (fuel flow, area) (-1: fixed)
+E_FLAG = 13    # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent)
+NE = 14
 
-def station_slot(station: int, var: int) -> int:
-    """Index in ``out`` of variable ``var`` (SW, SPT, STT, SFAR) of station index ``station``."""
-    return O_STATIONS + station * N_SV + var
+# ---------------------------------------------------------------- one shaft row of tab
+SH_XO = 0      # index in x of the shaft speed
+SH_PO = 1      # offset in prm: mech. efficiency, inertia, power offtake [W], power scale [W]
+SH_OO = 2      # offset in out: compressor power, turbine power, net power, torque, speed
+SH_RO = 3      # index in out of its power residual
+NSH = 4
+# shaft outputs (relative to SH_OO) and parameters (relative to SH_PO)
+SO_COMP, SO_TURB, SO_NET, SO_TORQUE, SO_SPEED = range(5)
+N_SO = 5
+SP_MECH, SP_J, SP_OFFTAKE, SP_SCALE = range(4)
+N_SP = 4
 
+# ---------------------------------------------------------------- head of tab
+TB_NEL, TB_NSH, TB_NST, TB_ST0, TB_EL0 = range(5)   # counts, station base in out, element table start
+N_TB_HEAD = 5
+MAX_MAPS = 8   # maps an engine may use (the compiled map tuple has this many slots)
 
-def station_dict(out, s: str) -> dict:
-    """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` ('2', '21', ..., '6c', '8') of an
-    output vector."""
-    if s not in STATIONS:
-        raise KeyError(f"unknown station {s!r} (stations: {', '.join(STATIONS)})")
-    i = STATIONS.index(s)
-    return {"Pt_Pa": float(out[station_slot(i, SPT)]), "Tt_K": float(out[station_slot(i, STT)]),
-            "W_kg_s": float(out[station_slot(i, SW)]), "FAR": float(out[station_slot(i, SFAR)])}
-
-
-# ---------------------------------------------------------------- matching unknowns (full set)
-UNKNOWN_NAMES = ("N1", "N2", "fan_rline", "BPR", "hpc_rline", "hpt_pr", "lpt_pr", "Wf")
-X_N1, X_N2, X_RFAN, X_BPR, X_RHPC, X_PRHPT, X_PRLPT, X_WF = range(8)
-N_X = 8
-
-# engine inputs vector
-U_WF, U_A8, U_WFAB = range(3)
-N_U = 3
+# the health modifiers of the packaged reference engine (every engine has its own, from its
+# turbomachines: <element>_eff, <element>_flow)
+HEALTH_NAMES = (
+    "fan_eff", "fan_flow", "hpc_eff", "hpc_flow", "hpt_eff", "hpt_flow", "lpt_eff", "lpt_flow",
+)
+N_HEALTH = 8

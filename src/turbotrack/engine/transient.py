@@ -33,10 +33,8 @@ import math
 
 import numpy as np
 
-from . import layout as L
 from .design import fc_array
 from . import tstep as T
-from .dynamics import FREE_TRANSIENT
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError
@@ -99,34 +97,42 @@ class TransientEngine:
         self.substeps = substeps
         self.tol = float(tol)
         self.maxit = int(maxit)
+        a = engine.arch
         d = engine.data
-        self._prm = d.prm
-        self._maps = d.maps
+        self.arch = a
+        self._mb = d.mb
+        self._tab = a.tab
+        self._ix = T.index_lists(a)
+        nx, nf = len(a.variables), len(a.algebraic_slots)
+        pslots = [s.xo for s in a.shafts] + [i for i, v in enumerate(a.variables)
+                                            if v.kind == "actuator" and v.predicted]
+        nact, nsh, nhp = len(a.actuator_slots), len(a.shafts), len(a.health_names)
+        sizes = (nx, nf, len(pslots), a.n_out, nhp, nsh, nact)
+        off = T.offsets(*sizes)
         # all state of the compiled step lives in one flat buffer (see engine/tstep.py); the
         # public arrays N, x, u, fc, hp, out are views into it
-        fb = np.zeros(T.F_SIZE)
+        fb = np.zeros(off[-1])
+        fb[:len(sizes)] = sizes
         self._fb = fb
-        self._mb = T.pack_constants(d.prm, d.maps)
-        self._N = fb[T.F_N:T.F_N + 2]
-        self._x = fb[T.F_X:T.F_X + L.N_X]
-        self._u = fb[T.F_U:T.F_U + L.N_U]
-        self._fc = fb[T.F_FC:T.F_FC + L.N_FC]
-        self._hp = fb[T.F_HP:T.F_HP + L.N_HEALTH]
-        self._out = fb[T.F_OUT:T.F_OUT + L.N_OUT]
-        self._flags = fb[T.F_FLAGS:T.F_FLAGS + 3]
-        self._xscale = fb[T.F_XSCALE:T.F_XSCALE + 5]
-        self._xlo = fb[T.F_XLO:T.F_XLO + 5]
-        self._xhi = fb[T.F_XHI:T.F_XHI + 5]
-        self._xscale[:] = engine.xscale[FREE_TRANSIENT]
-        self._xlo[:] = engine.xlo[FREE_TRANSIENT]
-        self._xhi[:] = engine.xhi[FREE_TRANSIENT]
-        fb[T.F_PSCALE:T.F_PSCALE + T.NP] = (engine.xscale[L.X_N1], engine.xscale[L.X_N2],
-                                            engine.xscale[L.X_WF], d.prm[L.P_D_A8])
+        (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, *rest) = off
+        self._N = fb[o_n:o_n + nsh]
+        self._x = fb[o_x:o_x + nx]
+        self._u = fb[o_u:o_u + nact]
+        self._fc = fb[o_fc:o_fc + 6]
+        self._hp = fb[o_hp:o_hp + nhp]
+        self._out = fb[o_out:o_out + a.n_out]
+        self._flags = fb[rest[5]:rest[5] + 3]
+        alg = a.algebraic_slots
+        fb[o_xs:o_xs + nf] = engine.xscale[alg]
+        fb[o_xl:o_xl + nf] = engine.xlo[alg]
+        fb[o_xh:o_xh + nf] = engine.xhi[alg]
+        fb[o_ps:o_ps + len(pslots)] = engine.xscale[pslots]
+        self._act = {n: i for i, n in enumerate(a.actuator_names)}
         self._x[:] = point.x
-        self._N[:] = (point.x[L.X_N1], point.x[L.X_N2])
+        self._N[:] = point.x[a.speed_slots]
         self._u[:] = point.u
         self._fc[:] = point.fc
-        self._hp[:] = health_vector(point.health)
+        self._hp[:] = health_vector(point.health, a.health_names)
         self._out[:] = point.out
         self._fc_key = (point.alt_m, point.mach, point.dT_K)
         self.t = 0.0
@@ -140,26 +146,46 @@ class TransientEngine:
             self._flags[2] = 0.0   # x/out no longer known to be a converged solution
         return fset
 
-    N = property(lambda self: self._N, _setter("_N"), doc="Spool speeds N1, N2 [rpm].")
-    x = property(lambda self: self._x, _setter("_x"), doc="Matching unknowns (layout X_*).")
-    u = property(lambda self: self._u, _setter("_u"), doc="Inputs Wf [kg/s], A8 [m^2], Wfab [kg/s].")
+    N = property(lambda self: self._N, _setter("_N"), doc="Shaft speeds [rpm].")
+    x = property(lambda self: self._x, _setter("_x"), doc="Unknown vector (architecture order).")
+    u = property(lambda self: self._u, _setter("_u"),
+                 doc="Actuators (fuel flows [kg/s], nozzle areas [m^2]; ``actuator_names``).")
     fc = property(lambda self: self._fc, _setter("_fc"), doc="Flight-condition vector.")
     hp = property(lambda self: self._hp, _setter("_hp"), doc="Health modifiers.")
-    out = property(lambda self: self._out, _setter("_out"), doc="Outputs (layout O_*).")
+    out = property(lambda self: self._out, _setter("_out"), doc="Outputs (the registry's slots).")
     del _setter
+
+    @property
+    def actuator_names(self) -> tuple:
+        return self.arch.actuator_names
 
     # ------------------------------------------------------------------ inputs
     def set_inputs(self, wf: float | None = None, a8: float | None = None,
-                   wfab: float | None = None) -> None:
-        """Set the engine inputs held over the next step: wf [kg/s], a8 [m^2], wfab [kg/s]."""
-        for slot, name, v in ((L.U_WF, "wf", wf), (L.U_A8, "a8", a8), (L.U_WFAB, "wfab", wfab)):
-            if v is None:
-                continue
+                   wfab: float | None = None, **others) -> None:
+        """Set the engine inputs held over the next step: wf [kg/s] main fuel, a8 [m^2] nozzle
+        throat, wfab [kg/s] afterburner fuel (engines that have them), other actuators by name."""
+        vals = dict(others)
+        for name, v in (("Wf", wf), ("A8", a8), ("Wfab", wfab)):
+            if v is not None:
+                vals[name] = v
+        for name, v in vals.items():
+            if name not in self._act:
+                if v == 0.0 and name == "Wfab":
+                    continue
+                raise EnvelopeError(f"input {name} at t = {self.t:.3f} s: engine "
+                                    f"{self.arch.name!r} has no such actuator (actuators: "
+                                    f"{', '.join(self._act)})")
             v = float(v)
-            if not math.isfinite(v) or v < 0.0 or (v == 0.0 and slot != L.U_WFAB):
-                raise EnvelopeError(f"input {name} = {v!r} at t = {self.t:.3f} s must be finite "
-                                    "and positive")
+            slot = self._act[name]
+            nonneg = not self.arch.variables[self.arch.actuator_slots[slot]].predicted
+            if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not nonneg):
+                raise EnvelopeError(f"input {name.lower()} = {v!r} at t = {self.t:.3f} s must be "
+                                    "finite and positive")
             self.u[slot] = v
+
+    def input(self, name: str) -> float:
+        """The current value of actuator ``name``."""
+        return float(self.u[self._act[name]])
 
     def set_flight_condition(self, alt_m: float, mach: float, dT_K: float = 0.0) -> None:
         """Set the flight condition (H [m], Ma [-], ISA offset [K]); rebuilt only on change."""
@@ -169,13 +195,14 @@ class TransientEngine:
             self._fc_key = key
 
     def set_health(self, health) -> None:
-        """Set the 8 health modifiers (a mapping name -> value or an 8-vector)."""
-        if isinstance(health, np.ndarray) and health.shape == (L.N_HEALTH,):
+        """Set the health modifiers (a mapping name -> value or a vector in ``health_names``)."""
+        n = len(self.arch.health_names)
+        if isinstance(health, np.ndarray) and health.shape == (n,):
             if not np.all(np.isfinite(health)):
                 raise EnvelopeError(f"non-finite health vector at t = {self.t:.3f} s")
             self.hp[:] = health
         else:
-            self.hp[:] = health_vector(health)
+            self.hp[:] = health_vector(health, self.arch.health_names)
 
     @property
     def flight(self) -> tuple:
@@ -185,31 +212,32 @@ class TransientEngine:
     # ------------------------------------------------------------------ state
     @property
     def N1(self) -> float:
-        """Fan spool speed [rpm]."""
+        """Speed of the first shaft [rpm]."""
         return float(self.N[0])
 
     @property
     def N2(self) -> float:
-        """Core spool speed [rpm]."""
-        return float(self.N[1])
+        """Speed of the second shaft [rpm] (the first on a single-spool engine)."""
+        return float(self.N[min(1, self.N.size - 1)])
 
     def output(self, name: str) -> float:
-        """A scalar output by its layout name (``'FN'``, ``'FAN_SM'``, ``'T_RANGE'``...)."""
-        key = name.upper()
-        if key not in L.OUT_NAMES:
-            raise KeyError(f"unknown output {name!r}")
-        return float(self.out[getattr(L, "O_" + key)])
+        """An output by its registry name (``'Fn'``, ``'fan_SM'``, ``'Tt5'``...; matched
+        case-insensitively, so ``'FN'`` works)."""
+        return float(self.out[self.arch.slot(name)])
 
     def station(self, s: str) -> dict:
         """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` at the current state."""
-        return L.station_dict(self.out, s)
+        return self.arch.station_dict(self.out, s)
 
     def where(self) -> dict:
         """The current flight condition, speeds and inputs (for diagnostics)."""
         alt, mach, dT = self._fc_key
-        return {"alt_m": alt, "mach": mach, "dT_K": dT, "N1_rpm": self.N1, "N2_rpm": self.N2,
-                "Wf_kg_s": float(self.u[L.U_WF]), "A8_m2": float(self.u[L.U_A8]),
-                "Wfab_kg_s": float(self.u[L.U_WFAB])}
+        w = {"alt_m": alt, "mach": mach, "dT_K": dT}
+        for sh, n in zip(self.arch.shafts, self.N):
+            w[f"{sh.speed}_rpm"] = float(n)
+        for name, v in zip(self.arch.actuator_names, self.u):
+            w[f"{name}_{'kg_s' if name.startswith('W') else 'm2'}"] = float(v)
+        return w
 
     # ------------------------------------------------------------------ stepping
     def advance(self, dt: float | None = None) -> int:
@@ -218,16 +246,17 @@ class TransientEngine:
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
         h = self.dt if dt is None else float(dt)
-        st, it, nev = _tstep(self._fb, self._mb, h, self.substeps, self.tol, self.maxit)
+        st, it, nev = _tstep(self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol,
+                             self.maxit)
         if st != 0:
             # the compiled step has restored N, x and out to the last good state
             why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
             w = self.where()
+            state = ", ".join(f"{k.rsplit('_', 1)[0] if not k.endswith('_kg_s') else k[:-5]} "
+                              f"{v:.4g}" for k, v in w.items() if k not in ("alt_m", "mach", "dT_K"))
             raise TransientError(
                 f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
-                f"Ma {w['mach']:.3f}, N1 {w['N1_rpm']:.1f} rpm, N2 {w['N2_rpm']:.1f} rpm, "
-                f"Wf {w['Wf_kg_s']:.4f} kg/s, A8 {w['A8_m2']:.4f} m2, "
-                f"Wfab {w['Wfab_kg_s']:.4f} kg/s): {why}", self.t, w, why, int(st))
+                f"Ma {w['mach']:.3f}, {state}): {why}", self.t, w, why, int(st))
         self.t += h
         self.last_iterations = it
         self.last_evaluations = nev

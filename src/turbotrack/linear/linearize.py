@@ -43,8 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..engine import layout as L
-from ..engine.dynamics import FREE_TRANSIENT, derivatives
+from ..engine.dynamics import derivatives
+from ..engine.layout import FC_TT, SO_TORQUE, SP_J
 from ..errors import EnvelopeError, MatchingError
 from ..health import health_vector
 
@@ -61,26 +61,11 @@ DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
 DERIV_TOL = 1e-12          # matching tolerance of every derivative evaluation
 DERIV_MAXIT = 60
 
-_S = L.station_slot
-# name -> (slot in ``out``, unit)
-OUTPUT_SLOTS = {
-    "N1": (L.O_N1, "rpm"), "N2": (L.O_N2, "rpm"),
-    "P2": (_S(L.S2, L.SPT), "Pa"), "T2": (_S(L.S2, L.STT), "K"),
-    "P21": (_S(L.S21, L.SPT), "Pa"), "T21": (_S(L.S21, L.STT), "K"),
-    "P13": (_S(L.S13, L.SPT), "Pa"), "T13": (_S(L.S13, L.STT), "K"),
-    "P3": (_S(L.S3, L.SPT), "Pa"), "T3": (_S(L.S3, L.STT), "K"),
-    "P4": (_S(L.S4, L.SPT), "Pa"), "T4": (_S(L.S4, L.STT), "K"),
-    "P45": (_S(L.S45, L.SPT), "Pa"), "T45": (_S(L.S45, L.STT), "K"),
-    "P5": (_S(L.S5, L.SPT), "Pa"), "T5": (_S(L.S5, L.STT), "K"),
-    "T46": (_S(L.S5, L.STT), "K"),
-    "P6": (_S(L.S6, L.SPT), "Pa"), "T6": (_S(L.S6, L.STT), "K"),
-    "Ps6c": (L.O_PS6C, "Pa"),
-    "W2": (_S(L.S2, L.SW), "kg/s"),
-    "Fn": (L.O_FN, "N"), "Fg": (L.O_FG, "N"), "ram_drag": (L.O_RAM_DRAG, "N"),
-    "TSFC": (L.O_TSFC, "kg/(N s)"), "BPR": (L.O_BPR, "-"),
-    "fan_SM": (L.O_FAN_SM, "-"), "hpc_SM": (L.O_HPC_SM, "-"),
-}
-OUTPUT_NAMES = tuple(OUTPUT_SLOTS)
+# the output names of the reference engine that the 0.1 API listed; any name of an engine's output
+# registry (EngineModel.outputs()) is accepted
+OUTPUT_NAMES = ("N1", "N2", "P2", "T2", "P21", "T21", "P13", "T13", "P3", "T3", "P4", "T4", "P45",
+                "T45", "P5", "T5", "T46", "P6", "T6", "Ps6c", "W2", "Fn", "Fg", "ram_drag", "TSFC",
+                "BPR", "fan_SM", "hpc_SM")
 STATE_NAMES = ("N1", "N2")
 INPUT_NAMES = ("Wf", "A8")
 
@@ -107,7 +92,7 @@ def n1c_to_n1(engine, n1c: float, alt_m: float = 0.0, mach: float = 0.0, dT_K: f
     ``n1c * sqrt(Tt2 / Tt2_design)``."""
     from ..atmosphere import flight_condition
     tt2 = flight_condition(alt_m, mach, dT_K).Tt_K
-    return float(n1c) * math.sqrt(tt2 / float(engine.data.fc[L.FC_TT]))
+    return float(n1c) * math.sqrt(tt2 / float(engine.data.fc[FC_TT]))
 
 
 # ---------------------------------------------------------------------------- the model
@@ -117,7 +102,7 @@ class LinearModel:
 
     Matrices (all normalized, see the module docstring): A [nx, nx], B [nx, nu], G [nx, nh],
     C [ny, nx], D [ny, nu], H [ny, nh], Cz [nz, nx], Dz [nz, nu], M [nz, nh]. Scales: x0 [rpm],
-    u0 ([kg/s, m^2]), y0, z0 (the outputs' units, see ``OUTPUT_SLOTS``), h0 (the tuners' base values;
+    u0 ([kg/s, m^2]), y0, z0 (the outputs' units, see ``units``), h0 (the tuners' base values;
     their scale is 1). ``step`` is the relative step used, ``sweep`` the sweep report as rows
     (step, relative change to the next smaller step) (empty when the step was given).
     """
@@ -138,6 +123,7 @@ class LinearModel:
     tuners: tuple = DEFAULT_TUNERS
     x0: np.ndarray = field(default=None, repr=False)
     u0: np.ndarray = field(default=None, repr=False)
+    units: dict = field(default_factory=dict, repr=False)
     y0: np.ndarray = field(default=None, repr=False)
     z0: np.ndarray = field(default=None, repr=False)
     h0: np.ndarray = field(default=None, repr=False)
@@ -248,8 +234,7 @@ class LinearModel:
                        "y0": dict(zip(self.outputs, tl(self.y0))),
                        "z0": dict(zip(self.unmeasured, tl(self.z0))),
                        "h0": dict(zip(self.tuners, tl(self.h0)))},
-            "units": {n: OUTPUT_SLOTS[n][1] for n in tuple(self.outputs) + tuple(self.unmeasured)
-                      if n in OUTPUT_SLOTS},
+            "units": dict(self.units),
             "normalization": "relative deviation from the operating point (health: absolute, scale 1)",
             "step": float(self.step), "sweep": [[float(a), float(b)] for a, b in self.sweep],
             "alt_m": float(self.alt_m), "mach": float(self.mach), "dT_K": float(self.dT_K),
@@ -398,50 +383,74 @@ def _check_names(names, allowed, what):
     return names
 
 
+def _check_outputs(engine, names):
+    names = tuple(names)
+    for n in names:
+        try:
+            engine.arch.resolve(n)
+        except KeyError:
+            raise EnvelopeError(f"unknown output {n!r} of engine {engine.name!r} (any name of "
+                                "EngineModel.outputs(), e.g. N1, P3, T5, Fn)") from None
+    if len(set(names)) != len(names):
+        raise EnvelopeError(f"duplicate output in {names}")
+    return names
+
+
+def engine_inputs(engine) -> tuple:
+    """The inputs of the linear model: the engine's continuous actuators (afterburner fuel, a
+    discontinuous one, is held at the point's value)."""
+    return tuple(v.name for v in engine.arch.variables if v.kind == "actuator" and v.predicted)
+
+
 def engine_function(engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "P3", "T5"),
                     unmeasured=("Fn",)):
     """The engine as ``f(x, u, h) -> (xdot [rpm/s], y, z)`` around a trimmed ``point``.
 
-    x = [N1, N2] [rpm], u = [Wf [kg/s], A8 [m^2]] (afterburner fuel held at the point's), h the
-    values of the ``tuners`` (the other health modifiers held at the point's). Every evaluation
-    re-solves the 5 algebraic unknowns from the point's solution with a fresh Jacobian to
-    :data:`DERIV_TOL`; raises :class:`MatchingError` when a solve fails.
+    x = the shaft speeds [rpm], u = the continuous actuators (:func:`engine_inputs`: on the
+    reference engine [Wf [kg/s], A8 [m^2]]; afterburner fuel held at the point's), h the values of
+    the ``tuners`` (the other health modifiers held at the point's). Every evaluation re-solves the
+    algebraic unknowns from the point's solution with a fresh Jacobian to :data:`DERIV_TOL`;
+    raises :class:`MatchingError` when a solve fails.
     """
-    tuners = _check_names(tuners, L.HEALTH_NAMES, "health parameter")
-    outputs = _check_names(outputs, OUTPUT_NAMES, "output")
-    unmeasured = _check_names(unmeasured, OUTPUT_NAMES, "output")
-    ti = np.array([L.HEALTH_NAMES.index(n) for n in tuners], dtype=np.int64)
-    yi = np.array([OUTPUT_SLOTS[n][0] for n in outputs], dtype=np.int64)
-    zi = np.array([OUTPUT_SLOTS[n][0] for n in unmeasured], dtype=np.int64)
+    a = engine.arch
+    tuners = _check_names(tuners, a.health_names, "health parameter")
+    outputs = _check_outputs(engine, outputs)
+    unmeasured = _check_outputs(engine, unmeasured)
+    ti = np.array([a.health_names.index(n) for n in tuners], dtype=np.int64)
+    yi = np.array([a.slot(n) for n in outputs], dtype=np.int64)
+    zi = np.array([a.slot(n) for n in unmeasured], dtype=np.int64)
     d = engine.data
-    fan_m, hpc_m, hpt_m, lpt_m = d.maps
-    xs, xl, xh = (engine.xscale[FREE_TRANSIENT], engine.xlo[FREE_TRANSIENT],
-                  engine.xhi[FREE_TRANSIENT])
-    hp0 = health_vector(point.health)
+    free = a.algebraic_slots
+    res = a.element_residual_slots
+    speeds = a.speed_slots
+    ui = np.array([a.x_index(n) for n in engine_inputs(engine)], dtype=np.int64)
+    torque = np.array([s.oo + SO_TORQUE for s in a.shafts], dtype=np.int64)
+    jslots = np.array([s.po + SP_J for s in a.shafts], dtype=np.int64)
+    xs, xl, xh = engine.xscale[free], engine.xlo[free], engine.xhi[free]
+    hp0 = health_vector(point.health, a.health_names)
     base_x = np.array(point.x, dtype=float)
-    base_u = np.array(point.u, dtype=float)
     fc = np.array(point.fc, dtype=float)
-    out = np.zeros(L.N_OUT)
-    J = np.zeros((FREE_TRANSIENT.size, FREE_TRANSIENT.size))
-    dN = np.zeros(2)
+    out = np.zeros(a.n_out)
+    J = np.zeros((free.size, free.size))
+    dN = np.zeros(speeds.size)
 
     def f(x, u, h):
         xx = base_x.copy()
-        uu = base_u.copy()
-        uu[L.U_WF] = u[0]
-        uu[L.U_A8] = u[1]
+        xx[ui] = u
         hp = hp0.copy()
         hp[ti] = h
-        status, _, _ = derivatives(float(x[0]), float(x[1]), xx, uu, fc, hp, d.prm, fan_m, hpc_m,
-                                   hpt_m, lpt_m, out, J, xs, xl, xh, DERIV_TOL, DERIV_MAXIT, 1, dN)
+        status, _, _ = derivatives(np.asarray(x, float), xx, fc, hp, d.mb, a.tab, free, res,
+                                   speeds, torque, jslots, out, J, xs, xl, xh, DERIV_TOL,
+                                   DERIV_MAXIT, 1, dN)
         if status != 0:
-            raise MatchingError(
-                f"matching failed (status {status}) at N1 {x[0]:.6g} rpm, N2 {x[1]:.6g} rpm, "
-                f"Wf {u[0]:.6g} kg/s, A8 {u[1]:.6g} m^2 during the linearization")
+            state = ", ".join(f"{n} {v:.6g}" for n, v in zip(
+                [s.speed for s in a.shafts] + list(engine_inputs(engine)), list(x) + list(u)))
+            raise MatchingError(f"matching failed (status {status}) at {state} during the "
+                                "linearization")
         return dN.copy(), out[yi].copy(), out[zi].copy()
 
-    x0 = np.array([base_x[L.X_N1], base_x[L.X_N2]])
-    u0 = np.array([base_u[L.U_WF], base_u[L.U_A8]])
+    x0 = base_x[speeds].copy()
+    u0 = base_x[ui].copy()
     h0 = hp0[ti].copy()
     return f, x0, u0, h0, (tuners, outputs, unmeasured)
 
@@ -470,9 +479,9 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
     :class:`MatchingError` when the point does not trim, ``ValueError`` on a bad step or
     meaningless derivatives.
     """
-    tuners = _check_names(tuners, L.HEALTH_NAMES, "health parameter")
-    outputs = _check_names(outputs, OUTPUT_NAMES, "output")
-    unmeasured = _check_names(unmeasured, OUTPUT_NAMES, "output")
+    tuners = _check_names(tuners, engine.health_names, "health parameter")
+    outputs = _check_outputs(engine, outputs)
+    unmeasured = _check_outputs(engine, unmeasured)
     both = set(outputs) & set(unmeasured)
     if both:
         raise EnvelopeError(f"outputs and unmeasured share {sorted(both)}")
@@ -490,7 +499,10 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
     elif not point.solver.converged:
         raise MatchingError("the given operating point is not converged", point)
     f, x0, u0, h0, _ = engine_function(engine, point, tuners, outputs, unmeasured)
-    return linearize_function(f, x0, u0, h0, step=step, states=STATE_NAMES, inputs=INPUT_NAMES,
+    units = {n: engine.arch.resolve(n).unit for n in outputs + unmeasured}
+    return linearize_function(f, x0, u0, h0, step=step,
+                              states=tuple(s.speed for s in engine.arch.shafts),
+                              inputs=engine_inputs(engine), units=units,
                               outputs=outputs, unmeasured=unmeasured, tuners=tuners,
                               alt_m=point.alt_m, mach=point.mach, dT_K=point.dT_K,
                               health=dict(point.health),

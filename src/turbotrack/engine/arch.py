@@ -1,0 +1,626 @@
+"""Engine architectures as data: the element graph of a definition file and its compiled tables.
+
+A definition file (TOML) lists the engine's elements (``[[elements]]``: ``type``, ``name``, the
+stations it connects by name, its parameters, its map), its shafts (``[[shafts]]``: the elements on
+each, inertia, mechanical efficiency, power offtake) and its design point (``[design]``). From it,
+:func:`build_architecture` derives, once and for every use (sizing, trim, transient,
+linearization):
+
+- the flow order of the elements (a topological order of the station graph, file order kept
+  where the graph allows);
+- the matching problem: named unknowns (shaft speeds, element unknowns, actuators) with their
+  scales and bounds, named residuals;
+- the layout of the compiled arrays: the integer table ``tab`` the interpreter
+  (:func:`turbotrack.engine.cycle.evaluate`) walks, the parameter vector ``prm`` and the output
+  vector ``out``;
+- the output registry: every output's name, slot, unit and description (:class:`Output`). Names
+  meet slots only here.
+
+Errors name the file, the element and the field (:class:`~turbotrack.errors.EngineDefinitionError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import layout as L
+from .elements import ELEMENT_TYPES, REQUIRED
+from ..errors import EngineDefinitionError
+
+
+@dataclass(frozen=True)
+class Output:
+    """One named output of the engine: its slot in ``out``, unit and description."""
+
+    name: str
+    slot: int
+    unit: str
+    description: str
+
+
+@dataclass
+class Element:
+    name: str
+    kind: object                 # ElementType
+    p: dict                      # parameters (validated)
+    st_in: tuple                 # station names
+    st_out: tuple
+    map: str | None = None
+    shaft: object = None         # Shaft
+    po: int = -1
+    oo: int = -1
+    xo: int = -1
+    ro: int = -1
+    ao: int = -1
+    ho: int = -1
+    flag: int = 0
+    map_index: int = -1
+    unknown_name: str = ""
+    actuator_name: str = ""
+    residual_name: str = ""
+
+
+@dataclass
+class Shaft:
+    name: str
+    speed: str                   # output name of its speed (N1, N2, N)
+    design_rpm: float
+    mech_eff: float
+    J: float
+    offtake_W: float
+    speed_range: tuple
+    elements: tuple
+    po: int = -1
+    oo: int = -1
+    xo: int = -1
+    ro: int = -1
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One entry of the full unknown vector x: name, unit, kind ('speed', 'algebraic',
+    'actuator'), the element or shaft it belongs to, bounds rule."""
+
+    name: str
+    unit: str
+    kind: str
+    owner: str
+    lo: float
+    hi: float
+    lo_rel: bool
+    hi_rel: bool
+    predicted: bool = True
+
+
+@dataclass
+class Architecture:
+    """The element graph of one engine and its compiled layout (built by
+    :func:`build_architecture`)."""
+
+    name: str
+    source: str
+    elements: list
+    shafts: list
+    stations: tuple
+    variables: tuple
+    residuals: tuple
+    health_names: tuple
+    outputs: dict
+    aliases: dict
+    tab: np.ndarray
+    n_prm: int
+    n_out: int
+    prm_names: tuple
+    design: dict
+    control: dict = field(default_factory=dict)
+    base_dir: str = ""
+
+    # ------------------------------------------------------------------ lookups
+    def element(self, name: str) -> Element:
+        for e in self.elements:
+            if e.name == name:
+                return e
+        raise KeyError(f"no element {name!r} (elements: {', '.join(e.name for e in self.elements)})")
+
+    def elements_of(self, type_name: str) -> list:
+        return [e for e in self.elements if e.kind.type == type_name]
+
+    @property
+    def x_names(self) -> tuple:
+        return tuple(v.name for v in self.variables)
+
+    def x_index(self, name: str) -> int:
+        for i, v in enumerate(self.variables):
+            if v.name == name:
+                return i
+        raise KeyError(f"no unknown {name!r} (unknowns: {', '.join(self.x_names)})")
+
+    @property
+    def speed_slots(self) -> np.ndarray:
+        return np.array([s.xo for s in self.shafts], dtype=np.int64)
+
+    @property
+    def algebraic_slots(self) -> np.ndarray:
+        return np.array([i for i, v in enumerate(self.variables) if v.kind == "algebraic"],
+                        dtype=np.int64)
+
+    @property
+    def actuator_slots(self) -> np.ndarray:
+        return np.array([i for i, v in enumerate(self.variables) if v.kind == "actuator"],
+                        dtype=np.int64)
+
+    @property
+    def actuator_names(self) -> tuple:
+        return tuple(v.name for v in self.variables if v.kind == "actuator")
+
+    @property
+    def element_residual_slots(self) -> np.ndarray:
+        return np.array([e.ro for e in self.elements if e.ro >= 0], dtype=np.int64)
+
+    @property
+    def residual_slots(self) -> np.ndarray:
+        return np.array([L.N_GLOBAL + i for i in range(len(self.residuals))], dtype=np.int64)
+
+    def resolve(self, name: str) -> Output:
+        """The output called ``name`` (exact, an alias, or a unique case-insensitive match)."""
+        if name in self.outputs:
+            return self.outputs[name]
+        if name in self.aliases:
+            return self.outputs[self.aliases[name]]
+        low = name.lower()
+        hits = [n for n in list(self.outputs) + list(self.aliases) if n.lower() == low]
+        hits = sorted({self.aliases.get(n, n) for n in hits})
+        if len(hits) == 1:
+            return self.outputs[hits[0]]
+        raise KeyError(f"unknown output {name!r} of engine {self.name!r} (see "
+                       "EngineModel.outputs() for the list)")
+
+    def slot(self, name: str) -> int:
+        return self.resolve(name).slot
+
+    def station_slot(self, station: str, var: int) -> int:
+        return int(self.tab[L.TB_ST0]) + self.stations.index(station) * L.N_SV + var
+
+    def station_dict(self, out, s: str) -> dict:
+        """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` of an output vector."""
+        if s not in self.stations:
+            raise KeyError(f"unknown station {s!r} (stations: {', '.join(self.stations)})")
+        b = self.station_slot(s, 0)
+        return {"Pt_Pa": float(out[b + L.SPT]), "Tt_K": float(out[b + L.STT]),
+                "W_kg_s": float(out[b + L.SW]), "FAR": float(out[b + L.SFAR])}
+
+    def describe(self) -> list:
+        """[(name, type)] of the elements in flow order (the CLI JSON's ``architecture``)."""
+        return [{"name": e.name, "type": e.kind.type, "in": list(e.st_in), "out": list(e.st_out)}
+                for e in self.elements] + [
+            {"name": s.name, "type": "shaft", "elements": list(s.elements), "speed": s.speed}
+            for s in self.shafts]
+
+
+# ============================================================================ building
+def _err(src, msg):
+    raise EngineDefinitionError(f"{src}: {msg}")
+
+
+def _value(src, where, spec, v):
+    if spec.kind == "f":
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            _err(src, f"{where} must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v) or (spec.lo is not None and v < spec.lo) or (
+                spec.hi is not None and v > spec.hi):
+            _err(src, f"{where} = {v!r} is outside the allowed range [{spec.lo}, {spec.hi}]")
+        return v
+    if spec.kind == "c":
+        if v not in spec.choices:
+            _err(src, f"{where} = {v!r} is not one of {', '.join(map(repr, spec.choices))}")
+        return v
+    if spec.kind == "b":
+        if not isinstance(v, bool):
+            _err(src, f"{where} must be true or false, got {v!r}")
+        return v
+    if not isinstance(v, str) or not v:
+        _err(src, f"{where} must be a non-empty string, got {v!r}")
+    return v
+
+
+def _station_name(src, where, v):
+    if not isinstance(v, str) or not v or any(c.isspace() for c in v):
+        _err(src, f"{where} must be a station name (a non-empty string without spaces), got {v!r}")
+    return v
+
+
+_SHAFT_FIELDS = {"name", "speed", "design_rpm", "elements", "mech_eff", "J_kg_m2", "offtake_kW",
+                 "speed_range"}
+_DESIGN_FIELDS = {"alt_m": (0.0, 20000.0), "mach": (0.0, 2.5), "dT_K": (-60.0, 60.0),
+                  "W_kg_s": (0.1, 2000.0), "Fn_N": (100.0, 1.0e6)}
+
+
+def _parse_elements(doc, src):
+    raw = doc.get("elements")
+    if not isinstance(raw, list) or not raw:
+        _err(src, "[[elements]] missing: an engine needs at least an inlet, a compressor, a burner, "
+                  "a turbine and a nozzle")
+    elements, names = [], set()
+    for i, t in enumerate(raw):
+        where0 = f"[[elements]] #{i + 1}"
+        if not isinstance(t, dict):
+            _err(src, f"{where0} must be a table")
+        name = t.get("name")
+        if not isinstance(name, str) or not name.isidentifier():
+            _err(src, f"{where0}: name must be an identifier (letters, digits, _), got {name!r}")
+        if name in names:
+            _err(src, f"element {name!r} is defined twice")
+        names.add(name)
+        typ = t.get("type")
+        if typ not in ELEMENT_TYPES:
+            _err(src, f"element {name!r}: unknown type {typ!r} (allowed: "
+                      f"{', '.join(sorted(ELEMENT_TYPES))})")
+        kind = ELEMENT_TYPES[typ]
+        allowed = {"name", "type", "actuator", *kind.ports_in, *kind.ports_out, *kind.params}
+        for k in t:
+            if k not in allowed:
+                _err(src, f"element {name!r} ({typ}): unknown field {k!r} (allowed: "
+                          f"{', '.join(sorted(allowed))})")
+        ports = {}
+        for k in (*kind.ports_in, *kind.ports_out):
+            if k not in t:
+                _err(src, f"element {name!r} ({typ}): missing station field {k!r}")
+            ports[k] = _station_name(src, f"element {name!r} ({typ}): {k}", t[k])
+        p = {}
+        for k, spec in kind.params.items():
+            if k in t:
+                p[k] = _value(src, f"element {name!r} ({typ}): {k}", spec, t[k])
+            elif spec.default is REQUIRED:
+                _err(src, f"element {name!r} ({typ}): missing field {k!r} ({spec.doc})")
+            else:
+                p[k] = spec.default
+        el = Element(name, kind, p, tuple(ports[k] for k in kind.ports_in),
+                     tuple(ports[k] for k in kind.ports_out), map=p.get("map"))
+        if "actuator" in t:
+            if kind.actuator is None:
+                _err(src, f"element {name!r} ({typ}) has no actuator to name")
+            el.actuator_name = _value(src, f"element {name!r}: actuator",
+                                      ELEMENT_TYPES["compressor"].params["map"], t["actuator"])
+        elements.append(el)
+    return elements
+
+
+def _parse_shafts(doc, src, elements):
+    raw = doc.get("shafts")
+    if not isinstance(raw, list) or not raw:
+        _err(src, "[[shafts]] missing: every compressor and turbine sits on a shaft")
+    by_name = {e.name: e for e in elements}
+    shafts, seen = [], {}
+    for i, t in enumerate(raw):
+        where0 = f"[[shafts]] #{i + 1}"
+        if not isinstance(t, dict):
+            _err(src, f"{where0} must be a table")
+        for k in t:
+            if k not in _SHAFT_FIELDS:
+                _err(src, f"{where0}: unknown field {k!r} (allowed: {', '.join(sorted(_SHAFT_FIELDS))})")
+        for k in ("name", "speed", "design_rpm", "elements", "J_kg_m2"):
+            if k not in t:
+                _err(src, f"{where0}: missing field {k!r}")
+        name = t["name"]
+        if not isinstance(name, str) or not name.isidentifier():
+            _err(src, f"{where0}: name must be an identifier, got {name!r}")
+        w = f"shaft {name!r}"
+        speed = t["speed"]
+        if not isinstance(speed, str) or not speed.isidentifier():
+            _err(src, f"{w}: speed must be an output name such as 'N1', got {speed!r}")
+        num = ELEMENT_TYPES["compressor"].params["pr"].__class__
+        rpm = _value(src, f"{w}: design_rpm", num("f", 10.0, 200000.0), t["design_rpm"])
+        mech = _value(src, f"{w}: mech_eff", num("f", 0.8, 1.0), t.get("mech_eff", 0.99))
+        J = _value(src, f"{w}: J_kg_m2", num("f", 1e-4, 1e4), t["J_kg_m2"])
+        off = _value(src, f"{w}: offtake_kW", num("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
+        rng = t.get("speed_range", [0.2, 1.4])
+        if (not isinstance(rng, list) or len(rng) != 2 or
+                not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng) or
+                not (0.0 < rng[0] < 1.0 < rng[1] <= 3.0)):
+            _err(src, f"{w}: speed_range must be [lo, hi] fractions of design_rpm with "
+                      f"0 < lo < 1 < hi <= 3, got {rng!r}")
+        els = t["elements"]
+        if not isinstance(els, list) or not els or not all(isinstance(e, str) for e in els):
+            _err(src, f"{w}: elements must be a list of element names")
+        for en in els:
+            if en not in by_name:
+                _err(src, f"{w}: unknown element {en!r}")
+            if by_name[en].kind.turbomachine is None:
+                _err(src, f"{w}: element {en!r} is a {by_name[en].kind.type}, only compressors "
+                          "and turbines sit on shafts")
+            if en in seen:
+                _err(src, f"{w}: element {en!r} is already on shaft {seen[en]!r}")
+            seen[en] = name
+        kinds = {by_name[en].kind.turbomachine for en in els}
+        if "turbine" not in kinds:
+            _err(src, f"{w}: no turbine on it (elements: {', '.join(els)})")
+        if "compressor" not in kinds:
+            _err(src, f"{w}: no compressor on it (elements: {', '.join(els)})")
+        sh = Shaft(name, speed, rpm, mech, J, 1000.0 * off, (float(rng[0]), float(rng[1])),
+                   tuple(els))
+        for en in els:
+            by_name[en].shaft = sh
+        shafts.append(sh)
+    for e in elements:
+        if e.kind.turbomachine and e.shaft is None:
+            _err(src, f"element {e.name!r} ({e.kind.type}) is on no shaft")
+    return shafts
+
+
+def _flow_order(elements, src):
+    """Topological order of the station graph (file order where free); checks the connections."""
+    producer, consumers = {}, {}
+    for e in elements:
+        for s in e.st_out:
+            if s in producer:
+                _err(src, f"station {s!r} is fed twice: by element {producer[s].name!r} and by "
+                          f"element {e.name!r}")
+            producer[s] = e
+        for s in e.st_in:
+            consumers.setdefault(s, []).append(e)
+    for s, cs in consumers.items():
+        if len(cs) > 1:
+            _err(src, f"station {s!r} feeds two elements ({cs[0].name!r}, {cs[1].name!r}); use a "
+                      "splitter")
+    for e in elements:
+        for s in e.st_in:
+            if s not in producer and e.kind.type != "inlet":
+                _err(src, f"element {e.name!r} ({e.kind.type}) is not connected: its inlet station "
+                          f"{s!r} is fed by no element")
+        if e.kind.type == "inlet" and e.st_in[0] in producer:
+            _err(src, f"element {e.name!r} (inlet): station {e.st_in[0]!r} is the free stream and "
+                      "cannot be fed by an element")
+        if e.kind.type != "nozzle":
+            for s in e.st_out:
+                if s not in consumers:
+                    _err(src, f"element {e.name!r} ({e.kind.type}) is not connected: its outlet "
+                              f"station {s!r} goes to no element (a stream ends in a nozzle)")
+    order, done = [], set()
+    pending = list(elements)
+    while pending:
+        for e in pending:
+            if all(s in done or e.kind.type == "inlet" for s in e.st_in):
+                order.append(e)
+                done.update(e.st_out)
+                if e.kind.type == "inlet":
+                    done.update(e.st_in)
+                pending.remove(e)
+                break
+        else:
+            _err(src, "the station graph has a loop through elements "
+                      f"{', '.join(e.name for e in pending)}")
+    if not any(e.kind.type == "inlet" for e in order):
+        _err(src, "no inlet element: the engine takes no air")
+    return order, producer, consumers
+
+
+def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
+    """The architecture of a parsed definition document (see the module docstring)."""
+    for k in doc:
+        if k not in ("engine", "design", "elements", "shafts", "control"):
+            _err(src, f"unknown table [{k}] (allowed: control, design, elements, engine, shafts)")
+    eng = doc.get("engine", {})
+    if not isinstance(eng, dict) or not isinstance(eng.get("name"), str) or not eng["name"]:
+        _err(src, "[engine] name (a non-empty string) is missing")
+    for k in eng:
+        if k not in ("name", "description"):
+            _err(src, f"unknown field [engine] {k} (allowed: description, name)")
+    design = _parse_design(doc, src)
+    elements = _parse_elements(doc, src)
+    shafts = _parse_shafts(doc, src, elements)
+    elements, producer, consumers = _flow_order(elements, src)
+
+    # stations in order of first appearance along the flow
+    stations = []
+    for e in elements:
+        for s in (*e.st_in, *e.st_out):
+            if s not in stations:
+                stations.append(s)
+
+    # the flow-setting compressor of each inlet: the first compressor downstream (through ducts)
+    for e in elements:
+        if e.kind.type != "inlet":
+            continue
+        s = e.st_out[0]
+        while True:
+            c = consumers.get(s, [None])[0]
+            if c is None or c.kind.type not in ("duct", "compressor"):
+                _err(src, f"element {e.name!r} (inlet): no compressor downstream sets the engine's "
+                          "flow (inlet -> [ducts] -> compressor)")
+            if c.kind.type == "compressor":
+                c.flag = 1
+                break
+            s = c.st_out[0]
+
+    # ---- unknown vector: speeds, algebraic unknowns, actuators
+    variables = []
+    for sh in shafts:
+        sh.xo = len(variables)
+        variables.append(Variable(sh.speed, "rpm", "speed", sh.name, sh.speed_range[0],
+                                  sh.speed_range[1], True, True))
+    for e in elements:
+        u = e.kind.unknown
+        if u is None:
+            continue
+        e.xo = len(variables)
+        e.unknown_name = f"{e.name}_{u.suffix}" if e.kind.type != "splitter" or len(
+            [x for x in elements if x.kind.type == "splitter"]) > 1 else "BPR"
+        variables.append(Variable(e.unknown_name, u.unit, "algebraic", e.name, u.lo, u.hi,
+                                  u.lo_rel, u.hi_rel))
+    act_names = set()
+    for e in elements:
+        a = e.kind.actuator
+        if a is None or (a.param and e.p.get(a.param) == "fixed"):
+            continue
+        if not e.actuator_name:
+            e.actuator_name = a.name
+        if e.actuator_name in act_names:
+            _err(src, f"element {e.name!r}: actuator name {e.actuator_name!r} is used twice (name "
+                      "it with actuator = \"...\")")
+        act_names.add(e.actuator_name)
+        e.ao = len(variables)
+        if a.unit == "kg/s":
+            lo, hi = (1e-5, 6.0) if a.predicted else (0.0, 10.0)   # x design (main) fuel flow
+        else:
+            lo, hi = 0.1, 5.0                                       # x design area
+        variables.append(Variable(e.actuator_name, a.unit, "actuator", e.name, lo, hi, True, True,
+                                  a.predicted))
+    if not any(e.kind.type == "burner" for e in elements):
+        _err(src, "no burner element: the engine burns no fuel")
+
+    # ---- residuals (element order, then shafts) and out layout
+    residuals = []
+    for e in elements:
+        if e.kind.residual is None or (e.kind.type == "compressor" and e.flag):
+            continue
+        e.ro = L.N_GLOBAL + len(residuals)
+        e.residual_name = f"{e.name}_{e.kind.residual}"
+        residuals.append(e.residual_name)
+    for sh in shafts:
+        sh.ro = L.N_GLOBAL + len(residuals)
+        residuals.append(f"{sh.name}_power")
+    n_alg = sum(1 for v in variables if v.kind == "algebraic")
+    n_el_res = len(residuals) - len(shafts)
+    if n_alg != n_el_res:
+        _err(src, f"the matching problem is not square: {n_alg} algebraic unknowns "
+                  f"({', '.join(v.name for v in variables if v.kind == 'algebraic')}) against "
+                  f"{n_el_res} residuals ({', '.join(residuals[:n_el_res])})")
+
+    outputs, aliases = {}, {}
+
+    def add(name, slot, unit, desc):
+        if name in outputs:
+            _err(src, f"output name {name!r} is produced twice (rename an element or a station)")
+        outputs[name] = Output(name, slot, unit, desc)
+
+    for name, slot, unit, desc in (
+            ("Fn", L.G_FN, "N", "net thrust (gross thrust - ram drag)"),
+            ("Fg", L.G_FG, "N", "gross thrust (all nozzles)"),
+            ("ram_drag", L.G_RAM, "N", "ram drag (inlet flow x flight speed)"),
+            ("Wf_total", L.G_WFUEL, "kg/s", "total fuel flow (all burners)"),
+            ("TSFC", L.G_TSFC, "kg/(N s)", "thrust-specific fuel consumption (inf if Fn <= 0)")):
+        add(name, slot, unit, desc)
+    for i, r in enumerate(residuals):
+        add("res_" + r, L.N_GLOBAL + i, "-", f"normalised residual {r}")
+    o = L.N_GLOBAL + len(residuals)
+    n_prm = 0
+    prm_names = []
+    health = []
+    maps = []
+    for e in elements:
+        e.po = n_prm
+        n_prm += len(e.kind.prm)
+        prm_names += [f"{e.name}.{k}" for k in e.kind.prm]
+        e.oo = o
+        ports = dict(zip(e.kind.ports_in, e.st_in)) | dict(zip(e.kind.ports_out, e.st_out))
+        for j, (suffix, unit, desc) in enumerate(e.kind.outputs):
+            name = suffix.format(**ports) if "{" in suffix else f"{e.name}_{suffix}"
+            add(name, o + j, unit, f"{e.name}: {desc}")
+        o += len(e.kind.outputs)
+        if e.kind.turbomachine:
+            e.ho = len(health)
+            health += [f"{e.name}_eff", f"{e.name}_flow"]
+            e.map_index = len(maps)
+            maps.append(e.name)
+    if len(maps) > L.MAX_MAPS:
+        _err(src, f"{len(maps)} turbomachines: at most {L.MAX_MAPS} are supported")
+    for sh in shafts:
+        sh.po = n_prm
+        n_prm += L.N_SP
+        prm_names += [f"{sh.name}.{k}" for k in ("mech_eff", "J", "offtake", "pwr_scale")]
+        sh.oo = o
+        for j, (suffix, unit, desc) in enumerate((
+                ("comp_pwr", "W", "compressor power on the shaft"),
+                ("turb_pwr", "W", "turbine power on the shaft"),
+                ("net_pwr", "W", "net shaft power (turbine x mech. eff. - compressors - offtake)"),
+                ("torque", "N m", "net torque"))):
+            add(f"{sh.name}_{suffix}", o + j, unit, f"shaft {sh.name}: {desc}")
+        add(sh.speed, o + L.SO_SPEED, "rpm", f"shaft {sh.name} speed")
+        o += L.N_SO
+    st0 = o
+    for s in stations:
+        b = o
+        for var, q, unit, desc in ((L.SW, "W", "kg/s", "mass flow"), (L.SPT, "Pt", "Pa",
+                                   "total pressure"), (L.STT, "Tt", "K", "total temperature"),
+                                   (L.SFAR, "FAR", "-", "fuel-air ratio")):
+            add(f"{q}{s}", b + var, unit, f"station {s}: {desc}")
+        aliases[f"P{s}"] = f"Pt{s}"
+        aliases[f"T{s}"] = f"Tt{s}"
+        o += L.N_SV
+    n_out = o
+
+    # actuator outputs under their actuator names; element aliases
+    for e in elements:
+        if e.actuator_name and e.actuator_name not in outputs:
+            suffix = {"burner": "Wf", "afterburner": "Wf"}.get(e.kind.type)
+            if suffix:
+                aliases[e.actuator_name] = f"{e.name}_{suffix}"
+            elif e.kind.type == "nozzle":
+                aliases[e.actuator_name] = f"A{e.st_out[0]}"
+    if "5" in stations and "46" not in stations:       # the paper's names of the LPT exit
+        aliases["T46"], aliases["P46"] = "Tt5", "Pt5"
+    splitters = [e for e in elements if e.kind.type == "splitter"]
+    if len(splitters) == 1 and "BPR" not in outputs:
+        aliases["BPR"] = f"{splitters[0].name}_BPR"
+    burners = [e for e in elements if e.kind.type == "burner"]
+    if "Wf" not in outputs and "Wf" not in aliases:
+        aliases["Wf"] = f"{burners[0].name}_Wf"
+    for e in elements:                      # afterburner Rayleigh loss: the mixer's exit Mach
+        if e.kind.type == "afterburner":
+            src_el = producer.get(e.st_in[0])
+            e.flag = outputs[f"M{src_el.st_out[0]}"].slot if (
+                src_el is not None and src_el.kind.type == "mixer") else -1
+
+    # ---- the table
+    nel, nsh = len(elements), len(shafts)
+    tab = np.full(L.N_TB_HEAD + nel * L.NE + nsh * L.NSH, -1, dtype=np.int64)
+    tab[L.TB_NEL], tab[L.TB_NSH], tab[L.TB_NST], tab[L.TB_ST0], tab[L.TB_EL0] = (
+        nel, nsh, len(stations), st0, L.N_TB_HEAD)
+    for i, e in enumerate(elements):
+        r = L.N_TB_HEAD + i * L.NE
+        ins = [stations.index(s) for s in e.st_in]
+        outs = [stations.index(s) for s in e.st_out]
+        row = {L.E_TYPE: e.kind.code, L.E_PO: e.po, L.E_OO: e.oo, L.E_XO: e.xo, L.E_RO: e.ro,
+               L.E_IN: ins[0], L.E_IN2: ins[1] if len(ins) > 1 else -1, L.E_OUT: outs[0],
+               L.E_OUT2: outs[1] if len(outs) > 1 else -1, L.E_MAP: e.map_index,
+               L.E_SHAFT: e.shaft.oo if e.shaft is not None else -1, L.E_HO: e.ho, L.E_AO: e.ao,
+               L.E_FLAG: (1 if e.p.get("kind") == "convergent-divergent" else 0)
+               if e.kind.type == "nozzle" else e.flag}
+        for k, v in row.items():
+            tab[r + k] = v
+    for k, sh in enumerate(shafts):
+        r = L.N_TB_HEAD + nel * L.NE + k * L.NSH
+        tab[r + L.SH_XO], tab[r + L.SH_PO], tab[r + L.SH_OO], tab[r + L.SH_RO] = (
+            sh.xo, sh.po, sh.oo, sh.ro)
+    tab.setflags(write=False)
+    control = doc.get("control", {})
+    if not isinstance(control, dict):
+        _err(src, "[control] must be a table")
+    return Architecture(eng["name"], src, elements, shafts, tuple(stations), tuple(variables),
+                        tuple(residuals), tuple(health), outputs, aliases, tab, n_prm, n_out,
+                        tuple(prm_names), design, control, base_dir)
+
+
+def _parse_design(doc, src):
+    d = doc.get("design")
+    if not isinstance(d, dict):
+        _err(src, "[design] missing: the design (sizing) point")
+    for k in d:
+        if k not in _DESIGN_FIELDS:
+            _err(src, f"unknown field [design] {k} (allowed: {', '.join(sorted(_DESIGN_FIELDS))})")
+    out = {"alt_m": 0.0, "mach": 0.0, "dT_K": 0.0}
+    for k, (lo, hi) in _DESIGN_FIELDS.items():
+        if k in d:
+            v = d[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or \
+                    not (lo <= v <= hi):
+                _err(src, f"[design] {k} = {v!r} is outside the allowed range [{lo}, {hi}]")
+            out[k] = float(v)
+    if ("W_kg_s" in out) == ("Fn_N" in out):
+        _err(src, "[design]: give exactly one of W_kg_s (the design inlet flow) or Fn_N (a net "
+                  "thrust target that sizes the flow)")
+    return out

@@ -1,0 +1,418 @@
+"""Element types: what each accepts in a definition file, what it solves and sizes, what it outputs.
+
+An element type is registered once here (:func:`register`); its off-design physics is one kernel in
+:mod:`turbotrack.engine.components` called by one branch of the interpreter
+:func:`turbotrack.engine.cycle.evaluate`. A registration states:
+
+- ``ports``: the TOML keys naming its inlet and outlet stations;
+- ``params``: its fields with kind, range, default and unit (checked on load, errors name the
+  element and the field);
+- ``prm``: the names of its slots in the parameter vector (the kernel reads them in this order);
+- ``outputs``: its named outputs (suffix, unit, description; ``{in}``/``{out}`` stand for station
+  names, otherwise the name is ``<element>_<suffix>``), in the order the kernel writes them;
+- ``unknown`` / ``residual`` / ``actuator``: what it adds to the matching problem;
+- ``design``: the sizing function, called in flow order with the design inlet station(s); it
+  fills its ``prm`` slots, its outlet station(s) and the design value of its unknown.
+
+Units: SI (K, Pa, kg/s, m^2, J/kg, W), speeds in rpm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from scipy.optimize import brentq
+
+from . import layout as L
+from .components import (
+    P_STD, T_STD, burner, compressor, inlet_recovery, mixer, nozzle_convergent, sonic_temperature,
+    static_from_total, turbine,
+)
+from ..errors import EngineDefinitionError
+from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
+from ..maps.interp import compressor_read, turbine_read
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Param:
+    """One field of an element: kind 'f' number, 's' string, 'b' bool, 'c' choice."""
+
+    kind: str
+    lo: float | None = None
+    hi: float | None = None
+    default: object = REQUIRED
+    unit: str = "-"
+    doc: str = ""
+    choices: tuple = ()
+
+
+@dataclass(frozen=True)
+class Unknown:
+    """An algebraic unknown of the matching: name suffix, unit, bounds (absolute, or fractions of
+    the design value)."""
+
+    suffix: str
+    unit: str
+    lo: float
+    hi: float
+    lo_rel: bool = False   # the bound is a fraction of the design value
+    hi_rel: bool = False
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """An engine input owned by the element: default name, unit, whether the transient step may
+    predict through its changes (False for a discontinuous one, such as afterburner light-off)."""
+
+    name: str
+    unit: str
+    predicted: bool
+    param: str = ""      # the field that makes it fixed instead (e.g. area = "fixed")
+
+
+@dataclass
+class ElementType:
+    type: str
+    code: int
+    ports_in: tuple
+    ports_out: tuple
+    params: dict
+    prm: tuple
+    outputs: tuple
+    design: object = None
+    unknown: Unknown | None = None
+    residual: str | None = None
+    actuator: Actuator | None = None
+    turbomachine: str | None = None   # 'compressor' / 'turbine': has a map, a shaft and health
+    doc: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+ELEMENT_TYPES: dict[str, ElementType] = {}
+
+
+def register(t: ElementType) -> ElementType:
+    """Add an element type (its ``type`` is the name used in definition files)."""
+    ELEMENT_TYPES[t.type] = t
+    return t
+
+
+# ============================================================================ design helpers
+class DesignContext:
+    """What the sizing walk carries from element to element (see :mod:`turbotrack.engine.design`)."""
+
+    def __init__(self, arch, fc, maps, W_design):
+        self.arch = arch
+        self.fc = fc
+        self.maps = maps                 # element name -> loaded map object
+        self.W = W_design                # the design inlet flow [kg/s]
+        self.st = {}                     # station -> (W, Pt, Tt, FAR)
+        self.prm = [0.0] * arch.n_prm
+        self.x = {}                      # unknown/actuator name -> design value
+        self.comp_power = {}             # shaft -> compressor power [W] sized so far
+        self.turb_done = {}
+        self.extra = {}                  # element name -> dict of design by-products
+
+    def set(self, el, key, value):
+        self.prm[el.po + el.kind.prm.index(key)] = float(value)
+
+    def fail(self, el, msg):
+        raise EngineDefinitionError(f"{self.arch.source}: element {el.name!r} ({el.kind.type}): {msg}")
+
+
+def _compressor_scalars(mo, m, pr, eff, W, Tt, Pt, N):
+    """Scalars (s_nc, s_wc, s_pr, s_eff) that put the map's design point on the cycle's."""
+    theta, delta = Tt / T_STD, Pt / P_STD
+    nc = N / math.sqrt(theta)
+    wc = W * math.sqrt(theta) / delta
+    wc_m, pr_m, eff_m, _ = compressor_read(m, mo.nc_map_design, mo.rline_design)
+    return (mo.nc_map_design / nc, wc / wc_m, (pr - 1.0) / (pr_m - 1.0), eff / eff_m)
+
+
+def _turbine_design(mo, m, Tt, Pt, far, W, N, power, eff):
+    """Pressure ratio that delivers ``power`` [W] at efficiency ``eff``, and the map scalars
+    (s_np, s_wp, s_pr, s_eff)."""
+    dh = power / W
+    R = gas_R(far)
+    h_in = h(Tt, far)
+    h_is = h_in - dh / eff
+    T_is = T_from_h(h_is, far, Tt * 0.8)
+    pr = math.exp((phi(Tt, far) - phi(T_is, far)) / R)
+    wp_m, eff_m, _ = turbine_read(m, mo.np_map_design, mo.pr_map_design)
+    s_np = mo.np_map_design * math.sqrt(Tt) / N
+    s_wp = W * math.sqrt(Tt) / Pt / wp_m
+    s_pr = (mo.pr_map_design - 1.0) / (pr - 1.0)
+    return pr, (s_np, s_wp, s_pr, eff / eff_m)
+
+
+# ============================================================================ inlet
+def _inlet_design(el, c):
+    rec = inlet_recovery(c.fc[L.FC_MACH]) if el.p["recovery"] == "mil-e-5008b" else 1.0
+    c.set(el, "mode", 0.0 if el.p["recovery"] == "mil-e-5008b" else 1.0)
+    c.st[el.st_in[0]] = (c.W, c.fc[L.FC_PT], c.fc[L.FC_TT], 0.0)
+    c.st[el.st_out[0]] = (c.W, c.fc[L.FC_PT] * rec, c.fc[L.FC_TT], 0.0)
+
+
+register(ElementType(
+    "inlet", L.T_INLET, ("in",), ("out",),
+    {"recovery": Param("c", default="mil-e-5008b", choices=("mil-e-5008b", "none"),
+                       doc="total-pressure recovery: MIL-E-5008B (1 up to Ma 1, then "
+                           "1 - 0.075 (Ma - 1)^1.35) or none (1 everywhere)")},
+    ("mode",), (("recovery", "-", "inlet total-pressure recovery"),),
+    _inlet_design, doc="free stream to the engine face; its flow is set by the first compressor"))
+
+
+# ============================================================================ compressor
+def _compressor_design(el, c):
+    mo = c.maps[el.name]
+    m = mo.arrays()
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    N = el.shaft.design_rpm
+    s = _compressor_scalars(mo, m, el.p["pr"], el.p["eff"], W, Tt, Pt, N)
+    for k, v in zip(("s_nc", "s_wc", "s_pr", "s_eff"), s):
+        c.set(el, k, v)
+    c.set(el, "r_stall", mo.rline_stall)
+    c.set(el, "w_scale", W)
+    Wm, Tt_o, Pt_o, dh, *_ = compressor(Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, m,
+                                        mo.rline_stall)
+    c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
+    c.x[el.unknown_name] = mo.rline_design
+    c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + W * dh
+
+
+register(ElementType(
+    "compressor", L.T_COMPRESSOR, ("in",), ("out",),
+    {"map": Param("s", doc="compressor map: a packaged name or a file path (relative to the "
+                           "definition file)"),
+     "pr": Param("f", 1.01, 40.0, unit="-", doc="design total pressure ratio"),
+     "eff": Param("f", 0.5, 0.99, unit="-", doc="design adiabatic efficiency")},
+    ("s_nc", "s_wc", "s_pr", "s_eff", "r_stall", "w_scale"),
+    (("PR", "-", "total pressure ratio"), ("eff", "-", "adiabatic efficiency"),
+     ("Nc", "-", "map corrected speed"), ("Rline", "-", "map R-line"),
+     ("SM", "-", "surge margin at constant corrected speed, (PR/Wc)_surge/(PR/Wc) - 1"),
+     ("Wc", "kg/s", "corrected inlet flow"), ("pwr", "W", "power absorbed"),
+     ("Wmap", "kg/s", "flow the map passes"), ("offmap", "-", "off-map code (0 on the map)")),
+    _compressor_design,
+    unknown=Unknown("rline", "-", 0.0, 4.5), residual="flow", turbomachine="compressor",
+    doc="a compressor (fan, booster, HPC) on its scaled map; the first one downstream of the inlet "
+        "sets the engine's flow, every other one adds the residual map flow - flow arriving"))
+
+
+# ============================================================================ splitter
+def _splitter_design(el, c):
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    bpr = el.p["BPR"]
+    W_core = W / (1.0 + bpr)
+    c.st[el.st_out[0]] = (W_core, Pt, Tt, far)
+    c.st[el.st_out[1]] = (W - W_core, Pt, Tt, far)
+    c.x[el.unknown_name] = bpr
+
+
+register(ElementType(
+    "splitter", L.T_SPLITTER, ("in",), ("core", "bypass"),
+    {"BPR": Param("f", 0.01, 20.0, unit="-", doc="design bypass ratio")},
+    (), (("BPR", "-", "bypass ratio"),), _splitter_design,
+    unknown=Unknown("BPR", "-", 0.01, 10.0, hi_rel=True),
+    doc="splits a stream into core and bypass at the bypass ratio (an unknown off design)"))
+
+
+# ============================================================================ duct
+def _duct_design(el, c):
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    c.set(el, "dp", el.p["dp"])
+    c.st[el.st_out[0]] = (W, Pt * (1.0 - el.p["dp"]), Tt, far)
+
+
+register(ElementType(
+    "duct", L.T_DUCT, ("in",), ("out",),
+    {"dp": Param("f", 0.0, 0.3, default=0.0, doc="total pressure loss fraction")},
+    ("dp",), (), _duct_design, doc="a duct with a constant total pressure loss fraction"))
+
+
+# ============================================================================ burner
+def _burner_design(el, c):
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    eff, lhv, t4 = el.p["eff"], el.p["LHV_J_kg"], el.p["T_out_K"]
+    c.set(el, "eff", eff)
+    c.set(el, "dp", el.p["dp"])
+    c.set(el, "lhv", lhv)
+    if burner(W, Tt, far, 1e-6 * W, eff, lhv)[1] >= t4:
+        c.fail(el, f"T_out_K = {t4} K is not above the inlet temperature {Tt:.1f} K")
+
+    def t4_err(wf):
+        return burner(W, Tt, far, wf, eff, lhv)[1] - t4
+    if t4_err(0.07 * W) < 0.0:
+        c.fail(el, f"T_out_K = {t4} K needs a fuel-air ratio above 0.07")
+    Wf = brentq(t4_err, 1e-6 * W, 0.07 * W, xtol=1e-14, rtol=1e-15)
+    W4, Tt4, far4 = burner(W, Tt, far, Wf, eff, lhv)
+    c.st[el.st_out[0]] = (W4, Pt * (1.0 - el.p["dp"]), Tt4, far4)
+    c.x[el.actuator_name] = Wf
+
+
+register(ElementType(
+    "burner", L.T_BURNER, ("in",), ("out",),
+    {"eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
+     "dp": Param("f", 0.0, 0.3, doc="total pressure loss fraction"),
+     "LHV_J_kg": Param("f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg",
+                       doc="fuel lower heating value"),
+     "T_out_K": Param("f", 900.0, 2300.0, unit="K",
+                      doc="design exit temperature: sizes the design fuel-air ratio")},
+    ("eff", "dp", "lhv"), (("Wf", "kg/s", "fuel flow"), ("FAR", "-", "exit fuel-air ratio")),
+    _burner_design, actuator=Actuator("Wf", "kg/s", True),
+    doc="main burner: fuel flow (an actuator) burnt at a combustion efficiency"))
+
+
+# ============================================================================ turbine
+def _turbine_design_el(el, c):
+    mo = c.maps[el.name]
+    m = mo.arrays()
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    sh = el.shaft
+    if sh.name in c.turb_done:
+        c.fail(el, f"shaft {sh.name!r} has a second turbine ({c.turb_done[sh.name]!r} sized its "
+                   "power): one turbine per shaft is supported")
+    c.turb_done[sh.name] = el.name
+    need = c.comp_power.get(sh.name, 0.0) / sh.mech_eff + sh.offtake_W
+    if need <= 0.0:
+        c.fail(el, f"shaft {sh.name!r}: no compressor power to deliver at design")
+    N = sh.design_rpm
+    pr, s = _turbine_design(mo, m, Tt, Pt, far, W, N, need, el.p["eff"])
+    if not (pr > 1.0 and math.isfinite(pr)):
+        c.fail(el, f"no pressure ratio delivers the shaft power {need:.0f} W")
+    for k, v in zip(("s_np", "s_wp", "s_pr", "s_eff"), s):
+        c.set(el, k, v)
+    c.set(el, "w_scale", W)
+    _, Tt_o, Pt_o, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, m)
+    c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
+    c.x[el.unknown_name] = pr
+
+
+register(ElementType(
+    "turbine", L.T_TURBINE, ("in",), ("out",),
+    {"map": Param("s", doc="turbine map: a packaged name or a file path"),
+     "eff": Param("f", 0.5, 0.99, doc="design adiabatic efficiency")},
+    ("s_np", "s_wp", "s_pr", "s_eff", "w_scale"),
+    (("PR", "-", "total pressure ratio (inlet/exit)"), ("eff", "-", "adiabatic efficiency"),
+     ("Np", "%", "map corrected speed"), ("pwr", "W", "power delivered"),
+     ("Wmap", "kg/s", "flow the map passes"), ("offmap", "-", "off-map code (0 on the map)")),
+    _turbine_design_el,
+    unknown=Unknown("pr", "-", 1.001, 20.0), residual="flow", turbomachine="turbine",
+    doc="a turbine on its scaled map; its design pressure ratio delivers its shaft's power"))
+
+
+# ============================================================================ mixer
+def _mixer_design(el, c):
+    W1, Pt1, Tt1, far1 = c.st[el.st_in[0]]
+    W2, Pt2, Tt2, far2 = c.st[el.st_in[1]]
+    mach = el.p["core_mach"]
+
+    def mach_err(ts):
+        return static_from_total(Tt1, Pt1, far1, ts)[3] - mach
+    Ts1 = brentq(mach_err, 0.5 * Tt1, Tt1 * (1.0 - 1e-9), xtol=1e-12, rtol=1e-15)
+    Ps1, V1, flux1, _ = static_from_total(Tt1, Pt1, far1, Ts1)
+    A1 = W1 / flux1
+    if Ps1 >= Pt2:
+        c.fail(el, f"core_mach = {mach}: the core static pressure at the mixer ({Ps1:.0f} Pa) is "
+                   f"not below the bypass total pressure ({Pt2:.0f} Pa); the streams cannot be "
+                   "matched (lower the fan pressure ratio or raise core_mach)")
+    R = gas_R(far2)
+    Ts2 = T_from_phi(phi(Tt2, far2) + R * math.log(Ps1 / Pt2), far2, Tt2)
+    Ps2, V2, flux2, M2 = static_from_total(Tt2, Pt2, far2, Ts2)
+    if M2 >= 1.0:
+        c.fail(el, "the bypass stream at the mixer would be supersonic")
+    A2 = W2 / flux2
+    c.set(el, "A_core", A1)
+    c.set(el, "A_bypass", A2)
+    c.set(el, "ps_scale", Ps1)
+    W6, Tt6, Pt6, far6, *_ = mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2)
+    c.st[el.st_out[0]] = (W6, Pt6, Tt6, far6)
+    c.extra[el.name] = {"A_core": A1, "A_bypass": A2, "A_out": A1 + A2}
+
+
+register(ElementType(
+    "mixer", L.T_MIXER, ("core", "bypass"), ("out",),
+    {"core_mach": Param("f", 0.05, 0.9, doc="core entry Mach number at design; the bypass entry "
+                                            "area follows from equal static pressures")},
+    ("A_core", "A_bypass", "ps_scale"),
+    (("Ps{core}", "Pa", "static pressure of the core stream at the mixer entry"),
+     ("Ps{bypass}", "Pa", "static pressure of the bypass stream at the mixer entry"),
+     ("M{core}", "-", "core entry Mach number"), ("M{bypass}", "-", "bypass entry Mach number"),
+     ("M{out}", "-", "mixed-stream Mach number"), ("Ps{out}", "Pa", "mixed-stream static pressure"),
+     ("V{core}", "m/s", "core entry velocity"), ("V{bypass}", "m/s", "bypass entry velocity"),
+     ("V{out}", "m/s", "mixed-stream velocity")),
+    _mixer_design, residual="ps",
+    doc="constant-area complete mixing (mass, energy, momentum); residual: equal entry static "
+        "pressures"))
+
+
+# ============================================================================ afterburner
+def _ab_design(el, c):
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    c.set(el, "dp", el.p["dp_dry"])
+    c.set(el, "eff", el.p["eff"])
+    c.set(el, "lhv", el.p["LHV_J_kg"])
+    c.set(el, "T_max", el.p["T_max_K"])
+    c.st[el.st_out[0]] = (W, Pt * (1.0 - el.p["dp_dry"]), Tt, far)
+    c.x[el.actuator_name] = 0.0
+
+
+register(ElementType(
+    "afterburner", L.T_AFTERBURNER, ("in",), ("out",),
+    {"dp_dry": Param("f", 0.0, 0.3, doc="unlit total pressure loss fraction"),
+     "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
+     "LHV_J_kg": Param("f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"),
+     "T_max_K": Param("f", 1000.0, 2400.0, unit="K", doc="maximum exit temperature (control)")},
+    ("dp", "eff", "lhv", "T_max"), (("Wf", "kg/s", "afterburner fuel flow"),),
+    _ab_design, actuator=Actuator("Wfab", "kg/s", False),
+    doc="afterburner, unlit at design; lit, a Rayleigh heat-addition loss at the inlet Mach "
+        "number (of the mixer upstream, if any) adds to the dry loss"))
+
+
+# ============================================================================ nozzle
+def _nozzle_design(el, c):
+    W, Pt, Tt, far = c.st[el.st_in[0]]
+    cv = el.p["cv"]
+    Pamb = c.fc[L.FC_PS]
+    c.set(el, "cv", cv)
+    c.set(el, "w_scale", W)
+    if el.p["kind"] == "convergent":
+        A8 = W / nozzle_convergent(Tt, Pt, far, 1.0, Pamb, cv)[0]
+        A9 = A8
+    else:
+        Ps_s, _, flux_s, _ = static_from_total(Tt, Pt, far, sonic_temperature(Tt, far))
+        A8 = W / flux_s
+        if Ps_s <= Pamb:
+            A9 = A8          # not choked at design: a convergent nozzle in effect
+        else:
+            R = gas_R(far)
+            Ts9 = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+            A9 = W / static_from_total(Tt, Pt, far, Ts9)[2]
+    c.set(el, "A_fixed", A8)
+    c.set(el, "A_exit", A9)
+    c.st[el.st_out[0]] = (W, Pt, Tt, far)
+    if el.actuator_name:
+        c.x[el.actuator_name] = A8
+    c.extra[el.name] = {"A_throat": A8, "A_exit": A9}
+
+
+register(ElementType(
+    "nozzle", L.T_NOZZLE, ("in",), ("out",),
+    {"kind": Param("c", default="convergent", choices=("convergent", "convergent-divergent"),
+                   doc="convergent, or convergent-divergent (exit area sized for full expansion "
+                       "to ambient at design, kept off design)"),
+     "area": Param("c", default="variable", choices=("variable", "fixed"),
+                   doc="throat area: an actuator (variable, A8) or fixed at its design value"),
+     "cv": Param("f", 0.8, 1.0, default=0.98, doc="velocity coefficient")},
+    ("cv", "w_scale", "A_fixed", "A_exit"),
+    (("A{out}", "m^2", "throat area"), ("Ps{out}", "Pa", "static pressure at the throat"),
+     ("V{out}", "m/s", "jet velocity at the throat (actual for a convergent nozzle)"),
+     ("choked", "-", "1 if the throat is choked"),
+     ("Wcap", "kg/s", "flow the throat passes"), ("Fg", "N", "gross thrust of this nozzle"),
+     ("Ps_exit", "Pa", "static pressure at the exit"), ("V_exit", "m/s", "actual exit velocity"),
+     ("M_exit", "-", "exit Mach number (convergent-divergent)")),
+    _nozzle_design, residual="flow", actuator=Actuator("A8", "m^2", True, param="area"),
+    doc="convergent or convergent-divergent nozzle sized to pass the design flow; gross thrust "
+        "includes the pressure term"))
