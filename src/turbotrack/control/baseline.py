@@ -45,7 +45,6 @@ import math
 
 import numpy as np
 
-from ..engine import layout as L
 from .schedules import (
     PLA_MAX_DRY, WfP3Schedule, a8_schedule, ab_fraction, pla_to_n1c, theta2,
 )
@@ -55,6 +54,18 @@ CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J
 
 
 SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor increments
+
+
+def control_signals(engine) -> tuple:
+    """The measured signals the control uses on ``engine``: (fan speed, core speed, burner inlet
+    pressure, limit temperature) names, e.g. ('N1', 'N2', 'P3', 'T5') on the reference engine
+    (the first and the last shaft's speeds; on a single-spool engine both are its one speed; the
+    limit temperature is the station-5 (LPT exit) total temperature, else the last turbine's exit
+    temperature)."""
+    a = getattr(engine, "arch", engine)
+    burner = a.elements_of("burner")[0]
+    t5 = "T5" if "5" in a.stations else f"T{a.elements_of('turbine')[-1].st_out[0]}"
+    return a.shafts[0].speed, a.shafts[-1].speed, f"P{burner.st_in[0]}", t5
 
 
 class SpeedController:
@@ -83,18 +94,21 @@ class SpeedController:
                  t5_max: float = 1.08, k_acc: float = 2.0, k_dec: float = 0.4,
                  a8_open_at_idle: float = 0.08, e_clip: float = 1.0, lim_band: float = 0.02,
                  schedule: WfP3Schedule | None = None):
-        d = engine.data
-        p = d.prm
         dp = engine.design_point
         self.engine = engine
         self.dt = float(dt)
         self.kp, self.ki = float(kp), float(ki)
         self.kp_lim, self.ki_lim = float(kp_lim), float(ki_lim)
-        self.N1d = float(p[L.P_D_N1])
-        self.N2d = float(p[L.P_D_N2])
-        self.T5d = float(dp.station("5")["Tt_K"])
-        self.Wfd = float(d.u[L.U_WF])
-        self.A8d = float(d.u[L.U_A8])
+        sig = control_signals(engine)
+        self.sig_n1, self.sig_n2, self.sig_p3, self.sig_t5 = sig
+        self.N1d = float(dp.output(self.sig_n1))
+        self.N2d = float(dp.output(self.sig_n2))
+        self.T5d = float(dp.output(self.sig_t5))
+        self.Wfd = float(dp.output("Wf"))
+        acts = engine.arch.actuator_names
+        self.has_a8 = "A8" in acts
+        self.has_ab = "Wfab" in acts
+        self.A8d = float(dp.output("A8")) if self.has_a8 else math.nan
         self.n2_max = n2_max * self.N2d
         self.t5_max = t5_max * self.T5d
         self.a8_open_at_idle = a8_open_at_idle
@@ -102,12 +116,15 @@ class SpeedController:
         self.e_clip = float(e_clip)
         self.lim_band = float(lim_band)
         self.schedule = schedule or WfP3Schedule.from_engine(engine, k_acc=k_acc, k_dec=k_dec)
-        # afterburner sizing at design: full AB heats the mixed stream to T7_MAX
-        s6 = dp.station("6")
-        ab_eff = float(p[L.P_AB_EFF])
-        wfab_full = s6["W_kg_s"] * CP_MIXED * (T7_MAX - s6["Tt_K"]) / (ab_eff * float(p[L.P_LHV]))
-        self.r_ab = wfab_full / dp.station("3")["Pt_Pa"]
-        self.k_a8 = math.sqrt(T7_MAX / s6["Tt_K"]) - 1.0
+        # afterburner sizing at design: full AB heats its inlet stream to T7_MAX
+        self.r_ab, self.k_a8 = 0.0, 0.0
+        if self.has_ab:
+            ab = engine.arch.elements_of("afterburner")[0]
+            s6 = dp.station(ab.st_in[0])
+            ab_eff, lhv = ab.p["eff"], ab.p["LHV_J_kg"]
+            wfab_full = s6["W_kg_s"] * CP_MIXED * (T7_MAX - s6["Tt_K"]) / (ab_eff * lhv)
+            self.r_ab = wfab_full / dp.output(self.sig_p3)
+            self.k_a8 = math.sqrt(T7_MAX / s6["Tt_K"]) - 1.0
         self.wf = self.Wfd
         self._scale = self.Wfd
         self._e = None
@@ -120,8 +137,11 @@ class SpeedController:
         """Corrected fan speed demand [fraction] at PLA [deg]."""
         return pla_to_n1c(pla)
 
-    def a8_demand(self, pla: float, ab: float) -> float:
-        """Nozzle throat area [m^2]: the dry schedule, opened with the afterburner."""
+    def a8_demand(self, pla: float, ab: float) -> float | None:
+        """Nozzle throat area [m^2]: the dry schedule, opened with the afterburner (None on an
+        engine without a variable nozzle)."""
+        if not self.has_a8:
+            return None
         return a8_schedule(pla, self.A8d, self.a8_open_at_idle) * (1.0 + self.k_a8 * ab)
 
     def reset(self, wf: float) -> None:
@@ -131,7 +151,7 @@ class SpeedController:
         self._e = self._e2 = self._e5 = None
 
     def _governor_error(self, pla, meas, air, thrust):
-        n1c = meas["N1"] / (self.N1d * theta2(air["T2"]))
+        n1c = meas[self.sig_n1] / (self.N1d * theta2(air["T2"]))
         dem = self.n1c_demand(pla)
         self.last["N1c_demand"] = dem
         self.last["N1c"] = n1c
@@ -139,15 +159,16 @@ class SpeedController:
 
     # ------------------------------------------------------------------ one sample
     def step(self, pla: float, meas: dict, air: dict, thrust: float | None = None):
-        """One control sample. ``meas``: N1 [rpm], N2 [rpm], P3 [Pa], T5 [K]; ``air``: alt_m [m],
-        mach [-], T2 [K]; ``thrust`` [N] the thrust signal (thrust mode). Returns (Wf [kg/s],
-        A8 [m^2], Wfab [kg/s])."""
+        """One control sample. ``meas``: the measured control signals (:func:`control_signals`:
+        on the reference engine N1 [rpm], N2 [rpm], P3 [Pa], T5 [K]); ``air``: alt_m [m], mach [-],
+        T2 [K]; ``thrust`` [N] the thrust signal (thrust mode). Returns (Wf [kg/s], A8 [m^2] or
+        None without a variable nozzle, Wfab [kg/s], 0 without an afterburner)."""
         dt = self.dt
         wf = self.wf
         e = self._governor_error(pla, meas, air, thrust)
         e = min(max(e, -self.e_clip), self.e_clip)
-        e2 = (self.n2_max - meas["N2"]) / self.N2d
-        e5 = (self.t5_max - meas["T5"]) / self.T5d
+        e2 = (self.n2_max - meas[self.sig_n2]) / self.N2d
+        e5 = (self.t5_max - meas[self.sig_t5]) / self.T5d
         if self._e is None:
             self._e, self._e2, self._e5 = e, e2, e5
         # increments are relative to a smoothed fuel flow (time constant SCALE_TAU): scaling them by
@@ -159,9 +180,9 @@ class SpeedController:
         c_n2 = wf + sc * (self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
         c_t5 = wf + sc * (self.kp_lim * (e5 - self._e5) + self.ki_lim * dt * e5)
         self._e, self._e2, self._e5 = e, e2, e5
-        n2c = meas["N2"] / (self.N2d * theta2(air["T2"]))
+        n2c = meas[self.sig_n2] / (self.N2d * theta2(air["T2"]))
         rmin, rmax = self.schedule.limits(n2c)
-        p3 = meas["P3"]
+        p3 = meas[self.sig_p3]
         # a limiter competes in the min-select only within lim_band of its limit: with noisy
         # sensors, a min over several incremental (velocity-form) demands picks the most negative
         # noise increment every sample, and that bias would integrate into the fuel flow
@@ -230,18 +251,17 @@ class ThrustDemand:
             from ..atmosphere import flight_condition
             alt, mach = i * self.alt_step, j * self.mach_step
             th = theta2(flight_condition(alt, mach).Tt_K)
-            a8d = self.engine.data.u[L.U_A8]
+            has_a8 = "A8" in self.engine.arch.actuator_names
+            a8d = self.engine.design_point.output("A8") if has_a8 else None
             fn = np.empty(self.pla.size)
             guess = None
             for k in range(self.pla.size - 1, -1, -1):
                 pla = float(self.pla[k])
-                pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th,
-                                      a8=a8_schedule(pla, a8d, self.a8_open_at_idle),
-                                      guess=guess, check=False)
+                a8 = a8_schedule(pla, a8d, self.a8_open_at_idle) if has_a8 else None
+                pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, guess=guess,
+                                      check=False)
                 if not pt.solver.converged and guess is not None:
-                    pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th,
-                                          a8=a8_schedule(pla, a8d, self.a8_open_at_idle),
-                                          check=False)
+                    pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, check=False)
                 if not pt.solver.converged:
                     raise RuntimeError(f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
                                        f"PLA {pla:.1f} deg failed: {pt.solver.message}")

@@ -20,8 +20,6 @@ import math
 
 import numpy as np
 
-from ..engine import layout as L
-
 PLA_IDLE = 20.0
 PLA_MAX_DRY = 70.0
 PLA_MAX_AB = 115.0
@@ -75,7 +73,9 @@ class WfP3Schedule:
     @classmethod
     def from_engine(cls, engine, n1c=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05), **kw):
         """Build the schedule from sea-level static trims of the healthy engine at ``n1c``."""
-        n2d = engine.data.prm[L.P_D_N2]
+        from .baseline import control_signals
+        _, sig_n2, sig_p3, _ = control_signals(engine)
+        n2d = engine.design_point.output(sig_n2)
         xs, rs = [], []
         guess = None
         for n in sorted(n1c, reverse=True):
@@ -86,8 +86,8 @@ class WfP3Schedule:
             if not p.solver.converged:
                 continue
             guess = p
-            xs.append(p.out[L.O_N2] / n2d)
-            rs.append(p.u[L.U_WF] / p.station("3")["Pt_Pa"])
+            xs.append(p.output(sig_n2) / n2d)
+            rs.append(p.output("Wf") / p.output(sig_p3))
         order = np.argsort(xs)
         return cls(np.array(xs)[order], np.array(rs)[order], **kw)
 

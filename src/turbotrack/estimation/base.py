@@ -18,7 +18,6 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..engine import layout as L
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS, resolve
@@ -65,14 +64,17 @@ class OnboardModel:
 
     def __init__(self, engine, point, tuners, sensors, dt):
         self.sim = TransientEngine(engine, point, dt=dt)
-        self.tuners = tuners if isinstance(tuners, Tuners) else Tuners.named(tuners)
-        self.sensor_slots = np.array([resolve(s)[0] for s in sensors], dtype=np.int64)
+        self.tuners = tuners if isinstance(tuners, Tuners) else Tuners.named(
+            tuners, engine.health_names)
+        self.sensor_slots = np.array([resolve(s, engine.arch)[0] for s in sensors], dtype=np.int64)
+        self._fn = engine.arch.slot("Fn")
         self.sim.hp[:] = 0.0          # the onboard model starts healthy; only tuners move
 
     def advance(self, u, flight, tuners=None):
-        """One step with inputs u = (Wf, A8, Wfab) [kg/s, m^2, kg/s] at flight = (H, Ma, dT)."""
+        """One step with the actuators u (the engine's ``actuator_names``, e.g. (Wf, A8, Wfab)
+        [kg/s, m^2, kg/s]) at flight = (H, Ma, dT)."""
         sim = self.sim
-        sim.u[:3] = u
+        sim.u[:] = u
         sim.set_flight_condition(*flight)
         if tuners is not None:
             sim.hp[:] = self.tuners.matrix @ tuners
@@ -84,7 +86,7 @@ class OnboardModel:
 
     @property
     def thrust(self) -> float:
-        return float(self.sim.out[L.O_FN])
+        return float(self.sim.out[self._fn])
 
     @property
     def speeds(self) -> np.ndarray:
@@ -117,16 +119,24 @@ class TrackingFilter(ABC):
     def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
                  dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
                  start=None, fault_limit: float = 0.02, fault_persist_s: float = 0.06):
+        names = engine.health_names
+        if tuners is DEFAULT_TUNERS and not all(t in names for t in tuners):
+            # default tuners on another engine: the efficiency of every turbomachine
+            tuners = tuple(n for n in names if n.endswith("_eff"))
+        if sensors is DEFAULT_SENSORS and not all(s in engine.arch.outputs or
+                                                  s in engine.arch.aliases for s in sensors):
+            from ..control.baseline import control_signals
+            sensors = tuple(dict.fromkeys(control_signals(engine)))
         if not isinstance(tuners, Tuners):
             for t in tuners:
-                if t not in L.HEALTH_NAMES:
+                if t not in names:
                     raise EstimatorError(
-                        f"unknown tuner {t!r} (allowed: {', '.join(L.HEALTH_NAMES)})")
-            tuners = Tuners.named(tuners)
+                        f"unknown tuner {t!r} (allowed: {', '.join(names)})")
+            tuners = Tuners.named(tuners, names)
         self.tuner_set = tuners
         tuners = tuners.names
         for s in sensors:
-            resolve(s)
+            resolve(s, engine.arch)
         if not (isinstance(dt, (int, float)) and 0 < dt <= 0.5):
             raise EstimatorError(f"dt = {dt!r} s must be in (0, 0.5]")
         self.engine = engine
@@ -140,7 +150,7 @@ class TrackingFilter(ABC):
         self.name = name or self.kind
         self.t = 0.0
         self._tuners = np.zeros(len(tuners))
-        self._thrust = float(self.start.out[L.O_FN])
+        self._thrust = float(self.start.Fn)
         self._innovation = np.zeros(len(sensors))
         if not (0.0 <= fault_limit < 1.0 and 0.0 <= fault_persist_s <= 10.0):
             raise EstimatorError(f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
@@ -155,7 +165,8 @@ class TrackingFilter(ABC):
     # ------------------------------------------------------------------ the interface
     def step(self, y, u, flight) -> float:
         """Advance one sample with the measurements y [sensor units], the engine inputs
-        u = (Wf [kg/s], A8 [m^2], Wfab [kg/s]) and flight = (H [m], Ma [-], dT [K]).
+        u (the engine's actuators, on the reference engine (Wf [kg/s], A8 [m^2], Wfab [kg/s])) and
+        flight = (H [m], Ma [-], dT [K]).
         Returns the estimated net thrust [N]."""
         y = np.asarray(y, dtype=np.float64)
         if y.shape != (len(self.sensor_names),) or not np.isfinite(y).all():

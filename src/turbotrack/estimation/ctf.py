@@ -29,7 +29,6 @@ import numpy as np
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import ctf_discrete_closed_loop, ctf_gains, zoh
-from ..engine import layout as L
 from ..sensors import DEFAULT_SENSORS
 
 DEFAULT_QE = 2.0e3

@@ -74,8 +74,10 @@ class ExtendedKalmanFilter(TrackingFilter):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                p = self.engine.trim(flight[0], flight[1], flight[2], wf=u[0], a8=u[1],
-                                     wfab=u[2], health=health)
+                acts = dict(zip(self.engine.arch.actuator_names, u))
+                wf = acts.pop(self.engine.arch.variables[self.engine.fuel_slot].name)
+                p = self.engine.trim(flight[0], flight[1], flight[2], wf=wf, inputs=acts,
+                                     health=health)
                 self._design(p)
             self.redesigns += 1
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
@@ -91,8 +93,9 @@ class ExtendedKalmanFilter(TrackingFilter):
         self._thrust = ob.thrust
         dx = self.L @ e                            # correction, normalized [dN1, dN2, d_eta]
         sim = ob.sim
-        sim.N = sim.N * (1.0 + dx[:2])
-        self.eta = np.minimum(np.maximum(self.eta + dx[2:], self.lo), self.hi)
+        ns = sim.N.size
+        sim.N = sim.N * (1.0 + dx[:ns])
+        self.eta = np.minimum(np.maximum(self.eta + dx[ns:], self.lo), self.hi)
         self._tuners = self.eta.copy()
         self._since += self.dt
         if self.relin_s > 0.0 and self._since >= self.relin_s - 1e-9:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine import layout as L
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete

@@ -22,29 +22,32 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..engine import layout as L
+from ..engine.layout import HEALTH_NAMES
 
 
 @dataclass(frozen=True)
 class Tuners:
-    """names [p] and matrix [8 x p]: health modifiers = matrix @ tuner values."""
+    """names [p] and matrix [nh x p]: health modifiers = matrix @ tuner values; ``health`` the
+    engine's health names (the rows)."""
 
     names: tuple
     matrix: np.ndarray
+    health: tuple = HEALTH_NAMES
 
     @classmethod
-    def named(cls, names) -> "Tuners":
+    def named(cls, names, health=HEALTH_NAMES) -> "Tuners":
         """The tuners that are health parameters themselves (e.g. the paper's efficiencies)."""
         names = tuple(names)
-        T = np.zeros((L.N_HEALTH, len(names)))
+        health = tuple(health)
+        T = np.zeros((len(health), len(names)))
         for j, n in enumerate(names):
-            T[L.HEALTH_NAMES.index(n), j] = 1.0
-        return cls(names, T)
+            T[health.index(n), j] = 1.0
+        return cls(names, T, health)
 
     @property
     def is_named(self) -> bool:
-        return all(n in L.HEALTH_NAMES for n in self.names) and np.array_equal(
-            self.matrix, Tuners.named(self.names).matrix)
+        return all(n in self.health for n in self.names) and np.array_equal(
+            self.matrix, Tuners.named(self.names, self.health).matrix)
 
 
 def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",)):
@@ -55,7 +58,8 @@ def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",))
     if tuners.is_named:
         return linearize(engine, point, tuners=tuners.names, outputs=sensors,
                          unmeasured=unmeasured)
-    lm = linearize(engine, point, tuners=L.HEALTH_NAMES, outputs=sensors, unmeasured=unmeasured)
+    lm = linearize(engine, point, tuners=engine.health_names, outputs=sensors,
+                   unmeasured=unmeasured)
     T = tuners.matrix
     return replace(lm, G=lm.G @ T, H=lm.H @ T, M=lm.M @ T, tuners=tuners.names,
                    h0=np.zeros(T.shape[1]))
@@ -68,20 +72,24 @@ def dc_sensitivities(lm):
     return lm.H - lm.C @ Ai @ lm.G, lm.M - lm.Cz @ Ai @ lm.G
 
 
-def optimal_tuners(engine, point=None, prior_std=0.02, sensors=("N1", "N2", "P3", "T5")):
+def optimal_tuners(engine, point=None, prior_std=0.02, sensors=None):
     """The steady-state optimal tuners (see the module docstring) for a prior standard deviation
-    ``prior_std`` [fraction] of each health parameter (a scalar or 8 values), designed at
-    ``point`` (default the design point). Returns a :class:`Tuners` with names q1..qm."""
+    ``prior_std`` [fraction] of each health parameter (a scalar or one value per modifier),
+    designed at ``point`` (default the design point) for ``sensors`` (default the control
+    signals: N1, N2, P3, T5 on the reference engine). Returns a :class:`Tuners` with names q1..qm."""
     from ..linear import linearize
+    from ..control.baseline import control_signals
     point = engine.design_point if point is None else point
-    lm = linearize(engine, point, tuners=L.HEALTH_NAMES, outputs=sensors)
+    sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else sensors
+    nh = len(engine.health_names)
+    lm = linearize(engine, point, tuners=engine.health_names, outputs=sensors)
     Sy, _ = dc_sensitivities(lm)
-    sd = np.broadcast_to(np.asarray(prior_std, float), (L.N_HEALTH,))
+    sd = np.broadcast_to(np.asarray(prior_std, float), (nh,))
     if np.any(sd <= 0) or not np.all(np.isfinite(sd)):
         raise ValueError(f"prior_std = {prior_std!r} must be positive")
     T = np.diag(sd ** 2) @ Sy.T
     T = T / np.max(np.abs(T), axis=0)
-    return Tuners(tuple(f"q{j + 1}" for j in range(T.shape[1])), T)
+    return Tuners(tuple(f"q{j + 1}" for j in range(T.shape[1])), T, tuple(engine.health_names))
 
 
 def thrust_estimate_map(lm_full, tuners: Tuners):

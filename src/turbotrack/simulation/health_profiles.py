@@ -1,4 +1,4 @@
-"""Time-varying health: the 8 modifiers as inputs made of steps, ramps and sequences of them.
+"""Time-varying health: the engine's modifiers as inputs made of steps, ramps and sequences of them.
 
 A :class:`HealthProfile` is an initial health (mapping name -> fractional modifier) plus a list of
 :class:`HealthEvent`; events add up (they are cumulative): a ``step`` adds ``delta`` at ``t_s``, a
@@ -31,9 +31,6 @@ class HealthEvent:
     duration_s: float = 0.0
 
     def __post_init__(self):
-        if self.name not in HEALTH_NAMES:
-            raise ValueError(f"unknown health parameter {self.name!r} "
-                             f"(allowed: {', '.join(HEALTH_NAMES)})")
         if self.kind not in EVENT_KINDS:
             raise ValueError(f"health event kind {self.kind!r} is not one of step, ramp")
         if self.kind == "ramp" and not self.duration_s > 0:
@@ -50,22 +47,31 @@ class HealthEvent:
 
 @dataclass(frozen=True)
 class HealthProfile:
-    """Initial health plus cumulative events; :meth:`value` is the 8-vector at a time."""
+    """Initial health plus cumulative events on the modifiers ``names`` (an engine's
+    ``health_names``; default the reference engine's); :meth:`value` is the vector at a time."""
 
     initial: dict = field(default_factory=dict)
     events: tuple = ()
+    names: tuple = HEALTH_NAMES
 
     def __post_init__(self):
-        object.__setattr__(self, "_v0", health_vector(self.initial))  # validates names, range
-        object.__setattr__(self, "_idx", tuple(HEALTH_NAMES.index(e.name) for e in self.events))
+        names = tuple(self.names)
+        object.__setattr__(self, "names", names)
+        # validates names and range
+        object.__setattr__(self, "_v0", health_vector(self.initial, names))
+        for e in self.events:
+            if e.name not in names:
+                raise ValueError(f"unknown health parameter {e.name!r} (allowed: "
+                                 f"{', '.join(names)})")
+        object.__setattr__(self, "_idx", tuple(names.index(e.name) for e in self.events))
 
     def value(self, t: float) -> np.ndarray:
-        """The 8 health modifiers [-] at time t [s] (checked against the allowed range)."""
+        """The health modifiers [-] at time t [s] (checked against the allowed range)."""
         v = self._v0.copy()
         for i, e in zip(self._idx, self.events):
             v[i] += e.amount(t)
         if np.abs(v).max() > HEALTH_LIMIT:
-            return health_vector(v)   # raises, naming the parameter
+            return health_vector(v, self.names)   # raises, naming the parameter
         return v
 
     def change_times(self) -> list[float]:

@@ -163,15 +163,18 @@ class Results:
             ax[1].plot(t, self["Fn_demand"] / 1e3, "--", label="demand")
         ax[1].set_ylabel("Fn [kN]")
         ax[1].legend(loc="best", fontsize=8)
-        ax[2].plot(t, self["N1"], label="N1")
-        ax[2].plot(t, self["N2"], label="N2")
+        speeds = [n for n in ("N1", "N2", "N", "N3") if n in self.signals]
+        for n in speeds:
+            ax[2].plot(t, self[n], label=n)
         ax[2].set_ylabel("speed [rpm]")
         ax[2].legend(loc="best", fontsize=8)
-        ax[3].plot(t, self["Wf"], label=lab("Wf"))
-        ax[3].plot(t, self["Wfab"], label=lab("Wfab"))
-        a = ax[3].twinx()
-        a.plot(t, self["A8"], "g:", label=lab("A8"))
-        a.set_ylabel(lab("A8"))
+        for n in ("Wf", "Wfab"):
+            if n in self.signals:
+                ax[3].plot(t, self[n], label=lab(n))
+        if "A8" in self.signals:
+            a = ax[3].twinx()
+            a.plot(t, self["A8"], "g:", label=lab("A8"))
+            a.set_ylabel(lab("A8"))
         ax[3].set_ylabel("fuel [kg/s]")
         ax[3].legend(loc="best", fontsize=8)
         ax[4].plot(t, self["T4"], label="T4")
@@ -179,16 +182,17 @@ class Results:
             ax[4].plot(t, self["meas_T5"], label="T5 (sensor)")
         ax[4].set_ylabel("temperature [K]")
         ax[4].legend(loc="best", fontsize=8)
-        ax[5].plot(t, self["fan_SM"], label="fan")
-        ax[5].plot(t, self["HPC_SM"], label="HPC")
+        for n in self.signals:
+            if n.endswith("_SM") and not n.startswith("meas_"):
+                ax[5].plot(t, self[n], label=n[:-3])
         ax[5].set_ylabel("surge margin [-]")
         ax[5].legend(loc="best", fontsize=8)
         ax[6].plot(t, self["alt"] / 1e3, label="H [km]")
         ax[6].plot(t, self["Mach"], label="Ma [-]")
         ax[6].legend(loc="best", fontsize=8)
         ax[6].set_ylabel("flight condition")
-        for n in ("fan_eff", "fan_flow", "hpc_eff", "hpc_flow", "hpt_eff", "hpt_flow",
-                  "lpt_eff", "lpt_flow"):
+        health = [n for n, sg in self.signals.items() if sg.description.startswith("health modifier")]
+        for n in health:
             y = self[n]
             if np.any(y != 0):
                 ax[7].plot(t, 100 * y, label=n)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine import layout as L
+from ..engine.layout import FC_TT
 from ..engine.model import EngineModel
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import MatchingError, TurbotrackError
@@ -35,7 +35,6 @@ from .progress import ProgressBar
 from .results import Results, Signal
 from .scenario import Scenario, ScenarioError, load_scenario
 
-_HEALTH_NAMES = L.HEALTH_NAMES
 
 
 class SimulationError(TurbotrackError, RuntimeError):
@@ -47,24 +46,36 @@ class SimulationError(TurbotrackError, RuntimeError):
         self.cause = cause
 
 
-def _signals(sensors: SensorSet):
+def truth_signals(engine) -> list:
+    """The true-engine columns of the results: (column, registry output, unit, description):
+    net thrust, the shaft speeds, the burner exit and station-5 temperatures, the burner inlet
+    pressure and each compressor's surge margin."""
+    a = engine.arch
+    burner = a.elements_of("burner")[0]
+    cols = [("Fn", "Fn", "N", "true net thrust")]
+    cols += [(sh.speed, sh.speed, "rpm", f"true speed of shaft {sh.name}") for sh in a.shafts]
+    cols += [("T4", f"Tt{burner.st_out[0]}", "K", "true burner exit total temperature")]
+    if "5" in a.stations:
+        cols += [("T5", "Tt5", "K", "true station-5 (LPT exit, T46) total temperature")]
+    cols += [(f"P{burner.st_in[0]}", f"Pt{burner.st_in[0]}", "Pa",
+              "true burner inlet (compressor exit) total pressure")]
+    cols += [(f"{e.name}_SM", f"{e.name}_SM", "-", f"{e.name} surge margin")
+             for e in a.elements_of("compressor")]
+    return cols
+
+
+def _signals(sensors: SensorSet, engine):
+    a = engine.arch
+    units = {v.name: v.unit for v in a.variables}
     s = [Signal("t", "s", "time"),
          Signal("PLA", "deg", "power lever angle"),
          Signal("alt", "m", "altitude"),
-         Signal("Mach", "-", "flight Mach number"),
-         Signal("Wf", "kg/s", "main fuel flow (command over the next step)"),
-         Signal("A8", "m^2", "nozzle throat area (command over the next step)"),
-         Signal("Wfab", "kg/s", "afterburner fuel flow (command over the next step)")]
-    s += [Signal(n, "-", f"health modifier {n} (fraction)") for n in _HEALTH_NAMES]
-    s += [Signal("Fn", "N", "true net thrust"),
-          Signal("N1", "rpm", "true fan spool speed"),
-          Signal("N2", "rpm", "true core spool speed"),
-          Signal("T4", "K", "true burner exit total temperature"),
-          Signal("T5", "K", "true LPT exit total temperature (T46)"),
-          Signal("P3", "Pa", "true HPC exit total pressure"),
-          Signal("fan_SM", "-", "fan surge margin"),
-          Signal("HPC_SM", "-", "HPC surge margin"),
-          Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
+         Signal("Mach", "-", "flight Mach number")]
+    s += [Signal(n, units[n], f"actuator {n} (command over the next step)")
+          for n in a.actuator_names]
+    s += [Signal(n, "-", f"health modifier {n} (fraction)") for n in a.health_names]
+    s += [Signal(c, unit, desc) for c, _, unit, desc in truth_signals(engine)]
+    s += [Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
           Signal("N1c", "-", "measured corrected fan speed (fraction of design)"),
           Signal("Fn_demand", "N", "thrust demand (thrust mode)"),
           Signal("thrust_signal", "N", "thrust signal given to the thrust loop")]
@@ -81,16 +92,16 @@ def _estimator_signals(est):
           for t in est.tuner_names]
     s += [Signal(f"{est.name}_e_{n}", "-", f"{est.name} normalized innovation / tracking error of {n}")
           for n in est.sensor_names]
-    s += [Signal(f"{est.name}_y_{n}", _unit(n), f"{est.name} model output {n}")
+    s += [Signal(f"{est.name}_y_{n}", _unit(n, est.engine), f"{est.name} model output {n}")
           for n in est.sensor_names]
     s += [Signal(f"{est.name}_failed_{n}", "-", f"{est.name} has declared sensor {n} failed (1)")
           for n in est.sensor_names]
     return s
 
 
-def _unit(name):
+def _unit(name, engine):
     from ..sensors import resolve
-    return resolve(name)[1]
+    return resolve(name, engine.arch)[1]
 
 
 def _build_estimators(engine, sc, p0):
@@ -102,7 +113,9 @@ def _build_estimators(engine, sc, p0):
     if any(abs(v) > 0 for v in p0.health.values()):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.WF, a8=p0.A8, wfab=p0.WFAB,
+            acts = {n: v for n, v in zip(engine.arch.actuator_names, p0.u)
+                    if n != engine.arch.variables[engine.fuel_slot].name}
+            start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts,
                                 guess=p0)
     else:
         start = p0
@@ -117,18 +130,20 @@ def _build_estimators(engine, sc, p0):
     return ests
 
 
-def _sensor_set(cfg) -> SensorSet:
-    names = list(cfg.names) + [n for n in DEFAULT_SENSORS if n not in cfg.names]
+def _sensor_set(cfg, engine) -> SensorSet:
+    from ..control.baseline import control_signals
+    ctrl = list(dict.fromkeys(control_signals(engine)))
+    names = list(cfg.names) + [n for n in ctrl if n not in cfg.names]
     faults = getattr(cfg, "faults", ())
     sens = [Sensor(n, noise=cfg.noise, amplitude=cfg.amplitude, lag_s=cfg.lag_s,
-                   quantum=cfg.quantum.get(n, 0.0),
+                   quantum=cfg.quantum.get(n, 0.0), arch=engine.arch,
                    faults=tuple(f for f in faults if f.sensor == n)) for n in names]
-    return SensorSet(sens, seed=cfg.seed)
+    return SensorSet(sens, seed=cfg.seed, arch=engine.arch)
 
 
 def _initial_point(engine, sc: Scenario, ctrl, hp):
     pla0, alt0, m0 = sc.pla(0.0), sc.alt(0.0), sc.mach(0.0)
-    h = health_dict(hp)
+    h = health_dict(hp, engine.health_names)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if sc.mode == "fuel":
@@ -143,8 +158,8 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
             return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
         p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
         p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
-        for _ in range(3 if ab > 0 else 0):
-            wfab = ab * ctrl.r_ab * p.station("3")["Pt_Pa"]
+        for _ in range(3 if ab > 0 and ctrl.has_ab else 0):
+            wfab = ab * ctrl.r_ab * p.output(ctrl.sig_p3)
             p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
                             health=h, guess=p)
         return p
@@ -159,9 +174,9 @@ def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
     if p.N2 > ctrl.n2_max:
         cands.append(engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
                                  guess=p))
-    if p.station("5")["Tt_K"] > ctrl.t5_max:
+    if p.output(ctrl.sig_t5) > ctrl.t5_max and ctrl.sig_t5 == "T5":
         cands.append(engine.trim(alt, mach, dT, t5=ctrl.t5_max, a8=a8, health=h, guess=p))
-    return min(cands, key=lambda q: q.WF)
+    return min(cands, key=lambda q: q.output("Wf"))
 
 
 def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool = False,
@@ -172,34 +187,38 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     :class:`SimulationError` (with ``.results``) when the run stops early.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    engine = engine or EngineModel()
+    engine = engine or EngineModel(sc.engine)
     dt = sc.dt_s
     if controller is None and sc.mode != "fuel":
         cls = ThrustController if sc.mode == "thrust" else SpeedController
         controller = cls(engine, dt)
-    sensors = _sensor_set(sc.sensors)
+    sensors = _sensor_set(sc.sensors, engine)
+    if tuple(sc.health.names) != tuple(engine.health_names):
+        raise ScenarioError(f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
+                            f"are not those of engine {engine.name!r} "
+                            f"({', '.join(engine.health_names)}); name the engine in the scenario")
     hp0 = sc.health.value(0.0)
     try:
         p0 = _initial_point(engine, sc, controller, hp0)
     except MatchingError as exc:
-        res = Results(_signals(sensors), 0, sc.name)
+        res = Results(_signals(sensors, engine), 0, sc.name)
         res.error = {"type": type(exc).__name__, "message": f"initial trim failed: {exc}",
                      "time_s": 0.0}
         raise SimulationError(f"scenario {sc.name}: initial trim failed: {exc}", res, exc) from exc
     sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
     if controller is not None:
-        controller.reset(p0.u[L.U_WF])
+        controller.reset(p0.output("Wf"))
     try:
         estimators = _build_estimators(engine, sc, p0)
     except MatchingError as exc:
-        res = Results(_signals(sensors), 0, sc.name)
+        res = Results(_signals(sensors, engine), 0, sc.name)
         res.error = {"type": type(exc).__name__, "message": f"estimator set-up failed: {exc}",
                      "time_s": 0.0}
         raise SimulationError(f"scenario {sc.name}: estimator set-up failed: {exc}", res, exc) from exc
     by_name = {e.name: e for e in estimators}
     signal_source = by_name.get(sc.thrust_signal)
     n = sc.n_steps
-    signals = _signals(sensors)
+    signals = _signals(sensors, engine)
     for e in estimators:
         signals += _estimator_signals(e)
     res = Results(signals, n + 1, sc.name,
@@ -211,13 +230,13 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
                         "thrust_signal": sc.thrust_signal})
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
     sensor_names = sensors.names
-    i_t5 = L.station_slot(L.S5, L.STT)
-    i_t4 = L.station_slot(L.S4, L.STT)
-    i_p3 = L.station_slot(L.S3, L.SPT)
+    truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
+    acts = engine.arch.actuator_names
+    a8_design = float(p0.output("A8")) if "A8" in acts else None
     wall0 = time.perf_counter()
     it = nev = 0
     err = None
-    u_prev = (float(p0.u[L.U_WF]), float(p0.u[L.U_A8]), float(p0.u[L.U_WFAB]))
+    u_prev = tuple(float(v) for v in p0.u)
     flight_prev = sim.flight
     for k in range(n + 1):
         t = k * dt
@@ -231,8 +250,8 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             break
         meas = dict(zip(sensor_names, meas_v))
         fc = sim.flight
-        air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[L.FC_TT])}
-        fn_true = float(out[L.O_FN])
+        air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[FC_TT])}
+        fn_true = float(out[truth[0]])
         if k > 0:
             try:
                 for est in estimators:
@@ -247,12 +266,12 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
             active = last.get("active", "")
         else:
             wf = sc.wf(t)
-            a8 = sc.a8(t) if sc.a8 is not None else engine.data.u[L.U_A8]
+            a8 = sc.a8(t) if sc.a8 is not None else a8_design
             wfab, last, active = 0.0, {}, "open loop"
+        cmd = {"Wf": wf, "A8": a8, "Wfab": wfab}
         # one row, in the order of _signals() then _estimator_signals()
-        row = [t, pla, alt, mach, wf, a8, wfab, *hp,
-               fn_true, out[L.O_N1], out[L.O_N2], out[i_t4], out[i_t5], out[i_p3],
-               out[L.O_FAN_SM], out[L.O_HPC_SM],
+        row = [t, pla, alt, mach, *(cmd[n] for n in acts), *hp,
+               *(out[i] for i in truth),
                last.get("N1c_demand", math.nan), last.get("N1c", math.nan),
                last.get("Fn_demand", math.nan),
                fn_signal if sc.mode == "thrust" else math.nan,
@@ -272,7 +291,7 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
                 sim.set_health(hp)
             sim.set_inputs(wf, a8, wfab)
             sim.advance()
-            u_prev = (float(sim.u[L.U_WF]), float(sim.u[L.U_A8]), float(sim.u[L.U_WFAB]))
+            u_prev = tuple(float(v) for v in sim.u)
             flight_prev = sim.flight
         except (TransientError, TurbotrackError) as exc:
             err = exc

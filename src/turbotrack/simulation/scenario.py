@@ -72,7 +72,9 @@ from pathlib import Path
 import numpy as np
 
 from ..atmosphere import ALT_RANGE, MACH_RANGE
-from ..engine.layout import HEALTH_NAMES
+from ..control.baseline import control_signals
+from ..engine.definition import PACKAGED_ENGINES, load_engine
+from ..errors import EngineDefinitionError
 from ..errors import TurbotrackError
 from ..health import HEALTH_LIMIT
 from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
@@ -133,7 +135,7 @@ def kind_is_kalman(kind: str) -> bool:
     return kind in ("KTF", "EKF")
 
 
-def _estimators(est) -> tuple:
+def _estimators(est, health_names) -> tuple:
     if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
         raise ScenarioError("estimators must be an array of tables ([[estimators]])")
     out, names = [], set()
@@ -182,7 +184,7 @@ def _estimators(est) -> tuple:
                 raise ScenarioError(f"{where}.tuners must be 'optimal' or a non-empty list of "
                                     "health names")
             for j, n in enumerate(t):
-                _string(n, f"{where}.tuners[{j}]", HEALTH_NAMES)
+                _string(n, f"{where}.tuners[{j}]", health_names)
             kw["tuners"] = tuple(t)
         kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
                                      ("design", "initial"))
@@ -193,8 +195,8 @@ def _estimators(est) -> tuple:
     return tuple(out)
 
 
-_TOP = {"name", "description", "duration_s", "dt_s", "substeps", "control", "profiles", "health",
-        "sensors", "estimators"}
+_TOP = {"name", "description", "engine", "duration_s", "dt_s", "substeps", "control", "profiles",
+        "health", "sensors", "estimators"}
 _CONTROL = {"mode", "thrust_signal"}
 _PROFILES = {"pla_deg": (20.0, 115.0), "alt_m": ALT_RANGE, "mach": MACH_RANGE,
              "dT_K": (-80.0, 80.0), "wf_kg_s": (1e-4, 20.0), "a8_m2": (1e-3, 10.0)}
@@ -253,6 +255,7 @@ class Scenario:
     sensors: SensorConfig = SensorConfig()
     estimators: tuple = ()
     source: str = ""
+    engine: str | None = None     # packaged engine name or definition path (None: reference)
 
     @property
     def n_steps(self) -> int:
@@ -334,6 +337,17 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
     name = _string(d.get("name", Path(source).stem), "name")
     desc = _string(d.get("description", ""), "description")
+    engine = None
+    if "engine" in d:
+        engine = _string(d["engine"], "engine")
+        if engine not in PACKAGED_ENGINES and not Path(engine).is_absolute() and source and \
+                Path(source).parent != Path(""):
+            engine = str(Path(source).parent / engine)
+    try:
+        arch = load_engine(engine).arch
+    except EngineDefinitionError as exc:
+        raise ScenarioError(f"engine: {exc}") from None
+    HEALTH_NAMES = arch.health_names
 
     ctl = _table(d, "control", "control")
     _unknown(ctl, _CONTROL, "control")
@@ -384,7 +398,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         if kind == "step" and dur != 0:
             raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
         evs.append(HealthEvent(nm, kind, t, delta, dur))
-    hprof = HealthProfile({k: float(v) for k, v in initial.items()}, tuple(evs))
+    hprof = HealthProfile({k: float(v) for k, v in initial.items()}, tuple(evs), HEALTH_NAMES)
     # the cumulative health must stay in range over the run
     total = dict(hprof.initial)
     for e in evs:
@@ -395,12 +409,13 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
 
     st = _table(d, "sensors", "sensors")
     _unknown(st, _SENSORS, "sensors")
-    names = st.get("names", list(DEFAULT_SENSORS))
+    ctrl_sensors = list(dict.fromkeys(control_signals(arch)))
+    names = st.get("names", ctrl_sensors)
     if not isinstance(names, list) or not names:
         raise ScenarioError("sensors.names must be a non-empty list of sensor names")
     for i, n in enumerate(names):
         try:
-            resolve(n)
+            resolve(n, arch)
         except SensorError as exc:
             raise ScenarioError(f"sensors.names[{i}]: {exc}") from None
     if len(set(names)) != len(names):
@@ -413,7 +428,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     lag = _number(st.get("lag_s", 0.0), "sensors.lag_s", 0.0, 10.0)
     quantum = _table(st, "quantum", "sensors.quantum")
     for k, v in quantum.items():
-        if k not in names and k not in DEFAULT_SENSORS:
+        if k not in names and k not in ctrl_sensors:
             raise ScenarioError(f"sensors.quantum.{k}: not a sensor of this scenario")
         _number(v, f"sensors.quantum.{k}", 0.0)
     faults = st.get("faults", [])
@@ -427,7 +442,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             if key not in f:
                 raise ScenarioError(f"{where}.{key} is missing")
         sname = _string(f["sensor"], f"{where}.sensor")
-        if sname not in names and sname not in DEFAULT_SENSORS:
+        if sname not in names and sname not in ctrl_sensors:
             raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
         kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
         t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
@@ -437,7 +452,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()},
                         tuple(fl))
 
-    est = _estimators(d.get("estimators", []))
+    est = _estimators(d.get("estimators", []), HEALTH_NAMES)
     if signal != "true" and signal not in {e.name for e in est}:
         raise ScenarioError(f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
                             f"the scenario's estimators ({', '.join(e.name for e in est) or 'none'})")
@@ -451,7 +466,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
                     mach=p.get("mach", Profile.constant(0.0)),
                     dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
                     wf=p.get("wf_kg_s"), a8=p.get("a8_m2"), health=hprof, sensors=scfg,
-                    estimators=tuple(est), source=source)
+                    estimators=tuple(est), source=source, engine=engine)
 
 
 def load_scenario(path) -> Scenario:
