@@ -76,14 +76,13 @@ def test_optimal_tuners_beat_the_efficiency_tuners_on_wear(engine):
     """Steady state (DC) on the B1 wear vector and over the prior: the optimal tuners' thrust
     error is far below the efficiency tuners' (measured: 1.47 % -> 0.08 %; rms over the prior
     1.52 % -> 0.74 %); and in a simulated run the CTF with them ends within 0.2 %."""
-    from turbotrack.engine import layout as L
     from turbotrack.estimation import Tuners, optimal_tuners
     from turbotrack.estimation.tuners import dc_sensitivities, thrust_estimate_map
     from turbotrack.linear import linearize
     from turbotrack.study.beyond import WEAR
-    lm8 = linearize(engine, tuners=L.HEALTH_NAMES)
+    lm8 = linearize(engine, tuners=engine.health_names)
     Sy, Sz = dc_sensitivities(lm8)
-    h = np.array([WEAR[n] for n in L.HEALTH_NAMES])
+    h = np.array([WEAR[n] for n in engine.health_names])
     eff = Tuners.named(("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"))
     opt = optimal_tuners(engine, prior_std=0.02)
     err = {k: (thrust_estimate_map(lm8, T) @ (Sy @ h))[0] - (Sz @ h)[0]

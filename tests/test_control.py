@@ -55,7 +55,7 @@ def test_pla_steps_settle_within_limits(engine, ctrl, pla0, pla1):
     assert res["N1"][-1] == pytest.approx(trim.N1, rel=1e-3)   # within the settling tail
     assert np.all(res["N2"] <= ctrl.n2_max * (1 + 1e-6))
     assert np.all(res["T5"] <= ctrl.t5_max * (1 + 1e-6))
-    assert np.all(res["fan_SM"] > 0.05) and np.all(res["HPC_SM"] > 0.05)
+    assert np.all(res["fan_SM"] > 0.05) and np.all(res["hpc_SM"] > 0.05)
     assert np.all(res["iterations"] < 30)
 
 
@@ -65,7 +65,7 @@ def test_idle_to_max_dry_within_5s(engine):
     n0, n1f = n1[0], n1[-1]
     i95 = np.argmax(n1 - n0 >= 0.95 * (n1f - n0))
     assert t[i95] - 1.0 <= 5.0
-    assert np.all(res["fan_SM"] > 0) and np.all(res["HPC_SM"] > 0)
+    assert np.all(res["fan_SM"] > 0) and np.all(res["hpc_SM"] > 0)
 
 
 def test_halving_step_changes_pla_response_below_0p2_percent(engine):

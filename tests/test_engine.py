@@ -9,7 +9,6 @@ import pytest
 from turbotrack import (
     EngineDefinitionError, EngineModel, EnvelopeError, MatchingError, load_engine, parse_engine,
 )
-from turbotrack.engine import layout as L
 from turbotrack.engine.components import compressor, nozzle_convergent
 from turbotrack.engine.definition import reference_engine_text
 from turbotrack.gas.thermo import cp, gas_R, h
@@ -45,7 +44,7 @@ def test_trim_at_design_inputs_reproduces_design(engine):
     assert p.solver.converged and p.solver.iterations > 0
     for name in ("FN", "FG", "N1", "N2", "BPR", "FAN_PR", "HPC_PR", "HPT_PR", "LPT_PR"):
         assert getattr(p, name) == pytest.approx(getattr(d, name), rel=1e-6), name
-    for s in L.STATIONS:
+    for s in engine.arch.stations:
         for k in ("Pt_Pa", "Tt_K", "W_kg_s"):
             assert _st(p, s)[k] == pytest.approx(_st(d, s)[k], rel=1e-6), (s, k)
     # and from the generic cold guess
@@ -55,40 +54,42 @@ def test_trim_at_design_inputs_reproduces_design(engine):
 
 def _conservation(engine, p):
     """Relative errors of the mass, energy and power balances of one point."""
-    prm = engine.data.prm
-    W = {s: _st(p, s)["W_kg_s"] for s in L.STATIONS}
-    T = {s: _st(p, s)["Tt_K"] for s in L.STATIONS}
-    F = {s: _st(p, s)["FAR"] for s in L.STATIONS}
+    a = engine.arch
+    W = {s: _st(p, s)["W_kg_s"] for s in a.stations}
+    T = {s: _st(p, s)["Tt_K"] for s in a.stations}
+    F = {s: _st(p, s)["FAR"] for s in a.stations}
+    burner, ab = a.element("burner"), a.element("afterburner")
     errs = {}
     # mass
     errs["split"] = (W["13"] + W["3"] - W["21"]) / W["21"]
     errs["burner_mass"] = (W["4"] - W["3"] - p.WF) / W["4"]
     errs["mixer_mass"] = (W["6"] - W["6c"] - W["16"]) / W["6"]
     errs["ab_mass"] = (W["7"] - W["6"] - p.WFAB) / W["7"]
-    errs["nozzle_mass"] = (p.W8_CAP - W["7"]) / W["7"]
+    errs["nozzle_mass"] = (p.nozzle_Wcap - W["7"]) / W["7"]
     errs["far4"] = F["4"] * W["3"] / p.WF - 1.0
     # energy, component by component
     hh = lambda s: h(T[s], F[s])
     errs["fan_energy"] = (W["2"] * (hh("21") - hh("2")) - p.FAN_PWR) / p.FAN_PWR
     errs["hpc_energy"] = (W["3"] * (hh("3") - hh("21")) - p.HPC_PWR) / p.HPC_PWR
     errs["burner_energy"] = ((W["4"] * hh("4") - W["3"] * hh("3")) /
-                             (prm[L.P_BURN_EFF] * p.WF * prm[L.P_LHV]) - 1.0)
+                             (burner.p["eff"] * p.WF * burner.p["LHV_J_kg"]) - 1.0)
     errs["hpt_energy"] = (W["4"] * (hh("4") - hh("45")) - p.HPT_PWR) / p.HPT_PWR
     errs["lpt_energy"] = (W["45"] * (hh("45") - hh("5")) - p.LPT_PWR) / p.LPT_PWR
     errs["mixer_energy"] = (W["6"] * hh("6") - W["6c"] * hh("6c") - W["16"] * hh("16")) / (W["6"] * hh("6"))
     if p.WFAB > 0:
         errs["ab_energy"] = ((W["7"] * hh("7") - W["6"] * hh("6")) /
-                             (prm[L.P_AB_EFF] * p.WFAB * prm[L.P_LHV]) - 1.0)
+                             (ab.p["eff"] * p.WFAB * ab.p["LHV_J_kg"]) - 1.0)
     else:
         errs["ab_energy"] = (T["7"] - T["6"]) / T["6"]
-    errs["lp_shaft"] = (p.LPT_PWR * prm[L.P_MECH_LP] - p.FAN_PWR) / p.FAN_PWR
-    errs["hp_shaft"] = (p.HPT_PWR * prm[L.P_MECH_HP] - p.HPC_PWR) / p.HPC_PWR
+    errs["lp_shaft"] = (p.LPT_PWR * a.shafts[0].mech_eff - p.FAN_PWR) / p.FAN_PWR
+    errs["hp_shaft"] = (p.HPT_PWR * a.shafts[1].mech_eff - p.HPC_PWR) / p.HPC_PWR
     errs["hpc_flow"] = (W["3"] - W["21"] / (1 + p.BPR)) / W["3"]
     errs["hpt_flow"] = (p.HPT_WMAP - W["4"]) / W["4"]
     errs["lpt_flow"] = (p.LPT_WMAP - W["45"]) / W["45"]
     errs["mixer_ps"] = (p.PS16 - p.PS6C) / p.PS6C
     # mixer momentum (constant area): Ps A + W V conserved
-    a6c, a16 = prm[L.P_A6C], prm[L.P_A16]
+    areas = engine.design_areas()
+    a6c, a16 = areas["A6c"], areas["A16"]
     imp_in = p.PS6C * a6c + W["6c"] * p.V6C + p.PS16 * a16 + W["16"] * p.V16
     imp_out = p.PS6 * (a6c + a16) + W["6"] * p.V6
     errs["mixer_momentum"] = imp_out / imp_in - 1.0
@@ -220,19 +221,20 @@ def test_bad_inputs(engine):
 
 def test_engine_file_errors(tmp_path):
     text = reference_engine_text()
-    with pytest.raises(EngineDefinitionError, match=r"missing field \[fan\] pr"):
+    with pytest.raises(EngineDefinitionError, match=r"element 'fan' \(compressor\): missing field 'pr'"):
         parse_engine(text.replace("pr = 3.8", ""), "e.toml")
-    with pytest.raises(EngineDefinitionError, match=r"\[hpc\] eff = 1.5 is outside the allowed range"):
+    with pytest.raises(EngineDefinitionError,
+                       match=r"element 'hpc' \(compressor\): eff = 1.5 is outside the allowed range"):
         parse_engine(text.replace("eff = 0.85", "eff = 1.5"), "e.toml")
-    with pytest.raises(EngineDefinitionError, match=r"\[design\] W2_kg_s must be a number"):
-        parse_engine(text.replace("W2_kg_s = 100.0", 'W2_kg_s = "lots"'), "e.toml")
-    with pytest.raises(EngineDefinitionError, match=r"unknown field \[fan\] colour"):
+    with pytest.raises(EngineDefinitionError, match=r"\[design\] W_kg_s = 'lots' is outside"):
+        parse_engine(text.replace("W_kg_s = 100.0", 'W_kg_s = "lots"'), "e.toml")
+    with pytest.raises(EngineDefinitionError, match=r"element 'fan' \(compressor\): unknown field 'colour'"):
         parse_engine(text.replace('map = "axi5"', 'map = "axi5"\ncolour = 1'), "e.toml")
     with pytest.raises(EngineDefinitionError, match="not valid TOML"):
         parse_engine("[fan\npr = ", "e.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace('map = "axi5"', 'map = "nosuchmap"'))
-    with pytest.raises(EngineDefinitionError, match="nosuchmap"):
+    with pytest.raises(EngineDefinitionError, match="element 'fan'.*nosuchmap"):
         EngineModel(bad)
     with pytest.raises(EngineDefinitionError, match="cannot read"):
         load_engine(tmp_path / "missing.toml")
@@ -240,6 +242,6 @@ def test_engine_file_errors(tmp_path):
 
 def test_other_engine_from_file(tmp_path):
     f = tmp_path / "bigger.toml"
-    f.write_text(reference_engine_text().replace("W2_kg_s = 100.0", "W2_kg_s = 120.0"))
+    f.write_text(reference_engine_text().replace("W_kg_s = 100.0", "W_kg_s = 120.0"))
     e2 = EngineModel(f)
     assert e2.design_point.FN == pytest.approx(1.2 * EngineModel().design_point.FN, rel=1e-9)

@@ -24,13 +24,12 @@ import numpy as np
 import pytest
 
 from turbotrack import EngineModel, load_engine
-from turbotrack.engine import layout as L
 from turbotrack.errors import EnvelopeError, MatchingError
 from turbotrack.linear import (
     LinearSchedule, linear_schedule, linearize, linearize_function, linearize_report,
     observability, paper_model, pla_to_n1c,
 )
-from turbotrack.linear.linearize import OUTPUT_SLOTS, n1c_to_n1, sweep_step
+from turbotrack.linear.linearize import n1c_to_n1, sweep_step
 
 PAPER_EIGS = np.array([-1.592, -4.218])
 CHECK_OUTPUTS = ("N1", "N2", "P3", "T5", "Fn")
@@ -121,7 +120,7 @@ def test_design_point_model_shapes_and_stability(engine, design_model):
     np.testing.assert_allclose(m.H[:2], 0.0, atol=1e-7)
     # scales are the design point's
     assert m.x0[0] == pytest.approx(10000.0) and m.x0[1] == pytest.approx(13500.0)
-    p3 = float(engine.design_point.out[L.station_slot(L.S3, L.SPT)])
+    p3 = engine.design_point.output("P3")
     assert m.y0[2] == pytest.approx(p3, rel=1e-8)
     # the step came from the sweep and the sweep converges
     assert m.sweep and m.step in [s for s, _ in m.sweep]
@@ -129,7 +128,7 @@ def test_design_point_model_shapes_and_stability(engine, design_model):
 
 
 def _outs(p):
-    return np.array([p.out[OUTPUT_SLOTS[n][0]] for n in CHECK_OUTPUTS])
+    return np.array([p.output(n) for n in CHECK_OUTPUTS])
 
 
 def _rel_err(lin, nl):
@@ -144,7 +143,7 @@ def test_dc_gain_matches_nonlinear_trim(engine, alt, mach):
     dc = m.dc_gain()
     gain = np.vstack([dc["y"], dc["z"]])            # rows N1 N2 P3 T5 Fn; cols Wf A8 tuners
     base = _outs(p)
-    wf0, a80 = float(p.u[L.U_WF]), float(p.u[L.U_A8])
+    wf0, a80 = p.output("Wf"), p.output("A8")
 
     def dev(**kw):
         return _outs(engine.trim(alt, mach, guess=p, **kw)) / base - 1.0

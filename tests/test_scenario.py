@@ -38,10 +38,10 @@ def test_p1_thrust_matches_degraded_trims(engine, p1):
     prev = None
     for i, t_ev in enumerate((5.0, 10.0, 15.0, 20.0, 25.0)):
         fn = p1["Fn"][p1.at(t_ev - 0.02)]          # settled just before the next event
-        n1 = p1["N1"][p1.at(t_ev - 0.02)] / engine.data.prm[tt.engine.layout.P_D_N1]
+        n1 = p1["N1"][p1.at(t_ev - 0.02)] / engine.design_point.N1
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            trim = engine.trim(0, 0, n1=1.0, a8=engine.data.u[1], health=health)
+            trim = engine.trim(0, 0, n1=1.0, a8=engine.design_point.output("A8"), health=health)
         assert n1 == pytest.approx(1.0, abs=1e-6)   # the governor holds N1c = 1
         assert fn == pytest.approx(trim.Fn, rel=1e-4)
         if prev is not None:
@@ -64,7 +64,7 @@ def test_constant_fuel_thrust_falls_after_each_step(engine):
 def test_results_columns_units_and_files(p1, tmp_path):
     df = p1.to_dataframe()
     for c in ("t", "PLA", "Wf", "A8", "Wfab", "alt", "Mach", "fan_eff", "hpt_flow", "Fn", "N1",
-              "N2", "T4", "fan_SM", "HPC_SM", "meas_N1", "meas_P3", "meas_T5", "iterations"):
+              "N2", "T4", "fan_SM", "hpc_SM", "meas_N1", "meas_P3", "meas_T5", "iterations"):
         assert c in df.columns
     assert df.attrs["units"]["Fn"] == "N" and df.attrs["units"]["meas_P3"] == "Pa"
     paths = p1.write(tmp_path)

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from turbotrack import EngineModel
-from turbotrack.engine import layout as L
+from turbotrack import EngineModel, load_engine
 from turbotrack.sensors import Sensor, SensorError, SensorFault
 from turbotrack.simulation.runner import SimulationError, run_scenario
 from turbotrack.simulation.scenario import ScenarioError, parse_scenario
@@ -17,8 +16,10 @@ def engine():
 
 
 def test_fault_kinds_act_on_the_reading():
-    out = np.zeros(L.N_OUT)
-    out[L.O_N1] = 10000.0
+    arch = load_engine().arch
+    n1 = arch.slot("N1")
+    out = np.zeros(arch.n_out)
+    out[n1] = 10000.0
     rng = np.random.default_rng(0)
     cases = {"bias": (SensorFault("N1", "bias", 1.0, 0.02), 10200.0),
              "drift": (SensorFault("N1", "drift", 1.0, 0.01), 10000.0 * (1 + 0.01 * 2.0)),
@@ -29,7 +30,7 @@ def test_fault_kinds_act_on_the_reading():
         assert s.read(out, 0.02, rng, t=3.0) == pytest.approx(expected), kind
     s = Sensor("N1", faults=(SensorFault("N1", "stuck", 1.0, duration_s=1.0),))
     s.read(out, 0.02, rng, t=1.0)
-    out[L.O_N1] = 9000.0
+    out[n1] = 9000.0
     assert s.read(out, 0.02, rng, t=1.5) == 10000.0               # held
     assert s.read(out, 0.02, rng, t=2.5) == 9000.0                # fault over
     with pytest.raises(SensorError, match="kind"):

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import turbotrack as tt
-from turbotrack.engine import layout as L
 from turbotrack.engine.transient import TransientEngine, TransientError
 
 
@@ -31,7 +30,7 @@ def test_off_trim_start_settles_on_trim_of_same_inputs(engine):
     p = engine.trim(0.0, 0.0, n1=0.85)                    # start well off the design speeds
     sim = TransientEngine(engine, p)
     dp = engine.design_point
-    sim.set_inputs(wf=dp.u[L.U_WF], a8=dp.u[L.U_A8])
+    sim.set_inputs(wf=dp.output("Wf"), a8=dp.output("A8"))
     for _ in range(500):                                   # 10 s
         sim.advance()
     assert abs(sim.N1 / dp.N1 - 1) < 1e-6
@@ -46,7 +45,7 @@ def test_flight_condition_and_health_change_between_steps(engine):
     sim.set_health({"fan_eff": -0.01})
     for _ in range(750):
         sim.advance()
-    q = engine.trim(2000.0, 0.5, wf=p.u[L.U_WF], a8=p.u[L.U_A8], health={"fan_eff": -0.01})
+    q = engine.trim(2000.0, 0.5, wf=p.output("Wf"), a8=p.output("A8"), health={"fan_eff": -0.01})
     assert abs(sim.N1 / q.N1 - 1) < 1e-6
     assert abs(sim.output("FN") / q.Fn - 1) < 1e-6
 
@@ -56,7 +55,7 @@ def test_substeps_change_open_loop_response_little(engine):
     traces = []
     for sub in (1, 2):
         sim = TransientEngine(engine, p, substeps=sub)
-        sim.set_inputs(wf=engine.design_point.u[L.U_WF])
+        sim.set_inputs(wf=engine.design_point.output("Wf"))
         n = []
         for _ in range(100):
             sim.advance()
@@ -67,7 +66,7 @@ def test_substeps_change_open_loop_response_little(engine):
 
 def test_failed_solve_says_when_where_why_and_keeps_state(engine):
     sim = TransientEngine(engine, engine.design_point)
-    wf0 = engine.design_point.u[L.U_WF]
+    wf0 = engine.design_point.output("Wf")
     with pytest.raises(TransientError) as ei:
         for k in range(500):       # fuel ramped up until the cycle leaves its maps
             sim.set_inputs(wf=wf0 * (1.0 + 0.05 * k))

@@ -252,8 +252,15 @@ class TransientEngine:
             # the compiled step has restored N, x and out to the last good state
             why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
             w = self.where()
-            state = ", ".join(f"{k.rsplit('_', 1)[0] if not k.endswith('_kg_s') else k[:-5]} "
-                              f"{v:.4g}" for k, v in w.items() if k not in ("alt_m", "mach", "dT_K"))
+            parts = []
+            for k, v in w.items():
+                if k.endswith("_rpm"):
+                    parts.append(f"{k[:-4]} {v:.1f} rpm")
+                elif k.endswith("_kg_s"):
+                    parts.append(f"{k[:-5]} {v:.4f} kg/s")
+                elif k.endswith("_m2"):
+                    parts.append(f"{k[:-3]} {v:.4f} m2")
+            state = ", ".join(parts)
             raise TransientError(
                 f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
                 f"Ma {w['mach']:.3f}, {state}): {why}", self.t, w, why, int(st))
