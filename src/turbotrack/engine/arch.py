@@ -374,6 +374,7 @@ def _flow_order(elements, src):
         if e.kind.type == "inlet" and e.st_in[0] in producer:
             _err(src, f"element {e.name!r} (inlet): station {e.st_in[0]!r} is the free stream and "
                       "cannot be fed by an element")
+    for e in elements:
         if e.kind.type != "nozzle":
             for s in e.st_out:
                 if s not in consumers:

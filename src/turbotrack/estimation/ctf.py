@@ -99,26 +99,40 @@ class ControllerTrackingFilter(TrackingFilter):
                  start=None, **faults):
         super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
                          diverge_limit=diverge_limit, name=name, start=start, **faults)
-        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, sensors)
+        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
         self.linear_model = lm
-        n, p, m = lm.A.shape[0], len(self.tuner_names), len(sensors)
+        n, p, m = lm.A.shape[0], len(self.tuner_names), len(self.sensor_names)
+        if m < p:
+            raise ValueError(f"{self.name}: {p} tuners need at least as many sensors (got {m})")
+        # more sensors than tuners: the integral action acts on the p error combinations the
+        # tuners can null in the least-squares sense, S e with S = pinv(Sy) (Sy the DC sensitivity
+        # of the sensors to the tuners); Ke = Ke_r S keeps the filter's form d_eta = Ke int(e) + ...
+        # (weighted so that e_r' Q_r e_r equals q_e |e|^2 for the errors the tuners explain:
+        # Q_r = q_e Sy' Sy)
+        Sy = lm.H - lm.C @ np.linalg.solve(lm.A, lm.G)
+        S = np.eye(m) if m == p else np.linalg.pinv(Sy)
+        self.error_projection = S
+        Cr, Hr = S @ lm.C, S @ lm.H
         if Q is None:
-            Q = np.diag([DEFAULT_QX] * n + [float(q_e)] * m)
+            Qe = float(q_e) * (np.eye(p) if m == p else Sy.T @ Sy)
+            Q = np.block([[DEFAULT_QX * np.eye(n), np.zeros((n, p))], [np.zeros((p, n)), Qe]])
         R = np.eye(p) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = np.asarray(Q, float), R
         if gains is None:
-            Ke, Kx, _, self.eig_c = ctf_gains(lm.A, lm.G, lm.C, lm.H, self.Q, R)
+            Ke_r, Kx, _, self.eig_c = ctf_gains(lm.A, lm.G, Cr, Hr, self.Q, R)
+            Ke = Ke_r @ S if m > p else Ke_r
         else:
             Ke, Kx = (np.asarray(g, float) for g in gains)
+            Ke_r = Ke if m == p else Ke @ np.linalg.pinv(S)
             self.eig_c = None
         lo, hi = bounds
         if not (lo < 0 < hi):
             raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
         self.core = CTFCore(Ke, Kx, dt, (lo, hi), lm.A, lm.G, state)
-        self.onboard = OnboardModel(engine, self.start, self.tuner_set, sensors, dt)
-        self._x0 = np.array([lm.x0[0], lm.x0[1]], float)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
+        self._x0 = np.array(lm.x0, float)
         self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
-            ctf_discrete_closed_loop(lm.A, lm.G, lm.C, lm.H, Ke, Kx, dt)))))
+            ctf_discrete_closed_loop(lm.A, lm.G, Cr, Hr, Ke_r, Kx, dt)))))
 
     def _update(self, y, u, flight):
         ob = self.onboard

@@ -46,14 +46,14 @@ class ExtendedKalmanFilter(TrackingFilter):
                          diverge_limit=diverge_limit, name=name, start=start, **faults)
         if not self.tuner_set.is_named:
             raise ValueError("the EKF takes named tuners (health parameters) only")
-        n, p, m = 2, len(self.tuner_names), len(sensors)
+        n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
         self.Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
         self.R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
         if not (isinstance(relin_s, (int, float)) and 0.0 <= relin_s <= 3600.0):
             raise ValueError(f"relin_s = {relin_s!r} must be in [0, 3600] s")
         self.relin_s = float(relin_s)
         self.lo, self.hi = bounds
-        self.onboard = OnboardModel(engine, self.start, self.tuner_set, sensors, dt)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self.eta = np.zeros(p)
         self.redesigns = 0
         self.redesign_failures = 0

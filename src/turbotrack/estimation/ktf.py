@@ -96,16 +96,16 @@ class KalmanTrackingFilter(TrackingFilter):
                          diverge_limit=diverge_limit, name=name, start=start, **faults)
         if mode not in ("indirect", "direct"):
             raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
-        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, sensors)
+        lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
         self.linear_model = lm
-        n, p, m = lm.A.shape[0], len(self.tuner_names), len(sensors)
+        n, p, m = lm.A.shape[0], len(self.tuner_names), len(self.sensor_names)
         Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
         R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = Q, R
         self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
         self.mode = mode
-        self.nominal = OnboardModel(engine, self.start, self.tuner_set, sensors, dt)
-        self.onboard = OnboardModel(engine, self.start, self.tuner_set, sensors, dt) if mode == "indirect" else None
+        self.nominal = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt) if mode == "indirect" else None
 
     def _update(self, y, u, flight):
         self.nominal.advance(u, flight)

@@ -171,9 +171,13 @@ def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
     if ctrl is None:
         return p
     cands = [p]
-    if p.N2 > ctrl.n2_max:
-        cands.append(engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
-                                 guess=p))
+    if p.output(ctrl.sig_n2) > ctrl.n2_max:
+        if len(engine.arch.shafts) > 1:
+            cands.append(engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
+                                     guess=p))
+        else:
+            cands.append(engine.trim(alt, mach, dT, n1=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
+                                     guess=p))
     if p.output(ctrl.sig_t5) > ctrl.t5_max and ctrl.sig_t5 == "T5":
         cands.append(engine.trim(alt, mach, dT, t5=ctrl.t5_max, a8=a8, health=h, guess=p))
     return min(cands, key=lambda q: q.output("Wf"))

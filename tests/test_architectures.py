@@ -1,0 +1,279 @@
+"""Engines as data: the reference engine against the 0.1 release's golden data, the packaged
+turbojet and high-bypass turbofan (conservation, design reproduction, envelope, transients,
+filters), and the errors of bad definitions."""
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from turbotrack import EngineDefinitionError, EngineModel, parse_engine
+from turbotrack.engine.definition import packaged_engine_text
+from turbotrack.engine.transient import TransientEngine
+from turbotrack.errors import OffMapWarning, TurbotrackError
+from turbotrack.gas.thermo import h
+from turbotrack.simulation import load_scenario, run_scenario
+from turbotrack.simulation.scenario import Profile
+
+GOLDEN = Path(__file__).parent / "data" / "golden"
+GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"   # release 0.1 (tests/data/golden)
+
+
+@pytest.fixture(scope="module")
+def engines():
+    return {n: EngineModel(n) for n in ("reference", "turbojet", "hbtf")}
+
+
+# ------------------------------------------------------------------ golden data of release 0.1
+def _compare(new, old, path, bad):
+    if isinstance(old, dict):
+        for k, v in old.items():
+            if k.startswith("_"):
+                continue
+            assert k in new, f"{path}/{k} missing"
+            _compare(new[k], v, f"{path}/{k}", bad)
+    elif isinstance(old, bool) or old is None or isinstance(old, str):
+        assert new == old, path
+    elif isinstance(old, (int, float)):
+        rel = abs(new - old) / abs(old) if old != 0 else abs(new)
+        if rel > 1e-8:
+            bad.append((path, new, old))
+
+
+def test_reference_design_point_equals_release_0_1(engines):
+    old = json.loads((GOLDEN / "reference_design.json").read_text())
+    assert old["_source"]["commit"] == GOLDEN_COMMIT
+    bad = []
+    _compare(engines["reference"].design_point.to_dict(), old, "", bad)
+    assert not bad, bad[:5]
+
+
+def test_reference_p1_equals_release_0_1(engines):
+    old = pd.read_parquet(GOLDEN / "reference_P1.parquet")
+    assert old.attrs["commit"] == GOLDEN_COMMIT
+    new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe()
+    renamed = {"HPC_SM": "hpc_SM"}            # the only column renamed in 0.2 (element names)
+    worst = 0.0
+    for c in old.columns:
+        a = new[renamed.get(c, c)]
+        if old[c].dtype.kind not in "fiu":
+            assert (a.astype(str).to_numpy() == old[c].astype(str).to_numpy()).all(), c
+            continue
+        x, y = a.to_numpy(float), old[c].to_numpy(float)
+        fin = np.isfinite(y)
+        assert np.array_equal(np.isfinite(x), fin), c
+        if fin.any():
+            rel = np.max(np.abs(x[fin] - y[fin]) / np.maximum(np.abs(y[fin]), 1e-300))
+            assert rel <= 1e-8, (c, rel)
+            worst = max(worst, rel)
+    assert len(old) == len(new) == 1501
+
+
+# ------------------------------------------------------------------ conservation on any engine
+def conservation(engine, p):
+    """Relative errors of the mass, energy (per element) and shaft power balances of a point."""
+    a = engine.arch
+    st = {s: p.station(s) for s in a.stations}
+    hh = {s: h(v["Tt_K"], v["FAR"]) for s, v in st.items()}
+    W = {s: v["W_kg_s"] for s, v in st.items()}
+    errs = {}
+    for e in a.elements:
+        ins, outs = e.st_in, e.st_out
+        if e.kind.type == "inlet":
+            continue
+        fuel = p.output(e.name + "_Wf") if e.kind.type in ("burner", "afterburner") else 0.0
+        w_in = sum(W[s] for s in ins)
+        errs[e.name + ":mass"] = (sum(W[s] for s in outs) - w_in - fuel) / w_in
+        e_in = sum(W[s] * hh[s] for s in ins)
+        e_out = sum(W[s] * hh[s] for s in outs)
+        if e.kind.type == "compressor":
+            errs[e.name + ":energy"] = (e_out - e_in) / p.output(e.name + "_pwr") - 1.0
+        elif e.kind.type == "turbine":
+            errs[e.name + ":energy"] = (e_in - e_out) / p.output(e.name + "_pwr") - 1.0
+        elif e.kind.type in ("burner", "afterburner"):
+            if fuel > 0:
+                errs[e.name + ":energy"] = (e_out - e_in) / (e.p["eff"] * fuel * e.p["LHV_J_kg"]) - 1.0
+        else:
+            errs[e.name + ":energy"] = (e_out - e_in) / e_in
+        if e.kind.type == "nozzle":
+            errs[e.name + ":capacity"] = p.output(e.name + "_Wcap") / w_in - 1.0
+    for sh in a.shafts:
+        comp = sum(p.output(n + "_pwr") for n in sh.elements
+                   if a.element(n).kind.type == "compressor")
+        turb = sum(p.output(n + "_pwr") for n in sh.elements if a.element(n).kind.type == "turbine")
+        errs[sh.name + ":power"] = (turb * sh.mech_eff - comp) / comp
+    return errs
+
+
+POINTS = [dict(alt_m=0.0, mach=0.0, n1=1.0), dict(alt_m=0.0, mach=0.0, n1=0.85),
+          dict(alt_m=5000.0, mach=0.6, n1=0.95), dict(alt_m=10000.0, mach=0.8, n1=0.98),
+          dict(alt_m=3000.0, mach=0.3, n1=0.9, health={"hpc_eff": -0.02, "hpt_flow": 0.01})]
+
+
+@pytest.mark.parametrize("name", ["turbojet", "hbtf", "reference"])
+def test_conservation_at_five_points(engines, name):
+    e = engines[name]
+    for case in POINTS:
+        case = dict(case)
+        if "health" in case and name == "turbojet":
+            case["health"] = {"comp_eff": -0.02, "turb_flow": 0.01}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OffMapWarning)
+            p = e.trim(**case)
+        errs = conservation(e, p)
+        worst = max(errs, key=lambda k: abs(errs[k]))
+        assert abs(errs[worst]) < 1e-6, (name, case, worst, errs[worst])
+
+
+@pytest.mark.parametrize("name", ["turbojet", "hbtf"])
+def test_trim_at_design_inputs_reproduces_design(engines, name):
+    e = engines[name]
+    d = e.design_point
+    start = e.trim(0.0, 0.0, n1=0.9)
+    p = e.trim(0.0, 0.0, wf=d.output("Wf"), guess=start)
+    assert p.solver.converged and p.solver.iterations > 0
+    for s in e.arch.stations:
+        for k in ("Pt_Pa", "Tt_K", "W_kg_s"):
+            assert p.station(s)[k] == pytest.approx(d.station(s)[k], rel=1e-6), (s, k)
+    assert p.Fn == pytest.approx(d.Fn, rel=1e-6)
+
+
+def test_packaged_design_numbers(engines):
+    tj = engines["turbojet"].design_point
+    assert tj.Fn == pytest.approx(52489.0, rel=1e-9)            # sized to the thrust target
+    assert tj.T4 == pytest.approx(1316.67, rel=1e-9)
+    assert tj.comp_PR == pytest.approx(13.5, rel=1e-9)
+    assert tj.N == pytest.approx(8070.0)
+    assert tj.station("4")["Pt_Pa"] / tj.station("3")["Pt_Pa"] == pytest.approx(0.97)
+    assert 60.0 < tj.W2 < 75.0 and 0.75 < tj.TSFC * 1e6 / 28.3255 < 0.95   # lbm/(lbf h)
+    assert tj.output("nozzle_choked") == 1.0
+    hb = engines["hbtf"].design_point
+    assert hb.BPR == pytest.approx(5.5) and hb.fan_PR == pytest.approx(1.7)
+    opr = hb.station("3")["Pt_Pa"] / hb.station("2")["Pt_Pa"]
+    assert opr == pytest.approx(28.0, rel=2e-3)
+    assert hb.T4 == pytest.approx(1650.0)
+    assert 100e3 < hb.Fn < 140e3 and 0.33 < hb.TSFC * 1e6 / 28.3255 < 0.42
+
+
+def test_cd_nozzle_expands_to_ambient_at_design(engines):
+    e = engines["turbojet"]
+    d = e.design_point
+    assert d.output("nozzle_Ps_exit") == pytest.approx(101325.0, rel=1e-6)
+    assert d.output("nozzle_M_exit") > 1.0
+    # off design (lower power) the fixed exit area over-expands the jet: exit pressure below ambient
+    p = e.trim(0.0, 0.0, n1=0.9)
+    assert p.output("nozzle_Ps_exit") < 101325.0 and p.output("A8") == pytest.approx(d.output("A8"))
+
+
+@pytest.mark.parametrize("name", ["turbojet", "hbtf"])
+def test_envelope_sweep_converges_or_names_the_reason(engines, name):
+    e = engines[name]
+    counts = {}
+    machs = (0.0, 0.4, 0.8, 1.2) if name == "turbojet" else (0.0, 0.3, 0.6, 0.85)
+    for alt in (0.0, 3000.0, 6000.0, 9000.0, 11000.0):
+        for mach in machs:
+            for n1 in (1.0, 0.9, 0.8):
+                with warnings.catch_warnings(record=True) as w:
+                    warnings.simplefilter("always")
+                    try:
+                        p = e.trim(alt, mach, n1=n1)
+                        assert np.isfinite(p.Fn) and p.solver.converged
+                        key = "warned" if any(issubclass(x.category, OffMapWarning)
+                                              for x in w) else "converged"
+                    except TurbotrackError as exc:
+                        assert str(exc).startswith("trim at H"), str(exc)
+                        key = type(exc).__name__
+                counts[key] = counts.get(key, 0) + 1
+    assert sum(counts.values()) == 60
+    assert counts.get("converged", 0) >= 40, counts
+
+
+# ------------------------------------------------------------------ transients and filters
+def test_turbojet_fuel_step_and_throttle_chop(engines):
+    e = engines["turbojet"]
+    d = e.design_point
+    sim = TransientEngine(e, d)
+    wf0 = d.output("Wf")
+    sim.set_inputs(wf=0.9 * wf0)                     # fuel step down 10 %
+    n = []
+    for _ in range(150):
+        sim.advance()
+        n.append(sim.N1)
+    q = e.trim(0.0, 0.0, wf=0.9 * wf0)
+    assert n[-1] == pytest.approx(q.N, rel=1e-4)     # settles on the trim
+    assert n[5] < d.N and np.all(np.diff(n) <= 1e-9)  # a monotone first-order fall
+    chop = Profile((0.0, 1.0, 1.2), (70.0, 70.0, 40.0))
+    res = run_scenario(load_scenario("turbojet_P1").with_changes(estimators=(), pla=chop,
+                                                                 duration_s=8.0))
+    assert res["N"][-1] < 0.93 * res["N"][0]          # the chop to PLA 40 slows the spool
+    assert np.all(res["comp_SM"] > 0.0)
+
+
+@pytest.mark.parametrize("scenario", ["turbojet_P1", "hbtf_P1"])
+def test_ktf_and_ctf_track_the_steps(scenario):
+    res = run_scenario(load_scenario(scenario))
+    fn = res["Fn"]
+    change = abs(fn[-1] / fn[0] - 1.0)
+    assert change > 5e-4                              # the steps move the true thrust
+    for est in ("KTF", "CTF"):
+        err = abs(res[f"Fn_{est}"][-1] / fn[-1] - 1.0)
+        assert err < 0.2 * change, (est, err, change)   # each filter removes > 80 % of the change
+    tuners = [n for n in res.signals if n.startswith("CTF_") and n.endswith("_eff")]
+    assert len(tuners) >= 2
+
+
+# ------------------------------------------------------------------ bad definitions
+@pytest.mark.parametrize("edit,message", [
+    (lambda t: t.replace('out = "6c"', 'out = "6x"'),
+     r"element 'mixer' \(mixer\) is not connected: its inlet station '6c' is fed by no element"),
+    (lambda t: t.replace('in = "13"\nout = "16"', 'in = "13"\nout = "3"'),
+     r"station '3' is fed twice: by element 'hpc' and by element 'bypass_duct'"),
+    (lambda t: t.replace('elements = ["hpc", "hpt"]', 'elements = ["hpc"]').replace(
+        'elements = ["fan", "lpt"]', 'elements = ["fan", "lpt", "hpt"]'),
+     r"shaft 'hp': no turbine on it"),
+    (lambda t: t.replace('map = "hpt1269"', 'map = "maps/nosuch.json"'),
+     r"element 'hpt' \(turbine\): map 'maps/nosuch.json'"),
+    (lambda t: t.replace('type = "afterburner"', 'type = "reheat"'),
+     r"element 'afterburner': unknown type 'reheat' \(allowed: "),
+    (lambda t: t.replace('in = "5"\nout = "6c"', 'in = "5x"\nout = "6c"'),
+     r"element 'core_duct' \(duct\) is not connected: its inlet station '5x' is fed by no element"),
+])
+def test_bad_definitions_name_the_element_and_field(tmp_path, edit, message):
+    text = edit(packaged_engine_text("reference"))
+    f = tmp_path / "e.toml"
+    f.write_text(text)
+    with pytest.raises(EngineDefinitionError, match=message):
+        EngineModel(f)
+
+
+def test_map_paths_resolve_relative_to_the_definition(tmp_path):
+    import shutil
+    from importlib import resources
+    (tmp_path / "maps").mkdir()
+    src = resources.files("turbotrack.maps").joinpath("data", "hpt1269.json")
+    shutil.copy(str(src), tmp_path / "maps" / "my_hpt.json")
+    f = tmp_path / "e.toml"
+    f.write_text(packaged_engine_text("reference").replace('map = "hpt1269"',
+                                                           'map = "maps/my_hpt.json"'))
+    e = EngineModel(f)
+    assert e.design_point.Fn == pytest.approx(EngineModel().design_point.Fn, rel=1e-12)
+
+
+def test_output_registry_lists_names_with_units(engines):
+    e = engines["reference"]
+    names = {n: u for n, u, _ in e.outputs()}
+    for n, u in (("Fn", "N"), ("N1", "rpm"), ("Pt3", "Pa"), ("Tt4", "K"), ("fan_SM", "-"),
+                 ("hpc_pwr", "W"), ("Ps6c", "Pa"), ("M6", "-"), ("W2", "kg/s")):
+        assert names[n] == u, n
+    p = e.design_point
+    assert "Tt45" in dir(p) and "T46" in dir(p)
+    assert p.T46 == p.Tt5 == p.station("5")["Tt_K"]
+    with pytest.raises(AttributeError):
+        p.no_such_output
+    arch = p.to_dict()["architecture"]
+    assert [x["type"] for x in arch][:3] == ["inlet", "compressor", "splitter"]
+    assert parse_engine(packaged_engine_text("hbtf"), "h.toml").arch.health_names[:4] == (
+        "fan_eff", "fan_flow", "lpc_eff", "lpc_flow")
