@@ -277,3 +277,31 @@ def test_output_registry_lists_names_with_units(engines):
     assert [x["type"] for x in arch][:3] == ["inlet", "compressor", "splitter"]
     assert parse_engine(packaged_engine_text("hbtf"), "h.toml").arch.health_names[:4] == (
         "fan_eff", "fan_flow", "lpc_eff", "lpc_flow")
+
+
+# ------------------------------------------------------------------ command line
+def test_cli_engine_and_trim_targets(capsys, tmp_path):
+    from turbotrack.cli import main
+    assert main(["design", "--engine", "hbtf", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["BPR"] == pytest.approx(5.5) and {"N1_rpm", "N2_rpm", "T4_K"} <= set(d)
+    assert [x["name"] for x in d["architecture"]][:3] == ["inlet", "fan", "splitter"]
+    assert main(["trim", "--engine", "turbojet", "--alt", "0", "--mach", "0", "--fn", "40000",
+                 "--json"]) == 0
+    t = json.loads(capsys.readouterr().out)
+    assert t["Fn_N"] == pytest.approx(40000.0, rel=1e-8) and t["converged"]
+    assert "A8_m2" not in t and t["N_rpm"] < 8070.0
+    for flag, value, key in (("--n2", "0.98", "N2_rpm"), ("--t5", "1000", "T5_K")):
+        assert main(["trim", "--alt", "0", "--mach", "0", flag, value, "--json"]) == 0
+        r = json.loads(capsys.readouterr().out)
+        if key == "N2_rpm":
+            assert r[key] == pytest.approx(0.98 * 13500.0)
+        else:
+            assert r["stations"]["5"]["Tt_K"] == pytest.approx(1000.0)
+    assert main(["trim", "--engine", "turbojet", "--alt", "0", "--mach", "0", "--n2", "0.9"]) == 2
+    assert "one shaft" in capsys.readouterr().err
+    assert main(["design", "--engine", str(tmp_path / "none.toml")]) == 2
+    assert "cannot read engine file" in capsys.readouterr().err
+    out = tmp_path / "tj"
+    assert main(["simulate", "turbojet_P1", "--out", str(out), "--no-progress"]) == 0
+    assert (out / "turbojet_P1.parquet").is_file()

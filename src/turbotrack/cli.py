@@ -21,20 +21,28 @@ def _tsfc(v):
 
 def _print_point(p, title):
     d = p.to_dict()
+    a = p.arch
     print(title)
     print(f"  converged {d['converged']} in {d['iterations']} iterations "
           f"(residual {d['residual_norm']:.1e})")
     print(f"  Fn {d['Fn_N'] / 1e3:9.3f} kN   Fg {d['Fg_N'] / 1e3:9.3f} kN   "
-          f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN")
-    print(f"  Wf {d['Wf_kg_s']:8.4f} kg/s   A8 {d['A8_m2']:.4f} m2   "
-          f"TSFC {_tsfc(d['TSFC_kg_N_s'])} g/(kN s)   BPR {d['BPR']:.4f}")
-    print(f"  W2 {d['W2_kg_s']:8.3f} kg/s   N1 {d['N1_rpm']:8.1f} rpm   N2 {d['N2_rpm']:8.1f} rpm"
-          f"   T4 {d['T4_K']:7.1f} K")
-    print(f"  fan PR {d['fan']['PR']:.3f} eff {d['fan']['eff']:.4f} SM {d['fan']['surge_margin']:.3f}"
-          f"   HPC PR {d['hpc']['PR']:.3f} eff {d['hpc']['eff']:.4f} SM {d['hpc']['surge_margin']:.3f}")
-    print(f"  HPT PR {d['hpt']['PR']:.3f} eff {d['hpt']['eff']:.4f}   "
-          f"LPT PR {d['lpt']['PR']:.3f} eff {d['lpt']['eff']:.4f}   "
-          f"nozzle {'choked' if d['nozzle']['choked'] else 'unchoked'}")
+          f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN   TSFC {_tsfc(d['TSFC_kg_N_s'])} g/(kN s)")
+    line = [f"{k[:-5]} {v:8.4f} kg/s" for k, v in d.items() if k.endswith("_kg_s")]
+    line += [f"{k[:-3]} {v:.4f} m2" for k, v in d.items() if k.endswith("_m2")]
+    line += [f"BPR {d['BPR']:.4f}"] if "BPR" in d else []
+    print("  " + "   ".join(line))
+    print("  " + "   ".join([f"{sh.speed} {d[sh.speed + '_rpm']:8.1f} rpm" for sh in a.shafts] +
+                            [f"{k[:-2]} {v:7.1f} K" for k, v in d.items() if k.endswith("_K")
+                             and k != "dT_K"]))
+    for e in a.elements:
+        b = d.get(e.name)
+        if e.kind.type == "compressor":
+            print(f"  {e.name:12s} PR {b['PR']:.3f} eff {b['eff']:.4f} SM {b['surge_margin']:.3f}")
+        elif e.kind.type == "turbine":
+            print(f"  {e.name:12s} PR {b['PR']:.3f} eff {b['eff']:.4f}")
+        elif e.kind.type == "nozzle":
+            print(f"  {e.name:12s} {'choked' if b['choked'] else 'unchoked'}, "
+                  f"Fg {b['Fg_N'] / 1e3:.3f} kN")
     print("  station      W [kg/s]     Pt [kPa]      Tt [K]     FAR")
     for s, v in d["stations"].items():
         print(f"  {s:>6} {v['W_kg_s']:13.4f} {v['Pt_Pa'] / 1e3:12.3f} {v['Tt_K']:11.2f} "
@@ -74,13 +82,10 @@ def _parse_health(items):
 
 def _cmd_trim(args):
     engine = _engine(args.engine)
-    kw = dict(health=_parse_health(args.health))
-    if args.wf is not None:
-        kw.update(wf=args.wf, a8=args.a8)
-    elif args.n1 is not None:
-        kw.update(n1=args.n1, a8=args.a8)
-    else:
-        kw.update(t4=args.t4, a8=args.a8)
+    kw = dict(health=_parse_health(args.health), a8=args.a8)
+    for k in ("wf", "n1", "n2", "t4", "t5", "fn"):
+        if getattr(args, k) is not None:
+            kw[k] = getattr(args, k)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         p = engine.trim(args.alt, args.mach, args.dT, **kw)
@@ -112,7 +117,8 @@ def _cmd_linearize(args):
 
 def _cmd_simulate(args):
     from .simulation.runner import simulate_command
-    return simulate_command(args.scenario, args.out, progress=not args.no_progress)
+    return simulate_command(args.scenario, args.out, progress=not args.no_progress,
+                            engine=args.engine)
 
 
 def _cmd_bench(args):
@@ -153,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("design", help="size the engine at its design point and print it")
-    p.add_argument("--engine", help="engine definition file (TOML); default the reference engine")
+    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_design)
 
@@ -164,11 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--wf", type=float, help="main fuel flow [kg/s] (with --a8)")
     g.add_argument("--n1", type=float, help="fan speed target [fraction of design N1]")
+    g.add_argument("--n2", type=float, help="core speed target [fraction of design N2]")
     g.add_argument("--t4", type=float, help="burner exit temperature target [K]")
+    g.add_argument("--t5", type=float, help="station-5 (LPT exit) temperature target [K]")
+    g.add_argument("--fn", type=float, help="net thrust target [N]")
     p.add_argument("--a8", type=float, help="nozzle throat area [m^2] (default: design A8)")
     p.add_argument("--health", nargs="*", metavar="NAME=VALUE",
                    help="health modifiers, e.g. fan_eff=-0.01")
-    p.add_argument("--engine", help="engine definition file (TOML)")
+    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_trim)
 
@@ -179,13 +188,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--health", nargs="*", metavar="NAME",
                    help="health parameters of the G, H, M matrices (default: the paper's tuners "
                         "fan_eff hpc_eff lpt_eff hpt_eff)")
-    p.add_argument("--engine", help="engine definition file (TOML)")
+    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_linearize)
 
     p = sub.add_parser("simulate", help="run a scenario file (or a packaged one: P1, P2, P5)")
     p.add_argument("scenario", help="scenario TOML file or packaged name")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/<name>)")
+    p.add_argument("--engine", help="engine (packaged name or TOML file) instead of the "
+                                    "scenario's own")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_simulate)
 

@@ -24,7 +24,7 @@ import numpy as np
 from ..engine.layout import FC_TT
 from ..engine.model import EngineModel
 from ..engine.transient import TransientEngine, TransientError
-from ..errors import MatchingError, TurbotrackError
+from ..errors import EngineDefinitionError, MatchingError, TurbotrackError
 from ..health import health_dict
 from ..sensors import DEFAULT_SENSORS, Sensor, SensorError, SensorSet
 from ..control.baseline import SpeedController, ThrustController
@@ -316,10 +316,12 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     return res
 
 
-def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stream=None) -> int:
+def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stream=None,
+                     engine=None) -> int:
     """What ``turbotrack simulate SCENARIO [--out DIR]`` does: run the scenario, write
     ``<name>.csv``, ``<name>.parquet``, ``<name>.png`` and ``<name>_summary.json`` in ``out_dir``
-    (default ``turbotrack-out/<name>``). Returns 0 on success, 1 when the run stopped early (the
+    (default ``turbotrack-out/<name>``); ``engine`` (a packaged name or a definition file)
+    replaces the scenario's own. Returns 0 on success, 1 when the run stopped early (the
     partial results and the error are written), 2 for an invalid scenario (nothing runs)."""
     import sys
     stream = stream or sys.stderr
@@ -331,7 +333,11 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
     out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
     code = 0
     try:
-        res = run_scenario(sc, progress=progress)
+        model = EngineModel(engine) if engine is not None else None
+        res = run_scenario(sc, model, progress=progress)
+    except (ScenarioError, EngineDefinitionError) as exc:
+        print(f"turbotrack simulate: invalid scenario or engine: {exc}", file=stream)
+        return 2
     except SimulationError as exc:
         res = exc.results
         code = 1
