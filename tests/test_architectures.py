@@ -305,3 +305,17 @@ def test_cli_engine_and_trim_targets(capsys, tmp_path):
     out = tmp_path / "tj"
     assert main(["simulate", "turbojet_P1", "--out", str(out), "--no-progress"]) == 0
     assert (out / "turbojet_P1.parquet").is_file()
+
+
+def test_cli_studies_on_other_engines(capsys, tmp_path):
+    from turbotrack.cli import main
+    assert main(["paper", "--quick", "--engine", "turbojet", "--out", str(tmp_path / "p"),
+                 "--no-progress"]) == 2
+    assert "lacks sensor N1" in capsys.readouterr().err
+    assert main(["study", "B3", "--quick", "--engine", "hbtf", "--out", str(tmp_path / "s")]) == 0
+    doc = json.loads((tmp_path / "s" / "B3.json").read_text())
+    assert doc["rows"] and not any(r.get("error") for r in doc["rows"])
+    assert main(["montecarlo", "P1", "--engine", "hbtf", "--runs", "2", "--workers", "1",
+                 "--scatter", "0.002", "--out", str(tmp_path / "mc"), "--no-progress"]) == 0
+    rows = pd.read_csv(tmp_path / "mc" / "runs.csv")
+    assert len(rows) == 2 and "h_lpc_eff" in rows and rows["error"].isna().all()

@@ -134,19 +134,20 @@ def _cmd_bench(args):
 
 def _cmd_paper(args):
     from .study.paper import paper_command
-    return paper_command(args.out, quick=args.quick, progress=not args.no_progress)
+    return paper_command(args.out, quick=args.quick, progress=not args.no_progress,
+                         engine=args.engine)
 
 
 def _cmd_study(args):
     from .study.beyond import study_command
-    return study_command(args.name, args.out, quick=args.quick)
+    return study_command(args.name, args.out, quick=args.quick, engine=args.engine)
 
 
 def _cmd_montecarlo(args):
     from .batch import montecarlo_command
     return montecarlo_command(args.scenario, args.runs, args.seed, args.scatter, args.noise,
                               args.amplitude, args.workers, args.out,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, engine=args.engine)
 
 
 def _cmd_run(args):
@@ -209,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "metrics, claims, figures and report.html")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/paper)")
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
+    p.add_argument("--engine", help="engine (packaged name or TOML file); default reference "
+                                    "(the paper's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_paper)
 
@@ -216,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      "grid with design-point and local filters, B3 abrupt fault, "
                                      "B5 an EKF next to the paper's filters, B6 sensor faults")
     p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6"), help="which study")
+    p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
     p.set_defaults(func=_cmd_study)
@@ -231,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitude", type=float, default=None,
                    help="sensor noise amplitude [fraction of the value] (default: the scenario's)")
     p.add_argument("--workers", type=int, default=2, help="worker processes")
+    p.add_argument("--engine", help="engine (packaged name or TOML file) instead of the "
+                                    "scenario's own")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/montecarlo)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_montecarlo)

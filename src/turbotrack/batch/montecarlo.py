@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.layout import HEALTH_NAMES
-from ..errors import TurbotrackError
+from ..engine.definition import load_engine
+from ..errors import EngineDefinitionError, TurbotrackError
 from ..simulation.health_profiles import HealthProfile
-from ..simulation.scenario import ScenarioError, load_scenario
+from ..simulation.scenario import ScenarioError, load_scenario, retarget
 
 _WORKER = {}
 
@@ -45,6 +45,7 @@ class MonteCarloSpec:
     noise: str | None = None
     amplitude: float | None = None
     workers: int = 2
+    engine: str | None = None     # packaged engine or definition file (None: the scenario's)
 
     def validate(self):
         if not isinstance(self.runs, int) or not 1 <= self.runs <= 1_000_000:
@@ -55,26 +56,37 @@ class MonteCarloSpec:
             raise ScenarioError(f"workers = {self.workers!r} must be an integer in [1, 256]")
         if self.amplitude is not None and not 0.0 <= self.amplitude <= 0.5:
             raise ScenarioError(f"amplitude = {self.amplitude!r} must be in [0, 0.5]")
-        load_scenario(self.scenario)          # rejects an invalid scenario before anything runs
+        sc = load_scenario(self.scenario)     # rejects an invalid scenario before anything runs
+        try:
+            load_engine(self.engine if self.engine is not None else sc.engine)
+        except EngineDefinitionError as exc:
+            raise ScenarioError(f"engine: {exc}") from None
+
+    def health_names(self) -> tuple:
+        sc = load_scenario(self.scenario)
+        return load_engine(self.engine if self.engine is not None else sc.engine).arch.health_names
 
 
 def _draws(spec: MonteCarloSpec):
     """Per run: (index, noise seed, initial health dict) from the master seed."""
+    names = spec.health_names()
     for i, child in enumerate(np.random.SeedSequence(spec.seed).spawn(spec.runs)):
         rng = np.random.default_rng(child)
         noise_seed = int(rng.integers(0, 2**31 - 1))
         h = {}
         if spec.scatter > 0:
-            d = np.clip(rng.normal(0.0, spec.scatter, len(HEALTH_NAMES)),
+            d = np.clip(rng.normal(0.0, spec.scatter, len(names)),
                         -3 * spec.scatter, 3 * spec.scatter)
-            h = {n: float(v) for n, v in zip(HEALTH_NAMES, d)}
+            h = {n: float(v) for n, v in zip(names, d)}
         yield i, noise_seed, h
 
 
-def _init_worker(scenario):
+def _init_worker(scenario, engine=None):
     from ..engine.model import EngineModel
-    _WORKER["engine"] = EngineModel()
-    _WORKER["scenario"] = load_scenario(scenario)
+    sc = load_scenario(scenario)
+    model = EngineModel(engine if engine is not None else sc.engine)
+    _WORKER["engine"] = model
+    _WORKER["scenario"] = retarget(sc, model) if engine is not None else sc
 
 
 def _one(args):
@@ -88,7 +100,8 @@ def _one(args):
     init = dict(sc.health.initial)
     for k, v in health.items():
         init[k] = init.get(k, 0.0) + v
-    sc = sc.with_changes(sensors=sens, health=HealthProfile(init, sc.health.events))
+    sc = sc.with_changes(sensors=sens, health=HealthProfile(init, sc.health.events,
+                                                            sc.health.names))
     row = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in health.items()}}
     t = time.perf_counter()
     try:
@@ -110,9 +123,9 @@ def _one(args):
     return row
 
 
-def _columns(sc):
+def _columns(sc, names):
     cols = ["run", "noise_seed", "error", "wall_s", "Fn_true_N"]
-    cols += [f"h_{n}" for n in HEALTH_NAMES]
+    cols += [f"h_{n}" for n in names]
     for est in sc.estimators:
         cols += [f"{est.name}_final_error_pct", f"{est.name}_peak_error_pct"]
     return cols
@@ -124,7 +137,7 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = load_scenario(spec.scenario)
-    cols = _columns(sc)
+    cols = _columns(sc, spec.health_names())
     jobs = ((i, s, h, spec.noise, spec.amplitude) for i, s, h in _draws(spec))
     finals = {est.name: [] for est in sc.estimators}
     failed = 0
@@ -133,13 +146,13 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         if spec.workers == 1:
-            _init_worker(spec.scenario)
+            _init_worker(spec.scenario, spec.engine)
             rows = map(_one, jobs)
             pool = None
         else:
             import multiprocessing as mp
             pool = mp.get_context("spawn" if os.name == "nt" else "fork").Pool(
-                spec.workers, initializer=_init_worker, initargs=(spec.scenario,))
+                spec.workers, initializer=_init_worker, initargs=(spec.scenario, spec.engine))
             rows = pool.imap_unordered(_one, jobs, chunksize=1)
         try:
             for k, row in enumerate(rows, 1):
@@ -175,12 +188,12 @@ def _stats(v):
 
 
 def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitude=None,
-                       workers=2, out_dir=None, progress=True, stream=None) -> int:
+                       workers=2, out_dir=None, progress=True, stream=None, engine=None) -> int:
     """What ``turbotrack montecarlo SCENARIO --runs N ...`` does."""
     import sys
     from ..simulation.progress import ProgressBar
     stream = stream or sys.stderr
-    spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers)
+    spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
     try:
         spec.validate()
     except ScenarioError as exc:

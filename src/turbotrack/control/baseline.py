@@ -45,6 +45,7 @@ import math
 
 import numpy as np
 
+from ..errors import MatchingError
 from .schedules import (
     PLA_MAX_DRY, WfP3Schedule, a8_schedule, ab_fraction, pla_to_n1c, theta2,
 )
@@ -263,7 +264,7 @@ class ThrustDemand:
                 if not pt.solver.converged and guess is not None:
                     pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, check=False)
                 if not pt.solver.converged:
-                    raise RuntimeError(f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
+                    raise MatchingError(f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
                                        f"PLA {pla:.1f} deg failed: {pt.solver.message}")
                 guess = pt
                 fn[k] = pt.Fn

@@ -32,7 +32,7 @@ N_SV = 4
 
 # ---------------------------------------------------------------- element types (codes in tab)
 T_INLET, T_COMPRESSOR, T_SPLITTER, T_DUCT, T_BURNER, T_TURBINE, T_MIXER, T_AFTERBURNER, \
-    T_NOZZLE, T_BLEED = range(10)
+    T_NOZZLE = range(9)
 
 # ---------------------------------------------------------------- one element row of tab
 E_TYPE = 0     # type code

@@ -120,10 +120,11 @@ class TrackingFilter(ABC):
                  dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
                  start=None, fault_limit: float = 0.02, fault_persist_s: float = 0.06):
         names = engine.health_names
-        if tuners is DEFAULT_TUNERS and not all(t in names for t in tuners):
+        if not isinstance(tuners, Tuners) and tuple(tuners) == DEFAULT_TUNERS and not all(
+                t in names for t in tuners):
             # default tuners on another engine: the efficiency of every turbomachine
             tuners = tuple(n for n in names if n.endswith("_eff"))
-        if sensors is DEFAULT_SENSORS and not all(s in engine.arch.outputs or
+        if tuple(sensors) == DEFAULT_SENSORS and not all(s in engine.arch.outputs or
                                                   s in engine.arch.aliases for s in sensors):
             from ..control.baseline import control_signals
             sensors = tuple(dict.fromkeys(control_signals(engine)))

@@ -503,5 +503,47 @@ def _read(path):
                         f"{', '.join(packaged_scenarios())})")
 
 
+def retarget(sc: Scenario, engine) -> Scenario:
+    """The scenario ``sc`` run on another ``engine`` (an :class:`EngineModel`; its ``engine``
+    field is not changed: the caller passes the engine to :func:`run_scenario`).
+
+    Health events and initial values on modifiers the engine does not have are moved, in order of
+    first appearance, to the engine's efficiency modifiers it has not used yet (``fan_eff`` ->
+    ``comp_eff``, ``lpt_eff`` -> ``turb_eff`` on the turbojet); the rest are dropped. Sensors that
+    the engine does not have are replaced by its control signals; estimator tuners it does not have
+    by its default (every efficiency, at most as many as sensors)."""
+    from dataclasses import replace
+    from ..sensors import SensorError
+    names = tuple(engine.health_names)
+    free = [n for n in names if n.endswith("_eff")]
+    used = [n for n in list(sc.health.initial) + [e.name for e in sc.health.events] if n in names]
+    free = [n for n in free if n not in used]
+    mapping = {}
+    for n in list(sc.health.initial) + [e.name for e in sc.health.events]:
+        if n in names or n in mapping:
+            continue
+        mapping[n] = free.pop(0) if free else None
+    move = lambda n: n if n in names else mapping.get(n)  # noqa: E731
+    initial = {move(k): v for k, v in sc.health.initial.items() if move(k)}
+    events = tuple(replace(e, name=move(e.name)) for e in sc.health.events if move(e.name))
+    health = HealthProfile(initial, events, names)
+    ctrl = list(dict.fromkeys(control_signals(engine)))
+    sens = []
+    for n in sc.sensors.names:
+        try:
+            resolve(n, engine.arch)
+            sens.append(n)
+        except SensorError:
+            pass
+    sens = sens + [n for n in ctrl if n not in sens] if len(sens) < len(sc.sensors.names) else sens
+    faults = tuple(f for f in sc.sensors.faults if f.sensor in sens)
+    sensors = replace(sc.sensors, names=tuple(sens), faults=faults,
+                      quantum={k: v for k, v in sc.sensors.quantum.items() if k in sens})
+    effs = tuple(n for n in names if n.endswith("_eff"))[:len(sens)]
+    ests = tuple(e if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
+                 else replace(e, tuners=effs) for e in sc.estimators)
+    return replace(sc, health=health, sensors=sensors, estimators=ests)
+
+
 __all__ = ["Scenario", "ScenarioError", "Profile", "SensorConfig", "load_scenario",
-           "parse_scenario", "packaged_scenarios", "MODES"]
+           "parse_scenario", "packaged_scenarios", "MODES", "retarget"]

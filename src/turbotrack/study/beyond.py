@@ -34,6 +34,7 @@ import numpy as np
 from ..atmosphere import flight_condition
 from ..engine.model import EngineModel
 from ..errors import TurbotrackError
+from ..simulation.scenario import retarget
 from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.scenario import parse_scenario
 from .metrics import settling_time, thrust_error_pct
@@ -237,8 +238,11 @@ def study_b5(engine=None, quick=False) -> dict:
 
 
 def _run_scenario_obj(sc, engine):
-    """Run a scenario; (results, None) or (partial results or None, error text)."""
+    """Run a scenario (retargeted to ``engine`` if its health modifiers are another engine's);
+    (results, None) or (partial results or None, error text)."""
     try:
+        if engine is not None and tuple(sc.health.names) != tuple(engine.health_names):
+            sc = retarget(sc, engine)
         return run_scenario(sc, engine), None
     except SimulationError as exc:
         return exc.results, str(exc)
@@ -284,8 +288,9 @@ def _b2_figure(path, doc):
     plt.close(fig)
 
 
-def study_command(name: str, out_dir=None, quick: bool = False, stream=None) -> int:
-    """What ``turbotrack study NAME [--out DIR] [--quick]`` does."""
+def study_command(name: str, out_dir=None, quick: bool = False, stream=None, engine=None) -> int:
+    """What ``turbotrack study NAME [--out DIR] [--quick] [--engine NAME|FILE]`` does (the
+    studies measure the paper's sensors and tuners: the engine must have them)."""
     import sys
     stream = stream or sys.stderr
     if name not in STUDIES:
@@ -294,7 +299,16 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None) -> 
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies"
     t = time.perf_counter()
-    doc = STUDIES[name](quick=quick)
+    model = None
+    if engine is not None:
+        from .paper import check_paper_engine
+        try:
+            model = EngineModel(engine)
+            check_paper_engine(model)
+        except TurbotrackError as exc:
+            print(f"turbotrack study: error: {exc}", file=stream)
+            return 2
+    doc = STUDIES[name](engine=model, quick=quick)
     doc["wall_s"] = time.perf_counter() - t
     _write(out, doc)
     failed = [r for r in doc["rows"] if r.get("error")]

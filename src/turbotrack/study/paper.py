@@ -19,11 +19,14 @@ import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..engine.layout import HEALTH_NAMES
+from ..errors import TurbotrackError
+
 import numpy as np
 
 from ..simulation.health_profiles import HealthEvent, HealthProfile
 from ..simulation.progress import ProgressBar
-from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario
+from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario, retarget
 from . import metrics as M
 
 FILTERS = ("KTF", "CTF")
@@ -60,9 +63,11 @@ def _degradation(t0: float, step: float) -> HealthProfile:
                                    for i, n in enumerate(_ORDER)))
 
 
-def build_experiments(quick: bool = False) -> dict[str, Experiment]:
+def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]:
     """The run sets P1, P2, P5, P6 (open-loop scenarios with both filters). ``quick``: the
-    degradation interval 2 s instead of 5 / 10 s (10 s runs) and a 20 s P5."""
+    degradation interval 2 s instead of 5 / 10 s (10 s runs) and a 20 s P5. ``engine`` (an
+    EngineModel, default the reference engine): the scenarios retargeted to it
+    (:func:`~turbotrack.simulation.scenario.retarget`)."""
     p1 = load_scenario("P1")
     ests = p1.estimators
     if {e.name for e in ests} != set(FILTERS):
@@ -92,11 +97,17 @@ def build_experiments(quick: bool = False) -> dict[str, Experiment]:
                          description=p1.description + " With uniform sensor noise of amplitude "
                          "0.5 % of each measured value.")
 
+    if engine is not None:
+        p1, p2, p5, p6 = (retarget(sc, engine) for sc in (p1, p2, p5, p6))
+
     def deg_events(sc):
         return tuple(e.t_s for e in sc.health.events)
 
-    ev_lab = tuple(f"{_SHORT[n]} -0.1 %" for n in _ORDER)
-    pl_lab = ("healthy", "+fan", "+LPT", "+HPC", "+HPT (all four)")
+    ev_lab = tuple(f"{_SHORT.get(e.name, e.name[:-4])} -0.1 %" for e in p1.health.events)
+    pl_lab = ("healthy",) + tuple(f"+{_SHORT.get(e.name, e.name[:-4])}"
+                                  for e in p1.health.events)
+    if len(pl_lab) == 5:
+        pl_lab = pl_lab[:4] + (pl_lab[4] + " (all four)",)
     p5_ev_lab = ("PLA 70->40", "PLA 40->70", "Ma 0->1", "H 0->5 km")
     p5_pl_lab = ("PLA 70", "PLA 40", "PLA 70", "end of Ma ramp (H 0, Ma 1)", "H 5 km, Ma 1")
     return {
@@ -215,8 +226,10 @@ def setup_info(engine) -> dict:
     ev = np.linalg.eigvals(np.asarray(lm.A))
     return {
         "engine": {"name": engine.definition.name, "sha256": engine.definition.sha256,
-                   "Fn_kN": d.FN / 1e3, "Wf_kg_s": d.WF, "A8_m2": d.A8, "T4_K": d.T4,
-                   "N1_rpm": float(lm.x0[0]), "N2_rpm": float(lm.x0[1])},
+                   "Fn_kN": d.FN / 1e3, "Wf_kg_s": d.WF,
+                   "A8_m2": d.A8 if "A8" in engine.arch.actuator_names else None, "T4_K": d.T4,
+                   "N1_rpm": float(lm.x0[0]), "N2_rpm": float(lm.x0[-1]),
+                   "architecture": engine.arch.describe()},
         "linear_model": {"states": list(lm.states), "inputs": list(lm.inputs),
                          "outputs": list(lm.outputs), "tuners": list(lm.tuners),
                          "A": np.asarray(lm.A).tolist(), "B": np.asarray(lm.B).tolist(),
@@ -264,8 +277,9 @@ def _write_csv(path: Path, metrics: dict):
 
 
 def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
-              figures: bool = True, report: bool = True) -> dict:
-    """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}."""
+              figures: bool = True, report: bool = True, engine=None) -> dict:
+    """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
+    ``engine``: a packaged engine name or a definition file (default the reference engine)."""
     from .. import __version__
     from ..engine.model import EngineModel
     from ..simulation.runner import run_scenario
@@ -274,10 +288,11 @@ def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=N
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
-    engine = EngineModel()
+    engine = EngineModel(engine)
+    check_paper_engine(engine)
     setup = setup_info(engine)
     y_design = setup["linear_model"]["y_design"]
-    exps = build_experiments(quick)
+    exps = build_experiments(quick, engine if engine.arch.health_names != HEALTH_NAMES else None)
     jobs = []
     for ex in exps.values():
         jobs.append((ex, "open_loop", None, ex.scenario))
@@ -356,16 +371,38 @@ def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=N
     return {"metrics": doc, "claims": claims, "paths": paths, "timing": timing, "setup": setup}
 
 
-def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stream=None) -> int:
-    """What ``turbotrack paper [--out DIR] [--quick]`` does. Returns 0 on success, 1 when a run
-    stopped early (the message says which)."""
+def check_paper_engine(engine) -> None:
+    """The paper study measures the paper's four sensors and four efficiency tuners: raise
+    :class:`~turbotrack.errors.EnvelopeError` naming what an engine lacks."""
+    from ..errors import EnvelopeError
+    from ..sensors import SensorError, resolve
+    missing = []
+    for s in SENSORS:
+        try:
+            resolve(s, engine.arch)
+        except SensorError:
+            missing.append(f"sensor {s}")
+    missing += [f"tuner {t}" for t in _ORDER if t not in engine.health_names]
+    if missing:
+        raise EnvelopeError(f"the paper study needs the paper's sensors {', '.join(SENSORS)} and "
+                            f"tuners {', '.join(_ORDER)}; engine {engine.name!r} lacks "
+                            f"{', '.join(missing)} (run its own scenarios with simulate)")
+
+
+def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
+                  engine=None) -> int:
+    """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE]`` does. Returns 0 on
+    success, 1 when a run stopped early (the message says which)."""
     from ..simulation.runner import SimulationError
     stream = stream or sys.stderr
     try:
-        r = run_study(out_dir, quick=quick, progress=progress, stream=stream)
+        r = run_study(out_dir, quick=quick, progress=progress, stream=stream, engine=engine)
     except SimulationError as exc:
         print(f"turbotrack paper: a run stopped: {exc}", file=stream)
         return 1
+    except TurbotrackError as exc:
+        print(f"turbotrack paper: error: {exc}", file=stream)
+        return 2
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     m = r["metrics"]
     print(f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
