@@ -114,6 +114,7 @@ def test_conservation(engine, case):
 def test_isentropic_compression_hand_calculation():
     """A small pressure ratio at 288 K, where cp is constant to 1e-4: T2/T1 = PR^(R/cp)."""
     from turbotrack.gas.thermo import T_isentropic
+    from turbotrack.maps.interp import map_block
     T1, pr = 288.15, 1.2
     T2 = T_isentropic(T1, pr, 0.0)
     cpm = cp(0.5 * (T1 + T2), 0.0)
@@ -122,7 +123,7 @@ def test_isentropic_compression_hand_calculation():
     # a compressor kernel with efficiency: dh = cp (T2s - T1) / eff
     W, Tt_out, Pt_out, dh, PR, eff, *_ = compressor(
         T1, 101325.0, 1000.0, 2.0, 1.0 / 1000.0, 1.0, 1.0, 1.0, 0.0, 0.0,
-        _flat_compressor_map(pr, 0.8), 1.0)
+        map_block(_flat_compressor_map(pr, 0.8)), 0, 1.0)
     assert PR == pytest.approx(pr, rel=1e-12) and eff == pytest.approx(0.8, rel=1e-12)
     assert dh == pytest.approx(cpm * (closed - T1) / 0.8, rel=1e-4)
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -128,41 +129,49 @@ class Architecture:
     def elements_of(self, type_name: str) -> list:
         return [e for e in self.elements if e.kind.type == type_name]
 
-    @property
+    @cached_property
     def x_names(self) -> tuple:
         return tuple(v.name for v in self.variables)
 
+    @cached_property
+    def _x_index(self) -> dict:
+        return {v.name: i for i, v in enumerate(self.variables)}
+
     def x_index(self, name: str) -> int:
-        for i, v in enumerate(self.variables):
-            if v.name == name:
-                return i
-        raise KeyError(f"no unknown {name!r} (unknowns: {', '.join(self.x_names)})")
+        try:
+            return self._x_index[name]
+        except KeyError:
+            raise KeyError(f"no unknown {name!r} (unknowns: {', '.join(self.x_names)})") from None
 
-    @property
+    @staticmethod
+    def _frozen(values) -> np.ndarray:
+        a = np.array(values, dtype=np.int64)
+        a.setflags(write=False)
+        return a
+
+    @cached_property
     def speed_slots(self) -> np.ndarray:
-        return np.array([s.xo for s in self.shafts], dtype=np.int64)
+        return self._frozen([s.xo for s in self.shafts])
 
-    @property
+    @cached_property
     def algebraic_slots(self) -> np.ndarray:
-        return np.array([i for i, v in enumerate(self.variables) if v.kind == "algebraic"],
-                        dtype=np.int64)
+        return self._frozen([i for i, v in enumerate(self.variables) if v.kind == "algebraic"])
 
-    @property
+    @cached_property
     def actuator_slots(self) -> np.ndarray:
-        return np.array([i for i, v in enumerate(self.variables) if v.kind == "actuator"],
-                        dtype=np.int64)
+        return self._frozen([i for i, v in enumerate(self.variables) if v.kind == "actuator"])
 
-    @property
+    @cached_property
     def actuator_names(self) -> tuple:
         return tuple(v.name for v in self.variables if v.kind == "actuator")
 
-    @property
+    @cached_property
     def element_residual_slots(self) -> np.ndarray:
-        return np.array([e.ro for e in self.elements if e.ro >= 0], dtype=np.int64)
+        return self._frozen([e.ro for e in self.elements if e.ro >= 0])
 
-    @property
+    @cached_property
     def residual_slots(self) -> np.ndarray:
-        return np.array([L.N_GLOBAL + i for i in range(len(self.residuals))], dtype=np.int64)
+        return self._frozen([L.N_GLOBAL + i for i in range(len(self.residuals))])
 
     def resolve(self, name: str) -> Output:
         """The output called ``name`` (exact, an alias, or a unique case-insensitive match)."""

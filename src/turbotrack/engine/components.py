@@ -13,7 +13,7 @@ import math
 import numba
 
 from ..gas.thermo import T_from_h, T_from_phi, cp, gamma, gas_R, h, phi
-from ..maps.interp import compressor_read, turbine_read
+from ..maps.interp import compressor_read_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
 P_STD = 101325.0  # [Pa] reference pressure of corrected quantities
@@ -31,12 +31,13 @@ def inlet_recovery(mach):
 
 
 @_jit
-def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m, r_stall):
+def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, mb, mk, r_stall):
     """A compressor on its scaled map.
 
     Parameters: Tt_in [K], Pt_in [Pa] inlet totals (air, FAR 0); N [rpm] shaft speed; rline [-] the
     map R-line; s_nc [1/rpm], s_wc [-], s_pr [-], s_eff [-] the map scalars; d_eff, d_flow [-] the
-    health modifiers; m the map tuple; r_stall [-] the surge line's R-line.
+    health modifiers; mb, mk the map (its block at header offset mk of the buffer mb, see
+    :func:`turbotrack.maps.interp.map_block`); r_stall [-] the surge line's R-line.
 
     Returns (W [kg/s], Tt_out [K], Pt_out [Pa], dh [J/kg], PR [-], eff [-], Nc_map [-],
     Wc [kg/s] corrected flow, surge margin [-], off-map code).
@@ -44,7 +45,7 @@ def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m
     theta = Tt_in / T_STD
     delta = Pt_in / P_STD
     nc_map = s_nc * N / math.sqrt(theta)
-    wc_m, pr_m, eff_m, code = compressor_read(m, nc_map, rline)
+    wc_m, pr_m, eff_m, code = compressor_read_f(mb, mk, nc_map, rline)
     wc = s_wc * wc_m * (1.0 + d_flow)
     pr = s_pr * (pr_m - 1.0) + 1.0
     eff = s_eff * eff_m * (1.0 + d_eff)
@@ -55,7 +56,7 @@ def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m
     dh = (h(T_is, 0.0) - h_in) / eff
     Tt_out = T_from_h(h_in + dh, 0.0, T_is)
     # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
-    wc_s, pr_s, eff_s, code_s = compressor_read(m, nc_map, r_stall)
+    wc_s, pr_s, eff_s, code_s = compressor_read_f(mb, mk, nc_map, r_stall)
     pr_surge = s_pr * (pr_s - 1.0) + 1.0
     wc_surge = s_wc * wc_s * (1.0 + d_flow)
     sm = (pr_surge / wc_surge) / (pr / wc) - 1.0
@@ -63,19 +64,20 @@ def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m
 
 
 @_jit
-def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, m):
+def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb, mk):
     """A turbine on its scaled map.
 
     Parameters: Tt_in [K], Pt_in [Pa], far [-] inlet; N [rpm]; pr [-] total pressure ratio
     (inlet/exit); s_np [1/rpm*sqrt(K)] speed scalar (map speed in percent), s_wp [-] flow scalar,
-    s_pr [-] so PR_map = 1 + s_pr (PR - 1), s_eff [-]; d_eff, d_flow [-] health; m the map tuple.
+    s_pr [-] so PR_map = 1 + s_pr (PR - 1), s_eff [-]; d_eff, d_flow [-] health; mb, mk the map
+    block (as for :func:`compressor`).
 
     Returns (W_map [kg/s] the flow the map passes, Tt_out [K], Pt_out [Pa], dh [J/kg] specific work,
     eff [-], Np_map [%], off-map code).
     """
     np_map = s_np * N / math.sqrt(Tt_in)
     pr_map = 1.0 + s_pr * (pr - 1.0)
-    wp_m, eff_m, code = turbine_read(m, np_map, pr_map)
+    wp_m, eff_m, code = turbine_read_f(mb, mk, np_map, pr_map)
     W = s_wp * wp_m * (1.0 + d_flow) * Pt_in / math.sqrt(Tt_in)
     eff = s_eff * eff_m * (1.0 + d_eff)
     R = gas_R(far)

@@ -57,13 +57,14 @@ def _set(out, st0, s, W, Pt, Tt, far):
 
 
 @_jit
-def evaluate(x, fc, hp, prm, tab, maps, out):
+def evaluate(x, fc, hp, prm, tab, mb, out):
     """One pass through the engine.
 
     x: the full unknown vector (shaft speeds [rpm], algebraic unknowns, actuators: fuel flows
     [kg/s], nozzle areas [m^2]; order and names from the architecture). fc [6]: flight condition
     Ts [K], Ps [Pa], Tt [K], Pt [Pa], V [m/s], Mach [-]. hp: health modifiers [-]. prm: engine
-    parameters. tab: the element and shaft table. maps: tuple of map tuples. out: filled in place.
+    parameters. tab: the element and shaft table. mb: the packed buffer holding the maps
+    (:func:`turbotrack.engine.design.pack_constants`). out: filled in place.
     """
     nel = tab[L.TB_NEL]
     nsh = tab[L.TB_NSH]
@@ -108,7 +109,8 @@ def evaluate(x, fc, hp, prm, tab, maps, out):
             rline = x[tab[r + L.E_XO]]
             Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
                 Tt, Pt, out[sh + L.SO_SPEED], rline, prm[po], prm[po + 1], prm[po + 2],
-                prm[po + 3], hp[ho], hp[ho + 1], maps[tab[r + L.E_MAP]], prm[po + 4])
+                prm[po + 3], hp[ho], hp[ho + 1], mb, int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
+                prm[po + 4])
             if tab[r + L.E_FLAG] != 0:
                 W = Wm
                 out[si + L.SW] = W
@@ -153,7 +155,7 @@ def evaluate(x, fc, hp, prm, tab, maps, out):
             pr = x[tab[r + L.E_XO]]
             Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
                 Tt, Pt, far, out[sh + L.SO_SPEED], pr, prm[po], prm[po + 1], prm[po + 2],
-                prm[po + 3], hp[ho], hp[ho + 1], maps[tab[r + L.E_MAP]])
+                prm[po + 3], hp[ho], hp[ho + 1], mb, int(mb[L.MB_MAPS + tab[r + L.E_MAP]]))
             P = W * dh
             out[sh + L.SO_TURB] += P
             out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]

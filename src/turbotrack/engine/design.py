@@ -21,11 +21,12 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import layout as L
-from .cycle import evaluate
+from .solver import evaluate_packed
 from .elements import DesignContext
 from ..atmosphere import flight_condition
 from ..errors import EngineDefinitionError
 from ..maps import PACKAGED_MAPS, load_map
+from ..maps.interp import map_block
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class DesignData:
     u: np.ndarray            # design actuator values (a copy of the actuator part of x)
     fc: np.ndarray           # design flight condition [6]
     out: np.ndarray          # design evaluation
-    maps: tuple              # the compiled map tuple (MAX_MAPS slots)
+    maps: tuple              # the map tuples of the turbomachines, in element order
     map_objects: dict        # element name -> loaded map object
     mb: np.ndarray           # prm and maps packed in one read-only buffer (compiled loops)
     extra: dict              # element name -> design by-products (areas)
@@ -71,25 +72,27 @@ def load_maps(arch) -> dict:
     return out
 
 
-def map_tuple(arch, map_objects) -> tuple:
-    """The compiled loop's tuple of MAX_MAPS map tuples (unused slots repeat the first map)."""
-    ms = [map_objects[e.name].arrays() for e in arch.elements if e.kind.turbomachine]
-    return tuple(ms + [ms[0]] * (L.MAX_MAPS - len(ms)))
-
-
-def pack_constants(prm, maps) -> np.ndarray:
-    """One read-only float buffer: 2 x MAX_MAPS map shapes, the prm length, prm, then the maps
-    (see :func:`turbotrack.engine.solver.unpack`)."""
-    head = [float(s) for m in maps for s in m[2].shape] + [float(len(prm))]
-    parts = [np.array(head), np.asarray(prm, np.float64)]
-    for m in maps:
-        parts.extend(np.asarray(a, np.float64).ravel() for a in m)
+def pack_constants(prm, map_arrays) -> np.ndarray:
+    """One read-only float buffer for the compiled loops: [len(prm), number of maps, MAX_MAPS map
+    header offsets, prm, the map blocks (:func:`turbotrack.maps.interp.map_block`)];
+    ``map_arrays`` the map tuples of the turbomachines in element order."""
+    prm = np.asarray(prm, np.float64)
+    head = np.zeros(L.MB_PRM)
+    head[L.MB_NPRM] = prm.size
+    head[L.MB_NMAPS] = len(map_arrays)
+    parts = [head, prm]
+    o = L.MB_PRM + prm.size
+    for k, m in enumerate(map_arrays):
+        head[L.MB_MAPS + k] = o
+        blk = map_block(m, o)
+        parts.append(blk)
+        o += blk.size
     mb = np.ascontiguousarray(np.concatenate(parts))
     mb.setflags(write=False)
     return mb
 
 
-def _walk(arch, fc, map_objects, maps, W):
+def _walk(arch, fc, map_objects, map_arrays, W):
     c = DesignContext(arch, fc, map_objects, W)
     for e in arch.elements:
         e.kind.design(e, c)
@@ -106,7 +109,9 @@ def _walk(arch, fc, map_objects, maps, W):
         else:
             x[i] = c.x[v.name]
     out = np.zeros(arch.n_out)
-    evaluate(x, fc, np.zeros(len(arch.health_names)), prm, arch.tab, maps, out)
+    # the packed form, as the trims and transients call it (one compiled specialization)
+    evaluate_packed(x, fc, np.zeros(len(arch.health_names)), pack_constants(prm, map_arrays),
+                    arch.tab, out)
     return prm, x, out, c
 
 
@@ -115,7 +120,7 @@ def size_engine(arch) -> DesignData:
     d = arch.design
     fc = fc_array(flight_condition(d["alt_m"], d["mach"], d["dT_K"]))
     map_objects = load_maps(arch)
-    maps = map_tuple(arch, map_objects)
+    maps = tuple(map_objects[e.name].arrays() for e in arch.elements if e.kind.turbomachine)
     if "W_kg_s" in d:
         W = d["W_kg_s"]
     else:

@@ -22,7 +22,7 @@ import math
 
 import numba
 
-from .solver import newton, unpack
+from .solver import newton, prm_view
 
 RPM_PER_RAD_S = 30.0 / math.pi
 
@@ -41,11 +41,11 @@ def derivatives(Nv, x, fc, hp, mb, tab, free, res, speeds, torque, jslots, out, 
     with Broyden updates. xscale, xlo, xhi are those of the free unknowns. Returns (status,
     iterations, residual evaluations) of the solve.
     """
-    prm, maps = unpack(mb)
+    prm = prm_view(mb)
     for i in range(speeds.size):
         x[speeds[i]] = Nv[i]
     status, it, norm, nev = newton(x, free, xscale, xlo, xhi, res, -1, 0.0, 1.0,
-                                   fc, hp, prm, tab, maps, out, J, tol, maxit, 0.2, jac_mode)
+                                   fc, hp, prm, tab, mb, out, J, tol, maxit, 0.2, jac_mode)
     for i in range(speeds.size):
         dN[i] = RPM_PER_RAD_S * out[torque[i]] / prm[jslots[i]]
     return status, it, nev

@@ -31,7 +31,7 @@ from .components import (
 )
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
-from ..maps.interp import compressor_read, turbine_read
+from ..maps.interp import compressor_read, map_block, turbine_read
 
 REQUIRED = object()
 
@@ -176,8 +176,8 @@ def _compressor_design(el, c):
         c.set(el, k, v)
     c.set(el, "r_stall", mo.rline_stall)
     c.set(el, "w_scale", W)
-    Wm, Tt_o, Pt_o, dh, *_ = compressor(Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, m,
-                                        mo.rline_stall)
+    Wm, Tt_o, Pt_o, dh, *_ = compressor(Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0,
+                                        map_block(m), 0, mo.rline_stall)
     c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
     c.x[el.unknown_name] = mo.rline_design
     c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + W * dh
@@ -285,7 +285,7 @@ def _turbine_design_el(el, c):
     for k, v in zip(("s_np", "s_wp", "s_pr", "s_eff"), s):
         c.set(el, k, v)
     c.set(el, "w_scale", W)
-    _, Tt_o, Pt_o, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, m)
+    _, Tt_o, Pt_o, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0)
     c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
     c.x[el.unknown_name] = pr
 

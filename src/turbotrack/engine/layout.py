@@ -66,7 +66,13 @@ N_SP = 4
 # ---------------------------------------------------------------- head of tab
 TB_NEL, TB_NSH, TB_NST, TB_ST0, TB_EL0 = range(5)   # counts, station base in out, element table start
 N_TB_HEAD = 5
-MAX_MAPS = 8   # maps an engine may use (the compiled map tuple has this many slots)
+MAX_MAPS = 8   # maps an engine may use
+
+# ---------------------------------------------------------------- head of the packed buffer mb
+# mb = [length of prm, number of maps, MAX_MAPS map header offsets, prm..., map blocks...]
+MB_NPRM, MB_NMAPS = 0, 1
+MB_MAPS = 2                     # mb[MB_MAPS + k]: header offset of map k
+MB_PRM = MB_MAPS + MAX_MAPS     # prm starts here
 
 # the health modifiers of the packaged reference engine (every engine has its own, from its
 # turbomachines: <element>_eff, <element>_flow)

@@ -166,6 +166,19 @@ class EngineModel:
         self.health_names = a.health_names
         self.fuel_slot = a.x_index(a.elements_of("burner")[0].actuator_name)
         self._res_slots = a.residual_slots
+        # what every trim needs, looked up once
+        self._speeds = [int(i) for i in a.speed_slots]
+        self._alg = [int(i) for i in a.algebraic_slots]
+        self._other_acts = [int(i) for i in a.actuator_slots if i != self.fuel_slot]
+        self._t4_slot = a.station_slot(a.elements_of("burner")[0].st_out[0], L.STT)
+        self._t5_slot = a.station_slot("5", L.STT) if "5" in a.stations else -1
+        self._offmap_spec = [
+            (e.name, a.slot(e.name + "_offmap"), e.kind.turbomachine,
+             a.slot(e.name + ("_Nc" if e.kind.turbomachine == "compressor" else "_Np")),
+             a.slot(e.name + ("_Rline" if e.kind.turbomachine == "compressor" else "_PR")),
+             e.po + 2) for e in a.elements if e.kind.turbomachine]
+        self._surge_spec = [(e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+                            for e in a.elements_of("compressor")]
         self.design_point = self._point(d.x.copy(), d.fc.copy(), np.zeros(len(a.health_names)),
                                         d.out.copy(), a.design["alt_m"], a.design["mach"],
                                         a.design["dT_K"],
@@ -225,9 +238,8 @@ class EngineModel:
         if wfab:
             acts["Wfab"] = wfab
         x = (guess.x.copy() if guess is not None else self._generic_guess(fc, n1))
-        for i in a.actuator_slots:
-            if i != self.fuel_slot:
-                x[i] = d.x[i]
+        for i in self._other_acts:
+            x[i] = d.x[i]
         for name, v in acts.items():
             try:
                 i = a.x_index(name)
@@ -242,8 +254,8 @@ class EngineModel:
                 x[i] = _positive(name.lower(), v, 0.1 * d.x[i], 5 * d.x[i])
             else:
                 x[i] = _positive(name.lower(), v, 0.0, 10.0 * d.x[self.fuel_slot], allow_zero=True)
-        speeds = list(a.speed_slots)
-        alg = list(a.algebraic_slots)
+        speeds = self._speeds
+        alg = self._alg
         fs = self.fuel_slot
         target_slot, target, tscale = -1, 0.0, 1.0
         wf_d = d.x[fs]
@@ -260,15 +272,15 @@ class EngineModel:
             free = [speeds[0]] + speeds[2:] + alg + [fs]
         else:
             free = speeds + alg + [fs]
-            t4_slot = a.station_slot(a.elements_of("burner")[0].st_out[0], L.STT)
+            t4_slot = self._t4_slot
             if t4 is not None:
                 t4 = _positive("t4", t4, 700.0, 2300.0)
                 target_slot, target, tscale = t4_slot, t4, d.out[t4_slot]
             elif t5 is not None:
-                if "5" not in a.stations:
+                if self._t5_slot < 0:
                     raise EnvelopeError(f"t5: engine {a.name!r} has no station 5")
                 t5 = _positive("t5", t5, 400.0, 2000.0)
-                target_slot, target, tscale = a.station_slot("5", L.STT), t5, d.out[t4_slot]
+                target_slot, target, tscale = self._t5_slot, t5, d.out[t4_slot]
             else:
                 fn = _positive("fn", fn, 0.01 * d.Fn, 3.0 * d.Fn)
                 target_slot, target, tscale = L.G_FN, fn, d.Fn
@@ -372,24 +384,17 @@ class EngineModel:
     def _offmap(self, out):
         """[(element, code, x, y, map object)] of the turbomachines read outside their tables."""
         res = []
-        for e in self.arch.elements:
-            if not e.kind.turbomachine:
-                continue
-            code = int(out[self.arch.slot(e.name + "_offmap")])
+        for name, off, kind, xs, ys, spr in self._offmap_spec:
+            code = int(out[off])
             if not code:
                 continue
-            mo = self.data.map_objects[e.name]
-            if e.kind.turbomachine == "compressor":
-                xv, yv = out[self.arch.slot(e.name + "_Nc")], out[self.arch.slot(e.name + "_Rline")]
-            else:
-                xv = out[self.arch.slot(e.name + "_Np")]
-                yv = 1.0 + self.data.prm[e.po + 2] * (out[self.arch.slot(e.name + "_PR")] - 1.0)
-            res.append((e, code, float(xv), float(yv), mo))
+            yv = out[ys] if kind == "compressor" else 1.0 + self.data.prm[spr] * (out[ys] - 1.0)
+            res.append((name, code, float(out[xs]), float(yv), self.data.map_objects[name]))
         return res
 
     def _diagnostics(self, out):
         msgs = []
-        for e, code, xv, yv, mo in self._offmap(out):
+        for _, code, xv, yv, mo in self._offmap(out):
             msgs.extend(describe_offmap(code, mo, xv, yv))
         if out[L.G_FN] <= 0.0:
             msgs.append("net thrust not positive (ram drag exceeds gross thrust): TSFC undefined")
@@ -401,7 +406,7 @@ class EngineModel:
         return msgs
 
     def _point(self, x, fc, hp, out, alt_m, mach, dT_K, solver):
-        u = x[self.arch.actuator_slots].copy()
+        u = x[self.arch.actuator_slots]
         for arr in (x, u, fc, out):
             arr.setflags(write=False)
         return OperatingPoint(float(alt_m), float(mach), float(dT_K),
@@ -422,15 +427,14 @@ class EngineModel:
         finite[L.G_TSFC] = True  # infinite where the net thrust is not positive (documented)
         if not finite.all():
             raise MatchingError(f"trim at {where} produced non-finite values", p)
-        for e in self.arch.elements_of("compressor"):
-            r = out[self.arch.slot(e.name + "_Rline")]
-            stall = self.data.prm[e.po + 4]
+        for name, slot, stall in self._surge_spec:
+            r = out[slot]
             if r < stall:
-                raise SurgeError(f"trim at {where}: the {e.name} operates beyond its surge line "
+                raise SurgeError(f"trim at {where}: the {name} operates beyond its surge line "
                                  f"(R-line {r:.3f} < {stall:.2f})", p)
         if out[L.G_OFF_MIX] or out[L.G_T_RANGE]:
             raise MatchingError(f"trim at {where}: " + "; ".join(p.solver.diagnostics), p)
-        if self._offmap(out):
+        if any(out[spec[1]] for spec in self._offmap_spec):
             warnings.warn(f"trim at {where}: " + "; ".join(p.solver.diagnostics), OffMapWarning,
                           stacklevel=3)
 

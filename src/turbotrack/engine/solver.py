@@ -39,10 +39,10 @@ _jit = numba.njit(cache=True)
 
 @_jit
 def _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-               fc, hp, prm, tab, maps, out, r):
+               fc, hp, prm, tab, mb, out, r):
     for i in range(free.size):
         x[free[i]] = z[i] * xscale[i]
-    evaluate(x, fc, hp, prm, tab, maps, out)
+    evaluate(x, fc, hp, prm, tab, mb, out)
     nr = res_slots.size
     for i in range(nr):
         r[i] = out[res_slots[i]]
@@ -99,7 +99,7 @@ def _lu_solve(A, b, dx, M):
 
 @_jit
 def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
-                 fc, hp, prm, tab, maps, out, J, zt, rt):
+                 fc, hp, prm, tab, mb, out, J, zt, rt):
     n = z.size
     for j in range(n):
         for i in range(n):
@@ -107,7 +107,7 @@ def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_s
         dz = 1e-6 * max(1.0, abs(z[j]))
         zt[j] = z[j] + dz
         _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
-                   fc, hp, prm, tab, maps, out, rt)
+                   fc, hp, prm, tab, mb, out, rt)
         for i in range(n):
             J[i, j] = (rt[i] - r[i]) / dz
     return n
@@ -129,7 +129,7 @@ def clipped_step(z, dz, alpha, xlo, xhi, xscale, zt):
 
 @_jit
 def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot,
-                        target, target_scale, fc, hp, prm, tab, maps, out,
+                        target, target_scale, fc, hp, prm, tab, mb, out,
                         zt, rt, norm, tol):
     """Take the Newton direction ``-dz`` (dz holds J^-1 r on entry), limited to ``max_step``
     (infinity norm), clipped to the bounds and halved up to 8 times until the residual max-norm
@@ -145,7 +145,7 @@ def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, t
     for ls in range(9):
         clipped_step(z, dz, alpha, xlo, xhi, xscale, zt)
         nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
-                        fc, hp, prm, tab, maps, out, rt)
+                        fc, hp, prm, tab, mb, out, rt)
         if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
             return True, nt, ls + 1
         alpha *= 0.5
@@ -173,13 +173,13 @@ def _broyden_update(J, z, zt, r, rt, dz):
 
 @_jit
 def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
-           fc, hp, prm, tab, maps, out, J, tol, maxit, max_step, jac_mode):
+           fc, hp, prm, tab, mb, out, J, tol, maxit, max_step, jac_mode):
     """Solve the matching problem in place.
 
     x [8] full unknown vector, updated (its fixed entries are inputs); free [n] indices of the
     unknowns solved; xscale, xlo, xhi [n] their scales and bounds (physical units); res_slots
     indices of ``out`` holding residuals; target_slot (-1 for none), target, target_scale the
-    optional target residual; fc, hp, prm, tab, maps as for :func:`evaluate`; out filled with the
+    optional target residual; fc, hp, prm, tab, mb as for :func:`evaluate`; out filled with the
     final evaluation; J [n, n] Jacobian (in/out, normalised units); tol max-norm residual
     tolerance; maxit iteration limit; max_step step limit; jac_mode see the module docstring.
 
@@ -196,7 +196,7 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
         z[i] = x[free[i]] / xscale[i]
     nev = 1
     norm = _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                      fc, hp, prm, tab, maps, out, r)
+                      fc, hp, prm, tab, mb, out, r)
     if not (norm < math.inf):
         return 3, 0, norm, nev
     if norm < tol:
@@ -204,34 +204,34 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
     fresh = False
     if jac_mode != 2:
         nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
-                            fc, hp, prm, tab, maps, out, J, zt, rt)
+                            fc, hp, prm, tab, mb, out, J, zt, rt)
         fresh = True
     for it in range(1, maxit + 1):
         if not _lu_solve(J, r, dz, M):
             if fresh:
                 return 2, it, norm, nev
             nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                target_scale, fc, hp, prm, tab, maps, out,
+                                target_scale, fc, hp, prm, tab, mb, out,
                                 J, zt, rt)
             fresh = True
             if not _lu_solve(J, r, dz, M):
                 return 2, it, norm, nev
         accepted, nt, k = _damped_line_search(
             z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot, target,
-            target_scale, fc, hp, prm, tab, maps, out, zt, rt, norm, tol)
+            target_scale, fc, hp, prm, tab, mb, out, zt, rt, norm, tol)
         nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
                 _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                           fc, hp, prm, tab, maps, out, r)
+                           fc, hp, prm, tab, mb, out, r)
                 nev += 1 + _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                        target_scale, fc, hp, prm, tab, maps, out, J, zt, rt)
+                                        target_scale, fc, hp, prm, tab, mb, out, J, zt, rt)
                 fresh = True
                 continue
             # leave x and out at the best point found
             _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                       fc, hp, prm, tab, maps, out, r)
+                       fc, hp, prm, tab, mb, out, r)
             return 4, it, norm, nev + 1
         if nt < tol:
             # out already holds the evaluation at zt
@@ -244,7 +244,7 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
                 r[i] = rt[i]
             norm = nt
             nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                target_scale, fc, hp, prm, tab, maps, out,
+                                target_scale, fc, hp, prm, tab, mb, out,
                                 J, zt, rt)
             # restore out to the accepted point's evaluation for consistency of the next step
             fresh = True
@@ -256,54 +256,28 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
             norm = nt
             fresh = False
     _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-               fc, hp, prm, tab, maps, out, r)
+               fc, hp, prm, tab, mb, out, r)
     return 1, maxit, norm, nev + 1
 
 
 @_jit
-def map_view(mb, o, nx, ny):
-    """One map tuple (x axis, y axis, three tables) viewed in the packed buffer at offset o."""
-    xa = mb[o:o + nx]
-    o += nx
-    ya = mb[o:o + ny]
-    o += ny
-    nn = nx * ny
-    t0 = mb[o:o + nn].reshape((nx, ny))
-    t1 = mb[o + nn:o + 2 * nn].reshape((nx, ny))
-    t2 = mb[o + 2 * nn:o + 3 * nn].reshape((nx, ny))
-    return (xa, ya, t0, t1, t2), o + 3 * nn
-
-
-@_jit
-def unpack(mb):
-    """(prm, maps) from the buffer of :func:`turbotrack.engine.design.pack_constants`."""
-    h = 2 * L.MAX_MAPS
-    npr = int(mb[h])
-    o = h + 1
-    prm = mb[o:o + npr]
-    o += npr
-    m0, o = map_view(mb, o, int(mb[0]), int(mb[1]))
-    m1, o = map_view(mb, o, int(mb[2]), int(mb[3]))
-    m2, o = map_view(mb, o, int(mb[4]), int(mb[5]))
-    m3, o = map_view(mb, o, int(mb[6]), int(mb[7]))
-    m4, o = map_view(mb, o, int(mb[8]), int(mb[9]))
-    m5, o = map_view(mb, o, int(mb[10]), int(mb[11]))
-    m6, o = map_view(mb, o, int(mb[12]), int(mb[13]))
-    m7, o = map_view(mb, o, int(mb[14]), int(mb[15]))
-    return prm, (m0, m1, m2, m3, m4, m5, m6, m7)
+def prm_view(mb):
+    """The engine parameters inside the packed buffer (see
+    :func:`turbotrack.engine.design.pack_constants`)."""
+    return mb[L.MB_PRM:L.MB_PRM + int(mb[L.MB_NPRM])]
 
 
 @_jit
 def newton_packed(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
                   fc, hp, mb, tab, out, J, tol, maxit, max_step, jac_mode):
     """:func:`newton` with the parameters and maps taken from the packed buffer ``mb``."""
-    prm, maps = unpack(mb)
+    prm = prm_view(mb)
     return newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
-                  fc, hp, prm, tab, maps, out, J, tol, maxit, max_step, jac_mode)
+                  fc, hp, prm, tab, mb, out, J, tol, maxit, max_step, jac_mode)
 
 
 @_jit
 def evaluate_packed(x, fc, hp, mb, tab, out):
     """:func:`evaluate` with the parameters and maps taken from the packed buffer ``mb``."""
-    prm, maps = unpack(mb)
-    evaluate(x, fc, hp, prm, tab, maps, out)
+    prm = prm_view(mb)
+    evaluate(x, fc, hp, prm, tab, mb, out)

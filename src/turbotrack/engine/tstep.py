@@ -35,7 +35,7 @@ import numpy as np
 
 from .solver import (
     _broyden_update, _damped_line_search, _fd_jacobian, _lu_solve, _residuals, clipped_step,
-    unpack,
+    prm_view,
 )
 
 _jit = numba.njit(cache=True)
@@ -113,7 +113,7 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
 
 
 @_jit
-def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, G, xscale, pscale, rt):
+def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale, rt):
     """Forward-difference dR/dp [nf, np] at (z, p) (normalised p); r the residual there."""
     nf = z.size
     for j in range(pslots.size):
@@ -121,7 +121,7 @@ def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, G, xscal
         v0 = x[k]
         d = 1e-6 * max(1.0, abs(v0 / pscale[j]))
         x[k] = v0 + d * pscale[j]
-        _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, rt)
+        _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, rt)
         x[k] = v0
         for i in range(nf):
             G[i, j] = (rt[i] - r[i]) / d
@@ -129,11 +129,11 @@ def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, G, xscal
 
 
 @_jit
-def _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, J, G, xscale, pscale, zt,
+def _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale, pscale, zt,
              rt, flags):
-    nev = _fd_jacobian(z, r, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, J,
+    nev = _fd_jacobian(z, r, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, J,
                        zt, rt)
-    nev += _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, G, xscale, pscale,
+    nev += _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale,
                       rt)
     flags[0] = 1.0
     flags[1] = 1.0
@@ -183,7 +183,7 @@ def _record(z, ztan, corr, kind, ok):
 
 
 @_jit
-def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc,
+def _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc,
            flags, tol, maxit, fresh_jac, scr, kind, corr):
     """Solve the algebraic unknowns at shaft speeds ``Nt`` with the actuators u. Returns (status,
     iterations, evaluations); x and out end at the solution (or the best point found)."""
@@ -290,14 +290,14 @@ def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, ps
     for j in range(acts.size):
         x[acts[j]] = u[j]
     nev = 1
-    norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, r)
+    norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
     if predicted and not (norm < math.inf):
         # the prediction left the physical range: start from the last solution instead
         predicted = False
         for i in range(n):
             z[i] = zc[i]
         nev += 1
-        norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, r)
+        norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
     if not (norm < math.inf):
         return 3, 0, nev
     if predicted and same:
@@ -324,7 +324,7 @@ def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, ps
 
     fresh = False
     if flags[0] == 0.0:
-        nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, J, G, xscale,
+        nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale,
                         pscale, zt, rt, flags)
         fresh = True
     for it in range(1, maxit + 1):
@@ -332,7 +332,7 @@ def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, ps
             if fresh:
                 flags[0] = 0.0
                 return 2, it, nev
-            nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, J, G,
+            nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G,
                             xscale, pscale, zt, rt, flags)
             fresh = True
             if not _lu_solve(J, r, dz, M):
@@ -340,17 +340,17 @@ def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, ps
                 return 2, it, nev
         accepted, nt, k = _damped_line_search(
             z, dz, MAX_STEP, xlo, xhi, x, free, xscale, res, -1, 0.0, 1.0,
-            fc, hp, prm, tab, maps, out, zt, rt, norm, tol)
+            fc, hp, prm, tab, mb, out, zt, rt, norm, tol)
         nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
-                _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, r)
-                nev += 1 + _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, maps, out, J,
+                _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
+                nev += 1 + _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J,
                                     G, xscale, pscale, zt, rt, flags)
                 fresh = True
                 continue
-            _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, r)
+            _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
             return 4, it, nev + 1
         if nt < tol:
             _converged(zt, rt, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same)
@@ -362,7 +362,7 @@ def _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo, xhi, ps
             r[i] = rt[i]
         norm = nt
         fresh = False
-    _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, maps, out, r)
+    _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
     return 1, maxit, nev + 1
 
 
@@ -407,7 +407,7 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     Nt = fb[o_nt:o_nt + nsh]
     torque = _ix(ix, 6)
     jslots = _ix(ix, 7)
-    prm, maps = unpack(mb)
+    prm = prm_view(mb)
 
     for i in range(nsh):
         fb[o_sn + i] = N[i]
@@ -433,12 +433,12 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
                     Nt[i] = N[i]
                 else:
                     Nt[i] = n0[i] + h * k1[i]
-            st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale, xlo,
+            st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo,
                                  xhi, pscale, fcc, hpc, flags, tol, maxit, False, scr, kind, corr)
             its += it
             nevs += nev
             if st != 0:
-                st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, maps, ix, out, J, G, xscale,
+                st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale,
                                      xlo, xhi, pscale, fcc, hpc, flags, tol, maxit, True, scr,
                                      kind, corr)
                 its += it

@@ -57,6 +57,10 @@ __all__ = [
     "surge_pressure_ratio_and_flow",
     "compressor_read_scaled",
     "turbine_read_scaled",
+    "compressor_read_f",
+    "turbine_read_f",
+    "map_block",
+    "MAP_HEADER",
 ]
 
 OFFMAP_X_LOW = 1
@@ -65,79 +69,88 @@ OFFMAP_Y_LOW = 4
 OFFMAP_Y_HIGH = 8
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _slope_coefs(xa, m):
-    """Finite-difference slope at node ``m``: ``d_m = c0 f[s] + c1 f[s+1] + c2 f[s+2]``.
+_inl = numba.njit(cache=True, inline="always", error_model="numpy")
+_jit = numba.njit(cache=True, error_model="numpy")
+
+
+@_inl
+def _slope_coefs_f(a, o, n, m):
+    """Finite-difference slope at node ``m`` of the axis ``a[o:o+n]``:
+    ``d_m = c0 f[s] + c1 f[s+1] + c2 f[s+2]``.
 
     Returns ``(s, c0, c1, c2)``. Three-point non-uniform central formula at interior nodes,
     three-point one-sided formula at the ends, two-point difference for a two-node axis.
     """
-    n = xa.shape[0]
     if n == 2:
-        r = 1.0 / (xa[1] - xa[0])
+        r = 1.0 / (a[o + 1] - a[o])
         return 0, -r, r, 0.0
     # one division per slope: r = 1 / (h0 h1 (h0 + h1))
     if m == 0:
-        h0 = xa[1] - xa[0]
-        h1 = xa[2] - xa[1]
+        h0 = a[o + 1] - a[o]
+        h1 = a[o + 2] - a[o + 1]
         hs = h0 + h1
         r = 1.0 / (h0 * h1 * hs)
         return 0, -(2.0 * h0 + h1) * h1 * r, hs * hs * r, -h0 * h0 * r
     if m == n - 1:
-        h0 = xa[n - 2] - xa[n - 3]
-        h1 = xa[n - 1] - xa[n - 2]
+        h0 = a[o + n - 2] - a[o + n - 3]
+        h1 = a[o + n - 1] - a[o + n - 2]
         hs = h0 + h1
         r = 1.0 / (h0 * h1 * hs)
         return n - 3, h1 * h1 * r, -hs * hs * r, (h0 + 2.0 * h1) * h0 * r
-    h0 = xa[m] - xa[m - 1]
-    h1 = xa[m + 1] - xa[m]
+    h0 = a[o + m] - a[o + m - 1]
+    h1 = a[o + m + 1] - a[o + m]
     r = 1.0 / (h0 * h1 * (h0 + h1))
     return m - 1, -h1 * h1 * r, (h1 - h0) * (h0 + h1) * r, h0 * h0 * r
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _find_interval(xa, x):
-    """Index ``i`` in ``[0, n-2]`` with ``xa[i] <= x < xa[i+1]`` (clamped at the ends)."""
-    n = xa.shape[0]
+@_inl
+def _slope_coefs(xa, m):
+    """:func:`_slope_coefs_f` of a whole axis array."""
+    return _slope_coefs_f(xa, 0, xa.shape[0], m)
+
+
+@_inl
+def _find_interval_f(a, o, n, x):
+    """Index ``i`` in ``[0, n-2]`` with ``a[o+i] <= x < a[o+i+1]`` (clamped at the ends)."""
     lo = 0
     hi = n - 1
-    if x <= xa[0]:
+    if x <= a[o]:
         return 0
-    if x >= xa[n - 1]:
+    if x >= a[o + n - 1]:
         return n - 2
     while hi - lo > 1:
         mid = (lo + hi) >> 1
-        if xa[mid] <= x:
+        if a[o + mid] <= x:
             lo = mid
         else:
             hi = mid
     return lo
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _weights(xa, x):
-    """1-D interpolation weights: ``g(x) = sum_a w_a f[k0 + a]``, ``a = 0..3``.
+@_jit
+def _weights_f(a, o, n, x):
+    """1-D interpolation weights on the axis ``a[o:o+n]``: ``g(x) = sum_k w_k f[k0 + k]``,
+    ``k = 0..3``.
 
     Returns ``(k0, w0, w1, w2, w3)``; weights for nodes beyond the axis (``n < 4``) are zero.
     The window start is ``k0 = clip(i - 1, 0, n - 4)`` for interval ``i``, which holds every node
     that the values and the two finite-difference slopes of the interval use.
     """
-    n = xa.shape[0]
-    if x < xa[0]:
+    if x < a[o]:
         # g = f_0 + d_0 (x - x_0); the slope stencil starts at node 0 = k0
-        s, c0, c1, c2 = _slope_coefs(xa, 0)
-        dx = x - xa[0]
+        s, c0, c1, c2 = _slope_coefs_f(a, o, n, 0)
+        dx = x - a[o]
         return 0, 1.0 + dx * c0, dx * c1, dx * c2, 0.0
-    if x > xa[n - 1]:
+    if x > a[o + n - 1]:
         # g = f_n-1 + d_n-1 (x - x_n-1); the slope stencil ends at node n-1
-        s, c0, c1, c2 = _slope_coefs(xa, n - 1)
-        dx = x - xa[n - 1]
+        s, c0, c1, c2 = _slope_coefs_f(a, o, n, n - 1)
+        dx = x - a[o + n - 1]
         if n >= 4:
             return n - 4, 0.0, dx * c0, dx * c1, 1.0 + dx * c2
         if n == 3:
             return 0, dx * c0, dx * c1, 1.0 + dx * c2, 0.0
         return 0, dx * c0, 1.0 + dx * c1, 0.0, 0.0
-    i = _find_interval(xa, x)
+    i = _find_interval_f(a, o, n, x)
     if n >= 4:
         k0 = i - 1
         if k0 < 0:
@@ -146,15 +159,15 @@ def _weights(xa, x):
             k0 = n - 4
     else:
         k0 = 0
-    h = xa[i + 1] - xa[i]
-    t = (x - xa[i]) / h
+    h = a[o + i + 1] - a[o + i]
+    t = (x - a[o + i]) / h
     u = 1.0 - t
     h00 = (1.0 + 2.0 * t) * u * u
     h01 = t * t * (3.0 - 2.0 * t)
     sa = h * t * u * u      # h * h10(t), multiplies d_i
     sb = -h * t * t * u     # h * h11(t), multiplies d_i+1
-    ka, a0, a1, a2 = _slope_coefs(xa, i)
-    kb, b0, b1, b2 = _slope_coefs(xa, i + 1)
+    ka, a0, a1, a2 = _slope_coefs_f(a, o, n, i)
+    kb, b0, b1, b2 = _slope_coefs_f(a, o, n, i + 1)
     p = i - k0              # slot of node i: 0, 1 or 2
     if p == 0:
         w0 = h00
@@ -191,35 +204,49 @@ def _weights(xa, x):
     return k0, w0, w1, w2, w3
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
-    """``sum_ab wx_a wy_b table[kx + a, ky + b]`` over the valid part of the 4x4 window."""
-    nx = table.shape[0]
-    ny = table.shape[1]
+@_jit
+def _weights(xa, x):
+    """:func:`_weights_f` of a whole axis array."""
+    return _weights_f(xa, 0, xa.shape[0], x)
+
+
+@_inl
+def _apply_f(a, to, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
+    """``sum_ij wx_i wy_j T[kx + i, ky + j]`` over the valid part of the 4x4 window, for the
+    table ``T[nx, ny]`` stored row-major at ``a[to:to + nx ny]``."""
     if nx - kx >= 4 and ny - ky >= 4:  # full 4x4 window (every axis with >= 4 nodes): unrolled
-        r0 = (wy0 * table[kx, ky] + wy1 * table[kx, ky + 1]
-              + wy2 * table[kx, ky + 2] + wy3 * table[kx, ky + 3])
-        r1 = (wy0 * table[kx + 1, ky] + wy1 * table[kx + 1, ky + 1]
-              + wy2 * table[kx + 1, ky + 2] + wy3 * table[kx + 1, ky + 3])
-        r2 = (wy0 * table[kx + 2, ky] + wy1 * table[kx + 2, ky + 1]
-              + wy2 * table[kx + 2, ky + 2] + wy3 * table[kx + 2, ky + 3])
-        r3 = (wy0 * table[kx + 3, ky] + wy1 * table[kx + 3, ky + 1]
-              + wy2 * table[kx + 3, ky + 2] + wy3 * table[kx + 3, ky + 3])
+        b0 = to + kx * ny + ky
+        b1 = b0 + ny
+        b2 = b1 + ny
+        b3 = b2 + ny
+        r0 = wy0 * a[b0] + wy1 * a[b0 + 1] + wy2 * a[b0 + 2] + wy3 * a[b0 + 3]
+        r1 = wy0 * a[b1] + wy1 * a[b1 + 1] + wy2 * a[b1 + 2] + wy3 * a[b1 + 3]
+        r2 = wy0 * a[b2] + wy1 * a[b2 + 1] + wy2 * a[b2 + 2] + wy3 * a[b2 + 3]
+        r3 = wy0 * a[b3] + wy1 * a[b3 + 1] + wy2 * a[b3 + 2] + wy3 * a[b3 + 3]
         return wx0 * r0 + wx1 * r1 + wx2 * r2 + wx3 * r3
     wx = (wx0, wx1, wx2, wx3)
     wy = (wy0, wy1, wy2, wy3)
     ax = min(4, nx - kx)
     ay = min(4, ny - ky)
     acc = 0.0
-    for a in range(ax):
+    for i in range(ax):
         row = 0.0
-        for b in range(ay):
-            row += wy[b] * table[kx + a, ky + b]
-        acc += wx[a] * row
+        for j in range(ay):
+            row += wy[j] * a[to + (kx + i) * ny + ky + j]
+        acc += wx[i] * row
     return acc
 
 
-@numba.njit(cache=True, error_model="numpy")
+@_inl
+def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
+    """:func:`_apply_f` of a C-contiguous 2-D table."""
+    nx = table.shape[0]
+    ny = table.shape[1]
+    return _apply_f(table.reshape(nx * ny), 0, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2,
+                    wy3)
+
+
+@_jit
 def interp2(xa, ya, table, x, y):
     """Tensor-product C1 cubic Hermite interpolation of ``table[len(xa), len(ya)]`` at ``(x, y)``.
 
@@ -230,7 +257,21 @@ def interp2(xa, ya, table, x, y):
     return _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@_inl
+def _offmap_f(a, ox, nx, oy, ny, x, y):
+    code = 0
+    if not x >= a[ox]:
+        code |= OFFMAP_X_LOW
+    elif x > a[ox + nx - 1]:
+        code |= OFFMAP_X_HIGH
+    if not y >= a[oy]:
+        code |= OFFMAP_Y_LOW
+    elif y > a[oy + ny - 1]:
+        code |= OFFMAP_Y_HIGH
+    return code
+
+
+@_jit
 def offmap_code(xa, ya, x, y):
     """0 when ``(x, y)`` lies inside the table (edges included), else a bit code:
     1 x below range, 2 x above, 4 y below, 8 y above (NaN counts as off the map, codes 1 and 4)."""
@@ -244,6 +285,59 @@ def offmap_code(xa, ya, x, y):
     elif y > ya[ya.shape[0] - 1]:
         code |= OFFMAP_Y_HIGH
     return code
+
+
+# ---------------------------------------------------------------- maps in one flat buffer
+# A map block in a float buffer ``a`` starts at its header offset ``mk``: 8 values
+# [x axis offset, nx, y axis offset, ny, table 0 offset, table 1 offset, table 2 offset, 0]
+# (absolute offsets in ``a``), then the data. See :func:`map_block`.
+MAP_HEADER = 8
+
+
+def map_block(arrays, base: int = 0):
+    """The flat block of a map tuple ``(xa, ya, t0, t1, t2)`` whose header will sit at ``base`` in
+    the buffer it is copied into: a 1-D float64 array (header + axes + row-major tables)."""
+    import numpy as np
+    xa, ya, t0, t1, t2 = (np.asarray(v, np.float64) for v in arrays)
+    nx, ny = xa.size, ya.size
+    ox = base + MAP_HEADER
+    oy = ox + nx
+    o0 = oy + ny
+    o1 = o0 + nx * ny
+    o2 = o1 + nx * ny
+    head = np.array([ox, nx, oy, ny, o0, o1, o2, 0.0])
+    blk = np.concatenate([head, xa, ya, t0.ravel(), t1.ravel(), t2.ravel()])
+    blk.setflags(write=False)
+    return blk
+
+
+@_jit
+def compressor_read_f(a, mk, nc_map, rline):
+    """:func:`compressor_read` of the map block at header offset ``mk`` of the buffer ``a``."""
+    ox = int(a[mk])
+    nx = int(a[mk + 1])
+    oy = int(a[mk + 2])
+    ny = int(a[mk + 3])
+    kx, wx0, wx1, wx2, wx3 = _weights_f(a, ox, nx, nc_map)
+    ky, wy0, wy1, wy2, wy3 = _weights_f(a, oy, ny, rline)
+    wc = _apply_f(a, int(a[mk + 4]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    pr = _apply_f(a, int(a[mk + 5]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    eff = _apply_f(a, int(a[mk + 6]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    return wc, pr, eff, _offmap_f(a, ox, nx, oy, ny, nc_map, rline)
+
+
+@_jit
+def turbine_read_f(a, mk, np_map, pr_map):
+    """:func:`turbine_read` of the map block at header offset ``mk`` of the buffer ``a``."""
+    ox = int(a[mk])
+    nx = int(a[mk + 1])
+    oy = int(a[mk + 2])
+    ny = int(a[mk + 3])
+    kx, wx0, wx1, wx2, wx3 = _weights_f(a, ox, nx, np_map)
+    ky, wy0, wy1, wy2, wy3 = _weights_f(a, oy, ny, pr_map)
+    wp = _apply_f(a, int(a[mk + 4]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    eff = _apply_f(a, int(a[mk + 5]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    return wp, eff, _offmap_f(a, ox, nx, oy, ny, np_map, pr_map)
 
 
 @numba.njit(cache=True, error_model="numpy")
