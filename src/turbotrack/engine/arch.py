@@ -452,13 +452,15 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         sh.xo = len(variables)
         variables.append(Variable(sh.speed, "rpm", "speed", sh.name, sh.speed_range[0],
                                   sh.speed_range[1], True, True))
+    one_splitter = sum(1 for x in elements if x.kind.type == "splitter") == 1
     for e in elements:
         u = e.kind.unknown
         if u is None:
             continue
         e.xo = len(variables)
-        e.unknown_name = f"{e.name}_{u.suffix}" if e.kind.type != "splitter" or len(
-            [x for x in elements if x.kind.type == "splitter"]) > 1 else "BPR"
+        # a single splitter's unknown is plainly "BPR", as in 0.1
+        e.unknown_name = "BPR" if e.kind.type == "splitter" and one_splitter else \
+            f"{e.name}_{u.suffix}"
         variables.append(Variable(e.unknown_name, u.unit, "algebraic", e.name, u.lo, u.hi,
                                   u.lo_rel, u.hi_rel))
     act_names = set()

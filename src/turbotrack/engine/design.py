@@ -62,8 +62,11 @@ def load_maps(arch) -> dict:
         try:
             m = load_map(ref)
         except (EngineDefinitionError, OSError) as exc:
+            msg = str(exc)
+            if msg.startswith("map '"):          # the loader names the resolved path: say e.map
+                msg = msg.split(": ", 1)[-1]
             raise EngineDefinitionError(
-                f"{arch.source}: element {e.name!r} ({e.kind.type}): map {e.map!r}: {exc}") from None
+                f"{arch.source}: element {e.name!r} ({e.kind.type}): map {e.map!r}: {msg}") from None
         if m.kind != e.kind.turbomachine:
             raise EngineDefinitionError(
                 f"{arch.source}: element {e.name!r}: map {e.map!r} is a {m.kind} map, a "

@@ -31,7 +31,7 @@ from .components import (
 )
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
-from ..maps.interp import compressor_read, map_block, turbine_read
+from ..maps.interp import compressor_read_f, map_block, turbine_read_f
 
 REQUIRED = object()
 
@@ -128,7 +128,7 @@ def _compressor_scalars(mo, m, pr, eff, W, Tt, Pt, N):
     theta, delta = Tt / T_STD, Pt / P_STD
     nc = N / math.sqrt(theta)
     wc = W * math.sqrt(theta) / delta
-    wc_m, pr_m, eff_m, _ = compressor_read(m, mo.nc_map_design, mo.rline_design)
+    wc_m, pr_m, eff_m, _ = compressor_read_f(map_block(m), 0, mo.nc_map_design, mo.rline_design)
     return (mo.nc_map_design / nc, wc / wc_m, (pr - 1.0) / (pr_m - 1.0), eff / eff_m)
 
 
@@ -141,7 +141,7 @@ def _turbine_design(mo, m, Tt, Pt, far, W, N, power, eff):
     h_is = h_in - dh / eff
     T_is = T_from_h(h_is, far, Tt * 0.8)
     pr = math.exp((phi(Tt, far) - phi(T_is, far)) / R)
-    wp_m, eff_m, _ = turbine_read(m, mo.np_map_design, mo.pr_map_design)
+    wp_m, eff_m, _ = turbine_read_f(map_block(m), 0, mo.np_map_design, mo.pr_map_design)
     s_np = mo.np_map_design * math.sqrt(Tt) / N
     s_wp = W * math.sqrt(Tt) / Pt / wp_m
     s_pr = (mo.pr_map_design - 1.0) / (pr - 1.0)
