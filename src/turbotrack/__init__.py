@@ -1,8 +1,9 @@
 """turbotrack: model-based thrust estimation for aircraft turbofan engines.
 
-A nonlinear component-level model of a two-spool mixed-flow afterburning turbofan (real gas
-properties, scaled maps, Newton-Raphson matching), compiled with numba, with the tracking filters
-that keep an onboard copy of it matched to the real engine.
+A nonlinear component-level engine model built from an engine definition file (any architecture
+of elements and shafts; a two-spool mixed-flow afterburning turbofan, a turbojet and a high-bypass
+turbofan are packaged; real gas properties, scaled maps, Newton-Raphson matching), compiled with
+numba, with the tracking filters that keep an onboard copy of it matched to the real engine.
 
 Quick start::
 
@@ -22,7 +23,7 @@ from .errors import (
 from .health import health_vector
 from .linear import LinearModel, linearize, paper_model
 
-__version__ = "0.1.0"
+__version__ = "0.2.0.dev0"   # the one place the version is written (pyproject reads it)
 
 __all__ = [
     "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",

@@ -156,7 +156,9 @@ def _cmd_run(args):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
     ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"turbotrack {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("design", help="size the engine at its design point and print it")
