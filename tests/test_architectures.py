@@ -319,3 +319,16 @@ def test_cli_studies_on_other_engines(capsys, tmp_path):
                  "--scatter", "0.002", "--out", str(tmp_path / "mc"), "--no-progress"]) == 0
     rows = pd.read_csv(tmp_path / "mc" / "runs.csv")
     assert len(rows) == 2 and "h_lpc_eff" in rows and rows["error"].isna().all()
+
+
+def test_control_table_sets_the_limits(tmp_path):
+    from turbotrack.control.baseline import SpeedController
+    text = packaged_engine_text("reference")
+    e = EngineModel(parse_engine(text.replace("n2_max = 1.04", "n2_max = 1.02"), "c.toml"))
+    assert SpeedController(e).n2_max == pytest.approx(1.02 * 13500.0)
+    with pytest.raises(EngineDefinitionError, match=r"unknown field \[control\] gain"):
+        parse_engine(text.replace("kp = 6.0", "gain = 6.0"), "c.toml")
+    with pytest.raises(EngineDefinitionError, match=r"\[control\] t5_max = 2.0 .* outside"):
+        parse_engine(text.replace("t5_max = 1.08", "t5_max = 2.0"), "c.toml")
+    with pytest.raises(EngineDefinitionError, match="no variable-area nozzle"):
+        parse_engine(packaged_engine_text("turbojet") + "a8_open_at_idle = 0.1\n", "t.toml")

@@ -55,6 +55,8 @@ CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J
 
 
 SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor increments
+CONTROL_DEFAULTS = {"kp": 6.0, "ki": 10.0, "n2_max": 1.04, "t5_max": 1.08, "k_acc": 2.0,
+                    "k_dec": 0.4, "a8_open_at_idle": 0.08}
 
 
 def control_signals(engine) -> tuple:
@@ -75,7 +77,8 @@ class SpeedController:
     Parameters
     ----------
     engine : EngineModel
-        The (healthy) engine the schedules are built from.
+        The (healthy) engine the schedules are built from; its definition's ``[control]`` table
+        gives the defaults of the limits and governor gains below.
     dt : float
         Sample time [s] (0.02 s).
     kp, ki :
@@ -90,11 +93,21 @@ class SpeedController:
 
     mode = "speed"
 
-    def __init__(self, engine, dt: float = 0.02, *, kp: float = 6.0, ki: float = 10.0,
-                 kp_lim: float = 2.0, ki_lim: float = 20.0, n2_max: float = 1.04,
-                 t5_max: float = 1.08, k_acc: float = 2.0, k_dec: float = 0.4,
-                 a8_open_at_idle: float = 0.08, e_clip: float = 1.0, lim_band: float = 0.02,
-                 schedule: WfP3Schedule | None = None):
+    def __init__(self, engine, dt: float = 0.02, *, kp: float | None = None,
+                 ki: float | None = None, kp_lim: float = 2.0, ki_lim: float = 20.0,
+                 n2_max: float | None = None, t5_max: float | None = None,
+                 k_acc: float | None = None, k_dec: float | None = None,
+                 a8_open_at_idle: float | None = None, e_clip: float = 1.0,
+                 lim_band: float = 0.02, schedule: WfP3Schedule | None = None):
+        # defaults: the engine definition's [control] table, else the values documented above
+        cfg = dict(CONTROL_DEFAULTS, **engine.arch.control)
+        kp = cfg["kp"] if kp is None else kp
+        ki = cfg["ki"] if ki is None else ki
+        n2_max = cfg["n2_max"] if n2_max is None else n2_max
+        t5_max = cfg["t5_max"] if t5_max is None else t5_max
+        k_acc = cfg["k_acc"] if k_acc is None else k_acc
+        k_dec = cfg["k_dec"] if k_dec is None else k_dec
+        a8_open_at_idle = cfg["a8_open_at_idle"] if a8_open_at_idle is None else a8_open_at_idle
         dp = engine.design_point
         self.engine = engine
         self.dt = float(dt)

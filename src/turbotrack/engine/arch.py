@@ -609,12 +609,42 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         tab[r + L.SH_XO], tab[r + L.SH_PO], tab[r + L.SH_OO], tab[r + L.SH_RO] = (
             sh.xo, sh.po, sh.oo, sh.ro)
     tab.setflags(write=False)
-    control = doc.get("control", {})
-    if not isinstance(control, dict):
-        _err(src, "[control] must be a table")
+    control = _parse_control(doc, src, elements)
     return Architecture(eng["name"], src, elements, shafts, tuple(stations), tuple(variables),
                         tuple(residuals), tuple(health), outputs, aliases, tab, n_prm, n_out,
                         tuple(prm_names), design, control, base_dir)
+
+
+# the baseline control's limits and gains an engine file may set ([control]); defaults in
+# turbotrack.control.baseline.SpeedController
+CONTROL_FIELDS = {
+    "n2_max": (0.9, 1.2, "core speed limit [fraction of design]"),
+    "t5_max": (0.9, 1.3, "station-5 temperature limit [fraction of design]"),
+    "k_acc": (1.05, 5.0, "acceleration limit on Wf/P3 [multiple of the steady line]"),
+    "k_dec": (0.05, 0.95, "deceleration limit on Wf/P3 [fraction of the steady line]"),
+    "kp": (0.01, 100.0, "speed governor proportional gain [-]"),
+    "ki": (0.01, 100.0, "speed governor integral gain [1/s]"),
+    "a8_open_at_idle": (0.0, 0.5, "dry nozzle opening at idle [fraction of design A8]"),
+}
+
+
+def _parse_control(doc, src, elements):
+    c = doc.get("control", {})
+    if not isinstance(c, dict):
+        _err(src, "[control] must be a table")
+    out = {}
+    for k, v in c.items():
+        if k not in CONTROL_FIELDS:
+            _err(src, f"unknown field [control] {k} (allowed: {', '.join(sorted(CONTROL_FIELDS))})")
+        lo, hi, what = CONTROL_FIELDS[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or \
+                not lo <= v <= hi:
+            _err(src, f"[control] {k} = {v!r} ({what}) is outside the allowed range [{lo}, {hi}]")
+        out[k] = float(v)
+    if "a8_open_at_idle" in out and not any(
+            e.kind.type == "nozzle" and e.p["area"] == "variable" for e in elements):
+        _err(src, "[control] a8_open_at_idle: the engine has no variable-area nozzle")
+    return out
 
 
 def _parse_design(doc, src):
