@@ -332,3 +332,22 @@ def test_control_table_sets_the_limits(tmp_path):
         parse_engine(text.replace("t5_max = 1.08", "t5_max = 2.0"), "c.toml")
     with pytest.raises(EngineDefinitionError, match="no variable-area nozzle"):
         parse_engine(packaged_engine_text("turbojet") + "a8_open_at_idle = 0.1\n", "t.toml")
+
+
+def test_bpr_from_the_mixer_static_pressure_balance():
+    """Given mixer entry areas and BPR = "mixer", sizing finds the bypass ratio that balances the
+    static pressures: with the reference engine's own areas it is the reference's 0.6."""
+    ref = EngineModel()
+    a = ref.design_areas()
+    text = packaged_engine_text("reference").replace(
+        "BPR = 0.6           # design bypass ratio", 'BPR = "mixer"').replace(
+        "core_mach = 0.4", f"A_core_m2 = {a['A6c']!r}\nA_bypass_m2 = {a['A16']!r}")
+    e = EngineModel(parse_engine(text, "m.toml"))
+    assert e.design_point.BPR == pytest.approx(0.6, rel=1e-10)
+    assert e.design_point.Fn == pytest.approx(ref.design_point.Fn, rel=1e-10)
+    with pytest.raises(EngineDefinitionError, match="give either core_mach"):
+        EngineModel(parse_engine(text.replace('BPR = "mixer"', "BPR = 0.6").replace(
+            f"A_core_m2 = {a['A6c']!r}", f"A_core_m2 = {a['A6c']!r}\ncore_mach = 0.4"), "m.toml"))
+    with pytest.raises(EngineDefinitionError, match="no bypass ratio in"):
+        EngineModel(parse_engine(text.replace(f"A_bypass_m2 = {a['A16']!r}",
+                                              "A_bypass_m2 = 0.001"), "m.toml"))

@@ -215,7 +215,9 @@ def _err(src, msg):
 
 
 def _value(src, where, spec, v):
-    if spec.kind == "f":
+    if spec.kind == "fm" and v == "mixer":
+        return v
+    if spec.kind in ("f", "fm"):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             _err(src, f"{where} must be a number, got {v!r}")
         v = float(v)

@@ -95,8 +95,36 @@ def pack_constants(prm, map_arrays) -> np.ndarray:
     return mb
 
 
-def _walk(arch, fc, map_objects, map_arrays, W):
-    c = DesignContext(arch, fc, map_objects, W)
+def _walk_balanced(arch, fc, map_objects, map_arrays, W):
+    """The design walk at inlet flow W; with a splitter whose BPR = "mixer", the bypass ratio
+    that zeroes the mixer's static-pressure mismatch at its given entry areas (brentq)."""
+    split = [e for e in arch.elements if e.kind.type == "splitter" and e.p["BPR"] == "mixer"]
+    if not split:
+        return _walk(arch, fc, map_objects, map_arrays, W)
+    mixers = [e for e in arch.elements if e.kind.type == "mixer" and e.p["core_mach"] is None]
+    if len(split) != 1 or len(mixers) != 1:
+        raise EngineDefinitionError(
+            f"{arch.source}: BPR = \"mixer\" needs exactly one such splitter and one mixer with "
+            "given entry areas (A_core_m2, A_bypass_m2)")
+    mix = mixers[0].name
+
+    def err(b):
+        return _walk(arch, fc, map_objects, map_arrays, W, b)[3].extra[mix]["ps_mismatch"]
+    lo, hi = 0.02, 15.0
+    try:
+        f_lo, f_hi = err(lo), err(hi)
+    except (EngineDefinitionError, ValueError, ZeroDivisionError):
+        f_lo = f_hi = float("nan")
+    if not (f_lo * f_hi < 0.0):
+        raise EngineDefinitionError(
+            f"{arch.source}: element {split[0].name!r}: BPR = \"mixer\": no bypass ratio in "
+            f"[{lo}, {hi}] balances the static pressures at mixer {mix!r} with its given areas")
+    bpr = brentq(err, lo, hi, xtol=1e-13, rtol=1e-15)
+    return _walk(arch, fc, map_objects, map_arrays, W, bpr)
+
+
+def _walk(arch, fc, map_objects, map_arrays, W, bpr=None):
+    c = DesignContext(arch, fc, map_objects, W, bpr)
     for e in arch.elements:
         e.kind.design(e, c)
     prm = np.array(c.prm, dtype=np.float64)
@@ -130,7 +158,7 @@ def size_engine(arch) -> DesignData:
         target = d["Fn_N"]
 
         def fn_err(w):
-            return _walk(arch, fc, map_objects, maps, w)[2][L.G_FN] - target
+            return _walk_balanced(arch, fc, map_objects, maps, w)[2][L.G_FN] - target
         lo, hi = 1.0, 10.0
         f_lo = fn_err(lo)
         while f_lo > 0.0 and lo > 0.1:
@@ -145,7 +173,7 @@ def size_engine(arch) -> DesignData:
                 f"{arch.source}: [design] Fn_N = {target:.6g} N: no inlet flow in [0.1, 2000] kg/s "
                 "gives that net thrust with this cycle")
         W = brentq(fn_err, lo, hi, xtol=1e-12, rtol=1e-14)
-    prm, x, out, c = _walk(arch, fc, map_objects, maps, W)
+    prm, x, out, c = _walk_balanced(arch, fc, map_objects, maps, W)
     res = out[L.N_GLOBAL:L.N_GLOBAL + len(arch.residuals)]
     if not np.all(np.isfinite(out)) and not math.isinf(out[L.G_TSFC]):
         raise EngineDefinitionError(f"{arch.source}: the design point evaluates to non-finite values")

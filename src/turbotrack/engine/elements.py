@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 from . import layout as L
 from .components import (
     P_STD, T_STD, burner, compressor, inlet_recovery, mixer, nozzle_convergent, sonic_temperature,
-    static_from_total, turbine,
+    static_from_total, subsonic_static, turbine,
 )
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
@@ -40,7 +40,7 @@ REQUIRED = object()
 class Param:
     """One field of an element: kind 'f' number, 's' string, 'b' bool, 'c' choice."""
 
-    kind: str
+    kind: str                # 'f' number, 'fm' number or the word "mixer", 's', 'b', 'c'
     lo: float | None = None
     hi: float | None = None
     default: object = REQUIRED
@@ -104,8 +104,9 @@ def register(t: ElementType) -> ElementType:
 class DesignContext:
     """What the sizing walk carries from element to element (see :mod:`turbotrack.engine.design`)."""
 
-    def __init__(self, arch, fc, maps, W_design):
+    def __init__(self, arch, fc, maps, W_design, bpr=None):
         self.arch = arch
+        self.bpr = bpr                   # the bypass ratio tried when a splitter has BPR = "mixer"
         self.fc = fc
         self.maps = maps                 # element name -> loaded map object
         self.W = W_design                # the design inlet flow [kg/s]
@@ -204,7 +205,7 @@ register(ElementType(
 # ============================================================================ splitter
 def _splitter_design(el, c):
     W, Pt, Tt, far = c.st[el.st_in[0]]
-    bpr = el.p["BPR"]
+    bpr = c.bpr if el.p["BPR"] == "mixer" else el.p["BPR"]
     W_core = W / (1.0 + bpr)
     c.st[el.st_out[0]] = (W_core, Pt, Tt, far)
     c.st[el.st_out[1]] = (W - W_core, Pt, Tt, far)
@@ -213,7 +214,9 @@ def _splitter_design(el, c):
 
 register(ElementType(
     "splitter", L.T_SPLITTER, ("in",), ("core", "bypass"),
-    {"BPR": Param("f", 0.01, 20.0, unit="-", doc="design bypass ratio")},
+    {"BPR": Param("fm", 0.01, 20.0, unit="-",
+                  doc="design bypass ratio, or \"mixer\": the bypass ratio that balances the static "
+                      "pressures at a downstream mixer whose entry areas are given")},
     (), (("BPR", "-", "bypass ratio"),), _splitter_design,
     unknown=Unknown("BPR", "-", 0.01, 10.0, hi_rel=True),
     doc="splits a stream into core and bypass at the bypass ratio (an unknown off design)"))
@@ -308,34 +311,50 @@ def _mixer_design(el, c):
     W1, Pt1, Tt1, far1 = c.st[el.st_in[0]]
     W2, Pt2, Tt2, far2 = c.st[el.st_in[1]]
     mach = el.p["core_mach"]
-
-    def mach_err(ts):
-        return static_from_total(Tt1, Pt1, far1, ts)[3] - mach
-    Ts1 = brentq(mach_err, 0.5 * Tt1, Tt1 * (1.0 - 1e-9), xtol=1e-12, rtol=1e-15)
-    Ps1, V1, flux1, _ = static_from_total(Tt1, Pt1, far1, Ts1)
-    A1 = W1 / flux1
-    if Ps1 >= Pt2:
-        c.fail(el, f"core_mach = {mach}: the core static pressure at the mixer ({Ps1:.0f} Pa) is "
-                   f"not below the bypass total pressure ({Pt2:.0f} Pa); the streams cannot be "
-                   "matched (lower the fan pressure ratio or raise core_mach)")
-    R = gas_R(far2)
-    Ts2 = T_from_phi(phi(Tt2, far2) + R * math.log(Ps1 / Pt2), far2, Tt2)
-    Ps2, V2, flux2, M2 = static_from_total(Tt2, Pt2, far2, Ts2)
-    if M2 >= 1.0:
-        c.fail(el, "the bypass stream at the mixer would be supersonic")
-    A2 = W2 / flux2
+    areas = (el.p["A_core_m2"], el.p["A_bypass_m2"])
+    if (mach is None) == (areas == (None, None)) or (None in areas and areas != (None, None)):
+        c.fail(el, "give either core_mach (the areas are sized) or both A_core_m2 and "
+                   "A_bypass_m2 (then a splitter upstream has BPR = \"mixer\")")
+    if mach is not None:
+        def mach_err(ts):
+            return static_from_total(Tt1, Pt1, far1, ts)[3] - mach
+        Ts1 = brentq(mach_err, 0.5 * Tt1, Tt1 * (1.0 - 1e-9), xtol=1e-12, rtol=1e-15)
+        Ps1, V1, flux1, _ = static_from_total(Tt1, Pt1, far1, Ts1)
+        A1 = W1 / flux1
+        if Ps1 >= Pt2:
+            c.fail(el, f"core_mach = {mach}: the core static pressure at the mixer ({Ps1:.0f} Pa) "
+                       f"is not below the bypass total pressure ({Pt2:.0f} Pa); the streams cannot "
+                       "be matched (lower the fan pressure ratio or raise core_mach)")
+        R = gas_R(far2)
+        Ts2 = T_from_phi(phi(Tt2, far2) + R * math.log(Ps1 / Pt2), far2, Tt2)
+        Ps2, V2, flux2, M2 = static_from_total(Tt2, Pt2, far2, Ts2)
+        if M2 >= 1.0:
+            c.fail(el, "the bypass stream at the mixer would be supersonic")
+        A2 = W2 / flux2
+        mismatch = 0.0
+    else:
+        # given areas: the static states they give; the mismatch is what BPR = "mixer" zeroes
+        A1, A2 = areas
+        Ps1, V1, M1, x1 = subsonic_static(W1, A1, Tt1, Pt1, far1)
+        Ps2, V2, M2, x2 = subsonic_static(W2, A2, Tt2, Pt2, far2)
+        mismatch = (Ps2 - Ps1) / Ps1 + x2 - x1
     c.set(el, "A_core", A1)
     c.set(el, "A_bypass", A2)
     c.set(el, "ps_scale", Ps1)
     W6, Tt6, Pt6, far6, *_ = mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2)
     c.st[el.st_out[0]] = (W6, Pt6, Tt6, far6)
-    c.extra[el.name] = {"A_core": A1, "A_bypass": A2, "A_out": A1 + A2}
+    c.extra[el.name] = {"A_core": A1, "A_bypass": A2, "A_out": A1 + A2, "ps_mismatch": mismatch}
 
 
 register(ElementType(
     "mixer", L.T_MIXER, ("core", "bypass"), ("out",),
-    {"core_mach": Param("f", 0.05, 0.9, doc="core entry Mach number at design; the bypass entry "
-                                            "area follows from equal static pressures")},
+    {"core_mach": Param("f", 0.05, 0.9, default=None,
+                        doc="core entry Mach number at design; the bypass entry area follows from "
+                            "equal static pressures"),
+     "A_core_m2": Param("f", 1e-4, 100.0, default=None, unit="m^2",
+                        doc="core entry area (instead of core_mach; with A_bypass_m2)"),
+     "A_bypass_m2": Param("f", 1e-4, 100.0, default=None, unit="m^2",
+                          doc="bypass entry area (instead of core_mach; with A_core_m2)")},
     ("A_core", "A_bypass", "ps_scale"),
     (("Ps{core}", "Pa", "static pressure of the core stream at the mixer entry"),
      ("Ps{bypass}", "Pa", "static pressure of the bypass stream at the mixer entry"),
