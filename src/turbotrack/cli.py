@@ -73,8 +73,11 @@ def _parse_health(items):
         if "=" not in item:
             raise TurbotrackError(f"--health expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
+        k = k.strip()
+        if k in health:
+            raise TurbotrackError(f"--health {k} is given twice")
         try:
-            health[k.strip()] = float(v)
+            health[k] = float(v)
         except ValueError:
             raise TurbotrackError(f"--health {k}: {v!r} is not a number") from None
     return health
@@ -155,10 +158,24 @@ def _cmd_run(args):
     return main_job(args.out)
 
 
+def _int_in(lo, hi):
+    """An argparse type: an integer in [lo, hi] (the message names the range)."""
+    def conv(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside the allowed range [{lo}, {hi}]")
+        return v
+    return conv
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
     ap.add_argument("--version", action="version", version=f"turbotrack {__version__}")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("design", help="size the engine at its design point and print it")
@@ -178,8 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--t5", type=float, help="station-5 (LPT exit) temperature target [K]")
     g.add_argument("--fn", type=float, help="net thrust target [N]")
     p.add_argument("--a8", type=float, help="nozzle throat area [m^2] (default: design A8)")
-    p.add_argument("--health", nargs="*", metavar="NAME=VALUE",
-                   help="health modifiers, e.g. fan_eff=-0.01")
+    p.add_argument("--health", nargs="+", action="extend", metavar="NAME=VALUE",
+                   help="health modifiers, e.g. fan_eff=-0.01 (a name given twice is an error)")
     p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_trim)
@@ -205,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="speed benchmarks (median of repeats, one core)")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--repeats", type=int, default=5, help="repeats per figure")
+    p.add_argument("--repeats", type=_int_in(1, 100), default=5, help="repeats per figure [1, 100]")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("paper", help="the paper study: experiments P1-P6 open and closed loop, "
@@ -250,12 +267,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run the command line. Every failure a user can cause ends in one line and status 2 (bad
+    input, a file that cannot be read or written); an interrupt ends with 130; anything else is
+    a bug, reported in one line with status 1 (``--debug`` shows the traceback)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except TurbotrackError as exc:
+        if args.debug:
+            raise
         print(f"turbotrack {args.cmd}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if args.debug:
+            raise
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"turbotrack {args.cmd}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"turbotrack {args.cmd}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a message
+        if args.debug:
+            raise
+        print(f"turbotrack {args.cmd}: internal error ({type(exc).__name__}: {exc}); this is a "
+              "bug: run again with --debug for the traceback and report it", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

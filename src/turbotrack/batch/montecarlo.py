@@ -56,6 +56,12 @@ class MonteCarloSpec:
             raise ScenarioError(f"workers = {self.workers!r} must be an integer in [1, 256]")
         if self.amplitude is not None and not 0.0 <= self.amplitude <= 0.5:
             raise ScenarioError(f"amplitude = {self.amplitude!r} must be in [0, 0.5]")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not \
+                0 <= self.seed < 2**63:
+            raise ScenarioError(f"seed = {self.seed!r} must be an integer in [0, 2^63)")
+        if self.noise == "none" and self.amplitude:
+            raise ScenarioError(f"amplitude = {self.amplitude!r} with noise = 'none' would be "
+                                "ignored: drop one of them")
         sc = load_scenario(self.scenario)     # rejects an invalid scenario before anything runs
         try:
             load_engine(self.engine if self.engine is not None else sc.engine)

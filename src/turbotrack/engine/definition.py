@@ -57,10 +57,16 @@ class EngineDefinition:
 def parse_engine(text: str, source: str = "<string>", base_dir: str = "") -> EngineDefinition:
     """Parse and validate the TOML text of an engine definition (map paths resolve relative to
     ``base_dir``)."""
+    if len(text) > 2_000_000:
+        raise EngineDefinitionError(f"{source}: {len(text)} characters: an engine definition is "
+                                    "at most 2 000 000")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise EngineDefinitionError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise EngineDefinitionError(f"{source}: not an engine definition: its TOML is nested "
+                                    "too deeply") from None
     arch = build_architecture(doc, source, base_dir)
     return EngineDefinition(arch.name, arch, text, source, hashlib.sha256(text.encode()).hexdigest())
 

@@ -331,6 +331,9 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
         print(f"turbotrack simulate: invalid scenario: {exc}", file=stream)
         return 2
     out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
+    if out.exists() and not out.is_dir():
+        print(f"turbotrack simulate: error: --out {out} exists and is not a folder", file=stream)
+        return 2
     code = 0
     try:
         model = EngineModel(engine) if engine is not None else None

@@ -64,6 +64,7 @@ Any unknown key, wrong type or value out of range raises :class:`ScenarioError` 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -195,6 +196,7 @@ def _estimators(est, health_names) -> tuple:
     return tuple(out)
 
 
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")
 _TOP = {"name", "description", "engine", "duration_s", "dt_s", "substeps", "control", "profiles",
         "health", "sensors", "estimators"}
 _CONTROL = {"mode", "thrust_signal"}
@@ -332,10 +334,20 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     dt = _number(d.get("dt_s", 0.02), "dt_s", 0.0, 0.1, lo_open=True)
     if duration < dt:
         raise ScenarioError(f"duration_s = {duration:g} is shorter than dt_s = {dt:g}")
+    if duration / dt > MAX_SAMPLES:
+        raise ScenarioError(f"duration_s / dt_s = {duration / dt:.3g} samples is above the limit "
+                            f"{MAX_SAMPLES} (the results are held in memory): raise dt_s or "
+                            "shorten the run")
     sub = d.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 50:
         raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
-    name = _string(d.get("name", Path(source).stem), "name")
+    if "name" in d:
+        name = _string(d["name"], "name")
+    else:                               # from the file name, made safe for output file names
+        name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(source).stem).lstrip(".")[:100] or "scenario"
+    if not _SAFE_NAME.fullmatch(name):
+        raise ScenarioError(f"name = {name!r}: a scenario name names its output files: 1-100 "
+                            "letters, digits, '_', '-' or '.', not starting with '.'")
     desc = _string(d.get("description", ""), "description")
     engine = None
     if "engine" in d:
@@ -469,14 +481,23 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
                     estimators=tuple(est), source=source, engine=engine)
 
 
+MAX_FILE_BYTES = 1_000_000     # a scenario file larger than this is refused
+MAX_SAMPLES = 1_000_000        # duration_s / dt_s (the results are held in memory)
+
+
 def load_scenario(path) -> Scenario:
     """Load and validate a scenario file; ``path`` a file path or the name of a packaged scenario
     (``'P1'``, ``'P2'``, ``'P5'``). Raises :class:`ScenarioError`."""
     text, source = _read(path)
+    if len(text) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{source}: {len(text)} characters: a scenario file is at most "
+                            f"{MAX_FILE_BYTES} (is this a scenario?)")
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not a scenario: its TOML is nested too deeply") from None
     try:
         return parse_scenario(d, source)
     except ScenarioError as exc:
@@ -492,7 +513,13 @@ def packaged_scenarios() -> list[str]:
 def _read(path):
     p = Path(str(path))
     if p.is_file():
-        return p.read_text(encoding="utf-8"), str(p)
+        try:
+            return p.read_text(encoding="utf-8"), str(p)
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{p}: not a UTF-8 text file (byte {exc.start}: "
+                                f"{exc.reason})") from None
+        except OSError as exc:
+            raise ScenarioError(f"{p}: cannot read the scenario file: {exc.strerror}") from None
     name = str(path)
     if name.endswith(".toml"):
         name = name[:-5]
