@@ -79,3 +79,90 @@ def test_unexpected_errors_are_one_line(monkeypatch, capsys):
     assert code == 1 and "internal error (ZeroDivisionError" in err and "--debug" in err
     with pytest.raises(ZeroDivisionError):
         main(["--debug", "design"])
+
+
+def _long_scenario(tmp_path, duration=600.0):
+    f = tmp_path / "long.toml"
+    f.write_text(f'name = "long"\nduration_s = {duration}\n[profiles]\npla_deg = 70.0\n')
+    return f
+
+
+def _start(args, tmp_path):
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "turbotrack.cli", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_interrupted_simulate_keeps_its_rows(tmp_path, sig):
+    """An interrupted 600 s simulate writes the rows up to the interrupt, readable, marked
+    incomplete, and exits 130."""
+    import json
+    import signal
+    import time
+    import pandas as pd
+    out = tmp_path / "out"
+    p = _start(["simulate", str(_long_scenario(tmp_path)), "--out", str(out)], tmp_path)
+    lock = out / ".turbotrack-lock"
+    t0 = time.time()
+    while not lock.exists() and time.time() - t0 < 120:
+        time.sleep(0.1)
+    time.sleep(4.0)                                # into the run (after the initial trim)
+    p.send_signal(getattr(signal, sig))
+    _, err = p.communicate(timeout=180)
+    assert p.returncode == 130, err
+    summary = json.loads((out / "long_summary.json").read_text())
+    assert summary["completed"] is False and summary["error"]["type"] == "Interrupted"
+    rows = pd.read_csv(out / "long.csv")
+    assert 0 < len(rows) == summary["rows"] < 30001
+    assert pd.read_parquet(out / "long.parquet").shape[0] == len(rows)
+    assert not lock.exists()
+    assert not [q for q in out.iterdir() if ".tmp-" in q.name]
+
+
+def test_two_runs_into_one_folder(tmp_path, capsys):
+    """A second writer into a folder in use refuses; the first one's files are its own."""
+    import json
+    import time
+    out = tmp_path / "out"
+    p = _start(["simulate", str(_long_scenario(tmp_path, 20.0)), "--out", str(out),
+                "--no-progress"], tmp_path)
+    lock = out / ".turbotrack-lock"
+    t0 = time.time()
+    while not lock.exists() and time.time() - t0 < 120:
+        time.sleep(0.05)
+    code, err = _run(capsys, ["simulate", "P1", "--out", str(out), "--no-progress"])
+    assert code == 2 and "is in use by another turbotrack run" in err
+    p.communicate(timeout=300)
+    assert p.returncode == 0
+    assert json.loads((out / "long_summary.json").read_text())["completed"] is True
+    assert not (out / "P1.csv").exists()
+    # a lock left by a process that no longer runs is taken over
+    lock.write_text("999999999")
+    assert main(["simulate", "P1", "--out", str(out), "--no-progress"]) == 0
+
+
+def test_full_disk_gives_a_clear_error_and_no_complete_looking_file(tmp_path, capsys):
+    """On a 200 kB tmpfs the P1 files (about 1.5 MB) do not fit: a clear error, and no file that
+    looks complete but is not (each file is complete or absent; no summary)."""
+    import os
+    import subprocess
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({r.stderr.strip() or r.returncode}): "
+                    "needs root and mount rights")
+    try:
+        code, err = _run(capsys, ["simulate", "P1", "--out", str(mnt / "out"), "--no-progress"])
+        assert code == 2 and "cannot write" in err and "No space left" in err, err
+        left = sorted(p.name for p in (mnt / "out").iterdir())
+        assert "P1_summary.json" not in left and not [n for n in left if ".tmp-" in n], left
+        assert "P1.csv" not in left or os.path.getsize(mnt / "out" / "P1.csv") > 800_000
+    finally:
+        subprocess.run(["umount", str(mnt)], check=False)

@@ -29,3 +29,12 @@ class SurgeError(MatchingError):
 
 class OffMapWarning(UserWarning):
     """A converged operating point reads a component map outside its tabulated range."""
+
+
+class OutputError(TurbotrackError, OSError):
+    """An output file or folder cannot be written, or the folder is in use by another run (the
+    message names the file and the reason)."""
+
+
+class Interrupted(TurbotrackError):
+    """A run was interrupted (SIGINT / SIGTERM); what it had computed is kept."""

@@ -114,17 +114,21 @@ class Results:
                 "signals": {k: {"unit": s.unit, "description": s.description}
                             for k, s in self.signals.items()}}
 
-    def write(self, out_dir, stem: str | None = None, parquet: bool = True) -> dict:
+    def write(self, out_dir, stem: str | None = None, parquet: bool = True,
+              summary: bool = True) -> dict:
         """Write ``<stem>.csv`` (header ``name [unit]``), ``<stem>.parquet`` (units in the schema
-        metadata) and ``<stem>_summary.json`` into ``out_dir``. Returns name -> path."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        metadata) and, last, ``<stem>_summary.json`` into ``out_dir``. Each file is written under
+        a temporary name and renamed when complete; a file that cannot be written raises
+        :class:`~turbotrack.errors.OutputError`. Returns name -> path."""
+        from .files import atomic_path, prepare_folder
+        out = prepare_folder(out_dir)
         stem = stem or (self.scenario or "results")
         df = self.to_dataframe()
         paths = {}
         csv = df.rename(columns={c: f"{c} [{df.attrs['units'][c]}]" for c in df.columns})
         paths["csv"] = out / f"{stem}.csv"
-        csv.to_csv(paths["csv"], index=False, float_format="%.10g")
+        with atomic_path(paths["csv"]) as tmp:
+            csv.to_csv(tmp, index=False, float_format="%.10g")
         if parquet:
             import pyarrow as pa
             import pyarrow.parquet as pq
@@ -134,11 +138,21 @@ class Results:
             md[b"turbotrack.scenario"] = str(self.scenario).encode()
             table = table.replace_schema_metadata(md)
             paths["parquet"] = out / f"{stem}.parquet"
-            pq.write_table(table, paths["parquet"])
-        paths["summary"] = out / f"{stem}_summary.json"
-        paths["summary"].write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n",
-                                    encoding="utf-8")
+            with atomic_path(paths["parquet"]) as tmp:
+                pq.write_table(table, tmp)
+        if summary:
+            paths["summary"] = self.write_summary(out, stem, paths)
         return paths
+
+    def write_summary(self, out_dir, stem: str, files: dict) -> Path:
+        """Write ``<stem>_summary.json`` (atomically, after every other file): ``completed`` is
+        true only when the run finished and every file in ``files`` was written."""
+        from .files import write_text
+        doc = _jsonable(self.summary())
+        doc["files"] = {k: str(v) for k, v in files.items()}
+        path = Path(out_dir) / f"{stem}_summary.json"
+        write_text(path, json.dumps(doc, indent=2) + "\n")
+        return path
 
     def plot(self, path, title: str | None = None):
         """A PNG of the main signals: PLA, thrust, speeds, fuel/A8, T4/T5, margins, flight

@@ -24,7 +24,7 @@ import numpy as np
 from ..engine.layout import FC_TT
 from ..engine.model import EngineModel
 from ..engine.transient import TransientEngine, TransientError
-from ..errors import EngineDefinitionError, MatchingError, TurbotrackError
+from ..errors import EngineDefinitionError, Interrupted, MatchingError, TurbotrackError
 from ..health import health_dict
 from ..sensors import DEFAULT_SENSORS, Sensor, SensorError, SensorSet
 from ..control.baseline import SpeedController, ThrustController
@@ -242,66 +242,70 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     err = None
     u_prev = tuple(float(v) for v in p0.u)
     flight_prev = sim.flight
-    for k in range(n + 1):
-        t = k * dt
-        pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
-        hp = sc.health.value(t)
-        out = sim.out
-        try:
-            meas_v = sensors.measure(out, dt, t)
-        except SensorError as exc:
-            err = exc
-            break
-        meas = dict(zip(sensor_names, meas_v))
-        fc = sim.flight
-        air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[FC_TT])}
-        fn_true = float(out[truth[0]])
-        if k > 0:
+    t = 0.0
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
+            hp = sc.health.value(t)
+            out = sim.out
             try:
-                for est in estimators:
-                    est.step([meas[nm] for nm in est.sensor_names], u_prev, flight_prev)
-            except TurbotrackError as exc:
+                meas_v = sensors.measure(out, dt, t)
+            except SensorError as exc:
                 err = exc
                 break
-        fn_signal = signal_source.thrust if signal_source is not None else fn_true
-        if controller is not None:
-            wf, a8, wfab = controller.step(pla, meas, air, fn_signal)
-            last = controller.last
-            active = last.get("active", "")
-        else:
-            wf = sc.wf(t)
-            a8 = sc.a8(t) if sc.a8 is not None else a8_design
-            wfab, last, active = 0.0, {}, "open loop"
-        cmd = {"Wf": wf, "A8": a8, "Wfab": wfab}
-        # one row, in the order of _signals() then _estimator_signals()
-        row = [t, pla, alt, mach, *(cmd[n] for n in acts), *hp,
-               *(out[i] for i in truth),
-               last.get("N1c_demand", math.nan), last.get("N1c", math.nan),
-               last.get("Fn_demand", math.nan),
-               fn_signal if sc.mode == "thrust" else math.nan,
-               *meas_v, it, nev]
-        for est in estimators:
-            row.append(est.thrust)
-            row.extend(est.tuners)
-            row.extend(est.innovation)
-            row.extend(est.model_outputs)
-            row.extend(est.failed_sensors)
-        res.append_values(row, active)
-        if k == n:
-            break
-        try:
-            sim.set_flight_condition(alt, mach, sc.dT_K)
-            if not np.array_equal(hp, sim.hp):
-                sim.set_health(hp)
-            sim.set_inputs(wf, a8, wfab)
-            sim.advance()
-            u_prev = tuple(float(v) for v in sim.u)
-            flight_prev = sim.flight
-        except (TransientError, TurbotrackError) as exc:
-            err = exc
-            break
-        it, nev = sim.last_iterations, sim.last_evaluations
-        bar.update(k + 1)
+            meas = dict(zip(sensor_names, meas_v))
+            fc = sim.flight
+            air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[FC_TT])}
+            fn_true = float(out[truth[0]])
+            if k > 0:
+                try:
+                    for est in estimators:
+                        est.step([meas[nm] for nm in est.sensor_names], u_prev, flight_prev)
+                except TurbotrackError as exc:
+                    err = exc
+                    break
+            fn_signal = signal_source.thrust if signal_source is not None else fn_true
+            if controller is not None:
+                wf, a8, wfab = controller.step(pla, meas, air, fn_signal)
+                last = controller.last
+                active = last.get("active", "")
+            else:
+                wf = sc.wf(t)
+                a8 = sc.a8(t) if sc.a8 is not None else a8_design
+                wfab, last, active = 0.0, {}, "open loop"
+            cmd = {"Wf": wf, "A8": a8, "Wfab": wfab}
+            # one row, in the order of _signals() then _estimator_signals()
+            row = [t, pla, alt, mach, *(cmd[n] for n in acts), *hp,
+                   *(out[i] for i in truth),
+                   last.get("N1c_demand", math.nan), last.get("N1c", math.nan),
+                   last.get("Fn_demand", math.nan),
+                   fn_signal if sc.mode == "thrust" else math.nan,
+                   *meas_v, it, nev]
+            for est in estimators:
+                row.append(est.thrust)
+                row.extend(est.tuners)
+                row.extend(est.innovation)
+                row.extend(est.model_outputs)
+                row.extend(est.failed_sensors)
+            res.append_values(row, active)
+            if k == n:
+                break
+            try:
+                sim.set_flight_condition(alt, mach, sc.dT_K)
+                if not np.array_equal(hp, sim.hp):
+                    sim.set_health(hp)
+                sim.set_inputs(wf, a8, wfab)
+                sim.advance()
+                u_prev = tuple(float(v) for v in sim.u)
+                flight_prev = sim.flight
+            except (TransientError, TurbotrackError) as exc:
+                err = exc
+                break
+            it, nev = sim.last_iterations, sim.last_evaluations
+            bar.update(k + 1)
+    except KeyboardInterrupt:
+        err = Interrupted(f"interrupted at t = {t:.2f} s")
     bar.close()
     wall = time.perf_counter() - wall0
     res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in estimators}
@@ -331,30 +335,52 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
         print(f"turbotrack simulate: invalid scenario: {exc}", file=stream)
         return 2
     out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
-    if out.exists() and not out.is_dir():
-        print(f"turbotrack simulate: error: --out {out} exists and is not a folder", file=stream)
+    import signal
+    from .files import FolderLock, prepare_folder
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        prepare_folder(out)
+        lock = FolderLock(out).__enter__()
+    except TurbotrackError as exc:
+        print(f"turbotrack simulate: error: {exc}", file=stream)
         return 2
+    old_term = signal.signal(signal.SIGTERM, _term)
     code = 0
     try:
-        model = EngineModel(engine) if engine is not None else None
-        res = run_scenario(sc, model, progress=progress)
-    except (ScenarioError, EngineDefinitionError) as exc:
-        print(f"turbotrack simulate: invalid scenario or engine: {exc}", file=stream)
+        try:
+            model = EngineModel(engine) if engine is not None else None
+            res = run_scenario(sc, model, progress=progress)
+        except (ScenarioError, EngineDefinitionError) as exc:
+            print(f"turbotrack simulate: invalid scenario or engine: {exc}", file=stream)
+            return 2
+        except SimulationError as exc:
+            res = exc.results
+            code = 130 if isinstance(exc.cause, Interrupted) else 1
+            print(f"turbotrack simulate: {exc}", file=stream)
+        # the files of one run, each complete or absent; the summary last
+        paths = res.write(out, sc.name, summary=False)
+        if res.n > 1:
+            from .files import atomic_path
+            png = out / f"{sc.name}.png"
+            with atomic_path(png) as tmp:
+                res.plot(tmp)
+            paths["png"] = png
+        paths["summary"] = res.write_summary(out, sc.name, paths)
+    except TurbotrackError as exc:
+        print(f"turbotrack simulate: error: {exc}", file=stream)
         return 2
-    except SimulationError as exc:
-        res = exc.results
-        code = 1
-        print(f"turbotrack simulate: {exc}", file=stream)
-    paths = res.write(out, sc.name)
-    if res.n > 1:
-        paths["png"] = res.plot(out / f"{sc.name}.png")
-    summary = json.loads(paths["summary"].read_text())
-    summary["files"] = {k: str(v) for k, v in paths.items()}
-    paths["summary"].write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        lock.__exit__(None, None, None)
     if code == 0:
         rt = res.meta.get("realtime_factor")
         print(f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
               f"real-time factor {rt:.1f}; wrote {out}", file=stream)
+    elif code == 130:
+        print(f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
+              "(summary: completed false)", file=stream)
     return code
 
 
