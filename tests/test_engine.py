@@ -181,28 +181,42 @@ def test_fn_t4_t5_n2_targets(engine):
 
 
 def test_envelope_grid_converges_or_fails_clearly(engine):
-    """H 0-15 km x Ma 0-1.8 x N1 60-100 %: 252 points. Each converges with finite outputs, or
-    raises a MatchingError whose message says why; never a NaN."""
-    ok = failed = 0
+    """H 0-15 km x Ma 0-1.8 x N1 60-100 %: 252 points. Each converges with finite outputs (with an
+    OffMapWarning when a map is read beyond its table, but within OFFMAP_MARGIN of the axis
+    span), or raises a MatchingError whose message says why (OffMapError beyond the margin,
+    naming the component and how far); never a NaN, never a converged point beyond the margin."""
+    from turbotrack.engine.model import OFFMAP_MARGIN
+    from turbotrack.errors import OffMapError, OffMapWarning
+    counts = {"converged": 0, "warned": 0, "OffMapError": 0, "other": 0}
     for alt in np.linspace(0.0, 15000.0, 6):
         for mach in np.linspace(0.0, 1.8, 7):
             for n1 in np.linspace(0.6, 1.0, 6):
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
                     try:
                         p = engine.trim(alt, mach, n1=n1)
+                    except OffMapError as exc:
+                        counts["OffMapError"] += 1
+                        assert "of the span beyond its table" in str(exc) and " map reads " in str(exc)
+                        continue
                     except MatchingError as exc:
-                        failed += 1
+                        counts["other"] += 1
                         assert "did not converge" in str(exc) or "surge" in str(exc) or "mixer" in str(exc)
                         assert exc.result is not None
                         continue
-                ok += 1
+                warned = any(issubclass(w.category, OffMapWarning) for w in caught)
+                counts["warned" if warned else "converged"] += 1
                 assert p.solver.converged and math.isfinite(p.FN) and p.FN == p.FN
                 assert p.N1 == pytest.approx(n1 * 10000.0, rel=1e-12)
-    assert ok + failed == 252
-    # measured: 231 of 252 converge; the failures are at N1 <= 68 % and Ma >= 0.9, far below the
-    # fan map's lowest corrected speed line
-    assert ok >= 225
+                for name, code, x, y, mo in engine._offmap(p.out):      # within the margin
+                    for v, ax in ((x, mo.arrays()[0]), (y, mo.arrays()[1])):
+                        span = ax[-1] - ax[0]
+                        assert ax[0] - OFFMAP_MARGIN * span <= v <= ax[-1] + OFFMAP_MARGIN * span
+    assert sum(counts.values()) == 252
+    # measured: 159 converged, 28 converged with a warning (within the margin), 54 OffMapError
+    # (N1 <= 76 % at high Mach and altitude: corrected fan speed far below the map's 0.4 line),
+    # 11 other matching failures
+    assert counts["converged"] + counts["warned"] >= 180, counts
 
 
 def test_bad_inputs(engine):

@@ -38,3 +38,9 @@ class OutputError(TurbotrackError, OSError):
 
 class Interrupted(TurbotrackError):
     """A run was interrupted (SIGINT / SIGTERM); what it had computed is kept."""
+
+
+class OffMapError(MatchingError):
+    """A converged operating point reads a component map further beyond its table than the
+    documented margin (:data:`turbotrack.engine.model.OFFMAP_MARGIN`); the message names the
+    component, the axis and how far."""

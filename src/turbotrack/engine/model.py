@@ -20,7 +20,12 @@ from .definition import EngineDefinition, load_engine
 from .design import DesignData, fc_array, size_engine
 from .solver import STATUS_TEXT, newton_packed
 from ..atmosphere import flight_condition
-from ..errors import EnvelopeError, MatchingError, OffMapWarning, SurgeError
+from ..errors import EnvelopeError, MatchingError, OffMapError, OffMapWarning, SurgeError
+
+# How far beyond a map's table a converged point may read, as a fraction of the axis span: within
+# it the point is returned with an OffMapWarning (the maps extend linearly, C1 across the edge);
+# beyond it the trim fails with OffMapError (the extrapolation no longer describes the machine).
+OFFMAP_MARGIN = 0.10
 from ..health import health_dict, health_vector
 from ..maps import describe_offmap
 
@@ -434,9 +439,26 @@ class EngineModel:
                                  f"(R-line {r:.3f} < {stall:.2f})", p)
         if out[L.G_OFF_MIX] or out[L.G_T_RANGE]:
             raise MatchingError(f"trim at {where}: " + "; ".join(p.solver.diagnostics), p)
+        far = self._beyond_margin(out)
+        if far:
+            raise OffMapError(f"trim at {where}: " + "; ".join(far) + f" (more than "
+                              f"{OFFMAP_MARGIN:.0%} of the axis span beyond the table)", p)
         if any(out[spec[1]] for spec in self._offmap_spec):
             warnings.warn(f"trim at {where}: " + "; ".join(p.solver.diagnostics), OffMapWarning,
                           stacklevel=3)
+
+    def _beyond_margin(self, out) -> list:
+        """Texts for each map read further beyond its table than OFFMAP_MARGIN of the span."""
+        msgs = []
+        for name, code, xv, yv, mo in self._offmap(out):
+            xa, ya = mo.arrays()[0], mo.arrays()[1]
+            for v, ax, label in ((xv, xa, mo.x_label), (yv, ya, mo.y_label)):
+                span = float(ax[-1] - ax[0])
+                d = max(float(ax[0]) - v, v - float(ax[-1]), 0.0)
+                if d > OFFMAP_MARGIN * span:
+                    msgs.append(f"the {name} map reads {label} {v:.4g}, {d / span:.0%} of the "
+                                f"span beyond its table [{float(ax[0]):.4g}, {float(ax[-1]):.4g}]")
+        return msgs
 
 
 def _positive(name, value, lo, hi, allow_zero=False):
