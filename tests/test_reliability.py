@@ -166,3 +166,19 @@ def test_full_disk_gives_a_clear_error_and_no_complete_looking_file(tmp_path, ca
         assert "P1.csv" not in left or os.path.getsize(mnt / "out" / "P1.csv") > 800_000
     finally:
         subprocess.run(["umount", str(mnt)], check=False)
+
+
+def test_transient_surge_names_the_compressor():
+    """A fuel slam at fixed nozzle area drives the HPC towards surge: the transient stops with a
+    SurgeError naming the compressor, not a solver message."""
+    from turbotrack import EngineModel
+    from turbotrack.engine.transient import TransientEngine, TransientSurgeError
+    from turbotrack.errors import SurgeError
+    e = EngineModel()
+    sim = TransientEngine(e, e.trim(0.0, 0.0, n1=0.8))
+    with pytest.raises(SurgeError) as ei:
+        for _ in range(200):
+            sim.set_inputs(wf=sim.input("Wf") * 1.08)
+            sim.advance()
+    assert isinstance(ei.value, TransientSurgeError)
+    assert "crossed its surge line" in str(ei.value) and ("hpc" in str(ei.value) or "fan" in str(ei.value))

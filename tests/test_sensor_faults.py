@@ -70,13 +70,21 @@ def test_bias_is_declared_and_not_followed(engine):
 
 
 def test_dropout_is_declared_at_once_else_the_run_stops(engine):
-    fault = {"sensor": "N1", "kind": "dropout", "t_s": 3.0}
+    fault = {"sensor": "T5", "kind": "dropout", "t_s": 3.0}
     res = _run(engine, fault, duration=5.0)
     for f in ("KTF", "CTF"):
         ev = res.meta["sensor_faults_declared"][f]
-        assert ev[0]["sensor"] == "N1" and ev[0]["kind"] == "gross"
+        assert ev[0]["sensor"] == "T5" and ev[0]["kind"] == "gross"
     with pytest.raises(SimulationError, match="diverged"):
         _run(engine, fault, screening=False, duration=5.0)
+
+
+def test_n1_dropout_drives_the_control_into_fan_surge(engine):
+    """The baseline control uses the measured N1 (it does not screen its sensors): a dead N1
+    channel doubles the fuel flow in one sample and the fan crosses its surge line; the run
+    stops there and says so (in 0.1 it went on through an unseen surge, fan R-line 0.35)."""
+    with pytest.raises(SimulationError, match="the fan crossed its surge line"):
+        _run(engine, {"sensor": "N1", "kind": "dropout", "t_s": 3.0}, duration=5.0)
 
 
 def test_no_false_alarm_with_noise_and_health_steps(engine):

@@ -27,7 +27,9 @@ def test_trimmed_point_stays_put_60s(engine):
 
 
 def test_off_trim_start_settles_on_trim_of_same_inputs(engine):
-    p = engine.trim(0.0, 0.0, n1=0.85)                    # start well off the design speeds
+    # start off the design speeds (from 85 % N1 the abrupt step to the design fuel flow drives
+    # the HPC across its surge line, R-line 0.982: a TransientSurgeError since 0.2)
+    p = engine.trim(0.0, 0.0, n1=0.9)
     sim = TransientEngine(engine, p)
     dp = engine.design_point
     sim.set_inputs(wf=dp.output("Wf"), a8=dp.output("A8"))

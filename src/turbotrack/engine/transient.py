@@ -37,7 +37,7 @@ from .design import fc_array
 from . import tstep as T
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
-from ..errors import EnvelopeError, MatchingError
+from ..errors import EnvelopeError, MatchingError, SurgeError
 from ..health import health_vector
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
@@ -62,6 +62,10 @@ class TransientError(MatchingError):
     def to_dict(self) -> dict:
         return {"type": type(self).__name__, "message": str(self), "time_s": self.time,
                 "where": self.where, "why": self.why, "status": self.status}
+
+
+class TransientSurgeError(TransientError, SurgeError):
+    """A transient step ended with a compressor beyond its surge line (the message names it)."""
 
 
 class TransientEngine:
@@ -135,6 +139,9 @@ class TransientEngine:
         self._hp[:] = health_vector(point.health, a.health_names)
         self._out[:] = point.out
         self._fc_key = (point.alt_m, point.mach, point.dT_K)
+        # surge lines: (compressor, R-line slot in out, R-line of the surge line)
+        self._surge = [(e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+                       for e in a.elements_of("compressor")]
         self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
@@ -239,6 +246,18 @@ class TransientEngine:
             w[f"{name}_{'kg_s' if name.startswith('W') else 'm2'}"] = float(v)
         return w
 
+    @staticmethod
+    def _state_text(w) -> str:
+        parts = []
+        for k, v in w.items():
+            if k.endswith("_rpm"):
+                parts.append(f"{k[:-4]} {v:.1f} rpm")
+            elif k.endswith("_kg_s"):
+                parts.append(f"{k[:-5]} {v:.4f} kg/s")
+            elif k.endswith("_m2"):
+                parts.append(f"{k[:-3]} {v:.4f} m2")
+        return ", ".join(parts)
+
     # ------------------------------------------------------------------ stepping
     def advance(self, dt: float | None = None) -> int:
         """Advance by ``dt`` [s] (default the fixed step). Returns the Newton iterations used.
@@ -252,24 +271,27 @@ class TransientEngine:
             # the compiled step has restored N, x and out to the last good state
             why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
             w = self.where()
-            parts = []
-            for k, v in w.items():
-                if k.endswith("_rpm"):
-                    parts.append(f"{k[:-4]} {v:.1f} rpm")
-                elif k.endswith("_kg_s"):
-                    parts.append(f"{k[:-5]} {v:.4f} kg/s")
-                elif k.endswith("_m2"):
-                    parts.append(f"{k[:-3]} {v:.4f} m2")
-            state = ", ".join(parts)
+            state = self._state_text(w)
             raise TransientError(
                 f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
                 f"Ma {w['mach']:.3f}, {state}): {why}", self.t, w, why, int(st))
-        self.t += h
         self.last_iterations = it
         self.last_evaluations = nev
+        out = self._out
+        for name, slot, stall in self._surge:
+            if out[slot] < stall:
+                w = self.where()
+                why = (f"the {name} crossed its surge line (R-line {out[slot]:.3f} < "
+                       f"{stall:.2f})")
+                raise TransientSurgeError(
+                    f"transient step from t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
+                    f"Ma {w['mach']:.3f}, {self._state_text(w)}): {why}; the state is left at "
+                    "the surge point", self.t, w, why, 6)
+        self.t += h
         return it
 
 
 EngineSimulator = TransientEngine
 
-__all__ = ["TransientEngine", "EngineSimulator", "TransientError", "DT_DEFAULT"]
+__all__ = ["TransientEngine", "EngineSimulator", "TransientError", "TransientSurgeError",
+           "DT_DEFAULT"]
