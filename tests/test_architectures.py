@@ -351,3 +351,13 @@ def test_bpr_from_the_mixer_static_pressure_balance():
     with pytest.raises(EngineDefinitionError, match="no bypass ratio in"):
         EngineModel(parse_engine(text.replace(f"A_bypass_m2 = {a['A16']!r}",
                                               "A_bypass_m2 = 0.001"), "m.toml"))
+
+
+def test_docs_output_tables_are_current(engines):
+    """docs/outputs.md lists every output of each packaged engine with its unit (regenerate it
+    with docs/make_outputs_table.py when the registry changes)."""
+    text = (Path(__file__).parents[1] / "docs" / "outputs.md").read_text()
+    for name, e in engines.items():
+        section = text.split(f"## {name}:")[1].split("\n## ")[0]
+        for out, unit, _ in e.outputs():
+            assert f"| `{out}` | {unit} |" in section, (name, out)
