@@ -120,9 +120,7 @@ def test_conservation_at_five_points(engines, name):
         case = dict(case)
         if "health" in case and name == "turbojet":
             case["health"] = {"comp_eff": -0.02, "turb_flow": 0.01}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", OffMapWarning)
-            p = e.trim(**case)
+        p = e.trim(**case)
         errs = conservation(e, p)
         worst = max(errs, key=lambda k: abs(errs[k]))
         assert abs(errs[worst]) < 1e-6, (name, case, worst, errs[worst])

@@ -28,7 +28,7 @@ from functools import cached_property
 import numpy as np
 
 from . import layout as L
-from .elements import ELEMENT_TYPES, REQUIRED
+from .elements import ELEMENT_TYPES, REQUIRED, Param
 from ..errors import EngineDefinitionError
 
 
@@ -294,8 +294,8 @@ def _parse_elements(doc, src):
         if "actuator" in t:
             if kind.actuator is None:
                 _err(src, f"element {name!r} ({typ}) has no actuator to name")
-            el.actuator_name = _value(src, f"element {name!r}: actuator",
-                                      ELEMENT_TYPES["compressor"].params["map"], t["actuator"])
+            el.actuator_name = _value(src, f"element {name!r}: actuator", Param("s"),
+                                      t["actuator"])
         elements.append(el)
     return elements
 
@@ -323,11 +323,10 @@ def _parse_shafts(doc, src, elements):
         speed = t["speed"]
         if not isinstance(speed, str) or not speed.isidentifier():
             _err(src, f"{w}: speed must be an output name such as 'N1', got {speed!r}")
-        num = ELEMENT_TYPES["compressor"].params["pr"].__class__
-        rpm = _value(src, f"{w}: design_rpm", num("f", 10.0, 200000.0), t["design_rpm"])
-        mech = _value(src, f"{w}: mech_eff", num("f", 0.8, 1.0), t.get("mech_eff", 0.99))
-        J = _value(src, f"{w}: J_kg_m2", num("f", 1e-4, 1e4), t["J_kg_m2"])
-        off = _value(src, f"{w}: offtake_kW", num("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
+        rpm = _value(src, f"{w}: design_rpm", Param("f", 10.0, 200000.0), t["design_rpm"])
+        mech = _value(src, f"{w}: mech_eff", Param("f", 0.8, 1.0), t.get("mech_eff", 0.99))
+        J = _value(src, f"{w}: J_kg_m2", Param("f", 1e-4, 1e4), t["J_kg_m2"])
+        off = _value(src, f"{w}: offtake_kW", Param("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
         rng = t.get("speed_range", [0.2, 1.4])
         if (not isinstance(rng, list) or len(rng) != 2 or
                 not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng) or

@@ -202,25 +202,34 @@ def subsonic_static(W, A, Tt, Pt, far):
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
     if target >= flux_s:
         return Ps_s, V_s, 1.0, target / flux_s - 1.0
-    lo, hi = Ts_s, Tt
-    Ts = Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s)
+    Ts = _bracketed_static(Tt, Pt, far, R, target, ln_target, Ts_s, Tt,
+                           Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s), -1.0)
+    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    return Ps, V, M, 0.0
+
+
+@_jit
+def _bracketed_static(Tt, Pt, far, R, target, ln_target, lo, hi, Ts, branch):
+    """The static temperature in [lo, hi] [K] where the flux rho V equals ``target``
+    [kg/s/m^2]: Newton on ln(flux) with the analytic slope, kept inside the bracket (bisection
+    otherwise). ``branch`` -1 on the subsonic branch (flux falls with Ts), +1 on the supersonic
+    one (flux rises with Ts); ``Ts`` the start."""
     for _ in range(200):
         Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-        if flux > target:
+        if branch * (flux - target) < 0.0:
             lo = Ts
         else:
             hi = Ts
         cps = cp(Ts, far)
         slope = cps / (R * Ts) - 1.0 / Ts - cps / max(V * V, 1e-30)
-        Ts_new = Ts + (ln_target - math.log(flux)) / slope if slope < 0.0 else 0.5 * (lo + hi)
+        Ts_new = Ts + (ln_target - math.log(flux)) / slope if branch * slope > 0.0 \
+            else 0.5 * (lo + hi)
         if not (lo < Ts_new < hi):
             Ts_new = 0.5 * (lo + hi)
         if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
-            Ts = Ts_new
-            break
+            return Ts_new
         Ts = Ts_new
-    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-    return Ps, V, M, 0.0
+    return Ts
 
 
 @_jit
@@ -340,24 +349,9 @@ def supersonic_static(W, A, Tt, Pt, far):
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
     if target >= flux_s:
         return Ps_s, V_s, 1.0, target / flux_s - 1.0
-    ln_target = math.log(target)
-    lo, hi = 0.2 * Tt, Ts_s       # flux rises with Ts on the supersonic branch
-    Ts = 0.5 * (lo + hi)
-    for _ in range(200):
-        Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-        if flux < target:
-            lo = Ts
-        else:
-            hi = Ts
-        cps = cp(Ts, far)
-        slope = cps / (R * Ts) - 1.0 / Ts - cps / max(V * V, 1e-30)
-        Ts_new = Ts + (ln_target - math.log(flux)) / slope if slope > 0.0 else 0.5 * (lo + hi)
-        if not (lo < Ts_new < hi):
-            Ts_new = 0.5 * (lo + hi)
-        if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
-            Ts = Ts_new
-            break
-        Ts = Ts_new
+    # flux rises with Ts on the supersonic branch, between 0.2 Tt and the sonic temperature
+    Ts = _bracketed_static(Tt, Pt, far, R, target, math.log(target), 0.2 * Tt, Ts_s,
+                           0.5 * (0.2 * Tt + Ts_s), 1.0)
     Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
     return Ps, V, M, 0.0
 
