@@ -38,6 +38,9 @@ R_ISA = 287.05287
 #: Supported flight envelope: altitude [m] and flight Mach number [-].
 ALT_RANGE = (0.0, 20000.0)
 MACH_RANGE = (0.0, 2.5)
+#: Supported ISA temperature offset [K] (MIL-HDBK-310's 1 % hot and cold days lie within it);
+#: the static temperature must also stay in the gas model's range.
+DT_RANGE = (-80.0, 80.0)
 
 _EXP_TROPO = G0 / (LAPSE * R_ISA)
 _P_TROPOPAUSE = P0_ISA * (T_TROPOPAUSE / T0_ISA) ** _EXP_TROPO
@@ -112,15 +115,16 @@ def flight_condition(alt_m: float, mach: float, dT_K: float = 0.0) -> FlightCond
     """Flight condition at an altitude, Mach number and ISA temperature offset.
 
     Parameters: alt_m [m] geopotential altitude in [0, 20000], mach [-] in
-    [0, 2.5], dT_K [K] ISA temperature offset (finite; the resulting static
-    temperature must lie in the gas model's validated range [200, 2400] K).
+    [0, 2.5], dT_K [K] ISA temperature offset in [-80, 80] (and the resulting static
+    temperature at least the gas model's validated 200 K).
     Returns: :class:`FlightCondition`.
     Raises: :class:`turbotrack.errors.EnvelopeError` naming the offending field.
     """
     alt = _check_range("alt_m", alt_m, *ALT_RANGE, "m")
     m = _check_range("mach", mach, *MACH_RANGE, "-")
     T_isa, _ = isa(alt, 0.0)
-    dT = _check_range("dT_K", dT_K, T_MIN - T_isa, T_MAX - T_isa, f"K at alt_m = {alt:g} m")
+    dT = _check_range("dT_K", dT_K, max(DT_RANGE[0], T_MIN - T_isa), DT_RANGE[1],
+                      f"K at alt_m = {alt:g} m")
     Ts, Ps = isa(alt, dT)
     Tt, Pt, V = total_conditions(Ts, Ps, m)
     a = math.sqrt(gamma(Ts, 0.0) * gas_R(0.0) * Ts)
@@ -131,6 +135,7 @@ def flight_condition(alt_m: float, mach: float, dT_K: float = 0.0) -> FlightCond
 __all__ = [
     "ALT_RANGE",
     "MACH_RANGE",
+    "DT_RANGE",
     "FlightCondition",
     "flight_condition",
     "isa",

@@ -260,7 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_montecarlo)
 
-    p = sub.add_parser("run", help="the main job (what `make run` does)")
+    p = sub.add_parser("run", help="the engine at a glance: the design point and a table of off-design "
+                                   "trims across the envelope (`make run` runs `paper`)")
     p.add_argument("--out", default="turbotrack-out", help="output folder")
     p.set_defaults(func=_cmd_run)
     return ap

@@ -1,13 +1,12 @@
-"""The main job (``make run`` / ``turbotrack run``).
+"""``turbotrack run``: the engine at a glance.
 
-For now: the design point of the reference engine and a table of off-design points across the
-flight envelope, printed and written to ``OUT/design.json`` and ``OUT/offdesign.csv``. (The paper
-study replaces this once the tracking filters exist.)
+The design point of the reference engine and a table of off-design trims across the flight
+envelope, printed and written to ``OUT/design.json`` and ``OUT/offdesign.csv``. (``make run``,
+the project's main job, runs the paper study: ``turbotrack paper``.)
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 import warnings
@@ -21,9 +20,15 @@ _GRID = [(alt, mach, n1) for alt, mach in ((0.0, 0.0), (0.0, 0.6), (5000.0, 1.0)
 
 
 def main_job(out_dir: str = "turbotrack-out") -> int:
+    """Print and write the design point and the off-design table into ``out_dir``."""
+    from .simulation.files import output_folder
+    with output_folder(out_dir) as out:
+        return _main_job(out)
+
+
+def _main_job(out: Path) -> int:
     from .engine.model import EngineModel
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from .simulation.files import write_csv, write_text
     t0 = time.perf_counter()
     engine = EngineModel()
     d = engine.design_point
@@ -31,7 +36,7 @@ def main_job(out_dir: str = "turbotrack-out") -> int:
     print(f"design point (H 0 m, Ma 0): Fn {d.FN / 1e3:.2f} kN, TSFC {d.TSFC * 1e6:.2f} g/(kN s), "
           f"Wf {d.WF:.4f} kg/s, A8 {d.A8:.4f} m2, T3 {d.station('3')['Tt_K']:.1f} K, "
           f"P3 {d.station('3')['Pt_Pa'] / 1e5:.2f} bar")
-    (out / "design.json").write_text(json.dumps(d.to_dict(), indent=2))
+    write_text(out / "design.json", json.dumps(d.to_dict(), indent=2) + "\n")
     rows = []
     print(f"{'H [m]':>8} {'Ma':>5} {'N1':>5} | {'Fn [kN]':>8} {'TSFC':>7} {'Wf':>7} {'T4 [K]':>7} "
           f"{'fan SM':>6} {'HPC SM':>6} {'it':>3}  note")
@@ -55,10 +60,7 @@ def main_job(out_dir: str = "turbotrack-out") -> int:
                      "hpc_SM": p.HPC_SM, "iterations": p.solver.iterations,
                      "diagnostics": "; ".join(p.solver.diagnostics)})
     keys = sorted({k for r in rows for k in r})
-    with open(out / "offdesign.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "offdesign.csv", keys, [[r.get(k, "") for k in keys] for r in rows])
     print(f"wrote {out / 'design.json'} and {out / 'offdesign.csv'} "
           f"in {time.perf_counter() - t0:.1f} s")
     return 0

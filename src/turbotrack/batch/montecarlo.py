@@ -140,8 +140,13 @@ def _columns(sc, names):
 def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
     """Run the batch; stream ``runs.csv`` into ``out_dir``; return (and write) the summary."""
     spec.validate()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from ..simulation.files import output_folder
+    with output_folder(out_dir) as out:
+        return _run(spec, out, progress)
+
+
+def _run(spec, out, progress):
+    from ..simulation.files import write_text
     sc = load_scenario(spec.scenario)
     cols = _columns(sc, spec.health_names())
     jobs = ((i, s, h, spec.noise, spec.amplitude) for i, s, h in _draws(spec))
@@ -180,7 +185,7 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
                "runs": spec.runs, "failed": failed, "wall_s": wall,
                "runs_per_min": 60.0 * spec.runs / wall if wall > 0 else math.nan,
                "final_error_pct": {name: _stats(v) for name, v in finals.items()}}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -203,7 +208,7 @@ def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitud
     try:
         spec.validate()
     except ScenarioError as exc:
-        print(f"turbotrack montecarlo: {exc}", file=stream)
+        print(f"turbotrack montecarlo: error: {exc}", file=stream)
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "montecarlo"
     bar = ProgressBar(runs, "montecarlo", enabled=progress)

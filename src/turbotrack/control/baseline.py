@@ -50,7 +50,7 @@ from .schedules import (
     PLA_MAX_DRY, WfP3Schedule, a8_schedule, ab_fraction, pla_to_n1c, theta2,
 )
 
-T7_MAX = 2000.0      # afterburner exit temperature limit [K]
+T7_MAX = 2000.0      # the reference afterburner's exit temperature limit [K] (its T_max_K)
 CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J/kg/K]
 
 
@@ -130,15 +130,16 @@ class SpeedController:
         self.e_clip = float(e_clip)
         self.lim_band = float(lim_band)
         self.schedule = schedule or WfP3Schedule.from_engine(engine, k_acc=k_acc, k_dec=k_dec)
-        # afterburner sizing at design: full AB heats its inlet stream to T7_MAX
+        # afterburner sizing at design: full AB heats its inlet stream to the element's T_max_K
         self.r_ab, self.k_a8 = 0.0, 0.0
         if self.has_ab:
             ab = engine.arch.elements_of("afterburner")[0]
+            t7_max = ab.p["T_max_K"]
             s6 = dp.station(ab.st_in[0])
             ab_eff, lhv = ab.p["eff"], ab.p["LHV_J_kg"]
-            wfab_full = s6["W_kg_s"] * CP_MIXED * (T7_MAX - s6["Tt_K"]) / (ab_eff * lhv)
+            wfab_full = s6["W_kg_s"] * CP_MIXED * (t7_max - s6["Tt_K"]) / (ab_eff * lhv)
             self.r_ab = wfab_full / dp.output(self.sig_p3)
-            self.k_a8 = math.sqrt(T7_MAX / s6["Tt_K"]) - 1.0
+            self.k_a8 = math.sqrt(t7_max / s6["Tt_K"]) - 1.0
         self.wf = self.Wfd
         self._scale = self.Wfd
         self._e = None

@@ -370,6 +370,11 @@ register(ElementType(
 # ============================================================================ afterburner
 def _ab_design(el, c):
     W, Pt, Tt, far = c.st[el.st_in[0]]
+    for b in c.arch.elements_of("burner"):
+        if el.p["T_max_K"] <= b.p["T_out_K"]:
+            c.fail(el, f"T_max_K = {el.p['T_max_K']} K is not above T_out_K = "
+                       f"{b.p['T_out_K']} K of the burner {b.name!r}: a lit afterburner would cool "
+                       "the gas (allowed: above T_out_K, up to 2400 K)")
     c.set(el, "dp", el.p["dp_dry"])
     c.set(el, "eff", el.p["eff"])
     c.set(el, "lhv", el.p["LHV_J_kg"])

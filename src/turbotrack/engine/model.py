@@ -26,6 +26,10 @@ from ..errors import EnvelopeError, MatchingError, OffMapError, OffMapWarning, S
 # it the point is returned with an OffMapWarning (the maps extend linearly, C1 across the edge);
 # beyond it the trim fails with OffMapError (the extrapolation no longer describes the machine).
 OFFMAP_MARGIN = 0.10
+# A converged point whose mass flow or total pressure at some station exceeds this multiple of
+# the design value is far from anything the maps were scaled for (a sea-level Ma 2.5 point, say):
+# it is returned with a diagnostic naming the station and the ratio.
+FAR_BEYOND_DESIGN = 2.0
 from ..health import health_dict, health_vector
 from ..maps import describe_offmap
 
@@ -190,6 +194,11 @@ class EngineModel:
                                         SolverResult(True, 0, "design point (sized)", 0,
                                                      float(np.max(np.abs(d.out[self._res_slots]))),
                                                      1, self._residual_dict(d.out)))
+        st = [a.station_slot(s_, 0) for s_ in a.stations]
+        self._st_w = np.array(st, dtype=np.int64) + L.SW
+        self._st_p = np.array(st, dtype=np.int64) + L.SPT
+        self._design_w = d.out[self._st_w].copy()
+        self._design_p = d.out[self._st_p].copy()
 
     # ------------------------------------------------------------------ public API
     @property
@@ -405,6 +414,15 @@ class EngineModel:
             msgs.append("net thrust not positive (ram drag exceeds gross thrust): TSFC undefined")
         if out[L.G_OFF_MIX]:
             msgs.append("mixer: a stream cannot pass its entry area subsonically")
+        if hasattr(self, "_design_w"):
+            for what, slots, ref in (("mass flow", self._st_w, self._design_w),
+                                     ("total pressure", self._st_p, self._design_p)):
+                r = out[slots] / ref
+                k = int(np.argmax(r))
+                if r[k] > FAR_BEYOND_DESIGN:
+                    msgs.append(f"station {self.arch.stations[k]}: {what} {r[k]:.2f}x its design "
+                                f"value (far beyond design, above {FAR_BEYOND_DESIGN:.0f}x: check "
+                                "the flight condition)")
         if out[L.G_T_RANGE]:
             msgs.append(f"gas temperature {out[L.G_T_RANGE]:.0f} K outside the validated "
                         "200-2400 K range of the gas properties")

@@ -182,11 +182,14 @@ def tracking_figure(exp, path_stem: Path, filt="CTF"):
 def _save(fig, stem: Path) -> dict:
     plt = _plt()
     stem = Path(stem)
+    from ..simulation.files import save_figure
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, svg = stem.with_suffix(".png"), stem.with_suffix(".svg")
-    fig.savefig(png, dpi=DPI)
-    fig.savefig(svg)
-    plt.close(fig)
+    try:
+        save_figure(fig, png, dpi=DPI)
+        save_figure(fig, svg)
+    finally:
+        plt.close(fig)
     return {"png": png, "svg": svg}
 
 

@@ -278,9 +278,9 @@ seeds {_e(metrics.get('seeds'))}; P6 sensor noise {_e(metrics.get('sensor_noise_
 {_SCRIPT}
 </body></html>
 """
+    from ..simulation.files import write_text
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(doc, encoding="utf-8")
-    return path
+    return write_text(path, doc)
 
 
 __all__ = ["write_report", "FIG_CAPTIONS"]

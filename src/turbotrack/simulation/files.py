@@ -48,6 +48,34 @@ def write_text(target, text: str) -> Path:
     return Path(target)
 
 
+def write_csv(target, header, rows) -> Path:
+    """Write a CSV file (``header``, then ``rows`` of sequences) atomically."""
+    import csv
+    with atomic_path(target) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(rows)
+    return Path(target)
+
+
+def save_figure(fig, target, **savefig_kw) -> Path:
+    """``fig.savefig`` atomically (the format from the target's suffix)."""
+    target = Path(target)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format=target.suffix.lstrip(".") or None, **savefig_kw)
+    return target
+
+
+@contextlib.contextmanager
+def output_folder(out):
+    """Create ``out`` (see :func:`prepare_folder`) and hold its :class:`FolderLock` for the
+    block: the one way a command claims its output folder."""
+    folder = prepare_folder(out)
+    with FolderLock(folder):
+        yield folder
+
+
 def _remove(p: Path) -> None:
     try:
         p.unlink()

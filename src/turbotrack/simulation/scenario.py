@@ -155,6 +155,9 @@ def _estimators(est, health_names) -> tuple:
             kw["mode"] = _string(e.get("mode", "indirect"), f"{where}.mode", ("indirect", "direct"))
             kw["design"] = _string(e.get("design", "continuous"), f"{where}.design",
                                    ("continuous", "discrete"))
+            if "bounds" in e:
+                raise ScenarioError(f"{where}.bounds is a CTF and EKF setting: the KTF does not "
+                                    "clip its tuners (remove it, or use kind = 'CTF' or 'EKF')")
         else:
             for k in ("mode", "design"):
                 if k in e:

@@ -24,7 +24,6 @@ B2) into the output folder. ``quick`` shortens them for the tests.
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 from pathlib import Path
@@ -254,16 +253,14 @@ STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B5": study_b5, "B6":
 
 
 def _write(out: Path, doc: dict):
-    out.mkdir(parents=True, exist_ok=True)
+    """The study's files, each atomic, the JSON (the record of completion) last."""
+    from ..simulation.files import write_csv, write_text
     sid = doc["id"]
-    (out / f"{sid}.json").write_text(json.dumps(doc, indent=2) + "\n")
     keys = sorted({k for r in doc["rows"] for k in r})
-    with open(out / f"{sid}.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(doc["rows"])
+    write_csv(out / f"{sid}.csv", keys, [[r.get(k, "") for k in keys] for r in doc["rows"]])
     if sid == "B2":
         _b2_figure(out / "B2.png", doc)
+    write_text(out / f"{sid}.json", json.dumps(doc, indent=2) + "\n")
 
 
 def _b2_figure(path, doc):
@@ -284,8 +281,11 @@ def _b2_figure(path, doc):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ..simulation.files import save_figure
+    try:
+        save_figure(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def study_command(name: str, out_dir=None, quick: bool = False, stream=None, engine=None) -> int:
@@ -308,9 +308,11 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
         except TurbotrackError as exc:
             print(f"turbotrack study: error: {exc}", file=stream)
             return 2
-    doc = STUDIES[name](engine=model, quick=quick)
-    doc["wall_s"] = time.perf_counter() - t
-    _write(out, doc)
+    from ..simulation.files import output_folder
+    with output_folder(out):
+        doc = STUDIES[name](engine=model, quick=quick)
+        doc["wall_s"] = time.perf_counter() - t
+        _write(out, doc)
     failed = [r for r in doc["rows"] if r.get("error")]
     for r in doc["rows"]:
         print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"

@@ -9,7 +9,6 @@ runs, 540 simulated seconds in the full study, 150 in ``--quick``.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sys
@@ -267,26 +266,30 @@ def _write_csv(path: Path, metrics: dict):
                                 rows.append((ex, loop, f, f"{k}.{kk}", "", vv))
                     else:
                         rows.append((ex, loop, f, k, "", v))
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["experiment", "loop", "filter", "metric", "plateau", "value"])
-        for r in rows:
-            v = r[-1]
-            w.writerow(list(r[:-1]) + ["" if v is None else (f"{v:.8g}" if isinstance(v, float)
-                                                              else v)])
+    from ..simulation.files import write_csv
+    write_csv(path, ["experiment", "loop", "filter", "metric", "plateau", "value"],
+              [list(r[:-1]) + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float)
+                                                         else r[-1])] for r in rows])
 
 
 def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
               figures: bool = True, report: bool = True, engine=None) -> dict:
     """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
-    ``engine``: a packaged engine name or a definition file (default the reference engine)."""
+    ``engine``: a packaged engine name or a definition file (default the reference engine).
+    The folder is held for the run (a second run into it refuses); every file is written
+    atomically (complete or absent)."""
+    from ..simulation.files import output_folder
+    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    with output_folder(out):
+        return _run_study(out, quick, progress, stream or sys.stderr, figures, report, engine)
+
+
+def _run_study(out, quick, progress, stream, figures, report, engine):
     from .. import __version__
     from ..engine.model import EngineModel
+    from ..simulation.files import write_text
     from ..simulation.runner import run_scenario
     from .claims import evaluate_claims
-    stream = stream or sys.stderr
-    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
-    out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     engine = EngineModel(engine)
     check_paper_engine(engine)
@@ -355,13 +358,11 @@ def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=N
            "timing": timing}
     doc.update(metrics)
     doc = M.finite_or_none(doc)
-    paths["metrics_json"] = out / "metrics.json"
-    paths["metrics_json"].write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     _write_csv(out / "metrics.csv", doc)
     paths["metrics_csv"] = out / "metrics.csv"
-    paths["claims_json"] = out / "claims.json"
-    paths["claims_json"].write_text(json.dumps(M.finite_or_none(claims), indent=2) + "\n",
-                                    encoding="utf-8")
+    paths["claims_json"] = write_text(out / "claims.json",
+                                      json.dumps(M.finite_or_none(claims), indent=2) + "\n")
+    paths["metrics_json"] = write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
     if report:
         from ..report.html import write_report
         timing["study_s"] = time.perf_counter() - t_start
