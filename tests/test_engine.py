@@ -187,7 +187,8 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
     naming the component and how far); never a NaN, never a converged point beyond the margin."""
     from turbotrack.engine.model import OFFMAP_MARGIN
     from turbotrack.errors import OffMapError, OffMapWarning
-    counts = {"converged": 0, "warned": 0, "OffMapError": 0, "other": 0}
+    from turbotrack.errors import SurgeError
+    counts = {"converged": 0, "warned": 0, "OffMapError": 0, "SurgeError": 0, "other": 0}
     for alt in np.linspace(0.0, 15000.0, 6):
         for mach in np.linspace(0.0, 1.8, 7):
             for n1 in np.linspace(0.6, 1.0, 6):
@@ -199,9 +200,13 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
                         counts["OffMapError"] += 1
                         assert "of the span beyond its table" in str(exc) and " map reads " in str(exc)
                         continue
+                    except SurgeError as exc:
+                        counts["SurgeError"] += 1
+                        assert "beyond its surge line" in str(exc)
+                        continue
                     except MatchingError as exc:
                         counts["other"] += 1
-                        assert "did not converge" in str(exc) or "surge" in str(exc) or "mixer" in str(exc)
+                        assert "did not converge" in str(exc) or "mixer" in str(exc)
                         assert exc.result is not None
                         continue
                 warned = any(issubclass(w.category, OffMapWarning) for w in caught)
@@ -215,7 +220,7 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
     assert sum(counts.values()) == 252
     # measured: 159 converged, 28 converged with a warning (within the margin), 54 OffMapError
     # (N1 <= 76 % at high Mach and altitude: corrected fan speed far below the map's 0.4 line),
-    # 11 other matching failures
+    # 0 SurgeError, 11 other matching failures (the Newton line search stalls)
     assert counts["converged"] + counts["warned"] >= 180, counts
 
 

@@ -267,7 +267,7 @@ def _parse_elements(doc, src):
             _err(src, f"element {name!r} is defined twice")
         names.add(name)
         typ = t.get("type")
-        if typ not in ELEMENT_TYPES:
+        if not isinstance(typ, str) or typ not in ELEMENT_TYPES:
             _err(src, f"element {name!r}: unknown type {typ!r} (allowed: "
                       f"{', '.join(sorted(ELEMENT_TYPES))})")
         kind = ELEMENT_TYPES[typ]
