@@ -1,8 +1,11 @@
-"""Tracking filters: the Kalman tracking filter (KTF) and the controller tracking filter (CTF),
-behind one interface, with their design routines."""
+"""Tracking filters: the Kalman tracking filter (KTF), the controller tracking filter (CTF) and an
+extended Kalman filter (EKF), behind one interface (:class:`TrackingFilter`), with their design
+routines. A user's filter subclasses :class:`TrackingFilter` and is named in a scenario by import
+path (``kind = "package.module:ClassName"``) or passed to ``run_scenario(estimators=[...])``."""
 
 from .base import (
-    DEFAULT_TUNERS, EstimatorError, OnboardModel, TrackingFilter, estimator_names, make_estimator,
+    DEFAULT_TUNERS, EstimatorError, OnboardModel, TrackingFilter, estimator_names, load_plugin,
+    make_estimator, register,
 )
 from .ctf import CTFCore, ControllerTrackingFilter
 from .design import (
@@ -11,11 +14,12 @@ from .design import (
 )
 from .ekf import ExtendedKalmanFilter
 from .ktf import KalmanTrackingFilter, KTFCore
-from .tuners import Tuners, optimal_tuners
+from .tuners import Tuners, linear_model_for, optimal_tuners
 
 __all__ = [
     "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "ExtendedKalmanFilter", "KTFCore", "CTFCore",
     "OnboardModel", "EstimatorError", "make_estimator", "estimator_names", "DEFAULT_TUNERS",
     "ktf_augmented", "ktf_gain", "ktf_gain_discrete", "discretize_filter", "ctf_augmented",
-    "ctf_gains", "ctf_discrete_closed_loop", "Tuners", "optimal_tuners",
+    "ctf_gains", "ctf_discrete_closed_loop", "Tuners", "optimal_tuners", "linear_model_for",
+    "register", "load_plugin",
 ]

@@ -51,11 +51,41 @@ def estimator_names() -> tuple:
     return tuple(sorted(_REGISTRY))
 
 
+def load_plugin(path: str) -> type:
+    """The estimator class named by import path ``"package.module:ClassName"``: a subclass of
+    :class:`TrackingFilter` (raises :class:`EstimatorError` naming what is wrong)."""
+    import importlib
+    mod_name, _, cls_name = path.partition(":")
+    try:
+        mod = importlib.import_module(mod_name)
+    except Exception as exc:  # noqa: BLE001 - any import failure of user code is reported
+        raise EstimatorError(f"cannot import {mod_name!r} for estimator {path!r}: "
+                             f"{type(exc).__name__}: {exc}") from None
+    cls = getattr(mod, cls_name, None)
+    if cls is None:
+        raise EstimatorError(f"module {mod_name!r} has no {cls_name!r} (estimator {path!r})")
+    if not (isinstance(cls, type) and issubclass(cls, TrackingFilter)):
+        raise EstimatorError(f"{path!r} is not a subclass of turbotrack.estimation.TrackingFilter")
+    return cls
+
+
 def make_estimator(kind: str, engine, point=None, **settings):
-    """Build the estimator registered as ``kind`` ('KTF', 'CTF')."""
-    if kind not in _REGISTRY:
-        raise EstimatorError(f"unknown estimator {kind!r} (known: {', '.join(estimator_names())})")
-    return _REGISTRY[kind](engine, point, **settings)
+    """Build the estimator registered as ``kind`` ('KTF', 'CTF', 'EKF', or one registered with
+    :func:`register`), or a user's class named ``"package.module:ClassName"``; ``settings`` go to
+    its constructor (a setting it does not take is an :class:`EstimatorError`)."""
+    if ":" in kind:
+        cls = load_plugin(kind)
+    elif kind in _REGISTRY:
+        cls = _REGISTRY[kind]
+    else:
+        raise EstimatorError(f"unknown estimator {kind!r} (known: {', '.join(estimator_names())}, "
+                             "or 'package.module:ClassName')")
+    try:
+        return cls(engine, point, **settings)
+    except TypeError as exc:
+        if "keyword argument" in str(exc) or "positional argument" in str(exc):
+            raise EstimatorError(f"estimator {kind!r}: a setting it does not take: {exc}") from None
+        raise
 
 
 class OnboardModel:

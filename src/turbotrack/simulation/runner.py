@@ -130,6 +130,24 @@ def _build_estimators(engine, sc, p0):
     return ests
 
 
+def _check_objects(objs, sc, engine):
+    from ..estimation.base import TrackingFilter
+    names = {e.name for e in sc.estimators}
+    for i, e in enumerate(objs):
+        if not isinstance(e, TrackingFilter):
+            raise ScenarioError(f"estimators[{i}] passed to run_scenario is a "
+                                f"{type(e).__name__}, not a TrackingFilter")
+        if e.engine is not engine:
+            raise ScenarioError(f"estimator {e.name!r} was built on another EngineModel than the "
+                                "run's (pass the same engine to both)")
+        if abs(e.dt - sc.dt_s) > 1e-12:
+            raise ScenarioError(f"estimator {e.name!r} has dt = {e.dt} s; the scenario's dt_s is "
+                                f"{sc.dt_s} s")
+        if e.name in names or e.name == "true":
+            raise ScenarioError(f"estimator name {e.name!r} is already used in the scenario")
+        names.add(e.name)
+
+
 def _sensor_set(cfg, engine) -> SensorSet:
     from ..control.baseline import control_signals
     ctrl = list(dict.fromkeys(control_signals(engine)))
@@ -184,14 +202,20 @@ def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
 
 
 def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool = False,
-                 controller=None) -> Results:
+                 controller=None, estimators=()) -> Results:
     """Run a scenario (a :class:`Scenario` or a path / packaged name) and return its results.
+
+    ``estimators``: estimator objects (:class:`~turbotrack.estimation.TrackingFilter`
+    subclasses, built on ``engine`` with the scenario's ``dt_s``) run next to the scenario's own;
+    their names must differ from those.
 
     Raises :class:`ScenarioError` for an invalid scenario (before anything runs) and
     :class:`SimulationError` (with ``.results``) when the run stops early.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    engine = engine or EngineModel(sc.engine)
+    estimators = list(estimators)
+    if engine is None:
+        engine = estimators[0].engine if estimators else EngineModel(sc.engine)
     dt = sc.dt_s
     if controller is None and sc.mode != "fuel":
         cls = ThrustController if sc.mode == "thrust" else SpeedController
@@ -212,8 +236,10 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
     if controller is not None:
         controller.reset(p0.output("Wf"))
+    extra = estimators
+    _check_objects(extra, sc, engine)
     try:
-        estimators = _build_estimators(engine, sc, p0)
+        estimators = _build_estimators(engine, sc, p0) + extra
     except MatchingError as exc:
         res = Results(_signals(sensors, engine), 0, sc.name)
         res.error = {"type": type(exc).__name__, "message": f"estimator set-up failed: {exc}",
@@ -230,7 +256,9 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
                         "duration_s": sc.duration_s, "seed": sc.sensors.seed,
                         "noise": sc.sensors.noise, "amplitude": sc.sensors.amplitude,
                         "source": sc.source,
-                        "estimators": [dataclasses.asdict(e) for e in sc.estimators],
+                        "estimators": [dataclasses.asdict(e) for e in sc.estimators] +
+                                      [{"kind": type(e).__module__ + ":" + type(e).__qualname__,
+                                        "name": e.name, "object": True} for e in extra],
                         "thrust_signal": sc.thrust_signal})
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
     sensor_names = sensors.names

@@ -44,7 +44,9 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     duration_s = 0.0             # 0: to the end
 
     [[estimators]]               # tracking filters run on the same engine, side by side
-    kind = "KTF"                 # KTF | CTF | EKF
+    kind = "KTF"                 # KTF | CTF | EKF | "package.module:ClassName" (a user's
+                                 # TrackingFilter subclass: name, tuners, design_point and the
+                                 # fault_* keys as below, every other key goes to its constructor)
     name = "KTF"                 # label, unique (default: the kind)
     mode = "indirect"            # KTF only: indirect | direct
     design = "continuous"        # KTF only: continuous (ZOH-discretized) | discrete
@@ -109,11 +111,15 @@ class EstimatorConfig:
     fault_limit: float = 0.02
     fault_persist_s: float = 0.06
     prior_std: float = 0.02
+    options: tuple = ()          # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
         """Keyword arguments of the estimator's constructor."""
         kw = {"tuners": self.tuners, "name": self.name, "fault_limit": self.fault_limit,
               "fault_persist_s": self.fault_persist_s}
+        if is_plugin(self.kind):
+            kw.update(_thaw(self.options))
+            return kw
         if self.kind == "KTF":
             kw.update(mode=self.mode, design=self.design)
         else:
@@ -131,6 +137,35 @@ class EstimatorConfig:
         return kw
 
 
+_PLUGIN = re.compile(r"[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*")
+_PLUGIN_KEYS = {"kind", "name", "tuners", "design_point", "fault_limit", "fault_persist_s"}
+
+
+def is_plugin(kind: str) -> bool:
+    """A user's estimator named by import path, ``"package.module:ClassName"``."""
+    return bool(_PLUGIN.fullmatch(kind))
+
+
+def _freeze(v):
+    if isinstance(v, dict):
+        return ("__dict__", tuple((k, _freeze(x)) for k, x in v.items()))
+    if isinstance(v, list):
+        return ("__list__", tuple(_freeze(x) for x in v))
+    return v
+
+
+def _thaw_value(v):
+    if isinstance(v, tuple) and len(v) == 2 and v[0] == "__dict__":
+        return {k: _thaw_value(x) for k, x in v[1]}
+    if isinstance(v, tuple) and len(v) == 2 and v[0] == "__list__":
+        return [_thaw_value(x) for x in v[1]]
+    return v
+
+
+def _thaw(options) -> dict:
+    return {k: _thaw_value(v) for k, v in options}
+
+
 def kind_is_kalman(kind: str) -> bool:
     """KTF and EKF take Q, R (q, r in a scenario); the CTF takes the error weight q_e."""
     return kind in ("KTF", "EKF")
@@ -142,10 +177,18 @@ def _estimators(est, health_names) -> tuple:
     out, names = [], set()
     for i, e in enumerate(est):
         where = f"estimators[{i}]"
-        _unknown(e, _ESTIMATOR_KEYS, where)
         if "kind" not in e:
-            raise ScenarioError(f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)})")
-        kind = _string(e["kind"], f"{where}.kind", ESTIMATOR_KINDS)
+            raise ScenarioError(f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)}, "
+                                "or a class by import path, 'package.module:ClassName')")
+        if isinstance(e["kind"], str) and is_plugin(e["kind"]):
+            out.append(_plugin(e, where, health_names, names))
+            continue
+        _unknown(e, _ESTIMATOR_KEYS, where)
+        if not isinstance(e["kind"], str) or e["kind"] not in ESTIMATOR_KINDS:
+            raise ScenarioError(f"{where}.kind = {e['kind']!r} is not one of "
+                                f"{', '.join(ESTIMATOR_KINDS)} nor a class by import path "
+                                "('package.module:ClassName')")
+        kind = e["kind"]
         name = _string(e.get("name", kind), f"{where}.name")
         if name in names or name == "true":
             raise ScenarioError(f"{where}.name = {name!r} is not unique")
@@ -197,6 +240,36 @@ def _estimators(est, health_names) -> tuple:
                                         0.0, 10.0)
         out.append(EstimatorConfig(**kw))
     return tuple(out)
+
+
+def _plugin(e, where, health_names, names) -> EstimatorConfig:
+    """A user's estimator: the class is imported now (a clear error if it cannot be); the keys
+    other than the common ones are its own settings, passed to its constructor."""
+    from ..estimation.base import load_plugin
+    kind = e["kind"]
+    try:
+        load_plugin(kind)
+    except TurbotrackError as exc:
+        raise ScenarioError(f"{where}.kind: {exc}") from None
+    name = _string(e.get("name", kind.rsplit(":", 1)[1]), f"{where}.name")
+    if name in names or name == "true":
+        raise ScenarioError(f"{where}.name = {name!r} is not unique")
+    names.add(name)
+    kw = {"kind": kind, "name": name}
+    if "tuners" in e:
+        t = e["tuners"]
+        if not isinstance(t, list) or not t:
+            raise ScenarioError(f"{where}.tuners must be a non-empty list of health names")
+        for j, n in enumerate(t):
+            _string(n, f"{where}.tuners[{j}]", health_names)
+        kw["tuners"] = tuple(t)
+    kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
+                                 ("design", "initial"))
+    kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
+    kw["fault_persist_s"] = _number(e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s",
+                                    0.0, 10.0)
+    kw["options"] = tuple((k, _freeze(v)) for k, v in e.items() if k not in _PLUGIN_KEYS)
+    return EstimatorConfig(**kw)
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")
