@@ -79,10 +79,12 @@ def test_linearize_json(capsys):
 
 def test_linearize_text_and_errors(capsys):
     assert main(["linearize", "--alt", "5000", "--mach", "1", "--pla", "60",
-                 "--health", "fan_eff", "hpc_flow"]) == 0
+                 "--tuners", "fan_eff", "hpc_flow"]) == 0
     assert "eigen" in capsys.readouterr().out.lower()
-    assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--health", "nope"]) == 2
+    assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--tuners", "nope"]) == 2
     assert "nope" in capsys.readouterr().err
+    assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--health", "nope"]) == 2
+    assert "NAME=VALUE" in capsys.readouterr().err
 
 
 def test_simulate_with_estimators(tmp_path, capsys):

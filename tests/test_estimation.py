@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from turbotrack import EngineModel, linearize, paper_model
+from turbotrack import EngineModel, paper_model
+from turbotrack.linear import linearize
 from turbotrack.estimation import (
     ControllerTrackingFilter, CTFCore, EstimatorError, KalmanTrackingFilter, KTFCore,
     ctf_augmented, ctf_discrete_closed_loop, ctf_gains, ktf_gain, make_estimator,

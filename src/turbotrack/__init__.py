@@ -21,13 +21,15 @@ from .errors import (
     EngineDefinitionError, EnvelopeError, MatchingError, OffMapWarning, SurgeError, TurbotrackError,
 )
 from .health import health_vector
-from .linear import LinearModel, linearize, paper_model
+from .linear import LinearModel, paper_model
+from .linear.interop import linear_model
+from .linear.interop import state_space as linearize
 
 __version__ = "0.2.0.dev0"   # the one place the version is written (pyproject reads it)
 
 __all__ = [
     "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",
     "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES",
-    "health_vector", "LinearModel", "linearize", "paper_model", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
+    "health_vector", "LinearModel", "linearize", "linear_model", "paper_model", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
     "SurgeError", "OffMapWarning", "__version__",
 ]

@@ -103,15 +103,27 @@ def _cmd_trim(args):
 
 def _cmd_linearize(args):
     from .linear import linearize, linearize_report
+    from .linear.interop import model_arrays, save_model
     engine = _engine(args.engine)
-    tuners = tuple(args.health) if args.health else None
-    kw = {} if tuners is None else {"tuners": tuners}
+    kw = {"health": _parse_health(args.health)}
+    if args.tuners:
+        kw["tuners"] = tuple(args.tuners)
+    for k in ("pla", "n1", "t4"):
+        if getattr(args, k) is not None:
+            kw[k] = getattr(args, k)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        model = linearize(engine, alt_m=args.alt, mach=args.mach, pla=args.pla, **kw)
+        model = linearize(engine, alt_m=args.alt, mach=args.mach, **kw)
+    if args.out:
+        path = save_model(model, args.out, args.units)
+        print(f"wrote {path} ({args.units} units)", file=sys.stderr)
     if args.json:
-        print(json.dumps(model.to_dict(), indent=2))
-    else:
+        d = model.to_dict()
+        if args.units == "physical":
+            d["physical"] = {k: v.tolist() for k, v in model.matrices("physical").items()}
+            d["physical_units"] = model_arrays(model, "physical")["outputs_units"].tolist()
+        print(json.dumps(d, indent=2))
+    elif not args.out:
         print(linearize_report(model))
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
@@ -201,13 +213,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_trim)
 
-    p = sub.add_parser("linearize", help="normalized state-space model at an operating point")
+    p = sub.add_parser("linearize", help="small-perturbation state-space model at an operating "
+                                         "point (print, --json, or --out FILE.npz|.mat)")
     p.add_argument("--alt", type=float, required=True, help="altitude [m]")
     p.add_argument("--mach", type=float, required=True, help="flight Mach number [-]")
-    p.add_argument("--pla", type=float, required=True, help="power lever angle [deg] (20 idle, 70 max dry)")
-    p.add_argument("--health", nargs="*", metavar="NAME",
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--pla", type=float, help="power lever angle [deg] (20 idle, 70 max dry)")
+    g.add_argument("--n1", type=float, help="fan speed [fraction of design N1]")
+    g.add_argument("--t4", type=float, help="burner exit temperature [K]")
+    p.add_argument("--health", nargs="+", action="extend", metavar="NAME=VALUE",
+                   help="health modifiers at the point, e.g. hpc_eff=-0.01 (as in trim)")
+    p.add_argument("--tuners", nargs="+", metavar="NAME",
                    help="health parameters of the G, H, M matrices (default: the paper's tuners "
                         "fan_eff hpc_eff lpt_eff hpt_eff)")
+    p.add_argument("--units", choices=("normalized", "physical"), default="normalized",
+                   help="normalized (relative deviations, the paper's) or physical (rpm, kg/s, "
+                        "m^2, Pa, K, N) for --out and --json")
+    p.add_argument("--out", help="write the model to FILE.npz (numpy) or FILE.mat (MATLAB)")
     p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_linearize)

@@ -159,16 +159,47 @@ class LinearModel:
                 raise ValueError(f"{name} has shape {a.shape}, expected {shp}")
 
     # -- views
-    def ss(self):
-        """python-control StateSpace: states N1, N2; inputs Wf, A8 + tuners; outputs y + z."""
+    def matrices(self, units: str = "normalized") -> dict:
+        """A, B, C, D, G, H, Cz, Dz, M in ``units``: ``"normalized"`` (relative deviations, as
+        stored) or ``"physical"`` (deviations in the signals' own units: states in rpm, inputs
+        in kg/s and m^2, outputs as in ``self.units``; health modifiers stay fractional)."""
+        m = {k: getattr(self, k) for k in ("A", "B", "C", "D", "G", "H", "Cz", "Dz", "M")}
+        if units == "normalized":
+            return {k: np.array(v) for k, v in m.items()}
+        if units != "physical":
+            raise EnvelopeError(f"units = {units!r} is not one of 'normalized', 'physical'")
+        sx, su = _safe_scale(self.x0), _safe_scale(self.u0)
+        sy, sz = _safe_scale(self.y0), _safe_scale(self.z0)
+        left = {"A": sx, "B": sx, "G": sx, "C": sy, "D": sy, "H": sy, "Cz": sz, "Dz": sz, "M": sz}
+        right = {"A": sx, "B": su, "C": sx, "D": su, "Cz": sx, "Dz": su}
+        return {k: v * left[k][:, None] / (right[k][None, :] if k in right else 1.0)
+                for k, v in m.items()}
+
+    def ss(self, units: str = "normalized"):
+        """python-control StateSpace with named signals: states (the shaft speeds), inputs (the
+        continuous actuators, then the tuners), outputs (measured, then unmeasured), in
+        ``units`` (see :meth:`matrices`)."""
         import control as ct
-        Bf = np.hstack([self.B, self.G])
-        Cf = np.vstack([self.C, self.Cz])
-        Df = np.block([[self.D, self.H], [self.Dz, self.M]])
-        return ct.ss(self.A, Bf, Cf, Df, states=list(self.states),
+        m = self.matrices(units)
+        Bf = np.hstack([m["B"], m["G"]])
+        Cf = np.vstack([m["C"], m["Cz"]])
+        Df = np.block([[m["D"], m["H"]], [m["Dz"], m["M"]]])
+        return ct.ss(m["A"], Bf, Cf, Df, states=list(self.states),
                      inputs=list(self.inputs) + list(self.tuners),
                      outputs=list(self.outputs) + list(self.unmeasured),
                      name=self.label.replace(".", "p") or None)
+
+    def signal_units(self, units: str = "normalized") -> dict:
+        """The unit of every signal of :meth:`ss` (``"-"`` for a normalized one)."""
+        if units == "normalized":
+            return {n: "-" for n in (*self.states, *self.inputs, *self.tuners, *self.outputs,
+                                     *self.unmeasured)}
+        d = {n: "rpm" for n in self.states}
+        d.update({n: {"Wf": "kg/s", "Wfab": "kg/s", "A8": "m^2"}.get(n, self.units.get(n, "-"))
+                  for n in self.inputs})
+        d.update({n: "-" for n in self.tuners})
+        d.update({n: self.units.get(n, "-") for n in (*self.outputs, *self.unmeasured)})
+        return d
 
     def augmented(self):
         """The paper's eq. (3), tuners as constant states: (Abar, Bbar, Cbar, Dbar, Czbar, Dzbar).
@@ -457,7 +488,7 @@ def engine_function(engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "
 
 def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0,
               n1: float | None = None, wf: float | None = None, pla: float | None = None,
-              a8: float | None = None, health: Mapping | None = None,
+              a8: float | None = None, health: Mapping | None = None, t4: float | None = None,
               tuners: Sequence[str] = DEFAULT_TUNERS,
               outputs: Sequence[str] = ("N1", "N2", "P3", "T5"),
               unmeasured: Sequence[str] = ("Fn",), step: float | None = None) -> LinearModel:
@@ -468,8 +499,8 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
     engine : EngineModel
     point : OperatingPoint or None
         A trimmed point; None trims one from ``alt_m`` [m], ``mach`` [-], ``dT_K`` [K] and one of
-        ``n1`` [fraction of design N1], ``wf`` [kg/s] or ``pla`` [deg] (see :func:`pla_to_n1c`);
-        none of them is n1 = 1.0. ``a8`` [m^2] (default the design A8), ``health`` a mapping of
+        ``n1`` [fraction of design N1], ``wf`` [kg/s], ``t4`` [K] or ``pla`` [deg] (see
+        :func:`pla_to_n1c`); none of them is n1 = 1.0. ``a8`` [m^2] (default the design A8), ``health`` a mapping of
         the 8 modifiers.
     tuners : health parameters whose G, H, M columns are computed (default the paper's four).
     outputs, unmeasured : names from :data:`OUTPUT_NAMES` (measured y and unmeasured z).
@@ -488,14 +519,15 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
     if step is not None:
         step = _check_step(step)
     if point is None:
-        given = [k for k, v in (("n1", n1), ("wf", wf), ("pla", pla)) if v is not None]
+        given = [k for k, v in (("n1", n1), ("wf", wf), ("pla", pla), ("t4", t4))
+                 if v is not None]
         if len(given) > 1:
-            raise EnvelopeError(f"give at most one of n1, wf, pla (got {', '.join(given)})")
+            raise EnvelopeError(f"give at most one of n1, wf, pla, t4 (got {', '.join(given)})")
         if pla is not None:
             n1 = n1c_to_n1(engine, pla_to_n1c(pla), alt_m, mach, dT_K)
-        if wf is None and n1 is None:
+        if wf is None and n1 is None and t4 is None:
             n1 = 1.0
-        point = engine.trim(alt_m, mach, dT_K, n1=n1, wf=wf, a8=a8, health=health)
+        point = engine.trim(alt_m, mach, dT_K, n1=n1, wf=wf, t4=t4, a8=a8, health=health)
     elif not point.solver.converged:
         raise MatchingError("the given operating point is not converged", point)
     f, x0, u0, h0, _ = engine_function(engine, point, tuners, outputs, unmeasured)
