@@ -13,7 +13,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import warnings
 
 _COLD_POINTS = [(0.0, 0.0, 1.0), (0.0, 0.0, 0.8), (5000.0, 1.0, 0.95), (11000.0, 0.9, 0.9),
                 (15000.0, 1.6, 1.0), (3000.0, 0.5, 0.7), (8000.0, 1.2, 0.85), (0.0, 0.9, 0.9)]
@@ -42,8 +41,8 @@ def bench_compile() -> float:
 def bench_trim(repeats: int = 5) -> dict:
     from .engine.model import EngineModel
     engine = EngineModel()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    from .simulation.warnlog import WarningLog
+    with WarningLog():               # the off-map warnings of the cold points are not the figure
         for alt, mach, n1 in _COLD_POINTS:  # warm-up (compile or load from cache)
             engine.trim(alt, mach, n1=n1)
 

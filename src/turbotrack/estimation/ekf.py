@@ -16,7 +16,6 @@ small Q it is about as slow as the KTF.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
@@ -72,13 +71,11 @@ class ExtendedKalmanFilter(TrackingFilter):
         """Redesign the gain at the current inputs, flight condition and tuner estimates."""
         health = {t: float(v) for t, v in zip(self.tuner_names, self.eta)}
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                acts = dict(zip(self.engine.arch.actuator_names, u))
-                wf = acts.pop(self.engine.arch.variables[self.engine.fuel_slot].name)
-                p = self.engine.trim(flight[0], flight[1], flight[2], wf=wf, inputs=acts,
-                                     health=health)
-                self._design(p)
+            acts = dict(zip(self.engine.arch.actuator_names, u))
+            wf = acts.pop(self.engine.arch.variables[self.engine.fuel_slot].name)
+            p = self.engine.trim(flight[0], flight[1], flight[2], wf=wf, inputs=acts,
+                                 health=health)
+            self._design(p)
             self.redesigns += 1
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
             self.redesign_failures += 1   # keep the last gain

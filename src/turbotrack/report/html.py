@@ -235,6 +235,16 @@ def _claims(claims) -> str:
             _table(["#", "claim (the paper's)", "rule", "measured", "verdict"], rows, left=4))
 
 
+def _warnings(by_run: dict) -> str:
+    rows = [[_e(run), _e(w["category"]), _e(w["message"]), str(w["count"])]
+            for run, ws in by_run.items() for w in ws]
+    if not rows:
+        return "<p>No warning was raised in the set-up or in any run.</p>"
+    return ("<p>Every warning raised in the set-up and the runs (off-map readings of the "
+            "operating points, for instance), with how often.</p>" +
+            _table(["run", "category", "message", "count"], rows, left=3))
+
+
 def write_report(path, metrics: dict, claims: dict, setup: dict, figures: dict,
                  timing: dict) -> Path:
     """Write report.html (self-contained) and return its path."""
@@ -260,7 +270,9 @@ aircraft engines</i> (Control Theory &amp; Applications 28(2), 2011), section 4,
 engine model: the Kalman tracking filter (KTF) and the controller tracking filter (CTF), both
 designed at the design point, each experiment run open loop (speed control, both filters on one
 engine) and closed loop (thrust loop closed on each filter's own estimate).
-turbotrack {_e(metrics.get('version'))}, generated {_e(time.strftime('%Y-%m-%d %H:%M:%S'))};
+turbotrack {_e(metrics.get('version'))} (commit {_e(metrics.get('commit', 'unknown'))}),
+engine definition sha256 {_e((metrics.get('engine') or {}).get('sha256', '?'))},
+generated {_e(time.strftime('%Y-%m-%d %H:%M:%S'))};
 seeds {_e(metrics.get('seeds'))}; P6 sensor noise {_e(metrics.get('sensor_noise_P6'))}.</p>
 <p id="load-summary">page check: not run (no JavaScript)</p>
 <h2>The paper's claims: verdicts</h2>
@@ -273,6 +285,8 @@ seeds {_e(metrics.get('seeds'))}; P6 sensor noise {_e(metrics.get('sensor_noise_
 {_metric_tables(metrics)}
 <h2>Claims: rules and numbers</h2>
 {_claims(claims)}
+<h2>Warnings</h2>
+{_warnings(metrics.get("warnings", {}))}
 <h2>Timing</h2>
 {_table(["item (wall time, except simulated_s)", "seconds"], trows)}
 {_SCRIPT}

@@ -16,7 +16,6 @@ import dataclasses
 import json
 import math
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +31,7 @@ from ..control.schedules import pla_to_n1c, theta2
 from ..atmosphere import flight_condition
 from ..engine.design import fc_array
 from .progress import ProgressBar
+from .warnlog import WarningLog
 from .results import Results, Signal
 from .scenario import Scenario, ScenarioError, load_scenario
 
@@ -111,12 +111,10 @@ def _build_estimators(engine, sc, p0):
     if not sc.estimators:
         return []
     if any(abs(v) > 0 for v in p0.health.values()):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            acts = {n: v for n, v in zip(engine.arch.actuator_names, p0.u)
-                    if n != engine.arch.variables[engine.fuel_slot].name}
-            start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts,
-                                guess=p0)
+        acts = {n: v for n, v in zip(engine.arch.actuator_names, p0.u)
+                if n != engine.arch.variables[engine.fuel_slot].name}
+        start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts,
+                            guess=p0)
     else:
         start = p0
     ests = []
@@ -162,25 +160,23 @@ def _sensor_set(cfg, engine) -> SensorSet:
 def _initial_point(engine, sc: Scenario, ctrl, hp):
     pla0, alt0, m0 = sc.pla(0.0), sc.alt(0.0), sc.mach(0.0)
     h = health_dict(hp, engine.health_names)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if sc.mode == "fuel":
-            a8 = sc.a8(0.0) if sc.a8 is not None else None
-            return engine.trim(alt0, m0, sc.dT_K, wf=sc.wf(0.0), a8=a8, health=h)
-        th = theta2(flight_condition(alt0, m0, sc.dT_K).Tt_K)
-        from ..control.schedules import ab_fraction
-        ab = ab_fraction(pla0)
-        a8 = ctrl.a8_demand(pla0, ab)
-        if sc.mode == "thrust" and ab == 0.0:
-            fn = ctrl.demand(pla0, alt0, m0)
-            return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
-        p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
-        p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
-        for _ in range(3 if ab > 0 and ctrl.has_ab else 0):
-            wfab = ab * ctrl.r_ab * p.output(ctrl.sig_p3)
-            p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
-                            health=h, guess=p)
-        return p
+    if sc.mode == "fuel":
+        a8 = sc.a8(0.0) if sc.a8 is not None else None
+        return engine.trim(alt0, m0, sc.dT_K, wf=sc.wf(0.0), a8=a8, health=h)
+    th = theta2(flight_condition(alt0, m0, sc.dT_K).Tt_K)
+    from ..control.schedules import ab_fraction
+    ab = ab_fraction(pla0)
+    a8 = ctrl.a8_demand(pla0, ab)
+    if sc.mode == "thrust" and ab == 0.0:
+        fn = ctrl.demand(pla0, alt0, m0)
+        return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
+    p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
+    p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
+    for _ in range(3 if ab > 0 and ctrl.has_ab else 0):
+        wfab = ab * ctrl.r_ab * p.output(ctrl.sig_p3)
+        p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
+                        health=h, guess=p)
+    return p
 
 
 def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
@@ -213,7 +209,19 @@ def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool 
     :class:`SimulationError` (with ``.results``) when the run stops early.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    estimators = list(estimators)
+    log = WarningLog()
+    try:
+        with log:
+            res = _run(sc, engine, progress, controller, list(estimators))
+    except SimulationError as exc:
+        if exc.results is not None:
+            exc.results.meta["warnings"] = log.to_list()
+        raise
+    res.meta["warnings"] = log.to_list()
+    return res
+
+
+def _run(sc, engine, progress, controller, estimators):
     if engine is None:
         engine = estimators[0].engine if estimators else EngineModel(sc.engine)
     dt = sc.dt_s

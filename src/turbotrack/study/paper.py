@@ -14,7 +14,6 @@ import math
 import sys
 import tempfile
 import time
-import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -216,8 +215,8 @@ def view_metrics(src: dict, which: str) -> dict:
 def setup_info(engine) -> dict:
     """Engine, design-point linear model (A, B, C, D, eigenvalues) and the filters' gains."""
     from ..estimation import make_estimator
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    from ..simulation.warnlog import WarningLog
+    with WarningLog() as log:
         ktf = make_estimator("KTF", engine, engine.design_point, dt=0.02)
         ctf = make_estimator("CTF", engine, engine.design_point, dt=0.02)
     lm = ctf.linear_model
@@ -244,6 +243,7 @@ def setup_info(engine) -> dict:
                                            for v in np.atleast_1d(ctf.eig_c)],
                   "ktf_rows": list(lm.states) + list(lm.tuners), "ktf_cols": list(lm.outputs),
                   "Q_ktf": float(ktf.Q[0, 0]), "R_ktf": float(ktf.R[0, 0])},
+        "warnings": log.to_list(),
     }
 
 
@@ -305,14 +305,15 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     bar = ProgressBar(total, "paper", enabled=progress, delay_s=0.0, stream=stream)
     done = 0
     run_wall = {}
+    run_warnings = {}
     t_runs = time.perf_counter()
     for ex, loop, f, sc in jobs:
         key = f"{ex.id} {loop}" + (f" {f}" if f else "")
         bar.label = f"paper {key:22s}"
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = run_scenario(sc, engine)
+        res = run_scenario(sc, engine)
         run_wall[key] = res.meta.get("wall_s")
+        if res.meta.get("warnings"):
+            run_warnings[key] = res.meta["warnings"]
         if f is None:
             ex.runs[loop] = res
         else:
@@ -337,7 +338,8 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
         paths["figures"] = make_figures(exps, out)
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
-    doc = {"version": __version__,
+    from ..provenance import commit_id
+    doc = {"version": __version__, "commit": commit_id(),
            "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
            "quick": bool(quick), "seeds": {k: exps[k].scenario.sensors.seed for k in exps},
            "sensor_noise_P6": {"kind": NOISE_KIND, "amplitude": NOISE_AMPLITUDE},
@@ -355,7 +357,8 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
                            "loops": "open_loop: speed control, both filters on one engine; "
                                     "closed_loop: one run per filter, the thrust loop closed on "
                                     "its own estimate"},
-           "timing": timing}
+           "timing": timing,
+           "warnings": {"setup": setup["warnings"], **run_warnings}}
     doc.update(metrics)
     doc = M.finite_or_none(doc)
     _write_csv(out / "metrics.csv", doc)
