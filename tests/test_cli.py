@@ -143,3 +143,16 @@ def test_montecarlo_bad_input(capsys):
     assert main(["montecarlo", "B4", "--runs", "0"]) == 2
     assert "runs" in capsys.readouterr().err
     assert main(["montecarlo", "nosuch", "--runs", "2"]) == 2
+
+
+def test_quiet_and_verbose(tmp_path, capsys):
+    """The library logs to the 'turbotrack' logger; the CLI shows INFO by default, -q only
+    warnings and errors."""
+    sc = tmp_path / "tiny.toml"
+    sc.write_text('name = "tiny"\nduration_s = 0.2\n')
+    assert main(["simulate", str(sc), "--out", str(tmp_path / "a"), "--no-progress"]) == 0
+    assert "turbotrack simulate: tiny:" in capsys.readouterr().err
+    assert main(["-q", "simulate", str(sc), "--out", str(tmp_path / "b")]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["-q", "simulate", str(tmp_path / "nope.toml")]) == 2
+    assert "not found" in capsys.readouterr().err

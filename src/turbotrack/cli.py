@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import warnings
 
@@ -188,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
     ap.add_argument("--version", action="version", version=f"turbotrack {__version__}")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    ap.add_argument("-v", "--verbose", action="count", default=0,
+                    help="more messages (-v: debug)")
+    ap.add_argument("-q", "--quiet", action="store_true",
+                    help="only warnings and errors (no summaries, no progress)")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("design", help="size the engine at its design point and print it")
@@ -289,11 +294,30 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _configure_logging(level) -> None:
+    """The library logs to the ``turbotrack`` logger; the command line shows its messages on
+    stderr, one line each (replacing the handler of an earlier call in the same process)."""
+    lg = logging.getLogger("turbotrack")
+    for h in list(lg.handlers):
+        if getattr(h, "turbotrack_cli", False):
+            lg.removeHandler(h)
+    h = logging.StreamHandler(sys.stderr)
+    h.setFormatter(logging.Formatter("%(message)s"))
+    h.turbotrack_cli = True
+    lg.addHandler(h)
+    lg.setLevel(level)
+    lg.propagate = False
+
+
 def main(argv=None) -> int:
     """Run the command line. Every failure a user can cause ends in one line and status 2 (bad
     input, a file that cannot be read or written); an interrupt ends with 130; anything else is
     a bug, reported in one line with status 1 (``--debug`` shows the traceback)."""
     args = build_parser().parse_args(argv)
+    _configure_logging(logging.WARNING if args.quiet else
+                       logging.DEBUG if args.verbose else logging.INFO)
+    if args.quiet and hasattr(args, "no_progress"):
+        args.no_progress = True
     try:
         return args.func(args)
     except TurbotrackError as exc:

@@ -15,6 +15,7 @@ final thrust errors. A run that fails is recorded with its error and the batch g
 
 from __future__ import annotations
 
+import logging
 import csv
 import json
 import math
@@ -29,6 +30,8 @@ from ..engine.definition import load_engine
 from ..errors import EngineDefinitionError, TurbotrackError
 from ..simulation.health_profiles import HealthProfile
 from ..simulation.scenario import ScenarioError, load_scenario, retarget
+
+_log = logging.getLogger(__name__)
 
 _WORKER = {}
 
@@ -208,7 +211,7 @@ def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitud
     try:
         spec.validate()
     except ScenarioError as exc:
-        print(f"turbotrack montecarlo: error: {exc}", file=stream)
+        _log.error(f"turbotrack montecarlo: error: {exc}")
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "montecarlo"
     bar = ProgressBar(runs, "montecarlo", enabled=progress)
@@ -216,8 +219,8 @@ def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitud
     bar.close()
     for name, st in s["final_error_pct"].items():
         if st:
-            print(f"  {name}: final thrust error mean {st['mean']:+.4f} %, std {st['std']:.4f} %, "
-                  f"5-95 % [{st['p05']:+.4f}, {st['p95']:+.4f}] %", file=stream)
-    print(f"turbotrack montecarlo: {runs} runs ({s['failed']} failed) in {s['wall_s']:.1f} s "
-          f"({s['runs_per_min']:.0f} runs/min); wrote {out}", file=stream)
+            _log.error(f"  {name}: final thrust error mean {st['mean']:+.4f} %, std {st['std']:.4f} %, "
+                  f"5-95 % [{st['p05']:+.4f}, {st['p95']:+.4f}] %")
+    _log.info(f"turbotrack montecarlo: {runs} runs ({s['failed']} failed) in {s['wall_s']:.1f} s "
+          f"({s['runs_per_min']:.0f} runs/min); wrote {out}")
     return 0

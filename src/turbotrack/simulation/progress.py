@@ -1,45 +1,47 @@
-"""A tiny text progress bar on stderr (no dependency), shown only on runs longer than a few
-seconds: it stays silent for the first ``delay_s`` of wall time."""
+"""Progress of long runs, drawn by tqdm on stderr: only when stderr is a terminal (quiet in logs,
+pipes and CI) and only for runs longer than ``delay_s`` of wall time."""
 
 from __future__ import annotations
 
 import sys
-import time
+
+from tqdm import tqdm
 
 
 class ProgressBar:
-    """``update(done)`` with ``done`` in [0, total]; ``close()`` ends the line if one was drawn."""
+    """``update(done)`` with ``done`` in [0, total] (absolute, not an increment); ``label`` may be
+    changed between updates; ``close()`` ends the bar. ``enabled=False`` never draws."""
 
     def __init__(self, total: int, label: str = "", enabled: bool = True, delay_s: float = 2.0,
-                 stream=None, width: int = 30):
+                 stream=None):
         self.total = max(int(total), 1)
-        self.label = label
-        self.enabled = enabled
-        self.delay_s = delay_s
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self._t0 = time.perf_counter()
-        self._last = 0.0
-        self.drawn = False
+        self._label = label
+        stream = stream if stream is not None else sys.stderr
+        # disable=None: tqdm draws only on a terminal
+        self._bar = tqdm(total=self.total, desc=label, file=stream, delay=delay_s,
+                         disable=None if enabled else True, leave=False, dynamic_ncols=True,
+                         mininterval=0.2)
+        self._done = 0
+
+    @property
+    def label(self) -> str:
+        return self._label
+
+    @label.setter
+    def label(self, text: str) -> None:
+        self._label = text
+        self._bar.set_description_str(text, refresh=False)
+
+    @property
+    def drawn(self) -> bool:
+        """Whether the bar is drawn (a terminal, and enabled)."""
+        return not self._bar.disable
 
     def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        el = now - self._t0
-        if el < self.delay_s or (now - self._last < 0.2 and done < self.total):
-            return
-        self._last = now
-        f = min(max(done / self.total, 0.0), 1.0)
-        n = int(round(f * self.width))
-        eta = el * (1.0 - f) / f if f > 0 else float("nan")
-        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * f:5.1f} % "
-                          f"{el:6.1f} s elapsed, {eta:5.1f} s left")
-        self.stream.flush()
-        self.drawn = True
+        done = min(max(int(done), 0), self.total)
+        if done > self._done:
+            self._bar.update(done - self._done)
+            self._done = done
 
     def close(self) -> None:
-        if self.drawn:
-            self.update(self.total)
-            self.stream.write("\n")
-            self.stream.flush()
+        self._bar.close()

@@ -12,6 +12,7 @@ whose ``results`` keep everything up to that point and record the error.
 
 from __future__ import annotations
 
+import logging
 import dataclasses
 import json
 import math
@@ -34,6 +35,8 @@ from .progress import ProgressBar
 from .warnlog import WarningLog
 from .results import Results, Signal
 from .scenario import Scenario, ScenarioError, load_scenario
+
+_log = logging.getLogger(__name__)
 
 
 
@@ -368,7 +371,7 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
     try:
         sc = load_scenario(scenario_path)
     except ScenarioError as exc:
-        print(f"turbotrack simulate: invalid scenario: {exc}", file=stream)
+        _log.error(f"turbotrack simulate: invalid scenario: {exc}")
         return 2
     out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
     import signal
@@ -380,7 +383,7 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
         prepare_folder(out)
         lock = FolderLock(out).__enter__()
     except TurbotrackError as exc:
-        print(f"turbotrack simulate: error: {exc}", file=stream)
+        _log.error(f"turbotrack simulate: error: {exc}")
         return 2
     old_term = signal.signal(signal.SIGTERM, _term)
     code = 0
@@ -389,12 +392,12 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
             model = EngineModel(engine) if engine is not None else None
             res = run_scenario(sc, model, progress=progress)
         except (ScenarioError, EngineDefinitionError) as exc:
-            print(f"turbotrack simulate: invalid scenario or engine: {exc}", file=stream)
+            _log.error(f"turbotrack simulate: invalid scenario or engine: {exc}")
             return 2
         except SimulationError as exc:
             res = exc.results
             code = 130 if isinstance(exc.cause, Interrupted) else 1
-            print(f"turbotrack simulate: {exc}", file=stream)
+            _log.error(f"turbotrack simulate: {exc}")
         # the files of one run, each complete or absent; the summary last
         paths = res.write(out, sc.name, summary=False)
         if res.n > 1:
@@ -405,18 +408,18 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
             paths["png"] = png
         paths["summary"] = res.write_summary(out, sc.name, paths)
     except TurbotrackError as exc:
-        print(f"turbotrack simulate: error: {exc}", file=stream)
+        _log.error(f"turbotrack simulate: error: {exc}")
         return 2
     finally:
         signal.signal(signal.SIGTERM, old_term)
         lock.__exit__(None, None, None)
     if code == 0:
         rt = res.meta.get("realtime_factor")
-        print(f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
-              f"real-time factor {rt:.1f}; wrote {out}", file=stream)
+        _log.info(f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
+              f"real-time factor {rt:.1f}; wrote {out}")
     elif code == 130:
-        print(f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
-              "(summary: completed false)", file=stream)
+        _log.info(f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
+              "(summary: completed false)")
     return code
 
 

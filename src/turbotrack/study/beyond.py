@@ -24,6 +24,7 @@ B2) into the output folder. ``quick`` shortens them for the tests.
 
 from __future__ import annotations
 
+import logging
 import json
 import time
 from pathlib import Path
@@ -37,6 +38,8 @@ from ..simulation.scenario import retarget
 from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.scenario import parse_scenario
 from .metrics import settling_time, thrust_error_pct
+
+_log = logging.getLogger(__name__)
 
 TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
 #: B1's wear [fraction]: within the 1-3 % of the spec, flows included
@@ -294,8 +297,7 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
     import sys
     stream = stream or sys.stderr
     if name not in STUDIES:
-        print(f"turbotrack study: unknown study {name!r} (known: {', '.join(STUDIES)})",
-              file=stream)
+        _log.error(f"turbotrack study: unknown study {name!r} (known: {', '.join(STUDIES)})")
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies"
     t = time.perf_counter()
@@ -306,7 +308,7 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
             model = EngineModel(engine)
             check_paper_engine(model)
         except TurbotrackError as exc:
-            print(f"turbotrack study: error: {exc}", file=stream)
+            _log.error(f"turbotrack study: error: {exc}")
             return 2
     from ..simulation.files import output_folder
     with output_folder(out):
@@ -315,10 +317,10 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
         _write(out, doc)
     failed = [r for r in doc["rows"] if r.get("error")]
     for r in doc["rows"]:
-        print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                               for k, v in r.items() if v is not None), file=stream)
-    print(f"turbotrack study {name}: {len(doc['rows'])} runs ({len(failed)} failed) in "
-          f"{doc['wall_s']:.1f} s; wrote {out / (name + '.json')}", file=stream)
+        _log.info("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                               for k, v in r.items() if v is not None))
+    _log.info(f"turbotrack study {name}: {len(doc['rows'])} runs ({len(failed)} failed) in "
+          f"{doc['wall_s']:.1f} s; wrote {out / (name + '.json')}")
     return 0
 
 

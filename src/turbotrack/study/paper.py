@@ -9,6 +9,7 @@ runs, 540 simulated seconds in the full study, 150 in ``--quick``.
 
 from __future__ import annotations
 
+import logging
 import json
 import math
 import sys
@@ -26,6 +27,8 @@ from ..simulation.health_profiles import HealthEvent, HealthProfile
 from ..simulation.progress import ProgressBar
 from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario, retarget
 from . import metrics as M
+
+_log = logging.getLogger(__name__)
 
 FILTERS = ("KTF", "CTF")
 LOOPS = ("open_loop", "closed_loop")
@@ -402,23 +405,23 @@ def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stre
     try:
         r = run_study(out_dir, quick=quick, progress=progress, stream=stream, engine=engine)
     except SimulationError as exc:
-        print(f"turbotrack paper: a run stopped: {exc}", file=stream)
+        _log.error(f"turbotrack paper: a run stopped: {exc}")
         return 1
     except TurbotrackError as exc:
-        print(f"turbotrack paper: error: {exc}", file=stream)
+        _log.error(f"turbotrack paper: error: {exc}")
         return 2
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     m = r["metrics"]
-    print(f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
-          f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}", file=stream)
+    _log.info(f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
+          f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}")
     for ex in ("P1", "P2", "P5", "P6"):
         for loop in LOOPS:
             s = "  ".join(f"{f} " + " ".join(f"{v:+.4f}" if v is not None else "n/a"
                                             for v in m[ex][loop][f]["steady_error_pct"])
                           for f in FILTERS)
-            print(f"  {ex} {loop:11s} steady e_F [%]: {s}", file=stream)
+            _log.info(f"  {ex} {loop:11s} steady e_F [%]: {s}")
     for c in r["claims"]["claims"]:
-        print(f"  claim {c['id']}: {c['verdict']:14s} {c['claim']}", file=stream)
+        _log.info(f"  claim {c['id']}: {c['verdict']:14s} {c['claim']}")
     return 0
 
 
