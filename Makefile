@@ -4,7 +4,9 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean system-deps
+.PHONY: run test lint bench clean system-deps
+
+LINTED := src tests benchmarks docs examples
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -19,7 +21,12 @@ system-deps:
 run: $(STAMP)
 	$(VENV)/bin/turbotrack paper
 
-test: $(STAMP) system-deps
+# ruff: lint (pyflakes, pycodestyle, bugbear) and the format check, then the test suite
+lint: $(STAMP)
+	$(VENV)/bin/ruff check $(LINTED)
+	$(VENV)/bin/ruff format --check $(LINTED)
+
+test: $(STAMP) system-deps lint
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

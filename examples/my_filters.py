@@ -19,10 +19,9 @@ class IntegralTracker(TrackingFilter):
         if not 0.0 < gain <= 50.0:
             raise ValueError(f"gain = {gain!r} 1/s must be in (0, 50]")
         lm = linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
-        Sy = lm.H - lm.C @ np.linalg.solve(lm.A, lm.G)     # steady sensor change per tuner
+        Sy = lm.H - lm.C @ np.linalg.solve(lm.A, lm.G)  # steady sensor change per tuner
         self.K = float(gain) * np.linalg.pinv(Sy)
-        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names,
-                                    self.dt)
+        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, self.dt)
 
     def _update(self, y, u, flight):
         self.onboard.advance(u, flight, self._tuners)

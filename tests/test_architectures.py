@@ -19,7 +19,7 @@ from turbotrack.simulation import load_scenario, run_scenario
 from turbotrack.simulation.scenario import Profile
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
-GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"   # release 0.1 (tests/data/golden)
+GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1 (tests/data/golden)
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_reference_p1_equals_release_0_1(engines):
     old = pd.read_parquet(GOLDEN / "reference_P1.parquet")
     assert old.attrs["commit"] == GOLDEN_COMMIT
     new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe()
-    renamed = {"HPC_SM": "hpc_SM"}            # the only column renamed in 0.2 (element names)
+    renamed = {"HPC_SM": "hpc_SM"}  # the only column renamed in 0.2 (element names)
     worst = 0.0
     for c in old.columns:
         a = new[renamed.get(c, c)]
@@ -95,22 +95,29 @@ def conservation(engine, p):
             errs[e.name + ":energy"] = (e_in - e_out) / p.output(e.name + "_pwr") - 1.0
         elif e.kind.type in ("burner", "afterburner"):
             if fuel > 0:
-                errs[e.name + ":energy"] = (e_out - e_in) / (e.p["eff"] * fuel * e.p["LHV_J_kg"]) - 1.0
+                errs[e.name + ":energy"] = (e_out - e_in) / (
+                    e.p["eff"] * fuel * e.p["LHV_J_kg"]
+                ) - 1.0
         else:
             errs[e.name + ":energy"] = (e_out - e_in) / e_in
         if e.kind.type == "nozzle":
             errs[e.name + ":capacity"] = p.output(e.name + "_Wcap") / w_in - 1.0
     for sh in a.shafts:
-        comp = sum(p.output(n + "_pwr") for n in sh.elements
-                   if a.element(n).kind.type == "compressor")
+        comp = sum(
+            p.output(n + "_pwr") for n in sh.elements if a.element(n).kind.type == "compressor"
+        )
         turb = sum(p.output(n + "_pwr") for n in sh.elements if a.element(n).kind.type == "turbine")
         errs[sh.name + ":power"] = (turb * sh.mech_eff - comp) / comp
     return errs
 
 
-POINTS = [dict(alt_m=0.0, mach=0.0, n1=1.0), dict(alt_m=0.0, mach=0.0, n1=0.85),
-          dict(alt_m=5000.0, mach=0.6, n1=0.95), dict(alt_m=10000.0, mach=0.8, n1=0.98),
-          dict(alt_m=3000.0, mach=0.3, n1=0.9, health={"hpc_eff": -0.02, "hpt_flow": 0.01})]
+POINTS = [
+    dict(alt_m=0.0, mach=0.0, n1=1.0),
+    dict(alt_m=0.0, mach=0.0, n1=0.85),
+    dict(alt_m=5000.0, mach=0.6, n1=0.95),
+    dict(alt_m=10000.0, mach=0.8, n1=0.98),
+    dict(alt_m=3000.0, mach=0.3, n1=0.9, health={"hpc_eff": -0.02, "hpt_flow": 0.01}),
+]
 
 
 @pytest.mark.parametrize("name", ["turbojet", "hbtf", "reference"])
@@ -141,12 +148,12 @@ def test_trim_at_design_inputs_reproduces_design(engines, name):
 
 def test_packaged_design_numbers(engines):
     tj = engines["turbojet"].design_point
-    assert tj.Fn == pytest.approx(52489.0, rel=1e-9)            # sized to the thrust target
+    assert tj.Fn == pytest.approx(52489.0, rel=1e-9)  # sized to the thrust target
     assert tj.T4 == pytest.approx(1316.67, rel=1e-9)
     assert tj.comp_PR == pytest.approx(13.5, rel=1e-9)
     assert tj.N == pytest.approx(8070.0)
     assert tj.station("4")["Pt_Pa"] / tj.station("3")["Pt_Pa"] == pytest.approx(0.97)
-    assert 60.0 < tj.W2 < 75.0 and 0.75 < tj.TSFC * 1e6 / 28.3255 < 0.95   # lbm/(lbf h)
+    assert 60.0 < tj.W2 < 75.0 and 0.75 < tj.TSFC * 1e6 / 28.3255 < 0.95  # lbm/(lbf h)
     assert tj.output("nozzle_choked") == 1.0
     hb = engines["hbtf"].design_point
     assert hb.BPR == pytest.approx(5.5) and hb.fan_PR == pytest.approx(1.7)
@@ -179,8 +186,11 @@ def test_envelope_sweep_converges_or_names_the_reason(engines, name):
                     try:
                         p = e.trim(alt, mach, n1=n1)
                         assert np.isfinite(p.Fn) and p.solver.converged
-                        key = "warned" if any(issubclass(x.category, OffMapWarning)
-                                              for x in w) else "converged"
+                        key = (
+                            "warned"
+                            if any(issubclass(x.category, OffMapWarning) for x in w)
+                            else "converged"
+                        )
                     except TurbotrackError as exc:
                         assert str(exc).startswith("trim at H"), str(exc)
                         key = type(exc).__name__
@@ -195,18 +205,19 @@ def test_turbojet_fuel_step_and_throttle_chop(engines):
     d = e.design_point
     sim = TransientEngine(e, d)
     wf0 = d.output("Wf")
-    sim.set_inputs(wf=0.9 * wf0)                     # fuel step down 10 %
+    sim.set_inputs(wf=0.9 * wf0)  # fuel step down 10 %
     n = []
     for _ in range(150):
         sim.advance()
         n.append(sim.N1)
     q = e.trim(0.0, 0.0, wf=0.9 * wf0)
-    assert n[-1] == pytest.approx(q.N, rel=1e-4)     # settles on the trim
+    assert n[-1] == pytest.approx(q.N, rel=1e-4)  # settles on the trim
     assert n[5] < d.N and np.all(np.diff(n) <= 1e-9)  # a monotone first-order fall
     chop = Profile((0.0, 1.0, 1.2), (70.0, 70.0, 40.0))
-    res = run_scenario(load_scenario("turbojet_P1").with_changes(estimators=(), pla=chop,
-                                                                 duration_s=8.0))
-    assert res["N"][-1] < 0.93 * res["N"][0]          # the chop to PLA 40 slows the spool
+    res = run_scenario(
+        load_scenario("turbojet_P1").with_changes(estimators=(), pla=chop, duration_s=8.0)
+    )
+    assert res["N"][-1] < 0.93 * res["N"][0]  # the chop to PLA 40 slows the spool
     assert np.all(res["comp_SM"] > 0.0)
 
 
@@ -215,30 +226,46 @@ def test_ktf_and_ctf_track_the_steps(scenario):
     res = run_scenario(load_scenario(scenario))
     fn = res["Fn"]
     change = abs(fn[-1] / fn[0] - 1.0)
-    assert change > 5e-4                              # the steps move the true thrust
+    assert change > 5e-4  # the steps move the true thrust
     for est in ("KTF", "CTF"):
         err = abs(res[f"Fn_{est}"][-1] / fn[-1] - 1.0)
-        assert err < 0.2 * change, (est, err, change)   # each filter removes > 80 % of the change
+        assert err < 0.2 * change, (est, err, change)  # each filter removes > 80 % of the change
     tuners = [n for n in res.signals if n.startswith("CTF_") and n.endswith("_eff")]
     assert len(tuners) >= 2
 
 
 # ------------------------------------------------------------------ bad definitions
-@pytest.mark.parametrize("edit,message", [
-    (lambda t: t.replace('out = "6c"', 'out = "6x"'),
-     r"element 'mixer' \(mixer\) is not connected: its inlet station '6c' is fed by no element"),
-    (lambda t: t.replace('in = "13"\nout = "16"', 'in = "13"\nout = "3"'),
-     r"station '3' is fed twice: by element 'hpc' and by element 'bypass_duct'"),
-    (lambda t: t.replace('elements = ["hpc", "hpt"]', 'elements = ["hpc"]').replace(
-        'elements = ["fan", "lpt"]', 'elements = ["fan", "lpt", "hpt"]'),
-     r"shaft 'hp': no turbine on it"),
-    (lambda t: t.replace('map = "hpt1269"', 'map = "maps/nosuch.json"'),
-     r"element 'hpt' \(turbine\): map 'maps/nosuch.json'"),
-    (lambda t: t.replace('type = "afterburner"', 'type = "reheat"'),
-     r"element 'afterburner': unknown type 'reheat' \(allowed: "),
-    (lambda t: t.replace('in = "5"\nout = "6c"', 'in = "5x"\nout = "6c"'),
-     r"element 'core_duct' \(duct\) is not connected: its inlet station '5x' is fed by no element"),
-])
+@pytest.mark.parametrize(
+    "edit,message",
+    [
+        (
+            lambda t: t.replace('out = "6c"', 'out = "6x"'),
+            r"element 'mixer' \(mixer\) is not connected: its inlet station '6c' is fed by no element",
+        ),
+        (
+            lambda t: t.replace('in = "13"\nout = "16"', 'in = "13"\nout = "3"'),
+            r"station '3' is fed twice: by element 'hpc' and by element 'bypass_duct'",
+        ),
+        (
+            lambda t: t.replace('elements = ["hpc", "hpt"]', 'elements = ["hpc"]').replace(
+                'elements = ["fan", "lpt"]', 'elements = ["fan", "lpt", "hpt"]'
+            ),
+            r"shaft 'hp': no turbine on it",
+        ),
+        (
+            lambda t: t.replace('map = "hpt1269"', 'map = "maps/nosuch.json"'),
+            r"element 'hpt' \(turbine\): map 'maps/nosuch.json'",
+        ),
+        (
+            lambda t: t.replace('type = "afterburner"', 'type = "reheat"'),
+            r"element 'afterburner': unknown type 'reheat' \(allowed: ",
+        ),
+        (
+            lambda t: t.replace('in = "5"\nout = "6c"', 'in = "5x"\nout = "6c"'),
+            r"element 'core_duct' \(duct\) is not connected: its inlet station '5x' is fed by no element",
+        ),
+    ],
+)
 def test_bad_definitions_name_the_element_and_field(tmp_path, edit, message):
     text = edit(packaged_engine_text("reference"))
     f = tmp_path / "e.toml"
@@ -250,12 +277,14 @@ def test_bad_definitions_name_the_element_and_field(tmp_path, edit, message):
 def test_map_paths_resolve_relative_to_the_definition(tmp_path):
     import shutil
     from importlib import resources
+
     (tmp_path / "maps").mkdir()
     src = resources.files("turbotrack.maps").joinpath("data", "hpt1269.json")
     shutil.copy(str(src), tmp_path / "maps" / "my_hpt.json")
     f = tmp_path / "e.toml"
-    f.write_text(packaged_engine_text("reference").replace('map = "hpt1269"',
-                                                           'map = "maps/my_hpt.json"'))
+    f.write_text(
+        packaged_engine_text("reference").replace('map = "hpt1269"', 'map = "maps/my_hpt.json"')
+    )
     e = EngineModel(f)
     assert e.design_point.Fn == pytest.approx(EngineModel().design_point.Fn, rel=1e-12)
 
@@ -263,29 +292,47 @@ def test_map_paths_resolve_relative_to_the_definition(tmp_path):
 def test_output_registry_lists_names_with_units(engines):
     e = engines["reference"]
     names = {n: u for n, u, _ in e.outputs()}
-    for n, u in (("Fn", "N"), ("N1", "rpm"), ("Pt3", "Pa"), ("Tt4", "K"), ("fan_SM", "-"),
-                 ("hpc_pwr", "W"), ("Ps6c", "Pa"), ("M6", "-"), ("W2", "kg/s")):
+    for n, u in (
+        ("Fn", "N"),
+        ("N1", "rpm"),
+        ("Pt3", "Pa"),
+        ("Tt4", "K"),
+        ("fan_SM", "-"),
+        ("hpc_pwr", "W"),
+        ("Ps6c", "Pa"),
+        ("M6", "-"),
+        ("W2", "kg/s"),
+    ):
         assert names[n] == u, n
     p = e.design_point
     assert "Tt45" in dir(p) and "T46" in dir(p)
     assert p.T46 == p.Tt5 == p.station("5")["Tt_K"]
     with pytest.raises(AttributeError):
-        p.no_such_output
+        _ = p.no_such_output
     arch = p.to_dict()["architecture"]
     assert [x["type"] for x in arch][:3] == ["inlet", "compressor", "splitter"]
     assert parse_engine(packaged_engine_text("hbtf"), "h.toml").arch.health_names[:4] == (
-        "fan_eff", "fan_flow", "lpc_eff", "lpc_flow")
+        "fan_eff",
+        "fan_flow",
+        "lpc_eff",
+        "lpc_flow",
+    )
 
 
 # ------------------------------------------------------------------ command line
 def test_cli_engine_and_trim_targets(capsys, tmp_path):
     from turbotrack.cli import main
+
     assert main(["design", "--engine", "hbtf", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["BPR"] == pytest.approx(5.5) and {"N1_rpm", "N2_rpm", "T4_K"} <= set(d)
     assert [x["name"] for x in d["architecture"]][:3] == ["inlet", "fan", "splitter"]
-    assert main(["trim", "--engine", "turbojet", "--alt", "0", "--mach", "0", "--fn", "40000",
-                 "--json"]) == 0
+    assert (
+        main(
+            ["trim", "--engine", "turbojet", "--alt", "0", "--mach", "0", "--fn", "40000", "--json"]
+        )
+        == 0
+    )
     t = json.loads(capsys.readouterr().out)
     assert t["Fn_N"] == pytest.approx(40000.0, rel=1e-8) and t["converged"]
     assert "A8_m2" not in t and t["N_rpm"] < 8070.0
@@ -307,20 +354,52 @@ def test_cli_engine_and_trim_targets(capsys, tmp_path):
 
 def test_cli_studies_on_other_engines(capsys, tmp_path):
     from turbotrack.cli import main
-    assert main(["paper", "--quick", "--engine", "turbojet", "--out", str(tmp_path / "p"),
-                 "--no-progress"]) == 2
+
+    assert (
+        main(
+            [
+                "paper",
+                "--quick",
+                "--engine",
+                "turbojet",
+                "--out",
+                str(tmp_path / "p"),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert "lacks sensor N1" in capsys.readouterr().err
     assert main(["study", "B3", "--quick", "--engine", "hbtf", "--out", str(tmp_path / "s")]) == 0
     doc = json.loads((tmp_path / "s" / "B3.json").read_text())
     assert doc["rows"] and not any(r.get("error") for r in doc["rows"])
-    assert main(["montecarlo", "P1", "--engine", "hbtf", "--runs", "2", "--workers", "1",
-                 "--scatter", "0.002", "--out", str(tmp_path / "mc"), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "montecarlo",
+                "P1",
+                "--engine",
+                "hbtf",
+                "--runs",
+                "2",
+                "--workers",
+                "1",
+                "--scatter",
+                "0.002",
+                "--out",
+                str(tmp_path / "mc"),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     rows = pd.read_csv(tmp_path / "mc" / "runs.csv")
     assert len(rows) == 2 and "h_lpc_eff" in rows and rows["error"].isna().all()
 
 
 def test_control_table_sets_the_limits(tmp_path):
     from turbotrack.control.baseline import SpeedController
+
     text = packaged_engine_text("reference")
     e = EngineModel(parse_engine(text.replace("n2_max = 1.04", "n2_max = 1.02"), "c.toml"))
     assert SpeedController(e).n2_max == pytest.approx(1.02 * 13500.0)
@@ -337,18 +416,29 @@ def test_bpr_from_the_mixer_static_pressure_balance():
     static pressures: with the reference engine's own areas it is the reference's 0.6."""
     ref = EngineModel()
     a = ref.design_areas()
-    text = packaged_engine_text("reference").replace(
-        "BPR = 0.6           # design bypass ratio", 'BPR = "mixer"').replace(
-        "core_mach = 0.4", f"A_core_m2 = {a['A6c']!r}\nA_bypass_m2 = {a['A16']!r}")
+    text = (
+        packaged_engine_text("reference")
+        .replace("BPR = 0.6           # design bypass ratio", 'BPR = "mixer"')
+        .replace("core_mach = 0.4", f"A_core_m2 = {a['A6c']!r}\nA_bypass_m2 = {a['A16']!r}")
+    )
     e = EngineModel(parse_engine(text, "m.toml"))
     assert e.design_point.BPR == pytest.approx(0.6, rel=1e-10)
     assert e.design_point.Fn == pytest.approx(ref.design_point.Fn, rel=1e-10)
     with pytest.raises(EngineDefinitionError, match="give either core_mach"):
-        EngineModel(parse_engine(text.replace('BPR = "mixer"', "BPR = 0.6").replace(
-            f"A_core_m2 = {a['A6c']!r}", f"A_core_m2 = {a['A6c']!r}\ncore_mach = 0.4"), "m.toml"))
+        EngineModel(
+            parse_engine(
+                text.replace('BPR = "mixer"', "BPR = 0.6").replace(
+                    f"A_core_m2 = {a['A6c']!r}", f"A_core_m2 = {a['A6c']!r}\ncore_mach = 0.4"
+                ),
+                "m.toml",
+            )
+        )
     with pytest.raises(EngineDefinitionError, match="no bypass ratio in"):
-        EngineModel(parse_engine(text.replace(f"A_bypass_m2 = {a['A16']!r}",
-                                              "A_bypass_m2 = 0.001"), "m.toml"))
+        EngineModel(
+            parse_engine(
+                text.replace(f"A_bypass_m2 = {a['A16']!r}", "A_bypass_m2 = 0.001"), "m.toml"
+            )
+        )
 
 
 def test_docs_output_tables_are_current(engines):

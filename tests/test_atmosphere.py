@@ -58,9 +58,11 @@ def test_totals_vs_constant_gamma_at_low_mach(mach):
 def test_totals_energy_and_isentrope(alt, mach):
     fc = flight_condition(alt, mach)
     assert gas.h(fc.Tt_K, 0.0) - gas.h(fc.Ts_K, 0.0) == pytest.approx(
-        0.5 * fc.V_m_s**2, rel=1e-9, abs=1e-9)
+        0.5 * fc.V_m_s**2, rel=1e-9, abs=1e-9
+    )
     assert gas.entropy(fc.Tt_K, fc.Pt_Pa, 0.0) == pytest.approx(
-        gas.entropy(fc.Ts_K, fc.Ps_Pa, 0.0), abs=1e-8)
+        gas.entropy(fc.Ts_K, fc.Ps_Pa, 0.0), abs=1e-8
+    )
     # consistent with the nozzle kernel run backwards
     if mach > 0:
         Ts, Ps, V = gas.static_from_mach(fc.Tt_K, fc.Pt_Pa, mach, 0.0)

@@ -27,7 +27,7 @@ def test_bad_input_gives_its_message(case, tmp_path, capsys):
     argv = [_fill(a, tmp_path / "out") for a in case["argv"]]
     try:
         code = main(argv)
-    except SystemExit as exc:          # argparse's own usage errors
+    except SystemExit as exc:  # argparse's own usage errors
         code = exc.code
     cap = capsys.readouterr()
     err = cap.err

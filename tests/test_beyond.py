@@ -19,7 +19,7 @@ def test_b2_local_design_removes_part_power_bias(engine):
     doc = study_b2(engine, quick=True)
     rows = {(r["alt_m"], r["pla_deg"]): r for r in doc["rows"]}
     assert all(r["error"] is None for r in doc["rows"])
-    part = rows[(8000.0, 55.0)]             # H 8 km, Ma 1, PLA 55: away from the design point
+    part = rows[(8000.0, 55.0)]  # H 8 km, Ma 1, PLA 55: away from the design point
     # the design-point KTF keeps a bias there; designed locally, and the CTF, much less
     assert abs(part["KTF_final_error_pct"]) > 0.02
     assert abs(part["KTF_local_final_error_pct"]) < abs(part["KTF_final_error_pct"]) / 2
@@ -43,8 +43,10 @@ def test_b1_wear_runs_and_reports(engine):
         for f in ("KTF", "CTF", "CTF_wide", "KTF_opt", "CTF_opt"):
             assert np.isfinite(r[f + "_final_error_pct"])
         # the CTF's tuners stay inside their bounds (anti-windup)
-        assert all(abs(r[f"CTF_{t}_pct"]) <= 10.0 + 1e-9
-                   for t in ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"))
+        assert all(
+            abs(r[f"CTF_{t}_pct"]) <= 10.0 + 1e-9
+            for t in ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
+        )
 
 
 def test_study_command(tmp_path, capsys):
@@ -57,6 +59,7 @@ def test_b5_ekf_removes_the_part_power_bias(engine):
     """P5's PLA 40 plateau (off design in power): the design-point KTF keeps a bias, the EKF
     (gain redesigned every 1 s on the nonlinear model) does not (quick: 0.081 % vs 0.005 %)."""
     from turbotrack.study.beyond import study_b5
+
     doc = study_b5(engine, quick=True)
     p5 = next(r for r in doc["rows"] if r["experiment"] == "P5")
     assert p5["error"] is None
@@ -68,6 +71,7 @@ def test_b5_ekf_removes_the_part_power_bias(engine):
 
 def test_ekf_rejects_bad_settings(engine):
     from turbotrack.estimation import make_estimator
+
     with pytest.raises(ValueError, match="relin_s"):
         make_estimator("EKF", engine, relin_s=-1.0)
 
@@ -80,15 +84,22 @@ def test_optimal_tuners_beat_the_efficiency_tuners_on_wear(engine):
     from turbotrack.estimation.tuners import dc_sensitivities, thrust_estimate_map
     from turbotrack.linear import linearize
     from turbotrack.study.beyond import WEAR
+
     lm8 = linearize(engine, tuners=engine.health_names)
     Sy, Sz = dc_sensitivities(lm8)
     h = np.array([WEAR[n] for n in engine.health_names])
     eff = Tuners.named(("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"))
     opt = optimal_tuners(engine, prior_std=0.02)
-    err = {k: (thrust_estimate_map(lm8, T) @ (Sy @ h))[0] - (Sz @ h)[0]
-           for k, T in (("eff", eff), ("opt", opt))}
+    err = {
+        k: (thrust_estimate_map(lm8, T) @ (Sy @ h))[0] - (Sz @ h)[0]
+        for k, T in (("eff", eff), ("opt", opt))
+    }
     assert abs(err["opt"]) < abs(err["eff"]) / 5
     H = np.random.default_rng(0).normal(0.0, 0.02, (500, 8))
-    rms = {k: np.sqrt(np.mean(((H @ Sy.T @ thrust_estimate_map(lm8, T).T)[:, 0]
-                               - (H @ Sz.T)[:, 0]) ** 2)) for k, T in (("eff", eff), ("opt", opt))}
+    rms = {
+        k: np.sqrt(
+            np.mean(((H @ Sy.T @ thrust_estimate_map(lm8, T).T)[:, 0] - (H @ Sz.T)[:, 0]) ** 2)
+        )
+        for k, T in (("eff", eff), ("opt", opt))
+    }
     assert rms["opt"] < 0.7 * rms["eff"]

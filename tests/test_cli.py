@@ -14,8 +14,22 @@ def _json(capsys, argv):
 
 def test_design_json(capsys):
     d = _json(capsys, ["design", "--json"])
-    for key in ("converged", "iterations", "Fn_N", "Fg_N", "ram_drag_N", "Wf_kg_s", "A8_m2",
-                "TSFC_kg_N_s", "BPR", "W2_kg_s", "N1_rpm", "N2_rpm", "T4_K", "stations"):
+    for key in (
+        "converged",
+        "iterations",
+        "Fn_N",
+        "Fg_N",
+        "ram_drag_N",
+        "Wf_kg_s",
+        "A8_m2",
+        "TSFC_kg_N_s",
+        "BPR",
+        "W2_kg_s",
+        "N1_rpm",
+        "N2_rpm",
+        "T4_K",
+        "stations",
+    ):
         assert key in d, key
     for s in ("2", "21", "13", "16", "3", "4", "45", "5", "6c", "6", "7", "8"):
         assert set(d["stations"][s]) >= {"Pt_Pa", "Tt_K", "W_kg_s"}
@@ -27,19 +41,26 @@ def test_design_text(capsys):
     assert "Design point" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("argv", [
-    ["--n1", "0.95"],
-    ["--t4", "1500"],
-    ["--wf", "1.2", "--a8", "0.2"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--n1", "0.95"],
+        ["--t4", "1500"],
+        ["--wf", "1.2", "--a8", "0.2"],
+    ],
+)
 def test_trim_json(capsys, argv):
     d = _json(capsys, ["trim", "--alt", "5000", "--mach", "1.0", *argv, "--json"])
     assert d["converged"] and d["Fn_N"] > 0
 
 
 def test_trim_with_health_and_text(capsys):
-    assert main(["trim", "--alt", "5000", "--mach", "1.0", "--n1", "0.95",
-                 "--health", "hpc_eff=-0.01"]) == 0
+    assert (
+        main(
+            ["trim", "--alt", "5000", "--mach", "1.0", "--n1", "0.95", "--health", "hpc_eff=-0.01"]
+        )
+        == 0
+    )
     assert "Trim at H 5000 m" in capsys.readouterr().out
 
 
@@ -55,8 +76,9 @@ def test_trim_errors(capsys):
 def test_bench_json(capsys, monkeypatch):
     import turbotrack.bench as b
     import turbotrack.study.paper as sp
-    monkeypatch.setattr(b, "bench_compile", lambda: 0.0)   # measured for real by `turbotrack bench`
-    monkeypatch.setattr(sp, "bench_paper", lambda: 0.0)    # likewise (the full study, ~10-30 s)
+
+    monkeypatch.setattr(b, "bench_compile", lambda: 0.0)  # measured for real by `turbotrack bench`
+    monkeypatch.setattr(sp, "bench_paper", lambda: 0.0)  # likewise (the full study, ~10-30 s)
     monkeypatch.setattr(b, "bench_montecarlo", lambda: {"montecarlo_runs_per_min": 0.0})
     d = _json(capsys, ["bench", "--json", "--repeats", "1"])
     assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
@@ -71,15 +93,39 @@ def test_run(tmp_path, capsys):
 
 def test_linearize_json(capsys):
     d = _json(capsys, ["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--json"])
-    for key in ("states", "inputs", "outputs", "A", "B", "C", "D", "eigenvalues_real",
-                "eigenvalues_imag"):
+    for key in (
+        "states",
+        "inputs",
+        "outputs",
+        "A",
+        "B",
+        "C",
+        "D",
+        "eigenvalues_real",
+        "eigenvalues_imag",
+    ):
         assert key in d, key
     assert d["states"] == ["N1", "N2"] and all(v < 0 for v in d["eigenvalues_real"])
 
 
 def test_linearize_text_and_errors(capsys):
-    assert main(["linearize", "--alt", "5000", "--mach", "1", "--pla", "60",
-                 "--tuners", "fan_eff", "hpc_flow"]) == 0
+    assert (
+        main(
+            [
+                "linearize",
+                "--alt",
+                "5000",
+                "--mach",
+                "1",
+                "--pla",
+                "60",
+                "--tuners",
+                "fan_eff",
+                "hpc_flow",
+            ]
+        )
+        == 0
+    )
     assert "eigen" in capsys.readouterr().out.lower()
     assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--tuners", "nope"]) == 2
     assert "nope" in capsys.readouterr().err
@@ -89,7 +135,7 @@ def test_linearize_text_and_errors(capsys):
 
 def test_simulate_with_estimators(tmp_path, capsys):
     sc = tmp_path / "short.toml"
-    sc.write_text('''name = "short"
+    sc.write_text("""name = "short"
 duration_s = 3.0
 [profiles]
 pla_deg = 70.0
@@ -102,7 +148,7 @@ kind = "KTF"
 mode = "direct"
 [[estimators]]
 kind = "CTF"
-''')
+""")
     out = tmp_path / "out"
     assert main(["simulate", str(sc), "--out", str(out), "--no-progress"]) == 0
     for suffix in (".csv", ".parquet", ".png", "_summary.json"):
@@ -121,8 +167,26 @@ def test_simulate_invalid_scenario(tmp_path, capsys):
 
 def test_montecarlo_streams_runs(tmp_path, capsys):
     out = tmp_path / "mc"
-    assert main(["montecarlo", "B4", "--runs", "3", "--scatter", "0.003", "--workers", "1",
-                 "--seed", "5", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "montecarlo",
+                "B4",
+                "--runs",
+                "3",
+                "--scatter",
+                "0.003",
+                "--workers",
+                "1",
+                "--seed",
+                "5",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     rows = (out / "runs.csv").read_text().splitlines()
     assert len(rows) == 4 and "KTF_final_error_pct" in rows[0]
     s = json.loads((out / "summary.json").read_text())
@@ -132,6 +196,7 @@ def test_montecarlo_streams_runs(tmp_path, capsys):
 
 def test_montecarlo_same_seed_same_draws(tmp_path):
     from turbotrack.batch.montecarlo import MonteCarloSpec, _draws
+
     a = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
     b = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
     c = list(_draws(MonteCarloSpec("B4", runs=4, seed=10, scatter=0.01)))

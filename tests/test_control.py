@@ -21,8 +21,14 @@ def ctrl(engine):
 
 
 def _pla_step(engine, pla0, pla1, duration=8.0, substeps=1, mode="speed"):
-    sc = parse_scenario({"duration_s": duration, "substeps": substeps, "control": {"mode": mode},
-                         "profiles": {"pla_deg": [[0.0, pla0], [1.0, pla0], [1.0, pla1]]}})
+    sc = parse_scenario(
+        {
+            "duration_s": duration,
+            "substeps": substeps,
+            "control": {"mode": mode},
+            "profiles": {"pla_deg": [[0.0, pla0], [1.0, pla0], [1.0, pla1]]},
+        }
+    )
     return run_scenario(sc, engine)
 
 
@@ -48,11 +54,11 @@ def test_schedules():
 def test_pla_steps_settle_within_limits(engine, ctrl, pla0, pla1):
     res = _pla_step(engine, pla0, pla1, duration=12.0)
     ts = _settling(res, 1.0)
-    assert 0.3 < ts < 6.5                                  # a plausible few seconds
+    assert 0.3 < ts < 6.5  # a plausible few seconds
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         trim = engine.trim(0, 0, n1=pla_to_n1c(pla1), a8=a8_schedule(pla1, ctrl.A8d))
-    assert res["N1"][-1] == pytest.approx(trim.N1, rel=1e-3)   # within the settling tail
+    assert res["N1"][-1] == pytest.approx(trim.N1, rel=1e-3)  # within the settling tail
     assert np.all(res["N2"] <= ctrl.n2_max * (1 + 1e-6))
     assert np.all(res["T5"] <= ctrl.t5_max * (1 + 1e-6))
     assert np.all(res["fan_SM"] > 0.05) and np.all(res["hpc_SM"] > 0.05)
@@ -75,10 +81,14 @@ def test_halving_step_changes_pla_response_below_0p2_percent(engine):
 
 
 def test_thrust_loop_holds_demand_after_degradation(engine):
-    sc = parse_scenario({"duration_s": 6.0, "control": {"mode": "thrust"},
-                         "profiles": {"pla_deg": 60.0},
-                         "health": {"events": [{"name": "hpt_eff", "t_s": 1.0,
-                                                "delta": -0.01}]}})
+    sc = parse_scenario(
+        {
+            "duration_s": 6.0,
+            "control": {"mode": "thrust"},
+            "profiles": {"pla_deg": 60.0},
+            "health": {"events": [{"name": "hpt_eff", "t_s": 1.0, "delta": -0.01}]},
+        }
+    )
     res = run_scenario(sc, engine)
     dem = res["Fn_demand"]
     assert np.all(np.isfinite(dem))

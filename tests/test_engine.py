@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 from turbotrack import (
-    EngineDefinitionError, EngineModel, EnvelopeError, MatchingError, load_engine, parse_engine,
+    EngineDefinitionError,
+    EngineModel,
+    EnvelopeError,
+    MatchingError,
+    load_engine,
+    parse_engine,
 )
 from turbotrack.engine.components import compressor, nozzle_convergent
 from turbotrack.engine.definition import reference_engine_text
@@ -26,7 +31,7 @@ def _st(p, s):
 def test_design_point_is_plausible(engine):
     d = engine.design_point.to_dict()
     assert 65e3 <= d["Fn_N"] <= 85e3
-    assert 19e-6 <= d["TSFC_kg_N_s"] <= 24e-6          # 19-24 g/(kN s)
+    assert 19e-6 <= d["TSFC_kg_N_s"] <= 24e-6  # 19-24 g/(kN s)
     assert 700 <= d["stations"]["3"]["Tt_K"] <= 850
     assert d["W2_kg_s"] == pytest.approx(100.0, rel=1e-12)
     assert d["BPR"] == pytest.approx(0.6, rel=1e-12)
@@ -39,7 +44,7 @@ def test_design_point_is_plausible(engine):
 
 def test_trim_at_design_inputs_reproduces_design(engine):
     d = engine.design_point
-    start = engine.trim(0.0, 0.0, n1=0.85)            # a distant starting point
+    start = engine.trim(0.0, 0.0, n1=0.85)  # a distant starting point
     p = engine.trim(0.0, 0.0, wf=d.WF, a8=d.A8, guess=start)
     assert p.solver.converged and p.solver.iterations > 0
     for name in ("FN", "FG", "N1", "N2", "BPR", "FAN_PR", "HPC_PR", "HPT_PR", "LPT_PR"):
@@ -71,14 +76,18 @@ def _conservation(engine, p):
     hh = lambda s: h(T[s], F[s])
     errs["fan_energy"] = (W["2"] * (hh("21") - hh("2")) - p.FAN_PWR) / p.FAN_PWR
     errs["hpc_energy"] = (W["3"] * (hh("3") - hh("21")) - p.HPC_PWR) / p.HPC_PWR
-    errs["burner_energy"] = ((W["4"] * hh("4") - W["3"] * hh("3")) /
-                             (burner.p["eff"] * p.WF * burner.p["LHV_J_kg"]) - 1.0)
+    errs["burner_energy"] = (W["4"] * hh("4") - W["3"] * hh("3")) / (
+        burner.p["eff"] * p.WF * burner.p["LHV_J_kg"]
+    ) - 1.0
     errs["hpt_energy"] = (W["4"] * (hh("4") - hh("45")) - p.HPT_PWR) / p.HPT_PWR
     errs["lpt_energy"] = (W["45"] * (hh("45") - hh("5")) - p.LPT_PWR) / p.LPT_PWR
-    errs["mixer_energy"] = (W["6"] * hh("6") - W["6c"] * hh("6c") - W["16"] * hh("16")) / (W["6"] * hh("6"))
+    errs["mixer_energy"] = (W["6"] * hh("6") - W["6c"] * hh("6c") - W["16"] * hh("16")) / (
+        W["6"] * hh("6")
+    )
     if p.WFAB > 0:
-        errs["ab_energy"] = ((W["7"] * hh("7") - W["6"] * hh("6")) /
-                             (ab.p["eff"] * p.WFAB * ab.p["LHV_J_kg"]) - 1.0)
+        errs["ab_energy"] = (W["7"] * hh("7") - W["6"] * hh("6")) / (
+            ab.p["eff"] * p.WFAB * ab.p["LHV_J_kg"]
+        ) - 1.0
     else:
         errs["ab_energy"] = (T["7"] - T["6"]) / T["6"]
     errs["lp_shaft"] = (p.LPT_PWR * a.shafts[0].mech_eff - p.FAN_PWR) / p.FAN_PWR
@@ -96,13 +105,23 @@ def _conservation(engine, p):
     return errs
 
 
-@pytest.mark.parametrize("case", [
-    dict(alt_m=0.0, mach=0.0, n1=1.0),
-    dict(alt_m=5000.0, mach=1.0, n1=0.95),
-    dict(alt_m=11000.0, mach=0.8, n1=0.8),
-    dict(alt_m=0.0, mach=0.5, t4=1400.0),
-    dict(alt_m=3000.0, mach=0.6, n1=1.0, wfab=1.5, a8=0.26, health={"hpc_eff": -0.02, "lpt_flow": 0.01}),
-])
+@pytest.mark.parametrize(
+    "case",
+    [
+        dict(alt_m=0.0, mach=0.0, n1=1.0),
+        dict(alt_m=5000.0, mach=1.0, n1=0.95),
+        dict(alt_m=11000.0, mach=0.8, n1=0.8),
+        dict(alt_m=0.0, mach=0.5, t4=1400.0),
+        dict(
+            alt_m=3000.0,
+            mach=0.6,
+            n1=1.0,
+            wfab=1.5,
+            a8=0.26,
+            health={"hpc_eff": -0.02, "lpt_flow": 0.01},
+        ),
+    ],
+)
 def test_conservation(engine, case):
     p = engine.trim(**case)
     assert p.solver.converged
@@ -115,6 +134,7 @@ def test_isentropic_compression_hand_calculation():
     """A small pressure ratio at 288 K, where cp is constant to 1e-4: T2/T1 = PR^(R/cp)."""
     from turbotrack.gas.thermo import T_isentropic
     from turbotrack.maps.interp import map_block
+
     T1, pr = 288.15, 1.2
     T2 = T_isentropic(T1, pr, 0.0)
     cpm = cp(0.5 * (T1 + T2), 0.0)
@@ -122,8 +142,20 @@ def test_isentropic_compression_hand_calculation():
     assert T2 == pytest.approx(closed, rel=2e-5)
     # a compressor kernel with efficiency: dh = cp (T2s - T1) / eff
     W, Tt_out, Pt_out, dh, PR, eff, *_ = compressor(
-        T1, 101325.0, 1000.0, 2.0, 1.0 / 1000.0, 1.0, 1.0, 1.0, 0.0, 0.0,
-        map_block(_flat_compressor_map(pr, 0.8)), 0, 1.0)
+        T1,
+        101325.0,
+        1000.0,
+        2.0,
+        1.0 / 1000.0,
+        1.0,
+        1.0,
+        1.0,
+        0.0,
+        0.0,
+        map_block(_flat_compressor_map(pr, 0.8)),
+        0,
+        1.0,
+    )
     assert PR == pytest.approx(pr, rel=1e-12) and eff == pytest.approx(0.8, rel=1e-12)
     assert dh == pytest.approx(cpm * (closed - T1) / 0.8, rel=1e-4)
 
@@ -141,7 +173,7 @@ def test_choked_nozzle_hand_calculation():
     W, Fg, Ps, V, choked = nozzle_convergent(Tt, Pt, 0.0, A, 101325.0, 1.0)
     assert choked == 1.0
     R = gas_R(0.0)
-    g = cp(275.0, 0.0) / (cp(275.0, 0.0) - R)        # gamma near the throat's static 250 K
+    g = cp(275.0, 0.0) / (cp(275.0, 0.0) - R)  # gamma near the throat's static 250 K
     closed = A * Pt / math.sqrt(R * Tt) * math.sqrt(g) * (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
     assert W == pytest.approx(closed, rel=1e-3)
     assert Ps / Pt == pytest.approx((2 / (g + 1)) ** (g / (g - 1)), rel=1e-3)
@@ -166,7 +198,9 @@ def test_efficiency_drop_directions(engine, name):
     assert _st(at_n1, "5")["Tt_K"] > _st(base, "5")["Tt_K"]
     assert at_n1.TSFC > base.TSFC
     # the gross thrust of the choked nozzle tracks its total pressure
-    assert np.sign(at_n1.FG - base.FG) == np.sign(_st(at_n1, "7")["Pt_Pa"] - _st(base, "7")["Pt_Pa"])
+    assert np.sign(at_n1.FG - base.FG) == np.sign(
+        _st(at_n1, "7")["Pt_Pa"] - _st(base, "7")["Pt_Pa"]
+    )
 
 
 def test_fn_t4_t5_n2_targets(engine):
@@ -188,6 +222,7 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
     from turbotrack.engine.model import OFFMAP_MARGIN
     from turbotrack.errors import OffMapError, OffMapWarning
     from turbotrack.errors import SurgeError
+
     counts = {"converged": 0, "warned": 0, "OffMapError": 0, "SurgeError": 0, "other": 0}
     for alt in np.linspace(0.0, 15000.0, 6):
         for mach in np.linspace(0.0, 1.8, 7):
@@ -198,7 +233,9 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
                         p = engine.trim(alt, mach, n1=n1)
                     except OffMapError as exc:
                         counts["OffMapError"] += 1
-                        assert "of the span beyond its table" in str(exc) and " map reads " in str(exc)
+                        assert "of the span beyond its table" in str(exc) and " map reads " in str(
+                            exc
+                        )
                         continue
                     except SurgeError as exc:
                         counts["SurgeError"] += 1
@@ -213,7 +250,7 @@ def test_envelope_grid_converges_or_fails_clearly(engine):
                 counts["warned" if warned else "converged"] += 1
                 assert p.solver.converged and math.isfinite(p.FN) and p.FN == p.FN
                 assert p.N1 == pytest.approx(n1 * 10000.0, rel=1e-12)
-                for name, code, x, y, mo in engine._offmap(p.out):      # within the margin
+                for _name, _code, x, y, mo in engine._offmap(p.out):  # within the margin
                     for v, ax in ((x, mo.arrays()[0]), (y, mo.arrays()[1])):
                         span = ax[-1] - ax[0]
                         assert ax[0] - OFFMAP_MARGIN * span <= v <= ax[-1] + OFFMAP_MARGIN * span
@@ -241,14 +278,20 @@ def test_bad_inputs(engine):
 
 def test_engine_file_errors(tmp_path):
     text = reference_engine_text()
-    with pytest.raises(EngineDefinitionError, match=r"element 'fan' \(compressor\): missing field 'pr'"):
+    with pytest.raises(
+        EngineDefinitionError, match=r"element 'fan' \(compressor\): missing field 'pr'"
+    ):
         parse_engine(text.replace("pr = 3.8", ""), "e.toml")
-    with pytest.raises(EngineDefinitionError,
-                       match=r"element 'hpc' \(compressor\): eff = 1.5 is outside the allowed range"):
+    with pytest.raises(
+        EngineDefinitionError,
+        match=r"element 'hpc' \(compressor\): eff = 1.5 is outside the allowed range",
+    ):
         parse_engine(text.replace("eff = 0.85", "eff = 1.5"), "e.toml")
     with pytest.raises(EngineDefinitionError, match=r"\[design\] W_kg_s = 'lots' is outside"):
         parse_engine(text.replace("W_kg_s = 100.0", 'W_kg_s = "lots"'), "e.toml")
-    with pytest.raises(EngineDefinitionError, match=r"element 'fan' \(compressor\): unknown field 'colour'"):
+    with pytest.raises(
+        EngineDefinitionError, match=r"element 'fan' \(compressor\): unknown field 'colour'"
+    ):
         parse_engine(text.replace('map = "axi5"', 'map = "axi5"\ncolour = 1'), "e.toml")
     with pytest.raises(EngineDefinitionError, match="not valid TOML"):
         parse_engine("[fan\npr = ", "e.toml")

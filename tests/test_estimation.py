@@ -9,15 +9,21 @@ import pytest
 from turbotrack import EngineModel, paper_model
 from turbotrack.linear import linearize
 from turbotrack.estimation import (
-    ControllerTrackingFilter, CTFCore, EstimatorError, KalmanTrackingFilter, KTFCore,
-    ctf_augmented, ctf_discrete_closed_loop, ctf_gains, ktf_gain, make_estimator,
+    CTFCore,
+    EstimatorError,
+    KTFCore,
+    ctf_augmented,
+    ctf_discrete_closed_loop,
+    ctf_gains,
+    ktf_gain,
+    make_estimator,
 )
 from turbotrack.estimation.linear_truth import run_ctf_linear, run_ktf_linear
 from turbotrack.simulation.runner import SimulationError, run_scenario
 from turbotrack.simulation.scenario import ScenarioError, load_scenario, parse_scenario
 
 DT = 0.02
-ETA = np.array([-0.001, -0.001, -0.001, -0.001])       # the paper's four -0.1 % steps, all on
+ETA = np.array([-0.001, -0.001, -0.001, -0.001])  # the paper's four -0.1 % steps, all on
 
 
 @pytest.fixture(scope="module")
@@ -56,27 +62,49 @@ def test_paper_printed_gains_stable_with_dp_kept():
     Abar, Bbar = ctf_augmented(pm.Ap, pm.Bp, pm.Cp, pm.Dp)
     ev = np.linalg.eigvals(Abar + Bbar @ np.hstack([pm.Kx, pm.Ke]))
     assert np.all(ev.real < 0)
-    assert 1.0 / -max(ev.real) == pytest.approx(0.53, abs=0.1)     # slowest about 0.5 s
+    assert 1.0 / -max(ev.real) == pytest.approx(0.53, abs=0.1)  # slowest about 0.5 s
     T = ctf_discrete_closed_loop(pm.Ap, pm.Bp, pm.Cp, pm.Dp, pm.Ke, pm.Kx, DT)
-    assert np.max(np.abs(np.linalg.eigvals(T))) < 1.0                # measured 0.962
+    assert np.max(np.abs(np.linalg.eigvals(T))) < 1.0  # measured 0.962
 
 
 def _models(ours):
     pm = paper_model()
     m = pm.model
     # KTF on (A, G, C, H); CTF on (Ap, Bp, Cp, Dp) (the paper prints different P3/T46 rows)
-    return {"ours": (ours.A, ours.G, ours.C, ours.H, ours.Cz[:1], ours.M[:1],
-                     ours.A, ours.G, ours.C, ours.H),
-            "paper": (m.A, m.G, m.C, m.H, np.array([[1.0, 0.0]]), np.zeros((1, 4)),
-                      pm.Ap, pm.Bp, pm.Cp, pm.Dp)}
+    return {
+        "ours": (
+            ours.A,
+            ours.G,
+            ours.C,
+            ours.H,
+            ours.Cz[:1],
+            ours.M[:1],
+            ours.A,
+            ours.G,
+            ours.C,
+            ours.H,
+        ),
+        "paper": (
+            m.A,
+            m.G,
+            m.C,
+            m.H,
+            np.array([[1.0, 0.0]]),
+            np.zeros((1, 4)),
+            pm.Ap,
+            pm.Bp,
+            pm.Cp,
+            pm.Dp,
+        ),
+    }
 
 
 @pytest.mark.parametrize("which", ["ours", "paper"])
 def test_ktf_on_linear_truth(ours, which):
     A, G, C, H, Cz, M, *_ = _models(ours)[which]
-    core = KTFCore(A, G, C, H, Cz, M, 0.002 ** 2 * np.eye(6), 0.002 ** 2 * np.eye(4), DT)
+    core = KTFCore(A, G, C, H, Cz, M, 0.002**2 * np.eye(6), 0.002**2 * np.eye(4), DT)
     assert np.all(core.eig_c.real < 0) and np.max(np.abs(core.eig_discrete)) < 1.0
-    tun, err = run_ktf_linear(core, A, G, C, H, Cz, M, ETA, DT, 30000)   # 600 s: a slow mode
+    tun, err = run_ktf_linear(core, A, G, C, H, Cz, M, ETA, DT, 30000)  # 600 s: a slow mode
     assert np.allclose(tun[-1], ETA, rtol=1e-3, atol=1e-7)
     assert abs(err[-1]) < 1e-7
 
@@ -91,17 +119,28 @@ def test_ctf_on_linear_truth(ours, which, state):
     T = ctf_discrete_closed_loop(Ap, Bp, Cp, Dp, Ke, Kx, DT)
     assert np.max(np.abs(np.linalg.eigvals(T))) < 1.0
     core = CTFCore(Ke, Kx, DT, (-0.1, 0.1), Ap, Bp, state)
-    tun, err, trk = run_ctf_linear(core, A, G, C, H, Cz, M, ETA, DT, 3000)   # 60 s
+    tun, err, trk = run_ctf_linear(core, A, G, C, H, Cz, M, ETA, DT, 3000)  # 60 s
     assert np.allclose(tun[-1], ETA, rtol=1e-6, atol=1e-10)
     assert abs(err[-1]) < 1e-9 and np.max(np.abs(trk[-1])) < 1e-10
 
 
 def test_discrete_ktf_design_also_converges(ours):
-    core = KTFCore(ours.A, ours.G, ours.C, ours.H, ours.Cz[:1], ours.M[:1],
-                   0.002 ** 2 * np.eye(6), 0.002 ** 2 * np.eye(4), DT, design="discrete")
+    core = KTFCore(
+        ours.A,
+        ours.G,
+        ours.C,
+        ours.H,
+        ours.Cz[:1],
+        ours.M[:1],
+        0.002**2 * np.eye(6),
+        0.002**2 * np.eye(4),
+        DT,
+        design="discrete",
+    )
     assert np.max(np.abs(core.eig_discrete)) < 1.0
-    tun, err = run_ktf_linear(core, ours.A, ours.G, ours.C, ours.H, ours.Cz[:1], ours.M[:1],
-                              ETA, DT, 30000)
+    tun, err = run_ktf_linear(
+        core, ours.A, ours.G, ours.C, ours.H, ours.Cz[:1], ours.M[:1], ETA, DT, 30000
+    )
     assert np.allclose(tun[-1], ETA, rtol=1e-3, atol=1e-7)
 
 
@@ -143,9 +182,12 @@ def test_p2_off_design_open_loop(engine):
 
 def _noisy_p1(seed):
     sc = load_scenario("P1")
-    return sc.with_changes(duration_s=6.0,
-                           sensors=sc.sensors.__class__(sc.sensors.names, "uniform", 0.005, seed,
-                                                        sc.sensors.lag_s, sc.sensors.quantum))
+    return sc.with_changes(
+        duration_s=6.0,
+        sensors=sc.sensors.__class__(
+            sc.sensors.names, "uniform", 0.005, seed, sc.sensors.lag_s, sc.sensors.quantum
+        ),
+    )
 
 
 def test_same_seed_same_results(engine):
@@ -157,11 +199,13 @@ def test_same_seed_same_results(engine):
 
 
 def test_diverging_estimator_stops_the_run_and_keeps_results(engine):
-    sc = load_scenario("P1")
-    d = {"name": "unstable", "duration_s": 10.0,
-         "profiles": {"pla_deg": 70.0},
-         "health": {"events": [{"name": "fan_eff", "t_s": 1.0, "delta": -0.001}]},
-         "estimators": [{"kind": "CTF", "q": 1e9}]}
+    d = {
+        "name": "unstable",
+        "duration_s": 10.0,
+        "profiles": {"pla_deg": 70.0},
+        "health": {"events": [{"name": "fan_eff", "t_s": 1.0, "delta": -0.001}]},
+        "estimators": [{"kind": "CTF", "q": 1e9}],
+    }
     with pytest.raises(SimulationError, match="CTF") as info:
         run_scenario(parse_scenario(d), engine)
     res = info.value.results
@@ -169,11 +213,14 @@ def test_diverging_estimator_stops_the_run_and_keeps_results(engine):
 
 
 def test_closed_thrust_loop_on_an_estimate(engine):
-    d = {"name": "closed", "duration_s": 8.0,
-         "control": {"mode": "thrust", "thrust_signal": "CTF"},
-         "profiles": {"pla_deg": 70.0},
-         "health": {"events": [{"name": "hpc_eff", "t_s": 1.0, "delta": -0.001}]},
-         "estimators": [{"kind": "CTF"}]}
+    d = {
+        "name": "closed",
+        "duration_s": 8.0,
+        "control": {"mode": "thrust", "thrust_signal": "CTF"},
+        "profiles": {"pla_deg": 70.0},
+        "health": {"events": [{"name": "hpc_eff", "t_s": 1.0, "delta": -0.001}]},
+        "estimators": [{"kind": "CTF"}],
+    }
     res = run_scenario(parse_scenario(d), engine)
     assert np.allclose(res["thrust_signal"][1:], res["Fn_CTF"][1:])
     # the loop holds the estimate on the demand; the true thrust follows within the error

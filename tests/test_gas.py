@@ -51,8 +51,13 @@ def sol_nasa7():
 def sol_nasa9():
     sp9 = {s.name: s for s in ct.Species.list_from_file("airNASA9.yaml")}
     sp7 = {s.name: s for s in ct.Species.list_from_file("nasa_gas.yaml")}
-    species = [sp9["N2"], sp9["O2"], sp7["Ar"],
-               _species_nasa9_from_turbotrack("CO2"), _species_nasa9_from_turbotrack("H2O")]
+    species = [
+        sp9["N2"],
+        sp9["O2"],
+        sp7["Ar"],
+        _species_nasa9_from_turbotrack("CO2"),
+        _species_nasa9_from_turbotrack("H2O"),
+    ]
     return ct.Solution(thermo="ideal-gas", species=species)
 
 
@@ -243,13 +248,16 @@ def test_flow_function_peaks_at_mach_one(far, Tt):
     assert f[2] >= f[1] and f[2] >= f[3]
     Ts, Ps, V = gas.static_from_mach(Tt, 2e5, 0.5, far)
     assert gas.flow_density_mach(Tt, 2e5, 0.5, far) == pytest.approx(
-        Ps / (gas.gas_R(far) * Ts) * V, rel=1e-14)
+        Ps / (gas.gas_R(far) * Ts) * V, rel=1e-14
+    )
 
 
 def test_package_does_not_import_cantera():
     import subprocess
     import sys
 
-    code = ("import sys, turbotrack.gas, turbotrack.gas.thermo; "
-            "sys.exit(1 if 'cantera' in sys.modules else 0)")
+    code = (
+        "import sys, turbotrack.gas, turbotrack.gas.thermo; "
+        "sys.exit(1 if 'cantera' in sys.modules else 0)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

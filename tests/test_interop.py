@@ -18,6 +18,7 @@ def engine():
 
 def test_state_space_with_named_signals(engine):
     import control as ct
+
     sys = turbotrack.linearize(engine, alt_m=0.0, mach=0.0, pla=70.0)
     assert isinstance(sys, ct.StateSpace)
     assert list(sys.state_labels) == ["N1", "N2"]
@@ -37,9 +38,10 @@ def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
     """At H 5 km, Ma 0.8, N1 0.9 with a worn HPC: d(N1, Fn)/d(Wf) and d(N1, Fn)/d(hpc_eff) of the
     physical model against central differences of trims at fixed A8 (to 1 %)."""
     h = {"hpc_eff": -0.01}
-    sys = turbotrack.linearize(engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h,
-                               tuners=("hpc_eff",), units="physical")
-    dc = np.asarray(sys.dcgain())                      # [outputs, inputs]
+    sys = turbotrack.linearize(
+        engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",), units="physical"
+    )
+    dc = np.asarray(sys.dcgain())  # [outputs, inputs]
     p0 = engine.trim(5000.0, 0.8, n1=0.9, health=h)
     wf, a8 = p0.output("Wf"), p0.output("A8")
     dw = 0.002 * wf
@@ -56,22 +58,43 @@ def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
         fd = (hi.output(name) - lo.output(name)) / (2 * dh)
         assert dc[outs.index(name), 2] == pytest.approx(fd, rel=0.01), name
     # the normalized model is the same one, scaled
-    norm = turbotrack.linearize(engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h,
-                                tuners=("hpc_eff",))
+    norm = turbotrack.linearize(
+        engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",)
+    )
     dcn = np.asarray(norm.dcgain())
     assert dcn[outs.index("N1"), 0] == pytest.approx(
-        dc[outs.index("N1"), 0] * wf / p0.output("N1"), rel=1e-6)
+        dc[outs.index("N1"), 0] * wf / p0.output("N1"), rel=1e-6
+    )
 
 
 @pytest.mark.parametrize("suffix", [".mat", ".npz"])
 def test_model_files_load_back(tmp_path, capsys, suffix):
     out = tmp_path / f"lin{suffix}"
-    assert main(["linearize", "--alt", "5000", "--mach", "0.8", "--n1", "0.9", "--health",
-                 "hpc_eff=-0.01", "--units", "physical", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "linearize",
+                "--alt",
+                "5000",
+                "--mach",
+                "0.8",
+                "--n1",
+                "0.9",
+                "--health",
+                "hpc_eff=-0.01",
+                "--units",
+                "physical",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "wrote" in capsys.readouterr().err
     d = load_model_file(out)
-    sys = turbotrack.linearize(alt_m=5000.0, mach=0.8, n1=0.9, health={"hpc_eff": -0.01},
-                               units="physical")
+    sys = turbotrack.linearize(
+        alt_m=5000.0, mach=0.8, n1=0.9, health={"hpc_eff": -0.01}, units="physical"
+    )
     for k in ("A", "B", "C", "D"):
         np.testing.assert_allclose(d[k], getattr(sys, k), rtol=1e-5, atol=1e-12)
     assert d["states"] == ["N1", "N2"] and d["outputs"][-1] == "Fn"
@@ -81,6 +104,20 @@ def test_model_files_load_back(tmp_path, capsys, suffix):
         assert raw["A"].shape == (2, 2)
     with pytest.raises(SystemExit):
         main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--n1", "0.9"])
-    assert main(["linearize", "--alt", "0", "--mach", "0", "--pla", "70", "--out",
-                 str(tmp_path / "x.txt")]) == 2
+    assert (
+        main(
+            [
+                "linearize",
+                "--alt",
+                "0",
+                "--mach",
+                "0",
+                "--pla",
+                "70",
+                "--out",
+                str(tmp_path / "x.txt"),
+            ]
+        )
+        == 2
+    )
     assert "one of .npz, .mat" in capsys.readouterr().err

@@ -23,11 +23,17 @@ import json
 import numpy as np
 import pytest
 
-from turbotrack import EngineModel, load_engine
+from turbotrack import EngineModel
 from turbotrack.errors import EnvelopeError, MatchingError
 from turbotrack.linear import (
-    LinearSchedule, linear_schedule, linearize, linearize_function, linearize_report,
-    observability, paper_model, pla_to_n1c,
+    LinearSchedule,
+    linear_schedule,
+    linearize,
+    linearize_function,
+    linearize_report,
+    observability,
+    paper_model,
+    pla_to_n1c,
 )
 from turbotrack.linear.linearize import n1c_to_n1, sweep_step
 
@@ -65,17 +71,24 @@ def _linear_plant():
 
     def f(x, u, h):
         dx, du, dh = x - x0, u - u0, h - h0
-        return (A @ dx + B @ du + G @ dh, y_off + C @ x + D @ u + H @ h,
-                z_off + Cz @ x + Dz @ u + M @ h)
+        return (
+            A @ dx + B @ du + G @ dh,
+            y_off + C @ x + D @ u + H @ h,
+            z_off + Cz @ x + Dz @ u + M @ h,
+        )
 
     y0 = y_off + C @ x0 + D @ u0 + H @ h0
     z0 = z_off + Cz @ x0 + Dz @ u0 + M @ h0
     sx, su, sy, sz = (np.abs(v) for v in (x0, u0, y0, z0))
     expect = {
-        "A": A * sx[None, :] / sx[:, None], "B": B * su[None, :] / sx[:, None],
-        "G": G / sx[:, None], "C": C * sx[None, :] / sy[:, None],
-        "D": D * su[None, :] / sy[:, None], "H": H / sy[:, None],
-        "Cz": Cz * sx[None, :] / sz[:, None], "Dz": Dz * su[None, :] / sz[:, None],
+        "A": A * sx[None, :] / sx[:, None],
+        "B": B * su[None, :] / sx[:, None],
+        "G": G / sx[:, None],
+        "C": C * sx[None, :] / sy[:, None],
+        "D": D * su[None, :] / sy[:, None],
+        "H": H / sy[:, None],
+        "Cz": Cz * sx[None, :] / sz[:, None],
+        "Dz": Dz * su[None, :] / sz[:, None],
         "M": M / sz[:, None],
     }
     return f, x0, u0, h0, expect, y0
@@ -141,7 +154,7 @@ def test_dc_gain_matches_nonlinear_trim(engine, alt, mach):
     p = engine.trim(alt, mach, n1=1.0)
     m = linearize(engine, p, unmeasured=("Fn",))
     dc = m.dc_gain()
-    gain = np.vstack([dc["y"], dc["z"]])            # rows N1 N2 P3 T5 Fn; cols Wf A8 tuners
+    gain = np.vstack([dc["y"], dc["z"]])  # rows N1 N2 P3 T5 Fn; cols Wf A8 tuners
     base = _outs(p)
     wf0, a80 = p.output("Wf"), p.output("A8")
 
@@ -173,11 +186,32 @@ def test_state_space_views_and_json(design_model):
     np.testing.assert_array_equal(Abar[2:], 0.0)
     np.testing.assert_array_equal(Abar[:2, 2:], m.G)
     # DC gain agrees with python-control's
-    np.testing.assert_allclose(np.asarray(sys.dcgain()), np.vstack(
-        [m.dc_gain()["y"], m.dc_gain()["z"]]), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(sys.dcgain()),
+        np.vstack([m.dc_gain()["y"], m.dc_gain()["z"]]),
+        rtol=1e-10,
+        atol=1e-12,
+    )
     d = json.loads(json.dumps(m.to_dict()))
-    for key in ("states", "inputs", "outputs", "A", "B", "C", "D", "eigenvalues_real",
-                "eigenvalues_imag", "G", "H", "M", "Cz", "Dz", "scales", "step", "sweep"):
+    for key in (
+        "states",
+        "inputs",
+        "outputs",
+        "A",
+        "B",
+        "C",
+        "D",
+        "eigenvalues_real",
+        "eigenvalues_imag",
+        "G",
+        "H",
+        "M",
+        "Cz",
+        "Dz",
+        "scales",
+        "step",
+        "sweep",
+    ):
         assert key in d
     np.testing.assert_allclose(sorted(d["eigenvalues_real"]), sorted(m.eigenvalues().real))
     text = linearize_report(m)
@@ -191,9 +225,13 @@ def test_observability_design_point(design_model):
 
 
 def test_other_outputs_available(engine):
-    m = linearize(engine, outputs=("N1", "N2", "P3", "T46", "T3", "P21", "T21", "P5"),
-                  unmeasured=("Fn", "Fg", "T4", "W2", "fan_SM", "hpc_SM"),
-                  tuners=("fan_flow", "hpt_flow"), step=3e-5)
+    m = linearize(
+        engine,
+        outputs=("N1", "N2", "P3", "T46", "T3", "P21", "T21", "P5"),
+        unmeasured=("Fn", "Fg", "T4", "W2", "fan_SM", "hpc_SM"),
+        tuners=("fan_flow", "hpt_flow"),
+        step=3e-5,
+    )
     assert m.H.shape == (8, 2) and m.M.shape == (6, 2) and m.sweep == ()
     assert np.all(np.isfinite(m.C)) and np.all(np.isfinite(m.M))
     # more fuel: hotter burner exit at steady state

@@ -55,6 +55,7 @@ def _axes(m):
 # packaged data
 # ------------------------------------------------------------------------------------------
 
+
 def test_packaged_maps_load():
     assert set(PACKAGED_MAPS) == set(COMPRESSORS) | set(TURBINES)
     for name in COMPRESSORS:
@@ -70,8 +71,13 @@ def test_packaged_maps_load():
 
 
 def test_expected_shapes_and_design_points():
-    shapes = {"axi5": (10, 9), "hpcmap": (14, 11), "ncp01": (11, 12),
-              "hpt1269": (6, 20), "lpt2269": (7, 20)}
+    shapes = {
+        "axi5": (10, 9),
+        "hpcmap": (14, 11),
+        "ncp01": (11, 12),
+        "hpt1269": (6, 20),
+        "lpt2269": (7, 20),
+    }
     for name, shape in shapes.items():
         m = load_map(name)
         for t in _tables(m).values():
@@ -119,6 +125,7 @@ def test_notice():
 # ------------------------------------------------------------------------------------------
 # interpolation
 # ------------------------------------------------------------------------------------------
+
 
 def test_exact_at_nodes_all_tables():
     for name in PACKAGED_MAPS:
@@ -211,11 +218,11 @@ def test_c1_across_nodes():
     xa, ya = _axes(m)
     for y in (2.0, 1.9):
         for k in (3, 7):
-            left, right = _slopes(lambda x: interp2(xa, ya, m.wc, x, y), xa[k])
+            left, right = _slopes(lambda x, y=y: interp2(xa, ya, m.wc, x, y), xa[k])
             assert right == pytest.approx(left, rel=1e-3)
     for x in (0.93, 1.0):
         for k in (2, 5):
-            left, right = _slopes(lambda y: interp2(xa, ya, m.pr, x, y), ya[k])
+            left, right = _slopes(lambda y, x=x: interp2(xa, ya, m.pr, x, y), ya[k])
             assert right == pytest.approx(left, rel=1e-3)
     t = load_map("lpt2269")
     xa, ya = _axes(t)
@@ -252,15 +259,21 @@ def test_linear_extrapolation_outside():
         # and in y, the edge value with the edge slope (one-sided three-point difference)
         i = 1
         h0, h1 = ya[1] - ya[0], ya[2] - ya[1]
-        d0 = (-(2 * h0 + h1) / (h0 * (h0 + h1)) * t[i, 0] + (h0 + h1) / (h0 * h1) * t[i, 1]
-              - h0 / (h1 * (h0 + h1)) * t[i, 2])
+        d0 = (
+            -(2 * h0 + h1) / (h0 * (h0 + h1)) * t[i, 0]
+            + (h0 + h1) / (h0 * h1) * t[i, 1]
+            - h0 / (h1 * (h0 + h1)) * t[i, 2]
+        )
         for dy in (0.1, 1.0, 3.0):
-            assert interp2(xa, ya, t, xa[i], ya[0] - dy) == pytest.approx(t[i, 0] - d0 * dy, rel=1e-12)
+            assert interp2(xa, ya, t, xa[i], ya[0] - dy) == pytest.approx(
+                t[i, 0] - d0 * dy, rel=1e-12
+            )
 
 
 # ------------------------------------------------------------------------------------------
 # off-map codes and texts
 # ------------------------------------------------------------------------------------------
+
 
 def test_offmap_codes():
     m = load_map("axi5")
@@ -286,8 +299,10 @@ def test_describe_offmap():
     lines = describe_offmap(m.read(0.35, 2.0).code, m, 0.35, 2.0)
     assert lines == ["fan map: corrected speed 0.35 below table range [0.4, 1.1]"]
     lines = describe_offmap(10, m, 1.2, 2.7, component="Fan")
-    assert lines == ["Fan map: corrected speed 1.2 above table range [0.4, 1.1]",
-                     "Fan map: R-line 2.7 above table range [1, 2.6]"]
+    assert lines == [
+        "Fan map: corrected speed 1.2 above table range [0.4, 1.1]",
+        "Fan map: R-line 2.7 above table range [1, 2.6]",
+    ]
     t = load_map("lpt2269")
     lines = describe_offmap(t.read(100.0, 2.5).code, t, 100.0, 2.5)
     assert lines == ["lpt map: pressure ratio 2.5 below table range [3, 8]"]
@@ -296,6 +311,7 @@ def test_describe_offmap():
 # ------------------------------------------------------------------------------------------
 # scaling and surge line
 # ------------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", COMPRESSORS)
 def test_compressor_scalars_reproduce_design(name):
@@ -366,6 +382,7 @@ def test_kernels_callable_from_njit():
 # ------------------------------------------------------------------------------------------
 # validation of malformed files
 # ------------------------------------------------------------------------------------------
+
 
 def _raw(name):
     return json.loads(_data_dir().joinpath(f"{name}.json").read_text())

@@ -12,7 +12,6 @@ import re
 import shutil
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,7 +38,7 @@ def test_plateaus():
 def test_steady_errors_piecewise_constant():
     t = np.arange(0, 15.0 + 1e-9, 0.02)
     e = np.where(t < 5, 0.0, np.where(t < 10, 0.3, -0.2))
-    e = e + np.where((t >= 5) & (t < 5.5), 5.0, 0.0)       # a transient that must not count
+    e = e + np.where((t >= 5) & (t < 5.5), 5.0, 0.0)  # a transient that must not count
     ss = M.steady_errors(t, e, [5.0, 10.0])
     assert len(ss) == 3
     assert ss == pytest.approx([0.0, 0.3, -0.2], abs=1e-12)
@@ -47,7 +46,7 @@ def test_steady_errors_piecewise_constant():
 
 def test_steady_error_window_is_last_second():
     t = np.arange(0, 4.0 + 1e-9, 0.02)
-    e = t.copy()                                   # mean of t over [1, 2) is 1.49 (samples)
+    e = t.copy()  # mean of t over [1, 2) is 1.49 (samples)
     ss = M.steady_errors(t, e, [2.0], t_end=4.0)
     assert ss[0] == pytest.approx(np.mean(t[(t >= 1 - 1e-9) & (t < 2 - 1e-9)]))
     assert ss[1] == pytest.approx(np.mean(t[t >= 3 - 1e-9]))
@@ -88,7 +87,7 @@ def test_noise_std_and_ratio():
 
 def test_tracking_rms_and_oscillations():
     y = np.full(100, 1000.0)
-    ym = y - np.where(np.arange(100) % 2 == 0, 1.0, -1.0)    # +-1 on a design value of 500
+    ym = y - np.where(np.arange(100) % 2 == 0, 1.0, -1.0)  # +-1 on a design value of 500
     assert M.tracking_rms_pct(y, ym, 500.0) == pytest.approx(0.2)
     t = np.linspace(0, 10, 100)
     assert M.tracking_rms_pct(y, ym * 0 + y, 500.0, t) == 0.0
@@ -100,7 +99,7 @@ def test_overshoot():
     t = np.arange(0, 10.0, 0.1)
     true = np.where(t < 5, 0.0, -1.0)
     est = np.where(t < 5, 0.0, -1.0)
-    est[(t > 6) & (t < 6.5)] = -1.5                         # 50 % beyond the -1 step
+    est[(t > 6) & (t < 6.5)] = -1.5  # 50 % beyond the -1 step
     assert M.overshoot_pct(est, true, t, [5.0]) == pytest.approx(50.0)
     assert M.overshoot_pct(true, true, t, [5.0]) == 0.0
 
@@ -115,21 +114,28 @@ def test_finite_or_none():
 def quick_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
     from turbotrack import cli
+
     choices = cli.build_parser()._subparsers._group_actions[0].choices
     t = time.perf_counter()
     if "paper" in choices:
         rc = cli.main(["paper", "--quick", "--out", str(out)])
-    else:   # until the CLI carries the subcommand (see test_cli_has_paper)
+    else:  # until the CLI carries the subcommand (see test_cli_has_paper)
         from turbotrack.study.paper import paper_command
+
         rc = paper_command(str(out), quick=True, progress=False)
     wall = time.perf_counter() - t
-    return {"rc": rc, "out": out, "wall": wall,
-            "metrics": json.loads((out / "metrics.json").read_text()),
-            "claims": json.loads((out / "claims.json").read_text())}
+    return {
+        "rc": rc,
+        "out": out,
+        "wall": wall,
+        "metrics": json.loads((out / "metrics.json").read_text()),
+        "claims": json.loads((out / "claims.json").read_text()),
+    }
 
 
 def test_cli_has_paper():
     from turbotrack import cli
+
     choices = cli.build_parser()._subparsers._group_actions[0].choices
     assert "paper" in choices, "cli.py lacks the `paper` subcommand"
 
@@ -142,8 +148,19 @@ def test_quick_study_runs(quick_study):
         assert (out / name).stat().st_size > 0, name
     pngs = sorted(out.glob("fig_*.png"))
     svgs = sorted(out.glob("fig_*.svg"))
-    assert len(pngs) == 6 and len(svgs) == 6
+    # the six figures of the paper and the fan and HPC maps, each with the data it plots
+    assert len(pngs) == 8 and len(svgs) == 8
+    assert {p.stem for p in pngs} >= {"fig_map_fan", "fig_map_hpc"}
+    import pandas as pd
+
+    for p in pngs:
+        series = pd.read_parquet(p.with_suffix(".parquet"))
+        assert list(series.columns) == ["panel", "panel_label", "series", "x", "y"]
+        assert len(series) > 50 and series["y"].notna().any(), p
+    p6 = pd.read_parquet(out / "fig_p6_sensor_noise.parquet")
+    assert {"F_KTF (estimate) (0.5 s average)", "F_e (true, raw)"} <= set(p6["series"])
     import matplotlib.image as mpimg
+
     for p in pngs:
         img = mpimg.imread(p)
         assert img.shape[0] > 300 and img.shape[1] > 600, p
@@ -159,6 +176,7 @@ def _finite(v):
 def test_metrics_structure_and_ranges(quick_study):
     import turbotrack
     from turbotrack.engine.model import EngineModel
+
     m = quick_study["metrics"]
     assert m["version"] == turbotrack.__version__
     assert re.fullmatch(r"[0-9a-f]{64}", m["engine"]["sha256"])
@@ -197,8 +215,13 @@ def test_metrics_structure_and_ranges(quick_study):
 
 
 def test_claims_are_computed_from_the_numbers(quick_study):
-    from turbotrack.study.claims import CTF_BIAS_MAX_PCT, CTF_KTF_FACTOR, KTF_BIAS_MIN_PCT, \
-        evaluate_claims
+    from turbotrack.study.claims import (
+        CTF_BIAS_MAX_PCT,
+        CTF_KTF_FACTOR,
+        KTF_BIAS_MIN_PCT,
+        evaluate_claims,
+    )
+
     m, c = quick_study["metrics"], quick_study["claims"]
     ids = [x["id"] for x in c["claims"]]
     assert ids == [1, 2, 3, 4, 5]
@@ -211,13 +234,19 @@ def test_claims_are_computed_from_the_numbers(quick_study):
     # claim 2 by hand from the metrics, open loop
     k = m["P2"]["open_loop"]["KTF"]["steady_error_pct"][-1]
     t = m["P2"]["open_loop"]["CTF"]["steady_error_pct"][-1]
-    expect = ("holds" if abs(k) > KTF_BIAS_MIN_PCT and abs(t) <= CTF_BIAS_MAX_PCT
-              and abs(t) <= abs(k) / CTF_KTF_FACTOR else "does not hold")
+    expect = (
+        "holds"
+        if abs(k) > KTF_BIAS_MIN_PCT
+        and abs(t) <= CTF_BIAS_MAX_PCT
+        and abs(t) <= abs(k) / CTF_KTF_FACTOR
+        else "does not hold"
+    )
     c2 = c["claims"][1]["loops"]["open_loop"]
     assert c2["verdict"] == expect
     assert c2["numbers"]["KTF_last_steady_pct"] == pytest.approx(k)
     # changing the numbers changes the verdict (the rule is not a constant)
     import copy
+
     fake = copy.deepcopy(m)
     fake["P6"]["open_loop"]["KTF"]["noise_std_pct"] = 0.1
     fake["P6"]["open_loop"]["CTF"]["noise_std_pct"] = 0.1
@@ -232,8 +261,14 @@ def test_metrics_csv(quick_study):
     with open(quick_study["out"] / "metrics.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert rows and set(rows[0]) == {"experiment", "loop", "filter", "metric", "plateau", "value"}
-    ss = [r for r in rows if r["experiment"] == "P2" and r["loop"] == "open_loop"
-          and r["filter"] == "KTF" and r["metric"] == "steady_error_pct"]
+    ss = [
+        r
+        for r in rows
+        if r["experiment"] == "P2"
+        and r["loop"] == "open_loop"
+        and r["filter"] == "KTF"
+        and r["metric"] == "steady_error_pct"
+    ]
     vals = quick_study["metrics"]["P2"]["open_loop"]["KTF"]["steady_error_pct"]
     assert [float(r["value"]) for r in ss] == pytest.approx(vals, rel=1e-6, abs=1e-12)
 
@@ -241,18 +276,29 @@ def test_metrics_csv(quick_study):
 # ----------------------------------------------------------------------------- the browser
 def test_report_in_headless_chromium(quick_study, tmp_path):
     assert os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK), (
-        f"{CHROMIUM} is missing: apt-get install -y chromium (Debian's package)")
+        f"{CHROMIUM} is missing: apt-get install -y chromium (Debian's package)"
+    )
     report = quick_study["out"] / "report.html"
     text = report.read_text()
     n_img = len(re.findall(r"<img\b", text))
     n_tab = len(re.findall(r"<table\b", text))
-    assert n_img == 6 and n_tab > 10
-    assert "src=\"http" not in text and "href=\"http" not in text     # self-contained
+    assert n_img == 8 and n_tab > 10  # six paper figures, the fan and HPC maps
+    assert 'src="http' not in text and 'href="http' not in text  # self-contained
     profile = tmp_path / "chromium-profile"
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           "--no-first-run", f"--user-data-dir={profile}", "--virtual-time-budget=5000",
-           "--dump-dom", report.resolve().as_uri()]
+    cmd = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        f"--user-data-dir={profile}",
+        "--virtual-time-budget=5000",
+        "--dump-dom",
+        report.resolve().as_uri(),
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]
     mt = re.search(r'<p id="load-summary"([^>]*)>', p.stdout)

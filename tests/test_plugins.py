@@ -20,14 +20,20 @@ def on_path(monkeypatch):
 
 
 def _scenario(extra=""):
-    return {"name": "plug", "duration_s": 12.0,
-            "health": {"events": [{"name": "hpc_eff", "t_s": 1.0, "delta": -0.002}]},
-            "estimators": [{"kind": "KTF"},
-                           {"kind": "my_filters:IntegralTracker", "name": "mine", "gain": 3.0}]}
+    return {
+        "name": "plug",
+        "duration_s": 12.0,
+        "health": {"events": [{"name": "hpc_eff", "t_s": 1.0, "delta": -0.002}]},
+        "estimators": [
+            {"kind": "KTF"},
+            {"kind": "my_filters:IntegralTracker", "name": "mine", "gain": 3.0},
+        ],
+    }
 
 
 def test_a_plugin_named_in_a_scenario_runs_next_to_the_ktf(on_path, tmp_path):
     from turbotrack.simulation.runner import run_scenario
+
     sc = parse_scenario(_scenario())
     assert sc.estimators[1].settings()["gain"] == 3.0
     res = run_scenario(sc)
@@ -40,6 +46,7 @@ def test_a_plugin_named_in_a_scenario_runs_next_to_the_ktf(on_path, tmp_path):
     assert abs(ktf[-1] - fn[-1]) < abs(step)
     paths = res.write(tmp_path, "plug")
     import json
+
     summary = json.loads(Path(paths["summary"]).read_text())
     assert "mine" in json.dumps(summary)
 
@@ -48,6 +55,7 @@ def test_a_plugin_object_passed_to_run_scenario(on_path):
     from my_filters import IntegralTracker
     from turbotrack import EngineModel
     from turbotrack.simulation.runner import run_scenario
+
     e = EngineModel()
     sc = parse_scenario({"name": "obj", "duration_s": 2.0, "estimators": [{"kind": "CTF"}]})
     res = run_scenario(sc, e, estimators=[IntegralTracker(e, name="obj_filter", gain=1.0)])
@@ -60,6 +68,7 @@ def test_a_plugin_object_passed_to_run_scenario(on_path):
 
 def test_bad_plugins_are_clear_errors(on_path):
     from turbotrack.estimation import EstimatorError, make_estimator
+
     d = _scenario()
     d["estimators"][1]["kind"] = "no_such_module:Filter"
     with pytest.raises(ScenarioError, match="cannot import 'no_such_module'"):
@@ -71,5 +80,6 @@ def test_bad_plugins_are_clear_errors(on_path):
     with pytest.raises(ScenarioError, match="not a subclass of"):
         parse_scenario(d)
     from turbotrack import EngineModel
+
     with pytest.raises(EstimatorError, match="unexpected keyword argument 'gian'"):
         make_estimator("my_filters:IntegralTracker", EngineModel(), gian=1.0)

@@ -19,12 +19,21 @@ SCENARIOS = {n: tomllib.loads(_read(n)[0]) for n in ("P1", "P5", "B4", "turbojet
 
 # what a TOML value can be, including the values a user gets wrong
 scalars = st.one_of(
-    st.integers(-10**6, 10**6), st.integers(), st.booleans(),
-    st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e4, 1e4),
-    st.text(max_size=12), st.sampled_from(["", "fan", "N1", "4", "none", "optimal", "speed"]))
-values = st.recursive(scalars, lambda inner: st.one_of(
-    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=3)),
-    max_leaves=8)
+    st.integers(-(10**6), 10**6),
+    st.integers(),
+    st.booleans(),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(-1e4, 1e4),
+    st.text(max_size=12),
+    st.sampled_from(["", "fan", "N1", "4", "none", "optimal", "speed"]),
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
 
 
 def _paths(doc, prefix=()):
@@ -60,10 +69,14 @@ def mutated(draw, docs):
             del parent[key]
         elif op == "add" and isinstance(parent, dict):
             parent[draw(st.text(min_size=1, max_size=10))] = draw(values)
-        elif op == "scale" and isinstance(parent[key], (int, float)) \
-                and not isinstance(parent[key], bool):
-            parent[key] = parent[key] * draw(st.sampled_from([-1.0, 0.0, 0.5, 2.0, 10.0, 1e6,
-                                                              math.inf, math.nan]))
+        elif (
+            op == "scale"
+            and isinstance(parent[key], (int, float))
+            and not isinstance(parent[key], bool)
+        ):
+            parent[key] = parent[key] * draw(
+                st.sampled_from([-1.0, 0.0, 0.5, 2.0, 10.0, 1e6, math.inf, math.nan])
+            )
         elif op == "duplicate" and isinstance(parent[key], list) and parent[key]:
             parent[key].append(copy.deepcopy(parent[key][0]))
     return doc
@@ -87,6 +100,7 @@ def test_mutated_engines_that_parse_also_size_or_fail_cleanly(doc):
     """Past the parser, the sizing walk and the design-point check run on the mutated engine."""
     from turbotrack import EngineModel
     from turbotrack.engine.definition import EngineDefinition
+
     try:
         arch = build_architecture(doc, "mutated.toml", "")
         EngineModel(EngineDefinition(arch.name, arch, "", "mutated.toml", "mutated"))

@@ -31,8 +31,11 @@ def test_usage_lines_parse():
         assert opts <= known, (line, opts - known)
 
 
-EXAMPLES = [c for c in re.findall(r"`(turbotrack [a-z]+ --[^`]*)`", README)
-            if not any(w.isupper() for w in c.split())]   # usage patterns are parsed above
+EXAMPLES = [
+    c
+    for c in re.findall(r"`(turbotrack [a-z]+ --[^`]*)`", README)
+    if not any(w.isupper() for w in c.split())
+]  # usage patterns are parsed above
 
 
 def test_there_are_examples():
@@ -47,6 +50,7 @@ def test_inline_examples_run(cmd, capsys):
 def test_toml_blocks_are_valid_scenarios():
     import tomllib
     from turbotrack.simulation.scenario import parse_scenario
+
     blocks = re.findall(r"```toml\n(.*?)```", README, re.S)
     assert blocks
     for text in blocks:

@@ -38,18 +38,34 @@ def test_unreadable_and_hostile_scenario_files(tmp_path, capsys):
 
 def test_deep_engine_definition(tmp_path):
     from turbotrack import parse_engine
+
     with pytest.raises(EngineDefinitionError, match="nested too deeply"):
         parse_engine("x = " + "[" * 5000 + "]" * 5000 + "\n", "deep.toml")
     f = tmp_path / "bin.toml"
     f.write_bytes(b"\xff\xfe\x00garbage")
     from turbotrack import load_engine
+
     with pytest.raises(EngineDefinitionError, match="not UTF-8"):
         load_engine(f)
 
 
 def test_cli_flags_checked_at_the_boundary(tmp_path, capsys):
-    code, err = _run(capsys, ["trim", "--alt", "0", "--mach", "0", "--n1", "0.9",
-                              "--health", "fan_eff=-0.01", "--health", "fan_eff=-0.02"])
+    code, err = _run(
+        capsys,
+        [
+            "trim",
+            "--alt",
+            "0",
+            "--mach",
+            "0",
+            "--n1",
+            "0.9",
+            "--health",
+            "fan_eff=-0.01",
+            "--health",
+            "fan_eff=-0.02",
+        ],
+    )
     assert code == 2 and "--health fan_eff is given twice" in err
     code, err = _run(capsys, ["trim", "--alt", "nan", "--mach", "0", "--n1", "0.9"])
     assert code == 2 and "alt_m" in err
@@ -57,11 +73,25 @@ def test_cli_flags_checked_at_the_boundary(tmp_path, capsys):
         main(["bench", "--repeats", "0"])
     assert ei.value.code == 2
     assert "outside the allowed range [1, 100]" in capsys.readouterr().err
-    code, err = _run(capsys, ["montecarlo", "P1", "--runs", "2", "--noise", "none",
-                              "--amplitude", "0.1", "--out", str(tmp_path / "mc")])
+    code, err = _run(
+        capsys,
+        [
+            "montecarlo",
+            "P1",
+            "--runs",
+            "2",
+            "--noise",
+            "none",
+            "--amplitude",
+            "0.1",
+            "--out",
+            str(tmp_path / "mc"),
+        ],
+    )
     assert code == 2 and "would be ignored" in err
-    code, err = _run(capsys, ["montecarlo", "P1", "--runs", "2", "--seed", "-1",
-                              "--out", str(tmp_path / "mc")])
+    code, err = _run(
+        capsys, ["montecarlo", "P1", "--runs", "2", "--seed", "-1", "--out", str(tmp_path / "mc")]
+    )
     assert code == 2 and "seed = -1" in err
     afile = tmp_path / "a_file"
     afile.write_text("x")
@@ -74,6 +104,7 @@ def test_unexpected_errors_are_one_line(monkeypatch, capsys):
 
     def boom(args):
         raise ZeroDivisionError("float division by zero")
+
     monkeypatch.setattr(cli, "_cmd_design", boom)
     code, err = _run(capsys, ["design"])
     assert code == 1 and "internal error (ZeroDivisionError" in err and "--debug" in err
@@ -91,10 +122,16 @@ def _start(args, tmp_path):
     import os
     import subprocess
     import sys
+
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "turbotrack.cli", *args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path)
+    return subprocess.Popen(
+        [sys.executable, "-m", "turbotrack.cli", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
 
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
@@ -105,13 +142,14 @@ def test_interrupted_simulate_keeps_its_rows(tmp_path, sig):
     import signal
     import time
     import pandas as pd
+
     out = tmp_path / "out"
     p = _start(["simulate", str(_long_scenario(tmp_path)), "--out", str(out)], tmp_path)
     lock = out / ".turbotrack-lock"
     t0 = time.time()
     while not lock.exists() and time.time() - t0 < 120:
         time.sleep(0.1)
-    time.sleep(4.0)                                # into the run (after the initial trim)
+    time.sleep(4.0)  # into the run (after the initial trim)
     p.send_signal(getattr(signal, sig))
     _, err = p.communicate(timeout=180)
     assert p.returncode == 130, err
@@ -128,9 +166,12 @@ def test_two_runs_into_one_folder(tmp_path, capsys):
     """A second writer into a folder in use refuses; the first one's files are its own."""
     import json
     import time
+
     out = tmp_path / "out"
-    p = _start(["simulate", str(_long_scenario(tmp_path, 20.0)), "--out", str(out),
-                "--no-progress"], tmp_path)
+    p = _start(
+        ["simulate", str(_long_scenario(tmp_path, 20.0)), "--out", str(out), "--no-progress"],
+        tmp_path,
+    )
     lock = out / ".turbotrack-lock"
     t0 = time.time()
     while not lock.exists() and time.time() - t0 < 120:
@@ -151,13 +192,19 @@ def test_full_disk_gives_a_clear_error_and_no_complete_looking_file(tmp_path, ca
     looks complete but is not (each file is complete or absent; no summary)."""
     import os
     import subprocess
+
     mnt = tmp_path / "small"
     mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here ({r.stderr.strip() or r.returncode}): "
-                    "needs root and mount rights")
+        pytest.skip(
+            f"cannot mount a small tmpfs here ({r.stderr.strip() or r.returncode}): "
+            "needs root and mount rights"
+        )
     try:
         code, err = _run(capsys, ["simulate", "P1", "--out", str(mnt / "out"), "--no-progress"])
         assert code == 2 and "cannot write" in err and "No space left" in err, err
@@ -174,6 +221,7 @@ def test_transient_surge_names_the_compressor():
     from turbotrack import EngineModel
     from turbotrack.engine.transient import TransientEngine, TransientSurgeError
     from turbotrack.errors import SurgeError
+
     e = EngineModel()
     sim = TransientEngine(e, e.trim(0.0, 0.0, n1=0.8))
     with pytest.raises(SurgeError) as ei:
@@ -181,4 +229,6 @@ def test_transient_surge_names_the_compressor():
             sim.set_inputs(wf=sim.input("Wf") * 1.08)
             sim.advance()
     assert isinstance(ei.value, TransientSurgeError)
-    assert "crossed its surge line" in str(ei.value) and ("hpc" in str(ei.value) or "fan" in str(ei.value))
+    assert "crossed its surge line" in str(ei.value) and (
+        "hpc" in str(ei.value) or "fan" in str(ei.value)
+    )

@@ -9,7 +9,12 @@ import pytest
 
 import turbotrack as tt
 from turbotrack.simulation import (
-    ScenarioError, SimulationError, load_scenario, parse_scenario, run_scenario, simulate_command,
+    ScenarioError,
+    SimulationError,
+    load_scenario,
+    parse_scenario,
+    run_scenario,
+    simulate_command,
 )
 
 
@@ -37,25 +42,32 @@ def test_p1_thrust_matches_degraded_trims(engine, p1):
     health = {}
     prev = None
     for i, t_ev in enumerate((5.0, 10.0, 15.0, 20.0, 25.0)):
-        fn = p1["Fn"][p1.at(t_ev - 0.02)]          # settled just before the next event
+        fn = p1["Fn"][p1.at(t_ev - 0.02)]  # settled just before the next event
         n1 = p1["N1"][p1.at(t_ev - 0.02)] / engine.design_point.N1
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             trim = engine.trim(0, 0, n1=1.0, a8=engine.design_point.output("A8"), health=health)
-        assert n1 == pytest.approx(1.0, abs=1e-6)   # the governor holds N1c = 1
+        assert n1 == pytest.approx(1.0, abs=1e-6)  # the governor holds N1c = 1
         assert fn == pytest.approx(trim.Fn, rel=1e-4)
         if prev is not None:
-            assert abs(fn - prev) > 1.0            # each step moves the thrust
+            assert abs(fn - prev) > 1.0  # each step moves the thrust
         prev = fn
         if i < 4:
             health[order[i]] = -0.001
 
 
 def test_constant_fuel_thrust_falls_after_each_step(engine):
-    d = {"duration_s": 6.0, "control": {"mode": "fuel"},
-         "profiles": {"wf_kg_s": float(engine.data.u[0])},
-         "health": {"events": [{"name": n, "t_s": 1.0 + i, "delta": -0.001} for i, n in
-                               enumerate(("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff"))]}}
+    d = {
+        "duration_s": 6.0,
+        "control": {"mode": "fuel"},
+        "profiles": {"wf_kg_s": float(engine.data.u[0])},
+        "health": {
+            "events": [
+                {"name": n, "t_s": 1.0 + i, "delta": -0.001}
+                for i, n in enumerate(("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff"))
+            ]
+        },
+    }
     res = run_scenario(parse_scenario(d), engine)
     fn = [res["Fn"][res.at(t - 0.02)] for t in (1.0, 2.0, 3.0, 4.0, 6.0)]
     assert all(b < a for a, b in zip(fn, fn[1:]))
@@ -63,8 +75,27 @@ def test_constant_fuel_thrust_falls_after_each_step(engine):
 
 def test_results_columns_units_and_files(p1, tmp_path):
     df = p1.to_dataframe()
-    for c in ("t", "PLA", "Wf", "A8", "Wfab", "alt", "Mach", "fan_eff", "hpt_flow", "Fn", "N1",
-              "N2", "T4", "fan_SM", "hpc_SM", "meas_N1", "meas_P3", "meas_T5", "iterations"):
+    for c in (
+        "t",
+        "PLA",
+        "Wf",
+        "A8",
+        "Wfab",
+        "alt",
+        "Mach",
+        "fan_eff",
+        "hpt_flow",
+        "Fn",
+        "N1",
+        "N2",
+        "T4",
+        "fan_SM",
+        "hpc_SM",
+        "meas_N1",
+        "meas_P3",
+        "meas_T5",
+        "iterations",
+    ):
         assert c in df.columns
     assert df.attrs["units"]["Fn"] == "N" and df.attrs["units"]["meas_P3"] == "Pa"
     paths = p1.write(tmp_path)
@@ -77,9 +108,18 @@ def test_results_columns_units_and_files(p1, tmp_path):
 
 
 def _noisy(seed):
-    return parse_scenario({"duration_s": 1.0, "profiles": {"pla_deg": 60.0},
-                           "sensors": {"noise": "gaussian", "amplitude": 0.005, "seed": seed,
-                                       "names": ["N1", "N2", "P3", "T5", "T3", "P21"]}})
+    return parse_scenario(
+        {
+            "duration_s": 1.0,
+            "profiles": {"pla_deg": 60.0},
+            "sensors": {
+                "noise": "gaussian",
+                "amplitude": 0.005,
+                "seed": seed,
+                "names": ["N1", "N2", "P3", "T5", "T3", "P21"],
+            },
+        }
+    )
 
 
 def test_same_seed_same_results_different_seed_different_noise(engine):
@@ -88,24 +128,30 @@ def test_same_seed_same_results_different_seed_different_noise(engine):
     c = run_scenario(_noisy(2), engine)
     assert np.array_equal(a["meas_T3"], b["meas_T3"]) and np.array_equal(a["Fn"], b["Fn"])
     assert not np.allclose(a["meas_T3"], c["meas_T3"])
-    rel = a["meas_P21"] / a["P3"]  # noise of the order of 0.5 %
     noise = a["meas_N1"] / a["N1"] - 1
     assert 0.002 < np.std(noise) < 0.008
 
 
-@pytest.mark.parametrize("patch, field", [
-    ({"duraton_s": 3}, "duraton_s"),
-    ({"dt_s": -1}, "dt_s"),
-    ({"control": {"mode": "warp"}}, "control.mode"),
-    ({"profiles": {"pla_deg": [[0, 70], [1, 200]]}}, "profiles.pla_deg[1]"),
-    ({"profiles": {"mach": "fast"}}, "profiles.mach"),
-    ({"health": {"events": [{"name": "fan_eff", "t_s": 1.0, "delta": 0.5}]}},
-     "health.events[0].delta"),
-    ({"health": {"events": [{"name": "fan_eta", "t_s": 1.0, "delta": 0.01}]}},
-     "health.events[0].name"),
-    ({"sensors": {"names": ["N1", "T99"]}}, "sensors.names[1]"),
-    ({"sensors": {"noise": "pink"}}, "sensors.noise"),
-])
+@pytest.mark.parametrize(
+    "patch, field",
+    [
+        ({"duraton_s": 3}, "duraton_s"),
+        ({"dt_s": -1}, "dt_s"),
+        ({"control": {"mode": "warp"}}, "control.mode"),
+        ({"profiles": {"pla_deg": [[0, 70], [1, 200]]}}, "profiles.pla_deg[1]"),
+        ({"profiles": {"mach": "fast"}}, "profiles.mach"),
+        (
+            {"health": {"events": [{"name": "fan_eff", "t_s": 1.0, "delta": 0.5}]}},
+            "health.events[0].delta",
+        ),
+        (
+            {"health": {"events": [{"name": "fan_eta", "t_s": 1.0, "delta": 0.01}]}},
+            "health.events[0].name",
+        ),
+        ({"sensors": {"names": ["N1", "T99"]}}, "sensors.names[1]"),
+        ({"sensors": {"noise": "pink"}}, "sensors.noise"),
+    ],
+)
 def test_invalid_scenario_names_the_field(patch, field):
     d = {"duration_s": 1.0}
     d.update(patch)
@@ -115,7 +161,7 @@ def test_invalid_scenario_names_the_field(patch, field):
 
 def test_invalid_file_rejected_before_running(tmp_path):
     f = tmp_path / "bad.toml"
-    f.write_text('duration_s = 5.0\n[profiles]\npla_deg = [[0, 70], [1, 300]]\n')
+    f.write_text("duration_s = 5.0\n[profiles]\npla_deg = [[0, 70], [1, 300]]\n")
     out = tmp_path / "out"
     assert simulate_command(f, out, progress=False) == 2
     assert not out.exists()
@@ -125,8 +171,10 @@ def test_invalid_file_rejected_before_running(tmp_path):
 
 def test_newton_failure_stops_with_when_where_why_and_keeps_results(engine, tmp_path):
     f = tmp_path / "overfuel.toml"
-    f.write_text('name = "overfuel"\nduration_s = 3.0\n[control]\nmode = "fuel"\n'
-                 '[profiles]\nwf_kg_s = [[0, 1.5], [0.5, 1.5], [1.0, 6.0]]\n')
+    f.write_text(
+        'name = "overfuel"\nduration_s = 3.0\n[control]\nmode = "fuel"\n'
+        "[profiles]\nwf_kg_s = [[0, 1.5], [0.5, 1.5], [1.0, 6.0]]\n"
+    )
     with pytest.raises(SimulationError) as ei:
         run_scenario(f, engine)
     res = ei.value.results

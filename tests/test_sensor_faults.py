@@ -21,18 +21,20 @@ def test_fault_kinds_act_on_the_reading():
     out = np.zeros(arch.n_out)
     out[n1] = 10000.0
     rng = np.random.default_rng(0)
-    cases = {"bias": (SensorFault("N1", "bias", 1.0, 0.02), 10200.0),
-             "drift": (SensorFault("N1", "drift", 1.0, 0.01), 10000.0 * (1 + 0.01 * 2.0)),
-             "dropout": (SensorFault("N1", "dropout", 1.0), 0.0)}
+    cases = {
+        "bias": (SensorFault("N1", "bias", 1.0, 0.02), 10200.0),
+        "drift": (SensorFault("N1", "drift", 1.0, 0.01), 10000.0 * (1 + 0.01 * 2.0)),
+        "dropout": (SensorFault("N1", "dropout", 1.0), 0.0),
+    }
     for kind, (f, expected) in cases.items():
         s = Sensor("N1", faults=(f,))
-        assert s.read(out, 0.02, rng, t=0.5) == 10000.0          # before the onset
+        assert s.read(out, 0.02, rng, t=0.5) == 10000.0  # before the onset
         assert s.read(out, 0.02, rng, t=3.0) == pytest.approx(expected), kind
     s = Sensor("N1", faults=(SensorFault("N1", "stuck", 1.0, duration_s=1.0),))
     s.read(out, 0.02, rng, t=1.0)
     out[n1] = 9000.0
-    assert s.read(out, 0.02, rng, t=1.5) == 10000.0               # held
-    assert s.read(out, 0.02, rng, t=2.5) == 9000.0                # fault over
+    assert s.read(out, 0.02, rng, t=1.5) == 10000.0  # held
+    assert s.read(out, 0.02, rng, t=2.5) == 9000.0  # fault over
     with pytest.raises(SensorError, match="kind"):
         SensorFault("N1", "melted", 1.0)
 
@@ -44,15 +46,20 @@ def test_scenario_fault_errors_name_the_field():
     with pytest.raises(ScenarioError, match=r"sensors.faults\[0\].t_s"):
         parse_scenario({**base, "sensors": {"faults": [{"sensor": "T5", "kind": "bias"}]}})
     with pytest.raises(ScenarioError, match=r"sensors.faults\[0\].sensor"):
-        parse_scenario({**base, "sensors": {"faults": [{"sensor": "T3", "kind": "bias",
-                                                         "t_s": 1.0}]}})
+        parse_scenario(
+            {**base, "sensors": {"faults": [{"sensor": "T3", "kind": "bias", "t_s": 1.0}]}}
+        )
 
 
 def _run(engine, fault, screening=True, duration=8.0):
     fl = 0.02 if screening else 0.0
-    d = {"name": "sf", "duration_s": duration, "profiles": {"pla_deg": 70.0},
-         "sensors": {"faults": [fault]},
-         "estimators": [{"kind": "KTF", "fault_limit": fl}, {"kind": "CTF", "fault_limit": fl}]}
+    d = {
+        "name": "sf",
+        "duration_s": duration,
+        "profiles": {"pla_deg": 70.0},
+        "sensors": {"faults": [fault]},
+        "estimators": [{"kind": "KTF", "fault_limit": fl}, {"kind": "CTF", "fault_limit": fl}],
+    }
     return run_scenario(parse_scenario(d), engine)
 
 
@@ -66,7 +73,7 @@ def test_bias_is_declared_and_not_followed(engine):
         assert on[f"{f}_failed_T5"][-1] == 1.0 and on[f"{f}_failed_P3"][-1] == 0.0
         e_on = abs(on["Fn_" + f][-1] / on["Fn"][-1] - 1)
         e_off = abs(off["Fn_" + f][-1] / off["Fn"][-1] - 1)
-        assert e_on < 1e-4 < 1e-3 < e_off        # screened: ~0; followed: ~1 %
+        assert e_on < 1e-4 < 1e-3 < e_off  # screened: ~0; followed: ~1 %
 
 
 def test_dropout_is_declared_at_once_else_the_run_stops(engine):
@@ -88,10 +95,14 @@ def test_n1_dropout_drives_the_control_into_fan_surge(engine):
 
 
 def test_no_false_alarm_with_noise_and_health_steps(engine):
-    d = {"name": "quiet", "duration_s": 6.0, "profiles": {"pla_deg": 70.0},
-         "health": {"events": [{"name": "hpt_eff", "t_s": 2.0, "delta": -0.02}]},
-         "sensors": {"noise": "uniform", "amplitude": 0.005, "seed": 3},
-         "estimators": [{"kind": "KTF"}, {"kind": "CTF"}]}
+    d = {
+        "name": "quiet",
+        "duration_s": 6.0,
+        "profiles": {"pla_deg": 70.0},
+        "health": {"events": [{"name": "hpt_eff", "t_s": 2.0, "delta": -0.02}]},
+        "sensors": {"noise": "uniform", "amplitude": 0.005, "seed": 3},
+        "estimators": [{"kind": "KTF"}, {"kind": "CTF"}],
+    }
     res = run_scenario(parse_scenario(d), engine)
     assert res.meta["sensor_faults_declared"] == {"KTF": [], "CTF": []}
 

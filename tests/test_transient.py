@@ -1,7 +1,5 @@
 """Transient engine: equilibrium, settling on trim, step independence, failure diagnostics."""
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -18,7 +16,7 @@ def test_trimmed_point_stays_put_60s(engine):
     # reference: a trim is an equilibrium of the rotor dynamics (zero net shaft torque)
     p = engine.trim(0.0, 0.0, n1=0.9)
     sim = TransientEngine(engine, p)
-    for _ in range(3000):   # 60 s at 0.02 s
+    for _ in range(3000):  # 60 s at 0.02 s
         sim.advance()
     assert sim.t == pytest.approx(60.0)
     assert abs(sim.N1 / p.N1 - 1) < 1e-6
@@ -33,7 +31,7 @@ def test_off_trim_start_settles_on_trim_of_same_inputs(engine):
     sim = TransientEngine(engine, p)
     dp = engine.design_point
     sim.set_inputs(wf=dp.output("Wf"), a8=dp.output("A8"))
-    for _ in range(500):                                   # 10 s
+    for _ in range(500):  # 10 s
         sim.advance()
     assert abs(sim.N1 / dp.N1 - 1) < 1e-6
     assert abs(sim.N2 / dp.N2 - 1) < 1e-6
@@ -70,7 +68,7 @@ def test_failed_solve_says_when_where_why_and_keeps_state(engine):
     sim = TransientEngine(engine, engine.design_point)
     wf0 = engine.design_point.output("Wf")
     with pytest.raises(TransientError) as ei:
-        for k in range(500):       # fuel ramped up until the cycle leaves its maps
+        for k in range(500):  # fuel ramped up until the cycle leaves its maps
             sim.set_inputs(wf=wf0 * (1.0 + 0.05 * k))
             sim.advance()
     err = ei.value

@@ -18,18 +18,40 @@ from .engine.definition import EngineDefinition, load_engine, parse_engine
 from .engine.layout import HEALTH_NAMES
 from .engine.model import EngineModel, OperatingPoint, SolverResult
 from .errors import (
-    EngineDefinitionError, EnvelopeError, MatchingError, OffMapWarning, SurgeError, TurbotrackError,
+    EngineDefinitionError,
+    EnvelopeError,
+    MatchingError,
+    OffMapWarning,
+    SurgeError,
+    TurbotrackError,
 )
 from .health import health_vector
 from .linear import LinearModel, paper_model
 from .linear.interop import linear_model
 from .linear.interop import state_space as linearize
 
-__version__ = "0.2.0.dev0"   # the one place the version is written (pyproject reads it)
+__version__ = "0.2.0.dev0"  # the one place the version is written (pyproject reads it)
 
 __all__ = [
-    "EngineModel", "OperatingPoint", "SolverResult", "EngineDefinition", "load_engine",
-    "parse_engine", "FlightCondition", "flight_condition", "HEALTH_NAMES",
-    "health_vector", "LinearModel", "linearize", "linear_model", "paper_model", "TurbotrackError", "EngineDefinitionError", "EnvelopeError", "MatchingError",
-    "SurgeError", "OffMapWarning", "__version__",
+    "EngineModel",
+    "OperatingPoint",
+    "SolverResult",
+    "EngineDefinition",
+    "load_engine",
+    "parse_engine",
+    "FlightCondition",
+    "flight_condition",
+    "HEALTH_NAMES",
+    "health_vector",
+    "LinearModel",
+    "linearize",
+    "linear_model",
+    "paper_model",
+    "TurbotrackError",
+    "EngineDefinitionError",
+    "EnvelopeError",
+    "MatchingError",
+    "SurgeError",
+    "OffMapWarning",
+    "__version__",
 ]

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numba
 
 from .errors import EnvelopeError
-from .gas.thermo import T_MAX, T_MIN, T_from_h, gamma, gas_R, h, phi
+from .gas.thermo import T_MIN, T_from_h, gamma, gas_R, h, phi
 
 #: Sea-level ISA temperature [K] and pressure [Pa].
 T0_ISA = 288.15
@@ -105,9 +105,12 @@ def _check_range(name: str, value, lo: float, hi: float, unit: str) -> float:
         v = float(value)
     except (TypeError, ValueError):
         raise EnvelopeError(
-            f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {value!r}") from None
+            f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {value!r}"
+        ) from None
     if not math.isfinite(v) or v < lo or v > hi:
-        raise EnvelopeError(f"{name} = {value!r} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
+        raise EnvelopeError(
+            f"{name} = {value!r} is outside the allowed range [{lo:g}, {hi:g}] {unit}"
+        )
     return v
 
 
@@ -123,13 +126,15 @@ def flight_condition(alt_m: float, mach: float, dT_K: float = 0.0) -> FlightCond
     alt = _check_range("alt_m", alt_m, *ALT_RANGE, "m")
     m = _check_range("mach", mach, *MACH_RANGE, "-")
     T_isa, _ = isa(alt, 0.0)
-    dT = _check_range("dT_K", dT_K, max(DT_RANGE[0], T_MIN - T_isa), DT_RANGE[1],
-                      f"K at alt_m = {alt:g} m")
+    dT = _check_range(
+        "dT_K", dT_K, max(DT_RANGE[0], T_MIN - T_isa), DT_RANGE[1], f"K at alt_m = {alt:g} m"
+    )
     Ts, Ps = isa(alt, dT)
     Tt, Pt, V = total_conditions(Ts, Ps, m)
     a = math.sqrt(gamma(Ts, 0.0) * gas_R(0.0) * Ts)
-    return FlightCondition(alt_m=alt, mach=m, dT_K=dT, Ts_K=Ts, Ps_Pa=Ps, a_m_s=a, V_m_s=V,
-                           Tt_K=Tt, Pt_Pa=Pt)
+    return FlightCondition(
+        alt_m=alt, mach=m, dT_K=dT, Ts_K=Ts, Ps_Pa=Ps, a_m_s=a, V_m_s=V, Tt_K=Tt, Pt_Pa=Pt
+    )
 
 
 __all__ = [

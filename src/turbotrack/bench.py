@@ -14,8 +14,16 @@ import sys
 import tempfile
 import time
 
-_COLD_POINTS = [(0.0, 0.0, 1.0), (0.0, 0.0, 0.8), (5000.0, 1.0, 0.95), (11000.0, 0.9, 0.9),
-                (15000.0, 1.6, 1.0), (3000.0, 0.5, 0.7), (8000.0, 1.2, 0.85), (0.0, 0.9, 0.9)]
+_COLD_POINTS = [
+    (0.0, 0.0, 1.0),
+    (0.0, 0.0, 0.8),
+    (5000.0, 1.0, 0.95),
+    (11000.0, 0.9, 0.9),
+    (15000.0, 1.6, 1.0),
+    (3000.0, 0.5, 0.7),
+    (8000.0, 1.2, 0.85),
+    (0.0, 0.9, 0.9),
+]
 
 
 def _median_time(fn, repeats, inner=1):
@@ -30,7 +38,7 @@ def _median_time(fn, repeats, inner=1):
 
 def bench_compile() -> float:
     """Seconds to import, size the engine and trim one point with an empty numba cache."""
-    code = ("from turbotrack import EngineModel; e = EngineModel(); e.trim(5000.0, 0.8, n1=0.9)")
+    code = "from turbotrack import EngineModel; e = EngineModel(); e.trim(5000.0, 0.8, n1=0.9)"
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
         t = time.perf_counter()
@@ -40,15 +48,18 @@ def bench_compile() -> float:
 
 def bench_trim(repeats: int = 5) -> dict:
     from .engine.model import EngineModel
+
     engine = EngineModel()
     from .simulation.warnlog import WarningLog
-    with WarningLog():               # the off-map warnings of the cold points are not the figure
+
+    with WarningLog():  # the off-map warnings of the cold points are not the figure
         for alt, mach, n1 in _COLD_POINTS:  # warm-up (compile or load from cache)
             engine.trim(alt, mach, n1=n1)
 
         def cold():
             for alt, mach, n1 in _COLD_POINTS:
                 engine.trim(alt, mach, n1=n1)
+
         cold_s = _median_time(cold, repeats) / len(_COLD_POINTS)
         base = engine.trim(5000.0, 0.8, n1=0.9)
         neighbours = [0.9 + 0.002 * k for k in range(1, 11)]
@@ -56,6 +67,7 @@ def bench_trim(repeats: int = 5) -> dict:
         def warm():
             for n1 in neighbours:
                 engine.trim(5000.0, 0.8, n1=n1, guess=base)
+
         warm_s = _median_time(warm, repeats) / len(neighbours)
     return {"trim_cold_ms": round(cold_s * 1e3, 4), "trim_warm_us": round(warm_s * 1e6, 2)}
 
@@ -65,6 +77,7 @@ def bench_transient(repeats: int = 5, steps: int = 2000) -> dict:
     between two levels every 1 s so the matching always has work to do)."""
     from .engine.model import EngineModel
     from .engine.transient import TransientEngine
+
     engine = EngineModel()
     p = engine.trim(0.0, 0.0, n1=0.95)
     sim = TransientEngine(engine, p)
@@ -77,9 +90,12 @@ def bench_transient(repeats: int = 5, steps: int = 2000) -> dict:
             if k % 50 == 0:
                 sim.set_inputs(wf=wf_hi if (k // 50) % 2 == 0 else wf_lo)
             sim.advance()
+
     per_step = _median_time(run, repeats) / steps
-    return {"step_us": round(per_step * 1e6, 2),
-            "engine_realtime_factor": round(sim.dt / per_step, 1)}
+    return {
+        "step_us": round(per_step * 1e6, 2),
+        "engine_realtime_factor": round(sim.dt / per_step, 1),
+    }
 
 
 def bench_loop(repeats: int = 3) -> dict:
@@ -87,8 +103,9 @@ def bench_loop(repeats: int = 3) -> dict:
     filters side by side (KTF: nominal + onboard model; CTF: onboard model), 30 simulated s."""
     from .engine.model import EngineModel
     from .simulation.runner import run_scenario
+
     engine = EngineModel()
-    for _ in range(3):                               # warm-up (loads, caches, first calls)
+    for _ in range(3):  # warm-up (loads, caches, first calls)
         run_scenario("P1", engine)
     rts = [run_scenario("P1", engine).meta["realtime_factor"] for _ in range(repeats)]
     return {"loop_realtime_factor": round(statistics.median(rts), 1)}
@@ -99,9 +116,11 @@ def bench_montecarlo(runs: int = 8, workers: int = 2) -> dict:
     sensor noise) over ``runs`` seeds on ``workers`` processes (their start-up included)."""
     import tempfile
     from .batch import MonteCarloSpec, run_montecarlo
+
     with tempfile.TemporaryDirectory() as tmp:
-        s = run_montecarlo(MonteCarloSpec("B4", runs=runs, seed=1, scatter=0.005,
-                                          workers=workers), tmp)
+        s = run_montecarlo(
+            MonteCarloSpec("B4", runs=runs, seed=1, scatter=0.005, workers=workers), tmp
+        )
     return {"montecarlo_runs_per_min": round(s["runs_per_min"], 1)}
 
 
@@ -116,5 +135,6 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res.update(bench_montecarlo())
     if paper:
         from .study.paper import bench_paper
+
         res["paper_study_s"] = round(bench_paper(), 2)
     return res

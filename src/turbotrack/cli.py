@@ -13,6 +13,7 @@ from .errors import TurbotrackError
 
 def _engine(path):
     from .engine.model import EngineModel
+
     return EngineModel(path)
 
 
@@ -24,17 +25,25 @@ def _print_point(p, title):
     d = p.to_dict()
     a = p.arch
     print(title)
-    print(f"  converged {d['converged']} in {d['iterations']} iterations "
-          f"(residual {d['residual_norm']:.1e})")
-    print(f"  Fn {d['Fn_N'] / 1e3:9.3f} kN   Fg {d['Fg_N'] / 1e3:9.3f} kN   "
-          f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN   TSFC {_tsfc(d['TSFC_kg_N_s'])} g/(kN s)")
+    print(
+        f"  converged {d['converged']} in {d['iterations']} iterations "
+        f"(residual {d['residual_norm']:.1e})"
+    )
+    print(
+        f"  Fn {d['Fn_N'] / 1e3:9.3f} kN   Fg {d['Fg_N'] / 1e3:9.3f} kN   "
+        f"ram drag {d['ram_drag_N'] / 1e3:8.3f} kN   TSFC {_tsfc(d['TSFC_kg_N_s'])} g/(kN s)"
+    )
     line = [f"{k[:-5]} {v:8.4f} kg/s" for k, v in d.items() if k.endswith("_kg_s")]
     line += [f"{k[:-3]} {v:.4f} m2" for k, v in d.items() if k.endswith("_m2")]
     line += [f"BPR {d['BPR']:.4f}"] if "BPR" in d else []
     print("  " + "   ".join(line))
-    print("  " + "   ".join([f"{sh.speed} {d[sh.speed + '_rpm']:8.1f} rpm" for sh in a.shafts] +
-                            [f"{k[:-2]} {v:7.1f} K" for k, v in d.items() if k.endswith("_K")
-                             and k != "dT_K"]))
+    print(
+        "  "
+        + "   ".join(
+            [f"{sh.speed} {d[sh.speed + '_rpm']:8.1f} rpm" for sh in a.shafts]
+            + [f"{k[:-2]} {v:7.1f} K" for k, v in d.items() if k.endswith("_K") and k != "dT_K"]
+        )
+    )
     for e in a.elements:
         b = d.get(e.name)
         if e.kind.type == "compressor":
@@ -42,12 +51,16 @@ def _print_point(p, title):
         elif e.kind.type == "turbine":
             print(f"  {e.name:12s} PR {b['PR']:.3f} eff {b['eff']:.4f}")
         elif e.kind.type == "nozzle":
-            print(f"  {e.name:12s} {'choked' if b['choked'] else 'unchoked'}, "
-                  f"Fg {b['Fg_N'] / 1e3:.3f} kN")
+            print(
+                f"  {e.name:12s} {'choked' if b['choked'] else 'unchoked'}, "
+                f"Fg {b['Fg_N'] / 1e3:.3f} kN"
+            )
     print("  station      W [kg/s]     Pt [kPa]      Tt [K]     FAR")
     for s, v in d["stations"].items():
-        print(f"  {s:>6} {v['W_kg_s']:13.4f} {v['Pt_Pa'] / 1e3:12.3f} {v['Tt_K']:11.2f} "
-              f"{v['FAR']:8.5f}")
+        print(
+            f"  {s:>6} {v['W_kg_s']:13.4f} {v['Pt_Pa'] / 1e3:12.3f} {v['Tt_K']:11.2f} "
+            f"{v['FAR']:8.5f}"
+        )
     for msg in d["diagnostics"]:
         print(f"  note: {msg}")
 
@@ -62,9 +75,12 @@ def _cmd_design(args):
         d["map_scalars"] = engine.map_scalars()
         print(json.dumps(d, indent=2))
     else:
-        _print_point(p, f"Design point of {engine.definition.name} "
-                        f"(H {p.alt_m:.0f} m, Ma {p.mach:.2f})")
-        print("  areas [m2]: " + ", ".join(f"{k} {v:.4f}" for k, v in engine.design_areas().items()))
+        _print_point(
+            p, f"Design point of {engine.definition.name} (H {p.alt_m:.0f} m, Ma {p.mach:.2f})"
+        )
+        print(
+            "  areas [m2]: " + ", ".join(f"{k} {v:.4f}" for k, v in engine.design_areas().items())
+        )
     return 0
 
 
@@ -105,6 +121,7 @@ def _cmd_trim(args):
 def _cmd_linearize(args):
     from .linear import linearize, linearize_report
     from .linear.interop import model_arrays, save_model
+
     engine = _engine(args.engine)
     kw = {"health": _parse_health(args.health)}
     if args.tuners:
@@ -133,12 +150,15 @@ def _cmd_linearize(args):
 
 def _cmd_simulate(args):
     from .simulation.runner import simulate_command
-    return simulate_command(args.scenario, args.out, progress=not args.no_progress,
-                            engine=args.engine)
+
+    return simulate_command(
+        args.scenario, args.out, progress=not args.no_progress, engine=args.engine
+    )
 
 
 def _cmd_bench(args):
     from .bench import run_benchmarks
+
     res = run_benchmarks(repeats=args.repeats)
     if args.json:
         print(json.dumps(res, indent=2))
@@ -150,29 +170,54 @@ def _cmd_bench(args):
 
 def _cmd_paper(args):
     from .study.paper import paper_command
-    return paper_command(args.out, quick=args.quick, progress=not args.no_progress,
-                         engine=args.engine)
+
+    return paper_command(
+        args.out, quick=args.quick, progress=not args.no_progress, engine=args.engine
+    )
 
 
 def _cmd_study(args):
     from .study.beyond import study_command
+
     return study_command(args.name, args.out, quick=args.quick, engine=args.engine)
 
 
 def _cmd_montecarlo(args):
     from .batch import montecarlo_command
-    return montecarlo_command(args.scenario, args.runs, args.seed, args.scatter, args.noise,
-                              args.amplitude, args.workers, args.out,
-                              progress=not args.no_progress, engine=args.engine)
+
+    return montecarlo_command(
+        args.scenario,
+        args.runs,
+        args.seed,
+        args.scatter,
+        args.noise,
+        args.amplitude,
+        args.workers,
+        args.out,
+        progress=not args.no_progress,
+        engine=args.engine,
+    )
+
+
+def _cmd_map(args):
+    from .report.mapview import map_command
+
+    path = map_command(
+        args.component, args.engine, args.run or (), args.out, sweep=not args.no_sweep
+    )
+    logging.getLogger("turbotrack").info(f"turbotrack map: wrote {path}")
+    return 0
 
 
 def _cmd_run(args):
     from .mainjob import main_job
+
     return main_job(args.out)
 
 
 def _int_in(lo, hi):
     """An argparse type: an integer in [lo, hi] (the message names the range)."""
+
     def conv(text):
         try:
             v = int(text)
@@ -181,22 +226,30 @@ def _int_in(lo, hi):
         if not lo <= v <= hi:
             raise argparse.ArgumentTypeError(f"{v} is outside the allowed range [{lo}, {hi}]")
         return v
+
     return conv
 
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
+
     ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
     ap.add_argument("--version", action="version", version=f"turbotrack {__version__}")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
-    ap.add_argument("-v", "--verbose", action="count", default=0,
-                    help="more messages (-v: debug)")
-    ap.add_argument("-q", "--quiet", action="store_true",
-                    help="only warnings and errors (no summaries, no progress)")
+    ap.add_argument("-v", "--verbose", action="count", default=0, help="more messages (-v: debug)")
+    ap.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="only warnings and errors (no summaries, no progress)",
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("design", help="size the engine at its design point and print it")
-    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
+    p.add_argument(
+        "--engine",
+        help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_design)
 
@@ -212,38 +265,66 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--t5", type=float, help="station-5 (LPT exit) temperature target [K]")
     g.add_argument("--fn", type=float, help="net thrust target [N]")
     p.add_argument("--a8", type=float, help="nozzle throat area [m^2] (default: design A8)")
-    p.add_argument("--health", nargs="+", action="extend", metavar="NAME=VALUE",
-                   help="health modifiers, e.g. fan_eff=-0.01 (a name given twice is an error)")
-    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
+    p.add_argument(
+        "--health",
+        nargs="+",
+        action="extend",
+        metavar="NAME=VALUE",
+        help="health modifiers, e.g. fan_eff=-0.01 (a name given twice is an error)",
+    )
+    p.add_argument(
+        "--engine",
+        help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_trim)
 
-    p = sub.add_parser("linearize", help="small-perturbation state-space model at an operating "
-                                         "point (print, --json, or --out FILE.npz|.mat)")
+    p = sub.add_parser(
+        "linearize",
+        help="small-perturbation state-space model at an operating "
+        "point (print, --json, or --out FILE.npz|.mat)",
+    )
     p.add_argument("--alt", type=float, required=True, help="altitude [m]")
     p.add_argument("--mach", type=float, required=True, help="flight Mach number [-]")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--pla", type=float, help="power lever angle [deg] (20 idle, 70 max dry)")
     g.add_argument("--n1", type=float, help="fan speed [fraction of design N1]")
     g.add_argument("--t4", type=float, help="burner exit temperature [K]")
-    p.add_argument("--health", nargs="+", action="extend", metavar="NAME=VALUE",
-                   help="health modifiers at the point, e.g. hpc_eff=-0.01 (as in trim)")
-    p.add_argument("--tuners", nargs="+", metavar="NAME",
-                   help="health parameters of the G, H, M matrices (default: the paper's tuners "
-                        "fan_eff hpc_eff lpt_eff hpt_eff)")
-    p.add_argument("--units", choices=("normalized", "physical"), default="normalized",
-                   help="normalized (relative deviations, the paper's) or physical (rpm, kg/s, "
-                        "m^2, Pa, K, N) for --out and --json")
+    p.add_argument(
+        "--health",
+        nargs="+",
+        action="extend",
+        metavar="NAME=VALUE",
+        help="health modifiers at the point, e.g. hpc_eff=-0.01 (as in trim)",
+    )
+    p.add_argument(
+        "--tuners",
+        nargs="+",
+        metavar="NAME",
+        help="health parameters of the G, H, M matrices (default: the paper's tuners "
+        "fan_eff hpc_eff lpt_eff hpt_eff)",
+    )
+    p.add_argument(
+        "--units",
+        choices=("normalized", "physical"),
+        default="normalized",
+        help="normalized (relative deviations, the paper's) or physical (rpm, kg/s, "
+        "m^2, Pa, K, N) for --out and --json",
+    )
     p.add_argument("--out", help="write the model to FILE.npz (numpy) or FILE.mat (MATLAB)")
-    p.add_argument("--engine", help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference")
+    p.add_argument(
+        "--engine",
+        help="engine: a packaged name (reference, turbojet, hbtf) or a definition file (TOML); default reference",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_linearize)
 
     p = sub.add_parser("simulate", help="run a scenario file (or a packaged one: P1, P2, P5)")
     p.add_argument("scenario", help="scenario TOML file or packaged name")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/<name>)")
-    p.add_argument("--engine", help="engine (packaged name or TOML file) instead of the "
-                                    "scenario's own")
+    p.add_argument(
+        "--engine", help="engine (packaged name or TOML file) instead of the scenario's own"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_simulate)
 
@@ -252,18 +333,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_int_in(1, 100), default=5, help="repeats per figure [1, 100]")
     p.set_defaults(func=_cmd_bench)
 
-    p = sub.add_parser("paper", help="the paper study: experiments P1-P6 open and closed loop, "
-                                     "metrics, claims, figures and report.html")
+    p = sub.add_parser(
+        "paper",
+        help="the paper study: experiments P1-P6 open and closed loop, "
+        "metrics, claims, figures and report.html",
+    )
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/paper)")
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
-    p.add_argument("--engine", help="engine (packaged name or TOML file); default reference "
-                                    "(the paper's)")
+    p.add_argument(
+        "--engine", help="engine (packaged name or TOML file); default reference (the paper's)"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_paper)
 
-    p = sub.add_parser("study", help="a study beyond the paper: B1 realistic wear, B2 off-design "
-                                     "grid with design-point and local filters, B3 abrupt fault, "
-                                     "B5 an EKF next to the paper's filters, B6 sensor faults")
+    p = sub.add_parser(
+        "study",
+        help="a study beyond the paper: B1 realistic wear, B2 off-design "
+        "grid with design-point and local filters, B3 abrupt fault, "
+        "B5 an EKF next to the paper's filters, B6 sensor faults",
+    )
     p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6"), help="which study")
     p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
@@ -274,21 +362,61 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario TOML file or packaged name (e.g. B4)")
     p.add_argument("--runs", type=int, default=100, help="number of runs")
     p.add_argument("--seed", type=int, default=0, help="master seed (recorded)")
-    p.add_argument("--scatter", type=float, default=0.0,
-                   help="1-sigma initial health scatter of each of the 8 modifiers [fraction]")
-    p.add_argument("--noise", choices=("none", "gaussian", "uniform"), default=None,
-                   help="sensor noise kind (default: the scenario's)")
-    p.add_argument("--amplitude", type=float, default=None,
-                   help="sensor noise amplitude [fraction of the value] (default: the scenario's)")
+    p.add_argument(
+        "--scatter",
+        type=float,
+        default=0.0,
+        help="1-sigma initial health scatter of each of the 8 modifiers [fraction]",
+    )
+    p.add_argument(
+        "--noise",
+        choices=("none", "gaussian", "uniform"),
+        default=None,
+        help="sensor noise kind (default: the scenario's)",
+    )
+    p.add_argument(
+        "--amplitude",
+        type=float,
+        default=None,
+        help="sensor noise amplitude [fraction of the value] (default: the scenario's)",
+    )
     p.add_argument("--workers", type=int, default=2, help="worker processes")
-    p.add_argument("--engine", help="engine (packaged name or TOML file) instead of the "
-                                    "scenario's own")
+    p.add_argument(
+        "--engine", help="engine (packaged name or TOML file) instead of the scenario's own"
+    )
     p.add_argument("--out", default=None, help="output folder (default turbotrack-out/montecarlo)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_montecarlo)
 
-    p = sub.add_parser("run", help="the engine at a glance: the design point and a table of off-design "
-                                   "trims across the envelope (`make run` runs `paper`)")
+    p = sub.add_parser(
+        "map",
+        help="a component's map (speed lines, surge line, efficiency "
+        "contours) with the engine's operating line and runs on it",
+    )
+    p.add_argument("component", help="the element's name, e.g. fan, hpc, hpt, lpt")
+    p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")
+    p.add_argument(
+        "--run",
+        nargs="+",
+        action="extend",
+        metavar="RESULTS",
+        help="results files of simulate (.parquet or .csv) to draw on the map",
+    )
+    p.add_argument(
+        "--no-sweep",
+        action="store_true",
+        help="no trim-sweep operating line (N1 60-100 %% at the design condition)",
+    )
+    p.add_argument(
+        "--out", help="figure file (.png or .svg; default turbotrack-out/map_COMPONENT.png)"
+    )
+    p.set_defaults(func=_cmd_map)
+
+    p = sub.add_parser(
+        "run",
+        help="the engine at a glance: the design point and a table of off-design "
+        "trims across the envelope (`make run` runs `paper`)",
+    )
     p.add_argument("--out", default="turbotrack-out", help="output folder")
     p.set_defaults(func=_cmd_run)
     return ap
@@ -314,8 +442,9 @@ def main(argv=None) -> int:
     input, a file that cannot be read or written); an interrupt ends with 130; anything else is
     a bug, reported in one line with status 1 (``--debug`` shows the traceback)."""
     args = build_parser().parse_args(argv)
-    _configure_logging(logging.WARNING if args.quiet else
-                       logging.DEBUG if args.verbose else logging.INFO)
+    _configure_logging(
+        logging.WARNING if args.quiet else logging.DEBUG if args.verbose else logging.INFO
+    )
     if args.quiet and hasattr(args, "no_progress"):
         args.no_progress = True
     try:
@@ -337,8 +466,11 @@ def main(argv=None) -> int:
     except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a message
         if args.debug:
             raise
-        print(f"turbotrack {args.cmd}: internal error ({type(exc).__name__}: {exc}); this is a "
-              "bug: run again with --debug for the traceback and report it", file=sys.stderr)
+        print(
+            f"turbotrack {args.cmd}: internal error ({type(exc).__name__}: {exc}); this is a "
+            "bug: run again with --debug for the traceback and report it",
+            file=sys.stderr,
+        )
         return 1
 
 

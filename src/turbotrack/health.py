@@ -20,8 +20,9 @@ from .errors import EnvelopeError
 HEALTH_LIMIT = 0.2  # |modifier| allowed [-]
 
 
-def health_vector(health: Mapping[str, float] | np.ndarray | None = None,
-                  names: tuple = HEALTH_NAMES) -> np.ndarray:
+def health_vector(
+    health: Mapping[str, float] | np.ndarray | None = None, names: tuple = HEALTH_NAMES
+) -> np.ndarray:
     """The vector of health modifiers ``names`` from a mapping name -> value (missing names are 0).
 
     Raises :class:`~turbotrack.errors.EnvelopeError` on an unknown name, a non-finite value or a
@@ -39,13 +40,13 @@ def health_vector(health: Mapping[str, float] | np.ndarray | None = None,
         items = health.items()
     for name, value in items:
         if name not in names:
-            raise EnvelopeError(
-                f"unknown health parameter {name!r} (allowed: {', '.join(names)})")
+            raise EnvelopeError(f"unknown health parameter {name!r} (allowed: {', '.join(names)})")
         value = float(value)
         if not math.isfinite(value) or abs(value) > HEALTH_LIMIT:
             raise EnvelopeError(
                 f"health parameter {name} = {value!r} is outside the allowed range "
-                f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]")
+                f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]"
+            )
         v[names.index(name)] = value
     return v
 

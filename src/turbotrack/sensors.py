@@ -50,6 +50,7 @@ class SensorError(TurbotrackError, ValueError):
 def reference_arch():
     """The reference engine's architecture (built on first use; no sizing)."""
     from .engine.definition import load_engine
+
     return load_engine("reference").arch
 
 
@@ -70,7 +71,8 @@ def resolve(name: str, arch=None) -> tuple[int, str]:
         raise SensorError(
             f"unknown sensor {name!r} of engine {arch.name!r}: use a shaft speed ({speeds}), "
             f"P<st>, T<st>, W<st> with a station of {', '.join(arch.stations)}, or another output "
-            "name (EngineModel.outputs())") from None
+            "name (EngineModel.outputs())"
+        ) from None
     return o.slot, o.unit
 
 
@@ -87,18 +89,20 @@ class SensorFault:
 
     def __post_init__(self):
         if self.kind not in FAULT_KINDS:
-            raise SensorError(f"sensor fault of {self.sensor}: kind {self.kind!r} is not one of "
-                              f"{', '.join(FAULT_KINDS)}")
-        for field, v in (("t_s", self.t_s), ("value", self.value),
-                         ("duration_s", self.duration_s)):
+            raise SensorError(
+                f"sensor fault of {self.sensor}: kind {self.kind!r} is not one of "
+                f"{', '.join(FAULT_KINDS)}"
+            )
+        for field, v in (("t_s", self.t_s), ("value", self.value), ("duration_s", self.duration_s)):
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise SensorError(f"sensor fault of {self.sensor}: {field} = {v!r} must be finite")
         if self.t_s < 0 or self.duration_s < 0:
             raise SensorError(f"sensor fault of {self.sensor}: t_s and duration_s must be >= 0")
 
     def active(self, t: float) -> bool:
-        return t >= self.t_s - 1e-9 and (self.duration_s == 0.0
-                                         or t < self.t_s + self.duration_s - 1e-9)
+        return t >= self.t_s - 1e-9 and (
+            self.duration_s == 0.0 or t < self.t_s + self.duration_s - 1e-9
+        )
 
 
 @dataclass
@@ -122,13 +126,17 @@ class Sensor:
         self.slot, self.unit = resolve(self.name, self.arch)
         self._stuck = {}
         if self.noise not in NOISE_KINDS:
-            raise SensorError(f"sensor {self.name}: noise {self.noise!r} is not one of "
-                              f"{', '.join(NOISE_KINDS)}")
+            raise SensorError(
+                f"sensor {self.name}: noise {self.noise!r} is not one of {', '.join(NOISE_KINDS)}"
+            )
         for field, v, hi in (("amplitude", self.amplitude, 0.5), ("lag_s", self.lag_s, 10.0)):
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or v > hi:
                 raise SensorError(f"sensor {self.name}: {field} = {v!r} is outside [0, {hi}]")
-        if not isinstance(self.quantum, (int, float)) or not math.isfinite(self.quantum) \
-                or self.quantum < 0:
+        if (
+            not isinstance(self.quantum, (int, float))
+            or not math.isfinite(self.quantum)
+            or self.quantum < 0
+        ):
             raise SensorError(f"sensor {self.name}: quantum = {self.quantum!r} must be >= 0")
         self._y = None
 
@@ -141,8 +149,9 @@ class Sensor:
         """The measured value from the engine output vector ``out`` after a step ``dt`` [s]."""
         x = float(out[self.slot])
         if not math.isfinite(x):
-            raise SensorError(f"sensor {self.name} reads a non-finite true value ({x!r}) at "
-                              f"t = {t:.3f} s")
+            raise SensorError(
+                f"sensor {self.name} reads a non-finite true value ({x!r}) at t = {t:.3f} s"
+            )
         if self.lag_s > 0.0:
             if self._y is None:
                 self._y = x
@@ -181,13 +190,26 @@ class SensorSet:
     architecture the names resolve against; default the reference engine's).
     """
 
-    def __init__(self, sensors: Sequence = DEFAULT_SENSORS, *, noise: str = "none",
-                 amplitude: float = 0.0, lag_s: float = 0.0, quantum: float = 0.0,
-                 seed: int | None = 0, rng: np.random.Generator | None = None, arch=None):
-        self.sensors = [s if isinstance(s, Sensor) else
-                        Sensor(s, noise=noise, amplitude=amplitude, lag_s=lag_s, quantum=quantum,
-                               arch=arch)
-                        for s in sensors]
+    def __init__(
+        self,
+        sensors: Sequence = DEFAULT_SENSORS,
+        *,
+        noise: str = "none",
+        amplitude: float = 0.0,
+        lag_s: float = 0.0,
+        quantum: float = 0.0,
+        seed: int | None = 0,
+        rng: np.random.Generator | None = None,
+        arch=None,
+    ):
+        self.sensors = [
+            s
+            if isinstance(s, Sensor)
+            else Sensor(
+                s, noise=noise, amplitude=amplitude, lag_s=lag_s, quantum=quantum, arch=arch
+            )
+            for s in sensors
+        ]
         names = [s.name for s in self.sensors]
         if len(set(names)) != len(names):
             raise SensorError(f"duplicate sensor names in {names}")
@@ -210,4 +232,13 @@ class SensorSet:
         return dict(zip(self.names, self.measure(out, dt, t)))
 
 
-__all__ = ["Sensor", "SensorSet", "SensorError", "SensorFault", "FAULT_KINDS", "DEFAULT_SENSORS", "ALIASES", "resolve"]
+__all__ = [
+    "Sensor",
+    "SensorSet",
+    "SensorError",
+    "SensorFault",
+    "FAULT_KINDS",
+    "DEFAULT_SENSORS",
+    "ALIASES",
+    "resolve",
+]

@@ -48,7 +48,7 @@ class MonteCarloSpec:
     noise: str | None = None
     amplitude: float | None = None
     workers: int = 2
-    engine: str | None = None     # packaged engine or definition file (None: the scenario's)
+    engine: str | None = None  # packaged engine or definition file (None: the scenario's)
 
     def validate(self):
         if not isinstance(self.runs, int) or not 1 <= self.runs <= 1_000_000:
@@ -59,13 +59,18 @@ class MonteCarloSpec:
             raise ScenarioError(f"workers = {self.workers!r} must be an integer in [1, 256]")
         if self.amplitude is not None and not 0.0 <= self.amplitude <= 0.5:
             raise ScenarioError(f"amplitude = {self.amplitude!r} must be in [0, 0.5]")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not \
-                0 <= self.seed < 2**63:
+        if (
+            not isinstance(self.seed, int)
+            or isinstance(self.seed, bool)
+            or not 0 <= self.seed < 2**63
+        ):
             raise ScenarioError(f"seed = {self.seed!r} must be an integer in [0, 2^63)")
         if self.noise == "none" and self.amplitude:
-            raise ScenarioError(f"amplitude = {self.amplitude!r} with noise = 'none' would be "
-                                "ignored: drop one of them")
-        sc = load_scenario(self.scenario)     # rejects an invalid scenario before anything runs
+            raise ScenarioError(
+                f"amplitude = {self.amplitude!r} with noise = 'none' would be "
+                "ignored: drop one of them"
+            )
+        sc = load_scenario(self.scenario)  # rejects an invalid scenario before anything runs
         try:
             load_engine(self.engine if self.engine is not None else sc.engine)
         except EngineDefinitionError as exc:
@@ -84,14 +89,16 @@ def _draws(spec: MonteCarloSpec):
         noise_seed = int(rng.integers(0, 2**31 - 1))
         h = {}
         if spec.scatter > 0:
-            d = np.clip(rng.normal(0.0, spec.scatter, len(names)),
-                        -3 * spec.scatter, 3 * spec.scatter)
+            d = np.clip(
+                rng.normal(0.0, spec.scatter, len(names)), -3 * spec.scatter, 3 * spec.scatter
+            )
             h = {n: float(v) for n, v in zip(names, d)}
         yield i, noise_seed, h
 
 
 def _init_worker(scenario, engine=None):
     from ..engine.model import EngineModel
+
     sc = load_scenario(scenario)
     model = EngineModel(engine if engine is not None else sc.engine)
     _WORKER["engine"] = model
@@ -101,16 +108,22 @@ def _init_worker(scenario, engine=None):
 def _one(args):
     """Run one draw in a worker; returns its summary row."""
     from ..simulation.runner import SimulationError, run_scenario
+
     i, noise_seed, health, noise, amplitude = args
     sc = _WORKER["scenario"]
     sens = sc.sensors
-    sens = replace(sens, noise=noise or sens.noise, seed=noise_seed,
-                   amplitude=sens.amplitude if amplitude is None else amplitude)
+    sens = replace(
+        sens,
+        noise=noise or sens.noise,
+        seed=noise_seed,
+        amplitude=sens.amplitude if amplitude is None else amplitude,
+    )
     init = dict(sc.health.initial)
     for k, v in health.items():
         init[k] = init.get(k, 0.0) + v
-    sc = sc.with_changes(sensors=sens, health=HealthProfile(init, sc.health.events,
-                                                            sc.health.names))
+    sc = sc.with_changes(
+        sensors=sens, health=HealthProfile(init, sc.health.events, sc.health.names)
+    )
     row = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in health.items()}}
     t = time.perf_counter()
     try:
@@ -144,12 +157,14 @@ def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
     """Run the batch; stream ``runs.csv`` into ``out_dir``; return (and write) the summary."""
     spec.validate()
     from ..simulation.files import output_folder
+
     with output_folder(out_dir) as out:
         return _run(spec, out, progress)
 
 
 def _run(spec, out, progress):
     from ..simulation.files import write_text
+
     sc = load_scenario(spec.scenario)
     cols = _columns(sc, spec.health_names())
     jobs = ((i, s, h, spec.noise, spec.amplitude) for i, s, h in _draws(spec))
@@ -165,8 +180,10 @@ def _run(spec, out, progress):
             pool = None
         else:
             import multiprocessing as mp
+
             pool = mp.get_context("spawn" if os.name == "nt" else "fork").Pool(
-                spec.workers, initializer=_init_worker, initargs=(spec.scenario, spec.engine))
+                spec.workers, initializer=_init_worker, initargs=(spec.scenario, spec.engine)
+            )
             rows = pool.imap_unordered(_one, jobs, chunksize=1)
         try:
             for k, row in enumerate(rows, 1):
@@ -184,10 +201,16 @@ def _run(spec, out, progress):
                 pool.close()
                 pool.join()
     wall = time.perf_counter() - t0
-    summary = {"spec": asdict(spec), "scenario": sc.name, "duration_s": sc.duration_s,
-               "runs": spec.runs, "failed": failed, "wall_s": wall,
-               "runs_per_min": 60.0 * spec.runs / wall if wall > 0 else math.nan,
-               "final_error_pct": {name: _stats(v) for name, v in finals.items()}}
+    summary = {
+        "spec": asdict(spec),
+        "scenario": sc.name,
+        "duration_s": sc.duration_s,
+        "runs": spec.runs,
+        "failed": failed,
+        "wall_s": wall,
+        "runs_per_min": 60.0 * spec.runs / wall if wall > 0 else math.nan,
+        "final_error_pct": {name: _stats(v) for name, v in finals.items()},
+    }
     write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -196,16 +219,34 @@ def _stats(v):
     if not v:
         return {}
     a = np.asarray(v)
-    return {"n": int(a.size), "mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1
-            else 0.0, "p05": float(np.percentile(a, 5)), "p50": float(np.percentile(a, 50)),
-            "p95": float(np.percentile(a, 95)), "max_abs": float(np.max(np.abs(a)))}
+    return {
+        "n": int(a.size),
+        "mean": float(a.mean()),
+        "std": float(a.std(ddof=1)) if a.size > 1 else 0.0,
+        "p05": float(np.percentile(a, 5)),
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "max_abs": float(np.max(np.abs(a))),
+    }
 
 
-def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitude=None,
-                       workers=2, out_dir=None, progress=True, stream=None, engine=None) -> int:
+def montecarlo_command(
+    scenario,
+    runs,
+    seed=0,
+    scatter=0.0,
+    noise=None,
+    amplitude=None,
+    workers=2,
+    out_dir=None,
+    progress=True,
+    stream=None,
+    engine=None,
+) -> int:
     """What ``turbotrack montecarlo SCENARIO --runs N ...`` does."""
     import sys
     from ..simulation.progress import ProgressBar
+
     stream = stream or sys.stderr
     spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
     try:
@@ -219,8 +260,12 @@ def montecarlo_command(scenario, runs, seed=0, scatter=0.0, noise=None, amplitud
     bar.close()
     for name, st in s["final_error_pct"].items():
         if st:
-            _log.error(f"  {name}: final thrust error mean {st['mean']:+.4f} %, std {st['std']:.4f} %, "
-                  f"5-95 % [{st['p05']:+.4f}, {st['p95']:+.4f}] %")
-    _log.info(f"turbotrack montecarlo: {runs} runs ({s['failed']} failed) in {s['wall_s']:.1f} s "
-          f"({s['runs_per_min']:.0f} runs/min); wrote {out}")
+            _log.error(
+                f"  {name}: final thrust error mean {st['mean']:+.4f} %, std {st['std']:.4f} %, "
+                f"5-95 % [{st['p05']:+.4f}, {st['p95']:+.4f}] %"
+            )
+    _log.info(
+        f"turbotrack montecarlo: {runs} runs ({s['failed']} failed) in {s['wall_s']:.1f} s "
+        f"({s['runs_per_min']:.0f} runs/min); wrote {out}"
+    )
     return 0

@@ -47,16 +47,28 @@ import numpy as np
 
 from ..errors import MatchingError
 from .schedules import (
-    PLA_MAX_DRY, WfP3Schedule, a8_schedule, ab_fraction, pla_to_n1c, theta2,
+    PLA_MAX_DRY,
+    WfP3Schedule,
+    a8_schedule,
+    ab_fraction,
+    pla_to_n1c,
+    theta2,
 )
 
-T7_MAX = 2000.0      # the reference afterburner's exit temperature limit [K] (its T_max_K)
-CP_MIXED = 1250.0    # mean cp of the mixed stream for the afterburner sizing [J/kg/K]
+T7_MAX = 2000.0  # the reference afterburner's exit temperature limit [K] (its T_max_K)
+CP_MIXED = 1250.0  # mean cp of the mixed stream for the afterburner sizing [J/kg/K]
 
 
 SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor increments
-CONTROL_DEFAULTS = {"kp": 6.0, "ki": 10.0, "n2_max": 1.04, "t5_max": 1.08, "k_acc": 2.0,
-                    "k_dec": 0.4, "a8_open_at_idle": 0.08}
+CONTROL_DEFAULTS = {
+    "kp": 6.0,
+    "ki": 10.0,
+    "n2_max": 1.04,
+    "t5_max": 1.08,
+    "k_acc": 2.0,
+    "k_dec": 0.4,
+    "a8_open_at_idle": 0.08,
+}
 
 
 def control_signals(engine) -> tuple:
@@ -93,12 +105,24 @@ class SpeedController:
 
     mode = "speed"
 
-    def __init__(self, engine, dt: float = 0.02, *, kp: float | None = None,
-                 ki: float | None = None, kp_lim: float = 2.0, ki_lim: float = 20.0,
-                 n2_max: float | None = None, t5_max: float | None = None,
-                 k_acc: float | None = None, k_dec: float | None = None,
-                 a8_open_at_idle: float | None = None, e_clip: float = 1.0,
-                 lim_band: float = 0.02, schedule: WfP3Schedule | None = None):
+    def __init__(
+        self,
+        engine,
+        dt: float = 0.02,
+        *,
+        kp: float | None = None,
+        ki: float | None = None,
+        kp_lim: float = 2.0,
+        ki_lim: float = 20.0,
+        n2_max: float | None = None,
+        t5_max: float | None = None,
+        k_acc: float | None = None,
+        k_dec: float | None = None,
+        a8_open_at_idle: float | None = None,
+        e_clip: float = 1.0,
+        lim_band: float = 0.02,
+        schedule: WfP3Schedule | None = None,
+    ):
         # defaults: the engine definition's [control] table, else the values documented above
         cfg = dict(CONTROL_DEFAULTS, **engine.arch.control)
         kp = cfg["kp"] if kp is None else kp
@@ -202,8 +226,12 @@ class SpeedController:
         # sensors, a min over several incremental (velocity-form) demands picks the most negative
         # noise increment every sample, and that bias would integrate into the fuel flow
         inf = math.inf
-        cands = (c_gov, c_n2 if e2 < self.lim_band else inf,
-                 c_t5 if e5 < self.lim_band else inf, rmax * p3)
+        cands = (
+            c_gov,
+            c_n2 if e2 < self.lim_band else inf,
+            c_t5 if e5 < self.lim_band else inf,
+            rmax * p3,
+        )
         k = int(np.argmin(cands))
         new = cands[k]
         active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]
@@ -228,8 +256,9 @@ class ThrustController(SpeedController):
 
     mode = "thrust"
 
-    def __init__(self, engine, dt: float = 0.02, *, kp: float = 2.4, ki: float = 4.0,
-                 demand=None, **kw):
+    def __init__(
+        self, engine, dt: float = 0.02, *, kp: float = 2.4, ki: float = 4.0, demand=None, **kw
+    ):
         super().__init__(engine, dt, kp=kp, ki=ki, **kw)
         self.Fnd = float(engine.design_point.Fn)
         self.demand = demand or ThrustDemand(engine, a8_open_at_idle=self.a8_open_at_idle)
@@ -250,8 +279,14 @@ class ThrustDemand:
     cached per grid node, and interpolated bilinearly in (altitude, Mach) and linearly in PLA.
     """
 
-    def __init__(self, engine, pla_grid=None, alt_step: float = 1000.0, mach_step: float = 0.1,
-                 a8_open_at_idle: float = 0.08):
+    def __init__(
+        self,
+        engine,
+        pla_grid=None,
+        alt_step: float = 1000.0,
+        mach_step: float = 0.1,
+        a8_open_at_idle: float = 0.08,
+    ):
         self.engine = engine
         self.pla = np.asarray(pla_grid if pla_grid is not None else np.linspace(20.0, 70.0, 11))
         self.alt_step = float(alt_step)
@@ -264,6 +299,7 @@ class ThrustDemand:
         key = (i, j)
         if key not in self._nodes:
             from ..atmosphere import flight_condition
+
             alt, mach = i * self.alt_step, j * self.mach_step
             th = theta2(flight_condition(alt, mach).Tt_K)
             has_a8 = "A8" in self.engine.arch.actuator_names
@@ -273,13 +309,16 @@ class ThrustDemand:
             for k in range(self.pla.size - 1, -1, -1):
                 pla = float(self.pla[k])
                 a8 = a8_schedule(pla, a8d, self.a8_open_at_idle) if has_a8 else None
-                pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, guess=guess,
-                                      check=False)
+                pt = self.engine.trim(
+                    alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, guess=guess, check=False
+                )
                 if not pt.solver.converged and guess is not None:
                     pt = self.engine.trim(alt, mach, n1=pla_to_n1c(pla) * th, a8=a8, check=False)
                 if not pt.solver.converged:
-                    raise MatchingError(f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
-                                       f"PLA {pla:.1f} deg failed: {pt.solver.message}")
+                    raise MatchingError(
+                        f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
+                        f"PLA {pla:.1f} deg failed: {pt.solver.message}"
+                    )
                 guess = pt
                 fn[k] = pt.Fn
             self._nodes[key] = fn

@@ -74,6 +74,7 @@ class WfP3Schedule:
     def from_engine(cls, engine, n1c=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05), **kw):
         """Build the schedule from sea-level static trims of the healthy engine at ``n1c``."""
         from .baseline import control_signals
+
         _, sig_n2, sig_p3, _ = control_signals(engine)
         n2d = engine.design_point.output(sig_n2)
         xs, rs = [], []
@@ -92,5 +93,14 @@ class WfP3Schedule:
         return cls(np.array(xs)[order], np.array(rs)[order], **kw)
 
 
-__all__ = ["PLA_IDLE", "PLA_MAX_DRY", "PLA_MAX_AB", "PLA_RANGE", "pla_to_n1c", "a8_schedule",
-           "ab_fraction", "theta2", "WfP3Schedule"]
+__all__ = [
+    "PLA_IDLE",
+    "PLA_MAX_DRY",
+    "PLA_MAX_AB",
+    "PLA_RANGE",
+    "pla_to_n1c",
+    "a8_schedule",
+    "ab_fraction",
+    "theta2",
+    "WfP3Schedule",
+]

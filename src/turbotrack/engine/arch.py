@@ -45,12 +45,12 @@ class Output:
 @dataclass
 class Element:
     name: str
-    kind: object                 # ElementType
-    p: dict                      # parameters (validated)
-    st_in: tuple                 # station names
+    kind: object  # ElementType
+    p: dict  # parameters (validated)
+    st_in: tuple  # station names
     st_out: tuple
     map: str | None = None
-    shaft: object = None         # Shaft
+    shaft: object = None  # Shaft
     po: int = -1
     oo: int = -1
     xo: int = -1
@@ -67,7 +67,7 @@ class Element:
 @dataclass
 class Shaft:
     name: str
-    speed: str                   # output name of its speed (N1, N2, N)
+    speed: str  # output name of its speed (N1, N2, N)
     design_rpm: float
     mech_eff: float
     J: float
@@ -124,7 +124,9 @@ class Architecture:
         for e in self.elements:
             if e.name == name:
                 return e
-        raise KeyError(f"no element {name!r} (elements: {', '.join(e.name for e in self.elements)})")
+        raise KeyError(
+            f"no element {name!r} (elements: {', '.join(e.name for e in self.elements)})"
+        )
 
     def elements_of(self, type_name: str) -> list:
         return [e for e in self.elements if e.kind.type == type_name]
@@ -184,8 +186,10 @@ class Architecture:
         hits = sorted({self.aliases.get(n, n) for n in hits})
         if len(hits) == 1:
             return self.outputs[hits[0]]
-        raise KeyError(f"unknown output {name!r} of engine {self.name!r} (see "
-                       "EngineModel.outputs() for the list)")
+        raise KeyError(
+            f"unknown output {name!r} of engine {self.name!r} (see "
+            "EngineModel.outputs() for the list)"
+        )
 
     def slot(self, name: str) -> int:
         return self.resolve(name).slot
@@ -198,15 +202,22 @@ class Architecture:
         if s not in self.stations:
             raise KeyError(f"unknown station {s!r} (stations: {', '.join(self.stations)})")
         b = self.station_slot(s, 0)
-        return {"Pt_Pa": float(out[b + L.SPT]), "Tt_K": float(out[b + L.STT]),
-                "W_kg_s": float(out[b + L.SW]), "FAR": float(out[b + L.SFAR])}
+        return {
+            "Pt_Pa": float(out[b + L.SPT]),
+            "Tt_K": float(out[b + L.STT]),
+            "W_kg_s": float(out[b + L.SW]),
+            "FAR": float(out[b + L.SFAR]),
+        }
 
     def describe(self) -> list:
         """[(name, type)] of the elements in flow order (the CLI JSON's ``architecture``)."""
-        return [{"name": e.name, "type": e.kind.type, "in": list(e.st_in), "out": list(e.st_out)}
-                for e in self.elements] + [
+        return [
+            {"name": e.name, "type": e.kind.type, "in": list(e.st_in), "out": list(e.st_out)}
+            for e in self.elements
+        ] + [
             {"name": s.name, "type": "shaft", "elements": list(s.elements), "speed": s.speed}
-            for s in self.shafts]
+            for s in self.shafts
+        ]
 
 
 # ============================================================================ building
@@ -221,8 +232,11 @@ def _value(src, where, spec, v):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             _err(src, f"{where} must be a number, got {v!r}")
         v = float(v)
-        if not math.isfinite(v) or (spec.lo is not None and v < spec.lo) or (
-                spec.hi is not None and v > spec.hi):
+        if (
+            not math.isfinite(v)
+            or (spec.lo is not None and v < spec.lo)
+            or (spec.hi is not None and v > spec.hi)
+        ):
             _err(src, f"{where} = {v!r} is outside the allowed range [{spec.lo}, {spec.hi}]")
         return v
     if spec.kind == "c":
@@ -244,17 +258,33 @@ def _station_name(src, where, v):
     return v
 
 
-_SHAFT_FIELDS = {"name", "speed", "design_rpm", "elements", "mech_eff", "J_kg_m2", "offtake_kW",
-                 "speed_range"}
-_DESIGN_FIELDS = {"alt_m": (0.0, 20000.0), "mach": (0.0, 2.5), "dT_K": (-60.0, 60.0),
-                  "W_kg_s": (0.1, 2000.0), "Fn_N": (100.0, 1.0e6)}
+_SHAFT_FIELDS = {
+    "name",
+    "speed",
+    "design_rpm",
+    "elements",
+    "mech_eff",
+    "J_kg_m2",
+    "offtake_kW",
+    "speed_range",
+}
+_DESIGN_FIELDS = {
+    "alt_m": (0.0, 20000.0),
+    "mach": (0.0, 2.5),
+    "dT_K": (-60.0, 60.0),
+    "W_kg_s": (0.1, 2000.0),
+    "Fn_N": (100.0, 1.0e6),
+}
 
 
 def _parse_elements(doc, src):
     raw = doc.get("elements")
     if not isinstance(raw, list) or not raw:
-        _err(src, "[[elements]] missing: an engine needs at least an inlet, a compressor, a burner, "
-                  "a turbine and a nozzle")
+        _err(
+            src,
+            "[[elements]] missing: an engine needs at least an inlet, a compressor, a burner, "
+            "a turbine and a nozzle",
+        )
     elements, names = [], set()
     for i, t in enumerate(raw):
         where0 = f"[[elements]] #{i + 1}"
@@ -268,14 +298,20 @@ def _parse_elements(doc, src):
         names.add(name)
         typ = t.get("type")
         if not isinstance(typ, str) or typ not in ELEMENT_TYPES:
-            _err(src, f"element {name!r}: unknown type {typ!r} (allowed: "
-                      f"{', '.join(sorted(ELEMENT_TYPES))})")
+            _err(
+                src,
+                f"element {name!r}: unknown type {typ!r} (allowed: "
+                f"{', '.join(sorted(ELEMENT_TYPES))})",
+            )
         kind = ELEMENT_TYPES[typ]
         allowed = {"name", "type", "actuator", *kind.ports_in, *kind.ports_out, *kind.params}
         for k in t:
             if k not in allowed:
-                _err(src, f"element {name!r} ({typ}): unknown field {k!r} (allowed: "
-                          f"{', '.join(sorted(allowed))})")
+                _err(
+                    src,
+                    f"element {name!r} ({typ}): unknown field {k!r} (allowed: "
+                    f"{', '.join(sorted(allowed))})",
+                )
         ports = {}
         for k in (*kind.ports_in, *kind.ports_out):
             if k not in t:
@@ -289,13 +325,18 @@ def _parse_elements(doc, src):
                 _err(src, f"element {name!r} ({typ}): missing field {k!r} ({spec.doc})")
             else:
                 p[k] = spec.default
-        el = Element(name, kind, p, tuple(ports[k] for k in kind.ports_in),
-                     tuple(ports[k] for k in kind.ports_out), map=p.get("map"))
+        el = Element(
+            name,
+            kind,
+            p,
+            tuple(ports[k] for k in kind.ports_in),
+            tuple(ports[k] for k in kind.ports_out),
+            map=p.get("map"),
+        )
         if "actuator" in t:
             if kind.actuator is None:
                 _err(src, f"element {name!r} ({typ}) has no actuator to name")
-            el.actuator_name = _value(src, f"element {name!r}: actuator", Param("s"),
-                                      t["actuator"])
+            el.actuator_name = _value(src, f"element {name!r}: actuator", Param("s"), t["actuator"])
         elements.append(el)
     return elements
 
@@ -312,7 +353,10 @@ def _parse_shafts(doc, src, elements):
             _err(src, f"{where0} must be a table")
         for k in t:
             if k not in _SHAFT_FIELDS:
-                _err(src, f"{where0}: unknown field {k!r} (allowed: {', '.join(sorted(_SHAFT_FIELDS))})")
+                _err(
+                    src,
+                    f"{where0}: unknown field {k!r} (allowed: {', '.join(sorted(_SHAFT_FIELDS))})",
+                )
         for k in ("name", "speed", "design_rpm", "elements", "J_kg_m2"):
             if k not in t:
                 _err(src, f"{where0}: missing field {k!r}")
@@ -328,11 +372,17 @@ def _parse_shafts(doc, src, elements):
         J = _value(src, f"{w}: J_kg_m2", Param("f", 1e-4, 1e4), t["J_kg_m2"])
         off = _value(src, f"{w}: offtake_kW", Param("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
         rng = t.get("speed_range", [0.2, 1.4])
-        if (not isinstance(rng, list) or len(rng) != 2 or
-                not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng) or
-                not (0.0 < rng[0] < 1.0 < rng[1] <= 3.0)):
-            _err(src, f"{w}: speed_range must be [lo, hi] fractions of design_rpm with "
-                      f"0 < lo < 1 < hi <= 3, got {rng!r}")
+        if (
+            not isinstance(rng, list)
+            or len(rng) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng)
+            or not (0.0 < rng[0] < 1.0 < rng[1] <= 3.0)
+        ):
+            _err(
+                src,
+                f"{w}: speed_range must be [lo, hi] fractions of design_rpm with "
+                f"0 < lo < 1 < hi <= 3, got {rng!r}",
+            )
         els = t["elements"]
         if not isinstance(els, list) or not els or not all(isinstance(e, str) for e in els):
             _err(src, f"{w}: elements must be a list of element names")
@@ -340,8 +390,11 @@ def _parse_shafts(doc, src, elements):
             if en not in by_name:
                 _err(src, f"{w}: unknown element {en!r}")
             if by_name[en].kind.turbomachine is None:
-                _err(src, f"{w}: element {en!r} is a {by_name[en].kind.type}, only compressors "
-                          "and turbines sit on shafts")
+                _err(
+                    src,
+                    f"{w}: element {en!r} is a {by_name[en].kind.type}, only compressors "
+                    "and turbines sit on shafts",
+                )
             if en in seen:
                 _err(src, f"{w}: element {en!r} is already on shaft {seen[en]!r}")
             seen[en] = name
@@ -350,8 +403,9 @@ def _parse_shafts(doc, src, elements):
             _err(src, f"{w}: no turbine on it (elements: {', '.join(els)})")
         if "compressor" not in kinds:
             _err(src, f"{w}: no compressor on it (elements: {', '.join(els)})")
-        sh = Shaft(name, speed, rpm, mech, J, 1000.0 * off, (float(rng[0]), float(rng[1])),
-                   tuple(els))
+        sh = Shaft(
+            name, speed, rpm, mech, J, 1000.0 * off, (float(rng[0]), float(rng[1])), tuple(els)
+        )
         for en in els:
             by_name[en].shaft = sh
         shafts.append(sh)
@@ -367,29 +421,44 @@ def _flow_order(elements, src):
     for e in elements:
         for s in e.st_out:
             if s in producer:
-                _err(src, f"station {s!r} is fed twice: by element {producer[s].name!r} and by "
-                          f"element {e.name!r}")
+                _err(
+                    src,
+                    f"station {s!r} is fed twice: by element {producer[s].name!r} and by "
+                    f"element {e.name!r}",
+                )
             producer[s] = e
         for s in e.st_in:
             consumers.setdefault(s, []).append(e)
     for s, cs in consumers.items():
         if len(cs) > 1:
-            _err(src, f"station {s!r} feeds two elements ({cs[0].name!r}, {cs[1].name!r}); use a "
-                      "splitter")
+            _err(
+                src,
+                f"station {s!r} feeds two elements ({cs[0].name!r}, {cs[1].name!r}); use a "
+                "splitter",
+            )
     for e in elements:
         for s in e.st_in:
             if s not in producer and e.kind.type != "inlet":
-                _err(src, f"element {e.name!r} ({e.kind.type}) is not connected: its inlet station "
-                          f"{s!r} is fed by no element")
+                _err(
+                    src,
+                    f"element {e.name!r} ({e.kind.type}) is not connected: its inlet station "
+                    f"{s!r} is fed by no element",
+                )
         if e.kind.type == "inlet" and e.st_in[0] in producer:
-            _err(src, f"element {e.name!r} (inlet): station {e.st_in[0]!r} is the free stream and "
-                      "cannot be fed by an element")
+            _err(
+                src,
+                f"element {e.name!r} (inlet): station {e.st_in[0]!r} is the free stream and "
+                "cannot be fed by an element",
+            )
     for e in elements:
         if e.kind.type != "nozzle":
             for s in e.st_out:
                 if s not in consumers:
-                    _err(src, f"element {e.name!r} ({e.kind.type}) is not connected: its outlet "
-                              f"station {s!r} goes to no element (a stream ends in a nozzle)")
+                    _err(
+                        src,
+                        f"element {e.name!r} ({e.kind.type}) is not connected: its outlet "
+                        f"station {s!r} goes to no element (a stream ends in a nozzle)",
+                    )
     order, done = [], set()
     pending = list(elements)
     while pending:
@@ -402,8 +471,11 @@ def _flow_order(elements, src):
                 pending.remove(e)
                 break
         else:
-            _err(src, "the station graph has a loop through elements "
-                      f"{', '.join(e.name for e in pending)}")
+            _err(
+                src,
+                "the station graph has a loop through elements "
+                f"{', '.join(e.name for e in pending)}",
+            )
     if not any(e.kind.type == "inlet" for e in order):
         _err(src, "no inlet element: the engine takes no air")
     return order, producer, consumers
@@ -440,8 +512,11 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         while True:
             c = consumers.get(s, [None])[0]
             if c is None or c.kind.type not in ("duct", "compressor"):
-                _err(src, f"element {e.name!r} (inlet): no compressor downstream sets the engine's "
-                          "flow (inlet -> [ducts] -> compressor)")
+                _err(
+                    src,
+                    f"element {e.name!r} (inlet): no compressor downstream sets the engine's "
+                    "flow (inlet -> [ducts] -> compressor)",
+                )
             if c.kind.type == "compressor":
                 c.flag = 1
                 break
@@ -451,8 +526,11 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
     variables = []
     for sh in shafts:
         sh.xo = len(variables)
-        variables.append(Variable(sh.speed, "rpm", "speed", sh.name, sh.speed_range[0],
-                                  sh.speed_range[1], True, True))
+        variables.append(
+            Variable(
+                sh.speed, "rpm", "speed", sh.name, sh.speed_range[0], sh.speed_range[1], True, True
+            )
+        )
     one_splitter = sum(1 for x in elements if x.kind.type == "splitter") == 1
     for e in elements:
         u = e.kind.unknown
@@ -460,10 +538,12 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
             continue
         e.xo = len(variables)
         # a single splitter's unknown is plainly "BPR", as in 0.1
-        e.unknown_name = "BPR" if e.kind.type == "splitter" and one_splitter else \
-            f"{e.name}_{u.suffix}"
-        variables.append(Variable(e.unknown_name, u.unit, "algebraic", e.name, u.lo, u.hi,
-                                  u.lo_rel, u.hi_rel))
+        e.unknown_name = (
+            "BPR" if e.kind.type == "splitter" and one_splitter else f"{e.name}_{u.suffix}"
+        )
+        variables.append(
+            Variable(e.unknown_name, u.unit, "algebraic", e.name, u.lo, u.hi, u.lo_rel, u.hi_rel)
+        )
     act_names = set()
     for e in elements:
         a = e.kind.actuator
@@ -472,16 +552,20 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         if not e.actuator_name:
             e.actuator_name = a.name
         if e.actuator_name in act_names:
-            _err(src, f"element {e.name!r}: actuator name {e.actuator_name!r} is used twice (name "
-                      "it with actuator = \"...\")")
+            _err(
+                src,
+                f"element {e.name!r}: actuator name {e.actuator_name!r} is used twice (name "
+                'it with actuator = "...")',
+            )
         act_names.add(e.actuator_name)
         e.ao = len(variables)
         if a.unit == "kg/s":
-            lo, hi = (1e-5, 6.0) if a.predicted else (0.0, 10.0)   # x design (main) fuel flow
+            lo, hi = (1e-5, 6.0) if a.predicted else (0.0, 10.0)  # x design (main) fuel flow
         else:
-            lo, hi = 0.1, 5.0                                       # x design area
-        variables.append(Variable(e.actuator_name, a.unit, "actuator", e.name, lo, hi, True, True,
-                                  a.predicted))
+            lo, hi = 0.1, 5.0  # x design area
+        variables.append(
+            Variable(e.actuator_name, a.unit, "actuator", e.name, lo, hi, True, True, a.predicted)
+        )
     if not any(e.kind.type == "burner" for e in elements):
         _err(src, "no burner element: the engine burns no fuel")
 
@@ -499,9 +583,12 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
     n_alg = sum(1 for v in variables if v.kind == "algebraic")
     n_el_res = len(residuals) - len(shafts)
     if n_alg != n_el_res:
-        _err(src, f"the matching problem is not square: {n_alg} algebraic unknowns "
-                  f"({', '.join(v.name for v in variables if v.kind == 'algebraic')}) against "
-                  f"{n_el_res} residuals ({', '.join(residuals[:n_el_res])})")
+        _err(
+            src,
+            f"the matching problem is not square: {n_alg} algebraic unknowns "
+            f"({', '.join(v.name for v in variables if v.kind == 'algebraic')}) against "
+            f"{n_el_res} residuals ({', '.join(residuals[:n_el_res])})",
+        )
 
     outputs, aliases = {}, {}
 
@@ -511,11 +598,12 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         outputs[name] = Output(name, slot, unit, desc)
 
     for name, slot, unit, desc in (
-            ("Fn", L.G_FN, "N", "net thrust (gross thrust - ram drag)"),
-            ("Fg", L.G_FG, "N", "gross thrust (all nozzles)"),
-            ("ram_drag", L.G_RAM, "N", "ram drag (inlet flow x flight speed)"),
-            ("Wf_total", L.G_WFUEL, "kg/s", "total fuel flow (all burners)"),
-            ("TSFC", L.G_TSFC, "kg/(N s)", "thrust-specific fuel consumption (inf if Fn <= 0)")):
+        ("Fn", L.G_FN, "N", "net thrust (gross thrust - ram drag)"),
+        ("Fg", L.G_FG, "N", "gross thrust (all nozzles)"),
+        ("ram_drag", L.G_RAM, "N", "ram drag (inlet flow x flight speed)"),
+        ("Wf_total", L.G_WFUEL, "kg/s", "total fuel flow (all burners)"),
+        ("TSFC", L.G_TSFC, "kg/(N s)", "thrust-specific fuel consumption (inf if Fn <= 0)"),
+    ):
         add(name, slot, unit, desc)
     for i, r in enumerate(residuals):
         add("res_" + r, L.N_GLOBAL + i, "-", f"normalised residual {r}")
@@ -546,20 +634,26 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         n_prm += L.N_SP
         prm_names += [f"{sh.name}.{k}" for k in ("mech_eff", "J", "offtake", "pwr_scale")]
         sh.oo = o
-        for j, (suffix, unit, desc) in enumerate((
+        for j, (suffix, unit, desc) in enumerate(
+            (
                 ("comp_pwr", "W", "compressor power on the shaft"),
                 ("turb_pwr", "W", "turbine power on the shaft"),
                 ("net_pwr", "W", "net shaft power (turbine x mech. eff. - compressors - offtake)"),
-                ("torque", "N m", "net torque"))):
+                ("torque", "N m", "net torque"),
+            )
+        ):
             add(f"{sh.name}_{suffix}", o + j, unit, f"shaft {sh.name}: {desc}")
         add(sh.speed, o + L.SO_SPEED, "rpm", f"shaft {sh.name} speed")
         o += L.N_SO
     st0 = o
     for s in stations:
         b = o
-        for var, q, unit, desc in ((L.SW, "W", "kg/s", "mass flow"), (L.SPT, "Pt", "Pa",
-                                   "total pressure"), (L.STT, "Tt", "K", "total temperature"),
-                                   (L.SFAR, "FAR", "-", "fuel-air ratio")):
+        for var, q, unit, desc in (
+            (L.SW, "W", "kg/s", "mass flow"),
+            (L.SPT, "Pt", "Pa", "total pressure"),
+            (L.STT, "Tt", "K", "total temperature"),
+            (L.SFAR, "FAR", "-", "fuel-air ratio"),
+        ):
             add(f"{q}{s}", b + var, unit, f"station {s}: {desc}")
         aliases[f"P{s}"] = f"Pt{s}"
         aliases[f"T{s}"] = f"Tt{s}"
@@ -574,7 +668,7 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
                 aliases[e.actuator_name] = f"{e.name}_{suffix}"
             elif e.kind.type == "nozzle":
                 aliases[e.actuator_name] = f"A{e.st_out[0]}"
-    if "5" in stations and "46" not in stations:       # the paper's names of the LPT exit
+    if "5" in stations and "46" not in stations:  # the paper's names of the LPT exit
         aliases["T46"], aliases["P46"] = "Tt5", "Pt5"
     splitters = [e for e in elements if e.kind.type == "splitter"]
     if len(splitters) == 1 and "BPR" not in outputs:
@@ -582,38 +676,78 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
     burners = [e for e in elements if e.kind.type == "burner"]
     if "Wf" not in outputs and "Wf" not in aliases:
         aliases["Wf"] = f"{burners[0].name}_Wf"
-    for e in elements:                      # afterburner Rayleigh loss: the mixer's exit Mach
+    for e in elements:  # afterburner Rayleigh loss: the mixer's exit Mach
         if e.kind.type == "afterburner":
             src_el = producer.get(e.st_in[0])
-            e.flag = outputs[f"M{src_el.st_out[0]}"].slot if (
-                src_el is not None and src_el.kind.type == "mixer") else -1
+            e.flag = (
+                outputs[f"M{src_el.st_out[0]}"].slot
+                if (src_el is not None and src_el.kind.type == "mixer")
+                else -1
+            )
 
     # ---- the table
     nel, nsh = len(elements), len(shafts)
     tab = np.full(L.N_TB_HEAD + nel * L.NE + nsh * L.NSH, -1, dtype=np.int64)
     tab[L.TB_NEL], tab[L.TB_NSH], tab[L.TB_NST], tab[L.TB_ST0], tab[L.TB_EL0] = (
-        nel, nsh, len(stations), st0, L.N_TB_HEAD)
+        nel,
+        nsh,
+        len(stations),
+        st0,
+        L.N_TB_HEAD,
+    )
     for i, e in enumerate(elements):
         r = L.N_TB_HEAD + i * L.NE
         ins = [stations.index(s) for s in e.st_in]
         outs = [stations.index(s) for s in e.st_out]
-        row = {L.E_TYPE: e.kind.code, L.E_PO: e.po, L.E_OO: e.oo, L.E_XO: e.xo, L.E_RO: e.ro,
-               L.E_IN: ins[0], L.E_IN2: ins[1] if len(ins) > 1 else -1, L.E_OUT: outs[0],
-               L.E_OUT2: outs[1] if len(outs) > 1 else -1, L.E_MAP: e.map_index,
-               L.E_SHAFT: e.shaft.oo if e.shaft is not None else -1, L.E_HO: e.ho, L.E_AO: e.ao,
-               L.E_FLAG: (1 if e.p.get("kind") == "convergent-divergent" else 0)
-               if e.kind.type == "nozzle" else e.flag}
+        row = {
+            L.E_TYPE: e.kind.code,
+            L.E_PO: e.po,
+            L.E_OO: e.oo,
+            L.E_XO: e.xo,
+            L.E_RO: e.ro,
+            L.E_IN: ins[0],
+            L.E_IN2: ins[1] if len(ins) > 1 else -1,
+            L.E_OUT: outs[0],
+            L.E_OUT2: outs[1] if len(outs) > 1 else -1,
+            L.E_MAP: e.map_index,
+            L.E_SHAFT: e.shaft.oo if e.shaft is not None else -1,
+            L.E_HO: e.ho,
+            L.E_AO: e.ao,
+            L.E_FLAG: (1 if e.p.get("kind") == "convergent-divergent" else 0)
+            if e.kind.type == "nozzle"
+            else e.flag,
+        }
         for k, v in row.items():
             tab[r + k] = v
     for k, sh in enumerate(shafts):
         r = L.N_TB_HEAD + nel * L.NE + k * L.NSH
         tab[r + L.SH_XO], tab[r + L.SH_PO], tab[r + L.SH_OO], tab[r + L.SH_RO] = (
-            sh.xo, sh.po, sh.oo, sh.ro)
+            sh.xo,
+            sh.po,
+            sh.oo,
+            sh.ro,
+        )
     tab.setflags(write=False)
     control = _parse_control(doc, src, elements)
-    return Architecture(eng["name"], src, elements, shafts, tuple(stations), tuple(variables),
-                        tuple(residuals), tuple(health), outputs, aliases, tab, n_prm, n_out,
-                        tuple(prm_names), design, control, base_dir)
+    return Architecture(
+        eng["name"],
+        src,
+        elements,
+        shafts,
+        tuple(stations),
+        tuple(variables),
+        tuple(residuals),
+        tuple(health),
+        outputs,
+        aliases,
+        tab,
+        n_prm,
+        n_out,
+        tuple(prm_names),
+        design,
+        control,
+        base_dir,
+    )
 
 
 # the baseline control's limits and gains an engine file may set ([control]); defaults in
@@ -638,12 +772,17 @@ def _parse_control(doc, src, elements):
         if k not in CONTROL_FIELDS:
             _err(src, f"unknown field [control] {k} (allowed: {', '.join(sorted(CONTROL_FIELDS))})")
         lo, hi, what = CONTROL_FIELDS[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or \
-                not lo <= v <= hi:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not math.isfinite(v)
+            or not lo <= v <= hi
+        ):
             _err(src, f"[control] {k} = {v!r} ({what}) is outside the allowed range [{lo}, {hi}]")
         out[k] = float(v)
     if "a8_open_at_idle" in out and not any(
-            e.kind.type == "nozzle" and e.p["area"] == "variable" for e in elements):
+        e.kind.type == "nozzle" and e.p["area"] == "variable" for e in elements
+    ):
         _err(src, "[control] a8_open_at_idle: the engine has no variable-area nozzle")
     return out
 
@@ -659,11 +798,18 @@ def _parse_design(doc, src):
     for k, (lo, hi) in _DESIGN_FIELDS.items():
         if k in d:
             v = d[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or \
-                    not (lo <= v <= hi):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or not (lo <= v <= hi)
+            ):
                 _err(src, f"[design] {k} = {v!r} is outside the allowed range [{lo}, {hi}]")
             out[k] = float(v)
     if ("W_kg_s" in out) == ("Fn_N" in out):
-        _err(src, "[design]: give exactly one of W_kg_s (the design inlet flow) or Fn_N (a net "
-                  "thrust target that sizes the flow)")
+        _err(
+            src,
+            "[design]: give exactly one of W_kg_s (the design inlet flow) or Fn_N (a net "
+            "thrust target that sizes the flow)",
+        )
     return out

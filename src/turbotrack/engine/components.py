@@ -52,7 +52,7 @@ def compressor(Tt_in, Pt_in, N, rline, s_nc, s_wc, s_pr, s_eff, d_eff, d_flow, m
     W = wc * delta / math.sqrt(theta)
     R = gas_R(0.0)
     h_in = h(Tt_in, 0.0)
-    T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr ** 0.2857)
+    T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr**0.2857)
     dh = (h(T_is, 0.0) - h_in) / eff
     Tt_out = T_from_h(h_in + dh, 0.0, T_is)
     # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
@@ -82,7 +82,7 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
     eff = s_eff * eff_m * (1.0 + d_eff)
     R = gas_R(far)
     h_in = h(Tt_in, far)
-    T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr ** -0.25)
+    T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr**-0.25)
     dh = eff * (h_in - h(T_is, far))
     Tt_out = T_from_h(h_in - dh, far, T_is)
     return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
@@ -202,8 +202,18 @@ def subsonic_static(W, A, Tt, Pt, far):
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
     if target >= flux_s:
         return Ps_s, V_s, 1.0, target / flux_s - 1.0
-    Ts = _bracketed_static(Tt, Pt, far, R, target, ln_target, Ts_s, Tt,
-                           Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s), -1.0)
+    Ts = _bracketed_static(
+        Tt,
+        Pt,
+        far,
+        R,
+        target,
+        ln_target,
+        Ts_s,
+        Tt,
+        Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s),
+        -1.0,
+    )
     Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
     return Ps, V, M, 0.0
 
@@ -222,8 +232,9 @@ def _bracketed_static(Tt, Pt, far, R, target, ln_target, lo, hi, Ts, branch):
             hi = Ts
         cps = cp(Ts, far)
         slope = cps / (R * Ts) - 1.0 / Ts - cps / max(V * V, 1e-30)
-        Ts_new = Ts + (ln_target - math.log(flux)) / slope if branch * slope > 0.0 \
-            else 0.5 * (lo + hi)
+        Ts_new = (
+            Ts + (ln_target - math.log(flux)) / slope if branch * slope > 0.0 else 0.5 * (lo + hi)
+        )
         if not (lo < Ts_new < hi):
             Ts_new = 0.5 * (lo + hi)
         if abs(Ts_new - Ts) < 1e-12 * Ts or hi - lo < 1e-12 * Ts:
@@ -350,8 +361,9 @@ def supersonic_static(W, A, Tt, Pt, far):
     if target >= flux_s:
         return Ps_s, V_s, 1.0, target / flux_s - 1.0
     # flux rises with Ts on the supersonic branch, between 0.2 Tt and the sonic temperature
-    Ts = _bracketed_static(Tt, Pt, far, R, target, math.log(target), 0.2 * Tt, Ts_s,
-                           0.5 * (0.2 * Tt + Ts_s), 1.0)
+    Ts = _bracketed_static(
+        Tt, Pt, far, R, target, math.log(target), 0.2 * Tt, Ts_s, 0.5 * (0.2 * Tt + Ts_s), 1.0
+    )
     Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
     return Ps, V, M, 0.0
 

@@ -39,7 +39,13 @@ import numba
 
 from . import layout as L
 from .components import (
-    burner, compressor, inlet_recovery, mixer, nozzle_cd, nozzle_convergent, subsonic_static,
+    burner,
+    compressor,
+    inlet_recovery,
+    mixer,
+    nozzle_cd,
+    nozzle_convergent,
+    subsonic_static,
     turbine,
 )
 from ..gas.thermo import T_MAX, T_MIN
@@ -108,9 +114,20 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             ho = tab[r + L.E_HO]
             rline = x[tab[r + L.E_XO]]
             Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
-                Tt, Pt, out[sh + L.SO_SPEED], rline, prm[po], prm[po + 1], prm[po + 2],
-                prm[po + 3], hp[ho], hp[ho + 1], mb, int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
-                prm[po + 4])
+                Tt,
+                Pt,
+                out[sh + L.SO_SPEED],
+                rline,
+                prm[po],
+                prm[po + 1],
+                prm[po + 2],
+                prm[po + 3],
+                hp[ho],
+                hp[ho + 1],
+                mb,
+                int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
+                prm[po + 4],
+            )
             if tab[r + L.E_FLAG] != 0:
                 W = Wm
                 out[si + L.SW] = W
@@ -154,8 +171,20 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             ho = tab[r + L.E_HO]
             pr = x[tab[r + L.E_XO]]
             Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
-                Tt, Pt, far, out[sh + L.SO_SPEED], pr, prm[po], prm[po + 1], prm[po + 2],
-                prm[po + 3], hp[ho], hp[ho + 1], mb, int(mb[L.MB_MAPS + tab[r + L.E_MAP]]))
+                Tt,
+                Pt,
+                far,
+                out[sh + L.SO_SPEED],
+                pr,
+                prm[po],
+                prm[po + 1],
+                prm[po + 2],
+                prm[po + 3],
+                hp[ho],
+                hp[ho + 1],
+                mb,
+                int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
+            )
             P = W * dh
             out[sh + L.SO_TURB] += P
             out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
@@ -181,7 +210,8 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             else:
                 Ps2, V2, M2, x2 = Ptb, 0.0, 0.0, 0.0
             W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(
-                W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2)
+                W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2
+            )
             _set(out, st0, so_out, W6, Pt6, Tt6, far6)
             out[tab[r + L.E_RO]] = (Ps2 - Ps1) / prm[po + 2] + x2 - x1 + x6
             if x1 > 0.0 or x2 > 0.0 or x6 > 0.0:
@@ -219,7 +249,8 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             A8 = x[ao] if ao >= 0 else prm[po + 2]
             if tab[r + L.E_FLAG] == 1:
                 Wcap, Fg, Ps8, V8, choked, Ps9, V9, M9 = nozzle_cd(
-                    Tt, Pt, far, A8, prm[po + 3], Pamb, prm[po])
+                    Tt, Pt, far, A8, prm[po + 3], Pamb, prm[po]
+                )
             else:
                 Wcap, Fg, Ps8, V8, choked = nozzle_convergent(Tt, Pt, far, A8, Pamb, prm[po])
                 Ps9, V9, M9 = Ps8, V8, 0.0
@@ -249,7 +280,9 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
         b = s0 + k * L.NSH
         so = tab[b + L.SH_OO]
         sp = tab[b + L.SH_PO]
-        net = out[so + L.SO_TURB] * prm[sp + L.SP_MECH] - out[so + L.SO_COMP] - prm[sp + L.SP_OFFTAKE]
+        net = (
+            out[so + L.SO_TURB] * prm[sp + L.SP_MECH] - out[so + L.SO_COMP] - prm[sp + L.SP_OFFTAKE]
+        )
         out[so + L.SO_NET] = net
         out[tab[b + L.SH_RO]] = net / prm[sp + L.SP_SCALE]
         w = out[so + L.SO_SPEED] * math.pi / 30.0

@@ -58,24 +58,29 @@ def parse_engine(text: str, source: str = "<string>", base_dir: str = "") -> Eng
     """Parse and validate the TOML text of an engine definition (map paths resolve relative to
     ``base_dir``)."""
     if len(text) > 2_000_000:
-        raise EngineDefinitionError(f"{source}: {len(text)} characters: an engine definition is "
-                                    "at most 2 000 000")
+        raise EngineDefinitionError(
+            f"{source}: {len(text)} characters: an engine definition is at most 2 000 000"
+        )
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise EngineDefinitionError(f"{source}: not valid TOML: {exc}") from None
     except RecursionError:
-        raise EngineDefinitionError(f"{source}: not an engine definition: its TOML is nested "
-                                    "too deeply") from None
+        raise EngineDefinitionError(
+            f"{source}: not an engine definition: its TOML is nested too deeply"
+        ) from None
     arch = build_architecture(doc, source, base_dir)
-    return EngineDefinition(arch.name, arch, text, source, hashlib.sha256(text.encode()).hexdigest())
+    return EngineDefinition(
+        arch.name, arch, text, source, hashlib.sha256(text.encode()).hexdigest()
+    )
 
 
 def packaged_engine_text(name: str = "reference") -> str:
     """The TOML text of a packaged engine (``reference``, ``turbojet``, ``hbtf``)."""
     if name not in PACKAGED_ENGINES:
         raise EngineDefinitionError(
-            f"unknown packaged engine {name!r} (packaged: {', '.join(PACKAGED_ENGINES)})")
+            f"unknown packaged engine {name!r} (packaged: {', '.join(PACKAGED_ENGINES)})"
+        )
     return resources.files("turbotrack.engine").joinpath(f"data/{name}.toml").read_text("utf-8")
 
 

@@ -33,16 +33,16 @@ from ..maps.interp import map_block
 class DesignData:
     """What sizing produces (read-only arrays; the layout is the architecture's)."""
 
-    prm: np.ndarray          # engine parameters
-    x: np.ndarray            # design unknown vector (speeds, algebraic, actuators)
-    u: np.ndarray            # design actuator values (a copy of the actuator part of x)
-    fc: np.ndarray           # design flight condition [6]
-    out: np.ndarray          # design evaluation
-    maps: tuple              # the map tuples of the turbomachines, in element order
-    map_objects: dict        # element name -> loaded map object
-    mb: np.ndarray           # prm and maps packed in one read-only buffer (compiled loops)
-    extra: dict              # element name -> design by-products (areas)
-    Fn: float                # design net thrust [N]
+    prm: np.ndarray  # engine parameters
+    x: np.ndarray  # design unknown vector (speeds, algebraic, actuators)
+    u: np.ndarray  # design actuator values (a copy of the actuator part of x)
+    fc: np.ndarray  # design flight condition [6]
+    out: np.ndarray  # design evaluation
+    maps: tuple  # the map tuples of the turbomachines, in element order
+    map_objects: dict  # element name -> loaded map object
+    mb: np.ndarray  # prm and maps packed in one read-only buffer (compiled loops)
+    extra: dict  # element name -> design by-products (areas)
+    Fn: float  # design net thrust [N]
 
 
 def fc_array(fc) -> np.ndarray:
@@ -63,14 +63,16 @@ def load_maps(arch) -> dict:
             m = load_map(ref)
         except (EngineDefinitionError, OSError) as exc:
             msg = str(exc)
-            if msg.startswith("map '"):          # the loader names the resolved path: say e.map
+            if msg.startswith("map '"):  # the loader names the resolved path: say e.map
                 msg = msg.split(": ", 1)[-1]
             raise EngineDefinitionError(
-                f"{arch.source}: element {e.name!r} ({e.kind.type}): map {e.map!r}: {msg}") from None
+                f"{arch.source}: element {e.name!r} ({e.kind.type}): map {e.map!r}: {msg}"
+            ) from None
         if m.kind != e.kind.turbomachine:
             raise EngineDefinitionError(
                 f"{arch.source}: element {e.name!r}: map {e.map!r} is a {m.kind} map, a "
-                f"{e.kind.turbomachine} map is needed")
+                f"{e.kind.turbomachine} map is needed"
+            )
         out[e.name] = m
     return out
 
@@ -104,12 +106,14 @@ def _walk_balanced(arch, fc, map_objects, map_arrays, W):
     mixers = [e for e in arch.elements if e.kind.type == "mixer" and e.p["core_mach"] is None]
     if len(split) != 1 or len(mixers) != 1:
         raise EngineDefinitionError(
-            f"{arch.source}: BPR = \"mixer\" needs exactly one such splitter and one mixer with "
-            "given entry areas (A_core_m2, A_bypass_m2)")
+            f'{arch.source}: BPR = "mixer" needs exactly one such splitter and one mixer with '
+            "given entry areas (A_core_m2, A_bypass_m2)"
+        )
     mix = mixers[0].name
 
     def err(b):
         return _walk(arch, fc, map_objects, map_arrays, W, b)[3].extra[mix]["ps_mismatch"]
+
     lo, hi = 0.02, 15.0
     try:
         f_lo, f_hi = err(lo), err(hi)
@@ -117,8 +121,9 @@ def _walk_balanced(arch, fc, map_objects, map_arrays, W):
         f_lo = f_hi = float("nan")
     if not (f_lo * f_hi < 0.0):
         raise EngineDefinitionError(
-            f"{arch.source}: element {split[0].name!r}: BPR = \"mixer\": no bypass ratio in "
-            f"[{lo}, {hi}] balances the static pressures at mixer {mix!r} with its given areas")
+            f'{arch.source}: element {split[0].name!r}: BPR = "mixer": no bypass ratio in '
+            f"[{lo}, {hi}] balances the static pressures at mixer {mix!r} with its given areas"
+        )
     bpr = brentq(err, lo, hi, xtol=1e-13, rtol=1e-15)
     return _walk(arch, fc, map_objects, map_arrays, W, bpr)
 
@@ -141,8 +146,9 @@ def _walk(arch, fc, map_objects, map_arrays, W, bpr=None):
             x[i] = c.x[v.name]
     out = np.zeros(arch.n_out)
     # the packed form, as the trims and transients call it (one compiled specialization)
-    evaluate_packed(x, fc, np.zeros(len(arch.health_names)), pack_constants(prm, map_arrays),
-                    arch.tab, out)
+    evaluate_packed(
+        x, fc, np.zeros(len(arch.health_names)), pack_constants(prm, map_arrays), arch.tab, out
+    )
     return prm, x, out, c
 
 
@@ -159,6 +165,7 @@ def size_engine(arch) -> DesignData:
 
         def fn_err(w):
             return _walk_balanced(arch, fc, map_objects, maps, w)[2][L.G_FN] - target
+
         lo, hi = 1.0, 10.0
         f_lo = fn_err(lo)
         while f_lo > 0.0 and lo > 0.1:
@@ -171,21 +178,27 @@ def size_engine(arch) -> DesignData:
         if f_lo > 0.0 or f_hi < 0.0:
             raise EngineDefinitionError(
                 f"{arch.source}: [design] Fn_N = {target:.6g} N: no inlet flow in [0.1, 2000] kg/s "
-                "gives that net thrust with this cycle")
+                "gives that net thrust with this cycle"
+            )
         W = brentq(fn_err, lo, hi, xtol=1e-12, rtol=1e-14)
     prm, x, out, c = _walk_balanced(arch, fc, map_objects, maps, W)
-    res = out[L.N_GLOBAL:L.N_GLOBAL + len(arch.residuals)]
+    res = out[L.N_GLOBAL : L.N_GLOBAL + len(arch.residuals)]
     if not np.all(np.isfinite(out)) and not math.isinf(out[L.G_TSFC]):
-        raise EngineDefinitionError(f"{arch.source}: the design point evaluates to non-finite values")
+        raise EngineDefinitionError(
+            f"{arch.source}: the design point evaluates to non-finite values"
+        )
     worst = float(np.max(np.abs(res)))
     if worst > 1e-6:
         name = arch.residuals[int(np.argmax(np.abs(res)))]
         raise EngineDefinitionError(
             f"{arch.source}: the sized design point does not match (residual {name} = {worst:.3g}); "
-            "the element graph and the design walk disagree")
+            "the element graph and the design walk disagree"
+        )
     if out[L.G_FN] <= 0.0:
-        raise EngineDefinitionError(f"{arch.source}: the design point gives no positive net thrust "
-                                    f"(Fn = {out[L.G_FN]:.1f} N)")
+        raise EngineDefinitionError(
+            f"{arch.source}: the design point gives no positive net thrust "
+            f"(Fn = {out[L.G_FN]:.1f} N)"
+        )
     u = x[arch.actuator_slots].copy()
     mb = pack_constants(prm, maps)
     for a in (prm, x, u, fc, out):

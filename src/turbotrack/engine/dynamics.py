@@ -2,9 +2,10 @@
 implemented by :mod:`turbotrack.engine.tstep`.
 
 States are the shaft speeds (N1, N2 [rpm] on the reference engine); the other matching unknowns
-(on the reference engine fan R-line, BPR, HPC R-line, HPT and LPT pressure ratios) stay algebraic and are solved at every evaluation of the state
-derivative, warm-started from the last solution with the Jacobian kept and Broyden-updated between
-calls (so a derivative costs a few cycle evaluations). The shaft torque balance gives
+(on the reference engine fan R-line, BPR, HPC R-line, HPT and LPT pressure ratios) stay algebraic
+and are solved at every evaluation of the state derivative, warm-started from the last solution
+with the Jacobian kept and Broyden-updated between calls (so a derivative costs a few cycle
+evaluations). The shaft torque balance gives
 
     dN/dt = (30 / pi) * (P_turbine * eta_mech - P_compressor) / (J * omega)      [rpm/s]
 
@@ -30,8 +31,28 @@ _jit = numba.njit(cache=True)
 
 
 @_jit
-def derivatives(Nv, x, fc, hp, mb, tab, free, res, speeds, torque, jslots, out, J, xscale, xlo,
-                xhi, tol, maxit, jac_mode, dN):
+def derivatives(
+    Nv,
+    x,
+    fc,
+    hp,
+    mb,
+    tab,
+    free,
+    res,
+    speeds,
+    torque,
+    jslots,
+    out,
+    J,
+    xscale,
+    xlo,
+    xhi,
+    tol,
+    maxit,
+    jac_mode,
+    dN,
+):
     """Solve the algebraic unknowns at shaft speeds ``Nv`` [rpm] and return the accelerations.
 
     x carries the algebraic unknowns (warm start, updated) and the actuators (inputs); ``free``
@@ -44,8 +65,28 @@ def derivatives(Nv, x, fc, hp, mb, tab, free, res, speeds, torque, jslots, out, 
     prm = prm_view(mb)
     for i in range(speeds.size):
         x[speeds[i]] = Nv[i]
-    status, it, norm, nev = newton(x, free, xscale, xlo, xhi, res, -1, 0.0, 1.0,
-                                   fc, hp, prm, tab, mb, out, J, tol, maxit, 0.2, jac_mode)
+    status, it, norm, nev = newton(
+        x,
+        free,
+        xscale,
+        xlo,
+        xhi,
+        res,
+        -1,
+        0.0,
+        1.0,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        J,
+        tol,
+        maxit,
+        0.2,
+        jac_mode,
+    )
     for i in range(speeds.size):
         dN[i] = RPM_PER_RAD_S * out[torque[i]] / prm[jslots[i]]
     return status, it, nev

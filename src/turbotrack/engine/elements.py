@@ -26,8 +26,17 @@ from scipy.optimize import brentq
 
 from . import layout as L
 from .components import (
-    P_STD, T_STD, burner, compressor, inlet_recovery, mixer, nozzle_convergent, sonic_temperature,
-    static_from_total, subsonic_static, turbine,
+    P_STD,
+    T_STD,
+    burner,
+    compressor,
+    inlet_recovery,
+    mixer,
+    nozzle_convergent,
+    sonic_temperature,
+    static_from_total,
+    subsonic_static,
+    turbine,
 )
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
@@ -40,7 +49,7 @@ REQUIRED = object()
 class Param:
     """One field of an element: kind 'f' number, 's' string, 'b' bool, 'c' choice."""
 
-    kind: str                # 'f' number, 'fm' number or the word "mixer", 's', 'b', 'c'
+    kind: str  # 'f' number, 'fm' number or the word "mixer", 's', 'b', 'c'
     lo: float | None = None
     hi: float | None = None
     default: object = REQUIRED
@@ -58,7 +67,7 @@ class Unknown:
     unit: str
     lo: float
     hi: float
-    lo_rel: bool = False   # the bound is a fraction of the design value
+    lo_rel: bool = False  # the bound is a fraction of the design value
     hi_rel: bool = False
 
 
@@ -70,7 +79,7 @@ class Actuator:
     name: str
     unit: str
     predicted: bool
-    param: str = ""      # the field that makes it fixed instead (e.g. area = "fixed")
+    param: str = ""  # the field that makes it fixed instead (e.g. area = "fixed")
 
 
 @dataclass
@@ -86,7 +95,7 @@ class ElementType:
     unknown: Unknown | None = None
     residual: str | None = None
     actuator: Actuator | None = None
-    turbomachine: str | None = None   # 'compressor' / 'turbine': has a map, a shaft and health
+    turbomachine: str | None = None  # 'compressor' / 'turbine': has a map, a shaft and health
     doc: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -106,22 +115,24 @@ class DesignContext:
 
     def __init__(self, arch, fc, maps, W_design, bpr=None):
         self.arch = arch
-        self.bpr = bpr                   # the bypass ratio tried when a splitter has BPR = "mixer"
+        self.bpr = bpr  # the bypass ratio tried when a splitter has BPR = "mixer"
         self.fc = fc
-        self.maps = maps                 # element name -> loaded map object
-        self.W = W_design                # the design inlet flow [kg/s]
-        self.st = {}                     # station -> (W, Pt, Tt, FAR)
+        self.maps = maps  # element name -> loaded map object
+        self.W = W_design  # the design inlet flow [kg/s]
+        self.st = {}  # station -> (W, Pt, Tt, FAR)
         self.prm = [0.0] * arch.n_prm
-        self.x = {}                      # unknown/actuator name -> design value
-        self.comp_power = {}             # shaft -> compressor power [W] sized so far
+        self.x = {}  # unknown/actuator name -> design value
+        self.comp_power = {}  # shaft -> compressor power [W] sized so far
         self.turb_done = {}
-        self.extra = {}                  # element name -> dict of design by-products
+        self.extra = {}  # element name -> dict of design by-products
 
     def set(self, el, key, value):
         self.prm[el.po + el.kind.prm.index(key)] = float(value)
 
     def fail(self, el, msg):
-        raise EngineDefinitionError(f"{self.arch.source}: element {el.name!r} ({el.kind.type}): {msg}")
+        raise EngineDefinitionError(
+            f"{self.arch.source}: element {el.name!r} ({el.kind.type}): {msg}"
+        )
 
 
 def _compressor_scalars(mo, m, pr, eff, W, Tt, Pt, N):
@@ -157,13 +168,27 @@ def _inlet_design(el, c):
     c.st[el.st_out[0]] = (c.W, c.fc[L.FC_PT] * rec, c.fc[L.FC_TT], 0.0)
 
 
-register(ElementType(
-    "inlet", L.T_INLET, ("in",), ("out",),
-    {"recovery": Param("c", default="mil-e-5008b", choices=("mil-e-5008b", "none"),
-                       doc="total-pressure recovery: MIL-E-5008B (1 up to Ma 1, then "
-                           "1 - 0.075 (Ma - 1)^1.35) or none (1 everywhere)")},
-    ("mode",), (("recovery", "-", "inlet total-pressure recovery"),),
-    _inlet_design, doc="free stream to the engine face; its flow is set by the first compressor"))
+register(
+    ElementType(
+        "inlet",
+        L.T_INLET,
+        ("in",),
+        ("out",),
+        {
+            "recovery": Param(
+                "c",
+                default="mil-e-5008b",
+                choices=("mil-e-5008b", "none"),
+                doc="total-pressure recovery: MIL-E-5008B (1 up to Ma 1, then "
+                "1 - 0.075 (Ma - 1)^1.35) or none (1 everywhere)",
+            )
+        },
+        ("mode",),
+        (("recovery", "-", "inlet total-pressure recovery"),),
+        _inlet_design,
+        doc="free stream to the engine face; its flow is set by the first compressor",
+    )
+)
 
 
 # ============================================================================ compressor
@@ -177,29 +202,49 @@ def _compressor_design(el, c):
         c.set(el, k, v)
     c.set(el, "r_stall", mo.rline_stall)
     c.set(el, "w_scale", W)
-    Wm, Tt_o, Pt_o, dh, *_ = compressor(Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0,
-                                        map_block(m), 0, mo.rline_stall)
+    Wm, Tt_o, Pt_o, dh, *_ = compressor(
+        Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, map_block(m), 0, mo.rline_stall
+    )
     c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
     c.x[el.unknown_name] = mo.rline_design
     c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + W * dh
 
 
-register(ElementType(
-    "compressor", L.T_COMPRESSOR, ("in",), ("out",),
-    {"map": Param("s", doc="compressor map: a packaged name or a file path (relative to the "
-                           "definition file)"),
-     "pr": Param("f", 1.01, 40.0, unit="-", doc="design total pressure ratio"),
-     "eff": Param("f", 0.5, 0.99, unit="-", doc="design adiabatic efficiency")},
-    ("s_nc", "s_wc", "s_pr", "s_eff", "r_stall", "w_scale"),
-    (("PR", "-", "total pressure ratio"), ("eff", "-", "adiabatic efficiency"),
-     ("Nc", "-", "map corrected speed"), ("Rline", "-", "map R-line"),
-     ("SM", "-", "surge margin at constant corrected speed, (PR/Wc)_surge/(PR/Wc) - 1"),
-     ("Wc", "kg/s", "corrected inlet flow"), ("pwr", "W", "power absorbed"),
-     ("Wmap", "kg/s", "flow the map passes"), ("offmap", "-", "off-map code (0 on the map)")),
-    _compressor_design,
-    unknown=Unknown("rline", "-", 0.0, 4.5), residual="flow", turbomachine="compressor",
-    doc="a compressor (fan, booster, HPC) on its scaled map; the first one downstream of the inlet "
-        "sets the engine's flow, every other one adds the residual map flow - flow arriving"))
+register(
+    ElementType(
+        "compressor",
+        L.T_COMPRESSOR,
+        ("in",),
+        ("out",),
+        {
+            "map": Param(
+                "s",
+                doc="compressor map: a packaged name or a file path (relative to the "
+                "definition file)",
+            ),
+            "pr": Param("f", 1.01, 40.0, unit="-", doc="design total pressure ratio"),
+            "eff": Param("f", 0.5, 0.99, unit="-", doc="design adiabatic efficiency"),
+        },
+        ("s_nc", "s_wc", "s_pr", "s_eff", "r_stall", "w_scale"),
+        (
+            ("PR", "-", "total pressure ratio"),
+            ("eff", "-", "adiabatic efficiency"),
+            ("Nc", "-", "map corrected speed"),
+            ("Rline", "-", "map R-line"),
+            ("SM", "-", "surge margin at constant corrected speed, (PR/Wc)_surge/(PR/Wc) - 1"),
+            ("Wc", "kg/s", "corrected inlet flow"),
+            ("pwr", "W", "power absorbed"),
+            ("Wmap", "kg/s", "flow the map passes"),
+            ("offmap", "-", "off-map code (0 on the map)"),
+        ),
+        _compressor_design,
+        unknown=Unknown("rline", "-", 0.0, 4.5),
+        residual="flow",
+        turbomachine="compressor",
+        doc="a compressor (fan, booster, HPC) on its scaled map; the first one downstream of the inlet "
+        "sets the engine's flow, every other one adds the residual map flow - flow arriving",
+    )
+)
 
 
 # ============================================================================ splitter
@@ -212,14 +257,29 @@ def _splitter_design(el, c):
     c.x[el.unknown_name] = bpr
 
 
-register(ElementType(
-    "splitter", L.T_SPLITTER, ("in",), ("core", "bypass"),
-    {"BPR": Param("fm", 0.01, 20.0, unit="-",
-                  doc="design bypass ratio, or \"mixer\": the bypass ratio that balances the static "
-                      "pressures at a downstream mixer whose entry areas are given")},
-    (), (("BPR", "-", "bypass ratio"),), _splitter_design,
-    unknown=Unknown("BPR", "-", 0.01, 10.0, hi_rel=True),
-    doc="splits a stream into core and bypass at the bypass ratio (an unknown off design)"))
+register(
+    ElementType(
+        "splitter",
+        L.T_SPLITTER,
+        ("in",),
+        ("core", "bypass"),
+        {
+            "BPR": Param(
+                "fm",
+                0.01,
+                20.0,
+                unit="-",
+                doc='design bypass ratio, or "mixer": the bypass ratio that balances the static '
+                "pressures at a downstream mixer whose entry areas are given",
+            )
+        },
+        (),
+        (("BPR", "-", "bypass ratio"),),
+        _splitter_design,
+        unknown=Unknown("BPR", "-", 0.01, 10.0, hi_rel=True),
+        doc="splits a stream into core and bypass at the bypass ratio (an unknown off design)",
+    )
+)
 
 
 # ============================================================================ duct
@@ -229,10 +289,19 @@ def _duct_design(el, c):
     c.st[el.st_out[0]] = (W, Pt * (1.0 - el.p["dp"]), Tt, far)
 
 
-register(ElementType(
-    "duct", L.T_DUCT, ("in",), ("out",),
-    {"dp": Param("f", 0.0, 0.3, default=0.0, doc="total pressure loss fraction")},
-    ("dp",), (), _duct_design, doc="a duct with a constant total pressure loss fraction"))
+register(
+    ElementType(
+        "duct",
+        L.T_DUCT,
+        ("in",),
+        ("out",),
+        {"dp": Param("f", 0.0, 0.3, default=0.0, doc="total pressure loss fraction")},
+        ("dp",),
+        (),
+        _duct_design,
+        doc="a duct with a constant total pressure loss fraction",
+    )
+)
 
 
 # ============================================================================ burner
@@ -247,6 +316,7 @@ def _burner_design(el, c):
 
     def t4_err(wf):
         return burner(W, Tt, far, wf, eff, lhv)[1] - t4
+
     if t4_err(0.07 * W) < 0.0:
         c.fail(el, f"T_out_K = {t4} K needs a fuel-air ratio above 0.07")
     Wf = brentq(t4_err, 1e-6 * W, 0.07 * W, xtol=1e-14, rtol=1e-15)
@@ -255,17 +325,33 @@ def _burner_design(el, c):
     c.x[el.actuator_name] = Wf
 
 
-register(ElementType(
-    "burner", L.T_BURNER, ("in",), ("out",),
-    {"eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
-     "dp": Param("f", 0.0, 0.3, doc="total pressure loss fraction"),
-     "LHV_J_kg": Param("f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg",
-                       doc="fuel lower heating value"),
-     "T_out_K": Param("f", 900.0, 2300.0, unit="K",
-                      doc="design exit temperature: sizes the design fuel-air ratio")},
-    ("eff", "dp", "lhv"), (("Wf", "kg/s", "fuel flow"), ("FAR", "-", "exit fuel-air ratio")),
-    _burner_design, actuator=Actuator("Wf", "kg/s", True),
-    doc="main burner: fuel flow (an actuator) burnt at a combustion efficiency"))
+register(
+    ElementType(
+        "burner",
+        L.T_BURNER,
+        ("in",),
+        ("out",),
+        {
+            "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
+            "dp": Param("f", 0.0, 0.3, doc="total pressure loss fraction"),
+            "LHV_J_kg": Param(
+                "f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"
+            ),
+            "T_out_K": Param(
+                "f",
+                900.0,
+                2300.0,
+                unit="K",
+                doc="design exit temperature: sizes the design fuel-air ratio",
+            ),
+        },
+        ("eff", "dp", "lhv"),
+        (("Wf", "kg/s", "fuel flow"), ("FAR", "-", "exit fuel-air ratio")),
+        _burner_design,
+        actuator=Actuator("Wf", "kg/s", True),
+        doc="main burner: fuel flow (an actuator) burnt at a combustion efficiency",
+    )
+)
 
 
 # ============================================================================ turbine
@@ -275,8 +361,11 @@ def _turbine_design_el(el, c):
     W, Pt, Tt, far = c.st[el.st_in[0]]
     sh = el.shaft
     if sh.name in c.turb_done:
-        c.fail(el, f"shaft {sh.name!r} has a second turbine ({c.turb_done[sh.name]!r} sized its "
-                   "power): one turbine per shaft is supported")
+        c.fail(
+            el,
+            f"shaft {sh.name!r} has a second turbine ({c.turb_done[sh.name]!r} sized its "
+            "power): one turbine per shaft is supported",
+        )
     c.turb_done[sh.name] = el.name
     need = c.comp_power.get(sh.name, 0.0) / sh.mech_eff + sh.offtake_W
     if need <= 0.0:
@@ -293,17 +382,32 @@ def _turbine_design_el(el, c):
     c.x[el.unknown_name] = pr
 
 
-register(ElementType(
-    "turbine", L.T_TURBINE, ("in",), ("out",),
-    {"map": Param("s", doc="turbine map: a packaged name or a file path"),
-     "eff": Param("f", 0.5, 0.99, doc="design adiabatic efficiency")},
-    ("s_np", "s_wp", "s_pr", "s_eff", "w_scale"),
-    (("PR", "-", "total pressure ratio (inlet/exit)"), ("eff", "-", "adiabatic efficiency"),
-     ("Np", "%", "map corrected speed"), ("pwr", "W", "power delivered"),
-     ("Wmap", "kg/s", "flow the map passes"), ("offmap", "-", "off-map code (0 on the map)")),
-    _turbine_design_el,
-    unknown=Unknown("pr", "-", 1.001, 20.0), residual="flow", turbomachine="turbine",
-    doc="a turbine on its scaled map; its design pressure ratio delivers its shaft's power"))
+register(
+    ElementType(
+        "turbine",
+        L.T_TURBINE,
+        ("in",),
+        ("out",),
+        {
+            "map": Param("s", doc="turbine map: a packaged name or a file path"),
+            "eff": Param("f", 0.5, 0.99, doc="design adiabatic efficiency"),
+        },
+        ("s_np", "s_wp", "s_pr", "s_eff", "w_scale"),
+        (
+            ("PR", "-", "total pressure ratio (inlet/exit)"),
+            ("eff", "-", "adiabatic efficiency"),
+            ("Np", "%", "map corrected speed"),
+            ("pwr", "W", "power delivered"),
+            ("Wmap", "kg/s", "flow the map passes"),
+            ("offmap", "-", "off-map code (0 on the map)"),
+        ),
+        _turbine_design_el,
+        unknown=Unknown("pr", "-", 1.001, 20.0),
+        residual="flow",
+        turbomachine="turbine",
+        doc="a turbine on its scaled map; its design pressure ratio delivers its shaft's power",
+    )
+)
 
 
 # ============================================================================ mixer
@@ -313,18 +417,26 @@ def _mixer_design(el, c):
     mach = el.p["core_mach"]
     areas = (el.p["A_core_m2"], el.p["A_bypass_m2"])
     if (mach is None) == (areas == (None, None)) or (None in areas and areas != (None, None)):
-        c.fail(el, "give either core_mach (the areas are sized) or both A_core_m2 and "
-                   "A_bypass_m2 (then a splitter upstream has BPR = \"mixer\")")
+        c.fail(
+            el,
+            "give either core_mach (the areas are sized) or both A_core_m2 and "
+            'A_bypass_m2 (then a splitter upstream has BPR = "mixer")',
+        )
     if mach is not None:
+
         def mach_err(ts):
             return static_from_total(Tt1, Pt1, far1, ts)[3] - mach
+
         Ts1 = brentq(mach_err, 0.5 * Tt1, Tt1 * (1.0 - 1e-9), xtol=1e-12, rtol=1e-15)
         Ps1, V1, flux1, _ = static_from_total(Tt1, Pt1, far1, Ts1)
         A1 = W1 / flux1
         if Ps1 >= Pt2:
-            c.fail(el, f"core_mach = {mach}: the core static pressure at the mixer ({Ps1:.0f} Pa) "
-                       f"is not below the bypass total pressure ({Pt2:.0f} Pa); the streams cannot "
-                       "be matched (lower the fan pressure ratio or raise core_mach)")
+            c.fail(
+                el,
+                f"core_mach = {mach}: the core static pressure at the mixer ({Ps1:.0f} Pa) "
+                f"is not below the bypass total pressure ({Pt2:.0f} Pa); the streams cannot "
+                "be matched (lower the fan pressure ratio or raise core_mach)",
+            )
         R = gas_R(far2)
         Ts2 = T_from_phi(phi(Tt2, far2) + R * math.log(Ps1 / Pt2), far2, Tt2)
         Ps2, V2, flux2, M2 = static_from_total(Tt2, Pt2, far2, Ts2)
@@ -346,25 +458,56 @@ def _mixer_design(el, c):
     c.extra[el.name] = {"A_core": A1, "A_bypass": A2, "A_out": A1 + A2, "ps_mismatch": mismatch}
 
 
-register(ElementType(
-    "mixer", L.T_MIXER, ("core", "bypass"), ("out",),
-    {"core_mach": Param("f", 0.05, 0.9, default=None,
-                        doc="core entry Mach number at design; the bypass entry area follows from "
-                            "equal static pressures"),
-     "A_core_m2": Param("f", 1e-4, 100.0, default=None, unit="m^2",
-                        doc="core entry area (instead of core_mach; with A_bypass_m2)"),
-     "A_bypass_m2": Param("f", 1e-4, 100.0, default=None, unit="m^2",
-                          doc="bypass entry area (instead of core_mach; with A_core_m2)")},
-    ("A_core", "A_bypass", "ps_scale"),
-    (("Ps{core}", "Pa", "static pressure of the core stream at the mixer entry"),
-     ("Ps{bypass}", "Pa", "static pressure of the bypass stream at the mixer entry"),
-     ("M{core}", "-", "core entry Mach number"), ("M{bypass}", "-", "bypass entry Mach number"),
-     ("M{out}", "-", "mixed-stream Mach number"), ("Ps{out}", "Pa", "mixed-stream static pressure"),
-     ("V{core}", "m/s", "core entry velocity"), ("V{bypass}", "m/s", "bypass entry velocity"),
-     ("V{out}", "m/s", "mixed-stream velocity")),
-    _mixer_design, residual="ps",
-    doc="constant-area complete mixing (mass, energy, momentum); residual: equal entry static "
-        "pressures"))
+register(
+    ElementType(
+        "mixer",
+        L.T_MIXER,
+        ("core", "bypass"),
+        ("out",),
+        {
+            "core_mach": Param(
+                "f",
+                0.05,
+                0.9,
+                default=None,
+                doc="core entry Mach number at design; the bypass entry area follows from "
+                "equal static pressures",
+            ),
+            "A_core_m2": Param(
+                "f",
+                1e-4,
+                100.0,
+                default=None,
+                unit="m^2",
+                doc="core entry area (instead of core_mach; with A_bypass_m2)",
+            ),
+            "A_bypass_m2": Param(
+                "f",
+                1e-4,
+                100.0,
+                default=None,
+                unit="m^2",
+                doc="bypass entry area (instead of core_mach; with A_core_m2)",
+            ),
+        },
+        ("A_core", "A_bypass", "ps_scale"),
+        (
+            ("Ps{core}", "Pa", "static pressure of the core stream at the mixer entry"),
+            ("Ps{bypass}", "Pa", "static pressure of the bypass stream at the mixer entry"),
+            ("M{core}", "-", "core entry Mach number"),
+            ("M{bypass}", "-", "bypass entry Mach number"),
+            ("M{out}", "-", "mixed-stream Mach number"),
+            ("Ps{out}", "Pa", "mixed-stream static pressure"),
+            ("V{core}", "m/s", "core entry velocity"),
+            ("V{bypass}", "m/s", "bypass entry velocity"),
+            ("V{out}", "m/s", "mixed-stream velocity"),
+        ),
+        _mixer_design,
+        residual="ps",
+        doc="constant-area complete mixing (mass, energy, momentum); residual: equal entry static "
+        "pressures",
+    )
+)
 
 
 # ============================================================================ afterburner
@@ -372,9 +515,12 @@ def _ab_design(el, c):
     W, Pt, Tt, far = c.st[el.st_in[0]]
     for b in c.arch.elements_of("burner"):
         if el.p["T_max_K"] <= b.p["T_out_K"]:
-            c.fail(el, f"T_max_K = {el.p['T_max_K']} K is not above T_out_K = "
-                       f"{b.p['T_out_K']} K of the burner {b.name!r}: a lit afterburner would cool "
-                       "the gas (allowed: above T_out_K, up to 2400 K)")
+            c.fail(
+                el,
+                f"T_max_K = {el.p['T_max_K']} K is not above T_out_K = "
+                f"{b.p['T_out_K']} K of the burner {b.name!r}: a lit afterburner would cool "
+                "the gas (allowed: above T_out_K, up to 2400 K)",
+            )
     c.set(el, "dp", el.p["dp_dry"])
     c.set(el, "eff", el.p["eff"])
     c.set(el, "lhv", el.p["LHV_J_kg"])
@@ -383,16 +529,30 @@ def _ab_design(el, c):
     c.x[el.actuator_name] = 0.0
 
 
-register(ElementType(
-    "afterburner", L.T_AFTERBURNER, ("in",), ("out",),
-    {"dp_dry": Param("f", 0.0, 0.3, doc="unlit total pressure loss fraction"),
-     "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
-     "LHV_J_kg": Param("f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"),
-     "T_max_K": Param("f", 1000.0, 2400.0, unit="K", doc="maximum exit temperature (control)")},
-    ("dp", "eff", "lhv", "T_max"), (("Wf", "kg/s", "afterburner fuel flow"),),
-    _ab_design, actuator=Actuator("Wfab", "kg/s", False),
-    doc="afterburner, unlit at design; lit, a Rayleigh heat-addition loss at the inlet Mach "
-        "number (of the mixer upstream, if any) adds to the dry loss"))
+register(
+    ElementType(
+        "afterburner",
+        L.T_AFTERBURNER,
+        ("in",),
+        ("out",),
+        {
+            "dp_dry": Param("f", 0.0, 0.3, doc="unlit total pressure loss fraction"),
+            "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
+            "LHV_J_kg": Param(
+                "f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"
+            ),
+            "T_max_K": Param(
+                "f", 1000.0, 2400.0, unit="K", doc="maximum exit temperature (control)"
+            ),
+        },
+        ("dp", "eff", "lhv", "T_max"),
+        (("Wf", "kg/s", "afterburner fuel flow"),),
+        _ab_design,
+        actuator=Actuator("Wfab", "kg/s", False),
+        doc="afterburner, unlit at design; lit, a Rayleigh heat-addition loss at the inlet Mach "
+        "number (of the mixer upstream, if any) adds to the dry loss",
+    )
+)
 
 
 # ============================================================================ nozzle
@@ -409,7 +569,7 @@ def _nozzle_design(el, c):
         Ps_s, _, flux_s, _ = static_from_total(Tt, Pt, far, sonic_temperature(Tt, far))
         A8 = W / flux_s
         if Ps_s <= Pamb:
-            A9 = A8          # not choked at design: a convergent nozzle in effect
+            A9 = A8  # not choked at design: a convergent nozzle in effect
         else:
             R = gas_R(far)
             Ts9 = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
@@ -422,21 +582,44 @@ def _nozzle_design(el, c):
     c.extra[el.name] = {"A_throat": A8, "A_exit": A9}
 
 
-register(ElementType(
-    "nozzle", L.T_NOZZLE, ("in",), ("out",),
-    {"kind": Param("c", default="convergent", choices=("convergent", "convergent-divergent"),
-                   doc="convergent, or convergent-divergent (exit area sized for full expansion "
-                       "to ambient at design, kept off design)"),
-     "area": Param("c", default="variable", choices=("variable", "fixed"),
-                   doc="throat area: an actuator (variable, A8) or fixed at its design value"),
-     "cv": Param("f", 0.8, 1.0, default=0.98, doc="velocity coefficient")},
-    ("cv", "w_scale", "A_fixed", "A_exit"),
-    (("A{out}", "m^2", "throat area"), ("Ps{out}", "Pa", "static pressure at the throat"),
-     ("V{out}", "m/s", "jet velocity at the throat (actual for a convergent nozzle)"),
-     ("choked", "-", "1 if the throat is choked"),
-     ("Wcap", "kg/s", "flow the throat passes"), ("Fg", "N", "gross thrust of this nozzle"),
-     ("Ps_exit", "Pa", "static pressure at the exit"), ("V_exit", "m/s", "actual exit velocity"),
-     ("M_exit", "-", "exit Mach number (convergent-divergent)")),
-    _nozzle_design, residual="flow", actuator=Actuator("A8", "m^2", True, param="area"),
-    doc="convergent or convergent-divergent nozzle sized to pass the design flow; gross thrust "
-        "includes the pressure term"))
+register(
+    ElementType(
+        "nozzle",
+        L.T_NOZZLE,
+        ("in",),
+        ("out",),
+        {
+            "kind": Param(
+                "c",
+                default="convergent",
+                choices=("convergent", "convergent-divergent"),
+                doc="convergent, or convergent-divergent (exit area sized for full expansion "
+                "to ambient at design, kept off design)",
+            ),
+            "area": Param(
+                "c",
+                default="variable",
+                choices=("variable", "fixed"),
+                doc="throat area: an actuator (variable, A8) or fixed at its design value",
+            ),
+            "cv": Param("f", 0.8, 1.0, default=0.98, doc="velocity coefficient"),
+        },
+        ("cv", "w_scale", "A_fixed", "A_exit"),
+        (
+            ("A{out}", "m^2", "throat area"),
+            ("Ps{out}", "Pa", "static pressure at the throat"),
+            ("V{out}", "m/s", "jet velocity at the throat (actual for a convergent nozzle)"),
+            ("choked", "-", "1 if the throat is choked"),
+            ("Wcap", "kg/s", "flow the throat passes"),
+            ("Fg", "N", "gross thrust of this nozzle"),
+            ("Ps_exit", "Pa", "static pressure at the exit"),
+            ("V_exit", "m/s", "actual exit velocity"),
+            ("M_exit", "-", "exit Mach number (convergent-divergent)"),
+        ),
+        _nozzle_design,
+        residual="flow",
+        actuator=Actuator("A8", "m^2", True, param="area"),
+        doc="convergent or convergent-divergent nozzle sized to pass the design flow; gross thrust "
+        "includes the pressure term",
+    )
+)

@@ -31,31 +31,32 @@ SW, SPT, STT, SFAR = range(4)
 N_SV = 4
 
 # ---------------------------------------------------------------- element types (codes in tab)
-T_INLET, T_COMPRESSOR, T_SPLITTER, T_DUCT, T_BURNER, T_TURBINE, T_MIXER, T_AFTERBURNER, \
-    T_NOZZLE = range(9)
+T_INLET, T_COMPRESSOR, T_SPLITTER, T_DUCT, T_BURNER, T_TURBINE, T_MIXER, T_AFTERBURNER, T_NOZZLE = (
+    range(9)
+)
 
 # ---------------------------------------------------------------- one element row of tab
-E_TYPE = 0     # type code
-E_PO = 1       # offset of its parameters in prm
-E_OO = 2       # offset of its outputs in out
-E_XO = 3       # index in x of its algebraic unknown (-1: none)
-E_RO = 4       # index in out of its residual (-1: none)
-E_IN = 5       # inlet station (index), second inlet (-1), outlet station, second outlet (-1)
+E_TYPE = 0  # type code
+E_PO = 1  # offset of its parameters in prm
+E_OO = 2  # offset of its outputs in out
+E_XO = 3  # index in x of its algebraic unknown (-1: none)
+E_RO = 4  # index in out of its residual (-1: none)
+E_IN = 5  # inlet station (index), second inlet (-1), outlet station, second outlet (-1)
 E_IN2 = 6
 E_OUT = 7
 E_OUT2 = 8
-E_MAP = 9      # map index (-1: none)
-E_SHAFT = 10   # offset in out of its shaft's outputs (-1: none)
-E_HO = 11      # offset in hp of its two health modifiers (eff, flow) (-1: none)
-E_AO = 12      # index in x of its actuator (fuel flow, area) (-1: fixed)
-E_FLAG = 13    # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent)
+E_MAP = 9  # map index (-1: none)
+E_SHAFT = 10  # offset in out of its shaft's outputs (-1: none)
+E_HO = 11  # offset in hp of its two health modifiers (eff, flow) (-1: none)
+E_AO = 12  # index in x of its actuator (fuel flow, area) (-1: fixed)
+E_FLAG = 13  # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent)
 NE = 14
 
 # ---------------------------------------------------------------- one shaft row of tab
-SH_XO = 0      # index in x of the shaft speed
-SH_PO = 1      # offset in prm: mech. efficiency, inertia, power offtake [W], power scale [W]
-SH_OO = 2      # offset in out: compressor power, turbine power, net power, torque, speed
-SH_RO = 3      # index in out of its power residual
+SH_XO = 0  # index in x of the shaft speed
+SH_PO = 1  # offset in prm: mech. efficiency, inertia, power offtake [W], power scale [W]
+SH_OO = 2  # offset in out: compressor power, turbine power, net power, torque, speed
+SH_RO = 3  # index in out of its power residual
 NSH = 4
 # shaft outputs (relative to SH_OO) and parameters (relative to SH_PO)
 SO_COMP, SO_TURB, SO_NET, SO_TORQUE, SO_SPEED = range(5)
@@ -64,19 +65,28 @@ SP_MECH, SP_J, SP_OFFTAKE, SP_SCALE = range(4)
 N_SP = 4
 
 # ---------------------------------------------------------------- head of tab
-TB_NEL, TB_NSH, TB_NST, TB_ST0, TB_EL0 = range(5)   # counts, station base in out, element table start
+TB_NEL, TB_NSH, TB_NST, TB_ST0, TB_EL0 = range(
+    5
+)  # counts, station base in out, element table start
 N_TB_HEAD = 5
-MAX_MAPS = 8   # maps an engine may use
+MAX_MAPS = 8  # maps an engine may use
 
 # ---------------------------------------------------------------- head of the packed buffer mb
 # mb = [length of prm, number of maps, MAX_MAPS map header offsets, prm..., map blocks...]
 MB_NPRM, MB_NMAPS = 0, 1
-MB_MAPS = 2                     # mb[MB_MAPS + k]: header offset of map k
-MB_PRM = MB_MAPS + MAX_MAPS     # prm starts here
+MB_MAPS = 2  # mb[MB_MAPS + k]: header offset of map k
+MB_PRM = MB_MAPS + MAX_MAPS  # prm starts here
 
 # the health modifiers of the packaged reference engine (every engine has its own, from its
 # turbomachines: <element>_eff, <element>_flow)
 HEALTH_NAMES = (
-    "fan_eff", "fan_flow", "hpc_eff", "hpc_flow", "hpt_eff", "hpt_flow", "lpt_eff", "lpt_flow",
+    "fan_eff",
+    "fan_flow",
+    "hpc_eff",
+    "hpc_flow",
+    "hpt_eff",
+    "hpt_flow",
+    "lpt_eff",
+    "lpt_flow",
 )
 N_HEALTH = 8

@@ -21,6 +21,8 @@ from .design import DesignData, fc_array, size_engine
 from .solver import STATUS_TEXT, newton_packed
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError, OffMapError, OffMapWarning, SurgeError
+from ..health import health_dict, health_vector
+from ..maps import describe_offmap
 
 # How far beyond a map's table a converged point may read, as a fraction of the axis span: within
 # it the point is returned with an OffMapWarning (the maps extend linearly, C1 across the edge);
@@ -30,8 +32,6 @@ OFFMAP_MARGIN = 0.10
 # the design value is far from anything the maps were scaled for (a sea-level Ma 2.5 point, say):
 # it is returned with a diagnostic naming the station and the ratio.
 FAR_BEYOND_DESIGN = 2.0
-from ..health import health_dict, health_vector
-from ..maps import describe_offmap
 
 
 @dataclass(frozen=True)
@@ -42,10 +42,10 @@ class SolverResult:
     status: int
     message: str
     iterations: int
-    residual_norm: float      # max-norm of the normalised residuals [-]
+    residual_norm: float  # max-norm of the normalised residuals [-]
     evaluations: int
-    residuals: dict           # name -> normalised residual [-]
-    diagnostics: tuple = ()   # off-map readings and other remarks (text)
+    residuals: dict  # name -> normalised residual [-]
+    diagnostics: tuple = ()  # off-map readings and other remarks (text)
 
 
 @dataclass(frozen=True)
@@ -105,9 +105,13 @@ class OperatingPoint:
             "residual_norm": self.solver.residual_norm,
             "message": self.solver.message,
             "diagnostics": list(self.solver.diagnostics),
-            "alt_m": self.alt_m, "mach": self.mach, "dT_K": self.dT_K,
+            "alt_m": self.alt_m,
+            "mach": self.mach,
+            "dT_K": self.dT_K,
             "health": self.health,
-            "Fn_N": f("Fn"), "Fg_N": f("Fg"), "ram_drag_N": f("ram_drag"),
+            "Fn_N": f("Fn"),
+            "Fg_N": f("Fg"),
+            "ram_drag_N": f("ram_drag"),
             "Wf_kg_s": f(burner.name + "_Wf"),
             "TSFC_kg_N_s": f("TSFC") if math.isfinite(f("TSFC")) else None,
             "negative_thrust": bool(f("Fn") <= 0.0),
@@ -126,20 +130,38 @@ class OperatingPoint:
         for e in a.elements:
             n = e.name
             if e.kind.type == "compressor":
-                d[n] = {"PR": f(n + "_PR"), "eff": f(n + "_eff"), "Nc_map": f(n + "_Nc"),
-                        "Rline": f(n + "_Rline"), "surge_margin": f(n + "_SM"),
-                        "power_W": f(n + "_pwr")}
+                d[n] = {
+                    "PR": f(n + "_PR"),
+                    "eff": f(n + "_eff"),
+                    "Nc_map": f(n + "_Nc"),
+                    "Rline": f(n + "_Rline"),
+                    "surge_margin": f(n + "_SM"),
+                    "power_W": f(n + "_pwr"),
+                }
             elif e.kind.type == "turbine":
-                d[n] = {"PR": f(n + "_PR"), "eff": f(n + "_eff"), "Np_map_pct": f(n + "_Np"),
-                        "power_W": f(n + "_pwr")}
+                d[n] = {
+                    "PR": f(n + "_PR"),
+                    "eff": f(n + "_eff"),
+                    "Np_map_pct": f(n + "_Np"),
+                    "power_W": f(n + "_pwr"),
+                }
             elif e.kind.type == "nozzle":
                 s = e.st_out[0]
-                d[n] = {"choked": bool(f(n + "_choked") > 0.5), f"Ps{s}_Pa": f(f"Ps{s}"),
-                        f"V{s}_m_s": f(f"V{s}"), "Fg_N": f(n + "_Fg")}
+                d[n] = {
+                    "choked": bool(f(n + "_choked") > 0.5),
+                    f"Ps{s}_Pa": f(f"Ps{s}"),
+                    f"V{s}_m_s": f(f"V{s}"),
+                    "Fg_N": f(n + "_Fg"),
+                }
             elif e.kind.type == "mixer":
                 c, b, s = e.st_in[0], e.st_in[1], e.st_out[0]
-                d[n] = {f"M{c}": f(f"M{c}"), f"M{b}": f(f"M{b}"), f"M{s}": f(f"M{s}"),
-                        f"Ps{c}_Pa": f(f"Ps{c}"), f"Ps{b}_Pa": f(f"Ps{b}")}
+                d[n] = {
+                    f"M{c}": f(f"M{c}"),
+                    f"M{b}": f(f"M{b}"),
+                    f"M{s}": f(f"M{s}"),
+                    f"Ps{c}_Pa": f(f"Ps{c}"),
+                    f"Ps{b}_Pa": f(f"Ps{b}"),
+                }
         d["stations"] = {s: self.station(s) for s in a.stations}
         d["architecture"] = a.describe()
         return d
@@ -168,7 +190,7 @@ class EngineModel:
         for i, v in enumerate(a.variables):
             ref = d.x[i]
             if v.kind == "actuator" and not v.predicted:
-                ref = main_wf          # afterburner fuel: scaled by the main fuel flow
+                ref = main_wf  # afterburner fuel: scaled by the main fuel flow
             self.xscale[i] = ref
             self.xlo[i] = v.lo * ref if v.lo_rel else v.lo
             self.xhi[i] = v.hi * ref if v.hi_rel else v.hi
@@ -182,18 +204,39 @@ class EngineModel:
         self._t4_slot = a.station_slot(a.elements_of("burner")[0].st_out[0], L.STT)
         self._t5_slot = a.station_slot("5", L.STT) if "5" in a.stations else -1
         self._offmap_spec = [
-            (e.name, a.slot(e.name + "_offmap"), e.kind.turbomachine,
-             a.slot(e.name + ("_Nc" if e.kind.turbomachine == "compressor" else "_Np")),
-             a.slot(e.name + ("_Rline" if e.kind.turbomachine == "compressor" else "_PR")),
-             e.po + 2) for e in a.elements if e.kind.turbomachine]
-        self._surge_spec = [(e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
-                            for e in a.elements_of("compressor")]
-        self.design_point = self._point(d.x.copy(), d.fc.copy(), np.zeros(len(a.health_names)),
-                                        d.out.copy(), a.design["alt_m"], a.design["mach"],
-                                        a.design["dT_K"],
-                                        SolverResult(True, 0, "design point (sized)", 0,
-                                                     float(np.max(np.abs(d.out[self._res_slots]))),
-                                                     1, self._residual_dict(d.out)))
+            (
+                e.name,
+                a.slot(e.name + "_offmap"),
+                e.kind.turbomachine,
+                a.slot(e.name + ("_Nc" if e.kind.turbomachine == "compressor" else "_Np")),
+                a.slot(e.name + ("_Rline" if e.kind.turbomachine == "compressor" else "_PR")),
+                e.po + 2,
+            )
+            for e in a.elements
+            if e.kind.turbomachine
+        ]
+        self._surge_spec = [
+            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+            for e in a.elements_of("compressor")
+        ]
+        self.design_point = self._point(
+            d.x.copy(),
+            d.fc.copy(),
+            np.zeros(len(a.health_names)),
+            d.out.copy(),
+            a.design["alt_m"],
+            a.design["mach"],
+            a.design["dT_K"],
+            SolverResult(
+                True,
+                0,
+                "design point (sized)",
+                0,
+                float(np.max(np.abs(d.out[self._res_slots]))),
+                1,
+                self._residual_dict(d.out),
+            ),
+        )
         st = [a.station_slot(s_, 0) for s_ in a.stations]
         self._st_w = np.array(st, dtype=np.int64) + L.SW
         self._st_p = np.array(st, dtype=np.int64) + L.SPT
@@ -207,8 +250,10 @@ class EngineModel:
 
     def outputs(self) -> list:
         """The output registry: [(name, unit, description)] in slot order."""
-        return [(o.name, o.unit, o.description) for o in sorted(self.arch.outputs.values(),
-                                                                key=lambda o: o.slot)]
+        return [
+            (o.name, o.unit, o.description)
+            for o in sorted(self.arch.outputs.values(), key=lambda o: o.slot)
+        ]
 
     def slot(self, name: str) -> int:
         """Index in ``out`` of the output ``name`` (for compiled consumers)."""
@@ -219,12 +264,27 @@ class EngineModel:
         """The compiled map tuple."""
         return self.data.maps
 
-    def trim(self, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0, *,
-             wf: float | None = None, a8: float | None = None, wfab: float = 0.0,
-             n1: float | None = None, n2: float | None = None, t4: float | None = None,
-             t5: float | None = None, fn: float | None = None, health=None,
-             guess: OperatingPoint | None = None, tol: float = 1e-10, maxit: int = 60,
-             check: bool = True, inputs: dict | None = None) -> OperatingPoint:
+    def trim(
+        self,
+        alt_m: float = 0.0,
+        mach: float = 0.0,
+        dT_K: float = 0.0,
+        *,
+        wf: float | None = None,
+        a8: float | None = None,
+        wfab: float = 0.0,
+        n1: float | None = None,
+        n2: float | None = None,
+        t4: float | None = None,
+        t5: float | None = None,
+        fn: float | None = None,
+        health=None,
+        guess: OperatingPoint | None = None,
+        tol: float = 1e-10,
+        maxit: int = 60,
+        check: bool = True,
+        inputs: dict | None = None,
+    ) -> OperatingPoint:
         """A steady operating point.
 
         Driven either by the inputs (``wf`` [kg/s] main fuel flow) or by one target: ``n1`` or
@@ -241,29 +301,38 @@ class EngineModel:
         fc = fc_array(fc_obj)
         a, d = self.arch, self.data
         hp = health_vector(health, a.health_names)
-        targets = [k for k, v in (("wf", wf), ("n1", n1), ("n2", n2), ("t4", t4), ("t5", t5),
-                                  ("fn", fn)) if v is not None]
+        targets = [
+            k
+            for k, v in (("wf", wf), ("n1", n1), ("n2", n2), ("t4", t4), ("t5", t5), ("fn", fn))
+            if v is not None
+        ]
         if len(targets) != 1:
-            raise EnvelopeError("give exactly one of wf (fuel flow), n1, n2, t4, t5 or fn "
-                                f"(got {', '.join(targets) or 'none'})")
+            raise EnvelopeError(
+                "give exactly one of wf (fuel flow), n1, n2, t4, t5 or fn "
+                f"(got {', '.join(targets) or 'none'})"
+            )
         acts = dict(inputs or {})
         if a8 is not None:
             acts["A8"] = a8
         if wfab:
             acts["Wfab"] = wfab
-        x = (guess.x.copy() if guess is not None else self._generic_guess(fc, n1))
+        x = guess.x.copy() if guess is not None else self._generic_guess(fc, n1)
         for i in self._other_acts:
             x[i] = d.x[i]
         for name, v in acts.items():
             try:
                 i = a.x_index(name)
             except KeyError:
-                raise EnvelopeError(f"engine {a.name!r} has no actuator {name!r} (actuators: "
-                                    f"{', '.join(a.actuator_names)})") from None
+                raise EnvelopeError(
+                    f"engine {a.name!r} has no actuator {name!r} (actuators: "
+                    f"{', '.join(a.actuator_names)})"
+                ) from None
             var = a.variables[i]
             if var.kind != "actuator" or i == self.fuel_slot:
-                raise EnvelopeError(f"{name!r} is not a settable input here (actuators: "
-                                    f"{', '.join(n for n in a.actuator_names if n != a.variables[self.fuel_slot].name)})")
+                raise EnvelopeError(
+                    f"{name!r} is not a settable input here (actuators: "
+                    f"{', '.join(n for n in a.actuator_names if n != a.variables[self.fuel_slot].name)})"
+                )
             if var.predicted:
                 x[i] = _positive(name.lower(), v, 0.1 * d.x[i], 5 * d.x[i])
             else:
@@ -304,21 +373,33 @@ class EngineModel:
             # warm start: one finite-difference Jacobian, then Broyden updates; a fresh
             # Jacobian every iteration from the same start if that does not converge
             x0 = x.copy()
-            status, it, norm, nev = self._solve(x, free, target_slot, target, tscale, fc, hp, out,
-                                                tol, maxit, jac_mode=1)
+            status, it, norm, nev = self._solve(
+                x, free, target_slot, target, tscale, fc, hp, out, tol, maxit, jac_mode=1
+            )
             if status != 0:
                 x[:] = x0
-                status, it2, norm, nev2 = self._solve(x, free, target_slot, target, tscale, fc, hp,
-                                                      out, tol, maxit)
+                status, it2, norm, nev2 = self._solve(
+                    x, free, target_slot, target, tscale, fc, hp, out, tol, maxit
+                )
                 it, nev = it + it2, nev + nev2
         else:
-            status, it, norm, nev = self._solve(x, free, target_slot, target, tscale, fc, hp, out,
-                                                tol, maxit)
+            status, it, norm, nev = self._solve(
+                x, free, target_slot, target, tscale, fc, hp, out, tol, maxit
+            )
         if status != 0 and guess is None:
             status, it, norm, nev, x, out = self._continuation(
-                x, free, target_slot, target, tscale, fc, hp, tol, maxit, it, nev)
-        solver = SolverResult(status == 0, status, STATUS_TEXT[status], int(it), float(norm),
-                              int(nev), self._residual_dict(out), tuple(self._diagnostics(out)))
+                x, free, target_slot, target, tscale, fc, hp, tol, maxit, it, nev
+            )
+        solver = SolverResult(
+            status == 0,
+            status,
+            STATUS_TEXT[status],
+            int(it),
+            float(norm),
+            int(nev),
+            self._residual_dict(out),
+            tuple(self._diagnostics(out)),
+        )
         point = self._point(x, fc, hp, out, alt_m, mach, dT_K, solver)
         if check:
             self._check(point)
@@ -341,17 +422,41 @@ class EngineModel:
     def map_scalars(self) -> dict:
         """The map scalars computed at design, per turbomachine."""
         p = self.data.prm
-        return {e.name: {k.replace("s_", "s"): float(p[e.po + j]) for j, k in enumerate(e.kind.prm)
-                         if k.startswith("s_")}
-                for e in self.arch.elements if e.kind.turbomachine}
+        return {
+            e.name: {
+                k.replace("s_", "s"): float(p[e.po + j])
+                for j, k in enumerate(e.kind.prm)
+                if k.startswith("s_")
+            }
+            for e in self.arch.elements
+            if e.kind.turbomachine
+        }
 
     # ------------------------------------------------------------------ internals
     def _solve(self, x, free, target_slot, target, tscale, fc, hp, out, tol, maxit, jac_mode=0):
         n = free.size
         J = np.zeros((n, n))
-        return newton_packed(x, free, self.xscale[free], self.xlo[free], self.xhi[free],
-                             self._res_slots, target_slot, target, tscale, fc, hp, self.data.mb,
-                             self.arch.tab, out, J, tol, maxit, 0.2, jac_mode)
+        return newton_packed(
+            x,
+            free,
+            self.xscale[free],
+            self.xlo[free],
+            self.xhi[free],
+            self._res_slots,
+            target_slot,
+            target,
+            tscale,
+            fc,
+            hp,
+            self.data.mb,
+            self.arch.tab,
+            out,
+            J,
+            tol,
+            maxit,
+            0.2,
+            jac_mode,
+        )
 
     def _generic_guess(self, fc, n1):
         """Design unknowns moved to the corrected speed of the request (a cold start)."""
@@ -361,12 +466,15 @@ class EngineModel:
         if n1 is not None:
             nc = n1 / theta
             for i in self.arch.speed_slots[1:]:
-                x[i] = d.x[i] * theta * (nc ** 0.45)
-            x[self.fuel_slot] = d.x[self.fuel_slot] * (nc ** 3) * (fc[L.FC_PT] / d.fc[L.FC_PT]) * theta
+                x[i] = d.x[i] * theta * (nc**0.45)
+            x[self.fuel_slot] = (
+                d.x[self.fuel_slot] * (nc**3) * (fc[L.FC_PT] / d.fc[L.FC_PT]) * theta
+            )
         return x
 
-    def _continuation(self, x_fail, free, target_slot, target, tscale, fc, hp, tol, maxit, it0,
-                      nev0):
+    def _continuation(
+        self, x_fail, free, target_slot, target, tscale, fc, hp, tol, maxit, it0, nev0
+    ):
         """March from the design point to the request in small steps (homotopy on the flight
         condition, the target and the inputs), each solve warm-started from the previous one."""
         d = self.data
@@ -374,7 +482,7 @@ class EngineModel:
         x = d.x.copy()
         out = np.zeros(self.arch.n_out)
         x_goal = x_fail.copy()
-        design_target = (d.out[target_slot] if target_slot >= 0 else 0.0)
+        design_target = d.out[target_slot] if target_slot >= 0 else 0.0
         status, norm = 1, math.inf
         fixed = [i for i in range(x.size) if i not in free]
         for k in range(1, 41):
@@ -384,8 +492,9 @@ class EngineModel:
                 x[i] = d.x[i] + s * (x_goal[i] - d.x[i])
             tk = design_target + s * (target - design_target)
             hk = s * hp
-            status, it, norm, nev = self._solve(x, free, target_slot, tk, tscale, fck, hk, out,
-                                                tol, maxit)
+            status, it, norm, nev = self._solve(
+                x, free, target_slot, tk, tscale, fck, hk, out, tol, maxit
+            )
             it_tot += it
             nev_tot += nev
             if status != 0:
@@ -394,6 +503,18 @@ class EngineModel:
 
     def _residual_dict(self, out):
         return {n: float(out[L.N_GLOBAL + i]) for i, n in enumerate(self.arch.residuals)}
+
+    def map_coordinates(self, point, name: str) -> tuple:
+        """Where the turbomachine ``name`` reads its map at ``point`` (an OperatingPoint or an
+        ``out`` vector), in the map's own (unscaled) coordinates: (corrected speed, R-line) of a
+        compressor map, (corrected speed [%], pressure ratio) of a turbine map."""
+        out = point.out if hasattr(point, "out") else point
+        for el, _off, kind, xs, ys, spr in self._offmap_spec:
+            if el == name:
+                y = out[ys] if kind == "compressor" else 1.0 + self.data.prm[spr] * (out[ys] - 1.0)
+                return float(out[xs]), float(y)
+        names = [spec[0] for spec in self._offmap_spec]
+        raise EnvelopeError(f"no turbomachine {name!r} with a map (components: {', '.join(names)})")
 
     def _offmap(self, out):
         """[(element, code, x, y, map object)] of the turbomachines read outside their tables."""
@@ -415,26 +536,41 @@ class EngineModel:
         if out[L.G_OFF_MIX]:
             msgs.append("mixer: a stream cannot pass its entry area subsonically")
         if hasattr(self, "_design_w"):
-            for what, slots, ref in (("mass flow", self._st_w, self._design_w),
-                                     ("total pressure", self._st_p, self._design_p)):
+            for what, slots, ref in (
+                ("mass flow", self._st_w, self._design_w),
+                ("total pressure", self._st_p, self._design_p),
+            ):
                 r = out[slots] / ref
                 k = int(np.argmax(r))
                 if r[k] > FAR_BEYOND_DESIGN:
-                    msgs.append(f"station {self.arch.stations[k]}: {what} {r[k]:.2f}x its design "
-                                f"value (far beyond design, above {FAR_BEYOND_DESIGN:.0f}x: check "
-                                "the flight condition)")
+                    msgs.append(
+                        f"station {self.arch.stations[k]}: {what} {r[k]:.2f}x its design "
+                        f"value (far beyond design, above {FAR_BEYOND_DESIGN:.0f}x: check "
+                        "the flight condition)"
+                    )
         if out[L.G_T_RANGE]:
-            msgs.append(f"gas temperature {out[L.G_T_RANGE]:.0f} K outside the validated "
-                        "200-2400 K range of the gas properties")
+            msgs.append(
+                f"gas temperature {out[L.G_T_RANGE]:.0f} K outside the validated "
+                "200-2400 K range of the gas properties"
+            )
         return msgs
 
     def _point(self, x, fc, hp, out, alt_m, mach, dT_K, solver):
         u = x[self.arch.actuator_slots]
         for arr in (x, u, fc, out):
             arr.setflags(write=False)
-        return OperatingPoint(float(alt_m), float(mach), float(dT_K),
-                              health_dict(hp, self.arch.health_names), x, u, fc, out, solver,
-                              self.arch)
+        return OperatingPoint(
+            float(alt_m),
+            float(mach),
+            float(dT_K),
+            health_dict(hp, self.arch.health_names),
+            x,
+            u,
+            fc,
+            out,
+            solver,
+            self.arch,
+        )
 
     def _check(self, p: OperatingPoint):
         where = f"H {p.alt_m:.0f} m, Ma {p.mach:.3f}"
@@ -444,7 +580,9 @@ class EngineModel:
             raise MatchingError(
                 f"trim at {where} did not converge: {p.solver.message} after "
                 f"{p.solver.iterations} iterations, residual {p.solver.residual_norm:.2e} "
-                f"(worst: {worst}){extra}", p)
+                f"(worst: {worst}){extra}",
+                p,
+            )
         out = p.out
         finite = np.isfinite(out)
         finite[L.G_TSFC] = True  # infinite where the net thrust is not positive (documented)
@@ -453,29 +591,38 @@ class EngineModel:
         for name, slot, stall in self._surge_spec:
             r = out[slot]
             if r < stall:
-                raise SurgeError(f"trim at {where}: the {name} operates beyond its surge line "
-                                 f"(R-line {r:.3f} < {stall:.2f})", p)
+                raise SurgeError(
+                    f"trim at {where}: the {name} operates beyond its surge line "
+                    f"(R-line {r:.3f} < {stall:.2f})",
+                    p,
+                )
         if out[L.G_OFF_MIX] or out[L.G_T_RANGE]:
             raise MatchingError(f"trim at {where}: " + "; ".join(p.solver.diagnostics), p)
         far = self._beyond_margin(out)
         if far:
-            raise OffMapError(f"trim at {where}: " + "; ".join(far) + f" (more than "
-                              f"{OFFMAP_MARGIN:.0%} of the axis span beyond the table)", p)
+            raise OffMapError(
+                f"trim at {where}: " + "; ".join(far) + f" (more than "
+                f"{OFFMAP_MARGIN:.0%} of the axis span beyond the table)",
+                p,
+            )
         if any(out[spec[1]] for spec in self._offmap_spec):
-            warnings.warn(f"trim at {where}: " + "; ".join(p.solver.diagnostics), OffMapWarning,
-                          stacklevel=3)
+            warnings.warn(
+                f"trim at {where}: " + "; ".join(p.solver.diagnostics), OffMapWarning, stacklevel=3
+            )
 
     def _beyond_margin(self, out) -> list:
         """Texts for each map read further beyond its table than OFFMAP_MARGIN of the span."""
         msgs = []
-        for name, code, xv, yv, mo in self._offmap(out):
+        for name, _code, xv, yv, mo in self._offmap(out):
             xa, ya = mo.arrays()[0], mo.arrays()[1]
             for v, ax, label in ((xv, xa, mo.x_label), (yv, ya, mo.y_label)):
                 span = float(ax[-1] - ax[0])
                 d = max(float(ax[0]) - v, v - float(ax[-1]), 0.0)
                 if d > OFFMAP_MARGIN * span:
-                    msgs.append(f"the {name} map reads {label} {v:.4g}, {d / span:.0%} of the "
-                                f"span beyond its table [{float(ax[0]):.4g}, {float(ax[-1]):.4g}]")
+                    msgs.append(
+                        f"the {name} map reads {label} {v:.4g}, {d / span:.0%} of the "
+                        f"span beyond its table [{float(ax[0]):.4g}, {float(ax[-1]):.4g}]"
+                    )
         return msgs
 
 

@@ -38,8 +38,9 @@ _jit = numba.njit(cache=True)
 
 
 @_jit
-def _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-               fc, hp, prm, tab, mb, out, r):
+def _residuals(
+    z, x, free, xscale, res_slots, target_slot, target, target_scale, fc, hp, prm, tab, mb, out, r
+):
     for i in range(free.size):
         x[free[i]] = z[i] * xscale[i]
     evaluate(x, fc, hp, prm, tab, mb, out)
@@ -98,16 +99,49 @@ def _lu_solve(A, b, dx, M):
 
 
 @_jit
-def _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
-                 fc, hp, prm, tab, mb, out, J, zt, rt):
+def _fd_jacobian(
+    z,
+    r,
+    x,
+    free,
+    xscale,
+    res_slots,
+    target_slot,
+    target,
+    target_scale,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    out,
+    J,
+    zt,
+    rt,
+):
     n = z.size
     for j in range(n):
         for i in range(n):
             zt[i] = z[i]
         dz = 1e-6 * max(1.0, abs(z[j]))
         zt[j] = z[j] + dz
-        _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
-                   fc, hp, prm, tab, mb, out, rt)
+        _residuals(
+            zt,
+            x,
+            free,
+            xscale,
+            res_slots,
+            target_slot,
+            target,
+            target_scale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            rt,
+        )
         for i in range(n):
             J[i, j] = (rt[i] - r[i]) / dz
     return n
@@ -128,9 +162,30 @@ def clipped_step(z, dz, alpha, xlo, xhi, xscale, zt):
 
 
 @_jit
-def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot,
-                        target, target_scale, fc, hp, prm, tab, mb, out,
-                        zt, rt, norm, tol):
+def _damped_line_search(
+    z,
+    dz,
+    max_step,
+    xlo,
+    xhi,
+    x,
+    free,
+    xscale,
+    res_slots,
+    target_slot,
+    target,
+    target_scale,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    out,
+    zt,
+    rt,
+    norm,
+    tol,
+):
     """Take the Newton direction ``-dz`` (dz holds J^-1 r on entry), limited to ``max_step``
     (infinity norm), clipped to the bounds and halved up to 8 times until the residual max-norm
     decreases. Returns (accepted, new norm, evaluations); zt, rt, out hold the last trial."""
@@ -144,8 +199,23 @@ def _damped_line_search(z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, t
     nt = math.inf
     for ls in range(9):
         clipped_step(z, dz, alpha, xlo, xhi, xscale, zt)
-        nt = _residuals(zt, x, free, xscale, res_slots, target_slot, target, target_scale,
-                        fc, hp, prm, tab, mb, out, rt)
+        nt = _residuals(
+            zt,
+            x,
+            free,
+            xscale,
+            res_slots,
+            target_slot,
+            target,
+            target_scale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            rt,
+        )
         if nt < math.inf and (nt < norm * (1.0 - 1e-4 * alpha) or nt < tol):
             return True, nt, ls + 1
         alpha *= 0.5
@@ -172,8 +242,28 @@ def _broyden_update(J, z, zt, r, rt, dz):
 
 
 @_jit
-def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
-           fc, hp, prm, tab, mb, out, J, tol, maxit, max_step, jac_mode):
+def newton(
+    x,
+    free,
+    xscale,
+    xlo,
+    xhi,
+    res_slots,
+    target_slot,
+    target,
+    target_scale,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    out,
+    J,
+    tol,
+    maxit,
+    max_step,
+    jac_mode,
+):
     """Solve the matching problem in place.
 
     x [8] full unknown vector, updated (its fixed entries are inputs); free [n] indices of the
@@ -195,43 +285,162 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
     for i in range(n):
         z[i] = x[free[i]] / xscale[i]
     nev = 1
-    norm = _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                      fc, hp, prm, tab, mb, out, r)
+    norm = _residuals(
+        z,
+        x,
+        free,
+        xscale,
+        res_slots,
+        target_slot,
+        target,
+        target_scale,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        r,
+    )
     if not (norm < math.inf):
         return 3, 0, norm, nev
     if norm < tol:
         return 0, 0, norm, nev
     fresh = False
     if jac_mode != 2:
-        nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target, target_scale,
-                            fc, hp, prm, tab, mb, out, J, zt, rt)
+        nev += _fd_jacobian(
+            z,
+            r,
+            x,
+            free,
+            xscale,
+            res_slots,
+            target_slot,
+            target,
+            target_scale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            J,
+            zt,
+            rt,
+        )
         fresh = True
     for it in range(1, maxit + 1):
         if not _lu_solve(J, r, dz, M):
             if fresh:
                 return 2, it, norm, nev
-            nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                target_scale, fc, hp, prm, tab, mb, out,
-                                J, zt, rt)
+            nev += _fd_jacobian(
+                z,
+                r,
+                x,
+                free,
+                xscale,
+                res_slots,
+                target_slot,
+                target,
+                target_scale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                zt,
+                rt,
+            )
             fresh = True
             if not _lu_solve(J, r, dz, M):
                 return 2, it, norm, nev
         accepted, nt, k = _damped_line_search(
-            z, dz, max_step, xlo, xhi, x, free, xscale, res_slots, target_slot, target,
-            target_scale, fc, hp, prm, tab, mb, out, zt, rt, norm, tol)
+            z,
+            dz,
+            max_step,
+            xlo,
+            xhi,
+            x,
+            free,
+            xscale,
+            res_slots,
+            target_slot,
+            target,
+            target_scale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            zt,
+            rt,
+            norm,
+            tol,
+        )
         nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
-                _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                           fc, hp, prm, tab, mb, out, r)
-                nev += 1 + _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                        target_scale, fc, hp, prm, tab, mb, out, J, zt, rt)
+                _residuals(
+                    z,
+                    x,
+                    free,
+                    xscale,
+                    res_slots,
+                    target_slot,
+                    target,
+                    target_scale,
+                    fc,
+                    hp,
+                    prm,
+                    tab,
+                    mb,
+                    out,
+                    r,
+                )
+                nev += 1 + _fd_jacobian(
+                    z,
+                    r,
+                    x,
+                    free,
+                    xscale,
+                    res_slots,
+                    target_slot,
+                    target,
+                    target_scale,
+                    fc,
+                    hp,
+                    prm,
+                    tab,
+                    mb,
+                    out,
+                    J,
+                    zt,
+                    rt,
+                )
                 fresh = True
                 continue
             # leave x and out at the best point found
-            _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-                       fc, hp, prm, tab, mb, out, r)
+            _residuals(
+                z,
+                x,
+                free,
+                xscale,
+                res_slots,
+                target_slot,
+                target,
+                target_scale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                r,
+            )
             return 4, it, norm, nev + 1
         if nt < tol:
             # out already holds the evaluation at zt
@@ -243,9 +452,26 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
                 z[i] = zt[i]
                 r[i] = rt[i]
             norm = nt
-            nev += _fd_jacobian(z, r, x, free, xscale, res_slots, target_slot, target,
-                                target_scale, fc, hp, prm, tab, mb, out,
-                                J, zt, rt)
+            nev += _fd_jacobian(
+                z,
+                r,
+                x,
+                free,
+                xscale,
+                res_slots,
+                target_slot,
+                target,
+                target_scale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                zt,
+                rt,
+            )
             # restore out to the accepted point's evaluation for consistency of the next step
             fresh = True
         else:
@@ -255,8 +481,23 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
                 r[i] = rt[i]
             norm = nt
             fresh = False
-    _residuals(z, x, free, xscale, res_slots, target_slot, target, target_scale,
-               fc, hp, prm, tab, mb, out, r)
+    _residuals(
+        z,
+        x,
+        free,
+        xscale,
+        res_slots,
+        target_slot,
+        target,
+        target_scale,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        r,
+    )
     return 1, maxit, norm, nev + 1
 
 
@@ -264,16 +505,55 @@ def newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_sca
 def prm_view(mb):
     """The engine parameters inside the packed buffer (see
     :func:`turbotrack.engine.design.pack_constants`)."""
-    return mb[L.MB_PRM:L.MB_PRM + int(mb[L.MB_NPRM])]
+    return mb[L.MB_PRM : L.MB_PRM + int(mb[L.MB_NPRM])]
 
 
 @_jit
-def newton_packed(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
-                  fc, hp, mb, tab, out, J, tol, maxit, max_step, jac_mode):
+def newton_packed(
+    x,
+    free,
+    xscale,
+    xlo,
+    xhi,
+    res_slots,
+    target_slot,
+    target,
+    target_scale,
+    fc,
+    hp,
+    mb,
+    tab,
+    out,
+    J,
+    tol,
+    maxit,
+    max_step,
+    jac_mode,
+):
     """:func:`newton` with the parameters and maps taken from the packed buffer ``mb``."""
     prm = prm_view(mb)
-    return newton(x, free, xscale, xlo, xhi, res_slots, target_slot, target, target_scale,
-                  fc, hp, prm, tab, mb, out, J, tol, maxit, max_step, jac_mode)
+    return newton(
+        x,
+        free,
+        xscale,
+        xlo,
+        xhi,
+        res_slots,
+        target_slot,
+        target,
+        target_scale,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        J,
+        tol,
+        maxit,
+        max_step,
+        jac_mode,
+    )
 
 
 @_jit

@@ -60,8 +60,14 @@ class TransientError(MatchingError):
         self.status = status
 
     def to_dict(self) -> dict:
-        return {"type": type(self).__name__, "message": str(self), "time_s": self.time,
-                "where": self.where, "why": self.why, "status": self.status}
+        return {
+            "type": type(self).__name__,
+            "message": str(self),
+            "time_s": self.time,
+            "where": self.where,
+            "why": self.why,
+            "status": self.status,
+        }
 
 
 class TransientSurgeError(TransientError, SurgeError):
@@ -88,8 +94,16 @@ class TransientEngine:
         (surge margins) relative to 1e-10, for two fewer cycle evaluations a step.
     """
 
-    def __init__(self, engine, point=None, *, dt: float = DT_DEFAULT, substeps: int = 1,
-                 tol: float = 1e-8, maxit: int = 30):
+    def __init__(
+        self,
+        engine,
+        point=None,
+        *,
+        dt: float = DT_DEFAULT,
+        substeps: int = 1,
+        tol: float = 1e-8,
+        maxit: int = 30,
+    ):
         if point is None:
             point = engine.design_point
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.5):
@@ -108,29 +122,30 @@ class TransientEngine:
         self._tab = a.tab
         self._ix = T.index_lists(a)
         nx, nf = len(a.variables), len(a.algebraic_slots)
-        pslots = [s.xo for s in a.shafts] + [i for i, v in enumerate(a.variables)
-                                            if v.kind == "actuator" and v.predicted]
+        pslots = [s.xo for s in a.shafts] + [
+            i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
+        ]
         nact, nsh, nhp = len(a.actuator_slots), len(a.shafts), len(a.health_names)
         sizes = (nx, nf, len(pslots), a.n_out, nhp, nsh, nact)
         off = T.offsets(*sizes)
         # all state of the compiled step lives in one flat buffer (see engine/tstep.py); the
         # public arrays N, x, u, fc, hp, out are views into it
         fb = np.zeros(off[-1])
-        fb[:len(sizes)] = sizes
+        fb[: len(sizes)] = sizes
         self._fb = fb
         (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, *rest) = off
-        self._N = fb[o_n:o_n + nsh]
-        self._x = fb[o_x:o_x + nx]
-        self._u = fb[o_u:o_u + nact]
-        self._fc = fb[o_fc:o_fc + 6]
-        self._hp = fb[o_hp:o_hp + nhp]
-        self._out = fb[o_out:o_out + a.n_out]
-        self._flags = fb[rest[5]:rest[5] + 3]
+        self._N = fb[o_n : o_n + nsh]
+        self._x = fb[o_x : o_x + nx]
+        self._u = fb[o_u : o_u + nact]
+        self._fc = fb[o_fc : o_fc + 6]
+        self._hp = fb[o_hp : o_hp + nhp]
+        self._out = fb[o_out : o_out + a.n_out]
+        self._flags = fb[rest[5] : rest[5] + 3]
         alg = a.algebraic_slots
-        fb[o_xs:o_xs + nf] = engine.xscale[alg]
-        fb[o_xl:o_xl + nf] = engine.xlo[alg]
-        fb[o_xh:o_xh + nf] = engine.xhi[alg]
-        fb[o_ps:o_ps + len(pslots)] = engine.xscale[pslots]
+        fb[o_xs : o_xs + nf] = engine.xscale[alg]
+        fb[o_xl : o_xl + nf] = engine.xlo[alg]
+        fb[o_xh : o_xh + nf] = engine.xhi[alg]
+        fb[o_ps : o_ps + len(pslots)] = engine.xscale[pslots]
         self._act = {n: i for i, n in enumerate(a.actuator_names)}
         self._x[:] = point.x
         self._N[:] = point.x[a.speed_slots]
@@ -140,8 +155,10 @@ class TransientEngine:
         self._out[:] = point.out
         self._fc_key = (point.alt_m, point.mach, point.dT_K)
         # surge lines: (compressor, R-line slot in out, R-line of the surge line)
-        self._surge = [(e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
-                       for e in a.elements_of("compressor")]
+        self._surge = [
+            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+            for e in a.elements_of("compressor")
+        ]
         self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
@@ -150,13 +167,17 @@ class TransientEngine:
     def _setter(name):
         def fset(self, value):
             getattr(self, name)[:] = value
-            self._flags[2] = 0.0   # x/out no longer known to be a converged solution
+            self._flags[2] = 0.0  # x/out no longer known to be a converged solution
+
         return fset
 
     N = property(lambda self: self._N, _setter("_N"), doc="Shaft speeds [rpm].")
     x = property(lambda self: self._x, _setter("_x"), doc="Unknown vector (architecture order).")
-    u = property(lambda self: self._u, _setter("_u"),
-                 doc="Actuators (fuel flows [kg/s], nozzle areas [m^2]; ``actuator_names``).")
+    u = property(
+        lambda self: self._u,
+        _setter("_u"),
+        doc="Actuators (fuel flows [kg/s], nozzle areas [m^2]; ``actuator_names``).",
+    )
     fc = property(lambda self: self._fc, _setter("_fc"), doc="Flight-condition vector.")
     hp = property(lambda self: self._hp, _setter("_hp"), doc="Health modifiers.")
     out = property(lambda self: self._out, _setter("_out"), doc="Outputs (the registry's slots).")
@@ -167,8 +188,9 @@ class TransientEngine:
         return self.arch.actuator_names
 
     # ------------------------------------------------------------------ inputs
-    def set_inputs(self, wf: float | None = None, a8: float | None = None,
-                   wfab: float | None = None, **others) -> None:
+    def set_inputs(
+        self, wf: float | None = None, a8: float | None = None, wfab: float | None = None, **others
+    ) -> None:
         """Set the engine inputs held over the next step: wf [kg/s] main fuel, a8 [m^2] nozzle
         throat, wfab [kg/s] afterburner fuel (engines that have them), other actuators by name."""
         vals = dict(others)
@@ -179,15 +201,19 @@ class TransientEngine:
             if name not in self._act:
                 if v == 0.0 and name == "Wfab":
                     continue
-                raise EnvelopeError(f"input {name} at t = {self.t:.3f} s: engine "
-                                    f"{self.arch.name!r} has no such actuator (actuators: "
-                                    f"{', '.join(self._act)})")
+                raise EnvelopeError(
+                    f"input {name} at t = {self.t:.3f} s: engine "
+                    f"{self.arch.name!r} has no such actuator (actuators: "
+                    f"{', '.join(self._act)})"
+                )
             v = float(v)
             slot = self._act[name]
             nonneg = not self.arch.variables[self.arch.actuator_slots[slot]].predicted
             if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not nonneg):
-                raise EnvelopeError(f"input {name.lower()} = {v!r} at t = {self.t:.3f} s must be "
-                                    "finite and positive")
+                raise EnvelopeError(
+                    f"input {name.lower()} = {v!r} at t = {self.t:.3f} s must be "
+                    "finite and positive"
+                )
             self.u[slot] = v
 
     def input(self, name: str) -> float:
@@ -265,8 +291,9 @@ class TransientEngine:
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
         h = self.dt if dt is None else float(dt)
-        st, it, nev = _tstep(self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol,
-                             self.maxit)
+        st, it, nev = _tstep(
+            self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol, self.maxit
+        )
         if st != 0:
             # the compiled step has restored N, x and out to the last good state
             why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
@@ -274,24 +301,38 @@ class TransientEngine:
             state = self._state_text(w)
             raise TransientError(
                 f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
-                f"Ma {w['mach']:.3f}, {state}): {why}", self.t, w, why, int(st))
+                f"Ma {w['mach']:.3f}, {state}): {why}",
+                self.t,
+                w,
+                why,
+                int(st),
+            )
         self.last_iterations = it
         self.last_evaluations = nev
         out = self._out
         for name, slot, stall in self._surge:
             if out[slot] < stall:
                 w = self.where()
-                why = (f"the {name} crossed its surge line (R-line {out[slot]:.3f} < "
-                       f"{stall:.2f})")
+                why = f"the {name} crossed its surge line (R-line {out[slot]:.3f} < {stall:.2f})"
                 raise TransientSurgeError(
                     f"transient step from t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
                     f"Ma {w['mach']:.3f}, {self._state_text(w)}): {why}; the state is left at "
-                    "the surge point", self.t, w, why, 6)
+                    "the surge point",
+                    self.t,
+                    w,
+                    why,
+                    6,
+                )
         self.t += h
         return it
 
 
 EngineSimulator = TransientEngine
 
-__all__ = ["TransientEngine", "EngineSimulator", "TransientError", "TransientSurgeError",
-           "DT_DEFAULT"]
+__all__ = [
+    "TransientEngine",
+    "EngineSimulator",
+    "TransientError",
+    "TransientSurgeError",
+    "DT_DEFAULT",
+]

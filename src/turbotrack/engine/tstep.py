@@ -6,7 +6,8 @@ without changing what is solved (every solve still converges to the same toleran
 
 * **Tangent predictor.** Besides the kept (Broyden-updated) Jacobian ``J = dR/dz`` of the
   algebraic unknowns, the step keeps ``G = dR/dp`` for the parameters that move between solves,
-  p = (shaft speeds, continuous actuators: fuel flow, nozzle area) (normalised by ``pscale``). ``G`` is a forward-difference one, taken when
+  p = (shaft speeds, continuous actuators: fuel flow, nozzle area) (normalised by
+  ``pscale``). ``G`` is a forward-difference one, taken when
   ``J`` is, and corrected afterwards by the same least-change secant (Broyden) update applied to
   the extended matrix ``[J G]`` with the step between one solve's solution and the next solve's
   first evaluation. A solve starts from ``z + dz`` with ``J dz = -(r + G dp)`` instead of from the
@@ -34,7 +35,12 @@ import numba
 import numpy as np
 
 from .solver import (
-    _broyden_update, _damped_line_search, _fd_jacobian, _lu_solve, _residuals, clipped_step,
+    _broyden_update,
+    _damped_line_search,
+    _fd_jacobian,
+    _lu_solve,
+    _residuals,
+    clipped_step,
     prm_view,
 )
 
@@ -55,12 +61,21 @@ N_HEAD = 8
 def index_lists(arch) -> np.ndarray:
     """The index lists ``ix`` of :func:`tstep` for an architecture."""
     from . import layout as L
-    pred = [s.xo for s in arch.shafts] + [i for i, v in enumerate(arch.variables)
-                                         if v.kind == "actuator" and v.predicted]
+
+    pred = [s.xo for s in arch.shafts] + [
+        i for i, v in enumerate(arch.variables) if v.kind == "actuator" and v.predicted
+    ]
     nonpred = [i for i, v in enumerate(arch.variables) if v.kind == "actuator" and not v.predicted]
-    lists = [list(arch.algebraic_slots), list(arch.element_residual_slots), pred, nonpred,
-             list(arch.actuator_slots), [s.xo for s in arch.shafts],
-             [s.oo + L.SO_TORQUE for s in arch.shafts], [s.po + L.SP_J for s in arch.shafts]]
+    lists = [
+        list(arch.algebraic_slots),
+        list(arch.element_residual_slots),
+        pred,
+        nonpred,
+        list(arch.actuator_slots),
+        [s.xo for s in arch.shafts],
+        [s.oo + L.SO_TORQUE for s in arch.shafts],
+        [s.po + L.SP_J for s in arch.shafts],
+    ]
     flat = []
     for lst in lists:
         flat.append(len(lst))
@@ -76,7 +91,7 @@ def _ix(ix, k):
     o = 0
     for _ in range(k):
         o += 1 + ix[o]
-    return ix[o + 1:o + 1 + ix[o]]
+    return ix[o + 1 : o + 1 + ix[o]]
 
 
 @_jit
@@ -108,8 +123,33 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_n0 = o_k2 + nsh
     o_nt = o_n0 + nsh
     end = o_nt + nsh
-    return (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, o_fcc, o_hpc,
-            o_sn, o_sx, o_so, o_fl, o_corr, o_scr, o_k1, o_k2, o_n0, o_nt, end)
+    return (
+        o_n,
+        o_x,
+        o_u,
+        o_fc,
+        o_hp,
+        o_out,
+        o_j,
+        o_g,
+        o_xs,
+        o_xl,
+        o_xh,
+        o_ps,
+        o_fcc,
+        o_hpc,
+        o_sn,
+        o_sx,
+        o_so,
+        o_fl,
+        o_corr,
+        o_scr,
+        o_k1,
+        o_k2,
+        o_n0,
+        o_nt,
+        end,
+    )
 
 
 @_jit
@@ -129,12 +169,13 @@ def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale,
 
 
 @_jit
-def _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale, pscale, zt,
-             rt, flags):
-    nev = _fd_jacobian(z, r, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, J,
-                       zt, rt)
-    nev += _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale,
-                      rt)
+def _refresh(
+    z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale, pscale, zt, rt, flags
+):
+    nev = _fd_jacobian(
+        z, r, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, J, zt, rt
+    )
+    nev += _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale, rt)
     flags[0] = 1.0
     flags[1] = 1.0
     return nev
@@ -183,8 +224,33 @@ def _record(z, ztan, corr, kind, ok):
 
 
 @_jit
-def _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc,
-           flags, tol, maxit, fresh_jac, scr, kind, corr):
+def _solve(
+    Nt,
+    x,
+    u,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    ix,
+    out,
+    J,
+    G,
+    xscale,
+    xlo,
+    xhi,
+    pscale,
+    fcc,
+    hpc,
+    flags,
+    tol,
+    maxit,
+    fresh_jac,
+    scr,
+    kind,
+    corr,
+):
     """Solve the algebraic unknowns at shaft speeds ``Nt`` with the actuators u. Returns (status,
     iterations, evaluations); x and out end at the solution (or the best point found)."""
     free = _ix(ix, 0)
@@ -197,16 +263,16 @@ def _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo, xhi, psca
     np_ = pslots.size
     nsh = speeds.size
     z = scr[0:n]
-    zt = scr[n:2 * n]
-    r = scr[2 * n:3 * n]
-    rt = scr[3 * n:4 * n]
-    dz = scr[4 * n:5 * n]
-    rc = scr[5 * n:6 * n]
-    sz = scr[6 * n:7 * n]
-    zc = scr[7 * n:8 * n]
-    ztan = scr[8 * n:9 * n]
-    M = scr[9 * n:9 * n + n * n].reshape((n, n))
-    dp = scr[9 * n + n * n:9 * n + n * n + np_]
+    zt = scr[n : 2 * n]
+    r = scr[2 * n : 3 * n]
+    rt = scr[3 * n : 4 * n]
+    dz = scr[4 * n : 5 * n]
+    rc = scr[5 * n : 6 * n]
+    sz = scr[6 * n : 7 * n]
+    zc = scr[7 * n : 8 * n]
+    ztan = scr[8 * n : 9 * n]
+    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    dp = scr[9 * n + n * n : 9 * n + n * n + np_]
 
     if fresh_jac:
         flags[0] = 0.0
@@ -324,30 +390,108 @@ def _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo, xhi, psca
 
     fresh = False
     if flags[0] == 0.0:
-        nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale,
-                        pscale, zt, rt, flags)
+        nev += _refresh(
+            z,
+            r,
+            x,
+            free,
+            res,
+            pslots,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            J,
+            G,
+            xscale,
+            pscale,
+            zt,
+            rt,
+            flags,
+        )
         fresh = True
     for it in range(1, maxit + 1):
         if not _lu_solve(J, r, dz, M):
             if fresh:
                 flags[0] = 0.0
                 return 2, it, nev
-            nev += _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G,
-                            xscale, pscale, zt, rt, flags)
+            nev += _refresh(
+                z,
+                r,
+                x,
+                free,
+                res,
+                pslots,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                G,
+                xscale,
+                pscale,
+                zt,
+                rt,
+                flags,
+            )
             fresh = True
             if not _lu_solve(J, r, dz, M):
                 flags[0] = 0.0
                 return 2, it, nev
         accepted, nt, k = _damped_line_search(
-            z, dz, MAX_STEP, xlo, xhi, x, free, xscale, res, -1, 0.0, 1.0,
-            fc, hp, prm, tab, mb, out, zt, rt, norm, tol)
+            z,
+            dz,
+            MAX_STEP,
+            xlo,
+            xhi,
+            x,
+            free,
+            xscale,
+            res,
+            -1,
+            0.0,
+            1.0,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            zt,
+            rt,
+            norm,
+            tol,
+        )
         nev += k
         if not accepted:
             if not fresh:
                 # the Broyden Jacobian went stale: refresh it and retry from the same point
                 _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-                nev += 1 + _refresh(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J,
-                                    G, xscale, pscale, zt, rt, flags)
+                nev += 1 + _refresh(
+                    z,
+                    r,
+                    x,
+                    free,
+                    res,
+                    pslots,
+                    fc,
+                    hp,
+                    prm,
+                    tab,
+                    mb,
+                    out,
+                    J,
+                    G,
+                    xscale,
+                    pscale,
+                    zt,
+                    rt,
+                    flags,
+                )
                 fresh = True
                 continue
             _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
@@ -381,30 +525,54 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     nhp = int(fb[H_NHP])
     nsh = int(fb[H_NSH])
     nact = int(fb[H_NACT])
-    (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, o_fcc, o_hpc, o_sn,
-     o_sx, o_so, o_fl, o_corr, o_scr, o_k1, o_k2, o_n0, o_nt, end) = offsets(
-        nx, nf, np_, nout, nhp, nsh, nact)
-    N = fb[o_n:o_n + nsh]
-    x = fb[o_x:o_x + nx]
-    u = fb[o_u:o_u + nact]
-    fc = fb[o_fc:o_fc + 6]
-    hp = fb[o_hp:o_hp + nhp]
-    out = fb[o_out:o_out + nout]
-    J = fb[o_j:o_j + nf * nf].reshape((nf, nf))
-    G = fb[o_g:o_g + nf * np_].reshape((nf, np_))
-    xscale = fb[o_xs:o_xs + nf]
-    xlo = fb[o_xl:o_xl + nf]
-    xhi = fb[o_xh:o_xh + nf]
-    pscale = fb[o_ps:o_ps + np_]
-    fcc = fb[o_fcc:o_fcc + 6]
-    hpc = fb[o_hpc:o_hpc + nhp]
-    flags = fb[o_fl:o_fl + 3]
-    corr = fb[o_corr:o_corr + 3 * nf + 3]
+    (
+        o_n,
+        o_x,
+        o_u,
+        o_fc,
+        o_hp,
+        o_out,
+        o_j,
+        o_g,
+        o_xs,
+        o_xl,
+        o_xh,
+        o_ps,
+        o_fcc,
+        o_hpc,
+        o_sn,
+        o_sx,
+        o_so,
+        o_fl,
+        o_corr,
+        o_scr,
+        o_k1,
+        o_k2,
+        o_n0,
+        o_nt,
+        end,
+    ) = offsets(nx, nf, np_, nout, nhp, nsh, nact)
+    N = fb[o_n : o_n + nsh]
+    x = fb[o_x : o_x + nx]
+    u = fb[o_u : o_u + nact]
+    fc = fb[o_fc : o_fc + 6]
+    hp = fb[o_hp : o_hp + nhp]
+    out = fb[o_out : o_out + nout]
+    J = fb[o_j : o_j + nf * nf].reshape((nf, nf))
+    G = fb[o_g : o_g + nf * np_].reshape((nf, np_))
+    xscale = fb[o_xs : o_xs + nf]
+    xlo = fb[o_xl : o_xl + nf]
+    xhi = fb[o_xh : o_xh + nf]
+    pscale = fb[o_ps : o_ps + np_]
+    fcc = fb[o_fcc : o_fcc + 6]
+    hpc = fb[o_hpc : o_hpc + nhp]
+    flags = fb[o_fl : o_fl + 3]
+    corr = fb[o_corr : o_corr + 3 * nf + 3]
     scr = fb[o_scr:o_k1]
-    k1 = fb[o_k1:o_k1 + nsh]
-    k2 = fb[o_k2:o_k2 + nsh]
-    n0 = fb[o_n0:o_n0 + nsh]
-    Nt = fb[o_nt:o_nt + nsh]
+    k1 = fb[o_k1 : o_k1 + nsh]
+    k2 = fb[o_k2 : o_k2 + nsh]
+    n0 = fb[o_n0 : o_n0 + nsh]
+    Nt = fb[o_nt : o_nt + nsh]
     torque = _ix(ix, 6)
     jslots = _ix(ix, 7)
     prm = prm_view(mb)
@@ -433,14 +601,63 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
                     Nt[i] = N[i]
                 else:
                     Nt[i] = n0[i] + h * k1[i]
-            st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale, xlo,
-                                 xhi, pscale, fcc, hpc, flags, tol, maxit, False, scr, kind, corr)
+            st, it, nev = _solve(
+                Nt,
+                x,
+                u,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                ix,
+                out,
+                J,
+                G,
+                xscale,
+                xlo,
+                xhi,
+                pscale,
+                fcc,
+                hpc,
+                flags,
+                tol,
+                maxit,
+                False,
+                scr,
+                kind,
+                corr,
+            )
             its += it
             nevs += nev
             if st != 0:
-                st, it, nev = _solve(Nt, x, u, fc, hp, prm, tab, mb, ix, out, J, G, xscale,
-                                     xlo, xhi, pscale, fcc, hpc, flags, tol, maxit, True, scr,
-                                     kind, corr)
+                st, it, nev = _solve(
+                    Nt,
+                    x,
+                    u,
+                    fc,
+                    hp,
+                    prm,
+                    tab,
+                    mb,
+                    ix,
+                    out,
+                    J,
+                    G,
+                    xscale,
+                    xlo,
+                    xhi,
+                    pscale,
+                    fcc,
+                    hpc,
+                    flags,
+                    tol,
+                    maxit,
+                    True,
+                    scr,
+                    kind,
+                    corr,
+                )
                 its += it
                 nevs += nev
                 if st != 0:

@@ -4,12 +4,23 @@ routines. A user's filter subclasses :class:`TrackingFilter` and is named in a s
 path (``kind = "package.module:ClassName"``) or passed to ``run_scenario(estimators=[...])``."""
 
 from .base import (
-    DEFAULT_TUNERS, EstimatorError, OnboardModel, TrackingFilter, estimator_names, load_plugin,
-    make_estimator, register,
+    DEFAULT_TUNERS,
+    EstimatorError,
+    OnboardModel,
+    TrackingFilter,
+    estimator_names,
+    load_plugin,
+    make_estimator,
+    register,
 )
 from .ctf import CTFCore, ControllerTrackingFilter
 from .design import (
-    ctf_augmented, ctf_discrete_closed_loop, ctf_gains, discretize_filter, ktf_augmented, ktf_gain,
+    ctf_augmented,
+    ctf_discrete_closed_loop,
+    ctf_gains,
+    discretize_filter,
+    ktf_augmented,
+    ktf_gain,
     ktf_gain_discrete,
 )
 from .ekf import ExtendedKalmanFilter
@@ -17,9 +28,27 @@ from .ktf import KalmanTrackingFilter, KTFCore
 from .tuners import Tuners, linear_model_for, optimal_tuners
 
 __all__ = [
-    "TrackingFilter", "KalmanTrackingFilter", "ControllerTrackingFilter", "ExtendedKalmanFilter", "KTFCore", "CTFCore",
-    "OnboardModel", "EstimatorError", "make_estimator", "estimator_names", "DEFAULT_TUNERS",
-    "ktf_augmented", "ktf_gain", "ktf_gain_discrete", "discretize_filter", "ctf_augmented",
-    "ctf_gains", "ctf_discrete_closed_loop", "Tuners", "optimal_tuners", "linear_model_for",
-    "register", "load_plugin",
+    "TrackingFilter",
+    "KalmanTrackingFilter",
+    "ControllerTrackingFilter",
+    "ExtendedKalmanFilter",
+    "KTFCore",
+    "CTFCore",
+    "OnboardModel",
+    "EstimatorError",
+    "make_estimator",
+    "estimator_names",
+    "DEFAULT_TUNERS",
+    "ktf_augmented",
+    "ktf_gain",
+    "ktf_gain_discrete",
+    "discretize_filter",
+    "ctf_augmented",
+    "ctf_gains",
+    "ctf_discrete_closed_loop",
+    "Tuners",
+    "optimal_tuners",
+    "linear_model_for",
+    "register",
+    "load_plugin",
 ]

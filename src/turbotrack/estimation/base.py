@@ -23,7 +23,7 @@ from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS, resolve
 from .tuners import Tuners
 
-DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")   # the paper's, in its order
+DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")  # the paper's, in its order
 
 
 class EstimatorError(TurbotrackError, RuntimeError):
@@ -40,10 +40,12 @@ _REGISTRY: dict[str, type] = {}
 
 def register(name: str):
     """Class decorator: make an estimator constructible by name."""
+
     def deco(cls):
         _REGISTRY[name] = cls
         cls.kind = name
         return cls
+
     return deco
 
 
@@ -55,12 +57,14 @@ def load_plugin(path: str) -> type:
     """The estimator class named by import path ``"package.module:ClassName"``: a subclass of
     :class:`TrackingFilter` (raises :class:`EstimatorError` naming what is wrong)."""
     import importlib
+
     mod_name, _, cls_name = path.partition(":")
     try:
         mod = importlib.import_module(mod_name)
     except Exception as exc:  # noqa: BLE001 - any import failure of user code is reported
-        raise EstimatorError(f"cannot import {mod_name!r} for estimator {path!r}: "
-                             f"{type(exc).__name__}: {exc}") from None
+        raise EstimatorError(
+            f"cannot import {mod_name!r} for estimator {path!r}: {type(exc).__name__}: {exc}"
+        ) from None
     cls = getattr(mod, cls_name, None)
     if cls is None:
         raise EstimatorError(f"module {mod_name!r} has no {cls_name!r} (estimator {path!r})")
@@ -78,8 +82,10 @@ def make_estimator(kind: str, engine, point=None, **settings):
     elif kind in _REGISTRY:
         cls = _REGISTRY[kind]
     else:
-        raise EstimatorError(f"unknown estimator {kind!r} (known: {', '.join(estimator_names())}, "
-                             "or 'package.module:ClassName')")
+        raise EstimatorError(
+            f"unknown estimator {kind!r} (known: {', '.join(estimator_names())}, "
+            "or 'package.module:ClassName')"
+        )
     try:
         return cls(engine, point, **settings)
     except TypeError as exc:
@@ -94,11 +100,12 @@ class OnboardModel:
 
     def __init__(self, engine, point, tuners, sensors, dt):
         self.sim = TransientEngine(engine, point, dt=dt)
-        self.tuners = tuners if isinstance(tuners, Tuners) else Tuners.named(
-            tuners, engine.health_names)
+        self.tuners = (
+            tuners if isinstance(tuners, Tuners) else Tuners.named(tuners, engine.health_names)
+        )
         self.sensor_slots = np.array([resolve(s, engine.arch)[0] for s in sensors], dtype=np.int64)
         self._fn = engine.arch.slot("Fn")
-        self.sim.hp[:] = 0.0          # the onboard model starts healthy; only tuners move
+        self.sim.hp[:] = 0.0  # the onboard model starts healthy; only tuners move
 
     def advance(self, u, flight, tuners=None):
         """One step with the actuators u (the engine's ``actuator_names``, e.g. (Wf, A8, Wfab)
@@ -146,23 +153,38 @@ class TrackingFilter(ABC):
 
     kind = "?"
 
-    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 dt: float = 0.02, diverge_limit: float = 0.05, name: str | None = None,
-                 start=None, fault_limit: float = 0.02, fault_persist_s: float = 0.06):
+    def __init__(
+        self,
+        engine,
+        point=None,
+        *,
+        tuners=DEFAULT_TUNERS,
+        sensors=DEFAULT_SENSORS,
+        dt: float = 0.02,
+        diverge_limit: float = 0.05,
+        name: str | None = None,
+        start=None,
+        fault_limit: float = 0.02,
+        fault_persist_s: float = 0.06,
+    ):
         names = engine.health_names
-        if not isinstance(tuners, Tuners) and tuple(tuners) == DEFAULT_TUNERS and not all(
-                t in names for t in tuners):
+        if (
+            not isinstance(tuners, Tuners)
+            and tuple(tuners) == DEFAULT_TUNERS
+            and not all(t in names for t in tuners)
+        ):
             # default tuners on another engine: the efficiency of every turbomachine
             tuners = tuple(n for n in names if n.endswith("_eff"))
-        if tuple(sensors) == DEFAULT_SENSORS and not all(s in engine.arch.outputs or
-                                                  s in engine.arch.aliases for s in sensors):
+        if tuple(sensors) == DEFAULT_SENSORS and not all(
+            s in engine.arch.outputs or s in engine.arch.aliases for s in sensors
+        ):
             from ..control.baseline import control_signals
+
             sensors = tuple(dict.fromkeys(control_signals(engine)))
         if not isinstance(tuners, Tuners):
             for t in tuners:
                 if t not in names:
-                    raise EstimatorError(
-                        f"unknown tuner {t!r} (allowed: {', '.join(names)})")
+                    raise EstimatorError(f"unknown tuner {t!r} (allowed: {', '.join(names)})")
             tuners = Tuners.named(tuners, names)
         self.tuner_set = tuners
         tuners = tuners.names
@@ -184,8 +206,10 @@ class TrackingFilter(ABC):
         self._thrust = float(self.start.Fn)
         self._innovation = np.zeros(len(sensors))
         if not (0.0 <= fault_limit < 1.0 and 0.0 <= fault_persist_s <= 10.0):
-            raise EstimatorError(f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
-                                 f"and fault_persist_s = {fault_persist_s!r} in [0, 10] s")
+            raise EstimatorError(
+                f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
+                f"and fault_persist_s = {fault_persist_s!r} in [0, 10] s"
+            )
         self.fault_limit = float(fault_limit)
         self.fault_persist_s = float(fault_persist_s)
         self._failed = np.zeros(len(sensors), dtype=bool)
@@ -201,25 +225,31 @@ class TrackingFilter(ABC):
         Returns the estimated net thrust [N]."""
         y = np.asarray(y, dtype=np.float64)
         if y.shape != (len(self.sensor_names),) or not np.isfinite(y).all():
-            raise EstimatorError(f"{self.name}: measurement at t = {self.t:.3f} s must be "
-                                 f"{len(self.sensor_names)} finite values ({', '.join(self.sensor_names)}), "
-                                 f"got {y!r}", self.t, self.name)
+            raise EstimatorError(
+                f"{self.name}: measurement at t = {self.t:.3f} s must be "
+                f"{len(self.sensor_names)} finite values ({', '.join(self.sensor_names)}), "
+                f"got {y!r}",
+                self.t,
+                self.name,
+            )
         if self.fault_limit > 0.0 and self.t > 0.0:
             self._screen(y)
         failed = self._failed
         if self._held.any():
-            self._failed = failed | self._held    # what _update sees as not to be used
+            self._failed = failed | self._held  # what _update sees as not to be used
         try:
             self._update(y, u, flight)
         except TransientError as exc:
-            raise EstimatorError(f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}",
-                                 self.t, self.name) from exc
+            raise EstimatorError(
+                f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}", self.t, self.name
+            ) from exc
         finally:
             self._failed = failed
         self.t += self.dt
         if not math.isfinite(self._thrust) or not np.isfinite(self._tuners).all():
-            raise EstimatorError(f"{self.name}: non-finite estimate at t = {self.t:.3f} s",
-                                 self.t, self.name)
+            raise EstimatorError(
+                f"{self.name}: non-finite estimate at t = {self.t:.3f} s", self.t, self.name
+            )
         a = np.abs(self._innovation)
         worst = float(a.max())
         if worst > self.diverge_limit:
@@ -227,7 +257,10 @@ class TrackingFilter(ABC):
             raise EstimatorError(
                 f"{self.name}: tracking error diverged at t = {self.t:.3f} s: "
                 f"{self.sensor_names[k]} off by {100 * worst:.1f} % (limit "
-                f"{100 * self.diverge_limit:.0f} %)", self.t, self.name)
+                f"{100 * self.diverge_limit:.0f} %)",
+                self.t,
+                self.name,
+            )
         return self._thrust
 
     def _screen(self, y) -> None:
@@ -251,10 +284,14 @@ class TrackingFilter(ABC):
         self._over_s[i] += self.dt
         if dev[i] > self.diverge_limit or self._over_s[i] >= self.fault_persist_s - 1e-12:
             self._failed[i] = True
-            self.fault_events.append({
-                "time_s": round(self.t, 6), "sensor": self.sensor_names[i],
-                "deviation": float(y[i] / self.model_outputs[i] - 1.0),
-                "kind": "gross" if dev[i] > self.diverge_limit else "persistent"})
+            self.fault_events.append(
+                {
+                    "time_s": round(self.t, 6),
+                    "sensor": self.sensor_names[i],
+                    "deviation": float(y[i] / self.model_outputs[i] - 1.0),
+                    "kind": "gross" if dev[i] > self.diverge_limit else "persistent",
+                }
+            )
         else:
             self._held[i] = True
 

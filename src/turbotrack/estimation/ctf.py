@@ -88,17 +88,43 @@ class ControllerTrackingFilter(TrackingFilter):
     """CTF on the nonlinear onboard model (one model only).
 
     Parameters (besides those of :class:`TrackingFilter`): ``Q`` [(n+m) x (n+m)], or None for
-    diag(1e-6 I_n, q_e I_m) with ``q_e`` the error weight, ``R`` [p x p] or scalar, ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
+    diag(1e-6 I_n, q_e I_m) with ``q_e`` the error weight, ``R`` [p x p] or scalar,
+    ``bounds`` (lo, hi) of each tuner [-], ``linear_model`` to
     design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones),
     ``state`` what the Kx term acts on (see :class:`CTFCore`).
     """
 
-    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 Q=None, q_e=DEFAULT_QE, R=1.0, bounds=(-0.1, 0.1), linear_model=None,
-                 gains=None, state="internal", dt=0.02, diverge_limit=0.05, name=None,
-                 start=None, **faults):
-        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name, start=start, **faults)
+    def __init__(
+        self,
+        engine,
+        point=None,
+        *,
+        tuners=DEFAULT_TUNERS,
+        sensors=DEFAULT_SENSORS,
+        Q=None,
+        q_e=DEFAULT_QE,
+        R=1.0,
+        bounds=(-0.1, 0.1),
+        linear_model=None,
+        gains=None,
+        state="internal",
+        dt=0.02,
+        diverge_limit=0.05,
+        name=None,
+        start=None,
+        **faults,
+    ):
+        super().__init__(
+            engine,
+            point,
+            tuners=tuners,
+            sensors=sensors,
+            dt=dt,
+            diverge_limit=diverge_limit,
+            name=name,
+            start=start,
+            **faults,
+        )
         lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
         self.linear_model = lm
         n, p, m = lm.A.shape[0], len(self.tuner_names), len(self.sensor_names)
@@ -131,15 +157,20 @@ class ControllerTrackingFilter(TrackingFilter):
         self.core = CTFCore(Ke, Kx, dt, (lo, hi), lm.A, lm.G, state)
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self._x0 = np.array(lm.x0, float)
-        self.discrete_closed_loop_max_eig = float(np.max(np.abs(np.linalg.eigvals(
-            ctf_discrete_closed_loop(lm.A, lm.G, Cr, Hr, Ke_r, Kx, dt)))))
+        self.discrete_closed_loop_max_eig = float(
+            np.max(
+                np.abs(
+                    np.linalg.eigvals(ctf_discrete_closed_loop(lm.A, lm.G, Cr, Hr, Ke_r, Kx, dt))
+                )
+            )
+        )
 
     def _update(self, y, u, flight):
         ob = self.onboard
         ob.advance(u, flight, self.core.eta)
         y_m = ob.y
         e = (y - y_m) / y_m
-        e[self._failed] = 0.0       # a failed sensor no longer drives the tuners
+        e[self._failed] = 0.0  # a failed sensor no longer drives the tuners
         self._innovation = e
         self._thrust = ob.thrust
         dx = ob.speeds / self._x0 - 1.0 if self.core.state == "model" else None

@@ -114,8 +114,10 @@ def ctf_gains(Ap, Bp, Cp, Dp, Q, R):
     Abar, Bbar = ctf_augmented(Ap, Bp, Cp, Dp)
     Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (Q, R))
     if np.linalg.matrix_rank(_ctrb(Abar, Bbar)) < Abar.shape[0]:
-        raise ValueError("the CTF's augmented pair (Abar, Bbar) is not controllable: the tuners "
-                         "cannot drive every sensor error to zero (check the tuner choice)")
+        raise ValueError(
+            "the CTF's augmented pair (Abar, Bbar) is not controllable: the tuners "
+            "cannot drive every sensor error to zero (check the tuner choice)"
+        )
     P = _sym(solve_continuous_are(Abar, Bbar, Q, R))
     K = -np.linalg.solve(R, Bbar.T @ P)
     n = np.atleast_2d(Ap).shape[0]
@@ -151,10 +153,10 @@ def ctf_discrete_closed_loop(Ap, Bp, Cp, Dp, Ke, Kx, dt):
     T = np.zeros((2 * n + p, 2 * n + p))
     # x[k+1] = Phi x + Gam eta[k+1]
     T[:n, :n] = Phi + Gam @ Ex
-    T[:n, n:2 * n] = Gam @ Exm
-    T[:n, 2 * n:] = Gam @ Ee
-    T[n:2 * n, :n] = np.eye(n)
-    T[2 * n:, :n] = Ex
-    T[2 * n:, n:2 * n] = Exm
-    T[2 * n:, 2 * n:] = Ee
+    T[:n, n : 2 * n] = Gam @ Exm
+    T[:n, 2 * n :] = Gam @ Ee
+    T[n : 2 * n, :n] = np.eye(n)
+    T[2 * n :, :n] = Ex
+    T[2 * n :, n : 2 * n] = Exm
+    T[2 * n :, 2 * n :] = Ee
     return T

@@ -15,18 +15,16 @@ small Q it is about as slow as the KTF.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .design import ktf_augmented, ktf_gain_discrete
-from ..engine import layout as L
 from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS
 
-PAPER_Q = 0.002 ** 2
-PAPER_R = 0.002 ** 2
+PAPER_Q = 0.002**2
+PAPER_R = 0.002**2
 
 
 @register("EKF")
@@ -38,11 +36,34 @@ class ExtendedKalmanFilter(TrackingFilter):
     (0: keep the gain of ``point``), ``bounds`` of the tuners.
     """
 
-    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 Q=PAPER_Q, R=PAPER_R, relin_s=1.0, bounds=(-0.2, 0.2), dt=0.02,
-                 diverge_limit=0.05, name=None, start=None, **faults):
-        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name, start=start, **faults)
+    def __init__(
+        self,
+        engine,
+        point=None,
+        *,
+        tuners=DEFAULT_TUNERS,
+        sensors=DEFAULT_SENSORS,
+        Q=PAPER_Q,
+        R=PAPER_R,
+        relin_s=1.0,
+        bounds=(-0.2, 0.2),
+        dt=0.02,
+        diverge_limit=0.05,
+        name=None,
+        start=None,
+        **faults,
+    ):
+        super().__init__(
+            engine,
+            point,
+            tuners=tuners,
+            sensors=sensors,
+            dt=dt,
+            diverge_limit=diverge_limit,
+            name=name,
+            start=start,
+            **faults,
+        )
         if not self.tuner_set.is_named:
             raise ValueError("the EKF takes named tuners (health parameters) only")
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
@@ -61,8 +82,15 @@ class ExtendedKalmanFilter(TrackingFilter):
 
     def _design(self, point):
         from ..linear import linearize
-        lm = linearize(self.engine, point, tuners=self.tuner_names, outputs=self.sensor_names,
-                       unmeasured=("Fn",), step=3e-5)
+
+        lm = linearize(
+            self.engine,
+            point,
+            tuners=self.tuner_names,
+            outputs=self.sensor_names,
+            unmeasured=("Fn",),
+            step=3e-5,
+        )
         Abar, Cbar = ktf_augmented(lm.A, lm.G, lm.C, lm.H)
         self.L, _, _, self.eig_d = ktf_gain_discrete(Abar, Cbar, self.Q, self.R, self.dt)
         self.linear_model = lm
@@ -73,22 +101,21 @@ class ExtendedKalmanFilter(TrackingFilter):
         try:
             acts = dict(zip(self.engine.arch.actuator_names, u))
             wf = acts.pop(self.engine.arch.variables[self.engine.fuel_slot].name)
-            p = self.engine.trim(flight[0], flight[1], flight[2], wf=wf, inputs=acts,
-                                 health=health)
+            p = self.engine.trim(flight[0], flight[1], flight[2], wf=wf, inputs=acts, health=health)
             self._design(p)
             self.redesigns += 1
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
-            self.redesign_failures += 1   # keep the last gain
+            self.redesign_failures += 1  # keep the last gain
 
     def _update(self, y, u, flight):
         ob = self.onboard
-        ob.advance(u, flight, self.eta)            # prediction with the nonlinear model
+        ob.advance(u, flight, self.eta)  # prediction with the nonlinear model
         y_m = ob.y
         e = (y - y_m) / y_m
         e[self._failed] = 0.0
         self._innovation = e
         self._thrust = ob.thrust
-        dx = self.L @ e                            # correction, normalized [dN1, dN2, d_eta]
+        dx = self.L @ e  # correction, normalized [dN1, dN2, d_eta]
         sim = ob.sim
         ns = sim.N.size
         sim.N = sim.N * (1.0 + dx[:ns])

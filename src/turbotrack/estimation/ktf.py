@@ -25,8 +25,8 @@ from .tuners import linear_model_for
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
 from ..sensors import DEFAULT_SENSORS
 
-PAPER_Q = 0.002 ** 2
-PAPER_R = 0.002 ** 2
+PAPER_Q = 0.002**2
+PAPER_R = 0.002**2
 
 
 class KTFCore:
@@ -71,7 +71,7 @@ class KTFCore:
 
     @property
     def tuners(self):
-        return self.xhat[self.n:]
+        return self.xhat[self.n :]
 
     @property
     def z(self):
@@ -89,11 +89,35 @@ class KalmanTrackingFilter(TrackingFilter):
     linearization at ``point``, with the chosen tuners and sensors).
     """
 
-    def __init__(self, engine, point=None, *, tuners=DEFAULT_TUNERS, sensors=DEFAULT_SENSORS,
-                 Q=PAPER_Q, R=PAPER_R, mode="indirect", design="continuous", linear_model=None,
-                 dt=0.02, diverge_limit=0.05, name=None, start=None, **faults):
-        super().__init__(engine, point, tuners=tuners, sensors=sensors, dt=dt,
-                         diverge_limit=diverge_limit, name=name, start=start, **faults)
+    def __init__(
+        self,
+        engine,
+        point=None,
+        *,
+        tuners=DEFAULT_TUNERS,
+        sensors=DEFAULT_SENSORS,
+        Q=PAPER_Q,
+        R=PAPER_R,
+        mode="indirect",
+        design="continuous",
+        linear_model=None,
+        dt=0.02,
+        diverge_limit=0.05,
+        name=None,
+        start=None,
+        **faults,
+    ):
+        super().__init__(
+            engine,
+            point,
+            tuners=tuners,
+            sensors=sensors,
+            dt=dt,
+            diverge_limit=diverge_limit,
+            name=name,
+            start=start,
+            **faults,
+        )
         if mode not in ("indirect", "direct"):
             raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
         lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
@@ -105,13 +129,17 @@ class KalmanTrackingFilter(TrackingFilter):
         self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
         self.mode = mode
         self.nominal = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
-        self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt) if mode == "indirect" else None
+        self.onboard = (
+            OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
+            if mode == "indirect"
+            else None
+        )
 
     def _update(self, y, u, flight):
         self.nominal.advance(u, flight)
         y_nom = self.nominal.y
         r = (y - y_nom) / y_nom
-        if self._failed.any():      # a failed sensor is replaced by the filter's prediction
+        if self._failed.any():  # a failed sensor is replaced by the filter's prediction
             r[self._failed] = (self.core.Cbar @ self.core.xhat)[self._failed]
         self.core.update(r)
         self._innovation = self.core.innovation
@@ -124,8 +152,11 @@ class KalmanTrackingFilter(TrackingFilter):
 
     @property
     def gains(self) -> dict:
-        g = {"K": self.core.K, "Phi": getattr(self.core, "Phi", None),
-             "Gamma": getattr(self.core, "Gamma", None)}
+        g = {
+            "K": self.core.K,
+            "Phi": getattr(self.core, "Phi", None),
+            "Gamma": getattr(self.core, "Gamma", None),
+        }
         return {k: v.copy() for k, v in g.items() if v is not None}
 
     @property

@@ -47,7 +47,8 @@ class Tuners:
     @property
     def is_named(self) -> bool:
         return all(n in self.health for n in self.names) and np.array_equal(
-            self.matrix, Tuners.named(self.names, self.health).matrix)
+            self.matrix, Tuners.named(self.names, self.health).matrix
+        )
 
 
 def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",)):
@@ -55,14 +56,16 @@ def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",))
     taken with respect to ``tuners`` (projected from all 8 health parameters if they are not
     plain health parameters)."""
     from ..linear import linearize
+
     if tuners.is_named:
-        return linearize(engine, point, tuners=tuners.names, outputs=sensors,
-                         unmeasured=unmeasured)
-    lm = linearize(engine, point, tuners=engine.health_names, outputs=sensors,
-                   unmeasured=unmeasured)
+        return linearize(engine, point, tuners=tuners.names, outputs=sensors, unmeasured=unmeasured)
+    lm = linearize(
+        engine, point, tuners=engine.health_names, outputs=sensors, unmeasured=unmeasured
+    )
     T = tuners.matrix
-    return replace(lm, G=lm.G @ T, H=lm.H @ T, M=lm.M @ T, tuners=tuners.names,
-                   h0=np.zeros(T.shape[1]))
+    return replace(
+        lm, G=lm.G @ T, H=lm.H @ T, M=lm.M @ T, tuners=tuners.names, h0=np.zeros(T.shape[1])
+    )
 
 
 def dc_sensitivities(lm):
@@ -79,6 +82,7 @@ def optimal_tuners(engine, point=None, prior_std=0.02, sensors=None):
     signals: N1, N2, P3, T5 on the reference engine). Returns a :class:`Tuners` with names q1..qm."""
     from ..linear import linearize
     from ..control.baseline import control_signals
+
     point = engine.design_point if point is None else point
     sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else sensors
     nh = len(engine.health_names)
@@ -87,7 +91,7 @@ def optimal_tuners(engine, point=None, prior_std=0.02, sensors=None):
     sd = np.broadcast_to(np.asarray(prior_std, float), (nh,))
     if np.any(sd <= 0) or not np.all(np.isfinite(sd)):
         raise ValueError(f"prior_std = {prior_std!r} must be positive")
-    T = np.diag(sd ** 2) @ Sy.T
+    T = np.diag(sd**2) @ Sy.T
     T = T / np.max(np.abs(T), axis=0)
     return Tuners(tuple(f"q{j + 1}" for j in range(T.shape[1])), T, tuple(engine.health_names))
 

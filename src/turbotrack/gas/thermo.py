@@ -72,27 +72,37 @@ def _rng(T):
 
 @numba.njit(cache=True)
 def _cp_set(C, r, T, inv):
-    return (C[r, 0] * inv + C[r, 1]) * inv + C[r, 2] + T * (
-        C[r, 3] + T * (C[r, 4] + T * (C[r, 5] + T * C[r, 6])))
+    return (
+        (C[r, 0] * inv + C[r, 1]) * inv
+        + C[r, 2]
+        + T * (C[r, 3] + T * (C[r, 4] + T * (C[r, 5] + T * C[r, 6])))
+    )
 
 
 @numba.njit(cache=True)
 def _h_set(H, r, T, inv, lnT):
-    return H[r, 0] * inv + H[r, 1] * lnT + T * (
-        H[r, 2] + T * (H[r, 3] + T * (H[r, 4] + T * (H[r, 5] + T * H[r, 6])))) + H[r, 7]
+    return (
+        H[r, 0] * inv
+        + H[r, 1] * lnT
+        + T * (H[r, 2] + T * (H[r, 3] + T * (H[r, 4] + T * (H[r, 5] + T * H[r, 6]))))
+        + H[r, 7]
+    )
 
 
 @numba.njit(cache=True)
 def _phi_set(S, r, T, inv, lnT):
-    return (S[r, 0] * inv + S[r, 1]) * inv + S[r, 2] * lnT + T * (
-        S[r, 3] + T * (S[r, 4] + T * (S[r, 5] + T * S[r, 6]))) + S[r, 7]
+    return (
+        (S[r, 0] * inv + S[r, 1]) * inv
+        + S[r, 2] * lnT
+        + T * (S[r, 3] + T * (S[r, 4] + T * (S[r, 5] + T * S[r, 6])))
+        + S[r, 7]
+    )
 
 
 @numba.njit(cache=True)
 def _dcp_set(D, r, T, inv):
     inv2 = inv * inv
-    return (D[r, 0] * inv + D[r, 1]) * inv2 + D[r, 2] + T * (
-        D[r, 3] + T * (D[r, 4] + T * D[r, 5]))
+    return (D[r, 0] * inv + D[r, 1]) * inv2 + D[r, 2] + T * (D[r, 3] + T * (D[r, 4] + T * D[r, 5]))
 
 
 @numba.njit(cache=True)
@@ -182,8 +192,7 @@ def phi(T, far):
     r = _rng(T)
     inv = 1.0 / T
     lnT = math.log(T)
-    return (_phi_set(S_AIR, r, T, inv, lnT) + far * _phi_set(S_DELTA, r, T, inv, lnT)) / (
-        1.0 + far)
+    return (_phi_set(S_AIR, r, T, inv, lnT) + far * _phi_set(S_DELTA, r, T, inv, lnT)) / (1.0 + far)
 
 
 @numba.njit(cache=True)

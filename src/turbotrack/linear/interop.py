@@ -21,13 +21,24 @@ UNITS = ("normalized", "physical")
 FORMATS = (".npz", ".mat")
 
 
-def state_space(engine=None, point=None, *, alt_m: float = 0.0, mach: float = 0.0,
-                dT_K: float = 0.0, pla: float | None = None, n1: float | None = None,
-                t4: float | None = None, wf: float | None = None,
-                health: Mapping | None = None, tuners: Sequence[str] = DEFAULT_TUNERS,
-                outputs: Sequence[str] = ("N1", "N2", "P3", "T5"),
-                unmeasured: Sequence[str] = ("Fn",), units: str = "normalized",
-                step: float | None = None):
+def state_space(
+    engine=None,
+    point=None,
+    *,
+    alt_m: float = 0.0,
+    mach: float = 0.0,
+    dT_K: float = 0.0,
+    pla: float | None = None,
+    n1: float | None = None,
+    t4: float | None = None,
+    wf: float | None = None,
+    health: Mapping | None = None,
+    tuners: Sequence[str] = DEFAULT_TUNERS,
+    outputs: Sequence[str] = ("N1", "N2", "P3", "T5"),
+    unmeasured: Sequence[str] = ("Fn",),
+    units: str = "normalized",
+    step: float | None = None,
+):
     """The small-perturbation model of an engine at an operating point as a python-control
     ``StateSpace``.
 
@@ -43,14 +54,28 @@ def state_space(engine=None, point=None, *, alt_m: float = 0.0, mach: float = 0.
     ``outputs`` + ``unmeasured``. For the matrices with the operating point and the sweep, use
     :func:`turbotrack.linear.linearize` (a :class:`LinearModel`).
     """
-    return linear_model(engine, point, alt_m=alt_m, mach=mach, dT_K=dT_K, pla=pla, n1=n1, t4=t4,
-                        wf=wf, health=health, tuners=tuners, outputs=outputs,
-                        unmeasured=unmeasured, step=step).ss(_units(units))
+    return linear_model(
+        engine,
+        point,
+        alt_m=alt_m,
+        mach=mach,
+        dT_K=dT_K,
+        pla=pla,
+        n1=n1,
+        t4=t4,
+        wf=wf,
+        health=health,
+        tuners=tuners,
+        outputs=outputs,
+        unmeasured=unmeasured,
+        step=step,
+    ).ss(_units(units))
 
 
 def linear_model(engine=None, point=None, **kw) -> LinearModel:
     """:func:`turbotrack.linear.linearize` with ``engine`` also a name or a file."""
     from ..engine.model import EngineModel
+
     if not isinstance(engine, EngineModel):
         engine = EngineModel(engine)
     return linearize(engine, point, **kw)
@@ -70,15 +95,34 @@ def model_arrays(model: LinearModel, units: str = "normalized") -> dict:
     sys = model.ss(units)
     m = model.matrices(units)
     su = model.signal_units(units)
-    names = {"states": list(model.states), "inputs": list(model.inputs) + list(model.tuners),
-             "outputs": list(model.outputs) + list(model.unmeasured)}
-    d = {"A": np.asarray(sys.A), "B": np.asarray(sys.B), "C": np.asarray(sys.C),
-         "D": np.asarray(sys.D), "B_u": m["B"], "G": m["G"], "C_y": m["C"], "D_u": m["D"],
-         "H": m["H"], "Cz": m["Cz"], "Dz": m["Dz"], "M": m["M"],
-         "x0": np.asarray(model.x0), "u0": np.asarray(model.u0), "y0": np.asarray(model.y0),
-         "z0": np.asarray(model.z0), "h0": np.asarray(model.h0),
-         "alt_m": float(model.alt_m), "mach": float(model.mach), "dT_K": float(model.dT_K),
-         "units": units}
+    names = {
+        "states": list(model.states),
+        "inputs": list(model.inputs) + list(model.tuners),
+        "outputs": list(model.outputs) + list(model.unmeasured),
+    }
+    d = {
+        "A": np.asarray(sys.A),
+        "B": np.asarray(sys.B),
+        "C": np.asarray(sys.C),
+        "D": np.asarray(sys.D),
+        "B_u": m["B"],
+        "G": m["G"],
+        "C_y": m["C"],
+        "D_u": m["D"],
+        "H": m["H"],
+        "Cz": m["Cz"],
+        "Dz": m["Dz"],
+        "M": m["M"],
+        "x0": np.asarray(model.x0),
+        "u0": np.asarray(model.u0),
+        "y0": np.asarray(model.y0),
+        "z0": np.asarray(model.z0),
+        "h0": np.asarray(model.h0),
+        "alt_m": float(model.alt_m),
+        "mach": float(model.mach),
+        "dT_K": float(model.dT_K),
+        "units": units,
+    }
     for k, v in names.items():
         d[k] = np.array(v, dtype=object if not v else None)
         d[k + "_units"] = np.array([su[n] for n in v])
@@ -89,10 +133,12 @@ def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
     """Write ``model`` to ``path``: ``.npz`` (``numpy.load``) or ``.mat`` (MATLAB, with
     ``scipy.io.savemat``; ``scipy.io.loadmat`` reads it back), atomically."""
     from ..simulation.files import atomic_path
+
     path = Path(path)
     if path.suffix not in FORMATS:
-        raise EnvelopeError(f"--out {path}: the format follows the suffix, one of "
-                            f"{', '.join(FORMATS)}")
+        raise EnvelopeError(
+            f"--out {path}: the format follows the suffix, one of {', '.join(FORMATS)}"
+        )
     d = model_arrays(model, units)
     with atomic_path(path) as tmp:
         if path.suffix == ".npz":
@@ -100,6 +146,7 @@ def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
                 np.savez(f, **d)
         else:
             import scipy.io
+
             scipy.io.savemat(tmp, d)
     return path
 
@@ -112,6 +159,7 @@ def load_model_file(path) -> dict:
             d = {k: z[k] for k in z.files}
     else:
         import scipy.io
+
         d = {k: v for k, v in scipy.io.loadmat(path).items() if not k.startswith("__")}
     out = {}
     for k, v in d.items():
@@ -128,5 +176,12 @@ def load_model_file(path) -> dict:
     return out
 
 
-__all__ = ["state_space", "linear_model", "save_model", "load_model_file", "model_arrays",
-           "UNITS", "FORMATS"]
+__all__ = [
+    "state_space",
+    "linear_model",
+    "save_model",
+    "load_model_file",
+    "model_arrays",
+    "UNITS",
+    "FORMATS",
+]

@@ -49,23 +49,61 @@ from ..errors import EnvelopeError, MatchingError
 from ..health import health_vector
 
 __all__ = [
-    "LinearModel", "linearize", "linearize_function", "jacobians", "sweep_step", "pla_to_n1c",
-    "n1c_to_n1", "linearize_report", "observability", "OUTPUT_NAMES", "SWEEP_STEPS", "SWEEP_TOL",
-    "STEP_RANGE", "DEFAULT_TUNERS",
+    "LinearModel",
+    "linearize",
+    "linearize_function",
+    "jacobians",
+    "sweep_step",
+    "pla_to_n1c",
+    "n1c_to_n1",
+    "linearize_report",
+    "observability",
+    "OUTPUT_NAMES",
+    "SWEEP_STEPS",
+    "SWEEP_TOL",
+    "STEP_RANGE",
+    "DEFAULT_TUNERS",
 ]
 
 SWEEP_STEPS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
-SWEEP_TOL = 1e-2          # neighbouring steps must agree to this relative (Frobenius) change
+SWEEP_TOL = 1e-2  # neighbouring steps must agree to this relative (Frobenius) change
 STEP_RANGE = (1e-7, 0.05)  # allowed user-given relative steps (exclusive)
 DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
-DERIV_TOL = 1e-12          # matching tolerance of every derivative evaluation
+DERIV_TOL = 1e-12  # matching tolerance of every derivative evaluation
 DERIV_MAXIT = 60
 
 # the output names of the reference engine that the 0.1 API listed; any name of an engine's output
 # registry (EngineModel.outputs()) is accepted
-OUTPUT_NAMES = ("N1", "N2", "P2", "T2", "P21", "T21", "P13", "T13", "P3", "T3", "P4", "T4", "P45",
-                "T45", "P5", "T5", "T46", "P6", "T6", "Ps6c", "W2", "Fn", "Fg", "ram_drag", "TSFC",
-                "BPR", "fan_SM", "hpc_SM")
+OUTPUT_NAMES = (
+    "N1",
+    "N2",
+    "P2",
+    "T2",
+    "P21",
+    "T21",
+    "P13",
+    "T13",
+    "P3",
+    "T3",
+    "P4",
+    "T4",
+    "P45",
+    "T45",
+    "P5",
+    "T5",
+    "T46",
+    "P6",
+    "T6",
+    "Ps6c",
+    "W2",
+    "Fn",
+    "Fg",
+    "ram_drag",
+    "TSFC",
+    "BPR",
+    "fan_SM",
+    "hpc_SM",
+)
 STATE_NAMES = ("N1", "N2")
 INPUT_NAMES = ("Wf", "A8")
 
@@ -87,10 +125,13 @@ def pla_to_n1c(pla: float) -> float:
     return 0.6 + 0.4 * (min(p, 70.0) - 20.0) / 50.0
 
 
-def n1c_to_n1(engine, n1c: float, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0) -> float:
+def n1c_to_n1(
+    engine, n1c: float, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0
+) -> float:
     """Physical N1 [fraction of design N1] of a corrected demand ``n1c`` [-] at a flight condition:
     ``n1c * sqrt(Tt2 / Tt2_design)``."""
     from ..atmosphere import flight_condition
+
     tt2 = flight_condition(alt_m, mach, dT_K).Tt_K
     return float(n1c) * math.sqrt(tt2 / float(engine.data.fc[FC_TT]))
 
@@ -139,16 +180,35 @@ class LinearModel:
         for name in ("A", "B", "C", "D", "Cz", "Dz", "G", "H", "M", "x0", "u0", "y0", "z0", "h0"):
             v = getattr(self, name)
             if v is None:
-                n = {"x0": len(self.states), "u0": len(self.inputs), "y0": len(self.outputs),
-                     "z0": len(self.unmeasured), "h0": len(self.tuners)}[name]
+                n = {
+                    "x0": len(self.states),
+                    "u0": len(self.inputs),
+                    "y0": len(self.outputs),
+                    "z0": len(self.unmeasured),
+                    "h0": len(self.tuners),
+                }[name]
                 v = np.ones(n) if name != "h0" else np.zeros(n)
             a = np.array(v, dtype=float)
             a.setflags(write=False)
             object.__setattr__(self, name, a)
-        nx, nu, ny, nz, nh = (len(self.states), len(self.inputs), len(self.outputs),
-                              len(self.unmeasured), len(self.tuners))
-        shapes = {"A": (nx, nx), "B": (nx, nu), "G": (nx, nh), "C": (ny, nx), "D": (ny, nu),
-                  "H": (ny, nh), "Cz": (nz, nx), "Dz": (nz, nu), "M": (nz, nh)}
+        nx, nu, ny, nz, nh = (
+            len(self.states),
+            len(self.inputs),
+            len(self.outputs),
+            len(self.unmeasured),
+            len(self.tuners),
+        )
+        shapes = {
+            "A": (nx, nx),
+            "B": (nx, nu),
+            "G": (nx, nh),
+            "C": (ny, nx),
+            "D": (ny, nu),
+            "H": (ny, nh),
+            "Cz": (nz, nx),
+            "Dz": (nz, nu),
+            "M": (nz, nh),
+        }
         for name, shp in shapes.items():
             a = getattr(self, name)
             if a.size == 0:
@@ -172,31 +232,46 @@ class LinearModel:
         sy, sz = _safe_scale(self.y0), _safe_scale(self.z0)
         left = {"A": sx, "B": sx, "G": sx, "C": sy, "D": sy, "H": sy, "Cz": sz, "Dz": sz, "M": sz}
         right = {"A": sx, "B": su, "C": sx, "D": su, "Cz": sx, "Dz": su}
-        return {k: v * left[k][:, None] / (right[k][None, :] if k in right else 1.0)
-                for k, v in m.items()}
+        return {
+            k: v * left[k][:, None] / (right[k][None, :] if k in right else 1.0)
+            for k, v in m.items()
+        }
 
     def ss(self, units: str = "normalized"):
         """python-control StateSpace with named signals: states (the shaft speeds), inputs (the
         continuous actuators, then the tuners), outputs (measured, then unmeasured), in
         ``units`` (see :meth:`matrices`)."""
         import control as ct
+
         m = self.matrices(units)
         Bf = np.hstack([m["B"], m["G"]])
         Cf = np.vstack([m["C"], m["Cz"]])
         Df = np.block([[m["D"], m["H"]], [m["Dz"], m["M"]]])
-        return ct.ss(m["A"], Bf, Cf, Df, states=list(self.states),
-                     inputs=list(self.inputs) + list(self.tuners),
-                     outputs=list(self.outputs) + list(self.unmeasured),
-                     name=self.label.replace(".", "p") or None)
+        return ct.ss(
+            m["A"],
+            Bf,
+            Cf,
+            Df,
+            states=list(self.states),
+            inputs=list(self.inputs) + list(self.tuners),
+            outputs=list(self.outputs) + list(self.unmeasured),
+            name=self.label.replace(".", "p") or None,
+        )
 
     def signal_units(self, units: str = "normalized") -> dict:
         """The unit of every signal of :meth:`ss` (``"-"`` for a normalized one)."""
         if units == "normalized":
-            return {n: "-" for n in (*self.states, *self.inputs, *self.tuners, *self.outputs,
-                                     *self.unmeasured)}
+            return {
+                n: "-"
+                for n in (*self.states, *self.inputs, *self.tuners, *self.outputs, *self.unmeasured)
+            }
         d = {n: "rpm" for n in self.states}
-        d.update({n: {"Wf": "kg/s", "Wfab": "kg/s", "A8": "m^2"}.get(n, self.units.get(n, "-"))
-                  for n in self.inputs})
+        d.update(
+            {
+                n: {"Wf": "kg/s", "Wfab": "kg/s", "A8": "m^2"}.get(n, self.units.get(n, "-"))
+                for n in self.inputs
+            }
+        )
         d.update({n: "-" for n in self.tuners})
         d.update({n: self.units.get(n, "-") for n in (*self.outputs, *self.unmeasured)})
         return d
@@ -217,10 +292,17 @@ class LinearModel:
     def augmented_ss(self):
         """The augmented model as a python-control StateSpace (inputs Wf, A8; outputs y + z)."""
         import control as ct
+
         Abar, Bbar, Cbar, Dbar, Czbar, Dzbar = self.augmented()
-        return ct.ss(Abar, Bbar, np.vstack([Cbar, Czbar]), np.vstack([Dbar, Dzbar]),
-                     states=list(self.states) + list(self.tuners), inputs=list(self.inputs),
-                     outputs=list(self.outputs) + list(self.unmeasured))
+        return ct.ss(
+            Abar,
+            Bbar,
+            np.vstack([Cbar, Czbar]),
+            np.vstack([Dbar, Dzbar]),
+            states=list(self.states) + list(self.tuners),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs) + list(self.unmeasured),
+        )
 
     def eigenvalues(self) -> np.ndarray:
         """Eigenvalues of A [rad/s], sorted by decreasing real part (slowest first)."""
@@ -235,9 +317,11 @@ class LinearModel:
         """
         BG = np.hstack([self.B, self.G])
         X = -np.linalg.solve(self.A, BG)
-        return {"x": X,
-                "y": self.C @ X + np.hstack([self.D, self.H]),
-                "z": self.Cz @ X + np.hstack([self.Dz, self.M])}
+        return {
+            "x": X,
+            "y": self.C @ X + np.hstack([self.D, self.H]),
+            "z": self.Cz @ X + np.hstack([self.Dz, self.M]),
+        }
 
     def to_physical(self, kind: str, dv) -> np.ndarray:
         """Physical values of normalized deviations ``dv`` of ``kind`` ('x', 'u', 'y', 'z', 'h')."""
@@ -253,29 +337,46 @@ class LinearModel:
         dc = self.dc_gain()
         tl = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
         return {
-            "states": list(self.states), "inputs": list(self.inputs),
-            "outputs": list(self.outputs), "unmeasured": list(self.unmeasured),
+            "states": list(self.states),
+            "inputs": list(self.inputs),
+            "outputs": list(self.outputs),
+            "unmeasured": list(self.unmeasured),
             "tuners": list(self.tuners),
-            "A": tl(self.A), "B": tl(self.B), "C": tl(self.C), "D": tl(self.D),
-            "G": tl(self.G), "H": tl(self.H), "M": tl(self.M), "Cz": tl(self.Cz), "Dz": tl(self.Dz),
-            "eigenvalues_real": tl(ev.real), "eigenvalues_imag": tl(ev.imag),
-            "dc_gain_y": tl(dc["y"]), "dc_gain_z": tl(dc["z"]),
-            "scales": {"x0": dict(zip(self.states, tl(self.x0))),
-                       "u0": dict(zip(self.inputs, tl(self.u0))),
-                       "y0": dict(zip(self.outputs, tl(self.y0))),
-                       "z0": dict(zip(self.unmeasured, tl(self.z0))),
-                       "h0": dict(zip(self.tuners, tl(self.h0)))},
+            "A": tl(self.A),
+            "B": tl(self.B),
+            "C": tl(self.C),
+            "D": tl(self.D),
+            "G": tl(self.G),
+            "H": tl(self.H),
+            "M": tl(self.M),
+            "Cz": tl(self.Cz),
+            "Dz": tl(self.Dz),
+            "eigenvalues_real": tl(ev.real),
+            "eigenvalues_imag": tl(ev.imag),
+            "dc_gain_y": tl(dc["y"]),
+            "dc_gain_z": tl(dc["z"]),
+            "scales": {
+                "x0": dict(zip(self.states, tl(self.x0))),
+                "u0": dict(zip(self.inputs, tl(self.u0))),
+                "y0": dict(zip(self.outputs, tl(self.y0))),
+                "z0": dict(zip(self.unmeasured, tl(self.z0))),
+                "h0": dict(zip(self.tuners, tl(self.h0))),
+            },
             "units": dict(self.units),
             "normalization": "relative deviation from the operating point (health: absolute, scale 1)",
-            "step": float(self.step), "sweep": [[float(a), float(b)] for a, b in self.sweep],
-            "alt_m": float(self.alt_m), "mach": float(self.mach), "dT_K": float(self.dT_K),
+            "step": float(self.step),
+            "sweep": [[float(a), float(b)] for a, b in self.sweep],
+            "alt_m": float(self.alt_m),
+            "mach": float(self.mach),
+            "dT_K": float(self.dT_K),
             "health": dict(self.health),
         }
 
 
 # ---------------------------------------------------------------------------- generic core
-def jacobians(f: Callable, x0, u0, h0, step: float, *, xscale=None, uscale=None, yscale=None,
-              zscale=None):
+def jacobians(
+    f: Callable, x0, u0, h0, step: float, *, xscale=None, uscale=None, yscale=None, zscale=None
+):
     """Normalized central-difference Jacobians of ``f(x, u, h) -> (xdot, y, z)`` at (x0, u0, h0).
 
     ``f`` works in physical units. Variable ``x_j`` is moved by ``+-step * xscale_j`` (``xscale``
@@ -354,16 +455,31 @@ def sweep_step(f, x0, u0, h0, steps=SWEEP_STEPS, tol=SWEEP_TOL, **scales):
     report = tuple((steps[k], ch[k]) for k in range(len(ch)))
     if not any(c <= tol for c in ch):
         rows = ", ".join(f"{s:.0e}: {c:.2e}" for s, c in report)
-        raise ValueError("the derivatives are meaningless: no two neighbouring step sizes agree "
-                         f"within {tol:g} (relative change per step: {rows})")
+        raise ValueError(
+            "the derivatives are meaningless: no two neighbouring step sizes agree "
+            f"within {tol:g} (relative change per step: {rows})"
+        )
     score = [max(ch[k - 1], ch[k]) for k in range(1, len(steps) - 1)]
     k = 1 + int(np.argmin(score))
     return steps[k], allm[k], report
 
 
-def linearize_function(f: Callable, x0, u0, h0, *, step: float | None = None,
-                       steps=SWEEP_STEPS, tol=SWEEP_TOL, states=None, inputs=None, outputs=None,
-                       unmeasured=None, tuners=None, **meta) -> LinearModel:
+def linearize_function(
+    f: Callable,
+    x0,
+    u0,
+    h0,
+    *,
+    step: float | None = None,
+    steps=SWEEP_STEPS,
+    tol=SWEEP_TOL,
+    states=None,
+    inputs=None,
+    outputs=None,
+    unmeasured=None,
+    tuners=None,
+    **meta,
+) -> LinearModel:
     """A :class:`LinearModel` of a generic ``f(x, u, h) -> (xdot, y, z)`` (physical units) at
     (x0, u0, h0), normalized by the values at that point (states and inputs by x0 and u0, outputs
     by |y0|, |z0|, health by 1). ``step`` None runs the sweep (:func:`sweep_step`); a given step
@@ -381,14 +497,33 @@ def linearize_function(f: Callable, x0, u0, h0, *, step: float | None = None,
         mats = jacobians(f, x0, u0, h0, step)
         report = ()
     A, B, G, C, D, H, Cz, Dz, M, y0, z0 = mats
-    names = lambda given, p, n: tuple(given) if given is not None else tuple(f"{p}{i}" for i in range(n))  # noqa: E731,E501
-    return LinearModel(A=A, B=B, C=C, D=D, Cz=Cz, Dz=Dz, G=G, H=H, M=M,
-                       states=names(states, "x", x0.size), inputs=names(inputs, "u", u0.size),
-                       outputs=names(outputs, "y", y0.size),
-                       unmeasured=names(unmeasured, "z", z0.size),
-                       tuners=names(tuners, "h", h0.size),
-                       x0=x0, u0=u0, y0=y0, z0=z0, h0=h0, step=float(step),
-                       sweep=report, **meta)
+    names = lambda given, p, n: (
+        tuple(given) if given is not None else tuple(f"{p}{i}" for i in range(n))
+    )  # noqa: E731,E501
+    return LinearModel(
+        A=A,
+        B=B,
+        C=C,
+        D=D,
+        Cz=Cz,
+        Dz=Dz,
+        G=G,
+        H=H,
+        M=M,
+        states=names(states, "x", x0.size),
+        inputs=names(inputs, "u", u0.size),
+        outputs=names(outputs, "y", y0.size),
+        unmeasured=names(unmeasured, "z", z0.size),
+        tuners=names(tuners, "h", h0.size),
+        x0=x0,
+        u0=u0,
+        y0=y0,
+        z0=z0,
+        h0=h0,
+        step=float(step),
+        sweep=report,
+        **meta,
+    )
 
 
 def _check_step(step):
@@ -398,8 +533,10 @@ def _check_step(step):
         raise ValueError(f"step must be a number, got {step!r}") from None
     lo, hi = STEP_RANGE
     if not (math.isfinite(s) and lo < s < hi):
-        raise ValueError(f"step = {step!r} is outside the allowed range ({lo:g}, {hi:g}) "
-                         "(relative step of the central differences)")
+        raise ValueError(
+            f"step = {step!r} is outside the allowed range ({lo:g}, {hi:g}) "
+            "(relative step of the central differences)"
+        )
     return s
 
 
@@ -420,8 +557,10 @@ def _check_outputs(engine, names):
         try:
             engine.arch.resolve(n)
         except KeyError:
-            raise EnvelopeError(f"unknown output {n!r} of engine {engine.name!r} (any name of "
-                                "EngineModel.outputs(), e.g. N1, P3, T5, Fn)") from None
+            raise EnvelopeError(
+                f"unknown output {n!r} of engine {engine.name!r} (any name of "
+                "EngineModel.outputs(), e.g. N1, P3, T5, Fn)"
+            ) from None
     if len(set(names)) != len(names):
         raise EnvelopeError(f"duplicate output in {names}")
     return names
@@ -433,8 +572,9 @@ def engine_inputs(engine) -> tuple:
     return tuple(v.name for v in engine.arch.variables if v.kind == "actuator" and v.predicted)
 
 
-def engine_function(engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "P3", "T5"),
-                    unmeasured=("Fn",)):
+def engine_function(
+    engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "P3", "T5"), unmeasured=("Fn",)
+):
     """The engine as ``f(x, u, h) -> (xdot [rpm/s], y, z)`` around a trimmed ``point``.
 
     x = the shaft speeds [rpm], u = the continuous actuators (:func:`engine_inputs`: on the
@@ -470,14 +610,38 @@ def engine_function(engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "
         xx[ui] = u
         hp = hp0.copy()
         hp[ti] = h
-        status, _, _ = derivatives(np.asarray(x, float), xx, fc, hp, d.mb, a.tab, free, res,
-                                   speeds, torque, jslots, out, J, xs, xl, xh, DERIV_TOL,
-                                   DERIV_MAXIT, 1, dN)
+        status, _, _ = derivatives(
+            np.asarray(x, float),
+            xx,
+            fc,
+            hp,
+            d.mb,
+            a.tab,
+            free,
+            res,
+            speeds,
+            torque,
+            jslots,
+            out,
+            J,
+            xs,
+            xl,
+            xh,
+            DERIV_TOL,
+            DERIV_MAXIT,
+            1,
+            dN,
+        )
         if status != 0:
-            state = ", ".join(f"{n} {v:.6g}" for n, v in zip(
-                [s.speed for s in a.shafts] + list(engine_inputs(engine)), list(x) + list(u)))
-            raise MatchingError(f"matching failed (status {status}) at {state} during the "
-                                "linearization")
+            state = ", ".join(
+                f"{n} {v:.6g}"
+                for n, v in zip(
+                    [s.speed for s in a.shafts] + list(engine_inputs(engine)), list(x) + list(u)
+                )
+            )
+            raise MatchingError(
+                f"matching failed (status {status}) at {state} during the linearization"
+            )
         return dN.copy(), out[yi].copy(), out[zi].copy()
 
     x0 = base_x[speeds].copy()
@@ -486,12 +650,24 @@ def engine_function(engine, point, tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "
     return f, x0, u0, h0, (tuners, outputs, unmeasured)
 
 
-def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K: float = 0.0,
-              n1: float | None = None, wf: float | None = None, pla: float | None = None,
-              a8: float | None = None, health: Mapping | None = None, t4: float | None = None,
-              tuners: Sequence[str] = DEFAULT_TUNERS,
-              outputs: Sequence[str] = ("N1", "N2", "P3", "T5"),
-              unmeasured: Sequence[str] = ("Fn",), step: float | None = None) -> LinearModel:
+def linearize(
+    engine,
+    point=None,
+    *,
+    alt_m: float = 0.0,
+    mach: float = 0.0,
+    dT_K: float = 0.0,
+    n1: float | None = None,
+    wf: float | None = None,
+    pla: float | None = None,
+    a8: float | None = None,
+    health: Mapping | None = None,
+    t4: float | None = None,
+    tuners: Sequence[str] = DEFAULT_TUNERS,
+    outputs: Sequence[str] = ("N1", "N2", "P3", "T5"),
+    unmeasured: Sequence[str] = ("Fn",),
+    step: float | None = None,
+) -> LinearModel:
     """The normalized state-space model of ``engine`` at an operating point (see module docstring).
 
     Parameters
@@ -519,8 +695,7 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
     if step is not None:
         step = _check_step(step)
     if point is None:
-        given = [k for k, v in (("n1", n1), ("wf", wf), ("pla", pla), ("t4", t4))
-                 if v is not None]
+        given = [k for k, v in (("n1", n1), ("wf", wf), ("pla", pla), ("t4", t4)) if v is not None]
         if len(given) > 1:
             raise EnvelopeError(f"give at most one of n1, wf, pla, t4 (got {', '.join(given)})")
         if pla is not None:
@@ -532,13 +707,24 @@ def linearize(engine, point=None, *, alt_m: float = 0.0, mach: float = 0.0, dT_K
         raise MatchingError("the given operating point is not converged", point)
     f, x0, u0, h0, _ = engine_function(engine, point, tuners, outputs, unmeasured)
     units = {n: engine.arch.resolve(n).unit for n in outputs + unmeasured}
-    return linearize_function(f, x0, u0, h0, step=step,
-                              states=tuple(s.speed for s in engine.arch.shafts),
-                              inputs=engine_inputs(engine), units=units,
-                              outputs=outputs, unmeasured=unmeasured, tuners=tuners,
-                              alt_m=point.alt_m, mach=point.mach, dT_K=point.dT_K,
-                              health=dict(point.health),
-                              label=f"H{point.alt_m:.0f}_Ma{point.mach:.3f}")
+    return linearize_function(
+        f,
+        x0,
+        u0,
+        h0,
+        step=step,
+        states=tuple(s.speed for s in engine.arch.shafts),
+        inputs=engine_inputs(engine),
+        units=units,
+        outputs=outputs,
+        unmeasured=unmeasured,
+        tuners=tuners,
+        alt_m=point.alt_m,
+        mach=point.mach,
+        dT_K=point.dT_K,
+        health=dict(point.health),
+        label=f"H{point.alt_m:.0f}_Ma{point.mach:.3f}",
+    )
 
 
 # ---------------------------------------------------------------------------- analysis
@@ -557,9 +743,9 @@ def observability(model: LinearModel) -> dict:
     blocks = [Cbar]
     for _ in range(n - 1):
         blocks.append(blocks[-1] @ Abar)
-    O = np.vstack(blocks)
-    sv = np.linalg.svd(O, compute_uv=False)
-    tol = sv[0] * max(O.shape) * np.finfo(float).eps
+    obs = np.vstack(blocks)
+    sv = np.linalg.svd(obs, compute_uv=False)
+    tol = sv[0] * max(obs.shape) * np.finfo(float).eps
     rank = int(np.sum(sv > tol))
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     P = np.block([[model.A, model.G], [model.C, model.H]])
@@ -578,32 +764,56 @@ def _fmt_matrix(name, M, rows, cols, w=10):
 def linearize_report(model: LinearModel) -> str:
     """Plain-text report of a model: operating point, step sweep, matrices, eigenvalues, DC gains."""
     m = model
-    parts = [f"Linear model at H {m.alt_m:g} m, Ma {m.mach:g}, dT {m.dT_K:g} K"
-             + (f", health {m.health}" if any(m.health.values()) else ""),
-             "normalized: relative deviations from the operating point (health modifiers absolute)",
-             "operating point: " + ", ".join(
-                 f"{n} {v:.6g}" for n, v in zip(m.states + m.inputs + m.outputs + m.unmeasured,
-                                                np.concatenate([m.x0, m.u0, m.y0, m.z0])))]
+    parts = [
+        f"Linear model at H {m.alt_m:g} m, Ma {m.mach:g}, dT {m.dT_K:g} K"
+        + (f", health {m.health}" if any(m.health.values()) else ""),
+        "normalized: relative deviations from the operating point (health modifiers absolute)",
+        "operating point: "
+        + ", ".join(
+            f"{n} {v:.6g}"
+            for n, v in zip(
+                m.states + m.inputs + m.outputs + m.unmeasured,
+                np.concatenate([m.x0, m.u0, m.y0, m.z0]),
+            )
+        ),
+    ]
     if m.sweep:
-        parts.append("step sweep (relative Frobenius change to the next smaller step):\n" +
-                     "\n".join(f"  {s:8.0e}  {c:.3e}" for s, c in m.sweep) +
-                     f"\nstep used: {m.step:.0e}")
+        parts.append(
+            "step sweep (relative Frobenius change to the next smaller step):\n"
+            + "\n".join(f"  {s:8.0e}  {c:.3e}" for s, c in m.sweep)
+            + f"\nstep used: {m.step:.0e}"
+        )
     else:
         parts.append(f"step used: {m.step:.3g} (given)")
     ins = m.inputs + m.tuners
-    parts += [_fmt_matrix("A", m.A, m.states, m.states), _fmt_matrix("B", m.B, m.states, m.inputs),
-              _fmt_matrix("G", m.G, m.states, m.tuners), _fmt_matrix("C", m.C, m.outputs, m.states),
-              _fmt_matrix("D", m.D, m.outputs, m.inputs), _fmt_matrix("H", m.H, m.outputs, m.tuners)]
+    parts += [
+        _fmt_matrix("A", m.A, m.states, m.states),
+        _fmt_matrix("B", m.B, m.states, m.inputs),
+        _fmt_matrix("G", m.G, m.states, m.tuners),
+        _fmt_matrix("C", m.C, m.outputs, m.states),
+        _fmt_matrix("D", m.D, m.outputs, m.inputs),
+        _fmt_matrix("H", m.H, m.outputs, m.tuners),
+    ]
     if m.unmeasured:
-        parts += [_fmt_matrix("Cz", m.Cz, m.unmeasured, m.states),
-                  _fmt_matrix("Dz", m.Dz, m.unmeasured, m.inputs),
-                  _fmt_matrix("M", m.M, m.unmeasured, m.tuners)]
+        parts += [
+            _fmt_matrix("Cz", m.Cz, m.unmeasured, m.states),
+            _fmt_matrix("Dz", m.Dz, m.unmeasured, m.inputs),
+            _fmt_matrix("M", m.M, m.unmeasured, m.tuners),
+        ]
     ev = m.eigenvalues()
-    parts.append("eigenvalues [rad/s]: " + ", ".join(
-        f"{e.real:.4g}" + (f"{e.imag:+.4g}j" if e.imag else "") for e in ev))
+    parts.append(
+        "eigenvalues [rad/s]: "
+        + ", ".join(f"{e.real:.4g}" + (f"{e.imag:+.4g}j" if e.imag else "") for e in ev)
+    )
     dc = m.dc_gain()
-    parts.append(_fmt_matrix("DC gain (outputs / inputs+tuners)", np.vstack([dc["y"], dc["z"]]),
-                             m.outputs + m.unmeasured, ins))
+    parts.append(
+        _fmt_matrix(
+            "DC gain (outputs / inputs+tuners)",
+            np.vstack([dc["y"], dc["z"]]),
+            m.outputs + m.unmeasured,
+            ins,
+        )
+    )
     return "\n\n".join(parts) + "\n"
 
 

@@ -38,34 +38,44 @@ from .linearize import LinearModel
 __all__ = ["PaperModel", "paper_model"]
 
 # A_bar top rows as printed (2 x 6): [A | G_eta]
-_ABAR_TOP = [[-4.79, 12.20, 1.93, -1.49, 9.01, -5.16],
-             [-0.15, -1.02, 0.50, -0.19, -1.88, -0.65]]
-_B = [[-0.14, 2.01],
-      [0.27, 0.19]]
-_CBAR = [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-         [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-         [-0.14, -0.003, -0.13, -0.52, 0.97, -0.51],
-         [0.30, 0.28, 0.50, 1.10, 0.04, -0.01]]
-_DBAR_PRINTED = [[0.0, 0.0, 0.69, 0.19],      # printed 2x4, to be transposed
-                 [0.0, 0.0, -0.21, -0.08]]
-_KF = [[2.04, -0.40, -0.90, -0.33],
-       [0.54, 0.56, -0.82, -0.03],
-       [0.08, -0.59, -0.29, 0.65],
-       [-0.27, 0.15, -0.12, 0.55],
-       [-0.03, -0.59, 0.77, -0.04],
-       [-0.82, 0.20, 0.27, 0.18]]
+_ABAR_TOP = [[-4.79, 12.20, 1.93, -1.49, 9.01, -5.16], [-0.15, -1.02, 0.50, -0.19, -1.88, -0.65]]
+_B = [[-0.14, 2.01], [0.27, 0.19]]
+_CBAR = [
+    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+    [-0.14, -0.003, -0.13, -0.52, 0.97, -0.51],
+    [0.30, 0.28, 0.50, 1.10, 0.04, -0.01],
+]
+_DBAR_PRINTED = [
+    [0.0, 0.0, 0.69, 0.19],  # printed 2x4, to be transposed
+    [0.0, 0.0, -0.21, -0.08],
+]
+_KF = [
+    [2.04, -0.40, -0.90, -0.33],
+    [0.54, 0.56, -0.82, -0.03],
+    [0.08, -0.59, -0.29, 0.65],
+    [-0.27, 0.15, -0.12, 0.55],
+    [-0.03, -0.59, 0.77, -0.04],
+    [-0.82, 0.20, 0.27, 0.18],
+]
 _AP = [[-4.79, 12.20], [-0.15, -1.02]]
 _BP = [[1.93, -1.49, 9.01, -5.16], [0.50, -0.19, -1.88, -0.65]]
-_CP_PRINTED = [[1.00, 0.00, -0.66, 0.31],     # printed 2x4, to be transposed
-               [0.00, 1.00, 3.89, -0.66]]
-_DP = [[0.0, 0.0, 0.0, 0.0],
-       [0.0, 0.0, 0.0, 0.0],
-       [-0.13, -0.52, 0.97, -0.51],
-       [0.50, 1.10, 0.04, -0.01]]
-_KE = [[15.51, 43.82, -19.76, 18.99],
-       [-2.93, -18.78, -11.62, 18.94],
-       [15.24, -16.02, -6.36, -5.25],
-       [-3.85, 1.01, -24.86, -67.43]]
+_CP_PRINTED = [
+    [1.00, 0.00, -0.66, 0.31],  # printed 2x4, to be transposed
+    [0.00, 1.00, 3.89, -0.66],
+]
+_DP = [
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 0.0],
+    [-0.13, -0.52, 0.97, -0.51],
+    [0.50, 1.10, 0.04, -0.01],
+]
+_KE = [
+    [15.51, 43.82, -19.76, 18.99],
+    [-2.93, -18.78, -11.62, 18.94],
+    [15.24, -16.02, -6.36, -5.25],
+    [-3.85, 1.01, -24.86, -67.43],
+]
 _KX = [[-4.49, -6.39], [0.65, 4.12], [-4.56, 8.04], [-0.23, 6.98]]
 
 
@@ -90,8 +100,8 @@ class PaperModel:
     Kf: np.ndarray
     Ke: np.ndarray
     Kx: np.ndarray
-    Q: np.ndarray = field(default_factory=lambda: _ro(0.002 ** 2 * np.eye(6)))
-    R: np.ndarray = field(default_factory=lambda: _ro(0.002 ** 2 * np.eye(4)))
+    Q: np.ndarray = field(default_factory=lambda: _ro(0.002**2 * np.eye(6)))
+    R: np.ndarray = field(default_factory=lambda: _ro(0.002**2 * np.eye(4)))
     notes: str = __doc__
 
     def eigenvalues(self) -> np.ndarray:
@@ -116,11 +126,30 @@ def paper_model() -> PaperModel:
     """The paper's printed design-point model and gains (see the module docstring for misprints)."""
     abar = np.array(_ABAR_TOP)
     cbar = np.array(_CBAR)
-    model = LinearModel(A=abar[:, :2], B=np.array(_B), G=abar[:, 2:], C=cbar[:, :2],
-                        H=cbar[:, 2:], D=np.array(_DBAR_PRINTED).T,
-                        Cz=np.zeros((0, 2)), Dz=np.zeros((0, 2)), M=np.zeros((0, 4)),
-                        outputs=("N1", "N2", "P3", "T46"), unmeasured=(),
-                        tuners=("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"),
-                        alt_m=0.0, mach=0.0, label="paper")
-    return PaperModel(model=model, Ap=_ro(_AP), Bp=_ro(_BP), Cp=_ro(np.array(_CP_PRINTED).T),
-                      Dp=_ro(_DP), Kf=_ro(_KF), Ke=_ro(_KE), Kx=_ro(_KX))
+    model = LinearModel(
+        A=abar[:, :2],
+        B=np.array(_B),
+        G=abar[:, 2:],
+        C=cbar[:, :2],
+        H=cbar[:, 2:],
+        D=np.array(_DBAR_PRINTED).T,
+        Cz=np.zeros((0, 2)),
+        Dz=np.zeros((0, 2)),
+        M=np.zeros((0, 4)),
+        outputs=("N1", "N2", "P3", "T46"),
+        unmeasured=(),
+        tuners=("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"),
+        alt_m=0.0,
+        mach=0.0,
+        label="paper",
+    )
+    return PaperModel(
+        model=model,
+        Ap=_ro(_AP),
+        Bp=_ro(_BP),
+        Cp=_ro(np.array(_CP_PRINTED).T),
+        Dp=_ro(_DP),
+        Kf=_ro(_KF),
+        Ke=_ro(_KE),
+        Kx=_ro(_KX),
+    )

@@ -32,7 +32,7 @@ class LinearSchedule:
     machs: tuple
     n1s: tuple
     models: tuple
-    failures: dict = field(default_factory=dict)   # (i, j, k) -> message
+    failures: dict = field(default_factory=dict)  # (i, j, k) -> message
 
     @property
     def shape(self):
@@ -51,10 +51,12 @@ class LinearSchedule:
         """The model at the grid point nearest to (alt_m [m], mach [-], n1 [-]); distance measured
         with alt in units of 10 km, Mach and n1 as they are (range-normalized when the grid spans
         more than one value). Raises ``LookupError`` if the schedule holds no model."""
+
         def span(v):
             v = np.asarray(v, float)
             r = float(v.max() - v.min()) if v.size > 1 else 0.0
             return r if r > 0 else 1.0
+
         sa, sm, sn = span(self.alts), span(self.machs), span(self.n1s)
         best, bd = None, math.inf
         for (a, m, n), mod in self:
@@ -85,15 +87,29 @@ class LinearSchedule:
         for (i, j, k), mod in self._indexed():
             valid[i, j, k] = True
             step[i, j, k] = mod.step
-        meta = {"format": _FORMAT, "states": list(first.states), "inputs": list(first.inputs),
-                "outputs": list(first.outputs), "unmeasured": list(first.unmeasured),
-                "tuners": list(first.tuners),
-                "health": [[list(idx), mod.health, [list(r) for r in mod.sweep], mod.dT_K]
-                           for idx, mod in self._indexed()],
-                "failures": [[list(k), v] for k, v in self.failures.items()]}
-        np.savez(path, alts=np.asarray(self.alts, float), machs=np.asarray(self.machs, float),
-                 n1s=np.asarray(self.n1s, float), valid=valid, step=step,
-                 meta=np.array(json.dumps(meta)), **arrays)
+        meta = {
+            "format": _FORMAT,
+            "states": list(first.states),
+            "inputs": list(first.inputs),
+            "outputs": list(first.outputs),
+            "unmeasured": list(first.unmeasured),
+            "tuners": list(first.tuners),
+            "health": [
+                [list(idx), mod.health, [list(r) for r in mod.sweep], mod.dT_K]
+                for idx, mod in self._indexed()
+            ],
+            "failures": [[list(k), v] for k, v in self.failures.items()],
+        }
+        np.savez(
+            path,
+            alts=np.asarray(self.alts, float),
+            machs=np.asarray(self.machs, float),
+            n1s=np.asarray(self.n1s, float),
+            valid=valid,
+            step=step,
+            meta=np.array(json.dumps(meta)),
+            **arrays,
+        )
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
     @classmethod
@@ -107,8 +123,9 @@ class LinearSchedule:
             valid = f["valid"]
             step = f["step"]
             mats = {name: f[name] for name in _MATS}
-        extra = {tuple(idx): (h, tuple(tuple(r) for r in sw), dT)
-                 for idx, h, sw, dT in meta["health"]}
+        extra = {
+            tuple(idx): (h, tuple(tuple(r) for r in sw), dT) for idx, h, sw, dT in meta["health"]
+        }
         models = [[[None] * len(n1s) for _ in machs] for _ in alts]
         for i, a in enumerate(alts):
             for j, m in enumerate(machs):
@@ -118,12 +135,20 @@ class LinearSchedule:
                     h, sw, dT = extra.get((i, j, k), ({}, (), 0.0))
                     models[i][j][k] = LinearModel(
                         **{name: mats[name][i, j, k] for name in _MATS},
-                        states=tuple(meta["states"]), inputs=tuple(meta["inputs"]),
-                        outputs=tuple(meta["outputs"]), unmeasured=tuple(meta["unmeasured"]),
-                        tuners=tuple(meta["tuners"]), step=float(step[i, j, k]), sweep=sw,
-                        alt_m=a, mach=m, dT_K=float(dT), health=h, label=f"H{a:.0f}_Ma{m:.3f}")
-        return cls(alts, machs, n1s, _freeze(models),
-                   {tuple(k): v for k, v in meta["failures"]})
+                        states=tuple(meta["states"]),
+                        inputs=tuple(meta["inputs"]),
+                        outputs=tuple(meta["outputs"]),
+                        unmeasured=tuple(meta["unmeasured"]),
+                        tuners=tuple(meta["tuners"]),
+                        step=float(step[i, j, k]),
+                        sweep=sw,
+                        alt_m=a,
+                        mach=m,
+                        dT_K=float(dT),
+                        health=h,
+                        label=f"H{a:.0f}_Ma{m:.3f}",
+                    )
+        return cls(alts, machs, n1s, _freeze(models), {tuple(k): v for k, v in meta["failures"]})
 
     def _indexed(self):
         for i in range(len(self.alts)):
@@ -138,10 +163,20 @@ def _freeze(models):
     return tuple(tuple(tuple(r) for r in plane) for plane in models)
 
 
-def linear_schedule(engine, alts, machs, n1s, *, dT_K: float = 0.0, health=None,
-                    tuners=DEFAULT_TUNERS, outputs=("N1", "N2", "P3", "T5"),
-                    unmeasured=("Fn",), step: float | None = None,
-                    skip_failures: bool = True) -> LinearSchedule:
+def linear_schedule(
+    engine,
+    alts,
+    machs,
+    n1s,
+    *,
+    dT_K: float = 0.0,
+    health=None,
+    tuners=DEFAULT_TUNERS,
+    outputs=("N1", "N2", "P3", "T5"),
+    unmeasured=("Fn",),
+    step: float | None = None,
+    skip_failures: bool = True,
+) -> LinearSchedule:
     """Linearize ``engine`` at every grid point alts [m] x machs [-] x n1s [fraction of design N1].
 
     Each point is trimmed warm-started from its neighbour in n1 where possible. With
@@ -167,8 +202,9 @@ def linear_schedule(engine, alts, machs, n1s, *, dT_K: float = 0.0, health=None,
                             raise
                         p = engine.trim(a, m, dT_K, n1=n, health=health)
                     guess = p
-                    models[i][j][k] = linearize(engine, p, tuners=tuners, outputs=outputs,
-                                                unmeasured=unmeasured, step=step)
+                    models[i][j][k] = linearize(
+                        engine, p, tuners=tuners, outputs=outputs, unmeasured=unmeasured, step=step
+                    )
                 except (TurbotrackError, ValueError, RuntimeError) as exc:
                     if not skip_failures:
                         raise

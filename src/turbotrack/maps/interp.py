@@ -164,11 +164,11 @@ def _weights_f(a, o, n, x):
     u = 1.0 - t
     h00 = (1.0 + 2.0 * t) * u * u
     h01 = t * t * (3.0 - 2.0 * t)
-    sa = h * t * u * u      # h * h10(t), multiplies d_i
-    sb = -h * t * t * u     # h * h11(t), multiplies d_i+1
+    sa = h * t * u * u  # h * h10(t), multiplies d_i
+    sb = -h * t * t * u  # h * h11(t), multiplies d_i+1
     ka, a0, a1, a2 = _slope_coefs_f(a, o, n, i)
     kb, b0, b1, b2 = _slope_coefs_f(a, o, n, i + 1)
-    p = i - k0              # slot of node i: 0, 1 or 2
+    p = i - k0  # slot of node i: 0, 1 or 2
     if p == 0:
         w0 = h00
         w1 = h01
@@ -242,8 +242,9 @@ def _apply(table, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3):
     """:func:`_apply_f` of a C-contiguous 2-D table."""
     nx = table.shape[0]
     ny = table.shape[1]
-    return _apply_f(table.reshape(nx * ny), 0, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2,
-                    wy3)
+    return _apply_f(
+        table.reshape(nx * ny), 0, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3
+    )
 
 
 @_jit
@@ -298,6 +299,7 @@ def map_block(arrays, base: int = 0):
     """The flat block of a map tuple ``(xa, ya, t0, t1, t2)`` whose header will sit at ``base`` in
     the buffer it is copied into: a 1-D float64 array (header + axes + row-major tables)."""
     import numpy as np
+
     xa, ya, t0, t1, t2 = (np.asarray(v, np.float64) for v in arrays)
     nx, ny = xa.size, ya.size
     ox = base + MAP_HEADER

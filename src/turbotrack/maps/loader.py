@@ -122,9 +122,11 @@ class CompressorMap:
         return self.read(self.nc_map_design, self.rline_design)
 
     def __repr__(self) -> str:
-        return (f"CompressorMap(name={self.name!r}, nc={len(self.nc_axis)} "
-                f"[{self.nc_axis[0]:g}, {self.nc_axis[-1]:g}], rline={len(self.rline_axis)} "
-                f"[{self.rline_axis[0]:g}, {self.rline_axis[-1]:g}])")
+        return (
+            f"CompressorMap(name={self.name!r}, nc={len(self.nc_axis)} "
+            f"[{self.nc_axis[0]:g}, {self.nc_axis[-1]:g}], rline={len(self.rline_axis)} "
+            f"[{self.rline_axis[0]:g}, {self.rline_axis[-1]:g}])"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,9 +168,11 @@ class TurbineMap:
         return self.read(self.np_map_design, self.pr_map_design)
 
     def __repr__(self) -> str:
-        return (f"TurbineMap(name={self.name!r}, np={len(self.np_axis)} "
-                f"[{self.np_axis[0]:g}, {self.np_axis[-1]:g}], pr={len(self.pr_axis)} "
-                f"[{self.pr_axis[0]:g}, {self.pr_axis[-1]:g}])")
+        return (
+            f"TurbineMap(name={self.name!r}, np={len(self.np_axis)} "
+            f"[{self.np_axis[0]:g}, {self.np_axis[-1]:g}], pr={len(self.pr_axis)} "
+            f"[{self.pr_axis[0]:g}, {self.pr_axis[-1]:g}])"
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -176,10 +180,16 @@ class TurbineMap:
 # --------------------------------------------------------------------------------------------
 
 _SPEC = {
-    "compressor": {"axes": ("NcMap", "RlineMap"), "tables": ("WcMap", "PRmap", "effMap"),
-                   "design": ("NcMap", "RlineMap")},
-    "turbine": {"axes": ("NpMap", "PRmap"), "tables": ("WpMap", "effMap"),
-                "design": ("NpMap", "PRmap")},
+    "compressor": {
+        "axes": ("NcMap", "RlineMap"),
+        "tables": ("WcMap", "PRmap", "effMap"),
+        "design": ("NcMap", "RlineMap"),
+    },
+    "turbine": {
+        "axes": ("NpMap", "PRmap"),
+        "tables": ("WpMap", "effMap"),
+        "design": ("NpMap", "PRmap"),
+    },
 }
 
 
@@ -216,8 +226,12 @@ def _float_array(src, field, values, ndim) -> np.ndarray:
     try:
         arr = np.array(values, dtype=np.float64)
     except (TypeError, ValueError):
-        _fail(src, field, "expected " + ("a list of numbers" if ndim == 1 else
-                                         "a rectangular list of lists of numbers"))
+        _fail(
+            src,
+            field,
+            "expected "
+            + ("a list of numbers" if ndim == 1 else "a rectangular list of lists of numbers"),
+        )
     if arr.ndim != ndim:
         _fail(src, field, f"expected a {ndim}-D array of numbers, got {arr.ndim}-D")
     if not np.all(np.isfinite(arr)):
@@ -239,8 +253,11 @@ def _axis(src, axes, name) -> np.ndarray:
     d = np.diff(arr)
     if np.any(d <= 0.0):
         k = int(np.argmax(d <= 0.0))
-        _fail(src, field + ".values",
-              f"not strictly increasing (values[{k}] = {arr[k]:g}, values[{k + 1}] = {arr[k + 1]:g})")
+        _fail(
+            src,
+            field + ".values",
+            f"not strictly increasing (values[{k}] = {arr[k]:g}, values[{k + 1}] = {arr[k + 1]:g})",
+        )
     return arr
 
 
@@ -255,8 +272,11 @@ def _table(src, tables, name, axis_names, shape) -> np.ndarray:
         _fail(src, field + ".shape", f"expected {list(axis_names)}, got {tb['shape']!r}")
     arr = _float_array(src, field + ".values", tb["values"], 2)
     if arr.shape != shape:
-        _fail(src, field + ".values",
-              f"shape {arr.shape} does not match the axes {axis_names[0]} x {axis_names[1]} {shape}")
+        _fail(
+            src,
+            field + ".values",
+            f"shape {arr.shape} does not match the axes {axis_names[0]} x {axis_names[1]} {shape}",
+        )
     return arr
 
 
@@ -299,20 +319,40 @@ def _parse(data, src: str, default_name: str):
                 break
         rstall = _number(src, "RlineStall", data.get("RlineStall", 1.0))
         if not ya[0] <= rstall <= ya[-1]:
-            _fail(src, "RlineStall",
-                  f"{rstall:g} outside the RlineMap axis range [{ya[0]:g}, {ya[-1]:g}]")
+            _fail(
+                src,
+                "RlineStall",
+                f"{rstall:g} outside the RlineMap axis range [{ya[0]:g}, {ya[-1]:g}]",
+            )
         return CompressorMap(
-            name=name, source=source, license=lic,
-            nc_axis=_frozen_array(xa), rline_axis=_frozen_array(ya),
-            wc=_frozen_array(tabs["WcMap"]), pr=_frozen_array(tabs["PRmap"]),
+            name=name,
+            source=source,
+            license=lic,
+            nc_axis=_frozen_array(xa),
+            rline_axis=_frozen_array(ya),
+            wc=_frozen_array(tabs["WcMap"]),
+            pr=_frozen_array(tabs["PRmap"]),
             eff=_frozen_array(tabs["effMap"]),
-            nc_map_design=xd, rline_design=yd, rline_stall=rstall, role=role,
-            pr_map_design_stated=stated, path=src)
+            nc_map_design=xd,
+            rline_design=yd,
+            rline_stall=rstall,
+            role=role,
+            pr_map_design_stated=stated,
+            path=src,
+        )
     return TurbineMap(
-        name=name, source=source, license=lic,
-        np_axis=_frozen_array(xa), pr_axis=_frozen_array(ya),
-        wp=_frozen_array(tabs["WpMap"]), eff=_frozen_array(tabs["effMap"]),
-        np_map_design=xd, pr_map_design=yd, role=role, path=src)
+        name=name,
+        source=source,
+        license=lic,
+        np_axis=_frozen_array(xa),
+        pr_axis=_frozen_array(ya),
+        wp=_frozen_array(tabs["WpMap"]),
+        eff=_frozen_array(tabs["effMap"]),
+        np_map_design=xd,
+        pr_map_design=yd,
+        role=role,
+        path=src,
+    )
 
 
 def _load_text(text: str, src: str, default_name: str):
@@ -348,7 +388,8 @@ def load_map(name_or_path: str | os.PathLike) -> CompressorMap | TurbineMap:
     except FileNotFoundError:
         raise EngineDefinitionError(
             f"map {str(name_or_path)!r}: no such file, and not a packaged map "
-            f"(packaged: {', '.join(PACKAGED_MAPS)})") from None
+            f"(packaged: {', '.join(PACKAGED_MAPS)})"
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise EngineDefinitionError(f"map file {path}: cannot be read ({exc})") from None
     return _load_text(text, str(path), path.stem)
@@ -357,6 +398,7 @@ def load_map(name_or_path: str | os.PathLike) -> CompressorMap | TurbineMap:
 # --------------------------------------------------------------------------------------------
 # design-point scaling
 # --------------------------------------------------------------------------------------------
+
 
 class CompressorScalars(NamedTuple):
     """Compressor map scalars (a NamedTuple of floats: can be passed to numba kernels).
@@ -396,12 +438,15 @@ class TurbineScalars(NamedTuple):
 def _positive(name, v):
     v = float(v)
     if not (math.isfinite(v) and v > 0.0):
-        raise EngineDefinitionError(f"map scaling: {name} must be a positive finite number, got {v!r}")
+        raise EngineDefinitionError(
+            f"map scaling: {name} must be a positive finite number, got {v!r}"
+        )
     return v
 
 
-def compressor_scalars(cmap: CompressorMap, pr_design: float, eff_design: float,
-                       wc_design: float, nc_design: float) -> CompressorScalars:
+def compressor_scalars(
+    cmap: CompressorMap, pr_design: float, eff_design: float, wc_design: float, nc_design: float
+) -> CompressorScalars:
     """Scalars that make ``cmap`` hit the cycle design point.
 
     The map is read at its design point ``(nc_map_design, rline_design)`` giving
@@ -414,13 +459,17 @@ def compressor_scalars(cmap: CompressorMap, pr_design: float, eff_design: float,
         raise TypeError(f"compressor_scalars needs a CompressorMap, got {type(cmap).__name__}")
     pr_design = float(pr_design)
     if not (math.isfinite(pr_design) and pr_design > 1.0):
-        raise EngineDefinitionError(f"map scaling ({cmap.name}): pr_design must exceed 1, got {pr_design!r}")
+        raise EngineDefinitionError(
+            f"map scaling ({cmap.name}): pr_design must exceed 1, got {pr_design!r}"
+        )
     eff_design = _positive("eff_design", eff_design)
     wc_design = _positive("wc_design", wc_design)
     nc_design = _positive("nc_design", nc_design)
     wc_d, pr_d, eff_d, _ = cmap.design_read()
     if not pr_d > 1.0:
-        raise EngineDefinitionError(f"map scaling ({cmap.name}): map pressure ratio at the design point is {pr_d!r}")
+        raise EngineDefinitionError(
+            f"map scaling ({cmap.name}): map pressure ratio at the design point is {pr_d!r}"
+        )
     return CompressorScalars(
         s_nc=cmap.nc_map_design / nc_design,
         s_wc=wc_design / wc_d,
@@ -429,8 +478,9 @@ def compressor_scalars(cmap: CompressorMap, pr_design: float, eff_design: float,
     )
 
 
-def turbine_scalars(tmap: TurbineMap, pr_design: float, eff_design: float,
-                    wp_design: float, np_design: float) -> TurbineScalars:
+def turbine_scalars(
+    tmap: TurbineMap, pr_design: float, eff_design: float, wp_design: float, np_design: float
+) -> TurbineScalars:
     """Scalars that make ``tmap`` hit the cycle design point.
 
     The map is read at its design point ``(np_map_design, pr_map_design)`` giving
@@ -444,7 +494,9 @@ def turbine_scalars(tmap: TurbineMap, pr_design: float, eff_design: float,
         raise TypeError(f"turbine_scalars needs a TurbineMap, got {type(tmap).__name__}")
     pr_design = float(pr_design)
     if not (math.isfinite(pr_design) and pr_design > 1.0):
-        raise EngineDefinitionError(f"map scaling ({tmap.name}): pr_design must exceed 1, got {pr_design!r}")
+        raise EngineDefinitionError(
+            f"map scaling ({tmap.name}): pr_design must exceed 1, got {pr_design!r}"
+        )
     eff_design = _positive("eff_design", eff_design)
     wp_design = _positive("wp_design", wp_design)
     np_design = _positive("np_design", np_design)
@@ -461,8 +513,10 @@ def turbine_scalars(tmap: TurbineMap, pr_design: float, eff_design: float,
 # diagnostics
 # --------------------------------------------------------------------------------------------
 
-def describe_offmap(code: int, map: CompressorMap | TurbineMap, x: float, y: float,
-                    component: str | None = None) -> list[str]:
+
+def describe_offmap(
+    code: int, map: CompressorMap | TurbineMap, x: float, y: float, component: str | None = None
+) -> list[str]:
     """Human-readable lines for an off-map ``code`` from a read at map coordinates ``(x, y)``.
 
     One line per offending axis, e.g. ``"fan map: corrected speed 0.35 below table range
@@ -480,6 +534,8 @@ def describe_offmap(code: int, map: CompressorMap | TurbineMap, x: float, y: flo
         (OFFMAP_Y_HIGH, map.y_label, y, ya, "above"),
     ):
         if code & bit:
-            out.append(f"{label} map: {axis_label} {float(v):.4g} {word} table range "
-                       f"[{float(ax[0]):.4g}, {float(ax[-1]):.4g}]")
+            out.append(
+                f"{label} map: {axis_label} {float(v):.4g} {word} table range "
+                f"[{float(ax[0]):.4g}, {float(ax[-1]):.4g}]"
+            )
     return out

@@ -16,15 +16,21 @@ COLORS = {"true": "black", "KTF": "tab:blue", "CTF": "tab:red"}
 STYLES = {"KTF": "--", "CTF": "-."}
 SENSOR_LABEL = {"N1": "N1 [rpm]", "N2": "N2 [rpm]", "P3": "P3 [kPa]", "T5": "T46 = T5 [K]"}
 SENSOR_SCALE = {"N1": 1.0, "N2": 1.0, "P3": 1e-3, "T5": 1.0}
-TUNER_LABEL = {"fan_eff": "fan efficiency", "hpc_eff": "HPC efficiency",
-               "lpt_eff": "LPT efficiency", "hpt_eff": "HPT efficiency"}
+TUNER_LABEL = {
+    "fan_eff": "fan efficiency",
+    "hpc_eff": "HPC efficiency",
+    "lpt_eff": "LPT efficiency",
+    "hpt_eff": "HPT efficiency",
+}
 DPI = 100
 
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -34,8 +40,9 @@ def _events(ax, exp, labels=True):
     for t, lab in zip(exp.events, exp.event_labels):
         ax.axvline(t, color="0.45", lw=0.9, ls=":", zorder=0)
         if labels:
-            ax.text(t, 1.01, lab, transform=tr, va="bottom", ha="center", fontsize=7.5,
-                    color="0.25")
+            ax.text(
+                t, 1.01, lab, transform=tr, va="bottom", ha="center", fontsize=7.5, color="0.25"
+            )
 
 
 def _plain(ax):
@@ -43,30 +50,88 @@ def _plain(ax):
     ax.grid(True, alpha=0.3)
 
 
+SMOOTH_S = 0.5  # moving-average window of the thrust panels of noisy runs [s]
+WIDTH = {"KTF": 2.4, "CTF": 1.2}  # the KTF wider, under the CTF: both stay visible
+
+
+def _noisy(r) -> bool:
+    return r.meta.get("noise", "none") != "none" and float(r.meta.get("amplitude") or 0) > 0
+
+
+def _smooth(r, y):
+    """A centred moving average over SMOOTH_S of a noisy run's thrust (raw otherwise)."""
+    if not _noisy(r):
+        return y
+    n = max(int(round(SMOOTH_S / float(r.meta["dt_s"]))), 1)
+    k = np.ones(n) / n
+    pad = np.concatenate([np.full(n // 2, y[0]), y, np.full(n - 1 - n // 2, y[-1])])
+    return np.convolve(pad, k, mode="valid")
+
+
 def _thrust_column(axs, runs, exp, loop, filters):
-    """runs: filter -> Results (closed loop) or one Results for all (open loop)."""
+    """runs: filter -> Results (closed loop) or one Results for all (open loop). With sensor
+    noise the thrust panel shows SMOOTH_S moving averages (the raw true thrust in light grey);
+    the error panel stays raw."""
     a_f, a_e = axs
+    first = runs if loop == "open_loop" else runs[filters[0]]
+    avg = f" ({SMOOTH_S:g} s average)" if _noisy(first) else ""
     if loop == "open_loop":
         r = runs
-        a_f.plot(r["t"], r["Fn"] / 1e3, color=COLORS["true"], lw=1.6, label="F_e (true)")
+        if avg:
+            a_f.plot(r["t"], r["Fn"] / 1e3, color="0.8", lw=0.6, label="F_e (true, raw)")
+        a_f.plot(
+            r["t"],
+            _smooth(r, r["Fn"]) / 1e3,
+            color=COLORS["true"],
+            lw=1.6,
+            label="F_e (true)" + avg,
+        )
         for f in filters:
-            a_f.plot(r["t"], r[f"Fn_{f}"] / 1e3, STYLES[f], color=COLORS[f], lw=1.2,
-                     label=f"F_{f} (estimate)")
-            a_e.plot(r["t"], 100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"], color=COLORS[f], lw=1.0,
-                     label=f"{f}")
-        a_f.set_title("open loop (speed control, both filters on one engine)", fontsize=9.5,
-                      pad=16)
+            a_f.plot(
+                r["t"],
+                _smooth(r, r[f"Fn_{f}"]) / 1e3,
+                STYLES[f],
+                color=COLORS[f],
+                lw=WIDTH.get(f, 1.2),
+                label=f"F_{f} (estimate)" + avg,
+            )
+            a_e.plot(
+                r["t"],
+                100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"],
+                color=COLORS[f],
+                lw=1.0,
+                label=f"{f}",
+            )
+        a_f.set_title("open loop (speed control, both filters on one engine)", fontsize=9.5, pad=16)
     else:
         for f in filters:
             r = runs[f]
-            a_f.plot(r["t"], r["Fn"] / 1e3, color=COLORS[f], lw=1.6, alpha=0.45,
-                     label=f"F_e, loop on {f}")
-            a_f.plot(r["t"], r[f"Fn_{f}"] / 1e3, STYLES[f], color=COLORS[f], lw=1.2,
-                     label=f"F_{f} (estimate)")
-            a_e.plot(r["t"], 100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"], color=COLORS[f], lw=1.0,
-                     label=f"{f} (own loop)")
-        a_f.set_title("closed loop on the estimated thrust (one run per filter)",
-                      fontsize=9.5, pad=16)
+            a_f.plot(
+                r["t"],
+                _smooth(r, r["Fn"]) / 1e3,
+                color=COLORS[f],
+                lw=1.6,
+                alpha=0.45,
+                label=f"F_e, loop on {f}" + avg,
+            )
+            a_f.plot(
+                r["t"],
+                _smooth(r, r[f"Fn_{f}"]) / 1e3,
+                STYLES[f],
+                color=COLORS[f],
+                lw=WIDTH.get(f, 1.2),
+                label=f"F_{f} (estimate)" + avg,
+            )
+            a_e.plot(
+                r["t"],
+                100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"],
+                color=COLORS[f],
+                lw=1.0,
+                label=f"{f} (own loop)",
+            )
+        a_f.set_title(
+            "closed loop on the estimated thrust (one run per filter)", fontsize=9.5, pad=16
+        )
     a_f.set_ylabel("net thrust [kN]")
     a_e.set_ylabel("e_F = (F_est - F_e) / F_e [%]")
     a_e.axhline(0.0, color="0.6", lw=0.7)
@@ -89,6 +154,39 @@ def _error_ylim(axs_e, runs_all, filters, t0=1.0):
     lim = float(np.nanmax(v)) * 1.15 or 1e-3
     for a in axs_e:
         a.set_ylim(-lim, lim)
+        _startup_inset(a, lim, t0)
+
+
+def _startup_inset(ax, lim, t0):
+    """Where the start-up (t < t0) leaves the common error axis, an inset shows it whole, and
+    the axis says so: nothing is clipped unannounced."""
+    lines = [ln for ln in ax.get_lines() if np.asarray(ln.get_xdata()).size > 2]
+    peak = 0.0
+    for ln in lines:
+        x, y = np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+        m = x < t0
+        if m.any():
+            peak = max(peak, float(np.nanmax(np.abs(y[m]))))
+    if peak <= lim:
+        return
+    ins = ax.inset_axes([0.62, 0.56, 0.35, 0.4])
+    for ln in lines:
+        x, y = np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+        m = x <= 2.0 * t0
+        ins.plot(x[m], y[m], color=ln.get_color(), lw=0.9)
+    ins.axhline(0.0, color="0.6", lw=0.6)
+    ins.set_title(f"start-up, t < {2 * t0:g} s (full range)", fontsize=6.5)
+    ins.tick_params(labelsize=6)
+    ins.grid(True, alpha=0.3)
+    ax.text(
+        0.01,
+        0.02,
+        f"axis scaled to t >= {t0:g} s; start-up peak {peak:.2f} % (inset)",
+        transform=ax.transAxes,
+        fontsize=6.5,
+        color="0.3",
+    )
+    ax.legend(loc="lower right", fontsize=7.5, framealpha=0.85)  # the inset takes the top right
 
 
 def thrust_figure(exp, path_stem: Path, filters=("KTF", "CTF"), flight_panel=False):
@@ -96,12 +194,16 @@ def thrust_figure(exp, path_stem: Path, filters=("KTF", "CTF"), flight_panel=Fal
     plt = _plt()
     rows = 3 if flight_panel else 2
     ratios = [2.2, 1.6, 1.2] if flight_panel else [2.2, 1.6]
-    fig, axs = plt.subplots(rows, 2, figsize=(13, 3.0 * rows + 0.6), sharex=True,
-                            gridspec_kw={"height_ratios": ratios})
+    fig, axs = plt.subplots(
+        rows, 2, figsize=(13, 3.0 * rows + 0.6), sharex=True, gridspec_kw={"height_ratios": ratios}
+    )
     _thrust_column(axs[:2, 0], exp.runs["open_loop"], exp, "open_loop", filters)
     _thrust_column(axs[:2, 1], exp.runs["closed_loop"], exp, "closed_loop", filters)
-    _error_ylim(axs[1, :], [(exp.runs["open_loop"], filters)] +
-                [(exp.runs["closed_loop"][f], (f,)) for f in filters], filters)
+    _error_ylim(
+        axs[1, :],
+        [(exp.runs["open_loop"], filters)] + [(exp.runs["closed_loop"][f], (f,)) for f in filters],
+        filters,
+    )
     if flight_panel:
         for j, r in enumerate((exp.runs["open_loop"], exp.runs["closed_loop"]["CTF"])):
             a = axs[2, j]
@@ -129,8 +231,15 @@ def tuner_figure(exp, path_stem: Path):
     for a, h in zip(axs.ravel(), ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")):
         a.plot(r["t"], 100 * r[h], color=COLORS["true"], lw=1.8, label="true delta")
         a.plot(r["t"], 100 * r[f"CTF_{h}"], color=COLORS["CTF"], lw=1.2, label="CTF estimate")
-        a.plot(r["t"], 100 * r[f"KTF_{h}"], STYLES["KTF"], color=COLORS["KTF"], lw=0.9,
-               alpha=0.8, label="KTF estimate")
+        a.plot(
+            r["t"],
+            100 * r[f"KTF_{h}"],
+            STYLES["KTF"],
+            color=COLORS["KTF"],
+            lw=0.9,
+            alpha=0.8,
+            label="KTF estimate",
+        )
         a.set_title(TUNER_LABEL[h], fontsize=10)
         a.set_ylabel("efficiency delta [%]")
         _plain(a)
@@ -138,8 +247,11 @@ def tuner_figure(exp, path_stem: Path):
     for a in axs[1]:
         a.set_xlabel("time t [s]")
     axs[0, 0].legend(loc="lower left", fontsize=8)
-    fig.suptitle(f"P3 (Fig. 9): tuner estimates at the design point (view of the P1 open-loop "
-                 f"run); dotted lines: degradation steps fan, LPT, HPC, HPT", fontsize=11)
+    fig.suptitle(
+        "P3 (Fig. 9): tuner estimates at the design point (view of the P1 open-loop "
+        "run); dotted lines: degradation steps fan, LPT, HPC, HPT",
+        fontsize=11,
+    )
     fig.tight_layout()
     return _save(fig, path_stem)
 
@@ -149,32 +261,49 @@ def tracking_figure(exp, path_stem: Path, filt="CTF"):
     with the residual (y_engine - y_model) / y_engine underneath each."""
     plt = _plt()
     r = exp.runs["open_loop"]
-    fig, axs = plt.subplots(4, 2, figsize=(12, 9), sharex=True,
-                            gridspec_kw={"height_ratios": [2, 1, 2, 1]})
+    fig, axs = plt.subplots(
+        4, 2, figsize=(12, 9), sharex=True, gridspec_kw={"height_ratios": [2, 1, 2, 1]}
+    )
     for k, s in enumerate(("N1", "N2", "P3", "T5")):
         row, col = 2 * (k // 2), k % 2
         a, b = axs[row, col], axs[row + 1, col]
         sc = SENSOR_SCALE[s]
         a.plot(r["t"], sc * r[f"meas_{s}"], color=COLORS["true"], lw=1.8, label="engine (sensor)")
-        a.plot(r["t"], sc * r[f"{filt}_y_{s}"], "--", color=COLORS[filt], lw=1.2,
-               label=f"onboard model ({filt})")
+        a.plot(
+            r["t"],
+            sc * r[f"{filt}_y_{s}"],
+            "--",
+            color=COLORS[filt],
+            lw=1.2,
+            label=f"onboard model ({filt})",
+        )
         a.set_ylabel(SENSOR_LABEL[s])
         a.legend(loc="best", fontsize=7.5)
-        b.plot(r["t"], 100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"]) / r[f"meas_{s}"],
-               color=COLORS[filt], lw=1.0)
+        b.plot(
+            r["t"],
+            100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"]) / r[f"meas_{s}"],
+            color=COLORS[filt],
+            lw=1.0,
+        )
         b.axhline(0, color="0.6", lw=0.7)
         b.set_ylabel("residual [%]")
         m = r["t"] >= 1.0
-        lim = 1.15 * float(np.max(np.abs(100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"])
-                                         / r[f"meas_{s}"])[m])) or 1e-4
+        lim = (
+            1.15
+            * float(np.max(np.abs(100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"]) / r[f"meas_{s}"])[m]))
+            or 1e-4
+        )
         b.set_ylim(-lim, lim)
         for x in (a, b):
             _plain(x)
             _events(x, exp, labels=False)
     for a in axs[-1]:
         a.set_xlabel("time t [s]")
-    fig.suptitle("P4 (Fig. 10): measured outputs tracked by the CTF's onboard model at the design "
-                 "point (view of the P1 open-loop run)", fontsize=11)
+    fig.suptitle(
+        "P4 (Fig. 10): measured outputs tracked by the CTF's onboard model at the design "
+        "point (view of the P1 open-loop run)",
+        fontsize=11,
+    )
     fig.tight_layout()
     return _save(fig, path_stem)
 
@@ -183,17 +312,58 @@ def _save(fig, stem: Path) -> dict:
     plt = _plt()
     stem = Path(stem)
     from ..simulation.files import save_figure
+
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, svg = stem.with_suffix(".png"), stem.with_suffix(".svg")
+    data = stem.with_suffix(".parquet")
     try:
         save_figure(fig, png, dpi=DPI)
         save_figure(fig, svg)
+        save_series(fig, data)
     finally:
         plt.close(fig)
-    return {"png": png, "svg": svg}
+    return {"png": png, "svg": svg, "parquet": data}
 
 
-def make_figures(exps: dict, out_dir) -> dict:
+def figure_series(fig):
+    """Every line drawn in ``fig`` as one long table: panel (index and y label), series (the
+    line's label), x, y: the data behind the figure, exactly as plotted."""
+    import pandas as pd
+
+    frames = []
+    for k, ax in enumerate(fig.axes):
+        for j, line in enumerate(ax.get_lines()):
+            x = np.asarray(line.get_xdata(), dtype=float)
+            y = np.asarray(line.get_ydata(), dtype=float)
+            if x.size < 2:
+                continue
+            label = line.get_label()
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "panel": k,
+                        "panel_label": ax.get_ylabel() or ax.get_title(),
+                        "series": label if not label.startswith("_") else f"line {j}",
+                        "x": x,
+                        "y": y,
+                    }
+                )
+            )
+    if not frames:
+        return pd.DataFrame(columns=["panel", "panel_label", "series", "x", "y"])
+    return pd.concat(frames, ignore_index=True)
+
+
+def save_series(fig, path) -> Path:
+    """:func:`figure_series` of ``fig`` to a Parquet file (atomically)."""
+    from ..simulation.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        figure_series(fig).to_parquet(tmp, index=False)
+    return Path(path)
+
+
+def make_figures(exps: dict, out_dir, engine=None) -> dict:
     """All figures of the study into ``out_dir``: name -> {'png', 'svg'}; keys fig_p1 ... fig_p6
     in the order of the paper (Figs. 7-12)."""
     out = Path(out_dir)
@@ -204,7 +374,32 @@ def make_figures(exps: dict, out_dir) -> dict:
         "fig_p4": tracking_figure(exps["P1"], out / "fig_p4_tracking"),
         "fig_p5": thrust_figure(exps["P5"], out / "fig_p5_transients", flight_panel=True),
         "fig_p6": thrust_figure(exps["P6"], out / "fig_p6_sensor_noise"),
+        **(map_figures(exps, out, engine) if engine is not None else {}),
     }
 
 
-__all__ = ["make_figures", "thrust_figure", "tuner_figure", "tracking_figure"]
+def map_figures(exps: dict, out: Path, engine) -> dict:
+    """The maps of the engine's compressors (fan and HPC on the reference engine) with the
+    trim-sweep operating line and the P1 and P5 open-loop runs."""
+    from .mapview import map_figure
+
+    p1 = exps["P1"].runs["open_loop"]
+    res = {}
+    for name in [e.name for e in engine.arch.elements_of("compressor")][:3]:
+        fig, ax = _plt().subplots(figsize=(7.5, 5.5))
+        runs = [("P1 open loop", p1), ("P5 open loop", exps["P5"].runs["open_loop"])]
+        map_figure(engine, name, None, runs=runs, ax=ax)
+        fig.tight_layout()
+        res[f"fig_map_{name}"] = _save(fig, out / f"fig_map_{name}")
+    return res
+
+
+__all__ = [
+    "make_figures",
+    "thrust_figure",
+    "tuner_figure",
+    "tracking_figure",
+    "figure_series",
+    "save_series",
+    "map_figures",
+]

@@ -16,16 +16,16 @@ from pathlib import Path
 
 FIG_CAPTIONS = {
     "fig_p1": "P1 (Fig. 7): design point H 0, Ma 0, PLA 70 deg; cumulative -0.1 % efficiency steps "
-              "of fan, LPT, HPC, HPT. Top: true and estimated thrust; bottom: the estimation error.",
+    "of fan, LPT, HPC, HPT. Top: true and estimated thrust; bottom: the estimation error.",
     "fig_p2": "P2 (Fig. 8): off design H 5 km, Ma 1, PLA 70 deg; the same sequence. Both filters are "
-              "designed at the design point.",
+    "designed at the design point.",
     "fig_p3": "P3 (Fig. 9): the CTF's tuner estimates against the true efficiency deltas "
-              "(KTF dashed, for comparison).",
+    "(KTF dashed, for comparison).",
     "fig_p4": "P4 (Fig. 10): engine sensors against the CTF's onboard model outputs, with the "
-              "residual underneath.",
+    "residual underneath.",
     "fig_p5": "P5 (Fig. 11): PLA, Mach and altitude transients with all four efficiencies at -0.1 %.",
     "fig_p6": "P6 (Fig. 12): as P1 with uniform sensor noise of amplitude 0.5 % of each measured "
-              "value.",
+    "value.",
 }
 
 _CSS = """
@@ -76,19 +76,31 @@ def _fmt(v, nd=4) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return "n/a"
-        if v != 0 and (abs(v) < 1e-3 or abs(v) >= 1e5):
-            return f"{v:.3e}"
-        return f"{v:.{nd}f}"
+        return f"{v:.{nd}f}"  # fixed decimals: one format per quantity (the caller's nd)
     return _e(v)
 
 
+def _sci(v) -> str:
+    """Matrix entries and eigenvalues: always 4 significant decimals in scientific notation."""
+    if v is None or not math.isfinite(float(v)):
+        return "n/a"
+    return f"{float(v):.4e}"
+
+
 def _table(head, rows, left=1, caption=None) -> str:
-    h = "".join(f'<th class="l">{_e(c)}</th>' if i < left else f"<th>{_e(c)}</th>"
-                for i, c in enumerate(head))
+    h = "".join(
+        f'<th class="l">{_e(c)}</th>' if i < left else f"<th>{_e(c)}</th>"
+        for i, c in enumerate(head)
+    )
     body = []
     for r in rows:
-        body.append("<tr>" + "".join(f'<td class="l">{c}</td>' if i < left else f"<td>{c}</td>"
-                                     for i, c in enumerate(r)) + "</tr>")
+        body.append(
+            "<tr>"
+            + "".join(
+                f'<td class="l">{c}</td>' if i < left else f"<td>{c}</td>" for i, c in enumerate(r)
+            )
+            + "</tr>"
+        )
     cap = f"<caption>{_e(caption)}</caption>" if caption else ""
     return f"<table>{cap}<thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
@@ -97,9 +109,9 @@ def _matrix(name, M, rows=None, cols=None) -> str:
     M = [list(r) for r in M]
     cols = cols or [str(j + 1) for j in range(len(M[0]))]
     rows = rows or [str(i + 1) for i in range(len(M))]
-    return f"<h4>{_e(name)}</h4>" + _table([""] + list(cols),
-                                           [[_e(rows[i])] + [_fmt(v, 5) for v in r]
-                                            for i, r in enumerate(M)])
+    return f"<h4>{_e(name)}</h4>" + _table(
+        [""] + list(cols), [[_e(rows[i])] + [_sci(v) for v in r] for i, r in enumerate(M)]
+    )
 
 
 def _verdict(v) -> str:
@@ -114,35 +126,47 @@ def _img(path) -> str:
 
 def _setup(setup) -> str:
     en, lm, g = setup["engine"], setup["linear_model"], setup["gains"]
-    parts = [f"<p>Engine: <b>{_e(en['name'])}</b> (definition sha256 <code>{_e(en['sha256'])}"
-             f"</code>). Design point H 0 m, Ma 0, PLA 70 deg: Fn {en['Fn_kN']:.2f} kN, "
-             f"Wf {en['Wf_kg_s']:.4f} kg/s, A8 {en['A8_m2']:.4f} m<sup>2</sup>, "
-             f"T4 {en['T4_K']:.1f} K, N1 {en['N1_rpm']:.0f} rpm, N2 {en['N2_rpm']:.0f} rpm.</p>",
-             "<p>Design-point linear model (normalized small perturbations, the paper's eq. 1-3): "
-             "dx/dt = A dx + B du, dy = C dx + D du; states "
-             f"{_e(', '.join(lm['states']))}, inputs {_e(', '.join(lm['inputs']))}, outputs "
-             f"{_e(', '.join(lm['outputs']))}; tuners {_e(', '.join(lm['tuners']))}. Both filters "
-             "are designed once, here.</p>",
-             _matrix("A", lm["A"], lm["states"], lm["states"]),
-             _matrix("B", lm["B"], lm["states"], lm["inputs"]),
-             _matrix("C", lm["C"], lm["outputs"], lm["states"]),
-             _matrix("D", lm["D"], lm["outputs"], lm["inputs"]),
-             "<h4>Eigenvalues of A [rad/s]</h4>" +
-             _table(["", "real", "imag"], [[str(i + 1), _fmt(a), _fmt(b)]
-                                           for i, (a, b) in enumerate(lm["eigenvalues"])]),
-             f"<h3>Gains</h3><p>KTF: constant Kalman gain with Q = {g['Q_ktf']:.1e} I6, "
-             f"R = {g['R_ktf']:.1e} I4 (the paper's 0.002<sup>2</sup>). CTF: augmented LQR, "
-             "d_eta = Ke * integral(e) + Kx * dx.</p>",
-             _matrix("Kf (KTF)", g["Kf"], g["ktf_rows"], g["ktf_cols"]),
-             _matrix("Ke (CTF)", g["Ke"], lm["tuners"], lm["outputs"]),
-             _matrix("Kx (CTF)", g["Kx"], lm["tuners"], lm["states"]),
-             "<h4>Filter eigenvalues [rad/s]</h4>" +
-             _table(["filter", "eigenvalues (real, imag)"],
-                    [["KTF (A - K C, augmented)", ", ".join(f"({a:.3f}, {b:.3f})"
-                                                             for a, b in g["ktf_filter_eigenvalues"])],
-                     ["CTF (augmented LQR loop)", ", ".join(f"({a:.3f}, {b:.3f})"
-                                                             for a, b in g["ctf_loop_eigenvalues"])]],
-                    left=2)]
+    parts = [
+        f"<p>Engine: <b>{_e(en['name'])}</b> (definition sha256 <code>{_e(en['sha256'])}"
+        f"</code>). Design point H 0 m, Ma 0, PLA 70 deg: Fn {en['Fn_kN']:.2f} kN, "
+        f"Wf {en['Wf_kg_s']:.4f} kg/s, A8 {en['A8_m2']:.4f} m<sup>2</sup>, "
+        f"T4 {en['T4_K']:.1f} K, N1 {en['N1_rpm']:.0f} rpm, N2 {en['N2_rpm']:.0f} rpm.</p>",
+        "<p>Design-point linear model (normalized small perturbations, the paper's eq. 1-3): "
+        "dx/dt = A dx + B du, dy = C dx + D du; states "
+        f"{_e(', '.join(lm['states']))}, inputs {_e(', '.join(lm['inputs']))}, outputs "
+        f"{_e(', '.join(lm['outputs']))}; tuners {_e(', '.join(lm['tuners']))}. Both filters "
+        "are designed once, here.</p>",
+        _matrix("A", lm["A"], lm["states"], lm["states"]),
+        _matrix("B", lm["B"], lm["states"], lm["inputs"]),
+        _matrix("C", lm["C"], lm["outputs"], lm["states"]),
+        _matrix("D", lm["D"], lm["outputs"], lm["inputs"]),
+        "<h4>Eigenvalues of A [rad/s]</h4>"
+        + _table(
+            ["", "real", "imag"],
+            [[str(i + 1), _sci(a), _sci(b)] for i, (a, b) in enumerate(lm["eigenvalues"])],
+        ),
+        f"<h3>Gains</h3><p>KTF: constant Kalman gain with Q = {g['Q_ktf']:.1e} I6, "
+        f"R = {g['R_ktf']:.1e} I4 (the paper's 0.002<sup>2</sup>). CTF: augmented LQR, "
+        "d_eta = Ke * integral(e) + Kx * dx.</p>",
+        _matrix("Kf (KTF)", g["Kf"], g["ktf_rows"], g["ktf_cols"]),
+        _matrix("Ke (CTF)", g["Ke"], lm["tuners"], lm["outputs"]),
+        _matrix("Kx (CTF)", g["Kx"], lm["tuners"], lm["states"]),
+        "<h4>Filter eigenvalues [rad/s]</h4>"
+        + _table(
+            ["filter", "eigenvalues (real, imag)"],
+            [
+                [
+                    "KTF (A - K C, augmented)",
+                    ", ".join(f"({a:.3f}, {b:.3f})" for a, b in g["ktf_filter_eigenvalues"]),
+                ],
+                [
+                    "CTF (augmented LQR loop)",
+                    ", ".join(f"({a:.3f}, {b:.3f})" for a, b in g["ctf_loop_eigenvalues"]),
+                ],
+            ],
+            left=2,
+        ),
+    ]
     return "\n".join(parts)
 
 
@@ -151,8 +175,11 @@ def _metric_tables(metrics) -> str:
     for ex in ("P1", "P2", "P5", "P6"):
         d = metrics[ex]
         labels = d["plateaus"]
-        head = ["loop", "filter"] + [f"steady {i}: {lab}" for i, lab in enumerate(labels)] + \
-               ["peak |e_F|"]
+        head = (
+            ["loop", "filter"]
+            + [f"steady {i}: {lab}" for i, lab in enumerate(labels)]
+            + ["peak |e_F|"]
+        )
         extra = []
         if ex == "P5":
             extra = ["peak |e_F| in transients"]
@@ -162,58 +189,103 @@ def _metric_tables(metrics) -> str:
         for loop in ("open_loop", "closed_loop"):
             for f in ("KTF", "CTF"):
                 m = d[loop][f]
-                r = [_e(loop.replace("_", " ")), f] + [_fmt(v) for v in m["steady_error_pct"]] + \
-                    [_fmt(m["peak_error_pct"])]
+                r = (
+                    [_e(loop.replace("_", " ")), f]
+                    + [_fmt(v) for v in m["steady_error_pct"]]
+                    + [_fmt(m["peak_error_pct"])]
+                )
                 if ex == "P5":
                     r.append(_fmt(m.get("transient_peak_error_pct")))
                 if ex == "P6":
                     r.append(_fmt(m.get("noise_std_pct")))
                 rows.append(r)
         out.append(f"<h3>{ex} ({_e(d['figure'])}): {_e(d['title'])}: thrust error e_F [%]</h3>")
-        out.append(f"<p>Events at t = {', '.join(f'{t:g}' for t in d['events_s'])} s "
-                   f"({_e('; '.join(d.get('event_labels', [])))}); run {d['duration_s']:g} s. "
-                   "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s.</p>")
+        out.append(
+            f"<p>Events at t = {', '.join(f'{t:g}' for t in d['events_s'])} s "
+            f"({_e('; '.join(d.get('event_labels', [])))}); run {d['duration_s']:g} s. "
+            "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s.</p>"
+        )
         out.append(_table(head + extra, rows, left=2))
         srows = []
         for loop in ("open_loop", "closed_loop"):
             for f in ("KTF", "CTF"):
                 st = d[loop][f]["settling_time_s"]
                 srows.append([_e(loop.replace("_", " ")), f] + [_fmt(v, 2) for v in st])
-        out.append(_table(["loop", "filter"] + [f"after event {i + 1}" for i in
-                                                range(len(d["events_s"]))], srows, left=2,
-                          caption=f"{ex}: settling time [s] to within 0.02 % of the plateau's "
-                                  "steady error (n/a: not within it before the next event)"))
+        out.append(
+            _table(
+                ["loop", "filter"] + [f"after event {i + 1}" for i in range(len(d["events_s"]))],
+                srows,
+                left=2,
+                caption=f"{ex}: settling time [s] to within 0.02 % of the plateau's "
+                "steady error (n/a: not within it before the next event)",
+            )
+        )
         run = d["open_loop"]["run"]
-        out.append(_table(["run"] + [f"plateau {i}" for i in range(len(labels))],
-                          [["open loop: F_e [kN]"] + [_fmt(v, 3) for v in run["true_thrust_kN"]],
-                           ["open loop: F_e change [%]"] +
-                           [_fmt(v) for v in run["true_thrust_change_pct"]]] +
-                          [[f"closed loop on {f}: F_e [kN]"] +
-                           [_fmt(v, 3) for v in d["closed_loop"]["run"][f]["true_thrust_kN"]]
-                           for f in ("KTF", "CTF")],
-                          caption=f"{ex}: the true thrust on each plateau (mean of its last 1 s)"))
+        out.append(
+            _table(
+                ["run"] + [f"plateau {i}" for i in range(len(labels))],
+                [
+                    ["open loop: F_e [kN]"] + [_fmt(v, 3) for v in run["true_thrust_kN"]],
+                    ["open loop: F_e change [%]"]
+                    + [_fmt(v) for v in run["true_thrust_change_pct"]],
+                ]
+                + [
+                    [f"closed loop on {f}: F_e [kN]"]
+                    + [_fmt(v, 3) for v in d["closed_loop"]["run"][f]["true_thrust_kN"]]
+                    for f in ("KTF", "CTF")
+                ],
+                caption=f"{ex}: the true thrust on each plateau (mean of its last 1 s)",
+            )
+        )
         if ex == "P6":
-            out.append(f"<p>Noise ratio CTF / KTF: open loop "
-                       f"{_fmt(d['open_loop'].get('noise_ratio_ctf_ktf'), 3)}, closed loop "
-                       f"{_fmt(d['closed_loop'].get('noise_ratio_ctf_ktf'), 3)}.</p>")
+            out.append(
+                f"<p>Noise ratio CTF / KTF: open loop "
+                f"{_fmt(d['open_loop'].get('noise_ratio_ctf_ktf'), 3)}, closed loop "
+                f"{_fmt(d['closed_loop'].get('noise_ratio_ctf_ktf'), 3)}.</p>"
+            )
     # P3 tuners, P4 tracking
     rows = []
     for loop in ("open_loop", "closed_loop"):
         for f in ("KTF", "CTF"):
             for h, v in metrics["P3"][loop][f]["tuners"].items():
-                rows.append([_e(loop.replace("_", " ")), f, _e(h), _fmt(v["true_final_pct"]),
-                             _fmt(v["final_pct"]), _fmt(v["rms_error_pct"]),
-                             _fmt(v["reversals"]), _fmt(v["overshoot_pct"], 1)])
+                rows.append(
+                    [
+                        _e(loop.replace("_", " ")),
+                        f,
+                        _e(h),
+                        _fmt(v["true_final_pct"]),
+                        _fmt(v["final_pct"]),
+                        _fmt(v["rms_error_pct"]),
+                        _fmt(v["reversals"]),
+                        _fmt(v["overshoot_pct"], 1),
+                    ]
+                )
     out.append("<h3>P3 (Fig. 9): tuner estimates (view of P1)</h3>")
-    out.append(_table(["loop", "filter", "tuner", "true final [%]", "estimate final [%]",
-                       "RMS error [%]", "reversals", "max overshoot [% of step]"], rows, left=3))
+    out.append(
+        _table(
+            [
+                "loop",
+                "filter",
+                "tuner",
+                "true final [%]",
+                "estimate final [%]",
+                "RMS error [%]",
+                "reversals",
+                "max overshoot [% of step]",
+            ],
+            rows,
+            left=3,
+        )
+    )
     rows = []
     for loop in ("open_loop", "closed_loop"):
         for f in ("KTF", "CTF"):
             tr = metrics["P4"][loop][f]["tracking_rms_pct"]
             rows.append([_e(loop.replace("_", " ")), f] + [_fmt(tr[s]) for s in tr])
-    out.append("<h3>P4 (Fig. 10): tracking residual RMS of (y_engine - y_model) / y_design [%] "
-               "(view of P1, t &ge; 1 s)</h3>")
+    out.append(
+        "<h3>P4 (Fig. 10): tracking residual RMS of (y_engine - y_model) / y_design [%] "
+        "(view of P1, t &ge; 1 s)</h3>"
+    )
     out.append(_table(["loop", "filter", "N1", "N2", "P3", "T46 (T5)"], rows, left=2))
     return "\n".join(out)
 
@@ -223,42 +295,65 @@ def _claims(claims) -> str:
     for c in claims["claims"]:
         nums = []
         for loop, x in c["loops"].items():
-            flat = {k: v for k, v in x["numbers"].items()
-                    if not isinstance(v, (list, dict))}
-            nums.append(f"<b>{_e(loop.replace('_', ' '))}</b> ({_verdict(x['verdict'])}): " +
-                        ", ".join(f"{_e(k)} = {_fmt(v)}" for k, v in flat.items()))
+            flat = {k: v for k, v in x["numbers"].items() if not isinstance(v, (list, dict))}
+            nums.append(
+                f"<b>{_e(loop.replace('_', ' '))}</b> ({_verdict(x['verdict'])}): "
+                + ", ".join(f"{_e(k)} = {_fmt(v)}" for k, v in flat.items())
+            )
         if c.get("note"):
             nums.append(f"<i>{_e(c['note'])}</i>")
-        rows.append([str(c["id"]), _e(c["claim"]), _e(c["rule"]), "<br>".join(nums),
-                     _verdict(c["verdict"])])
-    return (f"<p>{_e(claims['rule_overall'])}.</p>" +
-            _table(["#", "claim (the paper's)", "rule", "measured", "verdict"], rows, left=4))
+        rows.append(
+            [str(c["id"]), _e(c["claim"]), _e(c["rule"]), "<br>".join(nums), _verdict(c["verdict"])]
+        )
+    return f"<p>{_e(claims['rule_overall'])}.</p>" + _table(
+        ["#", "claim (the paper's)", "rule", "measured", "verdict"], rows, left=4
+    )
 
 
 def _warnings(by_run: dict) -> str:
-    rows = [[_e(run), _e(w["category"]), _e(w["message"]), str(w["count"])]
-            for run, ws in by_run.items() for w in ws]
+    rows = [
+        [_e(run), _e(w["category"]), _e(w["message"]), str(w["count"])]
+        for run, ws in by_run.items()
+        for w in ws
+    ]
     if not rows:
         return "<p>No warning was raised in the set-up or in any run.</p>"
-    return ("<p>Every warning raised in the set-up and the runs (off-map readings of the "
-            "operating points, for instance), with how often.</p>" +
-            _table(["run", "category", "message", "count"], rows, left=3))
+    return (
+        "<p>Every warning raised in the set-up and the runs (off-map readings of the "
+        "operating points, for instance), with how often.</p>"
+        + _table(["run", "category", "message", "count"], rows, left=3)
+    )
 
 
-def write_report(path, metrics: dict, claims: dict, setup: dict, figures: dict,
-                 timing: dict) -> Path:
+def write_report(
+    path, metrics: dict, claims: dict, setup: dict, figures: dict, timing: dict
+) -> Path:
     """Write report.html (self-contained) and return its path."""
     path = Path(path)
     figs = []
-    for key in ("fig_p1", "fig_p2", "fig_p3", "fig_p4", "fig_p5", "fig_p6"):
+    keys = ["fig_p1", "fig_p2", "fig_p3", "fig_p4", "fig_p5", "fig_p6"]
+    keys += sorted(k for k in figures if k.startswith("fig_map_"))
+    for key in keys:
         if key in figures:
-            figs.append(f"<figure>{_img(figures[key]['png'])}<figcaption>"
-                        f"{_e(FIG_CAPTIONS[key])}</figcaption></figure>")
-    verdict_rows = [[str(c["id"]), _e(c["claim"]), _verdict(c["verdict"])]
-                    for c in claims["claims"]]
+            cap = FIG_CAPTIONS.get(key) or (
+                f"The {key[8:]} map with the trim-sweep operating line (N1 60-100 %, design "
+                "flight condition) and the operating points of the P1 and P5 open-loop runs "
+                "(turbotrack map)."
+            )
+            data = figures[key].get("parquet")
+            cap += f" Data: {Path(data).name}." if data else ""
+            figs.append(
+                f"<figure>{_img(figures[key]['png'])}<figcaption>{_e(cap)}</figcaption></figure>"
+            )
+    verdict_rows = [
+        [str(c["id"]), _e(c["claim"]), _verdict(c["verdict"])] for c in claims["claims"]
+    ]
     trows = [[_e(k), _fmt(v, 3)] for k, v in timing.get("per_run_s", {}).items()]
-    trows += [[_e(k), _fmt(timing.get(k), 3)] for k in ("runs_s", "figures_s", "study_s",
-                                                         "simulated_s") if k in timing]
+    trows += [
+        [_e(k), _fmt(timing.get(k), 3)]
+        for k in ("runs_s", "figures_s", "study_s", "simulated_s")
+        if k in timing
+    ]
     quick = " (quick: shortened runs)" if metrics.get("quick") else ""
     doc = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -270,17 +365,17 @@ aircraft engines</i> (Control Theory &amp; Applications 28(2), 2011), section 4,
 engine model: the Kalman tracking filter (KTF) and the controller tracking filter (CTF), both
 designed at the design point, each experiment run open loop (speed control, both filters on one
 engine) and closed loop (thrust loop closed on each filter's own estimate).
-turbotrack {_e(metrics.get('version'))} (commit {_e(metrics.get('commit', 'unknown'))}),
-engine definition sha256 {_e((metrics.get('engine') or {}).get('sha256', '?'))},
-generated {_e(time.strftime('%Y-%m-%d %H:%M:%S'))};
-seeds {_e(metrics.get('seeds'))}; P6 sensor noise {_e(metrics.get('sensor_noise_P6'))}.</p>
+turbotrack {_e(metrics.get("version"))} (commit {_e(metrics.get("commit", "unknown"))}),
+engine definition sha256 {_e((metrics.get("engine") or {}).get("sha256", "?"))},
+generated {_e(time.strftime("%Y-%m-%d %H:%M:%S"))};
+seeds {_e(metrics.get("seeds"))}; P6 sensor noise {_e(metrics.get("sensor_noise_P6"))}.</p>
 <p id="load-summary">page check: not run (no JavaScript)</p>
 <h2>The paper's claims: verdicts</h2>
 {_table(["#", "claim", "verdict"], verdict_rows, left=2)}
 <h2>Set-up</h2>
 {_setup(setup)}
 <h2>Figures</h2>
-{''.join(figs)}
+{"".join(figs)}
 <h2>Metrics</h2>
 {_metric_tables(metrics)}
 <h2>Claims: rules and numbers</h2>
@@ -293,6 +388,7 @@ seeds {_e(metrics.get('seeds'))}; P6 sensor noise {_e(metrics.get('sensor_noise_
 </body></html>
 """
     from ..simulation.files import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_text(path, doc)
 

@@ -13,6 +13,18 @@ from .results import Results, Signal
 from .runner import SimulationError, run_scenario, simulate_command
 from .scenario import Profile, Scenario, ScenarioError, load_scenario, parse_scenario
 
-__all__ = ["run_scenario", "simulate_command", "SimulationError", "Results", "Signal", "Scenario",
-           "ScenarioError", "Profile", "load_scenario", "parse_scenario", "HealthEvent",
-           "HealthProfile", "paper_sequence"]
+__all__ = [
+    "run_scenario",
+    "simulate_command",
+    "SimulationError",
+    "Results",
+    "Signal",
+    "Scenario",
+    "ScenarioError",
+    "Profile",
+    "load_scenario",
+    "parse_scenario",
+    "HealthEvent",
+    "HealthProfile",
+    "paper_sequence",
+]

@@ -51,6 +51,7 @@ def write_text(target, text: str) -> Path:
 def write_csv(target, header, rows) -> Path:
     """Write a CSV file (``header``, then ``rows`` of sequences) atomically."""
     import csv
+
     with atomic_path(target) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f)
@@ -113,12 +114,14 @@ class FolderLock:
                 if pid is not None and _alive(pid):
                     raise OutputError(
                         f"output folder {self.path.parent} is in use by another turbotrack run "
-                        f"(process {pid}); wait for it or choose another --out") from None
-                _remove(self.path)          # stale: its writer is gone
+                        f"(process {pid}); wait for it or choose another --out"
+                    ) from None
+                _remove(self.path)  # stale: its writer is gone
                 continue
             except OSError as exc:
-                raise OutputError(f"cannot lock the output folder {self.path.parent}: "
-                                  f"{exc.strerror}") from None
+                raise OutputError(
+                    f"cannot lock the output folder {self.path.parent}: {exc.strerror}"
+                ) from None
             with os.fdopen(fd, "w") as f:
                 f.write(str(os.getpid()))
             return self

@@ -61,8 +61,9 @@ class HealthProfile:
         object.__setattr__(self, "_v0", health_vector(self.initial, names))
         for e in self.events:
             if e.name not in names:
-                raise ValueError(f"unknown health parameter {e.name!r} (allowed: "
-                                 f"{', '.join(names)})")
+                raise ValueError(
+                    f"unknown health parameter {e.name!r} (allowed: {', '.join(names)})"
+                )
         object.__setattr__(self, "_idx", tuple(names.index(e.name) for e in self.events))
 
     def value(self, t: float) -> np.ndarray:
@@ -71,7 +72,7 @@ class HealthProfile:
         for i, e in zip(self._idx, self.events):
             v[i] += e.amount(t)
         if np.abs(v).max() > HEALTH_LIMIT:
-            return health_vector(v, self.names)   # raises, naming the parameter
+            return health_vector(v, self.names)  # raises, naming the parameter
         return v
 
     def change_times(self) -> list[float]:
@@ -79,11 +80,17 @@ class HealthProfile:
         return sorted({e.t_s for e in self.events})
 
 
-def paper_sequence(start_s: float = 5.0, interval_s: float = 5.0, delta: float = -0.001,
-                   order=PAPER_ORDER, initial=None) -> HealthProfile:
+def paper_sequence(
+    start_s: float = 5.0,
+    interval_s: float = 5.0,
+    delta: float = -0.001,
+    order=PAPER_ORDER,
+    initial=None,
+) -> HealthProfile:
     """The paper's cumulative steps: ``delta`` on each of ``order`` every ``interval_s`` [s]."""
-    events = tuple(HealthEvent(n, "step", start_s + i * interval_s, delta)
-                   for i, n in enumerate(order))
+    events = tuple(
+        HealthEvent(n, "step", start_s + i * interval_s, delta) for i, n in enumerate(order)
+    )
     return HealthProfile(dict(initial or {}), events)
 
 

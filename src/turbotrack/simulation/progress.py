@@ -12,15 +12,23 @@ class ProgressBar:
     """``update(done)`` with ``done`` in [0, total] (absolute, not an increment); ``label`` may be
     changed between updates; ``close()`` ends the bar. ``enabled=False`` never draws."""
 
-    def __init__(self, total: int, label: str = "", enabled: bool = True, delay_s: float = 2.0,
-                 stream=None):
+    def __init__(
+        self, total: int, label: str = "", enabled: bool = True, delay_s: float = 2.0, stream=None
+    ):
         self.total = max(int(total), 1)
         self._label = label
         stream = stream if stream is not None else sys.stderr
         # disable=None: tqdm draws only on a terminal
-        self._bar = tqdm(total=self.total, desc=label, file=stream, delay=delay_s,
-                         disable=None if enabled else True, leave=False, dynamic_ncols=True,
-                         mininterval=0.2)
+        self._bar = tqdm(
+            total=self.total,
+            desc=label,
+            file=stream,
+            delay=delay_s,
+            disable=None if enabled else True,
+            leave=False,
+            dynamic_ncols=True,
+            mininterval=0.2,
+        )
         self._done = 0
 
     @property

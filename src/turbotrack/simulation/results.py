@@ -61,7 +61,7 @@ class Results:
     # ------------------------------------------------------------------ access
     @property
     def data(self) -> dict:
-        return {k: v[:self.n] for k, v in self._buf.items()}
+        return {k: v[: self.n] for k, v in self._buf.items()}
 
     @property
     def units(self) -> dict:
@@ -73,8 +73,8 @@ class Results:
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "active":
-            return self.active[:self.n]
-        return self._buf[name][:self.n]
+            return self.active[: self.n]
+        return self._buf[name][: self.n]
 
     def __len__(self) -> int:
         return self.n
@@ -98,6 +98,7 @@ class Results:
         """A pandas DataFrame (columns the signal names, plus 'active' the limiting loop);
         ``df.attrs['units']`` and ``df.attrs['descriptions']`` carry the labels."""
         import pandas as pd
+
         df = pd.DataFrame(self.data)
         df["active"] = self["active"].astype(str)
         df.attrs["units"] = dict(self.units, active="-")
@@ -108,19 +109,27 @@ class Results:
     def summary(self) -> dict:
         """A JSON-ready summary: scenario, rows, duration, error, meta, units."""
         t = self["t"]
-        return {"scenario": self.scenario, "completed": self.completed, "rows": self.n,
-                "t_end_s": float(t[-1]) if self.n else None, "error": self.error,
-                "meta": self.meta,
-                "signals": {k: {"unit": s.unit, "description": s.description}
-                            for k, s in self.signals.items()}}
+        return {
+            "scenario": self.scenario,
+            "completed": self.completed,
+            "rows": self.n,
+            "t_end_s": float(t[-1]) if self.n else None,
+            "error": self.error,
+            "meta": self.meta,
+            "signals": {
+                k: {"unit": s.unit, "description": s.description} for k, s in self.signals.items()
+            },
+        }
 
-    def write(self, out_dir, stem: str | None = None, parquet: bool = True,
-              summary: bool = True) -> dict:
+    def write(
+        self, out_dir, stem: str | None = None, parquet: bool = True, summary: bool = True
+    ) -> dict:
         """Write ``<stem>.csv`` (header ``name [unit]``), ``<stem>.parquet`` (units in the schema
         metadata) and, last, ``<stem>_summary.json`` into ``out_dir``. Each file is written under
         a temporary name and renamed when complete; a file that cannot be written raises
         :class:`~turbotrack.errors.OutputError`. Returns name -> path."""
         from .files import atomic_path, prepare_folder
+
         out = prepare_folder(out_dir)
         stem = stem or (self.scenario or "results")
         df = self.to_dataframe()
@@ -132,6 +141,7 @@ class Results:
         if parquet:
             import pyarrow as pa
             import pyarrow.parquet as pq
+
             table = pa.Table.from_pandas(df, preserve_index=False)
             md = dict(table.schema.metadata or {})
             md[b"turbotrack.units"] = json.dumps(df.attrs["units"]).encode()
@@ -148,6 +158,7 @@ class Results:
         """Write ``<stem>_summary.json`` (atomically, after every other file): ``completed`` is
         true only when the run finished and every file in ``files`` was written."""
         from .files import write_text
+
         doc = _jsonable(self.summary())
         doc["files"] = {k: str(v) for k, v in files.items()}
         path = Path(out_dir) / f"{stem}_summary.json"
@@ -158,8 +169,10 @@ class Results:
         """A PNG of the main signals: PLA, thrust, speeds, fuel/A8, T4/T5, margins, flight
         condition and health. Returns the path."""
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         t = self["t"]
         fig, axs = plt.subplots(4, 2, figsize=(12, 11), sharex=True)
         ax = axs.ravel()
@@ -205,7 +218,9 @@ class Results:
         ax[6].plot(t, self["Mach"], label="Ma [-]")
         ax[6].legend(loc="best", fontsize=8)
         ax[6].set_ylabel("flight condition")
-        health = [n for n, sg in self.signals.items() if sg.description.startswith("health modifier")]
+        health = [
+            n for n, sg in self.signals.items() if sg.description.startswith("health modifier")
+        ]
         for n in health:
             y = self[n]
             if np.any(y != 0):

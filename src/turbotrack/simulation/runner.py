@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import dataclasses
-import json
 import math
 import time
 from pathlib import Path
@@ -26,18 +25,16 @@ from ..engine.model import EngineModel
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import EngineDefinitionError, Interrupted, MatchingError, TurbotrackError
 from ..health import health_dict
-from ..sensors import DEFAULT_SENSORS, Sensor, SensorError, SensorSet
+from ..sensors import Sensor, SensorError, SensorSet
 from ..control.baseline import SpeedController, ThrustController
 from ..control.schedules import pla_to_n1c, theta2
 from ..atmosphere import flight_condition
-from ..engine.design import fc_array
 from .progress import ProgressBar
 from .warnlog import WarningLog
 from .results import Results, Signal
 from .scenario import Scenario, ScenarioError, load_scenario
 
 _log = logging.getLogger(__name__)
-
 
 
 class SimulationError(TurbotrackError, RuntimeError):
@@ -52,7 +49,7 @@ class SimulationError(TurbotrackError, RuntimeError):
 def truth_signals(engine) -> list:
     """The true-engine columns of the results: (column, registry output, unit, description):
     net thrust, the shaft speeds, the burner exit and station-5 temperatures, the burner inlet
-    pressure and each compressor's surge margin."""
+    pressure, each compressor's surge margin and its map coordinates (speed, R-line)."""
     a = engine.arch
     burner = a.elements_of("burner")[0]
     cols = [("Fn", "Fn", "N", "true net thrust")]
@@ -60,50 +57,82 @@ def truth_signals(engine) -> list:
     cols += [("T4", f"Tt{burner.st_out[0]}", "K", "true burner exit total temperature")]
     if "5" in a.stations:
         cols += [("T5", "Tt5", "K", "true station-5 (LPT exit, T46) total temperature")]
-    cols += [(f"P{burner.st_in[0]}", f"Pt{burner.st_in[0]}", "Pa",
-              "true burner inlet (compressor exit) total pressure")]
-    cols += [(f"{e.name}_SM", f"{e.name}_SM", "-", f"{e.name} surge margin")
-             for e in a.elements_of("compressor")]
+    cols += [
+        (
+            f"P{burner.st_in[0]}",
+            f"Pt{burner.st_in[0]}",
+            "Pa",
+            "true burner inlet (compressor exit) total pressure",
+        )
+    ]
+    cols += [
+        (f"{e.name}_SM", f"{e.name}_SM", "-", f"{e.name} surge margin")
+        for e in a.elements_of("compressor")
+    ]
+    for e in a.elements_of("compressor"):  # where it runs on its map (turbotrack map --run)
+        cols += [
+            (f"{e.name}_Nc", f"{e.name}_Nc", "-", f"{e.name} map corrected speed (unscaled)"),
+            (f"{e.name}_Rline", f"{e.name}_Rline", "-", f"{e.name} map R-line"),
+        ]
     return cols
 
 
 def _signals(sensors: SensorSet, engine):
     a = engine.arch
     units = {v.name: v.unit for v in a.variables}
-    s = [Signal("t", "s", "time"),
-         Signal("PLA", "deg", "power lever angle"),
-         Signal("alt", "m", "altitude"),
-         Signal("Mach", "-", "flight Mach number")]
-    s += [Signal(n, units[n], f"actuator {n} (command over the next step)")
-          for n in a.actuator_names]
+    s = [
+        Signal("t", "s", "time"),
+        Signal("PLA", "deg", "power lever angle"),
+        Signal("alt", "m", "altitude"),
+        Signal("Mach", "-", "flight Mach number"),
+    ]
+    s += [
+        Signal(n, units[n], f"actuator {n} (command over the next step)") for n in a.actuator_names
+    ]
     s += [Signal(n, "-", f"health modifier {n} (fraction)") for n in a.health_names]
     s += [Signal(c, unit, desc) for c, _, unit, desc in truth_signals(engine)]
-    s += [Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
-          Signal("N1c", "-", "measured corrected fan speed (fraction of design)"),
-          Signal("Fn_demand", "N", "thrust demand (thrust mode)"),
-          Signal("thrust_signal", "N", "thrust signal given to the thrust loop")]
-    s += [Signal(f"meas_{sn.name}", sn.unit, f"sensor {sn.name} (measured)")
-          for sn in sensors.sensors]
-    s += [Signal("iterations", "-", "Newton iterations of the step that reached t"),
-          Signal("evaluations", "-", "cycle evaluations of the step that reached t")]
+    s += [
+        Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
+        Signal("N1c", "-", "measured corrected fan speed (fraction of design)"),
+        Signal("Fn_demand", "N", "thrust demand (thrust mode)"),
+        Signal("thrust_signal", "N", "thrust signal given to the thrust loop"),
+    ]
+    s += [
+        Signal(f"meas_{sn.name}", sn.unit, f"sensor {sn.name} (measured)") for sn in sensors.sensors
+    ]
+    s += [
+        Signal("iterations", "-", "Newton iterations of the step that reached t"),
+        Signal("evaluations", "-", "cycle evaluations of the step that reached t"),
+    ]
     return s
 
 
 def _estimator_signals(est):
     s = [Signal(f"Fn_{est.name}", "N", f"net thrust estimated by {est.name}")]
-    s += [Signal(f"{est.name}_{t}", "-", f"{est.name} tuner estimate {t} (fraction)")
-          for t in est.tuner_names]
-    s += [Signal(f"{est.name}_e_{n}", "-", f"{est.name} normalized innovation / tracking error of {n}")
-          for n in est.sensor_names]
-    s += [Signal(f"{est.name}_y_{n}", _unit(n, est.engine), f"{est.name} model output {n}")
-          for n in est.sensor_names]
-    s += [Signal(f"{est.name}_failed_{n}", "-", f"{est.name} has declared sensor {n} failed (1)")
-          for n in est.sensor_names]
+    s += [
+        Signal(f"{est.name}_{t}", "-", f"{est.name} tuner estimate {t} (fraction)")
+        for t in est.tuner_names
+    ]
+    s += [
+        Signal(
+            f"{est.name}_e_{n}", "-", f"{est.name} normalized innovation / tracking error of {n}"
+        )
+        for n in est.sensor_names
+    ]
+    s += [
+        Signal(f"{est.name}_y_{n}", _unit(n, est.engine), f"{est.name} model output {n}")
+        for n in est.sensor_names
+    ]
+    s += [
+        Signal(f"{est.name}_failed_{n}", "-", f"{est.name} has declared sensor {n} failed (1)")
+        for n in est.sensor_names
+    ]
     return s
 
 
 def _unit(name, engine):
     from ..sensors import resolve
+
     return resolve(name, engine.arch)[1]
 
 
@@ -111,13 +140,16 @@ def _build_estimators(engine, sc, p0):
     """The scenario's estimators: designed at the engine design point (or the run's initial
     point), their onboard models started from the healthy engine at the run's initial inputs."""
     from ..estimation import make_estimator
+
     if not sc.estimators:
         return []
     if any(abs(v) > 0 for v in p0.health.values()):
-        acts = {n: v for n, v in zip(engine.arch.actuator_names, p0.u)
-                if n != engine.arch.variables[engine.fuel_slot].name}
-        start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts,
-                            guess=p0)
+        acts = {
+            n: v
+            for n, v in zip(engine.arch.actuator_names, p0.u)
+            if n != engine.arch.variables[engine.fuel_slot].name
+        }
+        start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts, guess=p0)
     else:
         start = p0
     ests = []
@@ -126,6 +158,7 @@ def _build_estimators(engine, sc, p0):
         kw = cfg.settings()
         if cfg.tuners == ("optimal",):
             from ..estimation import optimal_tuners
+
             kw["tuners"] = optimal_tuners(engine, point, cfg.prior_std)
         ests.append(make_estimator(cfg.kind, engine, point, start=start, dt=sc.dt_s, **kw))
     return ests
@@ -133,17 +166,23 @@ def _build_estimators(engine, sc, p0):
 
 def _check_objects(objs, sc, engine):
     from ..estimation.base import TrackingFilter
+
     names = {e.name for e in sc.estimators}
     for i, e in enumerate(objs):
         if not isinstance(e, TrackingFilter):
-            raise ScenarioError(f"estimators[{i}] passed to run_scenario is a "
-                                f"{type(e).__name__}, not a TrackingFilter")
+            raise ScenarioError(
+                f"estimators[{i}] passed to run_scenario is a "
+                f"{type(e).__name__}, not a TrackingFilter"
+            )
         if e.engine is not engine:
-            raise ScenarioError(f"estimator {e.name!r} was built on another EngineModel than the "
-                                "run's (pass the same engine to both)")
+            raise ScenarioError(
+                f"estimator {e.name!r} was built on another EngineModel than the "
+                "run's (pass the same engine to both)"
+            )
         if abs(e.dt - sc.dt_s) > 1e-12:
-            raise ScenarioError(f"estimator {e.name!r} has dt = {e.dt} s; the scenario's dt_s is "
-                                f"{sc.dt_s} s")
+            raise ScenarioError(
+                f"estimator {e.name!r} has dt = {e.dt} s; the scenario's dt_s is {sc.dt_s} s"
+            )
         if e.name in names or e.name == "true":
             raise ScenarioError(f"estimator name {e.name!r} is already used in the scenario")
         names.add(e.name)
@@ -151,12 +190,22 @@ def _check_objects(objs, sc, engine):
 
 def _sensor_set(cfg, engine) -> SensorSet:
     from ..control.baseline import control_signals
+
     ctrl = list(dict.fromkeys(control_signals(engine)))
     names = list(cfg.names) + [n for n in ctrl if n not in cfg.names]
     faults = getattr(cfg, "faults", ())
-    sens = [Sensor(n, noise=cfg.noise, amplitude=cfg.amplitude, lag_s=cfg.lag_s,
-                   quantum=cfg.quantum.get(n, 0.0), arch=engine.arch,
-                   faults=tuple(f for f in faults if f.sensor == n)) for n in names]
+    sens = [
+        Sensor(
+            n,
+            noise=cfg.noise,
+            amplitude=cfg.amplitude,
+            lag_s=cfg.lag_s,
+            quantum=cfg.quantum.get(n, 0.0),
+            arch=engine.arch,
+            faults=tuple(f for f in faults if f.sensor == n),
+        )
+        for n in names
+    ]
     return SensorSet(sens, seed=cfg.seed, arch=engine.arch)
 
 
@@ -168,6 +217,7 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
         return engine.trim(alt0, m0, sc.dT_K, wf=sc.wf(0.0), a8=a8, health=h)
     th = theta2(flight_condition(alt0, m0, sc.dT_K).Tt_K)
     from ..control.schedules import ab_fraction
+
     ab = ab_fraction(pla0)
     a8 = ctrl.a8_demand(pla0, ab)
     if sc.mode == "thrust" and ab == 0.0:
@@ -177,8 +227,9 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
     p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
     for _ in range(3 if ab > 0 and ctrl.has_ab else 0):
         wfab = ab * ctrl.r_ab * p.output(ctrl.sig_p3)
-        p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab,
-                        health=h, guess=p)
+        p = engine.trim(
+            alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab, health=h, guess=p
+        )
     return p
 
 
@@ -190,18 +241,26 @@ def _respect_limits(engine, ctrl, p, alt, mach, dT, a8, h):
     cands = [p]
     if p.output(ctrl.sig_n2) > ctrl.n2_max:
         if len(engine.arch.shafts) > 1:
-            cands.append(engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
-                                     guess=p))
+            cands.append(
+                engine.trim(alt, mach, dT, n2=ctrl.n2_max / ctrl.N2d, a8=a8, health=h, guess=p)
+            )
         else:
-            cands.append(engine.trim(alt, mach, dT, n1=ctrl.n2_max / ctrl.N2d, a8=a8, health=h,
-                                     guess=p))
+            cands.append(
+                engine.trim(alt, mach, dT, n1=ctrl.n2_max / ctrl.N2d, a8=a8, health=h, guess=p)
+            )
     if p.output(ctrl.sig_t5) > ctrl.t5_max and ctrl.sig_t5 == "T5":
         cands.append(engine.trim(alt, mach, dT, t5=ctrl.t5_max, a8=a8, health=h, guess=p))
     return min(cands, key=lambda q: q.output("Wf"))
 
 
-def run_scenario(scenario, engine: EngineModel | None = None, *, progress: bool = False,
-                 controller=None, estimators=()) -> Results:
+def run_scenario(
+    scenario,
+    engine: EngineModel | None = None,
+    *,
+    progress: bool = False,
+    controller=None,
+    estimators=(),
+) -> Results:
     """Run a scenario (a :class:`Scenario` or a path / packaged name) and return its results.
 
     ``estimators``: estimator objects (:class:`~turbotrack.estimation.TrackingFilter`
@@ -233,16 +292,21 @@ def _run(sc, engine, progress, controller, estimators):
         controller = cls(engine, dt)
     sensors = _sensor_set(sc.sensors, engine)
     if tuple(sc.health.names) != tuple(engine.health_names):
-        raise ScenarioError(f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
-                            f"are not those of engine {engine.name!r} "
-                            f"({', '.join(engine.health_names)}); name the engine in the scenario")
+        raise ScenarioError(
+            f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
+            f"are not those of engine {engine.name!r} "
+            f"({', '.join(engine.health_names)}); name the engine in the scenario"
+        )
     hp0 = sc.health.value(0.0)
     try:
         p0 = _initial_point(engine, sc, controller, hp0)
     except MatchingError as exc:
         res = Results(_signals(sensors, engine), 0, sc.name)
-        res.error = {"type": type(exc).__name__, "message": f"initial trim failed: {exc}",
-                     "time_s": 0.0}
+        res.error = {
+            "type": type(exc).__name__,
+            "message": f"initial trim failed: {exc}",
+            "time_s": 0.0,
+        }
         raise SimulationError(f"scenario {sc.name}: initial trim failed: {exc}", res, exc) from exc
     sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
     if controller is not None:
@@ -253,24 +317,45 @@ def _run(sc, engine, progress, controller, estimators):
         estimators = _build_estimators(engine, sc, p0) + extra
     except MatchingError as exc:
         res = Results(_signals(sensors, engine), 0, sc.name)
-        res.error = {"type": type(exc).__name__, "message": f"estimator set-up failed: {exc}",
-                     "time_s": 0.0}
-        raise SimulationError(f"scenario {sc.name}: estimator set-up failed: {exc}", res, exc) from exc
+        res.error = {
+            "type": type(exc).__name__,
+            "message": f"estimator set-up failed: {exc}",
+            "time_s": 0.0,
+        }
+        raise SimulationError(
+            f"scenario {sc.name}: estimator set-up failed: {exc}", res, exc
+        ) from exc
     by_name = {e.name: e for e in estimators}
     signal_source = by_name.get(sc.thrust_signal)
     n = sc.n_steps
     signals = _signals(sensors, engine)
     for e in estimators:
         signals += _estimator_signals(e)
-    res = Results(signals, n + 1, sc.name,
-                  meta={"mode": sc.mode, "dt_s": dt, "substeps": sc.substeps,
-                        "duration_s": sc.duration_s, "seed": sc.sensors.seed,
-                        "noise": sc.sensors.noise, "amplitude": sc.sensors.amplitude,
-                        "source": sc.source,
-                        "estimators": [dataclasses.asdict(e) for e in sc.estimators] +
-                                      [{"kind": type(e).__module__ + ":" + type(e).__qualname__,
-                                        "name": e.name, "object": True} for e in extra],
-                        "thrust_signal": sc.thrust_signal})
+    res = Results(
+        signals,
+        n + 1,
+        sc.name,
+        meta={
+            "mode": sc.mode,
+            "dt_s": dt,
+            "substeps": sc.substeps,
+            "duration_s": sc.duration_s,
+            "seed": sc.sensors.seed,
+            "noise": sc.sensors.noise,
+            "amplitude": sc.sensors.amplitude,
+            "source": sc.source,
+            "estimators": [dataclasses.asdict(e) for e in sc.estimators]
+            + [
+                {
+                    "kind": type(e).__module__ + ":" + type(e).__qualname__,
+                    "name": e.name,
+                    "object": True,
+                }
+                for e in extra
+            ],
+            "thrust_signal": sc.thrust_signal,
+        },
+    )
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
     sensor_names = sensors.names
     truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
@@ -315,12 +400,22 @@ def _run(sc, engine, progress, controller, estimators):
                 wfab, last, active = 0.0, {}, "open loop"
             cmd = {"Wf": wf, "A8": a8, "Wfab": wfab}
             # one row, in the order of _signals() then _estimator_signals()
-            row = [t, pla, alt, mach, *(cmd[n] for n in acts), *hp,
-                   *(out[i] for i in truth),
-                   last.get("N1c_demand", math.nan), last.get("N1c", math.nan),
-                   last.get("Fn_demand", math.nan),
-                   fn_signal if sc.mode == "thrust" else math.nan,
-                   *meas_v, it, nev]
+            row = [
+                t,
+                pla,
+                alt,
+                mach,
+                *(cmd[n] for n in acts),
+                *hp,
+                *(out[i] for i in truth),
+                last.get("N1c_demand", math.nan),
+                last.get("N1c", math.nan),
+                last.get("Fn_demand", math.nan),
+                fn_signal if sc.mode == "thrust" else math.nan,
+                *meas_v,
+                it,
+                nev,
+            ]
             for est in estimators:
                 row.append(est.thrust)
                 row.extend(est.tuners)
@@ -359,14 +454,16 @@ def _run(sc, engine, progress, controller, estimators):
     return res
 
 
-def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stream=None,
-                     engine=None) -> int:
+def simulate_command(
+    scenario_path, out_dir=None, *, progress: bool = True, stream=None, engine=None
+) -> int:
     """What ``turbotrack simulate SCENARIO [--out DIR]`` does: run the scenario, write
     ``<name>.csv``, ``<name>.parquet``, ``<name>.png`` and ``<name>_summary.json`` in ``out_dir``
     (default ``turbotrack-out/<name>``); ``engine`` (a packaged name or a definition file)
     replaces the scenario's own. Returns 0 on success, 1 when the run stopped early (the
     partial results and the error are written), 2 for an invalid scenario (nothing runs)."""
     import sys
+
     stream = stream or sys.stderr
     try:
         sc = load_scenario(scenario_path)
@@ -379,6 +476,7 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
 
     def _term(signum, frame):
         raise KeyboardInterrupt
+
     try:
         prepare_folder(out)
         lock = FolderLock(out).__enter__()
@@ -402,6 +500,7 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
         paths = res.write(out, sc.name, summary=False)
         if res.n > 1:
             from .files import atomic_path
+
             png = out / f"{sc.name}.png"
             with atomic_path(png) as tmp:
                 res.plot(tmp)
@@ -415,11 +514,15 @@ def simulate_command(scenario_path, out_dir=None, *, progress: bool = True, stre
         lock.__exit__(None, None, None)
     if code == 0:
         rt = res.meta.get("realtime_factor")
-        _log.info(f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
-              f"real-time factor {rt:.1f}; wrote {out}")
+        _log.info(
+            f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
+            f"real-time factor {rt:.1f}; wrote {out}"
+        )
     elif code == 130:
-        _log.info(f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
-              "(summary: completed false)")
+        _log.info(
+            f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
+            "(summary: completed false)"
+        )
     return code
 
 

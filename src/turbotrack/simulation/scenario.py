@@ -91,8 +91,20 @@ class ScenarioError(TurbotrackError, ValueError):
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
 ESTIMATOR_KINDS = ("KTF", "CTF", "EKF")
-_ESTIMATOR_KEYS = {"kind", "name", "mode", "design", "q", "r", "bounds", "tuners", "design_point",
-                   "fault_limit", "fault_persist_s", "prior_std"}
+_ESTIMATOR_KEYS = {
+    "kind",
+    "name",
+    "mode",
+    "design",
+    "q",
+    "r",
+    "bounds",
+    "tuners",
+    "design_point",
+    "fault_limit",
+    "fault_persist_s",
+    "prior_std",
+}
 
 
 @dataclass(frozen=True)
@@ -111,12 +123,16 @@ class EstimatorConfig:
     fault_limit: float = 0.02
     fault_persist_s: float = 0.06
     prior_std: float = 0.02
-    options: tuple = ()          # a plug-in's own settings: ((key, value), ...), passed through
+    options: tuple = ()  # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
         """Keyword arguments of the estimator's constructor."""
-        kw = {"tuners": self.tuners, "name": self.name, "fault_limit": self.fault_limit,
-              "fault_persist_s": self.fault_persist_s}
+        kw = {
+            "tuners": self.tuners,
+            "name": self.name,
+            "fault_limit": self.fault_limit,
+            "fault_persist_s": self.fault_persist_s,
+        }
         if is_plugin(self.kind):
             kw.update(_thaw(self.options))
             return kw
@@ -178,16 +194,20 @@ def _estimators(est, health_names) -> tuple:
     for i, e in enumerate(est):
         where = f"estimators[{i}]"
         if "kind" not in e:
-            raise ScenarioError(f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)}, "
-                                "or a class by import path, 'package.module:ClassName')")
+            raise ScenarioError(
+                f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)}, "
+                "or a class by import path, 'package.module:ClassName')"
+            )
         if isinstance(e["kind"], str) and is_plugin(e["kind"]):
             out.append(_plugin(e, where, health_names, names))
             continue
         _unknown(e, _ESTIMATOR_KEYS, where)
         if not isinstance(e["kind"], str) or e["kind"] not in ESTIMATOR_KINDS:
-            raise ScenarioError(f"{where}.kind = {e['kind']!r} is not one of "
-                                f"{', '.join(ESTIMATOR_KINDS)} nor a class by import path "
-                                "('package.module:ClassName')")
+            raise ScenarioError(
+                f"{where}.kind = {e['kind']!r} is not one of "
+                f"{', '.join(ESTIMATOR_KINDS)} nor a class by import path "
+                "('package.module:ClassName')"
+            )
         kind = e["kind"]
         name = _string(e.get("name", kind), f"{where}.name")
         if name in names or name == "true":
@@ -196,11 +216,14 @@ def _estimators(est, health_names) -> tuple:
         kw = {"kind": kind, "name": name}
         if kind == "KTF":
             kw["mode"] = _string(e.get("mode", "indirect"), f"{where}.mode", ("indirect", "direct"))
-            kw["design"] = _string(e.get("design", "continuous"), f"{where}.design",
-                                   ("continuous", "discrete"))
+            kw["design"] = _string(
+                e.get("design", "continuous"), f"{where}.design", ("continuous", "discrete")
+            )
             if "bounds" in e:
-                raise ScenarioError(f"{where}.bounds is a CTF and EKF setting: the KTF does not "
-                                    "clip its tuners (remove it, or use kind = 'CTF' or 'EKF')")
+                raise ScenarioError(
+                    f"{where}.bounds is a CTF and EKF setting: the KTF does not "
+                    "clip its tuners (remove it, or use kind = 'CTF' or 'EKF')"
+                )
         else:
             for k in ("mode", "design"):
                 if k in e:
@@ -221,23 +244,27 @@ def _estimators(est, health_names) -> tuple:
             if kind == "EKF":
                 raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
             kw["tuners"] = ("optimal",)
-            kw["prior_std"] = _number(e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2,
-                                      lo_open=True)
+            kw["prior_std"] = _number(
+                e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2, lo_open=True
+            )
         elif "prior_std" in e:
             raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
         elif "tuners" in e:
             t = e["tuners"]
             if not isinstance(t, list) or not t:
-                raise ScenarioError(f"{where}.tuners must be 'optimal' or a non-empty list of "
-                                    "health names")
+                raise ScenarioError(
+                    f"{where}.tuners must be 'optimal' or a non-empty list of health names"
+                )
             for j, n in enumerate(t):
                 _string(n, f"{where}.tuners[{j}]", health_names)
             kw["tuners"] = tuple(t)
-        kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
-                                     ("design", "initial"))
+        kw["design_point"] = _string(
+            e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
+        )
         kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-        kw["fault_persist_s"] = _number(e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s",
-                                        0.0, 10.0)
+        kw["fault_persist_s"] = _number(
+            e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
+        )
         out.append(EstimatorConfig(**kw))
     return tuple(out)
 
@@ -246,6 +273,7 @@ def _plugin(e, where, health_names, names) -> EstimatorConfig:
     """A user's estimator: the class is imported now (a clear error if it cannot be); the keys
     other than the common ones are its own settings, passed to its constructor."""
     from ..estimation.base import load_plugin
+
     kind = e["kind"]
     try:
         load_plugin(kind)
@@ -263,21 +291,40 @@ def _plugin(e, where, health_names, names) -> EstimatorConfig:
         for j, n in enumerate(t):
             _string(n, f"{where}.tuners[{j}]", health_names)
         kw["tuners"] = tuple(t)
-    kw["design_point"] = _string(e.get("design_point", "design"), f"{where}.design_point",
-                                 ("design", "initial"))
+    kw["design_point"] = _string(
+        e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
+    )
     kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-    kw["fault_persist_s"] = _number(e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s",
-                                    0.0, 10.0)
+    kw["fault_persist_s"] = _number(
+        e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
+    )
     kw["options"] = tuple((k, _freeze(v)) for k, v in e.items() if k not in _PLUGIN_KEYS)
     return EstimatorConfig(**kw)
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")
-_TOP = {"name", "description", "engine", "duration_s", "dt_s", "substeps", "control", "profiles",
-        "health", "sensors", "estimators"}
+_TOP = {
+    "name",
+    "description",
+    "engine",
+    "duration_s",
+    "dt_s",
+    "substeps",
+    "control",
+    "profiles",
+    "health",
+    "sensors",
+    "estimators",
+}
 _CONTROL = {"mode", "thrust_signal"}
-_PROFILES = {"pla_deg": (20.0, 115.0), "alt_m": ALT_RANGE, "mach": MACH_RANGE,
-             "dT_K": (-80.0, 80.0), "wf_kg_s": (1e-4, 20.0), "a8_m2": (1e-3, 10.0)}
+_PROFILES = {
+    "pla_deg": (20.0, 115.0),
+    "alt_m": ALT_RANGE,
+    "mach": MACH_RANGE,
+    "dT_K": (-80.0, 80.0),
+    "wf_kg_s": (1e-4, 20.0),
+    "a8_m2": (1e-3, 10.0),
+}
 _HEALTH = {"initial", "events"}
 _EVENT = {"name", "kind", "t_s", "delta", "duration_s"}
 _SENSORS = {"names", "noise", "amplitude", "seed", "lag_s", "quantum", "faults"}
@@ -309,7 +356,7 @@ class SensorConfig:
     seed: int = 0
     lag_s: float = 0.0
     quantum: dict = field(default_factory=dict)
-    faults: tuple = ()          # SensorFault
+    faults: tuple = ()  # SensorFault
 
 
 @dataclass(frozen=True)
@@ -333,7 +380,7 @@ class Scenario:
     sensors: SensorConfig = SensorConfig()
     estimators: tuple = ()
     source: str = ""
-    engine: str | None = None     # packaged engine name or definition path (None: reference)
+    engine: str | None = None  # packaged engine name or definition path (None: reference)
 
     @property
     def n_steps(self) -> int:
@@ -343,6 +390,7 @@ class Scenario:
         """A copy with some fields replaced (re-validated through :func:`parse_scenario` is not
         done: use for programmatic variants such as a different seed or step)."""
         from dataclasses import replace
+
         return replace(self, **kw)
 
 
@@ -391,8 +439,10 @@ def _profile(v, where, lo, hi, duration):
             raise ScenarioError(f"{w} must be a [t_s, value] pair, got {pair!r}")
         t = _number(pair[0], f"{w} time", 0.0, duration)
         if ts and t < ts[-1]:
-            raise ScenarioError(f"{w} time {t:g} s is before the previous breakpoint "
-                                f"{ts[-1]:g} s (times must not decrease)")
+            raise ScenarioError(
+                f"{w} time {t:g} s is before the previous breakpoint "
+                f"{ts[-1]:g} s (times must not decrease)"
+            )
         ts.append(t)
         vs.append(_number(pair[1], f"{w} value", lo, hi))
     return Profile(tuple(ts), tuple(vs))
@@ -411,25 +461,33 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     if duration < dt:
         raise ScenarioError(f"duration_s = {duration:g} is shorter than dt_s = {dt:g}")
     if duration / dt > MAX_SAMPLES:
-        raise ScenarioError(f"duration_s / dt_s = {duration / dt:.3g} samples is above the limit "
-                            f"{MAX_SAMPLES} (the results are held in memory): raise dt_s or "
-                            "shorten the run")
+        raise ScenarioError(
+            f"duration_s / dt_s = {duration / dt:.3g} samples is above the limit "
+            f"{MAX_SAMPLES} (the results are held in memory): raise dt_s or "
+            "shorten the run"
+        )
     sub = d.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 50:
         raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
     if "name" in d:
         name = _string(d["name"], "name")
-    else:                               # from the file name, made safe for output file names
+    else:  # from the file name, made safe for output file names
         name = re.sub(r"[^A-Za-z0-9_.-]", "_", Path(source).stem).lstrip(".")[:100] or "scenario"
     if not _SAFE_NAME.fullmatch(name):
-        raise ScenarioError(f"name = {name!r}: a scenario name names its output files: 1-100 "
-                            "letters, digits, '_', '-' or '.', not starting with '.'")
+        raise ScenarioError(
+            f"name = {name!r}: a scenario name names its output files: 1-100 "
+            "letters, digits, '_', '-' or '.', not starting with '.'"
+        )
     desc = _string(d.get("description", ""), "description")
     engine = None
     if "engine" in d:
         engine = _string(d["engine"], "engine")
-        if engine not in PACKAGED_ENGINES and not Path(engine).is_absolute() and source and \
-                Path(source).parent != Path(""):
+        if (
+            engine not in PACKAGED_ENGINES
+            and not Path(engine).is_absolute()
+            and source
+            and Path(source).parent != Path("")
+        ):
             engine = str(Path(source).parent / engine)
     try:
         arch = load_engine(engine).arch
@@ -444,8 +502,11 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
 
     prof = _table(d, "profiles", "profiles")
     _unknown(prof, set(_PROFILES), "profiles")
-    p = {k: _profile(prof[k], f"profiles.{k}", *_PROFILES[k], duration)
-         for k in _PROFILES if k in prof}
+    p = {
+        k: _profile(prof[k], f"profiles.{k}", *_PROFILES[k], duration)
+        for k in _PROFILES
+        if k in prof
+    }
     if "dT_K" in p and len(p["dT_K"].t) > 1:
         raise ScenarioError("profiles.dT_K must be a constant number")
     if mode == "fuel":
@@ -461,8 +522,9 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     initial = _table(ht, "initial", "health.initial")
     for k, v in initial.items():
         if k not in HEALTH_NAMES:
-            raise ScenarioError(f"health.initial.{k}: unknown health parameter "
-                                f"(allowed: {', '.join(HEALTH_NAMES)})")
+            raise ScenarioError(
+                f"health.initial.{k}: unknown health parameter (allowed: {', '.join(HEALTH_NAMES)})"
+            )
         _number(v, f"health.initial.{k}", -HEALTH_LIMIT, HEALTH_LIMIT)
     events = ht.get("events", [])
     if not isinstance(events, list):
@@ -492,8 +554,10 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     for e in evs:
         total[e.name] = total.get(e.name, 0.0) + e.delta
         if abs(total[e.name]) > HEALTH_LIMIT:
-            raise ScenarioError(f"health: cumulative {e.name} reaches {total[e.name]:g}, outside "
-                                f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]")
+            raise ScenarioError(
+                f"health: cumulative {e.name} reaches {total[e.name]:g}, outside "
+                f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]"
+            )
 
     st = _table(d, "sensors", "sensors")
     _unknown(st, _SENSORS, "sensors")
@@ -537,28 +601,45 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
         dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
         fl.append(SensorFault(sname, kind, t_s, value, dur))
-    scfg = SensorConfig(tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()},
-                        tuple(fl))
+    scfg = SensorConfig(
+        tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()}, tuple(fl)
+    )
 
     est = _estimators(d.get("estimators", []), HEALTH_NAMES)
     if signal != "true" and signal not in {e.name for e in est}:
-        raise ScenarioError(f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
-                            f"the scenario's estimators ({', '.join(e.name for e in est) or 'none'})")
+        raise ScenarioError(
+            f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
+            f"the scenario's estimators ({', '.join(e.name for e in est) or 'none'})"
+        )
     if signal != "true" and mode != "thrust":
-        raise ScenarioError("control.thrust_signal names an estimator: that needs control.mode = 'thrust'")
+        raise ScenarioError(
+            "control.thrust_signal names an estimator: that needs control.mode = 'thrust'"
+        )
 
-    return Scenario(name=name, duration_s=duration, dt_s=dt, substeps=sub, description=desc,
-                    mode=mode, thrust_signal=signal,
-                    pla=p.get("pla_deg", Profile.constant(70.0)),
-                    alt=p.get("alt_m", Profile.constant(0.0)),
-                    mach=p.get("mach", Profile.constant(0.0)),
-                    dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
-                    wf=p.get("wf_kg_s"), a8=p.get("a8_m2"), health=hprof, sensors=scfg,
-                    estimators=tuple(est), source=source, engine=engine)
+    return Scenario(
+        name=name,
+        duration_s=duration,
+        dt_s=dt,
+        substeps=sub,
+        description=desc,
+        mode=mode,
+        thrust_signal=signal,
+        pla=p.get("pla_deg", Profile.constant(70.0)),
+        alt=p.get("alt_m", Profile.constant(0.0)),
+        mach=p.get("mach", Profile.constant(0.0)),
+        dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
+        wf=p.get("wf_kg_s"),
+        a8=p.get("a8_m2"),
+        health=hprof,
+        sensors=scfg,
+        estimators=tuple(est),
+        source=source,
+        engine=engine,
+    )
 
 
-MAX_FILE_BYTES = 1_000_000     # a scenario file larger than this is refused
-MAX_SAMPLES = 1_000_000        # duration_s / dt_s (the results are held in memory)
+MAX_FILE_BYTES = 1_000_000  # a scenario file larger than this is refused
+MAX_SAMPLES = 1_000_000  # duration_s / dt_s (the results are held in memory)
 
 
 def load_scenario(path) -> Scenario:
@@ -566,8 +647,10 @@ def load_scenario(path) -> Scenario:
     (``'P1'``, ``'P2'``, ``'P5'``). Raises :class:`ScenarioError`."""
     text, source = _read(path)
     if len(text) > MAX_FILE_BYTES:
-        raise ScenarioError(f"{source}: {len(text)} characters: a scenario file is at most "
-                            f"{MAX_FILE_BYTES} (is this a scenario?)")
+        raise ScenarioError(
+            f"{source}: {len(text)} characters: a scenario file is at most "
+            f"{MAX_FILE_BYTES} (is this a scenario?)"
+        )
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -592,8 +675,9 @@ def _read(path):
         try:
             return p.read_text(encoding="utf-8"), str(p)
         except UnicodeDecodeError as exc:
-            raise ScenarioError(f"{p}: not a UTF-8 text file (byte {exc.start}: "
-                                f"{exc.reason})") from None
+            raise ScenarioError(
+                f"{p}: not a UTF-8 text file (byte {exc.start}: {exc.reason})"
+            ) from None
         except OSError as exc:
             raise ScenarioError(f"{p}: cannot read the scenario file: {exc.strerror}") from None
     name = str(path)
@@ -602,8 +686,9 @@ def _read(path):
     res = resources.files("turbotrack") / "scenarios" / f"{name}.toml"
     if "/" not in name and res.is_file():
         return res.read_text(encoding="utf-8"), f"{name}.toml (packaged)"
-    raise ScenarioError(f"scenario file {path!s} not found (packaged scenarios: "
-                        f"{', '.join(packaged_scenarios())})")
+    raise ScenarioError(
+        f"scenario file {path!s} not found (packaged scenarios: {', '.join(packaged_scenarios())})"
+    )
 
 
 def retarget(sc: Scenario, engine) -> Scenario:
@@ -617,6 +702,7 @@ def retarget(sc: Scenario, engine) -> Scenario:
     by its default (every efficiency, at most as many as sensors)."""
     from dataclasses import replace
     from ..sensors import SensorError
+
     names = tuple(engine.health_names)
     free = [n for n in names if n.endswith("_eff")]
     used = [n for n in list(sc.health.initial) + [e.name for e in sc.health.events] if n in names]
@@ -640,13 +726,30 @@ def retarget(sc: Scenario, engine) -> Scenario:
             pass
     sens = sens + [n for n in ctrl if n not in sens] if len(sens) < len(sc.sensors.names) else sens
     faults = tuple(f for f in sc.sensors.faults if f.sensor in sens)
-    sensors = replace(sc.sensors, names=tuple(sens), faults=faults,
-                      quantum={k: v for k, v in sc.sensors.quantum.items() if k in sens})
-    effs = tuple(n for n in names if n.endswith("_eff"))[:len(sens)]
-    ests = tuple(e if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
-                 else replace(e, tuners=effs) for e in sc.estimators)
+    sensors = replace(
+        sc.sensors,
+        names=tuple(sens),
+        faults=faults,
+        quantum={k: v for k, v in sc.sensors.quantum.items() if k in sens},
+    )
+    effs = tuple(n for n in names if n.endswith("_eff"))[: len(sens)]
+    ests = tuple(
+        e
+        if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
+        else replace(e, tuners=effs)
+        for e in sc.estimators
+    )
     return replace(sc, health=health, sensors=sensors, estimators=ests)
 
 
-__all__ = ["Scenario", "ScenarioError", "Profile", "SensorConfig", "load_scenario",
-           "parse_scenario", "packaged_scenarios", "MODES", "retarget"]
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "Profile",
+    "SensorConfig",
+    "load_scenario",
+    "parse_scenario",
+    "packaged_scenarios",
+    "MODES",
+    "retarget",
+]

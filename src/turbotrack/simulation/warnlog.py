@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import warnings
 
-MAX_DISTINCT = 20        # distinct messages kept per run; the rest are counted
+MAX_DISTINCT = 20  # distinct messages kept per run; the rest are counted
 
 
 class WarningLog:
@@ -50,8 +50,13 @@ class WarningLog:
     def to_list(self) -> list:
         out = [dict(e) for e in self.entries]
         if self.dropped:
-            out.append({"category": "(more)", "message": f"{self.dropped} more warnings of "
-                        f"other messages not kept", "count": self.dropped})
+            out.append(
+                {
+                    "category": "(more)",
+                    "message": f"{self.dropped} more warnings of other messages not kept",
+                    "count": self.dropped,
+                }
+            )
         return out
 
 

@@ -43,8 +43,16 @@ _log = logging.getLogger(__name__)
 
 TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
 #: B1's wear [fraction]: within the 1-3 % of the spec, flows included
-WEAR = {"fan_eff": -0.02, "fan_flow": -0.02, "hpc_eff": -0.02, "hpc_flow": -0.03,
-        "hpt_eff": -0.015, "hpt_flow": -0.01, "lpt_eff": -0.01, "lpt_flow": -0.01}
+WEAR = {
+    "fan_eff": -0.02,
+    "fan_flow": -0.02,
+    "hpc_eff": -0.02,
+    "hpc_flow": -0.03,
+    "hpt_eff": -0.015,
+    "hpt_flow": -0.01,
+    "lpt_eff": -0.01,
+    "lpt_flow": -0.01,
+}
 B3_FAULT = 0.02
 
 
@@ -70,15 +78,24 @@ def study_b1(engine=None, quick=False) -> dict:
     t0, ramp, dur = (1.0, 2.0, 12.0) if quick else (2.0, 10.0, 60.0)
     rows = []
     for alt, mach in ((0.0, 0.0), (5000.0, 1.0)):
-        d = {"name": f"B1_H{alt:.0f}_M{mach:.1f}", "duration_s": dur,
-             "profiles": {"pla_deg": 70.0, "alt_m": alt, "mach": mach},
-             "health": {"events": [{"name": n, "kind": "ramp", "t_s": t0, "delta": v,
-                                    "duration_s": ramp} for n, v in WEAR.items()]},
-             "estimators": [{"kind": "KTF"}, {"kind": "CTF"},
-                            {"kind": "CTF", "name": "CTF_wide", "bounds": [-0.3, 0.3]},
-                            {"kind": "KTF", "name": "KTF_opt", "tuners": "optimal"},
-                            {"kind": "CTF", "name": "CTF_opt", "tuners": "optimal",
-                             "bounds": [-0.3, 0.3]}]}
+        d = {
+            "name": f"B1_H{alt:.0f}_M{mach:.1f}",
+            "duration_s": dur,
+            "profiles": {"pla_deg": 70.0, "alt_m": alt, "mach": mach},
+            "health": {
+                "events": [
+                    {"name": n, "kind": "ramp", "t_s": t0, "delta": v, "duration_s": ramp}
+                    for n, v in WEAR.items()
+                ]
+            },
+            "estimators": [
+                {"kind": "KTF"},
+                {"kind": "CTF"},
+                {"kind": "CTF", "name": "CTF_wide", "bounds": [-0.3, 0.3]},
+                {"kind": "KTF", "name": "KTF_opt", "tuners": "optimal"},
+                {"kind": "CTF", "name": "CTF_opt", "tuners": "optimal", "bounds": [-0.3, 0.3]},
+            ],
+        }
         res, err = _run(d, engine)
         row = {"alt_m": alt, "mach": mach, "error": err}
         if res is not None and err is None:
@@ -88,23 +105,37 @@ def study_b1(engine=None, quick=False) -> dict:
                 for tn in names:
                     row[f"{f}_{tn}_pct"] = 100.0 * float(res[f"{f}_{tn}"][-1])
                 row[f"{f}_max_residual_pct"] = 100.0 * max(
-                    abs(float(res[f"{f}_e_{s}"][-1])) for s in ("N1", "N2", "P3", "T5"))
+                    abs(float(res[f"{f}_e_{s}"][-1])) for s in ("N1", "N2", "P3", "T5")
+                )
             row["true_thrust_change_pct"] = 100.0 * (res["Fn"][-1] / res["Fn"][0] - 1.0)
         rows.append(row)
-    return {"id": "B1", "wear": WEAR,
-            "filters": {"KTF": "paper's Q, R", "CTF": "tuner bounds +-10 %",
-                        "CTF_wide": "tuner bounds +-30 %",
-                        "KTF_opt": "optimal tuners (prior std 2 % on all 8 parameters)",
-                        "CTF_opt": "optimal tuners, bounds +-30 %"}, "ramp_s": [t0, t0 + ramp], "duration_s": dur,
-            "tuners": TUNERS, "rows": rows}
+    return {
+        "id": "B1",
+        "wear": WEAR,
+        "filters": {
+            "KTF": "paper's Q, R",
+            "CTF": "tuner bounds +-10 %",
+            "CTF_wide": "tuner bounds +-30 %",
+            "KTF_opt": "optimal tuners (prior std 2 % on all 8 parameters)",
+            "CTF_opt": "optimal tuners, bounds +-30 %",
+        },
+        "ramp_s": [t0, t0 + ramp],
+        "duration_s": dur,
+        "tuners": TUNERS,
+        "rows": rows,
+    }
 
 
 # ------------------------------------------------------------------ B2
 def _grid(quick):
     if quick:
         return [(0.0, 0.0, 70.0), (8000.0, 1.0, 55.0)]
-    return [(alt, mach, pla) for alt in (0.0, 4000.0, 8000.0, 12000.0)
-            for mach in (0.0, 0.5, 1.0, 1.5) for pla in (45.0, 70.0)]
+    return [
+        (alt, mach, pla)
+        for alt in (0.0, 4000.0, 8000.0, 12000.0)
+        for mach in (0.0, 0.5, 1.0, 1.5)
+        for pla in (45.0, 70.0)
+    ]
 
 
 def study_b2(engine=None, quick=False) -> dict:
@@ -113,12 +144,18 @@ def study_b2(engine=None, quick=False) -> dict:
     t0, dur = (1.0, 8.0) if quick else (2.0, 40.0)
     rows = []
     for alt, mach, pla in _grid(quick):
-        d = {"name": f"B2_H{alt:.0f}_M{mach:.1f}_P{pla:.0f}", "duration_s": dur,
-             "profiles": {"pla_deg": pla, "alt_m": alt, "mach": mach},
-             "health": {"events": [{"name": n, "t_s": t0, "delta": -0.001} for n in TUNERS]},
-             "estimators": [{"kind": "KTF"}, {"kind": "CTF"},
-                            {"kind": "KTF", "name": "KTF_local", "design_point": "initial"},
-                            {"kind": "CTF", "name": "CTF_local", "design_point": "initial"}]}
+        d = {
+            "name": f"B2_H{alt:.0f}_M{mach:.1f}_P{pla:.0f}",
+            "duration_s": dur,
+            "profiles": {"pla_deg": pla, "alt_m": alt, "mach": mach},
+            "health": {"events": [{"name": n, "t_s": t0, "delta": -0.001} for n in TUNERS]},
+            "estimators": [
+                {"kind": "KTF"},
+                {"kind": "CTF"},
+                {"kind": "KTF", "name": "KTF_local", "design_point": "initial"},
+                {"kind": "CTF", "name": "CTF_local", "design_point": "initial"},
+            ],
+        }
         res, err = _run(d, engine)
         row = {"alt_m": alt, "mach": mach, "pla_deg": pla, "error": err}
         if res is not None and err is None:
@@ -127,11 +164,18 @@ def study_b2(engine=None, quick=False) -> dict:
             for f in ("KTF", "CTF", "KTF_local", "CTF_local"):
                 row[f"{f}_final_error_pct"] = _final_error(res, f)
         rows.append(row)
-    return {"id": "B2", "duration_s": dur, "degradation": {n: -0.001 for n in TUNERS},
-            "filters": {"KTF": "designed at the design point", "CTF": "designed at the design point",
-                        "KTF_local": "designed at the run's operating point",
-                        "CTF_local": "designed at the run's operating point"},
-            "rows": rows}
+    return {
+        "id": "B2",
+        "duration_s": dur,
+        "degradation": {n: -0.001 for n in TUNERS},
+        "filters": {
+            "KTF": "designed at the design point",
+            "CTF": "designed at the design point",
+            "KTF_local": "designed at the run's operating point",
+            "CTF_local": "designed at the run's operating point",
+        },
+        "rows": rows,
+    }
 
 
 # ------------------------------------------------------------------ B3
@@ -142,9 +186,13 @@ def study_b3(engine=None, quick=False) -> dict:
     faults = TUNERS[:1] if quick else TUNERS
     rows = []
     for fault in faults:
-        d = {"name": f"B3_{fault}", "duration_s": dur, "profiles": {"pla_deg": 70.0},
-             "health": {"events": [{"name": fault, "t_s": t0, "delta": -B3_FAULT}]},
-             "estimators": [{"kind": "KTF"}, {"kind": "CTF"}]}
+        d = {
+            "name": f"B3_{fault}",
+            "duration_s": dur,
+            "profiles": {"pla_deg": 70.0},
+            "health": {"events": [{"name": fault, "t_s": t0, "delta": -B3_FAULT}]},
+            "estimators": [{"kind": "KTF"}, {"kind": "CTF"}],
+        }
         res, err = _run(d, engine)
         row = {"fault": fault, "size_pct": -100.0 * B3_FAULT, "error": err}
         if res is not None and err is None:
@@ -160,18 +208,28 @@ def study_b3(engine=None, quick=False) -> dict:
                 # smearing: the largest excursion of another tuner after the fault, relative to
                 # the fault size
                 others = [tn for tn in TUNERS if tn != fault]
-                row[f"{f}_smear_peak_pct_of_fault"] = 100.0 * max(
-                    float(np.max(np.abs(res[f"{f}_{tn}"][t >= t0]))) for tn in others) / B3_FAULT
-                row[f"{f}_smear_final_pct_of_fault"] = 100.0 * max(
-                    abs(est[tn]) for tn in others) / B3_FAULT
+                row[f"{f}_smear_peak_pct_of_fault"] = (
+                    100.0
+                    * max(float(np.max(np.abs(res[f"{f}_{tn}"][t >= t0]))) for tn in others)
+                    / B3_FAULT
+                )
+                row[f"{f}_smear_final_pct_of_fault"] = (
+                    100.0 * max(abs(est[tn]) for tn in others) / B3_FAULT
+                )
         rows.append(row)
     return {"id": "B3", "duration_s": dur, "fault_at_s": t0, "rows": rows}
 
 
 # ------------------------------------------------------------------ B6
-B6_FAULTS = (("T5", "bias", 0.03), ("P3", "bias", -0.025), ("P3", "bias", 0.01),
-             ("P3", "drift", 0.005), ("N2", "stuck", 0.0), ("T5", "dropout", 0.0),
-             ("N1", "dropout", 0.0))
+B6_FAULTS = (
+    ("T5", "bias", 0.03),
+    ("P3", "bias", -0.025),
+    ("P3", "bias", 0.01),
+    ("P3", "drift", 0.005),
+    ("N2", "stuck", 0.0),
+    ("T5", "dropout", 0.0),
+    ("N1", "dropout", 0.0),
+)
 
 
 def study_b6(engine=None, quick=False) -> dict:
@@ -184,15 +242,27 @@ def study_b6(engine=None, quick=False) -> dict:
     for sensor, kind, value in faults:
         for screening in (True, False):
             fl = 0.02 if screening else 0.0
-            d = {"name": f"B6_{sensor}_{kind}", "duration_s": dur, "profiles": {"pla_deg": 70.0},
-                 "health": {"events": [{"name": "hpc_eff", "t_s": 2.0, "delta": -0.002}]},
-                 "sensors": {"faults": [{"sensor": sensor, "kind": kind, "t_s": t_f,
-                                         "value": value}]},
-                 "estimators": [{"kind": "KTF", "fault_limit": fl},
-                                {"kind": "CTF", "fault_limit": fl}]}
+            d = {
+                "name": f"B6_{sensor}_{kind}",
+                "duration_s": dur,
+                "profiles": {"pla_deg": 70.0},
+                "health": {"events": [{"name": "hpc_eff", "t_s": 2.0, "delta": -0.002}]},
+                "sensors": {
+                    "faults": [{"sensor": sensor, "kind": kind, "t_s": t_f, "value": value}]
+                },
+                "estimators": [
+                    {"kind": "KTF", "fault_limit": fl},
+                    {"kind": "CTF", "fault_limit": fl},
+                ],
+            }
             res, err = _run(d, engine)
-            row = {"sensor": sensor, "fault": kind, "value": value, "screening": screening,
-                   "error": err}
+            row = {
+                "sensor": sensor,
+                "fault": kind,
+                "value": value,
+                "screening": screening,
+                "error": err,
+            }
             if res is not None and err is None:
                 t = res["t"]
                 for f in ("KTF", "CTF"):
@@ -200,8 +270,7 @@ def study_b6(engine=None, quick=False) -> dict:
                     row[f"{f}_final_error_pct"] = _final_error(res, f)
                     row[f"{f}_peak_error_after_fault_pct"] = float(np.max(np.abs(e[t >= t_f])))
                     ev = res.meta["sensor_faults_declared"][f]
-                    row[f"{f}_declared"] = ";".join(f"{x['sensor']}@{x['time_s']:.2f}s"
-                                                    for x in ev)
+                    row[f"{f}_declared"] = ";".join(f"{x['sensor']}@{x['time_s']:.2f}s" for x in ev)
             rows.append(row)
     return {"id": "B6", "duration_s": dur, "fault_at_s": t_f, "rows": rows}
 
@@ -214,6 +283,7 @@ def study_b5(engine=None, quick=False) -> dict:
     from .metrics import noise_std, steady_errors
     from .paper import build_experiments
     from ..simulation.scenario import EstimatorConfig
+
     engine = engine or EngineModel()
     rows = []
     for exp_id, exp in build_experiments(quick).items():
@@ -226,17 +296,23 @@ def study_b5(engine=None, quick=False) -> dict:
             t = res["t"]
             for f in ("KTF", "CTF", "EKF"):
                 e = thrust_error_pct(res["Fn_" + f], res["Fn"])
-                row[f"{f}_steady_error_pct"] = [round(v, 6) for v in
-                                                steady_errors(t, e, exp.events)]
+                row[f"{f}_steady_error_pct"] = [
+                    round(v, 6) for v in steady_errors(t, e, exp.events)
+                ]
                 row[f"{f}_peak_error_pct"] = float(np.max(np.abs(e[t >= 1.0])))
                 if exp_id == "P6":
                     row[f"{f}_noise_std_pct"] = float(np.nanmean(noise_std(t, e, exp.events)))
         rows.append(row)
-    return {"id": "B5", "filters": {"KTF": "paper's, designed at the design point",
-                                    "CTF": "ours, designed at the design point",
-                                    "EKF": "nonlinear onboard model, discrete Kalman gain "
-                                           "redesigned every 1 s at the current point"},
-            "rows": rows}
+    return {
+        "id": "B5",
+        "filters": {
+            "KTF": "paper's, designed at the design point",
+            "CTF": "ours, designed at the design point",
+            "EKF": "nonlinear onboard model, discrete Kalman gain "
+            "redesigned every 1 s at the current point",
+        },
+        "rows": rows,
+    }
 
 
 def _run_scenario_obj(sc, engine):
@@ -258,6 +334,7 @@ STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B5": study_b5, "B6":
 def _write(out: Path, doc: dict):
     """The study's files, each atomic, the JSON (the record of completion) last."""
     from ..simulation.files import write_csv, write_text
+
     sid = doc["id"]
     keys = sorted({k for r in doc["rows"] for k in r})
     write_csv(out / f"{sid}.csv", keys, [[r.get(k, "") for k in keys] for r in doc["rows"]])
@@ -268,14 +345,15 @@ def _write(out: Path, doc: dict):
 
 def _b2_figure(path, doc):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     rows = [r for r in doc["rows"] if r.get("error") is None]
     labels = [f"H{r['alt_m'] / 1000:.0f} Ma{r['mach']:.1f} P{r['pla_deg']:.0f}" for r in rows]
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(rows) + 2), 4.2))
-    for k, (f, style) in enumerate((("KTF", "o"), ("KTF_local", "s"), ("CTF", "^"),
-                                    ("CTF_local", "v"))):
+    for f, style in (("KTF", "o"), ("KTF_local", "s"), ("CTF", "^"), ("CTF_local", "v")):
         ax.plot(x, [abs(r[f + "_final_error_pct"]) for r in rows], style, label=f, ms=5)
     ax.set_yscale("symlog", linthresh=1e-4)
     ax.set_xticks(x, labels, rotation=70, fontsize=7)
@@ -285,6 +363,7 @@ def _b2_figure(path, doc):
     ax.legend(fontsize=8)
     fig.tight_layout()
     from ..simulation.files import save_figure
+
     try:
         save_figure(fig, path, dpi=110)
     finally:
@@ -295,6 +374,7 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
     """What ``turbotrack study NAME [--out DIR] [--quick] [--engine NAME|FILE]`` does (the
     studies measure the paper's sensors and tuners: the engine must have them)."""
     import sys
+
     stream = stream or sys.stderr
     if name not in STUDIES:
         _log.error(f"turbotrack study: unknown study {name!r} (known: {', '.join(STUDIES)})")
@@ -304,6 +384,7 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
     model = None
     if engine is not None:
         from .paper import check_paper_engine
+
         try:
             model = EngineModel(engine)
             check_paper_engine(model)
@@ -311,17 +392,35 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
             _log.error(f"turbotrack study: error: {exc}")
             return 2
     from ..simulation.files import output_folder
+
     with output_folder(out):
         doc = STUDIES[name](engine=model, quick=quick)
         doc["wall_s"] = time.perf_counter() - t
         _write(out, doc)
     failed = [r for r in doc["rows"] if r.get("error")]
     for r in doc["rows"]:
-        _log.info("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                               for k, v in r.items() if v is not None))
-    _log.info(f"turbotrack study {name}: {len(doc['rows'])} runs ({len(failed)} failed) in "
-          f"{doc['wall_s']:.1f} s; wrote {out / (name + '.json')}")
+        _log.info(
+            "  "
+            + ", ".join(
+                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in r.items()
+                if v is not None
+            )
+        )
+    _log.info(
+        f"turbotrack study {name}: {len(doc['rows'])} runs ({len(failed)} failed) in "
+        f"{doc['wall_s']:.1f} s; wrote {out / (name + '.json')}"
+    )
     return 0
 
 
-__all__ = ["study_b1", "study_b2", "study_b3", "study_b5", "study_b6", "study_command", "STUDIES", "WEAR"]
+__all__ = [
+    "study_b1",
+    "study_b2",
+    "study_b3",
+    "study_b5",
+    "study_b6",
+    "study_command",
+    "STUDIES",
+    "WEAR",
+]

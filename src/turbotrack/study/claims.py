@@ -16,54 +16,54 @@ HOLDS, FAILS, NA = "holds", "does not hold", "not measurable"
 LOOPS = ("open_loop", "closed_loop")
 
 # thresholds of the rules (percent)
-DESIGN_BAND_PCT = 0.02        # claim 1: both filters' |steady error| within the settling band
-KTF_BIAS_MIN_PCT = 0.005      # claim 2: the KTF keeps an error above this on the last plateau
-CTF_BIAS_MAX_PCT = 0.02       # claim 2: the CTF's is at most this, and at most KTF / 10
+DESIGN_BAND_PCT = 0.02  # claim 1: both filters' |steady error| within the settling band
+KTF_BIAS_MIN_PCT = 0.005  # claim 2: the KTF keeps an error above this on the last plateau
+CTF_BIAS_MAX_PCT = 0.02  # claim 2: the CTF's is at most this, and at most KTF / 10
 CTF_KTF_FACTOR = 10.0
-TRACKING_MAX_PCT = 0.05       # claim 3: RMS tracking residual of every sensor (1/10 of P6's noise)
+TRACKING_MAX_PCT = 0.05  # claim 3: RMS tracking residual of every sensor (1/10 of P6's noise)
 TRANSIENT_PEAK_MAX_PCT = 0.5  # claim 4: CTF's max |e_F| through the transients
-PLATEAU_MAX_PCT = 0.02        # claim 4: CTF's |steady error| on every plateau after a transient
+PLATEAU_MAX_PCT = 0.02  # claim 4: CTF's |steady error| on every plateau after a transient
 NOISE_RATIO_RANGE = (0.5, 2.0)  # claim 5: CTF / KTF noise std within a factor 2
 
 CLAIMS = {
     1: "At the design point the KTF and the CTF estimate thrust about equally well.",
     2: "Off design the KTF keeps a steady-state thrust error; the CTF does not.",
     3: "The CTF's tuner estimates oscillate and need not equal the true health deltas, but the "
-       "measured outputs are tracked well.",
+    "measured outputs are tracked well.",
     4: "The CTF estimates thrust well through PLA, Mach and altitude transients.",
     5: "Both reject 0.5 % sensor noise about equally.",
 }
 
 RULES = {
     1: f"P1: for each filter, max |steady error| over the plateaus after the first event "
-       f"<= {DESIGN_BAND_PCT} % (both within the settling band).",
+    f"<= {DESIGN_BAND_PCT} % (both within the settling band).",
     2: f"P2, last plateau (all four degraded): |KTF steady error| > {KTF_BIAS_MIN_PCT} % and "
-       f"|CTF steady error| <= {CTF_BIAS_MAX_PCT} % and <= |KTF| / {CTF_KTF_FACTOR:g}.",
+    f"|CTF steady error| <= {CTF_BIAS_MAX_PCT} % and <= |KTF| / {CTF_KTF_FACTOR:g}.",
     3: f"P4 (view of P1), CTF: RMS tracking residual (y_engine - y_model) / y_design of every sensor "
-       f"<= {TRACKING_MAX_PCT} % (one tenth of P6's 0.5 % sensor noise). The tuner part is "
-       f"reported (final estimate vs truth, reversals, overshoot), not judged: the claim says they "
-       f"need not match.",
+    f"<= {TRACKING_MAX_PCT} % (one tenth of P6's 0.5 % sensor noise). The tuner part is "
+    f"reported (final estimate vs truth, reversals, overshoot), not judged: the claim says they "
+    f"need not match.",
     4: f"P5, CTF: max |e_F| from the first transient to the end <= {TRANSIENT_PEAK_MAX_PCT} % and "
-       f"|steady error| <= {PLATEAU_MAX_PCT} % on every plateau after a transient except the one "
-       f"ending on the Mach ramp (not steady).",
+    f"|steady error| <= {PLATEAU_MAX_PCT} % on every plateau after a transient except the one "
+    f"ending on the Mach ramp (not steady).",
     5: f"P6: noise std of e_F, CTF / KTF (mean over plateaus) within "
-       f"[{NOISE_RATIO_RANGE[0]}, {NOISE_RATIO_RANGE[1]}].",
+    f"[{NOISE_RATIO_RANGE[0]}, {NOISE_RATIO_RANGE[1]}].",
 }
 
 
 NOTES = {
     2: "Why the KTF keeps almost no error at P2 on this engine: at H 5 km, Ma 1, PLA 70 the speed "
-       "control holds the design corrected fan speed, so the engine runs at the design point's "
-       "corrected (non-dimensional) operating point. The model has no Reynolds-number effects and "
-       "an inlet recovery of 1 up to Ma 1, so its normalized linear model there is close to the "
-       "design one, and a KTF designed at the design point fits it. At non-similar points the "
-       "design-point KTF does keep a bias: see P5_PLA40_* (PLA 40 at sea level) and, at fixed "
-       "physical N1 = 10 000 rpm at H 5 km, Ma 1, a DC analysis of the two linear models predicts "
-       "0.048 % (measured in an open-loop fuel-flow run: 0.042 % after 50 s).",
+    "control holds the design corrected fan speed, so the engine runs at the design point's "
+    "corrected (non-dimensional) operating point. The model has no Reynolds-number effects and "
+    "an inlet recovery of 1 up to Ma 1, so its normalized linear model there is close to the "
+    "design one, and a KTF designed at the design point fits it. At non-similar points the "
+    "design-point KTF does keep a bias: see P5_PLA40_* (PLA 40 at sea level) and, at fixed "
+    "physical N1 = 10 000 rpm at H 5 km, Ma 1, a DC analysis of the two linear models predicts "
+    "0.048 % (measured in an open-loop fuel-flow run: 0.042 % after 50 s).",
     5: "The default CTF design (error weight q_e = 2e3, slowest closed-loop time constant 0.54 s, "
-       "fastest pole -37 rad/s, close to the paper's printed gains) tracks faster than the KTF "
-       "with the paper's Q, R, whose slowest mode is 34 s, and so passes more sensor noise. A "
-       "lower q_e trades tracking speed for noise.",
+    "fastest pole -37 rad/s, close to the paper's printed gains) tracks faster than the KTF "
+    "with the paper's Q, R, whose slowest mode is 34 s, and so passes more sensor noise. A "
+    "lower q_e trades tracking speed for noise.",
 }
 
 
@@ -94,9 +94,12 @@ def claim1(metrics, loop) -> tuple[str, dict]:
 def claim2(metrics, loop) -> tuple[str, dict]:
     k = _get(metrics, "P2", loop, "KTF", "steady_error_pct")
     c = _get(metrics, "P2", loop, "CTF", "steady_error_pct")
-    nums = {"KTF_last_steady_pct": k[-1] if k else None,
-            "CTF_last_steady_pct": c[-1] if c else None,
-            "KTF_steady_pct": k, "CTF_steady_pct": c}
+    nums = {
+        "KTF_last_steady_pct": k[-1] if k else None,
+        "CTF_last_steady_pct": c[-1] if c else None,
+        "KTF_steady_pct": k,
+        "CTF_steady_pct": c,
+    }
     # supplementary evidence, not part of the rule: P5's PLA 40 plateau is off design in power
     # setting (a non-similar operating point), unlike P2 whose speed control holds the design
     # corrected fan speed (see NOTES[2])
@@ -108,20 +111,25 @@ def claim2(metrics, loop) -> tuple[str, dict]:
     kv, cv = nums["KTF_last_steady_pct"], nums["CTF_last_steady_pct"]
     if not _finite(kv, cv):
         return NA, nums
-    ok = (abs(kv) > KTF_BIAS_MIN_PCT and abs(cv) <= CTF_BIAS_MAX_PCT
-          and abs(cv) <= abs(kv) / CTF_KTF_FACTOR)
+    ok = (
+        abs(kv) > KTF_BIAS_MIN_PCT
+        and abs(cv) <= CTF_BIAS_MAX_PCT
+        and abs(cv) <= abs(kv) / CTF_KTF_FACTOR
+    )
     return (HOLDS if ok else FAILS), nums
 
 
 def claim3(metrics, loop) -> tuple[str, dict]:
     tr = _get(metrics, "P4", loop, "CTF", "tracking_rms_pct") or {}
     tun = _get(metrics, "P3", loop, "CTF", "tuners") or {}
-    nums = {"CTF_tracking_rms_pct": tr,
-            "CTF_tuner_final_pct": {k: v.get("final_pct") for k, v in tun.items()},
-            "true_final_pct": {k: v.get("true_final_pct") for k, v in tun.items()},
-            "CTF_tuner_rms_error_pct": {k: v.get("rms_error_pct") for k, v in tun.items()},
-            "CTF_tuner_reversals": {k: v.get("reversals") for k, v in tun.items()},
-            "CTF_tuner_overshoot_pct": {k: v.get("overshoot_pct") for k, v in tun.items()}}
+    nums = {
+        "CTF_tracking_rms_pct": tr,
+        "CTF_tuner_final_pct": {k: v.get("final_pct") for k, v in tun.items()},
+        "true_final_pct": {k: v.get("true_final_pct") for k, v in tun.items()},
+        "CTF_tuner_rms_error_pct": {k: v.get("rms_error_pct") for k, v in tun.items()},
+        "CTF_tuner_reversals": {k: v.get("reversals") for k, v in tun.items()},
+        "CTF_tuner_overshoot_pct": {k: v.get("overshoot_pct") for k, v in tun.items()},
+    }
     vals = list(tr.values())
     if not vals or not _finite(*vals):
         return NA, nums
@@ -133,12 +141,16 @@ def claim4(metrics, loop) -> tuple[str, dict]:
     peak = _get(metrics, "P5", loop, "CTF", "transient_peak_error_pct")
     ss = _get(metrics, "P5", loop, "CTF", "steady_error_pct") or []
     labels = (metrics.get("P5") or {}).get("plateaus") or []
-    judged = [abs(v) for i, v in enumerate(ss)
-              if i >= 1 and not (i < len(labels) and "ramp" in labels[i])]
-    nums = {"CTF_transient_peak_pct": peak, "CTF_steady_pct": ss,
-            "KTF_transient_peak_pct": _get(metrics, "P5", loop, "KTF", "transient_peak_error_pct"),
-            "KTF_steady_pct": _get(metrics, "P5", loop, "KTF", "steady_error_pct"),
-            "CTF_max_abs_steady_judged_pct": max(judged) if judged and _finite(*judged) else None}
+    judged = [
+        abs(v) for i, v in enumerate(ss) if i >= 1 and not (i < len(labels) and "ramp" in labels[i])
+    ]
+    nums = {
+        "CTF_transient_peak_pct": peak,
+        "CTF_steady_pct": ss,
+        "KTF_transient_peak_pct": _get(metrics, "P5", loop, "KTF", "transient_peak_error_pct"),
+        "KTF_steady_pct": _get(metrics, "P5", loop, "KTF", "steady_error_pct"),
+        "CTF_max_abs_steady_judged_pct": max(judged) if judged and _finite(*judged) else None,
+    }
     if not _finite(peak) or nums["CTF_max_abs_steady_judged_pct"] is None:
         return NA, nums
     ok = peak <= TRANSIENT_PEAK_MAX_PCT and nums["CTF_max_abs_steady_judged_pct"] <= PLATEAU_MAX_PCT
@@ -148,8 +160,11 @@ def claim4(metrics, loop) -> tuple[str, dict]:
 def claim5(metrics, loop) -> tuple[str, dict]:
     k = _get(metrics, "P6", loop, "KTF", "noise_std_pct")
     c = _get(metrics, "P6", loop, "CTF", "noise_std_pct")
-    nums = {"KTF_noise_std_pct": k, "CTF_noise_std_pct": c,
-            "ratio_ctf_ktf": (c / k) if _finite(k, c) and k > 0 else None}
+    nums = {
+        "KTF_noise_std_pct": k,
+        "CTF_noise_std_pct": c,
+        "ratio_ctf_ktf": (c / k) if _finite(k, c) and k > 0 else None,
+    }
     r = nums["ratio_ctf_ktf"]
     if not _finite(r):
         return NA, nums
@@ -177,16 +192,23 @@ def evaluate_claims(metrics: dict) -> dict:
         for loop in LOOPS:
             v, nums = judge(metrics, loop)
             loops[loop] = {"verdict": v, "numbers": nums}
-        item = {"id": i, "claim": CLAIMS[i], "rule": RULES[i],
-                "experiments": _EXPERIMENTS[i], "loops": loops,
-                "verdict": overall(x["verdict"] for x in loops.values())}
+        item = {
+            "id": i,
+            "claim": CLAIMS[i],
+            "rule": RULES[i],
+            "experiments": _EXPERIMENTS[i],
+            "loops": loops,
+            "verdict": overall(x["verdict"] for x in loops.values()),
+        }
         if i in NOTES:
             item["note"] = NOTES[i]
         out.append(item)
-    return {"rule_overall": "per loop mode by the claim's rule; overall 'holds' when it holds in "
-                            "every loop mode where it is measurable, 'does not hold' when it fails "
-                            "in any, 'not measurable' when none could be judged",
-            "claims": out}
+    return {
+        "rule_overall": "per loop mode by the claim's rule; overall 'holds' when it holds in "
+        "every loop mode where it is measurable, 'does not hold' when it fails "
+        "in any, 'not measurable' when none could be judged",
+        "claims": out,
+    }
 
 
 __all__ = ["evaluate_claims", "CLAIMS", "RULES", "NOTES", "HOLDS", "FAILS", "NA", "overall"]

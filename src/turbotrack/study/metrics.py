@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-STEADY_WINDOW_S = 1.0     # steady-state error: mean over the last 1 s before the next event
-STARTUP_S = 1.0           # peak error: ignore the first 1 s of filter start-up
+STEADY_WINDOW_S = 1.0  # steady-state error: mean over the last 1 s before the next event
+STARTUP_S = 1.0  # peak error: ignore the first 1 s of filter start-up
 SETTLING_BAND_PCT = 0.02  # settling time: |e - final| stays within 0.02 %
 
 _EPS = 1e-9
@@ -65,8 +65,9 @@ def peak_error(t, e, t0: float = STARTUP_S, t1: float | None = None) -> float:
     return float(np.max(np.abs(e[m]))) if m.any() else math.nan
 
 
-def settling_time(t, e, t_event: float, t_next: float, final: float | None = None,
-                  band: float = SETTLING_BAND_PCT) -> float:
+def settling_time(
+    t, e, t_event: float, t_next: float, final: float | None = None, band: float = SETTLING_BAND_PCT
+) -> float:
     """Seconds after ``t_event`` until |e - final| stays within ``band`` up to ``t_next``
     (``final`` defaults to the mean over the last 1 s before ``t_next``). 0 when it never leaves
     the band; NaN when it is still outside at the last sample before ``t_next``."""
@@ -173,6 +174,20 @@ def finite_or_none(v):
     return v
 
 
-__all__ = ["thrust_error_pct", "plateaus", "steady_errors", "peak_error", "settling_time",
-           "settling_times", "noise_std", "noise_ratio", "tracking_rms_pct", "oscillation_count",
-           "overshoot_pct", "finite_or_none", "STEADY_WINDOW_S", "STARTUP_S", "SETTLING_BAND_PCT"]
+__all__ = [
+    "thrust_error_pct",
+    "plateaus",
+    "steady_errors",
+    "peak_error",
+    "settling_time",
+    "settling_times",
+    "noise_std",
+    "noise_ratio",
+    "tracking_rms_pct",
+    "oscillation_count",
+    "overshoot_pct",
+    "finite_or_none",
+    "STEADY_WINDOW_S",
+    "STARTUP_S",
+    "SETTLING_BAND_PCT",
+]

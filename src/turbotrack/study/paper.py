@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import json
-import math
 import sys
 import tempfile
 import time
@@ -34,10 +33,10 @@ FILTERS = ("KTF", "CTF")
 LOOPS = ("open_loop", "closed_loop")
 SENSORS = ("N1", "N2", "P3", "T5")
 DEFAULT_OUT = Path("turbotrack-out") / "paper"
-NOISE_KIND = "uniform"       # P6: uniform in +- amplitude * value
-NOISE_AMPLITUDE = 0.005      # 0.5 % of each measured value (the paper's Fig. 12)
-SEEDS = {"P1": 1, "P2": 1, "P5": 1, "P6": 6}   # sensor-noise seeds (only P6 has noise on)
-_ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")   # the paper's degradation order
+NOISE_KIND = "uniform"  # P6: uniform in +- amplitude * value
+NOISE_AMPLITUDE = 0.005  # 0.5 % of each measured value (the paper's Fig. 12)
+SEEDS = {"P1": 1, "P2": 1, "P5": 1, "P6": 6}  # sensor-noise seeds (only P6 has noise on)
+_ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")  # the paper's degradation order
 _SHORT = {"fan_eff": "fan", "lpt_eff": "LPT", "hpc_eff": "HPC", "hpt_eff": "HPT"}
 
 
@@ -54,14 +53,15 @@ class Experiment:
     event_labels: tuple
     plateau_labels: tuple
     transient: bool = False
-    views: tuple = ()          # P3, P4 (views of this run)
-    runs: dict = field(default_factory=dict)   # loop -> Results (open) / {filter: Results}
+    views: tuple = ()  # P3, P4 (views of this run)
+    runs: dict = field(default_factory=dict)  # loop -> Results (open) / {filter: Results}
 
 
 # ---------------------------------------------------------------------------- scenarios
 def _degradation(t0: float, step: float) -> HealthProfile:
-    return HealthProfile({}, tuple(HealthEvent(n, "step", t0 + i * step, -0.001)
-                                   for i, n in enumerate(_ORDER)))
+    return HealthProfile(
+        {}, tuple(HealthEvent(n, "step", t0 + i * step, -0.001) for i, n in enumerate(_ORDER))
+    )
 
 
 def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]:
@@ -86,17 +86,20 @@ def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]
             duration_s=20.0,
             pla=Profile((0.0, 2.0, 3.0, 6.0, 7.0), (70.0, 70.0, 40.0, 40.0, 70.0)),
             mach=Profile((0.0, 9.0, 13.0), (0.0, 0.0, 1.0)),
-            alt=Profile((0.0, 13.0, 17.0), (0.0, 0.0, 5000.0)))
+            alt=Profile((0.0, 13.0, 17.0), (0.0, 0.0, 5000.0)),
+        )
         p5_events = (2.0, 6.0, 9.0, 13.0)
     else:
         p5_events = (5.0, 17.0, 30.0, 44.0)
     p1 = p1.with_changes(sensors=_sensors(p1.sensors, SEEDS["P1"]))
     p2 = p2.with_changes(sensors=_sensors(p2.sensors, SEEDS["P2"]))
     p5 = p5.with_changes(sensors=_sensors(p5.sensors, SEEDS["P5"]))
-    p6 = p1.with_changes(name="P6", sensors=_sensors(p1.sensors, SEEDS["P6"], NOISE_KIND,
-                                                      NOISE_AMPLITUDE),
-                         description=p1.description + " With uniform sensor noise of amplitude "
-                         "0.5 % of each measured value.")
+    p6 = p1.with_changes(
+        name="P6",
+        sensors=_sensors(p1.sensors, SEEDS["P6"], NOISE_KIND, NOISE_AMPLITUDE),
+        description=p1.description + " With uniform sensor noise of amplitude "
+        "0.5 % of each measured value.",
+    )
 
     if engine is not None:
         p1, p2, p5, p6 = (retarget(sc, engine) for sc in (p1, p2, p5, p6))
@@ -105,27 +108,60 @@ def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]
         return tuple(e.t_s for e in sc.health.events)
 
     ev_lab = tuple(f"{_SHORT.get(e.name, e.name[:-4])} -0.1 %" for e in p1.health.events)
-    pl_lab = ("healthy",) + tuple(f"+{_SHORT.get(e.name, e.name[:-4])}"
-                                  for e in p1.health.events)
+    pl_lab = ("healthy",) + tuple(f"+{_SHORT.get(e.name, e.name[:-4])}" for e in p1.health.events)
     if len(pl_lab) == 5:
         pl_lab = pl_lab[:4] + (pl_lab[4] + " (all four)",)
     p5_ev_lab = ("PLA 70->40", "PLA 40->70", "Ma 0->1", "H 0->5 km")
     p5_pl_lab = ("PLA 70", "PLA 40", "PLA 70", "end of Ma ramp (H 0, Ma 1)", "H 5 km, Ma 1")
     return {
-        "P1": Experiment("P1", "Fig. 7", "design point (H 0, Ma 0, PLA 70 deg)", p1,
-                         deg_events(p1), ev_lab, pl_lab, views=("P3", "P4")),
-        "P2": Experiment("P2", "Fig. 8", "off design (H 5 km, Ma 1, PLA 70 deg)", p2,
-                         deg_events(p2), ev_lab, pl_lab),
-        "P5": Experiment("P5", "Fig. 11", "transients, all four efficiencies -0.1 %", p5,
-                         p5_events, p5_ev_lab, p5_pl_lab, transient=True),
-        "P6": Experiment("P6", "Fig. 12", "design point with 0.5 % sensor noise", p6,
-                         deg_events(p6), ev_lab, pl_lab),
+        "P1": Experiment(
+            "P1",
+            "Fig. 7",
+            "design point (H 0, Ma 0, PLA 70 deg)",
+            p1,
+            deg_events(p1),
+            ev_lab,
+            pl_lab,
+            views=("P3", "P4"),
+        ),
+        "P2": Experiment(
+            "P2",
+            "Fig. 8",
+            "off design (H 5 km, Ma 1, PLA 70 deg)",
+            p2,
+            deg_events(p2),
+            ev_lab,
+            pl_lab,
+        ),
+        "P5": Experiment(
+            "P5",
+            "Fig. 11",
+            "transients, all four efficiencies -0.1 %",
+            p5,
+            p5_events,
+            p5_ev_lab,
+            p5_pl_lab,
+            transient=True,
+        ),
+        "P6": Experiment(
+            "P6",
+            "Fig. 12",
+            "design point with 0.5 % sensor noise",
+            p6,
+            deg_events(p6),
+            ev_lab,
+            pl_lab,
+        ),
     }
 
 
 def _sensors(cfg: SensorConfig, seed, noise=None, amplitude=None) -> SensorConfig:
-    return replace(cfg, noise=noise if noise is not None else cfg.noise, seed=seed,
-                   amplitude=amplitude if amplitude is not None else cfg.amplitude)
+    return replace(
+        cfg,
+        noise=noise if noise is not None else cfg.noise,
+        seed=seed,
+        amplitude=amplitude if amplitude is not None else cfg.amplitude,
+    )
 
 
 def closed_loop(sc: Scenario, name: str) -> Scenario:
@@ -140,25 +176,31 @@ def filter_metrics(res, name: str, exp: Experiment, y_design: dict, noise: bool)
     t = res["t"]
     t_end = float(exp.scenario.duration_s)
     e = M.thrust_error_pct(res[f"Fn_{name}"], res["Fn"])
-    out = {"steady_error_pct": M.steady_errors(t, e, exp.events, t_end),
-           "peak_error_pct": M.peak_error(t, e),
-           "settling_time_s": M.settling_times(t, e, exp.events, t_end)}
+    out = {
+        "steady_error_pct": M.steady_errors(t, e, exp.events, t_end),
+        "peak_error_pct": M.peak_error(t, e),
+        "settling_time_s": M.settling_times(t, e, exp.events, t_end),
+    }
     if exp.transient:
         out["transient_peak_error_pct"] = M.peak_error(t, e, exp.events[0])
     if noise:
         per = M.noise_std(t, e, exp.events, t_end)
         out["noise_std_per_plateau_pct"] = per
         out["noise_std_pct"] = float(np.nanmean(per))
-    out["tracking_rms_pct"] = {s: M.tracking_rms_pct(res[f"meas_{s}"], res[f"{name}_y_{s}"],
-                                                     y_design[s], t) for s in SENSORS}
+    out["tracking_rms_pct"] = {
+        s: M.tracking_rms_pct(res[f"meas_{s}"], res[f"{name}_y_{s}"], y_design[s], t)
+        for s in SENSORS
+    }
     tun = {}
     for h in ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"):
         est, true = res[f"{name}_{h}"], res[h]
-        tun[h] = {"final_pct": 100.0 * float(np.mean(est[t >= t_end - M.STEADY_WINDOW_S - 1e-9])),
-                  "true_final_pct": 100.0 * float(true[-1]),
-                  "rms_error_pct": 100.0 * float(np.sqrt(np.mean((est - true)[t >= 1.0] ** 2))),
-                  "reversals": M.oscillation_count(est, tol=1e-7),
-                  "overshoot_pct": M.overshoot_pct(est, true, t, exp.events, t_end)}
+        tun[h] = {
+            "final_pct": 100.0 * float(np.mean(est[t >= t_end - M.STEADY_WINDOW_S - 1e-9])),
+            "true_final_pct": 100.0 * float(true[-1]),
+            "rms_error_pct": 100.0 * float(np.sqrt(np.mean((est - true)[t >= 1.0] ** 2))),
+            "reversals": M.oscillation_count(est, tol=1e-7),
+            "overshoot_pct": M.overshoot_pct(est, true, t, exp.events, t_end),
+        }
     out["tuners"] = tun
     return out
 
@@ -167,19 +209,27 @@ def run_metrics(res, exp: Experiment) -> dict:
     """Quantities of a run that do not depend on a filter: the true thrust per plateau."""
     t = res["t"]
     fn = M.steady_errors(t, res["Fn"], exp.events, exp.scenario.duration_s)
-    return {"true_thrust_kN": [v / 1e3 for v in fn],
-            "true_thrust_change_pct": [100.0 * (v - fn[0]) / fn[0] for v in fn],
-            "wall_s": res.meta.get("wall_s"), "realtime_factor": res.meta.get("realtime_factor")}
+    return {
+        "true_thrust_kN": [v / 1e3 for v in fn],
+        "true_thrust_change_pct": [100.0 * (v - fn[0]) / fn[0] for v in fn],
+        "wall_s": res.meta.get("wall_s"),
+        "realtime_factor": res.meta.get("realtime_factor"),
+    }
 
 
 def experiment_metrics(exp: Experiment, y_design: dict) -> dict:
     """metrics[loop][filter] of one run set, plus the per-run quantities under loop['runs']."""
     noise = exp.scenario.sensors.noise != "none" and exp.scenario.sensors.amplitude > 0
-    d = {"figure": exp.figure, "title": exp.title, "events_s": list(exp.events),
-         "event_labels": list(exp.event_labels), "plateaus": list(exp.plateau_labels),
-         "duration_s": exp.scenario.duration_s, "seed": exp.scenario.sensors.seed,
-         "noise": {"kind": exp.scenario.sensors.noise,
-                   "amplitude": exp.scenario.sensors.amplitude}}
+    d = {
+        "figure": exp.figure,
+        "title": exp.title,
+        "events_s": list(exp.events),
+        "event_labels": list(exp.event_labels),
+        "plateaus": list(exp.plateau_labels),
+        "duration_s": exp.scenario.duration_s,
+        "seed": exp.scenario.sensors.seed,
+        "noise": {"kind": exp.scenario.sensors.noise, "amplitude": exp.scenario.sensors.amplitude},
+    }
     op = exp.runs["open_loop"]
     d["open_loop"] = {f: filter_metrics(op, f, exp, y_design, noise) for f in FILTERS}
     d["open_loop"]["run"] = run_metrics(op, exp)
@@ -190,17 +240,26 @@ def experiment_metrics(exp: Experiment, y_design: dict) -> dict:
         for loop in LOOPS:
             d[loop]["noise_ratio_ctf_ktf"] = M.noise_ratio(
                 d[loop]["CTF"]["noise_std_per_plateau_pct"],
-                d[loop]["KTF"]["noise_std_per_plateau_pct"])
+                d[loop]["KTF"]["noise_std_per_plateau_pct"],
+            )
     return d
 
 
 def view_metrics(src: dict, which: str) -> dict:
     """P3 (tuners) and P4 (tracking) as views of the P1 metrics."""
-    d = {"figure": "Fig. 9" if which == "P3" else "Fig. 10",
-         "title": ("CTF tuner estimates vs the true efficiency deltas (view of P1)" if which == "P3"
-                   else "measured outputs of the engine and the onboard model (view of P1)"),
-         "view_of": "P1", "events_s": src["events_s"], "plateaus": src["plateaus"],
-         "duration_s": src["duration_s"], "seed": src["seed"]}
+    d = {
+        "figure": "Fig. 9" if which == "P3" else "Fig. 10",
+        "title": (
+            "CTF tuner estimates vs the true efficiency deltas (view of P1)"
+            if which == "P3"
+            else "measured outputs of the engine and the onboard model (view of P1)"
+        ),
+        "view_of": "P1",
+        "events_s": src["events_s"],
+        "plateaus": src["plateaus"],
+        "duration_s": src["duration_s"],
+        "seed": src["seed"],
+    }
     for loop in LOOPS:
         d[loop] = {}
         for f in FILTERS:
@@ -219,6 +278,7 @@ def setup_info(engine) -> dict:
     """Engine, design-point linear model (A, B, C, D, eigenvalues) and the filters' gains."""
     from ..estimation import make_estimator
     from ..simulation.warnlog import WarningLog
+
     with WarningLog() as log:
         ktf = make_estimator("KTF", engine, engine.design_point, dt=0.02)
         ctf = make_estimator("CTF", engine, engine.design_point, dt=0.02)
@@ -226,26 +286,44 @@ def setup_info(engine) -> dict:
     d = engine.design_point
     ev = np.linalg.eigvals(np.asarray(lm.A))
     return {
-        "engine": {"name": engine.definition.name, "sha256": engine.definition.sha256,
-                   "Fn_kN": d.FN / 1e3, "Wf_kg_s": d.WF,
-                   "A8_m2": d.A8 if "A8" in engine.arch.actuator_names else None, "T4_K": d.T4,
-                   "N1_rpm": float(lm.x0[0]), "N2_rpm": float(lm.x0[-1]),
-                   "architecture": engine.arch.describe()},
-        "linear_model": {"states": list(lm.states), "inputs": list(lm.inputs),
-                         "outputs": list(lm.outputs), "tuners": list(lm.tuners),
-                         "A": np.asarray(lm.A).tolist(), "B": np.asarray(lm.B).tolist(),
-                         "C": np.asarray(lm.C).tolist(), "D": np.asarray(lm.D).tolist(),
-                         "eigenvalues": [[float(v.real), float(v.imag)] for v in ev],
-                         "y_design": dict(zip(lm.outputs, map(float, lm.y0)))},
-        "gains": {"Kf": np.asarray(ktf.gains["K"]).tolist(),
-                  "Ke": np.asarray(ctf.gains["Ke"]).tolist(),
-                  "Kx": np.asarray(ctf.gains["Kx"]).tolist(),
-                  "ktf_filter_eigenvalues": [[float(np.real(v)), float(np.imag(v))]
-                                             for v in np.atleast_1d(ktf.core.eig_c)],
-                  "ctf_loop_eigenvalues": [[float(np.real(v)), float(np.imag(v))]
-                                           for v in np.atleast_1d(ctf.eig_c)],
-                  "ktf_rows": list(lm.states) + list(lm.tuners), "ktf_cols": list(lm.outputs),
-                  "Q_ktf": float(ktf.Q[0, 0]), "R_ktf": float(ktf.R[0, 0])},
+        "engine": {
+            "name": engine.definition.name,
+            "sha256": engine.definition.sha256,
+            "Fn_kN": d.FN / 1e3,
+            "Wf_kg_s": d.WF,
+            "A8_m2": d.A8 if "A8" in engine.arch.actuator_names else None,
+            "T4_K": d.T4,
+            "N1_rpm": float(lm.x0[0]),
+            "N2_rpm": float(lm.x0[-1]),
+            "architecture": engine.arch.describe(),
+        },
+        "linear_model": {
+            "states": list(lm.states),
+            "inputs": list(lm.inputs),
+            "outputs": list(lm.outputs),
+            "tuners": list(lm.tuners),
+            "A": np.asarray(lm.A).tolist(),
+            "B": np.asarray(lm.B).tolist(),
+            "C": np.asarray(lm.C).tolist(),
+            "D": np.asarray(lm.D).tolist(),
+            "eigenvalues": [[float(v.real), float(v.imag)] for v in ev],
+            "y_design": dict(zip(lm.outputs, map(float, lm.y0))),
+        },
+        "gains": {
+            "Kf": np.asarray(ktf.gains["K"]).tolist(),
+            "Ke": np.asarray(ctf.gains["Ke"]).tolist(),
+            "Kx": np.asarray(ctf.gains["Kx"]).tolist(),
+            "ktf_filter_eigenvalues": [
+                [float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(ktf.core.eig_c)
+            ],
+            "ctf_loop_eigenvalues": [
+                [float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(ctf.eig_c)
+            ],
+            "ktf_rows": list(lm.states) + list(lm.tuners),
+            "ktf_cols": list(lm.outputs),
+            "Q_ktf": float(ktf.Q[0, 0]),
+            "R_ktf": float(ktf.R[0, 0]),
+        },
         "warnings": log.to_list(),
     }
 
@@ -263,25 +341,41 @@ def _write_csv(path: Path, metrics: dict):
                     elif isinstance(v, dict):
                         for kk, vv in v.items():
                             if isinstance(vv, dict):
-                                rows += [(ex, loop, f, f"{k}.{kk}.{k3}", "", v3)
-                                         for k3, v3 in vv.items()]
+                                rows += [
+                                    (ex, loop, f, f"{k}.{kk}.{k3}", "", v3) for k3, v3 in vv.items()
+                                ]
                             else:
                                 rows.append((ex, loop, f, f"{k}.{kk}", "", vv))
                     else:
                         rows.append((ex, loop, f, k, "", v))
     from ..simulation.files import write_csv
-    write_csv(path, ["experiment", "loop", "filter", "metric", "plateau", "value"],
-              [list(r[:-1]) + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float)
-                                                         else r[-1])] for r in rows])
+
+    write_csv(
+        path,
+        ["experiment", "loop", "filter", "metric", "plateau", "value"],
+        [
+            list(r[:-1])
+            + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float) else r[-1])]
+            for r in rows
+        ],
+    )
 
 
-def run_study(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
-              figures: bool = True, report: bool = True, engine=None) -> dict:
+def run_study(
+    out_dir=None,
+    quick: bool = False,
+    progress: bool = True,
+    stream=None,
+    figures: bool = True,
+    report: bool = True,
+    engine=None,
+) -> dict:
     """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
     ``engine``: a packaged engine name or a definition file (default the reference engine).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     from ..simulation.files import output_folder
+
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     with output_folder(out):
         return _run_study(out, quick, progress, stream or sys.stderr, figures, report, engine)
@@ -293,6 +387,7 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     from ..simulation.files import write_text
     from ..simulation.runner import run_scenario
     from .claims import evaluate_claims
+
     t_start = time.perf_counter()
     engine = EngineModel(engine)
     check_paper_engine(engine)
@@ -332,48 +427,61 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     metrics["P4"] = view_metrics(metrics["P1"], "P4")
     metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
     claims = evaluate_claims(metrics)
-    timing = {"runs_s": runs_s, "per_run_s": run_wall,
-              "simulated_s": sum(j[3].duration_s for j in jobs)}
+    timing = {
+        "runs_s": runs_s,
+        "per_run_s": run_wall,
+        "simulated_s": sum(j[3].duration_s for j in jobs),
+    }
     paths = {}
     if figures:
         from ..report.figures import make_figures
+
         t0 = time.perf_counter()
-        paths["figures"] = make_figures(exps, out)
+        paths["figures"] = make_figures(exps, out, engine)
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
     from ..provenance import commit_id
-    doc = {"version": __version__, "commit": commit_id(),
-           "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
-           "quick": bool(quick), "seeds": {k: exps[k].scenario.sensors.seed for k in exps},
-           "sensor_noise_P6": {"kind": NOISE_KIND, "amplitude": NOISE_AMPLITUDE},
-           "definitions": {"e_F": "(F_est - F_e) / F_e in percent",
-                           "steady_error_pct": f"mean of e_F over the last {M.STEADY_WINDOW_S:g} s "
-                                               "of each plateau (one per plateau, the first the "
-                                               "healthy engine before the first event)",
-                           "peak_error_pct": f"max |e_F| for t >= {M.STARTUP_S:g} s",
-                           "settling_time_s": f"after each event, until |e_F - steady| stays within "
-                                              f"{M.SETTLING_BAND_PCT:g} % (null: never)",
-                           "noise_std_pct": "std of e_F over the last half of each plateau, "
-                                            "mean over plateaus",
-                           "tracking_rms_pct": "RMS of (y_sensor - y_model) / y_design for "
-                                               f"t >= {M.STARTUP_S:g} s",
-                           "loops": "open_loop: speed control, both filters on one engine; "
-                                    "closed_loop: one run per filter, the thrust loop closed on "
-                                    "its own estimate"},
-           "timing": timing,
-           "warnings": {"setup": setup["warnings"], **run_warnings}}
+
+    doc = {
+        "version": __version__,
+        "commit": commit_id(),
+        "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
+        "quick": bool(quick),
+        "seeds": {k: exps[k].scenario.sensors.seed for k in exps},
+        "sensor_noise_P6": {"kind": NOISE_KIND, "amplitude": NOISE_AMPLITUDE},
+        "definitions": {
+            "e_F": "(F_est - F_e) / F_e in percent",
+            "steady_error_pct": f"mean of e_F over the last {M.STEADY_WINDOW_S:g} s "
+            "of each plateau (one per plateau, the first the "
+            "healthy engine before the first event)",
+            "peak_error_pct": f"max |e_F| for t >= {M.STARTUP_S:g} s",
+            "settling_time_s": f"after each event, until |e_F - steady| stays within "
+            f"{M.SETTLING_BAND_PCT:g} % (null: never)",
+            "noise_std_pct": "std of e_F over the last half of each plateau, mean over plateaus",
+            "tracking_rms_pct": "RMS of (y_sensor - y_model) / y_design for "
+            f"t >= {M.STARTUP_S:g} s",
+            "loops": "open_loop: speed control, both filters on one engine; "
+            "closed_loop: one run per filter, the thrust loop closed on "
+            "its own estimate",
+        },
+        "timing": timing,
+        "warnings": {"setup": setup["warnings"], **run_warnings},
+    }
     doc.update(metrics)
     doc = M.finite_or_none(doc)
     _write_csv(out / "metrics.csv", doc)
     paths["metrics_csv"] = out / "metrics.csv"
-    paths["claims_json"] = write_text(out / "claims.json",
-                                      json.dumps(M.finite_or_none(claims), indent=2) + "\n")
+    paths["claims_json"] = write_text(
+        out / "claims.json", json.dumps(M.finite_or_none(claims), indent=2) + "\n"
+    )
     paths["metrics_json"] = write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
     if report:
         from ..report.html import write_report
+
         timing["study_s"] = time.perf_counter() - t_start
-        paths["report"] = write_report(out / "report.html", doc, claims, setup,
-                                       paths.get("figures", {}), timing)
+        paths["report"] = write_report(
+            out / "report.html", doc, claims, setup, paths.get("figures", {}), timing
+        )
     timing["study_s"] = time.perf_counter() - t_start
     return {"metrics": doc, "claims": claims, "paths": paths, "timing": timing, "setup": setup}
 
@@ -383,6 +491,7 @@ def check_paper_engine(engine) -> None:
     :class:`~turbotrack.errors.EnvelopeError` naming what an engine lacks."""
     from ..errors import EnvelopeError
     from ..sensors import SensorError, resolve
+
     missing = []
     for s in SENSORS:
         try:
@@ -391,16 +500,20 @@ def check_paper_engine(engine) -> None:
             missing.append(f"sensor {s}")
     missing += [f"tuner {t}" for t in _ORDER if t not in engine.health_names]
     if missing:
-        raise EnvelopeError(f"the paper study needs the paper's sensors {', '.join(SENSORS)} and "
-                            f"tuners {', '.join(_ORDER)}; engine {engine.name!r} lacks "
-                            f"{', '.join(missing)} (run its own scenarios with simulate)")
+        raise EnvelopeError(
+            f"the paper study needs the paper's sensors {', '.join(SENSORS)} and "
+            f"tuners {', '.join(_ORDER)}; engine {engine.name!r} lacks "
+            f"{', '.join(missing)} (run its own scenarios with simulate)"
+        )
 
 
-def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stream=None,
-                  engine=None) -> int:
+def paper_command(
+    out_dir=None, quick: bool = False, progress: bool = True, stream=None, engine=None
+) -> int:
     """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE]`` does. Returns 0 on
     success, 1 when a run stopped early (the message says which)."""
     from ..simulation.runner import SimulationError
+
     stream = stream or sys.stderr
     try:
         r = run_study(out_dir, quick=quick, progress=progress, stream=stream, engine=engine)
@@ -412,13 +525,20 @@ def paper_command(out_dir=None, quick: bool = False, progress: bool = True, stre
         return 2
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     m = r["metrics"]
-    _log.info(f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
-          f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}")
+    _log.info(
+        f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
+        f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}"
+    )
     for ex in ("P1", "P2", "P5", "P6"):
         for loop in LOOPS:
-            s = "  ".join(f"{f} " + " ".join(f"{v:+.4f}" if v is not None else "n/a"
-                                            for v in m[ex][loop][f]["steady_error_pct"])
-                          for f in FILTERS)
+            s = "  ".join(
+                f"{f} "
+                + " ".join(
+                    f"{v:+.4f}" if v is not None else "n/a"
+                    for v in m[ex][loop][f]["steady_error_pct"]
+                )
+                for f in FILTERS
+            )
             _log.info(f"  {ex} {loop:11s} steady e_F [%]: {s}")
     for c in r["claims"]["claims"]:
         _log.info(f"  claim {c['id']}: {c['verdict']:14s} {c['claim']}")
@@ -429,6 +549,7 @@ def bench_paper() -> float:
     """Wall seconds of the full study (runs, metrics, figures, report) into a temporary folder,
     after a warm-up that compiles (or loads) the engine."""
     from ..engine.model import EngineModel
+
     EngineModel().trim(0.0, 0.0, n1=0.9)
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
@@ -436,5 +557,16 @@ def bench_paper() -> float:
         return time.perf_counter() - t
 
 
-__all__ = ["build_experiments", "closed_loop", "run_study", "paper_command", "bench_paper",
-           "setup_info", "Experiment", "FILTERS", "LOOPS", "SEEDS", "NOISE_AMPLITUDE"]
+__all__ = [
+    "build_experiments",
+    "closed_loop",
+    "run_study",
+    "paper_command",
+    "bench_paper",
+    "setup_info",
+    "Experiment",
+    "FILTERS",
+    "LOOPS",
+    "SEEDS",
+    "NOISE_AMPLITUDE",
+]
