@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench clean system-deps
+.PHONY: run test lint docs bench clean system-deps
 
 LINTED := src tests benchmarks docs examples
 
@@ -29,8 +29,12 @@ lint: $(STAMP)
 test: $(STAMP) system-deps lint
 	$(PY) -m pytest -q
 
+# the documentation site (mkdocs + mkdocstrings) into build/site; warnings are errors
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict
+
 bench: $(STAMP)
 	$(VENV)/bin/turbotrack bench
 
 clean:
-	rm -rf $(VENV) turbotrack-out .pytest_cache
+	rm -rf $(VENV) turbotrack-out .pytest_cache build .hypothesis

@@ -139,6 +139,9 @@ def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
         raise EnvelopeError(
             f"--out {path}: the format follows the suffix, one of {', '.join(FORMATS)}"
         )
+    from ..simulation.files import prepare_folder
+
+    prepare_folder(path.parent if str(path.parent) else ".")
     d = model_arrays(model, units)
     with atomic_path(path) as tmp:
         if path.suffix == ".npz":

@@ -682,9 +682,14 @@ def linearize(
     outputs, unmeasured : names from :data:`OUTPUT_NAMES` (measured y and unmeasured z).
     step : relative central-difference step in (1e-7, 0.05); None chooses it by a sweep.
 
-    Raises :class:`EnvelopeError` (``ValueError``) on unknown names or bad inputs,
-    :class:`MatchingError` when the point does not trim, ``ValueError`` on a bad step or
-    meaningless derivatives.
+    Raises
+    ------
+    EnvelopeError
+        (a ``ValueError``) on unknown names or bad inputs.
+    MatchingError
+        when the point does not trim.
+    ValueError
+        on a bad step or meaningless derivatives.
     """
     tuners = _check_names(tuners, engine.health_names, "health parameter")
     outputs = _check_outputs(engine, outputs)
