@@ -23,9 +23,13 @@ def blocks(page):
 
 
 def test_site_builds_without_warnings(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q",
-                        "-d", str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True,
-                       timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "site" / "api" / "engine" / "index.html").stat().st_size > 10_000
     assert "WARNING" not in r.stderr, r.stderr
@@ -33,14 +37,25 @@ def test_site_builds_without_warnings(tmp_path):
 
 def test_every_guide_page_has_runnable_code():
     runnable = {p.name for p in PAGES if any(k in ("python", "console") for k, _ in blocks(p))}
-    for name in ("index.md", "install.md", "scenarios.md", "estimators.md", "linear.md",
-                 "maps.md", "studies.md", "batch.md", "cli.md"):
+    for name in (
+        "index.md",
+        "install.md",
+        "scenarios.md",
+        "estimators.md",
+        "linear.md",
+        "maps.md",
+        "studies.md",
+        "batch.md",
+        "cli.md",
+    ):
         assert name in runnable, name
 
 
-@pytest.mark.parametrize("page", [p for p in PAGES if any(k in ("python", "console")
-                                                           for k, _ in blocks(p))],
-                         ids=lambda p: str(p.relative_to(DOCS)))
+@pytest.mark.parametrize(
+    "page",
+    [p for p in PAGES if any(k in ("python", "console") for k, _ in blocks(p))],
+    ids=lambda p: str(p.relative_to(DOCS)),
+)
 def test_code_blocks_run(page, tmp_path, monkeypatch, capsys):
     from turbotrack.cli import main
 
