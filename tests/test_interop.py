@@ -36,7 +36,8 @@ def test_state_space_with_named_signals(engine):
 
 def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
     """At H 5 km, Ma 0.8, N1 0.9 with a worn HPC: d(N1, Fn)/d(Wf) and d(N1, Fn)/d(hpc_eff) of the
-    physical model against central differences of trims at fixed A8 (to 1 %)."""
+    physical model against central differences of trims at fixed A8 (the issue asks 1 %; held to
+    1e-4)."""
     h = {"hpc_eff": -0.01}
     sys = turbotrack.linearize(
         engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",), units="physical"
@@ -50,13 +51,13 @@ def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
     outs = list(sys.output_labels)
     for name in ("N1", "Fn", "T5"):
         fd = (hi.output(name) - lo.output(name)) / (2 * dw)
-        assert dc[outs.index(name), 0] == pytest.approx(fd, rel=0.01), name
+        assert dc[outs.index(name), 0] == pytest.approx(fd, rel=1e-4), name  # measured <= 2e-6
     dh = 0.002
     hi = engine.trim(5000.0, 0.8, wf=wf, a8=a8, health={"hpc_eff": -0.01 + dh})
     lo = engine.trim(5000.0, 0.8, wf=wf, a8=a8, health={"hpc_eff": -0.01 - dh})
     for name in ("N1", "Fn"):
         fd = (hi.output(name) - lo.output(name)) / (2 * dh)
-        assert dc[outs.index(name), 2] == pytest.approx(fd, rel=0.01), name
+        assert dc[outs.index(name), 2] == pytest.approx(fd, rel=1e-4), name  # measured <= 1e-5
     # the normalized model is the same one, scaled
     norm = turbotrack.linearize(
         engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",)

@@ -1,13 +1,15 @@
 """``turbotrack run``: the engine at a glance.
 
 The design point of the reference engine and a table of off-design trims across the flight
-envelope, printed and written to ``OUT/design.json`` and ``OUT/offdesign.csv``. (``make run``,
-the project's main job, runs the paper study: ``turbotrack paper``.)
+envelope, printed to stdout (the command's output, like ``design``) and written to
+``OUT/design.json`` and ``OUT/offdesign.csv``. (``make run``, the project's main job, runs the
+paper study: ``turbotrack paper``.)
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 import warnings
 from pathlib import Path
@@ -91,8 +93,8 @@ def _main_job(out: Path) -> int:
         )
     keys = sorted({k for r in rows for k in r})
     write_csv(out / "offdesign.csv", keys, [[r.get(k, "") for k in keys] for r in rows])
-    print(
-        f"wrote {out / 'design.json'} and {out / 'offdesign.csv'} "
+    logging.getLogger(__name__).info(
+        f"turbotrack run: wrote {out / 'design.json'} and {out / 'offdesign.csv'} "
         f"in {time.perf_counter() - t0:.1f} s"
     )
     return 0
