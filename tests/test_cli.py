@@ -195,13 +195,21 @@ def test_montecarlo_streams_runs(tmp_path, capsys):
 
 
 def test_montecarlo_same_seed_same_draws(tmp_path):
-    from turbotrack.batch.montecarlo import MonteCarloSpec, _draws
+    """Run i's draw depends on the master seed and i only (the i-th child of SeedSequence(seed),
+    the same child SeedSequence.spawn gives: the draws of release 0.1)."""
+    import numpy as np
 
-    a = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
-    b = list(_draws(MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)))
-    c = list(_draws(MonteCarloSpec("B4", runs=4, seed=10, scatter=0.01)))
+    from turbotrack.batch.montecarlo import MonteCarloSpec, draw
+
+    names = ("a", "b", "c")
+    spec = MonteCarloSpec("B4", runs=4, seed=9, scatter=0.01)
+    a = [draw(spec, i, names) for i in range(4)]
+    b = [draw(spec, i, names) for i in reversed(range(4))][::-1]
+    c = [draw(MonteCarloSpec("B4", runs=4, seed=10, scatter=0.01), i, names) for i in range(4)]
     assert a == b and a != c
-    assert all(abs(v) <= 0.03 for _, _, h in a for v in h.values())
+    assert all(abs(v) <= 0.03 for _, h in a for v in h.values())
+    child = np.random.SeedSequence(9).spawn(4)[2]
+    assert a[2][0] == int(np.random.default_rng(child).integers(0, 2**31 - 1))
 
 
 def test_montecarlo_bad_input(capsys):

@@ -196,6 +196,8 @@ def _cmd_montecarlo(args):
         args.out,
         progress=not args.no_progress,
         engine=args.engine,
+        resume=args.resume,
+        scheduler=args.scheduler,
     )
 
 
@@ -380,7 +382,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="sensor noise amplitude [fraction of the value] (default: the scenario's)",
     )
-    p.add_argument("--workers", type=int, default=2, help="worker processes")
+    p.add_argument(
+        "--workers", type=int, default=2, help="worker processes of the local Dask cluster"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="join the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786) "
+        "instead of starting a local one",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish an interrupted batch in --out: run only the missing run ids",
+    )
     p.add_argument(
         "--engine", help="engine (packaged name or TOML file) instead of the scenario's own"
     )

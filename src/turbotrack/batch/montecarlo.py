@@ -1,25 +1,25 @@
 """Monte Carlo runs of a scenario over sensor-noise seeds and fleet-to-fleet health scatter (B4).
 
-Run i draws, from its own child of one ``numpy.random.SeedSequence(seed)``:
+Run i draws, from the i-th child of one ``numpy.random.SeedSequence(seed)``:
 
 - a sensor-noise seed (the scenario's noise kind and amplitude, or ``noise``/``amplitude``);
-- an initial health deviation of the "real" engine: each of the 8 modifiers normal with standard
+- an initial health deviation of the "real" engine: each modifier normal with standard
   deviation ``scatter`` (a fleet of engines that left the factory slightly different), clipped to
   +-3 sigma. The estimators start from the healthy model, as they would on a new engine.
 
-The runs are spread over ``workers`` processes (each builds its engine model once) and their
-summaries are streamed to ``OUT/runs.csv`` as they finish, so a run of 10 000 never holds its
-results in memory; ``OUT/summary.json`` gets the seeds, the settings and the distribution of the
-final thrust errors. A run that fails is recorded with its error and the batch goes on.
+The runs are tasks on a Dask cluster (:mod:`.cluster`); each worker builds its engine model once.
+Every finished run is written at once to the dataset under ``OUT/runs`` (:mod:`.dataset`);
+``OUT/runs.csv`` and ``OUT/summary.json`` (the settings, the counts and the distribution of the
+final thrust errors) are rebuilt from it. A run that fails is recorded with its error and the
+batch goes on; ``OUT/batch.json`` records what the batch is, so ``--resume`` finishes that batch
+and no other.
 """
 
 from __future__ import annotations
 
-import logging
-import csv
 import json
+import logging
 import math
-import os
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -30,6 +30,7 @@ from ..engine.definition import load_engine
 from ..errors import EngineDefinitionError, TurbotrackError
 from ..simulation.health_profiles import HealthProfile
 from ..simulation.scenario import ScenarioError, load_scenario, retarget
+from .dataset import RunDataset
 
 _log = logging.getLogger(__name__)
 
@@ -81,36 +82,37 @@ class MonteCarloSpec:
         return load_engine(self.engine if self.engine is not None else sc.engine).arch.health_names
 
 
-def _draws(spec: MonteCarloSpec):
-    """Per run: (index, noise seed, initial health dict) from the master seed."""
-    names = spec.health_names()
-    for i, child in enumerate(np.random.SeedSequence(spec.seed).spawn(spec.runs)):
-        rng = np.random.default_rng(child)
-        noise_seed = int(rng.integers(0, 2**31 - 1))
-        h = {}
-        if spec.scatter > 0:
-            d = np.clip(
-                rng.normal(0.0, spec.scatter, len(names)), -3 * spec.scatter, 3 * spec.scatter
-            )
-            h = {n: float(v) for n, v in zip(names, d)}
-        yield i, noise_seed, h
+def draw(spec: MonteCarloSpec, i: int, names) -> tuple:
+    """Run ``i``'s (noise seed, initial health dict): from the i-th child of
+    ``SeedSequence(seed)`` (the child ``spawn`` would give), so a run's draw does not depend on
+    which runs are done, in what order, or on how many workers."""
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(i,)))
+    noise_seed = int(rng.integers(0, 2**31 - 1))
+    h = {}
+    if spec.scatter > 0:
+        d = np.clip(rng.normal(0.0, spec.scatter, len(names)), -3 * spec.scatter, 3 * spec.scatter)
+        h = {n: float(v) for n, v in zip(names, d)}
+    return noise_seed, h
 
 
-def _init_worker(scenario, engine=None):
-    from ..engine.model import EngineModel
+def _worker_state(scenario, engine):
+    """The engine model and scenario of this worker process, built once per (scenario, engine)."""
+    key = (scenario, engine)
+    if key not in _WORKER:
+        from ..engine.model import EngineModel
 
-    sc = load_scenario(scenario)
-    model = EngineModel(engine if engine is not None else sc.engine)
-    _WORKER["engine"] = model
-    _WORKER["scenario"] = retarget(sc, model) if engine is not None else sc
+        sc = load_scenario(scenario)
+        model = EngineModel(engine if engine is not None else sc.engine)
+        _WORKER[key] = (model, retarget(sc, model) if engine is not None else sc)
+    return _WORKER[key]
 
 
-def _one(args):
-    """Run one draw in a worker; returns its summary row."""
+def run_one(scenario, engine, i, noise_seed, health, noise, amplitude) -> dict:
+    """One run of the batch (a task on a worker): its summary row. A run that fails is a row
+    with its error; it does not raise."""
     from ..simulation.runner import SimulationError, run_scenario
 
-    i, noise_seed, health, noise, amplitude = args
-    sc = _WORKER["scenario"]
+    model, sc = _worker_state(scenario, engine)
     sens = sc.sensors
     sens = replace(
         sens,
@@ -127,7 +129,7 @@ def _one(args):
     row = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in health.items()}}
     t = time.perf_counter()
     try:
-        res = run_scenario(sc, _WORKER["engine"])
+        res = run_scenario(sc, model)
         row["error"] = ""
     except SimulationError as exc:
         res, row["error"] = exc.results, str(exc)
@@ -142,83 +144,205 @@ def _one(args):
             e = 100.0 * (res["Fn_" + est.name] - res["Fn"]) / res["Fn"]
             row[f"{est.name}_final_error_pct"] = float(np.mean(e[last]))
             row[f"{est.name}_peak_error_pct"] = float(np.max(np.abs(e[tt >= 1.0])))
+    row["status"] = "failed" if row["error"] else "ok"
     return row
 
 
 def _columns(sc, names):
-    cols = ["run", "noise_seed", "error", "wall_s", "Fn_true_N"]
+    cols = ["run", "noise_seed", "status", "error", "wall_s", "Fn_true_N"]
     cols += [f"h_{n}" for n in names]
     for est in sc.estimators:
         cols += [f"{est.name}_final_error_pct", f"{est.name}_peak_error_pct"]
     return cols
 
 
-def run_montecarlo(spec: MonteCarloSpec, out_dir, progress=None) -> dict:
-    """Run the batch; stream ``runs.csv`` into ``out_dir``; return (and write) the summary."""
+# what must agree between a batch and its resumption (workers and scheduler may differ)
+_BATCH_KEYS = ("scenario", "runs", "seed", "scatter", "noise", "amplitude", "engine")
+
+
+def _check_batch(out: Path, spec: MonteCarloSpec, resume: bool, ds: RunDataset) -> set:
+    """The run ids already done. A folder that holds another batch, or runs without
+    ``--resume``, is an error naming what to do."""
+    from ..simulation.files import write_text
+
+    meta = out / "batch.json"
+    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
+    done = ds.done()
+    if meta.is_file():
+        theirs = json.loads(meta.read_text(encoding="utf-8"))
+        if theirs != mine:
+            diff = [k for k in _BATCH_KEYS if theirs.get(k) != mine[k]]
+            raise ScenarioError(
+                f"{out} holds another batch (it differs in {', '.join(diff)}): choose another "
+                "--out, or run that batch's command with --resume"
+            )
+    if done and not resume:
+        raise ScenarioError(
+            f"{out} already holds {len(done)} finished runs of this batch: add --resume to run "
+            "only the missing ones, or choose another --out"
+        )
+    if resume and not meta.is_file():
+        raise ScenarioError(f"--resume: {out} holds no batch to resume (no batch.json)")
+    write_text(meta, json.dumps(mine, indent=2) + "\n")
+    return done
+
+
+def run_montecarlo(
+    spec: MonteCarloSpec, out_dir, progress=None, *, resume: bool = False, scheduler=None
+) -> dict:
+    """Run the batch on a Dask cluster (a LocalCluster of ``spec.workers`` processes, or the
+    scheduler at ``scheduler``); every finished run goes to the dataset under ``out_dir`` at
+    once; ``runs.csv`` and ``summary.json`` are rebuilt from it at the end. ``resume`` runs only
+    the missing run ids. An interrupt (SIGINT, SIGTERM) cancels what runs, keeps what finished,
+    writes the summary (``completed: false``) and raises
+    :class:`~turbotrack.errors.Interrupted`."""
     spec.validate()
     from ..simulation.files import output_folder
 
     with output_folder(out_dir) as out:
-        return _run(spec, out, progress)
+        return _run(spec, out, progress, resume, scheduler)
 
 
-def _run(spec, out, progress):
-    from ..simulation.files import write_text
+def _run(spec, out, progress, resume, scheduler):
+    from ..errors import Interrupted, OutputError
+    from .cluster import dask_client, interrupt_on_sigterm
 
     sc = load_scenario(spec.scenario)
-    cols = _columns(sc, spec.health_names())
-    jobs = ((i, s, h, spec.noise, spec.amplitude) for i, s, h in _draws(spec))
-    finals = {est.name: [] for est in sc.estimators}
-    failed = 0
+    names = spec.health_names()
+    ds = RunDataset(out, _columns(sc, names))
+    ds.prepare()
+    done = _check_batch(out, spec, resume, ds)
+    todo = (i for i in range(spec.runs) if i not in done)
+    n_done0 = len(done)
+    ok = failed = 0
     t0 = time.perf_counter()
-    with open(out / "runs.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
-        w.writeheader()
-        if spec.workers == 1:
-            _init_worker(spec.scenario, spec.engine)
-            rows = map(_one, jobs)
-            pool = None
-        else:
-            import multiprocessing as mp
-
-            pool = mp.get_context("spawn" if os.name == "nt" else "fork").Pool(
-                spec.workers, initializer=_init_worker, initargs=(spec.scenario, spec.engine)
-            )
-            rows = pool.imap_unordered(_one, jobs, chunksize=1)
+    interrupted = None
+    if progress is not None:
+        progress(n_done0)
+    with interrupt_on_sigterm():
         try:
-            for k, row in enumerate(rows, 1):
-                w.writerow(row)
-                if row["error"]:
-                    failed += 1
-                for name in finals:
-                    v = row.get(f"{name}_final_error_pct")
-                    if v is not None:
-                        finals[name].append(v)
-                if progress is not None:
-                    progress(k)
-        finally:
-            if pool is not None:
-                pool.close()
-                pool.join()
+            with dask_client(spec.workers, scheduler) as client:
+                window = 4 * max(spec.workers, len(client.scheduler_info()["workers"]) or 1)
+                ok, failed = _drive(client, spec, names, todo, window, ds, progress, n_done0)
+        except KeyboardInterrupt:
+            interrupted = Interrupted("interrupted")
+        except OutputError:
+            raise
     wall = time.perf_counter() - t0
-    summary = {
+    df = ds.read()
+    summary = _summary(spec, sc, df, wall, ok, interrupted is None and len(df) == spec.runs)
+    _write_outputs(out, df, summary)
+    if interrupted is not None:
+        raise Interrupted(
+            f"interrupted: {len(df)} of {spec.runs} runs kept in {out}; run the same command "
+            "with --resume to finish the batch"
+        )
+    return summary
+
+
+def _drive(client, spec, names, todo, window, ds, progress, n_done0):
+    """Submit the runs in a sliding window, write each result as it comes back."""
+    from dask.distributed import as_completed
+
+    futures = {}
+    ac = as_completed()
+
+    def submit(i):
+        noise_seed, h = draw(spec, i, names)
+        f = client.submit(
+            run_one,
+            spec.scenario,
+            spec.engine,
+            i,
+            noise_seed,
+            h,
+            spec.noise,
+            spec.amplitude,
+            key=f"turbotrack-run-{i}-{spec.seed}",
+            pure=False,
+        )
+        futures[f.key] = (i, noise_seed, h)
+        ac.add(f)
+
+    for _ in range(window):
+        i = next(todo, None)
+        if i is None:
+            break
+        submit(i)
+    ok = failed = 0
+    n = n_done0
+    try:
+        for fut in ac:
+            i, noise_seed, h = futures.pop(fut.key)
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a task that died (worker lost 3 times)
+                row = {
+                    "run": i,
+                    "noise_seed": noise_seed,
+                    "status": "failed",
+                    "error": f"task failed: {type(exc).__name__}: {exc}",
+                    **{f"h_{k}": v for k, v in h.items()},
+                }
+            ds.write(row)
+            if row["status"] == "ok":
+                ok += 1
+            else:
+                failed += 1
+            n += 1
+            if progress is not None:
+                progress(n)
+            nxt = next(todo, None)
+            if nxt is not None:
+                submit(nxt)
+    except BaseException:
+        for f in list(ac.futures):
+            f.cancel()
+        raise
+    return ok, failed
+
+
+def _summary(spec, sc, df, wall, ok_now, completed) -> dict:
+    okm = df["status"] == "ok"
+    finals = {
+        est.name: _stats(df.loc[okm, f"{est.name}_final_error_pct"].dropna().to_numpy())
+        for est in sc.estimators
+    }
+    return {
         "spec": asdict(spec),
         "scenario": sc.name,
         "duration_s": sc.duration_s,
         "runs": spec.runs,
-        "failed": failed,
+        "finished": int(len(df)),
+        "failed": int((~okm).sum()),
+        "completed": bool(completed),
         "wall_s": wall,
-        "runs_per_min": 60.0 * spec.runs / wall if wall > 0 else math.nan,
-        "final_error_pct": {name: _stats(v) for name, v in finals.items()},
+        "runs_this_session_ok": int(ok_now),
+        "runs_per_min": 60.0 * ok_now / wall if wall > 0 else math.nan,
+        "final_error_pct": finals,
     }
-    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+
+
+def _write_outputs(out, df, summary):
+    from ..simulation.files import atomic_path, write_text
+
+    with atomic_path(out / "runs.csv") as tmp:
+        df.to_csv(tmp, index=False, float_format="%.10g")
+    write_text(out / "summary.json", json.dumps(_finite(summary), indent=2) + "\n")
+
+
+def _finite(o):
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
 
 
 def _stats(v):
-    if not v:
+    a = np.asarray(v, dtype=float)
+    if a.size == 0:
         return {}
-    a = np.asarray(v)
     return {
         "n": int(a.size),
         "mean": float(a.mean()),
@@ -240,14 +364,16 @@ def montecarlo_command(
     workers=2,
     out_dir=None,
     progress=True,
-    stream=None,
     engine=None,
+    resume=False,
+    scheduler=None,
 ) -> int:
-    """What ``turbotrack montecarlo SCENARIO --runs N ...`` does."""
-    import sys
+    """What ``turbotrack montecarlo SCENARIO --runs N ...`` does: 0 when every run finished,
+    2 for bad input or an output that cannot be written, 130 when interrupted (what finished
+    is kept; the message says how to resume)."""
+    from ..errors import Interrupted
     from ..simulation.progress import ProgressBar
 
-    stream = stream or sys.stderr
     spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
     try:
         spec.validate()
@@ -256,16 +382,25 @@ def montecarlo_command(
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "montecarlo"
     bar = ProgressBar(runs, "montecarlo", enabled=progress)
-    s = run_montecarlo(spec, out, bar.update)
+    try:
+        s = run_montecarlo(spec, out, bar.update, resume=resume, scheduler=scheduler)
+    except Interrupted as exc:
+        bar.close()
+        _log.error(f"turbotrack montecarlo: {exc}")
+        return 130
+    except ScenarioError as exc:
+        bar.close()
+        _log.error(f"turbotrack montecarlo: error: {exc}")
+        return 2
     bar.close()
     for name, st in s["final_error_pct"].items():
         if st:
-            _log.error(
+            _log.info(
                 f"  {name}: final thrust error mean {st['mean']:+.4f} %, std {st['std']:.4f} %, "
                 f"5-95 % [{st['p05']:+.4f}, {st['p95']:+.4f}] %"
             )
     _log.info(
-        f"turbotrack montecarlo: {runs} runs ({s['failed']} failed) in {s['wall_s']:.1f} s "
-        f"({s['runs_per_min']:.0f} runs/min); wrote {out}"
+        f"turbotrack montecarlo: {s['finished']} runs ({s['failed']} failed) in "
+        f"{s['wall_s']:.1f} s ({s['runs_per_min']:.0f} successful runs/min); wrote {out}"
     )
     return 0
