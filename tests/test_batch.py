@@ -213,3 +213,23 @@ def test_a_full_disk_stops_the_batch_with_a_clear_error(scenario, tmp_path, caps
             assert len(pd.read_parquet(mnt / "mc" / "runs" / name)) == 1
     finally:
         subprocess.run(["umount", str(mnt)], check=False)
+
+
+def test_study_b7_fleet_quick(tmp_path, capsys):
+    """B7 on a 2-worker LocalCluster: 8 engines over the 4 flight conditions, the percentile
+    table per condition, the dataset, the figure; batch options on another study are an error."""
+    import json
+
+    out = tmp_path / "B7"
+    assert main(["study", "B7", "--quick", "--runs", "8", "--out", str(out), "--no-progress"]) == 0
+    doc = json.loads((out / "B7.json").read_text())
+    assert doc["finished"] == 8 and doc["completed"] and len(doc["table"]) == 4
+    for row in doc["table"]:
+        assert row["runs"] + row["failed"] == 2
+        for f in ("KTF", "CTF"):
+            assert row[f]["abs_final_error_pct"]["n"] == row["runs"]
+    assert (out / "B7.png").stat().st_size > 10_000
+    assert sorted(pd.read_parquet(out / "runs")["run"]) == list(range(8))
+    assert "H 12000 m Ma 1.5" in capsys.readouterr().err
+    assert main(["study", "B3", "--runs", "8", "--out", str(tmp_path / "x")]) == 2
+    assert "batch options of study B7 only" in capsys.readouterr().err

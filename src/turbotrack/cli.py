@@ -176,7 +176,30 @@ def _cmd_paper(args):
     )
 
 
+_B7_ONLY = ("runs", "seed", "workers", "scheduler", "resume")
+
+
 def _cmd_study(args):
+    if args.name == "B7":
+        from .study.fleet import b7_command
+
+        return b7_command(
+            args.runs if args.runs is not None else (8 if args.quick else 40),
+            args.out,
+            seed=args.seed or 0,
+            workers=args.workers or 2,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            quick=args.quick,
+            progress=not args.no_progress,
+            engine=args.engine,
+        )
+    given = [f"--{k}" for k in _B7_ONLY if getattr(args, k) not in (None, False)]
+    if given:
+        raise TurbotrackError(
+            f"{', '.join(given)}: batch options of study B7 only; study "
+            f"{args.name} would ignore them"
+        )
     from .study.beyond import study_command
 
     return study_command(args.name, args.out, quick=args.quick, engine=args.engine)
@@ -352,12 +375,27 @@ def build_parser() -> argparse.ArgumentParser:
         "study",
         help="a study beyond the paper: B1 realistic wear, B2 off-design "
         "grid with design-point and local filters, B3 abrupt fault, "
-        "B5 an EKF next to the paper's filters, B6 sensor faults",
+        "B5 an EKF next to the paper's filters, B6 sensor faults, B7 a fleet across flight "
+        "conditions on Dask",
     )
-    p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6"), help="which study")
+    p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6", "B7"), help="which study")
     p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")
-    p.add_argument("--out", default=None, help="output folder (default turbotrack-out/studies)")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default turbotrack-out/studies; B7: turbotrack-out/studies/B7)",
+    )
     p.add_argument("--quick", action="store_true", help="shortened runs (for the tests)")
+    p.add_argument(
+        "--runs",
+        type=_int_in(1, 1_000_000),
+        help="B7: engines in the fleet (default 40, --quick 8)",
+    )
+    p.add_argument("--seed", type=_int_in(0, 2**62), help="B7: master seed (default 0)")
+    p.add_argument("--workers", type=_int_in(1, 256), help="B7: local Dask workers (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="B7: join this Dask scheduler")
+    p.add_argument("--resume", action="store_true", help="B7: finish an interrupted study")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_study)
 
     p = sub.add_parser("montecarlo", help="Monte Carlo over noise seeds and fleet health scatter")

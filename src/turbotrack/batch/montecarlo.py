@@ -241,60 +241,64 @@ def _run(spec, out, progress, resume, scheduler):
 
 
 def _drive(client, spec, names, todo, window, ds, progress, n_done0):
-    """Submit the runs in a sliding window, write each result as it comes back."""
+    def task(i):
+        noise_seed, h = draw(spec, i, names)
+        base = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in h.items()}}
+        args = (spec.scenario, spec.engine, i, noise_seed, h, spec.noise, spec.amplitude)
+        return run_one, args, base
+
+    return drive_batch(
+        client, (task(i) for i in todo), window, ds, progress, n_done0, key=f"mc-{spec.seed}"
+    )
+
+
+def drive_batch(client, tasks, window, ds, progress=None, n_done0=0, key="run"):
+    """Submit ``tasks`` ((function, args, base row) per run, args[2] or base['run'] the run
+    id) to ``client`` in a sliding window of ``window`` futures, and write each result row to
+    the dataset ``ds`` as it comes back. A task that fails (its worker lost too often) becomes a
+    failed row from its base row. Returns (ok, failed) counts. On any exception (an interrupt, an
+    output error) the outstanding futures are cancelled and it re-raises."""
     from dask.distributed import as_completed
 
-    futures = {}
+    pending = {}
     ac = as_completed()
 
-    def submit(i):
-        noise_seed, h = draw(spec, i, names)
-        f = client.submit(
-            run_one,
-            spec.scenario,
-            spec.engine,
-            i,
-            noise_seed,
-            h,
-            spec.noise,
-            spec.amplitude,
-            key=f"turbotrack-run-{i}-{spec.seed}",
-            pure=False,
-        )
-        futures[f.key] = (i, noise_seed, h)
+    def submit(item):
+        fn, args, base = item
+        f = client.submit(fn, *args, key=f"turbotrack-{key}-{base['run']}", pure=False)
+        pending[f.key] = base
         ac.add(f)
 
+    tasks = iter(tasks)
     for _ in range(window):
-        i = next(todo, None)
-        if i is None:
+        item = next(tasks, None)
+        if item is None:
             break
-        submit(i)
+        submit(item)
     ok = failed = 0
     n = n_done0
     try:
         for fut in ac:
-            i, noise_seed, h = futures.pop(fut.key)
+            base = pending.pop(fut.key)
             try:
                 row = fut.result()
             except Exception as exc:  # noqa: BLE001 - a task that died (worker lost 3 times)
                 row = {
-                    "run": i,
-                    "noise_seed": noise_seed,
+                    **base,
                     "status": "failed",
                     "error": f"task failed: {type(exc).__name__}: {exc}",
-                    **{f"h_{k}": v for k, v in h.items()},
                 }
             ds.write(row)
-            if row["status"] == "ok":
+            if row.get("status") == "ok":
                 ok += 1
             else:
                 failed += 1
             n += 1
             if progress is not None:
                 progress(n)
-            nxt = next(todo, None)
-            if nxt is not None:
-                submit(nxt)
+            item = next(tasks, None)
+            if item is not None:
+                submit(item)
     except BaseException:
         for f in list(ac.futures):
             f.cancel()

@@ -1,0 +1,395 @@
+"""Study B7: a fleet of engines across flight conditions, on a Dask cluster.
+
+Each run is one engine of a fleet at one flight condition:
+
+- the flight condition: one of :data:`CONDITIONS` (altitude, Mach, PLA), in turn;
+- the engine: an initial health deviation of every modifier, normal with ``scatter`` (1 sigma,
+  clipped to 3 sigma: manufacturing scatter), then at :data:`WEAR_T` a step of wear, a uniform
+  fraction of study B1's wear pattern (efficiencies and flow capacities of all four
+  turbomachines: the flows lie outside the filters' efficiency tuners);
+- the sensors: Gaussian noise of an amplitude drawn from :data:`NOISE_AMPLITUDES`, its own seed.
+
+The KTF and the CTF (designed at the design point, onboard models started from the healthy
+engine at the run's initial point) run side by side under speed control. Per run: the final
+thrust error (mean over the last 2 s) and the peak error after the start-up. Per flight
+condition: the percentiles of |final| and of the peak error over the fleet, and a figure.
+
+Run i draws from the i-th child of ``SeedSequence(seed)`` (same rows for any number of
+workers); the runs are written as they finish (the dataset of :mod:`turbotrack.batch.dataset`)
+and ``--resume`` finishes an interrupted study.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import Interrupted, OutputError, TurbotrackError
+from .beyond import WEAR
+
+_log = logging.getLogger(__name__)
+
+#: flight conditions of the fleet (altitude [m], Mach [-], PLA [deg]), from study B2's grid
+CONDITIONS = ((0.0, 0.0, 70.0), (4000.0, 0.5, 70.0), (8000.0, 1.0, 55.0), (12000.0, 1.5, 70.0))
+NOISE_AMPLITUDES = (0.0, 0.002, 0.005)
+WEAR_T = 4.0  # s
+FINAL_WINDOW_S = 2.0
+STARTUP_S = 1.0
+FILTERS = ("KTF", "CTF")
+
+
+@dataclass(frozen=True)
+class FleetSpec:
+    """B7's settings: runs, master seed, scatter [1 sigma], the largest wear (a multiple of
+    B1's), run length [s], workers, engine (None: the reference)."""
+
+    runs: int = 40
+    seed: int = 0
+    scatter: float = 0.005
+    wear_max: float = 1.0
+    duration_s: float = 16.0
+    workers: int = 2
+    engine: str | None = None
+
+    def validate(self):
+        from ..simulation.scenario import ScenarioError
+
+        if not isinstance(self.runs, int) or not 1 <= self.runs <= 1_000_000:
+            raise ScenarioError(f"runs = {self.runs!r} must be an integer in [1, 1000000]")
+        if not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
+            raise ScenarioError(f"seed = {self.seed!r} must be an integer in [0, 2^63)")
+        if not 0.0 <= self.scatter <= 0.05:
+            raise ScenarioError(f"scatter = {self.scatter!r} must be in [0, 0.05] (1 sigma)")
+        if not 0.0 <= self.wear_max <= 1.5:
+            raise ScenarioError(f"wear_max = {self.wear_max!r} must be in [0, 1.5] (x B1's wear)")
+        if not WEAR_T + FINAL_WINDOW_S < self.duration_s <= 600.0:
+            raise ScenarioError(
+                f"duration_s = {self.duration_s!r} must be in ({WEAR_T + FINAL_WINDOW_S:g}, 600] s"
+            )
+        if not isinstance(self.workers, int) or not 1 <= self.workers <= 256:
+            raise ScenarioError(f"workers = {self.workers!r} must be an integer in [1, 256]")
+
+
+def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
+    """Run i's engine, condition and sensors (see the module docstring)."""
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(i,)))
+    k = i % len(CONDITIONS)
+    amp = float(NOISE_AMPLITUDES[int(rng.integers(0, len(NOISE_AMPLITUDES)))])
+    noise_seed = int(rng.integers(0, 2**31 - 1))
+    d = np.clip(rng.normal(0.0, spec.scatter, len(names)), -3 * spec.scatter, 3 * spec.scatter)
+    wear = float(rng.uniform(0.0, spec.wear_max))
+    return {
+        "run": i,
+        "condition": k,
+        "noise_amplitude": amp,
+        "noise_seed": noise_seed,
+        "wear_scale": wear,
+        **{f"h_{n}": float(v) for n, v in zip(names, d)},
+    }
+
+
+_CACHE = {}
+
+
+def fleet_run(engine_name, duration_s, base: dict) -> dict:
+    """One engine of the fleet (a task on a worker): its row."""
+    from ..engine.model import EngineModel
+    from ..simulation.runner import SimulationError, run_scenario
+    from ..simulation.scenario import parse_scenario
+
+    if engine_name not in _CACHE:
+        _CACHE[engine_name] = EngineModel(engine_name)
+    engine = _CACHE[engine_name]
+    alt, mach, pla = CONDITIONS[base["condition"]]
+    initial = {n: base[f"h_{n}"] for n in engine.health_names}
+    d = {
+        "name": f"B7_{base['run']}",
+        "duration_s": duration_s,
+        "profiles": {"pla_deg": pla, "alt_m": alt, "mach": mach},
+        "health": {
+            "initial": initial,
+            "events": [
+                {"name": n, "t_s": WEAR_T, "delta": base["wear_scale"] * v}
+                for n, v in WEAR.items()
+                if n in engine.health_names
+            ],
+        },
+        "sensors": {
+            "noise": "gaussian" if base["noise_amplitude"] > 0 else "none",
+            "amplitude": base["noise_amplitude"],
+            "seed": base["noise_seed"],
+        },
+        "estimators": [{"kind": f, "design_point": "design"} for f in FILTERS],
+    }
+    row = dict(base)
+    t0 = time.perf_counter()
+    try:
+        res = run_scenario(parse_scenario(d, d["name"]), engine)
+        row["error"] = ""
+    except SimulationError as exc:
+        res, row["error"] = None, str(exc)
+    except TurbotrackError as exc:
+        res, row["error"] = None, str(exc)
+    row["wall_s"] = time.perf_counter() - t0
+    if res is not None:
+        t = res["t"]
+        last, after = t >= t[-1] - FINAL_WINDOW_S + 1e-9, t >= STARTUP_S
+        row["Fn_true_N"] = float(np.mean(res["Fn"][last]))
+        for f in FILTERS:
+            e = 100.0 * (res["Fn_" + f] - res["Fn"]) / res["Fn"]
+            row[f"{f}_final_error_pct"] = float(np.mean(e[last]))
+            row[f"{f}_peak_error_pct"] = float(np.max(np.abs(e[after])))
+    row["status"] = "failed" if row["error"] else "ok"
+    return row
+
+
+def _columns(names):
+    cols = [
+        "run",
+        "noise_seed",
+        "status",
+        "error",
+        "wall_s",
+        "condition",
+        "noise_amplitude",
+        "wear_scale",
+        "Fn_true_N",
+    ]
+    cols += [f"h_{n}" for n in names]
+    for f in FILTERS:
+        cols += [f"{f}_final_error_pct", f"{f}_peak_error_pct"]
+    return cols
+
+
+def _percentiles(v):
+    a = np.asarray(v, dtype=float)
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return {"n": 0}
+    return {
+        "n": int(a.size),
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "max": float(np.max(a)),
+    }
+
+
+def _table(df) -> list:
+    rows = []
+    ok = df[df["status"] == "ok"]
+    for k, (alt, mach, pla) in enumerate(CONDITIONS):
+        sub = ok[ok["condition"] == k]
+        r = {
+            "condition": k,
+            "alt_m": alt,
+            "mach": mach,
+            "pla_deg": pla,
+            "runs": int(len(sub)),
+            "failed": int(((df["condition"] == k) & (df["status"] != "ok")).sum()),
+        }
+        for f in FILTERS:
+            r[f] = {
+                "abs_final_error_pct": _percentiles(np.abs(sub[f"{f}_final_error_pct"])),
+                "peak_error_pct": _percentiles(sub[f"{f}_peak_error_pct"]),
+            }
+        rows.append(r)
+    return rows
+
+
+def _figure(df, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..simulation.files import save_figure
+
+    ok = df[df["status"] == "ok"]
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
+    labels = [f"H {a / 1000:.0f} km\nMa {m:.1f}, PLA {p:.0f}" for a, m, p in CONDITIONS]
+    for ax, what, title in (
+        (axs[0], "final", "|final thrust error| [%]"),
+        (axs[1], "peak", "peak thrust error after start-up [%]"),
+    ):
+        for j, f in enumerate(FILTERS):
+            data = []
+            for k in range(len(CONDITIONS)):
+                v = ok.loc[ok["condition"] == k, f"{f}_{what}_error_pct"].to_numpy(float)
+                data.append(np.abs(v[np.isfinite(v)]) if v.size else np.array([np.nan]))
+            pos = np.arange(len(CONDITIONS)) + (j - 0.5) * 0.35
+            bp = ax.boxplot(
+                data, positions=pos, widths=0.3, patch_artist=True, whis=(5, 95), showfliers=True
+            )
+            for b in bp["boxes"]:
+                b.set_facecolor("tab:blue" if f == "KTF" else "tab:red")
+                b.set_alpha(0.5)
+            ax.plot([], [], "s", color="tab:blue" if f == "KTF" else "tab:red", alpha=0.5, label=f)
+        ax.set_xticks(np.arange(len(CONDITIONS)), labels, fontsize=8)
+        ax.set_ylabel(title)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(
+        f"B7: a fleet of {len(df)} engines (scatter, wear, sensor noise) per flight "
+        "condition; boxes: quartiles, whiskers: 5-95 %",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    try:
+        save_figure(fig, path, dpi=100)
+    finally:
+        plt.close(fig)
+
+
+def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler=None) -> dict:
+    """Run (or finish, with ``resume``) the fleet study into ``out_dir``: ``runs/`` (the
+    dataset), ``runs.csv``, ``B7.json`` (settings, counts, the percentile table) and
+    ``B7.png``. Raises :class:`Interrupted` after keeping what finished."""
+    from ..batch.cluster import dask_client, interrupt_on_sigterm
+    from ..batch.dataset import RunDataset
+    from ..batch.montecarlo import drive_batch
+    from ..engine.definition import load_engine
+    from ..simulation.files import atomic_path, output_folder, write_text
+    from ..simulation.scenario import ScenarioError
+
+    spec.validate()
+    engine = spec.engine or "reference"
+    names = load_engine(engine).arch.health_names
+    with output_folder(out_dir) as out:
+        ds = RunDataset(out, _columns(names))
+        ds.prepare()
+        meta = out / "batch.json"
+        mine = {k: v for k, v in asdict(spec).items() if k != "workers"}
+        mine["study"] = "B7"
+        done = ds.done()
+        if meta.is_file() and json.loads(meta.read_text(encoding="utf-8")) != mine:
+            raise ScenarioError(f"{out} holds another batch: choose another --out")
+        if done and not resume:
+            raise ScenarioError(
+                f"{out} already holds {len(done)} finished runs of this study: "
+                "add --resume to run only the missing ones"
+            )
+        write_text(meta, json.dumps(mine, indent=2) + "\n")
+        tasks = (
+            (fleet_run, (engine, spec.duration_s, b), b)
+            for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
+        )
+        t0 = time.perf_counter()
+        interrupted = False
+        ok = 0
+        with interrupt_on_sigterm():
+            try:
+                with dask_client(spec.workers, scheduler) as client:
+                    ok, _ = drive_batch(
+                        client,
+                        tasks,
+                        4 * spec.workers,
+                        ds,
+                        progress,
+                        len(done),
+                        key=f"b7-{spec.seed}",
+                    )
+            except KeyboardInterrupt:
+                interrupted = True
+            except OutputError:
+                raise
+        wall = time.perf_counter() - t0
+        df = ds.read()
+        doc = {
+            "id": "B7",
+            "spec": asdict(spec),
+            "engine": engine,
+            "conditions": [list(c) for c in CONDITIONS],
+            "noise_amplitudes": list(NOISE_AMPLITUDES),
+            "wear_at_s": WEAR_T,
+            "wear": WEAR,
+            "finished": int(len(df)),
+            "failed": int((df["status"] != "ok").sum()),
+            "completed": bool(not interrupted and len(df) == spec.runs),
+            "wall_s": wall,
+            "runs_per_min": 60.0 * ok / wall if wall > 0 else None,
+            "table": _table(df),
+        }
+        with atomic_path(out / "runs.csv") as tmp:
+            df.to_csv(tmp, index=False, float_format="%.10g")
+        if len(df):
+            _figure(df, out / "B7.png")
+        write_text(out / "B7.json", json.dumps(_finite(doc), indent=2) + "\n")
+        if interrupted:
+            raise Interrupted(
+                f"interrupted: {len(df)} of {spec.runs} runs kept in {out}; run "
+                "the same command with --resume to finish the study"
+            )
+        return doc
+
+
+def _finite(o):
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_finite(v) for v in o]
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
+
+
+def b7_command(
+    runs,
+    out_dir=None,
+    *,
+    seed=0,
+    workers=2,
+    scheduler=None,
+    resume=False,
+    quick=False,
+    progress=True,
+    engine=None,
+) -> int:
+    """What ``turbotrack study B7 [--runs N] ...`` does."""
+    from ..simulation.progress import ProgressBar
+    from ..simulation.scenario import ScenarioError
+
+    spec = FleetSpec(
+        runs=runs,
+        seed=seed,
+        workers=workers,
+        engine=engine,
+        duration_s=8.0 if quick else FleetSpec.duration_s,
+    )
+    out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies" / "B7"
+    bar = ProgressBar(runs, "B7", enabled=progress)
+    try:
+        doc = study_b7(spec, out, bar.update, resume=resume, scheduler=scheduler)
+    except Interrupted as exc:
+        bar.close()
+        _log.error(f"turbotrack study B7: {exc}")
+        return 130
+    except ScenarioError as exc:
+        bar.close()
+        _log.error(f"turbotrack study B7: error: {exc}")
+        return 2
+    bar.close()
+    for r in doc["table"]:
+        txt = "  ".join(
+            f"{f} |final| p50 {r[f]['abs_final_error_pct'].get('p50', math.nan):.4f} "
+            f"p95 {r[f]['abs_final_error_pct'].get('p95', math.nan):.4f} %"
+            for f in FILTERS
+        )
+        _log.info(
+            f"  H {r['alt_m']:.0f} m Ma {r['mach']:.1f} PLA {r['pla_deg']:.0f} "
+            f"({r['runs']} runs, {r['failed']} failed): {txt}"
+        )
+    _log.info(
+        f"turbotrack study B7: {doc['finished']} runs ({doc['failed']} failed) in "
+        f"{doc['wall_s']:.1f} s; wrote {out}"
+    )
+    return 0
+
+
+__all__ = ["FleetSpec", "study_b7", "b7_command", "fleet_draw", "fleet_run", "CONDITIONS"]
