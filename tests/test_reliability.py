@@ -144,12 +144,17 @@ def test_interrupted_simulate_keeps_its_rows(tmp_path, sig):
     import pandas as pd
 
     out = tmp_path / "out"
-    p = _start(["simulate", str(_long_scenario(tmp_path)), "--out", str(out)], tmp_path)
+    p = _start(["-v", "simulate", str(_long_scenario(tmp_path)), "--out", str(out)], tmp_path)
     lock = out / ".turbotrack-lock"
+    first = []
     t0 = time.time()
-    while not lock.exists() and time.time() - t0 < 120:
-        time.sleep(0.1)
-    time.sleep(4.0)  # into the run (after the initial trim)
+    while time.time() - t0 < 180:  # until the run loop has started (its debug line)
+        line = p.stderr.readline()
+        first.append(line)
+        if "running" in line or not line:
+            break
+    assert lock.exists(), "".join(first)
+    time.sleep(2.0)  # into the run
     p.send_signal(getattr(signal, sig))
     _, err = p.communicate(timeout=180)
     assert p.returncode == 130, err

@@ -361,6 +361,7 @@ def _run(sc, engine, progress, controller, estimators):
     truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
     acts = engine.arch.actuator_names
     a8_design = float(p0.output("A8")) if "A8" in acts else None
+    _log.debug(f"scenario {sc.name}: initial point trimmed, filters built; running {n} steps")
     wall0 = time.perf_counter()
     it = nev = 0
     err = None
