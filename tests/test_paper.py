@@ -148,15 +148,15 @@ def test_quick_study_runs(quick_study):
         assert (out / name).stat().st_size > 0, name
     pngs = sorted(out.glob("fig_*.png"))
     svgs = sorted(out.glob("fig_*.svg"))
-    # the six figures of the paper and the fan and HPC maps, each with the data it plots
-    assert len(pngs) == 8 and len(svgs) == 8
+    # the six figures of the paper, the P6 trade-off and the fan and HPC maps, with their data
+    assert len(pngs) == 9 and len(svgs) == 9
     assert {p.stem for p in pngs} >= {"fig_map_fan", "fig_map_hpc"}
     import pandas as pd
 
     for p in pngs:
         series = pd.read_parquet(p.with_suffix(".parquet"))
         assert list(series.columns) == ["panel", "panel_label", "series", "x", "y"]
-        assert len(series) > 50 and series["y"].notna().any(), p
+        assert len(series) > (5 if "tradeoff" in p.stem else 50) and series["y"].notna().any(), p
     p6 = pd.read_parquet(out / "fig_p6_sensor_noise.parquet")
     assert {"F_KTF (estimate) (0.5 s average)", "F_e (true, raw)"} <= set(p6["series"])
     import matplotlib.image as mpimg
@@ -248,6 +248,16 @@ def test_claims_are_computed_from_the_numbers(quick_study):
     import copy
 
     fake = copy.deepcopy(m)
+    # claim 5 is judged at matched response time (P6.matched), open loop only
+    assert fake["P6"]["matched"]["ratio_ctf_ktf"] > 0
+    c5 = evaluate_claims(fake)["claims"][4]
+    assert c5["loops"]["closed_loop"]["verdict"] == "not measurable"
+    fake["P6"]["matched"]["ratio_ctf_ktf"] = 3.0
+    assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "does not hold"
+    fake["P6"]["matched"]["ratio_ctf_ktf"] = 1.0
+    assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "holds"
+    # without it, the default-weight ratio of each loop
+    del fake["P6"]["matched"]
     fake["P6"]["open_loop"]["KTF"]["noise_std_pct"] = 0.1
     fake["P6"]["open_loop"]["CTF"]["noise_std_pct"] = 0.1
     assert evaluate_claims(fake)["claims"][4]["loops"]["open_loop"]["verdict"] == "holds"
@@ -282,7 +292,7 @@ def test_report_in_headless_chromium(quick_study, tmp_path):
     text = report.read_text()
     n_img = len(re.findall(r"<img\b", text))
     n_tab = len(re.findall(r"<table\b", text))
-    assert n_img == 8 and n_tab > 10  # six paper figures, the fan and HPC maps
+    assert n_img == 9 and n_tab > 10  # six paper figures, the P6 trade-off, two maps
     assert 'src="http' not in text and 'href="http' not in text  # self-contained
     profile = tmp_path / "chromium-profile"
     cmd = [
@@ -310,3 +320,23 @@ def test_report_in_headless_chromium(quick_study, tmp_path):
     assert int(attrs["tables-total"]) == n_tab
     assert int(attrs["tables-filled"]) == n_tab, attrs
     shutil.rmtree(profile, ignore_errors=True)
+
+
+def test_claim5_at_matched_response_time(quick_study):
+    """The KTF tuned to the CTF's t90 within 10 %, noise measured over stationary windows, the
+    trade-off sweep monotone: a faster setting of a filter passes more noise."""
+    m = quick_study["metrics"]["P6"]["matched"]
+    ref, k = m["reference_CTF"], m["matched_KTF"]
+    assert ref["weight"] == 2000.0 and 1.0 < ref["t90_s"] < 3.0
+    assert abs(k["t90_s"] / ref["t90_s"] - 1.0) <= 0.10
+    assert m["ratio_ctf_ktf"] == pytest.approx(ref["noise_std_pct"] / k["noise_std_pct"])
+    for kind, pts in m["sweep"].items():
+        good = sorted((p for p in pts if p["error"] is None), key=lambda p: p["t90_s"])
+        noise = [p["noise_std_pct"] for p in good]
+        assert noise == sorted(noise, reverse=True), (kind, noise)
+    from turbotrack.study.matched import t90
+
+    t = np.arange(0.0, 10.0, 0.02)
+    true = np.where(t < 2.0, 100.0, 90.0)
+    est = np.where(t < 2.0, 100.0, 90.0 + 10.0 * np.exp(-(t - 2.0) / 0.5))
+    assert t90(t, est, true) == pytest.approx(0.5 * np.log(10.0), abs=0.021)

@@ -335,7 +335,7 @@ def figure_series(fig):
         for j, line in enumerate(ax.get_lines()):
             x = np.asarray(line.get_xdata(), dtype=float)
             y = np.asarray(line.get_ydata(), dtype=float)
-            if x.size < 2:
+            if x.size == 0:
                 continue
             label = line.get_label()
             frames.append(

@@ -26,6 +26,10 @@ FIG_CAPTIONS = {
     "fig_p5": "P5 (Fig. 11): PLA, Mach and altitude transients with all four efficiencies at -0.1 %.",
     "fig_p6": "P6 (Fig. 12): as P1 with uniform sensor noise of amplitude 0.5 % of each measured "
     "value.",
+    "fig_p6_tradeoff": "P6 at matched response time (claim 5): noise std of e_F against t90 for "
+    "each filter over its weight (KTF: Q = q I; CTF: error weight q_e), the CTF at the paper's "
+    "design and the KTF tuned to the same t90 marked; noise over stationary windows of 5 slowest "
+    "time constants.",
 }
 
 _CSS = """
@@ -239,10 +243,12 @@ def _metric_tables(metrics) -> str:
         )
         if ex == "P6":
             out.append(
-                f"<p>Noise ratio CTF / KTF: open loop "
+                f"<p>Noise ratio CTF / KTF at the paper's design weights (not matched in "
+                f"response time): open loop "
                 f"{_fmt(d['open_loop'].get('noise_ratio_ctf_ktf'), 3)}, closed loop "
                 f"{_fmt(d['closed_loop'].get('noise_ratio_ctf_ktf'), 3)}.</p>"
             )
+            out.append(_matched_table(d.get("matched")))
     # P3 tuners, P4 tracking
     rows = []
     for loop in ("open_loop", "closed_loop"):
@@ -310,6 +316,59 @@ def _claims(claims) -> str:
     )
 
 
+def _matched_table(m) -> str:
+    """Claim 5 at matched response time: the sweep and the matched pair."""
+    if not m:
+        return ""
+    rows = []
+    for kind, pts in m["sweep"].items():
+        for p in pts:
+            rows.append(
+                [
+                    kind,
+                    f"{p['weight']:.4g}",
+                    _fmt(p.get("t90_s"), 2),
+                    _fmt(p.get("tau_slow_s"), 2),
+                    _fmt(p.get("noise_std_pct"), 4),
+                    "yes" if p.get("window_is_5tau") else "no",
+                    _e(p.get("error") or ""),
+                ]
+            )
+    k = m.get("matched_KTF")
+    if k:
+        rows.append(
+            [
+                "KTF matched",
+                f"{k['weight']:.4g}",
+                _fmt(k.get("t90_s"), 2),
+                _fmt(k.get("tau_slow_s"), 2),
+                _fmt(k.get("noise_std_pct"), 4),
+                "yes" if k.get("window_is_5tau") else "no",
+                _e(k.get("error") or ""),
+            ]
+        )
+    table = _table(
+        [
+            "filter",
+            "weight",
+            "t90 [s]",
+            "slowest tau [s]",
+            "noise std [%]",
+            "window >= 5 tau",
+            "error",
+        ],
+        rows,
+        left=1,
+        caption="P6 at matched response time: each filter over its weight",
+    )
+    r = m.get("ratio_ctf_ktf")
+    return table + (
+        f"<p>At matched t90 the noise ratio CTF / KTF is {_fmt(r, 3)}.</p>"
+        if r is not None
+        else "<p>The t90 could not be matched.</p>"
+    )
+
+
 def _warnings(by_run: dict) -> str:
     rows = [
         [_e(run), _e(w["category"]), _e(w["message"]), str(w["count"])]
@@ -331,7 +390,7 @@ def write_report(
     """Write report.html (self-contained) and return its path."""
     path = Path(path)
     figs = []
-    keys = ["fig_p1", "fig_p2", "fig_p3", "fig_p4", "fig_p5", "fig_p6"]
+    keys = ["fig_p1", "fig_p2", "fig_p3", "fig_p4", "fig_p5", "fig_p6", "fig_p6_tradeoff"]
     keys += sorted(k for k in figures if k.startswith("fig_map_"))
     for key in keys:
         if key in figures:

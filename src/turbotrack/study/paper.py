@@ -348,6 +348,12 @@ def _write_csv(path: Path, metrics: dict):
                                 rows.append((ex, loop, f, f"{k}.{kk}", "", vv))
                     else:
                         rows.append((ex, loop, f, k, "", v))
+    m = metrics["P6"].get("matched") or {}
+    pts = [("sweep", p) for ps in (m.get("sweep") or {}).values() for p in ps]
+    pts += [("matched", m[k]) for k in ("reference_CTF", "matched_KTF") if m.get(k)]
+    for what, p in pts:
+        for k in ("weight", "t90_s", "tau_slow_s", "window_s", "noise_std_pct"):
+            rows.append(("P6", f"matched.{what}", p["kind"], k, f"{p['weight']:.6g}", p.get(k)))
     from ..simulation.files import write_csv
 
     write_csv(
@@ -426,11 +432,19 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     metrics["P3"] = view_metrics(metrics["P1"], "P3")
     metrics["P4"] = view_metrics(metrics["P1"], "P4")
     metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
+    from .matched import matched_comparison
+
+    t_m = time.perf_counter()
+    metrics["P6"]["matched"] = matched_comparison(
+        engine, quick, amplitude=NOISE_AMPLITUDE, seed=SEEDS["P6"], noise_kind=NOISE_KIND
+    )
+    matched_s = time.perf_counter() - t_m
     claims = evaluate_claims(metrics)
     timing = {
         "runs_s": runs_s,
         "per_run_s": run_wall,
         "simulated_s": sum(j[3].duration_s for j in jobs),
+        "matched_s": matched_s,
     }
     paths = {}
     if figures:
@@ -438,6 +452,11 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
 
         t0 = time.perf_counter()
         paths["figures"] = make_figures(exps, out, engine)
+        from .matched import tradeoff_figure
+
+        paths["figures"]["fig_p6_tradeoff"] = tradeoff_figure(
+            metrics["P6"]["matched"], out / "fig_p6_tradeoff"
+        )
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
     from ..provenance import commit_id
