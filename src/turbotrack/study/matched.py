@@ -127,18 +127,24 @@ def _interp_weight(points, target_t90):
     return None
 
 
-def matched_comparison(
-    engine, quick: bool = False, *, amplitude=0.005, seed=6, noise_kind="uniform"
-) -> dict:
-    """The sweep, the matched pair and the ratio (see the module docstring)."""
-    kw = {
+def sweep_weights(quick: bool = False) -> dict:
+    """The weights of each filter's sweep."""
+    return {"KTF": QUICK["KTF"] if quick else KTF_Q, "CTF": QUICK["CTF"] if quick else CTF_QE}
+
+
+def point_kwargs(quick=False, amplitude=0.005, seed=6, noise_kind="uniform") -> dict:
+    """The keyword arguments of :func:`point` for a study."""
+    return {
         "amplitude": amplitude,
         "seed": seed,
         "noise_kind": noise_kind,
         "max_run_s": QUICK["max_run_s"] if quick else MAX_RUN_S,
     }
-    weights = {"KTF": QUICK["KTF"] if quick else KTF_Q, "CTF": QUICK["CTF"] if quick else CTF_QE}
-    sweep = {k: [point(engine, k, w, **kw) for w in ws] for k, ws in weights.items()}
+
+
+def assemble(sweep: dict, matched_point, kw: dict) -> dict:
+    """The comparison document from the sweep's points; ``matched_point(q)`` computes the KTF
+    point at weight q (in process or on a cluster)."""
     ref = next((p for p in sweep["CTF"] if p["weight"] == DEFAULT["CTF"]), None)
     doc = {
         "definition": {
@@ -146,28 +152,36 @@ def matched_comparison(
             f"{T_STEP:g} s, until |F_est - F_e| stays within "
             f"{100 * BAND:g} % of the true change",
             "noise_std": "std of e_F [%] over 5 tau_slow after 2 tau_slow, "
-            f"{noise_kind} noise {100 * amplitude:g} %",
+            f"{kw['noise_kind']} noise {100 * kw['amplitude']:g} %",
             "reference": "the CTF at the paper's design weight",
             "max_run_s": kw["max_run_s"],
         },
         "sweep": sweep,
         "reference_CTF": ref,
+        "matched_KTF": None,
+        "ratio_ctf_ktf": None,
+        "default_KTF": next((p for p in sweep["KTF"] if p["weight"] == DEFAULT["KTF"]), None),
     }
     if ref is None or ref.get("error") or not ref.get("t90_s"):
-        doc["matched_KTF"] = None
-        doc["ratio_ctf_ktf"] = None
         return doc
     q = _interp_weight(sweep["KTF"], ref["t90_s"])
-    doc["matched_KTF"] = point(engine, "KTF", q, **kw) if q is not None else None
-    k = doc["matched_KTF"]
-    if k is None or k.get("error"):
-        doc["ratio_ctf_ktf"] = None
+    if q is None:
+        return doc
+    k = doc["matched_KTF"] = matched_point(q)
+    if k.get("error"):
         return doc
     doc["t90_mismatch"] = k["t90_s"] / ref["t90_s"] - 1.0
     doc["ratio_ctf_ktf"] = ref["noise_std_pct"] / k["noise_std_pct"]
-    default_k = next((p for p in sweep["KTF"] if p["weight"] == DEFAULT["KTF"]), None)
-    doc["default_KTF"] = default_k
     return doc
+
+
+def matched_comparison(
+    engine, quick: bool = False, *, amplitude=0.005, seed=6, noise_kind="uniform"
+) -> dict:
+    """The sweep, the matched pair and the ratio (see the module docstring), in this process."""
+    kw = point_kwargs(quick, amplitude, seed, noise_kind)
+    sweep = {k: [point(engine, k, w, **kw) for w in ws] for k, ws in sweep_weights(quick).items()}
+    return assemble(sweep, lambda q: point(engine, "KTF", q, **kw), kw)
 
 
 def tradeoff_figure(doc, stem):
@@ -232,4 +246,13 @@ def tradeoff_figure(doc, stem):
     return _save(fig, stem)
 
 
-__all__ = ["matched_comparison", "tradeoff_figure", "t90", "tau_slow", "point"]
+__all__ = [
+    "matched_comparison",
+    "tradeoff_figure",
+    "t90",
+    "tau_slow",
+    "point",
+    "assemble",
+    "sweep_weights",
+    "point_kwargs",
+]

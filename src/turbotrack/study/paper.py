@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import json
+import os
 import sys
 import tempfile
 import time
@@ -405,16 +406,61 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
         jobs.append((ex, "open_loop", None, ex.scenario))
         for f in FILTERS:
             jobs.append((ex, "closed_loop", f, closed_loop(ex.scenario, f)))
-    total = sum(j[3].n_steps for j in jobs)
-    bar = ProgressBar(total, "paper", enabled=progress, delay_s=0.0, stream=stream)
-    done = 0
+    from . import matched as MT
+
+    kw = MT.point_kwargs(quick, NOISE_AMPLITUDE, SEEDS["P6"], NOISE_KIND)
+    points = [(k, w) for k, ws in MT.sweep_weights(quick).items() for w in ws]
+    bar = ProgressBar(
+        len(jobs) + len(points) + 1, "paper", enabled=progress, delay_s=0.0, stream=stream
+    )
     run_wall = {}
     run_warnings = {}
     t_runs = time.perf_counter()
-    for ex, loop, f, sc in jobs:
+    workers = paper_workers()
+    results, sweep_pts = {}, {}
+    if workers > 1:
+        from dask.distributed import as_completed
+
+        from ..batch.cluster import dask_client
+
+        d = engine.definition
+        with dask_client(workers) as client:
+            futs = {
+                client.submit(_task_run, d, j[3], pure=False): ("run", n)
+                for n, j in enumerate(jobs)
+            }
+            futs.update(
+                {
+                    client.submit(_task_point, d, k, w, kw, pure=False): ("point", (k, w))
+                    for k, w in points
+                }
+            )
+            for i, fut in enumerate(as_completed(list(futs)), 1):
+                what, key = futs[fut]
+                (results if what == "run" else sweep_pts)[key] = fut.result()
+                bar.update(i)
+            sweep = {
+                k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()
+            }
+            matched_doc = MT.assemble(
+                sweep,
+                lambda q: client.submit(_task_point, d, "KTF", q, kw, pure=False).result(),
+                kw,
+            )
+    else:
+        for n, j in enumerate(jobs):
+            results[n] = run_scenario(j[3], engine)
+            bar.update(n + 1)
+        for i, (k, w) in enumerate(points):
+            sweep_pts[(k, w)] = MT.point(engine, k, w, **kw)
+            bar.update(len(jobs) + i + 1)
+        sweep = {k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
+        matched_doc = MT.assemble(sweep, lambda q: MT.point(engine, "KTF", q, **kw), kw)
+    bar.update(len(jobs) + len(points) + 1)
+    bar.close()
+    for n, (ex, loop, f, _sc) in enumerate(jobs):
         key = f"{ex.id} {loop}" + (f" {f}" if f else "")
-        bar.label = f"paper {key:22s}"
-        res = run_scenario(sc, engine)
+        res = results[n]
         run_wall[key] = res.meta.get("wall_s")
         if res.meta.get("warnings"):
             run_warnings[key] = res.meta["warnings"]
@@ -422,29 +468,19 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
             ex.runs[loop] = res
         else:
             ex.runs.setdefault(loop, {})[f] = res
-        done += sc.n_steps
-        bar.update(done)
-    bar.label = "paper done"
-    bar.close()
     runs_s = time.perf_counter() - t_runs
 
     metrics = {k: experiment_metrics(ex, y_design) for k, ex in exps.items()}
     metrics["P3"] = view_metrics(metrics["P1"], "P3")
     metrics["P4"] = view_metrics(metrics["P1"], "P4")
     metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
-    from .matched import matched_comparison
-
-    t_m = time.perf_counter()
-    metrics["P6"]["matched"] = matched_comparison(
-        engine, quick, amplitude=NOISE_AMPLITUDE, seed=SEEDS["P6"], noise_kind=NOISE_KIND
-    )
-    matched_s = time.perf_counter() - t_m
+    metrics["P6"]["matched"] = matched_doc
     claims = evaluate_claims(metrics)
     timing = {
         "runs_s": runs_s,
         "per_run_s": run_wall,
         "simulated_s": sum(j[3].duration_s for j in jobs),
-        "matched_s": matched_s,
+        "workers": workers,
     }
     paths = {}
     if figures:
@@ -503,6 +539,44 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
         )
     timing["study_s"] = time.perf_counter() - t_start
     return {"metrics": doc, "claims": claims, "paths": paths, "timing": timing, "setup": setup}
+
+
+def paper_workers() -> int:
+    """Worker processes of the study's local Dask cluster: ``TURBOTRACK_WORKERS`` or the
+    machine's cores, at most 4 (1: every run in this process, no cluster)."""
+    v = os.environ.get("TURBOTRACK_WORKERS")
+    if v is not None:
+        if not v.isdigit() or not 1 <= int(v) <= 256:
+            from ..errors import EnvelopeError
+
+            raise EnvelopeError(f"TURBOTRACK_WORKERS = {v!r} must be an integer in [1, 256]")
+        return int(v)
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+_ENGINES = {}
+
+
+def _engine_on_worker(definition):
+    from ..engine.model import EngineModel
+
+    if definition.sha256 not in _ENGINES:
+        _ENGINES[definition.sha256] = EngineModel(definition)
+    return _ENGINES[definition.sha256]
+
+
+def _task_run(definition, sc):
+    """One run of the study on a worker."""
+    from ..simulation.runner import run_scenario
+
+    return run_scenario(sc, _engine_on_worker(definition))
+
+
+def _task_point(definition, kind, w, kw):
+    """One point of the matched-response sweep on a worker."""
+    from .matched import point
+
+    return point(_engine_on_worker(definition), kind, w, **kw)
 
 
 def check_paper_engine(engine) -> None:
