@@ -193,9 +193,10 @@ def _metric_tables(metrics) -> str:
         for loop in ("open_loop", "closed_loop"):
             for f in ("KTF", "CTF"):
                 m = d[loop][f]
+                ok = m.get("steady_settled") or [True] * len(m["steady_error_pct"])
                 r = (
                     [_e(loop.replace("_", " ")), f]
-                    + [_fmt(v) for v in m["steady_error_pct"]]
+                    + [_fmt(v) + ("" if s else " *") for v, s in zip(m["steady_error_pct"], ok)]
                     + [_fmt(m["peak_error_pct"])]
                 )
                 if ex == "P5":
@@ -207,9 +208,29 @@ def _metric_tables(metrics) -> str:
         out.append(
             f"<p>Events at t = {', '.join(f'{t:g}' for t in d['events_s'])} s "
             f"({_e('; '.join(d.get('event_labels', [])))}); run {d['duration_s']:g} s. "
-            "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s.</p>"
+            "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s. "
+            "* = not settled: the plateau is shorter than 5 slowest time constants of the filter "
+            "(KTF, CTF: see the drift table), so that value is still a transient.</p>"
         )
         out.append(_table(head + extra, rows, left=2))
+        drows = []
+        for loop in ("open_loop", "closed_loop"):
+            for f in ("KTF", "CTF"):
+                m = d[loop][f]
+                drows.append(
+                    [_e(loop.replace("_", " ")), f, _fmt(m.get("slowest_tau_s"), 2)]
+                    + [_fmt(v, 5) for v in m.get("steady_drift_pct_per_s") or []]
+                )
+        out.append(
+            _table(
+                ["loop", "filter", "slowest tau [s]"]
+                + [f"drift {i} [%/s]" for i in range(len(labels))],
+                drows,
+                left=2,
+                caption=f"{ex}: remaining drift of e_F over the last half of each "
+                "plateau (least-squares slope)",
+            )
+        )
         srows = []
         for loop in ("open_loop", "closed_loop"):
             for f in ("KTF", "CTF"):

@@ -36,7 +36,9 @@ CLAIMS = {
 
 RULES = {
     1: f"P1: for each filter, max |steady error| over the plateaus after the first event "
-    f"<= {DESIGN_BAND_PCT} % (both within the settling band).",
+    f"<= {DESIGN_BAND_PCT} % (both within the settling band). The numbers say which plateaus "
+    f"are settled (>= 5 slowest time constants of the filter); an unsettled one is judged as "
+    f"it stands, a transient value.",
     2: f"P2, last plateau (all four degraded): |KTF steady error| > {KTF_BIAS_MIN_PCT} % and "
     f"|CTF steady error| <= {CTF_BIAS_MAX_PCT} % and <= |KTF| / {CTF_KTF_FACTOR:g}.",
     3: f"P4 (view of P1), CTF: RMS tracking residual (y_engine - y_model) / y_design of every sensor "
@@ -91,6 +93,7 @@ def claim1(metrics, loop) -> tuple[str, dict]:
         after = [abs(v) for v in (ss or [])[1:] if _finite(v)]
         nums[f"{f}_max_abs_steady_pct"] = max(after) if after else None
         nums[f"{f}_peak_pct"] = _get(metrics, "P1", loop, f, "peak_error_pct")
+        nums[f"{f}_plateaus_settled"] = _get(metrics, "P1", loop, f, "steady_settled")
     a, b = nums["KTF_max_abs_steady_pct"], nums["CTF_max_abs_steady_pct"]
     if not _finite(a, b):
         return NA, nums
@@ -105,6 +108,8 @@ def claim2(metrics, loop) -> tuple[str, dict]:
         "CTF_last_steady_pct": c[-1] if c else None,
         "KTF_steady_pct": k,
         "CTF_steady_pct": c,
+        "KTF_plateaus_settled": _get(metrics, "P2", loop, "KTF", "steady_settled"),
+        "CTF_plateaus_settled": _get(metrics, "P2", loop, "CTF", "steady_settled"),
     }
     # supplementary evidence, not part of the rule: P5's PLA 40 plateau is off design in power
     # setting (a non-similar operating point), unlike P2 whose speed control holds the design

@@ -56,6 +56,28 @@ def steady_errors(t, e, events, t_end=None, window_s: float = STEADY_WINDOW_S) -
     return out
 
 
+SETTLED_TAUS = 5.0  # a plateau is settled when it lasts this many slowest time constants
+
+
+def settled(events, t_end, tau: float, t_start: float = 0.0) -> list[bool]:
+    """Per plateau: whether it lasts at least SETTLED_TAUS slowest time constants ``tau`` of the
+    filter [s] (if not, its "steady" error is still a transient)."""
+    return [bool(b - a >= SETTLED_TAUS * tau) for a, b in plateaus(events, t_end, t_start)]
+
+
+def drift(t, e, events, t_end=None, fraction: float = 0.5) -> list[float]:
+    """Per plateau: the slope of e [%/s] over its last ``fraction`` (a least-squares line), the
+    remaining drift of an error that has not settled."""
+    t = np.asarray(t, float)
+    e = np.asarray(e, float)
+    t_end = float(t[-1]) if t_end is None else float(t_end)
+    out = []
+    for a, b in plateaus(events, t_end, float(t[0])):
+        m = _window(t, b - fraction * (b - a), b, include_end=abs(b - t_end) <= _EPS)
+        out.append(float(np.polyfit(t[m], e[m], 1)[0]) if m.sum() > 2 else math.nan)
+    return out
+
+
 def peak_error(t, e, t0: float = STARTUP_S, t1: float | None = None) -> float:
     """max |e| over t0 <= t <= t1 (default: after the first 1 s to the end)."""
     t = np.asarray(t, float)

@@ -172,13 +172,19 @@ def closed_loop(sc: Scenario, name: str) -> Scenario:
 
 
 # ---------------------------------------------------------------------------- metrics
-def filter_metrics(res, name: str, exp: Experiment, y_design: dict, noise: bool) -> dict:
-    """The metrics of one filter in one run."""
+def filter_metrics(
+    res, name: str, exp: Experiment, y_design: dict, noise: bool, tau: float | None = None
+) -> dict:
+    """The metrics of one filter in one run; ``tau`` its slowest design time constant [s] (a
+    plateau shorter than 5 tau is flagged not settled, with its remaining drift)."""
     t = res["t"]
     t_end = float(exp.scenario.duration_s)
     e = M.thrust_error_pct(res[f"Fn_{name}"], res["Fn"])
     out = {
         "steady_error_pct": M.steady_errors(t, e, exp.events, t_end),
+        "slowest_tau_s": tau,
+        "steady_settled": M.settled(exp.events, t_end, tau) if tau else None,
+        "steady_drift_pct_per_s": M.drift(t, e, exp.events, t_end),
         "peak_error_pct": M.peak_error(t, e),
         "settling_time_s": M.settling_times(t, e, exp.events, t_end),
     }
@@ -218,8 +224,19 @@ def run_metrics(res, exp: Experiment) -> dict:
     }
 
 
-def experiment_metrics(exp: Experiment, y_design: dict) -> dict:
-    """metrics[loop][filter] of one run set, plus the per-run quantities under loop['runs']."""
+def slowest_tau(setup: dict) -> dict:
+    """Each filter's slowest design time constant [s], from the set-up's eigenvalues."""
+    g = setup["gains"]
+    return {
+        f: 1.0 / min(abs(re) for re, _ in g[key] if abs(re) > 0)
+        for f, key in (("KTF", "ktf_filter_eigenvalues"), ("CTF", "ctf_loop_eigenvalues"))
+    }
+
+
+def experiment_metrics(exp: Experiment, y_design: dict, tau: dict | None = None) -> dict:
+    """metrics[loop][filter] of one run set, plus the per-run quantities under loop['runs'];
+    ``tau`` the filters' slowest time constants (see :func:`slowest_tau`)."""
+    tau = tau or {}
     noise = exp.scenario.sensors.noise != "none" and exp.scenario.sensors.amplitude > 0
     d = {
         "figure": exp.figure,
@@ -232,10 +249,12 @@ def experiment_metrics(exp: Experiment, y_design: dict) -> dict:
         "noise": {"kind": exp.scenario.sensors.noise, "amplitude": exp.scenario.sensors.amplitude},
     }
     op = exp.runs["open_loop"]
-    d["open_loop"] = {f: filter_metrics(op, f, exp, y_design, noise) for f in FILTERS}
+    d["open_loop"] = {f: filter_metrics(op, f, exp, y_design, noise, tau.get(f)) for f in FILTERS}
     d["open_loop"]["run"] = run_metrics(op, exp)
     cl = exp.runs["closed_loop"]
-    d["closed_loop"] = {f: filter_metrics(cl[f], f, exp, y_design, noise) for f in FILTERS}
+    d["closed_loop"] = {
+        f: filter_metrics(cl[f], f, exp, y_design, noise, tau.get(f)) for f in FILTERS
+    }
     d["closed_loop"]["run"] = {f: run_metrics(cl[f], exp) for f in FILTERS}
     if noise:
         for loop in LOOPS:
@@ -470,7 +489,8 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
             ex.runs.setdefault(loop, {})[f] = res
     runs_s = time.perf_counter() - t_runs
 
-    metrics = {k: experiment_metrics(ex, y_design) for k, ex in exps.items()}
+    tau = slowest_tau(setup)
+    metrics = {k: experiment_metrics(ex, y_design, tau) for k, ex in exps.items()}
     metrics["P3"] = view_metrics(metrics["P1"], "P3")
     metrics["P4"] = view_metrics(metrics["P1"], "P4")
     metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
