@@ -94,3 +94,39 @@ def test_thrust_loop_holds_demand_after_degradation(engine):
     assert np.all(np.isfinite(dem))
     assert res["Fn"][0] == pytest.approx(dem[0], rel=1e-6)
     assert res["Fn"][-1] == pytest.approx(dem[-1], rel=1e-4)
+
+
+def test_realistic_law_caps_physical_n1_and_t5():
+    """law = 'realistic': at H 5 km, Ma 1 (T2 about 307 K) the corrected-speed demand is capped
+    by physical N1 <= 100 % (N1c <= sqrt(288.15 / T2) = 0.969) and T5 by its design value; the
+    active limiter is in the results. The paper's law holds N1c = 1 there."""
+    import math
+
+    import numpy as np
+    import pytest
+
+    from turbotrack import EngineModel
+    from turbotrack.simulation import parse_scenario, run_scenario
+    from turbotrack.simulation.scenario import ScenarioError
+
+    e = EngineModel()
+    d = {
+        "name": "law",
+        "duration_s": 4.0,
+        "profiles": {"pla_deg": 70.0, "alt_m": 5000.0, "mach": 1.0},
+    }
+    paper = run_scenario(parse_scenario(d), e)
+    real = run_scenario(parse_scenario({**d, "control": {"law": "realistic"}}), e)
+    assert paper["N1c"][-1] == pytest.approx(1.0, abs=2e-3)
+    t2 = 288.15 * (real["N1"][-1] / (e.design_point.N1 * real["N1c"][-1])) ** 2
+    assert 300.0 < t2 < 312.0
+    assert real["N1c"][-1] <= math.sqrt(288.15 / t2) + 1e-3
+    assert real["N1"][-1] <= 1.0 * e.design_point.N1 * (1 + 1e-3)
+    assert real["T5"][-1] <= e.design_point.T5 * (1 + 2e-3)
+    assert set(np.unique(real["active"][-50:].astype(str))) & {"N1 limit", "T5 limit"}
+    with pytest.raises(ScenarioError, match="control.law"):
+        parse_scenario({**d, "control": {"law": "fast"}})
+    with pytest.raises(ScenarioError, match="mode 'fuel' has no control law"):
+        parse_scenario(
+            {**d, "control": {"mode": "fuel", "law": "realistic"}, "profiles": {"wf_kg_s": 1.0}}
+        )

@@ -204,10 +204,15 @@ def test_metrics_structure_and_ranges(quick_study):
     # the CTF tracks the measured outputs (P4) to well under a percent
     for s, v in m["P4"]["open_loop"]["CTF"]["tracking_rms_pct"].items():
         assert _finite(v) and v < 0.5, s
-    # open loop the true thrust rises with the degradations (speed control holds N1c; this
-    # mixed-flow engine at fixed A8)
-    for ex in ("P1", "P2"):
-        assert m[ex]["open_loop"]["run"]["true_thrust_change_pct"][-1] > 0
+    # the realistic control law: at H 5 km, Ma 1 (T2 about 307 K) the physical N1 cap holds
+    # the engine below the design corrected speed (P2 is truly off design); at sea level the
+    # degraded engine meets its T5 limit and loses thrust
+    assert m["control_law"] == "realistic"
+    for op in m["P2"]["operating_point"]:
+        assert op["N1c"] < 0.99 and op["T2_K"] > 300.0
+        assert op["active_limiter"] in ("N1 limit", "T5 limit")  # on its limits, not the schedule
+    assert all(op["N1c"] <= 1.0 + 1e-6 for op in m["P1"]["operating_point"])
+    assert m["P1"]["open_loop"]["run"]["true_thrust_change_pct"][-1] < 0
     # P6 has noise, P1 none: the noise is what makes the difference
     for f in FILTERS:
         assert "noise_std_pct" not in m["P1"]["open_loop"][f]

@@ -28,6 +28,12 @@ limiters use Kp 2, Ki 20 /s (faster than the governor, so a limit is held within
 per cent). Thrust loop: Kp = 2.4, Ki = 4 /s on the thrust error normalised by the design thrust
 (the thrust-to-fuel gain is about 2.5 times the speed-to-fuel one).
 
+Control law (``law``): "paper" as above; "realistic" caps the corrected-speed demand by the
+physical fan speed, N1 <= 100 % of design (the theta break at ISA sea level: above T2 = 288.15 K
+the cap binds; at H 5 km, Ma 1, T2 307.5 K, N1c <= 0.968), and holds T5 at or below its design
+value (t5_max = 1.0); the limiter that is active is in the results (``active``: "N1 limit",
+"T5 limit", ...).
+
 Limits: N2 <= 1.04 design N2 (physical), T5 <= 1.08 design T5 (the measured LPT exit temperature
 standing in for T4; at 5 km Ma 1 and full dry power the engine runs at 1.064 design T5, so the P2
 scenario is governed by the fan speed), acceleration Wf/P3 <= 2.0 x the steady operating line,
@@ -60,6 +66,12 @@ CP_MIXED = 1250.0  # mean cp of the mixed stream for the afterburner sizing [J/k
 
 
 SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor increments
+#: control laws: "paper" (the corrected fan speed schedule, the paper's assumption: at any flight
+#: condition the engine is held at the design corrected speed at max dry) and "realistic" (that
+#: schedule capped by physical N1 <= N1_MAX of design, and T5 held at or below its design value:
+#: above ISA sea-level T2 the engine runs below design corrected speed, as a real one does)
+LAWS = ("paper", "realistic")
+N1_MAX = 1.0
 CONTROL_DEFAULTS = {
     "kp": 6.0,
     "ki": 10.0,
@@ -122,7 +134,11 @@ class SpeedController:
         e_clip: float = 1.0,
         lim_band: float = 0.02,
         schedule: WfP3Schedule | None = None,
+        law: str = "paper",
     ):
+        if law not in LAWS:
+            raise ValueError(f"law = {law!r} is not one of {', '.join(LAWS)}")
+        self.law = law
         # defaults: the engine definition's [control] table, else the values documented above
         cfg = dict(CONTROL_DEFAULTS, **engine.arch.control)
         kp = cfg["kp"] if kp is None else kp
@@ -148,7 +164,9 @@ class SpeedController:
         self.has_ab = "Wfab" in acts
         self.A8d = float(dp.output("A8")) if self.has_a8 else math.nan
         self.n2_max = n2_max * self.N2d
-        self.t5_max = t5_max * self.T5d
+        # the realistic law holds T5 (the measured stand-in for T4) at its design value
+        self.t5_max = (1.0 if law == "realistic" else t5_max) * self.T5d
+        self.n1_max = N1_MAX * self.N1d
         self.a8_open_at_idle = a8_open_at_idle
         self.wf_floor = 0.02 * self.Wfd
         self.e_clip = float(e_clip)
@@ -190,8 +208,15 @@ class SpeedController:
         self._e = self._e2 = self._e5 = None
 
     def _governor_error(self, pla, meas, air, thrust):
-        n1c = meas[self.sig_n1] / (self.N1d * theta2(air["T2"]))
+        th = theta2(air["T2"])
+        n1c = meas[self.sig_n1] / (self.N1d * th)
         dem = self.n1c_demand(pla)
+        self.last["N1_capped"] = False
+        if self.law == "realistic":
+            cap = self.n1_max / (self.N1d * th)  # physical N1 <= N1_MAX of design
+            if dem > cap:
+                dem = cap
+                self.last["N1_capped"] = True
         self.last["N1c_demand"] = dem
         self.last["N1c"] = n1c
         return dem - n1c
@@ -235,6 +260,8 @@ class SpeedController:
         k = int(np.argmin(cands))
         new = cands[k]
         active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]
+        if k == 0 and self.last.get("N1_capped"):
+            active = "N1 limit"
         lo = max(rmin * p3, self.wf_floor)
         if new < lo:
             new, active = lo, "deceleration"
@@ -338,4 +365,4 @@ class ThrustDemand:
         return val
 
 
-__all__ = ["SpeedController", "ThrustController", "ThrustDemand", "T7_MAX"]
+__all__ = ["SpeedController", "ThrustController", "ThrustDemand", "T7_MAX", "LAWS", "N1_MAX"]

@@ -223,13 +223,16 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
     if sc.mode == "thrust" and ab == 0.0:
         fn = ctrl.demand(pla0, alt0, m0)
         return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
-    p = engine.trim(alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, health=h)
+    n1 = pla_to_n1c(pla0) * th
+    if getattr(ctrl, "law", "paper") == "realistic":
+        from ..control.baseline import N1_MAX
+
+        n1 = min(n1, N1_MAX)  # the physical fan speed cap of the realistic law
+    p = engine.trim(alt0, m0, sc.dT_K, n1=n1, a8=a8, health=h)
     p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
     for _ in range(3 if ab > 0 and ctrl.has_ab else 0):
         wfab = ab * ctrl.r_ab * p.output(ctrl.sig_p3)
-        p = engine.trim(
-            alt0, m0, sc.dT_K, n1=pla_to_n1c(pla0) * th, a8=a8, wfab=wfab, health=h, guess=p
-        )
+        p = engine.trim(alt0, m0, sc.dT_K, n1=n1, a8=a8, wfab=wfab, health=h, guess=p)
     return p
 
 
@@ -289,7 +292,7 @@ def _run(sc, engine, progress, controller, estimators):
     dt = sc.dt_s
     if controller is None and sc.mode != "fuel":
         cls = ThrustController if sc.mode == "thrust" else SpeedController
-        controller = cls(engine, dt)
+        controller = cls(engine, dt, law=sc.law)
     sensors = _sensor_set(sc.sensors, engine)
     if tuple(sc.health.names) != tuple(engine.health_names):
         raise ScenarioError(

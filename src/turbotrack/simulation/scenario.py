@@ -11,6 +11,8 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     [control]
     mode = "speed"               # speed | thrust | fuel (open loop: the wf_kg_s / a8_m2 profiles)
     thrust_signal = "true"       # the thrust the thrust loop is given: "true" or an estimator's name
+    law = "paper"                # paper (corrected-speed schedule) | realistic (capped by
+                                 # physical N1 <= 100 % and T5 <= design T5)
 
     [profiles]                   # piecewise linear [[t_s, value], ...], times increasing; held
     pla_deg = [[0, 70], [10, 70]]    # outside; a single number is a constant
@@ -316,7 +318,7 @@ _TOP = {
     "sensors",
     "estimators",
 }
-_CONTROL = {"mode", "thrust_signal"}
+_CONTROL = {"mode", "thrust_signal", "law"}
 _PROFILES = {
     "pla_deg": (20.0, 115.0),
     "alt_m": ALT_RANGE,
@@ -370,6 +372,7 @@ class Scenario:
     description: str = ""
     mode: str = "speed"
     thrust_signal: str = "true"
+    law: str = "paper"
     pla: Profile = Profile.constant(70.0)
     alt: Profile = Profile.constant(0.0)
     mach: Profile = Profile.constant(0.0)
@@ -499,6 +502,13 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     _unknown(ctl, _CONTROL, "control")
     mode = _string(ctl.get("mode", "speed"), "control.mode", MODES)
     signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal")
+    from ..control.baseline import LAWS
+
+    law = _string(ctl.get("law", "paper"), "control.law", LAWS)
+    if mode == "fuel" and "law" in ctl:
+        raise ScenarioError(
+            "control.law is a setting of the speed and thrust modes; mode 'fuel' has no control law"
+        )
 
     prof = _table(d, "profiles", "profiles")
     _unknown(prof, set(_PROFILES), "profiles")
@@ -624,6 +634,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         description=desc,
         mode=mode,
         thrust_signal=signal,
+        law=law,
         pla=p.get("pla_deg", Profile.constant(70.0)),
         alt=p.get("alt_m", Profile.constant(0.0)),
         mach=p.get("mach", Profile.constant(0.0)),

@@ -59,14 +59,13 @@ RULES = {
 
 
 NOTES = {
-    2: "Why the KTF keeps almost no error at P2 on this engine: at H 5 km, Ma 1, PLA 70 the speed "
-    "control holds the design corrected fan speed, so the engine runs at the design point's "
-    "corrected (non-dimensional) operating point. The model has no Reynolds-number effects and "
-    "an inlet recovery of 1 up to Ma 1, so its normalized linear model there is close to the "
-    "design one, and a KTF designed at the design point fits it. At non-similar points the "
-    "design-point KTF does keep a bias: see P5_PLA40_* (PLA 40 at sea level) and, at fixed "
-    "physical N1 = 10 000 rpm at H 5 km, Ma 1, a DC analysis of the two linear models predicts "
-    "0.048 % (measured in an open-loop fuel-flow run: 0.042 % after 50 s).",
+    2: "The study runs the realistic control law (physical N1 <= 100 % of design, T5 <= its "
+    "design value). At H 5 km, Ma 1 (T2 about 307 K) the N1 cap holds the engine at N1c about "
+    "0.957 (metrics.json P2.operating_point), a non-dimensional point that is not the design "
+    "one, so the design-point KTF keeps a bias (about 0.04 %) while the CTF's integral action "
+    "removes it. Under the paper's own law (the corrected-speed schedule, law = 'paper') the "
+    "engine would sit at the design corrected speed there, the design point in disguise, and "
+    "the KTF's bias would almost vanish (0.1's P2).",
     5: "At the paper's design weights the CTF (error weight q_e = 2e3, slowest time constant "
     "0.54 s) tracks faster than the KTF (Q = R = 4e-6 I, slowest mode 34 s) and so passes more "
     "noise: comparing them as they come compares two points of two trade-off curves. The "

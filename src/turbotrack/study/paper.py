@@ -36,6 +36,7 @@ SENSORS = ("N1", "N2", "P3", "T5")
 DEFAULT_OUT = Path("turbotrack-out") / "paper"
 NOISE_KIND = "uniform"  # P6: uniform in +- amplitude * value
 NOISE_AMPLITUDE = 0.005  # 0.5 % of each measured value (the paper's Fig. 12)
+CONTROL_LAW = "realistic"  # the study's control law (turbotrack.control.baseline.LAWS)
 SEEDS = {"P1": 1, "P2": 1, "P5": 1, "P6": 6}  # sensor-noise seeds (only P6 has noise on)
 _ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")  # the paper's degradation order
 _SHORT = {"fan_eff": "fan", "lpt_eff": "LPT", "hpc_eff": "HPC", "hpt_eff": "HPT"}
@@ -104,6 +105,9 @@ def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]
 
     if engine is not None:
         p1, p2, p5, p6 = (retarget(sc, engine) for sc in (p1, p2, p5, p6))
+    # the realistic control law (physical N1 <= 100 %, T5 <= design): at H 5 km, Ma 1 the engine
+    # runs below the design corrected speed, as a real one does, so P2 is truly off design
+    p1, p2, p5, p6 = (sc.with_changes(law=CONTROL_LAW) for sc in (p1, p2, p5, p6))
 
     def deg_events(sc):
         return tuple(e.t_s for e in sc.health.events)
@@ -212,6 +216,31 @@ def filter_metrics(
     return out
 
 
+def operating_point(res, exp: Experiment) -> list:
+    """Where the engine runs at the end of each plateau (the open-loop run): corrected fan speed
+    N1c [-], T2 [K] and the control loop that is active (the most frequent in the last 1 s)."""
+    from collections import Counter
+
+    from ..atmosphere import flight_condition
+
+    t = res["t"]
+    out = []
+    for _, b in M.plateaus(exp.events, float(exp.scenario.duration_s), float(t[0])):
+        k = max(int(np.searchsorted(t, b - 1e-9)) - 1, 0)
+        m = (t >= b - M.STEADY_WINDOW_S - 1e-9) & (t <= b + 1e-9)
+        fc = flight_condition(float(res["alt"][k]), float(res["Mach"][k]))
+        active = Counter(str(a) for a in res["active"][m]).most_common(1)
+        out.append(
+            {
+                "t_s": float(t[k]),
+                "N1c": float(res["N1c"][k]),
+                "T2_K": fc.Tt_K,
+                "active_limiter": active[0][0] if active else "",
+            }
+        )
+    return out
+
+
 def run_metrics(res, exp: Experiment) -> dict:
     """Quantities of a run that do not depend on a filter: the true thrust per plateau."""
     t = res["t"]
@@ -249,6 +278,7 @@ def experiment_metrics(exp: Experiment, y_design: dict, tau: dict | None = None)
         "noise": {"kind": exp.scenario.sensors.noise, "amplitude": exp.scenario.sensors.amplitude},
     }
     op = exp.runs["open_loop"]
+    d["operating_point"] = operating_point(op, exp)
     d["open_loop"] = {f: filter_metrics(op, f, exp, y_design, noise, tau.get(f)) for f in FILTERS}
     d["open_loop"]["run"] = run_metrics(op, exp)
     cl = exp.runs["closed_loop"]
@@ -519,6 +549,8 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
 
     doc = {
         "version": __version__,
+        "setting": "ideal",
+        "control_law": CONTROL_LAW,
         "commit": commit_id(),
         "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
         "quick": bool(quick),
