@@ -363,35 +363,68 @@ def save_series(fig, path) -> Path:
     return Path(path)
 
 
-def make_figures(exps: dict, out_dir, engine=None) -> dict:
-    """All figures of the study into ``out_dir``: name -> {'png', 'svg'}; keys fig_p1 ... fig_p6
-    in the order of the paper (Figs. 7-12)."""
+def figure_jobs(exps: dict, out_dir, engine=None, matched=None) -> list:
+    """The study's figures as (key, function, args): module-level functions of picklable
+    arguments, so they can run on a cluster's workers."""
     out = Path(out_dir)
-    return {
-        "fig_p1": thrust_figure(exps["P1"], out / "fig_p1_design_point"),
-        "fig_p2": thrust_figure(exps["P2"], out / "fig_p2_off_design"),
-        "fig_p3": tuner_figure(exps["P1"], out / "fig_p3_tuners"),
-        "fig_p4": tracking_figure(exps["P1"], out / "fig_p4_tracking"),
-        "fig_p5": thrust_figure(exps["P5"], out / "fig_p5_transients", flight_panel=True),
-        "fig_p6": thrust_figure(exps["P6"], out / "fig_p6_sensor_noise"),
-        **(map_figures(exps, out, engine) if engine is not None else {}),
-    }
+    jobs = [
+        ("fig_p1", thrust_figure, (exps["P1"], out / "fig_p1_design_point")),
+        ("fig_p2", thrust_figure, (exps["P2"], out / "fig_p2_off_design")),
+        ("fig_p3", tuner_figure, (exps["P1"], out / "fig_p3_tuners")),
+        ("fig_p4", tracking_figure, (exps["P1"], out / "fig_p4_tracking")),
+        ("fig_p5", _transient_figure, (exps["P5"], out / "fig_p5_transients")),
+        ("fig_p6", thrust_figure, (exps["P6"], out / "fig_p6_sensor_noise")),
+    ]
+    if matched is not None:
+        from ..study.matched import tradeoff_figure
+
+        jobs.append(("fig_p6_tradeoff", tradeoff_figure, (matched, out / "fig_p6_tradeoff")))
+    if engine is not None:
+        runs = [
+            ("P1 open loop", exps["P1"].runs["open_loop"]),
+            ("P5 open loop", exps["P5"].runs["open_loop"]),
+        ]
+        for name in [e.name for e in engine.arch.elements_of("compressor")][:3]:
+            jobs.append(
+                (
+                    f"fig_map_{name}",
+                    map_study_figure,
+                    (engine.definition, name, runs, out / f"fig_map_{name}"),
+                )
+            )
+    return jobs
 
 
-def map_figures(exps: dict, out: Path, engine) -> dict:
-    """The maps of the engine's compressors (fan and HPC on the reference engine) with the
-    trim-sweep operating line and the P1 and P5 open-loop runs."""
+def _transient_figure(exp, stem):
+    return thrust_figure(exp, stem, flight_panel=True)
+
+
+def make_figures(exps: dict, out_dir, engine=None, matched=None, client=None) -> dict:
+    """All figures of the study into ``out_dir``: name -> {'png', 'svg', 'parquet'}; keys fig_p1
+    ... fig_p6 in the order of the paper (Figs. 7-12), then the P6 trade-off and the maps. With a
+    Dask ``client`` the figures are drawn on its workers in parallel."""
+    jobs = figure_jobs(exps, out_dir, engine, matched)
+    if client is None:
+        return {key: fn(*args) for key, fn, args in jobs}
+    futs = [client.submit(fn, *args, pure=False) for _, fn, args in jobs]
+    return {key: f.result() for (key, _, _), f in zip(jobs, futs)}
+
+
+_ENGINES = {}
+
+
+def map_study_figure(definition, name, runs, stem):
+    """The map of compressor ``name`` with the trim-sweep operating line and ``runs`` (label,
+    Results) on it (see :mod:`turbotrack.report.mapview`)."""
+    from ..engine.model import EngineModel
     from .mapview import map_figure
 
-    p1 = exps["P1"].runs["open_loop"]
-    res = {}
-    for name in [e.name for e in engine.arch.elements_of("compressor")][:3]:
-        fig, ax = _plt().subplots(figsize=(7.5, 5.5))
-        runs = [("P1 open loop", p1), ("P5 open loop", exps["P5"].runs["open_loop"])]
-        map_figure(engine, name, None, runs=runs, ax=ax)
-        fig.tight_layout()
-        res[f"fig_map_{name}"] = _save(fig, out / f"fig_map_{name}")
-    return res
+    if definition.sha256 not in _ENGINES:
+        _ENGINES[definition.sha256] = EngineModel(definition)
+    fig, ax = _plt().subplots(figsize=(7.5, 5.5))
+    map_figure(_ENGINES[definition.sha256], name, None, runs=runs, ax=ax)
+    fig.tight_layout()
+    return _save(fig, stem)
 
 
 __all__ = [
@@ -401,5 +434,6 @@ __all__ = [
     "tracking_figure",
     "figure_series",
     "save_series",
-    "map_figures",
+    "map_study_figure",
+    "figure_jobs",
 ]

@@ -438,6 +438,18 @@ def run_study(
 
 
 def _run_study(out, quick, progress, stream, figures, report, engine):
+    workers = paper_workers()
+    if workers > 1:
+        from ..batch.cluster import dask_client
+
+        with dask_client(workers) as client:
+            return _study(out, quick, progress, stream, figures, report, engine, workers, client)
+    return _study(out, quick, progress, stream, figures, report, engine, 1, None)
+
+
+def _study(out, quick, progress, stream, figures, report, engine, workers, client):
+    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks) or,
+    with None, in this process."""
     from .. import __version__
     from ..engine.model import EngineModel
     from ..simulation.files import write_text
@@ -465,37 +477,30 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     run_wall = {}
     run_warnings = {}
     t_runs = time.perf_counter()
-    workers = paper_workers()
     results, sweep_pts = {}, {}
-    if workers > 1:
+    if client is not None:
         from dask.distributed import as_completed
 
-        from ..batch.cluster import dask_client
-
         d = engine.definition
-        with dask_client(workers) as client:
-            futs = {
-                client.submit(_task_run, d, j[3], pure=False): ("run", n)
-                for n, j in enumerate(jobs)
+        futs = {
+            client.submit(_task_run, d, j[3], pure=False): ("run", n) for n, j in enumerate(jobs)
+        }
+        futs.update(
+            {
+                client.submit(_task_point, d, k, w, kw, pure=False): ("point", (k, w))
+                for k, w in points
             }
-            futs.update(
-                {
-                    client.submit(_task_point, d, k, w, kw, pure=False): ("point", (k, w))
-                    for k, w in points
-                }
-            )
-            for i, fut in enumerate(as_completed(list(futs)), 1):
-                what, key = futs[fut]
-                (results if what == "run" else sweep_pts)[key] = fut.result()
-                bar.update(i)
-            sweep = {
-                k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()
-            }
-            matched_doc = MT.assemble(
-                sweep,
-                lambda q: client.submit(_task_point, d, "KTF", q, kw, pure=False).result(),
-                kw,
-            )
+        )
+        for i, fut in enumerate(as_completed(list(futs)), 1):
+            what, key = futs[fut]
+            (results if what == "run" else sweep_pts)[key] = fut.result()
+            bar.update(i)
+        sweep = {k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
+        matched_doc = MT.assemble(
+            sweep,
+            lambda q: client.submit(_task_point, d, "KTF", q, kw, pure=False).result(),
+            kw,
+        )
     else:
         for n, j in enumerate(jobs):
             results[n] = run_scenario(j[3], engine)
@@ -537,12 +542,7 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
         from ..report.figures import make_figures
 
         t0 = time.perf_counter()
-        paths["figures"] = make_figures(exps, out, engine)
-        from .matched import tradeoff_figure
-
-        paths["figures"]["fig_p6_tradeoff"] = tradeoff_figure(
-            metrics["P6"]["matched"], out / "fig_p6_tradeoff"
-        )
+        paths["figures"] = make_figures(exps, out, engine, metrics["P6"]["matched"], client)
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
     from ..provenance import commit_id
