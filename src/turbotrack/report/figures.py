@@ -406,7 +406,16 @@ def make_figures(exps: dict, out_dir, engine=None, matched=None, client=None) ->
     jobs = figure_jobs(exps, out_dir, engine, matched)
     if client is None:
         return {key: fn(*args) for key, fn, args in jobs}
-    futs = [client.submit(fn, *args, pure=False) for _, fn, args in jobs]
+    scattered = {}  # the runs travel to the workers once each, not inside every task's graph
+
+    def ship(a):
+        if isinstance(a, (str, int, float, Path)) or a is None:
+            return a
+        if id(a) not in scattered:
+            scattered[id(a)] = client.scatter(a, hash=False)
+        return scattered[id(a)]
+
+    futs = [client.submit(fn, *[ship(a) for a in args], pure=False) for _, fn, args in jobs]
     return {key: f.result() for (key, _, _), f in zip(jobs, futs)}
 
 
