@@ -24,7 +24,7 @@ class ClusterError(TurbotrackError, RuntimeError):
 
 
 @contextlib.contextmanager
-def dask_client(workers: int, scheduler: str | None = None, timeout_s: float = 30.0):
+def dask_client(workers: int, scheduler: str | None = None, timeout_s: float = 10.0):
     """A ``distributed.Client`` on a new LocalCluster of ``workers`` processes, or on the
     cluster at ``scheduler``; closed (and the local cluster shut down) on exit."""
     from dask.distributed import Client, LocalCluster

@@ -163,8 +163,6 @@ _BATCH_KEYS = ("scenario", "runs", "seed", "scatter", "noise", "amplitude", "eng
 def _check_batch(out: Path, spec: MonteCarloSpec, resume: bool, ds: RunDataset) -> set:
     """The run ids already done. A folder that holds another batch, or runs without
     ``--resume``, is an error naming what to do."""
-    from ..simulation.files import write_text
-
     meta = out / "batch.json"
     mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
     done = ds.done()
@@ -183,8 +181,16 @@ def _check_batch(out: Path, spec: MonteCarloSpec, resume: bool, ds: RunDataset) 
         )
     if resume and not meta.is_file():
         raise ScenarioError(f"--resume: {out} holds no batch to resume (no batch.json)")
-    write_text(meta, json.dumps(mine, indent=2) + "\n")
     return done
+
+
+def _claim_batch(out: Path, spec: MonteCarloSpec, ds: RunDataset) -> None:
+    """Write ``batch.json`` and create the dataset folder (once the cluster is up)."""
+    from ..simulation.files import write_text
+
+    ds.prepare()
+    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
+    write_text(out / "batch.json", json.dumps(mine, indent=2) + "\n")
 
 
 def run_montecarlo(
@@ -210,7 +216,6 @@ def _run(spec, out, progress, resume, scheduler):
     sc = load_scenario(spec.scenario)
     names = spec.health_names()
     ds = RunDataset(out, _columns(sc, names))
-    ds.prepare()
     done = _check_batch(out, spec, resume, ds)
     todo = (i for i in range(spec.runs) if i not in done)
     n_done0 = len(done)
@@ -222,6 +227,7 @@ def _run(spec, out, progress, resume, scheduler):
     with interrupt_on_sigterm():
         try:
             with dask_client(spec.workers, scheduler) as client:
+                _claim_batch(out, spec, ds)  # nothing is written before the cluster is up
                 window = 4 * max(spec.workers, len(client.scheduler_info()["workers"]) or 1)
                 ok, failed = _drive(client, spec, names, todo, window, ds, progress, n_done0)
         except KeyboardInterrupt:

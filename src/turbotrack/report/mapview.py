@@ -54,16 +54,23 @@ def _run_points(path, name, mo):
             raise EnvelopeError(f"the run has no map coordinates of {name!r}")
         return np.array([_map_xy(mo, x, y) for x, y in zip(*path.values())])
     path = Path(path)
-    if not path.is_file():
-        raise EnvelopeError(f"--run {path}: no such results file (a .parquet or .csv of simulate)")
-    df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    df.columns = [str(c).split(" [")[0] for c in df.columns]  # the CSV header is 'name [unit]'
-    cx, cy = f"{name}_Nc", f"{name}_Rline"
     if mo.kind != "compressor":
         raise EnvelopeError(
             f"--run: results record the compressors' map coordinates; {name!r} "
             "is a turbine (its map shows the trim sweep)"
         )
+    if not path.is_file():
+        raise EnvelopeError(f"--run {path}: no such results file (a .parquet or .csv of simulate)")
+    if path.suffix not in (".parquet", ".csv"):
+        raise EnvelopeError(f"--run {path}: a results file of simulate is .parquet or .csv")
+    try:
+        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's input
+        raise EnvelopeError(
+            f"--run {path}: cannot read it as results ({type(exc).__name__}: {exc})"
+        ) from None
+    df.columns = [str(c).split(" [")[0] for c in df.columns]  # the CSV header is 'name [unit]'
+    cx, cy = f"{name}_Nc", f"{name}_Rline"
     if cx not in df.columns or cy not in df.columns:
         raise EnvelopeError(
             f"--run {path}: no columns {cx}, {cy} (results of a run of this "

@@ -263,7 +263,6 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
     names = load_engine(engine).arch.health_names
     with output_folder(out_dir) as out:
         ds = RunDataset(out, _columns(names))
-        ds.prepare()
         meta = out / "batch.json"
         mine = {k: v for k, v in asdict(spec).items() if k != "workers"}
         mine["study"] = "B7"
@@ -275,7 +274,6 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
                 f"{out} already holds {len(done)} finished runs of this study: "
                 "add --resume to run only the missing ones"
             )
-        write_text(meta, json.dumps(mine, indent=2) + "\n")
         tasks = (
             (fleet_run, (engine, spec.duration_s, b), b)
             for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
@@ -286,6 +284,8 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         with interrupt_on_sigterm():
             try:
                 with dask_client(spec.workers, scheduler) as client:
+                    ds.prepare()  # nothing is written before the cluster is up
+                    write_text(meta, json.dumps(mine, indent=2) + "\n")
                     ok, _ = drive_batch(
                         client,
                         tasks,
