@@ -72,6 +72,7 @@ SCALE_TAU = 0.2  # [s] smoothing of the fuel flow that scales the governor incre
 #: above ISA sea-level T2 the engine runs below design corrected speed, as a real one does)
 LAWS = ("paper", "realistic")
 N1_MAX = 1.0
+KP_T5_REALISTIC = 0.5  # the T5 limiter's proportional gain under the realistic law
 CONTROL_DEFAULTS = {
     "kp": 6.0,
     "ki": 10.0,
@@ -153,6 +154,11 @@ class SpeedController:
         self.dt = float(dt)
         self.kp, self.ki = float(kp), float(ki)
         self.kp_lim, self.ki_lim = float(kp_lim), float(ki_lim)
+        # T5 answers a fuel step at once (no spool lag): its loop gain per sample is about
+        # kp * (dT5/T5) / (dWf/Wf) ~ kp * 0.5 at altitude, so kp_lim = 2 sits at the edge of a
+        # 2-sample limit cycle. The paper law meets the T5 limit only in transients; the
+        # realistic law rides it, and uses KP_T5_REALISTIC (loop gain ~0.25)
+        self.kp_t5 = KP_T5_REALISTIC if law == "realistic" else self.kp_lim
         sig = control_signals(engine)
         self.sig_n1, self.sig_n2, self.sig_p3, self.sig_t5 = sig
         self.N1d = float(dp.output(self.sig_n1))
@@ -242,7 +248,7 @@ class SpeedController:
         sc = self._scale
         c_gov = wf + sc * (self.kp * (e - self._e) + self.ki * dt * e)
         c_n2 = wf + sc * (self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
-        c_t5 = wf + sc * (self.kp_lim * (e5 - self._e5) + self.ki_lim * dt * e5)
+        c_t5 = wf + sc * (self.kp_t5 * (e5 - self._e5) + self.ki_lim * dt * e5)
         self._e, self._e2, self._e5 = e, e2, e5
         n2c = meas[self.sig_n2] / (self.N2d * theta2(air["T2"]))
         rmin, rmax = self.schedule.limits(n2c)
@@ -288,7 +294,9 @@ class ThrustController(SpeedController):
     ):
         super().__init__(engine, dt, kp=kp, ki=ki, **kw)
         self.Fnd = float(engine.design_point.Fn)
-        self.demand = demand or ThrustDemand(engine, a8_open_at_idle=self.a8_open_at_idle)
+        self.demand = demand or ThrustDemand(
+            engine, a8_open_at_idle=self.a8_open_at_idle, law=self.law
+        )
 
     def _governor_error(self, pla, meas, air, thrust):
         if thrust is None or not math.isfinite(thrust):
@@ -313,8 +321,10 @@ class ThrustDemand:
         alt_step: float = 1000.0,
         mach_step: float = 0.1,
         a8_open_at_idle: float = 0.08,
+        law: str = "paper",
     ):
         self.engine = engine
+        self.law = law
         self.pla = np.asarray(pla_grid if pla_grid is not None else np.linspace(20.0, 70.0, 11))
         self.alt_step = float(alt_step)
         self.mach_step = float(mach_step)
@@ -346,10 +356,26 @@ class ThrustDemand:
                         f"thrust demand: trim at H {alt:.0f} m, Ma {mach:.2f}, "
                         f"PLA {pla:.1f} deg failed: {pt.solver.message}"
                     )
+                if self.law == "realistic":
+                    pt = self._realistic(pt, alt, mach, pla, th, a8)
                 guess = pt
                 fn[k] = pt.Fn
             self._nodes[key] = fn
         return self._nodes[key]
+
+    def _realistic(self, pt, alt, mach, pla, th, a8):
+        """The healthy engine's point under the realistic law: N1 <= N1_MAX, T5 <= design."""
+        e = self.engine
+        n1 = pla_to_n1c(pla) * th
+        if n1 > N1_MAX:
+            pt = e.trim(alt, mach, n1=N1_MAX, a8=a8, guess=pt, check=False)
+        sig_t5 = control_signals(e)[3]
+        t5d = e.design_point.output(sig_t5)
+        if sig_t5 == "T5" and pt.output(sig_t5) > t5d:
+            q = e.trim(alt, mach, t5=t5d, a8=a8, guess=pt, check=False)
+            if q.solver.converged and q.output("Wf") < pt.output("Wf"):
+                pt = q
+        return pt
 
     def __call__(self, pla: float, alt_m: float, mach: float) -> float:
         a = alt_m / self.alt_step
