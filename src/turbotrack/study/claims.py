@@ -60,7 +60,7 @@ RULES = {
 
 NOTES = {
     2: "The study runs the realistic control law (physical N1 <= 100 % of design, T5 <= its "
-    "design value). At H 5 km, Ma 1 (T2 about 307 K) the N1 cap holds the engine at N1c about "
+    "design value). At H 5 km, Ma 1 (T2 about 307 K) the limits hold the engine at N1c about "
     "0.957 (metrics.json P2.operating_point), a non-dimensional point that is not the design "
     "one, so the design-point KTF keeps a bias (about 0.04 %) while the CTF's integral action "
     "removes it. Under the paper's own law (the corrected-speed schedule, law = 'paper') the "
