@@ -38,7 +38,7 @@ def dask_client(workers: int, scheduler: str | None = None, timeout_s: float = 1
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # any free port: no clash with another cluster
                 silence_logs=logging.ERROR,
             )
             client = Client(cluster)
