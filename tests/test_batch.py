@@ -131,7 +131,7 @@ def test_sigint_then_resume_equals_the_uninterrupted_batch(scenario, reference_b
     assert p.returncode == 130, err
     assert "--resume" in err and "runs kept" in err
     kept = pd.read_csv(out / "runs.csv")
-    assert 2 <= len(kept) < 8 or len(kept) == 8
+    assert 2 <= len(kept) <= 8  # what finished before the signal is on disk
     assert main([*args, "--resume"]) == 0
     pd.testing.assert_frame_equal(_rows(out), _rows(reference_batch))
 

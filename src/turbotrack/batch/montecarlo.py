@@ -30,6 +30,7 @@ from ..engine.definition import load_engine
 from ..errors import EngineDefinitionError, TurbotrackError
 from ..simulation.health_profiles import HealthProfile
 from ..simulation.scenario import ScenarioError, load_scenario, retarget
+from ..study.metrics import finite_or_none
 from .dataset import RunDataset
 
 _log = logging.getLogger(__name__)
@@ -160,16 +161,17 @@ def _columns(sc, names):
 _BATCH_KEYS = ("scenario", "runs", "seed", "scatter", "noise", "amplitude", "engine")
 
 
-def _check_batch(out: Path, spec: MonteCarloSpec, resume: bool, ds: RunDataset) -> set:
-    """The run ids already done. A folder that holds another batch, or runs without
-    ``--resume``, is an error naming what to do."""
+def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset) -> set:
+    """The run ids already done in ``out`` for the batch described by ``mine`` (what must agree
+    between a batch and its resumption). A folder that holds another batch, finished runs
+    without ``resume``, or ``resume`` with no batch, is an error naming what to do. Writes
+    nothing (see :func:`claim_batch`)."""
     meta = out / "batch.json"
-    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
     done = ds.done()
     if meta.is_file():
         theirs = json.loads(meta.read_text(encoding="utf-8"))
         if theirs != mine:
-            diff = [k for k in _BATCH_KEYS if theirs.get(k) != mine[k]]
+            diff = [k for k in mine if theirs.get(k) != mine[k]]
             raise ScenarioError(
                 f"{out} holds another batch (it differs in {', '.join(diff)}): choose another "
                 "--out, or run that batch's command with --resume"
@@ -184,13 +186,30 @@ def _check_batch(out: Path, spec: MonteCarloSpec, resume: bool, ds: RunDataset) 
     return done
 
 
-def _claim_batch(out: Path, spec: MonteCarloSpec, ds: RunDataset) -> None:
+def claim_batch(out: Path, mine: dict, ds: RunDataset) -> None:
     """Write ``batch.json`` and create the dataset folder (once the cluster is up)."""
     from ..simulation.files import write_text
 
     ds.prepare()
-    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
     write_text(out / "batch.json", json.dumps(mine, indent=2) + "\n")
+
+
+def batch_command(label: str, bar, fn):
+    """Run ``fn()`` for a batch command: (result, 0); (None, 130) when interrupted (what
+    finished is kept; the message says how to resume); (None, 2) for bad input. The progress
+    bar is closed in every case."""
+    from ..errors import Interrupted
+
+    try:
+        return fn(), 0
+    except Interrupted as exc:
+        _log.error(f"turbotrack {label}: {exc}")
+        return None, 130
+    except ScenarioError as exc:
+        _log.error(f"turbotrack {label}: error: {exc}")
+        return None, 2
+    finally:
+        bar.close()
 
 
 def run_montecarlo(
@@ -210,16 +229,17 @@ def run_montecarlo(
 
 
 def _run(spec, out, progress, resume, scheduler):
-    from ..errors import Interrupted, OutputError
+    from ..errors import Interrupted
     from .cluster import dask_client, interrupt_on_sigterm
 
     sc = load_scenario(spec.scenario)
     names = spec.health_names()
     ds = RunDataset(out, _columns(sc, names))
-    done = _check_batch(out, spec, resume, ds)
-    todo = (i for i in range(spec.runs) if i not in done)
+    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
+    done = check_batch(out, mine, resume, ds)
+    missing = (i for i in range(spec.runs) if i not in done)
     n_done0 = len(done)
-    ok = failed = 0
+    ok = 0
     t0 = time.perf_counter()
     interrupted = None
     if progress is not None:
@@ -227,13 +247,11 @@ def _run(spec, out, progress, resume, scheduler):
     with interrupt_on_sigterm():
         try:
             with dask_client(spec.workers, scheduler) as client:
-                _claim_batch(out, spec, ds)  # nothing is written before the cluster is up
+                claim_batch(out, mine, ds)  # nothing is written before the cluster is up
                 window = 4 * max(spec.workers, len(client.scheduler_info()["workers"]) or 1)
-                ok, failed = _drive(client, spec, names, todo, window, ds, progress, n_done0)
+                ok, _ = _drive(client, spec, names, missing, window, ds, progress, n_done0)
         except KeyboardInterrupt:
             interrupted = Interrupted("interrupted")
-        except OutputError:
-            raise
     wall = time.perf_counter() - t0
     df = ds.read()
     summary = _summary(spec, sc, df, wall, ok, interrupted is None and len(df) == spec.runs)
@@ -246,7 +264,7 @@ def _run(spec, out, progress, resume, scheduler):
     return summary
 
 
-def _drive(client, spec, names, todo, window, ds, progress, n_done0):
+def _drive(client, spec, names, missing, window, ds, progress, n_done0):
     def task(i):
         noise_seed, h = draw(spec, i, names)
         base = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in h.items()}}
@@ -254,7 +272,7 @@ def _drive(client, spec, names, todo, window, ds, progress, n_done0):
         return run_one, args, base
 
     return drive_batch(
-        client, (task(i) for i in todo), window, ds, progress, n_done0, key=f"mc-{spec.seed}"
+        client, (task(i) for i in missing), window, ds, progress, n_done0, key=f"mc-{spec.seed}"
     )
 
 
@@ -338,15 +356,7 @@ def _write_outputs(out, df, summary):
 
     with atomic_path(out / "runs.csv") as tmp:
         df.to_csv(tmp, index=False, float_format="%.10g")
-    write_text(out / "summary.json", json.dumps(_finite(summary), indent=2) + "\n")
-
-
-def _finite(o):
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    return o
+    write_text(out / "summary.json", json.dumps(finite_or_none(summary), indent=2) + "\n")
 
 
 def _stats(v):
@@ -381,7 +391,6 @@ def montecarlo_command(
     """What ``turbotrack montecarlo SCENARIO --runs N ...`` does: 0 when every run finished,
     2 for bad input or an output that cannot be written, 130 when interrupted (what finished
     is kept; the message says how to resume)."""
-    from ..errors import Interrupted
     from ..simulation.progress import ProgressBar
 
     spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
@@ -392,17 +401,13 @@ def montecarlo_command(
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "montecarlo"
     bar = ProgressBar(runs, "montecarlo", enabled=progress)
-    try:
-        s = run_montecarlo(spec, out, bar.update, resume=resume, scheduler=scheduler)
-    except Interrupted as exc:
-        bar.close()
-        _log.error(f"turbotrack montecarlo: {exc}")
-        return 130
-    except ScenarioError as exc:
-        bar.close()
-        _log.error(f"turbotrack montecarlo: error: {exc}")
-        return 2
-    bar.close()
+    s, code = batch_command(
+        "montecarlo",
+        bar,
+        lambda: run_montecarlo(spec, out, bar.update, resume=resume, scheduler=scheduler),
+    )
+    if code:
+        return code
     for name, st in s["final_error_pct"].items():
         if st:
             _log.info(

@@ -68,6 +68,23 @@ def _smooth(r, y):
     return np.convolve(pad, k, mode="valid")
 
 
+def _filter_lines(a_f, a_e, r, f, avg, err_label):
+    """Filter ``f``'s thrust estimate (averaged like the truth) and its error e_F (raw)."""
+    from ..study.metrics import thrust_error_pct
+
+    a_f.plot(
+        r["t"],
+        _smooth(r, r[f"Fn_{f}"]) / 1e3,
+        STYLES[f],
+        color=COLORS[f],
+        lw=WIDTH.get(f, 1.2),
+        label=f"F_{f} (estimate)" + avg,
+    )
+    a_e.plot(
+        r["t"], thrust_error_pct(r[f"Fn_{f}"], r["Fn"]), color=COLORS[f], lw=1.0, label=err_label
+    )
+
+
 def _thrust_column(axs, runs, exp, loop, filters):
     """runs: filter -> Results (closed loop) or one Results for all (open loop). With sensor
     noise the thrust panel shows SMOOTH_S moving averages (the raw true thrust in light grey);
@@ -87,21 +104,7 @@ def _thrust_column(axs, runs, exp, loop, filters):
             label="F_e (true)" + avg,
         )
         for f in filters:
-            a_f.plot(
-                r["t"],
-                _smooth(r, r[f"Fn_{f}"]) / 1e3,
-                STYLES[f],
-                color=COLORS[f],
-                lw=WIDTH.get(f, 1.2),
-                label=f"F_{f} (estimate)" + avg,
-            )
-            a_e.plot(
-                r["t"],
-                100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"],
-                color=COLORS[f],
-                lw=1.0,
-                label=f"{f}",
-            )
+            _filter_lines(a_f, a_e, r, f, avg, f)
         a_f.set_title("open loop (speed control, both filters on one engine)", fontsize=9.5, pad=16)
     else:
         for f in filters:
@@ -114,21 +117,7 @@ def _thrust_column(axs, runs, exp, loop, filters):
                 alpha=0.45,
                 label=f"F_e, loop on {f}" + avg,
             )
-            a_f.plot(
-                r["t"],
-                _smooth(r, r[f"Fn_{f}"]) / 1e3,
-                STYLES[f],
-                color=COLORS[f],
-                lw=WIDTH.get(f, 1.2),
-                label=f"F_{f} (estimate)" + avg,
-            )
-            a_e.plot(
-                r["t"],
-                100 * (r[f"Fn_{f}"] - r["Fn"]) / r["Fn"],
-                color=COLORS[f],
-                lw=1.0,
-                label=f"{f} (own loop)",
-            )
+            _filter_lines(a_f, a_e, r, f, avg, f"{f} (own loop)")
         a_f.set_title(
             "closed loop on the estimated thrust (one run per filter)", fontsize=9.5, pad=16
         )

@@ -30,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import Interrupted, OutputError, TurbotrackError
+from ..errors import Interrupted, TurbotrackError
 from .beyond import WEAR
+from .metrics import finite_or_none
 
 _log = logging.getLogger(__name__)
 
@@ -253,27 +254,18 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
     ``B7.png``. Raises :class:`Interrupted` after keeping what finished."""
     from ..batch.cluster import dask_client, interrupt_on_sigterm
     from ..batch.dataset import RunDataset
-    from ..batch.montecarlo import drive_batch
+    from ..batch.montecarlo import check_batch, claim_batch, drive_batch
     from ..engine.definition import load_engine
     from ..simulation.files import atomic_path, output_folder, write_text
-    from ..simulation.scenario import ScenarioError
 
     spec.validate()
     engine = spec.engine or "reference"
     names = load_engine(engine).arch.health_names
     with output_folder(out_dir) as out:
         ds = RunDataset(out, _columns(names))
-        meta = out / "batch.json"
         mine = {k: v for k, v in asdict(spec).items() if k != "workers"}
         mine["study"] = "B7"
-        done = ds.done()
-        if meta.is_file() and json.loads(meta.read_text(encoding="utf-8")) != mine:
-            raise ScenarioError(f"{out} holds another batch: choose another --out")
-        if done and not resume:
-            raise ScenarioError(
-                f"{out} already holds {len(done)} finished runs of this study: "
-                "add --resume to run only the missing ones"
-            )
+        done = check_batch(out, mine, resume, ds)
         tasks = (
             (fleet_run, (engine, spec.duration_s, b), b)
             for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
@@ -284,8 +276,7 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         with interrupt_on_sigterm():
             try:
                 with dask_client(spec.workers, scheduler) as client:
-                    ds.prepare()  # nothing is written before the cluster is up
-                    write_text(meta, json.dumps(mine, indent=2) + "\n")
+                    claim_batch(out, mine, ds)  # nothing is written before the cluster is up
                     ok, _ = drive_batch(
                         client,
                         tasks,
@@ -297,8 +288,6 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
                     )
             except KeyboardInterrupt:
                 interrupted = True
-            except OutputError:
-                raise
         wall = time.perf_counter() - t0
         df = ds.read()
         doc = {
@@ -320,23 +309,13 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
             df.to_csv(tmp, index=False, float_format="%.10g")
         if len(df):
             _figure(df, out / "B7.png")
-        write_text(out / "B7.json", json.dumps(_finite(doc), indent=2) + "\n")
+        write_text(out / "B7.json", json.dumps(finite_or_none(doc), indent=2) + "\n")
         if interrupted:
             raise Interrupted(
                 f"interrupted: {len(df)} of {spec.runs} runs kept in {out}; run "
                 "the same command with --resume to finish the study"
             )
         return doc
-
-
-def _finite(o):
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, list):
-        return [_finite(v) for v in o]
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    return o
 
 
 def b7_command(
@@ -352,8 +331,8 @@ def b7_command(
     engine=None,
 ) -> int:
     """What ``turbotrack study B7 [--runs N] ...`` does."""
+    from ..batch.montecarlo import batch_command
     from ..simulation.progress import ProgressBar
-    from ..simulation.scenario import ScenarioError
 
     spec = FleetSpec(
         runs=runs,
@@ -364,17 +343,13 @@ def b7_command(
     )
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies" / "B7"
     bar = ProgressBar(runs, "B7", enabled=progress)
-    try:
-        doc = study_b7(spec, out, bar.update, resume=resume, scheduler=scheduler)
-    except Interrupted as exc:
-        bar.close()
-        _log.error(f"turbotrack study B7: {exc}")
-        return 130
-    except ScenarioError as exc:
-        bar.close()
-        _log.error(f"turbotrack study B7: error: {exc}")
-        return 2
-    bar.close()
+    doc, code = batch_command(
+        "study B7",
+        bar,
+        lambda: study_b7(spec, out, bar.update, resume=resume, scheduler=scheduler),
+    )
+    if code:
+        return code
     for r in doc["table"]:
         txt = "  ".join(
             f"{f} |final| p50 {r[f]['abs_final_error_pct'].get('p50', math.nan):.4f} "
