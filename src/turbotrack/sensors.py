@@ -4,7 +4,11 @@ A :class:`Sensor` reads one value of the engine's output vector (a spool speed, 
 pressure or temperature, a static pressure ...) and passes it through, in this order:
 
 1. an optional first-order lag of time constant ``lag_s`` [s] (discretised exactly at the step:
-   y += (1 - exp(-dt / tau)) (x - y), initialised at the first true value);
+   y += (1 - exp(-dt / tau)) (x - y), initialised at the first true value); with ``lag_flow``
+   (an output name, e.g. ``W5``) the time constant depends on that flow,
+   tau = lag_s (W / lag_flow_ref)^-lag_exponent (a thermocouple: forced convection on the junction,
+   Nu ~ Re^0.5, so exponent 0.5), with W held within [0.05, 20] lag_flow_ref; the real engine's
+   ``[sensor_dynamics]`` sets these (effect ``sensor_dynamics``);
 2. noise: ``'gaussian'`` (standard deviation ``amplitude`` * value) or ``'uniform'`` (in
    +- ``amplitude`` * value), ``amplitude`` a fraction of the value, drawn from a seeded
    :class:`numpy.random.Generator`;
@@ -121,9 +125,15 @@ class Sensor:
     quantum: float = 0.0
     faults: tuple = ()
     arch: object = None
+    lag_flow: str = ""
+    lag_flow_ref: float = 0.0
+    lag_exponent: float = 0.0
 
     def __post_init__(self):
         self.slot, self.unit = resolve(self.name, self.arch)
+        self._flow_slot = resolve(self.lag_flow, self.arch)[0] if self.lag_flow else -1
+        if self.lag_flow and not (self.lag_flow_ref > 0.0 and math.isfinite(self.lag_flow_ref)):
+            raise SensorError(f"sensor {self.name}: lag_flow_ref must be > 0 with lag_flow")
         self._stuck = {}
         if self.noise not in NOISE_KINDS:
             raise SensorError(
@@ -156,7 +166,11 @@ class Sensor:
             if self._y is None:
                 self._y = x
             else:
-                self._y += (1.0 - math.exp(-dt / self.lag_s)) * (x - self._y)
+                tau = self.lag_s
+                if self._flow_slot >= 0:
+                    w = float(out[self._flow_slot]) / self.lag_flow_ref
+                    tau *= min(max(w, 0.05), 20.0) ** (-self.lag_exponent)
+                self._y += (1.0 - math.exp(-dt / tau)) * (x - self._y)
             y = self._y
         else:
             y = x

@@ -28,6 +28,8 @@ from functools import cached_property
 import numpy as np
 
 from . import layout as L
+from .effects import select
+from .effect_tables import parse_effect_tables, parse_switches
 from .elements import ELEMENT_TYPES, REQUIRED, Param
 from ..errors import EngineDefinitionError
 
@@ -62,6 +64,8 @@ class Element:
     unknown_name: str = ""
     actuator_name: str = ""
     residual_name: str = ""
+    so: int = -1  # x slot of its metal temperature (heat soak)
+    cool_drawn: float = 0.0  # compressor: cooling air drawn by turbines [fraction of its flow]
 
 
 @dataclass
@@ -118,6 +122,9 @@ class Architecture:
     design: dict
     control: dict = field(default_factory=dict)
     base_dir: str = ""
+    effects: frozenset = frozenset()  # the effects on (turbotrack.engine.effects)
+    configured: frozenset = frozenset()  # the effects the definition configures
+    effect_tables: dict = field(default_factory=dict)  # actuators, sensor_dynamics, scatter
 
     # ------------------------------------------------------------------ lookups
     def element(self, name: str) -> Element:
@@ -162,6 +169,10 @@ class Architecture:
     @cached_property
     def actuator_slots(self) -> np.ndarray:
         return self._frozen([i for i, v in enumerate(self.variables) if v.kind == "actuator"])
+
+    @cached_property
+    def soak_slots(self) -> np.ndarray:
+        return self._frozen([i for i, v in enumerate(self.variables) if v.kind == "soak"])
 
     @cached_property
     def actuator_names(self) -> tuple:
@@ -243,6 +254,32 @@ def _value(src, where, spec, v):
         if v not in spec.choices:
             _err(src, f"{where} = {v!r} is not one of {', '.join(map(repr, spec.choices))}")
         return v
+    if spec.kind == "t":  # a table: rows [x, y] with x strictly increasing, y in [lo, hi]
+        if (
+            not isinstance(v, list)
+            or not 2 <= len(v) <= TABLE_MAX
+            or not all(
+                isinstance(r, list)
+                and len(r) == 2
+                and all(
+                    isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                    for c in r
+                )
+                for r in v
+            )
+        ):
+            _err(
+                src,
+                f"{where} must be a list of 2 to {TABLE_MAX} rows [x, y] of finite numbers, "
+                f"got {v!r}",
+            )
+        xs = [float(r[0]) for r in v]
+        ys = [float(r[1]) for r in v]
+        if any(b <= a for a, b in zip(xs, xs[1:])):
+            _err(src, f"{where}: the first column must increase strictly, got {xs}")
+        if any(y < spec.lo or y > spec.hi for y in ys):
+            _err(src, f"{where}: values {ys} outside the allowed range [{spec.lo}, {spec.hi}]")
+        return tuple(zip(xs, ys))
     if spec.kind == "b":
         if not isinstance(v, bool):
             _err(src, f"{where} must be true or false, got {v!r}")
@@ -250,6 +287,9 @@ def _value(src, where, spec, v):
     if not isinstance(v, str) or not v:
         _err(src, f"{where} must be a non-empty string, got {v!r}")
     return v
+
+
+TABLE_MAX = 16  # rows of a table field (e.g. an inlet recovery table)
 
 
 def _station_name(src, where, v):
@@ -481,11 +521,25 @@ def _flow_order(elements, src):
     return order, producer, consumers
 
 
-def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
-    """The architecture of a parsed definition document (see the module docstring)."""
+_TABLES = (
+    "engine",
+    "design",
+    "elements",
+    "shafts",
+    "control",
+    "effects",
+    "actuators",
+    "sensor_dynamics",
+    "scatter",
+)
+
+
+def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) -> Architecture:
+    """The architecture of a parsed definition document (see the module docstring); ``effects``
+    narrows the effects on (:func:`turbotrack.engine.effects.select`)."""
     for k in doc:
-        if k not in ("engine", "design", "elements", "shafts", "control"):
-            _err(src, f"unknown table [{k}] (allowed: control, design, elements, engine, shafts)")
+        if k not in _TABLES:
+            _err(src, f"unknown table [{k}] (allowed: {', '.join(sorted(_TABLES))})")
     eng = doc.get("engine", {})
     if not isinstance(eng, dict) or not isinstance(eng.get("name"), str) or not eng["name"]:
         _err(src, "[engine] name (a non-empty string) is missing")
@@ -496,6 +550,9 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
     elements = _parse_elements(doc, src)
     shafts = _parse_shafts(doc, src, elements)
     elements, producer, consumers = _flow_order(elements, src)
+    configured, tables = parse_effect_tables(doc, src, elements, shafts)
+    switches = parse_switches(doc, src)
+    active = select(configured, switches, effects, src)
 
     # stations in order of first appearance along the flow
     stations = []
@@ -568,6 +625,13 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         )
     if not any(e.kind.type == "burner" for e in elements):
         _err(src, "no burner element: the engine burns no fuel")
+    if "heat_soak" in active:
+        for e in elements:
+            if e.p.get("soak_mass_kg") is not None:
+                e.so = len(variables)
+                variables.append(
+                    Variable(f"{e.name}_Tm", "K", "soak", e.name, 0.0, 5000.0, False, False, False)
+                )
 
     # ---- residuals (element order, then shafts) and out layout
     residuals = []
@@ -716,6 +780,7 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
             L.E_FLAG: (1 if e.p.get("kind") == "convergent-divergent" else 0)
             if e.kind.type == "nozzle"
             else e.flag,
+            L.E_SO: e.so,
         }
         for k, v in row.items():
             tab[r + k] = v
@@ -747,6 +812,9 @@ def build_architecture(doc: dict, src: str, base_dir: str = "") -> Architecture:
         design,
         control,
         base_dir,
+        active,
+        frozenset(configured),
+        tables,
     )
 
 

@@ -89,6 +89,17 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
 
 
 @_jit
+def mix_streams(W1, Tt1, far1, W2, Tt2, far2):
+    """Two streams mixed at constant total pressure (energy and species): (W, Tt, FAR) of the
+    mixture. Used for cooling air returned at a turbine exit."""
+    W = W1 + W2
+    fuel = W1 * far1 / (1.0 + far1) + W2 * far2 / (1.0 + far2)
+    far = fuel / (W - fuel)
+    h_mix = (W1 * h(Tt1, far1) + W2 * h(Tt2, far2)) / W
+    return W, T_from_h(h_mix, far, Tt1), far
+
+
+@_jit
 def burner(W_in, Tt_in, far_in, Wf, eff, lhv):
     """Heat addition by burning fuel (main burner or afterburner), fuel enthalpy at 298.15 K.
 

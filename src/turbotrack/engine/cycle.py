@@ -42,13 +42,16 @@ from .components import (
     burner,
     compressor,
     inlet_recovery,
+    mix_streams,
     mixer,
     nozzle_cd,
     nozzle_convergent,
     subsonic_static,
     turbine,
 )
-from ..gas.thermo import T_MAX, T_MIN
+from .effects import reynolds_modifiers, rni
+from .soak import soak_exchange
+from ..gas.thermo import T_MAX, T_MIN, T_from_h, h
 
 _jit = numba.njit(cache=True)
 
@@ -60,6 +63,36 @@ def _set(out, st0, s, W, Pt, Tt, far):
     out[base + L.SPT] = Pt
     out[base + L.STT] = Tt
     out[base + L.SFAR] = far
+
+
+@_jit
+def _soak(out, o, x, so, Tg, W, far, hA_d, mc, W_d):
+    """Heat soak of an element's exit gas (turbotrack.engine.soak): writes Tgas, Tmetal, Qsoak,
+    soak_tau at out[o:o+4] and returns the exit temperature after the exchange."""
+    Tm = x[so] if so >= 0 else 0.0
+    Q, hA = soak_exchange(Tg, Tm, W, hA_d, W_d)
+    out[o] = Tg
+    out[o + 1] = Tm if Tm > 0.0 else Tg
+    out[o + 2] = Q
+    out[o + 3] = mc / hA if hA > 0.0 else 0.0
+    if Q == 0.0:
+        return Tg
+    return T_from_h(h(Tg, far) - Q / W, far, Tg)
+
+
+@_jit
+def _table_recovery(mach, prm, po):
+    """The inlet recovery of its table (prm: mode, n, Ma[8], rec[8]); held beyond the ends."""
+    n = int(prm[po + 1])
+    ma = po + 2
+    rc = po + 10
+    if mach <= prm[ma]:
+        return prm[rc]
+    for k in range(1, n):
+        if mach <= prm[ma + k]:
+            f = (mach - prm[ma + k - 1]) / (prm[ma + k] - prm[ma + k - 1])
+            return prm[rc + k - 1] + f * (prm[rc + k] - prm[rc + k - 1])
+    return prm[rc + n - 1]
 
 
 @_jit
@@ -105,6 +138,8 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             rec = 1.0
             if prm[po] == 0.0:
                 rec = inlet_recovery(fc[L.FC_MACH])
+            elif prm[po] == 2.0:
+                rec = _table_recovery(fc[L.FC_MACH], prm, po)
             _set(out, st0, tab[r + L.E_IN], 0.0, fc[L.FC_PT], fc[L.FC_TT], 0.0)
             _set(out, st0, so_out, 0.0, fc[L.FC_PT] * rec, fc[L.FC_TT], 0.0)
             out[oo] = rec
@@ -113,6 +148,13 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             sh = tab[r + L.E_SHAFT]
             ho = tab[r + L.E_HO]
             rline = x[tab[r + L.E_XO]]
+            d_eff = hp[ho]
+            d_flow = hp[ho + 1]
+            ri = rni(Tt, Pt)
+            if prm[po + 9] > 0.0:
+                de, df = reynolds_modifiers(Tt, Pt, prm[po + 9], prm[po + 10], prm[po + 11])
+                d_eff += de
+                d_flow += df
             Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
                 Tt,
                 Pt,
@@ -122,8 +164,8 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
                 prm[po + 1],
                 prm[po + 2],
                 prm[po + 3],
-                hp[ho],
-                hp[ho + 1],
+                d_eff,
+                d_flow,
                 mb,
                 int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
                 prm[po + 4],
@@ -135,7 +177,26 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
                 out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 5]
             P = W * dh
             out[sh + L.SO_COMP] += P
-            _set(out, st0, so_out, W, Pt_o, Tt_o, far)
+            # customer bleed (at most half the flow) and cooling air leave at the exit
+            bleed = min(prm[po + 6] * W + prm[po + 7], 0.5 * W)
+            wcool = prm[po + 8] * W
+            W_x = W - bleed - wcool
+            Tt_o = _soak(
+                out,
+                oo + 12,
+                x,
+                tab[r + L.E_SO],
+                Tt_o,
+                W,
+                far,
+                prm[po + 12],
+                prm[po + 13],
+                prm[po + 5],
+            )
+            _set(out, st0, so_out, W_x, Pt_o, Tt_o, far)
+            out[oo + 9] = bleed
+            out[oo + 10] = wcool
+            out[oo + 11] = ri
             out[oo] = pr
             out[oo + 1] = eff
             out[oo + 2] = nc
@@ -159,6 +220,18 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
         elif typ == L.T_BURNER:
             Wf = x[tab[r + L.E_AO]]
             W4, Tt4, far4 = burner(W, Tt, far, Wf, prm[po], prm[po + 2])
+            Tt4 = _soak(
+                out,
+                oo + 2,
+                x,
+                tab[r + L.E_SO],
+                Tt4,
+                W4,
+                far4,
+                prm[po + 4],
+                prm[po + 5],
+                prm[po + 3],
+            )
             _set(out, st0, so_out, W4, Pt * (1.0 - prm[po + 1]), Tt4, far4)
             if Tt4 > T_MAX or Tt4 < T_MIN:
                 out[L.G_T_RANGE] = Tt4
@@ -170,6 +243,13 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             sh = tab[r + L.E_SHAFT]
             ho = tab[r + L.E_HO]
             pr = x[tab[r + L.E_XO]]
+            d_eff = hp[ho]
+            d_flow = hp[ho + 1]
+            ri = rni(Tt, Pt)
+            if prm[po + 6] > 0.0:
+                de, df = reynolds_modifiers(Tt, Pt, prm[po + 6], prm[po + 7], prm[po + 8])
+                d_eff += de
+                d_flow += df
             Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
                 Tt,
                 Pt,
@@ -180,15 +260,41 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
                 prm[po + 1],
                 prm[po + 2],
                 prm[po + 3],
-                hp[ho],
-                hp[ho + 1],
+                d_eff,
+                d_flow,
                 mb,
                 int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
             )
             P = W * dh
             out[sh + L.SO_TURB] += P
             out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
-            _set(out, st0, so_out, W, Pt_o, Tt_o, far)
+            Tt_o = _soak(
+                out,
+                oo + 8,
+                x,
+                tab[r + L.E_SO],
+                Tt_o,
+                W,
+                far,
+                prm[po + 9],
+                prm[po + 10],
+                prm[po + 4],
+            )
+            W_o = W
+            far_o = far
+            wcool = 0.0
+            src = tab[r + L.E_FLAG]
+            if src > 0 and prm[po + 5] > 0.0:  # cooling air mixed in at the exit
+                rs = e0 + (src - 1) * L.NE
+                sc_in = st0 + tab[rs + L.E_IN] * L.N_SV
+                sc_out = st0 + tab[rs + L.E_OUT] * L.N_SV
+                wcool = prm[po + 5] * out[sc_in + L.SW]
+                W_o, Tt_o, far_o = mix_streams(
+                    W, Tt_o, far, wcool, out[sc_out + L.STT], out[sc_out + L.SFAR]
+                )
+            _set(out, st0, so_out, W_o, Pt_o, Tt_o, far_o)
+            out[oo + 6] = wcool
+            out[oo + 7] = ri
             out[oo] = pr
             out[oo + 1] = eff
             out[oo + 2] = np_

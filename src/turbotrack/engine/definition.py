@@ -9,7 +9,9 @@ file, the element and the field.
 
 Packaged engines (by name): ``reference`` (the paper's two-spool mixed-flow afterburning
 turbofan), ``turbojet`` (the single-spool turbojet of the pyCycle example cycles) and ``hbtf``
-(a two-spool separate-flow high-bypass turbofan of the CFM56 class).
+(a two-spool separate-flow high-bypass turbofan of the CFM56 class); ``reference-real`` is the
+reference engine with the effects a real engine has and the lean model leaves out
+(:mod:`turbotrack.engine.effects`): its lean version (``effects="none"``) is ``reference``.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 from .arch import Architecture, build_architecture
 from ..errors import EngineDefinitionError
 
-PACKAGED_ENGINES = ("reference", "turbojet", "hbtf")
+PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf")
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,17 @@ class EngineDefinition:
     text: str
     source: str = "<reference>"
     sha256: str = ""
+    base_dir: str = ""
+
+    @property
+    def effects(self) -> frozenset:
+        """The effects on (:mod:`turbotrack.engine.effects`)."""
+        return self.arch.effects
+
+    def with_effects(self, effects) -> "EngineDefinition":
+        """The same definition with only ``effects`` on (names, "all" or "none"; "none" is the
+        lean onboard model of the definition)."""
+        return parse_engine(self.text, self.source, self.base_dir, effects=effects)
 
     @property
     def design(self) -> dict:
@@ -54,9 +67,11 @@ class EngineDefinition:
         return self.arch.design["dT_K"]
 
 
-def parse_engine(text: str, source: str = "<string>", base_dir: str = "") -> EngineDefinition:
+def parse_engine(
+    text: str, source: str = "<string>", base_dir: str = "", effects=None
+) -> EngineDefinition:
     """Parse and validate the TOML text of an engine definition (map paths resolve relative to
-    ``base_dir``)."""
+    ``base_dir``); ``effects`` keeps a subset of its effects on (names, "all" or "none")."""
     if len(text) > 2_000_000:
         raise EngineDefinitionError(
             f"{source}: {len(text)} characters: an engine definition is at most 2 000 000"
@@ -69,9 +84,12 @@ def parse_engine(text: str, source: str = "<string>", base_dir: str = "") -> Eng
         raise EngineDefinitionError(
             f"{source}: not an engine definition: its TOML is nested too deeply"
         ) from None
-    arch = build_architecture(doc, source, base_dir)
+    arch = build_architecture(doc, source, base_dir, effects)
+    key = text
+    if arch.effects != arch.configured:  # a subset: another engine than the file's
+        key += "\n# effects: " + ",".join(sorted(arch.effects))
     return EngineDefinition(
-        arch.name, arch, text, source, hashlib.sha256(text.encode()).hexdigest()
+        arch.name, arch, text, source, hashlib.sha256(key.encode()).hexdigest(), base_dir
     )
 
 
@@ -89,13 +107,13 @@ def reference_engine_text() -> str:
     return packaged_engine_text("reference")
 
 
-def load_engine(path: str | Path | None = None) -> EngineDefinition:
+def load_engine(path: str | Path | None = None, effects=None) -> EngineDefinition:
     """Load an engine definition: a file path, a packaged engine's name, or ``None`` (the
-    reference engine)."""
+    reference engine); ``effects`` keeps a subset of its effects on (names, "all" or "none")."""
     if path is None:
         path = "reference"
     if isinstance(path, str) and path in PACKAGED_ENGINES:
-        return parse_engine(packaged_engine_text(path), f"{path}.toml")
+        return parse_engine(packaged_engine_text(path), f"{path}.toml", effects=effects)
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -104,4 +122,4 @@ def load_engine(path: str | Path | None = None) -> EngineDefinition:
     except OSError as exc:
         hint = "" if p.suffix else f" (packaged engines: {', '.join(PACKAGED_ENGINES)})"
         raise EngineDefinitionError(f"{p}: cannot read engine file: {exc.strerror}{hint}") from None
-    return parse_engine(text, str(p), str(p.parent))
+    return parse_engine(text, str(p), str(p.parent), effects=effects)

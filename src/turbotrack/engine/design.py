@@ -136,12 +136,14 @@ def _walk(arch, fc, map_objects, map_arrays, W, bpr=None):
     for sh in arch.shafts:
         prm[sh.po + L.SP_MECH] = sh.mech_eff
         prm[sh.po + L.SP_J] = sh.J
-        prm[sh.po + L.SP_OFFTAKE] = sh.offtake_W
+        prm[sh.po + L.SP_OFFTAKE] = sh.offtake_W if "offtake" in arch.effects else 0.0
         prm[sh.po + L.SP_SCALE] = c.comp_power[sh.name]
     x = np.zeros(len(arch.variables))
     for i, v in enumerate(arch.variables):
         if v.kind == "speed":
             x[i] = next(s.design_rpm for s in arch.shafts if s.name == v.owner)
+        elif v.kind == "soak":
+            x[i] = 0.0  # metal in equilibrium with the gas (turbotrack.engine.soak)
         else:
             x[i] = c.x[v.name]
     out = np.zeros(arch.n_out)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 from scipy.optimize import brentq
 
 from . import layout as L
@@ -31,6 +32,7 @@ from .components import (
     burner,
     compressor,
     inlet_recovery,
+    mix_streams,
     mixer,
     nozzle_convergent,
     sonic_temperature,
@@ -38,6 +40,8 @@ from .components import (
     subsonic_static,
     turbine,
 )
+from .effects import REYNOLDS_EXPONENT, rni
+from .soak import METAL_CP
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
 from ..maps.interp import compressor_read_f, map_block, turbine_read_f
@@ -49,7 +53,7 @@ REQUIRED = object()
 class Param:
     """One field of an element: kind 'f' number, 's' string, 'b' bool, 'c' choice."""
 
-    kind: str  # 'f' number, 'fm' number or the word "mixer", 's', 'b', 'c'
+    kind: str  # 'f' number, 'fm' number or the word "mixer", 's', 'b', 'c', 't' table
     lo: float | None = None
     hi: float | None = None
     default: object = REQUIRED
@@ -135,6 +139,68 @@ class DesignContext:
         )
 
 
+# ---------------------------------------------------------------- effects shared by elements
+# (turbotrack.engine.effects; each is on only where configured and switched on)
+REYNOLDS_PARAMS = {
+    "reynolds": Param(
+        "b",
+        default=False,
+        doc="Reynolds-number-index corrections of efficiency and flow capacity (effect "
+        "'reynolds'; Wassell 1968, referenced to the design point)",
+    ),
+    "reynolds_exponent": Param(
+        "f",
+        0.0,
+        0.5,
+        default=REYNOLDS_EXPONENT,
+        doc="exponent n of (1 - eta)/(1 - eta_d) = (RNI_d/RNI)^n",
+    ),
+}
+SOAK_PARAMS = {
+    "soak_mass_kg": Param(
+        "f",
+        0.1,
+        1.0e4,
+        default=None,
+        unit="kg",
+        doc="metal mass exchanging heat with the gas (effect 'heat_soak'; with soak_tau_s)",
+    ),
+    "soak_tau_s": Param(
+        "f",
+        0.5,
+        2000.0,
+        default=None,
+        unit="s",
+        doc="its heat-soak time constant at the design flow, m c / (h A)",
+    ),
+}
+REYNOLDS_PRM = ("re_ref", "re_eff", "re_n")
+SOAK_PRM = ("soak_hA", "soak_mc")
+SOAK_OUTPUTS = (
+    ("Tgas", "K", "exit gas temperature before the heat exchange with the metal"),
+    ("Tmetal", "K", "metal temperature (the gas temperature where in equilibrium)"),
+    ("Qsoak", "W", "heat from the gas to the metal"),
+    ("soak_tau", "s", "heat-soak time constant at the present flow (0: no heat soak)"),
+)
+
+
+def _effects_design(el, c, Tt, Pt, eff):
+    """Fill the Reynolds and heat-soak slots of a turbomachine or burner at its design inlet."""
+    fx = c.arch.effects
+    if "re_ref" in el.kind.prm:
+        on = el.p["reynolds"] and "reynolds" in fx
+        c.set(el, "re_ref", rni(Tt, Pt) if on else 0.0)
+        c.set(el, "re_eff", eff)
+        c.set(el, "re_n", el.p["reynolds_exponent"])
+    m, tau = el.p["soak_mass_kg"], el.p["soak_tau_s"]
+    if (m is None) != (tau is None):
+        c.fail(el, "heat soak needs both soak_mass_kg and soak_tau_s")
+    on = m is not None and "heat_soak" in fx
+    mc = m * METAL_CP if on else 0.0
+    c.set(el, "soak_hA", mc / tau if on else 0.0)
+    c.set(el, "soak_mc", mc)
+
+
 def _compressor_scalars(mo, m, pr, eff, W, Tt, Pt, N):
     """Scalars (s_nc, s_wc, s_pr, s_eff) that put the map's design point on the cycle's."""
     theta, delta = Tt / T_STD, Pt / P_STD
@@ -161,9 +227,37 @@ def _turbine_design(mo, m, Tt, Pt, far, W, N, power, eff):
 
 
 # ============================================================================ inlet
+INLET_TABLE_MAX = 8
+
+
+def recovery_from_table(mach, ma, rec):
+    """Recovery [-] at ``mach`` from table columns ``ma``, ``rec``: linear between rows, held
+    beyond the ends (the compiled cycle reads the same table the same way)."""
+    return float(np.interp(mach, ma, rec))
+
+
 def _inlet_design(el, c):
-    rec = inlet_recovery(c.fc[L.FC_MACH]) if el.p["recovery"] == "mil-e-5008b" else 1.0
-    c.set(el, "mode", 0.0 if el.p["recovery"] == "mil-e-5008b" else 1.0)
+    mode = el.p["recovery"]
+    table = el.p["recovery_table"]
+    if mode == "table":
+        if table is None:
+            c.fail(el, 'recovery = "table" needs recovery_table = [[Ma, recovery], ...]')
+        if len(table) > INLET_TABLE_MAX:
+            c.fail(el, f"recovery_table has {len(table)} rows (at most {INLET_TABLE_MAX})")
+        if "inlet_table" not in c.arch.effects:
+            mode = "mil-e-5008b"  # the effect switched off: the standard's recovery
+    elif table is not None:
+        c.fail(el, 'recovery_table is given but recovery is not "table"')
+    c.set(el, "mode", {"mil-e-5008b": 0.0, "none": 1.0, "table": 2.0}[mode])
+    if mode == "table":
+        c.set(el, "n_table", len(table))
+        for k, (ma, r) in enumerate(table):
+            c.set(el, f"ma{k}", ma)
+            c.set(el, f"rec{k}", r)
+    ma0 = c.fc[L.FC_MACH]
+    rec = {"mil-e-5008b": inlet_recovery(ma0), "none": 1.0}.get(mode)
+    if rec is None:
+        rec = recovery_from_table(ma0, [r[0] for r in table], [r[1] for r in table])
     c.st[el.st_in[0]] = (c.W, c.fc[L.FC_PT], c.fc[L.FC_TT], 0.0)
     c.st[el.st_out[0]] = (c.W, c.fc[L.FC_PT] * rec, c.fc[L.FC_TT], 0.0)
 
@@ -178,12 +272,23 @@ register(
             "recovery": Param(
                 "c",
                 default="mil-e-5008b",
-                choices=("mil-e-5008b", "none"),
+                choices=("mil-e-5008b", "none", "table"),
                 doc="total-pressure recovery: MIL-E-5008B (1 up to Ma 1, then "
-                "1 - 0.075 (Ma - 1)^1.35) or none (1 everywhere)",
-            )
+                "1 - 0.075 (Ma - 1)^1.35), none (1 everywhere) or table (recovery_table; "
+                "effect 'inlet_table', MIL-E-5008B where it is switched off)",
+            ),
+            "recovery_table": Param(
+                "t",
+                0.3,
+                1.0,
+                default=None,
+                doc="[[Ma, recovery], ...], 2 to 8 rows, Mach increasing; linear between rows, "
+                "held beyond the ends",
+            ),
         },
-        ("mode",),
+        ("mode", "n_table")
+        + tuple(f"ma{k}" for k in range(INLET_TABLE_MAX))
+        + tuple(f"rec{k}" for k in range(INLET_TABLE_MAX)),
         (("recovery", "-", "inlet total-pressure recovery"),),
         _inlet_design,
         doc="free stream to the engine face; its flow is set by the first compressor",
@@ -202,10 +307,25 @@ def _compressor_design(el, c):
         c.set(el, k, v)
     c.set(el, "r_stall", mo.rline_stall)
     c.set(el, "w_scale", W)
+    _effects_design(el, c, Tt, Pt, el.p["eff"])
+    bleed = "bleed" in c.arch.effects
+    frac = el.p["bleed_frac"] if bleed else 0.0
+    bleed_W = el.p["bleed_kg_s"] if bleed else 0.0
+    cool = el.cool_drawn if "cooling" in c.arch.effects else 0.0
+    c.set(el, "bleed_frac", frac)
+    c.set(el, "bleed_W", bleed_W)
+    c.set(el, "cool_frac", cool)
+    W_exit = W * (1.0 - frac - cool) - bleed_W
+    if W_exit < 0.5 * W:
+        c.fail(
+            el,
+            f"bleed and cooling take {100 * (1 - W_exit / W):.1f} % of its design flow "
+            "(at most 50 %)",
+        )
     Wm, Tt_o, Pt_o, dh, *_ = compressor(
         Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, map_block(m), 0, mo.rline_stall
     )
-    c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
+    c.st[el.st_out[0]] = (W_exit, Pt_o, Tt_o, far)
     c.x[el.unknown_name] = mo.rline_design
     c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + W * dh
 
@@ -224,8 +344,29 @@ register(
             ),
             "pr": Param("f", 1.01, 40.0, unit="-", doc="design total pressure ratio"),
             "eff": Param("f", 0.5, 0.99, unit="-", doc="design adiabatic efficiency"),
+            "bleed_frac": Param(
+                "f",
+                0.0,
+                0.3,
+                default=0.0,
+                doc="customer bleed overboard, a fraction of the exit flow (effect 'bleed')",
+            ),
+            "bleed_kg_s": Param(
+                "f",
+                0.0,
+                1000.0,
+                default=0.0,
+                unit="kg/s",
+                doc="customer bleed overboard, a constant flow (effect 'bleed'; at most half "
+                "the flow is taken)",
+            ),
+            **REYNOLDS_PARAMS,
+            **SOAK_PARAMS,
         },
-        ("s_nc", "s_wc", "s_pr", "s_eff", "r_stall", "w_scale"),
+        ("s_nc", "s_wc", "s_pr", "s_eff", "r_stall", "w_scale", "bleed_frac", "bleed_W")
+        + ("cool_frac",)
+        + REYNOLDS_PRM
+        + SOAK_PRM,
         (
             ("PR", "-", "total pressure ratio"),
             ("eff", "-", "adiabatic efficiency"),
@@ -236,7 +377,11 @@ register(
             ("pwr", "W", "power absorbed"),
             ("Wmap", "kg/s", "flow the map passes"),
             ("offmap", "-", "off-map code (0 on the map)"),
-        ),
+            ("bleed", "kg/s", "customer bleed overboard"),
+            ("Wcool", "kg/s", "turbine cooling air drawn from its exit"),
+            ("RNI", "-", "Reynolds number index of its inlet"),
+        )
+        + SOAK_OUTPUTS,
         _compressor_design,
         unknown=Unknown("rline", "-", 0.0, 4.5),
         residual="flow",
@@ -321,6 +466,8 @@ def _burner_design(el, c):
         c.fail(el, f"T_out_K = {t4} K needs a fuel-air ratio above 0.07")
     Wf = brentq(t4_err, 1e-6 * W, 0.07 * W, xtol=1e-14, rtol=1e-15)
     W4, Tt4, far4 = burner(W, Tt, far, Wf, eff, lhv)
+    c.set(el, "w_scale", W4)
+    _effects_design(el, c, Tt, Pt, eff)
     c.st[el.st_out[0]] = (W4, Pt * (1.0 - el.p["dp"]), Tt4, far4)
     c.x[el.actuator_name] = Wf
 
@@ -344,9 +491,10 @@ register(
                 unit="K",
                 doc="design exit temperature: sizes the design fuel-air ratio",
             ),
+            **SOAK_PARAMS,
         },
-        ("eff", "dp", "lhv"),
-        (("Wf", "kg/s", "fuel flow"), ("FAR", "-", "exit fuel-air ratio")),
+        ("eff", "dp", "lhv", "w_scale") + SOAK_PRM,
+        (("Wf", "kg/s", "fuel flow"), ("FAR", "-", "exit fuel-air ratio")) + SOAK_OUTPUTS,
         _burner_design,
         actuator=Actuator("Wf", "kg/s", True),
         doc="main burner: fuel flow (an actuator) burnt at a combustion efficiency",
@@ -367,7 +515,8 @@ def _turbine_design_el(el, c):
             "power): one turbine per shaft is supported",
         )
     c.turb_done[sh.name] = el.name
-    need = c.comp_power.get(sh.name, 0.0) / sh.mech_eff + sh.offtake_W
+    offtake = sh.offtake_W if "offtake" in c.arch.effects else 0.0
+    need = (c.comp_power.get(sh.name, 0.0) + offtake) / sh.mech_eff
     if need <= 0.0:
         c.fail(el, f"shaft {sh.name!r}: no compressor power to deliver at design")
     N = sh.design_rpm
@@ -377,8 +526,17 @@ def _turbine_design_el(el, c):
     for k, v in zip(("s_np", "s_wp", "s_pr", "s_eff"), s):
         c.set(el, k, v)
     c.set(el, "w_scale", W)
+    _effects_design(el, c, Tt, Pt, el.p["eff"])
     _, Tt_o, Pt_o, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0)
-    c.st[el.st_out[0]] = (W, Pt_o, Tt_o, far)
+    frac = el.p["cooling_frac"] if "cooling" in c.arch.effects else 0.0
+    c.set(el, "cool_frac", frac)
+    W_o, far_o = W, far
+    if frac > 0.0:
+        src = c.arch.element(el.p["cooling_from"])
+        W_src = c.st[src.st_in[0]][0]
+        _, _, Tc, farc = c.st[src.st_out[0]]
+        W_o, Tt_o, far_o = mix_streams(W, Tt_o, far, frac * W_src, Tc, farc)
+    c.st[el.st_out[0]] = (W_o, Pt_o, Tt_o, far_o)
     c.x[el.unknown_name] = pr
 
 
@@ -391,8 +549,23 @@ register(
         {
             "map": Param("s", doc="turbine map: a packaged name or a file path"),
             "eff": Param("f", 0.5, 0.99, doc="design adiabatic efficiency"),
+            "cooling_from": Param(
+                "s",
+                default=None,
+                doc="the compressor whose exit supplies its cooling air (effect 'cooling')",
+            ),
+            "cooling_frac": Param(
+                "f",
+                0.0,
+                0.3,
+                default=0.0,
+                doc="cooling air, a fraction of that compressor's flow; it mixes in at this "
+                "turbine's exit (does no work here, does in the turbines downstream)",
+            ),
+            **REYNOLDS_PARAMS,
+            **SOAK_PARAMS,
         },
-        ("s_np", "s_wp", "s_pr", "s_eff", "w_scale"),
+        ("s_np", "s_wp", "s_pr", "s_eff", "w_scale", "cool_frac") + REYNOLDS_PRM + SOAK_PRM,
         (
             ("PR", "-", "total pressure ratio (inlet/exit)"),
             ("eff", "-", "adiabatic efficiency"),
@@ -400,7 +573,10 @@ register(
             ("pwr", "W", "power delivered"),
             ("Wmap", "kg/s", "flow the map passes"),
             ("offmap", "-", "off-map code (0 on the map)"),
-        ),
+            ("Wcool", "kg/s", "cooling air mixed in at its exit"),
+            ("RNI", "-", "Reynolds number index of its inlet"),
+        )
+        + SOAK_OUTPUTS,
         _turbine_design_el,
         unknown=Unknown("pr", "-", 1.001, 20.0),
         residual="flow",

@@ -49,8 +49,10 @@ E_MAP = 9  # map index (-1: none)
 E_SHAFT = 10  # offset in out of its shaft's outputs (-1: none)
 E_HO = 11  # offset in hp of its two health modifiers (eff, flow) (-1: none)
 E_AO = 12  # index in x of its actuator (fuel flow, area) (-1: fixed)
-E_FLAG = 13  # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent)
-NE = 14
+E_FLAG = 13  # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent;
+# turbine: 1 + the element index of the compressor supplying its cooling air, 0 none)
+E_SO = 14  # index in x of its metal temperature (heat soak; -1: none)
+NE = 15
 
 # ---------------------------------------------------------------- one shaft row of tab
 SH_XO = 0  # index in x of the shaft speed

@@ -174,12 +174,18 @@ class EngineModel:
     ----------
     definition : EngineDefinition, str, Path or None
         The engine: a loaded definition, a packaged engine's name (``'reference'``,
-        ``'turbojet'``, ``'hbtf'``) or a TOML path; ``None`` is the packaged reference engine.
+        ``'turbojet'``, ``'hbtf'``, ``'reference-real'``) or a TOML path; ``None`` is the packaged
+        reference engine.
+    effects : None, "all", "none" or a list of names
+        Keep only these of the definition's effects on (:mod:`turbotrack.engine.effects`);
+        ``"none"`` is the lean onboard model of the definition.
     """
 
-    def __init__(self, definition: EngineDefinition | str | None = None):
+    def __init__(self, definition: EngineDefinition | str | None = None, effects=None):
         if not isinstance(definition, EngineDefinition):
-            definition = load_engine(definition)
+            definition = load_engine(definition, effects=effects)
+        elif effects is not None:
+            definition = definition.with_effects(effects)
         self.definition = definition
         self.arch: Architecture = definition.arch
         self.data: DesignData = size_engine(self.arch)
@@ -191,6 +197,8 @@ class EngineModel:
             ref = d.x[i]
             if v.kind == "actuator" and not v.predicted:
                 ref = main_wf  # afterburner fuel: scaled by the main fuel flow
+            elif v.kind == "soak":
+                ref = 1000.0  # metal temperatures [K]: held by the solver, never solved for
             self.xscale[i] = ref
             self.xlo[i] = v.lo * ref if v.lo_rel else v.lo
             self.xhi[i] = v.hi * ref if v.hi_rel else v.hi

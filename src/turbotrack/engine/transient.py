@@ -35,6 +35,7 @@ import numpy as np
 
 from .design import fc_array
 from . import tstep as T
+from .soak import advance_metal
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError, SurgeError
@@ -154,6 +155,17 @@ class TransientEngine:
         self._hp[:] = health_vector(point.health, a.health_names)
         self._out[:] = point.out
         self._fc_key = (point.alt_m, point.mach, point.dT_K)
+        # heat soak (turbotrack.engine.soak): (x slot of T_metal, out slot of the gas temperature,
+        # out slot of the time constant); the metal starts in equilibrium with the trimmed gas
+        self._soak = [
+            (e.so, a.slot(e.name + "_Tgas"), a.slot(e.name + "_soak_tau"))
+            for e in a.elements
+            if e.so >= 0
+        ]
+        for so, tg, _ in self._soak:
+            self._x[so] = self._out[tg] if point.x[so] <= 0.0 else point.x[so]
+        if self._soak:
+            self._flags[2] = 0.0
         # surge lines: (compressor, R-line slot in out, R-line of the surge line)
         self._surge = [
             (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
@@ -310,6 +322,11 @@ class TransientEngine:
         self.last_iterations = it
         self.last_evaluations = nev
         out = self._out
+        if self._soak:  # the metal temperatures over the step, at its start conditions
+            x = self._x
+            for so, tg, tau in self._soak:
+                x[so] = advance_metal(x[so], out[tg], out[tau], h)
+            self._flags[2] = 0.0  # out was evaluated at the old metal temperatures
         for name, slot, stall in self._surge:
             if out[slot] < stall:
                 w = self.where()

@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from ..engine.layout import FC_TT
+from ..engine.effects import scatter_deltas
 from ..engine.model import EngineModel
+from .actuators import ActuatorDynamics
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import EngineDefinitionError, Interrupted, MatchingError, TurbotrackError
 from ..health import health_dict
@@ -143,13 +145,22 @@ def _build_estimators(engine, sc, p0):
 
     if not sc.estimators:
         return []
-    if any(abs(v) > 0 for v in p0.health.values()):
+    own = p0.arch is None or p0.arch.x_names == engine.arch.x_names
+    if any(abs(v) > 0 for v in p0.health.values()) or not own:
+        # the onboard model (healthy) at the real engine's initial inputs
         acts = {
             n: v
             for n, v in zip(engine.arch.actuator_names, p0.u)
             if n != engine.arch.variables[engine.fuel_slot].name
         }
-        start = engine.trim(p0.alt_m, p0.mach, p0.dT_K, wf=p0.output("Wf"), inputs=acts, guess=p0)
+        start = engine.trim(
+            p0.alt_m,
+            p0.mach,
+            p0.dT_K,
+            wf=p0.output("Wf"),
+            inputs=acts,
+            guess=p0 if own else None,
+        )
     else:
         start = p0
     ests = []
@@ -189,24 +200,55 @@ def _check_objects(objs, sc, engine):
 
 
 def _sensor_set(cfg, engine) -> SensorSet:
+    """The sensors of the real engine ``engine``: the scenario's, with the lags of the engine's
+    ``[sensor_dynamics]`` where that effect is on."""
     from ..control.baseline import control_signals
 
     ctrl = list(dict.fromkeys(control_signals(engine)))
     names = list(cfg.names) + [n for n in ctrl if n not in cfg.names]
     faults = getattr(cfg, "faults", ())
-    sens = [
-        Sensor(
-            n,
-            noise=cfg.noise,
-            amplitude=cfg.amplitude,
-            lag_s=cfg.lag_s,
-            quantum=cfg.quantum.get(n, 0.0),
-            arch=engine.arch,
-            faults=tuple(f for f in faults if f.sensor == n),
+    dyn = {}
+    if "sensor_dynamics" in engine.arch.effects:
+        dyn = engine.arch.effect_tables["sensor_dynamics"]
+        if cfg.lag_s > 0.0 and any(n in dyn for n in names):
+            raise ScenarioError(
+                f"sensors.lag_s = {cfg.lag_s:g}: the real engine's [sensor_dynamics] already "
+                f"lags {', '.join(n for n in names if n in dyn)} (set lag_s = 0, or switch "
+                "the effect off with real_engine.effects)"
+            )
+    sens = []
+    for n in names:
+        kw = {"lag_s": cfg.lag_s}
+        if n in dyn:
+            d = dyn[n]
+            kw = {"lag_s": d["tau_s"]}
+            if "flow" in d:
+                kw |= {
+                    "lag_flow": d["flow"],
+                    "lag_flow_ref": float(engine.design_point.output(d["flow"])),
+                    "lag_exponent": d["exponent"],
+                }
+        sens.append(
+            Sensor(
+                n,
+                noise=cfg.noise,
+                amplitude=cfg.amplitude,
+                quantum=cfg.quantum.get(n, 0.0),
+                arch=engine.arch,
+                faults=tuple(f for f in faults if f.sensor == n),
+                **kw,
+            )
         )
-        for n in names
-    ]
     return SensorSet(sens, seed=cfg.seed, arch=engine.arch)
+
+
+def _onboard(sc, real):
+    """The estimators' onboard model for the real engine ``real`` (the same object where the
+    scenario's onboard definition and effects give the same engine)."""
+    if sc.onboard_engine is None or sc.onboard_engine == sc.engine:
+        d = real.definition.with_effects(sc.onboard_effects)
+        return real if d.sha256 == real.definition.sha256 else EngineModel(d)
+    return EngineModel(sc.onboard_engine, effects=sc.onboard_effects)
 
 
 def _initial_point(engine, sc: Scenario, ctrl, hp):
@@ -288,19 +330,26 @@ def run_scenario(
 
 def _run(sc, engine, progress, controller, estimators):
     if engine is None:
-        engine = estimators[0].engine if estimators else EngineModel(sc.engine)
+        engine = (
+            estimators[0].engine
+            if estimators and sc.engine is None
+            else EngineModel(sc.engine, effects=sc.real_effects)
+        )
+    onboard = estimators[0].engine if estimators else _onboard(sc, engine)
     dt = sc.dt_s
     if controller is None and sc.mode != "fuel":
         cls = ThrustController if sc.mode == "thrust" else SpeedController
-        controller = cls(engine, dt, law=sc.law)
+        controller = cls(onboard, dt, law=sc.law)  # the FADEC knows the nominal engine
     sensors = _sensor_set(sc.sensors, engine)
+    scatter = scatter_deltas(engine.arch, sc.scatter_seed)
+    act_dyn = None
     if tuple(sc.health.names) != tuple(engine.health_names):
         raise ScenarioError(
             f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
             f"are not those of engine {engine.name!r} "
             f"({', '.join(engine.health_names)}); name the engine in the scenario"
         )
-    hp0 = sc.health.value(0.0)
+    hp0 = sc.health.value(0.0) + scatter
     try:
         p0 = _initial_point(engine, sc, controller, hp0)
     except MatchingError as exc:
@@ -315,9 +364,9 @@ def _run(sc, engine, progress, controller, estimators):
     if controller is not None:
         controller.reset(p0.output("Wf"))
     extra = estimators
-    _check_objects(extra, sc, engine)
+    _check_objects(extra, sc, onboard)
     try:
-        estimators = _build_estimators(engine, sc, p0) + extra
+        estimators = _build_estimators(onboard, sc, p0) + extra
     except MatchingError as exc:
         res = Results(_signals(sensors, engine), 0, sc.name)
         res.error = {
@@ -357,6 +406,18 @@ def _run(sc, engine, progress, controller, estimators):
                 for e in extra
             ],
             "thrust_signal": sc.thrust_signal,
+            "real_engine": {
+                "name": engine.name,
+                "sha256": engine.definition.sha256,
+                "effects": sorted(engine.arch.effects),
+                "scatter": dict(zip(engine.health_names, map(float, scatter))),
+            },
+            "onboard_model": {
+                "name": onboard.name,
+                "sha256": onboard.definition.sha256,
+                "effects": sorted(onboard.arch.effects),
+                "is_real_engine": onboard is engine,
+            },
         },
     )
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
@@ -364,6 +425,15 @@ def _run(sc, engine, progress, controller, estimators):
     truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
     acts = engine.arch.actuator_names
     a8_design = float(p0.output("A8")) if "A8" in acts else None
+    if "actuators" in engine.arch.effects:
+        d_acts = engine.design_point
+        act_dyn = ActuatorDynamics(
+            engine.arch.effect_tables["actuators"],
+            float(d_acts.output("Wf")),
+            float(d_acts.output("A8")) if "A8" in acts else None,
+            dt,
+        )
+        act_dyn.reset(float(p0.output("Wf")), a8_design)
     _log.debug(f"scenario {sc.name}: initial point trimmed, filters built; running {n} steps")
     wall0 = time.perf_counter()
     it = nev = 0
@@ -375,7 +445,7 @@ def _run(sc, engine, progress, controller, estimators):
         for k in range(n + 1):
             t = k * dt
             pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
-            hp = sc.health.value(t)
+            hp = sc.health.value(t) + scatter
             out = sim.out
             try:
                 meas_v = sensors.measure(out, dt, t)
@@ -433,9 +503,16 @@ def _run(sc, engine, progress, controller, estimators):
                 sim.set_flight_condition(alt, mach, sc.dT_K)
                 if not np.array_equal(hp, sim.hp):
                     sim.set_health(hp)
-                sim.set_inputs(wf, a8, wfab)
+                if act_dyn is not None:  # the real actuators follow; the models get commands
+                    wf_a, a8_a = act_dyn.step(wf, a8)
+                    sim.set_inputs(wf_a, a8_a, wfab)
+                else:
+                    sim.set_inputs(wf, a8, wfab)
+                u_cmd = tuple(float(v) for v in sim.u)
+                if act_dyn is not None:
+                    u_cmd = tuple(float(cmd.get(n, v)) for n, v in zip(acts, u_cmd))
                 sim.advance()
-                u_prev = tuple(float(v) for v in sim.u)
+                u_prev = u_cmd
                 flight_prev = sim.flight
             except (TransientError, TurbotrackError) as exc:
                 err = exc

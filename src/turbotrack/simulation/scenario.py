@@ -61,6 +61,15 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
     fault_persist_s = 0.06       # ... for 3 samples declares that sensor failed (fault_limit 0: off)
 
+    [real_engine]                # the real engine (the definition named by engine):
+    effects = "all"              # its effects on: all | none | lean | a list of names
+    scatter_seed = 7             # another serial than its [scatter] seed (needs [scatter] on)
+
+    [onboard]                    # the estimators' onboard model (and the control's nominal
+    engine = "reference"         # engine): default the real engine's definition ...
+    effects = "lean"             # ... lean: no Reynolds, heat soak, bleed, actuator/sensor
+                                 # dynamics, scatter (turbotrack.engine.effects.LEAN_OFF)
+
 Any unknown key, wrong type or value out of range raises :class:`ScenarioError` naming the field
 (e.g. ``profiles.pla_deg[2]``), before anything runs.
 """
@@ -317,7 +326,11 @@ _TOP = {
     "health",
     "sensors",
     "estimators",
+    "real_engine",
+    "onboard",
 }
+_REAL = {"effects", "scatter_seed"}
+_ONBOARD = {"engine", "effects"}
 _CONTROL = {"mode", "thrust_signal", "law"}
 _PROFILES = {
     "pla_deg": (20.0, 115.0),
@@ -384,6 +397,28 @@ class Scenario:
     estimators: tuple = ()
     source: str = ""
     engine: str | None = None  # packaged engine name or definition path (None: reference)
+    real_effects: object = "all"  # the real engine's effects on ("all", "none", "lean", names)
+    scatter_seed: int | None = None  # overrides the definition's [scatter] seed
+    onboard_engine: str | None = None  # the onboard models' definition (None: the engine's)
+    onboard_effects: object = "lean"
+
+    def real_engine(self):
+        """The real engine: an :class:`~turbotrack.engine.model.EngineModel` of ``engine`` with
+        ``real_effects``."""
+        from ..engine.model import EngineModel
+
+        return EngineModel(self.engine, effects=self.real_effects)
+
+    def onboard_model(self, real=None):
+        """The estimators' onboard model (the real engine itself when the two definitions and
+        their effects are the same)."""
+        from ..engine.model import EngineModel
+
+        same = self.onboard_engine is None or self.onboard_engine == self.engine
+        m = EngineModel(self.engine if same else self.onboard_engine, effects=self.onboard_effects)
+        if real is not None and m.definition.sha256 == real.definition.sha256:
+            return real
+        return m
 
     @property
     def n_steps(self) -> int:
@@ -484,18 +519,37 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     desc = _string(d.get("description", ""), "description")
     engine = None
     if "engine" in d:
-        engine = _string(d["engine"], "engine")
-        if (
-            engine not in PACKAGED_ENGINES
-            and not Path(engine).is_absolute()
-            and source
-            and Path(source).parent != Path("")
-        ):
-            engine = str(Path(source).parent / engine)
+        engine = _engine_path(_string(d["engine"], "engine"), source)
+    real = _table(d, "real_engine", "real_engine")
+    _unknown(real, _REAL, "real_engine")
+    real_fx = _effects(real.get("effects", "all"), "real_engine.effects")
+    seed = real.get("scatter_seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ScenarioError(f"real_engine.scatter_seed must be an integer >= 0, got {seed!r}")
+    onb = _table(d, "onboard", "onboard")
+    _unknown(onb, _ONBOARD, "onboard")
+    onboard_fx = _effects(onb.get("effects", "lean"), "onboard.effects")
+    onboard = None
+    if "engine" in onb:
+        onboard = _engine_path(_string(onb["engine"], "onboard.engine"), source)
     try:
-        arch = load_engine(engine).arch
+        arch = load_engine(engine, effects=real_fx).arch
     except EngineDefinitionError as exc:
         raise ScenarioError(f"engine: {exc}") from None
+    if seed is not None and "scatter" not in arch.effects:
+        raise ScenarioError(
+            "real_engine.scatter_seed: the real engine has no [scatter] on (its definition "
+            "configures none, or real_engine.effects leaves it out)"
+        )
+    try:
+        onboard_arch = load_engine(onboard or engine, effects=onboard_fx).arch
+    except EngineDefinitionError as exc:
+        raise ScenarioError(f"onboard.engine: {exc}") from None
+    if onboard_arch.health_names != arch.health_names:
+        raise ScenarioError(
+            f"onboard.engine: its health modifiers ({', '.join(onboard_arch.health_names)}) "
+            f"are not the real engine's ({', '.join(arch.health_names)})"
+        )
     HEALTH_NAMES = arch.health_names
 
     ctl = _table(d, "control", "control")
@@ -646,7 +700,39 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         estimators=tuple(est),
         source=source,
         engine=engine,
+        real_effects=real_fx,
+        scatter_seed=seed,
+        onboard_engine=onboard,
+        onboard_effects=onboard_fx,
     )
+
+
+def _engine_path(engine: str, source: str) -> str:
+    """A packaged engine's name, or a definition path relative to the scenario file."""
+    if (
+        engine not in PACKAGED_ENGINES
+        and not Path(engine).is_absolute()
+        and source
+        and Path(source).parent != Path("")
+    ):
+        return str(Path(source).parent / engine)
+    return engine
+
+
+def _effects(v, where):
+    """An effects selection: "all", "none", "lean" or a list of effect names."""
+    from ..engine.effects import EFFECTS
+
+    if isinstance(v, str) and v in ("all", "none", "lean"):
+        return v
+    if isinstance(v, list) and all(isinstance(x, str) for x in v):
+        bad = [x for x in v if x not in EFFECTS]
+        if bad:
+            raise ScenarioError(
+                f"{where}: unknown effect {bad[0]!r} (effects: {', '.join(EFFECTS)})"
+            )
+        return tuple(v)
+    raise ScenarioError(f'{where} = {v!r}: give "all", "none", "lean" or a list of effect names')
 
 
 MAX_FILE_BYTES = 1_000_000  # a scenario file larger than this is refused

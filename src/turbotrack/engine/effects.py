@@ -1,0 +1,157 @@
+"""Effects a real engine has and a lean onboard model leaves out, switchable per definition.
+
+Every effect is configured by data in the definition file (fields of its elements and shafts, or a
+table of its own) and switched by name:
+
+============== ========================================================== ======================
+effect          what it does (where it is configured)                      source
+============== ========================================================== ======================
+reynolds        Reynolds-number-index corrections of efficiency and flow   Wassell (1968); flow
+                capacity of every turbomachine with ``reynolds = true``    from head, see below
+inlet_table     the inlet's total-pressure recovery from its table          measured/assumed data
+                ``recovery_table`` instead of MIL-E-5008B
+bleed           customer bleed overboard from a compressor exit             --
+                (``bleed_frac`` of its exit flow plus ``bleed_kg_s``)
+offtake         shaft power extraction (``offtake_kW`` of a shaft),         --
+                constant in absolute terms
+cooling         turbine cooling air drawn from a compressor exit            Walsh & Fletcher
+                (``cooling_from``, ``cooling_frac`` of a turbine)           (2004), ch. 5
+heat_soak       metal temperatures of elements with ``soak_mass_kg`` and    Dittus-Boelter; see
+                ``soak_tau_s`` as states exchanging heat with the gas       :mod:`.soak`
+actuators       fuel metering valve and nozzle actuator lags and rate       ``[actuators]``
+                limits (``[actuators]``)
+sensor_dynamics sensor lags, a thermocouple's depending on the flow         ``[sensor_dynamics]``
+                (``[sensor_dynamics.<sensor>]``)
+scatter         fixed per-engine deltas of every health modifier            ``[scatter]``
+                (manufacturing scatter, ``[scatter]``)
+============== ========================================================== ======================
+
+``[effects]`` in the definition switches them (``name = true/false``); an effect that is
+configured and not switched off is on. :func:`turbotrack.engine.definition.load_engine` takes
+``effects=`` (a list of names, ``"all"``, ``"none"`` or ``"lean"``) to keep a subset: the *lean*
+onboard model of a definition (``"lean"``) leaves out what an onboard model cannot know or does not
+model (``LEAN_OFF``: Reynolds corrections, heat soak, customer bleed, actuator and sensor dynamics,
+scatter) and keeps the cooling flows, power offtake and inlet table of its cycle.
+
+**Reynolds number index** (RNI) of a turbomachine's inlet: ``RNI = delta / (sqrt(theta) mu/mu_0)``
+with delta, theta the inlet total pressure and temperature over ISA sea level and mu the
+Sutherland viscosity (mu_0 at 288.15 K): Re = rho V L / mu at fixed corrected speed and flow.
+Efficiency (Wassell 1968, J. Eng. Power 90: 149-156, the exponent of axial compressors at
+Re 1e5-1e6): ``(1 - eta) / (1 - eta_d) = (RNI_d / RNI)^n``, n = 0.2 by default
+(``reynolds_exponent``), referenced to the design point's RNI (the model is matched at design,
+where the correction is zero) and applied below it only (above the design RNI the blading is
+taken as hydraulically rough: no further gain). Flow capacity: at constant speed the work
+coefficient follows the efficiency and the flow coefficient its square root along a throttle line,
+so ``dW/W = 0.5 d(eta)/eta`` (the ratio of the flow and head corrections of Strub et al. 1987,
+J. Turbomach. 109: 541-544).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+EFFECTS = (
+    "reynolds",
+    "inlet_table",
+    "bleed",
+    "offtake",
+    "cooling",
+    "heat_soak",
+    "actuators",
+    "sensor_dynamics",
+    "scatter",
+)
+
+# what the lean real-time onboard model of a definition leaves out (``effects="lean"``): the
+# effects it cannot know or does not model; cooling flows, power offtake and an inlet table stay
+# (they are part of the cycle the model is built from)
+LEAN_OFF = ("reynolds", "heat_soak", "bleed", "actuators", "sensor_dynamics", "scatter")
+
+MU_REF = 1.7894e-5  # [Pa s] air viscosity at 288.15 K (Sutherland)
+SUTHERLAND_S = 110.4  # [K]
+REYNOLDS_EXPONENT = 0.2  # Wassell (1968)
+REYNOLDS_FLOW_RATIO = 0.5  # dW/W over d(eta)/eta
+
+# [actuators]: fields, range, unit, meaning
+ACTUATOR_FIELDS = {
+    "fuel_tau_s": (0.0, 2.0, "s", "fuel metering valve first-order lag"),
+    "fuel_rate": (0.01, 100.0, "1/s", "fuel metering valve rate limit [design fuel flow per s]"),
+    "a8_tau_s": (0.0, 2.0, "s", "nozzle area actuator first-order lag"),
+    "a8_rate": (0.01, 100.0, "1/s", "nozzle area actuator rate limit [design A8 per s]"),
+}
+# [sensor_dynamics.<sensor>]
+SENSOR_FIELDS = {
+    "tau_s": (0.0, 10.0, "s", "first-order time constant at the design flow"),
+    "flow": (None, None, "-", "the station flow the time constant depends on (e.g. W5)"),
+    "exponent": (0.0, 1.5, "-", "tau = tau_s (W / W_design)^-exponent"),
+}
+# [scatter]
+SCATTER_FIELDS = {
+    "seed": (0, 2**63 - 1, "-", "the engine's serial: seeds the fixed deltas"),
+    "eff_std": (0.0, 0.02, "-", "standard deviation of each efficiency modifier's delta"),
+    "flow_std": (0.0, 0.02, "-", "standard deviation of each flow modifier's delta"),
+}
+
+
+@numba.njit(cache=True)
+def viscosity(T):
+    """Air dynamic viscosity [Pa s] at T [K] (Sutherland's law)."""
+    return MU_REF * (T / 288.15) ** 1.5 * (288.15 + SUTHERLAND_S) / (T + SUTHERLAND_S)
+
+
+@numba.njit(cache=True)
+def rni(Tt, Pt):
+    """Reynolds number index of a stream [-] (1 at ISA sea level static)."""
+    return (Pt / 101325.0) / (math.sqrt(Tt / 288.15) * viscosity(Tt) / MU_REF)
+
+
+@numba.njit(cache=True)
+def reynolds_modifiers(Tt, Pt, rni_design, eff_design, n):
+    """(d_eff, d_flow) [-] of a turbomachine at inlet Tt [K], Pt [Pa] (see the module)."""
+    r = rni(Tt, Pt) / rni_design
+    if r >= 1.0:
+        return 0.0, 0.0
+    eff = 1.0 - (1.0 - eff_design) * r ** (-n)
+    d_eff = eff / eff_design - 1.0
+    return d_eff, REYNOLDS_FLOW_RATIO * d_eff
+
+
+def select(configured: set, switches: dict, requested, src: str) -> frozenset:
+    """The effects on: the configured ones not switched off in ``[effects]``, narrowed to
+    ``requested`` (None: all, "all", "none" or names)."""
+    from ..errors import EngineDefinitionError
+
+    on = {e for e in configured if switches.get(e, True)}
+    if requested is None or requested == "all":
+        return frozenset(on)
+    if requested == "none":
+        return frozenset()
+    if requested == "lean":
+        return frozenset(on - set(LEAN_OFF))
+    if isinstance(requested, str):
+        requested = [requested]
+    bad = [r for r in requested if r not in EFFECTS]
+    if bad:
+        raise EngineDefinitionError(
+            f"{src}: unknown effect {bad[0]!r} (effects: {', '.join(EFFECTS)}, or all / none "
+            "/ lean)"
+        )
+    return frozenset(on & set(requested))
+
+
+def scatter_deltas(arch, seed=None):
+    """The fixed per-engine deltas of the health modifiers [-] (effect ``scatter``): normal,
+    standard deviation ``eff_std`` for ``*_eff`` and ``flow_std`` for ``*_flow``, drawn from the
+    serial ``seed`` (default the definition's ``[scatter] seed``); zeros where scatter is off."""
+    import numpy as np
+
+    names = arch.health_names
+    if "scatter" not in arch.effects:
+        return np.zeros(len(names))
+    t = arch.effect_tables["scatter"]
+    rng = np.random.default_rng(t["seed"] if seed is None else seed)
+    z = rng.standard_normal(len(names))
+    std = np.array([t["eff_std"] if n.endswith("_eff") else t["flow_std"] for n in names])
+    return z * std
