@@ -148,9 +148,15 @@ def test_quick_study_runs(quick_study):
         assert (out / name).stat().st_size > 0, name
     pngs = sorted(out.glob("fig_*.png"))
     svgs = sorted(out.glob("fig_*.svg"))
-    # the six figures of the paper, the P6 trade-off and the fan and HPC maps, with their data
-    assert len(pngs) == 9 and len(svgs) == 9
-    assert {p.stem for p in pngs} >= {"fig_map_fan", "fig_map_hpc"}
+    # the six figures of the paper, the P6 trade-off, the fan and HPC maps, the realistic P2
+    # and the two settings side by side, with their data
+    assert len(pngs) == 11 and len(svgs) == 11
+    assert {p.stem for p in pngs} >= {
+        "fig_map_fan",
+        "fig_map_hpc",
+        "fig_settings",
+        "fig_p2_realistic",
+    }
     import pandas as pd
 
     for p in pngs:
@@ -177,27 +183,34 @@ def test_metrics_structure_and_ranges(quick_study):
     import turbotrack
     from turbotrack.engine.model import EngineModel
 
-    m = quick_study["metrics"]
-    assert m["version"] == turbotrack.__version__
-    assert re.fullmatch(r"[0-9a-f]{64}", m["engine"]["sha256"])
-    assert m["engine"]["sha256"] == EngineModel().definition.sha256
-    assert m["quick"] is True
-    assert set(m["seeds"]) >= {"P1", "P2", "P5", "P6"}
-    assert all(isinstance(v, int) for v in m["seeds"].values())
-    assert m["sensor_noise_P6"] == {"kind": "uniform", "amplitude": 0.005}
-    for ex in EXPERIMENTS:
-        n_plateaus = len(m[ex]["plateaus"])
-        assert n_plateaus == len(m[ex]["events_s"]) + 1 == 5
-        for loop in LOOPS:
-            for f in FILTERS:
-                d = m[ex][loop][f]
-                ss = d["steady_error_pct"]
-                assert isinstance(ss, list) and len(ss) == n_plateaus, (ex, loop, f)
-                assert all(_finite(v) and abs(v) < 1.0 for v in ss), (ex, loop, f, ss)
-                assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < 2.0
-                assert d["peak_error_pct"] >= max(abs(v) for v in ss[1:]) - 1e-9
-                if ex == "P6":
-                    assert _finite(d["noise_std_pct"]) and 1e-4 < d["noise_std_pct"] < 1.0
+    doc = quick_study["metrics"]
+    assert doc["version"] == turbotrack.__version__
+    assert re.fullmatch(r"[0-9a-f]{64}", doc["engine"]["sha256"])
+    assert doc["engine"]["sha256"] == EngineModel().definition.sha256
+    assert doc["quick"] is True
+    assert set(doc["seeds"]) >= {"P1", "P2", "P5", "P6"}
+    assert all(isinstance(v, int) for v in doc["seeds"].values())
+    assert doc["sensor_noise_P6"] == {"kind": "uniform", "amplitude": 0.005}
+    assert set(doc["settings"]) == {"ideal", "realistic"}
+    # the ideal setting: the real engine is the onboard model
+    ideal, real = doc["ideal"], doc["realistic"]
+    assert ideal["onboard_model"]["is_real_engine"] and ideal["real_engine"]["effects"] == []
+    # the realistic one: reference-real with every effect on, a lean onboard model, flow wear
+    from turbotrack.engine.effects import EFFECTS, LEAN_OFF
+
+    assert real["real_engine"]["effects"] == sorted(EFFECTS)
+    assert not real["onboard_model"]["is_real_engine"]
+    assert real["onboard_model"]["effects"] == sorted(set(EFFECTS) - set(LEAN_OFF))
+    assert real["onboard_model"]["sha256"] != real["real_engine"]["sha256"]
+    assert set(real["flow_wear"]) == {"fan_flow", "hpc_flow"}
+    assert any(abs(v) > 1e-4 for v in real["scatter"].values())
+    # the mismatch is real: the healthy design point is no longer estimated exactly
+    for f in FILTERS:
+        assert abs(real["P1"]["open_loop"][f]["steady_error_pct"][0]) > 0.01
+    for setting, bound in (("ideal", 1.0), ("realistic", 3.0)):
+        m = doc[setting]
+        _check_ranges(m, bound)
+    m = ideal
     # the healthy plateau of the noise-free design-point runs: both filters exact to 1e-3 %
     for f in FILTERS:
         assert abs(m["P1"]["open_loop"][f]["steady_error_pct"][0]) < 1e-3
@@ -207,7 +220,7 @@ def test_metrics_structure_and_ranges(quick_study):
     # the realistic control law: at H 5 km, Ma 1 (T2 about 307 K) the physical N1 cap holds
     # the engine below the design corrected speed (P2 is truly off design); at sea level the
     # degraded engine meets its T5 limit and loses thrust
-    assert m["control_law"] == "realistic"
+    assert doc["control_law"] == "realistic"
     for op in m["P2"]["operating_point"]:
         assert op["N1c"] < 0.99 and op["T2_K"] > 300.0
         assert op["active_limiter"] in ("N1 limit", "T5 limit")  # on its limits, not the schedule
@@ -219,6 +232,22 @@ def test_metrics_structure_and_ranges(quick_study):
     assert _finite(m["P6"]["open_loop"]["noise_ratio_ctf_ktf"])
 
 
+def _check_ranges(m, bound):
+    for ex in EXPERIMENTS:
+        n_plateaus = len(m[ex]["plateaus"])
+        assert n_plateaus == len(m[ex]["events_s"]) + 1 == 5
+        for loop in LOOPS:
+            for f in FILTERS:
+                d = m[ex][loop][f]
+                ss = d["steady_error_pct"]
+                assert isinstance(ss, list) and len(ss) == n_plateaus, (ex, loop, f)
+                assert all(_finite(v) and abs(v) < bound for v in ss), (ex, loop, f, ss)
+                assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < 2 * bound
+                assert d["peak_error_pct"] >= max(abs(v) for v in ss[1:]) - 1e-9
+                if ex == "P6":
+                    assert _finite(d["noise_std_pct"]) and 1e-4 < d["noise_std_pct"] < 1.0
+
+
 def test_claims_are_computed_from_the_numbers(quick_study):
     from turbotrack.study.claims import (
         CTF_BIAS_MAX_PCT,
@@ -227,15 +256,23 @@ def test_claims_are_computed_from_the_numbers(quick_study):
         evaluate_claims,
     )
 
-    m, c = quick_study["metrics"], quick_study["claims"]
-    ids = [x["id"] for x in c["claims"]]
-    assert ids == [1, 2, 3, 4, 5]
-    for x in c["claims"]:
-        assert x["verdict"] in ("holds", "does not hold", "not measurable")
-        assert x["rule"] and set(x["loops"]) == set(LOOPS)
-    # the claims file is what the rules give on the metrics file
-    again = json.loads(json.dumps(M.finite_or_none(evaluate_claims(m))))
-    assert [x["verdict"] for x in again["claims"]] == [x["verdict"] for x in c["claims"]]
+    doc, cc = quick_study["metrics"], quick_study["claims"]
+    assert [x["id"] for x in cc["claims"]] == [1, 2, 3, 4, 5]
+    for x in cc["claims"]:  # one verdict per claim and setting
+        assert set(x["verdicts"]) == {"ideal", "realistic"}
+        assert all(
+            v in ("holds", "does not hold", "not measurable") for v in x["verdicts"].values()
+        )
+    for setting in ("ideal", "realistic"):
+        c = cc["settings"][setting]
+        for x in c["claims"]:
+            assert x["verdict"] in ("holds", "does not hold", "not measurable")
+            assert x["rule"] and set(x["loops"]) == set(LOOPS)
+            assert cc["claims"][x["id"] - 1]["verdicts"][setting] == x["verdict"]
+        # the claims file is what the rules give on the metrics file
+        again = json.loads(json.dumps(M.finite_or_none(evaluate_claims(doc[setting]))))
+        assert [x["verdict"] for x in again["claims"]] == [x["verdict"] for x in c["claims"]]
+    m, c = doc["ideal"], cc["settings"]["ideal"]
     # claim 2 by hand from the metrics, open loop
     k = m["P2"]["open_loop"]["KTF"]["steady_error_pct"][-1]
     t = m["P2"]["open_loop"]["CTF"]["steady_error_pct"][-1]
@@ -275,17 +312,27 @@ def test_claims_are_computed_from_the_numbers(quick_study):
 def test_metrics_csv(quick_study):
     with open(quick_study["out"] / "metrics.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert rows and set(rows[0]) == {"experiment", "loop", "filter", "metric", "plateau", "value"}
-    ss = [
-        r
-        for r in rows
-        if r["experiment"] == "P2"
-        and r["loop"] == "open_loop"
-        and r["filter"] == "KTF"
-        and r["metric"] == "steady_error_pct"
-    ]
-    vals = quick_study["metrics"]["P2"]["open_loop"]["KTF"]["steady_error_pct"]
-    assert [float(r["value"]) for r in ss] == pytest.approx(vals, rel=1e-6, abs=1e-12)
+    assert rows and set(rows[0]) == {
+        "setting",
+        "experiment",
+        "loop",
+        "filter",
+        "metric",
+        "plateau",
+        "value",
+    }
+    for setting in ("ideal", "realistic"):
+        ss = [
+            r
+            for r in rows
+            if r["setting"] == setting
+            and r["experiment"] == "P2"
+            and r["loop"] == "open_loop"
+            and r["filter"] == "KTF"
+            and r["metric"] == "steady_error_pct"
+        ]
+        vals = quick_study["metrics"][setting]["P2"]["open_loop"]["KTF"]["steady_error_pct"]
+        assert [float(r["value"]) for r in ss] == pytest.approx(vals, rel=1e-6, abs=1e-12)
 
 
 # ----------------------------------------------------------------------------- the browser
@@ -297,7 +344,9 @@ def test_report_in_headless_chromium(quick_study, tmp_path):
     text = report.read_text()
     n_img = len(re.findall(r"<img\b", text))
     n_tab = len(re.findall(r"<table\b", text))
-    assert n_img == 9 and n_tab > 10  # six paper figures, the P6 trade-off, two maps
+    # six paper figures, the P6 trade-off, two maps, the realistic P2 and the settings figure
+    assert n_img == 11 and n_tab > 10
+    assert "realistic setting" in text and "verdict: realistic" in text
     assert 'src="http' not in text and 'href="http' not in text  # self-contained
     profile = tmp_path / "chromium-profile"
     cmd = [
@@ -330,7 +379,14 @@ def test_report_in_headless_chromium(quick_study, tmp_path):
 def test_claim5_at_matched_response_time(quick_study):
     """The KTF tuned to the CTF's t90 within 10 %, noise measured over stationary windows, the
     trade-off sweep monotone: a faster setting of a filter passes more noise."""
-    m = quick_study["metrics"]["P6"]["matched"]
+    real = quick_study["metrics"]["realistic"]["P6"]["matched"]
+    m = quick_study["metrics"]["ideal"]["P6"]["matched"]
+    # the realistic setting runs the ideal setting's matched weights
+    assert real["matched_KTF"]["weight"] == pytest.approx(m["matched_KTF"]["weight"])
+    assert real["reference_CTF"]["weight"] == 2000.0
+    assert real["ratio_ctf_ktf"] == pytest.approx(
+        real["reference_CTF"]["noise_std_pct"] / real["matched_KTF"]["noise_std_pct"]
+    )
     ref, k = m["reference_CTF"], m["matched_KTF"]
     assert ref["weight"] == 2000.0 and 1.0 < ref["t90_s"] < 3.0
     assert abs(k["t90_s"] / ref["t90_s"] - 1.0) <= 0.10

@@ -72,13 +72,14 @@ def bench_trim(repeats: int = 5) -> dict:
     return {"trim_cold_ms": round(cold_s * 1e3, 4), "trim_warm_us": round(warm_s * 1e6, 2)}
 
 
-def bench_transient(repeats: int = 5, steps: int = 2000) -> dict:
+def bench_transient(repeats: int = 5, steps: int = 2000, engine: str | None = None) -> dict:
     """One 0.02 s step of the engine model alone, during a throttle transient (fuel stepping
-    between two levels every 1 s so the matching always has work to do)."""
+    between two levels every 1 s so the matching always has work to do). ``engine``: a packaged
+    name (default the reference engine, the onboard model's cost)."""
     from .engine.model import EngineModel
     from .engine.transient import TransientEngine
 
-    engine = EngineModel()
+    engine = EngineModel(engine)
     p = engine.trim(0.0, 0.0, n1=0.95)
     sim = TransientEngine(engine, p)
     wf_lo, wf_hi = p.WF, 1.1 * p.WF
@@ -131,6 +132,8 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
         res["compile_s"] = round(bench_compile(), 3)
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
+    # the real engine with every effect on (heat-soak states, Reynolds, bleed, cooling ...)
+    res["real_engine_step_us"] = bench_transient(repeats, engine="reference-real")["step_us"]
     res.update(bench_loop(max(1, repeats)))
     res.update(bench_montecarlo())
     if paper:

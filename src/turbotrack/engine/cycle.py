@@ -150,8 +150,9 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             rline = x[tab[r + L.E_XO]]
             d_eff = hp[ho]
             d_flow = hp[ho + 1]
-            ri = rni(Tt, Pt)
+            ri = 0.0
             if prm[po + 9] > 0.0:
+                ri = rni(Tt, Pt)
                 de, df = reynolds_modifiers(Tt, Pt, prm[po + 9], prm[po + 10], prm[po + 11])
                 d_eff += de
                 d_flow += df
@@ -245,8 +246,9 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             pr = x[tab[r + L.E_XO]]
             d_eff = hp[ho]
             d_flow = hp[ho + 1]
-            ri = rni(Tt, Pt)
+            ri = 0.0
             if prm[po + 6] > 0.0:
+                ri = rni(Tt, Pt)
                 de, df = reynolds_modifiers(Tt, Pt, prm[po + 6], prm[po + 7], prm[po + 8])
                 d_eff += de
                 d_flow += df

@@ -379,7 +379,7 @@ register(
             ("offmap", "-", "off-map code (0 on the map)"),
             ("bleed", "kg/s", "customer bleed overboard"),
             ("Wcool", "kg/s", "turbine cooling air drawn from its exit"),
-            ("RNI", "-", "Reynolds number index of its inlet"),
+            ("RNI", "-", "Reynolds number index of its inlet (0 where its correction is off)"),
         )
         + SOAK_OUTPUTS,
         _compressor_design,
@@ -574,7 +574,7 @@ register(
             ("Wmap", "kg/s", "flow the map passes"),
             ("offmap", "-", "off-map code (0 on the map)"),
             ("Wcool", "kg/s", "cooling air mixed in at its exit"),
-            ("RNI", "-", "Reynolds number index of its inlet"),
+            ("RNI", "-", "Reynolds number index of its inlet (0 where its correction is off)"),
         )
         + SOAK_OUTPUTS,
         _turbine_design_el,

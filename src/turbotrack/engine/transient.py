@@ -322,11 +322,14 @@ class TransientEngine:
         self.last_iterations = it
         self.last_evaluations = nev
         out = self._out
-        if self._soak:  # the metal temperatures over the step, at its start conditions
+        if self._soak:
+            # the metal temperatures over the step (operator splitting: the gas path was
+            # integrated at the metal temperatures of the step's start, the metal now follows
+            # the gas of the step's end; the next step's first stage reuses this step's
+            # converged solution, an O(dt / tau) lag of the heat flux, tau >= 0.5 s)
             x = self._x
             for so, tg, tau in self._soak:
                 x[so] = advance_metal(x[so], out[tg], out[tau], h)
-            self._flags[2] = 0.0  # out was evaluated at the old metal temperatures
         for name, slot, stall in self._surge:
             if out[slot] < stall:
                 w = self.where()

@@ -212,6 +212,44 @@ def thrust_figure(exp, path_stem: Path, filters=("KTF", "CTF"), flight_panel=Fal
     return _save(fig, path_stem)
 
 
+def settings_figure(ideal: dict, realistic: dict, path_stem: Path, ids=("P1", "P2", "P5")):
+    """The thrust error e_F of both filters (open loop) in the ideal setting (left) and the
+    realistic one (right), one row per experiment: the two settings side by side."""
+    from ..study.metrics import thrust_error_pct
+
+    plt = _plt()
+    fig, axs = plt.subplots(len(ids), 2, figsize=(13, 2.7 * len(ids) + 0.8), squeeze=False)
+    for i, k in enumerate(ids):
+        for j, (setting, exps) in enumerate((("ideal", ideal), ("realistic", realistic))):
+            exp = exps[k]
+            r = exp.runs["open_loop"]
+            a = axs[i, j]
+            for f in ("KTF", "CTF"):
+                a.plot(
+                    r["t"],
+                    thrust_error_pct(r[f"Fn_{f}"], r["Fn"]),
+                    STYLES[f],
+                    color=COLORS[f],
+                    lw=WIDTH.get(f, 1.2),
+                    label=f,
+                )
+            a.axhline(0.0, color="0.6", lw=0.7)
+            a.set_ylabel(f"{k}: e_F [%]")
+            a.set_title(f"{k} {setting}: {exp.title}", fontsize=9, pad=14)
+            _events(a, exp)
+            _plain(a)
+            a.legend(loc="best", fontsize=7.5, framealpha=0.85)
+        axs[i, 0].set_xlabel("time t [s]")
+        axs[i, 1].set_xlabel("time t [s]")
+    fig.suptitle(
+        "Thrust error e_F, open loop: ideal setting (the real engine is the model) and "
+        "realistic setting (reference-real, lean onboard models, flow wear)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    return _save(fig, path_stem)
+
+
 def tuner_figure(exp, path_stem: Path):
     """P3 (Fig. 9): the CTF tuner estimates against the true efficiency deltas (KTF thin)."""
     plt = _plt()
@@ -352,9 +390,10 @@ def save_series(fig, path) -> Path:
     return Path(path)
 
 
-def figure_jobs(exps: dict, out_dir, engine=None, matched=None) -> list:
+def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None) -> list:
     """The study's figures as (key, function, args): module-level functions of picklable
-    arguments, so they can run on a cluster's workers."""
+    arguments, so they can run on a cluster's workers. ``realistic``: the realistic setting's
+    experiments (adds its P2 figure and the side-by-side error figure)."""
     out = Path(out_dir)
     jobs = [
         ("fig_p1", thrust_figure, (exps["P1"], out / "fig_p1_design_point")),
@@ -364,6 +403,11 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None) -> list:
         ("fig_p5", _transient_figure, (exps["P5"], out / "fig_p5_transients")),
         ("fig_p6", thrust_figure, (exps["P6"], out / "fig_p6_sensor_noise")),
     ]
+    if realistic is not None:
+        jobs += [
+            ("fig_p2_realistic", thrust_figure, (realistic["P2"], out / "fig_p2_realistic")),
+            ("fig_settings", settings_figure, (exps, realistic, out / "fig_settings")),
+        ]
     if matched is not None:
         from ..study.matched import tradeoff_figure
 
@@ -388,11 +432,13 @@ def _transient_figure(exp, stem):
     return thrust_figure(exp, stem, flight_panel=True)
 
 
-def make_figures(exps: dict, out_dir, engine=None, matched=None, client=None) -> dict:
+def make_figures(
+    exps: dict, out_dir, engine=None, matched=None, client=None, realistic=None
+) -> dict:
     """All figures of the study into ``out_dir``: name -> {'png', 'svg', 'parquet'}; keys fig_p1
     ... fig_p6 in the order of the paper (Figs. 7-12), then the P6 trade-off and the maps. With a
     Dask ``client`` the figures are drawn on its workers in parallel."""
-    jobs = figure_jobs(exps, out_dir, engine, matched)
+    jobs = figure_jobs(exps, out_dir, engine, matched, realistic)
     if client is None:
         return {key: fn(*args) for key, fn, args in jobs}
     scattered = {}  # the runs travel to the workers once each, not inside every task's graph
@@ -401,7 +447,9 @@ def make_figures(exps: dict, out_dir, engine=None, matched=None, client=None) ->
         if isinstance(a, (str, int, float, Path)) or a is None:
             return a
         if id(a) not in scattered:
-            scattered[id(a)] = client.scatter(a, hash=False)
+            # one future per object: scatter() of a bare dict or list would scatter its items
+            # under their own keys (two dicts with the same keys would share them)
+            scattered[id(a)] = client.scatter([a], hash=False)[0]
         return scattered[id(a)]
 
     futs = [client.submit(fn, *[ship(a) for a in args], pure=False) for _, fn, args in jobs]
@@ -430,6 +478,7 @@ __all__ = [
     "thrust_figure",
     "tuner_figure",
     "tracking_figure",
+    "settings_figure",
     "figure_series",
     "save_series",
     "map_study_figure",

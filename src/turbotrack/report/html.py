@@ -26,6 +26,12 @@ FIG_CAPTIONS = {
     "fig_p5": "P5 (Fig. 11): PLA, Mach and altitude transients with all four efficiencies at -0.1 %.",
     "fig_p6": "P6 (Fig. 12): as P1 with uniform sensor noise of amplitude 0.5 % of each measured "
     "value.",
+    "fig_p2_realistic": "P2 in the realistic setting: the real engine reference-real (every "
+    "effect on, its scatter included) with lean onboard models; the efficiency steps come with "
+    "fan and HPC flow-capacity wear outside the tuner space.",
+    "fig_settings": "The two settings side by side: the thrust error e_F of both filters (open "
+    "loop) in P1, P2 and P5, ideal (left: the real engine is the onboard model) and realistic "
+    "(right).",
     "fig_p6_tradeoff": "P6 at matched response time (claim 5): noise std of e_F against t90 for "
     "each filter over its weight (KTF: Q = q I; CTF: error weight q_e), the CTF at the paper's "
     "design and the KTF tuned to the same t90 marked; noise over stationary windows of 5 slowest "
@@ -390,6 +396,48 @@ def _matched_table(m) -> str:
     )
 
 
+def _settings(doc: dict) -> str:
+    """What each setting runs, and its key numbers side by side."""
+    settings = [s for s in ("ideal", "realistic") if s in doc]
+    rows = []
+    for st in settings:
+        d = doc[st]
+        re_, ob = d["real_engine"], d["onboard_model"]
+        wear = ", ".join(
+            f"{n} {100 * w['delta']:+.1f} % with {w['with']}"
+            for n, w in (d.get("flow_wear") or {}).items()
+        )
+        rows.append(
+            [
+                _e(st),
+                _e(re_["name"]) + "<br>" + _e(", ".join(re_["effects"]) or "no effects"),
+                "the real engine itself"
+                if ob["is_real_engine"]
+                else _e(ob["name"]) + " (lean): " + _e(", ".join(ob["effects"]) or "no effects"),
+                _e("the four efficiency steps" + (f"; {wear}" if wear else "")),
+            ]
+        )
+    out = [
+        _table(["setting", "real engine: effects", "onboard model", "faults"], rows, left=4),
+    ]
+    head = ["experiment", "loop", "filter"]
+    for st in settings:
+        head += [f"{st}: last steady e_F [%]", f"{st}: peak |e_F| [%]"]
+    rows = []
+    for ex in ("P1", "P2", "P5", "P6"):
+        for loop in ("open_loop", "closed_loop"):
+            for f in ("KTF", "CTF"):
+                r = [ex, _e(loop.replace("_", " ")), f]
+                for st in settings:
+                    m = doc[st][ex][loop][f]
+                    r += [_fmt(m["steady_error_pct"][-1]), _fmt(m["peak_error_pct"])]
+                rows.append(r)
+    out.append(
+        _table(head, rows, left=3, caption="thrust error e_F in both settings (last plateau)")
+    )
+    return "\n".join(out)
+
+
 def _warnings(by_run: dict) -> str:
     rows = [
         [_e(run), _e(w["category"]), _e(w["message"]), str(w["count"])]
@@ -408,10 +456,13 @@ def _warnings(by_run: dict) -> str:
 def write_report(
     path, metrics: dict, claims: dict, setup: dict, figures: dict, timing: dict
 ) -> Path:
-    """Write report.html (self-contained) and return its path."""
+    """Write report.html (self-contained) and return its path. ``metrics``: the metrics document
+    (one entry per setting), ``claims``: claims.json (:func:`~turbotrack.study.claims.
+    combine_settings`), ``setup``: setting -> :func:`~turbotrack.study.paper.setup_info`."""
     path = Path(path)
     figs = []
     keys = ["fig_p1", "fig_p2", "fig_p3", "fig_p4", "fig_p5", "fig_p6", "fig_p6_tradeoff"]
+    keys += ["fig_settings", "fig_p2_realistic"]
     keys += sorted(k for k in figures if k.startswith("fig_map_"))
     for key in keys:
         if key in figures:
@@ -425,9 +476,25 @@ def write_report(
             figs.append(
                 f"<figure>{_img(figures[key]['png'])}<figcaption>{_e(cap)}</figcaption></figure>"
             )
+    settings = list(claims["settings"])
     verdict_rows = [
-        [str(c["id"]), _e(c["claim"]), _verdict(c["verdict"])] for c in claims["claims"]
+        [str(c["id"]), _e(c["claim"])] + [_verdict(c["verdicts"][st]) for st in settings]
+        for c in claims["claims"]
     ]
+    metric_parts = "".join(
+        f"<h2>Metrics: {_e(st)} setting</h2>\n{_metric_tables(metrics[st])}\n" for st in settings
+    )
+    claim_parts = "".join(
+        f"<h3>{_e(st)} setting</h3>\n{_claims(claims['settings'][st])}\n" for st in settings
+    )
+    onboard = setup.get("realistic", {}).get("engine")
+    onboard_line = (
+        f"<p>Realistic setting: the filters are designed the same way on the lean onboard "
+        f"model <b>{_e(onboard['name'])}</b> (sha256 <code>{_e(onboard['sha256'])}</code>; "
+        f"design point Fn {onboard['Fn_kN']:.2f} kN, T4 {onboard['T4_K']:.1f} K).</p>"
+        if onboard
+        else ""
+    )
     trows = [[_e(k), _fmt(v, 3)] for k, v in timing.get("per_run_s", {}).items()]
     trows += [
         [_e(k), _fmt(timing.get(k), 3)]
@@ -450,16 +517,21 @@ engine definition sha256 {_e((metrics.get("engine") or {}).get("sha256", "?"))},
 generated {_e(time.strftime("%Y-%m-%d %H:%M:%S"))};
 seeds {_e(metrics.get("seeds"))}; P6 sensor noise {_e(metrics.get("sensor_noise_P6"))}.</p>
 <p id="load-summary">page check: not run (no JavaScript)</p>
-<h2>The paper's claims: verdicts</h2>
-{_table(["#", "claim", "verdict"], verdict_rows, left=2)}
+<h2>The paper's claims: verdicts in each setting</h2>
+{_table(["#", "claim"] + [f"verdict: {st}" for st in settings], verdict_rows, left=2)}
+<h2>Settings</h2>
+<p>The ideal setting is the paper's assumption (the real engine is the onboard model, every fault
+inside the tuner space): its verdicts say the method works when its assumptions hold. The
+realistic setting is what can make them fail.</p>
+{_settings(metrics)}
 <h2>Set-up</h2>
-{_setup(setup)}
+{_setup(setup["ideal"])}
+{onboard_line}
 <h2>Figures</h2>
 {"".join(figs)}
-<h2>Metrics</h2>
-{_metric_tables(metrics)}
+{metric_parts}
 <h2>Claims: rules and numbers</h2>
-{_claims(claims)}
+{claim_parts}
 <h2>Warnings</h2>
 {_warnings(metrics.get("warnings", {}))}
 <h2>Timing</h2>

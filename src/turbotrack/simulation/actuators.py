@@ -7,8 +7,9 @@ in design values per second), applied in that order each step:
     dy = (1 - exp(-dt / tau)) (u_cmd - y),   |dy| <= rate * y_design * dt.
 
 The afterburner fuel is not lagged (its light-off is a discrete event of the control). The
-estimators' onboard models are driven by the commands, as a FADEC's are: the actuator dynamics are
-a model-truth mismatch of the realistic setting.
+estimators' onboard models are driven by the actuator positions (a FADEC measures its metering
+valve and nozzle actuator positions), so the actuator dynamics act on the control loop: the
+engine answers the control later and slower.
 """
 
 from __future__ import annotations

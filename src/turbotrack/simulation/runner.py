@@ -305,12 +305,18 @@ def run_scenario(
     progress: bool = False,
     controller=None,
     estimators=(),
+    onboard: EngineModel | None = None,
 ) -> Results:
     """Run a scenario (a :class:`Scenario` or a path / packaged name) and return its results.
 
+    ``engine``: the real engine (default the scenario's ``engine`` with its
+    ``real_engine.effects``); ``onboard``: the estimators' onboard model and the control's nominal
+    engine (default the scenario's ``[onboard]``: the real engine's definition, lean; the real
+    engine itself where that is the same engine).
+
     ``estimators``: estimator objects (:class:`~turbotrack.estimation.TrackingFilter`
-    subclasses, built on ``engine`` with the scenario's ``dt_s``) run next to the scenario's own;
-    their names must differ from those.
+    subclasses, built on the onboard model with the scenario's ``dt_s``) run next to the
+    scenario's own; their names must differ from those.
 
     Raises :class:`ScenarioError` for an invalid scenario (before anything runs) and
     :class:`SimulationError` (with ``.results``) when the run stops early.
@@ -319,7 +325,7 @@ def run_scenario(
     log = WarningLog()
     try:
         with log:
-            res = _run(sc, engine, progress, controller, list(estimators))
+            res = _run(sc, engine, progress, controller, list(estimators), onboard)
     except SimulationError as exc:
         if exc.results is not None:
             exc.results.meta["warnings"] = log.to_list()
@@ -328,14 +334,15 @@ def run_scenario(
     return res
 
 
-def _run(sc, engine, progress, controller, estimators):
+def _run(sc, engine, progress, controller, estimators, onboard=None):
     if engine is None:
         engine = (
             estimators[0].engine
             if estimators and sc.engine is None
             else EngineModel(sc.engine, effects=sc.real_effects)
         )
-    onboard = estimators[0].engine if estimators else _onboard(sc, engine)
+    if onboard is None:
+        onboard = estimators[0].engine if estimators else _onboard(sc, engine)
     dt = sc.dt_s
     if controller is None and sc.mode != "fuel":
         cls = ThrustController if sc.mode == "thrust" else SpeedController
@@ -503,16 +510,15 @@ def _run(sc, engine, progress, controller, estimators):
                 sim.set_flight_condition(alt, mach, sc.dT_K)
                 if not np.array_equal(hp, sim.hp):
                     sim.set_health(hp)
-                if act_dyn is not None:  # the real actuators follow; the models get commands
+                if act_dyn is not None:  # the real actuators follow the commands
                     wf_a, a8_a = act_dyn.step(wf, a8)
                     sim.set_inputs(wf_a, a8_a, wfab)
                 else:
                     sim.set_inputs(wf, a8, wfab)
-                u_cmd = tuple(float(v) for v in sim.u)
-                if act_dyn is not None:
-                    u_cmd = tuple(float(cmd.get(n, v)) for n, v in zip(acts, u_cmd))
                 sim.advance()
-                u_prev = u_cmd
+                # the onboard models are driven by the actuator positions (a FADEC measures
+                # its metering valve and nozzle actuator), not by the commands
+                u_prev = tuple(float(v) for v in sim.u)
                 flight_prev = sim.flight
             except (TransientError, TurbotrackError) as exc:
                 err = exc

@@ -238,4 +238,33 @@ def evaluate_claims(metrics: dict) -> dict:
     }
 
 
-__all__ = ["evaluate_claims", "CLAIMS", "RULES", "NOTES", "HOLDS", "FAILS", "NA", "overall"]
+def combine_settings(by_setting: dict) -> dict:
+    """claims.json of a study in several settings: the per-setting documents of
+    :func:`evaluate_claims` under ``settings``, and one row per claim with its verdict in each."""
+    names = list(by_setting)
+    first = by_setting[names[0]]["claims"]
+    rows = []
+    for i, c in enumerate(first):
+        row = {k: c[k] for k in ("id", "claim", "rule", "experiments") if k in c}
+        if c.get("note"):
+            row["note"] = c["note"]
+        row["verdicts"] = {n: by_setting[n]["claims"][i]["verdict"] for n in names}
+        rows.append(row)
+    return {
+        "rule_overall": by_setting[names[0]]["rule_overall"],
+        "claims": rows,
+        "settings": by_setting,
+    }
+
+
+__all__ = [
+    "evaluate_claims",
+    "combine_settings",
+    "CLAIMS",
+    "RULES",
+    "NOTES",
+    "HOLDS",
+    "FAILS",
+    "NA",
+    "overall",
+]

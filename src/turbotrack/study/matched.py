@@ -78,8 +78,12 @@ def tau_slow(engine, kind, w) -> float:
     return float(1.0 / np.min(np.abs(np.real(ev))))
 
 
-def point(engine, kind, w, *, amplitude, seed, noise_kind, max_run_s=MAX_RUN_S) -> dict:
-    """t90, the slowest mode and the noise std of filter ``kind`` at weight ``w``."""
+def point(
+    engine, kind, w, *, amplitude, seed, noise_kind, max_run_s=MAX_RUN_S, onboard=None
+) -> dict:
+    """t90, the slowest mode and the noise std of filter ``kind`` at weight ``w``; ``engine`` the
+    real engine, ``onboard`` the filter's model (default the real engine itself)."""
+    onboard = engine if onboard is None else onboard
     from ..simulation.runner import SimulationError, run_scenario
 
     out = {"kind": kind, "weight": float(w)}
@@ -87,9 +91,10 @@ def point(engine, kind, w, *, amplitude, seed, noise_kind, max_run_s=MAX_RUN_S) 
         r = run_scenario(
             _scenario(kind, w, STEP_RUN_S, step=True, amplitude=0.0, seed=0, kind_noise="none"),
             engine,
+            onboard=onboard,
         )
         out["t90_s"] = t90(r["t"], r[f"Fn_{kind}"], r["Fn"])
-        tau = tau_slow(engine, kind, w)
+        tau = tau_slow(onboard, kind, w)
         out["tau_slow_s"] = tau
         settle, window = 2.0 * tau, 5.0 * tau
         dur = min(max(settle + window, 10.0), max_run_s)
@@ -100,6 +105,7 @@ def point(engine, kind, w, *, amplitude, seed, noise_kind, max_run_s=MAX_RUN_S) 
                 kind, w, dur, step=False, amplitude=amplitude, seed=seed, kind_noise=noise_kind
             ),
             engine,
+            onboard=onboard,
         )
         t = r["t"]
         e = 100.0 * (r[f"Fn_{kind}"] - r["Fn"]) / r["Fn"]
@@ -172,6 +178,32 @@ def assemble(sweep: dict, matched_point, kw: dict) -> dict:
         return doc
     doc["t90_mismatch"] = k["t90_s"] / ref["t90_s"] - 1.0
     doc["ratio_ctf_ktf"] = ref["noise_std_pct"] / k["noise_std_pct"]
+    return doc
+
+
+def at_weights(ctf: dict, ktf: dict | None, kw: dict, where: str) -> dict:
+    """The comparison document of two given points (the realistic setting runs the filters at
+    weights tuned elsewhere: ``where`` says which). t90 is reported as measured: a filter whose
+    steady bias exceeds 10 % of the true change never reaches it (None)."""
+    doc = {
+        "definition": {
+            "t90": f"as in the ideal setting (within {100 * BAND:g} % of the true change)",
+            "noise_std": "std of e_F [%] over 5 tau_slow after 2 tau_slow, "
+            f"{kw['noise_kind']} noise {100 * kw['amplitude']:g} %",
+            "reference": "the CTF at the paper's design weight",
+            "weights": where,
+            "max_run_s": kw["max_run_s"],
+        },
+        "sweep": {"CTF": [ctf], "KTF": [ktf] if ktf else []},
+        "reference_CTF": ctf,
+        "matched_KTF": ktf,
+        "ratio_ctf_ktf": None,
+    }
+    if ktf and not ktf.get("error") and not ctf.get("error") and ktf.get("noise_std_pct"):
+        doc["ratio_ctf_ktf"] = ctf["noise_std_pct"] / ktf["noise_std_pct"]
+        t_c, t_k = ctf.get("t90_s"), ktf.get("t90_s")
+        if t_c and t_k and math.isfinite(t_c) and math.isfinite(t_k):
+            doc["t90_mismatch"] = t_k / t_c - 1.0
     return doc
 
 

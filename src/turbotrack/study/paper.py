@@ -4,7 +4,18 @@ loop (one run per filter, each closing the thrust loop on its own estimate), the
 paper's five claims with verdicts, the figures and one HTML report.
 
 Runs (P3 and P4 are views of the P1 runs): P1, P2, P5, P6 x (open, closed KTF, closed CTF) = 12
-runs, 540 simulated seconds in the full study, 150 in ``--quick``.
+runs per setting, 540 simulated seconds in the full study, 150 in ``--quick``.
+
+Two settings (``SETTINGS``), the same experiments in each:
+
+- ``ideal``: the paper's own assumption: the real engine is the onboard model, and the only faults
+  are the four efficiency steps, all inside the tuner space;
+- ``realistic``: the real engine is ``reference-real`` (``REAL_ENGINES``: the reference engine with
+  every effect of :mod:`turbotrack.engine.effects` on, its manufacturing scatter included), the
+  estimators' onboard models are its lean model, and the efficiency steps come with flow-capacity
+  wear outside the tuner space (``FLOW_WEAR``: fan and HPC flow -0.2 % with their efficiency
+  steps). Its claim 5 runs the ideal setting's matched weights (the filters are tuned on the
+  model, as an engineer would).
 """
 
 from __future__ import annotations
@@ -38,6 +49,10 @@ NOISE_KIND = "uniform"  # P6: uniform in +- amplitude * value
 NOISE_AMPLITUDE = 0.005  # 0.5 % of each measured value (the paper's Fig. 12)
 CONTROL_LAW = "realistic"  # the study's control law (turbotrack.control.baseline.LAWS)
 SEEDS = {"P1": 1, "P2": 1, "P5": 1, "P6": 6}  # sensor-noise seeds (only P6 has noise on)
+SETTINGS = ("ideal", "realistic")
+REAL_ENGINES = {None: "reference-real", "reference": "reference-real"}  # realistic real engines
+# flow-capacity wear outside the tuner space, with the efficiency step of the same component
+FLOW_WEAR = {"fan_eff": ("fan_flow", -0.002), "hpc_eff": ("hpc_flow", -0.002)}
 _ORDER = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")  # the paper's degradation order
 _SHORT = {"fan_eff": "fan", "lpt_eff": "LPT", "hpc_eff": "HPC", "hpt_eff": "HPT"}
 
@@ -158,6 +173,36 @@ def build_experiments(quick: bool = False, engine=None) -> dict[str, Experiment]
             pl_lab,
         ),
     }
+
+
+def realistic_experiments(exps: dict, real_engine: str) -> dict:
+    """The realistic setting's copies of ``exps``: the real engine ``real_engine`` with every
+    effect on, lean onboard models, and ``FLOW_WEAR`` with the efficiency steps (and with the
+    initial efficiency deltas of P5)."""
+    out = {}
+    for k, ex in exps.items():
+        sc = ex.scenario
+        hp = sc.health
+        events = list(hp.events)
+        for e in hp.events:
+            if e.name in FLOW_WEAR:
+                n, d = FLOW_WEAR[e.name]
+                events.append(HealthEvent(n, e.kind, e.t_s, d, e.duration_s))
+        events.sort(key=lambda e: e.t_s)
+        initial = dict(hp.initial)
+        for eff, (n, d) in FLOW_WEAR.items():
+            if initial.get(eff):
+                initial[n] = initial.get(n, 0.0) + d
+        sc = sc.with_changes(
+            engine=real_engine,
+            real_effects="all",
+            onboard_effects="lean",
+            health=HealthProfile(initial, tuple(events), hp.names),
+            description=sc.description + " Realistic setting: the real engine "
+            f"{real_engine} (every effect on), lean onboard models, flow wear.",
+        )
+        out[k] = replace(ex, scenario=sc, runs={})
+    return out
 
 
 def _sensors(cfg: SensorConfig, seed, noise=None, amplitude=None) -> SensorConfig:
@@ -379,7 +424,24 @@ def setup_info(engine) -> dict:
 
 
 # ---------------------------------------------------------------------------- the study
-def _write_csv(path: Path, metrics: dict):
+def _write_csv(path: Path, doc: dict):
+    rows = []
+    for setting in SETTINGS:
+        rows += [(setting,) + r for r in _csv_rows(doc[setting])]
+    from ..simulation.files import write_csv
+
+    write_csv(
+        path,
+        ["setting", "experiment", "loop", "filter", "metric", "plateau", "value"],
+        [
+            list(r[:-1])
+            + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float) else r[-1])]
+            for r in rows
+        ],
+    )
+
+
+def _csv_rows(metrics: dict) -> list:
     rows = []
     for ex in ("P1", "P2", "P3", "P4", "P5", "P6"):
         for loop in LOOPS:
@@ -404,17 +466,7 @@ def _write_csv(path: Path, metrics: dict):
     for what, p in pts:
         for k in ("weight", "t90_s", "tau_slow_s", "window_s", "noise_std_pct"):
             rows.append(("P6", f"matched.{what}", p["kind"], k, f"{p['weight']:.6g}", p.get(k)))
-    from ..simulation.files import write_csv
-
-    write_csv(
-        path,
-        ["experiment", "loop", "filter", "metric", "plateau", "value"],
-        [
-            list(r[:-1])
-            + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float) else r[-1])]
-            for r in rows
-        ],
-    )
+    return rows
 
 
 def run_study(
@@ -447,6 +499,36 @@ def _run_study(out, quick, progress, stream, figures, report, engine):
     return _study(out, quick, progress, stream, figures, report, engine, 1, None)
 
 
+def realistic_engine(engine) -> str:
+    """The realistic setting's real engine for the study's ``engine`` (a packaged name or a
+    definition file): ``reference-real`` for the reference engine, else the file itself with
+    every effect it configures on."""
+    from ..engine.definition import PACKAGED_ENGINES
+
+    name = engine.definition.source if hasattr(engine, "definition") else engine
+    key = None if name is None else str(name)
+    if key is not None and key.endswith(".toml") and Path(key).stem in PACKAGED_ENGINES:
+        if Path(key).name == key:  # a packaged engine's source is "<name>.toml"
+            key = Path(key).stem
+    return REAL_ENGINES.get(key, key)
+
+
+def _engine_doc(real, onboard) -> dict:
+    return {
+        "real_engine": {
+            "name": real.name,
+            "sha256": real.definition.sha256,
+            "effects": sorted(real.arch.effects),
+        },
+        "onboard_model": {
+            "name": onboard.name,
+            "sha256": onboard.definition.sha256,
+            "effects": sorted(onboard.arch.effects),
+            "is_real_engine": onboard is real,
+        },
+    }
+
+
 def _study(out, quick, progress, stream, figures, report, engine, workers, client):
     """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks) or,
     with None, in this process."""
@@ -454,66 +536,94 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     from ..engine.model import EngineModel
     from ..simulation.files import write_text
     from ..simulation.runner import run_scenario
-    from .claims import evaluate_claims
+    from .claims import evaluate_claims, combine_settings
+    from . import matched as MT
 
     t_start = time.perf_counter()
     engine = EngineModel(engine)
     check_paper_engine(engine)
-    setup = setup_info(engine)
-    y_design = setup["linear_model"]["y_design"]
-    exps = build_experiments(quick, engine if engine.arch.health_names != HEALTH_NAMES else None)
+    real_name = realistic_engine(engine)
+    real = EngineModel(real_name, effects="all")
+    onboard = EngineModel(real.definition.with_effects("lean"))
+    if onboard.definition.sha256 == real.definition.sha256:
+        onboard = real
+    check_paper_engine(real)
+    pairs = {"ideal": (engine, engine), "realistic": (real, onboard)}
+    setups = {"ideal": setup_info(engine), "realistic": setup_info(onboard)}
+    retgt = engine if engine.arch.health_names != HEALTH_NAMES else None
+    exps = {
+        "ideal": build_experiments(quick, retgt),
+        "realistic": realistic_experiments(build_experiments(quick, retgt), real_name),
+    }
     jobs = []
-    for ex in exps.values():
-        jobs.append((ex, "open_loop", None, ex.scenario))
-        for f in FILTERS:
-            jobs.append((ex, "closed_loop", f, closed_loop(ex.scenario, f)))
-    from . import matched as MT
-
+    for setting in SETTINGS:
+        for ex in exps[setting].values():
+            jobs.append((setting, ex, "open_loop", None, ex.scenario))
+            for f in FILTERS:
+                jobs.append((setting, ex, "closed_loop", f, closed_loop(ex.scenario, f)))
     kw = MT.point_kwargs(quick, NOISE_AMPLITUDE, SEEDS["P6"], NOISE_KIND)
-    points = [(k, w) for k, ws in MT.sweep_weights(quick).items() for w in ws]
+    # the ideal setting's sweep, and the realistic setting's reference CTF
+    points = [("ideal", k, w) for k, ws in MT.sweep_weights(quick).items() for w in ws]
+    points.append(("realistic", "CTF", MT.DEFAULT["CTF"]))
     bar = ProgressBar(
         len(jobs) + len(points) + 1, "paper", enabled=progress, delay_s=0.0, stream=stream
     )
-    run_wall = {}
-    run_warnings = {}
+    defs = {k: (r.definition, None if o is r else o.definition) for k, (r, o) in pairs.items()}
     t_runs = time.perf_counter()
-    results, sweep_pts = {}, {}
+    results, pts = {}, {}
+    realistic_ktf = {}
+
     if client is not None:
         from dask.distributed import as_completed
 
-        d = engine.definition
         futs = {
-            client.submit(_task_run, d, j[3], pure=False): ("run", n) for n, j in enumerate(jobs)
+            client.submit(_task_run, *defs[j[0]], j[4], pure=False): ("run", n)
+            for n, j in enumerate(jobs)
         }
         futs.update(
             {
-                client.submit(_task_point, d, k, w, kw, pure=False): ("point", (k, w))
-                for k, w in points
+                client.submit(_task_point, *defs[st], k, w, kw, pure=False): ("point", (st, k, w))
+                for st, k, w in points
             }
         )
         for i, fut in enumerate(as_completed(list(futs)), 1):
             what, key = futs[fut]
-            (results if what == "run" else sweep_pts)[key] = fut.result()
+            (results if what == "run" else pts)[key] = fut.result()
             bar.update(i)
-        sweep = {k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
-        matched_doc = MT.assemble(
-            sweep,
-            lambda q: client.submit(_task_point, d, "KTF", q, kw, pure=False).result(),
-            kw,
-        )
+
+        def matched_point(q):  # the ideal KTF at q, and the realistic one beside it
+            a = client.submit(_task_point, *defs["ideal"], "KTF", q, kw, pure=False)
+            b = client.submit(_task_point, *defs["realistic"], "KTF", q, kw, pure=False)
+            realistic_ktf["point"] = b
+            return a.result()
+
     else:
         for n, j in enumerate(jobs):
-            results[n] = run_scenario(j[3], engine)
+            r, o = pairs[j[0]]
+            results[n] = run_scenario(j[4], r, onboard=o)
             bar.update(n + 1)
-        for i, (k, w) in enumerate(points):
-            sweep_pts[(k, w)] = MT.point(engine, k, w, **kw)
+        for i, (st, k, w) in enumerate(points):
+            r, o = pairs[st]
+            pts[(st, k, w)] = MT.point(r, k, w, onboard=o, **kw)
             bar.update(len(jobs) + i + 1)
-        sweep = {k: [sweep_pts[(k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
-        matched_doc = MT.assemble(sweep, lambda q: MT.point(engine, "KTF", q, **kw), kw)
+
+        def matched_point(q):
+            realistic_ktf["point"] = MT.point(real, "KTF", q, onboard=onboard, **kw)
+            return MT.point(engine, "KTF", q, **kw)
+
+    sweep = {k: [pts[("ideal", k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
+    matched = {"ideal": MT.assemble(sweep, matched_point, kw)}
+    b = realistic_ktf.get("point")
+    if b is not None and not isinstance(b, dict):
+        b = b.result()
+    matched["realistic"] = MT.at_weights(
+        pts[("realistic", "CTF", MT.DEFAULT["CTF"])], b, kw, "the ideal setting's matched weights"
+    )
     bar.update(len(jobs) + len(points) + 1)
     bar.close()
-    for n, (ex, loop, f, _sc) in enumerate(jobs):
-        key = f"{ex.id} {loop}" + (f" {f}" if f else "")
+    run_wall, run_warnings = {}, {}
+    for n, (setting, ex, loop, f, _sc) in enumerate(jobs):
+        key = f"{setting} {ex.id} {loop}" + (f" {f}" if f else "")
         res = results[n]
         run_wall[key] = res.meta.get("wall_s")
         if res.meta.get("warnings"):
@@ -524,17 +634,31 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             ex.runs.setdefault(loop, {})[f] = res
     runs_s = time.perf_counter() - t_runs
 
-    tau = slowest_tau(setup)
-    metrics = {k: experiment_metrics(ex, y_design, tau) for k, ex in exps.items()}
-    metrics["P3"] = view_metrics(metrics["P1"], "P3")
-    metrics["P4"] = view_metrics(metrics["P1"], "P4")
-    metrics = {k: metrics[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
-    metrics["P6"]["matched"] = matched_doc
-    claims = evaluate_claims(metrics)
+    docs, claims = {}, {}
+    for setting in SETTINGS:
+        setup = setups[setting]
+        tau = slowest_tau(setup)
+        y_design = setup["linear_model"]["y_design"]
+        m = {k: experiment_metrics(ex, y_design, tau) for k, ex in exps[setting].items()}
+        m["P3"] = view_metrics(m["P1"], "P3")
+        m["P4"] = view_metrics(m["P1"], "P4")
+        m = {k: m[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
+        m["P6"]["matched"] = matched[setting]
+        claims[setting] = evaluate_claims(m)
+        docs[setting] = {"setting": setting, **_engine_doc(*pairs[setting])}
+        if setting == "realistic":
+            docs[setting]["flow_wear"] = {
+                n: {"with": eff, "delta": d} for eff, (n, d) in FLOW_WEAR.items()
+            }
+            docs[setting]["scatter"] = (
+                exps[setting]["P1"].runs["open_loop"].meta["real_engine"]["scatter"]
+            )
+        docs[setting].update(m)
+    claims_doc = combine_settings(claims)
     timing = {
         "runs_s": runs_s,
         "per_run_s": run_wall,
-        "simulated_s": sum(j[3].duration_s for j in jobs),
+        "simulated_s": sum(j[4].duration_s for j in jobs),
         "workers": workers,
     }
     paths = {}
@@ -542,19 +666,30 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         from ..report.figures import make_figures
 
         t0 = time.perf_counter()
-        paths["figures"] = make_figures(exps, out, engine, metrics["P6"]["matched"], client)
+        paths["figures"] = make_figures(
+            exps["ideal"], out, engine, matched["ideal"], client, realistic=exps["realistic"]
+        )
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
     from ..provenance import commit_id
 
     doc = {
         "version": __version__,
-        "setting": "ideal",
+        "settings": {
+            "ideal": "the real engine is the onboard model; only the four efficiency steps "
+            "(inside the tuner space)",
+            "realistic": f"the real engine {real_name} with every effect on (its scatter "
+            "included), lean onboard models, the efficiency steps with flow-capacity wear "
+            "outside the tuner space; claim 5 at the ideal setting's matched weights",
+        },
         "control_law": CONTROL_LAW,
         "commit": commit_id(),
-        "engine": {"name": setup["engine"]["name"], "sha256": setup["engine"]["sha256"]},
+        "engine": {
+            "name": setups["ideal"]["engine"]["name"],
+            "sha256": setups["ideal"]["engine"]["sha256"],
+        },
         "quick": bool(quick),
-        "seeds": {k: exps[k].scenario.sensors.seed for k in exps},
+        "seeds": {k: exps["ideal"][k].scenario.sensors.seed for k in exps["ideal"]},
         "sensor_noise_P6": {"kind": NOISE_KIND, "amplitude": NOISE_AMPLITUDE},
         "definitions": {
             "e_F": "(F_est - F_e) / F_e in percent",
@@ -572,14 +707,18 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             "its own estimate",
         },
         "timing": timing,
-        "warnings": {"setup": setup["warnings"], **run_warnings},
+        "warnings": {
+            "setup": setups["ideal"]["warnings"],
+            "setup realistic": setups["realistic"]["warnings"],
+            **run_warnings,
+        },
     }
-    doc.update(metrics)
+    doc.update(docs)
     doc = M.finite_or_none(doc)
     _write_csv(out / "metrics.csv", doc)
     paths["metrics_csv"] = out / "metrics.csv"
     paths["claims_json"] = write_text(
-        out / "claims.json", json.dumps(M.finite_or_none(claims), indent=2) + "\n"
+        out / "claims.json", json.dumps(M.finite_or_none(claims_doc), indent=2) + "\n"
     )
     paths["metrics_json"] = write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
     if report:
@@ -587,10 +726,16 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
 
         timing["study_s"] = time.perf_counter() - t_start
         paths["report"] = write_report(
-            out / "report.html", doc, claims, setup, paths.get("figures", {}), timing
+            out / "report.html", doc, claims_doc, setups, paths.get("figures", {}), timing
         )
     timing["study_s"] = time.perf_counter() - t_start
-    return {"metrics": doc, "claims": claims, "paths": paths, "timing": timing, "setup": setup}
+    return {
+        "metrics": doc,
+        "claims": claims_doc,
+        "paths": paths,
+        "timing": timing,
+        "setup": setups,
+    }
 
 
 def paper_workers() -> int:
@@ -617,18 +762,20 @@ def _engine_on_worker(definition):
     return _ENGINES[definition.sha256]
 
 
-def _task_run(definition, sc):
-    """One run of the study on a worker."""
+def _task_run(definition, onboard, sc):
+    """One run of the study on a worker (``onboard`` None: the real engine is the model)."""
     from ..simulation.runner import run_scenario
 
-    return run_scenario(sc, _engine_on_worker(definition))
+    real = _engine_on_worker(definition)
+    return run_scenario(sc, real, onboard=_engine_on_worker(onboard) if onboard else real)
 
 
-def _task_point(definition, kind, w, kw):
+def _task_point(definition, onboard, kind, w, kw):
     """One point of the matched-response sweep on a worker."""
     from .matched import point
 
-    return point(_engine_on_worker(definition), kind, w, **kw)
+    real = _engine_on_worker(definition)
+    return point(real, kind, w, onboard=_engine_on_worker(onboard) if onboard else real, **kw)
 
 
 def check_paper_engine(engine) -> None:
@@ -672,21 +819,24 @@ def paper_command(
     m = r["metrics"]
     _log.info(
         f"turbotrack paper{' --quick' if quick else ''}: {r['timing']['study_s']:.1f} s, "
-        f"{r['timing']['simulated_s']:.0f} simulated s in 12 runs; wrote {out}"
+        f"{r['timing']['simulated_s']:.0f} simulated s in {2 * 12} runs (two settings); "
+        f"wrote {out}"
     )
-    for ex in ("P1", "P2", "P5", "P6"):
-        for loop in LOOPS:
-            s = "  ".join(
-                f"{f} "
-                + " ".join(
-                    f"{v:+.4f}" if v is not None else "n/a"
-                    for v in m[ex][loop][f]["steady_error_pct"]
+    for setting in SETTINGS:
+        for ex in ("P1", "P2", "P5", "P6"):
+            for loop in LOOPS:
+                s = "  ".join(
+                    f"{f} "
+                    + " ".join(
+                        f"{v:+.4f}" if v is not None else "n/a"
+                        for v in m[setting][ex][loop][f]["steady_error_pct"]
+                    )
+                    for f in FILTERS
                 )
-                for f in FILTERS
-            )
-            _log.info(f"  {ex} {loop:11s} steady e_F [%]: {s}")
+                _log.info(f"  {setting:9s} {ex} {loop:11s} steady e_F [%]: {s}")
     for c in r["claims"]["claims"]:
-        _log.info(f"  claim {c['id']}: {c['verdict']:14s} {c['claim']}")
+        v = "  ".join(f"{st}: {c['verdicts'][st]:14s}" for st in SETTINGS)
+        _log.info(f"  claim {c['id']}: {v} {c['claim']}")
     return 0
 
 
