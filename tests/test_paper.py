@@ -207,9 +207,9 @@ def test_metrics_structure_and_ranges(quick_study):
     # the mismatch is real: the healthy design point is no longer estimated exactly
     for f in FILTERS:
         assert abs(real["P1"]["open_loop"][f]["steady_error_pct"][0]) > 0.01
-    for setting, bound in (("ideal", 1.0), ("realistic", 3.0)):
-        m = doc[setting]
-        _check_ranges(m, bound)
+    # sanity ranges (finite, not diverged): the realistic transients (P5) peak at several %
+    for setting, bound, peak in (("ideal", 1.0, 2.0), ("realistic", 3.0, 10.0)):
+        _check_ranges(doc[setting], bound, peak)
     m = ideal
     # the healthy plateau of the noise-free design-point runs: both filters exact to 1e-3 %
     for f in FILTERS:
@@ -232,7 +232,7 @@ def test_metrics_structure_and_ranges(quick_study):
     assert _finite(m["P6"]["open_loop"]["noise_ratio_ctf_ktf"])
 
 
-def _check_ranges(m, bound):
+def _check_ranges(m, bound, peak):
     for ex in EXPERIMENTS:
         n_plateaus = len(m[ex]["plateaus"])
         assert n_plateaus == len(m[ex]["events_s"]) + 1 == 5
@@ -242,7 +242,7 @@ def _check_ranges(m, bound):
                 ss = d["steady_error_pct"]
                 assert isinstance(ss, list) and len(ss) == n_plateaus, (ex, loop, f)
                 assert all(_finite(v) and abs(v) < bound for v in ss), (ex, loop, f, ss)
-                assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < 2 * bound
+                assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < peak
                 assert d["peak_error_pct"] >= max(abs(v) for v in ss[1:]) - 1e-9
                 if ex == "P6":
                     assert _finite(d["noise_std_pct"]) and 1e-4 < d["noise_std_pct"] < 1.0

@@ -127,8 +127,10 @@ def _thrust_column(axs, runs, exp, loop, filters):
     a_e.set_xlabel("time t [s]")
     for a in (a_f, a_e):
         _plain(a)
-    a_f.legend(loc="best", fontsize=7.5, framealpha=0.85)
-    a_e.legend(loc="best", fontsize=7.5, framealpha=0.85)
+    # fixed places (loc="best" searches every vertex of every line: a second per figure): the
+    # thrust is highest before the first event (the lower left is free), the error smallest
+    a_f.legend(loc="lower left", fontsize=7.5, framealpha=0.85)
+    a_e.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
 
 
 def _error_ylim(axs_e, runs_all, filters, t0=1.0):
@@ -238,7 +240,7 @@ def settings_figure(ideal: dict, realistic: dict, path_stem: Path, ids=("P1", "P
             a.set_title(f"{k} {setting}: {exp.title}", fontsize=9, pad=14)
             _events(a, exp)
             _plain(a)
-            a.legend(loc="best", fontsize=7.5, framealpha=0.85)
+            a.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
         axs[i, 0].set_xlabel("time t [s]")
         axs[i, 1].set_xlabel("time t [s]")
     fig.suptitle(
@@ -305,7 +307,7 @@ def tracking_figure(exp, path_stem: Path, filt="CTF"):
             label=f"onboard model ({filt})",
         )
         a.set_ylabel(SENSOR_LABEL[s])
-        a.legend(loc="best", fontsize=7.5)
+        a.legend(loc="lower left", fontsize=7.5, framealpha=0.85)
         b.plot(
             r["t"],
             100 * (r[f"meas_{s}"] - r[f"{filt}_y_{s}"]) / r[f"meas_{s}"],
@@ -428,6 +430,46 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None) 
     return jobs
 
 
+# what each figure of the study needs: (setting, experiment) whose runs are complete, or
+# "matched" (the P6 matched comparison); the maps need the ideal P1 and P5 open-loop runs
+FIGURE_NEEDS = {
+    "fig_p1": (("ideal", "P1"),),
+    "fig_p2": (("ideal", "P2"),),
+    "fig_p3": (("ideal", "P1"),),
+    "fig_p4": (("ideal", "P1"),),
+    "fig_p5": (("ideal", "P5"),),
+    "fig_p6": (("ideal", "P6"),),
+    "fig_p2_realistic": (("realistic", "P2"),),
+    "fig_settings": tuple((st, k) for st in ("ideal", "realistic") for k in ("P1", "P2", "P5")),
+    "fig_p6_tradeoff": ("matched",),
+    "maps": (("ideal", "P1"), ("ideal", "P5")),
+}
+
+
+def figure_keys(jobs_key: str) -> str:
+    """The FIGURE_NEEDS entry of a figure job key (the map figures share "maps")."""
+    return "maps" if jobs_key.startswith("fig_map_") else jobs_key
+
+
+def submit_figure_jobs(client, jobs: list, scattered: dict, priority: int = 0) -> list:
+    """Submit figure jobs (key, function, args) to a Dask client; every argument object travels
+    to the workers once (``scattered`` caches its future by id). Returns [(key, future)]."""
+
+    def ship(a):
+        if isinstance(a, (str, int, float, Path)) or a is None:
+            return a
+        if id(a) not in scattered:
+            # one future per object: scatter() of a bare dict or list would scatter its items
+            # under their own keys (two dicts with the same keys would share them)
+            scattered[id(a)] = (client.scatter([a], hash=False)[0], a)
+        return scattered[id(a)][0]
+
+    return [
+        (key, client.submit(fn, *[ship(a) for a in args], pure=False, priority=priority))
+        for key, fn, args in jobs
+    ]
+
+
 def _transient_figure(exp, stem):
     return thrust_figure(exp, stem, flight_panel=True)
 
@@ -441,19 +483,9 @@ def make_figures(
     jobs = figure_jobs(exps, out_dir, engine, matched, realistic)
     if client is None:
         return {key: fn(*args) for key, fn, args in jobs}
-    scattered = {}  # the runs travel to the workers once each, not inside every task's graph
-
-    def ship(a):
-        if isinstance(a, (str, int, float, Path)) or a is None:
-            return a
-        if id(a) not in scattered:
-            # one future per object: scatter() of a bare dict or list would scatter its items
-            # under their own keys (two dicts with the same keys would share them)
-            scattered[id(a)] = client.scatter([a], hash=False)[0]
-        return scattered[id(a)]
-
-    futs = [client.submit(fn, *[ship(a) for a in args], pure=False) for _, fn, args in jobs]
-    return {key: f.result() for (key, _, _), f in zip(jobs, futs)}
+    # the runs travel to the workers once each, not inside every task's graph
+    futs = submit_figure_jobs(client, jobs, {})
+    return {key: f.result() for key, f in futs}
 
 
 _ENGINES = {}
@@ -483,4 +515,6 @@ __all__ = [
     "save_series",
     "map_study_figure",
     "figure_jobs",
+    "submit_figure_jobs",
+    "FIGURE_NEEDS",
 ]

@@ -148,6 +148,14 @@ def point_kwargs(quick=False, amplitude=0.005, seed=6, noise_kind="uniform") -> 
     }
 
 
+def matched_weight(sweep: dict) -> float | None:
+    """The KTF weight whose t90 equals the reference CTF's (None: not matchable)."""
+    ref = next((p for p in sweep["CTF"] if p["weight"] == DEFAULT["CTF"]), None)
+    if ref is None or ref.get("error") or not ref.get("t90_s"):
+        return None
+    return _interp_weight(sweep["KTF"], ref["t90_s"])
+
+
 def assemble(sweep: dict, matched_point, kw: dict) -> dict:
     """The comparison document from the sweep's points; ``matched_point(q)`` computes the KTF
     point at weight q (in process or on a cluster)."""
@@ -168,9 +176,7 @@ def assemble(sweep: dict, matched_point, kw: dict) -> dict:
         "ratio_ctf_ktf": None,
         "default_KTF": next((p for p in sweep["KTF"] if p["weight"] == DEFAULT["KTF"]), None),
     }
-    if ref is None or ref.get("error") or not ref.get("t90_s"):
-        return doc
-    q = _interp_weight(sweep["KTF"], ref["t90_s"])
+    q = matched_weight(sweep)
     if q is None:
         return doc
     k = doc["matched_KTF"] = matched_point(q)

@@ -573,29 +573,102 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     results, pts = {}, {}
     realistic_ktf = {}
 
+    fig_futs = []
     if client is not None:
         from dask.distributed import as_completed
 
-        futs = {
-            client.submit(_task_run, *defs[j[0]], j[4], pure=False): ("run", n)
-            for n, j in enumerate(jobs)
-        }
-        futs.update(
-            {
-                client.submit(_task_point, *defs[st], k, w, kw, pure=False): ("point", (st, k, w))
-                for st, k, w in points
-            }
-        )
-        for i, fut in enumerate(as_completed(list(futs)), 1):
-            what, key = futs[fut]
-            (results if what == "run" else pts)[key] = fut.result()
-            bar.update(i)
+        from ..report import figures as FG
 
-        def matched_point(q):  # the ideal KTF at q, and the realistic one beside it
-            a = client.submit(_task_point, *defs["ideal"], "KTF", q, kw, pure=False)
-            b = client.submit(_task_point, *defs["realistic"], "KTF", q, kw, pure=False)
-            realistic_ktf["point"] = b
-            return a.result()
+        # the longest tasks first (the sweep's slow KTF points, then the transient runs), so
+        # the two workers finish together; the matched points as soon as the sweep allows,
+        # the figures as soon as their runs are in, at the lowest priority (gap fillers)
+        order = sorted(range(len(points)), key=lambda i: (points[i][1] != "KTF", points[i][2]))
+        futs = {}
+        for i in order:
+            st, k, w = points[i]
+            f = client.submit(_task_point, *defs[st], k, w, kw, pure=False, priority=3)
+            futs[f] = ("point", (st, k, w))
+        for n in sorted(range(len(jobs)), key=lambda n: -jobs[n][4].duration_s):
+            f = client.submit(_task_run, *defs[jobs[n][0]], jobs[n][4], pure=False, priority=2)
+            futs[f] = ("run", n)
+        left = {(st, ex.id): 1 + len(FILTERS) for st in SETTINGS for ex in exps[st].values()}
+        matched_futs = {}
+        fig_done = set()
+        scattered = {}
+        n_total = len(futs)
+        pending = as_completed(list(futs))
+        i = 0
+
+        def ready(need):
+            return all(
+                (matched_futs.get("ideal_doc") is not None) if n == "matched" else left[n] == 0
+                for n in need
+            )
+
+        for fut in pending:
+            what, key = futs[fut]
+            res = fut.result()
+            i += 1
+            bar.update(min(i, n_total))
+            if what == "run":
+                results[key] = res
+                setting, ex, loop, f, _ = jobs[key]
+                if f is None:
+                    ex.runs[loop] = res
+                else:
+                    ex.runs.setdefault(loop, {})[f] = res
+                left[(setting, ex.id)] -= 1
+            elif what == "point":
+                pts[key] = res
+            elif what == "matched":
+                matched_futs[key] = res
+                if key == "ideal":
+                    sweep = {
+                        k: [pts[("ideal", k, w)] for w in ws]
+                        for k, ws in MT.sweep_weights(quick).items()
+                    }
+                    matched_futs["ideal_doc"] = MT.assemble(
+                        sweep, lambda q: matched_futs["ideal"], kw
+                    )
+            # the matched KTF points, once the ideal sweep is in
+            if "q" not in matched_futs and all(p in pts for p in points if p[0] == "ideal"):
+                sweep = {
+                    k: [pts[("ideal", k, w)] for w in ws]
+                    for k, ws in MT.sweep_weights(quick).items()
+                }
+                q = MT.matched_weight(sweep)
+                matched_futs["q"] = q
+                if q is None:
+                    matched_futs["ideal_doc"] = MT.assemble(sweep, lambda q: None, kw)
+                else:
+                    for st in SETTINGS:
+                        f = client.submit(
+                            _task_point, *defs[st], "KTF", q, kw, pure=False, priority=4
+                        )
+                        futs[f] = ("matched", st)
+                        pending.add(f)
+            if figures:
+                new = []
+                for k, need in FG.FIGURE_NEEDS.items():
+                    if k in fig_done or not ready(need):
+                        continue
+                    fig_done.add(k)
+                    for job in FG.figure_jobs(
+                        exps["ideal"],
+                        out,
+                        engine if k == "maps" else None,
+                        matched_futs.get("ideal_doc") if k == "fig_p6_tradeoff" else None,
+                        exps["realistic"] if k in ("fig_p2_realistic", "fig_settings") else None,
+                    ):
+                        if FG.figure_keys(job[0]) == k:
+                            new.append(job)
+                fig_futs += FG.submit_figure_jobs(client, new, scattered, priority=0)
+        bar.update(n_total)
+        ideal_doc = matched_futs.get("ideal_doc")
+        b = matched_futs.get("realistic")
+
+        def matched_point(q):
+            return matched_futs["ideal"]
 
     else:
         for n, j in enumerate(jobs):
@@ -611,11 +684,10 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             realistic_ktf["point"] = MT.point(real, "KTF", q, onboard=onboard, **kw)
             return MT.point(engine, "KTF", q, **kw)
 
-    sweep = {k: [pts[("ideal", k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
-    matched = {"ideal": MT.assemble(sweep, matched_point, kw)}
-    b = realistic_ktf.get("point")
-    if b is not None and not isinstance(b, dict):
-        b = b.result()
+        sweep = {k: [pts[("ideal", k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
+        ideal_doc = MT.assemble(sweep, matched_point, kw)
+        b = realistic_ktf.get("point")
+    matched = {"ideal": ideal_doc}
     matched["realistic"] = MT.at_weights(
         pts[("realistic", "CTF", MT.DEFAULT["CTF"])], b, kw, "the ideal setting's matched weights"
     )
@@ -632,6 +704,10 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             ex.runs[loop] = res
         else:
             ex.runs.setdefault(loop, {})[f] = res
+    if client is not None and figures:  # the tail: the figures still drawing
+        t_fig = time.perf_counter()
+        fig_paths = {key: f.result() for key, f in fig_futs}
+        fig_wait_s = time.perf_counter() - t_fig
     runs_s = time.perf_counter() - t_runs
 
     docs, claims = {}, {}
@@ -662,12 +738,16 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         "workers": workers,
     }
     paths = {}
-    if figures:
+    if figures and client is not None:
+        # drawn on the cluster while the last runs went on; figures_s is the wait after them
+        paths["figures"] = fig_paths
+        timing["figures_s"] = fig_wait_s
+    elif figures:
         from ..report.figures import make_figures
 
         t0 = time.perf_counter()
         paths["figures"] = make_figures(
-            exps["ideal"], out, engine, matched["ideal"], client, realistic=exps["realistic"]
+            exps["ideal"], out, engine, matched["ideal"], None, realistic=exps["realistic"]
         )
         timing["figures_s"] = time.perf_counter() - t0
     timing["study_s"] = time.perf_counter() - t_start
