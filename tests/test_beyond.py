@@ -16,7 +16,7 @@ def engine():
 
 
 def test_b2_local_design_removes_part_power_bias(engine):
-    doc = study_b2(engine, quick=True)
+    doc = study_b2(engine, quick=True, setting="ideal")
     rows = {(r["alt_m"], r["pla_deg"]): r for r in doc["rows"]}
     assert all(r["error"] is None for r in doc["rows"])
     part = rows[(8000.0, 55.0)]  # H 8 km, Ma 1, PLA 55: away from the design point
@@ -27,7 +27,7 @@ def test_b2_local_design_removes_part_power_bias(engine):
 
 
 def test_b3_ctf_finds_a_single_fault(engine):
-    doc = study_b3(engine, quick=True)
+    doc = study_b3(engine, quick=True, setting="ideal")
     r = doc["rows"][0]
     assert r["error"] is None and r["fault"] == "fan_eff"
     assert r["CTF_own_tuner_pct"] == pytest.approx(-2.0, rel=1e-3)
@@ -37,7 +37,7 @@ def test_b3_ctf_finds_a_single_fault(engine):
 
 
 def test_b1_wear_runs_and_reports(engine):
-    doc = study_b1(engine, quick=True)
+    doc = study_b1(engine, quick=True, setting="ideal")
     assert len(doc["rows"]) == 2 and all(r["error"] is None for r in doc["rows"])
     for r in doc["rows"]:
         for f in ("KTF", "CTF", "CTF_wide", "KTF_opt", "CTF_opt"):
@@ -60,7 +60,7 @@ def test_b5_ekf_removes_the_part_power_bias(engine):
     (gain redesigned every 1 s on the nonlinear model) does not (quick: 0.081 % vs 0.005 %)."""
     from turbotrack.study.beyond import study_b5
 
-    doc = study_b5(engine, quick=True)
+    doc = study_b5(engine, quick=True, setting="ideal")
     p5 = next(r for r in doc["rows"] if r["experiment"] == "P5")
     assert p5["error"] is None
     ktf, ekf = p5["KTF_steady_error_pct"][1], p5["EKF_steady_error_pct"][1]
@@ -103,3 +103,47 @@ def test_optimal_tuners_beat_the_efficiency_tuners_on_wear(engine):
         for k, T in (("eff", eff), ("opt", opt))
     }
     assert rms["opt"] < 0.7 * rms["eff"]
+
+
+# ------------------------------------------------------------------ the realistic setting
+def test_studies_run_on_the_realistic_engine_by_default():
+    """B1 on reference-real (every effect on) with lean onboard models: the efficiency tuners
+    cannot absorb the mismatch; the optimal tuners are compared there."""
+    from turbotrack.engine.effects import EFFECTS
+
+    doc = study_b1(quick=True)
+    assert doc["setting"] == "realistic"
+    assert doc["real_engine"]["effects"] == sorted(EFFECTS)
+    assert not doc["onboard_model"]["is_real_engine"]
+    for r in doc["rows"]:
+        assert r["error"] is None
+        for f in ("KTF", "CTF", "KTF_opt", "CTF_opt"):
+            assert np.isfinite(r[f + "_final_error_pct"])
+    # at the design point the optimal tuners' KTF errs less than the efficiency tuners' KTF
+    r0 = doc["rows"][0]
+    assert abs(r0["KTF_opt_final_error_pct"]) < abs(r0["KTF_final_error_pct"])
+
+
+def test_b8_each_effect_alone(tmp_path):
+    from turbotrack.study.beyond import study_b8
+
+    doc = study_b8(quick=True)
+    rows = {(r["effect"], r["alt_m"]): r for r in doc["rows"]}
+    assert {e for e, _ in rows} == {"bleed", "heat_soak", "sensor_dynamics"}
+    assert all(r["error"] is None for r in doc["rows"])
+    for alt in (0.0, 5000.0):
+        # a lagged thermocouple: the untuned model's thrust is right, its T5 is not, and the
+        # filters, misled by the sensor, err through the transient
+        sd = rows[("sensor_dynamics", alt)]
+        assert sd["MODEL_peak_error_pct"] < 1e-9 and sd["mismatch_sensors_peak_pct"] > 1.0
+        assert sd["CTF_peak_error_pct"] > 0.05
+        # heat soak: none in equilibrium, a transient mismatch through the excursion
+        hs = rows[("heat_soak", alt)]
+        assert abs(hs["MODEL_steady_error_pct"]) < 1e-6 < 0.3 < hs["MODEL_peak_error_pct"]
+        # customer bleed: a steady mismatch outside the tuner space that no filter removes
+        b = rows[("bleed", alt)]
+        assert 0.1 < b["MODEL_steady_error_pct"] < 2.0
+        for f in ("KTF", "CTF"):
+            assert abs(b[f"{f}_steady_error_pct"]) > 0.5 * b["MODEL_steady_error_pct"]
+    assert main(["study", "B8", "--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "B8.png").stat().st_size > 10_000 and (tmp_path / "B8.csv").exists()

@@ -108,7 +108,7 @@ def test_no_false_alarm_with_noise_and_health_steps(engine):
 
 
 def test_b6_quick(engine):
-    doc = study_b6(engine, quick=True)
+    doc = study_b6(engine, quick=True, setting="ideal")
     rows = {(r["fault"], r["screening"]): r for r in doc["rows"]}
     assert rows[("bias", True)]["CTF_declared"].startswith("T5@")
     assert abs(rows[("bias", True)]["CTF_final_error_pct"]) < 0.01

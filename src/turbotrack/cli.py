@@ -202,7 +202,9 @@ def _cmd_study(args):
         )
     from .study.beyond import study_command
 
-    return study_command(args.name, args.out, quick=args.quick, engine=args.engine)
+    return study_command(
+        args.name, args.out, quick=args.quick, engine=args.engine, setting=args.setting
+    )
 
 
 def _cmd_montecarlo(args):
@@ -376,9 +378,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="a study beyond the paper: B1 realistic wear, B2 off-design "
         "grid with design-point and local filters, B3 abrupt fault, "
         "B5 an EKF next to the paper's filters, B6 sensor faults, B7 a fleet across flight "
-        "conditions on Dask",
+        "conditions on Dask, B8 each effect of a real engine alone against its mismatch",
     )
-    p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6", "B7"), help="which study")
+    p.add_argument("name", choices=("B1", "B2", "B3", "B5", "B6", "B7", "B8"), help="which study")
+    p.add_argument(
+        "--setting",
+        choices=("realistic", "ideal"),
+        default="realistic",
+        help="B1-B6: the real engine reference-real with every effect on and lean onboard "
+        "models (realistic, the default), or the real engine as its own model (ideal)",
+    )
     p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")
     p.add_argument(
         "--out",

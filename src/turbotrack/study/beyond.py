@@ -42,6 +42,7 @@ from .metrics import settling_time, thrust_error_pct
 _log = logging.getLogger(__name__)
 
 TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
+SETTINGS = ("realistic", "ideal")  # a study's real engine and onboard model (setting_engines)
 #: B1's wear [fraction]: within the 1-3 % of the spec, flows included
 WEAR = {
     "fan_eff": -0.02,
@@ -62,8 +63,34 @@ def _final_error(res, name, window_s=1.0):
     return float(np.mean(e[t >= t[-1] - window_s + 1e-9]))
 
 
+def setting_engines(setting: str, engine=None) -> tuple:
+    """(real engine, onboard model) of a study setting: ``ideal`` the study's engine (default
+    the reference) as both; ``realistic`` its real-engine counterpart
+    (:func:`turbotrack.study.paper.realistic_engine`: reference-real for the reference engine)
+    with every effect on, and that definition's lean model onboard."""
+    if setting not in SETTINGS:
+        raise TurbotrackError(f"unknown setting {setting!r} (allowed: {', '.join(SETTINGS)})")
+    if isinstance(engine, tuple):
+        return engine
+    if setting == "ideal":
+        e = engine if engine is not None else EngineModel()
+        return e, e
+    from .paper import realistic_engine
+
+    real = EngineModel(realistic_engine(engine if engine is not None else None), effects="all")
+    onboard = EngineModel(real.definition.with_effects("lean"))
+    return real, (real if onboard.definition.sha256 == real.definition.sha256 else onboard)
+
+
+def _setting_doc(setting, pair) -> dict:
+    from .paper import _engine_doc
+
+    return {"setting": setting, **_engine_doc(*pair)}
+
+
 def _run(d, engine):
-    """Run a scenario table; (results, None) or (partial results, error text)."""
+    """Run a scenario table on ``engine`` = (real, onboard); (results, None) or (partial
+    results, error text)."""
     try:
         sc = parse_scenario(d, d["name"])
     except TurbotrackError as exc:
@@ -72,9 +99,9 @@ def _run(d, engine):
 
 
 # ------------------------------------------------------------------ B1
-def study_b1(engine=None, quick=False) -> dict:
+def study_b1(engine=None, quick=False, setting="realistic") -> dict:
     """Realistic wear ramped in over 10 s (2 s quick), at the design point and at H 5 km, Ma 1."""
-    engine = engine or EngineModel()
+    engine = setting_engines(setting, engine)
     t0, ramp, dur = (1.0, 2.0, 12.0) if quick else (2.0, 10.0, 60.0)
     rows = []
     for alt, mach in ((0.0, 0.0), (5000.0, 1.0)):
@@ -111,6 +138,7 @@ def study_b1(engine=None, quick=False) -> dict:
         rows.append(row)
     return {
         "id": "B1",
+        **_setting_doc(setting, engine),
         "wear": WEAR,
         "filters": {
             "KTF": "paper's Q, R",
@@ -138,9 +166,9 @@ def _grid(quick):
     ]
 
 
-def study_b2(engine=None, quick=False) -> dict:
+def study_b2(engine=None, quick=False, setting="realistic") -> dict:
     """The off-design grid with design-point and locally designed filters."""
-    engine = engine or EngineModel()
+    engine = setting_engines(setting, engine)
     t0, dur = (1.0, 8.0) if quick else (2.0, 40.0)
     rows = []
     for alt, mach, pla in _grid(quick):
@@ -166,6 +194,7 @@ def study_b2(engine=None, quick=False) -> dict:
         rows.append(row)
     return {
         "id": "B2",
+        **_setting_doc(setting, engine),
         "duration_s": dur,
         "degradation": {n: -0.001 for n in TUNERS},
         "filters": {
@@ -179,9 +208,9 @@ def study_b2(engine=None, quick=False) -> dict:
 
 
 # ------------------------------------------------------------------ B3
-def study_b3(engine=None, quick=False) -> dict:
+def study_b3(engine=None, quick=False, setting="realistic") -> dict:
     """A 2 % step of one efficiency at a time, at the design point."""
-    engine = engine or EngineModel()
+    engine = setting_engines(setting, engine)
     t0, dur = (1.0, 10.0) if quick else (5.0, 40.0)
     faults = TUNERS[:1] if quick else TUNERS
     rows = []
@@ -217,7 +246,13 @@ def study_b3(engine=None, quick=False) -> dict:
                     100.0 * max(abs(est[tn]) for tn in others) / B3_FAULT
                 )
         rows.append(row)
-    return {"id": "B3", "duration_s": dur, "fault_at_s": t0, "rows": rows}
+    return {
+        "id": "B3",
+        **_setting_doc(setting, engine),
+        "duration_s": dur,
+        "fault_at_s": t0,
+        "rows": rows,
+    }
 
 
 # ------------------------------------------------------------------ B6
@@ -232,10 +267,10 @@ B6_FAULTS = (
 )
 
 
-def study_b6(engine=None, quick=False) -> dict:
+def study_b6(engine=None, quick=False, setting="realistic") -> dict:
     """Sensor faults at the design point (after a -0.2 % HPC efficiency step at 5 s, the fault at
     15 s), each run with the filters' fault screening on and, as the reference, off."""
-    engine = engine or EngineModel()
+    engine = setting_engines(setting, engine)
     dur, t_f = (20.0, 15.0) if not quick else (8.0, 4.0)
     faults = B6_FAULTS if not quick else B6_FAULTS[:1] + B6_FAULTS[5:6]
     rows = []
@@ -272,11 +307,17 @@ def study_b6(engine=None, quick=False) -> dict:
                     ev = res.meta["sensor_faults_declared"][f]
                     row[f"{f}_declared"] = ";".join(f"{x['sensor']}@{x['time_s']:.2f}s" for x in ev)
             rows.append(row)
-    return {"id": "B6", "duration_s": dur, "fault_at_s": t_f, "rows": rows}
+    return {
+        "id": "B6",
+        **_setting_doc(setting, engine),
+        "duration_s": dur,
+        "fault_at_s": t_f,
+        "rows": rows,
+    }
 
 
 # ------------------------------------------------------------------ B5
-def study_b5(engine=None, quick=False) -> dict:
+def study_b5(engine=None, quick=False, setting="realistic") -> dict:
     """The paper's experiments P1, P2, P5, P6 (open loop) with an extended Kalman filter on the
     nonlinear onboard model (gain redesigned every 1 s) next to the KTF and the CTF."""
     from dataclasses import replace
@@ -284,9 +325,14 @@ def study_b5(engine=None, quick=False) -> dict:
     from .paper import build_experiments
     from ..simulation.scenario import EstimatorConfig
 
-    engine = engine or EngineModel()
+    engine = setting_engines(setting, engine)
+    exps = build_experiments(quick)
+    if setting == "realistic":  # the paper study's realistic experiments (flow wear included)
+        from .paper import realistic_experiments
+
+        exps = realistic_experiments(exps, engine[0].definition.source)
     rows = []
-    for exp_id, exp in build_experiments(quick).items():
+    for exp_id, exp in exps.items():
         sc = exp.scenario
         ekf = EstimatorConfig(kind="EKF", name="EKF", bounds=(-0.2, 0.2))
         sc = replace(sc, estimators=tuple(sc.estimators) + (ekf,))
@@ -305,6 +351,7 @@ def study_b5(engine=None, quick=False) -> dict:
         rows.append(row)
     return {
         "id": "B5",
+        **_setting_doc(setting, engine),
         "filters": {
             "KTF": "paper's, designed at the design point",
             "CTF": "ours, designed at the design point",
@@ -318,17 +365,183 @@ def study_b5(engine=None, quick=False) -> dict:
 def _run_scenario_obj(sc, engine):
     """Run a scenario (retargeted to ``engine`` if its health modifiers are another engine's);
     (results, None) or (partial results or None, error text)."""
+    real, onboard = engine
     try:
-        if engine is not None and tuple(sc.health.names) != tuple(engine.health_names):
-            sc = retarget(sc, engine)
-        return run_scenario(sc, engine), None
+        if tuple(sc.health.names) != tuple(real.health_names):
+            sc = retarget(sc, real)
+        return run_scenario(sc, real, onboard=onboard), None
     except SimulationError as exc:
         return exc.results, str(exc)
     except TurbotrackError as exc:
         return None, str(exc)
 
 
-STUDIES = {"B1": study_b1, "B2": study_b2, "B3": study_b3, "B5": study_b5, "B6": study_b6}
+# ------------------------------------------------------------------ B8
+B8_CONDITIONS = ((0.0, 0.0), (5000.0, 1.0))
+OPEN_MODEL = "turbotrack.estimation.open_model:OpenModel"
+
+
+def study_b8(engine=None, quick=False, setting="realistic") -> dict:
+    """Each effect of a real engine alone: the real engine is the definition with that one
+    effect on, the onboard model the same definition with none; the thrust error of the untuned
+    model (the mismatch itself), the KTF and the CTF, at the design point and at H 5 km, Ma 1,
+    through a PLA 70 -> 50 -> 70 excursion (steady before it, peak through it, final after it).
+    ``setting`` is not used (B8 is its own comparison); ``engine`` a definition with effects
+    (default reference-real)."""
+    from ..engine.effects import EFFECTS
+    from .paper import realistic_engine
+
+    name = realistic_engine(engine)
+    onboard = EngineModel(name, effects="none")
+    t1, t2, dur = (4.0, 7.0, 10.0) if quick else (10.0, 20.0, 35.0)
+    effects = [e for e in EFFECTS if e in EngineModel(name).arch.configured]
+    if quick:
+        effects = [e for e in effects if e in ("bleed", "heat_soak", "sensor_dynamics")]
+    rows = []
+    for fx in effects:
+        real = EngineModel(name, effects=[fx])
+        for alt, mach in B8_CONDITIONS:
+            d = {
+                "name": f"B8_{fx}_H{alt:.0f}_M{mach:.1f}",
+                "duration_s": dur,
+                "control": {"law": "realistic"},
+                "profiles": {
+                    "pla_deg": [
+                        [0.0, 70.0],
+                        [t1, 70.0],
+                        [t1 + 1, 50.0],
+                        [t2, 50.0],
+                        [t2 + 1, 70.0],
+                    ],
+                    "alt_m": alt,
+                    "mach": mach,
+                },
+                "estimators": [
+                    {"kind": OPEN_MODEL, "name": "MODEL", "fault_limit": 0.0},
+                    {"kind": "KTF"},
+                    {"kind": "CTF"},
+                ],
+            }
+            res, err = _run(d, (real, onboard))
+            row = {"effect": fx, "alt_m": alt, "mach": mach, "error": err}
+            if res is not None and err is None:
+                t = res["t"]
+                for f in ("MODEL", "KTF", "CTF"):
+                    e = thrust_error_pct(res["Fn_" + f], res["Fn"])
+                    before = (t >= t1 - 1.0 - 1e-9) & (t < t1 - 1e-9)
+                    row[f"{f}_steady_error_pct"] = float(np.mean(e[before]))
+                    row[f"{f}_peak_error_pct"] = float(np.max(np.abs(e[t >= t1])))
+                    row[f"{f}_final_error_pct"] = _final_error(res, f)
+                # what the filters see: the untuned model's sensor residuals (the thrust
+                # mismatch alone misses sensor effects: a lagged thermocouple leaves the
+                # model's thrust right and its T5 wrong)
+                before = (t >= t1 - 1.0 - 1e-9) & (t < t1 - 1e-9)
+                inn = {s_: 100.0 * res[f"MODEL_e_{s_}"] for s_ in ("N1", "N2", "P3", "T5")}
+                row["mismatch_sensors_steady_pct"] = max(
+                    abs(float(np.mean(v[before]))) for v in inn.values()
+                )
+                row["mismatch_sensors_peak_pct"] = max(
+                    float(np.max(np.abs(v[t >= t1]))) for v in inn.values()
+                )
+            rows.append(row)
+    return {
+        "id": "B8",
+        "real_engine": name,
+        "onboard_model": f"{name}, every effect off",
+        "filters": {
+            "MODEL": "the onboard model alone, untuned: the model-truth mismatch",
+            "KTF": "paper's, designed at the design point",
+            "CTF": "ours, designed at the design point",
+        },
+        "pla_profile": {"70_to_50_s": [t1, t1 + 1], "50_to_70_s": [t2, t2 + 1]},
+        "duration_s": dur,
+        "definitions": {
+            "steady_error_pct": "mean e_F over the 1 s before the PLA excursion",
+            "peak_error_pct": "max |e_F| from the excursion on",
+            "final_error_pct": "mean e_F over the last 1 s",
+            "MODEL_*": "the untuned model: its e_F is the thrust mismatch",
+            "mismatch_sensors_steady_pct": "the untuned model's largest |mean sensor residual| "
+            "(y - y_model) / y over the 1 s before the excursion",
+            "mismatch_sensors_peak_pct": "its largest |sensor residual| from the excursion on",
+        },
+        "rows": rows,
+    }
+
+
+def _b8_figure(path, doc):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in doc["rows"] if r.get("error") is None]
+    fig, axs = plt.subplots(1, 2, figsize=(12.5, 5.0), sharex=True, sharey=True)
+    for ax, key, mkey, what in (
+        (
+            axs[0],
+            "steady_error_pct",
+            "mismatch_sensors_steady_pct",
+            "steady (before the excursion)",
+        ),
+        (axs[1], "peak_error_pct", "mismatch_sensors_peak_pct", "peak through the PLA excursion"),
+    ):
+        for f, m, c in (("KTF", "o", "tab:blue"), ("CTF", "^", "tab:red")):
+            for cond, fill in zip(B8_CONDITIONS, (True, False)):
+                sel = [r for r in rows if (r["alt_m"], r["mach"]) == cond]
+                x = [max(abs(r[mkey]), 1e-5) for r in sel]
+                y = [max(abs(r[f"{f}_{key}"]), 1e-5) for r in sel]
+                ax.scatter(
+                    x,
+                    y,
+                    marker=m,
+                    s=40,
+                    facecolors=c if fill else "none",
+                    edgecolors=c,
+                    label=f"{f}, H {cond[0] / 1000:.0f} km Ma {cond[1]:.1f}",
+                )
+                for r, xi, yi in zip(sel, x, y):
+                    if f == "CTF" and fill:
+                        ax.annotate(
+                            r["effect"],
+                            (xi, yi),
+                            fontsize=7,
+                            xytext=(3, 3),
+                            textcoords="offset points",
+                        )
+        lim = [1e-5, 10.0]
+        ax.plot(lim, lim, color="0.6", lw=0.8, ls="--", label="thrust error = sensor mismatch")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(
+            "model-truth mismatch: largest sensor residual of the untuned model [%] "
+            "(below 1e-5 shown at 1e-5)"
+        )
+        ax.set_title(f"B8: {what}", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+    axs[0].set_ylabel("|e_F| of the filter [%]")
+    axs[0].legend(fontsize=7.5, loc="upper left")
+    fig.suptitle(
+        "B8: thrust error of each filter against the size of the model-truth mismatch "
+        "(one effect of the real engine at a time)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    from ..simulation.files import save_figure
+
+    try:
+        save_figure(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
+
+
+STUDIES = {
+    "B1": study_b1,
+    "B2": study_b2,
+    "B3": study_b3,
+    "B5": study_b5,
+    "B6": study_b6,
+    "B8": study_b8,
+}
 
 
 def _write(out: Path, doc: dict):
@@ -340,6 +553,8 @@ def _write(out: Path, doc: dict):
     write_csv(out / f"{sid}.csv", keys, [[r.get(k, "") for k in keys] for r in doc["rows"]])
     if sid == "B2":
         _b2_figure(out / "B2.png", doc)
+    if sid == "B8":
+        _b8_figure(out / "B8.png", doc)
     write_text(out / f"{sid}.json", json.dumps(doc, indent=2) + "\n")
 
 
@@ -370,9 +585,17 @@ def _b2_figure(path, doc):
         plt.close(fig)
 
 
-def study_command(name: str, out_dir=None, quick: bool = False, stream=None, engine=None) -> int:
-    """What ``turbotrack study NAME [--out DIR] [--quick] [--engine NAME|FILE]`` does (the
-    studies measure the paper's sensors and tuners: the engine must have them)."""
+def study_command(
+    name: str,
+    out_dir=None,
+    quick: bool = False,
+    stream=None,
+    engine=None,
+    setting: str = "realistic",
+) -> int:
+    """What ``turbotrack study NAME [--out DIR] [--quick] [--engine NAME|FILE] [--setting
+    realistic|ideal]`` does (the studies measure the paper's sensors and tuners: the engine must
+    have them)."""
     import sys
 
     stream = stream or sys.stderr
@@ -394,7 +617,11 @@ def study_command(name: str, out_dir=None, quick: bool = False, stream=None, eng
     from ..simulation.files import output_folder
 
     with output_folder(out):
-        doc = STUDIES[name](engine=model, quick=quick)
+        try:
+            doc = STUDIES[name](engine=model, quick=quick, setting=setting)
+        except TurbotrackError as exc:
+            _log.error(f"turbotrack study: error: {exc}")
+            return 2
         doc["wall_s"] = time.perf_counter() - t
         _write(out, doc)
     failed = [r for r in doc["rows"] if r.get("error")]
@@ -420,6 +647,8 @@ __all__ = [
     "study_b3",
     "study_b5",
     "study_b6",
+    "study_b8",
+    "setting_engines",
     "study_command",
     "STUDIES",
     "WEAR",
