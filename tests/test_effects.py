@@ -329,3 +329,50 @@ def test_scatter_is_fixed_per_serial():
     assert not np.array_equal(a, scatter_deltas(arch, seed=1))
     assert np.all(np.abs(a) < 5 * 0.003)
     assert not np.any(scatter_deltas(load_engine("reference-real", effects="lean").arch))
+
+
+# ------------------------------------------------------------------ scenarios: real vs onboard
+def _scenario(extra: dict, duration=1.0):
+    from turbotrack.simulation.scenario import parse_scenario
+
+    d = {
+        "name": "fx",
+        "engine": "reference-real",
+        "duration_s": duration,
+        "profiles": {"pla_deg": [[0.0, 70.0], [0.2, 70.0], [0.4, 55.0]]},
+        "estimators": [{"kind": "CTF"}],
+    }
+    d.update(extra)
+    return parse_scenario(d, "fx")
+
+
+def test_a_scenario_names_the_real_engine_and_the_onboard_model():
+    from turbotrack.simulation.runner import run_scenario
+    from turbotrack.simulation.scenario import ScenarioError
+
+    r = run_scenario(_scenario({}))
+    real, onb = r.meta["real_engine"], r.meta["onboard_model"]
+    assert real["effects"] == sorted(EFFECTS) and not onb["is_real_engine"]
+    assert onb["effects"] == sorted(set(EFFECTS) - set(LEAN_OFF))
+    # the scatter is in the true health of the results, fixed by the definition's serial
+    sc = scatter_deltas(load_engine("reference-real").arch)
+    assert r["hpc_flow"][0] == pytest.approx(sc[list(real["scatter"]).index("hpc_flow")])
+    # the onboard model may be given, and its effects chosen
+    r2 = run_scenario(
+        _scenario({"onboard": {"engine": "reference-real", "effects": "all"}, "real_engine": {}})
+    )
+    assert r2.meta["onboard_model"]["is_real_engine"]
+    r3 = run_scenario(_scenario({"real_engine": {"effects": ["bleed"]}}))
+    assert r3.meta["real_engine"]["effects"] == ["bleed"]
+    with pytest.raises(ScenarioError, match=r"already lags P3, T5"):
+        run_scenario(_scenario({"sensors": {"lag_s": 0.1}}))
+
+
+def test_actuators_lag_the_engine_behind_the_command():
+    from turbotrack.simulation.runner import run_scenario
+
+    fast = run_scenario(_scenario({"real_engine": {"effects": ["bleed"]}}, duration=1.0))
+    slow = run_scenario(_scenario({"real_engine": {"effects": ["bleed", "actuators"]}}, 1.0))
+    # same commands at first; with the actuators the engine answers later: N1 higher
+    k = fast.at(0.6)
+    assert slow["N1"][k] > fast["N1"][k] + 1.0

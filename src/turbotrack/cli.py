@@ -193,6 +193,7 @@ def _cmd_study(args):
             quick=args.quick,
             progress=not args.no_progress,
             engine=args.engine,
+            setting=args.setting,
         )
     given = [f"--{k}" for k in _B7_ONLY if getattr(args, k) not in (None, False)]
     if given:
@@ -385,7 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--setting",
         choices=("realistic", "ideal"),
         default="realistic",
-        help="B1-B6: the real engine reference-real with every effect on and lean onboard "
+        help="B1-B7: the real engine reference-real with every effect on and lean onboard "
         "models (realistic, the default), or the real engine as its own model (ideal)",
     )
     p.add_argument("--engine", help="engine (packaged name or TOML file); default reference")

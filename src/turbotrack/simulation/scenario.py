@@ -523,9 +523,13 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     real = _table(d, "real_engine", "real_engine")
     _unknown(real, _REAL, "real_engine")
     real_fx = _effects(real.get("effects", "all"), "real_engine.effects")
-    seed = real.get("scatter_seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise ScenarioError(f"real_engine.scatter_seed must be an integer >= 0, got {seed!r}")
+    serial = real.get("scatter_seed")
+    if serial is not None and (
+        isinstance(serial, bool) or not isinstance(serial, int) or not 0 <= serial < 2**63
+    ):
+        raise ScenarioError(
+            f"real_engine.scatter_seed must be an integer in [0, 2^63), got {serial!r}"
+        )
     onb = _table(d, "onboard", "onboard")
     _unknown(onb, _ONBOARD, "onboard")
     onboard_fx = _effects(onb.get("effects", "lean"), "onboard.effects")
@@ -536,7 +540,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         arch = load_engine(engine, effects=real_fx).arch
     except EngineDefinitionError as exc:
         raise ScenarioError(f"engine: {exc}") from None
-    if seed is not None and "scatter" not in arch.effects:
+    if serial is not None and "scatter" not in arch.effects:
         raise ScenarioError(
             "real_engine.scatter_seed: the real engine has no [scatter] on (its definition "
             "configures none, or real_engine.effects leaves it out)"
@@ -701,7 +705,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         source=source,
         engine=engine,
         real_effects=real_fx,
-        scatter_seed=seed,
+        scatter_seed=serial,
         onboard_engine=onboard,
         onboard_effects=onboard_fx,
     )

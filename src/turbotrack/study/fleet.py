@@ -10,7 +10,10 @@ Each run is one engine of a fleet at one flight condition:
 - the sensors: Gaussian noise of an amplitude drawn from :data:`NOISE_AMPLITUDES`, its own seed.
 
 The KTF and the CTF (designed at the design point, onboard models started from the healthy
-engine at the run's initial point) run side by side under speed control. Per run: the final
+engine at the run's initial point) run side by side under speed control. Setting ``realistic``
+(the default): every engine of the fleet is the real engine reference-real (every effect on but
+its own fixed ``[scatter]``: the fleet draws each engine's scatter) and the filters' onboard
+models are its lean model; ``ideal``: the real engine is the onboard model. Per run: the final
 thrust error (mean over the last 2 s) and the peak error after the start-up. Per flight
 condition: the percentiles of |final| and of the peak error over the fleet, and a figure.
 
@@ -57,6 +60,7 @@ class FleetSpec:
     duration_s: float = 16.0
     workers: int = 2
     engine: str | None = None
+    setting: str = "realistic"
 
     def validate(self):
         from ..simulation.scenario import ScenarioError
@@ -75,6 +79,8 @@ class FleetSpec:
             )
         if not isinstance(self.workers, int) or not 1 <= self.workers <= 256:
             raise ScenarioError(f"workers = {self.workers!r} must be an integer in [1, 256]")
+        if self.setting not in ("realistic", "ideal"):
+            raise ScenarioError(f"setting = {self.setting!r} must be 'realistic' or 'ideal'")
 
 
 def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
@@ -98,15 +104,32 @@ def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
 _CACHE = {}
 
 
-def fleet_run(engine_name, duration_s, base: dict) -> dict:
-    """One engine of the fleet (a task on a worker): its row."""
+def fleet_engines(engine_name, setting="realistic") -> tuple:
+    """(real engine, onboard model) of the fleet (see the module docstring)."""
+    from ..engine.effects import EFFECTS
     from ..engine.model import EngineModel
+    from .paper import realistic_engine
+
+    key = (engine_name, setting)
+    if key not in _CACHE:
+        if setting == "ideal":
+            e = EngineModel(engine_name)
+            _CACHE[key] = (e, e)
+        else:
+            name = realistic_engine(engine_name)
+            real = EngineModel(name, effects=[x for x in EFFECTS if x != "scatter"])
+            onboard = EngineModel(real.definition.with_effects("lean"))
+            same = onboard.definition.sha256 == real.definition.sha256
+            _CACHE[key] = (real, real if same else onboard)
+    return _CACHE[key]
+
+
+def fleet_run(engine_name, duration_s, base: dict, setting: str = "realistic") -> dict:
+    """One engine of the fleet (a task on a worker): its row."""
     from ..simulation.runner import SimulationError, run_scenario
     from ..simulation.scenario import parse_scenario
 
-    if engine_name not in _CACHE:
-        _CACHE[engine_name] = EngineModel(engine_name)
-    engine = _CACHE[engine_name]
+    engine, onboard = fleet_engines(engine_name, setting)
     alt, mach, pla = CONDITIONS[base["condition"]]
     initial = {n: base[f"h_{n}"] for n in engine.health_names}
     d = {
@@ -131,7 +154,7 @@ def fleet_run(engine_name, duration_s, base: dict) -> dict:
     row = dict(base)
     t0 = time.perf_counter()
     try:
-        res = run_scenario(parse_scenario(d, d["name"]), engine)
+        res = run_scenario(parse_scenario(d, d["name"]), engine, onboard=onboard)
         row["error"] = ""
     except SimulationError as exc:
         res, row["error"] = None, str(exc)
@@ -267,7 +290,7 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         mine["study"] = "B7"
         done = check_batch(out, mine, resume, ds)
         tasks = (
-            (fleet_run, (engine, spec.duration_s, b), b)
+            (fleet_run, (engine, spec.duration_s, b, spec.setting), b)
             for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
         )
         t0 = time.perf_counter()
@@ -294,6 +317,8 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
             "id": "B7",
             "spec": asdict(spec),
             "engine": engine,
+            "setting": spec.setting,
+            "real_engine_effects": sorted(fleet_engines(engine, spec.setting)[0].arch.effects),
             "conditions": [list(c) for c in CONDITIONS],
             "noise_amplitudes": list(NOISE_AMPLITUDES),
             "wear_at_s": WEAR_T,
@@ -329,6 +354,7 @@ def b7_command(
     quick=False,
     progress=True,
     engine=None,
+    setting="realistic",
 ) -> int:
     """What ``turbotrack study B7 [--runs N] ...`` does."""
     from ..batch.montecarlo import batch_command
@@ -340,6 +366,7 @@ def b7_command(
         workers=workers,
         engine=engine,
         duration_s=8.0 if quick else FleetSpec.duration_s,
+        setting=setting,
     )
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "studies" / "B7"
     bar = ProgressBar(runs, "B7", enabled=progress)
