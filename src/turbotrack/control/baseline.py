@@ -263,7 +263,7 @@ class SpeedController:
             c_t5 if e5 < self.lim_band else inf,
             rmax * p3,
         )
-        k = int(np.argmin(cands))
+        k = min(range(4), key=cands.__getitem__)  # the first of equal minima, as argmin
         new = cands[k]
         active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]
         if k == 0 and self.last.get("N1_capped"):

@@ -16,6 +16,7 @@ Power lever angle (PLA) [deg]: 20 idle, 70 maximum dry, 70-115 afterburner (mini
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -64,10 +65,23 @@ class WfP3Schedule:
         self.ratio = np.asarray(ratio, dtype=float)
         self.k_acc = float(k_acc)
         self.k_dec = float(k_dec)
+        self._x = self.n2c.tolist()  # plain floats: one call per control sample
+        self._y = self.ratio.tolist()
 
     def limits(self, n2c: float) -> tuple[float, float]:
-        """(min, max) Wf/P3 [kg/s/Pa] at corrected N2 ``n2c`` [fraction] (held flat outside)."""
-        r = float(np.interp(n2c, self.n2c, self.ratio))
+        """(min, max) Wf/P3 [kg/s/Pa] at corrected N2 ``n2c`` [fraction] (linear between the
+        grid points, held flat outside: numpy.interp's rule)."""
+        xs, ys = self._x, self._y
+        if n2c <= xs[0]:
+            r = ys[0]
+        elif n2c >= xs[-1]:
+            r = ys[-1]
+        else:
+            j = bisect.bisect_right(xs, n2c) - 1  # xs[j] <= n2c < xs[j + 1]
+            if n2c == xs[j]:
+                r = ys[j]
+            else:  # numpy.interp's arithmetic, operation for operation
+                r = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (n2c - xs[j]) + ys[j]
         return self.k_dec * r, self.k_acc * r
 
     @classmethod

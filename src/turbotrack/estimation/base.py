@@ -215,6 +215,8 @@ class TrackingFilter(ABC):
         self._failed = np.zeros(len(sensors), dtype=bool)
         self._held = np.zeros(len(sensors), dtype=bool)
         self._over_s = np.zeros(len(sensors))
+        # what the screening has seen, so that the usual sample costs one comparison
+        self._any_failed = self._any_held = self._any_over = False
         self.fault_events: list[dict] = []
 
     # ------------------------------------------------------------------ the interface
@@ -235,7 +237,7 @@ class TrackingFilter(ABC):
         if self.fault_limit > 0.0 and self.t > 0.0:
             self._screen(y)
         failed = self._failed
-        if self._held.any():
+        if self._any_held:
             self._failed = failed | self._held  # what _update sees as not to be used
         try:
             self._update(y, u, flight)
@@ -272,18 +274,33 @@ class TrackingFilter(ABC):
         it is off by more than ``diverge_limit`` (a dropout, a gross bias), the sensor is declared
         failed for good and the event recorded in :attr:`fault_events`. A health change moves
         several sensors together and a noise spike lasts one sample, so neither is declared."""
-        dev = np.abs(y / self.model_outputs - 1.0)
+        lim = self.fault_limit
+        ym = self.model_outputs
+        if not self._any_failed and all(
+            abs(a - b) <= lim * abs(b) for a, b in zip(y.tolist(), ym.tolist())
+        ):  # the usual sample, in plain floats: no sensor off (nothing held, no count)
+            if self._any_held:
+                self._held[:] = False
+                self._any_held = False
+            if self._any_over:
+                self._over_s[:] = 0.0
+                self._any_over = False
+            return
+        dev = np.abs(y / ym - 1.0)
         dev[self._failed] = 0.0
         self._held[:] = False
-        over = dev > self.fault_limit
+        self._any_held = False
+        over = dev > lim
         if over.sum() != 1 or not (dev[~over] < 0.5 * self.fault_limit).all():
             self._over_s[:] = 0.0
             return
         i = int(np.argmax(over))
         self._over_s[np.arange(dev.size) != i] = 0.0
         self._over_s[i] += self.dt
+        self._any_over = True
         if dev[i] > self.diverge_limit or self._over_s[i] >= self.fault_persist_s - 1e-12:
             self._failed[i] = True
+            self._any_failed = True
             self.fault_events.append(
                 {
                     "time_s": round(self.t, 6),
@@ -294,6 +311,7 @@ class TrackingFilter(ABC):
             )
         else:
             self._held[i] = True
+            self._any_held = True
 
     @property
     def failed_sensors(self) -> np.ndarray:

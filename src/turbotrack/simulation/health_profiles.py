@@ -8,6 +8,7 @@ of the fan, LPT, HPC and HPT efficiencies every 5 s from t = 5 s) is :func:`pape
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,6 +75,17 @@ class HealthProfile:
         if np.abs(v).max() > HEALTH_LIMIT:
             return health_vector(v, self.names)  # raises, naming the parameter
         return v
+
+    def steady_until(self, t: float) -> float:
+        """The time [s] until which :meth:`value` keeps its value at ``t``: the next event start
+        after ``t`` (inf: none), or ``t`` itself while a ramp is under way."""
+        nxt = math.inf
+        for e in self.events:
+            if e.t_s > t:
+                nxt = min(nxt, e.t_s)
+            elif e.kind == "ramp" and t < e.t_s + e.duration_s:
+                return t
+        return nxt
 
     def change_times(self) -> list[float]:
         """The times [s] at which some event starts."""

@@ -430,6 +430,9 @@ def _run(sc, engine, progress, controller, estimators, onboard=None):
     bar = ProgressBar(n, f"{sc.name}", enabled=progress)
     sensor_names = sensors.names
     truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
+    truth_idx = np.array(truth, dtype=np.int64)
+    est_idx = [[sensor_names.index(nm) for nm in e.sensor_names] for e in estimators]
+    health_until = -math.inf  # the health is constant until this time (HealthProfile.steady_until)
     acts = engine.arch.actuator_names
     a8_design = float(p0.output("A8")) if "A8" in acts else None
     if "actuators" in engine.arch.effects:
@@ -452,21 +455,25 @@ def _run(sc, engine, progress, controller, estimators, onboard=None):
         for k in range(n + 1):
             t = k * dt
             pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
-            hp = sc.health.value(t) + scatter
+            hp_new = t >= health_until
+            if hp_new:
+                hp = sc.health.value(t) + scatter
+                hp_row = hp.tolist()
+                health_until = sc.health.steady_until(t)
             out = sim.out
             try:
-                meas_v = sensors.measure(out, dt, t)
+                meas_l = sensors.measure(out, dt, t).tolist()
             except SensorError as exc:
                 err = exc
                 break
-            meas = dict(zip(sensor_names, meas_v))
+            meas = dict(zip(sensor_names, meas_l))
             fc = sim.flight
             air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[FC_TT])}
             fn_true = float(out[truth[0]])
             if k > 0:
                 try:
-                    for est in estimators:
-                        est.step([meas[nm] for nm in est.sensor_names], u_prev, flight_prev)
+                    for est, ix in zip(estimators, est_idx):
+                        est.step([meas_l[i] for i in ix], u_prev, flight_prev)
                 except TurbotrackError as exc:
                     err = exc
                     break
@@ -487,28 +494,28 @@ def _run(sc, engine, progress, controller, estimators, onboard=None):
                 alt,
                 mach,
                 *(cmd[n] for n in acts),
-                *hp,
-                *(out[i] for i in truth),
+                *hp_row,
+                *out[truth_idx].tolist(),
                 last.get("N1c_demand", math.nan),
                 last.get("N1c", math.nan),
                 last.get("Fn_demand", math.nan),
                 fn_signal if sc.mode == "thrust" else math.nan,
-                *meas_v,
+                *meas_l,
                 it,
                 nev,
             ]
             for est in estimators:
                 row.append(est.thrust)
-                row.extend(est.tuners)
-                row.extend(est.innovation)
-                row.extend(est.model_outputs)
-                row.extend(est.failed_sensors)
+                row += est.tuners.tolist()
+                row += est.innovation.tolist()
+                row += np.asarray(est.model_outputs, dtype=float).tolist()
+                row += est.failed_sensors.tolist()
             res.append_values(row, active)
             if k == n:
                 break
             try:
                 sim.set_flight_condition(alt, mach, sc.dT_K)
-                if not np.array_equal(hp, sim.hp):
+                if hp_new and not np.array_equal(hp, sim.hp):
                     sim.set_health(hp)
                 if act_dyn is not None:  # the real actuators follow the commands
                     wf_a, a8_a = act_dyn.step(wf, a8)
