@@ -13,6 +13,7 @@ nav:
       - Engine definitions: elements.md
       - Packaged engines:
           - Reference turbofan: engines/reference.md
+          - Reference turbofan as a real engine: engines/reference-real.md
           - Turbojet: engines/turbojet.md
           - High-bypass turbofan: engines/hbtf.md
       - Output names: outputs.md
