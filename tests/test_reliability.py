@@ -112,7 +112,7 @@ def test_unexpected_errors_are_one_line(monkeypatch, capsys):
         main(["--debug", "design"])
 
 
-def _long_scenario(tmp_path, duration=600.0):
+def _long_scenario(tmp_path, duration=3600.0):
     f = tmp_path / "long.toml"
     f.write_text(f'name = "long"\nduration_s = {duration}\n[profiles]\npla_deg = 70.0\n')
     return f
@@ -161,7 +161,7 @@ def test_interrupted_simulate_keeps_its_rows(tmp_path, sig):
     summary = json.loads((out / "long_summary.json").read_text())
     assert summary["completed"] is False and summary["error"]["type"] == "Interrupted"
     rows = pd.read_csv(out / "long.csv")
-    assert 0 < len(rows) == summary["rows"] < 30001
+    assert 0 < len(rows) == summary["rows"] < 180001
     assert pd.read_parquet(out / "long.parquet").shape[0] == len(rows)
     assert not lock.exists()
     assert not [q for q in out.iterdir() if ".tmp-" in q.name]

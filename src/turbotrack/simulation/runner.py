@@ -548,6 +548,29 @@ def _run(sc, engine, progress, controller, estimators, onboard=None):
     return res
 
 
+class _deferred_interrupts:
+    """A context in which SIGINT and SIGTERM are recorded (the list it yields) instead of acted
+    on; outside the main thread it changes nothing."""
+
+    def __enter__(self):
+        import signal
+
+        self.got, self.old = [], {}
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.old[sig] = signal.signal(sig, lambda signum, frame: self.got.append(signum))
+        except ValueError:  # not the main thread: signals are the main thread's business
+            self.old = {}
+        return self.got
+
+    def __exit__(self, *exc):
+        import signal
+
+        for sig, h in self.old.items():
+            signal.signal(sig, h)
+        return False
+
+
 def simulate_command(
     scenario_path, out_dir=None, *, progress: bool = True, stream=None, engine=None
 ) -> int:
@@ -590,16 +613,25 @@ def simulate_command(
             res = exc.results
             code = 130 if isinstance(exc.cause, Interrupted) else 1
             _log.error(f"turbotrack simulate: {exc}")
-        # the files of one run, each complete or absent; the summary last
-        paths = res.write(out, sc.name, summary=False)
-        if res.n > 1:
-            from .files import atomic_path
+        # the files of one run, each complete or absent; the summary last. An interrupt that
+        # arrives now waits until they are written (the rows are in memory: nothing to stop)
+        with _deferred_interrupts() as late:
+            paths = res.write(out, sc.name, summary=False)
+            if res.n > 1:
+                from .files import atomic_path
 
-            png = out / f"{sc.name}.png"
-            with atomic_path(png) as tmp:
-                res.plot(tmp)
-            paths["png"] = png
-        paths["summary"] = res.write_summary(out, sc.name, paths)
+                png = out / f"{sc.name}.png"
+                with atomic_path(png) as tmp:
+                    res.plot(tmp)
+                paths["png"] = png
+            paths["summary"] = res.write_summary(out, sc.name, paths)
+        if late and code == 0:
+            code = 130
+            _log.error(
+                f"turbotrack simulate: interrupted while writing the results: the run was "
+                f"complete and its files are written in {out}"
+            )
+            return code
     except TurbotrackError as exc:
         _log.error(f"turbotrack simulate: error: {exc}")
         return 2
