@@ -147,3 +147,14 @@ def test_b8_each_effect_alone(tmp_path):
             assert abs(b[f"{f}_steady_error_pct"]) > 0.5 * b["MODEL_steady_error_pct"]
     assert main(["study", "B8", "--quick", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "B8.png").stat().st_size > 10_000 and (tmp_path / "B8.csv").exists()
+
+
+def test_a_study_on_a_cluster_equals_it_in_process(engine):
+    """The study's runs as tasks on a 2-worker local cluster: the same rows."""
+    from turbotrack.batch.cluster import dask_client
+    from turbotrack.study.beyond import run_on_cluster, study_b3
+
+    here = study_b3(engine, quick=True, setting="ideal")
+    with dask_client(2) as client:
+        there = run_on_cluster(study_b3, client, engine=engine, quick=True, setting="ideal")
+    assert there["rows"] == here["rows"] and len(here["rows"]) == 1

@@ -88,6 +88,17 @@ def _setting_doc(setting, pair) -> dict:
     return {"setting": setting, **_engine_doc(*pair)}
 
 
+class _Batch:
+    """The runs of a study on a Dask cluster (:func:`run_on_cluster`): the study function runs
+    twice, first collecting its runs (``_run`` answers a placeholder), then, with every run done
+    on the workers, replaying them in the same order (a study's runs do not depend on each
+    other's results)."""
+
+    mode = None  # None: in process; "collect"; "replay"
+    jobs: list = []
+    results: list = []
+
+
 def _run(d, engine):
     """Run a scenario table on ``engine`` = (real, onboard); (results, None) or (partial
     results, error text)."""
@@ -96,6 +107,38 @@ def _run(d, engine):
     except TurbotrackError as exc:
         return None, str(exc)
     return _run_scenario_obj(sc, engine)
+
+
+def _study_task(real_def, onboard_def, sc):
+    """One run of a study on a worker: (results, error text)."""
+    from .paper import _engine_on_worker
+
+    real = _engine_on_worker(real_def)
+    onboard = _engine_on_worker(onboard_def) if onboard_def is not None else real
+    return _run_scenario_obj(sc, (real, onboard), batch=False)
+
+
+def run_on_cluster(study, client, **kw) -> dict:
+    """Run ``study(**kw)`` with its runs as tasks on the Dask ``client`` (largest first); the
+    document equals the in-process one."""
+    _Batch.mode, _Batch.jobs = "collect", []
+    try:
+        study(**kw)
+        jobs = list(_Batch.jobs)
+    finally:
+        _Batch.mode = None
+    order = sorted(range(len(jobs)), key=lambda i: -jobs[i][0].duration_s)
+    futs = {}
+    for i in order:
+        sc, (real, onboard) = jobs[i]
+        ob = None if onboard is real else onboard.definition
+        futs[i] = client.submit(_study_task, real.definition, ob, sc, pure=False)
+    results = [futs[i].result() for i in range(len(jobs))]
+    _Batch.mode, _Batch.results = "replay", results[::-1]
+    try:
+        return study(**kw)
+    finally:
+        _Batch.mode, _Batch.results = None, []
 
 
 # ------------------------------------------------------------------ B1
@@ -362,10 +405,15 @@ def study_b5(engine=None, quick=False, setting="realistic") -> dict:
     }
 
 
-def _run_scenario_obj(sc, engine):
+def _run_scenario_obj(sc, engine, batch=True):
     """Run a scenario (retargeted to ``engine`` if its health modifiers are another engine's);
     (results, None) or (partial results or None, error text)."""
     real, onboard = engine
+    if batch and _Batch.mode == "collect":
+        _Batch.jobs.append((sc, engine))
+        return None, "collecting"
+    if batch and _Batch.mode == "replay":
+        return _Batch.results.pop()
     try:
         if tuple(sc.health.names) != tuple(real.health_names):
             sc = retarget(sc, real)
@@ -616,9 +664,20 @@ def study_command(
             return 2
     from ..simulation.files import output_folder
 
+    from .paper import paper_workers
+
     with output_folder(out):
         try:
-            doc = STUDIES[name](engine=model, quick=quick, setting=setting)
+            kw = {"engine": model, "quick": quick, "setting": setting}
+            workers = paper_workers()
+            if workers > 1:  # the study's runs as tasks on a local cluster
+                from ..batch.cluster import dask_client
+
+                with dask_client(workers) as client:
+                    doc = run_on_cluster(STUDIES[name], client, **kw)
+            else:
+                doc = STUDIES[name](**kw)
+            doc["workers"] = workers
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2
@@ -649,6 +708,7 @@ __all__ = [
     "study_b6",
     "study_b8",
     "setting_engines",
+    "run_on_cluster",
     "study_command",
     "STUDIES",
     "WEAR",
