@@ -401,3 +401,13 @@ def test_claim5_at_matched_response_time(quick_study):
     true = np.where(t < 2.0, 100.0, 90.0)
     est = np.where(t < 2.0, 100.0, 90.0 + 10.0 * np.exp(-(t - 2.0) / 0.5))
     assert t90(t, est, true) == pytest.approx(0.5 * np.log(10.0), abs=0.021)
+
+
+def test_matched_point_on_another_engine():
+    """The claim-5 sweep's scenarios follow the engine's health names (hbtf has an LPC)."""
+    from turbotrack import EngineModel
+    from turbotrack.study import matched as MT
+
+    e = EngineModel("hbtf")
+    p = MT.point(e, "CTF", 2000.0, amplitude=0.005, seed=6, noise_kind="uniform", max_run_s=10.0)
+    assert p["error"] is None and p["t90_s"] > 0 and p["noise_std_pct"] > 0

@@ -242,13 +242,25 @@ def _sensor_set(cfg, engine) -> SensorSet:
     return SensorSet(sens, seed=cfg.seed, arch=engine.arch)
 
 
+_ONBOARD = {}  # sha256 -> EngineModel: the onboard models of recent runs (sized once)
+
+
 def _onboard(sc, real):
     """The estimators' onboard model for the real engine ``real`` (the same object where the
     scenario's onboard definition and effects give the same engine)."""
     if sc.onboard_engine is None or sc.onboard_engine == sc.engine:
         d = real.definition.with_effects(sc.onboard_effects)
-        return real if d.sha256 == real.definition.sha256 else EngineModel(d)
-    return EngineModel(sc.onboard_engine, effects=sc.onboard_effects)
+        if d.sha256 == real.definition.sha256:
+            return real
+    else:
+        from ..engine.definition import load_engine
+
+        d = load_engine(sc.onboard_engine, effects=sc.onboard_effects)
+    if d.sha256 not in _ONBOARD:
+        if len(_ONBOARD) >= 8:
+            _ONBOARD.pop(next(iter(_ONBOARD)))
+        _ONBOARD[d.sha256] = EngineModel(d)
+    return _ONBOARD[d.sha256]
 
 
 def _initial_point(engine, sc: Scenario, ctrl, hp):

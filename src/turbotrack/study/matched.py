@@ -37,8 +37,12 @@ DEFAULT = {"KTF": 4e-6, "CTF": 2000.0}
 QUICK = {"KTF": (4e-5, 4e-4), "CTF": (200.0, 2000.0), "max_run_s": 30.0}
 
 
-def _scenario(kind, w, duration, *, step: bool, amplitude: float, seed: int, kind_noise: str):
-    from ..simulation.scenario import parse_scenario
+def _scenario(
+    kind, w, duration, *, step: bool, amplitude: float, seed: int, kind_noise: str, engine=None
+):
+    """The sweep's scenario (for the reference engine's health names; retargeted to
+    ``engine``'s, the real engine, when they differ)."""
+    from ..simulation.scenario import parse_scenario, retarget
 
     d = {
         "name": f"{kind}_{'step' if step else 'noise'}",
@@ -50,7 +54,10 @@ def _scenario(kind, w, duration, *, step: bool, amplitude: float, seed: int, kin
         d["health"] = {"events": [{"name": n, "t_s": T_STEP, "delta": STEP} for n in EFFS]}
     else:
         d["sensors"] = {"noise": kind_noise, "amplitude": amplitude, "seed": seed}
-    return parse_scenario(d, d["name"])
+    sc = parse_scenario(d, d["name"])
+    if engine is not None and tuple(sc.health.names) != tuple(engine.health_names):
+        sc = retarget(sc, engine)
+    return sc
 
 
 def t90(t, f_est, f_true, t_step: float = T_STEP, band: float = BAND) -> float:
@@ -89,7 +96,16 @@ def point(
     out = {"kind": kind, "weight": float(w)}
     try:
         r = run_scenario(
-            _scenario(kind, w, STEP_RUN_S, step=True, amplitude=0.0, seed=0, kind_noise="none"),
+            _scenario(
+                kind,
+                w,
+                STEP_RUN_S,
+                step=True,
+                amplitude=0.0,
+                seed=0,
+                kind_noise="none",
+                engine=engine,
+            ),
             engine,
             onboard=onboard,
         )
@@ -102,7 +118,14 @@ def point(
         out["window_is_5tau"] = bool(out["window_s"] >= window - 1e-9)
         r = run_scenario(
             _scenario(
-                kind, w, dur, step=False, amplitude=amplitude, seed=seed, kind_noise=noise_kind
+                kind,
+                w,
+                dur,
+                step=False,
+                amplitude=amplitude,
+                seed=seed,
+                kind_noise=noise_kind,
+                engine=engine,
             ),
             engine,
             onboard=onboard,

@@ -185,13 +185,13 @@ def realistic_experiments(exps: dict, real_engine: str) -> dict:
         hp = sc.health
         events = list(hp.events)
         for e in hp.events:
-            if e.name in FLOW_WEAR:
+            if e.name in FLOW_WEAR and FLOW_WEAR[e.name][0] in hp.names:
                 n, d = FLOW_WEAR[e.name]
                 events.append(HealthEvent(n, e.kind, e.t_s, d, e.duration_s))
         events.sort(key=lambda e: e.t_s)
         initial = dict(hp.initial)
         for eff, (n, d) in FLOW_WEAR.items():
-            if initial.get(eff):
+            if initial.get(eff) and n in hp.names:
                 initial[n] = initial.get(n, 0.0) + d
         sc = sc.with_changes(
             engine=real_engine,
