@@ -376,3 +376,24 @@ def test_actuators_lag_the_engine_behind_the_command():
     # same commands at first; with the actuators the engine answers later: N1 higher
     k = fast.at(0.6)
     assert slow["N1"][k] > fast["N1"][k] + 1.0
+
+
+def test_each_estimator_may_have_its_own_onboard_model():
+    """Two CTFs on one real engine: on the lean model and on one with every effect (the real
+    engine's own physics; its scatter stays unknown): the second errs less."""
+    from turbotrack.simulation.runner import run_scenario
+
+    sc = _scenario(
+        {
+            "profiles": {"pla_deg": 70.0},
+            "estimators": [
+                {"kind": "CTF"},
+                {"kind": "CTF", "name": "CTF_full", "onboard_effects": "all"},
+            ],
+        },
+        duration=3.0,
+    )
+    r = run_scenario(sc)
+    err = {f: abs(r[f"Fn_{f}"][-1] / r["Fn"][-1] - 1.0) for f in ("CTF", "CTF_full")}
+    assert err["CTF_full"] < err["CTF"] / 3, err
+    assert sc.estimators[1].onboard_effects == "all" and sc.estimators[0].onboard_effects is None

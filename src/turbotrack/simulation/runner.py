@@ -139,12 +139,39 @@ def _unit(name, engine):
 
 
 def _build_estimators(engine, sc, p0):
-    """The scenario's estimators: designed at the engine design point (or the run's initial
-    point), their onboard models started from the healthy engine at the run's initial inputs."""
-    from ..estimation import make_estimator
-
+    """The scenario's estimators on the onboard model ``engine`` (or, for an estimator with its
+    own ``onboard_effects``, that definition's model with those effects): designed at its design
+    point (or the run's initial point), their onboard models started from the healthy model at the
+    run's initial inputs."""
     if not sc.estimators:
         return []
+    groups = {}
+    for cfg in sc.estimators:
+        m = engine if cfg.onboard_effects is None else _model(engine, cfg.onboard_effects)
+        groups.setdefault(id(m), (m, []))[1].append(cfg)
+    built = {}
+    for m, cfgs in groups.values():
+        for cfg, est in zip(cfgs, _build_on(m, cfgs, sc, p0)):
+            built[cfg.name] = est
+    return [built[cfg.name] for cfg in sc.estimators]
+
+
+def _model(onboard, effects):
+    """The model of ``onboard``'s definition with ``effects`` (cached; ``onboard`` itself when
+    that is the same engine)."""
+    d = onboard.definition.with_effects(effects)
+    if d.sha256 == onboard.definition.sha256:
+        return onboard
+    if d.sha256 not in _ONBOARD:
+        if len(_ONBOARD) >= 8:
+            _ONBOARD.pop(next(iter(_ONBOARD)))
+        _ONBOARD[d.sha256] = EngineModel(d)
+    return _ONBOARD[d.sha256]
+
+
+def _build_on(engine, cfgs, sc, p0):
+    from ..estimation import make_estimator
+
     own = p0.arch is None or p0.arch.x_names == engine.arch.x_names
     if any(abs(v) > 0 for v in p0.health.values()) or not own:
         # the onboard model (healthy) at the real engine's initial inputs
@@ -164,7 +191,7 @@ def _build_estimators(engine, sc, p0):
     else:
         start = p0
     ests = []
-    for cfg in sc.estimators:
+    for cfg in cfgs:
         point = engine.design_point if cfg.design_point == "design" else start
         kw = cfg.settings()
         if cfg.tuners == ("optimal",):

@@ -60,6 +60,8 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
     fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
     fault_persist_s = 0.06       # ... for 3 samples declares that sensor failed (fault_limit 0: off)
+    onboard_effects = "all"      # this estimator's onboard model: [onboard]'s definition with
+                                 # these effects (default: [onboard] as it is)
 
     [real_engine]                # the real engine (the definition named by engine):
     effects = "all"              # its effects on: all | none | lean | a list of names
@@ -115,6 +117,7 @@ _ESTIMATOR_KEYS = {
     "fault_limit",
     "fault_persist_s",
     "prior_std",
+    "onboard_effects",
 }
 
 
@@ -134,6 +137,7 @@ class EstimatorConfig:
     fault_limit: float = 0.02
     fault_persist_s: float = 0.06
     prior_std: float = 0.02
+    onboard_effects: object = None  # this estimator's onboard model's effects (None: [onboard])
     options: tuple = ()  # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
@@ -165,7 +169,15 @@ class EstimatorConfig:
 
 
 _PLUGIN = re.compile(r"[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*")
-_PLUGIN_KEYS = {"kind", "name", "tuners", "design_point", "fault_limit", "fault_persist_s"}
+_PLUGIN_KEYS = {
+    "kind",
+    "name",
+    "tuners",
+    "design_point",
+    "fault_limit",
+    "fault_persist_s",
+    "onboard_effects",
+}
 
 
 def is_plugin(kind: str) -> bool:
@@ -276,6 +288,8 @@ def _estimators(est, health_names) -> tuple:
         kw["fault_persist_s"] = _number(
             e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
         )
+        if "onboard_effects" in e:
+            kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
         out.append(EstimatorConfig(**kw))
     return tuple(out)
 
@@ -309,6 +323,8 @@ def _plugin(e, where, health_names, names) -> EstimatorConfig:
     kw["fault_persist_s"] = _number(
         e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
     )
+    if "onboard_effects" in e:
+        kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
     kw["options"] = tuple((k, _freeze(v)) for k, v in e.items() if k not in _PLUGIN_KEYS)
     return EstimatorConfig(**kw)
 
