@@ -103,7 +103,11 @@ def _worker_state(scenario, engine):
         from ..engine.model import EngineModel
 
         sc = load_scenario(scenario)
-        model = EngineModel(engine if engine is not None else sc.engine)
+        model = (
+            EngineModel(engine)
+            if engine is not None
+            else EngineModel(sc.engine, effects=sc.real_effects)  # the scenario's real engine
+        )
         _WORKER[key] = (model, retarget(sc, model) if engine is not None else sc)
     return _WORKER[key]
 
