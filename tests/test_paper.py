@@ -211,6 +211,10 @@ def test_metrics_structure_and_ranges(quick_study):
     for setting, bound, peak in (("ideal", 1.0, 2.0), ("realistic", 3.0, 10.0)):
         _check_ranges(doc[setting], bound, peak)
     m = ideal
+    # the ideal noise-free runs: no sensor declared failed (the model is the engine)
+    for ex in ("P1", "P2", "P5"):
+        for f in FILTERS:
+            assert m[ex]["open_loop"][f]["sensor_faults_declared"] == []
     # the healthy plateau of the noise-free design-point runs: both filters exact to 1e-3 %
     for f in FILTERS:
         assert abs(m["P1"]["open_loop"][f]["steady_error_pct"][0]) < 1e-3
@@ -242,6 +246,8 @@ def _check_ranges(m, bound, peak):
                 ss = d["steady_error_pct"]
                 assert isinstance(ss, list) and len(ss) == n_plateaus, (ex, loop, f)
                 assert all(_finite(v) and abs(v) < bound for v in ss), (ex, loop, f, ss)
+                if "view_of" not in m[ex]:  # P3 and P4 are views of P1
+                    assert isinstance(d["sensor_faults_declared"], list)
                 assert _finite(d["peak_error_pct"]) and 0 <= d["peak_error_pct"] < peak
                 assert d["peak_error_pct"] >= max(abs(v) for v in ss[1:]) - 1e-9
                 if ex == "P6":

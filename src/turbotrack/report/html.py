@@ -219,6 +219,21 @@ def _metric_tables(metrics) -> str:
             "(KTF, CTF: see the drift table), so that value is still a transient.</p>"
         )
         out.append(_table(head + extra, rows, left=2))
+        declared = [
+            f"{_e(loop.replace('_', ' '))} {f}: "
+            + ", ".join(
+                f"{_e(x['sensor'])} at {x['time_s']:.2f} s" for x in m_["sensor_faults_declared"]
+            )
+            for loop in ("open_loop", "closed_loop")
+            for f in ("KTF", "CTF")
+            for m_ in (d[loop][f],)
+            if m_.get("sensor_faults_declared")
+        ]
+        if declared:
+            out.append(
+                "<p><b>Sensors declared failed by the fault screening</b> (ignored from then "
+                "on): " + "; ".join(declared) + ".</p>"
+            )
         drows = []
         for loop in ("open_loop", "closed_loop"):
             for f in ("KTF", "CTF"):

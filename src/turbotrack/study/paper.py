@@ -236,6 +236,8 @@ def filter_metrics(
         "steady_drift_pct_per_s": M.drift(t, e, exp.events, t_end),
         "peak_error_pct": M.peak_error(t, e),
         "settling_time_s": M.settling_times(t, e, exp.events, t_end),
+        # sensors the filter's fault screening declared failed (and then ignored)
+        "sensor_faults_declared": list(res.meta.get("sensor_faults_declared", {}).get(name, [])),
     }
     if exp.transient:
         out["transient_peak_error_pct"] = M.peak_error(t, e, exp.events[0])
@@ -448,6 +450,8 @@ def _csv_rows(metrics: dict) -> list:
             for f in FILTERS:
                 m = metrics[ex][loop][f]
                 for k, v in m.items():
+                    if k == "sensor_faults_declared":
+                        v = [f"{x['sensor']}@{x['time_s']:g}s" for x in v]
                     if isinstance(v, list):
                         rows += [(ex, loop, f, k, i, x) for i, x in enumerate(v)]
                     elif isinstance(v, dict):
