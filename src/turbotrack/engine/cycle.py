@@ -49,7 +49,7 @@ from .components import (
     subsonic_static,
     turbine,
 )
-from .effects import reynolds_modifiers, rni
+from .effects import corrected_health
 from .soak import soak_exchange
 from ..gas.thermo import T_MAX, T_MIN, T_from_h, h
 
@@ -148,14 +148,7 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             sh = tab[r + L.E_SHAFT]
             ho = tab[r + L.E_HO]
             rline = x[tab[r + L.E_XO]]
-            d_eff = hp[ho]
-            d_flow = hp[ho + 1]
-            ri = 0.0
-            if prm[po + 9] > 0.0:
-                ri = rni(Tt, Pt)
-                de, df = reynolds_modifiers(Tt, Pt, prm[po + 9], prm[po + 10], prm[po + 11])
-                d_eff += de
-                d_flow += df
+            d_eff, d_flow, ri = corrected_health(hp, ho, Tt, Pt, prm, po + 9)
             Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
                 Tt,
                 Pt,
@@ -244,14 +237,7 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
             sh = tab[r + L.E_SHAFT]
             ho = tab[r + L.E_HO]
             pr = x[tab[r + L.E_XO]]
-            d_eff = hp[ho]
-            d_flow = hp[ho + 1]
-            ri = 0.0
-            if prm[po + 6] > 0.0:
-                ri = rni(Tt, Pt)
-                de, df = reynolds_modifiers(Tt, Pt, prm[po + 6], prm[po + 7], prm[po + 8])
-                d_eff += de
-                d_flow += df
+            d_eff, d_flow, ri = corrected_health(hp, ho, Tt, Pt, prm, po + 6)
             Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
                 Tt,
                 Pt,

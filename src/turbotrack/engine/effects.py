@@ -108,14 +108,33 @@ def rni(Tt, Pt):
 
 
 @numba.njit(cache=True)
-def reynolds_modifiers(Tt, Pt, rni_design, eff_design, n):
-    """(d_eff, d_flow) [-] of a turbomachine at inlet Tt [K], Pt [Pa] (see the module)."""
-    r = rni(Tt, Pt) / rni_design
+def _modifiers(r, eff_design, n):
+    """(d_eff, d_flow) [-] at RNI / RNI_design = r."""
     if r >= 1.0:
         return 0.0, 0.0
     eff = 1.0 - (1.0 - eff_design) * r ** (-n)
     d_eff = eff / eff_design - 1.0
     return d_eff, REYNOLDS_FLOW_RATIO * d_eff
+
+
+@numba.njit(cache=True)
+def reynolds_modifiers(Tt, Pt, rni_design, eff_design, n):
+    """(d_eff, d_flow) [-] of a turbomachine at inlet Tt [K], Pt [Pa] (see the module)."""
+    return _modifiers(rni(Tt, Pt) / rni_design, eff_design, n)
+
+
+@numba.njit(cache=True)
+def corrected_health(hp, ho, Tt, Pt, prm, pr):
+    """A turbomachine's health modifiers hp[ho], hp[ho + 1] with its Reynolds correction added
+    (prm[pr:pr + 3] = design RNI (0: off), design efficiency, exponent), and its inlet RNI (0
+    where off): (d_eff, d_flow, RNI)."""
+    d_eff = hp[ho]
+    d_flow = hp[ho + 1]
+    if prm[pr] <= 0.0:
+        return d_eff, d_flow, 0.0
+    ri = rni(Tt, Pt)
+    de, df = _modifiers(ri / prm[pr], prm[pr + 1], prm[pr + 2])
+    return d_eff + de, d_flow + df, ri
 
 
 def select(configured: set, switches: dict, requested, src: str) -> frozenset:

@@ -362,33 +362,21 @@ def _matched_table(m) -> str:
     """Claim 5 at matched response time: the sweep and the matched pair."""
     if not m:
         return ""
-    rows = []
-    for kind, pts in m["sweep"].items():
-        for p in pts:
-            rows.append(
-                [
-                    kind,
-                    f"{p['weight']:.4g}",
-                    _fmt(p.get("t90_s"), 2),
-                    _fmt(p.get("tau_slow_s"), 2),
-                    _fmt(p.get("noise_std_pct"), 4),
-                    "yes" if p.get("window_is_5tau") else "no",
-                    _e(p.get("error") or ""),
-                ]
-            )
-    k = m.get("matched_KTF")
-    if k:
-        rows.append(
-            [
-                "KTF matched",
-                f"{k['weight']:.4g}",
-                _fmt(k.get("t90_s"), 2),
-                _fmt(k.get("tau_slow_s"), 2),
-                _fmt(k.get("noise_std_pct"), 4),
-                "yes" if k.get("window_is_5tau") else "no",
-                _e(k.get("error") or ""),
-            ]
-        )
+
+    def row(label, p):
+        return [
+            label,
+            f"{p['weight']:.4g}",
+            _fmt(p.get("t90_s"), 2),
+            _fmt(p.get("tau_slow_s"), 2),
+            _fmt(p.get("noise_std_pct"), 4),
+            "yes" if p.get("window_is_5tau") else "no",
+            _e(p.get("error") or ""),
+        ]
+
+    rows = [row(kind, p) for kind, pts in m["sweep"].items() for p in pts]
+    if m.get("matched_KTF"):
+        rows.append(row("KTF matched", m["matched_KTF"]))
     table = _table(
         [
             "filter",

@@ -68,6 +68,16 @@ def save_figure(fig, target, **savefig_kw) -> Path:
     return target
 
 
+def save_and_close(fig, target, **savefig_kw) -> Path:
+    """:func:`save_figure`, then close the figure whatever happened (a study's one figure)."""
+    import matplotlib.pyplot as plt
+
+    try:
+        return save_figure(fig, target, **savefig_kw)
+    finally:
+        plt.close(fig)
+
+
 @contextlib.contextmanager
 def output_folder(out):
     """Create ``out`` (see :func:`prepare_folder`) and hold its :class:`FolderLock` for the

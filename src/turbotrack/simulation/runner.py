@@ -157,11 +157,14 @@ def _build_estimators(engine, sc, p0):
 
 
 def _model(onboard, effects):
-    """The model of ``onboard``'s definition with ``effects`` (cached; ``onboard`` itself when
-    that is the same engine)."""
+    """The model of ``onboard``'s definition with ``effects`` (``onboard`` itself when that is
+    the same engine)."""
     d = onboard.definition.with_effects(effects)
-    if d.sha256 == onboard.definition.sha256:
-        return onboard
+    return onboard if d.sha256 == onboard.definition.sha256 else _cached(d)
+
+
+def _cached(d):
+    """The sized model of definition ``d``, kept for the next runs (the 8 most recent)."""
     if d.sha256 not in _ONBOARD:
         if len(_ONBOARD) >= 8:
             _ONBOARD.pop(next(iter(_ONBOARD)))
@@ -276,18 +279,10 @@ def _onboard(sc, real):
     """The estimators' onboard model for the real engine ``real`` (the same object where the
     scenario's onboard definition and effects give the same engine)."""
     if sc.onboard_engine is None or sc.onboard_engine == sc.engine:
-        d = real.definition.with_effects(sc.onboard_effects)
-        if d.sha256 == real.definition.sha256:
-            return real
-    else:
-        from ..engine.definition import load_engine
+        return _model(real, sc.onboard_effects)
+    from ..engine.definition import load_engine
 
-        d = load_engine(sc.onboard_engine, effects=sc.onboard_effects)
-    if d.sha256 not in _ONBOARD:
-        if len(_ONBOARD) >= 8:
-            _ONBOARD.pop(next(iter(_ONBOARD)))
-        _ONBOARD[d.sha256] = EngineModel(d)
-    return _ONBOARD[d.sha256]
+    return _cached(load_engine(sc.onboard_engine, effects=sc.onboard_effects))
 
 
 def _initial_point(engine, sc: Scenario, ctrl, hp):

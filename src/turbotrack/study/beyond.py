@@ -75,11 +75,9 @@ def setting_engines(setting: str, engine=None) -> tuple:
     if setting == "ideal":
         e = engine if engine is not None else EngineModel()
         return e, e
-    from .paper import realistic_engine
+    from .paper import realistic_pair
 
-    real = EngineModel(realistic_engine(engine if engine is not None else None), effects="all")
-    onboard = EngineModel(real.definition.with_effects("lean"))
-    return real, (real if onboard.definition.sha256 == real.definition.sha256 else onboard)
+    return realistic_pair(engine)
 
 
 def _setting_doc(setting, pair) -> dict:
@@ -90,9 +88,10 @@ def _setting_doc(setting, pair) -> dict:
 
 class _Batch:
     """The runs of a study on a Dask cluster (:func:`run_on_cluster`): the study function runs
-    twice, first collecting its runs (``_run`` answers a placeholder), then, with every run done
-    on the workers, replaying them in the same order (a study's runs do not depend on each
-    other's results)."""
+    twice. The first pass only records its scenarios (each run answers ``(None, "collecting")``
+    and that pass's document is thrown away); the workers run them; the second pass gets each
+    run's real result in the same order, checked by scenario name (a study's runs do not depend
+    on each other's results; a study that asked for other runs the second time fails loudly)."""
 
     mode = None  # None: in process; "collect"; "replay"
     jobs: list = []
@@ -133,10 +132,13 @@ def run_on_cluster(study, client, **kw) -> dict:
         sc, (real, onboard) = jobs[i]
         ob = None if onboard is real else onboard.definition
         futs[i] = client.submit(_study_task, real.definition, ob, sc, pure=False)
-    results = [futs[i].result() for i in range(len(jobs))]
+    results = [(jobs[i][0].name, futs[i].result()) for i in range(len(jobs))]
     _Batch.mode, _Batch.results = "replay", results[::-1]
     try:
-        return study(**kw)
+        doc = study(**kw)
+        if _Batch.results:
+            raise RuntimeError(f"study replay: {len(_Batch.results)} runs were not asked again")
+        return doc
     finally:
         _Batch.mode, _Batch.results = None, []
 
@@ -413,7 +415,13 @@ def _run_scenario_obj(sc, engine, batch=True):
         _Batch.jobs.append((sc, engine))
         return None, "collecting"
     if batch and _Batch.mode == "replay":
-        return _Batch.results.pop()
+        name, result = _Batch.results.pop() if _Batch.results else (None, None)
+        if name != sc.name:
+            raise RuntimeError(
+                f"study replay: run {sc.name!r} where the first pass ran {name!r} (a study's "
+                "runs must not depend on each other's results)"
+            )
+        return result
     try:
         if tuple(sc.health.names) != tuple(real.health_names):
             sc = retarget(sc, real)
@@ -436,18 +444,19 @@ def study_b8(engine=None, quick=False, setting="realistic") -> dict:
     through a PLA 70 -> 50 -> 70 excursion (steady before it, peak through it, final after it).
     ``setting`` is not used (B8 is its own comparison); ``engine`` a definition with effects
     (default reference-real)."""
+    from ..engine.definition import load_engine
     from ..engine.effects import EFFECTS
-    from .paper import realistic_engine
+    from .paper import _engine_on_worker, realistic_engine
 
     name = realistic_engine(engine)
-    onboard = EngineModel(name, effects="none")
+    onboard = _engine_on_worker(load_engine(name, effects="none"))
     t1, t2, dur = (4.0, 7.0, 10.0) if quick else (10.0, 20.0, 35.0)
-    effects = [e for e in EFFECTS if e in EngineModel(name).arch.configured]
+    effects = [e for e in EFFECTS if e in load_engine(name).arch.configured]
     if quick:
         effects = [e for e in effects if e in ("bleed", "heat_soak", "sensor_dynamics")]
     rows = []
     for fx in effects:
-        real = EngineModel(name, effects=[fx])
+        real = _engine_on_worker(load_engine(name, effects=[fx]))
         for alt, mach in B8_CONDITIONS:
             d = {
                 "name": f"B8_{fx}_H{alt:.0f}_M{mach:.1f}",
@@ -574,12 +583,9 @@ def _b8_figure(path, doc):
         fontsize=11,
     )
     fig.tight_layout()
-    from ..simulation.files import save_figure
+    from ..simulation.files import save_and_close
 
-    try:
-        save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    save_and_close(fig, path, dpi=110)
 
 
 STUDIES = {
@@ -625,12 +631,9 @@ def _b2_figure(path, doc):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    from ..simulation.files import save_figure
+    from ..simulation.files import save_and_close
 
-    try:
-        save_figure(fig, path, dpi=110)
-    finally:
-        plt.close(fig)
+    save_and_close(fig, path, dpi=110)
 
 
 def study_command(

@@ -101,27 +101,17 @@ def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
     }
 
 
-_CACHE = {}
-
-
 def fleet_engines(engine_name, setting="realistic") -> tuple:
     """(real engine, onboard model) of the fleet (see the module docstring)."""
+    from ..engine.definition import load_engine
     from ..engine.effects import EFFECTS
-    from ..engine.model import EngineModel
-    from .paper import realistic_engine
+    from .paper import _engine_on_worker, realistic_pair
 
-    key = (engine_name, setting)
-    if key not in _CACHE:
-        if setting == "ideal":
-            e = EngineModel(engine_name)
-            _CACHE[key] = (e, e)
-        else:
-            name = realistic_engine(engine_name)
-            real = EngineModel(name, effects=[x for x in EFFECTS if x != "scatter"])
-            onboard = EngineModel(real.definition.with_effects("lean"))
-            same = onboard.definition.sha256 == real.definition.sha256
-            _CACHE[key] = (real, real if same else onboard)
-    return _CACHE[key]
+    if setting == "ideal":
+        e = _engine_on_worker(load_engine(engine_name))
+        return e, e
+    # the fleet draws each engine's scatter: the definition's fixed serial stays off
+    return realistic_pair(engine_name, effects=[x for x in EFFECTS if x != "scatter"])
 
 
 def fleet_run(engine_name, duration_s, base: dict, setting: str = "realistic") -> dict:
@@ -232,7 +222,7 @@ def _figure(df, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..simulation.files import save_figure
+    from ..simulation.files import save_and_close
 
     ok = df[df["status"] == "ok"]
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -265,10 +255,7 @@ def _figure(df, path):
         fontsize=10,
     )
     fig.tight_layout()
-    try:
-        save_figure(fig, path, dpi=100)
-    finally:
-        plt.close(fig)
+    save_and_close(fig, path, dpi=100)
 
 
 def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler=None) -> dict:

@@ -517,6 +517,17 @@ def realistic_engine(engine) -> str:
     return REAL_ENGINES.get(key, key)
 
 
+def realistic_pair(engine=None, effects="all") -> tuple:
+    """(real engine, onboard model) of the realistic setting for the study's ``engine``: the
+    :func:`realistic_engine` with ``effects`` on, and its definition's lean model onboard (the
+    real engine itself where the two are the same engine). Models are cached by definition."""
+    from ..engine.definition import load_engine
+
+    real = _engine_on_worker(load_engine(realistic_engine(engine), effects=effects))
+    onboard = _engine_on_worker(real.definition.with_effects("lean"))
+    return real, (real if onboard is real else onboard)
+
+
 def _engine_doc(real, onboard) -> dict:
     return {
         "real_engine": {
@@ -547,10 +558,7 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     engine = EngineModel(engine)
     check_paper_engine(engine)
     real_name = realistic_engine(engine)
-    real = EngineModel(real_name, effects="all")
-    onboard = EngineModel(real.definition.with_effects("lean"))
-    if onboard.definition.sha256 == real.definition.sha256:
-        onboard = real
+    real, onboard = realistic_pair(engine)
     check_paper_engine(real)
     pairs = {"ideal": (engine, engine), "realistic": (real, onboard)}
     setups = {"ideal": setup_info(engine), "realistic": setup_info(onboard)}
@@ -839,6 +847,7 @@ _ENGINES = {}
 
 
 def _engine_on_worker(definition):
+    """The sized model of ``definition``, once per process (by its sha256)."""
     from ..engine.model import EngineModel
 
     if definition.sha256 not in _ENGINES:
