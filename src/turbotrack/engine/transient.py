@@ -308,17 +308,7 @@ class TransientEngine:
         )
         if st != 0:
             # the compiled step has restored N, x and out to the last good state
-            why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
-            w = self.where()
-            state = self._state_text(w)
-            raise TransientError(
-                f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
-                f"Ma {w['mach']:.3f}, {state}): {why}",
-                self.t,
-                w,
-                why,
-                int(st),
-            )
+            raise self.step_error(st)
         self.last_iterations = it
         self.last_evaluations = nev
         out = self._out
@@ -330,21 +320,42 @@ class TransientEngine:
             x = self._x
             for so, tg, tau in self._soak:
                 x[so] = advance_metal(x[so], out[tg], out[tau], h)
-        for name, slot, stall in self._surge:
+        for j, (_, slot, stall) in enumerate(self._surge):
             if out[slot] < stall:
-                w = self.where()
-                why = f"the {name} crossed its surge line (R-line {out[slot]:.3f} < {stall:.2f})"
-                raise TransientSurgeError(
-                    f"transient step from t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
-                    f"Ma {w['mach']:.3f}, {self._state_text(w)}): {why}; the state is left at "
-                    "the surge point",
-                    self.t,
-                    w,
-                    why,
-                    6,
-                )
+                raise self.surge_error(j)
         self.t += h
         return it
+
+    def step_error(self, st: int) -> TransientError:
+        """The error of a failed step with solver status ``st`` (the state at the last good
+        step, as the compiled step leaves it)."""
+        why = STATUS_TEXT[st] if st < len(STATUS_TEXT) else "non-finite or negative spool speed"
+        w = self.where()
+        state = self._state_text(w)
+        return TransientError(
+            f"transient step failed at t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
+            f"Ma {w['mach']:.3f}, {state}): {why}",
+            self.t,
+            w,
+            why,
+            int(st),
+        )
+
+    def surge_error(self, j: int) -> TransientSurgeError:
+        """The error of a step that left compressor ``j`` (in ``elements_of('compressor')``
+        order) beyond its surge line (the state is the surge point)."""
+        name, slot, stall = self._surge[j]
+        w = self.where()
+        why = f"the {name} crossed its surge line (R-line {self._out[slot]:.3f} < {stall:.2f})"
+        return TransientSurgeError(
+            f"transient step from t = {self.t:.3f} s (H {w['alt_m']:.0f} m, "
+            f"Ma {w['mach']:.3f}, {self._state_text(w)}): {why}; the state is left at "
+            "the surge point",
+            self.t,
+            w,
+            why,
+            6,
+        )
 
 
 EngineSimulator = TransientEngine

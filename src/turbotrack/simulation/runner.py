@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import dataclasses
 import math
+import os
 import time
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from ..engine.layout import FC_TT
 from ..engine.effects import scatter_deltas
 from ..engine.model import EngineModel
 from .actuators import ActuatorDynamics
+from .compiled import LOOPS, CompiledRun, why_python
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import EngineDefinitionError, Interrupted, MatchingError, TurbotrackError
 from ..health import health_dict
@@ -340,6 +342,7 @@ def run_scenario(
     controller=None,
     estimators=(),
     onboard: EngineModel | None = None,
+    loop: str | None = None,
 ) -> Results:
     """Run a scenario (a :class:`Scenario` or a path / packaged name) and return its results.
 
@@ -354,12 +357,21 @@ def run_scenario(
 
     Raises :class:`ScenarioError` for an invalid scenario (before anything runs) and
     :class:`SimulationError` (with ``.results``) when the run stops early.
+
+    ``loop``: "auto" (default; the environment variable ``TURBOTRACK_LOOP`` overrides it) runs
+    the compiled loop where every part of the run has a compiled step
+    (:mod:`turbotrack.simulation.compiled`), else the Python loop; "compiled" requires the
+    compiled loop (a :class:`ScenarioError` says why it cannot); "python" the Python loop. The
+    results' ``meta["loop"]`` says which ran.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    loop = loop or os.environ.get("TURBOTRACK_LOOP", "auto")
+    if loop not in LOOPS:
+        raise ScenarioError(f"loop = {loop!r} is not one of {', '.join(LOOPS)}")
     log = WarningLog()
     try:
         with log:
-            res = _run(sc, engine, progress, controller, list(estimators), onboard)
+            res = _run(sc, engine, progress, controller, list(estimators), onboard, loop)
     except SimulationError as exc:
         if exc.results is not None:
             exc.results.meta["warnings"] = log.to_list()
@@ -368,7 +380,17 @@ def run_scenario(
     return res
 
 
-def _run(sc, engine, progress, controller, estimators, onboard=None):
+def _python_reason(loop, sc, controller, estimators, extra, engine):
+    """None where the run takes the compiled loop, else why it takes the Python loop."""
+    if loop == "python":
+        return "loop = 'python'"
+    reason = why_python(sc, controller, estimators, extra, engine)
+    if reason is not None and loop == "compiled":
+        raise ScenarioError(f"scenario {sc.name}: loop = 'compiled' is not possible: {reason}")
+    return reason
+
+
+def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"):
     if engine is None:
         engine = (
             estimators[0].engine
@@ -482,11 +504,28 @@ def _run(sc, engine, progress, controller, estimators, onboard=None):
     wall0 = time.perf_counter()
     it = nev = 0
     err = None
+    compiled = None
+    t = 0.0
+    reason = _python_reason(loop, sc, controller, estimators, extra, engine)
+    if reason is None:
+        try:
+            compiled = CompiledRun(
+                sc, sim, controller, estimators, sensors, act_dyn, scatter, res, p0
+            )
+        except (TurbotrackError, ValueError) as exc:  # a thrust-demand trim, say: in Python
+            if loop == "compiled":
+                raise
+            reason = f"packing the compiled loop failed: {exc}"
+    res.meta["loop"] = "compiled" if compiled is not None else "python"
+    if reason is not None:
+        res.meta["loop_python_reason"] = reason
+    if compiled is not None:
+        err, t = compiled.run(bar)
+        n = -1  # the Python loop below has nothing left to do
     u_prev = tuple(float(v) for v in p0.u)
     flight_prev = sim.flight
-    t = 0.0
     try:
-        for k in range(n + 1):
+        for k in range(n + 1):  # the Python loop (see simulation/compiled.py for when)
             t = k * dt
             pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
             hp_new = t >= health_until
