@@ -105,22 +105,31 @@ class CompiledRun:
                 KT[k, K.K_HP] = len(hp_rows) - 1
                 until = sc.health.steady_until(t)
         self.HP = np.array(hp_rows, dtype=np.float64).reshape(len(hp_rows), -1)
-        # flight conditions: row 0 the initial key; a row per change of the key
+        # flight conditions: row 0 the initial key; a row per change of the key (the real
+        # engine rebuilds its fc vector only then, set_flight_condition)
         key0 = tuple(sim.flight)
-        fct = [(*key0, *fc_array(flight_condition(*key0)))]
-        cur = key0
-        cur_fc = np.array(sim.fc)  # what the real engine holds (the trim's fc at first)
         dT = float(sc.dT_K)
-        air = np.empty((n + 1, 3))  # alt, mach, T2 the control sees at sample k
-        for k in range(n + 1):
-            air[k] = (cur[0], cur[1], cur_fc[FC_TT])
-            key = (float(TT[k, K.T_ALT]), float(TT[k, K.T_MACH]), dT)
-            if key != cur:
-                row = fc_array(flight_condition(*key))
-                fct.append((*key, *row))
-                cur, cur_fc = key, row
-            KT[k, K.K_KEY] = len(fct) - 1
-        self.FCT = np.array(fct, dtype=np.float64)
+        alt, mach = TT[:, K.T_ALT], TT[:, K.T_MACH]
+        prev_alt = np.concatenate([[key0[0]], alt[:-1]])
+        prev_mach = np.concatenate([[key0[1]], mach[:-1]])
+        change = (alt != prev_alt) | (mach != prev_mach)
+        if dT != key0[2]:
+            change[0] = True
+        fct = [(*key0, *fc_array(flight_condition(*key0)))]
+        for k in np.flatnonzero(change).tolist():
+            key = (float(alt[k]), float(mach[k]), dT)
+            fct.append((*key, *fc_array(flight_condition(*key))))
+        KT[:, K.K_KEY] = np.cumsum(change)
+        # what the control sees at sample k: the key and fc the real engine holds (the trim's
+        # fc until the first change)
+        rows_before = np.concatenate([[0], KT[:-1, K.K_KEY]])
+        fct_a = np.array(fct, dtype=np.float64)
+        t2_of_row = fct_a[:, 3 + FC_TT].copy()
+        t2_of_row[0] = float(sim.fc[FC_TT])
+        air = np.column_stack(
+            [fct_a[rows_before, 0], fct_a[rows_before, 1], t2_of_row[rows_before]]
+        )
+        self.FCT = fct_a
         self.TT, self.KT = TT, KT
         self._control_tables(sc, controller, engine, ts, air)
         self._engines(sim, estimators)
@@ -151,9 +160,7 @@ class CompiledRun:
         self.ACTM = np.array([("Wf", "A8", "Wfab").index(nm) for nm in acts], dtype=np.int64)
         from .runner import truth_signals
 
-        self.TRUTH = np.array(
-            [a.slot(o) for _, o, _, _ in truth_signals(engine)], dtype=np.int64
-        )
+        self.TRUTH = np.array([a.slot(o) for _, o, _, _ in truth_signals(engine)], dtype=np.int64)
         AD = np.full(8, np.nan)
         if act_dyn is not None:
             for j, nm in enumerate(("Wf", "A8")):
@@ -176,13 +183,13 @@ class CompiledRun:
         self.ym = np.zeros(mmax)
         self.u = np.zeros(len(acts))
         self.cmd = np.zeros(3)
+        self.its = np.zeros(2, dtype=np.int64)
         # last: the noise draws (nothing after this may fail: the generator has moved)
         self._sensor_tables(sensors, n)
 
     # ------------------------------------------------------------------ packing
     def _control_tables(self, sc, c, engine, ts, air):
         TT = self.TT
-        n1 = TT.shape[0]
         CP = np.zeros(K.C_XS)
         CS = np.full(10, np.nan)
         CP[K.C_DT] = sc.dt_s
@@ -209,20 +216,30 @@ class CompiledRun:
         CP[K.C_NS] = len(s._x)
         CP = np.concatenate([CP, np.array(s._x, float), np.array(s._y, float)])
         thrust = isinstance(c, ThrustController)
-        for k in range(n1):
-            pla = TT[k, K.T_PLA]
-            alt, mach, T2 = air[k]
-            th = theta2(T2)
-            TT[k, K.T_TH] = th
-            if thrust:
-                TT[k, K.T_FND] = c.demand(min(pla, PLA_MAX_DRY), alt, mach)
-            else:
-                TT[k, K.T_DEM] = c.n1c_demand(pla)
-                TT[k, K.T_CAP] = c.n1_max / (c.N1d * th)
-            ab = ab_fraction(pla)
-            a8 = c.a8_demand(pla, ab)
-            TT[k, K.T_A8] = np.nan if a8 is None else a8
-            TT[k, K.T_ABR] = ab * c.r_ab
+        pla = TT[:, K.T_PLA]
+        # each schedule at each distinct input (the same calls as the controller's, fewer)
+        th_u, th_i = np.unique(air[:, 2], return_inverse=True)
+        th = np.array([theta2(float(v)) for v in th_u])
+        TT[:, K.T_TH] = th[th_i]
+        if thrust:
+            keys = np.column_stack([np.minimum(pla, PLA_MAX_DRY), air[:, 0], air[:, 1]])
+            ku, ki = np.unique(keys, axis=0, return_inverse=True)
+            dem = np.array([c.demand(*map(float, row)) for row in ku])
+            TT[:, K.T_FND] = dem[ki.ravel()]
+        else:
+            cap = np.array([c.n1_max / (c.N1d * v) for v in th.tolist()])
+            TT[:, K.T_CAP] = cap[th_i]
+        pu, pi = np.unique(pla, return_inverse=True)
+        sched = []
+        for v in pu.tolist():
+            ab = ab_fraction(v)
+            a8 = c.a8_demand(v, ab)
+            sched.append((c.n1c_demand(v), np.nan if a8 is None else a8, ab * c.r_ab))
+        sched = np.array(sched, dtype=np.float64).reshape(len(pu), 3)
+        if not thrust:
+            TT[:, K.T_DEM] = sched[pi, 0]
+        TT[:, K.T_A8] = sched[pi, 1]
+        TT[:, K.T_ABR] = sched[pi, 2]
         CS[K.CS_WF] = c.wf
         CS[K.CS_SCALE] = c._scale
         CS[K.CS_HAVE] = 0.0 if c._e is None else 1.0
@@ -438,7 +455,11 @@ class CompiledRun:
         return self._error(code, k), t
 
     def _block(self, k0, k1):
+        from ..engine.tstep_ptr import tstep_cfunc
+
         return K.run_block(
+            tstep_cfunc,
+            self.its,
             k0,
             k1,
             self.n,
@@ -587,7 +608,9 @@ class CompiledRun:
                 err.__cause__ = exc
                 return err
             if code == K.ERR_EST_NONFINITE:
-                return EstimatorError(f"{e.name}: non-finite estimate at t = {e.t:.3f} s", e.t, e.name)
+                return EstimatorError(
+                    f"{e.name}: non-finite estimate at t = {e.t:.3f} s", e.t, e.name
+                )
             worst = float(info[2])
             return EstimatorError(
                 f"{e.name}: tracking error diverged at t = {e.t:.3f} s: "

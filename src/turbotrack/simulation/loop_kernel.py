@@ -25,7 +25,7 @@ import math
 import numba
 import numpy as np
 
-from ..engine.tstep import offsets, tstep
+from ..engine.tstep import offsets
 
 _jit = numba.njit(cache=True)
 
@@ -117,7 +117,6 @@ RI_ACTS = 10
 ACTIVE_OPEN = 6
 
 
-
 # ------------------------------------------------------------------ matrix products
 
 
@@ -163,18 +162,32 @@ def _out(FB, EN, e):
 
 
 @_jit
-def _eng_step(e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info):
-    """TransientEngine.advance of engine e (tstep, heat soak, surge check): 0 or an error
-    status (tstep's, or 6 for a surge, the compressor's index in info[2]); info[5], info[6] the
-    step's iterations and evaluations."""
+def _eng_step(f, e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its):
+    """TransientEngine.advance of engine e (the step ``f``, tstep_ptr.tstep_cfunc; heat soak;
+    the surge check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index
+    in info[2]); info[5], info[6] the step's iterations and evaluations."""
     fb = _fb(FB, EN, e)
     mb = MB[EN[e, 2] : EN[e, 2] + EN[e, 3]]
     tab = TAB[EN[e, 4] : EN[e, 4] + EN[e, 5]]
     ix = IX[EN[e, 6] : EN[e, 6] + EN[e, 7]]
     h = EF[e, 0]
-    st, it, nev = tstep(fb, mb, tab, ix, h, EN[e, 8], EF[e, 1], EN[e, 9])
-    info[5] = it
-    info[6] = nev
+    st = f(
+        fb.ctypes.data,
+        fb.size,
+        mb.ctypes.data,
+        mb.size,
+        tab.ctypes.data,
+        tab.size,
+        ix.ctypes.data,
+        ix.size,
+        h,
+        EN[e, 8],
+        EF[e, 1],
+        EN[e, 9],
+        its.ctypes.data,
+    )
+    info[5] = its[0]
+    info[6] = its[1]
     if st != 0:
         return st
     o = _offs(fb)
@@ -213,7 +226,9 @@ def _set_flight(FB, EN, EF, e, FCT, row):
 
 
 @_jit
-def _advance_model(i, e, V, vo, nv, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info):
+def _advance_model(
+    f, its, i, e, V, vo, nv, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
+):
     """OnboardModel.advance: the inputs u, the flight condition, health = matrix @ tuners
     (V[vo:vo+nv]; nv = 0: health unchanged), one step."""
     fb = _fb(FB, EN, e)
@@ -226,7 +241,7 @@ def _advance_model(i, e, V, vo, nv, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTAL
         hp = _gemv(_mat(EP, EI[i, EP_TM], int(fb[4]), nv), V[vo : vo + nv])
         for r in range(hp.size):
             fb[o_hp + r] = hp[r]
-    st = _eng_step(e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info)
+    st = _eng_step(f, e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its)
     if st != 0:
         info[0] = i
         info[1] = e
@@ -326,7 +341,9 @@ def _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV):
 
 
 @_jit
-def _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info):
+def _update(
+    f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info
+):
     """The estimator's _update; the sensors not to use (failed, or held this sample) are
     the mask in its scratch."""
     kind = EI[i, EI_KIND]
@@ -338,15 +355,35 @@ def _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, E
     use_held = ES[ss + 3] != 0.0
     anyf = False
     for r in range(m):
-        f = ES[fail + r] != 0.0 or (use_held and ES[held + r] != 0.0)
-        ES[scr + r] = 1.0 if f else 0.0
-        anyf = anyf or f
+        off = ES[fail + r] != 0.0 or (use_held and ES[held + r] != 0.0)
+        ES[scr + r] = 1.0 if off else 0.0
+        anyf = anyf or off
     rr = scr + m  # the residual / tracking error [m]
     tt = scr + 2 * m  # a temporary [max(na, m)]
     if kind == KIND_KTF:
         ea = EI[i, EI_ENG_A]
         st = _advance_model(
-            i, ea, ES, 0, 0, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
+            f,
+            its,
+            i,
+            ea,
+            ES,
+            0,
+            0,
+            EI,
+            EP,
+            FB,
+            EN,
+            EF,
+            MB,
+            TAB,
+            IX,
+            ETAB,
+            ESTALL,
+            u,
+            FCT,
+            row,
+            info,
         )
         if st != OK:
             return st
@@ -380,7 +417,27 @@ def _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, E
         if EI[i, EI_MODE] == 0:
             eb = EI[i, EI_ENG_B]
             st = _advance_model(
-                i, eb, ES, tun, p, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
+                f,
+                its,
+                i,
+                eb,
+                ES,
+                tun,
+                p,
+                EI,
+                EP,
+                FB,
+                EN,
+                EF,
+                MB,
+                TAB,
+                IX,
+                ETAB,
+                ESTALL,
+                u,
+                FCT,
+                row,
+                info,
             )
             if st != OK:
                 return st
@@ -393,7 +450,7 @@ def _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, E
     ea = EI[i, EI_ENG_A]
     vo = xo + (n if kind == KIND_EKF else 0)
     st = _advance_model(
-        i, ea, ES, vo, p, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
+        f, its, i, ea, ES, vo, p, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
     )
     if st != OK:
         return st
@@ -451,7 +508,32 @@ def _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, E
 
 
 @_jit
-def _est_step(i, meas, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info, y, ym, EVENTS, NEV):
+def _est_step(
+    f,
+    its,
+    i,
+    meas,
+    u,
+    FCT,
+    row,
+    EI,
+    ESN,
+    EP,
+    ES,
+    FB,
+    EN,
+    EF,
+    MB,
+    TAB,
+    IX,
+    ETAB,
+    ESTALL,
+    info,
+    y,
+    ym,
+    EVENTS,
+    NEV,
+):
     """TrackingFilter.step of estimator i: screening, update, the checks."""
     m = EI[i, EI_M]
     s0 = EI[i, EI_SENS]
@@ -460,7 +542,9 @@ def _est_step(i, meas, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ET
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     if EP[sc + 2] > 0.0 and ES[ss] > 0.0:
         _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV)
-    st = _update(i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info)
+    st = _update(
+        f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info
+    )
     if st != OK:
         return st
     ES[ss] += EP[sc]
@@ -651,6 +735,8 @@ def _follow(y, cmd, tau, rate, ref, dt):
 
 @_jit
 def run_block(
+    f,
+    its,
     k0,
     k1,
     n,
@@ -719,6 +805,8 @@ def run_block(
             prow = int(RS[2])
             for i in range(ne):
                 st = _est_step(
+                    f,
+                    its,
                     i,
                     meas,
                     u,
@@ -840,7 +928,7 @@ def run_block(
                 info[2] = 0
                 return ERR_INPUT, rows
             fb0[o_u + slot] = v
-        st = _eng_step(0, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info)
+        st = _eng_step(f, 0, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its)
         if st != 0:
             info[3] = st
             return ERR_ENGINE, rows

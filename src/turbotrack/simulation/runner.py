@@ -516,6 +516,9 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
             if loop == "compiled":
                 raise
             reason = f"packing the compiled loop failed: {exc}"
+        except KeyboardInterrupt:
+            err, n = Interrupted("interrupted at t = 0.00 s (before the first sample)"), -1
+            reason = "interrupted while packing the compiled loop"
     res.meta["loop"] = "compiled" if compiled is not None else "python"
     if reason is not None:
         res.meta["loop_python_reason"] = reason

@@ -55,6 +55,8 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     q = 4e-6                     # KTF, EKF: Q = q I6 (default 0.002^2); CTF: error weight q_e (2e3)
     r = 4e-6                     # KTF, EKF: R = r I4 (default 0.002^2); CTF: tuner-rate weight (1)
     bounds = [-0.1, 0.1]         # CTF, EKF: tuner bounds (CTF default +-0.1, EKF +-0.2)
+    state = "internal"           # CTF: its Kx term on the design model's state, or "model"
+    relin_s = 1.0                # EKF: gain redesign interval [s]; 0 keeps the design gain
     tuners = ["fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]   # or "optimal" (KTF, CTF; with
     prior_std = 0.02             # the prior std of every health parameter: study B5)
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
@@ -118,6 +120,8 @@ _ESTIMATOR_KEYS = {
     "fault_persist_s",
     "prior_std",
     "onboard_effects",
+    "state",
+    "relin_s",
 }
 
 
@@ -138,6 +142,8 @@ class EstimatorConfig:
     fault_persist_s: float = 0.06
     prior_std: float = 0.02
     onboard_effects: object = None  # this estimator's onboard model's effects (None: [onboard])
+    state: str = "internal"  # CTF: what its Kx term acts on (CTFCore)
+    relin_s: float = 1.0  # EKF: gain redesign interval [s] (0: the gain of its design point)
     options: tuple = ()  # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
@@ -155,6 +161,10 @@ class EstimatorConfig:
             kw.update(mode=self.mode, design=self.design)
         else:
             kw["bounds"] = self.bounds
+        if self.kind == "CTF":
+            kw["state"] = self.state
+        if self.kind == "EKF":
+            kw["relin_s"] = self.relin_s
         if kind_is_kalman(self.kind):
             if self.q is not None:
                 kw["Q"] = self.q
@@ -259,6 +269,13 @@ def _estimators(est, health_names) -> tuple:
             if not (lo < 0.0 < hi):
                 raise ScenarioError(f"{where}.bounds = {b!r}: need lo < 0 < hi")
             kw["bounds"] = (lo, hi)
+        for k, owner in (("state", "CTF"), ("relin_s", "EKF")):
+            if k in e and kind != owner:
+                raise ScenarioError(f"{where}.{k} is a {owner} setting, not a {kind} one")
+        if "state" in e:
+            kw["state"] = _string(e["state"], f"{where}.state", ("internal", "model"))
+        if "relin_s" in e:
+            kw["relin_s"] = _number(e["relin_s"], f"{where}.relin_s", 0.0, 3600.0, lo_open=False)
         if "q" in e:
             kw["q"] = _number(e["q"], f"{where}.q", 0.0, 1e12, lo_open=True)
         if "r" in e:

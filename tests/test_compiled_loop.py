@@ -1,0 +1,169 @@
+"""The compiled sample loop against the Python loop: same rows, same errors, same states.
+
+The issue's criterion is 1e-9 relative in thrust and tuners; the two loops do the same
+arithmetic (the matrix products through BLAS as numpy does them), so every column is compared
+(difference over the column's largest magnitude), and the measured difference is 0 on this
+machine.
+"""
+
+import numpy as np
+import pytest
+
+from turbotrack.engine.model import EngineModel
+from turbotrack.simulation.scenario import ScenarioError
+from turbotrack.simulation.runner import SimulationError, run_scenario
+from turbotrack.simulation.scenario import parse_scenario
+
+TOL = 1e-9
+
+
+def _both(sc, engine=None, **kw):
+    out = {}
+    for loop in ("python", "compiled"):
+        try:
+            r, err = run_scenario(sc, engine, loop=loop, **kw), None
+        except SimulationError as exc:
+            r, err = exc.results, str(exc)
+        out[loop] = (r, err)
+    (a, ea), (b, eb) = out["python"], out["compiled"]
+    assert a.meta["loop"] == "python" and b.meta["loop"] == "compiled"
+    return a, b, ea, eb
+
+
+def _assert_same(a, b):
+    assert a.n == b.n
+    assert a.names == b.names
+    worst = {}
+    for name in a.names:
+        x, y = a[name], b[name]
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        scale = max(float(np.nanmax(np.abs(x))) if np.isfinite(x).any() else 0.0, 1e-300)
+        d = float(np.nanmax(np.abs(x - y))) / scale if np.isfinite(x).any() else 0.0
+        worst[name] = d
+    bad = {k: v for k, v in worst.items() if v > TOL}
+    assert not bad, bad
+    assert list(a["active"]) == list(b["active"])
+    assert a.meta["sensor_faults_declared"] == b.meta["sensor_faults_declared"]
+    return max(worst.values())
+
+
+@pytest.mark.parametrize("name", ["P1", "P2", "P5"])
+def test_paper_scenarios_match_the_python_loop(name):
+    a, b, ea, eb = _both(name)
+    assert ea is None and eb is None
+    _assert_same(a, b)
+
+
+def _realistic_doc(**over):
+    d = {
+        "name": "every-part",
+        "engine": "reference-real",
+        "duration_s": 9.0,
+        "profiles": {"pla_deg": [[0.0, 70.0], [2.0, 70.0], [4.0, 62.0], [5.0, 62.0], [6.0, 66.0]]},
+        "health": {"events": [{"name": "hpt_eff", "t_s": 1.0, "delta": -0.01}]},
+        "sensors": {
+            "noise": "gaussian",
+            "amplitude": 0.002,
+            "seed": 11,
+            "faults": [{"sensor": "P3", "kind": "bias", "t_s": 7.5, "value": 0.04}],
+        },
+        "estimators": [
+            {"kind": "KTF"},
+            {"kind": "KTF", "name": "KTFd", "mode": "direct", "design": "discrete"},
+            {"kind": "CTF"},
+            {"kind": "CTF", "name": "CTFm", "state": "model"},
+            {"kind": "EKF", "relin_s": 0.0},
+        ],
+    }
+    d.update(over)
+    return d
+
+
+def test_every_compiled_part_matches_on_the_real_engine():
+    """reference-real (heat soak, actuator and sensor dynamics, scatter), noise, a health step,
+    PLA transients, a sensor bias the screening declares, every estimator kind and mode."""
+    a, b, ea, eb = _both(parse_scenario(_realistic_doc()))
+    assert ea == eb
+    _assert_same(a, b)
+    assert any(a.meta["sensor_faults_declared"].values())
+
+
+def test_thrust_mode_and_open_loop_match():
+    thrust = _realistic_doc(
+        duration_s=6.0,
+        control={"mode": "thrust", "thrust_signal": "CTF"},
+        estimators=[{"kind": "CTF"}],
+    )
+    thrust.pop("engine")  # the reference engine
+    thrust["sensors"].pop("faults")
+    a, b, ea, eb = _both(parse_scenario(thrust))
+    assert ea is None and eb is None
+    _assert_same(a, b)
+    fuel = {
+        "name": "open",
+        "duration_s": 3.0,
+        "control": {"mode": "fuel"},
+        "profiles": {"wf_kg_s": [[0.0, 1.0], [1.0, 1.0], [1.5, 0.8]]},
+        "sensors": {"noise": "uniform", "amplitude": 0.004, "seed": 2},
+        "estimators": [{"kind": "KTF"}],
+    }
+    a, b, ea, eb = _both(parse_scenario(fuel))
+    assert ea is None and eb is None
+    _assert_same(a, b)
+
+
+def test_errors_are_those_of_the_python_loop():
+    """A dropout with the screening off diverges the filters; a dead N1 channel drives the
+    control into fan surge: same message, same rows kept."""
+    engine = EngineModel()
+    base = {
+        "name": "err",
+        "duration_s": 5.0,
+        "profiles": {"pla_deg": 70.0},
+        "estimators": [{"kind": "KTF", "fault_limit": 0.0}, {"kind": "CTF", "fault_limit": 0.0}],
+    }
+    for fault, match, ests in (
+        ({"sensor": "T5", "kind": "dropout", "t_s": 3.0}, "diverged", base["estimators"]),
+        ({"sensor": "N1", "kind": "dropout", "t_s": 3.0}, "surge line", []),
+    ):
+        d = dict(base, sensors={"faults": [fault]}, estimators=ests)
+        a, b, ea, eb = _both(parse_scenario(d), engine)
+        assert ea is not None and match in ea
+        assert ea == eb
+        assert a.error == b.error
+        _assert_same(a, b)
+
+
+def test_runs_without_a_compiled_step_take_the_python_loop():
+    d = {
+        "name": "plugin",
+        "duration_s": 0.2,
+        "profiles": {"pla_deg": 70.0},
+        "estimators": [{"kind": "turbotrack.estimation.open_model:OpenModel"}],
+    }
+    sc = parse_scenario(d)
+    r = run_scenario(sc)
+    assert r.meta["loop"] == "python" and "no compiled step" in r.meta["loop_python_reason"]
+    with pytest.raises(ScenarioError, match="loop = 'compiled' is not possible"):
+        run_scenario(sc, loop="compiled")
+    with pytest.raises(ScenarioError, match="loop = 'fast' is not one of"):
+        run_scenario(sc, loop="fast")
+    ekf = dict(d, estimators=[{"kind": "EKF"}])  # relin_s = 1 s: redesigns in Python
+    r = run_scenario(parse_scenario(ekf))
+    assert r.meta["loop"] == "python" and "redesigns" in r.meta["loop_python_reason"]
+
+
+def test_blocks_carry_the_state(monkeypatch):
+    """Cut into blocks of 7 samples, the run gives the same rows (every state is in the
+    kernel's arrays between calls)."""
+    from turbotrack.simulation import compiled
+
+    d = _realistic_doc(duration_s=2.0, profiles={"pla_deg": [[0.0, 70.0], [1.0, 66.0]]})
+    d["sensors"].pop("faults")
+    sc = parse_scenario(d)
+    whole = run_scenario(sc, loop="compiled")
+    monkeypatch.setattr(compiled, "BLOCK", 7)
+    cut = run_scenario(sc, loop="compiled")
+    assert whole.n == cut.n
+    for name in whole.names:
+        assert np.array_equal(whole[name], cut[name], equal_nan=True), name
