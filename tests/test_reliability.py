@@ -113,8 +113,13 @@ def test_unexpected_errors_are_one_line(monkeypatch, capsys):
 
 
 def _long_scenario(tmp_path, duration=3600.0):
+    """A long run (with a CTF, so that the compiled loop takes long enough to interrupt: about
+    20 s of wall time for the hour; the engine alone runs an hour in about a second)."""
     f = tmp_path / "long.toml"
-    f.write_text(f'name = "long"\nduration_s = {duration}\n[profiles]\npla_deg = 70.0\n')
+    f.write_text(
+        f'name = "long"\nduration_s = {duration}\n[profiles]\npla_deg = 70.0\n'
+        '[[estimators]]\nkind = "CTF"\n'
+    )
     return f
 
 
@@ -136,7 +141,7 @@ def _start(args, tmp_path):
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_interrupted_simulate_keeps_its_rows(tmp_path, sig):
-    """An interrupted 600 s simulate writes the rows up to the interrupt, readable, marked
+    """An interrupted hour-long simulate writes the rows up to the interrupt, readable, marked
     incomplete, and exits 130."""
     import json
     import signal

@@ -101,15 +101,25 @@ def bench_transient(repeats: int = 5, steps: int = 2000, engine: str | None = No
 
 def bench_loop(repeats: int = 3) -> dict:
     """The whole loop of scenario P1: the real engine, sensors, the baseline control, and both
-    filters side by side (KTF: nominal + onboard model; CTF: onboard model), 30 simulated s."""
+    filters side by side (KTF: nominal + onboard model; CTF: onboard model), 30 simulated s;
+    in the compiled loop (the figure) and in the Python loop (what a plug-in estimator runs in:
+    ``loop_realtime_factor_python``)."""
     from .engine.model import EngineModel
     from .simulation.runner import run_scenario
 
     engine = EngineModel()
-    for _ in range(3):  # warm-up (loads, caches, first calls)
-        run_scenario("P1", engine)
-    rts = [run_scenario("P1", engine).meta["realtime_factor"] for _ in range(repeats)]
-    return {"loop_realtime_factor": round(statistics.median(rts), 1)}
+    res = {}
+    for loop, key in (
+        ("compiled", "loop_realtime_factor"),
+        ("python", "loop_realtime_factor_python"),
+    ):
+        for _ in range(3):  # warm-up (loads, caches, first calls)
+            run_scenario("P1", engine, loop=loop)
+        rts = [
+            run_scenario("P1", engine, loop=loop).meta["realtime_factor"] for _ in range(repeats)
+        ]
+        res[key] = round(statistics.median(rts), 1)
+    return res
 
 
 def bench_montecarlo(runs: int = 8, workers: int = 2) -> dict:

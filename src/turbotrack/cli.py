@@ -152,7 +152,7 @@ def _cmd_simulate(args):
     from .simulation.runner import simulate_command
 
     return simulate_command(
-        args.scenario, args.out, progress=not args.no_progress, engine=args.engine
+        args.scenario, args.out, progress=not args.no_progress, engine=args.engine, loop=args.loop
     )
 
 
@@ -354,6 +354,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--engine", help="engine (packaged name or TOML file) instead of the scenario's own"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--loop",
+        choices=("auto", "compiled", "python"),
+        default=None,
+        help="the sample loop: compiled where every part has a compiled step (auto, the "
+        "default; TURBOTRACK_LOOP overrides it), required, or the Python loop",
+    )
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("bench", help="speed benchmarks (median of repeats, one core)")

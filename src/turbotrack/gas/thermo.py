@@ -110,6 +110,8 @@ def _h_cp(T, far):
     r = _rng(T)
     inv = 1.0 / T
     lnT = math.log(T)
+    if far == 0.0:  # air: the same numbers without the products' terms (x + 0.0 * y == x)
+        return _h_set(H_AIR, r, T, inv, lnT), _cp_set(CP_AIR, r, T, inv)
     w = 1.0 / (1.0 + far)
     hh = (_h_set(H_AIR, r, T, inv, lnT) + far * _h_set(H_DELTA, r, T, inv, lnT)) * w
     c = (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) * w
@@ -121,6 +123,8 @@ def _phi_cp(T, far):
     r = _rng(T)
     inv = 1.0 / T
     lnT = math.log(T)
+    if far == 0.0:
+        return _phi_set(S_AIR, r, T, inv, lnT), _cp_set(CP_AIR, r, T, inv)
     w = 1.0 / (1.0 + far)
     p = (_phi_set(S_AIR, r, T, inv, lnT) + far * _phi_set(S_DELTA, r, T, inv, lnT)) * w
     c = (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) * w
@@ -131,6 +135,8 @@ def _phi_cp(T, far):
 def _cp_dcp(T, far):
     r = _rng(T)
     inv = 1.0 / T
+    if far == 0.0:
+        return _cp_set(CP_AIR, r, T, inv), _dcp_set(DCP_AIR, r, T, inv)
     w = 1.0 / (1.0 + far)
     c = (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) * w
     d = (_dcp_set(DCP_AIR, r, T, inv) + far * _dcp_set(DCP_DELTA, r, T, inv)) * w
@@ -166,6 +172,8 @@ def cp(T, far):
     """
     r = _rng(T)
     inv = 1.0 / T
+    if far == 0.0:
+        return _cp_set(CP_AIR, r, T, inv)
     return (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) / (1.0 + far)
 
 
@@ -179,6 +187,8 @@ def h(T, far):
     r = _rng(T)
     inv = 1.0 / T
     lnT = math.log(T)
+    if far == 0.0:
+        return _h_set(H_AIR, r, T, inv, lnT)
     return (_h_set(H_AIR, r, T, inv, lnT) + far * _h_set(H_DELTA, r, T, inv, lnT)) / (1.0 + far)
 
 
@@ -192,6 +202,8 @@ def phi(T, far):
     r = _rng(T)
     inv = 1.0 / T
     lnT = math.log(T)
+    if far == 0.0:
+        return _phi_set(S_AIR, r, T, inv, lnT)
     return (_phi_set(S_AIR, r, T, inv, lnT) + far * _phi_set(S_DELTA, r, T, inv, lnT)) / (1.0 + far)
 
 

@@ -648,7 +648,7 @@ class _deferred_interrupts:
 
 
 def simulate_command(
-    scenario_path, out_dir=None, *, progress: bool = True, stream=None, engine=None
+    scenario_path, out_dir=None, *, progress: bool = True, stream=None, engine=None, loop=None
 ) -> int:
     """What ``turbotrack simulate SCENARIO [--out DIR]`` does: run the scenario, write
     ``<name>.csv``, ``<name>.parquet``, ``<name>.png`` and ``<name>_summary.json`` in ``out_dir``
@@ -681,7 +681,7 @@ def simulate_command(
     try:
         try:
             model = EngineModel(engine) if engine is not None else None
-            res = run_scenario(sc, model, progress=progress)
+            res = run_scenario(sc, model, progress=progress, loop=loop)
         except (ScenarioError, EngineDefinitionError) as exc:
             _log.error(f"turbotrack simulate: invalid scenario or engine: {exc}")
             return 2
