@@ -167,3 +167,15 @@ def test_blocks_carry_the_state(monkeypatch):
     assert whole.n == cut.n
     for name in whole.names:
         assert np.array_equal(whole[name], cut[name], equal_nan=True), name
+
+
+def test_bad_estimator_loop_keys():
+    base = {"name": "k", "duration_s": 1.0}
+    for est, match in (
+        ({"kind": "CTF", "state": "speeds"}, r"estimators\[0\]\.state"),
+        ({"kind": "KTF", "state": "model"}, "is a CTF setting"),
+        ({"kind": "EKF", "relin_s": -1.0}, r"estimators\[0\]\.relin_s = -1.0 is outside"),
+        ({"kind": "CTF", "relin_s": 0.0}, "is an EKF setting"),
+    ):
+        with pytest.raises(ScenarioError, match=match):
+            parse_scenario(dict(base, estimators=[est]))

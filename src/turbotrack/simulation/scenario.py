@@ -271,7 +271,8 @@ def _estimators(est, health_names) -> tuple:
             kw["bounds"] = (lo, hi)
         for k, owner in (("state", "CTF"), ("relin_s", "EKF")):
             if k in e and kind != owner:
-                raise ScenarioError(f"{where}.{k} is a {owner} setting, not a {kind} one")
+                art = "an" if owner == "EKF" else "a"
+                raise ScenarioError(f"{where}.{k} is {art} {owner} setting, not a {kind} one")
         if "state" in e:
             kw["state"] = _string(e["state"], f"{where}.state", ("internal", "model"))
         if "relin_s" in e:
