@@ -148,9 +148,6 @@ def test_runs_without_a_compiled_step_take_the_python_loop():
         run_scenario(sc, loop="compiled")
     with pytest.raises(ScenarioError, match="loop = 'fast' is not one of"):
         run_scenario(sc, loop="fast")
-    ekf = dict(d, estimators=[{"kind": "EKF"}])  # relin_s = 1 s: redesigns in Python
-    r = run_scenario(parse_scenario(ekf))
-    assert r.meta["loop"] == "python" and "redesigns" in r.meta["loop_python_reason"]
 
 
 def test_blocks_carry_the_state(monkeypatch):
@@ -179,3 +176,19 @@ def test_bad_estimator_loop_keys():
     ):
         with pytest.raises(ScenarioError, match=match):
             parse_scenario(dict(base, estimators=[est]))
+
+
+def test_ekf_gain_redesigns_between_blocks():
+    """An EKF that redesigns its gain every 0.5 s (a trim and a linearization, in Python between
+    kernel blocks) gives the Python loop's rows."""
+    d = _realistic_doc(
+        engine=None,
+        duration_s=2.5,
+        profiles={"pla_deg": [[0.0, 70.0], [1.0, 66.0]]},
+        estimators=[{"kind": "EKF", "relin_s": 0.5}, {"kind": "CTF"}],
+    )
+    d.pop("engine")
+    d["sensors"].pop("faults")
+    a, b, ea, eb = _both(parse_scenario(d))
+    assert ea is None and eb is None
+    _assert_same(a, b)

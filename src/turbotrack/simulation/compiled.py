@@ -2,19 +2,20 @@
 and hands back what the Python loop would have left (rows, errors, the objects' states).
 
 Used by :func:`turbotrack.simulation.runner.run_scenario` when everything in the run has a
-compiled counterpart: the scenario's own estimators of the registered kinds KTF, CTF and EKF
-(the EKF with its stored gain, ``relin_s = 0``: a redesign trims the engine, which stays in
-Python), the baseline control (:class:`~turbotrack.control.SpeedController`,
-:class:`~turbotrack.control.ThrustController`) built by the runner or the open loop, the real
-engine's actuators Wf, A8, Wfab. Otherwise (a user-written estimator or controller, an estimator
-object passed in, an EKF that redesigns) the run takes the Python loop: :func:`why_python` says
-why. ``TURBOTRACK_LOOP=python`` (or ``run_scenario(..., loop="python")``) forces the Python loop.
+compiled counterpart: the scenario's own estimators of the registered kinds KTF, CTF and EKF (an
+EKF that redesigns its gain: the kernel stops after the sample that asks, Python trims and
+linearizes as the filter does, the kernel goes on with the new gain), the baseline control
+(:class:`~turbotrack.control.SpeedController`, :class:`~turbotrack.control.ThrustController`)
+built by the runner or the open loop, the real engine's actuators Wf, A8, Wfab. Otherwise (a
+user-written estimator or controller, estimator objects passed in) the run takes the Python
+loop: :func:`why_python` says why. ``TURBOTRACK_LOOP=python`` (or ``run_scenario(...,
+loop="python")``) forces the Python loop.
 
 Everything that depends on time only is computed here for every sample with the Python loop's own
 functions (profiles, health, flight conditions, PLA schedules, the thrust demand, the sensor
 noise draws in the generator's order), so both loops do the same arithmetic; the kernel does
-what depends on the state. The results agree with the Python loop to rounding (the matrix
-products sum in another order): measured in ``tests/test_compiled_loop.py``.
+what depends on the state, its matrix products through BLAS as numpy's (``loop_kernel._gemv``).
+The rows equal the Python loop's bit for bit (``tests/test_compiled_loop.py``).
 """
 
 from __future__ import annotations
@@ -60,8 +61,6 @@ def why_python(sc, controller, estimators, extra, engine) -> str | None:
     for e in estimators:
         if type(e) not in kinds:
             return f"estimator {e.name} ({type(e).__name__}) has no compiled step"
-        if isinstance(e, ExtendedKalmanFilter) and e.relin_s > 0.0:
-            return f"estimator {e.name}: an EKF that redesigns its gain (relin_s > 0)"
     acts = engine.arch.actuator_names
     if any(a not in ("Wf", "A8", "Wfab") for a in acts):
         return f"actuators {', '.join(acts)}: the compiled loop knows Wf, A8, Wfab"
@@ -174,6 +173,7 @@ class CompiledRun:
         self.ACT = np.zeros(n + 1, dtype=np.int64)
         self.EVENTS = np.zeros((64, 5))
         self.NEV = np.zeros(1)
+        self.RD = np.zeros((max(len(estimators), 1), 2 + len(acts)))
         self.RS = np.array([0.0, 0.0, 0.0, 0.0])
         self.HPC = np.zeros(len(a.health_names))
         self.info = np.zeros(8)
@@ -394,8 +394,9 @@ class CompiledRun:
                 lo, hi = e.lo, e.hi
                 x, nx, nxi = np.concatenate([np.zeros(ns), e.eta]), ns + p, 0
             EI[i, K.EP_TM] = put(EP, tm)
+            relin = e.relin_s if e.kind == "EKF" else 0.0
             EI[i, K.EP_SCAL] = put(
-                EP, [e.dt, e.diverge_limit, e.fault_limit, e.fault_persist_s, lo, hi]
+                EP, [e.dt, e.diverge_limit, e.fault_limit, e.fault_persist_s, lo, hi, relin]
             )
             xi_set = 0.0
             xi = np.zeros(nxi)
@@ -411,6 +412,7 @@ class CompiledRun:
                 float(e._any_held),
                 float(e._any_over),
                 xi_set,
+                getattr(e, "_since", 0.0),
             ]
             EI[i, K.ES_SCAL] = put(ES, scal)
             EI[i, K.ES_TUN] = put(ES, e._tuners)
@@ -437,6 +439,7 @@ class CompiledRun:
                 k1 = min(k + BLOCK, self.n + 1)
                 code, rows = self._block(k, k1)
                 k = rows
+                self._redesign()
                 bar.update(min(rows, self.n))
                 if code != K.OK or rows == self.n + 1:
                     break
@@ -493,6 +496,7 @@ class CompiledRun:
             self.ACT,
             self.EVENTS,
             self.NEV,
+            self.RD,
             self.RS,
             self.HPC,
             self.info,
@@ -502,6 +506,24 @@ class CompiledRun:
             self.u,
             self.cmd,
         )
+
+    def _redesign(self):
+        """The EKF gain redesigns the kernel asked for (ExtendedKalmanFilter._redesign with the
+        inputs, flight condition and tuners of the update that asked), written back into the
+        gain the kernel uses from the next update on."""
+        for i in np.flatnonzero(self.RD[: len(self.ests), 0]).tolist():
+            e = self.ests[i]
+            EI, ES = self.EI, self.ES
+            n = EI[i, K.EI_N]
+            e.eta = ES[EI[i, K.ES_X] + n : EI[i, K.ES_X] + EI[i, K.EI_NA]].copy()
+            e._since = 0.0
+            row = int(self.RD[i, 1])
+            flight = tuple(float(v) for v in self.FCT[row, :3])
+            e._redesign(tuple(float(v) for v in self.RD[i, 2:]), flight)
+            L = np.asarray(e.L, dtype=np.float64)
+            off = EI[i, K.EP_K]
+            self.EP[off : off + L.size] = L.ravel()
+            self.RD[i, 0] = 0.0
 
     def _finish(self, rows):
         """Rows and every object's state back where the Python loop would have left them."""
@@ -566,7 +588,7 @@ class CompiledRun:
                     e.core._xi_prev = get(K.ES_XIP, EI[i, K.EI_N])
             else:
                 e.eta = get(K.ES_X, na)[EI[i, K.EI_N] :]
-                e._since += 0.0
+                e._since = float(ES[ss + 6])
         for j in range(min(int(self.NEV[0]), self.EVENTS.shape[0])):
             i, t, s, dev, gross = self.EVENTS[j]
             e = self.ests[int(i)]

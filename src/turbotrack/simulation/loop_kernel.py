@@ -342,7 +342,7 @@ def _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV):
 
 @_jit
 def _update(
-    f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info
+    f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info, RD
 ):
     """The estimator's _update; the sensors not to use (failed, or held this sample) are
     the mask in its scratch."""
@@ -504,6 +504,17 @@ def _update(
         v = min(max(ES[xo + n + j] + dx[n + j], lo), hi)
         ES[xo + n + j] = v
         ES[tun + j] = v
+    # the gain redesign every relin_s (a trim and a linearization: Python does it between
+    # blocks, with the inputs and flight condition of this update; the gain is first used at
+    # the next update, as in the Python loop)
+    ES[ss + 6] += EP[sc]
+    relin = EP[sc + 6]
+    if relin > 0.0 and ES[ss + 6] >= relin - 1e-9:
+        ES[ss + 6] = 0.0
+        RD[i, 0] = 1.0
+        RD[i, 1] = row
+        for j in range(u.size):
+            RD[i, 2 + j] = u[j]
     return OK
 
 
@@ -533,6 +544,7 @@ def _est_step(
     ym,
     EVENTS,
     NEV,
+    RD,
 ):
     """TrackingFilter.step of estimator i: screening, update, the checks."""
     m = EI[i, EI_M]
@@ -543,7 +555,7 @@ def _est_step(
     if EP[sc + 2] > 0.0 and ES[ss] > 0.0:
         _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV)
     st = _update(
-        f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info
+        f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info, RD
     )
     if st != OK:
         return st
@@ -770,6 +782,7 @@ def run_block(
     ACT,
     EVENTS,
     NEV,
+    RD,
     RS,
     HPC,
     info,
@@ -829,6 +842,7 @@ def run_block(
                     ym,
                     EVENTS,
                     NEV,
+                    RD,
                 )
                 if st != OK:
                     return st, rows
@@ -935,4 +949,7 @@ def run_block(
         RS[0] = info[5]
         RS[1] = info[6]
         RS[2] = row
+        for i in range(ne):
+            if RD[i, 0] != 0.0:
+                return OK, rows  # an EKF gain to redesign before the next sample
     return OK, rows
