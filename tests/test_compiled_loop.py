@@ -47,8 +47,10 @@ def _assert_same(a, b):
     return max(worst.values())
 
 
-@pytest.mark.parametrize("name", ["P1", "P2", "P5"])
-def test_paper_scenarios_match_the_python_loop(name):
+@pytest.mark.parametrize("name", ["P1", "P2", "P5", "B4", "turbojet_P1", "hbtf_P1"])
+def test_packaged_scenarios_match_the_python_loop(name):
+    """The paper's experiments, the noisy Monte Carlo base case and the other architectures
+    (a single-spool turbojet with a CD nozzle, a separate-flow turbofan without A8)."""
     a, b, ea, eb = _both(name)
     assert ea is None and eb is None
     _assert_same(a, b)
