@@ -31,7 +31,8 @@ from ..engine.design import fc_array
 from ..engine.layout import FC_TT
 from ..errors import EnvelopeError
 from ..sensors import SensorError
-from . import loop_kernel as K
+from . import loop_layout as K
+from .loop_kernel import run_block
 from .scenario import Profile
 
 BLOCK = 500  # samples per kernel call (10 s simulated: progress, Ctrl-C between blocks)
@@ -460,7 +461,7 @@ class CompiledRun:
     def _block(self, k0, k1):
         from ..engine.tstep_ptr import tstep_cfunc
 
-        return K.run_block(
+        return run_block(
             tstep_cfunc,
             self.its,
             k0,
