@@ -194,3 +194,24 @@ def test_ekf_gain_redesigns_between_blocks():
     a, b, ea, eb = _both(parse_scenario(d))
     assert ea is None and eb is None
     _assert_same(a, b)
+
+
+@pytest.mark.parametrize("name", ["P2", "P5"])
+def test_compiled_loop_equals_release_0_1(name):
+    """The issue's criterion: the compiled loop against release 0.1's Python loop (golden data
+    taken from 994afb6 by tests/data/golden/make_golden.py; P1's is in test_architectures), 1e-9
+    relative in thrust and tuners, element by element (measured: equal)."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    old = pd.read_parquet(Path(__file__).parent / "data" / "golden" / f"reference_{name}.parquet")
+    assert old.attrs["commit"].startswith("994afb6")
+    new = run_scenario(name, loop="compiled")
+    assert new.meta["loop"] == "compiled" and new.n == len(old)
+    for c in old.columns:
+        x, y = new[c], old[c].to_numpy(float)
+        fin = np.isfinite(y)
+        assert np.array_equal(np.isfinite(x), fin), c
+        rel = np.abs(x[fin] - y[fin]) / np.maximum(np.abs(y[fin]), 1e-300)
+        assert rel.max(initial=0.0) <= TOL, (c, rel.max())

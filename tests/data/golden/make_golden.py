@@ -2,8 +2,9 @@
 
 Run it with the release to freeze on the path, e.g. from a worktree of that release:
     PYTHONPATH=<worktree>/src python tests/data/golden/make_golden.py <commit> tests/data/golden
-Writes reference_design.json (the design point's JSON) and reference_P1.parquet (every column of
-the P1 run: true and estimated thrust, sensors, tuners, inputs).
+Writes reference_design.json (the design point's JSON), reference_P1.parquet (every column of
+the P1 run: true and estimated thrust, sensors, tuners, inputs) and reference_P2.parquet,
+reference_P5.parquet (the true and estimated thrust and the filters' tuners of P2 and P5).
 """
 
 import json
@@ -26,6 +27,19 @@ def main(commit: str, out: str) -> None:
     df.attrs = {"commit": commit}
     df.to_parquet(out / "reference_P1.parquet")
     print("golden data of", commit, "from", turbotrack.__file__, "rows", len(df), "cols", len(df.columns))
+    thrust_and_tuners(commit, out, engine)
+
+
+def thrust_and_tuners(commit, out, engine, names=("P2", "P5")) -> None:
+    """The thrust and tuner columns of the runs ``names`` (the compiled loop's 1e-9 check)."""
+    for name in names:
+        df = run_scenario(load_scenario(name), engine).to_dataframe()
+        keep = [c for c in df.columns if c.startswith("Fn") or c.endswith("_eff")]
+        keep = [c for c in keep if c == "Fn" or c.startswith(("Fn_", "KTF_", "CTF_"))]
+        df = df[["t"] + keep]
+        df.attrs = {"commit": commit}
+        df.to_parquet(out / f"reference_{name}.parquet")
+        print("golden", name, "rows", len(df), "cols", list(df.columns))
 
 
 if __name__ == "__main__":
