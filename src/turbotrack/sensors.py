@@ -159,9 +159,7 @@ class Sensor:
         """The measured value from the engine output vector ``out`` after a step ``dt`` [s]."""
         x = float(out[self.slot])
         if not math.isfinite(x):
-            raise SensorError(
-                f"sensor {self.name} reads a non-finite true value ({x!r}) at t = {t:.3f} s"
-            )
+            raise self.nonfinite_error(t, x)
         if self.lag_s > 0.0:
             if self._y is None:
                 self._y = x
@@ -191,8 +189,17 @@ class Sensor:
                 else:
                     y = 0.0
         if not math.isfinite(y):
-            raise SensorError(f"sensor {self.name} produced a non-finite value at t = {t:.3f} s")
+            raise self.nonfinite_error(t)
         return y
+
+    def nonfinite_error(self, t: float, true_value: float | None = None) -> SensorError:
+        """A non-finite true value (``true_value``) or reading at time t [s]."""
+        if true_value is not None:
+            return SensorError(
+                f"sensor {self.name} reads a non-finite true value ({true_value!r}) "
+                f"at t = {t:.3f} s"
+            )
+        return SensorError(f"sensor {self.name} produced a non-finite value at t = {t:.3f} s")
 
 
 class SensorSet:

@@ -298,9 +298,14 @@ class ThrustController(SpeedController):
             engine, a8_open_at_idle=self.a8_open_at_idle, law=self.law
         )
 
-    def _governor_error(self, pla, meas, air, thrust):
+    @staticmethod
+    def check_thrust_signal(thrust) -> None:
+        """ValueError unless the thrust signal is a finite number."""
         if thrust is None or not math.isfinite(thrust):
             raise ValueError(f"thrust mode needs a finite thrust signal, got {thrust!r}")
+
+    def _governor_error(self, pla, meas, air, thrust):
+        self.check_thrust_signal(thrust)
         dem = self.demand(min(pla, PLA_MAX_DRY), air["alt_m"], air["mach"])
         self.last["Fn_demand"] = dem
         return (dem - thrust) / self.Fnd

@@ -242,28 +242,39 @@ class TrackingFilter(ABC):
         try:
             self._update(y, u, flight)
         except TransientError as exc:
-            raise EstimatorError(
-                f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}", self.t, self.name
-            ) from exc
+            raise self.model_error(exc) from exc
         finally:
             self._failed = failed
         self.t += self.dt
         if not math.isfinite(self._thrust) or not np.isfinite(self._tuners).all():
-            raise EstimatorError(
-                f"{self.name}: non-finite estimate at t = {self.t:.3f} s", self.t, self.name
-            )
+            raise self.nonfinite_error()
         a = np.abs(self._innovation)
         worst = float(a.max())
         if worst > self.diverge_limit:
-            k = int(np.argmax(a))
-            raise EstimatorError(
-                f"{self.name}: tracking error diverged at t = {self.t:.3f} s: "
-                f"{self.sensor_names[k]} off by {100 * worst:.1f} % (limit "
-                f"{100 * self.diverge_limit:.0f} %)",
-                self.t,
-                self.name,
-            )
+            raise self.diverged_error(int(np.argmax(a)), worst)
         return self._thrust
+
+    # the errors of a step (also raised for the compiled loop, simulation/compiled.py)
+    def model_error(self, exc) -> EstimatorError:
+        """The onboard model's step failed with ``exc`` (a TransientError)."""
+        return EstimatorError(
+            f"{self.name}: onboard model failed at t = {self.t:.3f} s: {exc}", self.t, self.name
+        )
+
+    def nonfinite_error(self) -> EstimatorError:
+        return EstimatorError(
+            f"{self.name}: non-finite estimate at t = {self.t:.3f} s", self.t, self.name
+        )
+
+    def diverged_error(self, k: int, worst: float) -> EstimatorError:
+        """Sensor k's innovation (tracking error) is ``worst``, beyond ``diverge_limit``."""
+        return EstimatorError(
+            f"{self.name}: tracking error diverged at t = {self.t:.3f} s: "
+            f"{self.sensor_names[k]} off by {100 * worst:.1f} % (limit "
+            f"{100 * self.diverge_limit:.0f} %)",
+            self.t,
+            self.name,
+        )
 
     def _screen(self, y) -> None:
         """Sensor-fault screening before the update, against the filter's last model output y_m.

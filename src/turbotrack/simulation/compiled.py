@@ -30,7 +30,6 @@ from ..control.schedules import PLA_MAX_DRY, ab_fraction, theta2
 from ..engine.design import fc_array
 from ..engine.layout import FC_TT
 from ..errors import EnvelopeError
-from ..sensors import SensorError
 from . import loop_layout as K
 from .loop_kernel import run_block
 from .scenario import Profile
@@ -172,7 +171,8 @@ class CompiledRun:
             AD[7] = np.nan if act_dyn.y["A8"] is None else act_dyn.y["A8"]
         self.AD = AD
         self.ACT = np.zeros(n + 1, dtype=np.int64)
-        self.EVENTS = np.zeros((64, 5))
+        # a sensor is declared failed once per estimator at most: room for every declaration
+        self.EVENTS = np.zeros((max(1, sum(len(e.sensor_names) for e in estimators)), 5))
         self.NEV = np.zeros(1)
         self.RD = np.zeros((max(len(estimators), 1), 2 + len(acts)))
         self.RS = np.array([0.0, 0.0, 0.0, 0.0])
@@ -255,6 +255,7 @@ class CompiledRun:
         ss = sensors.sensors
         SP = np.zeros((len(ss), K.SP_W))
         faults = []
+        self._fault_of = []
         code = {"none": 0, "gaussian": 1, "uniform": 2}
         for s, sn in enumerate(ss):
             SP[s] = (
@@ -268,8 +269,9 @@ class CompiledRun:
                 sn.quantum,
             )
             kinds = ("bias", "drift", "stuck", "dropout")
-            for f in sn.faults:
+            for j, f in enumerate(sn.faults):
                 faults.append((s, kinds.index(f.kind), f.t_s, f.value, f.duration_s, 0.0, 0.0))
+                self._fault_of.append((sn, j))  # row -> (sensor, its index in Sensor._stuck)
         self.SP = SP
         self.SF = np.array(faults, dtype=np.float64).reshape(len(faults), K.SF_W)
         self.LAG = np.array([np.nan if sn._y is None else sn._y for sn in ss], dtype=np.float64)
@@ -424,7 +426,8 @@ class CompiledRun:
             EI[i, K.ES_X] = put(ES, np.asarray(x, float)[:nx])
             EI[i, K.ES_XI] = put(ES, xi)
             EI[i, K.ES_XIP] = put(ES, xip)
-            EI[i, K.ES_SCR] = put(ES, np.zeros(3 * m + nx + nxi + p + 1))
+            w = max(EI[i, K.EI_NA], EI[i, K.EI_N], p, m)
+            EI[i, K.ES_SCR] = put(ES, np.zeros(2 * m + 3 * w))  # see loop_estimators._update
         self.EI = np.ascontiguousarray(EI)
         self.ESN = np.array(ESN, dtype=np.int64)
         self.EP = np.array(EP + [0.0], dtype=np.float64)
@@ -540,11 +543,9 @@ class CompiledRun:
         sim.last_iterations, sim.last_evaluations = int(self.RS[0]), int(self.RS[1])
         for s, sn in enumerate(self.sensors.sensors):
             sn._y = None if math.isnan(self.LAG[s]) else float(self.LAG[s])
-        for f, row in enumerate(self.SF):
+        for (sn, j), row in zip(self._fault_of, self.SF):
             if row[5] != 0.0:  # a stuck value, as Sensor._stuck holds it
-                sn = self.sensors.sensors[int(row[0])]
-                k = [g for g, ff in enumerate(self.SF) if int(ff[0]) == int(row[0])].index(f)
-                sn._stuck[k] = float(row[6])
+                sn._stuck[j] = float(row[6])
         c = self.ctrl
         if c is not None:
             CS = self.CS
@@ -604,61 +605,34 @@ class CompiledRun:
 
     def _error(self, code, k):
         """The exception the Python loop raises for the kernel's stop ``code`` at sample k."""
-        from ..estimation.base import EstimatorError
 
         info = self.info
         t = float(self.ts[k])
-        names = self.sensors.names
-        if code == K.ERR_SENSOR_TRUE:
-            x = float(info[1])
-            return SensorError(
-                f"sensor {names[int(info[0])]} reads a non-finite true value ({x!r}) "
-                f"at t = {t:.3f} s"
-            )
-        if code == K.ERR_SENSOR_OUT:
-            return SensorError(
-                f"sensor {names[int(info[0])]} produced a non-finite value at t = {t:.3f} s"
-            )
+        if code in (K.ERR_SENSOR_TRUE, K.ERR_SENSOR_OUT):
+            sn = self.sensors.sensors[int(info[0])]
+            return sn.nonfinite_error(t, float(info[1]) if code == K.ERR_SENSOR_TRUE else None)
         if code in (K.ERR_EST_MODEL, K.ERR_EST_NONFINITE, K.ERR_EST_DIVERGED):
             e = self.ests[int(info[0])]
             if code == K.ERR_EST_MODEL:
                 s = self.sims[int(info[1])]
                 st = int(info[3])
                 exc = s.surge_error(int(info[2])) if st == 6 else s.step_error(st)
-                err = EstimatorError(
-                    f"{e.name}: onboard model failed at t = {e.t:.3f} s: {exc}", e.t, e.name
-                )
+                err = e.model_error(exc)
                 err.__cause__ = exc
                 return err
             if code == K.ERR_EST_NONFINITE:
-                return EstimatorError(
-                    f"{e.name}: non-finite estimate at t = {e.t:.3f} s", e.t, e.name
-                )
-            worst = float(info[2])
-            return EstimatorError(
-                f"{e.name}: tracking error diverged at t = {e.t:.3f} s: "
-                f"{e.sensor_names[int(info[1])]} off by {100 * worst:.1f} % (limit "
-                f"{100 * e.diverge_limit:.0f} %)",
-                e.t,
-                e.name,
-            )
+                return e.nonfinite_error()
+            return e.diverged_error(int(info[1]), float(info[2]))
         if code == K.ERR_THRUST_SIGNAL:
-            raise ValueError(f"thrust mode needs a finite thrust signal, got {float(info[0])!r}")
+            ThrustController.check_thrust_signal(float(info[0]))  # raises its ValueError
         sim = self.sim
-        if code == K.ERR_HEALTH:
-            return EnvelopeError(f"non-finite health vector at t = {sim.t:.3f} s")
-        if code == K.ERR_INPUT:
-            name = ("Wf", "A8", "Wfab")[int(info[0])]
-            v = float(info[1])
-            if int(info[2]) == 1:
-                return EnvelopeError(
-                    f"input {name} at t = {sim.t:.3f} s: engine "
-                    f"{sim.arch.name!r} has no such actuator (actuators: "
-                    f"{', '.join(sim.arch.actuator_names)})"
-                )
-            return EnvelopeError(
-                f"input {name.lower()} = {v!r} at t = {sim.t:.3f} s must be finite and positive"
-            )
+        try:  # the engine's own checks raise the Python loop's errors
+            if code == K.ERR_HEALTH:
+                sim.set_health(self.HPC.copy())
+            elif code == K.ERR_INPUT:
+                sim.set_inputs(**{("wf", "a8", "wfab")[int(info[0])]: float(info[1])})
+        except EnvelopeError as exc:
+            return exc
         st = int(info[3])
         return sim.surge_error(int(info[2])) if st == 6 else sim.step_error(st)
 

@@ -3,8 +3,11 @@
 
 An engine (0 the real one, then the estimators' onboard models) is a slice of the concatenated
 buffers ``FB``, ``MB``, ``TAB``, ``IX``, stepped in place through the C callback of
-:mod:`turbotrack.engine.tstep_ptr`. An estimator's parameters, state and scratch are slices of
-``EP`` and ``ES`` at the offsets of its row in ``EI`` (:mod:`loop_layout`). Each function
+:mod:`turbotrack.engine.tstep_ptr`; ``G = (f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)``
+bundles them (the callback, its int64[2] of iterations and evaluations, the engine table, the
+buffers, heat-soak and surge tables). An estimator's parameters, state and scratch are slices of
+``EP`` and ``ES`` at the offsets of its row in ``EI``; ``S = (EI, ESN, EP, ES)``
+(:mod:`loop_layout`). Nothing here allocates: matrix products write into the scratch. Each function
 follows its Python counterpart (``TrackingFilter.step`` and ``_screen``, the filters'
 ``_update``, ``OnboardModel.advance``, ``TransientEngine.advance``) operation for operation.
 """
@@ -68,15 +71,14 @@ def _mat(EP, off, r, c):
 
 
 @_jit
-def _gemv(A, x):
-    """A @ x as numpy computes it (BLAS gemv; a one-row matrix as a dot product), so that the
-    compiled loop rounds as the Python loop does: a closed loop through the Newton solves
+def _gemv(A, x, out):
+    """out = A @ x as numpy computes it (BLAS gemv; a one-row matrix as a dot product), so that
+    the compiled loop rounds as the Python loop does: a closed loop through the Newton solves
     amplifies a difference in the last bit to 1e-8 or more within seconds."""
     if A.shape[0] == 1:
-        y = np.empty(1)
-        y[0] = np.dot(A[0], x)
-        return y
-    return np.dot(A, x)
+        out[0] = np.dot(A[0], x)
+    else:
+        np.dot(A, x, out)
 
 
 # ------------------------------------------------------------------ engines
@@ -103,10 +105,11 @@ def _out(FB, EN, e):
 
 
 @_jit
-def _eng_step(f, e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its):
-    """TransientEngine.advance of engine e (the step ``f``, tstep_ptr.tstep_cfunc; heat soak;
-    the surge check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index
-    in info[2]); info[5], info[6] the step's iterations and evaluations."""
+def _eng_step(G, e, info):
+    """TransientEngine.advance of engine e (tstep through the callback; heat soak; the surge
+    check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index in info[2]);
+    info[5], info[6] the step's iterations and evaluations."""
+    f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL = G
     fb = _fb(FB, EN, e)
     mb = MB[EN[e, 2] : EN[e, 2] + EN[e, 3]]
     tab = TAB[EN[e, 4] : EN[e, 4] + EN[e, 5]]
@@ -153,8 +156,9 @@ def _eng_step(f, e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its):
 
 
 @_jit
-def _set_flight(FB, EN, EF, e, FCT, row):
+def _set_flight(G, e, FCT, row):
     """set_flight_condition: the fc vector rebuilt only when the key (alt, mach, dT) changes."""
+    EN, EF, FB = G[2], G[3], G[4]
     alt, mach, dT = FCT[row, 0], FCT[row, 1], FCT[row, 2]
     if alt != EF[e, 3] or mach != EF[e, 4] or dT != EF[e, 5]:
         fb = _fb(FB, EN, e)
@@ -167,22 +171,20 @@ def _set_flight(FB, EN, EF, e, FCT, row):
 
 
 @_jit
-def _advance_model(
-    f, its, i, e, V, vo, nv, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
-):
+def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     """OnboardModel.advance: the inputs u, the flight condition, health = matrix @ tuners
-    (V[vo:vo+nv]; nv = 0: health unchanged), one step."""
-    fb = _fb(FB, EN, e)
+    (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
+    EI, EP, ES = S[0], S[2], S[3]
+    fb = _fb(G[4], G[2], e)
     o = _offs(fb)
     o_u, o_hp = o[2], o[4]
     for j in range(int(fb[6])):
         fb[o_u + j] = u[j]
-    _set_flight(FB, EN, EF, e, FCT, row)
+    _set_flight(G, e, FCT, row)
     if nv > 0:
-        hp = _gemv(_mat(EP, EI[i, EP_TM], int(fb[4]), nv), V[vo : vo + nv])
-        for r in range(hp.size):
-            fb[o_hp + r] = hp[r]
-    st = _eng_step(f, e, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its)
+        nhp = int(fb[4])
+        _gemv(_mat(EP, EI[i, EP_TM], nhp, nv), ES[vo : vo + nv], fb[o_hp : o_hp + nhp])
+    st = _eng_step(G, e, info)
     if st != 0:
         info[0] = i
         info[1] = e
@@ -195,17 +197,19 @@ def _advance_model(
 
 
 @_jit
-def _model_outputs(i, EI, ESN, EP, ES, FB, EN, ym):
+def _model_outputs(G, S, i, ym):
     """The estimator's prediction of its sensors (model_outputs) into ym[0:m]."""
+    EN, FB = G[2], G[4]
+    EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     so = EI[i, EI_SENS] + m
     if EI[i, EI_KIND] == KIND_KTF and EI[i, EI_MODE] == 1:
         out = _out(FB, EN, EI[i, EI_ENG_A])
         na = EI[i, EI_NA]
         xo = EI[i, ES_X]
-        cx = _gemv(_mat(EP, EI[i, EP_CBAR], m, na), ES[xo : xo + na])
+        _gemv(_mat(EP, EI[i, EP_CBAR], m, na), ES[xo : xo + na], ym[:m])
         for r in range(m):
-            ym[r] = out[ESN[so + r]] * (1.0 + cx[r])
+            ym[r] = out[ESN[so + r]] * (1.0 + ym[r])
     else:
         e = EI[i, EI_ENG_B] if EI[i, EI_KIND] == KIND_KTF else EI[i, EI_ENG_A]
         out = _out(FB, EN, e)
@@ -214,14 +218,15 @@ def _model_outputs(i, EI, ESN, EP, ES, FB, EN, ym):
 
 
 @_jit
-def _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV):
+def _screen(G, S, i, y, ym, EVENTS, NEV):
     """TrackingFilter._screen (see there), against the model outputs before the update."""
+    EI, EP, ES = S[0], S[2], S[3]
     m = EI[i, EI_M]
     sc = EI[i, EP_SCAL]
     ss = EI[i, ES_SCAL]
     dt, div, lim, persist = EP[sc], EP[sc + 1], EP[sc + 2], EP[sc + 3]
     fail, held, over = EI[i, ES_FAIL], EI[i, ES_HELD], EI[i, ES_OVER]
-    _model_outputs(i, EI, ESN, EP, ES, FB, EN, ym)
+    _model_outputs(G, S, i, ym)
     if ES[ss + 2] == 0.0:
         usual = True
         for r in range(m):
@@ -282,11 +287,12 @@ def _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV):
 
 
 @_jit
-def _update(
-    f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info, RD
-):
-    """The estimator's _update; the sensors not to use (failed, or held this sample) are
-    the mask in its scratch."""
+def _update(G, S, i, y, u, FCT, row, info, RD):
+    """The estimator's _update; the sensors not to use (failed, or held this sample) are the
+    mask at the head of its scratch: [mask (m), residual (m), tt, g1, g2 (w each)],
+    w = max(na, n, p, m)."""
+    EN, FB = G[2], G[4]
+    EI, ESN, EP, ES = S
     kind = EI[i, EI_KIND]
     m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
     so = EI[i, EI_SENS] + m
@@ -299,33 +305,14 @@ def _update(
         off = ES[fail + r] != 0.0 or (use_held and ES[held + r] != 0.0)
         ES[scr + r] = 1.0 if off else 0.0
         anyf = anyf or off
+    w = max(max(na, n), max(p, m))
     rr = scr + m  # the residual / tracking error [m]
-    tt = scr + 2 * m  # a temporary [max(na, m)]
+    tt = rr + m  # a temporary [w]
+    g1 = tt + w  # matrix products [w]
+    g2 = g1 + w
     if kind == KIND_KTF:
         ea = EI[i, EI_ENG_A]
-        st = _advance_model(
-            f,
-            its,
-            i,
-            ea,
-            ES,
-            0,
-            0,
-            EI,
-            EP,
-            FB,
-            EN,
-            EF,
-            MB,
-            TAB,
-            IX,
-            ETAB,
-            ESTALL,
-            u,
-            FCT,
-            row,
-            info,
-        )
+        st = _advance_model(G, S, i, ea, 0, 0, u, FCT, row, info)
         if st != OK:
             return st
         out = _out(FB, EN, ea)
@@ -333,66 +320,40 @@ def _update(
             yn = out[ESN[so + r]]
             ES[rr + r] = (y[r] - yn) / yn
         xhat = ES[xo : xo + na]
-        cx = _gemv(_mat(EP, EI[i, EP_CBAR], m, na), xhat)
+        _gemv(_mat(EP, EI[i, EP_CBAR], m, na), xhat, ES[g1 : g1 + m])  # Cbar xhat
         if anyf:  # a failed sensor is replaced by the filter's prediction Cbar xhat
             for r in range(m):
                 if ES[scr + r] != 0.0:
-                    ES[rr + r] = cx[r]
+                    ES[rr + r] = ES[g1 + r]
         for r in range(m):
-            ES[inn + r] = ES[rr + r] - cx[r]
+            ES[inn + r] = ES[rr + r] - ES[g1 + r]
         phi = _mat(EP, EI[i, EP_PHI], na, na)
         if EI[i, EI_DESIGN] == 0:  # xhat = Phi xhat + Gamma r
-            a1 = _gemv(phi, xhat)
-            a2 = _gemv(_mat(EP, EI[i, EP_GAM], na, m), ES[rr : rr + m])
+            _gemv(phi, xhat, ES[tt : tt + na])
+            _gemv(_mat(EP, EI[i, EP_GAM], na, m), ES[rr : rr + m], ES[g2 : g2 + na])
             for a in range(na):
-                ES[xo + a] = a1[a] + a2[a]
+                ES[xo + a] = ES[tt + a] + ES[g2 + a]
         else:  # xpost = xhat + K innovation; xhat = Phi_p xpost
-            ki = _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m])
+            _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g2 : g2 + na])
             for a in range(na):
-                ES[tt + a] = ES[xo + a] + ki[a]
-            xn = _gemv(phi, ES[tt : tt + na])
-            for a in range(na):
-                ES[xo + a] = xn[a]
+                ES[tt + a] = ES[xo + a] + ES[g2 + a]
+            _gemv(phi, ES[tt : tt + na], xhat)
         for j in range(p):
             ES[tun + j] = ES[xo + n + j]
         if EI[i, EI_MODE] == 0:
             eb = EI[i, EI_ENG_B]
-            st = _advance_model(
-                f,
-                its,
-                i,
-                eb,
-                ES,
-                tun,
-                p,
-                EI,
-                EP,
-                FB,
-                EN,
-                EF,
-                MB,
-                TAB,
-                IX,
-                ETAB,
-                ESTALL,
-                u,
-                FCT,
-                row,
-                info,
-            )
+            st = _advance_model(G, S, i, eb, tun, p, u, FCT, row, info)
             if st != OK:
                 return st
             ES[ss + 1] = _out(FB, EN, eb)[EN[eb, 14]]
         else:
-            z = _gemv(_mat(EP, EI[i, EP_CZ], 1, na), ES[xo : xo + na])
-            ES[ss + 1] = out[EN[ea, 14]] * (1.0 + z[0])
+            _gemv(_mat(EP, EI[i, EP_CZ], 1, na), xhat, ES[g1 : g1 + 1])
+            ES[ss + 1] = out[EN[ea, 14]] * (1.0 + ES[g1])
         return OK
     # CTF and EKF: one onboard model, driven by the current tuner estimates
     ea = EI[i, EI_ENG_A]
     vo = xo + (n if kind == KIND_EKF else 0)
-    st = _advance_model(
-        f, its, i, ea, ES, vo, p, EI, EP, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, u, FCT, row, info
-    )
+    st = _advance_model(G, S, i, ea, vo, p, u, FCT, row, info)
     if st != OK:
         return st
     out = _out(FB, EN, ea)
@@ -406,7 +367,6 @@ def _update(
     lo, hi = EP[sc + 4], EP[sc + 5]
     if kind == KIND_CTF:
         dt = EP[sc]
-        ke, kx = EI[i, EP_K], EI[i, EP_KX]
         xi, xip = EI[i, ES_XI], EI[i, ES_XIP]
         if EI[i, EI_MODE] == 1:  # the onboard model's own speed deviation
             fb = _fb(FB, EN, ea)
@@ -420,29 +380,29 @@ def _update(
         # eta = clip(eta + dt Ke e + Kx (xi - xi_prev))
         for j in range(n):
             ES[tt + j] = ES[xi + j] - ES[xip + j]
-        s1 = _gemv(_mat(EP, ke, p, m), ES[inn : inn + m])
-        s2 = _gemv(_mat(EP, kx, p, n), ES[tt : tt + n])
+        _gemv(_mat(EP, EI[i, EP_K], p, m), ES[inn : inn + m], ES[g1 : g1 + p])
+        _gemv(_mat(EP, EI[i, EP_KX], p, n), ES[tt : tt + n], ES[g2 : g2 + p])
         for a in range(p):
-            v = ES[xo + a] + dt * s1[a] + s2[a]
+            v = ES[xo + a] + dt * ES[g1 + a] + ES[g2 + a]
             ES[xo + a] = min(max(v, lo), hi)
         for j in range(n):
             ES[xip + j] = ES[xi + j]
         if EI[i, EI_MODE] == 0:  # xi = Phi xi + Gam eta
-            a1 = _gemv(_mat(EP, EI[i, EP_PHI], n, n), ES[xi : xi + n])
-            a2 = _gemv(_mat(EP, EI[i, EP_GAM], n, p), ES[xo : xo + p])
+            _gemv(_mat(EP, EI[i, EP_PHI], n, n), ES[xi : xi + n], ES[g1 : g1 + n])
+            _gemv(_mat(EP, EI[i, EP_GAM], n, p), ES[xo : xo + p], ES[g2 : g2 + n])
             for a in range(n):
-                ES[xi + a] = a1[a] + a2[a]
+                ES[xi + a] = ES[g1 + a] + ES[g2 + a]
         for j in range(p):
             ES[tun + j] = ES[xo + j]
         return OK
     # EKF with its stored gain L: the correction [dN (n shafts), d_eta (p)] = L e
-    dx = _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m])
+    _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g1 : g1 + na])
     fb = _fb(FB, EN, ea)
     for j in range(n):
-        fb[8 + j] = fb[8 + j] * (1.0 + dx[j])
+        fb[8 + j] = fb[8 + j] * (1.0 + ES[g1 + j])
     fb[_offs(fb)[17] + 2] = 0.0  # the N setter: x/out no longer a converged solution
     for j in range(p):
-        v = min(max(ES[xo + n + j] + dx[n + j], lo), hi)
+        v = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
         ES[xo + n + j] = v
         ES[tun + j] = v
     # the gain redesign every relin_s (a trim and a linearization: Python does it between
@@ -460,44 +420,17 @@ def _update(
 
 
 @_jit
-def _est_step(
-    f,
-    its,
-    i,
-    meas,
-    u,
-    FCT,
-    row,
-    EI,
-    ESN,
-    EP,
-    ES,
-    FB,
-    EN,
-    EF,
-    MB,
-    TAB,
-    IX,
-    ETAB,
-    ESTALL,
-    info,
-    y,
-    ym,
-    EVENTS,
-    NEV,
-    RD,
-):
+def _est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
     """TrackingFilter.step of estimator i: screening, update, the checks."""
+    EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     s0 = EI[i, EI_SENS]
     for r in range(m):
         y[r] = meas[ESN[s0 + r]]
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     if EP[sc + 2] > 0.0 and ES[ss] > 0.0:
-        _screen(i, y, EI, ESN, EP, ES, FB, EN, ym, EVENTS, NEV)
-    st = _update(
-        f, its, i, y, u, FCT, row, EI, ESN, EP, ES, FB, EN, EF, MB, TAB, IX, ETAB, ESTALL, info, RD
-    )
+        _screen(G, S, i, y, ym, EVENTS, NEV)
+    st = _update(G, S, i, y, u, FCT, row, info, RD)
     if st != OK:
         return st
     ES[ss] += EP[sc]

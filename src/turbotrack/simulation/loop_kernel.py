@@ -314,6 +314,8 @@ def run_block(
     recorded so far); RS holds what carries over: iterations and evaluations of the last step,
     the flight-key row of the real engine's last step."""
     dt = CP[C_DT]
+    G = (f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)  # the engines (loop_estimators)
+    S = (EI, ESN, EP, ES)  # the estimators
     ne = EI.shape[0]
     nact = ACTM.size
     rows = k0
@@ -335,33 +337,7 @@ def run_block(
                 u[j] = fb0[o_u + j]
             prow = int(RS[2])
             for i in range(ne):
-                st = _est_step(
-                    f,
-                    its,
-                    i,
-                    meas,
-                    u,
-                    FCT,
-                    prow,
-                    EI,
-                    ESN,
-                    EP,
-                    ES,
-                    FB,
-                    EN,
-                    EF,
-                    MB,
-                    TAB,
-                    IX,
-                    ETAB,
-                    ESTALL,
-                    info,
-                    y,
-                    ym,
-                    EVENTS,
-                    NEV,
-                    RD,
-                )
+                st = _est_step(G, S, i, meas, u, FCT, prow, info, y, ym, EVENTS, NEV, RD)
                 if st != OK:
                     return st, rows
         src = RI[RI_SRC]
@@ -404,7 +380,7 @@ def run_block(
             for j in range(m):
                 TABLE[k, c] = ES[EI[i, ES_INN] + j]
                 c += 1
-            _model_outputs(i, EI, ESN, EP, ES, FB, EN, ym)
+            _model_outputs(G, S, i, ym)
             for j in range(m):
                 TABLE[k, c] = ym[j]
                 c += 1
@@ -418,7 +394,7 @@ def run_block(
             return OK, rows
         # the real engine over [t_k, t_k+1]
         row = KT[k, K_KEY]
-        _set_flight(FB, EN, EF, 0, FCT, row)
+        _set_flight(G, 0, FCT, row)
         fb0 = _fb(FB, EN, 0)
         o = _offs(fb0)
         o_u, o_hp = o[2], o[4]
@@ -460,7 +436,7 @@ def run_block(
                 info[2] = 0
                 return ERR_INPUT, rows
             fb0[o_u + slot] = v
-        st = _eng_step(f, 0, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL, info, its)
+        st = _eng_step(G, 0, info)
         if st != 0:
             info[3] = st
             return ERR_ENGINE, rows
