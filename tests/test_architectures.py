@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import golden_compare
 from turbotrack import EngineDefinitionError, EngineModel, parse_engine
 from turbotrack.engine.definition import packaged_engine_text
 from turbotrack.engine.transient import TransientEngine
@@ -18,8 +19,8 @@ from turbotrack.gas.thermo import h
 from turbotrack.simulation import load_scenario, run_scenario
 from turbotrack.simulation.scenario import Profile
 
-GOLDEN = Path(__file__).parent / "data" / "golden"
-GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1 (tests/data/golden)
+GOLDEN = golden_compare.GOLDEN
+GOLDEN_COMMIT = golden_compare.GOLDEN_COMMIT  # release 0.1 (tests/data/golden)
 
 
 @pytest.fixture(scope="module")
@@ -52,23 +53,18 @@ def test_reference_design_point_equals_release_0_1(engines):
 
 
 def test_reference_p1_equals_release_0_1(engines):
+    """Every column of P1 against release 0.1's: to 1e-9 on the golden data's platform
+    (measured: equal), by the cross-platform criteria of tests/golden_compare.py elsewhere."""
     old = pd.read_parquet(GOLDEN / "reference_P1.parquet")
     assert old.attrs["commit"] == GOLDEN_COMMIT
     new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe()
     renamed = {"HPC_SM": "hpc_SM"}  # the only column renamed in 0.2 (element names)
-    worst = 0.0
     for c in old.columns:
-        a = new[renamed.get(c, c)]
         if old[c].dtype.kind not in "fiu":
+            a = new[renamed.get(c, c)]
             assert (a.astype(str).to_numpy() == old[c].astype(str).to_numpy()).all(), c
-            continue
-        x, y = a.to_numpy(float), old[c].to_numpy(float)
-        fin = np.isfinite(y)
-        assert np.array_equal(np.isfinite(x), fin), c
-        if fin.any():
-            rel = np.max(np.abs(x[fin] - y[fin]) / np.maximum(np.abs(y[fin]), 1e-300))
-            assert rel <= 1e-8, (c, rel)
-            worst = max(worst, rel)
+    _, bad = golden_compare.compare(new, old, renamed)
+    assert not bad, bad
     assert len(old) == len(new) == 1501
 
 

@@ -6,6 +6,8 @@ arithmetic (the matrix products through BLAS as numpy does them), so every colum
 machine.
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -200,18 +202,43 @@ def test_ekf_gain_redesigns_between_blocks():
 def test_compiled_loop_equals_release_0_1(name):
     """The issue's criterion: the compiled loop against release 0.1's Python loop (golden data
     taken from 994afb6 by tests/data/golden/make_golden.py; P1's is in test_architectures), 1e-9
-    relative in thrust and tuners, element by element (measured: equal)."""
-    from pathlib import Path
-
+    relative in thrust and tuners, element by element, on the golden data's platform (measured:
+    equal); elsewhere by the cross-platform criteria of tests/golden_compare.py."""
     import pandas as pd
 
-    old = pd.read_parquet(Path(__file__).parent / "data" / "golden" / f"reference_{name}.parquet")
-    assert old.attrs["commit"].startswith("994afb6")
+    import golden_compare
+
+    old = pd.read_parquet(golden_compare.GOLDEN / f"reference_{name}.parquet")
+    assert old.attrs["commit"] == golden_compare.GOLDEN_COMMIT
     new = run_scenario(name, loop="compiled")
     assert new.meta["loop"] == "compiled" and new.n == len(old)
-    for c in old.columns:
-        x, y = new[c], old[c].to_numpy(float)
-        fin = np.isfinite(y)
-        assert np.array_equal(np.isfinite(x), fin), c
-        rel = np.abs(x[fin] - y[fin]) / np.maximum(np.abs(y[fin]), 1e-300)
-        assert rel.max(initial=0.0) <= TOL, (c, rel.max())
+    _, bad = golden_compare.compare(new, old)
+    assert not bad, bad
+
+
+def test_golden_criteria_can_fail():
+    """The comparison of tests/golden_compare.py catches a change a model change would make (a
+    1e-6 relative thrust offset) on either platform, and a last-bit one on the same platform."""
+    import pandas as pd
+
+    import golden_compare
+
+    old = pd.read_parquet(golden_compare.GOLDEN / "reference_P2.parquet")
+    same = golden_compare.same_platform(old.attrs["platform"])
+    new = {c: old[c].to_numpy(float).copy() for c in old.columns}
+    assert golden_compare.compare(new, old) == (same, [])
+    new["Fn_CTF"] *= 1.0 + 1e-6
+    assert [b[0] for b in golden_compare.compare(new, old)[1]] == ["Fn_CTF"]
+    new["Fn_CTF"] = old["Fn_CTF"].to_numpy(float)
+    new["CTF_hpc_eff"] = new["CTF_hpc_eff"] + 1e-3 * np.abs(new["CTF_hpc_eff"]).max()
+    new["Fn"] = new["Fn"] * (1.0 + 1e-8)
+    assert {b[0] for b in golden_compare.compare(new, old)[1]} == {"CTF_hpc_eff", "Fn"}
+    # 2e-9 everywhere: too much for the real engine's columns on any platform, within the
+    # filters' cross-platform bounds
+    new = {c: old[c].to_numpy(float) * (1.0 + 2e-9) for c in old.columns}
+    other = old.copy()
+    other.attrs = dict(old.attrs, platform=json.dumps({"cpu": "another"}))
+    engine_cols = {"t", "Fn"}  # Fn_demand is not finite in P2 (speed control)
+    assert {b[0] for b in golden_compare.compare(new, other)[1]} == engine_cols
+    if same:
+        assert len(golden_compare.compare(new, old)[1]) > len(engine_cols)

@@ -113,11 +113,13 @@ def test_unexpected_errors_are_one_line(monkeypatch, capsys):
 
 
 def _long_scenario(tmp_path, duration=3600.0):
-    """A long run (with a CTF, so that the compiled loop takes long enough to interrupt: about
-    20 s of wall time for the hour; the engine alone runs an hour in about a second)."""
+    """A long run that the compiled loop takes long enough over to be interrupted: a CTF on
+    noisy sensors (without noise the loop settles on an exact fixed point, where the engine step
+    skips its solves and the hour passes in about a second; with it, about 25 s of wall time)."""
     f = tmp_path / "long.toml"
     f.write_text(
         f'name = "long"\nduration_s = {duration}\n[profiles]\npla_deg = 70.0\n'
+        '[sensors]\nnoise = "uniform"\namplitude = 0.005\nseed = 4\n'
         '[[estimators]]\nkind = "CTF"\n'
     )
     return f
