@@ -77,13 +77,25 @@ def test_bench_json(capsys, monkeypatch):
     import turbotrack.bench as b
     import turbotrack.study.paper as sp
 
-    monkeypatch.setattr(b, "bench_compile", lambda: 0.0)  # measured for real by `turbotrack bench`
+    monkeypatch.setattr(b, "bench_compile", lambda loop=False: 0.0)  # real in `turbotrack bench`
     monkeypatch.setattr(sp, "bench_paper", lambda: 0.0)  # likewise (the full study, ~10-30 s)
     monkeypatch.setattr(b, "bench_montecarlo", lambda: {"montecarlo_runs_per_min": 0.0})
     d = _json(capsys, ["bench", "--json", "--repeats", "1"])
     assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
+    assert "compile_loop_s" in d
     assert d["step_us"] > 0 and d["engine_realtime_factor"] > 0 and d["loop_realtime_factor"] > 0
     assert "paper_study_s" in d
+
+
+def test_bench_compile_loop_code_runs():
+    """The code whose cold-cache time is ``compile_loop_s`` runs (here on the warm cache)."""
+    import subprocess
+    import sys
+
+    import turbotrack.bench as b
+
+    p = subprocess.run([sys.executable, "-c", b._LOOP_CODE], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
 
 
 def test_run(tmp_path, capsys):

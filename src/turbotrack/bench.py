@@ -1,8 +1,11 @@
 """The benchmark command (``turbotrack bench``): speed figures of ../spec/performance.md.
 
 Each figure is the median of ``repeats`` repeats on one core after a warm-up that excludes the
-just-in-time compile, which is measured on its own (``compile_s``: a fresh interpreter with an
-empty numba cache directory, building the engine and trimming one point).
+just-in-time compile, which is measured on its own, in a fresh interpreter with an empty numba
+cache directory: ``compile_s`` building the engine and trimming one point (the figure of release
+0.1), ``compile_loop_s`` running one second of scenario P1 in the compiled loop (what the first
+``turbotrack simulate`` of a new installation waits for: the cycle, the transient step, the
+filters' design and the loop kernel).
 """
 
 from __future__ import annotations
@@ -36,9 +39,19 @@ def _median_time(fn, repeats, inner=1):
     return statistics.median(times)
 
 
-def bench_compile() -> float:
-    """Seconds to import, size the engine and trim one point with an empty numba cache."""
+_LOOP_CODE = (
+    "from turbotrack.simulation import load_scenario, run_scenario; "
+    "r = run_scenario(load_scenario('P1').with_changes(duration_s=1.0), loop='compiled'); "
+    "assert r.meta['loop'] == 'compiled'"
+)
+
+
+def bench_compile(loop: bool = False) -> float:
+    """Seconds to import, size the engine and trim one point with an empty numba cache (with
+    ``loop``: to run one second of P1 in the compiled loop)."""
     code = "from turbotrack import EngineModel; e = EngineModel(); e.trim(5000.0, 0.8, n1=0.9)"
+    if loop:
+        code = _LOOP_CODE
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
         t = time.perf_counter()
@@ -140,6 +153,7 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res = {}
     if compile_time:
         res["compile_s"] = round(bench_compile(), 3)
+        res["compile_loop_s"] = round(bench_compile(loop=True), 3)
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
     # the real engine with every effect on (heat-soak states, Reynolds, bleed, cooling ...)

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from . import layout as L
-from .cycle import evaluate
+from .cycle_ptr import call_evaluate
 
 STATUS_TEXT = (
     "converged",
@@ -43,7 +43,7 @@ def _residuals(
 ):
     for i in range(free.size):
         x[free[i]] = z[i] * xscale[i]
-    evaluate(x, fc, hp, prm, tab, mb, out)
+    call_evaluate(x, fc, hp, prm, tab, mb, out)
     nr = res_slots.size
     for i in range(nr):
         r[i] = out[res_slots[i]]
@@ -560,4 +560,4 @@ def newton_packed(
 def evaluate_packed(x, fc, hp, mb, tab, out):
     """:func:`evaluate` with the parameters and maps taken from the packed buffer ``mb``."""
     prm = prm_view(mb)
-    evaluate(x, fc, hp, prm, tab, mb, out)
+    call_evaluate(x, fc, hp, prm, tab, mb, out)

@@ -35,6 +35,7 @@ import numpy as np
 
 from .design import fc_array
 from . import tstep as T
+from .tstep_ptr import step as _step
 from .soak import advance_metal
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
@@ -42,7 +43,6 @@ from ..errors import EnvelopeError, MatchingError, SurgeError
 from ..health import health_vector
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
-_tstep = T.tstep
 
 
 class TransientError(MatchingError):
@@ -122,6 +122,7 @@ class TransientEngine:
         self._mb = d.mb
         self._tab = a.tab
         self._ix = T.index_lists(a)
+        self._info = np.zeros(2, dtype=np.int64)  # iterations, evaluations of the last step
         nx, nf = len(a.variables), len(a.algebraic_slots)
         pslots = [s.xo for s in a.shafts] + [
             i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
@@ -303,9 +304,11 @@ class TransientEngine:
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
         h = self.dt if dt is None else float(dt)
-        st, it, nev = _tstep(
-            self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol, self.maxit
+        info = self._info
+        st = _step(
+            self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol, self.maxit, info
         )
+        it, nev = int(info[0]), int(info[1])
         if st != 0:
             # the compiled step has restored N, x and out to the last good state
             raise self.step_error(st)

@@ -7,11 +7,19 @@ cached once), the caller compiles in a fraction of a second and the step runs th
 code. Arguments: the data addresses and sizes of ``fb``, ``mb``, ``tab``, ``ix``, then ``dt``,
 ``substeps``, ``tol``, ``maxit`` and the address of an int64[2] that receives the iterations and
 evaluations; the return value is tstep's status.
+
+The cfunc is also registered with LLVM under the name :data:`SYMBOL`, and :func:`step` (what
+:class:`turbotrack.engine.transient.TransientEngine` calls) reaches it through that name: the
+step's machine code exists once, compiled once on a cold cache (not once for the Python callers
+and again for the compiled loop).
 """
 
 from __future__ import annotations
 
+import llvmlite.binding as llvm
+import numba
 import numpy as np
+from llvmlite import ir
 from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -45,3 +53,45 @@ def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, max
     info[0] = it
     info[1] = nev
     return st
+
+
+SYMBOL = "turbotrack_tstep_v1"
+llvm.add_symbol(SYMBOL, tstep_cfunc.address)
+
+
+@intrinsic
+def _call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit, info):
+    arrays = (fb, mb, tab, ix, info)
+    for a in arrays:
+        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
+            raise TypeError(f"step needs contiguous 1-d arrays, got {a}")
+    sig = types.int64(fb, mb, tab, ix, types.float64, types.int64, types.float64, types.int64, info)
+
+    def codegen(cgctx, builder, sig, args):
+        intp = cgctx.get_value_type(types.uintp)
+        i64, f64 = ir.IntType(64), ir.DoubleType()
+        fnty = ir.FunctionType(i64, [intp, i64] * 4 + [f64, i64, f64, i64, intp])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, SYMBOL)
+
+        def ptr(k):
+            return builder.ptrtoint(
+                cgctx.make_array(sig.args[k])(cgctx, builder, args[k]).data, intp
+            )
+
+        def size(k):
+            return cgctx.make_array(sig.args[k])(cgctx, builder, args[k]).nitems
+
+        cargs = []
+        for k in range(4):
+            cargs += [ptr(k), size(k)]
+        cargs += [args[4], args[5], args[6], args[7], ptr(8)]
+        return builder.call(fn, cargs)
+
+    return sig, codegen
+
+
+@numba.njit(cache=True)
+def step(fb, mb, tab, ix, dt, substeps, tol, maxit, info):
+    """:func:`turbotrack.engine.tstep.tstep` through the C symbol; ``info`` (int64[2]) receives
+    the iterations and evaluations. Returns the status."""
+    return _call_tstep(fb, mb, tab, ix, float(dt), int(substeps), float(tol), int(maxit), info)

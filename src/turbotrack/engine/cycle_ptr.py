@@ -1,0 +1,81 @@
+"""The cycle evaluation :func:`turbotrack.engine.cycle.evaluate` compiled once, behind a C symbol.
+
+Every compiled caller of ``evaluate`` (the Newton solver of the trims, the transient step, the
+step behind :mod:`turbotrack.engine.tstep_ptr`) used to link and re-optimize its whole call
+tree (the element interpreter, the maps, the gas properties) into itself: the same ~20 s of
+compile time, three times over, on a cold cache. Here it is one ``numba.cfunc`` (compiled and
+cached once) registered with LLVM under the name :data:`SYMBOL`; :func:`call_evaluate` is an
+intrinsic that calls that symbol, so its callers compile in seconds. The machine code of the
+evaluation is the one of the cfunc in every caller (an indirect call of a few ns against an
+evaluation of about 5 us); no fast-math anywhere, so the arithmetic is the same as when it was
+inlined (results equal to the last bit; tested against the golden data).
+
+Arguments of the C function: the data address and length of ``x, fc, hp, prm, tab, mb, out``.
+"""
+
+from __future__ import annotations
+
+import llvmlite.binding as llvm
+import numpy as np
+from llvmlite import ir
+from numba import carray, cfunc, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from .cycle import evaluate
+
+SYMBOL = "turbotrack_cycle_evaluate_v1"
+
+P, N = types.uintp, types.int64
+SIGNATURE = types.void(P, N, P, N, P, N, P, N, P, N, P, N, P, N)
+
+
+@intrinsic
+def _as_pointer(typingctx, src):
+    sig = types.voidptr(src)
+
+    def codegen(cgctx, builder, sig, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return sig, codegen
+
+
+@cfunc(SIGNATURE, cache=True)
+def evaluate_cfunc(px, nx, pfc, nfc, php, nhp, pprm, nprm, ptab, ntab, pmb, nmb, pout, nout):
+    x = carray(_as_pointer(px), (nx,), np.float64)
+    fc = carray(_as_pointer(pfc), (nfc,), np.float64)
+    hp = carray(_as_pointer(php), (nhp,), np.float64)
+    prm = carray(_as_pointer(pprm), (nprm,), np.float64)
+    tab = carray(_as_pointer(ptab), (ntab,), np.int64)
+    mb = carray(_as_pointer(pmb), (nmb,), np.float64)
+    out = carray(_as_pointer(pout), (nout,), np.float64)
+    evaluate(x, fc, hp, prm, tab, mb, out)
+
+
+# the process-wide name the callers' machine code (cached or not) is linked against
+llvm.add_symbol(SYMBOL, evaluate_cfunc.address)
+
+
+@intrinsic
+def call_evaluate(typingctx, x, fc, hp, prm, tab, mb, out):
+    """``evaluate(x, fc, hp, prm, tab, mb, out)`` through the C symbol (contiguous 1-d arrays)."""
+    arrays = (x, fc, hp, prm, tab, mb, out)
+    for a in arrays:
+        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
+            raise TypeError(f"call_evaluate needs contiguous 1-d arrays, got {a}")
+    sig = types.void(*arrays)
+
+    def codegen(cgctx, builder, sig, args):
+        intp = cgctx.get_value_type(types.uintp)
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(ir.VoidType(), [intp, i64] * 7)
+        fn = cgutils.get_or_insert_function(builder.module, fnty, SYMBOL)
+        cargs = []
+        for ty, val in zip(sig.args, args):
+            ary = cgctx.make_array(ty)(cgctx, builder, val)
+            cargs.append(builder.ptrtoint(ary.data, intp))
+            cargs.append(builder.sext(ary.nitems, i64) if ary.nitems.type != i64 else ary.nitems)
+        builder.call(fn, cargs)
+        return cgctx.get_dummy_value()
+
+    return sig, codegen
