@@ -149,6 +149,29 @@ def test_b8_each_effect_alone(tmp_path):
     assert (tmp_path / "B8.png").stat().st_size > 10_000 and (tmp_path / "B8.csv").exists()
 
 
+def test_a_study_on_an_existing_cluster(engine, tmp_path):
+    """``study B3 --scheduler ADDRESS`` runs on a cluster started elsewhere: the in-process
+    rows; ``--workers 1`` runs in this process, the same rows."""
+    from dask.distributed import LocalCluster
+
+    from turbotrack.study.beyond import study_b3
+
+    here = json.loads(json.dumps(study_b3(engine, quick=True, setting="ideal")["rows"]))
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    ) as cluster:
+        addr = cluster.scheduler_address
+        argv = ["study", "B3", "--quick", "--setting", "ideal", "--scheduler", addr]
+        assert main([*argv, "--out", str(tmp_path / "remote")]) == 0
+    doc = json.loads((tmp_path / "remote" / "B3.json").read_text())
+    assert doc["scheduler"] == "remote" and doc["workers"] == 2
+    assert doc["rows"] == here
+    argv = ["study", "B3", "--quick", "--setting", "ideal", "--workers", "1"]
+    assert main([*argv, "--out", str(tmp_path / "local")]) == 0
+    doc = json.loads((tmp_path / "local" / "B3.json").read_text())
+    assert doc["scheduler"] is None and doc["workers"] == 1 and doc["rows"] == here
+
+
 def test_a_study_on_a_cluster_equals_it_in_process(engine):
     """The study's runs as tasks on a 2-worker local cluster: the same rows."""
     from turbotrack.batch.cluster import dask_client

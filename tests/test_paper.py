@@ -417,3 +417,32 @@ def test_matched_point_on_another_engine():
     e = EngineModel("hbtf")
     p = MT.point(e, "CTF", 2000.0, amplitude=0.005, seed=6, noise_kind="uniform", max_run_s=10.0)
     assert p["error"] is None and p["t90_s"] > 0 and p["noise_std_pct"] > 0
+
+
+def test_quick_study_on_an_existing_cluster(quick_study, tmp_path):
+    """``paper --scheduler ADDRESS``: the runs and the sweep on a cluster started elsewhere (its
+    workers need not see the output folder: the figures are drawn here); every metric and
+    claim equals the local-cluster study's."""
+    from dask.distributed import LocalCluster
+
+    from turbotrack import cli
+
+    out = tmp_path / "remote"
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    ) as cluster:
+        argv = ["paper", "--quick", "--scheduler", cluster.scheduler_address, "--out", str(out)]
+        assert cli.main([*argv, "--no-progress"]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["timing"]["scheduler"] == "remote" and doc["timing"]["workers"] == 2
+
+    def untimed(d):  # each run's wall time and real-time factor are the machine's
+        if isinstance(d, dict):
+            return {k: untimed(v) for k, v in d.items() if k not in ("wall_s", "realtime_factor")}
+        return [untimed(v) for v in d] if isinstance(d, list) else d
+
+    for setting in ("ideal", "realistic"):
+        assert untimed(doc[setting]) == untimed(quick_study["metrics"][setting]), setting
+    assert json.loads((out / "claims.json").read_text()) == quick_study["claims"]
+    assert (out / "fig_p2_off_design.png").stat().st_size > 10_000
+    assert (out / "report.html").exists()

@@ -172,11 +172,16 @@ def _cmd_paper(args):
     from .study.paper import paper_command
 
     return paper_command(
-        args.out, quick=args.quick, progress=not args.no_progress, engine=args.engine
+        args.out,
+        quick=args.quick,
+        progress=not args.no_progress,
+        engine=args.engine,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
 
 
-_B7_ONLY = ("runs", "seed", "workers", "scheduler", "resume")
+_B7_ONLY = ("runs", "seed", "resume")
 
 
 def _cmd_study(args):
@@ -204,7 +209,13 @@ def _cmd_study(args):
     from .study.beyond import study_command
 
     return study_command(
-        args.name, args.out, quick=args.quick, engine=args.engine, setting=args.setting
+        args.name,
+        args.out,
+        quick=args.quick,
+        engine=args.engine,
+        setting=args.setting,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
 
 
@@ -256,6 +267,20 @@ def _int_in(lo, hi):
         return v
 
     return conv
+
+
+def _cluster_args(p, default: str) -> None:
+    p.add_argument(
+        "--workers",
+        type=_int_in(1, 256),
+        help=f"worker processes of the local Dask cluster, 1 = in this process (default {default})",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786) instead of a "
+        "local one",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -378,6 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--engine", help="engine (packaged name or TOML file); default reference (the paper's)"
     )
+    _cluster_args(p, "the machine's cores up to 4, or TURBOTRACK_WORKERS")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_paper)
 
@@ -409,8 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="B7: engines in the fleet (default 40, --quick 8)",
     )
     p.add_argument("--seed", type=_int_in(0, 2**62), help="B7: master seed (default 0)")
-    p.add_argument("--workers", type=_int_in(1, 256), help="B7: local Dask workers (default 2)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="B7: join this Dask scheduler")
+    _cluster_args(p, "B7: 2; the others: the machine's cores up to 4, or TURBOTRACK_WORKERS")
     p.add_argument("--resume", action="store_true", help="B7: finish an interrupted study")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_study)

@@ -33,6 +33,14 @@ def dask_client(workers: int, scheduler: str | None = None, timeout_s: float = 1
     try:
         if scheduler:
             client = Client(scheduler, timeout=timeout_s)
+            try:  # a scheduler without workers would take the tasks and never run them
+                client.wait_for_workers(1, timeout=timeout_s)
+            except (OSError, TimeoutError):
+                client.close()
+                raise ClusterError(
+                    f"the scheduler at {scheduler} has no workers (waited {timeout_s:.0f} s; "
+                    f"start some with: dask worker {scheduler} --nthreads 1)"
+                ) from None
         else:
             cluster = LocalCluster(
                 n_workers=workers,

@@ -643,10 +643,14 @@ def study_command(
     stream=None,
     engine=None,
     setting: str = "realistic",
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> int:
     """What ``turbotrack study NAME [--out DIR] [--quick] [--engine NAME|FILE] [--setting
-    realistic|ideal]`` does (the studies measure the paper's sensors and tuners: the engine must
-    have them)."""
+    realistic|ideal] [--workers N] [--scheduler ADDRESS]`` does (the studies measure the
+    paper's sensors and tuners: the engine must have them). ``workers``: processes of the local
+    Dask cluster (default :func:`~turbotrack.study.paper.paper_workers`; 1: in this process);
+    ``scheduler``: run on the existing cluster at that address instead."""
     import sys
 
     stream = stream or sys.stderr
@@ -665,22 +669,29 @@ def study_command(
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2
-    from ..simulation.files import output_folder
+    import contextlib
 
+    from ..simulation.files import output_folder
     from .paper import paper_workers
 
-    with output_folder(out):
+    with contextlib.ExitStack() as stack:
         try:
             kw = {"engine": model, "quick": quick, "setting": setting}
-            workers = paper_workers()
-            if workers > 1:  # the study's runs as tasks on a local cluster
+            workers = paper_workers() if workers is None else workers
+            client = None
+            if scheduler or workers > 1:  # the cluster first: nothing written if it is not up
                 from ..batch.cluster import dask_client
 
-                with dask_client(workers) as client:
-                    doc = run_on_cluster(STUDIES[name], client, **kw)
+                client = stack.enter_context(dask_client(workers, scheduler))
+                if scheduler:
+                    workers = len(client.scheduler_info()["workers"])
+            stack.enter_context(output_folder(out))
+            if client is not None:  # the study's runs as tasks on the cluster
+                doc = run_on_cluster(STUDIES[name], client, **kw)
             else:
                 doc = STUDIES[name](**kw)
             doc["workers"] = workers
+            doc["scheduler"] = "remote" if scheduler else ("local" if client is not None else None)
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2

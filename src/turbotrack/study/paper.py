@@ -481,26 +481,33 @@ def run_study(
     figures: bool = True,
     report: bool = True,
     engine=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> dict:
     """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
     ``engine``: a packaged engine name or a definition file (default the reference engine).
+    ``workers``: processes of the local Dask cluster (default :func:`paper_workers`; 1: in this
+    process); ``scheduler``: the address of an existing Dask cluster to run on instead (its
+    workers run the runs and the sweep; the figures are drawn here, where the folder is).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     from ..simulation.files import output_folder
 
+    import contextlib
+
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
-    with output_folder(out):
-        return _run_study(out, quick, progress, stream or sys.stderr, figures, report, engine)
+    args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
+    workers = paper_workers() if workers is None else workers
+    with contextlib.ExitStack() as stack:
+        client = None
+        if scheduler or workers > 1:  # the cluster first: nothing is written if it is not up
+            from ..batch.cluster import dask_client
 
-
-def _run_study(out, quick, progress, stream, figures, report, engine):
-    workers = paper_workers()
-    if workers > 1:
-        from ..batch.cluster import dask_client
-
-        with dask_client(workers) as client:
-            return _study(out, quick, progress, stream, figures, report, engine, workers, client)
-    return _study(out, quick, progress, stream, figures, report, engine, 1, None)
+            client = stack.enter_context(dask_client(workers, scheduler))
+            if scheduler:
+                workers = len(client.scheduler_info()["workers"])
+        stack.enter_context(output_folder(out))
+        return _study(*args, workers, client, remote=bool(scheduler))
 
 
 def realistic_engine(engine) -> str:
@@ -544,9 +551,10 @@ def _engine_doc(real, onboard) -> dict:
     }
 
 
-def _study(out, quick, progress, stream, figures, report, engine, workers, client):
-    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks) or,
-    with None, in this process."""
+def _study(out, quick, progress, stream, figures, report, engine, workers, client, remote=False):
+    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks;
+    with ``remote``, a cluster whose workers may not see this folder: the figures are drawn
+    here) or, with None, in this process."""
     from .. import __version__
     from ..engine.model import EngineModel
     from ..simulation.files import write_text
@@ -659,7 +667,7 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
                         )
                         futs[f] = ("matched", st)
                         pending.add(f)
-            if figures:
+            if figures and not remote:
                 new = []
                 for k, need in FG.FIGURE_NEEDS.items():
                     if k in fig_done or not ready(need):
@@ -716,7 +724,7 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             ex.runs[loop] = res
         else:
             ex.runs.setdefault(loop, {})[f] = res
-    if client is not None and figures:  # the tail: the figures still drawing
+    if client is not None and figures and not remote:  # the tail: the figures still drawing
         t_fig = time.perf_counter()
         fig_paths = {key: f.result() for key, f in fig_futs}
         fig_wait_s = time.perf_counter() - t_fig
@@ -748,9 +756,10 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         "per_run_s": run_wall,
         "simulated_s": sum(j[4].duration_s for j in jobs),
         "workers": workers,
+        "scheduler": "remote" if remote else ("local" if client is not None else None),
     }
     paths = {}
-    if figures and client is not None:
+    if figures and client is not None and not remote:
         # drawn on the cluster while the last runs went on; figures_s is the wait after them
         paths["figures"] = fig_paths
         timing["figures_s"] = fig_wait_s
@@ -893,15 +902,30 @@ def check_paper_engine(engine) -> None:
 
 
 def paper_command(
-    out_dir=None, quick: bool = False, progress: bool = True, stream=None, engine=None
+    out_dir=None,
+    quick: bool = False,
+    progress: bool = True,
+    stream=None,
+    engine=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> int:
-    """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE]`` does. Returns 0 on
-    success, 1 when a run stopped early (the message says which)."""
+    """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE] [--workers N]
+    [--scheduler ADDRESS]`` does. Returns 0 on success, 1 when a run stopped early (the message
+    says which), 2 on bad input or an unreachable cluster."""
     from ..simulation.runner import SimulationError
 
     stream = stream or sys.stderr
     try:
-        r = run_study(out_dir, quick=quick, progress=progress, stream=stream, engine=engine)
+        r = run_study(
+            out_dir,
+            quick=quick,
+            progress=progress,
+            stream=stream,
+            engine=engine,
+            workers=workers,
+            scheduler=scheduler,
+        )
     except SimulationError as exc:
         _log.error(f"turbotrack paper: a run stopped: {exc}")
         return 1
