@@ -257,3 +257,45 @@ def test_estimator_interface_and_bad_measurement(engine):
         make_estimator("CTF", engine, tuners=("fan_effic",))
     with pytest.raises(EstimatorError, match="unknown estimator"):
         make_estimator("UKF", engine)
+
+
+def test_divergence_guard_waits_for_a_lasting_excursion(engine):
+    """An innovation beyond diverge_limit (5 %) stops a filter when it lasts diverge_persist_s
+    (1 s) without a break, or at once beyond GROSS (5) times the limit; a start-up mismatch
+    being absorbed (9 % for 0.6 s, as the realistic fleet of study B7 shows at altitude) does
+    not; 0 s restores the immediate stop."""
+    from turbotrack.estimation import EstimatorError, TrackingFilter
+
+    class Scripted(TrackingFilter):
+        kind = "scripted"
+
+        def __init__(self, engine, seq, **kw):
+            super().__init__(engine, fault_limit=0.0, **kw)
+            self.seq = list(seq)
+
+        def _update(self, y, u, flight):
+            self._innovation = np.array([0.0, 0.0, 0.0, self.seq.pop(0)])
+
+        model_outputs = property(lambda self: np.ones(4))
+        gains = property(lambda self: {})
+
+    y, u, flight = np.ones(4), np.ones(3), (0.0, 0.0, 0.0)
+
+    def run(seq, **kw):
+        f = Scripted(engine, seq, **kw)
+        for _ in range(len(seq)):
+            f.step(y, u, flight)
+        return f
+
+    f = run([0.09] * 30 + [0.01] * 30 + [-0.06] * 49 + [0.0])  # two excursions, each < 1 s
+    assert f.t == pytest.approx(2.2) and f._diverge_s == 0.0
+    with pytest.raises(
+        EstimatorError, match=r"diverged at t = 1\.000 s: T5 off by 6\.0 % \(limit 5 % for 1 s\)"
+    ):
+        run([0.06] * 60)
+    with pytest.raises(EstimatorError, match=r"diverged at t = 0\.020 s: T5 off by 30\.0 %"):
+        run([0.30])
+    with pytest.raises(EstimatorError, match=r"at t = 0\.020 s.*for 0 s"):
+        run([0.06], diverge_persist_s=0.0)
+    with pytest.raises(EstimatorError, match=r"diverge_persist_s = 11 must be in \[0, 10\] s"):
+        Scripted(engine, [], diverge_persist_s=11)

@@ -26,6 +26,9 @@ from .tuners import Tuners
 DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")  # the paper's, in its order
 
 
+GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once
+
+
 class EstimatorError(TurbotrackError, RuntimeError):
     """An estimator diverged, or its onboard model failed (the message says when and why)."""
 
@@ -139,11 +142,18 @@ class TrackingFilter(ABC):
     tuners, so a fast filter (the CTF) must catch it at its onset, before it has been absorbed,
     and a slow drift is not caught at all (measured in study B6).
 
-    ``diverge_limit`` [-]: a normalized innovation (KTF) or tracking error (CTF) of any sensor
-    beyond it stops the estimator with :class:`EstimatorError` (default 5 %: the engine and its
-    model see the same inputs, so a healthy filter stays within fractions of a percent even
-    through throttle and flight transients; an unstable one limit-cycles between its tuner bounds
-    with errors of several percent).
+    ``diverge_limit`` [-], ``diverge_persist_s`` [s]: a normalized innovation (KTF) or tracking
+    error (CTF) of any sensor beyond ``diverge_limit`` for ``diverge_persist_s`` without a break,
+    or beyond :data:`GROSS` times ``diverge_limit`` at all (a dead or railed sensor, a filter gone
+    wild: its onboard model would fail within the second), stops the estimator with
+    :class:`EstimatorError` (default 5 % for 1 s, or 25 %; 0 s: at once). A
+    healthy filter on its own model stays within fractions of a percent even through throttle
+    and flight transients, and an unstable one limit-cycles between its tuner bounds with errors
+    of several percent that last; but an onboard model that differs from the real engine starts
+    off by the whole mismatch, which the filter then absorbs: at 8-12 km the lean onboard model
+    of ``reference-real`` with a fleet engine's scatter and wear starts up to 10 % off in T5 and
+    back under 5 % within 0.6 s (study B7; an immediate stop there removed a quarter of the runs
+    at altitude, the worst ones, from its statistics).
 
     Subclasses implement :meth:`_update` and set ``self._tuners``, ``self._thrust`` and
     ``self._innovation``. ``point`` is the operating point the filter is designed at (default the
@@ -166,6 +176,7 @@ class TrackingFilter(ABC):
         start=None,
         fault_limit: float = 0.02,
         fault_persist_s: float = 0.06,
+        diverge_persist_s: float = 1.0,
     ):
         names = engine.health_names
         if (
@@ -212,6 +223,12 @@ class TrackingFilter(ABC):
             )
         self.fault_limit = float(fault_limit)
         self.fault_persist_s = float(fault_persist_s)
+        if not 0.0 <= diverge_persist_s <= 10.0:
+            raise EstimatorError(
+                f"{self.name}: diverge_persist_s = {diverge_persist_s!r} must be in [0, 10] s"
+            )
+        self.diverge_persist_s = float(diverge_persist_s)
+        self._diverge_s = 0.0  # how long the worst innovation has been beyond diverge_limit
         self._failed = np.zeros(len(sensors), dtype=bool)
         self._held = np.zeros(len(sensors), dtype=bool)
         self._over_s = np.zeros(len(sensors))
@@ -251,7 +268,14 @@ class TrackingFilter(ABC):
         a = np.abs(self._innovation)
         worst = float(a.max())
         if worst > self.diverge_limit:
-            raise self.diverged_error(int(np.argmax(a)), worst)
+            self._diverge_s += self.dt
+            if (
+                self._diverge_s >= self.diverge_persist_s - 1e-12
+                or worst > GROSS * self.diverge_limit
+            ):
+                raise self.diverged_error(int(np.argmax(a)), worst)
+        else:
+            self._diverge_s = 0.0
         return self._thrust
 
     # the errors of a step (also raised for the compiled loop, simulation/compiled.py)
@@ -271,7 +295,7 @@ class TrackingFilter(ABC):
         return EstimatorError(
             f"{self.name}: tracking error diverged at t = {self.t:.3f} s: "
             f"{self.sensor_names[k]} off by {100 * worst:.1f} % (limit "
-            f"{100 * self.diverge_limit:.0f} %)",
+            f"{100 * self.diverge_limit:.0f} % for {self.diverge_persist_s:g} s)",
             self.t,
             self.name,
         )

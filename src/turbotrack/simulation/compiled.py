@@ -399,7 +399,17 @@ class CompiledRun:
             EI[i, K.EP_TM] = put(EP, tm)
             relin = e.relin_s if e.kind == "EKF" else 0.0
             EI[i, K.EP_SCAL] = put(
-                EP, [e.dt, e.diverge_limit, e.fault_limit, e.fault_persist_s, lo, hi, relin]
+                EP,
+                [
+                    e.dt,
+                    e.diverge_limit,
+                    e.fault_limit,
+                    e.fault_persist_s,
+                    lo,
+                    hi,
+                    relin,
+                    e.diverge_persist_s,
+                ],
             )
             xi_set = 0.0
             xi = np.zeros(nxi)
@@ -416,6 +426,7 @@ class CompiledRun:
                 float(e._any_over),
                 xi_set,
                 getattr(e, "_since", 0.0),
+                e._diverge_s,
             ]
             EI[i, K.ES_SCAL] = put(ES, scal)
             EI[i, K.ES_TUN] = put(ES, e._tuners)
@@ -574,6 +585,7 @@ class CompiledRun:
             ss = EI[i, K.ES_SCAL]
             e.t, e._thrust = float(ES[ss]), float(ES[ss + 1])
             e._any_failed, e._any_held, e._any_over = (bool(ES[ss + j]) for j in (2, 3, 4))
+            e._diverge_s = float(ES[ss + 7])
             e._tuners = get(K.ES_TUN, p)
             e._innovation = get(K.ES_INN, m)
             e._failed = get(K.ES_FAIL, m) != 0.0

@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from ..engine.tstep import offsets
+from ..estimation.base import GROSS
 from .loop_layout import (
     EI_DESIGN,
     EI_ENG_A,
@@ -449,8 +450,12 @@ def _est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
             worst = abs(ES[inn + r])
             kw = r
     if worst > EP[sc + 1]:
-        info[0] = i
-        info[1] = kw
-        info[2] = worst
-        return ERR_EST_DIVERGED
+        ES[ss + 7] += EP[sc]
+        if ES[ss + 7] >= EP[sc + 7] - 1e-12 or worst > GROSS * EP[sc + 1]:
+            info[0] = i
+            info[1] = kw
+            info[2] = worst
+            return ERR_EST_DIVERGED
+    else:
+        ES[ss + 7] = 0.0
     return OK

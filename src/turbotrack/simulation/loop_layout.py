@@ -39,7 +39,8 @@ KIND_KTF, KIND_CTF, KIND_EKF = 1, 2, 3
 ) = range(11)
 # estimator float parameters: offsets of each block in EP (absolute), at these EI columns
 (
-    EP_SCAL,  # dt, diverge_limit, fault_limit, fault_persist_s, lo, hi, relin_s (EKF)
+    EP_SCAL,  # dt, diverge_limit, fault_limit, fault_persist_s, lo, hi, relin_s (EKF),
+    # diverge_persist_s
     EP_PHI,  # KTF Phi / Phi_p [na, na]; CTF Phi [n, n]
     EP_GAM,  # KTF Gamma [na, m]; CTF Gam [n, p]
     EP_CBAR,  # KTF Cbar [m, na]
@@ -50,7 +51,8 @@ KIND_KTF, KIND_CTF, KIND_EKF = 1, 2, 3
     EP_X0,  # CTF model state: x0 [n]
 ) = range(11, 20)
 # estimator state (float, absolute offsets in ES at these EI columns): scalars (t, thrust,
-# any_failed, any_held, any_over, xi_prev set, time since the EKF's last redesign), tuners [p],
+# any_failed, any_held, any_over, xi_prev set, time since the EKF's last redesign, time beyond
+# the divergence limit), tuners [p],
 # innovation [m], failed [m], held [m], over_s [m], xhat / eta / [N, eta] [na], xi [n],
 # xi_prev [n], scratch
 (ES_SCAL, ES_TUN, ES_INN, ES_FAIL, ES_HELD, ES_OVER, ES_X, ES_XI, ES_XIP, ES_SCR) = range(20, 30)

@@ -62,6 +62,7 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     design_point = "design"      # linearize at the engine design point, or "initial" (the run's)
     fault_limit = 0.02           # sensor-fault isolation: one innovation alone above 2 % ...
     fault_persist_s = 0.06       # ... for 3 samples declares that sensor failed (fault_limit 0: off)
+    diverge_persist_s = 1.0      # an innovation beyond 5 % this long stops the filter (0: at once)
     onboard_effects = "all"      # this estimator's onboard model: [onboard]'s definition with
                                  # these effects (default: [onboard] as it is)
 
@@ -118,6 +119,7 @@ _ESTIMATOR_KEYS = {
     "design_point",
     "fault_limit",
     "fault_persist_s",
+    "diverge_persist_s",
     "prior_std",
     "onboard_effects",
     "state",
@@ -140,6 +142,7 @@ class EstimatorConfig:
     design_point: str = "design"
     fault_limit: float = 0.02
     fault_persist_s: float = 0.06
+    diverge_persist_s: float = 1.0
     prior_std: float = 0.02
     onboard_effects: object = None  # this estimator's onboard model's effects (None: [onboard])
     state: str = "internal"  # CTF: what its Kx term acts on (CTFCore)
@@ -153,6 +156,7 @@ class EstimatorConfig:
             "name": self.name,
             "fault_limit": self.fault_limit,
             "fault_persist_s": self.fault_persist_s,
+            "diverge_persist_s": self.diverge_persist_s,
         }
         if is_plugin(self.kind):
             kw.update(_thaw(self.options))
@@ -186,6 +190,7 @@ _PLUGIN_KEYS = {
     "design_point",
     "fault_limit",
     "fault_persist_s",
+    "diverge_persist_s",
     "onboard_effects",
 }
 
@@ -306,6 +311,9 @@ def _estimators(est, health_names) -> tuple:
         kw["fault_persist_s"] = _number(
             e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
         )
+        kw["diverge_persist_s"] = _number(
+            e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
+        )
         if "onboard_effects" in e:
             kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
         out.append(EstimatorConfig(**kw))
@@ -340,6 +348,9 @@ def _plugin(e, where, health_names, names) -> EstimatorConfig:
     kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
     kw["fault_persist_s"] = _number(
         e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
+    )
+    kw["diverge_persist_s"] = _number(
+        e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
     )
     if "onboard_effects" in e:
         kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
