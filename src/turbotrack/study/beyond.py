@@ -24,6 +24,7 @@ B2) into the output folder. ``quick`` shortens them for the tests.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import json
 import time
@@ -669,8 +670,6 @@ def study_command(
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2
-    import contextlib
-
     from ..simulation.files import output_folder
     from .paper import paper_workers
 

@@ -20,6 +20,7 @@ Two settings (``SETTINGS``), the same experiments in each:
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import json
 import os
@@ -492,8 +493,6 @@ def run_study(
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     from ..simulation.files import output_folder
-
-    import contextlib
 
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
