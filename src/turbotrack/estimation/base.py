@@ -152,8 +152,8 @@ class TrackingFilter(ABC):
     of several percent that last; but an onboard model that differs from the real engine starts
     off by the whole mismatch, which the filter then absorbs: at 8-12 km the lean onboard model
     of ``reference-real`` with a fleet engine's scatter and wear starts up to 10 % off in T5 and
-    back under 5 % within 0.6 s (study B7; an immediate stop there removed a quarter of the runs
-    at altitude, the worst ones, from its statistics).
+    back under 5 % within 0.6 s (study B7; an immediate stop there removed 9 of 20 runs at
+    altitude, the worst ones, from its statistics).
 
     Subclasses implement :meth:`_update` and set ``self._tuners``, ``self._thrust`` and
     ``self._innovation``. ``point`` is the operating point the filter is designed at (default the
