@@ -13,6 +13,7 @@ Quick start::
     print(p.Fn, p.station("4")["Tt_K"])
 """
 
+from . import jit_cache  # noqa: F401  (first: drops numba caches older than the source)
 from .atmosphere import FlightCondition, flight_condition
 from .engine.definition import EngineDefinition, load_engine, parse_engine
 from .engine.layout import HEALTH_NAMES
