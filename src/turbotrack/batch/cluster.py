@@ -64,6 +64,18 @@ def dask_client(workers: int, scheduler: str | None = None, timeout_s: float = 1
 
 
 @contextlib.contextmanager
+def optional_client(workers: int, scheduler: str | None = None):
+    """(client, workers) for a study: a Dask client on the cluster at ``scheduler`` (workers: the
+    number it has), on a local cluster of ``workers`` processes, or None with one worker (the
+    runs in this process)."""
+    if not scheduler and workers <= 1:
+        yield None, 1
+        return
+    with dask_client(workers, scheduler) as client:
+        yield client, len(client.scheduler_info()["workers"]) if scheduler else workers
+
+
+@contextlib.contextmanager
 def interrupt_on_sigterm():
     """Within the block, SIGTERM interrupts like SIGINT (a KeyboardInterrupt in the main
     thread)."""
@@ -82,4 +94,4 @@ def interrupt_on_sigterm():
         signal.signal(signal.SIGTERM, old)
 
 
-__all__ = ["dask_client", "interrupt_on_sigterm", "ClusterError"]
+__all__ = ["dask_client", "optional_client", "interrupt_on_sigterm", "ClusterError"]

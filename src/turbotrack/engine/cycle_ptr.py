@@ -31,7 +31,8 @@ SIGNATURE = types.void(P, N, P, N, P, N, P, N, P, N, P, N, P, N)
 
 
 @intrinsic
-def _as_pointer(typingctx, src):
+def address_as_pointer(typingctx, src):
+    """An integer address as a void pointer (for numba.carray)."""
     sig = types.voidptr(src)
 
     def codegen(cgctx, builder, sig, args):
@@ -40,15 +41,33 @@ def _as_pointer(typingctx, src):
     return sig, codegen
 
 
+def check_arrays(who: str, *arrays) -> None:
+    """Typing of an intrinsic that passes arrays to a C symbol: contiguous 1-d arrays only."""
+    for a in arrays:
+        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
+            raise TypeError(f"{who} needs contiguous 1-d arrays, got {a}")
+
+
+def array_args(cgctx, builder, ty, val) -> list:
+    """The (data address, length) of array ``val`` of type ``ty`` as C arguments (uintp, i64)."""
+    ary = cgctx.make_array(ty)(cgctx, builder, val)
+    n = ary.nitems
+    i64 = ir.IntType(64)
+    return [
+        builder.ptrtoint(ary.data, cgctx.get_value_type(types.uintp)),
+        n if n.type == i64 else builder.sext(n, i64),
+    ]
+
+
 @cfunc(SIGNATURE, cache=True)
 def evaluate_cfunc(px, nx, pfc, nfc, php, nhp, pprm, nprm, ptab, ntab, pmb, nmb, pout, nout):
-    x = carray(_as_pointer(px), (nx,), np.float64)
-    fc = carray(_as_pointer(pfc), (nfc,), np.float64)
-    hp = carray(_as_pointer(php), (nhp,), np.float64)
-    prm = carray(_as_pointer(pprm), (nprm,), np.float64)
-    tab = carray(_as_pointer(ptab), (ntab,), np.int64)
-    mb = carray(_as_pointer(pmb), (nmb,), np.float64)
-    out = carray(_as_pointer(pout), (nout,), np.float64)
+    x = carray(address_as_pointer(px), (nx,), np.float64)
+    fc = carray(address_as_pointer(pfc), (nfc,), np.float64)
+    hp = carray(address_as_pointer(php), (nhp,), np.float64)
+    prm = carray(address_as_pointer(pprm), (nprm,), np.float64)
+    tab = carray(address_as_pointer(ptab), (ntab,), np.int64)
+    mb = carray(address_as_pointer(pmb), (nmb,), np.float64)
+    out = carray(address_as_pointer(pout), (nout,), np.float64)
     evaluate(x, fc, hp, prm, tab, mb, out)
 
 
@@ -60,21 +79,16 @@ llvm.add_symbol(SYMBOL, evaluate_cfunc.address)
 def call_evaluate(typingctx, x, fc, hp, prm, tab, mb, out):
     """``evaluate(x, fc, hp, prm, tab, mb, out)`` through the C symbol (contiguous 1-d arrays)."""
     arrays = (x, fc, hp, prm, tab, mb, out)
-    for a in arrays:
-        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
-            raise TypeError(f"call_evaluate needs contiguous 1-d arrays, got {a}")
+    check_arrays("call_evaluate", *arrays)
     sig = types.void(*arrays)
 
     def codegen(cgctx, builder, sig, args):
         intp = cgctx.get_value_type(types.uintp)
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(ir.VoidType(), [intp, i64] * 7)
+        fnty = ir.FunctionType(ir.VoidType(), [intp, ir.IntType(64)] * 7)
         fn = cgutils.get_or_insert_function(builder.module, fnty, SYMBOL)
         cargs = []
         for ty, val in zip(sig.args, args):
-            ary = cgctx.make_array(ty)(cgctx, builder, val)
-            cargs.append(builder.ptrtoint(ary.data, intp))
-            cargs.append(builder.sext(ary.nitems, i64) if ary.nitems.type != i64 else ary.nitems)
+            cargs += array_args(cgctx, builder, ty, val)
         builder.call(fn, cargs)
         return cgctx.get_dummy_value()
 

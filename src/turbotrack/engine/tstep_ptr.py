@@ -8,10 +8,9 @@ code. Arguments: the data addresses and sizes of ``fb``, ``mb``, ``tab``, ``ix``
 ``substeps``, ``tol``, ``maxit`` and the address of an int64[2] that receives the iterations and
 evaluations; the return value is tstep's status.
 
-The cfunc is also registered with LLVM under the name :data:`SYMBOL`, and :func:`step` (what
-:class:`turbotrack.engine.transient.TransientEngine` calls) reaches it through that name: the
-step's machine code exists once, compiled once on a cold cache (not once for the Python callers
-and again for the compiled loop).
+The cfunc is registered with LLVM under the name :data:`SYMBOL`, and :func:`step` (what
+:class:`turbotrack.engine.transient.TransientEngine` and the compiled sample loop call) reaches
+it through that name: the step's machine code exists once, compiled once on a cold cache.
 """
 
 from __future__ import annotations
@@ -24,18 +23,8 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from .cycle_ptr import address_as_pointer, array_args, check_arrays
 from .tstep import tstep
-
-
-@intrinsic
-def address_as_pointer(typingctx, src):
-    """An integer address as a void pointer (for numba.carray)."""
-    sig = types.voidptr(src)
-
-    def codegen(cgctx, builder, sig, args):
-        return builder.inttoptr(args[0], cgutils.voidptr_t)
-
-    return sig, codegen
 
 
 P, N, F = types.uintp, types.int64, types.float64
@@ -61,10 +50,7 @@ llvm.add_symbol(SYMBOL, tstep_cfunc.address)
 
 @intrinsic
 def _call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit, info):
-    arrays = (fb, mb, tab, ix, info)
-    for a in arrays:
-        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
-            raise TypeError(f"step needs contiguous 1-d arrays, got {a}")
+    check_arrays("step", fb, mb, tab, ix, info)
     sig = types.int64(fb, mb, tab, ix, types.float64, types.int64, types.float64, types.int64, info)
 
     def codegen(cgctx, builder, sig, args):
@@ -72,19 +58,10 @@ def _call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit, info):
         i64, f64 = ir.IntType(64), ir.DoubleType()
         fnty = ir.FunctionType(i64, [intp, i64] * 4 + [f64, i64, f64, i64, intp])
         fn = cgutils.get_or_insert_function(builder.module, fnty, SYMBOL)
-
-        def ptr(k):
-            return builder.ptrtoint(
-                cgctx.make_array(sig.args[k])(cgctx, builder, args[k]).data, intp
-            )
-
-        def size(k):
-            return cgctx.make_array(sig.args[k])(cgctx, builder, args[k]).nitems
-
         cargs = []
         for k in range(4):
-            cargs += [ptr(k), size(k)]
-        cargs += [args[4], args[5], args[6], args[7], ptr(8)]
+            cargs += array_args(cgctx, builder, sig.args[k], args[k])
+        cargs += [*args[4:8], array_args(cgctx, builder, sig.args[8], args[8])[0]]
         return builder.call(fn, cargs)
 
     return sig, codegen

@@ -473,10 +473,7 @@ class CompiledRun:
         return self._error(code, k), t
 
     def _block(self, k0, k1):
-        from ..engine.tstep_ptr import tstep_cfunc
-
         return run_block(
-            tstep_cfunc,
             self.its,
             k0,
             k1,

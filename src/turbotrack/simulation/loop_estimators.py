@@ -2,10 +2,11 @@
 :func:`turbotrack.simulation.loop_kernel.run_block`).
 
 An engine (0 the real one, then the estimators' onboard models) is a slice of the concatenated
-buffers ``FB``, ``MB``, ``TAB``, ``IX``, stepped in place through the C callback of
-:mod:`turbotrack.engine.tstep_ptr`; ``G = (f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)``
-bundles them (the callback, its int64[2] of iterations and evaluations, the engine table, the
-buffers, heat-soak and surge tables). An estimator's parameters, state and scratch are slices of
+buffers ``FB``, ``MB``, ``TAB``, ``IX``, stepped in place by
+:func:`turbotrack.engine.tstep_ptr.step` (the step's one compiled copy, behind its C symbol, as
+``TransientEngine`` calls it); ``G = (its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)`` bundles them
+(the int64[2] of the step's iterations and evaluations, the engine table, the buffers,
+heat-soak and surge tables). An estimator's parameters, state and scratch are slices of
 ``EP`` and ``ES`` at the offsets of its row in ``EI``; ``S = (EI, ESN, EP, ES)``
 (:mod:`loop_layout`). Nothing here allocates: matrix products write into the scratch. Each function
 follows its Python counterpart (``TrackingFilter.step`` and ``_screen``, the filters'
@@ -20,6 +21,7 @@ import numba
 import numpy as np
 
 from ..engine.tstep import offsets
+from ..engine.tstep_ptr import step
 from ..estimation.base import GROSS
 from .loop_layout import (
     EI_DESIGN,
@@ -107,30 +109,16 @@ def _out(FB, EN, e):
 
 @_jit
 def _eng_step(G, e, info):
-    """TransientEngine.advance of engine e (tstep through the callback; heat soak; the surge
+    """TransientEngine.advance of engine e (the step; heat soak; the surge
     check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index in info[2]);
     info[5], info[6] the step's iterations and evaluations."""
-    f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL = G
+    its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL = G
     fb = _fb(FB, EN, e)
     mb = MB[EN[e, 2] : EN[e, 2] + EN[e, 3]]
     tab = TAB[EN[e, 4] : EN[e, 4] + EN[e, 5]]
     ix = IX[EN[e, 6] : EN[e, 6] + EN[e, 7]]
     h = EF[e, 0]
-    st = f(
-        fb.ctypes.data,
-        fb.size,
-        mb.ctypes.data,
-        mb.size,
-        tab.ctypes.data,
-        tab.size,
-        ix.ctypes.data,
-        ix.size,
-        h,
-        EN[e, 8],
-        EF[e, 1],
-        EN[e, 9],
-        its.ctypes.data,
-    )
+    st = step(fb, mb, tab, ix, h, EN[e, 8], EF[e, 1], EN[e, 9], its)
     info[5] = its[0]
     info[6] = its[1]
     if st != 0:
@@ -159,7 +147,7 @@ def _eng_step(G, e, info):
 @_jit
 def _set_flight(G, e, FCT, row):
     """set_flight_condition: the fc vector rebuilt only when the key (alt, mach, dT) changes."""
-    EN, EF, FB = G[2], G[3], G[4]
+    EN, EF, FB = G[1], G[2], G[3]
     alt, mach, dT = FCT[row, 0], FCT[row, 1], FCT[row, 2]
     if alt != EF[e, 3] or mach != EF[e, 4] or dT != EF[e, 5]:
         fb = _fb(FB, EN, e)
@@ -176,7 +164,7 @@ def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     """OnboardModel.advance: the inputs u, the flight condition, health = matrix @ tuners
     (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
     EI, EP, ES = S[0], S[2], S[3]
-    fb = _fb(G[4], G[2], e)
+    fb = _fb(G[3], G[1], e)
     o = _offs(fb)
     o_u, o_hp = o[2], o[4]
     for j in range(int(fb[6])):
@@ -200,7 +188,7 @@ def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
 @_jit
 def _model_outputs(G, S, i, ym):
     """The estimator's prediction of its sensors (model_outputs) into ym[0:m]."""
-    EN, FB = G[2], G[4]
+    EN, FB = G[1], G[3]
     EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     so = EI[i, EI_SENS] + m
@@ -292,7 +280,7 @@ def _update(G, S, i, y, u, FCT, row, info, RD):
     """The estimator's _update; the sensors not to use (failed, or held this sample) are the
     mask at the head of its scratch: [mask (m), residual (m), tt, g1, g2 (w each)],
     w = max(na, n, p, m)."""
-    EN, FB = G[2], G[4]
+    EN, FB = G[1], G[3]
     EI, ESN, EP, ES = S
     kind = EI[i, EI_KIND]
     m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]

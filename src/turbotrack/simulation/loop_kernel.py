@@ -265,7 +265,6 @@ def _follow(y, cmd, tau, rate, ref, dt):
 
 @_jit
 def run_block(
-    f,
     its,
     k0,
     k1,
@@ -314,7 +313,7 @@ def run_block(
     recorded so far); RS holds what carries over: iterations and evaluations of the last step,
     the flight-key row of the real engine's last step."""
     dt = CP[C_DT]
-    G = (f, its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)  # the engines (loop_estimators)
+    G = (its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)  # the engines (loop_estimators)
     S = (EI, ESN, EP, ES)  # the estimators
     ne = EI.shape[0]
     nact = ACTM.size

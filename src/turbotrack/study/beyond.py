@@ -670,6 +670,7 @@ def study_command(
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2
+    from ..batch.cluster import optional_client
     from ..simulation.files import output_folder
     from .paper import paper_workers
 
@@ -677,13 +678,8 @@ def study_command(
         try:
             kw = {"engine": model, "quick": quick, "setting": setting}
             workers = paper_workers() if workers is None else workers
-            client = None
-            if scheduler or workers > 1:  # the cluster first: nothing written if it is not up
-                from ..batch.cluster import dask_client
-
-                client = stack.enter_context(dask_client(workers, scheduler))
-                if scheduler:
-                    workers = len(client.scheduler_info()["workers"])
+            # the cluster first: nothing is written if it is not up
+            client, workers = stack.enter_context(optional_client(workers, scheduler))
             stack.enter_context(output_folder(out))
             if client is not None:  # the study's runs as tasks on the cluster
                 doc = run_on_cluster(STUDIES[name], client, **kw)

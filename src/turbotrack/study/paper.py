@@ -20,7 +20,6 @@ Two settings (``SETTINGS``), the same experiments in each:
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import json
 import os
@@ -492,20 +491,14 @@ def run_study(
     workers run the runs and the sweep; the figures are drawn here, where the folder is).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
+    from ..batch.cluster import optional_client
     from ..simulation.files import output_folder
 
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
     workers = paper_workers() if workers is None else workers
-    with contextlib.ExitStack() as stack:
-        client = None
-        if scheduler or workers > 1:  # the cluster first: nothing is written if it is not up
-            from ..batch.cluster import dask_client
-
-            client = stack.enter_context(dask_client(workers, scheduler))
-            if scheduler:
-                workers = len(client.scheduler_info()["workers"])
-        stack.enter_context(output_folder(out))
+    # the cluster first: nothing is written if it is not up
+    with optional_client(workers, scheduler) as (client, workers), output_folder(out):
         return _study(*args, workers, client, remote=bool(scheduler))
 
 
