@@ -1,4 +1,4 @@
-"""Interop: turbotrack.linearize returns a python-control StateSpace with named signals; its
+"""Interop: turbotrack.state_space returns a python-control StateSpace with named signals; its
 physical-unit DC gains equal finite differences of the nonlinear trims; .mat and .npz files load
 back with the same matrices."""
 
@@ -19,19 +19,19 @@ def engine():
 def test_state_space_with_named_signals(engine):
     import control as ct
 
-    sys = turbotrack.linearize(engine, alt_m=0.0, mach=0.0, pla=70.0)
+    sys = turbotrack.state_space(engine, alt_m=0.0, mach=0.0, pla=70.0)
     assert isinstance(sys, ct.StateSpace)
     assert list(sys.state_labels) == ["N1", "N2"]
     assert list(sys.input_labels) == ["Wf", "A8", "fan_eff", "hpc_eff", "lpt_eff", "hpt_eff"]
     assert list(sys.output_labels) == ["N1", "N2", "P3", "T5", "Fn"]
-    by_name = turbotrack.linearize("reference", n1=1.0)
+    by_name = turbotrack.state_space("reference", n1=1.0)
     np.testing.assert_allclose(by_name.A, sys.A, rtol=1e-6, atol=1e-9)
-    t4 = turbotrack.linearize(engine, t4=1500.0, tuners=("hpc_eff",))
+    t4 = turbotrack.state_space(engine, t4=1500.0, tuners=("hpc_eff",))
     assert list(t4.input_labels) == ["Wf", "A8", "hpc_eff"]
     with pytest.raises(turbotrack.EnvelopeError, match="units"):
-        turbotrack.linearize(engine, units="SI")
+        turbotrack.state_space(engine, units="SI")
     with pytest.raises(turbotrack.EnvelopeError, match="at most one of"):
-        turbotrack.linearize(engine, pla=70.0, t4=1500.0)
+        turbotrack.state_space(engine, pla=70.0, t4=1500.0)
 
 
 def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
@@ -39,7 +39,7 @@ def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
     physical model against central differences of trims at fixed A8 (the issue asks 1 %; held to
     1e-4)."""
     h = {"hpc_eff": -0.01}
-    sys = turbotrack.linearize(
+    sys = turbotrack.state_space(
         engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",), units="physical"
     )
     dc = np.asarray(sys.dcgain())  # [outputs, inputs]
@@ -59,7 +59,7 @@ def test_physical_dc_gains_equal_finite_differences_of_trims(engine):
         fd = (hi.output(name) - lo.output(name)) / (2 * dh)
         assert dc[outs.index(name), 2] == pytest.approx(fd, rel=1e-4), name  # measured <= 1e-5
     # the normalized model is the same one, scaled
-    norm = turbotrack.linearize(
+    norm = turbotrack.state_space(
         engine, alt_m=5000.0, mach=0.8, n1=0.9, health=h, tuners=("hpc_eff",)
     )
     dcn = np.asarray(norm.dcgain())
@@ -93,7 +93,7 @@ def test_model_files_load_back(tmp_path, capsys, suffix):
     )
     assert "wrote" in capsys.readouterr().err
     d = load_model_file(out)
-    sys = turbotrack.linearize(
+    sys = turbotrack.state_space(
         alt_m=5000.0, mach=0.8, n1=0.9, health={"hpc_eff": -0.01}, units="physical"
     )
     for k in ("A", "B", "C", "D"):

@@ -13,23 +13,19 @@ Quick start::
     print(p.Fn, p.station("4")["Tt_K"])
 """
 
+import warnings
+
 from . import jit_cache  # noqa: F401  (first: drops numba caches older than the source)
 from .atmosphere import FlightCondition, flight_condition
 from .engine.definition import EngineDefinition, load_engine, parse_engine
 from .engine.layout import HEALTH_NAMES
 from .engine.model import EngineModel, OperatingPoint, SolverResult
-from .errors import (
-    EngineDefinitionError,
-    EnvelopeError,
-    MatchingError,
-    OffMapWarning,
-    SurgeError,
-    TurbotrackError,
-)
+from . import errors
+from .errors import *  # noqa: F403  (every exception and warning: errors.__all__)
 from .health import health_vector
 from .linear import LinearModel, paper_model
 from .linear.interop import linear_model
-from .linear.interop import state_space as linearize
+from .linear.interop import state_space
 
 __version__ = "0.2.0.dev0"  # the one place the version is written (pyproject reads it)
 
@@ -45,14 +41,25 @@ __all__ = [
     "HEALTH_NAMES",
     "health_vector",
     "LinearModel",
-    "linearize",
+    "state_space",
     "linear_model",
     "paper_model",
-    "TurbotrackError",
-    "EngineDefinitionError",
-    "EnvelopeError",
-    "MatchingError",
-    "SurgeError",
-    "OffMapWarning",
+    "errors",
+    *errors.__all__,
     "__version__",
 ]
+
+
+def __getattr__(name):
+    # ``turbotrack.state_space`` was the 0.2 name of :func:`state_space` (a python-control
+    # StateSpace), not :func:`turbotrack.linear.linearize` (a LinearModel): one name, two
+    # meanings. It is kept one release, with a warning, and is not listed in ``__all__``.
+    if name == "linearize":
+        warnings.warn(
+            "turbotrack.state_space is deprecated: use turbotrack.state_space (a python-control "
+            "StateSpace; turbotrack.linear.linearize is the LinearModel one)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return state_space
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -38,16 +38,12 @@ import numpy as np
 
 from functools import lru_cache
 
-from .errors import TurbotrackError
+from .errors import SensorError
 
 DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
 ALIASES = {"T46": "T5", "P46": "P5"}
 NOISE_KINDS = ("none", "gaussian", "uniform")
 FAULT_KINDS = ("bias", "drift", "stuck", "dropout")
-
-
-class SensorError(TurbotrackError, ValueError):
-    """A sensor is misconfigured, or read a non-finite value (the message names it and the time)."""
 
 
 @lru_cache(maxsize=1)

@@ -16,11 +16,7 @@ import contextlib
 import logging
 import signal
 
-from ..errors import TurbotrackError
-
-
-class ClusterError(TurbotrackError, RuntimeError):
-    """The Dask scheduler cannot be reached or the cluster cannot be started."""
+from ..errors import ClusterError
 
 
 @contextlib.contextmanager

@@ -39,40 +39,10 @@ from .tstep_ptr import step as _step
 from .soak import advance_metal
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
-from ..errors import EnvelopeError, MatchingError, SurgeError
+from ..errors import EnvelopeError, TransientError, TransientSurgeError
 from ..health import health_vector
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
-
-
-class TransientError(MatchingError):
-    """The matching solve failed during a transient step.
-
-    Attributes: ``time`` [s] the simulated time at the start of the failed step, ``where`` a dict
-    (alt_m, mach, N1_rpm, N2_rpm, Wf_kg_s, A8_m2, Wfab_kg_s), ``why`` the solver message,
-    ``status`` the solver status code.
-    """
-
-    def __init__(self, message, time, where, why, status):
-        super().__init__(message)
-        self.time = time
-        self.where = where
-        self.why = why
-        self.status = status
-
-    def to_dict(self) -> dict:
-        return {
-            "type": type(self).__name__,
-            "message": str(self),
-            "time_s": self.time,
-            "where": self.where,
-            "why": self.why,
-            "status": self.status,
-        }
-
-
-class TransientSurgeError(TransientError, SurgeError):
-    """A transient step ended with a compressor beyond its surge line (the message names it)."""
 
 
 class TransientEngine:

@@ -19,7 +19,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..engine.transient import TransientEngine, TransientError
-from ..errors import TurbotrackError
+from ..errors import EstimatorError
 from ..sensors import DEFAULT_SENSORS, resolve
 from .tuners import Tuners
 
@@ -27,15 +27,6 @@ DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")  # the paper's, in
 
 
 GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once
-
-
-class EstimatorError(TurbotrackError, RuntimeError):
-    """An estimator diverged, or its onboard model failed (the message says when and why)."""
-
-    def __init__(self, message, time=None, estimator=None):
-        super().__init__(message)
-        self.time = time
-        self.estimator = estimator
 
 
 _REGISTRY: dict[str, type] = {}

@@ -28,6 +28,7 @@ from .actuators import ActuatorDynamics
 from .compiled import LOOPS, CompiledRun, why_python
 from ..engine.transient import TransientEngine, TransientError
 from ..errors import EngineDefinitionError, Interrupted, MatchingError, TurbotrackError
+from ..errors import SimulationError
 from ..health import health_dict
 from ..sensors import Sensor, SensorError, SensorSet
 from ..control.baseline import SpeedController, ThrustController
@@ -39,15 +40,6 @@ from .results import Results, Signal
 from .scenario import Scenario, ScenarioError, load_scenario
 
 _log = logging.getLogger(__name__)
-
-
-class SimulationError(TurbotrackError, RuntimeError):
-    """A run stopped early; ``results`` hold the rows up to the failure, ``cause`` the error."""
-
-    def __init__(self, message, results, cause=None):
-        super().__init__(message)
-        self.results = results
-        self.cause = cause
 
 
 def truth_signals(engine) -> list:

@@ -94,14 +94,10 @@ from ..atmosphere import ALT_RANGE, MACH_RANGE
 from ..control.baseline import control_signals
 from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..errors import EngineDefinitionError
-from ..errors import TurbotrackError
+from ..errors import ScenarioError, TurbotrackError
 from ..health import HEALTH_LIMIT
 from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
-
-
-class ScenarioError(TurbotrackError, ValueError):
-    """A scenario file or table is invalid (the message names the field)."""
 
 
 MODES = ("speed", "thrust", "fuel")
