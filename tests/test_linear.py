@@ -33,7 +33,7 @@ from turbotrack.linear import (
     linearize_report,
     observability,
     paper_model,
-    pla_to_n1c,
+    pla_to_n1c_checked,
 )
 from turbotrack.linear.linearize import n1c_to_n1, sweep_step
 
@@ -284,12 +284,13 @@ def test_schedule_save_load_nearest(engine, tmp_path):
 
 # ------------------------------------------------------------------ PLA and bad input
 def test_pla_schedule(engine):
-    assert pla_to_n1c(20) == pytest.approx(0.6)
-    assert pla_to_n1c(45) == pytest.approx(0.8)
-    assert pla_to_n1c(70) == pytest.approx(1.0) and pla_to_n1c(100) == pytest.approx(1.0)
+    assert pla_to_n1c_checked(20) == pytest.approx(0.6)
+    assert pla_to_n1c_checked(45) == pytest.approx(0.8)
+    assert pla_to_n1c_checked(70) == pytest.approx(1.0)
+    assert pla_to_n1c_checked(100) == pytest.approx(1.0)
     assert n1c_to_n1(engine, 1.0, 0.0, 0.0) == pytest.approx(1.0)
     with pytest.raises(ValueError, match="pla"):
-        pla_to_n1c(10)
+        pla_to_n1c_checked(10)
     m = linearize(engine, pla=70, step=3e-5)
     assert m.x0[0] == pytest.approx(10000.0, rel=1e-9)
 

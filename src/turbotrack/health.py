@@ -18,6 +18,9 @@ from .engine.layout import HEALTH_NAMES
 from .errors import EnvelopeError
 
 HEALTH_LIMIT = 0.2  # |modifier| allowed [-]
+#: The paper's tuners (the health parameters the filters estimate), in its order; the default of
+#: the linearization and of every packaged estimator.
+DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
 
 
 def health_vector(

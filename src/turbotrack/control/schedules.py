@@ -21,12 +21,13 @@ import math
 
 import numpy as np
 
+from ..engine.components import T_STD  # reference temperature of corrected speeds [K]
+
 PLA_IDLE = 20.0
 PLA_MAX_DRY = 70.0
 PLA_MAX_AB = 115.0
 PLA_RANGE = (PLA_IDLE, PLA_MAX_AB)
 N1C_IDLE = 0.6
-T_STD = 288.15  # reference temperature of corrected speeds [K]
 
 
 def pla_to_n1c(pla: float) -> float:

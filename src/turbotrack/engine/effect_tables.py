@@ -57,89 +57,102 @@ def parse_switches(doc, src) -> dict:
     return dict(t)
 
 
-def parse_effect_tables(doc, src, elements, shafts):
-    """(configured effects, tables) of a definition; validates the cross references (a turbine's
-    ``cooling_from``) and records the cooling air each compressor supplies."""
-    configured = set()
-    by_name = {e.name: (i, e) for i, e in enumerate(elements)}
-    for e in elements:
-        p = e.p
-        if p.get("reynolds"):
-            configured.add("reynolds")
-        if e.kind.type == "inlet":
-            table = p.get("recovery_table")
-            if p.get("recovery") == "table":
-                if table is None:
-                    _err(
-                        src,
-                        f'element {e.name!r} (inlet): recovery = "table" needs '
-                        "recovery_table = [[Ma, recovery], ...]",
-                    )
-                if len(table) > 8:
-                    _err(
-                        src,
-                        f"element {e.name!r} (inlet): recovery_table has {len(table)} rows "
-                        "(at most 8)",
-                    )
-                configured.add("inlet_table")
-            elif table is not None:
-                _err(
-                    src,
-                    f"element {e.name!r} (inlet): recovery_table is given but recovery is not "
-                    '"table" (the table would be ignored)',
-                )
-        if (p.get("soak_mass_kg") is None) != (p.get("soak_tau_s") is None):
-            _err(src, f"element {e.name!r}: heat soak needs both soak_mass_kg and soak_tau_s")
-        if p.get("bleed_frac", 0.0) > 0.0 or p.get("bleed_kg_s", 0.0) > 0.0:
-            configured.add("bleed")
-        if p.get("soak_mass_kg") is not None or p.get("soak_tau_s") is not None:
-            configured.add("heat_soak")
-        if e.kind.type == "turbine":
-            frm, frac = p.get("cooling_from"), p.get("cooling_frac", 0.0)
-            if (frm is None) != (frac == 0.0):
-                _err(
-                    src,
-                    f"element {e.name!r} (turbine): cooling needs both cooling_from (a "
-                    "compressor) and cooling_frac > 0",
-                )
-            if frm is None:
-                continue
-            if frm not in by_name or by_name[frm][1].kind.type != "compressor":
-                comps = [x.name for x in elements if x.kind.type == "compressor"]
-                _err(
-                    src,
-                    f"element {e.name!r} (turbine): cooling_from = {frm!r} is not a compressor "
-                    f"(compressors: {', '.join(comps)})",
-                )
-            i_src, c = by_name[frm]
-            if i_src > elements.index(e):
-                _err(
-                    src,
-                    f"element {e.name!r} (turbine): cooling_from = {frm!r} is downstream of it",
-                )
-            c.cool_drawn += frac
-            e.flag = 1 + i_src
-            configured.add("cooling")
-    if any(sh.offtake_W > 0.0 for sh in shafts):
-        configured.add("offtake")
-    tables = {}
+def _inlet_effects(e, src) -> set:
+    """The inlet's recovery table (``inlet_table``), checked."""
+    p = e.p
+    table = p.get("recovery_table")
+    if p.get("recovery") == "table":
+        if table is None:
+            _err(
+                src,
+                f'element {e.name!r} (inlet): recovery = "table" needs '
+                "recovery_table = [[Ma, recovery], ...]",
+            )
+        if len(table) > 8:
+            _err(
+                src,
+                f"element {e.name!r} (inlet): recovery_table has {len(table)} rows (at most 8)",
+            )
+        return {"inlet_table"}
+    if table is not None:
+        _err(
+            src,
+            f"element {e.name!r} (inlet): recovery_table is given but recovery is not "
+            '"table" (the table would be ignored)',
+        )
+    return set()
+
+
+def _turbine_cooling(e, elements, by_name, src) -> set:
+    """A turbine's cooling air (``cooling``): the cross reference checked, the compressor's
+    ``cool_drawn`` and the turbine's ``flag`` (1 + the compressor's index) recorded."""
+    p = e.p
+    frm, frac = p.get("cooling_from"), p.get("cooling_frac", 0.0)
+    if (frm is None) != (frac == 0.0):
+        _err(
+            src,
+            f"element {e.name!r} (turbine): cooling needs both cooling_from (a "
+            "compressor) and cooling_frac > 0",
+        )
+    if frm is None:
+        return set()
+    if frm not in by_name or by_name[frm][1].kind.type != "compressor":
+        comps = [x.name for x in elements if x.kind.type == "compressor"]
+        _err(
+            src,
+            f"element {e.name!r} (turbine): cooling_from = {frm!r} is not a compressor "
+            f"(compressors: {', '.join(comps)})",
+        )
+    i_src, c = by_name[frm]
+    if i_src > elements.index(e):
+        _err(src, f"element {e.name!r} (turbine): cooling_from = {frm!r} is downstream of it")
+    c.cool_drawn += frac
+    e.flag = 1 + i_src
+    return {"cooling"}
+
+
+def _element_effects(e, elements, by_name, src) -> set:
+    """The effects one element configures."""
+    p = e.p
+    configured = {"reynolds"} if p.get("reynolds") else set()
+    if e.kind.type == "inlet":
+        configured |= _inlet_effects(e, src)
+    if (p.get("soak_mass_kg") is None) != (p.get("soak_tau_s") is None):
+        _err(src, f"element {e.name!r}: heat soak needs both soak_mass_kg and soak_tau_s")
+    if p.get("bleed_frac", 0.0) > 0.0 or p.get("bleed_kg_s", 0.0) > 0.0:
+        configured.add("bleed")
+    if p.get("soak_mass_kg") is not None or p.get("soak_tau_s") is not None:
+        configured.add("heat_soak")
+    if e.kind.type == "turbine":
+        configured |= _turbine_cooling(e, elements, by_name, src)
+    return configured
+
+
+def _sensor_dynamics(sd, src) -> dict:
+    sens = {}
+    for name, t in sd.items():
+        if not isinstance(t, dict):
+            _err(src, f"[sensor_dynamics.{name}] must be a table (tau_s, flow, exponent)")
+        f = _fields(src, f"[sensor_dynamics.{name}]", t, SENSOR_FIELDS)
+        if "tau_s" not in f:
+            _err(src, f"[sensor_dynamics.{name}]: tau_s is missing")
+        if ("flow" in f) != ("exponent" in f):
+            _err(src, f"[sensor_dynamics.{name}]: give flow and exponent together")
+        sens[name] = f
+    return sens
+
+
+def _own_tables(doc, src) -> tuple:
+    """(effects configured by their own tables, the tables): [actuators], [sensor_dynamics],
+    [scatter]."""
+    configured, tables = set(), {}
     act = _table(doc, src, "actuators")
     if act:
         tables["actuators"] = _fields(src, "[actuators]", act, ACTUATOR_FIELDS)
         configured.add("actuators")
     sd = _table(doc, src, "sensor_dynamics")
     if sd:
-        sens = {}
-        for name, t in sd.items():
-            if not isinstance(t, dict):
-                _err(src, f"[sensor_dynamics.{name}] must be a table (tau_s, flow, exponent)")
-            f = _fields(src, f"[sensor_dynamics.{name}]", t, SENSOR_FIELDS)
-            if "tau_s" not in f:
-                _err(src, f"[sensor_dynamics.{name}]: tau_s is missing")
-            if ("flow" in f) != ("exponent" in f):
-                _err(src, f"[sensor_dynamics.{name}]: give flow and exponent together")
-            sens[name] = f
-        tables["sensor_dynamics"] = sens
+        tables["sensor_dynamics"] = _sensor_dynamics(sd, src)
         configured.add("sensor_dynamics")
     sc = _table(doc, src, "scatter")
     if sc:
@@ -149,3 +162,16 @@ def parse_effect_tables(doc, src, elements, shafts):
         tables["scatter"] = {"eff_std": 0.0, "flow_std": 0.0} | f
         configured.add("scatter")
     return configured, tables
+
+
+def parse_effect_tables(doc, src, elements, shafts):
+    """(configured effects, tables) of a definition; validates the cross references (a turbine's
+    ``cooling_from``) and records the cooling air each compressor supplies."""
+    configured = set()
+    by_name = {e.name: (i, e) for i, e in enumerate(elements)}
+    for e in elements:
+        configured |= _element_effects(e, elements, by_name, src)
+    if any(sh.offtake_W > 0.0 for sh in shafts):
+        configured.add("offtake")
+    own, tables = _own_tables(doc, src)
+    return configured | own, tables

@@ -22,8 +22,7 @@ from ..engine.transient import TransientEngine, TransientError
 from ..errors import EstimatorError
 from ..sensors import DEFAULT_SENSORS, resolve
 from .tuners import Tuners
-
-DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")  # the paper's, in its order
+from ..health import DEFAULT_TUNERS  # the paper's, in its order (one definition, in health.py)
 
 
 GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once

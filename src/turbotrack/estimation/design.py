@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
+from ..errors import InputError
+
 
 def zoh(A, B, dt):
     """Zero-order-hold discretization of x' = A x + B u at sample ``dt`` [s]: (Phi, Gamma)."""
@@ -114,7 +116,7 @@ def ctf_gains(Ap, Bp, Cp, Dp, Q, R):
     Abar, Bbar = ctf_augmented(Ap, Bp, Cp, Dp)
     Q, R = (np.atleast_2d(np.asarray(m, float)) for m in (Q, R))
     if np.linalg.matrix_rank(_ctrb(Abar, Bbar)) < Abar.shape[0]:
-        raise ValueError(
+        raise InputError(
             "the CTF's augmented pair (Abar, Bbar) is not controllable: the tuners "
             "cannot drive every sensor error to zero (check the tuner choice)"
         )

@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..engine.layout import HEALTH_NAMES
+from ..errors import InputError
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ def optimal_tuners(engine, point=None, prior_std=0.02, sensors=None):
     Sy, _ = dc_sensitivities(lm)
     sd = np.broadcast_to(np.asarray(prior_std, float), (nh,))
     if np.any(sd <= 0) or not np.all(np.isfinite(sd)):
-        raise ValueError(f"prior_std = {prior_std!r} must be positive")
+        raise InputError(f"prior_std = {prior_std!r} must be positive and finite")
     T = np.diag(sd**2) @ Sy.T
     T = T / np.max(np.abs(T), axis=0)
     return Tuners(tuple(f"q{j + 1}" for j in range(T.shape[1])), T, tuple(engine.health_names))

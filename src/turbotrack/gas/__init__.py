@@ -5,8 +5,8 @@ Data: NASA/TP-2002-211556 (McBride, Zehe & Gordon, 2002), see
 :mod:`turbotrack.gas.coefficients`.
 """
 
+from .coefficients import FAR_STOICH
 from .thermo import (
-    FAR_STOICH,
     P_REF,
     T_MAX,
     T_MIN,

@@ -30,7 +30,6 @@ from .coefficients import (
     CP_DELTA,
     DCP_AIR,
     DCP_DELTA,
-    FAR_STOICH as _FAR_STOICH,
     H_AIR,
     H_DELTA,
     R_AIR,
@@ -38,13 +37,9 @@ from .coefficients import (
     S_AIR,
     S_DELTA,
     T_MID,
-    T_REF as _T_REF,
+    T_REF,
 )
 
-#: Stoichiometric fuel-air ratio of C12H23 in dry air [kg fuel / kg air].
-FAR_STOICH = float(_FAR_STOICH)
-#: Reference temperature of sensible enthalpy and of phi [K].
-T_REF = float(_T_REF)
 #: Reference pressure of :func:`entropy` [Pa].
 P_REF = 101325.0
 #: Lower end of the validated temperature range [K].

@@ -11,7 +11,7 @@ from .linearize import (
     linearize_report,
     n1c_to_n1,
     observability,
-    pla_to_n1c,
+    pla_to_n1c_checked,
 )
 from .interop import load_model_file, save_model, state_space
 from .paper_model import PaperModel, paper_model
@@ -23,7 +23,7 @@ __all__ = [
     "linearize_function",
     "linearize_report",
     "observability",
-    "pla_to_n1c",
+    "pla_to_n1c_checked",
     "n1c_to_n1",
     "paper_model",
     "PaperModel",

@@ -25,13 +25,14 @@ given it is chosen by a sweep over :data:`SWEEP_STEPS`: the relative Frobenius c
 stacked matrix ``[[A B G], [C D H], [Cz Dz M]]`` between neighbouring steps is computed, and the step
 whose two neighbours both agree best (the flattest region of the curve) is used. If no two
 neighbours agree within :data:`SWEEP_TOL` the derivatives are meaningless (a non-smooth model, a
-solver that does not converge tightly) and a ``ValueError`` is raised.
+solver that does not converge tightly) and a :class:`~turbotrack.errors.LinearizationError` (a
+``ValueError``) is raised.
 
-PLA: :func:`pla_to_n1c` maps the power lever angle to the corrected fan speed demand of the baseline
-schedule (PLA 20 deg idle = 0.6 of design corrected N1, PLA 70 deg = design, linear in between; the
-afterburner range 70-115 deg keeps the dry maximum 1.0); :func:`n1c_to_n1` turns it into the
-physical fraction of design N1 that :meth:`EngineModel.trim` takes (``n1 = n1c * sqrt(Tt2 /
-Tt2_design)``).
+PLA: :func:`pla_to_n1c_checked` maps a user-given power lever angle to the corrected fan speed
+demand of the baseline schedule (PLA 20 deg idle = 0.6 of design corrected N1, PLA 70 deg =
+design, linear in between; the afterburner range 70-115 deg keeps the dry maximum 1.0);
+:func:`n1c_to_n1` turns it into the physical fraction of design N1 that :meth:`EngineModel.trim`
+takes (``n1 = n1c * sqrt(Tt2 / Tt2_design)``).
 """
 
 from __future__ import annotations
@@ -43,10 +44,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.schedules import PLA_RANGE, pla_to_n1c
 from ..engine.dynamics import derivatives
 from ..engine.layout import FC_TT, SO_TORQUE, SP_J
-from ..errors import EnvelopeError, MatchingError
-from ..health import health_vector
+from ..errors import EnvelopeError, InputError, LinearizationError, MatchingError
+from ..health import DEFAULT_TUNERS, health_vector
 
 __all__ = [
     "LinearModel",
@@ -54,7 +56,7 @@ __all__ = [
     "linearize_function",
     "jacobians",
     "sweep_step",
-    "pla_to_n1c",
+    "pla_to_n1c_checked",
     "n1c_to_n1",
     "linearize_report",
     "observability",
@@ -68,7 +70,6 @@ __all__ = [
 SWEEP_STEPS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
 SWEEP_TOL = 1e-2  # neighbouring steps must agree to this relative (Frobenius) change
 STEP_RANGE = (1e-7, 0.05)  # allowed user-given relative steps (exclusive)
-DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
 DERIV_TOL = 1e-12  # matching tolerance of every derivative evaluation
 DERIV_MAXIT = 60
 
@@ -109,20 +110,21 @@ INPUT_NAMES = ("Wf", "A8")
 
 
 # ---------------------------------------------------------------------------- PLA schedule
-def pla_to_n1c(pla: float) -> float:
-    """Corrected fan speed demand [fraction of design corrected N1] for a PLA [deg].
-
-    Linear from 0.6 at PLA 20 deg (idle) to 1.0 at PLA 70 deg (maximum dry, the design point);
-    70-115 deg is the afterburner range, where the demand stays 1.0 (afterburner fuel is not part
-    of this schedule). Raises :class:`EnvelopeError` (a ``ValueError``) outside [20, 115] deg.
-    """
+def pla_to_n1c_checked(pla: float) -> float:
+    """Corrected fan speed demand [fraction of design corrected N1] for a PLA [deg] given by a
+    user: the baseline schedule :func:`turbotrack.control.schedules.pla_to_n1c` (0.6 at PLA 20
+    deg idle, linear to 1.0 at PLA 70 deg maximum dry, flat over the afterburner range 70-115),
+    but a PLA outside [20, 115] deg, or not a number, raises :class:`EnvelopeError` (a
+    ``ValueError``) where the controller's schedule clamps it (a lever beyond its stop sits at
+    the stop; a trim asked at PLA 130 is a mistake)."""
     try:
         p = float(pla)
     except (TypeError, ValueError):
         raise EnvelopeError(f"pla must be a number, got {pla!r}") from None
-    if not math.isfinite(p) or p < 20.0 or p > 115.0:
-        raise EnvelopeError(f"pla = {pla!r} is outside the allowed range [20, 115] deg")
-    return 0.6 + 0.4 * (min(p, 70.0) - 20.0) / 50.0
+    lo, hi = PLA_RANGE
+    if not math.isfinite(p) or p < lo or p > hi:
+        raise EnvelopeError(f"pla = {pla!r} is outside the allowed range [{lo:g}, {hi:g}] deg")
+    return pla_to_n1c(p)
 
 
 def n1c_to_n1(
@@ -216,7 +218,7 @@ class LinearModel:
                 a.setflags(write=False)
                 object.__setattr__(self, name, a)
             elif a.shape != shp:
-                raise ValueError(f"{name} has shape {a.shape}, expected {shp}")
+                raise InputError(f"{name} has shape {a.shape}, expected {shp}")
 
     # -- views
     def matrices(self, units: str = "normalized") -> dict:
@@ -443,7 +445,7 @@ def sweep_step(f, x0, u0, h0, steps=SWEEP_STEPS, tol=SWEEP_TOL, **scales):
     """
     steps = tuple(float(s) for s in steps)
     if len(steps) < 3:
-        raise ValueError("a step sweep needs at least 3 steps")
+        raise InputError(f"a step sweep needs at least 3 steps, got {len(steps)}")
     allm = [jacobians(f, x0, u0, h0, s, **scales) for s in steps]
     S = [_stack(m) for m in allm]
     ch = []
@@ -455,7 +457,7 @@ def sweep_step(f, x0, u0, h0, steps=SWEEP_STEPS, tol=SWEEP_TOL, **scales):
     report = tuple((steps[k], ch[k]) for k in range(len(ch)))
     if not any(c <= tol for c in ch):
         rows = ", ".join(f"{s:.0e}: {c:.2e}" for s, c in report)
-        raise ValueError(
+        raise LinearizationError(
             "the derivatives are meaningless: no two neighbouring step sizes agree "
             f"within {tol:g} (relative change per step: {rows})"
         )
@@ -489,7 +491,9 @@ def linearize_function(
     u0 = np.asarray(u0, float)
     h0 = np.asarray(h0, float)
     if np.any(x0 == 0) or np.any(u0 == 0):
-        raise ValueError("states and inputs are normalized by their values, which must be nonzero")
+        raise InputError(
+            "x0 and u0: states and inputs are normalized by their values, which must be nonzero"
+        )
     if step is None:
         step, mats, report = sweep_step(f, x0, u0, h0, steps, tol)
     else:
@@ -530,10 +534,10 @@ def _check_step(step):
     try:
         s = float(step)
     except (TypeError, ValueError):
-        raise ValueError(f"step must be a number, got {step!r}") from None
+        raise InputError(f"step must be a number, got {step!r}") from None
     lo, hi = STEP_RANGE
     if not (math.isfinite(s) and lo < s < hi):
-        raise ValueError(
+        raise InputError(
             f"step = {step!r} is outside the allowed range ({lo:g}, {hi:g}) "
             "(relative step of the central differences)"
         )
@@ -676,8 +680,8 @@ def linearize(
     point : OperatingPoint or None
         A trimmed point; None trims one from ``alt_m`` [m], ``mach`` [-], ``dT_K`` [K] and one of
         ``n1`` [fraction of design N1], ``wf`` [kg/s], ``t4`` [K] or ``pla`` [deg] (see
-        :func:`pla_to_n1c`); none of them is n1 = 1.0. ``a8`` [m^2] (default the design A8), ``health`` a mapping of
-        the 8 modifiers.
+        :func:`pla_to_n1c_checked`); none of them is n1 = 1.0. ``a8`` [m^2] (default the design
+        A8), ``health`` a mapping of the 8 modifiers.
     tuners : health parameters whose G, H, M columns are computed (default the paper's four).
     outputs, unmeasured : names from :data:`OUTPUT_NAMES` (measured y and unmeasured z).
     step : relative central-difference step in (1e-7, 0.05); None chooses it by a sweep.
@@ -704,7 +708,7 @@ def linearize(
         if len(given) > 1:
             raise EnvelopeError(f"give at most one of n1, wf, pla, t4 (got {', '.join(given)})")
         if pla is not None:
-            n1 = n1c_to_n1(engine, pla_to_n1c(pla), alt_m, mach, dT_K)
+            n1 = n1c_to_n1(engine, pla_to_n1c_checked(pla), alt_m, mach, dT_K)
         if wf is None and n1 is None and t4 is None:
             n1 = 1.0
         point = engine.trim(alt_m, mach, dT_K, n1=n1, wf=wf, t4=t4, a8=a8, health=health)

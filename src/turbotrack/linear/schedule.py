@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TurbotrackError
+from ..errors import InputError, TurbotrackError
 from .linearize import DEFAULT_TUNERS, LinearModel, linearize
 
 __all__ = ["LinearSchedule", "linear_schedule"]
@@ -187,7 +187,7 @@ def linear_schedule(
     machs = tuple(float(m) for m in machs)
     n1s = tuple(float(n) for n in n1s)
     if not (alts and machs and n1s):
-        raise ValueError("alts, machs and n1s must each hold at least one value")
+        raise InputError("alts, machs and n1s must each hold at least one value")
     models = [[[None] * len(n1s) for _ in machs] for _ in alts]
     failures = {}
     for i, a in enumerate(alts):

@@ -180,125 +180,143 @@ def _setup(setup) -> str:
     return "\n".join(parts)
 
 
-def _metric_tables(metrics) -> str:
-    out = []
-    for ex in ("P1", "P2", "P5", "P6"):
-        d = metrics[ex]
-        labels = d["plateaus"]
-        head = (
-            ["loop", "filter"]
-            + [f"steady {i}: {lab}" for i, lab in enumerate(labels)]
-            + ["peak |e_F|"]
-        )
-        extra = []
-        if ex == "P5":
-            extra = ["peak |e_F| in transients"]
-        if ex == "P6":
-            extra = ["noise std"]
-        rows = []
-        for loop in ("open_loop", "closed_loop"):
-            for f in ("KTF", "CTF"):
-                m = d[loop][f]
-                ok = m.get("steady_settled") or [True] * len(m["steady_error_pct"])
-                r = (
-                    [_e(loop.replace("_", " ")), f]
-                    + [_fmt(v) + ("" if s else " *") for v, s in zip(m["steady_error_pct"], ok)]
-                    + [_fmt(m["peak_error_pct"])]
-                )
-                if ex == "P5":
-                    r.append(_fmt(m.get("transient_peak_error_pct")))
-                if ex == "P6":
-                    r.append(_fmt(m.get("noise_std_pct")))
-                rows.append(r)
-        out.append(f"<h3>{ex} ({_e(d['figure'])}): {_e(d['title'])}: thrust error e_F [%]</h3>")
-        out.append(
-            f"<p>Events at t = {', '.join(f'{t:g}' for t in d['events_s'])} s "
-            f"({_e('; '.join(d.get('event_labels', [])))}); run {d['duration_s']:g} s. "
-            "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s. "
-            "* = not settled: the plateau is shorter than 5 slowest time constants of the filter "
-            "(KTF, CTF: see the drift table), so that value is still a transient.</p>"
-        )
-        out.append(_table(head + extra, rows, left=2))
-        declared = [
-            f"{_e(loop.replace('_', ' '))} {f}: "
-            + ", ".join(
-                f"{_e(x['sensor'])} at {x['time_s']:.2f} s" for x in m_["sensor_faults_declared"]
-            )
-            for loop in ("open_loop", "closed_loop")
-            for f in ("KTF", "CTF")
-            for m_ in (d[loop][f],)
-            if m_.get("sensor_faults_declared")
-        ]
-        if declared:
-            out.append(
-                "<p><b>Sensors declared failed by the fault screening</b> (ignored from then "
-                "on): " + "; ".join(declared) + ".</p>"
-            )
-        drows = []
-        for loop in ("open_loop", "closed_loop"):
-            for f in ("KTF", "CTF"):
-                m = d[loop][f]
-                drows.append(
-                    [_e(loop.replace("_", " ")), f, _fmt(m.get("slowest_tau_s"), 2)]
-                    + [_fmt(v, 5) for v in m.get("steady_drift_pct_per_s") or []]
-                )
-        out.append(
-            _table(
-                ["loop", "filter", "slowest tau [s]"]
-                + [f"drift {i} [%/s]" for i in range(len(labels))],
-                drows,
-                left=2,
-                caption=f"{ex}: remaining drift of e_F over the last half of each "
-                "plateau (least-squares slope)",
-            )
-        )
-        srows = []
-        for loop in ("open_loop", "closed_loop"):
-            for f in ("KTF", "CTF"):
-                st = d[loop][f]["settling_time_s"]
-                srows.append([_e(loop.replace("_", " ")), f] + [_fmt(v, 2) for v in st])
-        out.append(
-            _table(
-                ["loop", "filter"] + [f"after event {i + 1}" for i in range(len(d["events_s"]))],
-                srows,
-                left=2,
-                caption=f"{ex}: settling time [s] to within 0.02 % of the plateau's "
-                "steady error (n/a: not within it before the next event)",
-            )
-        )
-        run = d["open_loop"]["run"]
-        out.append(
-            _table(
-                ["run"] + [f"plateau {i}" for i in range(len(labels))],
-                [
-                    ["open loop: F_e [kN]"] + [_fmt(v, 3) for v in run["true_thrust_kN"]],
-                    ["open loop: F_e change [%]"]
-                    + [_fmt(v) for v in run["true_thrust_change_pct"]],
-                ]
-                + [
-                    [f"closed loop on {f}: F_e [kN]"]
-                    + [_fmt(v, 3) for v in d["closed_loop"]["run"][f]["true_thrust_kN"]]
-                    for f in ("KTF", "CTF")
-                ],
-                caption=f"{ex}: the true thrust on each plateau (mean of its last 1 s)",
-            )
-        )
-        if ex == "P6":
-            out.append(
-                f"<p>Noise ratio CTF / KTF at the paper's design weights (not matched in "
-                f"response time): open loop "
-                f"{_fmt(d['open_loop'].get('noise_ratio_ctf_ktf'), 3)}, closed loop "
-                f"{_fmt(d['closed_loop'].get('noise_ratio_ctf_ktf'), 3)}.</p>"
-            )
-            out.append(_matched_table(d.get("matched")))
-    # P3 tuners, P4 tracking
+_LOOPS = ("open_loop", "closed_loop")
+_FILTERS = ("KTF", "CTF")
+
+
+def _loop_label(loop) -> str:
+    return _e(loop.replace("_", " "))
+
+
+def _error_table(ex, d) -> str:
+    """The thrust error of each loop and filter: steady value per plateau, peak (and the
+    experiment's own column: P5 transient peak, P6 noise)."""
+    labels = d["plateaus"]
+    head = ["loop", "filter"] + [f"steady {i}: {lab}" for i, lab in enumerate(labels)]
+    head.append("peak |e_F|")
+    extra = {"P5": ("peak |e_F| in transients", "transient_peak_error_pct")}
+    extra["P6"] = ("noise std", "noise_std_pct")
     rows = []
-    for loop in ("open_loop", "closed_loop"):
-        for f in ("KTF", "CTF"):
+    for loop in _LOOPS:
+        for f in _FILTERS:
+            m = d[loop][f]
+            ok = m.get("steady_settled") or [True] * len(m["steady_error_pct"])
+            r = (
+                [_loop_label(loop), f]
+                + [_fmt(v) + ("" if s else " *") for v, s in zip(m["steady_error_pct"], ok)]
+                + [_fmt(m["peak_error_pct"])]
+            )
+            if ex in extra:
+                r.append(_fmt(m.get(extra[ex][1])))
+            rows.append(r)
+    return _table(head + ([extra[ex][0]] if ex in extra else []), rows, left=2)
+
+
+def _declared_faults(d) -> list:
+    declared = [
+        f"{_loop_label(loop)} {f}: "
+        + ", ".join(
+            f"{_e(x['sensor'])} at {x['time_s']:.2f} s"
+            for x in d[loop][f]["sensor_faults_declared"]
+        )
+        for loop in _LOOPS
+        for f in _FILTERS
+        if d[loop][f].get("sensor_faults_declared")
+    ]
+    if not declared:
+        return []
+    return [
+        "<p><b>Sensors declared failed by the fault screening</b> (ignored from then "
+        "on): " + "; ".join(declared) + ".</p>"
+    ]
+
+
+def _drift_table(ex, d) -> str:
+    drows = []
+    for loop in _LOOPS:
+        for f in _FILTERS:
+            m = d[loop][f]
+            drows.append(
+                [_loop_label(loop), f, _fmt(m.get("slowest_tau_s"), 2)]
+                + [_fmt(v, 5) for v in m.get("steady_drift_pct_per_s") or []]
+            )
+    return _table(
+        ["loop", "filter", "slowest tau [s]"]
+        + [f"drift {i} [%/s]" for i in range(len(d["plateaus"]))],
+        drows,
+        left=2,
+        caption=f"{ex}: remaining drift of e_F over the last half of each "
+        "plateau (least-squares slope)",
+    )
+
+
+def _settling_table(ex, d) -> str:
+    srows = []
+    for loop in _LOOPS:
+        for f in _FILTERS:
+            st = d[loop][f]["settling_time_s"]
+            srows.append([_loop_label(loop), f] + [_fmt(v, 2) for v in st])
+    return _table(
+        ["loop", "filter"] + [f"after event {i + 1}" for i in range(len(d["events_s"]))],
+        srows,
+        left=2,
+        caption=f"{ex}: settling time [s] to within 0.02 % of the plateau's "
+        "steady error (n/a: not within it before the next event)",
+    )
+
+
+def _true_thrust_table(ex, d) -> str:
+    run = d["open_loop"]["run"]
+    return _table(
+        ["run"] + [f"plateau {i}" for i in range(len(d["plateaus"]))],
+        [
+            ["open loop: F_e [kN]"] + [_fmt(v, 3) for v in run["true_thrust_kN"]],
+            ["open loop: F_e change [%]"] + [_fmt(v) for v in run["true_thrust_change_pct"]],
+        ]
+        + [
+            [f"closed loop on {f}: F_e [kN]"]
+            + [_fmt(v, 3) for v in d["closed_loop"]["run"][f]["true_thrust_kN"]]
+            for f in _FILTERS
+        ],
+        caption=f"{ex}: the true thrust on each plateau (mean of its last 1 s)",
+    )
+
+
+def _experiment_tables(ex, d) -> list:
+    """The tables of one experiment (P1, P2, P5 or P6)."""
+    out = [f"<h3>{ex} ({_e(d['figure'])}): {_e(d['title'])}: thrust error e_F [%]</h3>"]
+    out.append(
+        f"<p>Events at t = {', '.join(f'{t:g}' for t in d['events_s'])} s "
+        f"({_e('; '.join(d.get('event_labels', [])))}); run {d['duration_s']:g} s. "
+        "Steady = mean of e_F over the last 1 s of each plateau; peak after 1 s. "
+        "* = not settled: the plateau is shorter than 5 slowest time constants of the filter "
+        "(KTF, CTF: see the drift table), so that value is still a transient.</p>"
+    )
+    out.append(_error_table(ex, d))
+    out += _declared_faults(d)
+    out.append(_drift_table(ex, d))
+    out.append(_settling_table(ex, d))
+    out.append(_true_thrust_table(ex, d))
+    if ex == "P6":
+        out.append(
+            f"<p>Noise ratio CTF / KTF at the paper's design weights (not matched in "
+            f"response time): open loop "
+            f"{_fmt(d['open_loop'].get('noise_ratio_ctf_ktf'), 3)}, closed loop "
+            f"{_fmt(d['closed_loop'].get('noise_ratio_ctf_ktf'), 3)}.</p>"
+        )
+        out.append(_matched_table(d.get("matched")))
+    return out
+
+
+def _tuner_table(metrics) -> list:
+    """P3: the tuner estimates (a view of P1)."""
+    rows = []
+    for loop in _LOOPS:
+        for f in _FILTERS:
             for h, v in metrics["P3"][loop][f]["tuners"].items():
                 rows.append(
                     [
-                        _e(loop.replace("_", " ")),
+                        _loop_label(loop),
                         f,
                         _e(h),
                         _fmt(v["true_final_pct"]),
@@ -308,34 +326,30 @@ def _metric_tables(metrics) -> str:
                         _fmt(v["overshoot_pct"], 1),
                     ]
                 )
-    out.append("<h3>P3 (Fig. 9): tuner estimates (view of P1)</h3>")
-    out.append(
-        _table(
-            [
-                "loop",
-                "filter",
-                "tuner",
-                "true final [%]",
-                "estimate final [%]",
-                "RMS error [%]",
-                "reversals",
-                "max overshoot [% of step]",
-            ],
-            rows,
-            left=3,
-        )
-    )
+    head = ["loop", "filter", "tuner", "true final [%]", "estimate final [%]", "RMS error [%]"]
+    head += ["reversals", "max overshoot [% of step]"]
+    return ["<h3>P3 (Fig. 9): tuner estimates (view of P1)</h3>", _table(head, rows, left=3)]
+
+
+def _tracking_table(metrics) -> list:
+    """P4: the tracking residuals (a view of P1)."""
     rows = []
-    for loop in ("open_loop", "closed_loop"):
-        for f in ("KTF", "CTF"):
+    for loop in _LOOPS:
+        for f in _FILTERS:
             tr = metrics["P4"][loop][f]["tracking_rms_pct"]
-            rows.append([_e(loop.replace("_", " ")), f] + [_fmt(tr[s]) for s in tr])
-    out.append(
+            rows.append([_loop_label(loop), f] + [_fmt(tr[s]) for s in tr])
+    return [
         "<h3>P4 (Fig. 10): tracking residual RMS of (y_engine - y_model) / y_design [%] "
-        "(view of P1, t &ge; 1 s)</h3>"
-    )
-    out.append(_table(["loop", "filter", "N1", "N2", "P3", "T46 (T5)"], rows, left=2))
-    return "\n".join(out)
+        "(view of P1, t &ge; 1 s)</h3>",
+        _table(["loop", "filter", "N1", "N2", "P3", "T46 (T5)"], rows, left=2),
+    ]
+
+
+def _metric_tables(metrics) -> str:
+    out = []
+    for ex in ("P1", "P2", "P5", "P6"):
+        out += _experiment_tables(ex, metrics[ex])
+    return "\n".join(out + _tuner_table(metrics) + _tracking_table(metrics))
 
 
 def _claims(claims) -> str:

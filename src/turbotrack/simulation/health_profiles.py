@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.layout import HEALTH_NAMES, N_HEALTH
+from ..errors import ScenarioError
 from ..health import HEALTH_LIMIT, health_vector
 
 EVENT_KINDS = ("step", "ramp")
@@ -33,9 +34,11 @@ class HealthEvent:
 
     def __post_init__(self):
         if self.kind not in EVENT_KINDS:
-            raise ValueError(f"health event kind {self.kind!r} is not one of step, ramp")
+            raise ScenarioError(
+                f"health event kind {self.kind!r} is not one of {', '.join(EVENT_KINDS)}"
+            )
         if self.kind == "ramp" and not self.duration_s > 0:
-            raise ValueError("a ramp needs duration_s > 0")
+            raise ScenarioError(f"a ramp needs duration_s > 0, got {self.duration_s!r}")
 
     def amount(self, t: float) -> float:
         """The part of ``delta`` applied at time t [s]."""
@@ -62,7 +65,7 @@ class HealthProfile:
         object.__setattr__(self, "_v0", health_vector(self.initial, names))
         for e in self.events:
             if e.name not in names:
-                raise ValueError(
+                raise ScenarioError(
                     f"unknown health parameter {e.name!r} (allowed: {', '.join(names)})"
                 )
         object.__setattr__(self, "_idx", tuple(names.index(e.name) for e in self.events))

@@ -34,16 +34,17 @@ import numpy as np
 
 from ..atmosphere import flight_condition
 from ..engine.model import EngineModel
-from ..errors import TurbotrackError
+from ..errors import InputError, TurbotrackError
 from ..simulation.scenario import retarget
 from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.scenario import parse_scenario
-from .metrics import settling_time, thrust_error_pct
+from .metrics import noise_std, settling_time, steady_errors, thrust_error_pct
+from .paper import SETTINGS, _engine_doc, _engine_on_worker, build_experiments, check_paper_engine
+from .paper import paper_workers, realistic_engine, realistic_experiments, realistic_pair
 
 _log = logging.getLogger(__name__)
 
 TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")
-SETTINGS = ("realistic", "ideal")  # a study's real engine and onboard model (setting_engines)
 #: B1's wear [fraction]: within the 1-3 % of the spec, flows included
 WEAR = {
     "fan_eff": -0.02,
@@ -70,20 +71,16 @@ def setting_engines(setting: str, engine=None) -> tuple:
     (:func:`turbotrack.study.paper.realistic_engine`: reference-real for the reference engine)
     with every effect on, and that definition's lean model onboard."""
     if setting not in SETTINGS:
-        raise TurbotrackError(f"unknown setting {setting!r} (allowed: {', '.join(SETTINGS)})")
+        raise InputError(f"unknown setting {setting!r} (allowed: {', '.join(SETTINGS)})")
     if isinstance(engine, tuple):
         return engine
     if setting == "ideal":
         e = engine if engine is not None else EngineModel()
         return e, e
-    from .paper import realistic_pair
-
     return realistic_pair(engine)
 
 
 def _setting_doc(setting, pair) -> dict:
-    from .paper import _engine_doc
-
     return {"setting": setting, **_engine_doc(*pair)}
 
 
@@ -111,8 +108,6 @@ def _run(d, engine):
 
 def _study_task(real_def, onboard_def, sc):
     """One run of a study on a worker: (results, error text)."""
-    from .paper import _engine_on_worker
-
     real = _engine_on_worker(real_def)
     onboard = _engine_on_worker(onboard_def) if onboard_def is not None else real
     return _run_scenario_obj(sc, (real, onboard), batch=False)
@@ -367,15 +362,11 @@ def study_b5(engine=None, quick=False, setting="realistic") -> dict:
     """The paper's experiments P1, P2, P5, P6 (open loop) with an extended Kalman filter on the
     nonlinear onboard model (gain redesigned every 1 s) next to the KTF and the CTF."""
     from dataclasses import replace
-    from .metrics import noise_std, steady_errors
-    from .paper import build_experiments
     from ..simulation.scenario import EstimatorConfig
 
     engine = setting_engines(setting, engine)
     exps = build_experiments(quick)
     if setting == "realistic":  # the paper study's realistic experiments (flow wear included)
-        from .paper import realistic_experiments
-
         exps = realistic_experiments(exps, engine[0].definition.source)
     rows = []
     for exp_id, exp in exps.items():
@@ -447,7 +438,6 @@ def study_b8(engine=None, quick=False, setting="realistic") -> dict:
     (default reference-real)."""
     from ..engine.definition import load_engine
     from ..engine.effects import EFFECTS
-    from .paper import _engine_on_worker, realistic_engine
 
     name = realistic_engine(engine)
     onboard = _engine_on_worker(load_engine(name, effects="none"))
@@ -662,8 +652,6 @@ def study_command(
     t = time.perf_counter()
     model = None
     if engine is not None:
-        from .paper import check_paper_engine
-
         try:
             model = EngineModel(engine)
             check_paper_engine(model)
@@ -672,7 +660,6 @@ def study_command(
             return 2
     from ..batch.cluster import optional_client
     from ..simulation.files import output_folder
-    from .paper import paper_workers
 
     with contextlib.ExitStack() as stack:
         try:

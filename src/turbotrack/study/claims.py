@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 
 HOLDS, FAILS, NA = "holds", "does not hold", "not measurable"
-LOOPS = ("open_loop", "closed_loop")
+#: the paper's two setups: the estimate outside the control loop, and closing it (thrust control)
+CONTROL_LOOPS = ("open_loop", "closed_loop")
 
 # thresholds of the rules (percent)
 DESIGN_BAND_PCT = 0.02  # claim 1: both filters' |steady error| within the settling band
@@ -216,7 +217,7 @@ def evaluate_claims(metrics: dict) -> dict:
     out = []
     for i, judge in _JUDGES.items():
         loops = {}
-        for loop in LOOPS:
+        for loop in CONTROL_LOOPS:
             v, nums = judge(metrics, loop)
             loops[loop] = {"verdict": v, "numbers": nums}
         item = {

@@ -35,7 +35,8 @@ import numpy as np
 
 from ..errors import Interrupted, TurbotrackError
 from .beyond import WEAR
-from .metrics import finite_or_none
+from .metrics import STARTUP_S, finite_or_none
+from .paper import FILTERS, _engine_on_worker, realistic_pair
 
 _log = logging.getLogger(__name__)
 
@@ -44,8 +45,6 @@ CONDITIONS = ((0.0, 0.0, 70.0), (4000.0, 0.5, 70.0), (8000.0, 1.0, 55.0), (12000
 NOISE_AMPLITUDES = (0.0, 0.002, 0.005)
 WEAR_T = 4.0  # s
 FINAL_WINDOW_S = 2.0
-STARTUP_S = 1.0
-FILTERS = ("KTF", "CTF")
 
 
 @dataclass(frozen=True)
@@ -105,7 +104,6 @@ def fleet_engines(engine_name, setting="realistic") -> tuple:
     """(real engine, onboard model) of the fleet (see the module docstring)."""
     from ..engine.definition import load_engine
     from ..engine.effects import EFFECTS
-    from .paper import _engine_on_worker, realistic_pair
 
     if setting == "ideal":
         e = _engine_on_worker(load_engine(engine_name))

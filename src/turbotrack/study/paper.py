@@ -29,20 +29,25 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..engine.layout import HEALTH_NAMES
-from ..errors import TurbotrackError
-
 import numpy as np
 
+from .. import __version__
+from ..engine.layout import HEALTH_NAMES
+from ..engine.model import EngineModel
+from ..errors import TurbotrackError
+from ..provenance import commit_id
+from ..simulation.files import write_text
 from ..simulation.health_profiles import HealthEvent, HealthProfile
 from ..simulation.progress import ProgressBar
+from ..simulation.runner import run_scenario
 from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario, retarget
+from . import matched as MT
 from . import metrics as M
+from .claims import CONTROL_LOOPS, combine_settings, evaluate_claims
 
 _log = logging.getLogger(__name__)
 
 FILTERS = ("KTF", "CTF")
-LOOPS = ("open_loop", "closed_loop")
 SENSORS = ("N1", "N2", "P3", "T5")
 DEFAULT_OUT = Path("turbotrack-out") / "paper"
 NOISE_KIND = "uniform"  # P6: uniform in +- amplitude * value
@@ -334,7 +339,7 @@ def experiment_metrics(exp: Experiment, y_design: dict, tau: dict | None = None)
     }
     d["closed_loop"]["run"] = {f: run_metrics(cl[f], exp) for f in FILTERS}
     if noise:
-        for loop in LOOPS:
+        for loop in CONTROL_LOOPS:
             d[loop]["noise_ratio_ctf_ktf"] = M.noise_ratio(
                 d[loop]["CTF"]["noise_std_per_plateau_pct"],
                 d[loop]["KTF"]["noise_std_per_plateau_pct"],
@@ -357,7 +362,7 @@ def view_metrics(src: dict, which: str) -> dict:
         "duration_s": src["duration_s"],
         "seed": src["seed"],
     }
-    for loop in LOOPS:
+    for loop in CONTROL_LOOPS:
         d[loop] = {}
         for f in FILTERS:
             m = src[loop][f]
@@ -446,7 +451,7 @@ def _write_csv(path: Path, doc: dict):
 def _csv_rows(metrics: dict) -> list:
     rows = []
     for ex in ("P1", "P2", "P3", "P4", "P5", "P6"):
-        for loop in LOOPS:
+        for loop in CONTROL_LOOPS:
             for f in FILTERS:
                 m = metrics[ex][loop][f]
                 for k, v in m.items():
@@ -543,18 +548,26 @@ def _engine_doc(real, onboard) -> dict:
     }
 
 
-def _study(out, quick, progress, stream, figures, report, engine, workers, client, remote=False):
-    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks;
-    with ``remote``, a cluster whose workers may not see this folder: the figures are drawn
-    here) or, with None, in this process."""
-    from .. import __version__
-    from ..engine.model import EngineModel
-    from ..simulation.files import write_text
-    from ..simulation.runner import run_scenario
-    from .claims import evaluate_claims, combine_settings
-    from . import matched as MT
+@dataclass
+class _Plan:
+    """What a study runs: the engines of each setting, the experiments, the transient runs
+    (``jobs``: setting, experiment, loop, filter or None, scenario) and the matched-filter sweep
+    points (``points``: setting, filter, weight)."""
 
-    t_start = time.perf_counter()
+    engine: object
+    real: object
+    onboard: object
+    real_name: str
+    pairs: dict
+    setups: dict
+    exps: dict
+    jobs: list
+    points: list
+    kw: dict
+    defs: dict
+
+
+def _plan(engine, quick) -> _Plan:
     engine = EngineModel(engine)
     check_paper_engine(engine)
     real_name = realistic_engine(engine)
@@ -577,136 +590,143 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     # the ideal setting's sweep, and the realistic setting's reference CTF
     points = [("ideal", k, w) for k, ws in MT.sweep_weights(quick).items() for w in ws]
     points.append(("realistic", "CTF", MT.DEFAULT["CTF"]))
-    bar = ProgressBar(
-        len(jobs) + len(points) + 1, "paper", enabled=progress, delay_s=0.0, stream=stream
-    )
     defs = {k: (r.definition, None if o is r else o.definition) for k, (r, o) in pairs.items()}
-    t_runs = time.perf_counter()
-    results, pts = {}, {}
-    realistic_ktf = {}
+    return _Plan(engine, real, onboard, real_name, pairs, setups, exps, jobs, points, kw, defs)
 
-    fig_futs = []
-    if client is not None:
-        from dask.distributed import as_completed
 
-        from ..report import figures as FG
+def _ideal_sweep(pts, quick) -> dict:
+    return {k: [pts[("ideal", k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
 
-        # the longest tasks first (the sweep's slow KTF points, then the transient runs), so
-        # the two workers finish together; the matched points as soon as the sweep allows,
-        # the figures as soon as their runs are in, at the lowest priority (gap fillers)
-        order = sorted(range(len(points)), key=lambda i: (points[i][1] != "KTF", points[i][2]))
-        futs = {}
-        for i in order:
+
+def _run_in_process(plan: _Plan, quick, bar):
+    """Every run and sweep point in this process: (results, points, ideal matched doc, the
+    realistic setting's point at the matched KTF weight or None)."""
+    results, pts, realistic_ktf = {}, {}, {}
+    for n, j in enumerate(plan.jobs):
+        r, o = plan.pairs[j[0]]
+        results[n] = run_scenario(j[4], r, onboard=o)
+        bar.update(n + 1)
+    for i, (st, k, w) in enumerate(plan.points):
+        r, o = plan.pairs[st]
+        pts[(st, k, w)] = MT.point(r, k, w, onboard=o, **plan.kw)
+        bar.update(len(plan.jobs) + i + 1)
+
+    def matched_point(q):
+        realistic_ktf["point"] = MT.point(plan.real, "KTF", q, onboard=plan.onboard, **plan.kw)
+        return MT.point(plan.engine, "KTF", q, **plan.kw)
+
+    ideal_doc = MT.assemble(_ideal_sweep(pts, quick), matched_point, plan.kw)
+    return results, pts, ideal_doc, realistic_ktf.get("point")
+
+
+class _ClusterRun:
+    """The study's tasks on a Dask client: the longest first (the sweep's slow KTF points, then
+    the transient runs), so the workers finish together; the matched points as soon as the
+    sweep allows; the figures as soon as their runs are in, at the lowest priority (gap
+    fillers; not with ``draw`` False)."""
+
+    def __init__(self, plan: _Plan, client, quick, out, draw, bar):
+        self.plan, self.client, self.quick = plan, client, quick
+        self.out, self.draw, self.bar = out, draw, bar
+        self.results, self.pts, self.matched = {}, {}, {}
+        self.futs, self.fig_futs, self.fig_done, self.scattered = {}, [], set(), {}
+        self.left = {
+            (st, ex.id): 1 + len(FILTERS) for st in SETTINGS for ex in plan.exps[st].values()
+        }
+
+    def run(self):
+        """(results, points, ideal matched doc, the realistic KTF point at the matched weight)."""
+        from dask.distributed import as_completed  # dask: heavy, only for a cluster run
+
+        plan, client = self.plan, self.client
+        points = plan.points
+        for i in sorted(range(len(points)), key=lambda i: (points[i][1] != "KTF", points[i][2])):
             st, k, w = points[i]
-            f = client.submit(_task_point, *defs[st], k, w, kw, pure=False, priority=3)
-            futs[f] = ("point", (st, k, w))
-        for n in sorted(range(len(jobs)), key=lambda n: -jobs[n][4].duration_s):
-            f = client.submit(_task_run, *defs[jobs[n][0]], jobs[n][4], pure=False, priority=2)
-            futs[f] = ("run", n)
-        left = {(st, ex.id): 1 + len(FILTERS) for st in SETTINGS for ex in exps[st].values()}
-        matched_futs = {}
-        fig_done = set()
-        scattered = {}
-        n_total = len(futs)
-        pending = as_completed(list(futs))
-        i = 0
+            f = client.submit(_task_point, *plan.defs[st], k, w, plan.kw, pure=False, priority=3)
+            self.futs[f] = ("point", (st, k, w))
+        for n in sorted(range(len(plan.jobs)), key=lambda n: -plan.jobs[n][4].duration_s):
+            job = plan.jobs[n]
+            f = client.submit(_task_run, *plan.defs[job[0]], job[4], pure=False, priority=2)
+            self.futs[f] = ("run", n)
+        n_total = len(self.futs)
+        pending = as_completed(list(self.futs))
+        for i, fut in enumerate(pending, start=1):
+            self._received(*self.futs[fut], fut.result())
+            self.bar.update(min(i, n_total))
+            self._submit_matched(pending)
+            if self.draw:
+                self._submit_figures()
+        self.bar.update(n_total)
+        return self.results, self.pts, self.matched.get("ideal_doc"), self.matched.get("realistic")
 
-        def ready(need):
-            return all(
-                (matched_futs.get("ideal_doc") is not None) if n == "matched" else left[n] == 0
-                for n in need
+    def _received(self, what, key, res):
+        if what == "run":
+            self.results[key] = res
+            setting, ex, loop, f, _ = self.plan.jobs[key]
+            if f is None:
+                ex.runs[loop] = res
+            else:
+                ex.runs.setdefault(loop, {})[f] = res
+            self.left[(setting, ex.id)] -= 1
+        elif what == "point":
+            self.pts[key] = res
+        elif what == "matched":
+            self.matched[key] = res
+            if key == "ideal":
+                sweep = _ideal_sweep(self.pts, self.quick)
+                self.matched["ideal_doc"] = MT.assemble(
+                    sweep, lambda q: self.matched["ideal"], self.plan.kw
+                )
+
+    def _submit_matched(self, pending):
+        """The matched KTF points, once the ideal sweep is in."""
+        if "q" in self.matched or not all(
+            p in self.pts for p in self.plan.points if p[0] == "ideal"
+        ):
+            return
+        sweep = _ideal_sweep(self.pts, self.quick)
+        q = MT.matched_weight(sweep)
+        self.matched["q"] = q
+        if q is None:
+            self.matched["ideal_doc"] = MT.assemble(sweep, lambda q: None, self.plan.kw)
+            return
+        for st in SETTINGS:
+            f = self.client.submit(
+                _task_point, *self.plan.defs[st], "KTF", q, self.plan.kw, pure=False, priority=4
             )
+            self.futs[f] = ("matched", st)
+            pending.add(f)
 
-        for fut in pending:
-            what, key = futs[fut]
-            res = fut.result()
-            i += 1
-            bar.update(min(i, n_total))
-            if what == "run":
-                results[key] = res
-                setting, ex, loop, f, _ = jobs[key]
-                if f is None:
-                    ex.runs[loop] = res
-                else:
-                    ex.runs.setdefault(loop, {})[f] = res
-                left[(setting, ex.id)] -= 1
-            elif what == "point":
-                pts[key] = res
-            elif what == "matched":
-                matched_futs[key] = res
-                if key == "ideal":
-                    sweep = {
-                        k: [pts[("ideal", k, w)] for w in ws]
-                        for k, ws in MT.sweep_weights(quick).items()
-                    }
-                    matched_futs["ideal_doc"] = MT.assemble(
-                        sweep, lambda q: matched_futs["ideal"], kw
-                    )
-            # the matched KTF points, once the ideal sweep is in
-            if "q" not in matched_futs and all(p in pts for p in points if p[0] == "ideal"):
-                sweep = {
-                    k: [pts[("ideal", k, w)] for w in ws]
-                    for k, ws in MT.sweep_weights(quick).items()
-                }
-                q = MT.matched_weight(sweep)
-                matched_futs["q"] = q
-                if q is None:
-                    matched_futs["ideal_doc"] = MT.assemble(sweep, lambda q: None, kw)
-                else:
-                    for st in SETTINGS:
-                        f = client.submit(
-                            _task_point, *defs[st], "KTF", q, kw, pure=False, priority=4
-                        )
-                        futs[f] = ("matched", st)
-                        pending.add(f)
-            if figures and not remote:
-                new = []
-                for k, need in FG.FIGURE_NEEDS.items():
-                    if k in fig_done or not ready(need):
-                        continue
-                    fig_done.add(k)
-                    for job in FG.figure_jobs(
-                        exps["ideal"],
-                        out,
-                        engine if k == "maps" else None,
-                        matched_futs.get("ideal_doc") if k == "fig_p6_tradeoff" else None,
-                        exps["realistic"] if k in ("fig_p2_realistic", "fig_settings") else None,
-                    ):
-                        if FG.figure_keys(job[0]) == k:
-                            new.append(job)
-                fig_futs += FG.submit_figure_jobs(client, new, scattered, priority=0)
-        bar.update(n_total)
-        ideal_doc = matched_futs.get("ideal_doc")
-        b = matched_futs.get("realistic")
+    def _ready(self, need):
+        return all(
+            (self.matched.get("ideal_doc") is not None) if n == "matched" else self.left[n] == 0
+            for n in need
+        )
 
-        def matched_point(q):
-            return matched_futs["ideal"]
+    def _submit_figures(self):
+        from ..report import figures as FG  # report imports this package's metrics: a cycle
 
-    else:
-        for n, j in enumerate(jobs):
-            r, o = pairs[j[0]]
-            results[n] = run_scenario(j[4], r, onboard=o)
-            bar.update(n + 1)
-        for i, (st, k, w) in enumerate(points):
-            r, o = pairs[st]
-            pts[(st, k, w)] = MT.point(r, k, w, onboard=o, **kw)
-            bar.update(len(jobs) + i + 1)
+        exps, new = self.plan.exps, []
+        for k, need in FG.FIGURE_NEEDS.items():
+            if k in self.fig_done or not self._ready(need):
+                continue
+            self.fig_done.add(k)
+            for job in FG.figure_jobs(
+                exps["ideal"],
+                self.out,
+                self.plan.engine if k == "maps" else None,
+                self.matched.get("ideal_doc") if k == "fig_p6_tradeoff" else None,
+                exps["realistic"] if k in ("fig_p2_realistic", "fig_settings") else None,
+            ):
+                if FG.figure_keys(job[0]) == k:
+                    new.append(job)
+        self.fig_futs += FG.submit_figure_jobs(self.client, new, self.scattered, priority=0)
 
-        def matched_point(q):
-            realistic_ktf["point"] = MT.point(real, "KTF", q, onboard=onboard, **kw)
-            return MT.point(engine, "KTF", q, **kw)
 
-        sweep = {k: [pts[("ideal", k, w)] for w in ws] for k, ws in MT.sweep_weights(quick).items()}
-        ideal_doc = MT.assemble(sweep, matched_point, kw)
-        b = realistic_ktf.get("point")
-    matched = {"ideal": ideal_doc}
-    matched["realistic"] = MT.at_weights(
-        pts[("realistic", "CTF", MT.DEFAULT["CTF"])], b, kw, "the ideal setting's matched weights"
-    )
-    bar.update(len(jobs) + len(points) + 1)
-    bar.close()
+def _record_runs(plan: _Plan, results) -> tuple:
+    """Each run's result into its experiment; (wall time per run, warnings per run)."""
     run_wall, run_warnings = {}, {}
-    for n, (setting, ex, loop, f, _sc) in enumerate(jobs):
+    for n, (setting, ex, loop, f, _sc) in enumerate(plan.jobs):
         key = f"{setting} {ex.id} {loop}" + (f" {f}" if f else "")
         res = results[n]
         run_wall[key] = res.meta.get("wall_s")
@@ -716,62 +736,43 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
             ex.runs[loop] = res
         else:
             ex.runs.setdefault(loop, {})[f] = res
-    if client is not None and figures and not remote:  # the tail: the figures still drawing
-        t_fig = time.perf_counter()
-        fig_paths = {key: f.result() for key, f in fig_futs}
-        fig_wait_s = time.perf_counter() - t_fig
-    runs_s = time.perf_counter() - t_runs
+    return run_wall, run_warnings
 
+
+def _setting_docs(plan: _Plan, matched: dict) -> tuple:
+    """(metrics document of each setting, claims of each setting)."""
     docs, claims = {}, {}
     for setting in SETTINGS:
-        setup = setups[setting]
+        setup = plan.setups[setting]
         tau = slowest_tau(setup)
         y_design = setup["linear_model"]["y_design"]
-        m = {k: experiment_metrics(ex, y_design, tau) for k, ex in exps[setting].items()}
+        m = {k: experiment_metrics(ex, y_design, tau) for k, ex in plan.exps[setting].items()}
         m["P3"] = view_metrics(m["P1"], "P3")
         m["P4"] = view_metrics(m["P1"], "P4")
         m = {k: m[k] for k in ("P1", "P2", "P3", "P4", "P5", "P6")}
         m["P6"]["matched"] = matched[setting]
         claims[setting] = evaluate_claims(m)
-        docs[setting] = {"setting": setting, **_engine_doc(*pairs[setting])}
+        docs[setting] = {"setting": setting, **_engine_doc(*plan.pairs[setting])}
         if setting == "realistic":
             docs[setting]["flow_wear"] = {
                 n: {"with": eff, "delta": d} for eff, (n, d) in FLOW_WEAR.items()
             }
             docs[setting]["scatter"] = (
-                exps[setting]["P1"].runs["open_loop"].meta["real_engine"]["scatter"]
+                plan.exps[setting]["P1"].runs["open_loop"].meta["real_engine"]["scatter"]
             )
         docs[setting].update(m)
-    claims_doc = combine_settings(claims)
-    timing = {
-        "runs_s": runs_s,
-        "per_run_s": run_wall,
-        "simulated_s": sum(j[4].duration_s for j in jobs),
-        "workers": workers,
-        "scheduler": "remote" if remote else ("local" if client is not None else None),
-    }
-    paths = {}
-    if figures and client is not None and not remote:
-        # drawn on the cluster while the last runs went on; figures_s is the wait after them
-        paths["figures"] = fig_paths
-        timing["figures_s"] = fig_wait_s
-    elif figures:
-        from ..report.figures import make_figures
+    return docs, claims
 
-        t0 = time.perf_counter()
-        paths["figures"] = make_figures(
-            exps["ideal"], out, engine, matched["ideal"], None, realistic=exps["realistic"]
-        )
-        timing["figures_s"] = time.perf_counter() - t0
-    timing["study_s"] = time.perf_counter() - t_start
-    from ..provenance import commit_id
 
+def _metrics_doc(plan: _Plan, quick, timing, run_warnings, docs) -> dict:
+    """The metrics.json document (finite numbers or null)."""
+    setups, exps = plan.setups, plan.exps
     doc = {
         "version": __version__,
         "settings": {
             "ideal": "the real engine is the onboard model; only the four efficiency steps "
             "(inside the tuner space)",
-            "realistic": f"the real engine {real_name} with every effect on (its scatter "
+            "realistic": f"the real engine {plan.real_name} with every effect on (its scatter "
             "included), lean onboard models, the efficiency steps with flow-capacity wear "
             "outside the tuner space; claim 5 at the ideal setting's matched weights",
         },
@@ -807,7 +808,68 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         },
     }
     doc.update(docs)
-    doc = M.finite_or_none(doc)
+    return M.finite_or_none(doc)
+
+
+def _study(out, quick, progress, stream, figures, report, engine, workers, client, remote=False):
+    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks;
+    with ``remote``, a cluster whose workers may not see this folder: the figures are drawn
+    here) or, with None, in this process."""
+    t_start = time.perf_counter()
+    plan = _plan(engine, quick)
+    n_tasks = len(plan.jobs) + len(plan.points) + 1
+    bar = ProgressBar(n_tasks, "paper", enabled=progress, delay_s=0.0, stream=stream)
+    t_runs = time.perf_counter()
+    on_cluster = None
+    if client is not None:
+        on_cluster = _ClusterRun(plan, client, quick, out, figures and not remote, bar)
+        results, pts, ideal_doc, b = on_cluster.run()
+    else:
+        results, pts, ideal_doc, b = _run_in_process(plan, quick, bar)
+    matched = {"ideal": ideal_doc}
+    matched["realistic"] = MT.at_weights(
+        pts[("realistic", "CTF", MT.DEFAULT["CTF"])],
+        b,
+        plan.kw,
+        "the ideal setting's matched weights",
+    )
+    bar.update(n_tasks)
+    bar.close()
+    run_wall, run_warnings = _record_runs(plan, results)
+    paths = {}
+    timing = {}
+    if on_cluster is not None and on_cluster.draw:  # the tail: the figures still drawing
+        t_fig = time.perf_counter()
+        # drawn on the cluster while the last runs went on; figures_s is the wait after them
+        paths["figures"] = {key: f.result() for key, f in on_cluster.fig_futs}
+        timing["figures_s"] = time.perf_counter() - t_fig
+    runs_s = time.perf_counter() - t_runs
+
+    docs, claims = _setting_docs(plan, matched)
+    claims_doc = combine_settings(claims)
+    timing = {
+        "runs_s": runs_s,
+        "per_run_s": run_wall,
+        "simulated_s": sum(j[4].duration_s for j in plan.jobs),
+        "workers": workers,
+        "scheduler": "remote" if remote else ("local" if client is not None else None),
+        **timing,
+    }
+    if figures and "figures" not in paths:
+        from ..report.figures import make_figures  # report imports this package: a cycle
+
+        t0 = time.perf_counter()
+        paths["figures"] = make_figures(
+            plan.exps["ideal"],
+            out,
+            plan.engine,
+            matched["ideal"],
+            None,
+            realistic=plan.exps["realistic"],
+        )
+        timing["figures_s"] = time.perf_counter() - t0
+    timing["study_s"] = time.perf_counter() - t_start
+    doc = _metrics_doc(plan, quick, timing, run_warnings, docs)
     _write_csv(out / "metrics.csv", doc)
     paths["metrics_csv"] = out / "metrics.csv"
     paths["claims_json"] = write_text(
@@ -815,11 +877,11 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     )
     paths["metrics_json"] = write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
     if report:
-        from ..report.html import write_report
+        from ..report.html import write_report  # report imports this package: a cycle
 
         timing["study_s"] = time.perf_counter() - t_start
         paths["report"] = write_report(
-            out / "report.html", doc, claims_doc, setups, paths.get("figures", {}), timing
+            out / "report.html", doc, claims_doc, plan.setups, paths.get("figures", {}), timing
         )
     timing["study_s"] = time.perf_counter() - t_start
     return {
@@ -827,7 +889,7 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         "claims": claims_doc,
         "paths": paths,
         "timing": timing,
-        "setup": setups,
+        "setup": plan.setups,
     }
 
 
@@ -933,7 +995,7 @@ def paper_command(
     )
     for setting in SETTINGS:
         for ex in ("P1", "P2", "P5", "P6"):
-            for loop in LOOPS:
+            for loop in CONTROL_LOOPS:
                 s = "  ".join(
                     f"{f} "
                     + " ".join(
@@ -970,7 +1032,7 @@ __all__ = [
     "setup_info",
     "Experiment",
     "FILTERS",
-    "LOOPS",
+    "CONTROL_LOOPS",
     "SEEDS",
     "NOISE_AMPLITUDE",
 ]
