@@ -17,6 +17,12 @@ import sys
 import tempfile
 import time
 
+from .engine.model import EngineModel
+from .engine.transient import TransientEngine
+from .simulation.runner import run_scenario
+from .simulation.warnlog import WarningLog
+from .study.paper import bench_paper
+
 _COLD_POINTS = [
     (0.0, 0.0, 1.0),
     (0.0, 0.0, 0.8),
@@ -60,10 +66,8 @@ def bench_compile(loop: bool = False) -> float:
 
 
 def bench_trim(repeats: int = 5) -> dict:
-    from .engine.model import EngineModel
 
     engine = EngineModel()
-    from .simulation.warnlog import WarningLog
 
     with WarningLog():  # the off-map warnings of the cold points are not the figure
         for alt, mach, n1 in _COLD_POINTS:  # warm-up (compile or load from cache)
@@ -89,8 +93,6 @@ def bench_transient(repeats: int = 5, steps: int = 2000, engine: str | None = No
     """One 0.02 s step of the engine model alone, during a throttle transient (fuel stepping
     between two levels every 1 s so the matching always has work to do). ``engine``: a packaged
     name (default the reference engine, the onboard model's cost)."""
-    from .engine.model import EngineModel
-    from .engine.transient import TransientEngine
 
     engine = EngineModel(engine)
     p = engine.trim(0.0, 0.0, n1=0.95)
@@ -117,8 +119,6 @@ def bench_loop(repeats: int = 3) -> dict:
     filters side by side (KTF: nominal + onboard model; CTF: onboard model), 30 simulated s;
     in the compiled loop (the figure) and in the Python loop (what a plug-in estimator runs in:
     ``loop_realtime_factor_python``)."""
-    from .engine.model import EngineModel
-    from .simulation.runner import run_scenario
 
     engine = EngineModel()
     res = {}
@@ -138,8 +138,7 @@ def bench_loop(repeats: int = 3) -> dict:
 def bench_montecarlo(runs: int = 8, workers: int = 2) -> dict:
     """60 s scenario runs per minute with the batch engine: scenario B4 (both filters, 0.5 %
     sensor noise) over ``runs`` seeds on ``workers`` processes (their start-up included)."""
-    import tempfile
-    from .batch import MonteCarloSpec, run_montecarlo
+    from .batch import MonteCarloSpec, run_montecarlo  # batch: pandas and pyarrow, heavy
 
     with tempfile.TemporaryDirectory() as tmp:
         s = run_montecarlo(
@@ -161,7 +160,5 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res.update(bench_loop(max(1, repeats)))
     res.update(bench_montecarlo())
     if paper:
-        from .study.paper import bench_paper
-
         res["paper_study_s"] = round(bench_paper(), 2)
     return res

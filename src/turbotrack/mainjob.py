@@ -15,6 +15,8 @@ import warnings
 from pathlib import Path
 
 from .errors import MatchingError
+from .engine.model import EngineModel
+from .simulation.files import output_folder, write_csv, write_text
 
 _GRID = [
     (alt, mach, n1)
@@ -32,15 +34,12 @@ _GRID = [
 
 def main_job(out_dir: str = "turbotrack-out") -> int:
     """Print and write the design point and the off-design table into ``out_dir``."""
-    from .simulation.files import output_folder
 
     with output_folder(out_dir) as out:
         return _main_job(out)
 
 
 def _main_job(out: Path) -> int:
-    from .engine.model import EngineModel
-    from .simulation.files import write_csv, write_text
 
     t0 = time.perf_counter()
     engine = EngineModel()

@@ -88,7 +88,7 @@ class WfP3Schedule:
     @classmethod
     def from_engine(cls, engine, n1c=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05), **kw):
         """Build the schedule from sea-level static trims of the healthy engine at ``n1c``."""
-        from .baseline import control_signals
+        from .baseline import control_signals  # baseline imports this module: a cycle
 
         _, sig_n2, sig_p3, _ = control_signals(engine)
         n2d = engine.design_point.output(sig_n2)

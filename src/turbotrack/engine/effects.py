@@ -51,6 +51,9 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
+
+from ..errors import EngineDefinitionError
 
 EFFECTS = (
     "reynolds",
@@ -140,7 +143,6 @@ def corrected_health(hp, ho, Tt, Pt, prm, pr):
 def select(configured: set, switches: dict, requested, src: str) -> frozenset:
     """The effects on: the configured ones not switched off in ``[effects]``, narrowed to
     ``requested`` (None: all, "all", "none" or names)."""
-    from ..errors import EngineDefinitionError
 
     on = {e for e in configured if switches.get(e, True)}
     if requested is None or requested == "all":
@@ -164,7 +166,6 @@ def scatter_deltas(arch, seed=None):
     """The fixed per-engine deltas of the health modifiers [-] (effect ``scatter``): normal,
     standard deviation ``eff_std`` for ``*_eff`` and ``flow_std`` for ``*_flow``, drawn from the
     serial ``seed`` (default the definition's ``[scatter] seed``); zeros where scatter is off."""
-    import numpy as np
 
     names = arch.health_names
     if "scatter" not in arch.effects:

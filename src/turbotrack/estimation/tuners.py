@@ -23,6 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..engine.layout import HEALTH_NAMES
+from ..control.baseline import control_signals
+from ..linear.linearize import linearize
 from ..errors import InputError
 
 
@@ -56,7 +58,6 @@ def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",))
     """The normalized linear model of ``engine`` at ``point`` with the health matrices G, H, M
     taken with respect to ``tuners`` (projected from all 8 health parameters if they are not
     plain health parameters)."""
-    from ..linear import linearize
 
     if tuners.is_named:
         return linearize(engine, point, tuners=tuners.names, outputs=sensors, unmeasured=unmeasured)
@@ -81,8 +82,6 @@ def optimal_tuners(engine, point=None, prior_std=0.02, sensors=None):
     ``prior_std`` [fraction] of each health parameter (a scalar or one value per modifier),
     designed at ``point`` (default the design point) for ``sensors`` (default the control
     signals: N1, N2, P3, T5 on the reference engine). Returns a :class:`Tuners` with names q1..qm."""
-    from ..linear import linearize
-    from ..control.baseline import control_signals
 
     point = engine.design_point if point is None else point
     sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else sensors

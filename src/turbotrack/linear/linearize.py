@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..atmosphere import flight_condition
 from ..control.schedules import PLA_RANGE, pla_to_n1c
 from ..engine.dynamics import derivatives
 from ..engine.layout import FC_TT, SO_TORQUE, SP_J
@@ -132,7 +133,6 @@ def n1c_to_n1(
 ) -> float:
     """Physical N1 [fraction of design N1] of a corrected demand ``n1c`` [-] at a flight condition:
     ``n1c * sqrt(Tt2 / Tt2_design)``."""
-    from ..atmosphere import flight_condition
 
     tt2 = flight_condition(alt_m, mach, dT_K).Tt_K
     return float(n1c) * math.sqrt(tt2 / float(engine.data.fc[FC_TT]))
@@ -243,7 +243,7 @@ class LinearModel:
         """python-control StateSpace with named signals: states (the shaft speeds), inputs (the
         continuous actuators, then the tuners), outputs (measured, then unmeasured), in
         ``units`` (see :meth:`matrices`)."""
-        import control as ct
+        import control as ct  # python-control: heavy, only for this method
 
         m = self.matrices(units)
         Bf = np.hstack([m["B"], m["G"]])
@@ -293,7 +293,7 @@ class LinearModel:
 
     def augmented_ss(self):
         """The augmented model as a python-control StateSpace (inputs Wf, A8; outputs y + z)."""
-        import control as ct
+        import control as ct  # python-control: heavy, only for this method
 
         Abar, Bbar, Cbar, Dbar, Czbar, Dzbar = self.augmented()
         return ct.ss(

@@ -44,6 +44,7 @@ Off-map codes (:func:`offmap_code`): 0 inside (edges included), otherwise the OR
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 __all__ = [
     "OFFMAP_X_LOW",
@@ -298,7 +299,6 @@ MAP_HEADER = 8
 def map_block(arrays, base: int = 0):
     """The flat block of a map tuple ``(xa, ya, t0, t1, t2)`` whose header will sit at ``base`` in
     the buffer it is copied into: a 1-D float64 array (header + axes + row-major tables)."""
-    import numpy as np
 
     xa, ya, t0, t1, t2 = (np.asarray(v, np.float64) for v in arrays)
     nx, ny = xa.size, ya.size

@@ -12,6 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.model import EngineModel
+from ..simulation.files import atomic_path, save_figure
+from ..study.matched import tradeoff_figure
+from ..study.metrics import thrust_error_pct
+from .mapview import map_figure
+
 COLORS = {"true": "black", "KTF": "tab:blue", "CTF": "tab:red"}
 STYLES = {"KTF": "--", "CTF": "-."}
 SENSOR_LABEL = {"N1": "N1 [rpm]", "N2": "N2 [rpm]", "P3": "P3 [kPa]", "T5": "T46 = T5 [K]"}
@@ -26,10 +32,10 @@ DPI = 100
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
     return plt
 
@@ -70,7 +76,6 @@ def _smooth(r, y):
 
 def _filter_lines(a_f, a_e, r, f, avg, err_label):
     """Filter ``f``'s thrust estimate (averaged like the truth) and its error e_F (raw)."""
-    from ..study.metrics import thrust_error_pct
 
     a_f.plot(
         r["t"],
@@ -217,7 +222,6 @@ def thrust_figure(exp, path_stem: Path, filters=("KTF", "CTF"), flight_panel=Fal
 def settings_figure(ideal: dict, realistic: dict, path_stem: Path, ids=("P1", "P2", "P5")):
     """The thrust error e_F of both filters (open loop) in the ideal setting (left) and the
     realistic one (right), one row per experiment: the two settings side by side."""
-    from ..study.metrics import thrust_error_pct
 
     plt = _plt()
     fig, axs = plt.subplots(len(ids), 2, figsize=(13, 2.7 * len(ids) + 0.8), squeeze=False)
@@ -340,7 +344,6 @@ def tracking_figure(exp, path_stem: Path, filt="CTF"):
 def _save(fig, stem: Path) -> dict:
     plt = _plt()
     stem = Path(stem)
-    from ..simulation.files import save_figure
 
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, svg = stem.with_suffix(".png"), stem.with_suffix(".svg")
@@ -357,7 +360,7 @@ def _save(fig, stem: Path) -> dict:
 def figure_series(fig):
     """Every line drawn in ``fig`` as one long table: panel (index and y label), series (the
     line's label), x, y: the data behind the figure, exactly as plotted."""
-    import pandas as pd
+    import pandas as pd  # pandas: heavy, only for this table
 
     frames = []
     for k, ax in enumerate(fig.axes):
@@ -385,7 +388,6 @@ def figure_series(fig):
 
 def save_series(fig, path) -> Path:
     """:func:`figure_series` of ``fig`` to a Parquet file (atomically)."""
-    from ..simulation.files import atomic_path
 
     with atomic_path(path) as tmp:
         figure_series(fig).to_parquet(tmp, index=False)
@@ -411,8 +413,6 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None) 
             ("fig_settings", settings_figure, (exps, realistic, out / "fig_settings")),
         ]
     if matched is not None:
-        from ..study.matched import tradeoff_figure
-
         jobs.append(("fig_p6_tradeoff", tradeoff_figure, (matched, out / "fig_p6_tradeoff")))
     if engine is not None:
         runs = [
@@ -494,8 +494,6 @@ _ENGINES = {}
 def map_study_figure(definition, name, runs, stem):
     """The map of compressor ``name`` with the trim-sweep operating line and ``runs`` (label,
     Results) on it (see :mod:`turbotrack.report.mapview`)."""
-    from ..engine.model import EngineModel
-    from .mapview import map_figure
 
     if definition.sha256 not in _ENGINES:
         _ENGINES[definition.sha256] = EngineModel(definition)

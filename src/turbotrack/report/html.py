@@ -14,6 +14,8 @@ import math
 import time
 from pathlib import Path
 
+from ..simulation.files import write_text
+
 FIG_CAPTIONS = {
     "fig_p1": "P1 (Fig. 7): design point H 0, Ma 0, PLA 70 deg; cumulative -0.1 % efficiency steps "
     "of fan, LPT, HPC, HPT. Top: true and estimated thrust; bottom: the estimation error.",
@@ -556,7 +558,6 @@ realistic setting is what can make them fail.</p>
 {_SCRIPT}
 </body></html>
 """
-    from ..simulation.files import write_text
 
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_text(path, doc)

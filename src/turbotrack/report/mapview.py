@@ -18,6 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EnvelopeError
+from ..errors import MatchingError
+from ..engine.model import EngineModel
+from ..simulation.files import prepare_folder, save_figure
 from ..simulation.warnlog import WarningLog
 
 SWEEP_N1 = tuple(np.linspace(0.6, 1.0, 9))
@@ -26,7 +29,6 @@ SWEEP_N1 = tuple(np.linspace(0.6, 1.0, 9))
 def trim_sweep(engine, n1=SWEEP_N1) -> list:
     """Trims at the design flight condition over ``n1`` (fractions of design N1); points that
     do not trim are left out. Off-map warnings are collected, not shown."""
-    from ..errors import MatchingError
 
     d = engine.arch.design
     pts = []
@@ -46,7 +48,7 @@ def _map_xy(mo, x, y):
 
 
 def _run_points(path, name, mo):
-    import pandas as pd
+    import pandas as pd  # pandas: heavy, only for this table
 
     if hasattr(path, "signals"):  # a Results object in memory
         path = {c: path[c] for c in (f"{name}_Nc", f"{name}_Rline") if c in path.signals}
@@ -84,10 +86,10 @@ def map_figure(engine, name: str, path, runs=(), sweep: bool = True, ax=None) ->
     (``sweep``) and the operating points of the results files ``runs`` (paths, or
     (label, path) pairs); save it to ``path`` (PNG or SVG, atomically) unless an ``ax`` is
     given. Returns the path."""
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
     maps = engine.data.map_objects
     if name not in maps:
@@ -143,7 +145,6 @@ def map_figure(engine, name: str, path, runs=(), sweep: bool = True, ax=None) ->
     ax.legend(fontsize=7, loc="best")
     if not own:
         return None
-    from ..simulation.files import save_figure
 
     fig.tight_layout()
     try:
@@ -154,15 +155,12 @@ def map_figure(engine, name: str, path, runs=(), sweep: bool = True, ax=None) ->
 
 def map_command(component, engine=None, runs=(), out=None, sweep=True) -> Path:
     """What ``turbotrack map COMPONENT [--engine ...] [--run RESULTS ...] [--out FILE]`` does."""
-    from ..engine.model import EngineModel
 
     engine = EngineModel(engine)
     path = Path(out) if out else Path("turbotrack-out") / f"map_{component}.png"
     if path.suffix not in (".png", ".svg"):
         raise EnvelopeError(f"--out {path}: a .png or .svg file")
     if path.parent and not path.parent.exists():
-        from ..simulation.files import prepare_folder
-
         prepare_folder(path.parent)
     return map_figure(engine, component, path, runs=runs, sweep=sweep)
 

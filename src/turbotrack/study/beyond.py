@@ -28,15 +28,21 @@ import contextlib
 import logging
 import json
 import time
+import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..atmosphere import flight_condition
+from ..engine.definition import load_engine
+from ..engine.effects import EFFECTS
 from ..engine.model import EngineModel
 from ..errors import InputError, TurbotrackError
 from ..simulation.scenario import retarget
 from ..simulation.runner import SimulationError, run_scenario
+from ..simulation.files import output_folder, save_and_close, write_csv, write_text
+from ..simulation.scenario import EstimatorConfig
 from ..simulation.scenario import parse_scenario
 from .metrics import noise_std, settling_time, steady_errors, thrust_error_pct
 from .paper import SETTINGS, _engine_doc, _engine_on_worker, build_experiments, check_paper_engine
@@ -361,8 +367,6 @@ def study_b6(engine=None, quick=False, setting="realistic") -> dict:
 def study_b5(engine=None, quick=False, setting="realistic") -> dict:
     """The paper's experiments P1, P2, P5, P6 (open loop) with an extended Kalman filter on the
     nonlinear onboard model (gain redesigned every 1 s) next to the KTF and the CTF."""
-    from dataclasses import replace
-    from ..simulation.scenario import EstimatorConfig
 
     engine = setting_engines(setting, engine)
     exps = build_experiments(quick)
@@ -436,8 +440,6 @@ def study_b8(engine=None, quick=False, setting="realistic") -> dict:
     through a PLA 70 -> 50 -> 70 excursion (steady before it, peak through it, final after it).
     ``setting`` is not used (B8 is its own comparison); ``engine`` a definition with effects
     (default reference-real)."""
-    from ..engine.definition import load_engine
-    from ..engine.effects import EFFECTS
 
     name = realistic_engine(engine)
     onboard = _engine_on_worker(load_engine(name, effects="none"))
@@ -517,10 +519,10 @@ def study_b8(engine=None, quick=False, setting="realistic") -> dict:
 
 
 def _b8_figure(path, doc):
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
     rows = [r for r in doc["rows"] if r.get("error") is None]
     fig, axs = plt.subplots(1, 2, figsize=(12.5, 5.0), sharex=True, sharey=True)
@@ -574,7 +576,6 @@ def _b8_figure(path, doc):
         fontsize=11,
     )
     fig.tight_layout()
-    from ..simulation.files import save_and_close
 
     save_and_close(fig, path, dpi=110)
 
@@ -591,7 +592,6 @@ STUDIES = {
 
 def _write(out: Path, doc: dict):
     """The study's files, each atomic, the JSON (the record of completion) last."""
-    from ..simulation.files import write_csv, write_text
 
     sid = doc["id"]
     keys = sorted({k for r in doc["rows"] for k in r})
@@ -604,10 +604,10 @@ def _write(out: Path, doc: dict):
 
 
 def _b2_figure(path, doc):
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
     rows = [r for r in doc["rows"] if r.get("error") is None]
     labels = [f"H{r['alt_m'] / 1000:.0f} Ma{r['mach']:.1f} P{r['pla_deg']:.0f}" for r in rows]
@@ -622,7 +622,6 @@ def _b2_figure(path, doc):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    from ..simulation.files import save_and_close
 
     save_and_close(fig, path, dpi=110)
 
@@ -642,7 +641,6 @@ def study_command(
     paper's sensors and tuners: the engine must have them). ``workers``: processes of the local
     Dask cluster (default :func:`~turbotrack.study.paper.paper_workers`; 1: in this process);
     ``scheduler``: run on the existing cluster at that address instead."""
-    import sys
 
     stream = stream or sys.stderr
     if name not in STUDIES:
@@ -658,8 +656,8 @@ def study_command(
         except TurbotrackError as exc:
             _log.error(f"turbotrack study: error: {exc}")
             return 2
+    # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.cluster import optional_client
-    from ..simulation.files import output_folder
 
     with contextlib.ExitStack() as stack:
         try:

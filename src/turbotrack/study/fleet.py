@@ -34,6 +34,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import Interrupted, TurbotrackError
+from ..engine.definition import load_engine
+from ..engine.effects import EFFECTS
+from ..errors import ScenarioError
+from ..simulation.files import atomic_path, output_folder, save_and_close, write_text
+from ..simulation.progress import ProgressBar
+from ..simulation.runner import SimulationError, run_scenario
+from ..simulation.scenario import parse_scenario
 from .beyond import WEAR
 from .metrics import STARTUP_S, finite_or_none
 from .paper import FILTERS, _engine_on_worker, realistic_pair
@@ -62,7 +69,6 @@ class FleetSpec:
     setting: str = "realistic"
 
     def validate(self):
-        from ..simulation.scenario import ScenarioError
 
         if not isinstance(self.runs, int) or not 1 <= self.runs <= 1_000_000:
             raise ScenarioError(f"runs = {self.runs!r} must be an integer in [1, 1000000]")
@@ -102,8 +108,6 @@ def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
 
 def fleet_engines(engine_name, setting="realistic") -> tuple:
     """(real engine, onboard model) of the fleet (see the module docstring)."""
-    from ..engine.definition import load_engine
-    from ..engine.effects import EFFECTS
 
     if setting == "ideal":
         e = _engine_on_worker(load_engine(engine_name))
@@ -114,8 +118,6 @@ def fleet_engines(engine_name, setting="realistic") -> tuple:
 
 def fleet_run(engine_name, duration_s, base: dict, setting: str = "realistic") -> dict:
     """One engine of the fleet (a task on a worker): its row."""
-    from ..simulation.runner import SimulationError, run_scenario
-    from ..simulation.scenario import parse_scenario
 
     engine, onboard = fleet_engines(engine_name, setting)
     alt, mach, pla = CONDITIONS[base["condition"]]
@@ -215,12 +217,10 @@ def _table(df) -> list:
 
 
 def _figure(df, path):
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..simulation.files import save_and_close
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
     ok = df[df["status"] == "ok"]
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -260,11 +260,10 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
     """Run (or finish, with ``resume``) the fleet study into ``out_dir``: ``runs/`` (the
     dataset), ``runs.csv``, ``B7.json`` (settings, counts, the percentile table) and
     ``B7.png``. Raises :class:`Interrupted` after keeping what finished."""
+    # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.cluster import dask_client, interrupt_on_sigterm
     from ..batch.dataset import RunDataset
     from ..batch.montecarlo import check_batch, claim_batch, drive_batch
-    from ..engine.definition import load_engine
-    from ..simulation.files import atomic_path, output_folder, write_text
 
     spec.validate()
     engine = spec.engine or "reference"
@@ -342,8 +341,8 @@ def b7_command(
     setting="realistic",
 ) -> int:
     """What ``turbotrack study B7 [--runs N] ...`` does."""
+    # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.montecarlo import batch_command
-    from ..simulation.progress import ProgressBar
 
     spec = FleetSpec(
         runs=runs,

@@ -25,6 +25,10 @@ import math
 
 import numpy as np
 
+from ..estimation import make_estimator
+from ..simulation.runner import SimulationError, run_scenario
+from ..simulation.scenario import parse_scenario, retarget
+
 T_STEP = 2.0  # s
 STEP = -0.001  # each of the four efficiencies
 EFFS = ("fan_eff", "lpt_eff", "hpc_eff", "hpt_eff")
@@ -42,7 +46,6 @@ def _scenario(
 ):
     """The sweep's scenario (for the reference engine's health names; retargeted to
     ``engine``'s, the real engine, when they differ)."""
-    from ..simulation.scenario import parse_scenario, retarget
 
     d = {
         "name": f"{kind}_{'step' if step else 'noise'}",
@@ -78,7 +81,6 @@ def t90(t, f_est, f_true, t_step: float = T_STEP, band: float = BAND) -> float:
 
 def tau_slow(engine, kind, w) -> float:
     """The filter's slowest design time constant [s]."""
-    from ..estimation import make_estimator
 
     est = make_estimator(kind, engine, **({"Q": w} if kind == "KTF" else {"q_e": w}))
     ev = np.atleast_1d(est.core.eig_c if kind == "KTF" else est.eig_c)
@@ -91,7 +93,6 @@ def point(
     """t90, the slowest mode and the noise std of filter ``kind`` at weight ``w``; ``engine`` the
     real engine, ``onboard`` the filter's model (default the real engine itself)."""
     onboard = engine if onboard is None else onboard
-    from ..simulation.runner import SimulationError, run_scenario
 
     out = {"kind": kind, "weight": float(w)}
     try:
@@ -247,12 +248,12 @@ def matched_comparison(
 
 def tradeoff_figure(doc, stem):
     """Noise std against t90 for each filter over its weights, the matched pair marked."""
-    import matplotlib
+    import matplotlib  # matplotlib: heavy, only for figures
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: heavy, only for figures
 
-    from ..report.figures import _save
+    from ..report.figures import _save  # report.figures imports study: a cycle
 
     fig, ax = plt.subplots(figsize=(7.5, 5))
     colors = {"KTF": "tab:blue", "CTF": "tab:red"}

@@ -26,21 +26,27 @@ import os
 import sys
 import tempfile
 import time
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
+from ..atmosphere import flight_condition
+from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..engine.layout import HEALTH_NAMES
 from ..engine.model import EngineModel
-from ..errors import TurbotrackError
+from ..errors import EnvelopeError, TurbotrackError
+from ..estimation import make_estimator
+from ..sensors import SensorError, resolve
 from ..provenance import commit_id
-from ..simulation.files import write_text
+from ..simulation.files import output_folder, write_csv, write_text
 from ..simulation.health_profiles import HealthEvent, HealthProfile
 from ..simulation.progress import ProgressBar
-from ..simulation.runner import run_scenario
+from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.scenario import Profile, Scenario, SensorConfig, load_scenario, retarget
+from ..simulation.warnlog import WarningLog
 from . import matched as MT
 from . import metrics as M
 from .claims import CONTROL_LOOPS, combine_settings, evaluate_claims
@@ -271,9 +277,6 @@ def filter_metrics(
 def operating_point(res, exp: Experiment) -> list:
     """Where the engine runs at the end of each plateau (the open-loop run): corrected fan speed
     N1c [-], T2 [K] and the control loop that is active (the most frequent in the last 1 s)."""
-    from collections import Counter
-
-    from ..atmosphere import flight_condition
 
     t = res["t"]
     out = []
@@ -378,8 +381,6 @@ def view_metrics(src: dict, which: str) -> dict:
 # ---------------------------------------------------------------------------- set-up
 def setup_info(engine) -> dict:
     """Engine, design-point linear model (A, B, C, D, eigenvalues) and the filters' gains."""
-    from ..estimation import make_estimator
-    from ..simulation.warnlog import WarningLog
 
     with WarningLog() as log:
         ktf = make_estimator("KTF", engine, engine.design_point, dt=0.02)
@@ -435,7 +436,6 @@ def _write_csv(path: Path, doc: dict):
     rows = []
     for setting in SETTINGS:
         rows += [(setting,) + r for r in _csv_rows(doc[setting])]
-    from ..simulation.files import write_csv
 
     write_csv(
         path,
@@ -496,8 +496,8 @@ def run_study(
     workers run the runs and the sweep; the figures are drawn here, where the folder is).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
+    # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.cluster import optional_client
-    from ..simulation.files import output_folder
 
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
@@ -511,7 +511,6 @@ def realistic_engine(engine) -> str:
     """The realistic setting's real engine for the study's ``engine`` (a packaged name or a
     definition file): ``reference-real`` for the reference engine, else the file itself with
     every effect it configures on."""
-    from ..engine.definition import PACKAGED_ENGINES
 
     name = engine.definition.source if hasattr(engine, "definition") else engine
     key = None if name is None else str(name)
@@ -525,7 +524,6 @@ def realistic_pair(engine=None, effects="all") -> tuple:
     """(real engine, onboard model) of the realistic setting for the study's ``engine``: the
     :func:`realistic_engine` with ``effects`` on, and its definition's lean model onboard (the
     real engine itself where the two are the same engine). Models are cached by definition."""
-    from ..engine.definition import load_engine
 
     real = _engine_on_worker(load_engine(realistic_engine(engine), effects=effects))
     onboard = _engine_on_worker(real.definition.with_effects("lean"))
@@ -899,8 +897,6 @@ def paper_workers() -> int:
     v = os.environ.get("TURBOTRACK_WORKERS")
     if v is not None:
         if not v.isdigit() or not 1 <= int(v) <= 256:
-            from ..errors import EnvelopeError
-
             raise EnvelopeError(f"TURBOTRACK_WORKERS = {v!r} must be an integer in [1, 256]")
         return int(v)
     return max(1, min(4, os.cpu_count() or 1))
@@ -911,7 +907,6 @@ _ENGINES = {}
 
 def _engine_on_worker(definition):
     """The sized model of ``definition``, once per process (by its sha256)."""
-    from ..engine.model import EngineModel
 
     if definition.sha256 not in _ENGINES:
         _ENGINES[definition.sha256] = EngineModel(definition)
@@ -920,7 +915,6 @@ def _engine_on_worker(definition):
 
 def _task_run(definition, onboard, sc):
     """One run of the study on a worker (``onboard`` None: the real engine is the model)."""
-    from ..simulation.runner import run_scenario
 
     real = _engine_on_worker(definition)
     return run_scenario(sc, real, onboard=_engine_on_worker(onboard) if onboard else real)
@@ -928,17 +922,14 @@ def _task_run(definition, onboard, sc):
 
 def _task_point(definition, onboard, kind, w, kw):
     """One point of the matched-response sweep on a worker."""
-    from .matched import point
 
     real = _engine_on_worker(definition)
-    return point(real, kind, w, onboard=_engine_on_worker(onboard) if onboard else real, **kw)
+    return MT.point(real, kind, w, onboard=_engine_on_worker(onboard) if onboard else real, **kw)
 
 
 def check_paper_engine(engine) -> None:
     """The paper study measures the paper's four sensors and four efficiency tuners: raise
     :class:`~turbotrack.errors.EnvelopeError` naming what an engine lacks."""
-    from ..errors import EnvelopeError
-    from ..sensors import SensorError, resolve
 
     missing = []
     for s in SENSORS:
@@ -967,7 +958,6 @@ def paper_command(
     """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE] [--workers N]
     [--scheduler ADDRESS]`` does. Returns 0 on success, 1 when a run stopped early (the message
     says which), 2 on bad input or an unreachable cluster."""
-    from ..simulation.runner import SimulationError
 
     stream = stream or sys.stderr
     try:
@@ -1014,7 +1004,6 @@ def paper_command(
 def bench_paper() -> float:
     """Wall seconds of the full study (runs, metrics, figures, report) into a temporary folder,
     after a warm-up that compiles (or loads) the engine."""
-    from ..engine.model import EngineModel
 
     EngineModel().trim(0.0, 0.0, n1=0.9)
     with tempfile.TemporaryDirectory() as tmp:
