@@ -91,7 +91,10 @@ def test_bad_input_errors_are_value_errors():
 
 
 def test_old_top_level_linearize_name_warns():
-    with pytest.warns(DeprecationWarning, match="turbotrack.state_space"):
+    with pytest.warns(
+        DeprecationWarning,
+        match=r"turbotrack\.linearize is deprecated: use turbotrack\.state_space",
+    ):
         f = turbotrack.linearize
     assert f is turbotrack.state_space
     assert "linearize" not in turbotrack.__all__

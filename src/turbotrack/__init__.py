@@ -51,12 +51,12 @@ __all__ = [
 
 
 def __getattr__(name):
-    # ``turbotrack.state_space`` was the 0.2 name of :func:`state_space` (a python-control
+    # ``turbotrack.linearize`` was the 0.2 name of :func:`state_space` (a python-control
     # StateSpace), not :func:`turbotrack.linear.linearize` (a LinearModel): one name, two
     # meanings. It is kept one release, with a warning, and is not listed in ``__all__``.
     if name == "linearize":
         warnings.warn(
-            "turbotrack.state_space is deprecated: use turbotrack.state_space (a python-control "
+            "turbotrack.linearize is deprecated: use turbotrack.state_space (a python-control "
             "StateSpace; turbotrack.linear.linearize is the LinearModel one)",
             DeprecationWarning,
             stacklevel=2,

@@ -21,7 +21,7 @@ from .engine.model import EngineModel
 from .engine.transient import TransientEngine
 from .simulation.runner import run_scenario
 from .simulation.warnlog import WarningLog
-from .study.paper import bench_paper
+from .study import paper as study_paper
 
 _COLD_POINTS = [
     (0.0, 0.0, 1.0),
@@ -160,5 +160,5 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res.update(bench_loop(max(1, repeats)))
     res.update(bench_montecarlo())
     if paper:
-        res["paper_study_s"] = round(bench_paper(), 2)
+        res["paper_study_s"] = round(study_paper.bench_paper(), 2)
     return res
