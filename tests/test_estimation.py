@@ -288,7 +288,7 @@ def test_divergence_guard_waits_for_a_lasting_excursion(engine):
         return f
 
     f = run([0.09] * 30 + [0.01] * 30 + [-0.06] * 49 + [0.0])  # two excursions, each < 1 s
-    assert f.t == pytest.approx(2.2) and f._diverge_s == 0.0
+    assert f.t == pytest.approx(2.2) and f.diverging_s == 0.0
     with pytest.raises(
         EstimatorError, match=r"diverged at t = 1\.000 s: T5 off by 6\.0 % \(limit 5 % for 1 s\)"
     ):

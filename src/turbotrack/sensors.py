@@ -38,7 +38,12 @@ import numpy as np
 
 from functools import lru_cache
 
+import numba
+
 from .errors import TurbotrackError
+from .layouts import declare
+
+_jit = numba.njit(cache=True)
 
 DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
 ALIASES = {"T46": "T5", "P46": "P5"}
@@ -78,6 +83,79 @@ def resolve(name: str, arch=None) -> tuple[int, str]:
             "name (EngineModel.outputs())"
         ) from None
     return o.slot, o.unit
+
+
+# ------------------------------------------------------------------ the compiled step
+#: a sensor's parameters (noise: the index in NOISE_KINDS; flow_slot -1: a constant lag)
+SENSOR = declare("SENSOR", "slot lag_s flow_slot flow_ref lag_exponent noise amplitude quantum")
+#: its state: the lag's output (nan until the first reading)
+SENSOR_STATE = declare("SENSOR_STATE", "lag")
+#: one fault (kind: the index in FAULT_KINDS) and its state (the stuck value once held)
+FAULT = declare("FAULT", "kind t_s value duration_s stuck_set stuck_value")
+OK, ERR_TRUE, ERR_READING = 0, 1, 2  # read_sensor's status: ok, non-finite true value, reading
+
+
+@_jit
+def read_sensor(prm, st, faults, out, dt, t, draw):
+    """One reading (see the module): (status, value); the true value on ERR_TRUE. ``draw`` is
+    the noise sample (standard normal or uniform in [-1, 1]); ``st`` and ``faults`` advance."""
+    x = out[int(prm[SENSOR.slot])]
+    if not math.isfinite(x):
+        return ERR_TRUE, x
+    lag = prm[SENSOR.lag_s]
+    if lag > 0.0:
+        if math.isnan(st[SENSOR_STATE.lag]):
+            st[SENSOR_STATE.lag] = x
+        else:
+            tau = lag
+            fs = int(prm[SENSOR.flow_slot])
+            if fs >= 0:
+                w = out[fs] / prm[SENSOR.flow_ref]
+                tau *= min(max(w, 0.05), 20.0) ** (-prm[SENSOR.lag_exponent])
+            st[SENSOR_STATE.lag] += (1.0 - math.exp(-dt / tau)) * (x - st[SENSOR_STATE.lag])
+        y = st[SENSOR_STATE.lag]
+    else:
+        y = x
+    amp = prm[SENSOR.amplitude]
+    if prm[SENSOR.noise] != 0.0 and amp > 0.0:
+        y += amp * abs(y) * draw
+    q = prm[SENSOR.quantum]
+    if q > 0.0:
+        y = q * np.rint(y / q)
+    for f in range(faults.shape[0]):
+        ts, dur = faults[f, FAULT.t_s], faults[f, FAULT.duration_s]
+        if t >= ts - 1e-9 and (dur == 0.0 or t < ts + dur - 1e-9):
+            kind = int(faults[f, FAULT.kind])
+            if kind == 0:  # bias
+                y *= 1.0 + faults[f, FAULT.value]
+            elif kind == 1:  # drift
+                y *= 1.0 + faults[f, FAULT.value] * (t - ts)
+            elif kind == 2:  # stuck
+                if faults[f, FAULT.stuck_set] == 0.0:
+                    faults[f, FAULT.stuck_set] = 1.0
+                    faults[f, FAULT.stuck_value] = y
+                y = faults[f, FAULT.stuck_value]
+            else:  # dropout
+                y = 0.0
+    if not math.isfinite(y):
+        return ERR_READING, y
+    return OK, y
+
+
+@_jit
+def measure(prm, st, faults, fault_rows, out, dt, t, draws, meas, info):
+    """Every sensor of a set (rows of ``prm``, ``st``; sensor s's faults are the rows
+    fault_rows[s]:fault_rows[s + 1]) into meas; on an error its status, the sensor in info[0]
+    and the value in info[1]."""
+    for s in range(prm.shape[0]):
+        f = faults[fault_rows[s] : fault_rows[s + 1]]
+        code, y = read_sensor(prm[s], st[s], f, out, dt, t, draws[s])
+        if code != OK:
+            info[0] = s
+            info[1] = y
+            return code
+        meas[s] = y
+    return OK
 
 
 @dataclass(frozen=True)
@@ -131,10 +209,9 @@ class Sensor:
 
     def __post_init__(self):
         self.slot, self.unit = resolve(self.name, self.arch)
-        self._flow_slot = resolve(self.lag_flow, self.arch)[0] if self.lag_flow else -1
+        flow_slot = resolve(self.lag_flow, self.arch)[0] if self.lag_flow else -1
         if self.lag_flow and not (self.lag_flow_ref > 0.0 and math.isfinite(self.lag_flow_ref)):
             raise SensorError(f"sensor {self.name}: lag_flow_ref must be > 0 with lag_flow")
-        self._stuck = {}
         if self.noise not in NOISE_KINDS:
             raise SensorError(
                 f"sensor {self.name}: noise {self.noise!r} is not one of {', '.join(NOISE_KINDS)}"
@@ -148,48 +225,49 @@ class Sensor:
             or self.quantum < 0
         ):
             raise SensorError(f"sensor {self.name}: quantum = {self.quantum!r} must be >= 0")
-        self._y = None
+        # the compiled step's arrays (layouts SENSOR, FAULT; a SensorSet makes them views of its
+        # own): parameters, the lag state (nan: not started), the faults with their stuck state
+        self.params = np.zeros(SENSOR.width)
+        self.params[SENSOR.slot] = self.slot
+        self.params[SENSOR.lag_s] = self.lag_s
+        self.params[SENSOR.flow_slot] = flow_slot
+        self.params[SENSOR.flow_ref] = self.lag_flow_ref or 1.0
+        self.params[SENSOR.lag_exponent] = self.lag_exponent
+        self.params[SENSOR.noise] = NOISE_KINDS.index(self.noise)
+        self.params[SENSOR.amplitude] = self.amplitude
+        self.params[SENSOR.quantum] = self.quantum
+        self.state = np.full(SENSOR_STATE.width, np.nan)
+        self.fault_table = np.zeros((len(self.faults), FAULT.width))
+        for j, f in enumerate(self.faults):
+            self.fault_table[j, FAULT.kind] = FAULT_KINDS.index(f.kind)
+            self.fault_table[j, FAULT.t_s] = f.t_s
+            self.fault_table[j, FAULT.value] = f.value
+            self.fault_table[j, FAULT.duration_s] = f.duration_s
+
+    @property
+    def noisy(self) -> bool:
+        """Whether a reading draws a noise sample."""
+        return self.noise != "none" and self.amplitude > 0.0
 
     def reset(self) -> None:
         """Forget the lag state and any stuck value."""
-        self._y = None
-        self._stuck = {}
+        self.state[:] = np.nan
+        self.fault_table[:, FAULT.stuck_set] = 0.0
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """This reading's noise sample (0 without noise), in the generator's order."""
+        if not self.noisy:
+            return 0.0
+        return rng.standard_normal() if self.noise == "gaussian" else rng.uniform(-1.0, 1.0)
 
     def read(self, out: np.ndarray, dt: float, rng: np.random.Generator, t: float = 0.0) -> float:
         """The measured value from the engine output vector ``out`` after a step ``dt`` [s]."""
-        x = float(out[self.slot])
-        if not math.isfinite(x):
-            raise self.nonfinite_error(t, x)
-        if self.lag_s > 0.0:
-            if self._y is None:
-                self._y = x
-            else:
-                tau = self.lag_s
-                if self._flow_slot >= 0:
-                    w = float(out[self._flow_slot]) / self.lag_flow_ref
-                    tau *= min(max(w, 0.05), 20.0) ** (-self.lag_exponent)
-                self._y += (1.0 - math.exp(-dt / tau)) * (x - self._y)
-            y = self._y
-        else:
-            y = x
-        if self.noise == "gaussian" and self.amplitude > 0.0:
-            y += self.amplitude * abs(y) * rng.standard_normal()
-        elif self.noise == "uniform" and self.amplitude > 0.0:
-            y += self.amplitude * abs(y) * rng.uniform(-1.0, 1.0)
-        if self.quantum > 0.0:
-            y = self.quantum * round(y / self.quantum)
-        for k, f in enumerate(self.faults):
-            if f.active(t):
-                if f.kind == "bias":
-                    y *= 1.0 + f.value
-                elif f.kind == "drift":
-                    y *= 1.0 + f.value * (t - f.t_s)
-                elif f.kind == "stuck":
-                    y = self._stuck.setdefault(k, y)
-                else:
-                    y = 0.0
-        if not math.isfinite(y):
-            raise self.nonfinite_error(t)
+        out = np.asarray(out, dtype=np.float64)
+        st, y = read_sensor(
+            self.params, self.state, self.fault_table, out, float(dt), float(t), self.draw(rng)
+        )
+        if st != OK:
+            raise self.nonfinite_error(t, y if st == ERR_TRUE else None)
         return y
 
     def nonfinite_error(self, t: float, true_value: float | None = None) -> SensorError:
@@ -236,6 +314,28 @@ class SensorSet:
             raise SensorError(f"duplicate sensor names in {names}")
         self.seed = seed
         self.rng = rng if rng is not None else np.random.default_rng(seed)
+        # one table per layout for the compiled step; each sensor's arrays become views of it
+        n = len(self.sensors)
+        self.params = np.zeros((n, SENSOR.width))
+        self.state = np.zeros((n, SENSOR_STATE.width))
+        self.fault_rows = np.zeros(n + 1, dtype=np.int64)
+        for s, sn in enumerate(self.sensors):
+            self.fault_rows[s + 1] = self.fault_rows[s] + len(sn.fault_table)
+        self.fault_table = np.zeros((int(self.fault_rows[-1]), FAULT.width))
+        for s, sn in enumerate(self.sensors):
+            f0, f1 = self.fault_rows[s], self.fault_rows[s + 1]
+            self.params[s], self.state[s], self.fault_table[f0:f1] = (
+                sn.params,
+                sn.state,
+                sn.fault_table,
+            )
+            sn.params, sn.state, sn.fault_table = (
+                self.params[s],
+                self.state[s],
+                self.fault_table[f0:f1],
+            )
+        self.meas = np.zeros(n)
+        self.info = np.zeros(2)
 
     @property
     def names(self) -> list[str]:
@@ -245,9 +345,29 @@ class SensorSet:
     def units(self) -> list[str]:
         return [s.unit for s in self.sensors]
 
+    def draws(self) -> np.ndarray:
+        """One sample's noise draws, sensor by sensor in the generator's order (0: no noise)."""
+        return np.array([s.draw(self.rng) for s in self.sensors], dtype=np.float64)
+
     def measure(self, out: np.ndarray, dt: float = 0.02, t: float = 0.0) -> np.ndarray:
         """All measured values (in the order of :attr:`names`)."""
-        return np.array([s.read(out, dt, self.rng, t) for s in self.sensors])
+        out = np.asarray(out, dtype=np.float64)
+        st = measure(
+            self.params,
+            self.state,
+            self.fault_table,
+            self.fault_rows,
+            out,
+            float(dt),
+            float(t),
+            self.draws(),
+            self.meas,
+            self.info,
+        )
+        if st != OK:
+            sn = self.sensors[int(self.info[0])]
+            raise sn.nonfinite_error(t, float(self.info[1]) if st == ERR_TRUE else None)
+        return self.meas.copy()
 
     def measure_dict(self, out: np.ndarray, dt: float = 0.02, t: float = 0.0) -> dict:
         return dict(zip(self.names, self.measure(out, dt, t)))

@@ -49,9 +49,11 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..errors import MatchingError
+from ..layouts import declare
 from .schedules import (
     PLA_MAX_DRY,
     WfP3Schedule,
@@ -82,6 +84,124 @@ CONTROL_DEFAULTS = {
     "k_dec": 0.4,
     "a8_open_at_idle": 0.08,
 }
+
+
+# ------------------------------------------------------------------ the compiled step
+_jit = numba.njit(cache=True)
+#: the control's parameters (mode 1 speed, 2 thrust; realistic 1/0; sgain = min(1, dt /
+#: SCALE_TAU)); the Wf/P3 schedule's ns grid points then its ns ratios follow at ``xs``
+CONTROL = declare(
+    "CONTROL",
+    "mode realistic kp ki kp_lim ki_lim kp_t5 N1d N2d T5d Fnd n2_max t5_max wf_floor e_clip "
+    "lim_band k_dec k_acc sgain dt ns xs",
+)
+#: its state: the fuel flow, the smoothed one that scales the increments, the last errors of the
+#: governor, the N2 and the T5 loops (have_e 0: none yet), what the last sample saw (nan: not in
+#: this mode) and the loop it selected (an index in ACTIVE_NAMES)
+CONTROL_STATE = declare("CONTROL_STATE", "wf scale e e2 e5 have_e N1c_demand N1c Fn_demand active")
+#: a sample's inputs: the measured control signals, theta2, the N1c demand and its cap (speed),
+#: the thrust demand and signal (thrust)
+CONTROL_IN = declare("CONTROL_IN", "n1 n2 p3 t5 theta n1c_demand n1_cap fn_demand thrust")
+ACTIVE_NAMES = (
+    "governor",
+    "N2 limit",
+    "T5 limit",
+    "acceleration",
+    "N1 limit",
+    "deceleration",
+    "open loop",
+)
+
+
+@_jit
+def _wfp3(prm, n2c):
+    """WfP3Schedule.limits: (min, max) Wf/P3 at corrected N2 (numpy.interp's arithmetic)."""
+    ns = int(prm[CONTROL.ns])
+    x0 = CONTROL.xs
+    xs = prm[x0 : x0 + ns]
+    ys = prm[x0 + ns : x0 + 2 * ns]
+    if n2c <= xs[0]:
+        r = ys[0]
+    elif n2c >= xs[ns - 1]:
+        r = ys[ns - 1]
+    else:
+        j = 0
+        while j + 1 < ns and xs[j + 1] <= n2c:
+            j += 1
+        if n2c == xs[j]:
+            r = ys[j]
+        else:
+            r = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (n2c - xs[j]) + ys[j]
+    return prm[CONTROL.k_dec] * r, prm[CONTROL.k_acc] * r
+
+
+@_jit
+def _governor_error(prm, st, inp):
+    """The governor's error (speed: N1c demand - N1c; thrust: (demand - signal) / design) and
+    whether the N1 cap bound."""
+    P, S, IN = CONTROL, CONTROL_STATE, CONTROL_IN
+    if int(prm[P.mode]) == 1:
+        n1c = inp[IN.n1] / (prm[P.N1d] * inp[IN.theta])
+        dem = inp[IN.n1c_demand]
+        capped = False
+        if prm[P.realistic] != 0.0 and dem > inp[IN.n1_cap]:
+            dem = inp[IN.n1_cap]
+            capped = True
+        st[S.N1c_demand] = dem
+        st[S.N1c] = n1c
+        return dem - n1c, capped
+    dem = inp[IN.fn_demand]
+    st[S.Fn_demand] = dem
+    return (dem - inp[IN.thrust]) / prm[P.Fnd], False
+
+
+@_jit
+def govern(prm, st, inp):
+    """One sample of the fuel control (see the module): the new Wf [kg/s]; st advances."""
+    P, S, IN = CONTROL, CONTROL_STATE, CONTROL_IN
+    dt = prm[P.dt]
+    wf = st[S.wf]
+    e, capped = _governor_error(prm, st, inp)
+    e = min(max(e, -prm[P.e_clip]), prm[P.e_clip])
+    e2 = (prm[P.n2_max] - inp[IN.n2]) / prm[P.N2d]
+    e5 = (prm[P.t5_max] - inp[IN.t5]) / prm[P.T5d]
+    if st[S.have_e] == 0.0:
+        st[S.e], st[S.e2], st[S.e5] = e, e2, e5
+        st[S.have_e] = 1.0
+    # increments are relative to a smoothed fuel flow (time constant SCALE_TAU): scaling them by
+    # the current wf itself would make the update multiplicative, and zero-mean sensor noise
+    # would then drift the fuel flow down by about (kp de)^2 / 2 per sample
+    st[S.scale] += (wf - st[S.scale]) * prm[P.sgain]
+    sc = st[S.scale]
+    c_gov = wf + sc * (prm[P.kp] * (e - st[S.e]) + prm[P.ki] * dt * e)
+    c_n2 = wf + sc * (prm[P.kp_lim] * (e2 - st[S.e2]) + prm[P.ki_lim] * dt * e2)
+    c_t5 = wf + sc * (prm[P.kp_t5] * (e5 - st[S.e5]) + prm[P.ki_lim] * dt * e5)
+    st[S.e], st[S.e2], st[S.e5] = e, e2, e5
+    n2c = inp[IN.n2] / (prm[P.N2d] * inp[IN.theta])
+    rmin, rmax = _wfp3(prm, n2c)
+    p3 = inp[IN.p3]
+    # a limiter competes in the min-select only within lim_band of its limit: with noisy
+    # sensors, a min over several incremental (velocity-form) demands picks the most negative
+    # noise increment every sample, and that bias would integrate into the fuel flow
+    band = prm[P.lim_band]
+    c1 = c_n2 if e2 < band else math.inf
+    c2 = c_t5 if e5 < band else math.inf
+    c3 = rmax * p3
+    new, act = c_gov, 0  # the first of equal minima
+    if c1 < new:
+        new, act = c1, 1
+    if c2 < new:
+        new, act = c2, 2
+    if c3 < new:
+        new, act = c3, 3
+    if act == 0 and capped:
+        act = 4
+    lo = max(rmin * p3, prm[P.wf_floor])
+    if new < lo:
+        new, act = lo, 5
+    st[S.wf] = new
+    st[S.active] = act
+    return new
 
 
 def control_signals(engine) -> tuple:
@@ -188,12 +308,47 @@ class SpeedController:
             wfab_full = s6["W_kg_s"] * CP_MIXED * (t7_max - s6["Tt_K"]) / (ab_eff * lhv)
             self.r_ab = wfab_full / dp.output(self.sig_p3)
             self.k_a8 = math.sqrt(t7_max / s6["Tt_K"]) - 1.0
-        self.wf = self.Wfd
-        self._scale = self.Wfd
-        self._e = None
-        self._e2 = None
-        self._e5 = None
-        self.last = {}
+        self.params = self._params()
+        self.state = np.full(CONTROL_STATE.width, np.nan)
+        self.reset(self.Wfd)
+
+    def _params(self) -> np.ndarray:
+        """The compiled step's parameters (layout CONTROL, then the Wf/P3 schedule)."""
+        P = CONTROL
+        p = np.zeros(P.xs)
+        p[P.mode] = 2 if self.mode == "thrust" else 1
+        p[P.realistic] = float(self.law == "realistic")
+        p[P.kp], p[P.ki], p[P.kp_lim], p[P.ki_lim] = self.kp, self.ki, self.kp_lim, self.ki_lim
+        p[P.kp_t5], p[P.N1d], p[P.N2d], p[P.T5d] = self.kp_t5, self.N1d, self.N2d, self.T5d
+        p[P.Fnd] = np.nan
+        p[P.n2_max], p[P.t5_max], p[P.wf_floor] = self.n2_max, self.t5_max, self.wf_floor
+        p[P.e_clip], p[P.lim_band] = self.e_clip, self.lim_band
+        sch = self.schedule
+        p[P.k_dec], p[P.k_acc] = sch.k_dec, sch.k_acc
+        p[P.sgain] = min(1.0, self.dt / SCALE_TAU)
+        p[P.dt] = self.dt
+        x, y = sch.n2c, sch.ratio
+        p[P.ns] = len(x)
+        return np.concatenate([p, np.asarray(x, float), np.asarray(y, float)])
+
+    @property
+    def wf(self) -> float:
+        """The fuel flow [kg/s] of the last sample."""
+        return float(self.state[CONTROL_STATE.wf])
+
+    @property
+    def last(self) -> dict:
+        """What the last sample saw: N1c_demand and N1c (speed mode), Fn_demand (thrust mode), the
+        loop selected (``active``, one of ACTIVE_NAMES)."""
+        S = CONTROL_STATE
+        d = {}
+        for key, j in (("N1c_demand", S.N1c_demand), ("N1c", S.N1c), ("Fn_demand", S.Fn_demand)):
+            if not math.isnan(self.state[j]):
+                d[key] = float(self.state[j])
+        if not math.isnan(self.state[S.active]):
+            d["active"] = ACTIVE_NAMES[int(self.state[S.active])]
+            d["N1_capped"] = d["active"] == "N1 limit"
+        return d
 
     # ------------------------------------------------------------------ helpers
     def n1c_demand(self, pla: float) -> float:
@@ -209,23 +364,17 @@ class SpeedController:
 
     def reset(self, wf: float) -> None:
         """Start from a fuel flow wf [kg/s] (a trim) with no loop history (bumpless)."""
-        self.wf = float(wf)
-        self._scale = float(wf)
-        self._e = self._e2 = self._e5 = None
+        S = CONTROL_STATE
+        self.state[:] = np.nan
+        self.state[S.wf] = float(wf)
+        self.state[S.scale] = float(wf)
+        self.state[S.have_e] = 0.0
 
-    def _governor_error(self, pla, meas, air, thrust):
-        th = theta2(air["T2"])
-        n1c = meas[self.sig_n1] / (self.N1d * th)
-        dem = self.n1c_demand(pla)
-        self.last["N1_capped"] = False
-        if self.law == "realistic":
-            cap = self.n1_max / (self.N1d * th)  # physical N1 <= N1_MAX of design
-            if dem > cap:
-                dem = cap
-                self.last["N1_capped"] = True
-        self.last["N1c_demand"] = dem
-        self.last["N1c"] = n1c
-        return dem - n1c
+    def _demand_inputs(self, pla, air, thrust, inp):
+        """The governor's demand of this sample into inp: the N1c demand and the physical-N1
+        cap of the realistic law (N1 <= N1_MAX of design)."""
+        inp[CONTROL_IN.n1c_demand] = self.n1c_demand(pla)
+        inp[CONTROL_IN.n1_cap] = self.n1_max / (self.N1d * inp[CONTROL_IN.theta])
 
     # ------------------------------------------------------------------ one sample
     def step(self, pla: float, meas: dict, air: dict, thrust: float | None = None):
@@ -233,49 +382,18 @@ class SpeedController:
         on the reference engine N1 [rpm], N2 [rpm], P3 [Pa], T5 [K]); ``air``: alt_m [m], mach [-],
         T2 [K]; ``thrust`` [N] the thrust signal (thrust mode). Returns (Wf [kg/s], A8 [m^2] or
         None without a variable nozzle, Wfab [kg/s], 0 without an afterburner)."""
-        dt = self.dt
-        wf = self.wf
-        e = self._governor_error(pla, meas, air, thrust)
-        e = min(max(e, -self.e_clip), self.e_clip)
-        e2 = (self.n2_max - meas[self.sig_n2]) / self.N2d
-        e5 = (self.t5_max - meas[self.sig_t5]) / self.T5d
-        if self._e is None:
-            self._e, self._e2, self._e5 = e, e2, e5
-        # increments are relative to a smoothed fuel flow (time constant SCALE_TAU): scaling them by
-        # the current wf itself would make the update multiplicative, and zero-mean sensor noise
-        # would then drift the fuel flow down by about (kp de)^2 / 2 per sample
-        self._scale += (wf - self._scale) * min(1.0, dt / SCALE_TAU)
-        sc = self._scale
-        c_gov = wf + sc * (self.kp * (e - self._e) + self.ki * dt * e)
-        c_n2 = wf + sc * (self.kp_lim * (e2 - self._e2) + self.ki_lim * dt * e2)
-        c_t5 = wf + sc * (self.kp_t5 * (e5 - self._e5) + self.ki_lim * dt * e5)
-        self._e, self._e2, self._e5 = e, e2, e5
-        n2c = meas[self.sig_n2] / (self.N2d * theta2(air["T2"]))
-        rmin, rmax = self.schedule.limits(n2c)
-        p3 = meas[self.sig_p3]
-        # a limiter competes in the min-select only within lim_band of its limit: with noisy
-        # sensors, a min over several incremental (velocity-form) demands picks the most negative
-        # noise increment every sample, and that bias would integrate into the fuel flow
-        inf = math.inf
-        cands = (
-            c_gov,
-            c_n2 if e2 < self.lim_band else inf,
-            c_t5 if e5 < self.lim_band else inf,
-            rmax * p3,
-        )
-        k = min(range(4), key=cands.__getitem__)  # the first of equal minima, as argmin
-        new = cands[k]
-        active = ("governor", "N2 limit", "T5 limit", "acceleration")[k]
-        if k == 0 and self.last.get("N1_capped"):
-            active = "N1 limit"
-        lo = max(rmin * p3, self.wf_floor)
-        if new < lo:
-            new, active = lo, "deceleration"
-        self.wf = new
+        inp = np.empty(CONTROL_IN.width)
+        inp[CONTROL_IN.n1] = meas[self.sig_n1]
+        inp[CONTROL_IN.n2] = meas[self.sig_n2]
+        inp[CONTROL_IN.p3] = p3 = meas[self.sig_p3]
+        inp[CONTROL_IN.t5] = meas[self.sig_t5]
+        inp[CONTROL_IN.theta] = theta2(air["T2"])
+        inp[CONTROL_IN.thrust] = np.nan if thrust is None else thrust
+        self._demand_inputs(pla, air, thrust, inp)
+        new = govern(self.params, self.state, inp)
         ab = ab_fraction(pla)
         wfab = ab * self.r_ab * p3
         a8 = self.a8_demand(pla, ab)
-        self.last["active"] = active
         return new, a8, wfab
 
 
@@ -304,11 +422,14 @@ class ThrustController(SpeedController):
         if thrust is None or not math.isfinite(thrust):
             raise ValueError(f"thrust mode needs a finite thrust signal, got {thrust!r}")
 
-    def _governor_error(self, pla, meas, air, thrust):
+    def _params(self) -> np.ndarray:
+        p = super()._params()
+        p[CONTROL.Fnd] = float(self.engine.design_point.Fn)
+        return p
+
+    def _demand_inputs(self, pla, air, thrust, inp):
         self.check_thrust_signal(thrust)
-        dem = self.demand(min(pla, PLA_MAX_DRY), air["alt_m"], air["mach"])
-        self.last["Fn_demand"] = dem
-        return (dem - thrust) / self.Fnd
+        inp[CONTROL_IN.fn_demand] = self.demand(min(pla, PLA_MAX_DRY), air["alt_m"], air["mach"])
 
 
 class ThrustDemand:

@@ -35,8 +35,7 @@ import numpy as np
 
 from .design import fc_array
 from . import tstep as T
-from .tstep_ptr import step as _step
-from .soak import advance_metal
+from .stepping import EF, EN, FB_FLAGS, FBO, INFO, SURGE, eng_step
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError, SurgeError
@@ -122,7 +121,8 @@ class TransientEngine:
         self._mb = d.mb
         self._tab = a.tab
         self._ix = T.index_lists(a)
-        self._info = np.zeros(2, dtype=np.int64)  # iterations, evaluations of the last step
+        self._info = np.zeros(INFO.width)  # the last step's details (layout INFO)
+        self._table = None  # this engine as compiled code steps it (engine_tables)
         nx, nf = len(a.variables), len(a.algebraic_slots)
         pslots = [s.xo for s in a.shafts] + [
             i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
@@ -135,19 +135,12 @@ class TransientEngine:
         fb = np.zeros(off[-1])
         fb[: len(sizes)] = sizes
         self._fb = fb
-        (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, *rest) = off
-        self._N = fb[o_n : o_n + nsh]
-        self._x = fb[o_x : o_x + nx]
-        self._u = fb[o_u : o_u + nact]
-        self._fc = fb[o_fc : o_fc + 6]
-        self._hp = fb[o_hp : o_hp + nhp]
-        self._out = fb[o_out : o_out + a.n_out]
-        self._flags = fb[rest[5] : rest[5] + 3]
+        self._views(fb)
         alg = a.algebraic_slots
-        fb[o_xs : o_xs + nf] = engine.xscale[alg]
-        fb[o_xl : o_xl + nf] = engine.xlo[alg]
-        fb[o_xh : o_xh + nf] = engine.xhi[alg]
-        fb[o_ps : o_ps + len(pslots)] = engine.xscale[pslots]
+        fb[off[FBO.xscale] : off[FBO.xscale] + nf] = engine.xscale[alg]
+        fb[off[FBO.xlo] : off[FBO.xlo] + nf] = engine.xlo[alg]
+        fb[off[FBO.xhi] : off[FBO.xhi] + nf] = engine.xhi[alg]
+        fb[off[FBO.pscale] : off[FBO.pscale] + len(pslots)] = engine.xscale[pslots]
         self._act = {n: i for i, n in enumerate(a.actuator_names)}
         self._x[:] = point.x
         self._N[:] = point.x[a.speed_slots]
@@ -166,21 +159,68 @@ class TransientEngine:
         for so, tg, _ in self._soak:
             self._x[so] = self._out[tg] if point.x[so] <= 0.0 else point.x[so]
         if self._soak:
-            self._flags[2] = 0.0
+            self._flags[FB_FLAGS.converged] = 0.0
         # surge lines: (compressor, R-line slot in out, R-line of the surge line)
         self._surge = [
-            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + e.kind.prm.index("r_stall")]))
             for e in a.elements_of("compressor")
         ]
         self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
 
+    def _views(self, fb):
+        """N, x, u, fc, hp, out and the flags as views of the buffer fb."""
+        a = self.arch
+        off = T.offsets(*(int(v) for v in fb[:7]))
+        sizes = {"N": len(a.shafts), "x": len(a.variables), "u": len(a.actuator_slots)}
+        sizes.update(fc=6, hp=len(a.health_names), out=a.n_out, flags=FB_FLAGS.width)
+        self._fb = fb
+        for name, size in sizes.items():
+            o = off[getattr(FBO, name)]
+            setattr(self, "_" + name, fb[o : o + size])
+
+    # ------------------------------------------------------------------ the compiled state
+    @property
+    def buffer(self) -> np.ndarray:
+        """The compiled step's state (one flat buffer; N, x, u, fc, hp, out are views of it)."""
+        return self._fb
+
+    @property
+    def tables(self) -> tuple:
+        """What the compiled step reads besides the buffer: (map blocks, element table, index
+        lists)."""
+        return self._mb, self._tab, self._ix
+
+    @property
+    def soak_slots(self) -> list:
+        """Heat soak: (x slot of a metal temperature, out slot of its gas temperature, out slot
+        of its time constant) per soaked element."""
+        return list(self._soak)
+
+    @property
+    def surge_lines(self) -> list:
+        """(compressor, out slot of its R-line, the R-line of its surge line) per compressor."""
+        return list(self._surge)
+
+    def adopt(self, buf: np.ndarray) -> None:
+        """Move the state into ``buf`` (a float64 array of the buffer's size, e.g. a slice of a
+        run's concatenated buffers) and keep it there: the engine's arrays become views of it,
+        so a compiled loop that steps ``buf`` steps this engine."""
+        buf[:] = self._fb
+        self._views(buf)
+
+    def set_state(self, t: float, flight: tuple) -> None:
+        """The time [s] and the flight-condition key (alt, mach, dT) the buffer's state is at
+        (after a compiled loop stepped it)."""
+        self.t = float(t)
+        self._fc_key = tuple(float(v) for v in flight)
+
     # the public state arrays: views into the step's buffer (assigning copies into it)
     def _setter(name):
         def fset(self, value):
             getattr(self, name)[:] = value
-            self._flags[2] = 0.0  # x/out no longer known to be a converged solution
+            self._flags[FB_FLAGS.converged] = 0.0  # x/out no longer a converged solution
 
         return fset
 
@@ -305,29 +345,25 @@ class TransientEngine:
         """
         h = self.dt if dt is None else float(dt)
         info = self._info
-        st = _step(
-            self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol, self.maxit, info
-        )
-        it, nev = int(info[0]), int(info[1])
-        if st != 0:
+        st = eng_step(self._own_table(h), 0, info)
+        if st != 0 and st != SURGE:
             # the compiled step has restored N, x and out to the last good state
             raise self.step_error(st)
-        self.last_iterations = it
-        self.last_evaluations = nev
-        out = self._out
-        if self._soak:
-            # the metal temperatures over the step (operator splitting: the gas path was
-            # integrated at the metal temperatures of the step's start, the metal now follows
-            # the gas of the step's end; the next step's first stage reuses this step's
-            # converged solution, an O(dt / tau) lag of the heat flux, tau >= 0.5 s)
-            x = self._x
-            for so, tg, tau in self._soak:
-                x[so] = advance_metal(x[so], out[tg], out[tau], h)
-        for j, (_, slot, stall) in enumerate(self._surge):
-            if out[slot] < stall:
-                raise self.surge_error(j)
+        self.last_iterations = int(info[INFO.iterations])
+        self.last_evaluations = int(info[INFO.evaluations])
+        if st == SURGE:  # the step is kept: the state is the surge point
+            raise self.surge_error(int(info[INFO.extra]))
         self.t += h
-        return it
+        return self.last_iterations
+
+    def _own_table(self, h):
+        """This engine alone as compiled code steps it (engine_tables' G, on its own buffer):
+        the time kept in Python (``t``), the flight key in the table (set_flight_condition)."""
+        G = self._table
+        if G is None or G[3] is not self._fb:
+            G = self._table = engine_tables([self], adopt=False)
+        G[2][0, EF.dt] = h
+        return G
 
     def step_error(self, st: int) -> TransientError:
         """The error of a failed step with solver status ``st`` (the state at the last good
@@ -359,6 +395,58 @@ class TransientEngine:
             why,
             6,
         )
+
+
+def engine_tables(sims, adopt: bool = True) -> tuple:
+    """The engines ``sims`` (TransientEngine) as compiled code steps them:
+    ``(its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)`` (layouts :data:`EN`, :data:`EF`; ``its`` the
+    int64[2] of a step's iterations and evaluations). Each engine adopts its slice of the
+    concatenated buffer FB: stepping FB steps the engines. Their times and flight keys are
+    copied into EF (:meth:`TransientEngine.set_state` takes them back)."""
+    ENT = np.zeros((len(sims), EN.width), dtype=np.int64)
+    EFT = np.zeros((len(sims), EF.width))
+    parts, etab, estall = [[], [], [], []], [], []
+    o = [0, 0, 0, 0]
+    for e, s in enumerate(sims):
+        for j, arr in enumerate((s.buffer, *s.tables)):
+            ENT[e, (EN.fb, EN.mb, EN.tab, EN.ix)[j]] = o[j]
+            ENT[e, (EN.nfb, EN.nmb, EN.ntab, EN.nix)[j]] = arr.size
+            o[j] += arr.size
+            parts[j].append(arr)
+        ENT[e, EN.substeps], ENT[e, EN.maxit] = s.substeps, s.maxit
+        ENT[e, EN.soak], ENT[e, EN.nsoak] = len(etab), len(s.soak_slots)
+        for so, tg, tau in s.soak_slots:
+            etab += [so, tg, tau]
+            estall += [0.0, 0.0, 0.0]
+        ENT[e, EN.surge], ENT[e, EN.nsurge] = len(etab), len(s.surge_lines)
+        for _, slot, stall in s.surge_lines:
+            etab.append(slot)
+            estall.append(stall)
+        ENT[e, EN.fn] = s.arch.slot("Fn")
+        EFT[e] = (s.dt, s.tol, s.t, *s.flight)
+    if adopt:
+        FB = np.concatenate(parts[0])
+        for e, s in enumerate(sims):
+            s.adopt(FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]])
+    else:  # one engine, on its own buffer
+        FB = sims[0].buffer
+    return (
+        np.zeros(2, dtype=np.int64),
+        ENT,
+        EFT,
+        FB,
+        np.concatenate(parts[1]),
+        np.concatenate(parts[2]).astype(np.int64),
+        np.concatenate(parts[3]).astype(np.int64),
+        np.array(etab, dtype=np.int64),
+        np.array(estall, dtype=np.float64),
+    )
+
+
+def engines_back(sims, EFT) -> None:
+    """The engines' times and flight keys from the EF table compiled code advanced."""
+    for e, s in enumerate(sims):
+        s.set_state(EFT[e, EF.t], EFT[e, EF.alt : EF.dT + 1])
 
 
 EngineSimulator = TransientEngine

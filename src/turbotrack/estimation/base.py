@@ -13,20 +13,31 @@ sides describe the same instant.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..engine.transient import TransientEngine, TransientError
+from ..atmosphere import flight_condition
+from ..engine.design import fc_array
+from ..engine.stepping import EF, SURGE
+from ..engine.transient import TransientEngine, TransientError, engine_tables, engines_back
 from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS, resolve
+from . import layout as L
+from .kernels import est_step, guard, screen
+from .kernels import model_outputs as kernel_model_outputs
+from .laws import compile_law
 from .tuners import Tuners
 
 DEFAULT_TUNERS = ("fan_eff", "hpc_eff", "lpt_eff", "hpt_eff")  # the paper's, in its order
 
 
-GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once
+GROSS = L.GROSS  # an innovation beyond GROSS * diverge_limit stops the filter at once
+
+
+def engine_inputs(engine) -> tuple:
+    """The actuators an estimator's inputs u are (in order)."""
+    return engine.arch.actuator_names
 
 
 class EstimatorError(TurbotrackError, RuntimeError):
@@ -76,19 +87,29 @@ def load_plugin(path: str) -> type:
     return cls
 
 
-def make_estimator(kind: str, engine, point=None, **settings):
-    """Build the estimator registered as ``kind`` ('KTF', 'CTF', 'EKF', or one registered with
-    :func:`register`), or a user's class named ``"package.module:ClassName"``; ``settings`` go to
-    its constructor (a setting it does not take is an :class:`EstimatorError`)."""
+def registered_classes() -> dict:
+    """The registered estimator classes by kind (a copy)."""
+    return dict(_REGISTRY)
+
+
+def estimator_class(kind: str) -> type:
+    """The class of estimator ``kind``: registered ('KTF', 'CTF', 'EKF', or one registered
+    with :func:`register`), or a user's class by import path ``"package.module:ClassName"``
+    (:func:`load_plugin`). Raises :class:`EstimatorError` for an unknown kind."""
     if ":" in kind:
-        cls = load_plugin(kind)
-    elif kind in _REGISTRY:
-        cls = _REGISTRY[kind]
-    else:
-        raise EstimatorError(
-            f"unknown estimator {kind!r} (known: {', '.join(estimator_names())}, "
-            "or 'package.module:ClassName')"
-        )
+        return load_plugin(kind)
+    if kind in _REGISTRY:
+        return _REGISTRY[kind]
+    raise EstimatorError(
+        f"unknown estimator {kind!r} (known: {', '.join(estimator_names())}, "
+        "or 'package.module:ClassName')"
+    )
+
+
+def make_estimator(kind: str, engine, point=None, **settings):
+    """Build the estimator of ``kind`` (:func:`estimator_class`); ``settings`` go to its
+    constructor (a setting it does not take is an :class:`EstimatorError`)."""
+    cls = estimator_class(kind)
     try:
         return cls(engine, point, **settings)
     except TypeError as exc:
@@ -162,6 +183,9 @@ class TrackingFilter(ABC):
     """
 
     kind = "?"
+    #: the estimator's compiled update (estimation.layout KIND_*; 0: a Python ``_update``, run
+    #: in the driver loop)
+    compiled_kind = 0
 
     def __init__(
         self,
@@ -178,6 +202,38 @@ class TrackingFilter(ABC):
         fault_persist_s: float = 0.06,
         diverge_persist_s: float = 1.0,
     ):
+        tuners, sensors = self._names(engine, tuners, sensors)
+        if not (isinstance(dt, (int, float)) and 0 < dt <= 0.5):
+            raise EstimatorError(f"dt = {dt!r} s must be in (0, 0.5]")
+        self.engine = engine
+        self.point = engine.design_point if point is None else point
+        # where the onboard model(s) start: a healthy operating point (default the design one)
+        self.start = self.point if start is None else start
+        self.tuner_names = tuple(tuners)
+        self.sensor_names = tuple(sensors)
+        self.dt = float(dt)
+        self.diverge_limit = float(diverge_limit)
+        self.name = name or self.kind
+        if not (0.0 <= fault_limit < 1.0 and 0.0 <= fault_persist_s <= 10.0):
+            raise EstimatorError(
+                f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
+                f"and fault_persist_s = {fault_persist_s!r} in [0, 10] s"
+            )
+        if not 0.0 <= diverge_persist_s <= 10.0:
+            raise EstimatorError(
+                f"{self.name}: diverge_persist_s = {diverge_persist_s!r} must be in [0, 10] s"
+            )
+        self.fault_limit = float(fault_limit)
+        self.fault_persist_s = float(fault_persist_s)
+        self.diverge_persist_s = float(diverge_persist_s)
+        self.fault_events: list[dict] = []
+        self._use_held = False
+        self._pack(0)
+        self._thrust = float(self.start.Fn)
+
+    def _names(self, engine, tuners, sensors):
+        """The tuners (a :class:`Tuners`, also kept as ``tuner_set``) and sensors on ``engine``:
+        the defaults adapted to another engine, every name checked."""
         names = engine.health_names
         if (
             not isinstance(tuners, Tuners)
@@ -198,43 +254,126 @@ class TrackingFilter(ABC):
                     raise EstimatorError(f"unknown tuner {t!r} (allowed: {', '.join(names)})")
             tuners = Tuners.named(tuners, names)
         self.tuner_set = tuners
-        tuners = tuners.names
         for s in sensors:
             resolve(s, engine.arch)
-        if not (isinstance(dt, (int, float)) and 0 < dt <= 0.5):
-            raise EstimatorError(f"dt = {dt!r} s must be in (0, 0.5]")
-        self.engine = engine
-        self.point = engine.design_point if point is None else point
-        # where the onboard model(s) start: a healthy operating point (default the design one)
-        self.start = self.point if start is None else start
-        self.tuner_names = tuple(tuners)
-        self.sensor_names = tuple(sensors)
-        self.dt = float(dt)
-        self.diverge_limit = float(diverge_limit)
-        self.name = name or self.kind
-        self.t = 0.0
-        self._tuners = np.zeros(len(tuners))
-        self._thrust = float(self.start.Fn)
-        self._innovation = np.zeros(len(sensors))
-        if not (0.0 <= fault_limit < 1.0 and 0.0 <= fault_persist_s <= 10.0):
-            raise EstimatorError(
-                f"{self.name}: fault_limit = {fault_limit!r} must be in [0, 1) "
-                f"and fault_persist_s = {fault_persist_s!r} in [0, 10] s"
-            )
-        self.fault_limit = float(fault_limit)
-        self.fault_persist_s = float(fault_persist_s)
-        if not 0.0 <= diverge_persist_s <= 10.0:
-            raise EstimatorError(
-                f"{self.name}: diverge_persist_s = {diverge_persist_s!r} must be in [0, 10] s"
-            )
-        self.diverge_persist_s = float(diverge_persist_s)
-        self._diverge_s = 0.0  # how long the worst innovation has been beyond diverge_limit
-        self._failed = np.zeros(len(sensors), dtype=bool)
-        self._held = np.zeros(len(sensors), dtype=bool)
-        self._over_s = np.zeros(len(sensors))
-        # what the screening has seen, so that the usual sample costs one comparison
-        self._any_failed = self._any_held = self._any_over = False
-        self.fault_events: list[dict] = []
+        return tuners.names, sensors
+
+    # ------------------------------------------------------------------ the compiled tables
+    def _pack(self, kind, ints=None, params=None, state=None, models=(), slots=None, law=None):
+        """The estimator's compiled tables (layout :mod:`turbotrack.estimation.layout`):
+        ``table`` (its EI row, [1, EI_COLS]), ``sensor_table`` (ESN: the indices of its sensors
+        in its measurements, 0..m-1, then its model's output slots), ``params`` (EP) and
+        ``state`` (ES), the common blocks first (the scalars, tuners, innovations, failed, held
+        and over-limit times: kept from the last packing), then the kind's: ``ints`` {EI column:
+        value}, ``params`` / ``state`` {EP / ES column: array}; ``models`` the onboard models
+        (TransientEngine) its EI_ENG_A, EI_ENG_B index."""
+        m, p = len(self.sensor_names), len(self.tuner_names)
+        old = getattr(self, "state", None)
+        T = np.zeros((1, L.EI_COLS), dtype=np.int64)
+        T[0, L.EI_KIND], T[0, L.EI_M], T[0, L.EI_P] = kind, m, p
+        T[0, L.EI_ENG_A] = T[0, L.EI_ENG_B] = -1
+        for col, v in (ints or {}).items():
+            T[0, col] = v
+        prm = np.zeros(L.EST_PARAMS.width)
+        P = L.EST_PARAMS
+        prm[P.dt], prm[P.diverge_limit] = self.dt, self.diverge_limit
+        prm[P.fault_limit], prm[P.fault_persist_s] = self.fault_limit, self.fault_persist_s
+        prm[P.diverge_persist_s] = self.diverge_persist_s
+        EP, ES = [], []
+        for buf, blocks in (
+            (EP, {L.EP_SCAL: prm, **(params or {})}),
+            (ES, {L.ES_SCAL: np.zeros(L.EST_SCALARS.width), **self._common(m, p), **(state or {})}),
+        ):
+            for col, arr in blocks.items():
+                T[0, col] = len(buf)
+                buf.extend(np.asarray(arr, dtype=np.float64).ravel().tolist())
+        w = max(T[0, L.EI_NA], T[0, L.EI_N], p, m)
+        T[0, L.ES_SCR] = len(ES)
+        ES.extend([0.0] * (2 * m + 3 * w))  # see kernels._scratch
+        common = None if old is None else old[: int(self.table[0, L.ES_OVER]) + m].copy()
+        self.table = T
+        self.params = np.array(EP + [0.0])
+        self.state = np.array(ES + [0.0])
+        if common is not None:
+            self.state[: common.size] = common
+        self.sensor_table = np.concatenate(
+            [np.arange(m), np.zeros(m) if slots is None else slots]
+        ).astype(np.int64)
+        self.models = list(models)
+        self.law = law  # a compiled law's cfunc (kept alive: the table holds its address)
+        self._G = None
+        self._work = (np.zeros(L.INFO.width), np.zeros(m), np.zeros(m))
+        self._events = (np.zeros((m, L.FAULT_EVENT.width)), np.zeros(1))
+        self._redesign_req = np.zeros((1, L.REDESIGN.u + len(engine_inputs(self.engine))))
+        self._fct, self._fct_key = np.zeros((1, 9)), None
+        self._bind()
+
+    def _common(self, m, p) -> dict:
+        z = np.zeros(m)
+        return {L.ES_TUN: np.zeros(p), L.ES_INN: z, L.ES_FAIL: z, L.ES_HELD: z, L.ES_OVER: z}
+
+    def adopt(self, params: np.ndarray, state: np.ndarray) -> None:
+        """Move the parameters and state into these arrays (slices of a run's concatenated
+        ones) and keep them there: a compiled loop that steps them steps this estimator."""
+        params[:] = self.params
+        state[:] = self.state
+        self.params, self.state = params, state
+        self._bind()
+
+    def _bind(self) -> None:  # noqa: B027 - a hook, nothing by default
+        """Rebind the views a subclass keeps of ``params`` and ``state`` (after _pack, adopt)."""
+
+    def _block(self, col: int, n: int, of=None) -> np.ndarray:
+        """A view of the block at EI column ``col`` (n values) of ``state`` (or ``of``)."""
+        o = int(self.table[0, col])
+        return (self.state if of is None else of)[o : o + n]
+
+    def _scalar(self, name: str) -> float:
+        return float(self.state[self.table[0, L.ES_SCAL] + getattr(L.EST_SCALARS, name)])
+
+    def _set_scalar(self, name: str, v) -> None:
+        self.state[self.table[0, L.ES_SCAL] + getattr(L.EST_SCALARS, name)] = v
+
+    # the state a Python subclass reads and sets (views of ``state``)
+    t = property(lambda s: s._scalar("t"), lambda s, v: s._set_scalar("t", v), doc="Time [s].")
+    _thrust = property(lambda s: s._scalar("thrust"), lambda s, v: s._set_scalar("thrust", v))
+
+    @property
+    def _tuners(self) -> np.ndarray:
+        return self._block(L.ES_TUN, len(self.tuner_names))
+
+    @_tuners.setter
+    def _tuners(self, v) -> None:
+        self._block(L.ES_TUN, len(self.tuner_names))[:] = v
+
+    @property
+    def _innovation(self) -> np.ndarray:
+        return self._block(L.ES_INN, len(self.sensor_names))
+
+    @_innovation.setter
+    def _innovation(self, v) -> None:
+        self._block(L.ES_INN, len(self.sensor_names))[:] = v
+
+    @property
+    def _failed(self) -> np.ndarray:
+        """The sensors ``_update`` must not use: declared failed (and, during an update, held
+        out this sample by the screening)."""
+        m = len(self.sensor_names)
+        f = self._block(L.ES_FAIL, m) != 0.0
+        if self._use_held:
+            f |= self._block(L.ES_HELD, m) != 0.0
+        return f
+
+    def _tables(self):
+        """(G, S): the estimator's engines and its tables, as :mod:`kernels` takes them."""
+        G = self._G
+        if self.models and (G is None or self.models[0].buffer.base is not G[3]):
+            G = self._G = engine_tables(self.models)  # its models' buffers: views of G's
+        if G is not None:
+            for e, s in enumerate(self.models):
+                G[2][e, EF.t] = s.t
+                G[2][e, EF.alt : EF.dT + 1] = s.flight
+        return G, (self.table, self.sensor_table, self.params, self.state)
 
     # ------------------------------------------------------------------ the interface
     def step(self, y, u, flight) -> float:
@@ -251,32 +390,78 @@ class TrackingFilter(ABC):
                 self.t,
                 self.name,
             )
+        info, yb, ym = self._work
+        EVENTS, NEV = self._events
+        NEV[0] = 0.0
+        if self.compiled_kind:
+            st = self._compiled_step(y, u, flight)
+        else:
+            st = self._python_step(y, u, flight)
+        self.record_events(EVENTS, int(NEV[0]))
+        if st == L.ERR_EST_NONFINITE:
+            raise self.nonfinite_error()
+        if st == L.ERR_EST_DIVERGED:
+            raise self.diverged_error(int(info[L.INFO.detail]), float(info[L.INFO.extra]))
+        return self._thrust
+
+    def _compiled_step(self, y, u, flight) -> int:
+        """The compiled step on the estimator's own tables (the compiled loop's, one row)."""
+        info, yb, ym = self._work
+        G, S = self._tables()
+        key = tuple(float(v) for v in flight)
+        if key != self._fct_key:
+            self._fct[0, :3] = key
+            self._fct[0, 3:] = fc_array(flight_condition(*key))
+            self._fct_key = key
+        RD = self._redesign_req
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        st = est_step(G, S, 0, y, u, self._fct, 0, info, yb, ym, *self._events, RD)
+        engines_back(self.models, G[2])
+        if st == L.ERR_EST_MODEL:
+            s = self.models[int(info[L.INFO.detail])]
+            code = int(info[L.INFO.status])
+            exc = s.surge_error(int(info[L.INFO.extra])) if code == SURGE else s.step_error(code)
+            raise self.model_error(exc) from exc
+        if RD[0, L.REDESIGN.asked] != 0.0:
+            RD[0, L.REDESIGN.asked] = 0.0
+            self.redesign(tuple(float(v) for v in u), key)
+        return st
+
+    def _python_step(self, y, u, flight) -> int:
+        """A Python ``_update`` between the compiled screening and guard."""
+        info = self._work[0]
+        S = (self.table, self.sensor_table, self.params, self.state)
         if self.fault_limit > 0.0 and self.t > 0.0:
-            self._screen(y)
-        failed = self._failed
-        if self._any_held:
-            self._failed = failed | self._held  # what _update sees as not to be used
+            ym = np.ascontiguousarray(self.model_outputs, dtype=np.float64)
+            screen(S, 0, y, ym, *self._events)
+        self._use_held = self._scalar("any_held") != 0.0
         try:
             self._update(y, u, flight)
         except TransientError as exc:
             raise self.model_error(exc) from exc
         finally:
-            self._failed = failed
-        self.t += self.dt
-        if not math.isfinite(self._thrust) or not np.isfinite(self._tuners).all():
-            raise self.nonfinite_error()
-        a = np.abs(self._innovation)
-        worst = float(a.max())
-        if worst > self.diverge_limit:
-            self._diverge_s += self.dt
-            if (
-                self._diverge_s >= self.diverge_persist_s - 1e-12
-                or worst > GROSS * self.diverge_limit
-            ):
-                raise self.diverged_error(int(np.argmax(a)), worst)
-        else:
-            self._diverge_s = 0.0
-        return self._thrust
+            self._use_held = False
+        return guard(S, 0, info)
+
+    def record_events(self, EVENTS, n: int, index=None) -> None:
+        """Append the first n rows of a compiled screening's EVENTS (layout FAULT_EVENT; only
+        those of estimator ``index`` when given) to :attr:`fault_events`."""
+        V = L.FAULT_EVENT
+        for row in EVENTS[: min(n, EVENTS.shape[0])]:
+            if index is not None and int(row[V.estimator]) != index:
+                continue
+            self.fault_events.append(
+                {
+                    "time_s": round(float(row[V.time]), 6),
+                    "sensor": self.sensor_names[int(row[V.sensor])],
+                    "deviation": float(row[V.deviation]),
+                    "kind": "gross" if row[V.gross] else "persistent",
+                }
+            )
+
+    def redesign(self, u, flight) -> None:  # noqa: B027 - a hook, nothing by default
+        """What the compiled update asks every ``relin_s`` (the EKF: a new gain at these inputs
+        and flight condition); nothing by default."""
 
     # the errors of a step (also raised for the compiled loop, simulation/compiled.py)
     def model_error(self, exc) -> EstimatorError:
@@ -300,64 +485,23 @@ class TrackingFilter(ABC):
             self.name,
         )
 
-    def _screen(self, y) -> None:
-        """Sensor-fault screening before the update, against the filter's last model output y_m.
-
-        d = |y / y_m - 1| per sensor. When exactly one sensor is off by more than ``fault_limit``
-        while every other agrees within half of it, that sensor is held out of this update (the
-        filter uses its own prediction instead); if that lasts ``fault_persist_s``, or at once when
-        it is off by more than ``diverge_limit`` (a dropout, a gross bias), the sensor is declared
-        failed for good and the event recorded in :attr:`fault_events`. A health change moves
-        several sensors together and a noise spike lasts one sample, so neither is declared."""
-        lim = self.fault_limit
-        ym = self.model_outputs
-        if not self._any_failed and all(
-            abs(a - b) <= lim * abs(b) for a, b in zip(y.tolist(), ym.tolist())
-        ):  # the usual sample, in plain floats: no sensor off (nothing held, no count)
-            if self._any_held:
-                self._held[:] = False
-                self._any_held = False
-            if self._any_over:
-                self._over_s[:] = 0.0
-                self._any_over = False
-            return
-        dev = np.abs(y / ym - 1.0)
-        dev[self._failed] = 0.0
-        self._held[:] = False
-        self._any_held = False
-        over = dev > lim
-        if over.sum() != 1 or not (dev[~over] < 0.5 * self.fault_limit).all():
-            self._over_s[:] = 0.0
-            return
-        i = int(np.argmax(over))
-        self._over_s[np.arange(dev.size) != i] = 0.0
-        self._over_s[i] += self.dt
-        self._any_over = True
-        if dev[i] > self.diverge_limit or self._over_s[i] >= self.fault_persist_s - 1e-12:
-            self._failed[i] = True
-            self._any_failed = True
-            self.fault_events.append(
-                {
-                    "time_s": round(self.t, 6),
-                    "sensor": self.sensor_names[i],
-                    "deviation": float(y[i] / self.model_outputs[i] - 1.0),
-                    "kind": "gross" if dev[i] > self.diverge_limit else "persistent",
-                }
-            )
-        else:
-            self._held[i] = True
-            self._any_held = True
+    @property
+    def diverging_s(self) -> float:
+        """How long [s] the worst innovation has been beyond ``diverge_limit`` (0: within)."""
+        return self._scalar("diverge_s")
 
     @property
     def failed_sensors(self) -> np.ndarray:
         """Per sensor: True once it has been declared failed (read-only)."""
-        v = self._failed.copy()
+        v = self._block(L.ES_FAIL, len(self.sensor_names)) != 0.0
         v.setflags(write=False)
         return v
 
-    @abstractmethod
     def _update(self, y, u, flight):
-        """One sample; failed sensors (``self._failed``) must not drive the estimate."""
+        """One sample of a Python estimator; failed sensors (``self._failed``) must not drive
+        the estimate. The packaged filters and a :class:`CompiledLawFilter` have a compiled
+        update instead (``compiled_kind``)."""
+        raise NotImplementedError(f"{type(self).__name__} has neither _update nor a compiled step")
 
     @property
     def tuners(self) -> np.ndarray:
@@ -379,11 +523,72 @@ class TrackingFilter(ABC):
         return v
 
     @property
-    @abstractmethod
     def model_outputs(self) -> np.ndarray:
-        """The filter's model prediction of the sensors at the last sample [sensor units]."""
+        """The filter's model prediction of the sensors at the last sample [sensor units] (a
+        compiled estimator's from its compiled tables; a Python one overrides this)."""
+        if not self.compiled_kind:
+            raise NotImplementedError(f"{type(self).__name__} must define model_outputs")
+        G, S = self._tables()
+        ym = np.zeros(len(self.sensor_names))
+        kernel_model_outputs(G, S, 0, ym)
+        return ym
 
     @property
     @abstractmethod
     def gains(self) -> dict:
         """The filter's gains (read-only arrays)."""
+
+
+class CompiledLawFilter(TrackingFilter):
+    """A tracker whose law is compiled (:mod:`turbotrack.estimation.laws`): one onboard model
+    run at the health of the current tuners (its thrust the estimate), the tracking errors
+    e = (y - y_m) / y_m, and the subclass's ``law(prm, st, e, tuners, dt)``, a plain function
+    numba can compile, updating the tuners. It runs in the compiled loop (and the driver loop
+    calls the same compiled step). A subclass sets ``law`` (a function: compiled once per class)
+    and, in its constructor, calls :meth:`set_law_arrays` with its parameters and initial state
+    (declared with :func:`turbotrack.layouts.declare`); ``settings`` declares its settings for
+    scenario files (:mod:`turbotrack.estimation.schema`).
+    """
+
+    compiled_kind = L.KIND_LAW
+    law = None  # the subclass's law function
+
+    def set_law_arrays(self, params, state) -> None:
+        """The law's parameters and initial state (float arrays), and the onboard model."""
+        cls = type(self)
+        if cls.__dict__.get("_law_cfunc") is None:
+            cls._law_cfunc = compile_law(cls.__dict__.get("law") or cls.law)
+        self.onboard = OnboardModel(
+            self.engine, self.start, self.tuner_set, self.sensor_names, self.dt
+        )
+        cf = cls._law_cfunc
+        params, state = np.asarray(params, float), np.asarray(state, float)
+        self._pack(
+            L.KIND_LAW,
+            ints={
+                L.EI_ENG_A: 0,
+                L.EI_NHP: len(self.onboard.sim.hp),
+                L.EI_NLP: params.size,
+                L.EI_NLS: state.size,
+                L.EI_LAW: cf.address,
+            },
+            params={L.EP_TM: self.onboard.tuners.matrix, L.EP_LAW: params},
+            state={L.ES_LAW: state},
+            models=[self.onboard.sim],
+            slots=self.onboard.sensor_slots,
+            law=cf,
+        )
+
+    @property
+    def law_params(self) -> np.ndarray:
+        """The law's parameters (a view)."""
+        return self._block(L.EP_LAW, int(self.table[0, L.EI_NLP]), of=self.params)
+
+    @property
+    def law_state(self) -> np.ndarray:
+        """The law's state (a view)."""
+        return self._block(L.ES_LAW, int(self.table[0, L.EI_NLS]))
+
+    @property
+    def gains(self) -> dict:
+        return {"law_params": self.law_params.copy()}

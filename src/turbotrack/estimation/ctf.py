@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import layout as L
+from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import ctf_discrete_closed_loop, ctf_gains, zoh
@@ -93,6 +95,14 @@ class ControllerTrackingFilter(TrackingFilter):
     design from, or ``gains=(Ke, Kx)`` to use given gains (e.g. the paper's printed ones),
     ``state`` what the Kx term acts on (see :class:`CTFCore`).
     """
+
+    settings = {
+        "bounds": Setting("bounds", -0.5, 0.5, "-", default=(-0.1, 0.1), field="bounds"),
+        "state": Setting("choice", choices=("internal", "model"), field="state"),
+        "q": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="q_e", field="q"),
+        "r": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="R", field="r"),
+    }
+    takes_optimal_tuners = True
 
     def __init__(
         self,
@@ -165,22 +175,42 @@ class ControllerTrackingFilter(TrackingFilter):
             )
         )
 
-    def _update(self, y, u, flight):
-        ob = self.onboard
-        ob.advance(u, flight, self.core.eta)
-        y_m = ob.y
-        e = (y - y_m) / y_m
-        e[self._failed] = 0.0  # a failed sensor no longer drives the tuners
-        self._innovation = e
-        self._thrust = ob.thrust
-        dx = ob.speeds / self._x0 - 1.0 if self.core.state == "model" else None
-        self._tuners = self.core.update(e, dx).copy()
+        c = self.core
+        internal = c.state == "internal"
+        self._pack(
+            L.KIND_CTF,
+            ints={
+                L.EI_NA: n,
+                L.EI_N: n,
+                L.EI_MODE: int(not internal),
+                L.EI_ENG_A: 0,
+                L.EI_NHP: len(self.onboard.sim.hp),
+            },
+            params={
+                L.EP_PHI: c.Phi if internal else [0.0],
+                L.EP_GAM: c.Gam if internal else [0.0],
+                L.EP_K: c.Ke,
+                L.EP_KX: c.Kx,
+                L.EP_X0: self._x0,
+                L.EP_TM: self.onboard.tuners.matrix,
+            },
+            state={L.ES_X: c.eta, L.ES_XI: c.xi, L.ES_XIP: np.zeros(n)},
+            models=[self.onboard.sim],
+            slots=self.onboard.sensor_slots,
+        )
+        self.params[self.table[0, L.EP_SCAL] + L.EST_PARAMS.lo] = c.lo
+        self.params[self.table[0, L.EP_SCAL] + L.EST_PARAMS.hi] = c.hi
+
+    compiled_kind = L.KIND_CTF
+
+    def _bind(self):
+        """The core's tuners and model state are views of the compiled state."""
+        if hasattr(self, "core") and self.table[0, L.EI_KIND] == L.KIND_CTF:
+            self.core.eta = self._block(L.ES_X, len(self.tuner_names))
+            self.core.xi = self._block(L.ES_XI, int(self.table[0, L.EI_N]))
 
     @property
     def gains(self) -> dict:
         return {"Ke": self.core.Ke.copy(), "Kx": self.core.Kx.copy()}
 
-    @property
-    def model_outputs(self) -> np.ndarray:
-        """Sensor values of the onboard model."""
-        return self.onboard.y.copy()
+    # model_outputs (TrackingFilter's, compiled): the onboard model's sensor values

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import layout as L
+from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .design import ktf_augmented, ktf_gain_discrete
 from ..errors import TurbotrackError
@@ -35,6 +37,13 @@ class ExtendedKalmanFilter(TrackingFilter):
     over [N1, N2, tuners]), ``R`` (scalar or matrix), ``relin_s`` [s] the redesign interval
     (0: keep the gain of ``point``), ``bounds`` of the tuners.
     """
+
+    settings = {
+        "bounds": Setting("bounds", -0.5, 0.5, "-", default=(-0.2, 0.2), field="bounds"),
+        "relin_s": Setting("float", 0.0, 3600.0, "s", field="relin_s", doc="gain redesigns"),
+        "q": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="Q", field="q"),
+        "r": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="R", field="r"),
+    }
 
     def __init__(
         self,
@@ -74,11 +83,35 @@ class ExtendedKalmanFilter(TrackingFilter):
         self.relin_s = float(relin_s)
         self.lo, self.hi = bounds
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
-        self.eta = np.zeros(p)
         self.redesigns = 0
         self.redesign_failures = 0
-        self._since = 0.0
         self._design(self.point)
+        self._pack(
+            L.KIND_EKF,
+            ints={L.EI_NA: n + p, L.EI_N: n, L.EI_ENG_A: 0, L.EI_NHP: len(self.onboard.sim.hp)},
+            params={L.EP_K: self.L, L.EP_TM: self.onboard.tuners.matrix},
+            state={L.ES_X: np.zeros(n + p)},
+            models=[self.onboard.sim],
+            slots=self.onboard.sensor_slots,
+        )
+        P = L.EST_PARAMS
+        sc = self.table[0, L.EP_SCAL]
+        self.params[sc + P.lo], self.params[sc + P.hi] = self.lo, self.hi
+        self.params[sc + P.relin_s] = self.relin_s
+
+    compiled_kind = L.KIND_EKF
+
+    @property
+    def eta(self) -> np.ndarray:
+        """The tuner estimates of the filter's state (a view)."""
+        n = int(self.table[0, L.EI_N])
+        return self._block(L.ES_X, n + len(self.tuner_names))[n:]
+
+    def redesign(self, u, flight) -> None:
+        """The gain redesign the compiled update asked for, written where it reads the gain."""
+        self._redesign(u, flight)
+        L_ = np.asarray(self.L, dtype=np.float64)
+        self._block(L.EP_K, L_.size, of=self.params)[:] = L_.ravel()
 
     def _design(self, point):
         from ..linear import linearize
@@ -107,29 +140,6 @@ class ExtendedKalmanFilter(TrackingFilter):
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
             self.redesign_failures += 1  # keep the last gain
 
-    def _update(self, y, u, flight):
-        ob = self.onboard
-        ob.advance(u, flight, self.eta)  # prediction with the nonlinear model
-        y_m = ob.y
-        e = (y - y_m) / y_m
-        e[self._failed] = 0.0
-        self._innovation = e
-        self._thrust = ob.thrust
-        dx = self.L @ e  # correction, normalized [dN1, dN2, d_eta]
-        sim = ob.sim
-        ns = sim.N.size
-        sim.N = sim.N * (1.0 + dx[:ns])
-        self.eta = np.minimum(np.maximum(self.eta + dx[ns:], self.lo), self.hi)
-        self._tuners = self.eta.copy()
-        self._since += self.dt
-        if self.relin_s > 0.0 and self._since >= self.relin_s - 1e-9:
-            self._since = 0.0
-            self._redesign(u, flight)
-
     @property
     def gains(self) -> dict:
         return {"L": self.L.copy()}
-
-    @property
-    def model_outputs(self) -> np.ndarray:
-        return self.onboard.y.copy()

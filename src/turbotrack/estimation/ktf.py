@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import layout as L
+from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
@@ -89,6 +91,14 @@ class KalmanTrackingFilter(TrackingFilter):
     linearization at ``point``, with the chosen tuners and sensors).
     """
 
+    settings = {
+        "mode": Setting("choice", choices=("indirect", "direct"), field="mode", doc="thrust from"),
+        "design": Setting("choice", choices=("continuous", "discrete"), field="design"),
+        "q": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="Q", field="q"),
+        "r": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="R", field="r"),
+    }
+    takes_optimal_tuners = True
+
     def __init__(
         self,
         engine,
@@ -135,20 +145,41 @@ class KalmanTrackingFilter(TrackingFilter):
             else None
         )
 
-    def _update(self, y, u, flight):
-        self.nominal.advance(u, flight)
-        y_nom = self.nominal.y
-        r = (y - y_nom) / y_nom
-        if self._failed.any():  # a failed sensor is replaced by the filter's prediction
-            r[self._failed] = (self.core.Cbar @ self.core.xhat)[self._failed]
-        self.core.update(r)
-        self._innovation = self.core.innovation
-        self._tuners = self.core.tuners.copy()
-        if self.onboard is not None:
-            self.onboard.advance(u, flight, self._tuners)
-            self._thrust = self.onboard.thrust
-        else:
-            self._thrust = self.nominal.thrust * (1.0 + float(self.core.z[0]))
+        c = self.core
+        na = c.Abar.shape[0]
+        models = [self.nominal.sim] + ([self.onboard.sim] if self.onboard is not None else [])
+        discrete = c.design == "discrete"
+        self._pack(
+            L.KIND_KTF,
+            ints={
+                L.EI_NA: na,
+                L.EI_N: c.n,
+                L.EI_MODE: int(mode == "direct"),
+                L.EI_DESIGN: int(discrete),
+                L.EI_ENG_A: 0,
+                L.EI_ENG_B: 1 if self.onboard is not None else -1,
+                L.EI_NHP: len(self.nominal.sim.hp),
+            },
+            params={
+                L.EP_PHI: c.Phi_p if discrete else c.Phi,
+                L.EP_GAM: [0.0] if discrete else c.Gamma,
+                L.EP_CBAR: c.Cbar,
+                L.EP_CZ: c.Czbar[0],
+                L.EP_K: c.K,
+                L.EP_TM: (self.onboard or self.nominal).tuners.matrix,
+            },
+            state={L.ES_X: c.xhat},
+            models=models,
+            slots=self.nominal.sensor_slots,
+        )
+
+    compiled_kind = L.KIND_KTF
+
+    def _bind(self):
+        """The core's state and innovation are views of the compiled state."""
+        if hasattr(self, "core") and self.table[0, L.EI_KIND] == L.KIND_KTF:
+            self.core.xhat = self._block(L.ES_X, int(self.table[0, L.EI_NA]))
+            self.core.innovation = self._innovation
 
     @property
     def gains(self) -> dict:
@@ -159,10 +190,5 @@ class KalmanTrackingFilter(TrackingFilter):
         }
         return {k: v.copy() for k, v in g.items() if v is not None}
 
-    @property
-    def model_outputs(self) -> np.ndarray:
-        """The filter's prediction of the sensors: the onboard model's outputs (indirect), or the
-        nominal model's corrected by the augmented model, y_nom (1 + Cbar xhat) (direct)."""
-        if self.onboard is not None:
-            return self.onboard.y.copy()
-        return self.nominal.y * (1.0 + self.core.Cbar @ self.core.xhat)
+    # model_outputs (TrackingFilter's, compiled): the onboard model's outputs (indirect), or
+    # the nominal model's corrected by the augmented model, y_nom (1 + Cbar xhat) (direct)

@@ -52,6 +52,12 @@ class Results:
         self.active[k] = active
         self.n += 1
 
+    @property
+    def table(self) -> np.ndarray:
+        """The rows [n_rows, signals] in the order of ``signals`` (writable: a compiled loop
+        writes its rows here, then sets :attr:`n`)."""
+        return self._table
+
     def append_values(self, values, active: str = "") -> None:
         """Append one row given as the values of every signal, in the order of ``signals``."""
         self._table[self.n] = values

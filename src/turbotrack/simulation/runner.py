@@ -35,7 +35,8 @@ from ..control.schedules import pla_to_n1c, theta2
 from ..atmosphere import flight_condition
 from .progress import ProgressBar
 from .warnlog import WarningLog
-from .results import Results, Signal
+from .results import Results
+from .row import RowLayout, truth_signals  # noqa: F401 - truth_signals re-exported
 from .scenario import Scenario, ScenarioError, load_scenario
 
 _log = logging.getLogger(__name__)
@@ -48,96 +49,6 @@ class SimulationError(TurbotrackError, RuntimeError):
         super().__init__(message)
         self.results = results
         self.cause = cause
-
-
-def truth_signals(engine) -> list:
-    """The true-engine columns of the results: (column, registry output, unit, description):
-    net thrust, the shaft speeds, the burner exit and station-5 temperatures, the burner inlet
-    pressure, each compressor's surge margin and its map coordinates (speed, R-line)."""
-    a = engine.arch
-    burner = a.elements_of("burner")[0]
-    cols = [("Fn", "Fn", "N", "true net thrust")]
-    cols += [(sh.speed, sh.speed, "rpm", f"true speed of shaft {sh.name}") for sh in a.shafts]
-    cols += [("T4", f"Tt{burner.st_out[0]}", "K", "true burner exit total temperature")]
-    if "5" in a.stations:
-        cols += [("T5", "Tt5", "K", "true station-5 (LPT exit, T46) total temperature")]
-    cols += [
-        (
-            f"P{burner.st_in[0]}",
-            f"Pt{burner.st_in[0]}",
-            "Pa",
-            "true burner inlet (compressor exit) total pressure",
-        )
-    ]
-    cols += [
-        (f"{e.name}_SM", f"{e.name}_SM", "-", f"{e.name} surge margin")
-        for e in a.elements_of("compressor")
-    ]
-    for e in a.elements_of("compressor"):  # where it runs on its map (turbotrack map --run)
-        cols += [
-            (f"{e.name}_Nc", f"{e.name}_Nc", "-", f"{e.name} map corrected speed (unscaled)"),
-            (f"{e.name}_Rline", f"{e.name}_Rline", "-", f"{e.name} map R-line"),
-        ]
-    return cols
-
-
-def _signals(sensors: SensorSet, engine):
-    a = engine.arch
-    units = {v.name: v.unit for v in a.variables}
-    s = [
-        Signal("t", "s", "time"),
-        Signal("PLA", "deg", "power lever angle"),
-        Signal("alt", "m", "altitude"),
-        Signal("Mach", "-", "flight Mach number"),
-    ]
-    s += [
-        Signal(n, units[n], f"actuator {n} (command over the next step)") for n in a.actuator_names
-    ]
-    s += [Signal(n, "-", f"health modifier {n} (fraction)") for n in a.health_names]
-    s += [Signal(c, unit, desc) for c, _, unit, desc in truth_signals(engine)]
-    s += [
-        Signal("N1c_demand", "-", "corrected fan speed demand (fraction of design)"),
-        Signal("N1c", "-", "measured corrected fan speed (fraction of design)"),
-        Signal("Fn_demand", "N", "thrust demand (thrust mode)"),
-        Signal("thrust_signal", "N", "thrust signal given to the thrust loop"),
-    ]
-    s += [
-        Signal(f"meas_{sn.name}", sn.unit, f"sensor {sn.name} (measured)") for sn in sensors.sensors
-    ]
-    s += [
-        Signal("iterations", "-", "Newton iterations of the step that reached t"),
-        Signal("evaluations", "-", "cycle evaluations of the step that reached t"),
-    ]
-    return s
-
-
-def _estimator_signals(est):
-    s = [Signal(f"Fn_{est.name}", "N", f"net thrust estimated by {est.name}")]
-    s += [
-        Signal(f"{est.name}_{t}", "-", f"{est.name} tuner estimate {t} (fraction)")
-        for t in est.tuner_names
-    ]
-    s += [
-        Signal(
-            f"{est.name}_e_{n}", "-", f"{est.name} normalized innovation / tracking error of {n}"
-        )
-        for n in est.sensor_names
-    ]
-    s += [
-        Signal(f"{est.name}_y_{n}", _unit(n, est.engine), f"{est.name} model output {n}")
-        for n in est.sensor_names
-    ]
-    s += [
-        Signal(f"{est.name}_failed_{n}", "-", f"{est.name} has declared sensor {n} failed (1)")
-        for n in est.sensor_names
-    ]
-    return s
-
-
-def _unit(name, engine):
-    from ..sensors import resolve
-
-    return resolve(name, engine.arch)[1]
 
 
 def _build_estimators(engine, sc, p0):
@@ -390,7 +301,17 @@ def _python_reason(loop, sc, controller, estimators, extra, engine):
     return reason
 
 
-def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"):
+class _Run:
+    """The parts of one run (built by :func:`_build_run`): the real engine ``sim`` and its
+    sensors, actuators and control, the estimators (``extra``: those passed in as objects), the
+    results and their row layout."""
+
+    def __init__(self, **parts):
+        self.__dict__.update(parts)
+
+
+def _engines(sc, engine, estimators, onboard):
+    """The real engine and the onboard model of the run (defaults: see :func:`run_scenario`)."""
     if engine is None:
         engine = (
             estimators[0].engine
@@ -399,221 +320,146 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
         )
     if onboard is None:
         onboard = estimators[0].engine if estimators else _onboard(sc, engine)
-    dt = sc.dt_s
-    if controller is None and sc.mode != "fuel":
-        cls = ThrustController if sc.mode == "thrust" else SpeedController
-        controller = cls(onboard, dt, law=sc.law)  # the FADEC knows the nominal engine
-    sensors = _sensor_set(sc.sensors, engine)
-    scatter = scatter_deltas(engine.arch, sc.scatter_seed)
-    act_dyn = None
     if tuple(sc.health.names) != tuple(engine.health_names):
         raise ScenarioError(
             f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
             f"are not those of engine {engine.name!r} "
             f"({', '.join(engine.health_names)}); name the engine in the scenario"
         )
-    hp0 = sc.health.value(0.0) + scatter
+    return engine, onboard
+
+
+def _setup_failed(sc, sensors, engine, what, exc):
+    """The SimulationError of a run that could not start (no rows)."""
+    res = Results(RowLayout(sensors, engine).signals, 0, sc.name)
+    res.error = {"type": type(exc).__name__, "message": f"{what} failed: {exc}", "time_s": 0.0}
+    return SimulationError(f"scenario {sc.name}: {what} failed: {exc}", res, exc)
+
+
+def _actuators(engine, p0, dt):
+    """The real engine's actuator dynamics (effect ``actuators``), at rest at p0; else None."""
+    if "actuators" not in engine.arch.effects:
+        return None
+    acts = engine.arch.actuator_names
+    d = engine.design_point
+    act_dyn = ActuatorDynamics(
+        engine.arch.effect_tables["actuators"],
+        float(d.output("Wf")),
+        float(d.output("A8")) if "A8" in acts else None,
+        dt,
+    )
+    act_dyn.reset(float(p0.output("Wf")), float(p0.output("A8")) if "A8" in acts else None)
+    return act_dyn
+
+
+def _meta(sc, engine, onboard, scatter, extra) -> dict:
+    return {
+        "mode": sc.mode,
+        "dt_s": sc.dt_s,
+        "substeps": sc.substeps,
+        "duration_s": sc.duration_s,
+        "seed": sc.sensors.seed,
+        "noise": sc.sensors.noise,
+        "amplitude": sc.sensors.amplitude,
+        "source": sc.source,
+        "estimators": [dataclasses.asdict(e) for e in sc.estimators]
+        + [
+            {
+                "kind": type(e).__module__ + ":" + type(e).__qualname__,
+                "name": e.name,
+                "object": True,
+            }
+            for e in extra
+        ],
+        "thrust_signal": sc.thrust_signal,
+        "real_engine": {
+            "name": engine.name,
+            "sha256": engine.definition.sha256,
+            "effects": sorted(engine.arch.effects),
+            "scatter": dict(zip(engine.health_names, map(float, scatter))),
+        },
+        "onboard_model": {
+            "name": onboard.name,
+            "sha256": onboard.definition.sha256,
+            "effects": sorted(onboard.arch.effects),
+            "is_real_engine": onboard is engine,
+        },
+    }
+
+
+def _build_run(sc, engine, controller, extra, onboard) -> _Run:
+    """Everything a run needs, from the initial trim to the empty results."""
+    engine, onboard = _engines(sc, engine, extra, onboard)
+    dt = sc.dt_s
+    if controller is None and sc.mode != "fuel":
+        cls = ThrustController if sc.mode == "thrust" else SpeedController
+        controller = cls(onboard, dt, law=sc.law)  # the FADEC knows the nominal engine
+    sensors = _sensor_set(sc.sensors, engine)
+    scatter = scatter_deltas(engine.arch, sc.scatter_seed)
     try:
-        p0 = _initial_point(engine, sc, controller, hp0)
+        p0 = _initial_point(engine, sc, controller, sc.health.value(0.0) + scatter)
     except MatchingError as exc:
-        res = Results(_signals(sensors, engine), 0, sc.name)
-        res.error = {
-            "type": type(exc).__name__,
-            "message": f"initial trim failed: {exc}",
-            "time_s": 0.0,
-        }
-        raise SimulationError(f"scenario {sc.name}: initial trim failed: {exc}", res, exc) from exc
+        raise _setup_failed(sc, sensors, engine, "initial trim", exc) from exc
     sim = TransientEngine(engine, p0, dt=dt, substeps=sc.substeps)
     if controller is not None:
         controller.reset(p0.output("Wf"))
-    extra = estimators
     _check_objects(extra, sc, onboard)
     try:
         estimators = _build_estimators(onboard, sc, p0) + extra
     except MatchingError as exc:
-        res = Results(_signals(sensors, engine), 0, sc.name)
-        res.error = {
-            "type": type(exc).__name__,
-            "message": f"estimator set-up failed: {exc}",
-            "time_s": 0.0,
-        }
-        raise SimulationError(
-            f"scenario {sc.name}: estimator set-up failed: {exc}", res, exc
-        ) from exc
-    by_name = {e.name: e for e in estimators}
-    signal_source = by_name.get(sc.thrust_signal)
-    n = sc.n_steps
-    signals = _signals(sensors, engine)
-    for e in estimators:
-        signals += _estimator_signals(e)
+        raise _setup_failed(sc, sensors, engine, "estimator set-up", exc) from exc
+    row = RowLayout(sensors, engine, estimators)
     res = Results(
-        signals,
-        n + 1,
-        sc.name,
-        meta={
-            "mode": sc.mode,
-            "dt_s": dt,
-            "substeps": sc.substeps,
-            "duration_s": sc.duration_s,
-            "seed": sc.sensors.seed,
-            "noise": sc.sensors.noise,
-            "amplitude": sc.sensors.amplitude,
-            "source": sc.source,
-            "estimators": [dataclasses.asdict(e) for e in sc.estimators]
-            + [
-                {
-                    "kind": type(e).__module__ + ":" + type(e).__qualname__,
-                    "name": e.name,
-                    "object": True,
-                }
-                for e in extra
-            ],
-            "thrust_signal": sc.thrust_signal,
-            "real_engine": {
-                "name": engine.name,
-                "sha256": engine.definition.sha256,
-                "effects": sorted(engine.arch.effects),
-                "scatter": dict(zip(engine.health_names, map(float, scatter))),
-            },
-            "onboard_model": {
-                "name": onboard.name,
-                "sha256": onboard.definition.sha256,
-                "effects": sorted(onboard.arch.effects),
-                "is_real_engine": onboard is engine,
-            },
-        },
+        row.signals, sc.n_steps + 1, sc.name, meta=_meta(sc, engine, onboard, scatter, extra)
     )
-    bar = ProgressBar(n, f"{sc.name}", enabled=progress)
-    sensor_names = sensors.names
-    truth = [engine.arch.slot(o) for _, o, _, _ in truth_signals(engine)]
-    truth_idx = np.array(truth, dtype=np.int64)
-    est_idx = [[sensor_names.index(nm) for nm in e.sensor_names] for e in estimators]
-    health_until = -math.inf  # the health is constant until this time (HealthProfile.steady_until)
-    acts = engine.arch.actuator_names
-    a8_design = float(p0.output("A8")) if "A8" in acts else None
-    if "actuators" in engine.arch.effects:
-        d_acts = engine.design_point
-        act_dyn = ActuatorDynamics(
-            engine.arch.effect_tables["actuators"],
-            float(d_acts.output("Wf")),
-            float(d_acts.output("A8")) if "A8" in acts else None,
-            dt,
-        )
-        act_dyn.reset(float(p0.output("Wf")), a8_design)
-    _log.debug(f"scenario {sc.name}: initial point trimmed, filters built; running {n} steps")
+    return _Run(
+        sc=sc,
+        engine=engine,
+        sim=sim,
+        p0=p0,
+        controller=controller,
+        sensors=sensors,
+        scatter=scatter,
+        act_dyn=_actuators(engine, p0, dt),
+        estimators=estimators,
+        extra=extra,
+        row=row,
+        res=res,
+    )
+
+
+def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"):
+    r = _build_run(sc, engine, controller, list(estimators), onboard)
+    res = r.res
+    _log.debug(
+        f"scenario {sc.name}: initial point trimmed, filters built; running {sc.n_steps} steps"
+    )
+    bar = ProgressBar(sc.n_steps, f"{sc.name}", enabled=progress)
     wall0 = time.perf_counter()
-    it = nev = 0
-    err = None
-    compiled = None
-    t = 0.0
-    reason = _python_reason(loop, sc, controller, estimators, extra, engine)
+    err, t, compiled = None, 0.0, None
+    reason = _python_reason(loop, sc, r.controller, r.estimators, r.extra, r.engine)
     if reason is None:
         try:
-            compiled = CompiledRun(
-                sc, sim, controller, estimators, sensors, act_dyn, scatter, res, p0
-            )
+            compiled = CompiledRun(r)
         except (TurbotrackError, ValueError) as exc:  # a thrust-demand trim, say: in Python
             if loop == "compiled":
                 raise
             reason = f"packing the compiled loop failed: {exc}"
         except KeyboardInterrupt:
-            err, n = Interrupted("interrupted at t = 0.00 s (before the first sample)"), -1
+            err = Interrupted("interrupted at t = 0.00 s (before the first sample)")
             reason = "interrupted while packing the compiled loop"
     res.meta["loop"] = "compiled" if compiled is not None else "python"
     if reason is not None:
         res.meta["loop_python_reason"] = reason
     if compiled is not None:
         err, t = compiled.run(bar)
-        n = -1  # the Python loop below has nothing left to do
-    u_prev = tuple(float(v) for v in p0.u)
-    flight_prev = sim.flight
-    try:
-        for k in range(n + 1):  # the Python loop (see simulation/compiled.py for when)
-            t = k * dt
-            pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
-            hp_new = t >= health_until
-            if hp_new:
-                hp = sc.health.value(t) + scatter
-                hp_row = hp.tolist()
-                health_until = sc.health.steady_until(t)
-            out = sim.out
-            try:
-                meas_l = sensors.measure(out, dt, t).tolist()
-            except SensorError as exc:
-                err = exc
-                break
-            meas = dict(zip(sensor_names, meas_l))
-            fc = sim.flight
-            air = {"alt_m": fc[0], "mach": fc[1], "T2": float(sim.fc[FC_TT])}
-            fn_true = float(out[truth[0]])
-            if k > 0:
-                try:
-                    for est, ix in zip(estimators, est_idx):
-                        est.step([meas_l[i] for i in ix], u_prev, flight_prev)
-                except TurbotrackError as exc:
-                    err = exc
-                    break
-            fn_signal = signal_source.thrust if signal_source is not None else fn_true
-            if controller is not None:
-                wf, a8, wfab = controller.step(pla, meas, air, fn_signal)
-                last = controller.last
-                active = last.get("active", "")
-            else:
-                wf = sc.wf(t)
-                a8 = sc.a8(t) if sc.a8 is not None else a8_design
-                wfab, last, active = 0.0, {}, "open loop"
-            cmd = {"Wf": wf, "A8": a8, "Wfab": wfab}
-            # one row, in the order of _signals() then _estimator_signals()
-            row = [
-                t,
-                pla,
-                alt,
-                mach,
-                *(cmd[n] for n in acts),
-                *hp_row,
-                *out[truth_idx].tolist(),
-                last.get("N1c_demand", math.nan),
-                last.get("N1c", math.nan),
-                last.get("Fn_demand", math.nan),
-                fn_signal if sc.mode == "thrust" else math.nan,
-                *meas_l,
-                it,
-                nev,
-            ]
-            for est in estimators:
-                row.append(est.thrust)
-                row += est.tuners.tolist()
-                row += est.innovation.tolist()
-                row += np.asarray(est.model_outputs, dtype=float).tolist()
-                row += est.failed_sensors.tolist()
-            res.append_values(row, active)
-            if k == n:
-                break
-            try:
-                sim.set_flight_condition(alt, mach, sc.dT_K)
-                if hp_new and not np.array_equal(hp, sim.hp):
-                    sim.set_health(hp)
-                if act_dyn is not None:  # the real actuators follow the commands
-                    wf_a, a8_a = act_dyn.step(wf, a8)
-                    sim.set_inputs(wf_a, a8_a, wfab)
-                else:
-                    sim.set_inputs(wf, a8, wfab)
-                sim.advance()
-                # the onboard models are driven by the actuator positions (a FADEC measures
-                # its metering valve and nozzle actuator), not by the commands
-                u_prev = tuple(float(v) for v in sim.u)
-                flight_prev = sim.flight
-            except (TransientError, TurbotrackError) as exc:
-                err = exc
-                break
-            it, nev = sim.last_iterations, sim.last_evaluations
-            bar.update(k + 1)
-    except KeyboardInterrupt:
-        err = Interrupted(f"interrupted at t = {t:.2f} s")
+    elif err is None:
+        err, t = _python_loop(r, bar)
     bar.close()
     wall = time.perf_counter() - wall0
-    res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in estimators}
+    res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in r.estimators}
     res.meta["wall_s"] = wall
+    dt = sc.dt_s
     res.meta["realtime_factor"] = (res.n - 1) * dt / wall if wall > 0 and res.n > 1 else None
     if err is not None:
         if isinstance(err, TransientError):
@@ -622,6 +468,114 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
             res.error = {"type": type(err).__name__, "message": str(err), "time_s": t}
         raise SimulationError(f"scenario {sc.name} stopped: {err}", res, err) from err
     return res
+
+
+def _record(r, k, t, pla, alt, mach, cmd, hp, fn_signal, meas, solver):
+    """Row k of the Python driver loop (the layout of :class:`RowLayout`)."""
+    row = np.full(r.row.width, np.nan)
+    L, acts = r.row, r.engine.arch.actuator_names
+    row[L.block("head", 4)] = (t, pla, alt, mach)
+    row[L.block("act", len(acts))] = [cmd[n] for n in acts]
+    row[L.block("hp", len(hp))] = hp
+    row[L.block("truth", L.truth.size)] = r.sim.out[L.truth]
+    last = r.controller.last if r.controller is not None else {}
+    row[L.block("ctl", 4)] = (
+        last.get("N1c_demand", math.nan),
+        last.get("N1c", math.nan),
+        last.get("Fn_demand", math.nan),
+        fn_signal if r.sc.mode == "thrust" else math.nan,
+    )
+    row[L.block("meas", len(meas))] = meas
+    row[L.block("solver", 2)] = solver
+    for i, est in enumerate(r.estimators):
+        m, p = len(est.sensor_names), len(est.tuner_names)
+        row[L.estimator(i, "thrust")] = est.thrust
+        row[L.estimator(i, "tuners", p)] = est.tuners
+        row[L.estimator(i, "innovation", m)] = est.innovation
+        row[L.estimator(i, "model", m)] = np.asarray(est.model_outputs, dtype=float)
+        row[L.estimator(i, "failed", m)] = est.failed_sensors
+    active = last.get("active", "") if r.controller is not None else "open loop"
+    r.res.append_values(row, active)
+
+
+def _commands(r, t, pla, meas, fn_signal):
+    """The control's commands of sample t: {'Wf', 'A8', 'Wfab'} (the open loop's profiles)."""
+    sim, sc = r.sim, r.sc
+    if r.controller is not None:
+        air = {"alt_m": sim.flight[0], "mach": sim.flight[1], "T2": float(sim.fc[FC_TT])}
+        wf, a8, wfab = r.controller.step(pla, meas, air, fn_signal)
+    else:
+        acts = r.engine.arch.actuator_names
+        a8_design = float(r.p0.output("A8")) if "A8" in acts else None
+        wf = sc.wf(t)
+        a8 = sc.a8(t) if sc.a8 is not None else a8_design
+        wfab = 0.0
+    return {"Wf": wf, "A8": a8, "Wfab": wfab}
+
+
+def _advance(r, alt, mach, hp, cmd):
+    """The real engine over the next step under the commands (through its actuators)."""
+    sim = r.sim
+    sim.set_flight_condition(alt, mach, r.sc.dT_K)
+    if hp is not None and not np.array_equal(hp, sim.hp):
+        sim.set_health(hp)
+    wf, a8 = cmd["Wf"], cmd["A8"]
+    if r.act_dyn is not None:  # the real actuators follow the commands
+        wf, a8 = r.act_dyn.step(wf, a8)
+    sim.set_inputs(wf, a8, cmd["Wfab"])
+    sim.advance()
+
+
+def _python_loop(r, bar):
+    """The Python driver loop (Python plug-ins, debugging): the same compiled steps of the
+    sensors, control, actuators and engines as the compiled loop, one sample at a time.
+    Returns (error or None, t reached)."""
+    sc, sim, sensors = r.sc, r.sim, r.sensors
+    dt, n = sc.dt_s, sc.n_steps
+    names = sensors.names
+    est_idx = [[names.index(nm) for nm in e.sensor_names] for e in r.estimators]
+    source = {e.name: e for e in r.estimators}.get(sc.thrust_signal)
+    health_until = -math.inf  # the health is constant until this time (steady_until)
+    u_prev, flight_prev = tuple(float(v) for v in r.p0.u), sim.flight
+    solver = (0, 0)
+    t = 0.0
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            pla, alt, mach = sc.pla(t), sc.alt(t), sc.mach(t)
+            hp = None
+            if t >= health_until:
+                hp = sc.health.value(t) + r.scatter
+                hp_row = hp
+                health_until = sc.health.steady_until(t)
+            try:
+                meas_l = sensors.measure(sim.out, dt, t).tolist()
+            except SensorError as exc:
+                return exc, t
+            fn_true = float(sim.out[r.row.truth[0]])
+            if k > 0:
+                try:
+                    for est, ix in zip(r.estimators, est_idx):
+                        est.step([meas_l[i] for i in ix], u_prev, flight_prev)
+                except TurbotrackError as exc:
+                    return exc, t
+            fn_signal = source.thrust if source is not None else fn_true
+            cmd = _commands(r, t, pla, dict(zip(names, meas_l)), fn_signal)
+            _record(r, k, t, pla, alt, mach, cmd, hp_row, fn_signal, meas_l, solver)
+            if k == n:
+                break
+            try:
+                _advance(r, alt, mach, hp, cmd)
+            except (TransientError, TurbotrackError) as exc:
+                return exc, t
+            # the onboard models are driven by the actuator positions (a FADEC measures
+            # its metering valve and nozzle actuator), not by the commands
+            u_prev, flight_prev = tuple(float(v) for v in sim.u), sim.flight
+            solver = (sim.last_iterations, sim.last_evaluations)
+            bar.update(k + 1)
+    except KeyboardInterrupt:
+        return Interrupted(f"interrupted at t = {t:.2f} s"), t
+    return None, t
 
 
 class _deferred_interrupts:

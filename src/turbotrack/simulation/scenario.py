@@ -94,6 +94,8 @@ from ..atmosphere import ALT_RANGE, MACH_RANGE
 from ..control.baseline import control_signals
 from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..errors import EngineDefinitionError
+from ..estimation.base import estimator_class, estimator_names, registered_classes
+from ..estimation.schema import Setting, arguments, owners, schema_of
 from ..errors import TurbotrackError
 from ..health import HEALTH_LIMIT
 from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
@@ -106,15 +108,10 @@ class ScenarioError(TurbotrackError, ValueError):
 
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
-ESTIMATOR_KINDS = ("KTF", "CTF", "EKF")
-_ESTIMATOR_KEYS = {
+#: the keys every estimator takes (its own settings: its class's ``settings`` schema)
+_COMMON_KEYS = {
     "kind",
     "name",
-    "mode",
-    "design",
-    "q",
-    "r",
-    "bounds",
     "tuners",
     "design_point",
     "fault_limit",
@@ -122,8 +119,11 @@ _ESTIMATOR_KEYS = {
     "diverge_persist_s",
     "prior_std",
     "onboard_effects",
-    "state",
-    "relin_s",
+}
+_COMMON = {
+    "fault_limit": Setting("float", 0.0, 0.5, "-", default=0.02),
+    "fault_persist_s": Setting("float", 0.0, 10.0, "s", default=0.06),
+    "diverge_persist_s": Setting("float", 0.0, 10.0, "s", default=1.0),
 }
 
 
@@ -150,7 +150,8 @@ class EstimatorConfig:
     options: tuple = ()  # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
-        """Keyword arguments of the estimator's constructor."""
+        """Keyword arguments of the estimator's constructor: the common ones, then those of its
+        class's settings schema (kept in this record's fields), then a plug-in's own options."""
         kw = {
             "tuners": self.tuners,
             "name": self.name,
@@ -158,41 +159,15 @@ class EstimatorConfig:
             "fault_persist_s": self.fault_persist_s,
             "diverge_persist_s": self.diverge_persist_s,
         }
-        if is_plugin(self.kind):
-            kw.update(_thaw(self.options))
-            return kw
-        if self.kind == "KTF":
-            kw.update(mode=self.mode, design=self.design)
-        else:
-            kw["bounds"] = self.bounds
-        if self.kind == "CTF":
-            kw["state"] = self.state
-        if self.kind == "EKF":
-            kw["relin_s"] = self.relin_s
-        if kind_is_kalman(self.kind):
-            if self.q is not None:
-                kw["Q"] = self.q
-            if self.r is not None:
-                kw["R"] = self.r
-        else:
-            if self.q is not None:
-                kw["q_e"] = self.q
-            if self.r is not None:
-                kw["R"] = self.r
+        schema = schema_of(estimator_class(self.kind))
+        kw.update(
+            arguments(schema, {k: getattr(self, s.field) for k, s in schema.items() if s.field})
+        )
+        kw.update(_thaw(self.options))
         return kw
 
 
 _PLUGIN = re.compile(r"[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*")
-_PLUGIN_KEYS = {
-    "kind",
-    "name",
-    "tuners",
-    "design_point",
-    "fault_limit",
-    "fault_persist_s",
-    "diverge_persist_s",
-    "onboard_effects",
-}
 
 
 def is_plugin(kind: str) -> bool:
@@ -220,142 +195,110 @@ def _thaw(options) -> dict:
     return {k: _thaw_value(v) for k, v in options}
 
 
-def kind_is_kalman(kind: str) -> bool:
-    """KTF and EKF take Q, R (q, r in a scenario); the CTF takes the error weight q_e."""
-    return kind in ("KTF", "EKF")
-
-
 def _estimators(est, health_names) -> tuple:
     if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
         raise ScenarioError("estimators must be an array of tables ([[estimators]])")
     out, names = [], set()
     for i, e in enumerate(est):
-        where = f"estimators[{i}]"
-        if "kind" not in e:
-            raise ScenarioError(
-                f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)}, "
-                "or a class by import path, 'package.module:ClassName')"
-            )
-        if isinstance(e["kind"], str) and is_plugin(e["kind"]):
-            out.append(_plugin(e, where, health_names, names))
-            continue
-        _unknown(e, _ESTIMATOR_KEYS, where)
-        if not isinstance(e["kind"], str) or e["kind"] not in ESTIMATOR_KINDS:
-            raise ScenarioError(
-                f"{where}.kind = {e['kind']!r} is not one of "
-                f"{', '.join(ESTIMATOR_KINDS)} nor a class by import path "
-                "('package.module:ClassName')"
-            )
-        kind = e["kind"]
-        name = _string(e.get("name", kind), f"{where}.name")
-        if name in names or name == "true":
-            raise ScenarioError(f"{where}.name = {name!r} is not unique")
-        names.add(name)
-        kw = {"kind": kind, "name": name}
-        if kind == "KTF":
-            kw["mode"] = _string(e.get("mode", "indirect"), f"{where}.mode", ("indirect", "direct"))
-            kw["design"] = _string(
-                e.get("design", "continuous"), f"{where}.design", ("continuous", "discrete")
-            )
-            if "bounds" in e:
-                raise ScenarioError(
-                    f"{where}.bounds is a CTF and EKF setting: the KTF does not "
-                    "clip its tuners (remove it, or use kind = 'CTF' or 'EKF')"
-                )
-        else:
-            for k in ("mode", "design"):
-                if k in e:
-                    raise ScenarioError(f"{where}.{k} is a KTF setting, not a {kind} one")
-            b = e.get("bounds", [-0.1, 0.1] if kind == "CTF" else [-0.2, 0.2])
-            if not isinstance(b, list) or len(b) != 2:
-                raise ScenarioError(f"{where}.bounds must be [lo, hi]")
-            lo = _number(b[0], f"{where}.bounds[0]", -0.5, 0.0, lo_open=False)
-            hi = _number(b[1], f"{where}.bounds[1]", 0.0, 0.5)
-            if not (lo < 0.0 < hi):
-                raise ScenarioError(f"{where}.bounds = {b!r}: need lo < 0 < hi")
-            kw["bounds"] = (lo, hi)
-        for k, owner in (("state", "CTF"), ("relin_s", "EKF")):
-            if k in e and kind != owner:
-                art = "an" if owner == "EKF" else "a"
-                raise ScenarioError(f"{where}.{k} is {art} {owner} setting, not a {kind} one")
-        if "state" in e:
-            kw["state"] = _string(e["state"], f"{where}.state", ("internal", "model"))
-        if "relin_s" in e:
-            kw["relin_s"] = _number(e["relin_s"], f"{where}.relin_s", 0.0, 3600.0, lo_open=False)
-        if "q" in e:
-            kw["q"] = _number(e["q"], f"{where}.q", 0.0, 1e12, lo_open=True)
-        if "r" in e:
-            kw["r"] = _number(e["r"], f"{where}.r", 0.0, 1e12, lo_open=True)
-        if e.get("tuners") == "optimal":
-            if kind == "EKF":
-                raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
-            kw["tuners"] = ("optimal",)
-            kw["prior_std"] = _number(
-                e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2, lo_open=True
-            )
-        elif "prior_std" in e:
-            raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
-        elif "tuners" in e:
-            t = e["tuners"]
-            if not isinstance(t, list) or not t:
-                raise ScenarioError(
-                    f"{where}.tuners must be 'optimal' or a non-empty list of health names"
-                )
-            for j, n in enumerate(t):
-                _string(n, f"{where}.tuners[{j}]", health_names)
-            kw["tuners"] = tuple(t)
-        kw["design_point"] = _string(
-            e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
-        )
-        kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-        kw["fault_persist_s"] = _number(
-            e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
-        )
-        kw["diverge_persist_s"] = _number(
-            e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
-        )
-        if "onboard_effects" in e:
-            kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
-        out.append(EstimatorConfig(**kw))
+        out.append(_estimator(e, f"estimators[{i}]", health_names, names))
     return tuple(out)
 
 
-def _plugin(e, where, health_names, names) -> EstimatorConfig:
-    """A user's estimator: the class is imported now (a clear error if it cannot be); the keys
-    other than the common ones are its own settings, passed to its constructor."""
-    from ..estimation.base import load_plugin
-
+def _estimator(e, where, health_names, names) -> EstimatorConfig:
+    """One [[estimators]] table: the kind (registered, or a class by import path), the common
+    keys, then the settings its class declares (checked from the schema); a plug-in that
+    declares none gets its other keys passed through to its constructor."""
+    cls = _kind_class(e, where)
     kind = e["kind"]
-    try:
-        load_plugin(kind)
-    except TurbotrackError as exc:
-        raise ScenarioError(f"{where}.kind: {exc}") from None
-    name = _string(e.get("name", kind.rsplit(":", 1)[1]), f"{where}.name")
+    schema = schema_of(cls)
+    plugin = is_plugin(kind)
+    if not plugin or schema:
+        _unknown_setting(e, schema, where, kind)
+    default = kind.rsplit(":", 1)[1] if plugin else kind
+    name = _string(e.get("name", default), f"{where}.name")
     if name in names or name == "true":
         raise ScenarioError(f"{where}.name = {name!r} is not unique")
     names.add(name)
-    kw = {"kind": kind, "name": name}
-    if "tuners" in e:
+    kw = {"kind": kind, "name": name, **_common(e, where, health_names, cls)}
+    own = {}
+    for k, st in schema.items():
+        v = st.check(e[k], f"{where}.{k}", ScenarioError) if k in e else st.default
+        if st.field:
+            if v is not None:
+                kw[st.field] = v
+        elif k in e:
+            own[k] = v
+    rest = own if schema or not plugin else {k: v for k, v in e.items() if k not in _COMMON_KEYS}
+    kw["options"] = tuple((k, _freeze(v)) for k, v in rest.items())
+    return EstimatorConfig(**kw)
+
+
+def _kind_class(e, where):
+    """The estimator class of the table's kind (a plug-in's imported now: a clear error if it
+    cannot be)."""
+    known = ", ".join(estimator_names())
+    if "kind" not in e:
+        raise ScenarioError(
+            f"{where}.kind is missing (one of {known}, "
+            "or a class by import path, 'package.module:ClassName')"
+        )
+    kind = e["kind"]
+    if not isinstance(kind, str) or not (is_plugin(kind) or kind in estimator_names()):
+        raise ScenarioError(
+            f"{where}.kind = {kind!r} is not one of {known} nor a class by import path "
+            "('package.module:ClassName')"
+        )
+    try:
+        return estimator_class(kind)
+    except TurbotrackError as exc:
+        raise ScenarioError(f"{where}.kind: {exc}") from None
+
+
+def _unknown_setting(e, schema, where, kind):
+    """A key that is neither common nor this kind's: whose setting it is, or unknown."""
+    for k in e:
+        if k in _COMMON_KEYS or k in schema:
+            continue
+        who = [o for o in owners(k, registered_classes()) if o != kind]
+        if who:
+            art = "an" if who[0][0] in "AEFHILMNORSX" else "a"
+            raise ScenarioError(
+                f"{where}.{k} is {art} {' and '.join(who)} setting, not a {kind} one"
+            )
+        allowed = sorted(_COMMON_KEYS | set(schema))
+        raise ScenarioError(f"unknown key {where}.{k} (allowed: {', '.join(allowed)})")
+
+
+def _common(e, where, health_names, cls) -> dict:
+    """The keys every estimator takes: tuners (or 'optimal' with prior_std), design point,
+    screening and divergence times, onboard effects."""
+    kw = {}
+    if e.get("tuners") == "optimal":
+        if not getattr(cls, "takes_optimal_tuners", False):
+            raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
+        kw["tuners"] = ("optimal",)
+        kw["prior_std"] = _number(
+            e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2, lo_open=True
+        )
+    elif "prior_std" in e:
+        raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
+    elif "tuners" in e:
         t = e["tuners"]
         if not isinstance(t, list) or not t:
-            raise ScenarioError(f"{where}.tuners must be a non-empty list of health names")
+            raise ScenarioError(
+                f"{where}.tuners must be 'optimal' or a non-empty list of health names"
+            )
         for j, n in enumerate(t):
             _string(n, f"{where}.tuners[{j}]", health_names)
         kw["tuners"] = tuple(t)
     kw["design_point"] = _string(
         e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
     )
-    kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-    kw["fault_persist_s"] = _number(
-        e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
-    )
-    kw["diverge_persist_s"] = _number(
-        e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
-    )
+    for k, st in _COMMON.items():
+        kw[k] = st.check(e.get(k, st.default), f"{where}.{k}", ScenarioError)
     if "onboard_effects" in e:
         kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
-    kw["options"] = tuple((k, _freeze(v)) for k, v in e.items() if k not in _PLUGIN_KEYS)
-    return EstimatorConfig(**kw)
+    return kw
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")

@@ -1,0 +1,124 @@
+"""The engines of compiled loops: one engine's step (the transient step, heat soak, surge check)
+on a table of engines, the code :meth:`TransientEngine.advance
+<turbotrack.engine.transient.TransientEngine.advance>` and the compiled sample loop both run.
+
+An engine is a slice of the concatenated buffers ``FB``, ``MB``, ``TAB``, ``IX``, stepped in
+place by :func:`turbotrack.engine.tstep_ptr.step` (the step's one compiled copy, behind its C
+symbol); ``G = (its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)`` bundles them (the int64[2] of a
+step's iterations and evaluations, the engine table (layout :data:`EN`), the engines' floats
+(:data:`EF`), the buffers, the heat-soak and surge tables).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from ..layouts import declare
+from .tstep import H_NACT, H_NF, H_NHP, H_NOUT, H_NP, H_NSH, H_NX, offsets
+from .tstep_ptr import step
+
+_jit = numba.njit(cache=True)
+
+__all__ = ["H_NACT", "H_NHP", "FBO", "FB_FLAGS", "EN", "EF", "INFO", "eng_step", "set_flight"]
+
+#: the fields of :func:`turbotrack.engine.tstep.offsets`' tuple: where each array of the
+#: transient buffer starts (``offsets(...)[FBO.N]`` the shaft speeds)
+FBO = declare(
+    "FBO",
+    "N x u fc hp out J G xscale xlo xhi pscale fcc hpc save_N save_x save_out flags corr scr "
+    "k1 k2 n0 nt end",
+)
+#: the buffer's flags (at ``FBO.flags``): Jacobian valid, parameter Jacobian valid, x/out a
+#: converged solution
+FB_FLAGS = declare("FB_FLAGS", "jacobian params converged")
+#: a table of engines stepped by compiled code (one row each): offsets and sizes of the
+#: engine's slices of the concatenated FB, MB, TAB, IX; substeps and iteration limit; soak: the
+#: offset into ETAB of (so, tg, tau) triples; surge: the offset into ETAB of R-line out slots
+#: (the stall lines in ESTALL at the same offset); fn: the out slot of Fn
+EN = declare("EN", "fb nfb mb nmb tab ntab ix nix substeps maxit soak nsoak surge nsurge fn spare")
+#: the engines' floats: step, tolerance, time, flight key (alt, mach, dT)
+EF = declare("EF", "dt tol t alt mach dT")
+#: an error's details (which ones: see the callers' return codes) and the last step's solver
+#: counts, as compiled loops report them (eng_step: the surging compressor in ``extra``)
+INFO = declare("INFO", "who detail extra status spare iterations evaluations spare2")
+SURGE = 6  # eng_step's status for a compressor beyond its surge line
+
+
+@_jit
+def _fb(FB, ENT, e):
+    return FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]]
+
+
+@_jit
+def _offs0(fb):
+    """tstep.offsets of the buffer fb (read from its head; fields FBO)."""
+    return offsets(
+        int(fb[H_NX]),
+        int(fb[H_NF]),
+        int(fb[H_NP]),
+        int(fb[H_NOUT]),
+        int(fb[H_NHP]),
+        int(fb[H_NSH]),
+        int(fb[H_NACT]),
+    )
+
+
+@_jit
+def _out(FB, ENT, e):
+    fb = _fb(FB, ENT, e)
+    o = _offs0(fb)[FBO.out]
+    return fb[o : o + int(fb[H_NOUT])]
+
+
+@_jit
+def eng_step(G, e, info):
+    """TransientEngine.advance of engine e (the step; heat soak; the surge
+    check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index in
+    info[INFO.extra]); the step's iterations and evaluations in info."""
+    its, ENT, EFT, FB, MB, TAB, IX, ETAB, ESTALL = G
+    fb = _fb(FB, ENT, e)
+    mb = MB[ENT[e, EN.mb] : ENT[e, EN.mb] + ENT[e, EN.nmb]]
+    tab = TAB[ENT[e, EN.tab] : ENT[e, EN.tab] + ENT[e, EN.ntab]]
+    ix = IX[ENT[e, EN.ix] : ENT[e, EN.ix] + ENT[e, EN.nix]]
+    h = EFT[e, EF.dt]
+    st = step(fb, mb, tab, ix, h, ENT[e, EN.substeps], EFT[e, EF.tol], ENT[e, EN.maxit], its)
+    info[INFO.iterations] = its[0]
+    info[INFO.evaluations] = its[1]
+    if st != 0:
+        return st
+    o = _offs0(fb)
+    o_x, o_out = o[FBO.x], o[FBO.out]
+    s0 = ENT[e, EN.soak]
+    for j in range(ENT[e, EN.nsoak]):
+        so = ETAB[s0 + 3 * j]
+        tg = fb[o_out + ETAB[s0 + 3 * j + 1]]
+        tau = fb[o_out + ETAB[s0 + 3 * j + 2]]
+        if tau <= 0.0:
+            fb[o_x + so] = tg
+        else:
+            tm = fb[o_x + so]
+            fb[o_x + so] = tm + (1.0 - math.exp(-h / tau)) * (tg - tm)
+    s0 = ENT[e, EN.surge]
+    for j in range(ENT[e, EN.nsurge]):
+        if fb[o_out + ETAB[s0 + j]] < ESTALL[s0 + j]:
+            info[INFO.extra] = j
+            return SURGE
+    EFT[e, EF.t] += h
+    return 0
+
+
+@_jit
+def set_flight(G, e, FCT, row):
+    """set_flight_condition: the fc vector rebuilt only when the key (alt, mach, dT) changes."""
+    ENT, EFT, FB = G[1], G[2], G[3]
+    alt, mach, dT = FCT[row, 0], FCT[row, 1], FCT[row, 2]
+    if alt != EFT[e, EF.alt] or mach != EFT[e, EF.mach] or dT != EFT[e, EF.dT]:
+        fb = _fb(FB, ENT, e)
+        o_fc = _offs0(fb)[FBO.fc]
+        for j in range(6):
+            fb[o_fc + j] = FCT[row, 3 + j]
+        EFT[e, EF.alt] = alt
+        EFT[e, EF.mach] = mach
+        EFT[e, EF.dT] = dT

@@ -1,0 +1,504 @@
+"""The estimators' one compiled step (numba): the screening, the KTF / CTF / EKF updates and a
+plug-in's compiled law, the divergence guard. :meth:`TrackingFilter.step
+<turbotrack.estimation.base.TrackingFilter.step>` calls :func:`est_step` on the estimator's own
+tables, the compiled sample loop (:func:`turbotrack.simulation.loop_kernel.run_block`) on the
+run's concatenated ones: the same function on the same arrays (the objects' arrays are views of
+the run's).
+
+The engines are :mod:`turbotrack.engine.stepping`'s table ``G``. An estimator's parameters,
+state and scratch are slices of ``EP`` and ``ES`` at the offsets of its row in ``EI``;
+``S = (EI, ESN, EP, ES)`` (:mod:`turbotrack.estimation.layout`; ESN: the m indices of its
+sensors in the measurement vector, then the m output slots of its model). Nothing here
+allocates: matrix products write into the scratch, through BLAS as numpy's (:func:`_gemv`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..engine.stepping import EN, FB_FLAGS, FBO, H_NACT, H_NHP, _fb, _offs0, _out
+from ..engine.stepping import eng_step as _eng_step
+from ..engine.stepping import set_flight as _set_flight
+from .layout import (
+    EI_DESIGN,
+    EI_ENG_A,
+    EI_ENG_B,
+    EI_KIND,
+    EI_LAW,
+    EI_M,
+    EI_MODE,
+    EI_N,
+    EI_NA,
+    EI_NLP,
+    EI_NLS,
+    EI_P,
+    EI_SENS,
+    EP_CBAR,
+    EP_CZ,
+    EP_GAM,
+    EP_K,
+    EP_KX,
+    EP_LAW,
+    EP_PHI,
+    EP_SCAL,
+    EP_TM,
+    EP_X0,
+    ERR_EST_DIVERGED,
+    ERR_EST_MODEL,
+    ERR_EST_NONFINITE,
+    ES_FAIL,
+    ES_HELD,
+    ES_INN,
+    ES_LAW,
+    ES_OVER,
+    ES_SCAL,
+    ES_SCR,
+    ES_TUN,
+    ES_X,
+    ES_XI,
+    ES_XIP,
+    EST_PARAMS,
+    EST_SCALARS,
+    FAULT_EVENT,
+    GROSS,
+    INFO,
+    KIND_CTF,
+    KIND_EKF,
+    KIND_KTF,
+    OK,
+    REDESIGN,
+)
+from .laws import call_law
+
+_jit = numba.njit(cache=True)
+
+# ------------------------------------------------------------------ matrix products
+
+
+@_jit
+def _mat(EP, off, r, c):
+    """The row-major [r, c] block of EP at off (a view)."""
+    return EP[off : off + r * c].reshape((r, c))
+
+
+@_jit
+def _gemv(A, x, out):
+    """out = A @ x as numpy computes it (BLAS gemv; a one-row matrix as a dot product), so that
+    the compiled loop rounds as the Python loop does: a closed loop through the Newton solves
+    amplifies a difference in the last bit to 1e-8 or more within seconds."""
+    if A.shape[0] == 1:
+        out[0] = np.dot(A[0], x)
+    else:
+        np.dot(A, x, out)
+
+
+# ------------------------------------------------------------------ onboard models
+
+
+@_jit
+def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
+    """OnboardModel.advance: the inputs u, the flight condition, health = matrix @ tuners
+    (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
+    EI, EP, ES = S[0], S[2], S[3]
+    fb = _fb(G[3], G[1], e)
+    o = _offs0(fb)
+    o_u, o_hp = o[FBO.u], o[FBO.hp]
+    for j in range(int(fb[H_NACT])):
+        fb[o_u + j] = u[j]
+    _set_flight(G, e, FCT, row)
+    if nv > 0:
+        nhp = int(fb[H_NHP])
+        _gemv(_mat(EP, EI[i, EP_TM], nhp, nv), ES[vo : vo + nv], fb[o_hp : o_hp + nhp])
+    st = _eng_step(G, e, info)
+    if st != 0:
+        info[INFO.who] = i
+        info[INFO.detail] = e
+        info[INFO.status] = st
+        return ERR_EST_MODEL
+    return OK
+
+
+# ------------------------------------------------------------------ estimators
+
+
+@_jit
+def _model_outputs(G, S, i, ym):
+    """The estimator's prediction of its sensors (model_outputs) into ym[0:m]."""
+    ENT, FB = G[1], G[3]
+    EI, ESN, EP, ES = S
+    m = EI[i, EI_M]
+    so = EI[i, EI_SENS] + m
+    if EI[i, EI_KIND] == KIND_KTF and EI[i, EI_MODE] == 1:
+        out = _out(FB, ENT, EI[i, EI_ENG_A])
+        na = EI[i, EI_NA]
+        xo = EI[i, ES_X]
+        _gemv(_mat(EP, EI[i, EP_CBAR], m, na), ES[xo : xo + na], ym[:m])
+        for r in range(m):
+            ym[r] = out[ESN[so + r]] * (1.0 + ym[r])
+    else:
+        e = EI[i, EI_ENG_B] if EI[i, EI_KIND] == KIND_KTF else EI[i, EI_ENG_A]
+        out = _out(FB, ENT, e)
+        for r in range(m):
+            ym[r] = out[ESN[so + r]]
+
+
+@_jit
+def _screen(G, S, i, y, ym, EVENTS, NEV):
+    """The screening of estimator i against its model outputs before the update."""
+    _model_outputs(G, S, i, ym)
+    screen(S, i, y, ym, EVENTS, NEV)
+
+
+@_jit
+def screen(S, i, y, ym, EVENTS, NEV):
+    """Sensor-fault screening before the update (TrackingFilter's docstring), against the model
+    outputs ym: d = |y / ym - 1| per sensor; exactly one sensor beyond fault_limit while every
+    other agrees within half of it is held out of this update, declared failed after
+    fault_persist_s (or at once beyond diverge_limit), the event in EVENTS[NEV]."""
+    EI, EP, ES = S[0], S[2], S[3]
+    m = EI[i, EI_M]
+    sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
+    P, Z = EST_PARAMS, EST_SCALARS
+    lim = EP[sc + P.fault_limit]
+    fail, held, over = EI[i, ES_FAIL], EI[i, ES_HELD], EI[i, ES_OVER]
+    if ES[ss + Z.any_failed] == 0.0 and _usual(y, ym, m, lim):
+        if ES[ss + Z.any_held] != 0.0:  # the usual sample: nothing held, no count
+            ES[held : held + m] = 0.0
+            ES[ss + Z.any_held] = 0.0
+        if ES[ss + Z.any_over] != 0.0:
+            ES[over : over + m] = 0.0
+            ES[ss + Z.any_over] = 0.0
+        return
+    ES[held : held + m] = 0.0
+    ES[ss + Z.any_held] = 0.0
+    k = _one_off(ES, fail, y, ym, m, lim)
+    if k < 0:
+        ES[over : over + m] = 0.0
+        return
+    for r in range(m):
+        if r != k:
+            ES[over + r] = 0.0
+    ES[over + k] += EP[sc + P.dt]
+    ES[ss + Z.any_over] = 1.0
+    div = EP[sc + P.diverge_limit]
+    dk = abs(y[k] / ym[k] - 1.0)
+    if dk > div or ES[over + k] >= EP[sc + P.fault_persist_s] - 1e-12:
+        ES[fail + k] = 1.0
+        ES[ss + Z.any_failed] = 1.0
+        n = int(NEV[0])
+        if n < EVENTS.shape[0]:
+            V = FAULT_EVENT
+            EVENTS[n, V.estimator] = i
+            EVENTS[n, V.time] = ES[ss + Z.t]
+            EVENTS[n, V.sensor] = k
+            EVENTS[n, V.deviation] = y[k] / ym[k] - 1.0
+            EVENTS[n, V.gross] = 1.0 if dk > div else 0.0
+        NEV[0] += 1
+    else:
+        ES[held + k] = 1.0
+        ES[ss + Z.any_held] = 1.0
+
+
+@_jit
+def _usual(y, ym, m, lim):
+    """No sensor off by more than lim (relative to the model output)."""
+    for r in range(m):
+        if not (abs(y[r] - ym[r]) <= lim * abs(ym[r])):
+            return False
+    return True
+
+
+@_jit
+def _one_off(ES, fail, y, ym, m, lim):
+    """The one sensor (not failed) beyond lim while every other is within lim / 2; else -1."""
+    nover = 0
+    k = -1
+    for r in range(m):
+        d = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0)
+        if d > lim:
+            nover += 1
+            if k < 0:
+                k = r
+    if nover != 1:
+        return -1
+    for r in range(m):
+        d = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0)
+        if not (d > lim) and not (d < 0.5 * lim):
+            return -1
+    return k
+
+
+@_jit
+def _scratch(S, i):
+    """The scratch of estimator i: [mask (m), residual (m), tt, g1, g2 (w each)], w = max(na, n,
+    p, m); the mask (1: a sensor not to use, failed or held this sample) filled. Returns the
+    offsets (rr, tt, g1, g2) and whether any sensor is masked."""
+    EI, ES = S[0], S[3]
+    m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
+    scr, fail, held = EI[i, ES_SCR], EI[i, ES_FAIL], EI[i, ES_HELD]
+    use_held = ES[EI[i, ES_SCAL] + EST_SCALARS.any_held] != 0.0
+    anyf = False
+    for r in range(m):
+        off = ES[fail + r] != 0.0 or (use_held and ES[held + r] != 0.0)
+        ES[scr + r] = 1.0 if off else 0.0
+        anyf = anyf or off
+    w = max(max(na, n), max(p, m))
+    rr = scr + m
+    return rr, rr + m, rr + m + w, rr + m + 2 * w, anyf
+
+
+@_jit
+def _update_ktf(G, S, i, y, u, FCT, row, info):
+    """The KTF: the nominal model's residual r = (y - y_nom) / y_nom (a masked sensor replaced
+    by the prediction Cbar xhat), the innovation r - Cbar xhat, the state update (continuous
+    design: xhat = Phi xhat + Gamma r; discrete: xhat = Phi_p (xhat + K innovation)), the tuners
+    and the thrust (indirect: the onboard model at the tuners; direct: F_nom (1 + Cz xhat))."""
+    ENT, FB = G[1], G[3]
+    EI, ESN, EP, ES = S
+    m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
+    so = EI[i, EI_SENS] + m
+    ss, xo, inn, tun, scr = EI[i, ES_SCAL], EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN], EI[i, ES_SCR]
+    rr, tt, g1, g2, anyf = _scratch(S, i)
+    ea = EI[i, EI_ENG_A]
+    st = _advance_model(G, S, i, ea, 0, 0, u, FCT, row, info)
+    if st != OK:
+        return st
+    out = _out(FB, ENT, ea)
+    for r in range(m):
+        yn = out[ESN[so + r]]
+        ES[rr + r] = (y[r] - yn) / yn
+    xhat = ES[xo : xo + na]
+    _gemv(_mat(EP, EI[i, EP_CBAR], m, na), xhat, ES[g1 : g1 + m])  # Cbar xhat
+    if anyf:  # a failed sensor is replaced by the filter's prediction Cbar xhat
+        for r in range(m):
+            if ES[scr + r] != 0.0:
+                ES[rr + r] = ES[g1 + r]
+    for r in range(m):
+        ES[inn + r] = ES[rr + r] - ES[g1 + r]
+    phi = _mat(EP, EI[i, EP_PHI], na, na)
+    if EI[i, EI_DESIGN] == 0:  # xhat = Phi xhat + Gamma r
+        _gemv(phi, xhat, ES[tt : tt + na])
+        _gemv(_mat(EP, EI[i, EP_GAM], na, m), ES[rr : rr + m], ES[g2 : g2 + na])
+        for a in range(na):
+            ES[xo + a] = ES[tt + a] + ES[g2 + a]
+    else:  # xpost = xhat + K innovation; xhat = Phi_p xpost
+        _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g2 : g2 + na])
+        for a in range(na):
+            ES[tt + a] = ES[xo + a] + ES[g2 + a]
+        _gemv(phi, ES[tt : tt + na], xhat)
+    for j in range(p):
+        ES[tun + j] = ES[xo + n + j]
+    if EI[i, EI_MODE] == 0:
+        eb = EI[i, EI_ENG_B]
+        st = _advance_model(G, S, i, eb, tun, p, u, FCT, row, info)
+        if st != OK:
+            return st
+        ES[ss + EST_SCALARS.thrust] = _out(FB, ENT, eb)[ENT[eb, EN.fn]]
+    else:
+        _gemv(_mat(EP, EI[i, EP_CZ], 1, na), xhat, ES[g1 : g1 + 1])
+        ES[ss + EST_SCALARS.thrust] = out[ENT[ea, EN.fn]] * (1.0 + ES[g1])
+    return OK
+
+
+@_jit
+def _track(G, S, i, vo, y, u, FCT, row, info):
+    """A tracker on one onboard model (CTF, EKF, a compiled law): the model advanced with the
+    health of the tuners at ES[vo:vo+p], the tracking error e = (y - y_m) / y_m (0 for a masked
+    sensor) into the innovation, the thrust the model's."""
+    ENT, FB = G[1], G[3]
+    EI, ESN, EP, ES = S
+    m, p = EI[i, EI_M], EI[i, EI_P]
+    so = EI[i, EI_SENS] + m
+    inn, scr = EI[i, ES_INN], EI[i, ES_SCR]
+    _scratch(S, i)
+    ea = EI[i, EI_ENG_A]
+    st = _advance_model(G, S, i, ea, vo, p, u, FCT, row, info)
+    if st != OK:
+        return st
+    out = _out(FB, ENT, ea)
+    for r in range(m):
+        ymr = out[ESN[so + r]]
+        v = (y[r] - ymr) / ymr
+        if ES[scr + r] != 0.0:
+            v = 0.0  # a failed sensor no longer drives the tuners
+        ES[inn + r] = v
+    ES[EI[i, ES_SCAL] + EST_SCALARS.thrust] = out[ENT[ea, EN.fn]]
+    return OK
+
+
+@_jit
+def _update_ctf(G, S, i, y, u, FCT, row, info):
+    """The CTF: eta = clip(eta + dt Ke e + Kx (xi - xi_prev)); xi the design model's state
+    (internal: xi = Phi xi + Gam eta) or the onboard model's speed deviation (model)."""
+    EI, EP, ES = S[0], S[2], S[3]
+    m, p, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_N]
+    xo, inn, tun = EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN]
+    st = _track(G, S, i, xo, y, u, FCT, row, info)
+    if st != OK:
+        return st
+    rr, tt, g1, g2, anyf = _scratch(S, i)
+    sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
+    dt, lo, hi = EP[sc + EST_PARAMS.dt], EP[sc + EST_PARAMS.lo], EP[sc + EST_PARAMS.hi]
+    xi, xip = EI[i, ES_XI], EI[i, ES_XIP]
+    if EI[i, EI_MODE] == 1:  # the onboard model's own speed deviation
+        fb = _fb(G[3], G[1], EI[i, EI_ENG_A])
+        o_n = _offs0(fb)[FBO.N]
+        x0 = EI[i, EP_X0]
+        for j in range(n):
+            ES[xi + j] = fb[o_n + j] / EP[x0 + j] - 1.0
+    if ES[ss + EST_SCALARS.xi_set] == 0.0:
+        for j in range(n):
+            ES[xip + j] = ES[xi + j]
+        ES[ss + EST_SCALARS.xi_set] = 1.0
+    for j in range(n):
+        ES[tt + j] = ES[xi + j] - ES[xip + j]
+    _gemv(_mat(EP, EI[i, EP_K], p, m), ES[inn : inn + m], ES[g1 : g1 + p])
+    _gemv(_mat(EP, EI[i, EP_KX], p, n), ES[tt : tt + n], ES[g2 : g2 + p])
+    for a in range(p):
+        v = ES[xo + a] + dt * ES[g1 + a] + ES[g2 + a]
+        ES[xo + a] = min(max(v, lo), hi)
+    for j in range(n):
+        ES[xip + j] = ES[xi + j]
+    if EI[i, EI_MODE] == 0:  # xi = Phi xi + Gam eta
+        _gemv(_mat(EP, EI[i, EP_PHI], n, n), ES[xi : xi + n], ES[g1 : g1 + n])
+        _gemv(_mat(EP, EI[i, EP_GAM], n, p), ES[xo : xo + p], ES[g2 : g2 + n])
+        for a in range(n):
+            ES[xi + a] = ES[g1 + a] + ES[g2 + a]
+    for j in range(p):
+        ES[tun + j] = ES[xo + j]
+    return OK
+
+
+@_jit
+def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
+    """The EKF with its stored gain L: the correction [dN (shafts), d_eta (p)] = L e of the
+    onboard model's speeds and the tuners (clipped); a gain redesign asked every relin_s (a trim
+    and a linearization: Python does it, with the inputs and flight condition of this update;
+    the gain is first used at the next update)."""
+    EI, EP, ES = S[0], S[2], S[3]
+    m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
+    xo, inn, tun = EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN]
+    st = _track(G, S, i, xo + n, y, u, FCT, row, info)
+    if st != OK:
+        return st
+    rr, tt, g1, g2, anyf = _scratch(S, i)
+    sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
+    P, Z = EST_PARAMS, EST_SCALARS
+    lo, hi = EP[sc + P.lo], EP[sc + P.hi]
+    _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g1 : g1 + na])
+    fb = _fb(G[3], G[1], EI[i, EI_ENG_A])
+    o = _offs0(fb)
+    for j in range(n):
+        fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g1 + j])
+    fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0  # the N setter: x/out not a converged solution
+    for j in range(p):
+        v = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
+        ES[xo + n + j] = v
+        ES[tun + j] = v
+    ES[ss + Z.since] += EP[sc + P.dt]
+    relin = EP[sc + P.relin_s]
+    if relin > 0.0 and ES[ss + Z.since] >= relin - 1e-9:
+        ES[ss + Z.since] = 0.0
+        RD[i, REDESIGN.asked] = 1.0
+        RD[i, REDESIGN.flight_row] = row
+        for j in range(u.size):
+            RD[i, REDESIGN.u + j] = u[j]
+    return OK
+
+
+@_jit
+def _update_law(G, S, i, y, u, FCT, row, info):
+    """A plug-in's compiled law (:mod:`turbotrack.estimation.laws`) on one onboard model: the
+    model at the tuners, the tracking errors, then law(params, state, e, tuners, dt)."""
+    EI, EP, ES = S[0], S[2], S[3]
+    m, p = EI[i, EI_M], EI[i, EI_P]
+    inn, tun = EI[i, ES_INN], EI[i, ES_TUN]
+    st = _track(G, S, i, tun, y, u, FCT, row, info)
+    if st != OK:
+        return st
+    lp, ls = EI[i, EP_LAW], EI[i, ES_LAW]
+    call_law(
+        EI[i, EI_LAW],
+        EP[lp : lp + EI[i, EI_NLP]],
+        ES[ls : ls + EI[i, EI_NLS]],
+        ES[inn : inn + m],
+        ES[tun : tun + p],
+        EP[EI[i, EP_SCAL] + EST_PARAMS.dt],
+    )
+    return OK
+
+
+@_jit
+def _update(G, S, i, y, u, FCT, row, info, RD):
+    """The estimator's update, by its kind."""
+    kind = S[0][i, EI_KIND]
+    if kind == KIND_KTF:
+        return _update_ktf(G, S, i, y, u, FCT, row, info)
+    if kind == KIND_CTF:
+        return _update_ctf(G, S, i, y, u, FCT, row, info)
+    if kind == KIND_EKF:
+        return _update_ekf(G, S, i, y, u, FCT, row, info, RD)
+    return _update_law(G, S, i, y, u, FCT, row, info)
+
+
+@_jit
+def guard(S, i, info):
+    """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
+    innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once).
+    Returns OK, ERR_EST_NONFINITE or ERR_EST_DIVERGED (the sensor and the worst in info)."""
+    EI, EP, ES = S[0], S[2], S[3]
+    sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
+    P, Z = EST_PARAMS, EST_SCALARS
+    ES[ss + Z.t] += EP[sc + P.dt]
+    finite = math.isfinite(ES[ss + Z.thrust])
+    tun = EI[i, ES_TUN]
+    for j in range(EI[i, EI_P]):
+        finite = finite and math.isfinite(ES[tun + j])
+    if not finite:
+        info[INFO.who] = i
+        return ERR_EST_NONFINITE
+    inn = EI[i, ES_INN]
+    worst = abs(ES[inn])
+    kw = 0
+    for r in range(1, EI[i, EI_M]):
+        if abs(ES[inn + r]) > worst:
+            worst = abs(ES[inn + r])
+            kw = r
+    lim = EP[sc + P.diverge_limit]
+    if worst > lim:
+        ES[ss + Z.diverge_s] += EP[sc + P.dt]
+        if ES[ss + Z.diverge_s] >= EP[sc + P.diverge_persist_s] - 1e-12 or worst > GROSS * lim:
+            info[INFO.who] = i
+            info[INFO.detail] = kw
+            info[INFO.extra] = worst
+            return ERR_EST_DIVERGED
+    else:
+        ES[ss + Z.diverge_s] = 0.0
+    return OK
+
+
+@_jit
+def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
+    """One step of estimator i (TrackingFilter.step): its measurements from meas, the
+    screening, the update, the checks."""
+    EI, ESN, EP, ES = S
+    m = EI[i, EI_M]
+    s0 = EI[i, EI_SENS]
+    for r in range(m):
+        y[r] = meas[ESN[s0 + r]]
+    sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
+    if EP[sc + EST_PARAMS.fault_limit] > 0.0 and ES[ss + EST_SCALARS.t] > 0.0:
+        _screen(G, S, i, y, ym, EVENTS, NEV)
+    st = _update(G, S, i, y, u, FCT, row, info, RD)
+    if st != OK:
+        return st
+    return guard(S, i, info)
+
+
+@_jit
+def model_outputs(G, S, i, ym):
+    """The estimator's prediction of its sensors (TrackingFilter.model_outputs) into ym[0:m]."""
+    _model_outputs(G, S, i, ym)

@@ -1,0 +1,69 @@
+"""Layout of an estimator's compiled tables (:mod:`turbotrack.estimation.kernels`): its row of
+the estimator table EI (int64; kind, sizes, the offsets of its blocks in the parameter array EP
+and the state array ES), the scalar blocks, the return codes and the details of an error."""
+
+from ..engine.stepping import INFO  # noqa: F401 - an error's details, re-exported
+from ..layouts import declare
+
+OK = 0
+ERR_EST_MODEL = 3  # info: estimator, engine, status (tstep status, 6 surge: compressor)
+ERR_EST_NONFINITE = 4  # info: estimator
+ERR_EST_DIVERGED = 5  # info: estimator, sensor, worst
+GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once
+
+# ------------------------------------------------------------------ estimator int table
+KIND_KTF, KIND_CTF, KIND_EKF, KIND_LAW = 1, 2, 3, 4  # LAW: a plug-in's compiled law
+(
+    EI_KIND,
+    EI_M,
+    EI_P,
+    EI_NA,  # KTF: augmented state size; CTF: n (design model states); EKF: shafts + tuners
+    EI_N,  # design model states (KTF, CTF); EKF: shafts
+    EI_ENG_A,  # KTF: the nominal model; CTF, EKF: the onboard model
+    EI_ENG_B,  # KTF indirect: the onboard model; else -1
+    EI_MODE,  # KTF 0 indirect 1 direct; CTF 0 internal 1 model
+    EI_DESIGN,  # KTF 0 continuous 1 discrete
+    EI_NHP,
+    EI_SENS,  # offset in ESN of the m meas indices, then the m out slots of the model
+) = range(11)
+# estimator float parameters: offsets of each block in EP (absolute), at these EI columns
+(
+    EP_SCAL,  # dt, diverge_limit, fault_limit, fault_persist_s, lo, hi, relin_s (EKF),
+    # diverge_persist_s
+    EP_PHI,  # KTF Phi / Phi_p [na, na]; CTF Phi [n, n]
+    EP_GAM,  # KTF Gamma [na, m]; CTF Gam [n, p]
+    EP_CBAR,  # KTF Cbar [m, na]
+    EP_CZ,  # KTF Czbar row 0 [na]
+    EP_K,  # KTF discrete K [na, m]; CTF Ke [p, m]; EKF L [na, m]
+    EP_KX,  # CTF Kx [p, n]
+    EP_TM,  # tuners matrix [nhp, p]
+    EP_X0,  # CTF model state: x0 [n]
+    EP_LAW,  # a compiled law's own parameters [EI_NLP]
+) = range(11, 21)
+# estimator state (float, absolute offsets in ES at these EI columns): scalars (t, thrust,
+# any_failed, any_held, any_over, xi_prev set, time since the EKF's last redesign, time beyond
+# the divergence limit), tuners [p],
+# innovation [m], failed [m], held [m], over_s [m], xhat / eta / [N, eta] [na], xi [n],
+# xi_prev [n], scratch
+# a compiled law's own state [EI_NLS]
+(ES_SCAL, ES_TUN, ES_INN, ES_FAIL, ES_HELD, ES_OVER, ES_X, ES_XI, ES_XIP, ES_SCR, ES_LAW) = range(
+    21, 32
+)
+EI_NLP, EI_NLS, EI_LAW = 32, 33, 34  # a law's parameter and state sizes, its cfunc's address
+EI_COLS = 35
+#: the columns of EI holding offsets into EP, into ES, into the engine list, into ESN
+EP_COLS = (EP_SCAL, EP_PHI, EP_GAM, EP_CBAR, EP_CZ, EP_K, EP_KX, EP_TM, EP_X0, EP_LAW)
+ES_COLS = (ES_SCAL, ES_TUN, ES_INN, ES_FAIL, ES_HELD, ES_OVER, ES_X, ES_XI, ES_XIP, ES_SCR, ES_LAW)
+ENG_COLS = (EI_ENG_A, EI_ENG_B)
+#: an estimator's scalar parameters (at EP_SCAL)
+EST_PARAMS = declare(
+    "EST_PARAMS", "dt diverge_limit fault_limit fault_persist_s lo hi relin_s diverge_persist_s"
+)
+#: its scalar state (at ES_SCAL)
+EST_SCALARS = declare("EST_SCALARS", "t thrust any_failed any_held any_over xi_set since diverge_s")
+
+
+#: an EKF's request for a gain redesign: asked (1/0), the flight-key row, the inputs u
+REDESIGN = declare("REDESIGN", "asked flight_row u")
+#: a sensor declared failed (the EVENTS rows): estimator, time [s], sensor, deviation, gross
+FAULT_EVENT = declare("FAULT_EVENT", "estimator time sensor deviation gross")
