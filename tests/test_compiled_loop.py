@@ -92,6 +92,24 @@ def test_every_compiled_part_matches_on_the_real_engine():
     assert any(a.meta["sensor_faults_declared"].values())
 
 
+def test_every_packaged_estimator_is_bit_identical_in_both_loops():
+    """Every packaged estimator kind and mode: the compiled loop and the driver loop call the
+    same compiled steps on the same arrays, so every row is equal to the last bit (not within
+    a tolerance), the declared sensor faults too."""
+    d = _realistic_doc(duration_s=3.0, profiles={"pla_deg": [[0.0, 70.0], [1.0, 66.0]]})
+    d["sensors"]["faults"][0]["t_s"] = 2.0
+    d["estimators"].append({"kind": "EKF", "name": "EKFr", "relin_s": 1.0})
+    a, b, ea, eb = _both(parse_scenario(d))
+    assert ea is None and eb is None
+    assert a.n == b.n == 151 and a.names == b.names
+    for name in a.names:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    assert list(a["active"]) == list(b["active"])
+    assert a.meta["sensor_faults_declared"] == b.meta["sensor_faults_declared"]
+    kinds = {e["kind"] for e in a.meta["estimators"]}
+    assert kinds == {"KTF", "CTF", "EKF"}
+
+
 def test_thrust_mode_and_open_loop_match():
     thrust = _realistic_doc(
         duration_s=6.0,

@@ -83,3 +83,66 @@ def test_bad_plugins_are_clear_errors(on_path):
 
     with pytest.raises(EstimatorError, match="unexpected keyword argument 'gian'"):
         make_estimator("my_filters:IntegralTracker", EngineModel(), gian=1.0)
+
+
+@pytest.fixture()
+def compiled_on_path(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    yield
+    sys.modules.pop("compiled_filter", None)
+
+
+def test_a_compiled_plugin_runs_in_the_compiled_loop(compiled_on_path):
+    """examples/compiled_filter.py (one file: its settings, layouts and compiled law), named by
+    import path: the compiled loop takes it, the driver loop gives the same rows to the last
+    bit, and it tracks a health step."""
+    from turbotrack.simulation.runner import run_scenario
+
+    d = _scenario()
+    d["duration_s"] = 6.0
+    d["estimators"][1] = {"kind": "compiled_filter:CompiledIntegralTracker", "name": "mine"}
+    d["estimators"][1]["gain"] = 3.0
+    sc = parse_scenario(d)
+    assert sc.estimators[1].settings()["gain"] == 3.0
+    fast = run_scenario(sc)
+    assert fast.meta["loop"] == "compiled"
+    slow = run_scenario(sc, loop="python")
+    assert slow.meta["loop"] == "python"
+    for name in fast.names:
+        assert np.array_equal(fast[name], slow[name], equal_nan=True), name
+    fn, mine = fast["Fn"], fast["Fn_mine"]
+    assert abs(mine[-1] - fn[-1]) < 0.2 * abs(fn[-1] - fn[0])
+    assert fast["mine_hpc_eff"][-1] < -0.0005
+
+
+def test_a_plugin_schema_checks_its_settings(compiled_on_path):
+    d = _scenario()
+    d["estimators"][1] = {"kind": "compiled_filter:CompiledIntegralTracker", "gain": 80.0}
+    with pytest.raises(ScenarioError, match=r"estimators\[1\]\.gain = 80.0 is outside .*1/s"):
+        parse_scenario(d)
+    d["estimators"][1] = {"kind": "compiled_filter:CompiledIntegralTracker", "gian": 1.0}
+    with pytest.raises(ScenarioError, match=r"unknown key estimators\[1\]\.gian"):
+        parse_scenario(d)
+    d["estimators"][1] = {"kind": "compiled_filter:CompiledIntegralTracker", "relin_s": 1.0}
+    with pytest.raises(ScenarioError, match="is an EKF setting"):
+        parse_scenario(d)
+
+
+def test_register_makes_a_kind_usable_from_scenarios(compiled_on_path):
+    from compiled_filter import CompiledIntegralTracker
+
+    from turbotrack.estimation import estimator_names, register
+    from turbotrack.estimation.base import _REGISTRY
+
+    class Registered(CompiledIntegralTracker):
+        pass
+
+    register("ITC")(Registered)
+    try:
+        assert "ITC" in estimator_names()
+        sc = parse_scenario({"name": "r", "duration_s": 1.0, "estimators": [{"kind": "ITC"}]})
+        assert sc.estimators[0].kind == "ITC" and sc.estimators[0].name == "ITC"
+        with pytest.raises(ScenarioError, match=r"estimators\[0\]\.gain = 0.0 is outside"):
+            parse_scenario({"name": "r", "estimators": [{"kind": "ITC", "gain": 0.0}]})
+    finally:
+        _REGISTRY.pop("ITC")

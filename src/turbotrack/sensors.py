@@ -92,6 +92,8 @@ SENSOR = declare("SENSOR", "slot lag_s flow_slot flow_ref lag_exponent noise amp
 SENSOR_STATE = declare("SENSOR_STATE", "lag")
 #: one fault (kind: the index in FAULT_KINDS) and its state (the stuck value once held)
 FAULT = declare("FAULT", "kind t_s value duration_s stuck_set stuck_value")
+#: where measure() reports an error: the sensor, the (true) value
+SENSOR_ERROR = declare("SENSOR_ERROR", "sensor value")
 OK, ERR_TRUE, ERR_READING = 0, 1, 2  # read_sensor's status: ok, non-finite true value, reading
 
 
@@ -151,8 +153,8 @@ def measure(prm, st, faults, fault_rows, out, dt, t, draws, meas, info):
         f = faults[fault_rows[s] : fault_rows[s + 1]]
         code, y = read_sensor(prm[s], st[s], f, out, dt, t, draws[s])
         if code != OK:
-            info[0] = s
-            info[1] = y
+            info[SENSOR_ERROR.sensor] = s
+            info[SENSOR_ERROR.value] = y
             return code
         meas[s] = y
     return OK
@@ -335,7 +337,7 @@ class SensorSet:
                 self.fault_table[f0:f1],
             )
         self.meas = np.zeros(n)
-        self.info = np.zeros(2)
+        self.info = np.zeros(SENSOR_ERROR.width)
 
     @property
     def names(self) -> list[str]:
@@ -365,8 +367,9 @@ class SensorSet:
             self.info,
         )
         if st != OK:
-            sn = self.sensors[int(self.info[0])]
-            raise sn.nonfinite_error(t, float(self.info[1]) if st == ERR_TRUE else None)
+            sn = self.sensors[int(self.info[SENSOR_ERROR.sensor])]
+            true = float(self.info[SENSOR_ERROR.value]) if st == ERR_TRUE else None
+            raise sn.nonfinite_error(t, true)
         return self.meas.copy()
 
     def measure_dict(self, out: np.ndarray, dt: float = 0.02, t: float = 0.0) -> dict:

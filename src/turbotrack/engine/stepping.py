@@ -43,6 +43,13 @@ EF = declare("EF", "dt tol t alt mach dT")
 #: an error's details (which ones: see the callers' return codes) and the last step's solver
 #: counts, as compiled loops report them (eng_step: the surging compressor in ``extra``)
 INFO = declare("INFO", "who detail extra status spare iterations evaluations spare2")
+#: a row of a flight-condition table: the key (alt [m], mach, dT [K]) and the 6-value fc vector
+FC_ROW = declare("FC_ROW", "alt mach dT fc:6")
+#: a heat-soaked element in ETAB: the x slot of its metal temperature, the out slots of its gas
+#: temperature and of its time constant
+SOAK = declare("SOAK", "x_slot gas_slot tau_slot")
+#: what tstep_ptr.step reports in its int64 array: iterations, evaluations
+ITS = declare("ITS", "iterations evaluations")
 SURGE = 6  # eng_step's status for a compressor beyond its surge line
 
 
@@ -66,6 +73,20 @@ def _offs0(fb):
 
 
 @_jit
+def _fb_of(G, e):
+    """Engine e's buffer in the table G."""
+    _, ENT, _, FB, _, _, _, _, _ = G
+    return _fb(FB, ENT, e)
+
+
+@_jit
+def _out_of(G, e):
+    """Engine e's outputs in the table G."""
+    _, ENT, _, FB, _, _, _, _, _ = G
+    return _out(FB, ENT, e)
+
+
+@_jit
 def _out(FB, ENT, e):
     fb = _fb(FB, ENT, e)
     o = _offs0(fb)[FBO.out]
@@ -84,17 +105,18 @@ def eng_step(G, e, info):
     ix = IX[ENT[e, EN.ix] : ENT[e, EN.ix] + ENT[e, EN.nix]]
     h = EFT[e, EF.dt]
     st = step(fb, mb, tab, ix, h, ENT[e, EN.substeps], EFT[e, EF.tol], ENT[e, EN.maxit], its)
-    info[INFO.iterations] = its[0]
-    info[INFO.evaluations] = its[1]
+    info[INFO.iterations] = its[ITS.iterations]
+    info[INFO.evaluations] = its[ITS.evaluations]
     if st != 0:
         return st
     o = _offs0(fb)
     o_x, o_out = o[FBO.x], o[FBO.out]
     s0 = ENT[e, EN.soak]
     for j in range(ENT[e, EN.nsoak]):
-        so = ETAB[s0 + 3 * j]
-        tg = fb[o_out + ETAB[s0 + 3 * j + 1]]
-        tau = fb[o_out + ETAB[s0 + 3 * j + 2]]
+        q = s0 + SOAK.width * j
+        so = ETAB[q + SOAK.x_slot]
+        tg = fb[o_out + ETAB[q + SOAK.gas_slot]]
+        tau = fb[o_out + ETAB[q + SOAK.tau_slot]]
         if tau <= 0.0:
             fb[o_x + so] = tg
         else:
@@ -112,13 +134,13 @@ def eng_step(G, e, info):
 @_jit
 def set_flight(G, e, FCT, row):
     """set_flight_condition: the fc vector rebuilt only when the key (alt, mach, dT) changes."""
-    ENT, EFT, FB = G[1], G[2], G[3]
-    alt, mach, dT = FCT[row, 0], FCT[row, 1], FCT[row, 2]
+    _, ENT, EFT, FB, _, _, _, _, _ = G
+    alt, mach, dT = FCT[row, FC_ROW.alt], FCT[row, FC_ROW.mach], FCT[row, FC_ROW.dT]
     if alt != EFT[e, EF.alt] or mach != EFT[e, EF.mach] or dT != EFT[e, EF.dT]:
         fb = _fb(FB, ENT, e)
         o_fc = _offs0(fb)[FBO.fc]
         for j in range(6):
-            fb[o_fc + j] = FCT[row, 3 + j]
+            fb[o_fc + j] = FCT[row, FC_ROW.fc + j]
         EFT[e, EF.alt] = alt
         EFT[e, EF.mach] = mach
         EFT[e, EF.dT] = dT

@@ -35,7 +35,7 @@ import numpy as np
 
 from .design import fc_array
 from . import tstep as T
-from .stepping import EF, EN, FB_FLAGS, FBO, INFO, SURGE, eng_step
+from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, eng_step
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, MatchingError, SurgeError
@@ -123,6 +123,7 @@ class TransientEngine:
         self._ix = T.index_lists(a)
         self._info = np.zeros(INFO.width)  # the last step's details (layout INFO)
         self._table = None  # this engine as compiled code steps it (engine_tables)
+        self._table_of = None  # the buffer and floats it was built on
         nx, nf = len(a.variables), len(a.algebraic_slots)
         pslots = [s.xo for s in a.shafts] + [
             i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
@@ -148,7 +149,8 @@ class TransientEngine:
         self._fc[:] = point.fc
         self._hp[:] = health_vector(point.health, a.health_names)
         self._out[:] = point.out
-        self._fc_key = (point.alt_m, point.mach, point.dT_K)
+        # the compiled step's floats (layout EF: step, tolerance, time, flight key)
+        self.floats = np.array([self.dt, self.tol, 0.0, point.alt_m, point.mach, point.dT_K])
         # heat soak (turbotrack.engine.soak): (x slot of T_metal, out slot of the gas temperature,
         # out slot of the time constant); the metal starts in equilibrium with the trimmed gas
         self._soak = [
@@ -165,7 +167,6 @@ class TransientEngine:
             (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + e.kind.prm.index("r_stall")]))
             for e in a.elements_of("compressor")
         ]
-        self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
 
@@ -210,11 +211,17 @@ class TransientEngine:
         buf[:] = self._fb
         self._views(buf)
 
-    def set_state(self, t: float, flight: tuple) -> None:
-        """The time [s] and the flight-condition key (alt, mach, dT) the buffer's state is at
-        (after a compiled loop stepped it)."""
-        self.t = float(t)
-        self._fc_key = tuple(float(v) for v in flight)
+    def adopt_floats(self, row: np.ndarray) -> None:
+        """Move the time and flight key (layout EF) into ``row`` (a row of a run's engine
+        floats) and keep them there."""
+        row[:] = self.floats
+        self.floats = row
+
+    t = property(
+        lambda self: float(self.floats[EF.t]),
+        lambda self, v: self.floats.__setitem__(EF.t, v),
+        doc="Simulated time [s].",
+    )
 
     # the public state arrays: views into the step's buffer (assigning copies into it)
     def _setter(name):
@@ -276,9 +283,9 @@ class TransientEngine:
     def set_flight_condition(self, alt_m: float, mach: float, dT_K: float = 0.0) -> None:
         """Set the flight condition (H [m], Ma [-], ISA offset [K]); rebuilt only on change."""
         key = (float(alt_m), float(mach), float(dT_K))
-        if key != self._fc_key:
+        if key != self.flight:
             self.fc[:] = fc_array(flight_condition(*key))
-            self._fc_key = key
+            self.floats[EF.alt : EF.dT + 1] = key
 
     def set_health(self, health) -> None:
         """Set the health modifiers (a mapping name -> value or a vector in ``health_names``)."""
@@ -293,7 +300,7 @@ class TransientEngine:
     @property
     def flight(self) -> tuple:
         """(alt_m, mach, dT_K) of the current flight condition."""
-        return self._fc_key
+        return tuple(float(v) for v in self.floats[EF.alt : EF.dT + 1])
 
     # ------------------------------------------------------------------ state
     @property
@@ -317,7 +324,7 @@ class TransientEngine:
 
     def where(self) -> dict:
         """The current flight condition, speeds and inputs (for diagnostics)."""
-        alt, mach, dT = self._fc_key
+        alt, mach, dT = self.flight
         w = {"alt_m": alt, "mach": mach, "dT_K": dT}
         for sh, n in zip(self.arch.shafts, self.N):
             w[f"{sh.speed}_rpm"] = float(n)
@@ -345,7 +352,11 @@ class TransientEngine:
         """
         h = self.dt if dt is None else float(dt)
         info = self._info
-        st = eng_step(self._own_table(h), 0, info)
+        self.floats[EF.dt] = h
+        try:
+            st = eng_step(self._own_table(), 0, info)
+        finally:
+            self.floats[EF.dt] = self.dt
         if st != 0 and st != SURGE:
             # the compiled step has restored N, x and out to the last good state
             raise self.step_error(st)
@@ -353,17 +364,15 @@ class TransientEngine:
         self.last_evaluations = int(info[INFO.evaluations])
         if st == SURGE:  # the step is kept: the state is the surge point
             raise self.surge_error(int(info[INFO.extra]))
-        self.t += h
-        return self.last_iterations
+        return self.last_iterations  # the step advanced t (floats)
 
-    def _own_table(self, h):
-        """This engine alone as compiled code steps it (engine_tables' G, on its own buffer):
-        the time kept in Python (``t``), the flight key in the table (set_flight_condition)."""
-        G = self._table
-        if G is None or G[3] is not self._fb:
-            G = self._table = engine_tables([self], adopt=False)
-        G[2][0, EF.dt] = h
-        return G
+    def _own_table(self):
+        """This engine alone as compiled code steps it (engine_tables' G, on its own buffer
+        and floats)."""
+        if self._table is None or self._table_of != (id(self._fb), id(self.floats)):
+            self._table = engine_tables([self], adopt=False)
+            self._table_of = (id(self._fb), id(self.floats))
+        return self._table
 
     def step_error(self, st: int) -> TransientError:
         """The error of a failed step with solver status ``st`` (the state at the last good
@@ -402,7 +411,7 @@ def engine_tables(sims, adopt: bool = True) -> tuple:
     ``(its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)`` (layouts :data:`EN`, :data:`EF`; ``its`` the
     int64[2] of a step's iterations and evaluations). Each engine adopts its slice of the
     concatenated buffer FB: stepping FB steps the engines. Their times and flight keys are
-    copied into EF (:meth:`TransientEngine.set_state` takes them back)."""
+    in EF, which each engine adopts too (its ``t`` and ``flight`` are EF's)."""
     ENT = np.zeros((len(sims), EN.width), dtype=np.int64)
     EFT = np.zeros((len(sims), EF.width))
     parts, etab, estall = [[], [], [], []], [], []
@@ -415,23 +424,25 @@ def engine_tables(sims, adopt: bool = True) -> tuple:
             parts[j].append(arr)
         ENT[e, EN.substeps], ENT[e, EN.maxit] = s.substeps, s.maxit
         ENT[e, EN.soak], ENT[e, EN.nsoak] = len(etab), len(s.soak_slots)
-        for so, tg, tau in s.soak_slots:
+        for so, tg, tau in s.soak_slots:  # layout SOAK
             etab += [so, tg, tau]
-            estall += [0.0, 0.0, 0.0]
+            estall += [0.0] * SOAK.width
         ENT[e, EN.surge], ENT[e, EN.nsurge] = len(etab), len(s.surge_lines)
         for _, slot, stall in s.surge_lines:
             etab.append(slot)
             estall.append(stall)
         ENT[e, EN.fn] = s.arch.slot("Fn")
-        EFT[e] = (s.dt, s.tol, s.t, *s.flight)
+        EFT[e] = s.floats
     if adopt:
         FB = np.concatenate(parts[0])
         for e, s in enumerate(sims):
             s.adopt(FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]])
-    else:  # one engine, on its own buffer
+            s.adopt_floats(EFT[e])
+    else:  # one engine, on its own buffer and floats
         FB = sims[0].buffer
+        EFT = sims[0].floats.reshape(1, EF.width)
     return (
-        np.zeros(2, dtype=np.int64),
+        np.zeros(ITS.width, dtype=np.int64),
         ENT,
         EFT,
         FB,
@@ -441,12 +452,6 @@ def engine_tables(sims, adopt: bool = True) -> tuple:
         np.array(etab, dtype=np.int64),
         np.array(estall, dtype=np.float64),
     )
-
-
-def engines_back(sims, EFT) -> None:
-    """The engines' times and flight keys from the EF table compiled code advanced."""
-    for e, s in enumerate(sims):
-        s.set_state(EFT[e, EF.t], EFT[e, EF.alt : EF.dT + 1])
 
 
 EngineSimulator = TransientEngine

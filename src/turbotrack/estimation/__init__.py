@@ -5,6 +5,7 @@ path (``kind = "package.module:ClassName"``) or passed to ``run_scenario(estimat
 
 from .base import (
     DEFAULT_TUNERS,
+    CompiledLawFilter,
     EstimatorError,
     OnboardModel,
     TrackingFilter,
@@ -25,10 +26,13 @@ from .design import (
 )
 from .ekf import ExtendedKalmanFilter
 from .ktf import KalmanTrackingFilter, KTFCore
+from .schema import Setting
 from .tuners import Tuners, linear_model_for, optimal_tuners
 
 __all__ = [
     "TrackingFilter",
+    "CompiledLawFilter",
+    "Setting",
     "KalmanTrackingFilter",
     "ControllerTrackingFilter",
     "ExtendedKalmanFilter",

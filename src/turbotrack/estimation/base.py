@@ -19,8 +19,8 @@ import numpy as np
 
 from ..atmosphere import flight_condition
 from ..engine.design import fc_array
-from ..engine.stepping import EF, SURGE
-from ..engine.transient import TransientEngine, TransientError, engine_tables, engines_back
+from ..engine.stepping import SURGE
+from ..engine.transient import TransientEngine, TransientError, engine_tables
 from ..errors import TurbotrackError
 from ..sensors import DEFAULT_SENSORS, resolve
 from . import layout as L
@@ -157,9 +157,9 @@ class OnboardModel:
 class TrackingFilter(ABC):
     """Base class of the constant-gain tracking filters.
 
-    ``fault_limit`` [-], ``fault_persist_s`` [s]: sensor-fault screening (see :meth:`_screen`;
-    2 % for 3 samples by default, 0 disables it). With as many tuners
-    as sensors the residuals carry no redundancy: a sensor bias can be matched exactly by the
+    ``fault_limit`` [-], ``fault_persist_s`` [s]: sensor-fault screening (see
+    :func:`turbotrack.estimation.kernels.screen`; 2 % for 3 samples by default, 0 disables it).
+    With as many tuners as sensors the residuals carry no redundancy: a sensor bias can be matched exactly by the
     tuners, so a fast filter (the CTF) must catch it at its onset, before it has been absorbed,
     and a slow drift is not caught at all (measured in study B6).
 
@@ -176,10 +176,16 @@ class TrackingFilter(ABC):
     back under 5 % within 0.6 s (study B7; an immediate stop there removed 9 of 20 runs at
     altitude, the worst ones, from its statistics).
 
-    Subclasses implement :meth:`_update` and set ``self._tuners``, ``self._thrust`` and
-    ``self._innovation``. ``point`` is the operating point the filter is designed at (default the
-    engine's design point), ``start`` the healthy operating point its onboard model(s) start from
-    (default ``point``).
+    The state is one flat array, ``state``, and the parameters another, ``params``, with the
+    declared layout of :mod:`turbotrack.estimation.layout` (``table`` the offsets of their
+    blocks); :meth:`step` runs the compiled step :func:`turbotrack.estimation.kernels.est_step`
+    on them (the KTF, CTF, EKF and :class:`CompiledLawFilter`: ``compiled_kind``), the very
+    function the compiled loop runs. A Python subclass implements :meth:`_update` instead
+    (it runs between the compiled screening and divergence guard, in the driver loop) and sets
+    ``self._tuners``, ``self._thrust`` and ``self._innovation`` (views of ``state``).
+    ``point`` is the operating point the filter is designed at (default the engine's design
+    point), ``start`` the healthy operating point its onboard model(s) start from (default
+    ``point``).
     """
 
     kind = "?"
@@ -300,7 +306,7 @@ class TrackingFilter(ABC):
             [np.arange(m), np.zeros(m) if slots is None else slots]
         ).astype(np.int64)
         self.models = list(models)
-        self.law = law  # a compiled law's cfunc (kept alive: the table holds its address)
+        self.law_cfunc = law  # a compiled law's cfunc (kept alive: the table holds its address)
         self._G = None
         self._work = (np.zeros(L.INFO.width), np.zeros(m), np.zeros(m))
         self._events = (np.zeros((m, L.FAULT_EVENT.width)), np.zeros(1))
@@ -368,11 +374,7 @@ class TrackingFilter(ABC):
         """(G, S): the estimator's engines and its tables, as :mod:`kernels` takes them."""
         G = self._G
         if self.models and (G is None or self.models[0].buffer.base is not G[3]):
-            G = self._G = engine_tables(self.models)  # its models' buffers: views of G's
-        if G is not None:
-            for e, s in enumerate(self.models):
-                G[2][e, EF.t] = s.t
-                G[2][e, EF.alt : EF.dT + 1] = s.flight
+            G = self._G = engine_tables(self.models)  # its models' state: views of G's
         return G, (self.table, self.sensor_table, self.params, self.state)
 
     # ------------------------------------------------------------------ the interface
@@ -416,7 +418,6 @@ class TrackingFilter(ABC):
         RD = self._redesign_req
         u = np.ascontiguousarray(u, dtype=np.float64)
         st = est_step(G, S, 0, y, u, self._fct, 0, info, yb, ym, *self._events, RD)
-        engines_back(self.models, G[2])
         if st == L.ERR_EST_MODEL:
             s = self.models[int(info[L.INFO.detail])]
             code = int(info[L.INFO.status])

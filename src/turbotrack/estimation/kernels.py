@@ -19,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-from ..engine.stepping import EN, FB_FLAGS, FBO, H_NACT, H_NHP, _fb, _offs0, _out
+from ..engine.stepping import EN, FB_FLAGS, FBO, H_NACT, H_NHP, _fb_of, _offs0, _out
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
 from .layout import (
@@ -100,10 +100,10 @@ def _gemv(A, x, out):
 
 @_jit
 def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
-    """OnboardModel.advance: the inputs u, the flight condition, health = matrix @ tuners
+    """An onboard model's step: the inputs u, the flight condition, health = matrix @ tuners
     (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
-    EI, EP, ES = S[0], S[2], S[3]
-    fb = _fb(G[3], G[1], e)
+    EI, _, EP, ES = S
+    fb = _fb_of(G, e)
     o = _offs0(fb)
     o_u, o_hp = o[FBO.u], o[FBO.hp]
     for j in range(int(fb[H_NACT])):
@@ -127,7 +127,7 @@ def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
 @_jit
 def _model_outputs(G, S, i, ym):
     """The estimator's prediction of its sensors (model_outputs) into ym[0:m]."""
-    ENT, FB = G[1], G[3]
+    _, ENT, _, FB, _, _, _, _, _ = G
     EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     so = EI[i, EI_SENS] + m
@@ -158,7 +158,7 @@ def screen(S, i, y, ym, EVENTS, NEV):
     outputs ym: d = |y / ym - 1| per sensor; exactly one sensor beyond fault_limit while every
     other agrees within half of it is held out of this update, declared failed after
     fault_persist_s (or at once beyond diverge_limit), the event in EVENTS[NEV]."""
-    EI, EP, ES = S[0], S[2], S[3]
+    EI, _, EP, ES = S
     m = EI[i, EI_M]
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     P, Z = EST_PARAMS, EST_SCALARS
@@ -236,7 +236,7 @@ def _scratch(S, i):
     """The scratch of estimator i: [mask (m), residual (m), tt, g1, g2 (w each)], w = max(na, n,
     p, m); the mask (1: a sensor not to use, failed or held this sample) filled. Returns the
     offsets (rr, tt, g1, g2) and whether any sensor is masked."""
-    EI, ES = S[0], S[3]
+    EI, _, _, ES = S
     m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
     scr, fail, held = EI[i, ES_SCR], EI[i, ES_FAIL], EI[i, ES_HELD]
     use_held = ES[EI[i, ES_SCAL] + EST_SCALARS.any_held] != 0.0
@@ -256,7 +256,7 @@ def _update_ktf(G, S, i, y, u, FCT, row, info):
     by the prediction Cbar xhat), the innovation r - Cbar xhat, the state update (continuous
     design: xhat = Phi xhat + Gamma r; discrete: xhat = Phi_p (xhat + K innovation)), the tuners
     and the thrust (indirect: the onboard model at the tuners; direct: F_nom (1 + Cz xhat))."""
-    ENT, FB = G[1], G[3]
+    _, ENT, _, FB, _, _, _, _, _ = G
     EI, ESN, EP, ES = S
     m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
     so = EI[i, EI_SENS] + m
@@ -308,7 +308,7 @@ def _track(G, S, i, vo, y, u, FCT, row, info):
     """A tracker on one onboard model (CTF, EKF, a compiled law): the model advanced with the
     health of the tuners at ES[vo:vo+p], the tracking error e = (y - y_m) / y_m (0 for a masked
     sensor) into the innovation, the thrust the model's."""
-    ENT, FB = G[1], G[3]
+    _, ENT, _, FB, _, _, _, _, _ = G
     EI, ESN, EP, ES = S
     m, p = EI[i, EI_M], EI[i, EI_P]
     so = EI[i, EI_SENS] + m
@@ -333,7 +333,7 @@ def _track(G, S, i, vo, y, u, FCT, row, info):
 def _update_ctf(G, S, i, y, u, FCT, row, info):
     """The CTF: eta = clip(eta + dt Ke e + Kx (xi - xi_prev)); xi the design model's state
     (internal: xi = Phi xi + Gam eta) or the onboard model's speed deviation (model)."""
-    EI, EP, ES = S[0], S[2], S[3]
+    EI, _, EP, ES = S
     m, p, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_N]
     xo, inn, tun = EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN]
     st = _track(G, S, i, xo, y, u, FCT, row, info)
@@ -344,7 +344,7 @@ def _update_ctf(G, S, i, y, u, FCT, row, info):
     dt, lo, hi = EP[sc + EST_PARAMS.dt], EP[sc + EST_PARAMS.lo], EP[sc + EST_PARAMS.hi]
     xi, xip = EI[i, ES_XI], EI[i, ES_XIP]
     if EI[i, EI_MODE] == 1:  # the onboard model's own speed deviation
-        fb = _fb(G[3], G[1], EI[i, EI_ENG_A])
+        fb = _fb_of(G, EI[i, EI_ENG_A])
         o_n = _offs0(fb)[FBO.N]
         x0 = EI[i, EP_X0]
         for j in range(n):
@@ -378,7 +378,7 @@ def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
     onboard model's speeds and the tuners (clipped); a gain redesign asked every relin_s (a trim
     and a linearization: Python does it, with the inputs and flight condition of this update;
     the gain is first used at the next update)."""
-    EI, EP, ES = S[0], S[2], S[3]
+    EI, _, EP, ES = S
     m, p, na, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
     xo, inn, tun = EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN]
     st = _track(G, S, i, xo + n, y, u, FCT, row, info)
@@ -389,7 +389,7 @@ def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
     P, Z = EST_PARAMS, EST_SCALARS
     lo, hi = EP[sc + P.lo], EP[sc + P.hi]
     _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g1 : g1 + na])
-    fb = _fb(G[3], G[1], EI[i, EI_ENG_A])
+    fb = _fb_of(G, EI[i, EI_ENG_A])
     o = _offs0(fb)
     for j in range(n):
         fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g1 + j])
@@ -413,7 +413,7 @@ def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
 def _update_law(G, S, i, y, u, FCT, row, info):
     """A plug-in's compiled law (:mod:`turbotrack.estimation.laws`) on one onboard model: the
     model at the tuners, the tracking errors, then law(params, state, e, tuners, dt)."""
-    EI, EP, ES = S[0], S[2], S[3]
+    EI, _, EP, ES = S
     m, p = EI[i, EI_M], EI[i, EI_P]
     inn, tun = EI[i, ES_INN], EI[i, ES_TUN]
     st = _track(G, S, i, tun, y, u, FCT, row, info)
@@ -434,7 +434,8 @@ def _update_law(G, S, i, y, u, FCT, row, info):
 @_jit
 def _update(G, S, i, y, u, FCT, row, info, RD):
     """The estimator's update, by its kind."""
-    kind = S[0][i, EI_KIND]
+    EI, _, _, _ = S
+    kind = EI[i, EI_KIND]
     if kind == KIND_KTF:
         return _update_ktf(G, S, i, y, u, FCT, row, info)
     if kind == KIND_CTF:
@@ -449,7 +450,7 @@ def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once).
     Returns OK, ERR_EST_NONFINITE or ERR_EST_DIVERGED (the sensor and the worst in info)."""
-    EI, EP, ES = S[0], S[2], S[3]
+    EI, _, EP, ES = S
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     P, Z = EST_PARAMS, EST_SCALARS
     ES[ss + Z.t] += EP[sc + P.dt]

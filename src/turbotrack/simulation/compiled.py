@@ -1,21 +1,28 @@
-"""The compiled sample loop: packs a run for :func:`loop_kernel.run_block`, runs it in blocks,
-and hands back what the Python loop would have left (rows, errors, the objects' states).
+"""The compiled sample loop: packs a run for :func:`loop_kernel.run_block` and runs it in blocks.
+
+Packing moves no state: the sensor set, the control, the actuators keep their params and state
+in flat arrays that the kernel takes as they are; the engines (the real one and the estimators'
+onboard models) adopt slices of one concatenated buffer and float table, the estimators slices
+of the concatenated parameter and state arrays (``adopt``): the kernel steps the objects' own
+state, the components' own compiled steps (sensors.measure, control.baseline.govern,
+actuators.actuate, engine.stepping.eng_step, estimation.kernels.est_step). After a run the
+objects are where the driver loop (runner._python_loop, which calls the same steps one sample at
+a time) would have left them.
 
 Used by :func:`turbotrack.simulation.runner.run_scenario` when everything in the run has a
-compiled counterpart: the scenario's own estimators of the registered kinds KTF, CTF and EKF (an
-EKF that redesigns its gain: the kernel stops after the sample that asks, Python trims and
-linearizes as the filter does, the kernel goes on with the new gain), the baseline control
+compiled step: estimators with a ``compiled_kind`` (KTF, CTF, EKF: an EKF that redesigns its gain
+stops the kernel after the sample that asks, Python trims and linearizes, the kernel goes on with
+the new gain; a plug-in :class:`~turbotrack.estimation.CompiledLawFilter`), the baseline control
 (:class:`~turbotrack.control.SpeedController`, :class:`~turbotrack.control.ThrustController`)
 built by the runner or the open loop, the real engine's actuators Wf, A8, Wfab. Otherwise (a
-user-written estimator or controller, estimator objects passed in) the run takes the Python
-loop: :func:`why_python` says why. ``TURBOTRACK_LOOP=python`` (or ``run_scenario(...,
-loop="python")``) forces the Python loop.
+plug-in with a Python ``_update``, another controller, estimator objects passed in) the run takes
+the driver loop: :func:`why_python` says why. ``TURBOTRACK_LOOP=python`` (or
+``run_scenario(..., loop="python")``) forces the driver loop.
 
-Everything that depends on time only is computed here for every sample with the Python loop's own
+Everything that depends on time only is computed here for every sample with the driver loop's own
 functions (profiles, health, flight conditions, PLA schedules, the thrust demand, the sensor
-noise draws in the generator's order), so both loops do the same arithmetic; the kernel does
-what depends on the state, its matrix products through BLAS as numpy's (``loop_kernel._gemv``).
-The rows equal the Python loop's bit for bit (``tests/test_compiled_loop.py``).
+noise draws in the generator's order). The rows equal the driver loop's bit for bit
+(``tests/test_compiled_loop.py``).
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ from ..control.baseline import (
 from ..control.schedules import PLA_MAX_DRY, ab_fraction, theta2
 from ..engine.design import fc_array
 from ..engine.layout import FC_TT
-from ..engine.transient import engine_tables, engines_back
+from ..engine.transient import engine_tables
 from ..errors import EnvelopeError
 from ..estimation import layout as L
 from . import loop_layout as K
@@ -155,7 +162,7 @@ class CompiledRun:
             if nm in acts:
                 slot = acts.index(nm)
                 RI[K.RI_ACTS + w] = slot
-                RI[K.RI_ACTS + 3 + w] = int(not a.variables[a.actuator_slots[slot]].predicted)
+                RI[K.RI_NONNEG + w] = int(not a.variables[a.actuator_slots[slot]].predicted)
         self.RI = RI
         self.ACTM = np.array([("Wf", "A8", "Wfab").index(nm) for nm in acts], dtype=np.int64)
         if act_dyn is not None:
@@ -330,7 +337,6 @@ class CompiledRun:
         res = self.res
         res.n = rows
         res.active[:rows] = [ACTIVE_NAMES[c] for c in self.ACT[:rows].tolist()]
-        engines_back(self.sims, self.EF)
         sim = self.sim
         sim.last_iterations = int(self.RS[K.RUN.iterations])
         sim.last_evaluations = int(self.RS[K.RUN.evaluations])

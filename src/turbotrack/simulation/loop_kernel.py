@@ -23,12 +23,14 @@ import math
 
 import numba
 
+from ..layouts import declare
+
 from ..control.baseline import CONTROL, CONTROL_IN, CONTROL_STATE, govern
 from ..sensors import ERR_TRUE
 from ..sensors import OK as SENSOR_OK
 from ..sensors import measure
 from .actuators import actuate
-from ..engine.stepping import _fb, _offs0, _out
+from ..engine.stepping import _fb_of, _offs0, _out_of
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
 from ..estimation.kernels import _model_outputs
@@ -53,12 +55,14 @@ from .loop_layout import (
     K_HP,
     K_KEY,
     OK,
+    REDESIGN,
     RI_ACTDYN,
     RI_ACTS,
     RI_FN,
     RI_HASA8,
     RI_N1,
     RI_N2,
+    RI_NONNEG,
     RI_P3,
     RI_SRC,
     RI_T5,
@@ -76,9 +80,13 @@ from .loop_layout import (
     T_TH,
     T_WF,
 )
-from .row import EST_ROW, ROW
+from .row import EST_ROW, ROW, ROW_CTL, ROW_HEAD, ROW_SOLVER
 
 _jit = numba.njit(cache=True)
+#: the commands of a sample (the control's or the open loop's)
+CMD = declare("CMD", "wf a8 wfab")
+MODE_THRUST = 2  # CONTROL.mode of the thrust loop (1 speed, 0 the open loop)
+REAL = 0  # the real engine's row in the engine table (the estimators' models follow)
 
 
 @_jit
@@ -87,9 +95,9 @@ def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     mode 0). Returns OK or ERR_THRUST_SIGNAL."""
     mode = int(CP[CONTROL.mode])
     if mode == 0:
-        cmd[0] = TT[k, T_WF]
-        cmd[1] = TT[k, T_OA8]
-        cmd[2] = 0.0
+        cmd[CMD.wf] = TT[k, T_WF]
+        cmd[CMD.a8] = TT[k, T_OA8]
+        cmd[CMD.wfab] = 0.0
         CS[CONTROL_STATE.active] = ACTIVE_OPEN
         return OK
     if mode == 2 and not math.isfinite(thrust):
@@ -104,23 +112,23 @@ def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     CIN[CONTROL_IN.n1_cap] = TT[k, T_CAP]
     CIN[CONTROL_IN.fn_demand] = TT[k, T_FND]
     CIN[CONTROL_IN.thrust] = thrust
-    cmd[0] = govern(CP, CS, CIN)
-    cmd[1] = TT[k, T_A8]
-    cmd[2] = TT[k, T_ABR] * CIN[CONTROL_IN.p3]
+    cmd[CMD.wf] = govern(CP, CS, CIN)
+    cmd[CMD.a8] = TT[k, T_A8]
+    cmd[CMD.wfab] = TT[k, T_ABR] * CIN[CONTROL_IN.p3]
     return OK
 
 
 @_jit
 def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym):
     """Row k of the results (the offsets of RowLayout)."""
-    TABLE, HPC, RS = OUT[0], OUT[6], OUT[5]
+    TABLE, _, _, _, _, RS, HPC = OUT
     RB, ER, TRUTH = ROWL
-    EI, ES = S[0], S[3]
+    EI, _, _, ES = S
     h = RB[ROW.head]
-    TABLE[k, h] = TT[k, T_T]
-    TABLE[k, h + 1] = TT[k, T_PLA]
-    TABLE[k, h + 2] = TT[k, T_ALT]
-    TABLE[k, h + 3] = TT[k, T_MACH]
+    TABLE[k, h + ROW_HEAD.t] = TT[k, T_T]
+    TABLE[k, h + ROW_HEAD.PLA] = TT[k, T_PLA]
+    TABLE[k, h + ROW_HEAD.alt] = TT[k, T_ALT]
+    TABLE[k, h + ROW_HEAD.Mach] = TT[k, T_MACH]
     for j in range(ACTM.size):
         TABLE[k, RB[ROW.act] + j] = cmd[ACTM[j]]
     for j in range(HPC.size):
@@ -128,14 +136,15 @@ def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym)
     for j in range(TRUTH.size):
         TABLE[k, RB[ROW.truth] + j] = out[TRUTH[j]]
     c = RB[ROW.ctl]
-    TABLE[k, c] = CS[CONTROL_STATE.N1c_demand]
-    TABLE[k, c + 1] = CS[CONTROL_STATE.N1c]
-    TABLE[k, c + 2] = CS[CONTROL_STATE.Fn_demand]
-    TABLE[k, c + 3] = fn_signal if int(CP[CONTROL.mode]) == 2 else math.nan
+    TABLE[k, c + ROW_CTL.N1c_demand] = CS[CONTROL_STATE.N1c_demand]
+    TABLE[k, c + ROW_CTL.N1c] = CS[CONTROL_STATE.N1c]
+    TABLE[k, c + ROW_CTL.Fn_demand] = CS[CONTROL_STATE.Fn_demand]
+    thrust_mode = int(CP[CONTROL.mode]) == MODE_THRUST
+    TABLE[k, c + ROW_CTL.thrust_signal] = fn_signal if thrust_mode else math.nan
     for s in range(meas.size):
         TABLE[k, RB[ROW.meas] + s] = meas[s]
-    TABLE[k, RB[ROW.solver]] = RS[RUN.iterations]
-    TABLE[k, RB[ROW.solver] + 1] = RS[RUN.evaluations]
+    TABLE[k, RB[ROW.solver] + ROW_SOLVER.iterations] = RS[RUN.iterations]
+    TABLE[k, RB[ROW.solver] + ROW_SOLVER.evaluations] = RS[RUN.evaluations]
     for i in range(EI.shape[0]):
         m, p, ss = EI[i, EI_M], EI[i, EI_P], EI[i, ES_SCAL]
         TABLE[k, ER[i, EST_ROW.thrust]] = ES[ss + EST_SCALARS.thrust]
@@ -154,7 +163,7 @@ def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym)
 def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
     """The real engine's inputs for the next step: the commands through the actuators (where
     the engine has their dynamics), checked as TransientEngine.set_inputs checks them."""
-    wf, a8, wfab = cmd[0], cmd[1], cmd[2]
+    wf, a8, wfab = cmd[CMD.wf], cmd[CMD.a8], cmd[CMD.wfab]
     if RI[RI_ACTDYN] != 0:
         wf, a8f = actuate(AP, AS, wf, a8 if RI[RI_HASA8] != 0 else math.nan)
         if RI[RI_HASA8] != 0 and not math.isnan(a8f):
@@ -172,7 +181,7 @@ def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
             info[INFO.detail] = v
             info[INFO.extra] = 1
             return ERR_INPUT
-        nonneg = RI[RI_ACTS + 3 + w] != 0
+        nonneg = RI[RI_NONNEG + w] != 0
         if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not nonneg):
             info[INFO.who] = w
             info[INFO.detail] = v
@@ -186,8 +195,8 @@ def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
 def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
     """The real engine over [t_k, t_k+1]: flight condition, health, inputs, the step."""
     row = KT[k, K_KEY]
-    _set_flight(G, 0, FCT, row)
-    fb0 = _fb(G[3], G[1], 0)
+    _set_flight(G, REAL, FCT, row)
+    fb0 = _fb_of(G, REAL)
     o = _offs0(fb0)
     o_u, o_hp = o[FBO.u], o[FBO.hp]
     if hrow >= 0:
@@ -204,7 +213,7 @@ def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
     st = _set_inputs(fb0, o_u, RI, cmd, AP, AS, info)
     if st != OK:
         return st
-    st = _eng_step(G, 0, info)
+    st = _eng_step(G, REAL, info)
     if st != 0:
         info[INFO.status] = st
         return ERR_ENGINE
@@ -217,10 +226,10 @@ def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
 @_jit
 def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
     """Every estimator's step with the real engine's inputs of the last step."""
-    EI = S[0]
-    y, ym = W[1], W[2]
-    EVENTS, NEV, RD = OUT[2], OUT[3], OUT[4]
-    fb0 = _fb(G[3], G[1], 0)
+    EI, _, _, _ = S
+    _, y, ym, _, _, _ = W
+    _, _, EVENTS, NEV, RD, _, _ = OUT
+    fb0 = _fb_of(G, REAL)
     o_u = _offs0(fb0)[FBO.u]
     for j in range(u.size):
         u[j] = fb0[o_u + j]
@@ -235,7 +244,7 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
 @_jit
 def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
     """Samples k0 .. k1 - 1 of the run (the last, n, records its row only). Returns (code, rows
-    recorded so far); RS (OUT[5], layout RUN) holds what carries over.
+    recorded so far); RS (in OUT, layout RUN) holds what carries over.
 
     TIME = (TT, KT, HP, FCT, NZ) the per-sample tables; SEN = the sensor set's (params, state,
     faults, fault rows); CTL = the control's (params, state, inputs); ACTR = the actuators'
@@ -246,9 +255,9 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
     SP, SS, SF, SFR = SEN
     CP, CS, CIN = CTL
     AP, AS = ACTR
-    ACT, RD, RS, HPC = OUT[1], OUT[4], OUT[5], OUT[6]
-    meas, ym, u, cmd, info = W[0], W[2], W[3], W[4], W[5]
-    EI, ES = S[0], S[3]
+    _, ACT, _, _, RD, RS, HPC = OUT
+    meas, _, ym, u, cmd, info = W
+    EI, _, _, ES = S
     ne = EI.shape[0]
     rows = k0
     for k in range(k0, k1):
@@ -257,7 +266,7 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
         if hrow >= 0:
             for j in range(HPC.size):
                 HPC[j] = HP[hrow, j]
-        out = _out(G[3], G[1], 0)
+        out = _out_of(G, REAL)
         st = measure(SP, SS, SF, SFR, out, dt, t, NZ[k], meas, info)
         if st != SENSOR_OK:
             return (ERR_SENSOR_TRUE if st == ERR_TRUE else ERR_SENSOR_OUT), rows
@@ -271,7 +280,7 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
         st = _control(k, TT, CP, CS, CIN, RI, meas, fn_signal, info, cmd)
         if st != OK:
             return st, rows
-        _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, W[0], G, S, ym)
+        _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym)
         ACT[k] = int(CS[CONTROL_STATE.active])
         rows = k + 1
         RS[RUN.rows] = rows
@@ -281,6 +290,6 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
         if st != OK:
             return st, rows
         for i in range(ne):
-            if RD[i, 0] != 0.0:
+            if RD[i, REDESIGN.asked] != 0.0:
                 return OK, rows  # an EKF gain to redesign before the next sample
     return OK, rows

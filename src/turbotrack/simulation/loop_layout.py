@@ -1,6 +1,6 @@
 """Layout of the arrays the compiled sample loop reads and writes (shared by the packer,
-:mod:`turbotrack.simulation.compiled`, and the kernels, :mod:`loop_kernel` and
-:mod:`loop_estimators`): column indices, offsets and return codes. The components' own arrays
+:mod:`turbotrack.simulation.compiled`, and the kernel, :mod:`loop_kernel`): column indices,
+offsets and return codes. The components' own arrays
 are declared with their steps (sensors, control, actuators, the results row, the transient
 buffer's offsets :data:`FBO`)."""
 
@@ -34,6 +34,7 @@ K_KEY, K_HP = range(2)
 # whether that actuator may be 0 (not predicted)
 RI_FN, RI_SRC, RI_N1, RI_N2, RI_P3, RI_T5, RI_NACT, RI_HASA8, RI_HASWFAB, RI_ACTDYN = range(10)
 RI_ACTS = 10
+RI_NONNEG = RI_ACTS + 3  # + w: whether actuator w may be 0
 ACTIVE_OPEN = ACTIVE_NAMES.index("open loop")
 assert OK == 0
 

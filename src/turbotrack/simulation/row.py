@@ -19,6 +19,10 @@ from .results import Signal
 #: where each block of the row starts (head: t, PLA, alt, Mach; ctl: the control's 4 columns;
 #: solver: iterations, evaluations)
 ROW = declare("ROW", "head act hp truth ctl meas solver")
+#: the head block, the control's block, the solver's block (offsets within each)
+ROW_HEAD = declare("ROW_HEAD", "t PLA alt Mach")
+ROW_CTL = declare("ROW_CTL", "N1c_demand N1c Fn_demand thrust_signal")
+ROW_SOLVER = declare("ROW_SOLVER", "iterations evaluations")
 #: where an estimator's blocks start (thrust, then p tuners, m innovations, m model outputs,
 #: m failed flags)
 EST_ROW = declare("EST_ROW", "thrust tuners innovation model failed")
@@ -122,13 +126,13 @@ class RowLayout:
     def __init__(self, sensors, engine, estimators=()):
         a = engine.arch
         sizes = {
-            "head": 4,
+            "head": ROW_HEAD.width,
             "act": len(a.actuator_names),
             "hp": len(a.health_names),
             "truth": len(truth_signals(engine)),
-            "ctl": 4,
+            "ctl": ROW_CTL.width,
             "meas": len(sensors.sensors),
-            "solver": 2,
+            "solver": ROW_SOLVER.width,
         }
         self.blocks = np.zeros(ROW.width, dtype=np.int64)
         off = 0

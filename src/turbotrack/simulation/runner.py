@@ -36,7 +36,7 @@ from ..atmosphere import flight_condition
 from .progress import ProgressBar
 from .warnlog import WarningLog
 from .results import Results
-from .row import RowLayout, truth_signals  # noqa: F401 - truth_signals re-exported
+from .row import ROW_CTL, ROW_HEAD, ROW_SOLVER, RowLayout, truth_signals  # noqa: F401 - truth_signals re-exported
 from .scenario import Scenario, ScenarioError, load_scenario
 
 _log = logging.getLogger(__name__)
@@ -474,19 +474,19 @@ def _record(r, k, t, pla, alt, mach, cmd, hp, fn_signal, meas, solver):
     """Row k of the Python driver loop (the layout of :class:`RowLayout`)."""
     row = np.full(r.row.width, np.nan)
     L, acts = r.row, r.engine.arch.actuator_names
-    row[L.block("head", 4)] = (t, pla, alt, mach)
+    row[L.block("head", ROW_HEAD.width)] = (t, pla, alt, mach)
     row[L.block("act", len(acts))] = [cmd[n] for n in acts]
     row[L.block("hp", len(hp))] = hp
     row[L.block("truth", L.truth.size)] = r.sim.out[L.truth]
     last = r.controller.last if r.controller is not None else {}
-    row[L.block("ctl", 4)] = (
+    row[L.block("ctl", ROW_CTL.width)] = (
         last.get("N1c_demand", math.nan),
         last.get("N1c", math.nan),
         last.get("Fn_demand", math.nan),
         fn_signal if r.sc.mode == "thrust" else math.nan,
     )
     row[L.block("meas", len(meas))] = meas
-    row[L.block("solver", 2)] = solver
+    row[L.block("solver", ROW_SOLVER.width)] = solver
     for i, est in enumerate(r.estimators):
         m, p = len(est.sensor_names), len(est.tuner_names)
         row[L.estimator(i, "thrust")] = est.thrust

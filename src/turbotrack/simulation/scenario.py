@@ -81,6 +81,7 @@ Any unknown key, wrong type or value out of range raises :class:`ScenarioError` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -91,7 +92,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atmosphere import ALT_RANGE, MACH_RANGE
-from ..control.baseline import control_signals
+from ..control.baseline import LAWS, control_signals
 from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..errors import EngineDefinitionError
 from ..estimation.base import estimator_class, estimator_names, registered_classes
@@ -482,6 +483,42 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     _unknown(d, _TOP, "")
     if "duration_s" not in d:
         raise ScenarioError("duration_s is required")
+    duration, dt, sub = _timing(d)
+    name = _scenario_name(d, source)
+    desc = _string(d.get("description", ""), "description")
+    eng = _engines(d, source)
+    arch = eng.pop("arch")
+    mode, signal, law = _control(d)
+    p = _profiles(d, mode, duration)
+    hprof = _health(d, arch.health_names, duration)
+    scfg = _sensors(d, arch, duration)
+    est = _estimators(d.get("estimators", []), arch.health_names)
+    _check_thrust_signal(signal, mode, est)
+    return Scenario(
+        name=name,
+        duration_s=duration,
+        dt_s=dt,
+        substeps=sub,
+        description=desc,
+        mode=mode,
+        thrust_signal=signal,
+        law=law,
+        pla=p.get("pla_deg", Profile.constant(70.0)),
+        alt=p.get("alt_m", Profile.constant(0.0)),
+        mach=p.get("mach", Profile.constant(0.0)),
+        dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
+        wf=p.get("wf_kg_s"),
+        a8=p.get("a8_m2"),
+        health=hprof,
+        sensors=scfg,
+        estimators=tuple(est),
+        source=source,
+        **eng,
+    )
+
+
+def _timing(d) -> tuple:
+    """duration_s, dt_s, substeps."""
     duration = _number(d["duration_s"], "duration_s", 0.0, 3600.0, lo_open=True)
     dt = _number(d.get("dt_s", 0.02), "dt_s", 0.0, 0.1, lo_open=True)
     if duration < dt:
@@ -495,6 +532,10 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     sub = d.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 50:
         raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
+    return duration, dt, sub
+
+
+def _scenario_name(d, source) -> str:
     if "name" in d:
         name = _string(d["name"], "name")
     else:  # from the file name, made safe for output file names
@@ -504,7 +545,12 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             f"name = {name!r}: a scenario name names its output files: 1-100 "
             "letters, digits, '_', '-' or '.', not starting with '.'"
         )
-    desc = _string(d.get("description", ""), "description")
+    return name
+
+
+def _engines(d, source) -> dict:
+    """The real engine (definition path, effects, scatter seed) and the onboard model's, with
+    the real engine's architecture (``arch``)."""
     engine = None
     if "engine" in d:
         engine = _engine_path(_string(d["engine"], "engine"), source)
@@ -542,20 +588,32 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             f"onboard.engine: its health modifiers ({', '.join(onboard_arch.health_names)}) "
             f"are not the real engine's ({', '.join(arch.health_names)})"
         )
-    HEALTH_NAMES = arch.health_names
+    return {
+        "engine": engine,
+        "real_effects": real_fx,
+        "scatter_seed": serial,
+        "onboard_engine": onboard,
+        "onboard_effects": onboard_fx,
+        "arch": arch,
+    }
 
+
+def _control(d) -> tuple:
+    """control.mode, control.thrust_signal, control.law."""
     ctl = _table(d, "control", "control")
     _unknown(ctl, _CONTROL, "control")
     mode = _string(ctl.get("mode", "speed"), "control.mode", MODES)
     signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal")
-    from ..control.baseline import LAWS
-
     law = _string(ctl.get("law", "paper"), "control.law", LAWS)
     if mode == "fuel" and "law" in ctl:
         raise ScenarioError(
             "control.law is a setting of the speed and thrust modes; mode 'fuel' has no control law"
         )
 
+    return mode, signal, law
+
+
+def _profiles(d, mode, duration) -> dict:
     prof = _table(d, "profiles", "profiles")
     _unknown(prof, set(_PROFILES), "profiles")
     p = {
@@ -573,6 +631,10 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             if k in p:
                 raise ScenarioError(f"profiles.{k} is only allowed with control.mode = 'fuel'")
 
+    return p
+
+
+def _health(d, HEALTH_NAMES, duration) -> HealthProfile:
     ht = _table(d, "health", "health")
     _unknown(ht, _HEALTH, "health")
     initial = _table(ht, "initial", "health.initial")
@@ -585,25 +647,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     events = ht.get("events", [])
     if not isinstance(events, list):
         raise ScenarioError("health.events must be an array of tables ([[health.events]])")
-    evs = []
-    for i, e in enumerate(events):
-        w = f"health.events[{i}]"
-        if not isinstance(e, dict):
-            raise ScenarioError(f"{w} must be a table")
-        _unknown(e, _EVENT, w)
-        for req in ("name", "t_s", "delta"):
-            if req not in e:
-                raise ScenarioError(f"{w}.{req} is required")
-        nm = _string(e["name"], f"{w}.name", HEALTH_NAMES)
-        kind = _string(e.get("kind", "step"), f"{w}.kind", EVENT_KINDS)
-        t = _number(e["t_s"], f"{w}.t_s", 0.0, duration)
-        delta = _number(e["delta"], f"{w}.delta", -HEALTH_LIMIT, HEALTH_LIMIT)
-        dur = _number(e.get("duration_s", 0.0), f"{w}.duration_s", 0.0, 3600.0)
-        if kind == "ramp" and dur <= 0:
-            raise ScenarioError(f"{w}.duration_s must be > 0 for a ramp")
-        if kind == "step" and dur != 0:
-            raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
-        evs.append(HealthEvent(nm, kind, t, delta, dur))
+    evs = [_event(e, i, HEALTH_NAMES, duration) for i, e in enumerate(events)]
     hprof = HealthProfile({k: float(v) for k, v in initial.items()}, tuple(evs), HEALTH_NAMES)
     # the cumulative health must stay in range over the run
     total = dict(hprof.initial)
@@ -615,6 +659,30 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
                 f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]"
             )
 
+    return hprof
+
+
+def _event(e, i, HEALTH_NAMES, duration) -> HealthEvent:
+    w = f"health.events[{i}]"
+    if not isinstance(e, dict):
+        raise ScenarioError(f"{w} must be a table")
+    _unknown(e, _EVENT, w)
+    for req in ("name", "t_s", "delta"):
+        if req not in e:
+            raise ScenarioError(f"{w}.{req} is required")
+    nm = _string(e["name"], f"{w}.name", HEALTH_NAMES)
+    kind = _string(e.get("kind", "step"), f"{w}.kind", EVENT_KINDS)
+    t = _number(e["t_s"], f"{w}.t_s", 0.0, duration)
+    delta = _number(e["delta"], f"{w}.delta", -HEALTH_LIMIT, HEALTH_LIMIT)
+    dur = _number(e.get("duration_s", 0.0), f"{w}.duration_s", 0.0, 3600.0)
+    if kind == "ramp" and dur <= 0:
+        raise ScenarioError(f"{w}.duration_s must be > 0 for a ramp")
+    if kind == "step" and dur != 0:
+        raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
+    return HealthEvent(nm, kind, t, delta, dur)
+
+
+def _sensors(d, arch, duration) -> SensorConfig:
     st = _table(d, "sensors", "sensors")
     _unknown(st, _SENSORS, "sensors")
     ctrl_sensors = list(dict.fromkeys(control_signals(arch)))
@@ -642,26 +710,31 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     faults = st.get("faults", [])
     if not isinstance(faults, list) or not all(isinstance(f, dict) for f in faults):
         raise ScenarioError("sensors.faults must be an array of tables ([[sensors.faults]])")
-    fl = []
-    for i, f in enumerate(faults):
-        where = f"sensors.faults[{i}]"
-        _unknown(f, _FAULT, where)
-        for key in ("sensor", "kind", "t_s"):
-            if key not in f:
-                raise ScenarioError(f"{where}.{key} is missing")
-        sname = _string(f["sensor"], f"{where}.sensor")
-        if sname not in names and sname not in ctrl_sensors:
-            raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
-        kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
-        t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
-        value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
-        dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
-        fl.append(SensorFault(sname, kind, t_s, value, dur))
+    fl = [_fault(f, i, names, ctrl_sensors, duration) for i, f in enumerate(faults)]
     scfg = SensorConfig(
         tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()}, tuple(fl)
     )
 
-    est = _estimators(d.get("estimators", []), HEALTH_NAMES)
+    return scfg
+
+
+def _fault(f, i, names, ctrl_sensors, duration) -> SensorFault:
+    where = f"sensors.faults[{i}]"
+    _unknown(f, _FAULT, where)
+    for key in ("sensor", "kind", "t_s"):
+        if key not in f:
+            raise ScenarioError(f"{where}.{key} is missing")
+    sname = _string(f["sensor"], f"{where}.sensor")
+    if sname not in names and sname not in ctrl_sensors:
+        raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
+    kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
+    t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
+    value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
+    dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
+    return SensorFault(sname, kind, t_s, value, dur)
+
+
+def _check_thrust_signal(signal, mode, est) -> None:
     if signal != "true" and signal not in {e.name for e in est}:
         raise ScenarioError(
             f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
@@ -671,32 +744,6 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         raise ScenarioError(
             "control.thrust_signal names an estimator: that needs control.mode = 'thrust'"
         )
-
-    return Scenario(
-        name=name,
-        duration_s=duration,
-        dt_s=dt,
-        substeps=sub,
-        description=desc,
-        mode=mode,
-        thrust_signal=signal,
-        law=law,
-        pla=p.get("pla_deg", Profile.constant(70.0)),
-        alt=p.get("alt_m", Profile.constant(0.0)),
-        mach=p.get("mach", Profile.constant(0.0)),
-        dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
-        wf=p.get("wf_kg_s"),
-        a8=p.get("a8_m2"),
-        health=hprof,
-        sensors=scfg,
-        estimators=tuple(est),
-        source=source,
-        engine=engine,
-        real_effects=real_fx,
-        scatter_seed=serial,
-        onboard_engine=onboard,
-        onboard_effects=onboard_fx,
-    )
 
 
 def _engine_path(engine: str, source: str) -> str:
@@ -789,46 +836,54 @@ def retarget(sc: Scenario, engine) -> Scenario:
     ``comp_eff``, ``lpt_eff`` -> ``turb_eff`` on the turbojet); the rest are dropped. Sensors that
     the engine does not have are replaced by its control signals; estimator tuners it does not have
     by its default (every efficiency, at most as many as sensors)."""
-    from dataclasses import replace
-    from ..sensors import SensorError
-
     names = tuple(engine.health_names)
-    free = [n for n in names if n.endswith("_eff")]
-    used = [n for n in list(sc.health.initial) + [e.name for e in sc.health.events] if n in names]
-    free = [n for n in free if n not in used]
+    sensors = _retarget_sensors(sc.sensors, engine)
+    effs = tuple(n for n in names if n.endswith("_eff"))[: len(sensors.names)]
+    ests = tuple(
+        e
+        if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
+        else dataclasses.replace(e, tuners=effs)
+        for e in sc.estimators
+    )
+    health = _retarget_health(sc.health, names)
+    return dataclasses.replace(sc, health=health, sensors=sensors, estimators=ests)
+
+
+def _retarget_health(h: HealthProfile, names: tuple) -> HealthProfile:
+    """The health profile on the modifiers ``names`` (see :func:`retarget`)."""
+    seen = list(h.initial) + [e.name for e in h.events]
+    used = [n for n in seen if n in names]
+    free = [n for n in names if n.endswith("_eff") and n not in used]
     mapping = {}
-    for n in list(sc.health.initial) + [e.name for e in sc.health.events]:
-        if n in names or n in mapping:
-            continue
-        mapping[n] = free.pop(0) if free else None
-    move = lambda n: n if n in names else mapping.get(n)  # noqa: E731
-    initial = {move(k): v for k, v in sc.health.initial.items() if move(k)}
-    events = tuple(replace(e, name=move(e.name)) for e in sc.health.events if move(e.name))
-    health = HealthProfile(initial, events, names)
-    ctrl = list(dict.fromkeys(control_signals(engine)))
+    for n in seen:
+        if n not in names and n not in mapping:
+            mapping[n] = free.pop(0) if free else None
+
+    def move(n):
+        return n if n in names else mapping.get(n)
+
+    initial = {move(k): v for k, v in h.initial.items() if move(k)}
+    events = tuple(dataclasses.replace(e, name=move(e.name)) for e in h.events if move(e.name))
+    return HealthProfile(initial, events, names)
+
+
+def _retarget_sensors(cfg: SensorConfig, engine) -> SensorConfig:
+    """The sensors the engine has, completed by its control signals where some are missing."""
     sens = []
-    for n in sc.sensors.names:
+    for n in cfg.names:
         try:
             resolve(n, engine.arch)
             sens.append(n)
         except SensorError:
             pass
-    sens = sens + [n for n in ctrl if n not in sens] if len(sens) < len(sc.sensors.names) else sens
-    faults = tuple(f for f in sc.sensors.faults if f.sensor in sens)
-    sensors = replace(
-        sc.sensors,
+    if len(sens) < len(cfg.names):
+        sens += [n for n in dict.fromkeys(control_signals(engine)) if n not in sens]
+    return dataclasses.replace(
+        cfg,
         names=tuple(sens),
-        faults=faults,
-        quantum={k: v for k, v in sc.sensors.quantum.items() if k in sens},
+        faults=tuple(f for f in cfg.faults if f.sensor in sens),
+        quantum={k: v for k, v in cfg.quantum.items() if k in sens},
     )
-    effs = tuple(n for n in names if n.endswith("_eff"))[: len(sens)]
-    ests = tuple(
-        e
-        if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
-        else replace(e, tuners=effs)
-        for e in sc.estimators
-    )
-    return replace(sc, health=health, sensors=sensors, estimators=ests)
 
 
 __all__ = [
