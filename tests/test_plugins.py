@@ -143,6 +143,8 @@ def test_register_makes_a_kind_usable_from_scenarios(compiled_on_path):
         sc = parse_scenario({"name": "r", "duration_s": 1.0, "estimators": [{"kind": "ITC"}]})
         assert sc.estimators[0].kind == "ITC" and sc.estimators[0].name == "ITC"
         with pytest.raises(ScenarioError, match=r"estimators\[0\]\.gain = 0.0 is outside"):
-            parse_scenario({"name": "r", "estimators": [{"kind": "ITC", "gain": 0.0}]})
+            parse_scenario(
+                {"name": "r", "duration_s": 1.0, "estimators": [{"kind": "ITC", "gain": 0.0}]}
+            )
     finally:
         _REGISTRY.pop("ITC")

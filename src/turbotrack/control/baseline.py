@@ -308,7 +308,6 @@ class SpeedController:
             wfab_full = s6["W_kg_s"] * CP_MIXED * (t7_max - s6["Tt_K"]) / (ab_eff * lhv)
             self.r_ab = wfab_full / dp.output(self.sig_p3)
             self.k_a8 = math.sqrt(t7_max / s6["Tt_K"]) - 1.0
-        self.params = self._params()
         self.state = np.full(CONTROL_STATE.width, np.nan)
         self.reset(self.Wfd)
 
@@ -363,7 +362,9 @@ class SpeedController:
         return a8_schedule(pla, self.A8d, self.a8_open_at_idle) * (1.0 + self.k_a8 * ab)
 
     def reset(self, wf: float) -> None:
-        """Start from a fuel flow wf [kg/s] (a trim) with no loop history (bumpless)."""
+        """Start from a fuel flow wf [kg/s] (a trim) with no loop history (bumpless); the
+        compiled step's parameters rebuilt from the attributes (gains, limits, schedule)."""
+        self.params = self._params()
         S = CONTROL_STATE
         self.state[:] = np.nan
         self.state[S.wf] = float(wf)
