@@ -35,8 +35,7 @@ import numpy as np
 
 from .design import fc_array
 from . import tstep as T
-from .tstep_ptr import step as _step
-from .soak import advance_metal
+from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, eng_step
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, TransientError, TransientSurgeError
@@ -92,7 +91,9 @@ class TransientEngine:
         self._mb = d.mb
         self._tab = a.tab
         self._ix = T.index_lists(a)
-        self._info = np.zeros(2, dtype=np.int64)  # iterations, evaluations of the last step
+        self._info = np.zeros(INFO.width)  # the last step's details (layout INFO)
+        self._table = None  # this engine as compiled code steps it (engine_tables)
+        self._table_of = None  # the buffer and floats it was built on
         nx, nf = len(a.variables), len(a.algebraic_slots)
         pslots = [s.xo for s in a.shafts] + [
             i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
@@ -105,19 +106,12 @@ class TransientEngine:
         fb = np.zeros(off[-1])
         fb[: len(sizes)] = sizes
         self._fb = fb
-        (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, *rest) = off
-        self._N = fb[o_n : o_n + nsh]
-        self._x = fb[o_x : o_x + nx]
-        self._u = fb[o_u : o_u + nact]
-        self._fc = fb[o_fc : o_fc + 6]
-        self._hp = fb[o_hp : o_hp + nhp]
-        self._out = fb[o_out : o_out + a.n_out]
-        self._flags = fb[rest[5] : rest[5] + 3]
+        self._views(fb)
         alg = a.algebraic_slots
-        fb[o_xs : o_xs + nf] = engine.xscale[alg]
-        fb[o_xl : o_xl + nf] = engine.xlo[alg]
-        fb[o_xh : o_xh + nf] = engine.xhi[alg]
-        fb[o_ps : o_ps + len(pslots)] = engine.xscale[pslots]
+        fb[off[FBO.xscale] : off[FBO.xscale] + nf] = engine.xscale[alg]
+        fb[off[FBO.xlo] : off[FBO.xlo] + nf] = engine.xlo[alg]
+        fb[off[FBO.xhi] : off[FBO.xhi] + nf] = engine.xhi[alg]
+        fb[off[FBO.pscale] : off[FBO.pscale] + len(pslots)] = engine.xscale[pslots]
         self._act = {n: i for i, n in enumerate(a.actuator_names)}
         self._x[:] = point.x
         self._N[:] = point.x[a.speed_slots]
@@ -125,7 +119,8 @@ class TransientEngine:
         self._fc[:] = point.fc
         self._hp[:] = health_vector(point.health, a.health_names)
         self._out[:] = point.out
-        self._fc_key = (point.alt_m, point.mach, point.dT_K)
+        # the compiled step's floats (layout EF: step, tolerance, time, flight key)
+        self.floats = np.array([self.dt, self.tol, 0.0, point.alt_m, point.mach, point.dT_K])
         # heat soak (turbotrack.engine.soak): (x slot of T_metal, out slot of the gas temperature,
         # out slot of the time constant); the metal starts in equilibrium with the trimmed gas
         self._soak = [
@@ -136,21 +131,73 @@ class TransientEngine:
         for so, tg, _ in self._soak:
             self._x[so] = self._out[tg] if point.x[so] <= 0.0 else point.x[so]
         if self._soak:
-            self._flags[2] = 0.0
+            self._flags[FB_FLAGS.converged] = 0.0
         # surge lines: (compressor, R-line slot in out, R-line of the surge line)
         self._surge = [
-            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + 4]))
+            (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + e.kind.prm.index("r_stall")]))
             for e in a.elements_of("compressor")
         ]
-        self.t = 0.0
         self.last_iterations = 0
         self.last_evaluations = 0
+
+    def _views(self, fb):
+        """N, x, u, fc, hp, out and the flags as views of the buffer fb."""
+        a = self.arch
+        off = T.offsets(*(int(v) for v in fb[:7]))
+        sizes = {"N": len(a.shafts), "x": len(a.variables), "u": len(a.actuator_slots)}
+        sizes.update(fc=6, hp=len(a.health_names), out=a.n_out, flags=FB_FLAGS.width)
+        self._fb = fb
+        for name, size in sizes.items():
+            o = off[getattr(FBO, name)]
+            setattr(self, "_" + name, fb[o : o + size])
+
+    # ------------------------------------------------------------------ the compiled state
+    @property
+    def buffer(self) -> np.ndarray:
+        """The compiled step's state (one flat buffer; N, x, u, fc, hp, out are views of it)."""
+        return self._fb
+
+    @property
+    def tables(self) -> tuple:
+        """What the compiled step reads besides the buffer: (map blocks, element table, index
+        lists)."""
+        return self._mb, self._tab, self._ix
+
+    @property
+    def soak_slots(self) -> list:
+        """Heat soak: (x slot of a metal temperature, out slot of its gas temperature, out slot
+        of its time constant) per soaked element."""
+        return list(self._soak)
+
+    @property
+    def surge_lines(self) -> list:
+        """(compressor, out slot of its R-line, the R-line of its surge line) per compressor."""
+        return list(self._surge)
+
+    def adopt(self, buf: np.ndarray) -> None:
+        """Move the state into ``buf`` (a float64 array of the buffer's size, e.g. a slice of a
+        run's concatenated buffers) and keep it there: the engine's arrays become views of it,
+        so a compiled loop that steps ``buf`` steps this engine."""
+        buf[:] = self._fb
+        self._views(buf)
+
+    def adopt_floats(self, row: np.ndarray) -> None:
+        """Move the time and flight key (layout EF) into ``row`` (a row of a run's engine
+        floats) and keep them there."""
+        row[:] = self.floats
+        self.floats = row
+
+    t = property(
+        lambda self: float(self.floats[EF.t]),
+        lambda self, v: self.floats.__setitem__(EF.t, v),
+        doc="Simulated time [s].",
+    )
 
     # the public state arrays: views into the step's buffer (assigning copies into it)
     def _setter(name):
         def fset(self, value):
             getattr(self, name)[:] = value
-            self._flags[2] = 0.0  # x/out no longer known to be a converged solution
+            self._flags[FB_FLAGS.converged] = 0.0  # x/out no longer a converged solution
 
         return fset
 
@@ -206,9 +253,9 @@ class TransientEngine:
     def set_flight_condition(self, alt_m: float, mach: float, dT_K: float = 0.0) -> None:
         """Set the flight condition (H [m], Ma [-], ISA offset [K]); rebuilt only on change."""
         key = (float(alt_m), float(mach), float(dT_K))
-        if key != self._fc_key:
+        if key != self.flight:
             self.fc[:] = fc_array(flight_condition(*key))
-            self._fc_key = key
+            self.floats[EF.alt : EF.dT + 1] = key
 
     def set_health(self, health) -> None:
         """Set the health modifiers (a mapping name -> value or a vector in ``health_names``)."""
@@ -223,7 +270,7 @@ class TransientEngine:
     @property
     def flight(self) -> tuple:
         """(alt_m, mach, dT_K) of the current flight condition."""
-        return self._fc_key
+        return tuple(float(v) for v in self.floats[EF.alt : EF.dT + 1])
 
     # ------------------------------------------------------------------ state
     @property
@@ -247,7 +294,7 @@ class TransientEngine:
 
     def where(self) -> dict:
         """The current flight condition, speeds and inputs (for diagnostics)."""
-        alt, mach, dT = self._fc_key
+        alt, mach, dT = self.flight
         w = {"alt_m": alt, "mach": mach, "dT_K": dT}
         for sh, n in zip(self.arch.shafts, self.N):
             w[f"{sh.speed}_rpm"] = float(n)
@@ -275,29 +322,27 @@ class TransientEngine:
         """
         h = self.dt if dt is None else float(dt)
         info = self._info
-        st = _step(
-            self._fb, self._mb, self._tab, self._ix, h, self.substeps, self.tol, self.maxit, info
-        )
-        it, nev = int(info[0]), int(info[1])
-        if st != 0:
+        self.floats[EF.dt] = h
+        try:
+            st = eng_step(self._own_table(), 0, info)
+        finally:
+            self.floats[EF.dt] = self.dt
+        if st != 0 and st != SURGE:
             # the compiled step has restored N, x and out to the last good state
             raise self.step_error(st)
-        self.last_iterations = it
-        self.last_evaluations = nev
-        out = self._out
-        if self._soak:
-            # the metal temperatures over the step (operator splitting: the gas path was
-            # integrated at the metal temperatures of the step's start, the metal now follows
-            # the gas of the step's end; the next step's first stage reuses this step's
-            # converged solution, an O(dt / tau) lag of the heat flux, tau >= 0.5 s)
-            x = self._x
-            for so, tg, tau in self._soak:
-                x[so] = advance_metal(x[so], out[tg], out[tau], h)
-        for j, (_, slot, stall) in enumerate(self._surge):
-            if out[slot] < stall:
-                raise self.surge_error(j)
-        self.t += h
-        return it
+        self.last_iterations = int(info[INFO.iterations])
+        self.last_evaluations = int(info[INFO.evaluations])
+        if st == SURGE:  # the step is kept: the state is the surge point
+            raise self.surge_error(int(info[INFO.extra]))
+        return self.last_iterations  # the step advanced t (floats)
+
+    def _own_table(self):
+        """This engine alone as compiled code steps it (engine_tables' G, on its own buffer
+        and floats)."""
+        if self._table is None or self._table_of != (id(self._fb), id(self.floats)):
+            self._table = engine_tables([self], adopt=False)
+            self._table_of = (id(self._fb), id(self.floats))
+        return self._table
 
     def step_error(self, st: int) -> TransientError:
         """The error of a failed step with solver status ``st`` (the state at the last good
@@ -329,6 +374,54 @@ class TransientEngine:
             why,
             6,
         )
+
+
+def engine_tables(sims, adopt: bool = True) -> tuple:
+    """The engines ``sims`` (TransientEngine) as compiled code steps them:
+    ``(its, EN, EF, FB, MB, TAB, IX, ETAB, ESTALL)`` (layouts :data:`EN`, :data:`EF`; ``its`` the
+    int64[2] of a step's iterations and evaluations). Each engine adopts its slice of the
+    concatenated buffer FB: stepping FB steps the engines. Their times and flight keys are
+    in EF, which each engine adopts too (its ``t`` and ``flight`` are EF's)."""
+    ENT = np.zeros((len(sims), EN.width), dtype=np.int64)
+    EFT = np.zeros((len(sims), EF.width))
+    parts, etab, estall = [[], [], [], []], [], []
+    o = [0, 0, 0, 0]
+    for e, s in enumerate(sims):
+        for j, arr in enumerate((s.buffer, *s.tables)):
+            ENT[e, (EN.fb, EN.mb, EN.tab, EN.ix)[j]] = o[j]
+            ENT[e, (EN.nfb, EN.nmb, EN.ntab, EN.nix)[j]] = arr.size
+            o[j] += arr.size
+            parts[j].append(arr)
+        ENT[e, EN.substeps], ENT[e, EN.maxit] = s.substeps, s.maxit
+        ENT[e, EN.soak], ENT[e, EN.nsoak] = len(etab), len(s.soak_slots)
+        for so, tg, tau in s.soak_slots:  # layout SOAK
+            etab += [so, tg, tau]
+            estall += [0.0] * SOAK.width
+        ENT[e, EN.surge], ENT[e, EN.nsurge] = len(etab), len(s.surge_lines)
+        for _, slot, stall in s.surge_lines:
+            etab.append(slot)
+            estall.append(stall)
+        ENT[e, EN.fn] = s.arch.slot("Fn")
+        EFT[e] = s.floats
+    if adopt:
+        FB = np.concatenate(parts[0])
+        for e, s in enumerate(sims):
+            s.adopt(FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]])
+            s.adopt_floats(EFT[e])
+    else:  # one engine, on its own buffer and floats
+        FB = sims[0].buffer
+        EFT = sims[0].floats.reshape(1, EF.width)
+    return (
+        np.zeros(ITS.width, dtype=np.int64),
+        ENT,
+        EFT,
+        FB,
+        np.concatenate(parts[1]),
+        np.concatenate(parts[2]).astype(np.int64),
+        np.concatenate(parts[3]).astype(np.int64),
+        np.array(etab, dtype=np.int64),
+        np.array(estall, dtype=np.float64),
+    )
 
 
 EngineSimulator = TransientEngine

@@ -81,6 +81,7 @@ Any unknown key, wrong type or value out of range raises :class:`ScenarioError` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -91,10 +92,12 @@ from pathlib import Path
 import numpy as np
 
 from ..atmosphere import ALT_RANGE, MACH_RANGE
-from ..control.baseline import control_signals
+from ..control.baseline import LAWS, control_signals
 from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..errors import EngineDefinitionError
 from ..errors import ScenarioError, TurbotrackError
+from ..estimation.base import estimator_class, estimator_names, registered_classes
+from ..estimation.schema import Setting, arguments, owners, schema_of
 from ..health import HEALTH_LIMIT
 from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
@@ -102,15 +105,10 @@ from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
 
 MODES = ("speed", "thrust", "fuel")
 THRUST_SIGNALS = ("true",)
-ESTIMATOR_KINDS = ("KTF", "CTF", "EKF")
-_ESTIMATOR_KEYS = {
+#: the keys every estimator takes (its own settings: its class's ``settings`` schema)
+_COMMON_KEYS = {
     "kind",
     "name",
-    "mode",
-    "design",
-    "q",
-    "r",
-    "bounds",
     "tuners",
     "design_point",
     "fault_limit",
@@ -118,8 +116,11 @@ _ESTIMATOR_KEYS = {
     "diverge_persist_s",
     "prior_std",
     "onboard_effects",
-    "state",
-    "relin_s",
+}
+_COMMON = {
+    "fault_limit": Setting("float", 0.0, 0.5, "-", default=0.02),
+    "fault_persist_s": Setting("float", 0.0, 10.0, "s", default=0.06),
+    "diverge_persist_s": Setting("float", 0.0, 10.0, "s", default=1.0),
 }
 
 
@@ -146,7 +147,8 @@ class EstimatorConfig:
     options: tuple = ()  # a plug-in's own settings: ((key, value), ...), passed through
 
     def settings(self) -> dict:
-        """Keyword arguments of the estimator's constructor."""
+        """Keyword arguments of the estimator's constructor: the common ones, then those of its
+        class's settings schema (kept in this record's fields), then a plug-in's own options."""
         kw = {
             "tuners": self.tuners,
             "name": self.name,
@@ -154,41 +156,15 @@ class EstimatorConfig:
             "fault_persist_s": self.fault_persist_s,
             "diverge_persist_s": self.diverge_persist_s,
         }
-        if is_plugin(self.kind):
-            kw.update(_thaw(self.options))
-            return kw
-        if self.kind == "KTF":
-            kw.update(mode=self.mode, design=self.design)
-        else:
-            kw["bounds"] = self.bounds
-        if self.kind == "CTF":
-            kw["state"] = self.state
-        if self.kind == "EKF":
-            kw["relin_s"] = self.relin_s
-        if kind_is_kalman(self.kind):
-            if self.q is not None:
-                kw["Q"] = self.q
-            if self.r is not None:
-                kw["R"] = self.r
-        else:
-            if self.q is not None:
-                kw["q_e"] = self.q
-            if self.r is not None:
-                kw["R"] = self.r
+        schema = schema_of(estimator_class(self.kind))
+        kw.update(
+            arguments(schema, {k: getattr(self, s.field) for k, s in schema.items() if s.field})
+        )
+        kw.update(_thaw(self.options))
         return kw
 
 
 _PLUGIN = re.compile(r"[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*")
-_PLUGIN_KEYS = {
-    "kind",
-    "name",
-    "tuners",
-    "design_point",
-    "fault_limit",
-    "fault_persist_s",
-    "diverge_persist_s",
-    "onboard_effects",
-}
 
 
 def is_plugin(kind: str) -> bool:
@@ -216,142 +192,110 @@ def _thaw(options) -> dict:
     return {k: _thaw_value(v) for k, v in options}
 
 
-def kind_is_kalman(kind: str) -> bool:
-    """KTF and EKF take Q, R (q, r in a scenario); the CTF takes the error weight q_e."""
-    return kind in ("KTF", "EKF")
-
-
 def _estimators(est, health_names) -> tuple:
     if not isinstance(est, list) or not all(isinstance(e, dict) for e in est):
         raise ScenarioError("estimators must be an array of tables ([[estimators]])")
     out, names = [], set()
     for i, e in enumerate(est):
-        where = f"estimators[{i}]"
-        if "kind" not in e:
-            raise ScenarioError(
-                f"{where}.kind is missing (one of {', '.join(ESTIMATOR_KINDS)}, "
-                "or a class by import path, 'package.module:ClassName')"
-            )
-        if isinstance(e["kind"], str) and is_plugin(e["kind"]):
-            out.append(_plugin(e, where, health_names, names))
-            continue
-        _unknown(e, _ESTIMATOR_KEYS, where)
-        if not isinstance(e["kind"], str) or e["kind"] not in ESTIMATOR_KINDS:
-            raise ScenarioError(
-                f"{where}.kind = {e['kind']!r} is not one of "
-                f"{', '.join(ESTIMATOR_KINDS)} nor a class by import path "
-                "('package.module:ClassName')"
-            )
-        kind = e["kind"]
-        name = _string(e.get("name", kind), f"{where}.name")
-        if name in names or name == "true":
-            raise ScenarioError(f"{where}.name = {name!r} is not unique")
-        names.add(name)
-        kw = {"kind": kind, "name": name}
-        if kind == "KTF":
-            kw["mode"] = _string(e.get("mode", "indirect"), f"{where}.mode", ("indirect", "direct"))
-            kw["design"] = _string(
-                e.get("design", "continuous"), f"{where}.design", ("continuous", "discrete")
-            )
-            if "bounds" in e:
-                raise ScenarioError(
-                    f"{where}.bounds is a CTF and EKF setting: the KTF does not "
-                    "clip its tuners (remove it, or use kind = 'CTF' or 'EKF')"
-                )
-        else:
-            for k in ("mode", "design"):
-                if k in e:
-                    raise ScenarioError(f"{where}.{k} is a KTF setting, not a {kind} one")
-            b = e.get("bounds", [-0.1, 0.1] if kind == "CTF" else [-0.2, 0.2])
-            if not isinstance(b, list) or len(b) != 2:
-                raise ScenarioError(f"{where}.bounds must be [lo, hi]")
-            lo = _number(b[0], f"{where}.bounds[0]", -0.5, 0.0, lo_open=False)
-            hi = _number(b[1], f"{where}.bounds[1]", 0.0, 0.5)
-            if not (lo < 0.0 < hi):
-                raise ScenarioError(f"{where}.bounds = {b!r}: need lo < 0 < hi")
-            kw["bounds"] = (lo, hi)
-        for k, owner in (("state", "CTF"), ("relin_s", "EKF")):
-            if k in e and kind != owner:
-                art = "an" if owner == "EKF" else "a"
-                raise ScenarioError(f"{where}.{k} is {art} {owner} setting, not a {kind} one")
-        if "state" in e:
-            kw["state"] = _string(e["state"], f"{where}.state", ("internal", "model"))
-        if "relin_s" in e:
-            kw["relin_s"] = _number(e["relin_s"], f"{where}.relin_s", 0.0, 3600.0, lo_open=False)
-        if "q" in e:
-            kw["q"] = _number(e["q"], f"{where}.q", 0.0, 1e12, lo_open=True)
-        if "r" in e:
-            kw["r"] = _number(e["r"], f"{where}.r", 0.0, 1e12, lo_open=True)
-        if e.get("tuners") == "optimal":
-            if kind == "EKF":
-                raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
-            kw["tuners"] = ("optimal",)
-            kw["prior_std"] = _number(
-                e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2, lo_open=True
-            )
-        elif "prior_std" in e:
-            raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
-        elif "tuners" in e:
-            t = e["tuners"]
-            if not isinstance(t, list) or not t:
-                raise ScenarioError(
-                    f"{where}.tuners must be 'optimal' or a non-empty list of health names"
-                )
-            for j, n in enumerate(t):
-                _string(n, f"{where}.tuners[{j}]", health_names)
-            kw["tuners"] = tuple(t)
-        kw["design_point"] = _string(
-            e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
-        )
-        kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-        kw["fault_persist_s"] = _number(
-            e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
-        )
-        kw["diverge_persist_s"] = _number(
-            e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
-        )
-        if "onboard_effects" in e:
-            kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
-        out.append(EstimatorConfig(**kw))
+        out.append(_estimator(e, f"estimators[{i}]", health_names, names))
     return tuple(out)
 
 
-def _plugin(e, where, health_names, names) -> EstimatorConfig:
-    """A user's estimator: the class is imported now (a clear error if it cannot be); the keys
-    other than the common ones are its own settings, passed to its constructor."""
-    from ..estimation.base import load_plugin
-
+def _estimator(e, where, health_names, names) -> EstimatorConfig:
+    """One [[estimators]] table: the kind (registered, or a class by import path), the common
+    keys, then the settings its class declares (checked from the schema); a plug-in that
+    declares none gets its other keys passed through to its constructor."""
+    cls = _kind_class(e, where)
     kind = e["kind"]
-    try:
-        load_plugin(kind)
-    except TurbotrackError as exc:
-        raise ScenarioError(f"{where}.kind: {exc}") from None
-    name = _string(e.get("name", kind.rsplit(":", 1)[1]), f"{where}.name")
+    schema = schema_of(cls)
+    plugin = is_plugin(kind)
+    if not plugin or schema:
+        _unknown_setting(e, schema, where, kind)
+    default = kind.rsplit(":", 1)[1] if plugin else kind
+    name = _string(e.get("name", default), f"{where}.name")
     if name in names or name == "true":
         raise ScenarioError(f"{where}.name = {name!r} is not unique")
     names.add(name)
-    kw = {"kind": kind, "name": name}
-    if "tuners" in e:
+    kw = {"kind": kind, "name": name, **_common(e, where, health_names, cls)}
+    own = {}
+    for k, st in schema.items():
+        v = st.check(e[k], f"{where}.{k}", ScenarioError) if k in e else st.default
+        if st.field:
+            if v is not None:
+                kw[st.field] = v
+        elif k in e:
+            own[k] = v
+    rest = own if schema or not plugin else {k: v for k, v in e.items() if k not in _COMMON_KEYS}
+    kw["options"] = tuple((k, _freeze(v)) for k, v in rest.items())
+    return EstimatorConfig(**kw)
+
+
+def _kind_class(e, where):
+    """The estimator class of the table's kind (a plug-in's imported now: a clear error if it
+    cannot be)."""
+    known = ", ".join(estimator_names())
+    if "kind" not in e:
+        raise ScenarioError(
+            f"{where}.kind is missing (one of {known}, "
+            "or a class by import path, 'package.module:ClassName')"
+        )
+    kind = e["kind"]
+    if not isinstance(kind, str) or not (is_plugin(kind) or kind in estimator_names()):
+        raise ScenarioError(
+            f"{where}.kind = {kind!r} is not one of {known} nor a class by import path "
+            "('package.module:ClassName')"
+        )
+    try:
+        return estimator_class(kind)
+    except TurbotrackError as exc:
+        raise ScenarioError(f"{where}.kind: {exc}") from None
+
+
+def _unknown_setting(e, schema, where, kind):
+    """A key that is neither common nor this kind's: whose setting it is, or unknown."""
+    for k in e:
+        if k in _COMMON_KEYS or k in schema:
+            continue
+        who = [o for o in owners(k, registered_classes()) if o != kind]
+        if who:
+            art = "an" if who[0][0] in "AEFHILMNORSX" else "a"
+            raise ScenarioError(
+                f"{where}.{k} is {art} {' and '.join(who)} setting, not a {kind} one"
+            )
+        allowed = sorted(_COMMON_KEYS | set(schema))
+        raise ScenarioError(f"unknown key {where}.{k} (allowed: {', '.join(allowed)})")
+
+
+def _common(e, where, health_names, cls) -> dict:
+    """The keys every estimator takes: tuners (or 'optimal' with prior_std), design point,
+    screening and divergence times, onboard effects."""
+    kw = {}
+    if e.get("tuners") == "optimal":
+        if not getattr(cls, "takes_optimal_tuners", False):
+            raise ScenarioError(f"{where}.tuners = 'optimal' is for the KTF and the CTF")
+        kw["tuners"] = ("optimal",)
+        kw["prior_std"] = _number(
+            e.get("prior_std", 0.02), f"{where}.prior_std", 0.0, 0.2, lo_open=True
+        )
+    elif "prior_std" in e:
+        raise ScenarioError(f"{where}.prior_std needs tuners = 'optimal'")
+    elif "tuners" in e:
         t = e["tuners"]
         if not isinstance(t, list) or not t:
-            raise ScenarioError(f"{where}.tuners must be a non-empty list of health names")
+            raise ScenarioError(
+                f"{where}.tuners must be 'optimal' or a non-empty list of health names"
+            )
         for j, n in enumerate(t):
             _string(n, f"{where}.tuners[{j}]", health_names)
         kw["tuners"] = tuple(t)
     kw["design_point"] = _string(
         e.get("design_point", "design"), f"{where}.design_point", ("design", "initial")
     )
-    kw["fault_limit"] = _number(e.get("fault_limit", 0.02), f"{where}.fault_limit", 0.0, 0.5)
-    kw["fault_persist_s"] = _number(
-        e.get("fault_persist_s", 0.06), f"{where}.fault_persist_s", 0.0, 10.0
-    )
-    kw["diverge_persist_s"] = _number(
-        e.get("diverge_persist_s", 1.0), f"{where}.diverge_persist_s", 0.0, 10.0
-    )
+    for k, st in _COMMON.items():
+        kw[k] = st.check(e.get(k, st.default), f"{where}.{k}", ScenarioError)
     if "onboard_effects" in e:
         kw["onboard_effects"] = _effects(e["onboard_effects"], f"{where}.onboard_effects")
-    kw["options"] = tuple((k, _freeze(v)) for k, v in e.items() if k not in _PLUGIN_KEYS)
-    return EstimatorConfig(**kw)
+    return kw
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")
@@ -535,6 +479,42 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     _unknown(d, _TOP, "")
     if "duration_s" not in d:
         raise ScenarioError("duration_s is required")
+    duration, dt, sub = _timing(d)
+    name = _scenario_name(d, source)
+    desc = _string(d.get("description", ""), "description")
+    eng = _engines(d, source)
+    arch = eng.pop("arch")
+    mode, signal, law = _control(d)
+    p = _profiles(d, mode, duration)
+    hprof = _health(d, arch.health_names, duration)
+    scfg = _sensors(d, arch, duration)
+    est = _estimators(d.get("estimators", []), arch.health_names)
+    _check_thrust_signal(signal, mode, est)
+    return Scenario(
+        name=name,
+        duration_s=duration,
+        dt_s=dt,
+        substeps=sub,
+        description=desc,
+        mode=mode,
+        thrust_signal=signal,
+        law=law,
+        pla=p.get("pla_deg", Profile.constant(70.0)),
+        alt=p.get("alt_m", Profile.constant(0.0)),
+        mach=p.get("mach", Profile.constant(0.0)),
+        dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
+        wf=p.get("wf_kg_s"),
+        a8=p.get("a8_m2"),
+        health=hprof,
+        sensors=scfg,
+        estimators=tuple(est),
+        source=source,
+        **eng,
+    )
+
+
+def _timing(d) -> tuple:
+    """duration_s, dt_s, substeps."""
     duration = _number(d["duration_s"], "duration_s", 0.0, 3600.0, lo_open=True)
     dt = _number(d.get("dt_s", 0.02), "dt_s", 0.0, 0.1, lo_open=True)
     if duration < dt:
@@ -548,6 +528,10 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     sub = d.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or not 1 <= sub <= 50:
         raise ScenarioError(f"substeps must be an integer in [1, 50], got {sub!r}")
+    return duration, dt, sub
+
+
+def _scenario_name(d, source) -> str:
     if "name" in d:
         name = _string(d["name"], "name")
     else:  # from the file name, made safe for output file names
@@ -557,7 +541,12 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             f"name = {name!r}: a scenario name names its output files: 1-100 "
             "letters, digits, '_', '-' or '.', not starting with '.'"
         )
-    desc = _string(d.get("description", ""), "description")
+    return name
+
+
+def _engines(d, source) -> dict:
+    """The real engine (definition path, effects, scatter seed) and the onboard model's, with
+    the real engine's architecture (``arch``)."""
     engine = None
     if "engine" in d:
         engine = _engine_path(_string(d["engine"], "engine"), source)
@@ -595,20 +584,32 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             f"onboard.engine: its health modifiers ({', '.join(onboard_arch.health_names)}) "
             f"are not the real engine's ({', '.join(arch.health_names)})"
         )
-    HEALTH_NAMES = arch.health_names
+    return {
+        "engine": engine,
+        "real_effects": real_fx,
+        "scatter_seed": serial,
+        "onboard_engine": onboard,
+        "onboard_effects": onboard_fx,
+        "arch": arch,
+    }
 
+
+def _control(d) -> tuple:
+    """control.mode, control.thrust_signal, control.law."""
     ctl = _table(d, "control", "control")
     _unknown(ctl, _CONTROL, "control")
     mode = _string(ctl.get("mode", "speed"), "control.mode", MODES)
     signal = _string(ctl.get("thrust_signal", "true"), "control.thrust_signal")
-    from ..control.baseline import LAWS
-
     law = _string(ctl.get("law", "paper"), "control.law", LAWS)
     if mode == "fuel" and "law" in ctl:
         raise ScenarioError(
             "control.law is a setting of the speed and thrust modes; mode 'fuel' has no control law"
         )
 
+    return mode, signal, law
+
+
+def _profiles(d, mode, duration) -> dict:
     prof = _table(d, "profiles", "profiles")
     _unknown(prof, set(_PROFILES), "profiles")
     p = {
@@ -626,6 +627,10 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
             if k in p:
                 raise ScenarioError(f"profiles.{k} is only allowed with control.mode = 'fuel'")
 
+    return p
+
+
+def _health(d, HEALTH_NAMES, duration) -> HealthProfile:
     ht = _table(d, "health", "health")
     _unknown(ht, _HEALTH, "health")
     initial = _table(ht, "initial", "health.initial")
@@ -638,25 +643,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     events = ht.get("events", [])
     if not isinstance(events, list):
         raise ScenarioError("health.events must be an array of tables ([[health.events]])")
-    evs = []
-    for i, e in enumerate(events):
-        w = f"health.events[{i}]"
-        if not isinstance(e, dict):
-            raise ScenarioError(f"{w} must be a table")
-        _unknown(e, _EVENT, w)
-        for req in ("name", "t_s", "delta"):
-            if req not in e:
-                raise ScenarioError(f"{w}.{req} is required")
-        nm = _string(e["name"], f"{w}.name", HEALTH_NAMES)
-        kind = _string(e.get("kind", "step"), f"{w}.kind", EVENT_KINDS)
-        t = _number(e["t_s"], f"{w}.t_s", 0.0, duration)
-        delta = _number(e["delta"], f"{w}.delta", -HEALTH_LIMIT, HEALTH_LIMIT)
-        dur = _number(e.get("duration_s", 0.0), f"{w}.duration_s", 0.0, 3600.0)
-        if kind == "ramp" and dur <= 0:
-            raise ScenarioError(f"{w}.duration_s must be > 0 for a ramp")
-        if kind == "step" and dur != 0:
-            raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
-        evs.append(HealthEvent(nm, kind, t, delta, dur))
+    evs = [_event(e, i, HEALTH_NAMES, duration) for i, e in enumerate(events)]
     hprof = HealthProfile({k: float(v) for k, v in initial.items()}, tuple(evs), HEALTH_NAMES)
     # the cumulative health must stay in range over the run
     total = dict(hprof.initial)
@@ -668,6 +655,30 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
                 f"[{-HEALTH_LIMIT}, {HEALTH_LIMIT}]"
             )
 
+    return hprof
+
+
+def _event(e, i, HEALTH_NAMES, duration) -> HealthEvent:
+    w = f"health.events[{i}]"
+    if not isinstance(e, dict):
+        raise ScenarioError(f"{w} must be a table")
+    _unknown(e, _EVENT, w)
+    for req in ("name", "t_s", "delta"):
+        if req not in e:
+            raise ScenarioError(f"{w}.{req} is required")
+    nm = _string(e["name"], f"{w}.name", HEALTH_NAMES)
+    kind = _string(e.get("kind", "step"), f"{w}.kind", EVENT_KINDS)
+    t = _number(e["t_s"], f"{w}.t_s", 0.0, duration)
+    delta = _number(e["delta"], f"{w}.delta", -HEALTH_LIMIT, HEALTH_LIMIT)
+    dur = _number(e.get("duration_s", 0.0), f"{w}.duration_s", 0.0, 3600.0)
+    if kind == "ramp" and dur <= 0:
+        raise ScenarioError(f"{w}.duration_s must be > 0 for a ramp")
+    if kind == "step" and dur != 0:
+        raise ScenarioError(f"{w}.duration_s is only meaningful for a ramp")
+    return HealthEvent(nm, kind, t, delta, dur)
+
+
+def _sensors(d, arch, duration) -> SensorConfig:
     st = _table(d, "sensors", "sensors")
     _unknown(st, _SENSORS, "sensors")
     ctrl_sensors = list(dict.fromkeys(control_signals(arch)))
@@ -695,26 +706,31 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     faults = st.get("faults", [])
     if not isinstance(faults, list) or not all(isinstance(f, dict) for f in faults):
         raise ScenarioError("sensors.faults must be an array of tables ([[sensors.faults]])")
-    fl = []
-    for i, f in enumerate(faults):
-        where = f"sensors.faults[{i}]"
-        _unknown(f, _FAULT, where)
-        for key in ("sensor", "kind", "t_s"):
-            if key not in f:
-                raise ScenarioError(f"{where}.{key} is missing")
-        sname = _string(f["sensor"], f"{where}.sensor")
-        if sname not in names and sname not in ctrl_sensors:
-            raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
-        kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
-        t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
-        value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
-        dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
-        fl.append(SensorFault(sname, kind, t_s, value, dur))
+    fl = [_fault(f, i, names, ctrl_sensors, duration) for i, f in enumerate(faults)]
     scfg = SensorConfig(
         tuple(names), noise, amp, seed, lag, {k: float(v) for k, v in quantum.items()}, tuple(fl)
     )
 
-    est = _estimators(d.get("estimators", []), HEALTH_NAMES)
+    return scfg
+
+
+def _fault(f, i, names, ctrl_sensors, duration) -> SensorFault:
+    where = f"sensors.faults[{i}]"
+    _unknown(f, _FAULT, where)
+    for key in ("sensor", "kind", "t_s"):
+        if key not in f:
+            raise ScenarioError(f"{where}.{key} is missing")
+    sname = _string(f["sensor"], f"{where}.sensor")
+    if sname not in names and sname not in ctrl_sensors:
+        raise ScenarioError(f"{where}.sensor = {sname!r}: not a sensor of this scenario")
+    kind = _string(f["kind"], f"{where}.kind", FAULT_KINDS)
+    t_s = _number(f["t_s"], f"{where}.t_s", 0.0, duration)
+    value = _number(f.get("value", 0.0), f"{where}.value", -1.0, 1.0)
+    dur = _number(f.get("duration_s", 0.0), f"{where}.duration_s", 0.0, duration)
+    return SensorFault(sname, kind, t_s, value, dur)
+
+
+def _check_thrust_signal(signal, mode, est) -> None:
     if signal != "true" and signal not in {e.name for e in est}:
         raise ScenarioError(
             f"control.thrust_signal = {signal!r}: use 'true' or the name of one of "
@@ -724,32 +740,6 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
         raise ScenarioError(
             "control.thrust_signal names an estimator: that needs control.mode = 'thrust'"
         )
-
-    return Scenario(
-        name=name,
-        duration_s=duration,
-        dt_s=dt,
-        substeps=sub,
-        description=desc,
-        mode=mode,
-        thrust_signal=signal,
-        law=law,
-        pla=p.get("pla_deg", Profile.constant(70.0)),
-        alt=p.get("alt_m", Profile.constant(0.0)),
-        mach=p.get("mach", Profile.constant(0.0)),
-        dT_K=p["dT_K"].v[0] if "dT_K" in p else 0.0,
-        wf=p.get("wf_kg_s"),
-        a8=p.get("a8_m2"),
-        health=hprof,
-        sensors=scfg,
-        estimators=tuple(est),
-        source=source,
-        engine=engine,
-        real_effects=real_fx,
-        scatter_seed=serial,
-        onboard_engine=onboard,
-        onboard_effects=onboard_fx,
-    )
 
 
 def _engine_path(engine: str, source: str) -> str:
@@ -842,46 +832,54 @@ def retarget(sc: Scenario, engine) -> Scenario:
     ``comp_eff``, ``lpt_eff`` -> ``turb_eff`` on the turbojet); the rest are dropped. Sensors that
     the engine does not have are replaced by its control signals; estimator tuners it does not have
     by its default (every efficiency, at most as many as sensors)."""
-    from dataclasses import replace
-    from ..sensors import SensorError
-
     names = tuple(engine.health_names)
-    free = [n for n in names if n.endswith("_eff")]
-    used = [n for n in list(sc.health.initial) + [e.name for e in sc.health.events] if n in names]
-    free = [n for n in free if n not in used]
+    sensors = _retarget_sensors(sc.sensors, engine)
+    effs = tuple(n for n in names if n.endswith("_eff"))[: len(sensors.names)]
+    ests = tuple(
+        e
+        if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
+        else dataclasses.replace(e, tuners=effs)
+        for e in sc.estimators
+    )
+    health = _retarget_health(sc.health, names)
+    return dataclasses.replace(sc, health=health, sensors=sensors, estimators=ests)
+
+
+def _retarget_health(h: HealthProfile, names: tuple) -> HealthProfile:
+    """The health profile on the modifiers ``names`` (see :func:`retarget`)."""
+    seen = list(h.initial) + [e.name for e in h.events]
+    used = [n for n in seen if n in names]
+    free = [n for n in names if n.endswith("_eff") and n not in used]
     mapping = {}
-    for n in list(sc.health.initial) + [e.name for e in sc.health.events]:
-        if n in names or n in mapping:
-            continue
-        mapping[n] = free.pop(0) if free else None
-    move = lambda n: n if n in names else mapping.get(n)  # noqa: E731
-    initial = {move(k): v for k, v in sc.health.initial.items() if move(k)}
-    events = tuple(replace(e, name=move(e.name)) for e in sc.health.events if move(e.name))
-    health = HealthProfile(initial, events, names)
-    ctrl = list(dict.fromkeys(control_signals(engine)))
+    for n in seen:
+        if n not in names and n not in mapping:
+            mapping[n] = free.pop(0) if free else None
+
+    def move(n):
+        return n if n in names else mapping.get(n)
+
+    initial = {move(k): v for k, v in h.initial.items() if move(k)}
+    events = tuple(dataclasses.replace(e, name=move(e.name)) for e in h.events if move(e.name))
+    return HealthProfile(initial, events, names)
+
+
+def _retarget_sensors(cfg: SensorConfig, engine) -> SensorConfig:
+    """The sensors the engine has, completed by its control signals where some are missing."""
     sens = []
-    for n in sc.sensors.names:
+    for n in cfg.names:
         try:
             resolve(n, engine.arch)
             sens.append(n)
         except SensorError:
             pass
-    sens = sens + [n for n in ctrl if n not in sens] if len(sens) < len(sc.sensors.names) else sens
-    faults = tuple(f for f in sc.sensors.faults if f.sensor in sens)
-    sensors = replace(
-        sc.sensors,
+    if len(sens) < len(cfg.names):
+        sens += [n for n in dict.fromkeys(control_signals(engine)) if n not in sens]
+    return dataclasses.replace(
+        cfg,
         names=tuple(sens),
-        faults=faults,
-        quantum={k: v for k, v in sc.sensors.quantum.items() if k in sens},
+        faults=tuple(f for f in cfg.faults if f.sensor in sens),
+        quantum={k: v for k, v in cfg.quantum.items() if k in sens},
     )
-    effs = tuple(n for n in names if n.endswith("_eff"))[: len(sens)]
-    ests = tuple(
-        e
-        if all(t in names for t in e.tuners) or e.tuners == ("optimal",)
-        else replace(e, tuners=effs)
-        for e in sc.estimators
-    )
-    return replace(sc, health=health, sensors=sensors, estimators=ests)
 
 
 __all__ = [
