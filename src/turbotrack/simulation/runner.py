@@ -43,8 +43,6 @@ from .scenario import Scenario, ScenarioError, load_scenario
 _log = logging.getLogger(__name__)
 
 
-
-
 def _build_estimators(engine, sc, p0):
     """The scenario's estimators on the onboard model ``engine`` (or, for an estimator with its
     own ``onboard_effects``, that definition's model with those effects): designed at its design
