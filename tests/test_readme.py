@@ -1,4 +1,6 @@
-"""The README stays true: its Python blocks run, and its example commands run."""
+"""The README stays true and stays a front door: at most 900 words, the install line and the two
+make commands in its first 150 words, its Python blocks run, every `turbotrack ...` command in
+it runs, and the command synopsis of the docs names real subcommands and options."""
 
 import re
 import shlex
@@ -8,51 +10,70 @@ import pytest
 
 from turbotrack.cli import build_parser, main
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+CLI_PAGE = (ROOT / "docs" / "guide" / "cli.md").read_text()
+
+
+def _words(text):
+    return re.findall(r"\S+", text)
+
+
+def test_readme_is_short_with_install_first():
+    words = _words(README)
+    assert len(words) <= 900, len(words)
+    head = " ".join(words[:150])
+    assert "pip install ." in head
+    assert "`make run`" in head and "`make test`" in head
+    assert "![" in README  # a picture
+    for target in re.findall(r"\]\((docs/[^)]+)\)", README):
+        assert (ROOT / target).is_file(), target
 
 
 def test_python_blocks_run():
     blocks = re.findall(r"```python\n(.*?)```", README, re.S)
     assert blocks
+    code_lines = [ln for b in blocks for ln in b.splitlines() if ln.strip()]
+    assert len(code_lines) <= 12  # the 10-line example
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {})
 
 
 def test_usage_lines_parse():
-    """Each usage line of the command-line block names a real subcommand with real options."""
-    block = re.search(r"## Command line\n\n```\n(.*?)```", README, re.S).group(1)
+    """Each usage line of the docs' command synopsis names a real subcommand with real options."""
+    block = re.search(r"```text\n(.*?)```", CLI_PAGE, re.S).group(1)
     parser = build_parser()
     subs = parser._subparsers._group_actions[0].choices
-    for line in block.strip().splitlines():
+    lines = [ln for ln in block.strip().splitlines() if ln.startswith("turbotrack ")][1:]
+    named = set()
+    for line in lines:
         words = line.split()
-        assert words[0] == "turbotrack" and words[1] in subs, line
+        assert words[1] in subs, line
+        named.add(words[1])
         opts = set(re.findall(r"--[a-z0-9][a-z0-9-]*", line))
         known = {o for a in subs[words[1]]._actions for o in a.option_strings}
         assert opts <= known, (line, opts - known)
+    assert named == set(subs), set(subs) - named
 
 
-EXAMPLES = [
-    c
-    for c in re.findall(r"`(turbotrack [a-z]+ --[^`]*)`", README)
-    if not any(w.isupper() for w in c.split())
-]  # usage patterns are parsed above
+COMMAND = re.compile(r"^turbotrack [a-z]+(?: [^:]*)?$")  # not a message "turbotrack cmd: ..."
+EXAMPLES = sorted(
+    {c for c in re.findall(r"`(turbotrack [a-z][^`]*)`", README) if COMMAND.match(c)}
+    | {
+        ln.split("#")[0].strip()
+        for b in re.findall(r"```text\n(.*?)```", README, re.S)
+        for ln in b.splitlines()
+        if COMMAND.match(ln.split("#")[0].strip())
+    }
+)
 
 
 def test_there_are_examples():
     assert EXAMPLES
+    assert "turbotrack warmup" in EXAMPLES
 
 
 @pytest.mark.parametrize("cmd", EXAMPLES)
-def test_inline_examples_run(cmd, capsys):
+def test_commands_run(cmd, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     assert main(shlex.split(cmd)[1:]) == 0
-
-
-def test_toml_blocks_are_valid_scenarios():
-    import tomllib
-    from turbotrack.simulation.scenario import parse_scenario
-
-    blocks = re.findall(r"```toml\n(.*?)```", README, re.S)
-    assert blocks
-    for text in blocks:
-        sc = parse_scenario(tomllib.loads(text), "README.md")
-        assert sc.duration_s > 0

@@ -14,6 +14,7 @@ Quick start::
 """
 
 from . import jit_cache  # noqa: F401  (first: drops numba caches older than the source)
+from . import warmup  # noqa: F401  (second: on a cold cache, says what the import compiles)
 from .atmosphere import FlightCondition, flight_condition
 from .engine.definition import EngineDefinition, load_engine, parse_engine
 from .engine.layout import HEALTH_NAMES

@@ -133,7 +133,9 @@ def _cmd_linearize(args):
         warnings.simplefilter("always")
         model = linearize(engine, alt_m=args.alt, mach=args.mach, **kw)
     if args.out:
-        path = save_model(model, args.out, args.units)
+        from .linear.interop import packaged_gains
+
+        path = save_model(model, args.out, args.units, gains=packaged_gains(model, engine))
         print(f"wrote {path} ({args.units} units)", file=sys.stderr)
     if args.json:
         d = model.to_dict()
@@ -514,6 +516,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="turbotrack-out", help="output folder")
     p.set_defaults(func=_cmd_run)
+
+    from .newcomer_cli import register
+
+    register(sub)
     return ap
 
 
@@ -543,6 +549,10 @@ def main(argv=None) -> int:
     if args.quiet and hasattr(args, "no_progress"):
         args.no_progress = True
     try:
+        if not args.quiet:
+            from .warmup import first_run
+
+            first_run(args.cmd)  # a cold numba cache: say what compiles, how long, then progress
         return args.func(args)
     except TurbotrackError as exc:
         if args.debug:

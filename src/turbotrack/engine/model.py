@@ -87,6 +87,11 @@ class OperatingPoint:
         """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` ('2', '21', '3', ..., '6c', '8')."""
         return self.arch.station_dict(self.out, s)
 
+    def _repr_html_(self) -> str:
+        from ..reprs import point_html
+
+        return point_html(self)
+
     @property
     def T4(self) -> float:
         """Exit total temperature of the (first) burner [K]."""
@@ -255,6 +260,15 @@ class EngineModel:
     @property
     def name(self) -> str:
         return self.definition.name
+
+    def __repr__(self) -> str:
+        a = self.arch
+        return f"<EngineModel {self.name}: {len(a.elements)} elements, {len(a.shafts)} shafts>"
+
+    def _repr_html_(self) -> str:
+        from ..reprs import engine_html
+
+        return engine_html(self)
 
     def outputs(self) -> list:
         """The output registry: [(name, unit, description)] in slot order."""

@@ -36,21 +36,46 @@ class KTFCore:
     predictor-corrector (discrete design). State [dx (n), eta (p)], normalized units.
     """
 
-    def __init__(self, A, G, C, H, Cz, M, Q, R, dt, design="continuous"):
+    def __init__(self, A, G, C, H, Cz, M, Q, R, dt, design="continuous", gain=None):
         self.Abar, self.Cbar = ktf_augmented(A, G, C, H)
         self.Czbar = np.hstack([np.atleast_2d(Cz), np.atleast_2d(M)])
         self.n = np.atleast_2d(A).shape[0]
         self.design = design
-        if design == "continuous":
+        if design not in ("continuous", "discrete"):
+            raise ValueError(f"design = {design!r}: use 'continuous' or 'discrete'")
+        if gain is not None:
+            self._given_gain(gain, dt)
+        elif design == "continuous":
             self.K, self.P, self.eig_c = ktf_gain(self.Abar, self.Cbar, Q, R)
             self.Phi, self.Gamma = discretize_filter(self.Abar, self.Cbar, self.K, dt)
-        elif design == "discrete":
+        else:
             self.K, self.Phi_p, self.P, _ = ktf_gain_discrete(self.Abar, self.Cbar, Q, R, dt)
             self.eig_c = None
-        else:
-            raise ValueError(f"design = {design!r}: use 'continuous' or 'discrete'")
         self.xhat = np.zeros(self.Abar.shape[0])
         self.innovation = np.zeros(self.Cbar.shape[0])
+
+    def _given_gain(self, gain, dt):
+        """Use a given gain (e.g. exported to MATLAB, redesigned there, read back): the
+        continuous Kalman gain Kf (``design="continuous"``) or the discrete a posteriori gain L
+        (``design="discrete"``), shape [states + tuners, sensors]."""
+        from scipy.linalg import expm
+
+        shape = (self.Abar.shape[0], self.Cbar.shape[0])
+        try:
+            K = np.array(gain, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"gain: expected a {shape[0]}x{shape[1]} matrix of numbers") from None
+        if K.shape != shape or not np.isfinite(K).all():
+            raise ValueError(
+                f"gain: expected a finite {shape[0]}x{shape[1]} matrix (states + tuners by "
+                f"sensors), got shape {K.shape}"
+            )
+        self.K, self.P = K, None
+        if self.design == "continuous":
+            self.eig_c = np.linalg.eigvals(self.Abar - K @ self.Cbar)
+            self.Phi, self.Gamma = discretize_filter(self.Abar, self.Cbar, K, dt)
+        else:
+            self.Phi_p, self.eig_c = expm(self.Abar * dt), None
 
     @property
     def eig_discrete(self):
@@ -86,7 +111,10 @@ class KalmanTrackingFilter(TrackingFilter):
     Parameters (besides those of :class:`TrackingFilter`): ``Q`` [6x6] or scalar (times I),
     ``R`` [4x4] or scalar, ``mode`` 'indirect' | 'direct', ``design`` 'continuous' | 'discrete',
     ``linear_model`` a :class:`~turbotrack.linear.LinearModel` to design from (default: our own
-    linearization at ``point``, with the chosen tuners and sensors).
+    linearization at ``point``, with the chosen tuners and sensors), ``gain`` a given filter
+    gain instead of the design from Q and R (the continuous Kalman gain, or with
+    ``design="discrete"`` the discrete one; [states + tuners, sensors], e.g. ``K`` of a .mat
+    file written by :func:`turbotrack.linear.interop.save_filter_gains`).
     """
 
     def __init__(
@@ -101,6 +129,7 @@ class KalmanTrackingFilter(TrackingFilter):
         mode="indirect",
         design="continuous",
         linear_model=None,
+        gain=None,
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -126,7 +155,7 @@ class KalmanTrackingFilter(TrackingFilter):
         Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
         R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = Q, R
-        self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design)
+        self.core = KTFCore(lm.A, lm.G, lm.C, lm.H, lm.Cz[:1], lm.M[:1], Q, R, dt, design, gain)
         self.mode = mode
         self.nominal = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self.onboard = (

@@ -124,14 +124,80 @@ def model_arrays(model: LinearModel, units: str = "normalized") -> dict:
         "units": units,
     }
     for k, v in names.items():
-        d[k] = np.array(v, dtype=object if not v else None)
-        d[k + "_units"] = np.array([su[n] for n in v])
+        d[k] = cellstr(v)
+        d[k + "_units"] = cellstr([su[n] for n in v])
     return d
 
 
-def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
+def cellstr(names) -> np.ndarray:
+    """A list of strings as a 1-D object array: ``scipy.io.savemat`` writes it as a MATLAB cell
+    array of character vectors (what ``ss(..., 'StateName', names)`` takes), not a padded char
+    matrix; ``numpy.savez`` as an array of str."""
+    out = np.empty(len(names), dtype=object)
+    out[:] = [str(n) for n in names]
+    return out
+
+
+def filter_gains(*estimators) -> dict:
+    """The gains of tracking filters, for :func:`save_model` (``gains=``): of a KTF, ``KTF_K``
+    (the Kalman gain [states + tuners, sensors]), its augmented model ``KTF_Abar``,
+    ``KTF_Cbar``, ``KTF_Czbar`` (thrust row) and, for the ZOH design, ``KTF_Phi``,
+    ``KTF_Gamma``; of a CTF ``CTF_Ke`` [tuners, sensors] and ``CTF_Kx`` [tuners, states]; with
+    the names of their signals (``<name>_states``, ``<name>_sensors``, ``<name>_tuners``).
+    The prefix is each filter's name."""
+    d = {}
+    for est in estimators:
+        pre = est.name
+        for k, v in est.gains.items():
+            d[f"{pre}_{k}"] = np.asarray(v, dtype=float)
+        core = getattr(est, "core", None)
+        if hasattr(core, "Abar"):
+            d[f"{pre}_Abar"] = np.asarray(core.Abar)
+            d[f"{pre}_Cbar"] = np.asarray(core.Cbar)
+            d[f"{pre}_Czbar"] = np.asarray(core.Czbar)
+            states = list(est.linear_model.states) + list(est.tuner_names)
+            d[f"{pre}_states"] = cellstr(states)
+        d[f"{pre}_sensors"] = cellstr(est.sensor_names)
+        d[f"{pre}_tuners"] = cellstr(est.tuner_names)
+    return d
+
+
+def packaged_gains(model: LinearModel, engine=None) -> dict:
+    """:func:`filter_gains` of :func:`design_filters`, or {} (with a warning in the log) where
+    the packaged design is not possible for the model's tuners and sensors."""
+    import logging
+
+    try:
+        return filter_gains(*design_filters(model, engine))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        logging.getLogger("turbotrack").warning(f"no filter gains in the file: {exc}")
+        return {}
+
+
+def design_filters(model: LinearModel, engine=None, point=None, dt: float = 0.02) -> list:
+    """The KTF and the CTF of the packaged design (the paper's weights) from ``model``, on
+    ``engine`` at ``point`` (default: the design point of the reference engine): the filters a
+    scenario would run, for :func:`filter_gains`."""
+    from ..engine.model import EngineModel
+    from ..estimation import ControllerTrackingFilter, KalmanTrackingFilter
+
+    if not isinstance(engine, EngineModel):
+        engine = EngineModel(engine)
+    kw = dict(
+        tuners=tuple(model.tuners), sensors=tuple(model.outputs), linear_model=model, dt=dt
+    )
+    return [
+        KalmanTrackingFilter(engine, point, **kw),
+        ControllerTrackingFilter(engine, point, **kw),
+    ]
+
+
+def save_model(model: LinearModel, path, units: str = "normalized", gains=None) -> Path:
     """Write ``model`` to ``path``: ``.npz`` (``numpy.load``) or ``.mat`` (MATLAB, with
-    ``scipy.io.savemat``; ``scipy.io.loadmat`` reads it back), atomically."""
+    ``scipy.io.savemat``; ``scipy.io.loadmat`` reads it back), atomically. Signal names are cell
+    arrays of strings in the .mat file (``load_turbotrack.m`` in ``docs/matlab/`` builds named
+    ``ss`` objects from it). ``gains``: a dict of :func:`filter_gains` written alongside (the
+    filters' gains are normalized, whatever ``units``)."""
     from ..simulation.files import atomic_path
 
     path = Path(path)
@@ -143,6 +209,9 @@ def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
 
     prepare_folder(path.parent if str(path.parent) else ".")
     d = model_arrays(model, units)
+    d.update(gains or {})
+    if path.suffix == ".npz":  # str arrays: numpy.load reads them without pickle
+        d = {k: v.astype(str) if getattr(v, "dtype", None) == object else v for k, v in d.items()}
     with atomic_path(path) as tmp:
         if path.suffix == ".npz":
             with open(tmp, "wb") as f:
@@ -152,6 +221,20 @@ def save_model(model: LinearModel, path, units: str = "normalized") -> Path:
 
             scipy.io.savemat(tmp, d)
     return path
+
+
+_NAMES = ("states", "inputs", "outputs", "units")
+
+
+def _strings(v) -> list[str]:
+    """Names read back: a cell array (object array of 1-element str arrays), a char matrix or
+    an array of str."""
+    out = []
+    for e in np.atleast_1d(v).ravel():
+        if isinstance(e, np.ndarray):
+            e = e.ravel()[0] if e.size else ""
+        out.append(str(e).strip())
+    return out
 
 
 def load_model_file(path) -> dict:
@@ -166,8 +249,8 @@ def load_model_file(path) -> dict:
         d = {k: v for k, v in scipy.io.loadmat(path).items() if not k.startswith("__")}
     out = {}
     for k, v in d.items():
-        if k in ("states", "inputs", "outputs") or k.endswith("_units") or k == "units":
-            out[k] = [str(s).strip() for s in np.atleast_1d(v)]
+        if k in _NAMES or k.endswith(("_units", "_states", "_sensors", "_tuners")):
+            out[k] = _strings(v)
             if k == "units":
                 out[k] = out[k][0]
         elif k in ("alt_m", "mach", "dT_K"):
@@ -185,6 +268,10 @@ __all__ = [
     "save_model",
     "load_model_file",
     "model_arrays",
+    "cellstr",
+    "filter_gains",
+    "design_filters",
+    "packaged_gains",
     "UNITS",
     "FORMATS",
 ]

@@ -309,6 +309,11 @@ class LinearModel:
         ev = np.linalg.eigvals(self.A)
         return ev[np.argsort(-ev.real)]
 
+    def _repr_html_(self) -> str:
+        from ..reprs import linear_html
+
+        return linear_html(self)
+
     def dc_gain(self) -> dict:
         """Steady-state gains (normalized) of outputs to inputs and tuners.
 

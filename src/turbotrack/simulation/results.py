@@ -95,11 +95,14 @@ class Results:
 
     # ------------------------------------------------------------------ export
     def to_dataframe(self):
-        """A pandas DataFrame (columns the signal names, plus 'active' the limiting loop);
-        ``df.attrs['units']`` and ``df.attrs['descriptions']`` carry the labels."""
+        """A pandas DataFrame indexed by time (the index ``t`` [s]; its columns the other signal
+        names, plus ``active``, the limiting control loop); ``df.attrs['units']`` (name -> unit,
+        ``t`` included) and ``df.attrs['descriptions']`` carry the labels.
+        ``df.reset_index()`` gives ``t`` as a column."""
         import pandas as pd
 
-        df = pd.DataFrame(self.data)
+        data = self.data
+        df = pd.DataFrame(data, index=pd.Index(data.pop("t"), name="t"))
         df["active"] = self["active"].astype(str)
         df.attrs["units"] = dict(self.units, active="-")
         df.attrs["descriptions"] = {k: s.description for k, s in self.signals.items()}
@@ -116,6 +119,7 @@ class Results:
             "t_end_s": float(t[-1]) if self.n else None,
             "error": self.error,
             "meta": self.meta,
+            "thrust_errors": self.thrust_errors(),
             "signals": {
                 k: {"unit": s.unit, "description": s.description} for k, s in self.signals.items()
             },
@@ -132,7 +136,7 @@ class Results:
 
         out = prepare_folder(out_dir)
         stem = stem or (self.scenario or "results")
-        df = self.to_dataframe()
+        df = self.to_dataframe().reset_index()
         paths = {}
         csv = df.rename(columns={c: f"{c} [{df.attrs['units'][c]}]" for c in df.columns})
         paths["csv"] = out / f"{stem}.csv"
@@ -165,81 +169,39 @@ class Results:
         write_text(path, json.dumps(doc, indent=2) + "\n")
         return path
 
-    def plot(self, path, title: str | None = None):
-        """A PNG of the main signals: PLA, thrust, speeds, fuel/A8, T4/T5, margins, flight
-        condition and health. Returns the path."""
-        import matplotlib
+    def plot(self, path=None, *, ax=None, kind: str = "thrust", title: str | None = None):
+        """The run's figure; returns the Matplotlib figure (no backend is set, no pyplot state is
+        kept: in Jupyter it shows inline).
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        Without ``ax``: a dashboard of ten panels (PLA, thrust and each estimate, each
+        estimator's thrust error, speeds, fuel and A8, T4/T5, surge margins, flight condition,
+        health, the filters' tuner estimates), saved to ``path`` when one is given. With ``ax``
+        (a Matplotlib axes): one panel drawn into it, ``kind`` one of ``pla``, ``thrust``,
+        ``error``, ``speeds``, ``actuators``, ``temperatures``, ``margins``, ``flight``,
+        ``health``, ``tuners``."""
+        from .results_plot import dashboard, panel
 
-        t = self["t"]
-        fig, axs = plt.subplots(4, 2, figsize=(12, 11), sharex=True)
-        ax = axs.ravel()
+        if ax is not None:
+            fig = panel(self, ax, kind)
+        else:
+            fig = dashboard(self, title)
+        if path is not None:
+            fig.savefig(path, dpi=90)
+        return fig
 
-        def lab(n):
-            return f"{n} [{self.signals[n].unit}]"
+    def thrust_errors(self, startup_s: float = 1.0) -> dict:
+        """Each estimator's thrust error against the true thrust [%]: name -> ``steady_pct``
+        (mean over the second half of the last plateau), ``peak_pct`` (largest magnitude after
+        the start-up, signed) and its ``peak_t_s``, ``rms_pct`` (after the start-up),
+        ``steady_window_s``; see :mod:`turbotrack.simulation.run_metrics`."""
+        from .run_metrics import thrust_errors
 
-        ax[0].plot(t, self["PLA"], "k")
-        ax[0].set_ylabel(lab("PLA"))
-        ax[1].plot(t, self["Fn"] / 1e3, label="true Fn")
-        for name in self.signals:
-            if name.startswith("Fn_") and name != "Fn_demand":
-                ax[1].plot(t, self[name] / 1e3, ":", label=f"{name[3:]} estimate")
-        if "Fn_demand" in self.signals and np.isfinite(self["Fn_demand"]).any():
-            ax[1].plot(t, self["Fn_demand"] / 1e3, "--", label="demand")
-        ax[1].set_ylabel("Fn [kN]")
-        ax[1].legend(loc="best", fontsize=8)
-        speeds = [n for n in ("N1", "N2", "N", "N3") if n in self.signals]
-        for n in speeds:
-            ax[2].plot(t, self[n], label=n)
-        ax[2].set_ylabel("speed [rpm]")
-        ax[2].legend(loc="best", fontsize=8)
-        for n in ("Wf", "Wfab"):
-            if n in self.signals:
-                ax[3].plot(t, self[n], label=lab(n))
-        if "A8" in self.signals:
-            a = ax[3].twinx()
-            a.plot(t, self["A8"], "g:", label=lab("A8"))
-            a.set_ylabel(lab("A8"))
-        ax[3].set_ylabel("fuel [kg/s]")
-        ax[3].legend(loc="best", fontsize=8)
-        ax[4].plot(t, self["T4"], label="T4")
-        if "meas_T5" in self.signals:
-            ax[4].plot(t, self["meas_T5"], label="T5 (sensor)")
-        ax[4].set_ylabel("temperature [K]")
-        ax[4].legend(loc="best", fontsize=8)
-        for n in self.signals:
-            if n.endswith("_SM") and not n.startswith("meas_"):
-                ax[5].plot(t, self[n], label=n[:-3])
-        ax[5].set_ylabel("surge margin [-]")
-        ax[5].legend(loc="best", fontsize=8)
-        ax[6].plot(t, self["alt"] / 1e3, label="H [km]")
-        ax[6].plot(t, self["Mach"], label="Ma [-]")
-        ax[6].legend(loc="best", fontsize=8)
-        ax[6].set_ylabel("flight condition")
-        health = [
-            n for n, sg in self.signals.items() if sg.description.startswith("health modifier")
-        ]
-        for n in health:
-            y = self[n]
-            if np.any(y != 0):
-                ax[7].plot(t, 100 * y, label=n)
-        ax[7].set_ylabel("health [%]")
-        if ax[7].lines:
-            ax[7].legend(loc="best", fontsize=8)
-        for a_ in axs[-1]:
-            a_.set_xlabel("t [s]")
-        for a_ in ax:
-            a_.grid(True, alpha=0.3)
-        ttl = title or f"scenario {self.scenario}"
-        if self.error:
-            ttl += f" - STOPPED at t = {self.error.get('time_s', float('nan')):.2f} s"
-        fig.suptitle(ttl)
-        fig.tight_layout()
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        return Path(path)
+        return thrust_errors(self, startup_s)
+
+    def _repr_html_(self) -> str:
+        from ..reprs import results_html
+
+        return results_html(self)
 
 
 def _jsonable(o):

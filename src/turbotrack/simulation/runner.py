@@ -501,6 +501,9 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
         )
         act_dyn.reset(float(p0.output("Wf")), a8_design)
     _log.debug(f"scenario {sc.name}: initial point trimmed, filters built; running {n} steps")
+    from ..warmup import compile_timer
+
+    jit = compile_timer().start()  # numba's compile time: not part of the real-time factor
     wall0 = time.perf_counter()
     it = nev = 0
     err = None
@@ -514,6 +517,7 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
             )
         except (TurbotrackError, ValueError) as exc:  # a thrust-demand trim, say: in Python
             if loop == "compiled":
+                jit.stop()
                 raise
             reason = f"packing the compiled loop failed: {exc}"
         except KeyboardInterrupt:
@@ -612,9 +616,14 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
         err = Interrupted(f"interrupted at t = {t:.2f} s")
     bar.close()
     wall = time.perf_counter() - wall0
+    jit.stop()
     res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in estimators}
     res.meta["wall_s"] = wall
-    res.meta["realtime_factor"] = (res.n - 1) * dt / wall if wall > 0 and res.n > 1 else None
+    res.meta["compile_s"] = jit.seconds
+    run_wall = wall - jit.seconds
+    res.meta["realtime_factor"] = (
+        (res.n - 1) * dt / run_wall if run_wall > 0 and res.n > 1 else None
+    )
     if err is not None:
         if isinstance(err, TransientError):
             res.error = err.to_dict()

@@ -1,0 +1,211 @@
+"""Compile ahead, and say so: the numba code of turbotrack compiles on first use and is cached on
+disk (next to the package's source, or under ``NUMBA_CACHE_DIR``). A first command on a cold cache
+used to sit silent for a minute; now it says what it compiles and about how long, then reports each
+part as it is done. ``turbotrack warmup`` compiles everything ahead (for container images and CI).
+
+The parts, in order (each includes what the ones before it compile):
+
+- ``engine``: gas properties, component maps, the matching solver (sizing and trim);
+- ``loop``: the transient step, sensors, control, the tracking filters and the compiled sample
+  loop, and the Python loop that plug-in estimators run in.
+
+The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
+own and never counted in a real-time factor.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+_log = logging.getLogger("turbotrack")
+
+
+@dataclass(frozen=True)
+class Part:
+    name: str
+    what: str
+    about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
+    sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
+
+
+PARTS = (
+    Part(
+        "engine",
+        "the engine model (gas properties, component maps, matching solver)",
+        30,
+        (("turbotrack.engine.solver", "newton_packed"),),
+    ),
+    Part(
+        "loop",
+        "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
+        60,
+        (("turbotrack.simulation.loop_kernel", "run_block"), ("turbotrack.engine.solver", "newton")),
+    ),
+)
+
+# the parts each command needs before it starts (the others compile nothing of their own)
+NEEDS = {
+    "design": ("engine",),
+    "trim": ("engine",),
+    "linearize": ("engine",),
+    "map": ("engine",),
+    "run": ("engine",),
+    "simulate": ("engine", "loop"),
+    "paper": ("engine", "loop"),
+    "study": ("engine", "loop"),
+    "montecarlo": ("engine", "loop"),
+    "fmu": ("engine", "loop"),
+}
+
+
+IMPORT_ABOUT_S = 45  # the cycle interpreter, compiled when the package is imported
+
+
+def cycle_cached() -> bool:
+    """Whether numba's cache holds the engine cycle (``engine/cycle.py``'s ``evaluate``), which
+    the package compiles as it is imported; a look at file names, before anything is imported."""
+    from pathlib import Path
+
+    from .jit_cache import cache_folders
+
+    root = Path(__file__).resolve().parent
+    return any(any(f.glob("cycle.evaluate-*.nbi")) for f in cache_folders(root))
+
+
+def announce_import() -> None:
+    """On a cold cache, one line on stderr as the package is imported (before any logging is
+    set up): what is compiled and about how long."""
+    import sys
+
+    if cycle_cached():
+        return
+    print(
+        f"turbotrack: first import: compiling the engine cycle with numba (about "
+        f"{IMPORT_ABOUT_S} s on 2 cores, once; then cached; `turbotrack warmup` compiles "
+        "everything ahead)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def _cached(module: str, func: str) -> bool:
+    import importlib
+
+    disp = getattr(importlib.import_module(module), func)
+    cache = getattr(disp, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    if index is None:  # caching off: nothing on disk to look at, so nothing to announce
+        return True
+    import os
+
+    return os.path.exists(index)
+
+
+def cold_parts(names=None) -> list[Part]:
+    """The parts (of ``names``, default all) whose compiled code is not in the on-disk cache."""
+    return [
+        p
+        for p in PARTS
+        if (names is None or p.name in names) and not all(_cached(*s) for s in p.sentinels)
+    ]
+
+
+def _compile_engine():
+    from .engine.model import EngineModel
+
+    engine = EngineModel()
+    engine.trim(5000.0, 0.8, n1=0.9)
+
+
+def _compile_loop():
+    from .simulation import load_scenario, run_scenario
+
+    sc = load_scenario("P1").with_changes(duration_s=0.2)
+    run_scenario(sc, loop="compiled")
+    run_scenario(sc, loop="python")
+
+
+_RUN = {"engine": _compile_engine, "loop": _compile_loop}
+
+
+class compile_timer:
+    """Measures the time numba spends compiling (or loading from its cache) between ``start()``
+    and ``stop()`` (or inside ``with compile_timer() as t:``): ``seconds``, the part of a wall
+    time that a real-time factor leaves out."""
+
+    def __init__(self):
+        from numba.core import event
+
+        self._event = event
+        self._listener = event.TimingListener()
+        self.seconds = 0.0
+        self._on = False
+
+    def start(self) -> compile_timer:
+        self._event.register("numba:compile", self._listener)
+        self._on = True
+        return self
+
+    def stop(self) -> float:
+        if self._on:
+            self._event.unregister("numba:compile", self._listener)
+            self._on = False
+        self.seconds = self._listener.duration if self._listener.done else 0.0
+        return self.seconds
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+        return False
+
+
+def compile_parts(parts, say=None, announce: bool = True) -> dict:
+    """Compile ``parts`` (a list of :class:`Part`), announcing each (``announce``) and its time
+    through ``say`` (default the ``turbotrack`` logger at INFO). Returns part name -> seconds."""
+    say = say or _log.info
+    took = {}
+    for p in parts:
+        if announce:
+            say(f"turbotrack: compiling {p.what} with numba: about {p.about_s} s on 2 cores ...")
+        t = time.perf_counter()
+        _RUN[p.name]()
+        took[p.name] = time.perf_counter() - t
+        say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
+    return took
+
+
+def first_run(command: str) -> dict:
+    """What the command line does before ``command``: on a cold cache, one line saying what is
+    compiled and about how long in all, then the parts one by one. Returns part -> seconds
+    (empty when everything was cached)."""
+    cold = cold_parts(NEEDS.get(command, ()))
+    if not cold:
+        return {}
+    total = sum(p.about_s for p in cold)
+    _log.info(
+        f"turbotrack: first run: compiling {' and '.join(p.what for p in cold)} with numba: "
+        f"about {total} s on 2 cores, once (then cached; `turbotrack warmup` does this ahead)"
+    )
+    return compile_parts(cold, announce=False)
+
+
+def warmup_command(force: bool = False) -> int:
+    """``turbotrack warmup``: compile every part into the on-disk cache (all of them with
+    ``force``, else the cold ones), and say how long it took."""
+    parts = list(PARTS) if force else cold_parts()
+    if not parts:
+        _log.info("turbotrack warmup: everything is compiled already (numba cache is warm)")
+        return 0
+    t = time.perf_counter()
+    compile_parts(parts)
+    _log.info(f"turbotrack warmup: done in {time.perf_counter() - t:.0f} s; later runs start at once")
+    return 0
+
+
+__all__ = ["PARTS", "cold_parts", "compile_parts", "compile_timer", "first_run", "warmup_command"]
+
+announce_import()  # on import (turbotrack/__init__ imports this module second)
