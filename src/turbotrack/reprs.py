@@ -35,8 +35,11 @@ def engine_html(engine) -> str:
     """The engine: its elements in flow order, its shafts, its design point in brief."""
     a = engine.arch
     d = engine.design_point
-    elements = [(e["name"], e["type"], " ".join(e.get("in", [])) + " -> " + " ".join(e.get("out", [])))
-                for e in a.describe() if e["type"] != "shaft"]
+    elements = [
+        (e["name"], e["type"], " ".join(e.get("in", [])) + " -> " + " ".join(e.get("out", [])))
+        for e in a.describe()
+        if e["type"] != "shaft"
+    ]
     shafts = [(s.name, s.speed, " ".join(s.elements), s.design_rpm) for s in a.shafts]
     design = [
         ("H [m]", d.alt_m),
@@ -68,7 +71,9 @@ def point_html(p) -> str:
         ("T4 [K]", d["T4_K"]),
     ]
     head += [(f"{s.speed} [rpm]", d[s.speed + "_rpm"]) for s in p.arch.shafts]
-    head += [(f"{e.name} SM [-]", d[e.name]["surge_margin"]) for e in p.arch.elements_of("compressor")]
+    head += [
+        (f"{e.name} SM [-]", d[e.name]["surge_margin"]) for e in p.arch.elements_of("compressor")
+    ]
     if p.health:
         head.append(("health", ", ".join(f"{k}={v:+g}" for k, v in p.health.items())))
     st = [(s, v["Pt_Pa"], v["Tt_K"], v["W_kg_s"], v["FAR"]) for s, v in d["stations"].items()]
@@ -94,7 +99,9 @@ def results_html(res) -> str:
     if res.error:
         head.append(("error", res.error.get("message", "")))
     err = res.thrust_errors()
-    rows = [(n, m["steady_pct"], m["peak_pct"], m["peak_t_s"], m["rms_pct"]) for n, m in err.items()]
+    rows = [
+        (n, m["steady_pct"], m["peak_pct"], m["peak_t_s"], m["rms_pct"]) for n, m in err.items()
+    ]
     out = _title("Results", res.scenario) + _table(head, ("", "value"))
     if rows:
         out += _table(rows, ("thrust error", "steady [%]", "peak [%]", "peak at [s]", "RMS [%]"))

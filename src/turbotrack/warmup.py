@@ -41,7 +41,10 @@ PARTS = (
         "loop",
         "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
         60,
-        (("turbotrack.simulation.loop_kernel", "run_block"), ("turbotrack.engine.solver", "newton")),
+        (
+            ("turbotrack.simulation.loop_kernel", "run_block"),
+            ("turbotrack.engine.solver", "newton"),
+        ),
     ),
 )
 
@@ -202,7 +205,9 @@ def warmup_command(force: bool = False) -> int:
         return 0
     t = time.perf_counter()
     compile_parts(parts)
-    _log.info(f"turbotrack warmup: done in {time.perf_counter() - t:.0f} s; later runs start at once")
+    _log.info(
+        f"turbotrack warmup: done in {time.perf_counter() - t:.0f} s; later runs start at once"
+    )
     return 0
 
 

@@ -183,9 +183,7 @@ def design_filters(model: LinearModel, engine=None, point=None, dt: float = 0.02
 
     if not isinstance(engine, EngineModel):
         engine = EngineModel(engine)
-    kw = dict(
-        tuners=tuple(model.tuners), sensors=tuple(model.outputs), linear_model=model, dt=dt
-    )
+    kw = dict(tuners=tuple(model.tuners), sensors=tuple(model.outputs), linear_model=model, dt=dt)
     return [
         KalmanTrackingFilter(engine, point, **kw),
         ControllerTrackingFilter(engine, point, **kw),
@@ -211,7 +209,7 @@ def save_model(model: LinearModel, path, units: str = "normalized", gains=None) 
     d = model_arrays(model, units)
     d.update(gains or {})
     if path.suffix == ".npz":  # str arrays: numpy.load reads them without pickle
-        d = {k: v.astype(str) if getattr(v, "dtype", None) == object else v for k, v in d.items()}
+        d = {k: _as_str(v) for k, v in d.items()}
     with atomic_path(path) as tmp:
         if path.suffix == ".npz":
             with open(tmp, "wb") as f:
@@ -221,6 +219,10 @@ def save_model(model: LinearModel, path, units: str = "normalized", gains=None) 
 
             scipy.io.savemat(tmp, d)
     return path
+
+
+def _as_str(v):
+    return v.astype(str) if isinstance(v, np.ndarray) and v.dtype.kind == "O" else v
 
 
 _NAMES = ("states", "inputs", "outputs", "units")

@@ -39,7 +39,7 @@ def draw_error(res, ax):
     t = res["t"]
     for name in estimator_names(res):
         ax.plot(t, thrust_error(res, name), label=f"{name} error")
-    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.axhline(0.0, color="0.5", lw=0.6, label="_zero")
     if res.n:
         ax.axvspan(t[0], t[0] + STARTUP_S, color="0.9", label="_start-up")
     ax.set_ylabel("thrust error [%]")

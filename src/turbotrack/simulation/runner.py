@@ -729,6 +729,12 @@ def simulate_command(
             f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
             f"real-time factor {rt:.1f}; wrote {out}"
         )
+    if code in (0, 1) and res.n > 1:
+        from .run_metrics import format_thrust_errors
+
+        table = format_thrust_errors(res.thrust_errors())
+        if table:
+            _log.info(table)
     elif code == 130:
         _log.info(
             f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
