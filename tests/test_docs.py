@@ -33,6 +33,20 @@ def test_site_builds_without_warnings(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "site" / "api" / "engine" / "index.html").stat().st_size > 10_000
     assert "WARNING" not in r.stderr, r.stderr
+    site = tmp_path / "site"
+    # no raw Sphinx cross-reference (:class:`X`) left in the API reference
+    roles = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|exc|data|obj|const):[`<]")
+    raw = {
+        str(p.relative_to(site)): len(roles.findall(p.read_text(encoding="utf-8")))
+        for p in site.rglob("*.html")
+    }
+    assert sum(raw.values()) == 0, {k: v for k, v in raw.items() if v}
+    # the changelog, the troubleshooting page and the notebooks (with their figures) are in it
+    assert "Changelog" in (site / "changelog" / "index.html").read_text(encoding="utf-8")
+    assert (site / "guide" / "troubleshooting" / "index.html").is_file()
+    for nb in sorted((ROOT / "examples").glob("*.ipynb")):
+        page = (site / "notebooks" / nb.stem / "index.html").read_text(encoding="utf-8")
+        assert "data:image/png;base64," in page, nb.stem
 
 
 def test_every_guide_page_has_runnable_code():
