@@ -214,3 +214,48 @@ def test_a_plugin_compared_with_the_ctf_from_one_simulate(tmp_path, capsys, monk
         print(text)  # the printed metrics
     doc = json.loads((tmp_path / "c" / "compare_my_filter_summary.json").read_text())
     assert set(doc["thrust_errors"]) == {"CTF", "mine"}
+
+
+def test_maps_in_engine_units_with_a_variant_and_no_label_collisions(engine, tmp_path):
+    from matplotlib.figure import Figure
+
+    from turbotrack.report.mapview import map_figure
+
+    fig = Figure(figsize=(7, 5))
+    ax = fig.subplots()
+    got = map_figure(
+        engine, "hpc", None, ax=ax, alt_m=5000.0, mach=0.8, variants={"worn": {"hpc_eff": -0.02}}
+    )
+    assert got is fig
+    assert ax.get_xlabel() == "corrected flow [kg/s]"
+    labels = [ln.get_label() for ln in ax.lines]
+    assert any(lb.startswith("operating line, baseline") and "H 5000 m" in lb for lb in labels)
+    assert "operating line, worn" in labels
+    # the design point sits at the design corrected flow and pressure ratio of the engine
+    d = engine.design_point
+    star = [ln for ln in ax.lines if ln.get_label() == "design point"][0]
+    assert star.get_ydata()[0] == pytest.approx(d.hpc_PR, rel=1e-6)
+    # speed-line labels: in fractions of design (1.00 at design), none on top of another
+    from matplotlib.text import Annotation
+
+    texts = [t for t in ax.texts if isinstance(t, Annotation)]
+    assert "1.00" in {t.get_text() for t in texts}
+    pos = [ax.transAxes.inverted().transform(ax.transData.transform(t.xy)) for t in texts]
+    for i in range(len(pos)):
+        for j in range(i):
+            assert max(abs(pos[i] - pos[j])) >= 0.035
+    path = map_figure(engine, "fan", tmp_path / "fan.png", units="map")
+    assert path.stat().st_size > 10_000
+
+
+def test_engine_sweep_is_a_dataframe(engine):
+    df = engine.sweep([0.8, 0.9, 1.0], alt_m=5000.0, mach=0.8, health={"hpc_eff": -0.01})
+    assert df.index.name == "n1" and list(df.index) == [0.8, 0.9, 1.0]
+    assert df["converged"].all() and (df["Fn"].diff().dropna() > 0).all()
+    assert df.attrs["units"]["Fn"] == "N" and df.attrs["flight"]["alt_m"] == 5000.0
+    p = engine.trim(5000.0, 0.8, n1=0.9, health={"hpc_eff": -0.01})
+    assert df.loc[0.9, "Fn"] == pytest.approx(p.Fn, rel=1e-8)
+    from turbotrack.errors import EnvelopeError
+
+    with pytest.raises(EnvelopeError, match="n1 values"):
+        engine.sweep([5.0])

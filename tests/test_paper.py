@@ -326,7 +326,12 @@ def test_metrics_csv(quick_study):
         "metric",
         "plateau",
         "value",
+        "text",
     }
+    for r in rows:  # tidy: a number in value, or text in its own column
+        assert r["value"] == "" or r["text"] == ""
+        if r["value"]:
+            float(r["value"])
     for setting in ("ideal", "realistic"):
         ss = [
             r

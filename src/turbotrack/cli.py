@@ -244,7 +244,14 @@ def _cmd_map(args):
     from .report.mapview import map_command
 
     path = map_command(
-        args.component, args.engine, args.run or (), args.out, sweep=not args.no_sweep
+        args.component,
+        args.engine,
+        args.run or (),
+        args.out,
+        sweep=not args.no_sweep,
+        alt_m=args.alt,
+        mach=args.mach,
+        units=args.units,
     )
     logging.getLogger("turbotrack").info(f"turbotrack map: wrote {path}")
     return 0
@@ -506,6 +513,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--out", help="figure file (.png or .svg; default turbotrack-out/map_COMPONENT.png)"
+    )
+    p.add_argument("--alt", type=float, help="altitude of the trim sweep [m] (default: design)")
+    p.add_argument("--mach", type=float, help="Mach number of the trim sweep (default: design)")
+    p.add_argument(
+        "--units",
+        choices=("engine", "map"),
+        default="engine",
+        help="the engine's scaled units (default) or the map table's own",
     )
     p.set_defaults(func=_cmd_map)
 

@@ -270,6 +270,15 @@ class EngineModel:
 
         return engine_html(self)
 
+    def sweep(self, n1=None, **kw):
+        """Trims over ``n1`` (fractions of design N1, default 0.6 to 1.0 in 9 points) at one
+        flight condition, as a pandas DataFrame indexed by ``n1`` (see
+        :func:`turbotrack.engine.sweep.sweep`: ``alt_m``, ``mach``, ``dT_K``, ``health``,
+        ``outputs``)."""
+        from .sweep import DEFAULT_N1, sweep
+
+        return sweep(self, DEFAULT_N1 if n1 is None else n1, **kw)
+
     def outputs(self) -> list:
         """The output registry: [(name, unit, description)] in slot order."""
         return [

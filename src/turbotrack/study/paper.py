@@ -434,13 +434,21 @@ def _write_csv(path: Path, doc: dict):
 
     write_csv(
         path,
-        ["setting", "experiment", "loop", "filter", "metric", "plateau", "value"],
-        [
-            list(r[:-1])
-            + ["" if r[-1] is None else (f"{r[-1]:.8g}" if isinstance(r[-1], float) else r[-1])]
-            for r in rows
-        ],
+        ["setting", "experiment", "loop", "filter", "metric", "plateau", "value", "text"],
+        [list(r[:-1]) + _value_text(r[-1]) for r in rows],
     )
+
+
+def _value_text(v) -> list:
+    """A tidy cell pair: ``value`` numeric (empty where there is none) and ``text`` for the rest
+    (a verdict, a fault declaration, a limiter's name), never both."""
+    if v is None:
+        return ["", ""]
+    if isinstance(v, bool):
+        return [int(v), ""]
+    if isinstance(v, (int, float)):
+        return [f"{float(v):.8g}", ""]
+    return ["", str(v)]
 
 
 def _csv_rows(metrics: dict) -> list:
