@@ -199,10 +199,22 @@ def build_fmu(out, table: dict) -> Path:
         raise TurbotrackError(f"--out {out}: an FMU file ends in .fmu")
     EngineStepper(table)  # a bad engine or start fails here, in one line, not inside a tool
     out.parent.mkdir(parents=True, exist_ok=True)
+    import hashlib
+    import sys
+
+    source = slave_source(table)
+    # the slave's module is imported by name, in the builder's process and in the tool's: a name
+    # of its own per content, so that two FMUs of one process never share a stale module
+    module = "turbotrack_fmu_" + hashlib.sha256(source.encode()).hexdigest()[:16]
     with tempfile.TemporaryDirectory(prefix="turbotrack_fmu_") as tmp:
-        script = Path(tmp) / "TurbotrackEngine.py"
-        script.write_text(slave_source(table))
-        built = Path(FmuBuilder.build_FMU(script, dest=tmp))
+        script = Path(tmp) / f"{module}.py"
+        script.write_text(source)
+        try:
+            built = Path(FmuBuilder.build_FMU(script, dest=tmp))
+        finally:
+            sys.modules.pop(module, None)
+            if tmp in sys.path:
+                sys.path.remove(tmp)
         data = built.read_bytes()
     from .simulation.files import atomic_path
 
