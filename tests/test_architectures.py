@@ -57,7 +57,7 @@ def test_reference_p1_equals_release_0_1(engines):
     (measured: equal), by the cross-platform criteria of tests/golden_compare.py elsewhere."""
     old = pd.read_parquet(GOLDEN / "reference_P1.parquet")
     assert old.attrs["commit"] == GOLDEN_COMMIT
-    new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe()
+    new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe().reset_index()
     renamed = {"HPC_SM": "hpc_SM"}  # the only column renamed in 0.2 (element names)
     for c in old.columns:
         if old[c].dtype.kind not in "fiu":

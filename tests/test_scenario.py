@@ -75,8 +75,8 @@ def test_constant_fuel_thrust_falls_after_each_step(engine):
 
 def test_results_columns_units_and_files(p1, tmp_path):
     df = p1.to_dataframe()
+    assert df.index.name == "t"  # indexed by time
     for c in (
-        "t",
         "PLA",
         "Wf",
         "A8",
@@ -103,8 +103,8 @@ def test_results_columns_units_and_files(p1, tmp_path):
     assert np.allclose(back["Fn"], df["Fn"])
     assert "Fn [N]" in paths["csv"].read_text().splitlines()[0]
     assert json.loads(paths["summary"].read_text())["completed"] is True
-    png = p1.plot(tmp_path / "p1.png")
-    assert png.stat().st_size > 10000
+    p1.plot(tmp_path / "p1.png")  # returns the figure (0.3)
+    assert (tmp_path / "p1.png").stat().st_size > 10000
 
 
 def _noisy(seed):

@@ -62,7 +62,7 @@ def main(commit: str, out: str) -> None:
     }
     (out / "reference_design.json").write_text(json.dumps(d, indent=1, sort_keys=True))
     res = run_scenario(load_scenario("P1"), engine)
-    df = res.to_dataframe()
+    df = res.to_dataframe().reset_index()
     df.attrs = {"commit": commit, "platform": json.dumps(platform_fingerprint())}
     df.to_parquet(out / "reference_P1.parquet")
     print("golden data of", commit, "from", turbotrack.__file__, "rows", len(df), "cols", len(df.columns))
@@ -72,7 +72,7 @@ def main(commit: str, out: str) -> None:
 def thrust_and_tuners(commit, out, engine, names=("P2", "P5")) -> None:
     """The thrust and tuner columns of the runs ``names`` (the compiled loop's 1e-9 check)."""
     for name in names:
-        df = run_scenario(load_scenario(name), engine).to_dataframe()
+        df = run_scenario(load_scenario(name), engine).to_dataframe().reset_index()
         keep = [c for c in df.columns if c.startswith("Fn") or c.endswith("_eff")]
         keep = [c for c in keep if c == "Fn" or c.startswith(("Fn_", "KTF_", "CTF_"))]
         df = df[["t"] + keep]
