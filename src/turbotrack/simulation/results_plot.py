@@ -14,7 +14,7 @@ def _lab(res, n):
 
 
 def _legend(ax):
-    if ax.lines:
+    if any(not ln.get_label().startswith("_") for ln in ax.lines):
         ax.legend(loc="best", fontsize=8)
 
 
