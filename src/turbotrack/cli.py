@@ -133,7 +133,9 @@ def _cmd_linearize(args):
         warnings.simplefilter("always")
         model = linearize(engine, alt_m=args.alt, mach=args.mach, **kw)
     if args.out:
-        path = save_model(model, args.out, args.units)
+        from .linear.interop import packaged_gains
+
+        path = save_model(model, args.out, args.units, gains=packaged_gains(model, engine))
         print(f"wrote {path} ({args.units} units)", file=sys.stderr)
     if args.json:
         d = model.to_dict()
@@ -242,7 +244,14 @@ def _cmd_map(args):
     from .report.mapview import map_command
 
     path = map_command(
-        args.component, args.engine, args.run or (), args.out, sweep=not args.no_sweep
+        args.component,
+        args.engine,
+        args.run or (),
+        args.out,
+        sweep=not args.no_sweep,
+        alt_m=args.alt,
+        mach=args.mach,
+        units=args.units,
     )
     logging.getLogger("turbotrack").info(f"turbotrack map: wrote {path}")
     return 0
@@ -505,6 +514,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", help="figure file (.png or .svg; default turbotrack-out/map_COMPONENT.png)"
     )
+    p.add_argument("--alt", type=float, help="altitude of the trim sweep [m] (default: design)")
+    p.add_argument("--mach", type=float, help="Mach number of the trim sweep (default: design)")
+    p.add_argument(
+        "--units",
+        choices=("engine", "map"),
+        default="engine",
+        help="the engine's scaled units (default) or the map table's own",
+    )
     p.set_defaults(func=_cmd_map)
 
     p = sub.add_parser(
@@ -514,6 +531,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="turbotrack-out", help="output folder")
     p.set_defaults(func=_cmd_run)
+
+    from .newcomer_cli import register
+
+    register(sub)
     return ap
 
 
@@ -543,6 +564,10 @@ def main(argv=None) -> int:
     if args.quiet and hasattr(args, "no_progress"):
         args.no_progress = True
     try:
+        if not args.quiet:
+            from .warmup import first_run
+
+            first_run(args.cmd)  # a cold numba cache: say what compiles, how long, then progress
         return args.func(args)
     except TurbotrackError as exc:
         if args.debug:

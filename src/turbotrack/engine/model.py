@@ -87,6 +87,11 @@ class OperatingPoint:
         """Pt [Pa], Tt [K], W [kg/s], FAR [-] of station ``s`` ('2', '21', '3', ..., '6c', '8')."""
         return self.arch.station_dict(self.out, s)
 
+    def _repr_html_(self) -> str:
+        from ..reprs import point_html
+
+        return point_html(self)
+
     @property
     def T4(self) -> float:
         """Exit total temperature of the (first) burner [K]."""
@@ -255,6 +260,24 @@ class EngineModel:
     @property
     def name(self) -> str:
         return self.definition.name
+
+    def __repr__(self) -> str:
+        a = self.arch
+        return f"<EngineModel {self.name}: {len(a.elements)} elements, {len(a.shafts)} shafts>"
+
+    def _repr_html_(self) -> str:
+        from ..reprs import engine_html
+
+        return engine_html(self)
+
+    def sweep(self, n1=None, **kw):
+        """Trims over ``n1`` (fractions of design N1, default 0.6 to 1.0 in 9 points) at one
+        flight condition, as a pandas DataFrame indexed by ``n1`` (see
+        :func:`turbotrack.engine.sweep.sweep`: ``alt_m``, ``mach``, ``dT_K``, ``health``,
+        ``outputs``)."""
+        from .sweep import DEFAULT_N1, sweep
+
+        return sweep(self, DEFAULT_N1 if n1 is None else n1, **kw)
 
     def outputs(self) -> list:
         """The output registry: [(name, unit, description)] in slot order."""

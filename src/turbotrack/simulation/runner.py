@@ -36,6 +36,7 @@ from ..control.schedules import pla_to_n1c, theta2
 from ..atmosphere import flight_condition
 from .progress import ProgressBar
 from .warnlog import WarningLog
+from ..warmup import compile_timer
 from .results import Results
 from .row import ROW_CTL, ROW_HEAD, ROW_SOLVER, RowLayout, truth_signals  # noqa: F401 - truth_signals re-exported
 from .scenario import Scenario, ScenarioError, load_scenario
@@ -427,6 +428,7 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
         f"scenario {sc.name}: initial point trimmed, filters built; running {sc.n_steps} steps"
     )
     bar = ProgressBar(sc.n_steps, f"{sc.name}", enabled=progress)
+    jit = compile_timer().start()  # numba's compile time: not part of the real-time factor
     wall0 = time.perf_counter()
     err, t, compiled = None, 0.0, None
     reason = _python_reason(loop, sc, r.controller, r.estimators, r.extra, r.engine)
@@ -435,6 +437,7 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
             compiled = CompiledRun(r)
         except (TurbotrackError, ValueError) as exc:  # a thrust-demand trim, say: in Python
             if loop == "compiled":
+                jit.stop()
                 raise
             reason = f"packing the compiled loop failed: {exc}"
         except KeyboardInterrupt:
@@ -449,10 +452,15 @@ def _run(sc, engine, progress, controller, estimators, onboard=None, loop="auto"
         err, t = _python_loop(r, bar)
     bar.close()
     wall = time.perf_counter() - wall0
+    jit.stop()
     res.meta["sensor_faults_declared"] = {e.name: list(e.fault_events) for e in r.estimators}
     res.meta["wall_s"] = wall
+    res.meta["compile_s"] = jit.seconds
     dt = sc.dt_s
-    res.meta["realtime_factor"] = (res.n - 1) * dt / wall if wall > 0 and res.n > 1 else None
+    run_wall = wall - jit.seconds
+    res.meta["realtime_factor"] = (
+        (res.n - 1) * dt / run_wall if run_wall > 0 and res.n > 1 else None
+    )
     if err is not None:
         if isinstance(err, TransientError):
             res.error = err.to_dict()
@@ -666,6 +674,12 @@ def simulate_command(
             f"turbotrack simulate: {sc.name}: {res.n} samples, t_end {res['t'][-1]:.2f} s, "
             f"real-time factor {rt:.1f}; wrote {out}"
         )
+    if code in (0, 1) and res.n > 1:
+        from .run_metrics import format_thrust_errors
+
+        table = format_thrust_errors(res.thrust_errors())
+        if table:
+            _log.info(table)
     elif code == 130:
         _log.info(
             f"turbotrack simulate: kept the {res.n} samples up to the interrupt in {out} "
