@@ -14,7 +14,12 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 @pytest.fixture()
 def on_path(monkeypatch):
+    from turbotrack import plugins
+
     monkeypatch.syspath_prepend(str(EXAMPLES))
+    monkeypatch.setattr(plugins, "_allowed", set())
+    monkeypatch.setenv(plugins.ENV, "")
+    plugins.allow("my_filters", "no_such_module")  # a plug-in is allowed by its user
     yield
     sys.modules.pop("my_filters", None)
 

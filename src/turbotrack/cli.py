@@ -8,7 +8,7 @@ import logging
 import sys
 import warnings
 
-from .errors import TurbotrackError
+from .errors import Interrupted, TurbotrackError
 
 
 def _engine(path):
@@ -235,6 +235,7 @@ def _cmd_montecarlo(args):
         engine=args.engine,
         resume=args.resume,
         scheduler=args.scheduler,
+        tls=args.tls,
     )
 
 
@@ -278,8 +279,61 @@ def _cluster_args(p, default: str) -> None:
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="run on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786) instead of a "
-        "local one",
+        help="run on the Dask cluster of this scheduler (tcp://HOST:PORT, or tls://HOST:PORT "
+        "with the --tls options) instead of a local one: the scheduler and its workers are "
+        "trusted to run the tasks (docs/guide/batch.md, Trust model)",
+    )
+    _tls_args(p)
+
+
+def _tls_args(p) -> None:
+    """The certificate options of a tls:// scheduler."""
+    p.add_argument("--tls-ca-file", metavar="FILE", help="tls://: the certificate authority (PEM)")
+    p.add_argument("--tls-cert", metavar="FILE", help="tls://: this client's certificate (PEM)")
+    p.add_argument("--tls-key", metavar="FILE", help="tls://: this client's private key (PEM)")
+
+
+def _sigterm_interrupts():
+    """Every command: SIGTERM interrupts like SIGINT (exit 130, locks released, clusters shut
+    down; simulate and the batches keep what finished)."""
+    from .batch.cluster import interrupt_on_sigterm
+
+    return interrupt_on_sigterm()
+
+
+def _allow_plugins(args) -> None:
+    """The modules of --plugin: the plug-ins the user allows (turbotrack.plugins)."""
+    if args.plugin:
+        from .plugins import allow
+
+        allow(*args.plugin)
+
+
+def _check_cluster_args(args):
+    """A command's --scheduler and --tls options, checked before it starts (one line, status
+    2, for an empty, unknown-protocol or malformed address, or tls:// without certificates);
+    returns the context in which the certificate files are Dask's TLS configuration for the
+    client the command opens."""
+    import contextlib
+
+    if not hasattr(args, "scheduler"):
+        return contextlib.nullcontext()
+    from .batch.cluster import TLSFiles, check_scheduler
+
+    tls = TLSFiles(args.tls_ca_file, args.tls_cert, args.tls_key)
+    args.scheduler = check_scheduler(args.scheduler, tls)
+    args.tls = tls if tls.given() else None
+    if args.tls is None:
+        return contextlib.nullcontext()
+    import dask
+
+    return dask.config.set(
+        {
+            "distributed.comm.tls.ca-file": tls.ca_file,
+            "distributed.comm.tls.client.cert": tls.cert,
+            "distributed.comm.tls.client.key": tls.key,
+            "distributed.comm.require-encryption": True,
+        }
     )
 
 
@@ -289,6 +343,13 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="turbotrack", description=__doc__)
     ap.add_argument("--version", action="version", version=f"turbotrack {__version__}")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    ap.add_argument(
+        "--plugin",
+        action="append",
+        metavar="MODULE",
+        help="allow the plug-ins (estimators named 'MODULE:Class' in a scenario) of this module: "
+        "importing it runs its code (docs/guide/batch.md, Trust model); repeat for several",
+    )
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more messages (-v: debug)")
     ap.add_argument(
         "-q",
@@ -468,9 +529,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="join the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786) "
-        "instead of starting a local one",
+        help="join the Dask cluster of this scheduler (tcp://HOST:PORT, or tls://HOST:PORT with "
+        "the --tls options) instead of starting a local one: the scheduler and its workers are "
+        "trusted to run the tasks (docs/guide/batch.md, Trust model)",
     )
+    _tls_args(p)
     p.add_argument(
         "--resume",
         action="store_true",
@@ -543,7 +606,12 @@ def main(argv=None) -> int:
     if args.quiet and hasattr(args, "no_progress"):
         args.no_progress = True
     try:
-        return args.func(args)
+        _allow_plugins(args)
+        with _check_cluster_args(args), _sigterm_interrupts():
+            return args.func(args)
+    except Interrupted as exc:  # SIGINT / SIGTERM: what was kept is said in the message
+        print(f"turbotrack {args.cmd}: {exc}", file=sys.stderr)
+        return 130
     except TurbotrackError as exc:
         if args.debug:
             raise

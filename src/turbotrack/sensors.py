@@ -44,6 +44,7 @@ DEFAULT_SENSORS = ("N1", "N2", "P3", "T5")
 ALIASES = {"T46": "T5", "P46": "P5"}
 NOISE_KINDS = ("none", "gaussian", "uniform")
 FAULT_KINDS = ("bias", "drift", "stuck", "dropout")
+QUANTUM_MAX = 1e7  # [sensor unit]: above any value a sensor reads (Pa, rpm, K, N)
 
 
 class SensorError(TurbotrackError, ValueError):
@@ -145,9 +146,12 @@ class Sensor:
         if (
             not isinstance(self.quantum, (int, float))
             or not math.isfinite(self.quantum)
-            or self.quantum < 0
+            or not 0 <= self.quantum <= QUANTUM_MAX
         ):
-            raise SensorError(f"sensor {self.name}: quantum = {self.quantum!r} must be >= 0")
+            raise SensorError(
+                f"sensor {self.name}: quantum = {self.quantum!r} is outside the allowed range "
+                f"[0, {QUANTUM_MAX:g}] (in the sensor's unit)"
+            )
         self._y = None
 
     def reset(self) -> None:
@@ -234,6 +238,14 @@ class SensorSet:
         names = [s.name for s in self.sensors]
         if len(set(names)) != len(names):
             raise SensorError(f"duplicate sensor names in {names}")
+        by_slot = {}
+        for s in self.sensors:  # the aliases of one sensor (T5, T46, Tt5) are one sensor
+            if s.slot in by_slot:
+                raise SensorError(
+                    f"sensors {by_slot[s.slot]!r} and {s.name!r} are the same sensor (aliases "
+                    "of one output): give it once"
+                )
+            by_slot[s.slot] = s.name
         self.seed = seed
         self.rng = rng if rng is not None else np.random.default_rng(seed)
 

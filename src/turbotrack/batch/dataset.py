@@ -2,15 +2,24 @@
 
 ``OUT/runs/part-<run id>.parquet`` holds the summary row of one run, written under a temporary
 name and renamed when complete, by the process that collects the results, as each run finishes.
-An interrupted or killed batch keeps every finished run; which runs are done is read back from
-the file names (``--resume`` runs only the missing ids); ``runs.csv`` and ``summary.json`` are
-rebuilt from the dataset. A file that cannot be written (a full disk, a read-only folder) raises
-:class:`~turbotrack.errors.OutputError` at once.
+An interrupted or killed batch keeps every finished run. Each part records, in its Parquet
+metadata, its run id, the identity of its batch (:func:`.identity.batch_id`) and the sha256 of
+its row; ``--resume`` trusts that content, not the file names (:meth:`RunDataset.verify`): a
+part that cannot be read (truncated, emptied), belongs to another run or batch (swapped,
+copied) or whose row does not match its checksum (edited, a flipped bit) is moved aside to
+``runs/rejected/`` and its run is run again; a file that is no part of the batch (a run id
+beyond it, another name) is reported and ignored. ``runs.csv`` and ``summary.json`` are rebuilt
+from the verified dataset. A file that cannot be written (a full disk, a read-only folder)
+raises :class:`~turbotrack.errors.OutputError` at once.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import math
 import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,14 +33,28 @@ from ..simulation.files import atomic_path
 PART = re.compile(r"part-(\d{8})\.parquet")
 STRING_COLUMNS = ("error", "status")
 INT_COLUMNS = ("run", "noise_seed")
+MAX_PART_BYTES = 1 << 20  # one row: a few kB
+META_RUN, META_BATCH, META_SHA = b"turbotrack.run", b"turbotrack.batch", b"turbotrack.row_sha256"
+
+
+def row_sha256(names, values) -> str:
+    """The checksum of one row (names and values as written; floats by their exact repr)."""
+    items = []
+    for n, v in zip(names, values):
+        if isinstance(v, float):
+            v = "nan" if math.isnan(v) else float.hex(v)
+        items.append([n, v])
+    return hashlib.sha256(json.dumps(items, ensure_ascii=True).encode()).hexdigest()
 
 
 class RunDataset:
-    """The dataset under ``folder/runs`` with the columns ``columns`` (in that order)."""
+    """The dataset under ``folder/runs`` with the columns ``columns`` (in that order), of the
+    batch ``identity`` (set by :func:`.montecarlo.check_batch`)."""
 
-    def __init__(self, folder, columns):
+    def __init__(self, folder, columns, identity: str = ""):
         self.folder = Path(folder) / "runs"
         self.columns = list(columns)
+        self.identity = identity
         fields = []
         for c in self.columns:
             if c in STRING_COLUMNS:
@@ -49,14 +72,14 @@ class RunDataset:
             raise OutputError(f"cannot create {self.folder}: {exc.strerror}") from None
 
     def done(self) -> set:
-        """The run ids with a complete part file."""
+        """The run ids with a part file (by name: :meth:`verify` checks their content)."""
         if not self.folder.is_dir():
             return set()
         return {int(m.group(1)) for p in self.folder.iterdir() if (m := PART.fullmatch(p.name))}
 
     def write(self, row: dict) -> Path:
         """Write one run's row (atomically); raises OutputError when it cannot be written."""
-        cols = {}
+        cols, values = {}, []
         for f in self.schema:
             v = row.get(f.name)
             if f.type == pa.float64():
@@ -64,25 +87,116 @@ class RunDataset:
             elif f.type == pa.string():
                 v = "" if v is None else str(v)
             cols[f.name] = pa.array([v], type=f.type)
-        table = pa.Table.from_pydict(cols, schema=self.schema)
-        path = self.folder / f"part-{int(row['run']):08d}.parquet"
+            values.append(v)
+        run = int(row["run"])
+        meta = {
+            META_RUN: str(run).encode(),
+            META_BATCH: self.identity.encode(),
+            META_SHA: row_sha256(self.schema.names, values).encode(),
+        }
+        table = pa.Table.from_pydict(cols, schema=self.schema.with_metadata(meta))
+        path = self.folder / f"part-{run:08d}.parquet"
         with atomic_path(path) as tmp:
             pq.write_table(table, tmp)
         return path
 
-    def read(self) -> pd.DataFrame:
-        """Every finished run, one row each, sorted by run id."""
-        parts = sorted(p for p in self.folder.glob("part-*.parquet") if PART.fullmatch(p.name))
-        if not parts:
+    def check_part(self, path: Path, run: int) -> pa.Table:
+        """The table of the part ``path`` of run ``run``; raises ValueError saying why it is not
+        a valid part of this batch."""
+        from ..safe_io import read_bytes
+
+        try:
+            if path.is_symlink():
+                raise ValueError("a symbolic link, not a part file")
+            data = read_bytes(path, MAX_PART_BYTES)
+        except OSError as exc:
+            raise ValueError(f"cannot be read: {exc.strerror or exc}") from None
+        if not data:
+            raise ValueError("empty")
+        try:
+            table = pq.read_table(pa.BufferReader(data))
+        except Exception as exc:  # noqa: BLE001 - any failure to parse foreign bytes
+            raise ValueError(
+                f"not a readable Parquet file ({type(exc).__name__}: truncated?)"
+            ) from None
+        meta = table.schema.metadata or {}
+        if meta.get(META_BATCH, b"").decode(errors="replace") != self.identity:
+            raise ValueError("a part of another batch (or of turbotrack 0.2, without checksums)")
+        if meta.get(META_RUN) != str(run).encode():
+            got = meta.get(META_RUN, b"?").decode(errors="replace")[:20]
+            raise ValueError(f"holds run {got}, not run {run} (swapped or renamed)")
+        if table.num_rows != 1 or not table.schema.remove_metadata().equals(self.schema):
+            raise ValueError("not this batch's columns or not one row")
+        values = [table.column(i)[0].as_py() for i in range(table.num_columns)]
+        values = [
+            math.nan if v is None and t == pa.float64() else v
+            for v, t in zip(values, self.schema.types)
+        ]
+        if values[self.schema.names.index("run")] != run:
+            raise ValueError(f"its row is of run {values[self.schema.names.index('run')]}")
+        if row_sha256(self.schema.names, values).encode() != meta.get(META_SHA):
+            raise ValueError("its row does not match its checksum (edited or corrupted)")
+        return table
+
+    def verify(self, runs: int):
+        """Check every file of the dataset (see the module docstring): returns (done run ids,
+        rejected [(file, reason)] moved aside to ``runs/rejected``, stray [(file, reason)]
+        ignored)."""
+        done, rejected, stray = set(), [], []
+        if not self.folder.is_dir():
+            return done, rejected, stray
+        for p in sorted(self.folder.iterdir()):
+            m = PART.fullmatch(p.name)
+            if p.name == "rejected" and p.is_dir():
+                continue
+            if p.name.startswith(".part-") and ".tmp-" in p.name:
+                continue  # a temporary file of a killed writer: never a part
+            if m is None:
+                stray.append((p.name, "not a part file of a batch"))
+                continue
+            run = int(m.group(1))
+            if run >= runs:
+                stray.append((p.name, f"run {run} is beyond the batch's {runs} runs"))
+                continue
+            try:
+                self.check_part(p, run)
+            except ValueError as exc:
+                rejected.append((p.name, str(exc)))
+                self._move_aside(p)
+                continue
+            done.add(run)
+        return done, rejected, stray
+
+    def _move_aside(self, p: Path) -> None:
+        aside = self.folder / "rejected"
+        try:
+            aside.mkdir(exist_ok=True)
+            p.replace(aside / f"{p.name}.{time.strftime('%Y%m%dT%H%M%S')}-{time.time_ns() % 10**9}")
+        except OSError as exc:
+            raise OutputError(f"cannot move the bad part {p} aside: {exc.strerror}") from None
+
+    def read(self, runs: int | None = None) -> pd.DataFrame:
+        """Every valid part (run ids below ``runs`` when given), one row each, sorted by run
+        id."""
+        tables = []
+        if self.folder.is_dir():
+            for p in sorted(self.folder.iterdir()):
+                m = PART.fullmatch(p.name)
+                if m is None or (runs is not None and int(m.group(1)) >= runs):
+                    continue
+                try:
+                    tables.append(self.check_part(p, int(m.group(1))).replace_schema_metadata())
+                except ValueError:
+                    continue  # moved aside by verify on resume; never mixed in
+        if not tables:
             return pd.DataFrame(
                 {
                     c: pd.Series(dtype=t.to_pandas_dtype())
                     for c, t in zip(self.schema.names, self.schema.types)
                 }
             )
-        tables = [pq.read_table(p, schema=self.schema) for p in parts]
         df = pa.concat_tables(tables).to_pandas()
         return df.sort_values("run", kind="stable").reset_index(drop=True)
 
 
-__all__ = ["RunDataset"]
+__all__ = ["RunDataset", "row_sha256"]

@@ -32,6 +32,7 @@ from ..simulation.health_profiles import HealthProfile
 from ..simulation.scenario import ScenarioError, load_scenario, retarget
 from ..study.metrics import finite_or_none
 from .dataset import RunDataset
+from .results import MAX_ERROR_CHARS, RefusedResults
 
 _log = logging.getLogger(__name__)
 
@@ -165,20 +166,52 @@ def _columns(sc, names):
 _BATCH_KEYS = ("scenario", "runs", "seed", "scatter", "noise", "amplitude", "engine")
 
 
-def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset) -> set:
+def batch_description(spec: MonteCarloSpec, sc) -> dict:
+    """What batch.json records: the settings that make the batch and the sha256 of its
+    scenario and engine definitions (content, not paths)."""
+    from .identity import engine_sha256, scenario_sha256
+
+    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
+    mine["scenario_sha256"] = scenario_sha256(spec.scenario)
+    mine["engine_sha256"] = engine_sha256(spec.engine if spec.engine is not None else sc.engine)
+    return mine
+
+
+def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset, runs: int | None = None):
     """The run ids already done in ``out`` for the batch described by ``mine`` (what must agree
-    between a batch and its resumption). A folder that holds another batch, finished runs
-    without ``resume``, or ``resume`` with no batch, is an error naming what to do. Writes
-    nothing (see :func:`claim_batch`)."""
+    between a batch and its resumption, the hashes of its definitions included), and sets the
+    dataset's identity. A folder that holds another batch (the changed hashes named), finished
+    runs without ``resume``, or ``resume`` with no batch, is an error naming what to do. On
+    ``resume`` every part is verified (:meth:`.RunDataset.verify`, ``runs`` the batch's size):
+    a bad one is moved aside and its run counted missing, a stray one reported and ignored.
+    Writes nothing else (see :func:`claim_batch`)."""
+    from ..safe_io import loads_json, read_text
+    from .identity import batch_id
+
     meta = out / "batch.json"
+    ds.identity = batch_id(mine)
     done = ds.done()
-    if meta.is_file():
-        theirs = json.loads(meta.read_text(encoding="utf-8"))
-        if theirs != mine:
-            diff = [k for k in mine if theirs.get(k) != mine[k]]
+    if meta.exists():
+        try:
+            theirs = loads_json(read_text(meta, limit=1_000_000))
+        except (OSError, ValueError) as exc:
             raise ScenarioError(
-                f"{out} holds another batch (it differs in {', '.join(diff)}): choose another "
-                "--out, or run that batch's command with --resume"
+                f"{meta}: not a batch description ({getattr(exc, 'strerror', None) or exc}): "
+                "choose another --out"
+            ) from None
+        if theirs != mine:
+            theirs = theirs if isinstance(theirs, dict) else {}
+            diff = [k for k in mine if theirs.get(k) != mine[k]]
+            hashes = [
+                f"{k[:-7]} definition changed (sha256 {str(theirs.get(k))[:16]} in batch.json, "
+                f"{mine[k][:16]} now)"
+                for k in diff
+                if k.endswith("_sha256")
+            ]
+            raise ScenarioError(
+                f"{out} holds another batch (it differs in {', '.join(diff) or 'its keys'}"
+                + (f"; {'; '.join(hashes)}" if hashes else "")
+                + "): choose another --out, or run that batch's command with --resume"
             )
     if done and not resume:
         raise ScenarioError(
@@ -187,6 +220,12 @@ def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset) -> set:
         )
     if resume and not meta.is_file():
         raise ScenarioError(f"--resume: {out} holds no batch to resume (no batch.json)")
+    if resume:
+        done, rejected, stray = ds.verify(runs if runs is not None else mine["runs"])
+        for name, why in rejected:
+            _log.warning(f"--resume: {name}: {why}: moved to runs/rejected/, its run is redone")
+        for name, why in stray:
+            _log.warning(f"--resume: {name}: {why}: ignored")
     return done
 
 
@@ -209,7 +248,7 @@ def batch_command(label: str, bar, fn):
     except Interrupted as exc:
         _log.error(f"turbotrack {label}: {exc}")
         return None, 130
-    except ScenarioError as exc:
+    except (ScenarioError, RefusedResults) as exc:
         _log.error(f"turbotrack {label}: error: {exc}")
         return None, 2
     finally:
@@ -217,49 +256,64 @@ def batch_command(label: str, bar, fn):
 
 
 def run_montecarlo(
-    spec: MonteCarloSpec, out_dir, progress=None, *, resume: bool = False, scheduler=None
+    spec: MonteCarloSpec,
+    out_dir,
+    progress=None,
+    *,
+    resume: bool = False,
+    scheduler=None,
+    tls=None,
 ) -> dict:
     """Run the batch on a Dask cluster (a LocalCluster of ``spec.workers`` processes, or the
     scheduler at ``scheduler``); every finished run goes to the dataset under ``out_dir`` at
     once; ``runs.csv`` and ``summary.json`` are rebuilt from it at the end. ``resume`` runs only
     the missing run ids. An interrupt (SIGINT, SIGTERM) cancels what runs, keeps what finished,
     writes the summary (``completed: false``) and raises
-    :class:`~turbotrack.errors.Interrupted`."""
-    spec.validate()
+    :class:`~turbotrack.errors.Interrupted`. Results a worker sends that are not valid rows are
+    refused (not written; the summary lists them) and raise :class:`.results.RefusedResults`
+    once the outputs are written. ``scheduler`` is checked first (``tls``: its certificate
+    files, :class:`.cluster.TLSFiles`)."""
     from ..simulation.files import output_folder
+    from .cluster import check_scheduler
 
+    check_scheduler(scheduler, tls)
+    spec.validate()
     with output_folder(out_dir) as out:
-        return _run(spec, out, progress, resume, scheduler)
+        return _run(spec, out, progress, resume, scheduler, tls)
 
 
-def _run(spec, out, progress, resume, scheduler):
+def _run(spec, out, progress, resume, scheduler, tls=None):
     from ..errors import Interrupted
     from .cluster import dask_client, interrupt_on_sigterm
 
     sc = load_scenario(spec.scenario)
     names = spec.health_names()
     ds = RunDataset(out, _columns(sc, names))
-    mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
-    done = check_batch(out, mine, resume, ds)
+    mine = batch_description(spec, sc)
+    done = check_batch(out, mine, resume, ds, spec.runs)
     missing = (i for i in range(spec.runs) if i not in done)
     n_done0 = len(done)
     ok = 0
     t0 = time.perf_counter()
     interrupted = None
+    refused = []
     if progress is not None:
         progress(n_done0)
     with interrupt_on_sigterm():
         try:
-            with dask_client(spec.workers, scheduler) as client:
+            with dask_client(spec.workers, scheduler, plain=True, tls=tls) as client:
                 claim_batch(out, mine, ds)  # nothing is written before the cluster is up
                 window = 4 * max(spec.workers, len(client.scheduler_info()["workers"]) or 1)
-                ok, _ = _drive(client, spec, names, missing, window, ds, progress, n_done0)
+                ok, _ = _drive(client, spec, names, missing, window, ds, progress, n_done0, refused)
         except KeyboardInterrupt:
             interrupted = Interrupted("interrupted")
     wall = time.perf_counter() - t0
-    df = ds.read()
+    df = ds.read(spec.runs)
     summary = _summary(spec, sc, df, wall, ok, interrupted is None and len(df) == spec.runs)
+    summary["refused"] = refused
     _write_outputs(out, df, summary)
+    if refused and interrupted is None:
+        raise RefusedResults(refused, spec.runs, out / "summary.json")
     if interrupted is not None:
         raise Interrupted(
             f"interrupted: {len(df)} of {spec.runs} runs kept in {out}; run the same command "
@@ -268,7 +322,7 @@ def _run(spec, out, progress, resume, scheduler):
     return summary
 
 
-def _drive(client, spec, names, missing, window, ds, progress, n_done0):
+def _drive(client, spec, names, missing, window, ds, progress, n_done0, refused=None):
     def task(i):
         noise_seed, h = draw(spec, i, names)
         base = {"run": i, "noise_seed": noise_seed, **{f"h_{k}": v for k, v in h.items()}}
@@ -276,24 +330,37 @@ def _drive(client, spec, names, missing, window, ds, progress, n_done0):
         return run_one, args, base
 
     return drive_batch(
-        client, (task(i) for i in missing), window, ds, progress, n_done0, key=f"mc-{spec.seed}"
+        client,
+        (task(i) for i in missing),
+        window,
+        ds,
+        progress,
+        n_done0,
+        key=f"mc-{spec.seed}",
+        refused=refused,
     )
 
 
-def drive_batch(client, tasks, window, ds, progress=None, n_done0=0, key="run"):
-    """Submit ``tasks`` ((function, args, base row) per run, args[2] or base['run'] the run
-    id) to ``client`` in a sliding window of ``window`` futures, and write each result row to
-    the dataset ``ds`` as it comes back. A task that fails (its worker lost too often) becomes a
-    failed row from its base row. Returns (ok, failed) counts. On any exception (an interrupt, an
-    output error) the outstanding futures are cancelled and it re-raises."""
+def drive_batch(client, tasks, window, ds, progress=None, n_done0=0, key="run", refused=None):
+    """Submit ``tasks`` ((function, args, base row) per run, base['run'] the run id) to
+    ``client`` in a sliding window of ``window`` futures, and write each result row to the
+    dataset ``ds`` as it comes back. Each task returns its row as msgpack bytes
+    (:func:`.results.plain_task`); a row that is not plain data or not a valid result of the
+    run asked (:func:`.results.check_row`) is refused: not written, logged with its reason and
+    appended to ``refused`` as {"run", "reason"}. A task that fails (its worker lost too often)
+    becomes a failed row from its base row. Returns (ok, failed) counts. On any exception (an
+    interrupt, an output error) the outstanding futures are cancelled and it re-raises."""
     from dask.distributed import as_completed
+
+    from .results import ResultRefused, check_row, plain_task, refusal, unpack
 
     pending = {}
     ac = as_completed()
+    refused = [] if refused is None else refused
 
     def submit(item):
         fn, args, base = item
-        f = client.submit(fn, *args, key=f"turbotrack-{key}-{base['run']}", pure=False)
+        f = client.submit(plain_task, fn, *args, key=f"turbotrack-{key}-{base['run']}", pure=False)
         pending[f.key] = base
         ac.add(f)
 
@@ -308,22 +375,32 @@ def drive_batch(client, tasks, window, ds, progress=None, n_done0=0, key="run"):
     try:
         for fut in ac:
             base = pending.pop(fut.key)
+            row = None
             try:
-                row = fut.result()
+                row = check_row(unpack(fut.result()), base, ds)
+            except ResultRefused as exc:
+                refused.append({"run": base["run"], "reason": str(exc)})
             except Exception as exc:  # noqa: BLE001 - a task that died (worker lost 3 times)
-                row = {
-                    **base,
-                    "status": "failed",
-                    "error": f"task failed: {type(exc).__name__}: {exc}",
-                }
-            ds.write(row)
-            if row.get("status") == "ok":
-                ok += 1
+                why = refusal(exc)
+                if why is not None:
+                    refused.append({"run": base["run"], "reason": why})
+                else:
+                    msg = f"task failed: {type(exc).__name__}: {exc}"
+                    row = {**base, "status": "failed", "error": msg[:MAX_ERROR_CHARS]}
+            if row is None:
+                _log.error(
+                    f"run {base['run']}: result refused: {refused[-1]['reason']} (not written; "
+                    "--resume runs it again)"
+                )
             else:
-                failed += 1
-            n += 1
-            if progress is not None:
-                progress(n)
+                ds.write(row)
+                if row.get("status") == "ok":
+                    ok += 1
+                else:
+                    failed += 1
+                n += 1
+                if progress is not None:
+                    progress(n)
             item = next(tasks, None)
             if item is not None:
                 submit(item)
@@ -391,16 +468,20 @@ def montecarlo_command(
     engine=None,
     resume=False,
     scheduler=None,
+    tls=None,
 ) -> int:
     """What ``turbotrack montecarlo SCENARIO --runs N ...`` does: 0 when every run finished,
     2 for bad input or an output that cannot be written, 130 when interrupted (what finished
     is kept; the message says how to resume)."""
     from ..simulation.progress import ProgressBar
 
+    from .cluster import ClusterError, check_scheduler
+
     spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
     try:
+        check_scheduler(scheduler, tls)
         spec.validate()
-    except ScenarioError as exc:
+    except (ScenarioError, ClusterError) as exc:
         _log.error(f"turbotrack montecarlo: error: {exc}")
         return 2
     out = Path(out_dir) if out_dir else Path("turbotrack-out") / "montecarlo"
@@ -408,7 +489,7 @@ def montecarlo_command(
     s, code = batch_command(
         "montecarlo",
         bar,
-        lambda: run_montecarlo(spec, out, bar.update, resume=resume, scheduler=scheduler),
+        lambda: run_montecarlo(spec, out, bar.update, resume=resume, scheduler=scheduler, tls=tls),
     )
     if code:
         return code

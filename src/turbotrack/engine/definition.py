@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .arch import Architecture, build_architecture
 from ..errors import EngineDefinitionError
+from ..safe_io import loads_toml, read_text
 
 PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf")
 
@@ -77,13 +78,11 @@ def parse_engine(
             f"{source}: {len(text)} characters: an engine definition is at most 2 000 000"
         )
     try:
-        doc = tomllib.loads(text)
+        doc = loads_toml(text)
     except tomllib.TOMLDecodeError as exc:
         raise EngineDefinitionError(f"{source}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise EngineDefinitionError(
-            f"{source}: not an engine definition: its TOML is nested too deeply"
-        ) from None
+    except ValueError as exc:  # nested too deeply, an integer over 4300 digits
+        raise EngineDefinitionError(f"{source}: not an engine definition: {exc}") from None
     arch = build_architecture(doc, source, base_dir, effects)
     key = text
     if arch.effects != arch.configured:  # a subset: another engine than the file's
@@ -116,7 +115,7 @@ def load_engine(path: str | Path | None = None, effects=None) -> EngineDefinitio
         return parse_engine(packaged_engine_text(path), f"{path}.toml", effects=effects)
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = read_text(p, limit=2_000_000)  # a regular file, its size checked first
     except UnicodeDecodeError:
         raise EngineDefinitionError(f"{p}: engine file is not UTF-8 text") from None
     except OSError as exc:

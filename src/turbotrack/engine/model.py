@@ -324,6 +324,8 @@ class EngineModel:
             acts["A8"] = a8
         if wfab:
             acts["Wfab"] = wfab
+        if n1 is not None:  # bounded before the guess uses it (1e308 would overflow)
+            n1 = _positive("n1", n1, 0.1, 1.3)
         x = guess.x.copy() if guess is not None else self._generic_guess(fc, n1)
         for i in self._other_acts:
             x[i] = d.x[i]

@@ -58,19 +58,15 @@ def estimator_names() -> tuple:
 
 def load_plugin(path: str) -> type:
     """The estimator class named by import path ``"package.module:ClassName"``: a subclass of
-    :class:`TrackingFilter` (raises :class:`EstimatorError` naming what is wrong)."""
-    import importlib
+    :class:`TrackingFilter` (raises :class:`EstimatorError` naming what is wrong). A plug-in is
+    code: its module is imported only when the user allowed it or it is a registered entry
+    point (:mod:`turbotrack.plugins`)."""
+    from ..plugins import PluginError, load_class
 
-    mod_name, _, cls_name = path.partition(":")
     try:
-        mod = importlib.import_module(mod_name)
-    except Exception as exc:  # noqa: BLE001 - any import failure of user code is reported
-        raise EstimatorError(
-            f"cannot import {mod_name!r} for estimator {path!r}: {type(exc).__name__}: {exc}"
-        ) from None
-    cls = getattr(mod, cls_name, None)
-    if cls is None:
-        raise EstimatorError(f"module {mod_name!r} has no {cls_name!r} (estimator {path!r})")
+        cls = load_class(path, "estimator")
+    except PluginError as exc:
+        raise EstimatorError(str(exc)) from None
     if not (isinstance(cls, type) and issubclass(cls, TrackingFilter)):
         raise EstimatorError(f"{path!r} is not a subclass of turbotrack.estimation.TrackingFilter")
     return cls

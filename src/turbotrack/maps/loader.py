@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from turbotrack.errors import EngineDefinitionError
+from turbotrack.safe_io import loads_json, read_text
 
 from .interp import (
     OFFMAP_X_HIGH,
@@ -37,6 +38,8 @@ from .interp import (
     compressor_read,
     turbine_read,
 )
+
+MAX_MAP_BYTES = 16_000_000  # a map file larger than this is refused before it is read
 
 __all__ = [
     "PACKAGED_MAPS",
@@ -290,6 +293,37 @@ def _design_value(src, dp, key, axis, axis_name):
     return v
 
 
+def _check_tables(src, kind, tabs, xa, ya, xd, yd) -> None:
+    """What the interpolation and the design-point scaling divide by: a flow table > 0
+    everywhere, an efficiency table in [0, 1] and > 0 (a compressor's PR > 1) on the grid cell
+    of the design point."""
+    flow = "WcMap" if kind == "compressor" else "WpMap"
+    bad = np.argwhere(tabs[flow] <= 0.0)
+    if bad.size:
+        _fail(
+            src,
+            f"tables.{flow}.values",
+            f"flow {tabs[flow][tuple(bad[0])]:g} at index "
+            f"{tuple(int(i) for i in bad[0])} is not positive",
+        )
+    eff = tabs["effMap"]
+    bad = np.argwhere((eff < 0.0) | (eff > 1.0))
+    if bad.size:
+        _fail(
+            src,
+            "tables.effMap.values",
+            f"efficiency {eff[tuple(bad[0])]:g} at index "
+            f"{tuple(int(i) for i in bad[0])} is outside [0, 1]",
+        )
+    i = min(max(int(np.searchsorted(xa, xd)), 1), xa.size - 1)
+    j = min(max(int(np.searchsorted(ya, yd)), 1), ya.size - 1)
+    cell = (slice(i - 1, i + 1), slice(j - 1, j + 1))
+    if not np.all(eff[cell] > 0.0):
+        _fail(src, "tables.effMap.values", "efficiency is zero around the design point")
+    if kind == "compressor" and not np.all(tabs["PRmap"][cell] > 1.0):
+        _fail(src, "tables.PRmap.values", "pressure ratio is not above 1 around the design point")
+
+
 def _parse(data, src: str, default_name: str):
     if not isinstance(data, dict):
         _fail(src, "<root>", "expected a JSON object")
@@ -311,6 +345,7 @@ def _parse(data, src: str, default_name: str):
     tabs = {t: _table(src, tables, t, (xn, yn), shape) for t in spec["tables"]}
     xd = _design_value(src, dp, spec["design"][0], xa, xn)
     yd = _design_value(src, dp, spec["design"][1], ya, yn)
+    _check_tables(src, kind, tabs, xa, ya, xd, yd)
     if kind == "compressor":
         stated = None
         for key in ("PRmap", "PR"):  # hpcmap.json writes "PR", the others "PRmap"
@@ -357,9 +392,11 @@ def _parse(data, src: str, default_name: str):
 
 def _load_text(text: str, src: str, default_name: str):
     try:
-        data = json.loads(text)
+        data = loads_json(text)
     except json.JSONDecodeError as exc:
         raise EngineDefinitionError(f"map file {src}: not valid JSON ({exc})") from None
+    except ValueError as exc:  # nested too deeply, an integer over 4300 digits
+        raise EngineDefinitionError(f"map file {src}: not a map: {exc}") from None
     return _parse(data, src, default_name)
 
 
@@ -384,14 +421,18 @@ def load_map(name_or_path: str | os.PathLike) -> CompressorMap | TurbineMap:
         return _load_packaged(name_or_path.lower())
     path = Path(name_or_path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text(path, limit=MAX_MAP_BYTES)  # a regular file, size checked first
     except FileNotFoundError:
         raise EngineDefinitionError(
             f"map {str(name_or_path)!r}: no such file, and not a packaged map "
             f"(packaged: {', '.join(PACKAGED_MAPS)})"
         ) from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
         raise EngineDefinitionError(f"map file {path}: cannot be read ({exc})") from None
+    except OSError as exc:
+        raise EngineDefinitionError(
+            f"map file {path}: cannot be read: {exc.strerror or exc}"
+        ) from None
     return _load_text(text, str(path), path.stem)
 
 

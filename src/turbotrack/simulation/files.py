@@ -6,15 +6,20 @@ one writer per output folder.
   old file or the complete new one, never a part); on failure the temporary file is removed and
   :class:`~turbotrack.errors.OutputError` names the file and the reason (a full disk, a
   read-only folder).
-- :class:`FolderLock`: ``<folder>/.turbotrack-lock`` holds the writer's process id; a second
-  writer refuses with a message naming it; a lock left by a process that no longer runs is taken
-  over.
+  The temporary file is created exclusively (``O_EXCL``, ``O_NOFOLLOW``) under a random name
+  before anything writes to it: a symbolic link planted at a temporary name is never followed.
+- :class:`FolderLock`: ``<folder>/.turbotrack-lock`` holds the writer's process id and an
+  advisory lock (``flock``) that the kernel releases when the process ends, however it ends; a
+  second writer refuses with a message naming the process; a lock left by a process that no
+  longer runs is free to take, and taking it is atomic (of two writers that find it stale, one
+  gets it).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 from pathlib import Path
 
 from ..errors import OutputError
@@ -27,7 +32,10 @@ def atomic_path(target):
     """Yield a temporary path next to ``target``; rename it onto ``target`` when the block ends
     without error."""
     target = Path(target)
-    tmp = target.with_name(f".{target.stem}.tmp-{os.getpid()}{target.suffix}")  # same suffix
+    try:
+        tmp = _exclusive_temp(target)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
     try:
         yield tmp
         with open(tmp, "rb+") as f:
@@ -39,6 +47,22 @@ def atomic_path(target):
     except BaseException:
         _remove(tmp)
         raise
+
+
+def _exclusive_temp(target: Path) -> Path:
+    """Create an empty temporary file next to ``target`` (same suffix, for writers that go by
+    it), exclusively and without following a symbolic link; returns its path."""
+    flags = os.O_CREAT | os.O_EXCL | os.O_WRONLY | getattr(os, "O_NOFOLLOW", 0)
+    for _ in range(16):
+        tmp = target.with_name(
+            f".{target.stem}.tmp-{os.getpid()}-{secrets.token_hex(6)}{target.suffix}"
+        )
+        try:
+            os.close(os.open(tmp, flags, 0o644))
+            return tmp
+        except FileExistsError:
+            continue  # a file (or a planted link) of that name: another name
+    raise OSError(f"no free temporary name next to {target}")
 
 
 def write_text(target, text: str) -> Path:
@@ -114,32 +138,68 @@ class FolderLock:
 
     def __init__(self, folder):
         self.path = Path(folder) / LOCK_NAME
+        self._fd = None
 
     def __enter__(self):
-        for _ in range(2):
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: the process id alone
+            fcntl = None
+        for _ in range(20):
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                pid = self._owner()
-                if pid is not None and _alive(pid):
-                    raise OutputError(
-                        f"output folder {self.path.parent} is in use by another turbotrack run "
-                        f"(process {pid}); wait for it or choose another --out"
-                    ) from None
-                _remove(self.path)  # stale: its writer is gone
-                continue
+                fd = os.open(
+                    self.path, os.O_CREAT | os.O_RDWR | getattr(os, "O_NOFOLLOW", 0), 0o644
+                )
             except OSError as exc:
                 raise OutputError(
-                    f"cannot lock the output folder {self.path.parent}: {exc.strerror}"
+                    f"cannot create the lock file {self.path}: {exc.strerror}"
                 ) from None
-            with os.fdopen(fd, "w") as f:
-                f.write(str(os.getpid()))
+            try:
+                if fcntl is not None:
+                    try:
+                        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    except BlockingIOError:
+                        pid = self._owner()
+                        raise OutputError(
+                            f"output folder {self.path.parent} is in use by another turbotrack "
+                            f"run (process {pid if pid else '?'}, lock {self.path}); wait for it "
+                            "or choose another --out"
+                        ) from None
+                    try:  # the file we locked may have been removed by its last holder
+                        same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+                    except FileNotFoundError:
+                        same = False
+                    if not same:
+                        os.close(fd)
+                        continue
+                else:
+                    pid = self._owner()
+                    if pid is not None and pid != os.getpid() and _alive(pid):
+                        raise OutputError(
+                            f"output folder {self.path.parent} is in use by another turbotrack "
+                            f"run (process {pid}); wait for it or choose another --out"
+                        )
+                os.ftruncate(fd, 0)
+                os.write(fd, str(os.getpid()).encode())
+                os.fsync(fd)
+            except OutputError:
+                os.close(fd)
+                raise
+            except OSError as exc:
+                os.close(fd)
+                raise OutputError(
+                    f"cannot write the lock file {self.path}: {exc.strerror}"
+                ) from None
+            self._fd = fd
             return self
-        raise OutputError(f"cannot lock the output folder {self.path.parent}")
+        raise OutputError(f"cannot lock the output folder {self.path.parent} ({self.path})")
 
     def __exit__(self, *exc):
-        if self._owner() == os.getpid():
-            _remove(self.path)
+        if self._fd is not None:
+            if self._owner() == os.getpid():
+                _remove(self.path)  # removed while still locked: a waiter re-checks the inode
+            os.close(self._fd)  # releases the flock
+            self._fd = None
         return False
 
     def _owner(self):

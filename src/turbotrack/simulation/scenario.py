@@ -96,7 +96,16 @@ from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..errors import EngineDefinitionError
 from ..errors import TurbotrackError
 from ..health import HEALTH_LIMIT
-from ..sensors import DEFAULT_SENSORS, FAULT_KINDS, NOISE_KINDS, SensorError, SensorFault, resolve
+from ..safe_io import loads_toml, read_text
+from ..sensors import (
+    DEFAULT_SENSORS,
+    FAULT_KINDS,
+    NOISE_KINDS,
+    QUANTUM_MAX,
+    SensorError,
+    SensorFault,
+    resolve,
+)
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
 
 
@@ -495,7 +504,10 @@ def _table(d, key, where):
 def _number(v, where, lo=-math.inf, hi=math.inf, lo_open=False):
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(f"{where} must be a number, got {v!r}")
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:  # an integer beyond any float
+        raise ScenarioError(f"{where} is outside the allowed range [{lo:g}, {hi:g}]") from None
     if not math.isfinite(v) or v > hi or v < lo or (lo_open and v == lo):
         lb = "(" if lo_open else "["
         raise ScenarioError(f"{where} = {v!r} is outside the allowed range {lb}{lo:g}, {hi:g}]")
@@ -678,13 +690,20 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     names = st.get("names", ctrl_sensors)
     if not isinstance(names, list) or not names:
         raise ScenarioError("sensors.names must be a non-empty list of sensor names")
+    slots = {}
     for i, n in enumerate(names):
         try:
-            resolve(n, arch)
+            slot = resolve(n, arch)[0]
         except SensorError as exc:
             raise ScenarioError(f"sensors.names[{i}]: {exc}") from None
-    if len(set(names)) != len(names):
-        raise ScenarioError("sensors.names has duplicates")
+        if slot in slots:  # the aliases of one sensor (T5, T46, Tt5) are one sensor
+            same = (
+                "given twice"
+                if names[slots[slot]] == n
+                else f"the same sensor as {names[slots[slot]]!r}"
+            )
+            raise ScenarioError(f"sensors.names[{i}] = {n!r} is {same}: give each sensor once")
+        slots[slot] = i
     noise = _string(st.get("noise", "none"), "sensors.noise", NOISE_KINDS)
     amp = _number(st.get("amplitude", 0.0), "sensors.amplitude", 0.0, 0.5)
     seed = st.get("seed", 0)
@@ -695,7 +714,7 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     for k, v in quantum.items():
         if k not in names and k not in ctrl_sensors:
             raise ScenarioError(f"sensors.quantum.{k}: not a sensor of this scenario")
-        _number(v, f"sensors.quantum.{k}", 0.0)
+        _number(v, f"sensors.quantum.{k}", 0.0, QUANTUM_MAX)
     faults = st.get("faults", [])
     if not isinstance(faults, list) or not all(isinstance(f, dict) for f in faults):
         raise ScenarioError("sensors.faults must be an array of tables ([[sensors.faults]])")
@@ -798,11 +817,11 @@ def load_scenario(path) -> Scenario:
             f"{MAX_FILE_BYTES} (is this a scenario?)"
         )
     try:
-        d = tomllib.loads(text)
+        d = loads_toml(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ScenarioError(f"{source}: not a scenario: its TOML is nested too deeply") from None
+    except ValueError as exc:  # nested too deeply, an integer over 4300 digits
+        raise ScenarioError(f"{source}: not a scenario: {exc}") from None
     try:
         return parse_scenario(d, source)
     except ScenarioError as exc:
@@ -817,9 +836,9 @@ def packaged_scenarios() -> list[str]:
 
 def _read(path):
     p = Path(str(path))
-    if p.is_file():
+    if p.exists() and not p.is_dir():  # a FIFO or a device too: read_text refuses it
         try:
-            return p.read_text(encoding="utf-8"), str(p)
+            return read_text(p, limit=4 * MAX_FILE_BYTES), str(p)
         except UnicodeDecodeError as exc:
             raise ScenarioError(
                 f"{p}: not a UTF-8 text file (byte {exc.start}: {exc.reason})"

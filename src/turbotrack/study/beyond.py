@@ -671,6 +671,7 @@ def study_command(
             _log.error(f"turbotrack study: error: {exc}")
             return 2
     from ..batch.cluster import optional_client
+    from ..batch.record import run_record
     from ..simulation.files import output_folder
     from .paper import paper_workers
 
@@ -681,6 +682,8 @@ def study_command(
             # the cluster first: nothing is written if it is not up
             client, workers = stack.enter_context(optional_client(workers, scheduler))
             stack.enter_context(output_folder(out))
+            # <name>_summary.json: completed false until the end (an interrupt: Interrupted)
+            stack.enter_context(run_record(out, name, (f"{name}.json", f"{name}.csv")))
             if client is not None:  # the study's runs as tasks on the cluster
                 doc = run_on_cluster(STUDIES[name], client, **kw)
             else:

@@ -264,6 +264,7 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
     ``B7.png``. Raises :class:`Interrupted` after keeping what finished."""
     from ..batch.cluster import dask_client, interrupt_on_sigterm
     from ..batch.dataset import RunDataset
+    from ..batch.identity import engine_sha256
     from ..batch.montecarlo import check_batch, claim_batch, drive_batch
     from ..engine.definition import load_engine
     from ..simulation.files import atomic_path, output_folder, write_text
@@ -275,7 +276,8 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         ds = RunDataset(out, _columns(names))
         mine = {k: v for k, v in asdict(spec).items() if k != "workers"}
         mine["study"] = "B7"
-        done = check_batch(out, mine, resume, ds)
+        mine["engine_sha256"] = engine_sha256(engine)  # the definition's content, not its name
+        done = check_batch(out, mine, resume, ds, spec.runs)
         tasks = (
             (fleet_run, (engine, spec.duration_s, b, spec.setting), b)
             for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
@@ -283,9 +285,10 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         t0 = time.perf_counter()
         interrupted = False
         ok = 0
+        refused = []  # results the cluster sent that are not valid rows (batch.results)
         with interrupt_on_sigterm():
             try:
-                with dask_client(spec.workers, scheduler) as client:
+                with dask_client(spec.workers, scheduler, plain=True) as client:
                     claim_batch(out, mine, ds)  # nothing is written before the cluster is up
                     ok, _ = drive_batch(
                         client,
@@ -295,11 +298,12 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
                         progress,
                         len(done),
                         key=f"b7-{spec.seed}",
+                        refused=refused,
                     )
             except KeyboardInterrupt:
                 interrupted = True
         wall = time.perf_counter() - t0
-        df = ds.read()
+        df = ds.read(spec.runs)
         doc = {
             "id": "B7",
             "spec": asdict(spec),
@@ -316,12 +320,17 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
             "wall_s": wall,
             "runs_per_min": 60.0 * ok / wall if wall > 0 else None,
             "table": _table(df),
+            "refused": refused,
         }
         with atomic_path(out / "runs.csv") as tmp:
             df.to_csv(tmp, index=False, float_format="%.10g")
         if len(df):
             _figure(df, out / "B7.png")
         write_text(out / "B7.json", json.dumps(finite_or_none(doc), indent=2) + "\n")
+        if refused and not interrupted:
+            from ..batch.results import RefusedResults
+
+            raise RefusedResults(refused, spec.runs, out / "B7.json")
         if interrupted:
             raise Interrupted(
                 f"interrupted: {len(df)} of {spec.runs} runs kept in {out}; run "

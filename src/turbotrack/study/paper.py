@@ -492,14 +492,23 @@ def run_study(
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     from ..batch.cluster import optional_client
+    from ..batch.record import run_record
     from ..simulation.files import output_folder
 
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
     workers = paper_workers() if workers is None else workers
-    # the cluster first: nothing is written if it is not up
-    with optional_client(workers, scheduler) as (client, workers), output_folder(out):
+    # the cluster first: nothing is written if it is not up; paper_summary.json says whether
+    # the folder is complete (an interrupt leaves it completed: false, batch.record)
+    with (
+        optional_client(workers, scheduler) as (client, workers),
+        output_folder(out),
+        run_record(out, "paper", PAPER_RECORDS),
+    ):
         return _study(*args, workers, client, remote=bool(scheduler))
+
+
+PAPER_RECORDS = ("metrics.json", "claims.json", "metrics.csv", "report.html")
 
 
 def realistic_engine(engine) -> str:
@@ -905,6 +914,7 @@ def paper_command(
     """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE] [--workers N]
     [--scheduler ADDRESS]`` does. Returns 0 on success, 1 when a run stopped early (the message
     says which), 2 on bad input or an unreachable cluster."""
+    from ..errors import Interrupted
     from ..simulation.runner import SimulationError
 
     stream = stream or sys.stderr
@@ -921,6 +931,9 @@ def paper_command(
     except SimulationError as exc:
         _log.error(f"turbotrack paper: a run stopped: {exc}")
         return 1
+    except Interrupted as exc:  # SIGINT/SIGTERM: paper_summary.json says completed: false
+        _log.error(f"turbotrack paper: {exc}")
+        return 130
     except TurbotrackError as exc:
         _log.error(f"turbotrack paper: error: {exc}")
         return 2
