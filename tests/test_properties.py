@@ -131,3 +131,112 @@ def test_random_bytes_are_not_a_scenario(tmp_path_factory, data):
     f.write_bytes(data)
     with pytest.raises(TurbotrackError):
         load_scenario(f)
+
+
+# --- issue 24: trust boundaries ----------------------------------------------------------
+
+from turbotrack.batch.cluster import ClusterError, TLSFiles, check_scheduler  # noqa: E402
+from turbotrack.batch.dataset import RunDataset, row_sha256  # noqa: E402
+from turbotrack.batch.results import ResultRefused, check_row, unpack  # noqa: E402
+from turbotrack.plugins import PluginError, load_class  # noqa: E402
+from turbotrack.safe_io import loads_json, loads_toml, number_in  # noqa: E402
+
+_DS = RunDataset("/nonexistent", ["run", "noise_seed", "status", "error", "wall_s", "x"])
+_BASE = {"run": 2, "noise_seed": 7}
+row_values = st.one_of(
+    scalars, st.binary(max_size=8), st.lists(scalars, max_size=3), st.integers(2**63, 2**70)
+)
+
+
+@given(st.text(max_size=60))
+def test_any_scheduler_text_is_an_address_or_a_cluster_error(text):
+    try:
+        a = check_scheduler(text)
+    except ClusterError:
+        return
+    assert a.startswith("tcp://")  # without certificates only tcp:// gets through
+
+
+@given(st.sampled_from(["tcp", "tls", "http", "inproc", "ucx", "ws", ""]), st.text(max_size=20))
+def test_scheduler_schemes(scheme, rest):
+    try:
+        a = check_scheduler(f"{scheme}://{rest}", TLSFiles())
+    except ClusterError:
+        return
+    assert a.startswith("tcp://")  # tls:// needs certificates, the others are refused
+
+
+@given(st.binary(max_size=200))
+def test_random_bytes_are_no_result(raw):
+    try:
+        row = unpack(raw)
+    except ResultRefused:
+        return
+    try:
+        check_row(row, _BASE, _DS)
+    except ResultRefused:
+        return
+
+
+@given(st.dictionaries(st.sampled_from(_DS.columns + ["y", ""]), row_values, max_size=8))
+def test_random_rows_are_refused_or_valid(d):
+    import msgpack
+
+    try:
+        raw = msgpack.packb(d)
+    except (OverflowError, TypeError):  # not even msgpack: a worker cannot send it
+        return
+    try:
+        row = check_row(unpack(raw), _BASE, _DS)
+    except ResultRefused:
+        return
+    assert row["run"] == 2 and row["noise_seed"] == 7 and row["status"] in ("ok", "failed")
+    assert (row["status"] == "ok") == (row["error"] == "")
+    for k in ("wall_s", "x"):
+        assert row.get(k) is None or math.isfinite(row[k])
+
+
+@given(st.lists(st.floats(allow_nan=True), min_size=1, max_size=5), st.integers(0, 4), st.data())
+def test_a_changed_value_changes_the_row_checksum(values, i, data):
+    i = i % len(values)
+    names = [f"c{k}" for k in range(len(values))]
+    other = data.draw(st.floats(allow_nan=True))
+    same = (math.isnan(other) and math.isnan(values[i])) or other == values[i]
+    if same and math.copysign(1, other) == math.copysign(1, values[i]):
+        return
+    changed = list(values)
+    changed[i] = other
+    assert row_sha256(names, values) != row_sha256(names, changed)
+
+
+@given(st.text(max_size=80))
+def test_random_plugin_paths_raise_only_plugin_errors(text):
+    with pytest.raises(PluginError):
+        load_class(text)  # never allowed here: nothing is imported
+
+
+@given(st.text(max_size=200))
+def test_random_text_parses_or_is_a_value_error(text):
+    for f in (loads_toml, loads_json):
+        try:
+            f(text)
+        except ValueError:
+            pass
+
+
+@given(st.integers(4301, 6000))
+def test_integers_over_4300_digits_are_value_errors(n):
+    with pytest.raises(ValueError, match="more than 4300 digits"):
+        loads_toml(f"x = {'9' * n}")
+    with pytest.raises(ValueError, match="more than 4300 digits"):
+        loads_json("9" * n)
+
+
+@given(st.one_of(scalars, st.integers(10**300, 10**400)))
+def test_number_in_accepts_only_finite_numbers_in_range(v):
+    try:
+        x = number_in(v, "n1", 0.1, 1.3)
+    except ValueError as exc:
+        assert "n1" in str(exc)
+        return
+    assert 0.1 <= x <= 1.3

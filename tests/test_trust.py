@@ -71,13 +71,25 @@ def _mc(scenario, out, *extra):
 def test_a_hostile_worker_runs_no_code_here_and_its_forged_results_are_refused(
     scenario, tmp_path, monkeypatch, capsys
 ):
-    import dask
-
     mark = tmp_path / "mark"
     monkeypatch.setenv("TURBOTRACK_TEST_MARK", str(mark))
+    from distributed.protocol import pickle as dask_pickle
+
+    unpickled = []  # what this process unpickles from the cluster that came from the worker
+    real_loads = dask_pickle.loads
+
+    def spy(x, *a, **k):
+        if b"hostile_worker" in bytes(x) or b"exec" in bytes(x):
+            unpickled.append(bytes(x)[:80])
+        return real_loads(x, *a, **k)
+
+    monkeypatch.setattr(dask_pickle, "loads", spy)
     out = tmp_path / "mc"
-    with dask.config.set({"distributed.worker.preload": [str(HOSTILE)]}):
-        code = main(_mc(scenario, out))
+    # the workers (processes of their own, started now) read the preload from the environment
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__PRELOAD", json.dumps([str(HOSTILE)]))
+    code = main(_mc(scenario, out))
+    monkeypatch.delenv("DASK_DISTRIBUTED__WORKER__PRELOAD")
+    assert unpickled == []
     err = capsys.readouterr().err
     assert code == 2, err
     assert "Traceback" not in err

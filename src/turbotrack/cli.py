@@ -326,6 +326,7 @@ def _check_cluster_args(args):
     if args.tls is None:
         return contextlib.nullcontext()
     import dask
+    import distributed  # noqa: F401 - its defaults in dask.config before the set (undone on exit)
 
     return dask.config.set(
         {

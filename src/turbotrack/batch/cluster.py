@@ -207,6 +207,21 @@ def _client(workers, scheduler, timeout_s, plain, tls):
                     f"the scheduler at {scheduler} has no workers (waited {timeout_s:.0f} s; "
                     f"start some with: dask worker {scheduler} --nthreads 1)"
                 ) from None
+        elif plain:
+            # the scheduler in a process of its own: Dask's protocol lets a worker make the
+            # scheduler unpickle what it sends (the type of a result, for one), and
+            # LocalCluster's scheduler would be this process
+            from distributed.deploy.subprocess import SubprocessCluster
+
+            cluster = SubprocessCluster(
+                host="127.0.0.1",  # scheduler and workers: this machine only
+                dashboard_address="127.0.0.1:0",  # any free port, this machine only
+                n_workers=workers,
+                threads_per_worker=1,
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster, **kw)
+            client.wait_for_workers(1, timeout=max(timeout_s, 300.0))
         else:
             cluster = LocalCluster(
                 n_workers=workers,

@@ -47,6 +47,10 @@ def run_record(out, name: str, records=()):
     t0, t0_ns = time.perf_counter(), time.time_ns() - 1_000_000
     started = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     previous = []
+    try:  # the previous run's summary, put back if this run fails before writing anything
+        old_summary = summary.read_bytes() if summary.is_file() else None
+    except OSError:
+        old_summary = None
     for r in records:
         p = out / r
         if p.exists():
@@ -75,12 +79,25 @@ def run_record(out, name: str, records=()):
         ) from None
     except BaseException as exc:
         with contextlib.suppress(Exception):
-            write(error=f"{type(exc).__name__}: {exc}"[:500])
+            if not _written_since(out, t0_ns, {summary.name, *previous}):
+                _undo(out, summary, old_summary, previous)  # bad input: nothing was written
+            else:
+                write(error=f"{type(exc).__name__}: {exc}"[:500])
         raise
     for p in previous:
         with contextlib.suppress(OSError):
             (out / p).unlink()
     write(completed=True, previous=[])
+
+
+def _undo(out: Path, summary: Path, old_summary, previous) -> None:
+    """The folder as it was: the previous records and summary back in place."""
+    for p in previous:
+        (out / p).replace(out / p[: -len(".previous")])
+    if old_summary is None:
+        summary.unlink()
+    else:
+        summary.write_bytes(old_summary)
 
 
 __all__ = ["run_record"]
