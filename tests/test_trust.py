@@ -422,11 +422,18 @@ def _start(argv, cwd):
     )
 
 
+def _started(summary) -> bool:
+    try:  # this run's summary (not the previous run's): written once the folder is locked
+        return "started_utc" in json.loads(summary.read_text())
+    except (OSError, ValueError):
+        return False
+
+
 def _terminate_when_started(p, summary, wait_s=600):
     t0 = time.time()
-    while not summary.exists() and p.poll() is None and time.time() - t0 < wait_s:
+    while not _started(summary) and p.poll() is None and time.time() - t0 < wait_s:
         time.sleep(0.1)
-    assert summary.exists(), p.communicate()[1]
+    assert _started(summary), p.communicate()[1]
     time.sleep(1.0)  # into the runs
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=300)
