@@ -261,9 +261,18 @@ def optional_client(workers: int, scheduler: str | None = None, tls: TLSFiles | 
 @contextlib.contextmanager
 def interrupt_on_sigterm():
     """Within the block, SIGTERM interrupts like SIGINT (a KeyboardInterrupt in the main
-    thread)."""
+    thread). A signal that arrives inside a finalizer (``__del__``, where Python would print the
+    exception and drop it) is sent again a moment later, outside it."""
 
     def handler(signum, frame):
+        f = frame
+        while f is not None:
+            if f.f_code.co_name == "__del__":
+                import threading
+
+                threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+                return
+            f = f.f_back
         raise KeyboardInterrupt
 
     try:
