@@ -658,6 +658,7 @@ def study_command(
             return 2
     # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.cluster import optional_client
+    from ..batch.record import run_record  # deferred: batch pulls in pandas and pyarrow
 
     with contextlib.ExitStack() as stack:
         try:
@@ -666,6 +667,8 @@ def study_command(
             # the cluster first: nothing is written if it is not up
             client, workers = stack.enter_context(optional_client(workers, scheduler))
             stack.enter_context(output_folder(out))
+            # <name>_summary.json: completed false until the end (an interrupt: Interrupted)
+            stack.enter_context(run_record(out, name, (f"{name}.json", f"{name}.csv")))
             if client is not None:  # the study's runs as tasks on the cluster
                 doc = run_on_cluster(STUDIES[name], client, **kw)
             else:

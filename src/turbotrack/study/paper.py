@@ -37,7 +37,7 @@ from ..atmosphere import flight_condition
 from ..engine.definition import PACKAGED_ENGINES, load_engine
 from ..engine.layout import HEALTH_NAMES
 from ..engine.model import EngineModel
-from ..errors import EnvelopeError, TurbotrackError
+from ..errors import EnvelopeError, Interrupted, TurbotrackError
 from ..estimation import make_estimator
 from ..sensors import SensorError, resolve
 from ..provenance import commit_id
@@ -506,13 +506,22 @@ def run_study(
     atomically (complete or absent)."""
     # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
     from ..batch.cluster import optional_client
+    from ..batch.record import run_record  # deferred: batch pulls in pandas and pyarrow
 
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     args = (out, quick, progress, stream or sys.stderr, figures, report, engine)
     workers = paper_workers() if workers is None else workers
-    # the cluster first: nothing is written if it is not up
-    with optional_client(workers, scheduler) as (client, workers), output_folder(out):
+    # the cluster first: nothing is written if it is not up; paper_summary.json says whether
+    # the folder is complete (an interrupt leaves it completed: false, batch.record)
+    with (
+        optional_client(workers, scheduler) as (client, workers),
+        output_folder(out),
+        run_record(out, "paper", PAPER_RECORDS),
+    ):
         return _study(*args, workers, client, remote=bool(scheduler))
+
+
+PAPER_RECORDS = ("metrics.json", "claims.json", "metrics.csv", "report.html")
 
 
 def realistic_engine(engine) -> str:
@@ -966,7 +975,6 @@ def paper_command(
     """What ``turbotrack paper [--out DIR] [--quick] [--engine NAME|FILE] [--workers N]
     [--scheduler ADDRESS]`` does. Returns 0 on success, 1 when a run stopped early (the message
     says which), 2 on bad input or an unreachable cluster."""
-
     stream = stream or sys.stderr
     try:
         r = run_study(
@@ -981,6 +989,9 @@ def paper_command(
     except SimulationError as exc:
         _log.error(f"turbotrack paper: a run stopped: {exc}")
         return 1
+    except Interrupted as exc:  # SIGINT/SIGTERM: paper_summary.json says completed: false
+        _log.error(f"turbotrack paper: {exc}")
+        return 130
     except TurbotrackError as exc:
         _log.error(f"turbotrack paper: error: {exc}")
         return 2
