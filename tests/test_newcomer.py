@@ -203,7 +203,7 @@ def test_a_plugin_compared_with_the_ctf_from_one_simulate(tmp_path, capsys, monk
     monkeypatch.chdir(tmp_path)
     scenario = str(EXAMPLES / "compare_my_filter.toml")
     try:
-        code = main(["simulate", scenario, "--out", "c", "--no-progress"])
+        code = main(["--plugin", "my_filters", "simulate", scenario, "--out", "c", "--no-progress"])
     finally:
         sys.modules.pop("my_filters", None)
     assert code == 0

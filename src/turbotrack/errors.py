@@ -120,6 +120,29 @@ class ClusterError(TurbotrackError, RuntimeError):
     """The Dask scheduler cannot be reached or the cluster cannot be started."""
 
 
+class PluginError(TurbotrackError, ValueError):
+    """A plug-in's import path is malformed or not allowed, or its import failed."""
+
+
+class ResultRefused(TurbotrackError, ValueError):
+    """A worker's result is not a valid row of the run it was asked (the message says why)."""
+
+
+class RefusedResults(TurbotrackError, RuntimeError):
+    """Results of a batch were refused (``refused``: {"run", "reason"} per run); what was valid
+    is written, the refused runs are missing (``--resume`` runs them again)."""
+
+    def __init__(self, refused, runs, listed_in):
+        self.refused = list(refused)
+        shown = "; ".join(f"run {r['run']}: {r['reason']}" for r in self.refused[:5])
+        more = f"; and {len(self.refused) - 5} more" if len(self.refused) > 5 else ""
+        super().__init__(
+            f"{len(self.refused)} of {runs} results refused, not written ({shown}{more}); they "
+            f"are listed in {listed_in}: check the cluster, then run the same command "
+            "with --resume"
+        )
+
+
 # ---------------------------------------------------------------------------- files, interruption
 class OutputError(TurbotrackError, OSError):
     """An output file or folder cannot be written, or the folder is in use by another run (the
@@ -152,6 +175,9 @@ __all__ = [
     "EstimatorError",
     "SimulationError",
     "ClusterError",
+    "PluginError",
+    "ResultRefused",
+    "RefusedResults",
     "OutputError",
     "Interrupted",
     "OffMapWarning",

@@ -24,16 +24,12 @@ from __future__ import annotations
 import os
 import re
 
-from .errors import TurbotrackError
+from .errors import PluginError
 
 GROUP = "turbotrack.estimators"
 ENV = "TURBOTRACK_PLUGINS"
 _PATH = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
 _allowed: set[str] = set()
-
-
-class PluginError(TurbotrackError, ValueError):
-    """A plug-in's import path is malformed or not allowed, or its import failed."""
 
 
 def _check_path(path: str) -> tuple[str, str]:

@@ -21,30 +21,11 @@ import math
 
 import msgpack
 
-from ..errors import TurbotrackError
+from ..errors import RefusedResults, ResultRefused
 
 MAX_RESULT_BYTES = 1 << 20  # one summary row is a few hundred bytes
 MAX_ERROR_CHARS = 4000
 STATUSES = ("ok", "failed")
-
-
-class ResultRefused(Exception):
-    """A worker's result is not a valid row of the run it was asked (the message says why)."""
-
-
-class RefusedResults(TurbotrackError):
-    """Results of a batch were refused (``refused``: {"run", "reason"} per run); what was valid
-    is written, the refused runs are missing (``--resume`` runs them again)."""
-
-    def __init__(self, refused, runs, listed_in):
-        self.refused = list(refused)
-        shown = "; ".join(f"run {r['run']}: {r['reason']}" for r in self.refused[:5])
-        more = f"; and {len(self.refused) - 5} more" if len(self.refused) > 5 else ""
-        super().__init__(
-            f"{len(self.refused)} of {runs} results refused, not written ({shown}{more}); they "
-            f"are listed in {listed_in}: check the cluster, then run the same command "
-            "with --resume"
-        )
 
 
 def _plain(o):
