@@ -236,57 +236,77 @@ def _err(src, msg):
     raise EngineDefinitionError(f"{src}: {msg}")
 
 
-def _value(src, where, spec, v):
-    if spec.kind == "fm" and v == "mixer":
-        return v
-    if spec.kind in ("f", "fm"):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            _err(src, f"{where} must be a number, got {v!r}")
-        v = float(v)
-        if (
-            not math.isfinite(v)
-            or (spec.lo is not None and v < spec.lo)
-            or (spec.hi is not None and v > spec.hi)
-        ):
-            _err(src, f"{where} = {v!r} is outside the allowed range [{spec.lo}, {spec.hi}]")
-        return v
-    if spec.kind == "c":
-        if v not in spec.choices:
-            _err(src, f"{where} = {v!r} is not one of {', '.join(map(repr, spec.choices))}")
-        return v
-    if spec.kind == "t":  # a table: rows [x, y] with x strictly increasing, y in [lo, hi]
-        if (
-            not isinstance(v, list)
-            or not 2 <= len(v) <= TABLE_MAX
-            or not all(
-                isinstance(r, list)
-                and len(r) == 2
-                and all(
-                    isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
-                    for c in r
-                )
-                for r in v
-            )
-        ):
-            _err(
-                src,
-                f"{where} must be a list of 2 to {TABLE_MAX} rows [x, y] of finite numbers, "
-                f"got {v!r}",
-            )
-        xs = [float(r[0]) for r in v]
-        ys = [float(r[1]) for r in v]
-        if any(b <= a for a, b in zip(xs, xs[1:])):
-            _err(src, f"{where}: the first column must increase strictly, got {xs}")
-        if any(y < spec.lo or y > spec.hi for y in ys):
-            _err(src, f"{where}: values {ys} outside the allowed range [{spec.lo}, {spec.hi}]")
-        return tuple(zip(xs, ys))
-    if spec.kind == "b":
-        if not isinstance(v, bool):
-            _err(src, f"{where} must be true or false, got {v!r}")
-        return v
+def _is_num(c):
+    return isinstance(c, (int, float)) and not isinstance(c, bool)
+
+
+def _v_number(src, where, spec, v):
+    if not _is_num(v):
+        _err(src, f"{where} must be a number, got {v!r}")
+    v = float(v)
+    if (
+        not math.isfinite(v)
+        or (spec.lo is not None and v < spec.lo)
+        or (spec.hi is not None and v > spec.hi)
+    ):
+        _err(src, f"{where} = {v!r} is outside the allowed range [{spec.lo}, {spec.hi}]")
+    return v
+
+
+def _v_number_or_mixer(src, where, spec, v):
+    return v if v == "mixer" else _v_number(src, where, spec, v)
+
+
+def _v_choice(src, where, spec, v):
+    if v not in spec.choices:
+        _err(src, f"{where} = {v!r} is not one of {', '.join(map(repr, spec.choices))}")
+    return v
+
+
+def _is_row(r):
+    return isinstance(r, list) and len(r) == 2 and all(_is_num(c) and math.isfinite(c) for c in r)
+
+
+def _v_table(src, where, spec, v):
+    """A table: rows [x, y] with x strictly increasing, y in [lo, hi]."""
+    if not isinstance(v, list) or not 2 <= len(v) <= TABLE_MAX or not all(map(_is_row, v)):
+        _err(
+            src,
+            f"{where} must be a list of 2 to {TABLE_MAX} rows [x, y] of finite numbers, got {v!r}",
+        )
+    xs = [float(r[0]) for r in v]
+    ys = [float(r[1]) for r in v]
+    if any(b <= a for a, b in zip(xs, xs[1:])):
+        _err(src, f"{where}: the first column must increase strictly, got {xs}")
+    if any(y < spec.lo or y > spec.hi for y in ys):
+        _err(src, f"{where}: values {ys} outside the allowed range [{spec.lo}, {spec.hi}]")
+    return tuple(zip(xs, ys))
+
+
+def _v_bool(src, where, spec, v):
+    if not isinstance(v, bool):
+        _err(src, f"{where} must be true or false, got {v!r}")
+    return v
+
+
+def _v_string(src, where, spec, v):
     if not isinstance(v, str) or not v:
         _err(src, f"{where} must be a non-empty string, got {v!r}")
     return v
+
+
+_VALUE_KINDS = {
+    "f": _v_number,
+    "fm": _v_number_or_mixer,
+    "c": _v_choice,
+    "t": _v_table,
+    "b": _v_bool,
+}
+
+
+def _value(src, where, spec, v):
+    """The checked value of field ``where`` of kind ``spec.kind`` (see elements.Param)."""
+    return _VALUE_KINDS.get(spec.kind, _v_string)(src, where, spec, v)
 
 
 TABLE_MAX = 16  # rows of a table field (e.g. an inlet recovery table)
@@ -381,6 +401,82 @@ def _parse_elements(doc, src):
     return elements
 
 
+def _speed_range(src, w, rng):
+    if (
+        not isinstance(rng, list)
+        or len(rng) != 2
+        or not all(_is_num(v) for v in rng)
+        or not (0.0 < rng[0] < 1.0 < rng[1] <= 3.0)
+    ):
+        _err(
+            src,
+            f"{w}: speed_range must be [lo, hi] fractions of design_rpm with "
+            f"0 < lo < 1 < hi <= 3, got {rng!r}",
+        )
+    return float(rng[0]), float(rng[1])
+
+
+def _shaft_elements(src, w, name, els, by_name, seen):
+    """The checked element list of a shaft: turbomachines, each on one shaft, a compressor and a
+    turbine among them."""
+    if not isinstance(els, list) or not els or not all(isinstance(e, str) for e in els):
+        _err(src, f"{w}: elements must be a list of element names")
+    for en in els:
+        if en not in by_name:
+            _err(src, f"{w}: unknown element {en!r}")
+        if by_name[en].kind.turbomachine is None:
+            _err(
+                src,
+                f"{w}: element {en!r} is a {by_name[en].kind.type}, only compressors "
+                "and turbines sit on shafts",
+            )
+        if en in seen:
+            _err(src, f"{w}: element {en!r} is already on shaft {seen[en]!r}")
+        seen[en] = name
+    kinds = {by_name[en].kind.turbomachine for en in els}
+    for need in ("turbine", "compressor"):
+        if need not in kinds:
+            _err(src, f"{w}: no {need} on it (elements: {', '.join(els)})")
+    return tuple(els)
+
+
+def _check_fields(src, where0, t, allowed, required):
+    if not isinstance(t, dict):
+        _err(src, f"{where0} must be a table")
+    for k in t:
+        if k not in allowed:
+            _err(src, f"{where0}: unknown field {k!r} (allowed: {', '.join(sorted(allowed))})")
+    for k in required:
+        if k not in t:
+            _err(src, f"{where0}: missing field {k!r}")
+
+
+def _parse_shaft(src, i, t, by_name, seen):
+    where0 = f"[[shafts]] #{i + 1}"
+    _check_fields(
+        src, where0, t, _SHAFT_FIELDS, ("name", "speed", "design_rpm", "elements", "J_kg_m2")
+    )
+    name = t["name"]
+    if not isinstance(name, str) or not name.isidentifier():
+        _err(src, f"{where0}: name must be an identifier, got {name!r}")
+    w = f"shaft {name!r}"
+    speed = t["speed"]
+    if not isinstance(speed, str) or not speed.isidentifier():
+        _err(src, f"{w}: speed must be an output name such as 'N1', got {speed!r}")
+    rpm = _value(src, f"{w}: design_rpm", Param("f", 10.0, 200000.0), t["design_rpm"])
+    mech = _value(
+        src, f"{w}: mech_eff", Param("f", 0.8, 1.0), t.get("mech_eff", SHAFT_MECH_EFF_DEFAULT)
+    )
+    J = _value(src, f"{w}: J_kg_m2", Param("f", 1e-4, 1e4), t["J_kg_m2"])
+    off = _value(src, f"{w}: offtake_kW", Param("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
+    rng = _speed_range(src, w, t.get("speed_range", [0.2, 1.4]))
+    els = _shaft_elements(src, w, name, t["elements"], by_name, seen)
+    return Shaft(name, speed, rpm, mech, J, 1000.0 * off, rng, els)
+
+
+SHAFT_MECH_EFF_DEFAULT = 0.99  # a shaft's mechanical efficiency where the file gives none
+
+
 def _parse_shafts(doc, src, elements):
     raw = doc.get("shafts")
     if not isinstance(raw, list) or not raw:
@@ -388,65 +484,8 @@ def _parse_shafts(doc, src, elements):
     by_name = {e.name: e for e in elements}
     shafts, seen = [], {}
     for i, t in enumerate(raw):
-        where0 = f"[[shafts]] #{i + 1}"
-        if not isinstance(t, dict):
-            _err(src, f"{where0} must be a table")
-        for k in t:
-            if k not in _SHAFT_FIELDS:
-                _err(
-                    src,
-                    f"{where0}: unknown field {k!r} (allowed: {', '.join(sorted(_SHAFT_FIELDS))})",
-                )
-        for k in ("name", "speed", "design_rpm", "elements", "J_kg_m2"):
-            if k not in t:
-                _err(src, f"{where0}: missing field {k!r}")
-        name = t["name"]
-        if not isinstance(name, str) or not name.isidentifier():
-            _err(src, f"{where0}: name must be an identifier, got {name!r}")
-        w = f"shaft {name!r}"
-        speed = t["speed"]
-        if not isinstance(speed, str) or not speed.isidentifier():
-            _err(src, f"{w}: speed must be an output name such as 'N1', got {speed!r}")
-        rpm = _value(src, f"{w}: design_rpm", Param("f", 10.0, 200000.0), t["design_rpm"])
-        mech = _value(src, f"{w}: mech_eff", Param("f", 0.8, 1.0), t.get("mech_eff", 0.99))
-        J = _value(src, f"{w}: J_kg_m2", Param("f", 1e-4, 1e4), t["J_kg_m2"])
-        off = _value(src, f"{w}: offtake_kW", Param("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
-        rng = t.get("speed_range", [0.2, 1.4])
-        if (
-            not isinstance(rng, list)
-            or len(rng) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng)
-            or not (0.0 < rng[0] < 1.0 < rng[1] <= 3.0)
-        ):
-            _err(
-                src,
-                f"{w}: speed_range must be [lo, hi] fractions of design_rpm with "
-                f"0 < lo < 1 < hi <= 3, got {rng!r}",
-            )
-        els = t["elements"]
-        if not isinstance(els, list) or not els or not all(isinstance(e, str) for e in els):
-            _err(src, f"{w}: elements must be a list of element names")
-        for en in els:
-            if en not in by_name:
-                _err(src, f"{w}: unknown element {en!r}")
-            if by_name[en].kind.turbomachine is None:
-                _err(
-                    src,
-                    f"{w}: element {en!r} is a {by_name[en].kind.type}, only compressors "
-                    "and turbines sit on shafts",
-                )
-            if en in seen:
-                _err(src, f"{w}: element {en!r} is already on shaft {seen[en]!r}")
-            seen[en] = name
-        kinds = {by_name[en].kind.turbomachine for en in els}
-        if "turbine" not in kinds:
-            _err(src, f"{w}: no turbine on it (elements: {', '.join(els)})")
-        if "compressor" not in kinds:
-            _err(src, f"{w}: no compressor on it (elements: {', '.join(els)})")
-        sh = Shaft(
-            name, speed, rpm, mech, J, 1000.0 * off, (float(rng[0]), float(rng[1])), tuple(els)
-        )
-        for en in els:
+        sh = _parse_shaft(src, i, t, by_name, seen)
+        for en in sh.elements:
             by_name[en].shaft = sh
         shafts.append(sh)
     for e in elements:
@@ -455,8 +494,8 @@ def _parse_shafts(doc, src, elements):
     return shafts
 
 
-def _flow_order(elements, src):
-    """Topological order of the station graph (file order where free); checks the connections."""
+def _connections(elements, src):
+    """producer: station -> the element feeding it; consumers: station -> elements it feeds."""
     producer, consumers = {}, {}
     for e in elements:
         for s in e.st_out:
@@ -476,46 +515,62 @@ def _flow_order(elements, src):
                 f"station {s!r} feeds two elements ({cs[0].name!r}, {cs[1].name!r}); use a "
                 "splitter",
             )
+    return producer, consumers
+
+
+def _check_connected(elements, producer, consumers, src):
     for e in elements:
+        inlet = e.kind.type == "inlet"
         for s in e.st_in:
-            if s not in producer and e.kind.type != "inlet":
+            if s not in producer and not inlet:
                 _err(
                     src,
                     f"element {e.name!r} ({e.kind.type}) is not connected: its inlet station "
                     f"{s!r} is fed by no element",
                 )
-        if e.kind.type == "inlet" and e.st_in[0] in producer:
+        if inlet and e.st_in[0] in producer:
             _err(
                 src,
                 f"element {e.name!r} (inlet): station {e.st_in[0]!r} is the free stream and "
                 "cannot be fed by an element",
             )
     for e in elements:
-        if e.kind.type != "nozzle":
-            for s in e.st_out:
-                if s not in consumers:
-                    _err(
-                        src,
-                        f"element {e.name!r} ({e.kind.type}) is not connected: its outlet "
-                        f"station {s!r} goes to no element (a stream ends in a nozzle)",
-                    )
+        dangling = [s for s in e.st_out if s not in consumers]
+        if e.kind.type != "nozzle" and dangling:
+            _err(
+                src,
+                f"element {e.name!r} ({e.kind.type}) is not connected: its outlet "
+                f"station {dangling[0]!r} goes to no element (a stream ends in a nozzle)",
+            )
+
+
+def _topological(elements, src):
     order, done = [], set()
     pending = list(elements)
     while pending:
-        for e in pending:
-            if all(s in done or e.kind.type == "inlet" for s in e.st_in):
-                order.append(e)
-                done.update(e.st_out)
-                if e.kind.type == "inlet":
-                    done.update(e.st_in)
-                pending.remove(e)
-                break
-        else:
+        e = next(
+            (e for e in pending if e.kind.type == "inlet" or all(s in done for s in e.st_in)),
+            None,
+        )
+        if e is None:
             _err(
                 src,
                 "the station graph has a loop through elements "
                 f"{', '.join(e.name for e in pending)}",
             )
+        order.append(e)
+        done.update(e.st_out)
+        if e.kind.type == "inlet":
+            done.update(e.st_in)
+        pending.remove(e)
+    return order
+
+
+def _flow_order(elements, src):
+    """Topological order of the station graph (file order where free); checks the connections."""
+    producer, consumers = _connections(elements, src)
+    _check_connected(elements, producer, consumers, src)
+    order = _topological(elements, src)
     if not any(e.kind.type == "inlet" for e in order):
         _err(src, "no inlet element: the engine takes no air")
     return order, producer, consumers
@@ -534,9 +589,39 @@ _TABLES = (
 )
 
 
-def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) -> Architecture:
-    """The architecture of a parsed definition document (see the module docstring); ``effects``
-    narrows the effects on (:func:`turbotrack.engine.effects.select`)."""
+@dataclass
+class _Parsed:
+    """What parsing a definition gives (the first of the three steps of build_architecture)."""
+
+    name: str
+    design: dict
+    elements: list  # in flow order
+    shafts: list
+    producer: dict
+    consumers: dict
+    configured: set
+    tables: dict
+    active: frozenset
+    control: dict
+
+
+@dataclass
+class _Layout:
+    """What allocating the slots gives (the second step)."""
+
+    stations: list
+    variables: list
+    residuals: list
+    outputs: dict
+    aliases: dict
+    n_prm: int
+    n_out: int
+    prm_names: list
+    health: list
+    st0: int
+
+
+def _parse_engine_table(doc, src):
     for k in doc:
         if k not in _TABLES:
             _err(src, f"unknown table [{k}] (allowed: {', '.join(sorted(_TABLES))})")
@@ -546,22 +631,12 @@ def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) ->
     for k in eng:
         if k not in ("name", "description"):
             _err(src, f"unknown field [engine] {k} (allowed: description, name)")
-    design = _parse_design(doc, src)
-    elements = _parse_elements(doc, src)
-    shafts = _parse_shafts(doc, src, elements)
-    elements, producer, consumers = _flow_order(elements, src)
-    configured, tables = parse_effect_tables(doc, src, elements, shafts)
-    switches = parse_switches(doc, src)
-    active = select(configured, switches, effects, src)
+    return eng["name"]
 
-    # stations in order of first appearance along the flow
-    stations = []
-    for e in elements:
-        for s in (*e.st_in, *e.st_out):
-            if s not in stations:
-                stations.append(s)
 
-    # the flow-setting compressor of each inlet: the first compressor downstream (through ducts)
+def _mark_flow_setters(elements, consumers, src):
+    """The flow-setting compressor of each inlet: the first compressor downstream (through
+    ducts) gets flag 1."""
     for e in elements:
         if e.kind.type != "inlet":
             continue
@@ -579,153 +654,198 @@ def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) ->
                 break
             s = c.st_out[0]
 
-    # ---- unknown vector: speeds, algebraic unknowns, actuators
-    variables = []
-    for sh in shafts:
-        sh.xo = len(variables)
-        variables.append(
-            Variable(
-                sh.speed, "rpm", "speed", sh.name, sh.speed_range[0], sh.speed_range[1], True, True
-            )
-        )
-    one_splitter = sum(1 for x in elements if x.kind.type == "splitter") == 1
+
+def _parse(doc, src, effects) -> _Parsed:
+    """Step 1: read and check the document; elements in flow order, shafts, effects."""
+    name = _parse_engine_table(doc, src)
+    design = _parse_design(doc, src)
+    elements = _parse_elements(doc, src)
+    shafts = _parse_shafts(doc, src, elements)
+    elements, producer, consumers = _flow_order(elements, src)
+    configured, tables = parse_effect_tables(doc, src, elements, shafts)
+    switches = parse_switches(doc, src)
+    active = select(configured, switches, effects, src)
+    if not any(e.kind.type == "burner" for e in elements):
+        _err(src, "no burner element: the engine burns no fuel")
+    _mark_flow_setters(elements, consumers, src)
+    control = _parse_control(doc, src, elements)
+    return _Parsed(
+        name, design, elements, shafts, producer, consumers, configured, tables, active, control
+    )
+
+
+# ---------------------------------------------------------------- step 2: allocate
+def _station_list(elements):
+    """Stations in order of first appearance along the flow."""
+    stations = []
     for e in elements:
+        for s in (*e.st_in, *e.st_out):
+            if s not in stations:
+                stations.append(s)
+    return stations
+
+
+def _actuator_variable(e, act_names, n, src):
+    a = e.kind.actuator
+    if not e.actuator_name:
+        e.actuator_name = a.name
+    if e.actuator_name in act_names:
+        _err(
+            src,
+            f"element {e.name!r}: actuator name {e.actuator_name!r} is used twice (name "
+            'it with actuator = "...")',
+        )
+    act_names.add(e.actuator_name)
+    e.ao = n
+    if a.unit == "kg/s":
+        lo, hi = (1e-5, 6.0) if a.predicted else (0.0, 10.0)  # x design (main) fuel flow
+    else:
+        lo, hi = 0.1, 5.0  # x design area
+    return Variable(e.actuator_name, a.unit, "actuator", e.name, lo, hi, True, True, a.predicted)
+
+
+def _allocate_unknowns(p: _Parsed, src) -> list:
+    """The unknown vector: speeds, algebraic unknowns, actuators, metal temperatures."""
+    variables = []
+    for sh in p.shafts:
+        sh.xo = len(variables)
+        lo, hi = sh.speed_range
+        variables.append(Variable(sh.speed, "rpm", "speed", sh.name, lo, hi, True, True))
+    one_splitter = sum(1 for x in p.elements if x.kind.type == "splitter") == 1
+    for e in p.elements:
         u = e.kind.unknown
         if u is None:
             continue
         e.xo = len(variables)
         # a single splitter's unknown is plainly "BPR", as in 0.1
-        e.unknown_name = (
-            "BPR" if e.kind.type == "splitter" and one_splitter else f"{e.name}_{u.suffix}"
-        )
+        plain = e.kind.type == "splitter" and one_splitter
+        e.unknown_name = "BPR" if plain else f"{e.name}_{u.suffix}"
         variables.append(
             Variable(e.unknown_name, u.unit, "algebraic", e.name, u.lo, u.hi, u.lo_rel, u.hi_rel)
         )
     act_names = set()
-    for e in elements:
+    for e in p.elements:
         a = e.kind.actuator
-        if a is None or (a.param and e.p.get(a.param) == "fixed"):
-            continue
-        if not e.actuator_name:
-            e.actuator_name = a.name
-        if e.actuator_name in act_names:
-            _err(
-                src,
-                f"element {e.name!r}: actuator name {e.actuator_name!r} is used twice (name "
-                'it with actuator = "...")',
-            )
-        act_names.add(e.actuator_name)
-        e.ao = len(variables)
-        if a.unit == "kg/s":
-            lo, hi = (1e-5, 6.0) if a.predicted else (0.0, 10.0)  # x design (main) fuel flow
-        else:
-            lo, hi = 0.1, 5.0  # x design area
-        variables.append(
-            Variable(e.actuator_name, a.unit, "actuator", e.name, lo, hi, True, True, a.predicted)
-        )
-    if not any(e.kind.type == "burner" for e in elements):
-        _err(src, "no burner element: the engine burns no fuel")
-    if "heat_soak" in active:
-        for e in elements:
+        if a is not None and not (a.param and e.p.get(a.param) == "fixed"):
+            variables.append(_actuator_variable(e, act_names, len(variables), src))
+    if "heat_soak" in p.active:
+        for e in p.elements:
             if e.p.get("soak_mass_kg") is not None:
                 e.so = len(variables)
                 variables.append(
                     Variable(f"{e.name}_Tm", "K", "soak", e.name, 0.0, 5000.0, False, False, False)
                 )
+    return variables
 
-    # ---- residuals (element order, then shafts) and out layout
+
+def _allocate_residuals(p: _Parsed, variables, src) -> list:
     residuals = []
-    for e in elements:
+    for e in p.elements:
         if e.kind.residual is None or (e.kind.type == "compressor" and e.flag):
             continue
         e.ro = L.N_GLOBAL + len(residuals)
         e.residual_name = f"{e.name}_{e.kind.residual}"
         residuals.append(e.residual_name)
-    for sh in shafts:
+    for sh in p.shafts:
         sh.ro = L.N_GLOBAL + len(residuals)
         residuals.append(f"{sh.name}_power")
-    n_alg = sum(1 for v in variables if v.kind == "algebraic")
-    n_el_res = len(residuals) - len(shafts)
-    if n_alg != n_el_res:
+    alg = [v.name for v in variables if v.kind == "algebraic"]
+    n_el_res = len(residuals) - len(p.shafts)
+    if len(alg) != n_el_res:
         _err(
             src,
-            f"the matching problem is not square: {n_alg} algebraic unknowns "
-            f"({', '.join(v.name for v in variables if v.kind == 'algebraic')}) against "
-            f"{n_el_res} residuals ({', '.join(residuals[:n_el_res])})",
+            f"the matching problem is not square: {len(alg)} algebraic unknowns "
+            f"({', '.join(alg)}) against {n_el_res} residuals ({', '.join(residuals[:n_el_res])})",
         )
+    return residuals
 
-    outputs, aliases = {}, {}
 
-    def add(name, slot, unit, desc):
-        if name in outputs:
-            _err(src, f"output name {name!r} is produced twice (rename an element or a station)")
-        outputs[name] = Output(name, slot, unit, desc)
+_GLOBAL_OUTPUTS = (
+    ("Fn", L.G_FN, "N", "net thrust (gross thrust - ram drag)"),
+    ("Fg", L.G_FG, "N", "gross thrust (all nozzles)"),
+    ("ram_drag", L.G_RAM, "N", "ram drag (inlet flow x flight speed)"),
+    ("Wf_total", L.G_WFUEL, "kg/s", "total fuel flow (all burners)"),
+    ("TSFC", L.G_TSFC, "kg/(N s)", "thrust-specific fuel consumption (inf if Fn <= 0)"),
+)
+_SHAFT_OUTPUTS = (
+    ("comp_pwr", "W", "compressor power on the shaft"),
+    ("turb_pwr", "W", "turbine power on the shaft"),
+    ("net_pwr", "W", "net shaft power (turbine x mech. eff. - compressors - offtake)"),
+    ("torque", "N m", "net torque"),
+)
+_STATION_OUTPUTS = (
+    (L.SW, "W", "kg/s", "mass flow"),
+    (L.SPT, "Pt", "Pa", "total pressure"),
+    (L.STT, "Tt", "K", "total temperature"),
+    (L.SFAR, "FAR", "-", "fuel-air ratio"),
+)
 
-    for name, slot, unit, desc in (
-        ("Fn", L.G_FN, "N", "net thrust (gross thrust - ram drag)"),
-        ("Fg", L.G_FG, "N", "gross thrust (all nozzles)"),
-        ("ram_drag", L.G_RAM, "N", "ram drag (inlet flow x flight speed)"),
-        ("Wf_total", L.G_WFUEL, "kg/s", "total fuel flow (all burners)"),
-        ("TSFC", L.G_TSFC, "kg/(N s)", "thrust-specific fuel consumption (inf if Fn <= 0)"),
-    ):
-        add(name, slot, unit, desc)
-    for i, r in enumerate(residuals):
-        add("res_" + r, L.N_GLOBAL + i, "-", f"normalised residual {r}")
-    o = L.N_GLOBAL + len(residuals)
-    n_prm = 0
-    prm_names = []
-    health = []
-    maps = []
+
+class _Registry:
+    """The output registry being filled: names meet slots here."""
+
+    def __init__(self, src):
+        self.src = src
+        self.outputs, self.aliases = {}, {}
+        self.o = 0
+
+    def add(self, name, slot, unit, desc):
+        if name in self.outputs:
+            _err(
+                self.src, f"output name {name!r} is produced twice (rename an element or a station)"
+            )
+        self.outputs[name] = Output(name, slot, unit, desc)
+
+
+def _element_slots(reg, elements):
+    """prm and out slots of every element, health slots and map indices of turbomachines."""
+    n_prm, prm_names, health, maps = 0, [], [], []
     for e in elements:
         e.po = n_prm
         n_prm += len(e.kind.prm)
         prm_names += [f"{e.name}.{k}" for k in e.kind.prm]
-        e.oo = o
+        e.oo = reg.o
         ports = dict(zip(e.kind.ports_in, e.st_in)) | dict(zip(e.kind.ports_out, e.st_out))
         for j, (suffix, unit, desc) in enumerate(e.kind.outputs):
             name = suffix.format(**ports) if "{" in suffix else f"{e.name}_{suffix}"
-            add(name, o + j, unit, f"{e.name}: {desc}")
-        o += len(e.kind.outputs)
+            reg.add(name, reg.o + j, unit, f"{e.name}: {desc}")
+        reg.o += len(e.kind.outputs)
         if e.kind.turbomachine:
             e.ho = len(health)
             health += [f"{e.name}_eff", f"{e.name}_flow"]
             e.map_index = len(maps)
             maps.append(e.name)
     if len(maps) > L.MAX_MAPS:
-        _err(src, f"{len(maps)} turbomachines: at most {L.MAX_MAPS} are supported")
+        _err(reg.src, f"{len(maps)} turbomachines: at most {L.MAX_MAPS} are supported")
+    return n_prm, prm_names, health
+
+
+def _shaft_slots(reg, shafts, n_prm, prm_names):
     for sh in shafts:
         sh.po = n_prm
         n_prm += L.N_SP
         prm_names += [f"{sh.name}.{k}" for k in ("mech_eff", "J", "offtake", "pwr_scale")]
-        sh.oo = o
-        for j, (suffix, unit, desc) in enumerate(
-            (
-                ("comp_pwr", "W", "compressor power on the shaft"),
-                ("turb_pwr", "W", "turbine power on the shaft"),
-                ("net_pwr", "W", "net shaft power (turbine x mech. eff. - compressors - offtake)"),
-                ("torque", "N m", "net torque"),
-            )
-        ):
-            add(f"{sh.name}_{suffix}", o + j, unit, f"shaft {sh.name}: {desc}")
-        add(sh.speed, o + L.SO_SPEED, "rpm", f"shaft {sh.name} speed")
-        o += L.N_SO
-    st0 = o
-    for s in stations:
-        b = o
-        for var, q, unit, desc in (
-            (L.SW, "W", "kg/s", "mass flow"),
-            (L.SPT, "Pt", "Pa", "total pressure"),
-            (L.STT, "Tt", "K", "total temperature"),
-            (L.SFAR, "FAR", "-", "fuel-air ratio"),
-        ):
-            add(f"{q}{s}", b + var, unit, f"station {s}: {desc}")
-        aliases[f"P{s}"] = f"Pt{s}"
-        aliases[f"T{s}"] = f"Tt{s}"
-        o += L.N_SV
-    n_out = o
+        sh.oo = reg.o
+        for j, (suffix, unit, desc) in enumerate(_SHAFT_OUTPUTS):
+            reg.add(f"{sh.name}_{suffix}", reg.o + j, unit, f"shaft {sh.name}: {desc}")
+        reg.add(sh.speed, reg.o + L.SO_SPEED, "rpm", f"shaft {sh.name} speed")
+        reg.o += L.N_SO
+    return n_prm
 
-    # actuator outputs under their actuator names; element aliases
-    for e in elements:
+
+def _station_slots(reg, stations):
+    for s in stations:
+        for var, q, unit, desc in _STATION_OUTPUTS:
+            reg.add(f"{q}{s}", reg.o + var, unit, f"station {s}: {desc}")
+        reg.aliases[f"P{s}"] = f"Pt{s}"
+        reg.aliases[f"T{s}"] = f"Tt{s}"
+        reg.o += L.N_SV
+
+
+def _add_aliases(reg, p: _Parsed, stations):
+    """Actuator outputs under their actuator names, the paper's station names, BPR and Wf."""
+    outputs, aliases = reg.outputs, reg.aliases
+    for e in p.elements:
         if e.actuator_name and e.actuator_name not in outputs:
             suffix = {"burner": "Wf", "afterburner": "Wf"}.get(e.kind.type)
             if suffix:
@@ -734,87 +854,132 @@ def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) ->
                 aliases[e.actuator_name] = f"A{e.st_out[0]}"
     if "5" in stations and "46" not in stations:  # the paper's names of the LPT exit
         aliases["T46"], aliases["P46"] = "Tt5", "Pt5"
-    splitters = [e for e in elements if e.kind.type == "splitter"]
+    splitters = [e for e in p.elements if e.kind.type == "splitter"]
     if len(splitters) == 1 and "BPR" not in outputs:
         aliases["BPR"] = f"{splitters[0].name}_BPR"
-    burners = [e for e in elements if e.kind.type == "burner"]
+    burners = [e for e in p.elements if e.kind.type == "burner"]
     if "Wf" not in outputs and "Wf" not in aliases:
         aliases["Wf"] = f"{burners[0].name}_Wf"
-    for e in elements:  # afterburner Rayleigh loss: the mixer's exit Mach
-        if e.kind.type == "afterburner":
-            src_el = producer.get(e.st_in[0])
-            e.flag = (
-                outputs[f"M{src_el.st_out[0]}"].slot
-                if (src_el is not None and src_el.kind.type == "mixer")
-                else -1
-            )
 
-    # ---- the table
+
+def _link_afterburners(p: _Parsed, outputs):
+    """Afterburner Rayleigh loss: the flag is the slot of the exit Mach of a mixer upstream."""
+    for e in p.elements:
+        if e.kind.type == "afterburner":
+            src_el = p.producer.get(e.st_in[0])
+            mixer_up = src_el is not None and src_el.kind.type == "mixer"
+            e.flag = outputs[f"M{src_el.st_out[0]}"].slot if mixer_up else -1
+
+
+def _allocate(p: _Parsed, src) -> _Layout:
+    """Step 2: unknowns, residuals, and the slots of every output, parameter and station."""
+    stations = _station_list(p.elements)
+    variables = _allocate_unknowns(p, src)
+    residuals = _allocate_residuals(p, variables, src)
+    reg = _Registry(src)
+    for args in _GLOBAL_OUTPUTS:
+        reg.add(*args)
+    for i, r in enumerate(residuals):
+        reg.add("res_" + r, L.N_GLOBAL + i, "-", f"normalised residual {r}")
+    reg.o = L.N_GLOBAL + len(residuals)
+    n_prm, prm_names, health = _element_slots(reg, p.elements)
+    n_prm = _shaft_slots(reg, p.shafts, n_prm, prm_names)
+    st0 = reg.o
+    _station_slots(reg, stations)
+    _add_aliases(reg, p, stations)
+    _link_afterburners(p, reg.outputs)
+    return _Layout(
+        stations,
+        variables,
+        residuals,
+        reg.outputs,
+        reg.aliases,
+        n_prm,
+        reg.o,
+        prm_names,
+        health,
+        st0,
+    )
+
+
+# ---------------------------------------------------------------- step 3: emit
+def _element_row(e, stations):
+    ins = [stations.index(s) for s in e.st_in]
+    outs = [stations.index(s) for s in e.st_out]
+    if e.kind.type == "nozzle":
+        flag = 1 if e.p.get("kind") == "convergent-divergent" else 0
+    else:
+        flag = e.flag
+    return {
+        L.E_TYPE: e.kind.code,
+        L.E_PO: e.po,
+        L.E_OO: e.oo,
+        L.E_XO: e.xo,
+        L.E_RO: e.ro,
+        L.E_IN: ins[0],
+        L.E_IN2: ins[1] if len(ins) > 1 else -1,
+        L.E_OUT: outs[0],
+        L.E_OUT2: outs[1] if len(outs) > 1 else -1,
+        L.E_MAP: e.map_index,
+        L.E_SHAFT: e.shaft.oo if e.shaft is not None else -1,
+        L.E_HO: e.ho,
+        L.E_AO: e.ao,
+        L.E_FLAG: flag,
+        L.E_SO: e.so,
+    }
+
+
+def _emit_table(elements, shafts, stations, st0) -> np.ndarray:
+    """Step 3: the integer table the interpreter walks (read-only)."""
     nel, nsh = len(elements), len(shafts)
     tab = np.full(L.N_TB_HEAD + nel * L.NE + nsh * L.NSH, -1, dtype=np.int64)
-    tab[L.TB_NEL], tab[L.TB_NSH], tab[L.TB_NST], tab[L.TB_ST0], tab[L.TB_EL0] = (
-        nel,
-        nsh,
-        len(stations),
-        st0,
-        L.N_TB_HEAD,
-    )
+    tab[L.TB_NEL] = nel
+    tab[L.TB_NSH] = nsh
+    tab[L.TB_NST] = len(stations)
+    tab[L.TB_ST0] = st0
+    tab[L.TB_EL0] = L.N_TB_HEAD
     for i, e in enumerate(elements):
         r = L.N_TB_HEAD + i * L.NE
-        ins = [stations.index(s) for s in e.st_in]
-        outs = [stations.index(s) for s in e.st_out]
-        row = {
-            L.E_TYPE: e.kind.code,
-            L.E_PO: e.po,
-            L.E_OO: e.oo,
-            L.E_XO: e.xo,
-            L.E_RO: e.ro,
-            L.E_IN: ins[0],
-            L.E_IN2: ins[1] if len(ins) > 1 else -1,
-            L.E_OUT: outs[0],
-            L.E_OUT2: outs[1] if len(outs) > 1 else -1,
-            L.E_MAP: e.map_index,
-            L.E_SHAFT: e.shaft.oo if e.shaft is not None else -1,
-            L.E_HO: e.ho,
-            L.E_AO: e.ao,
-            L.E_FLAG: (1 if e.p.get("kind") == "convergent-divergent" else 0)
-            if e.kind.type == "nozzle"
-            else e.flag,
-            L.E_SO: e.so,
-        }
-        for k, v in row.items():
+        for k, v in _element_row(e, stations).items():
             tab[r + k] = v
     for k, sh in enumerate(shafts):
         r = L.N_TB_HEAD + nel * L.NE + k * L.NSH
-        tab[r + L.SH_XO], tab[r + L.SH_PO], tab[r + L.SH_OO], tab[r + L.SH_RO] = (
-            sh.xo,
-            sh.po,
-            sh.oo,
-            sh.ro,
-        )
+        tab[r + L.SH_XO] = sh.xo
+        tab[r + L.SH_PO] = sh.po
+        tab[r + L.SH_OO] = sh.oo
+        tab[r + L.SH_RO] = sh.ro
     tab.setflags(write=False)
-    control = _parse_control(doc, src, elements)
+    return tab
+
+
+def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) -> Architecture:
+    """The architecture of a parsed definition document (see the module docstring); ``effects``
+    narrows the effects on (:func:`turbotrack.engine.effects.select`). Three steps: parse (check
+    the document, order the elements), allocate (unknowns, residuals, slots), emit (the table)."""
+    p = _parse(doc, src, effects)
+    lay = _allocate(p, src)
+    tab = _emit_table(p.elements, p.shafts, lay.stations, lay.st0)
     return Architecture(
-        eng["name"],
+        p.name,
         src,
-        elements,
-        shafts,
-        tuple(stations),
-        tuple(variables),
-        tuple(residuals),
-        tuple(health),
-        outputs,
-        aliases,
+        p.elements,
+        p.shafts,
+        tuple(lay.stations),
+        tuple(lay.variables),
+        tuple(lay.residuals),
+        tuple(lay.health),
+        lay.outputs,
+        lay.aliases,
         tab,
-        n_prm,
-        n_out,
-        tuple(prm_names),
-        design,
-        control,
+        lay.n_prm,
+        lay.n_out,
+        tuple(lay.prm_names),
+        p.design,
+        p.control,
         base_dir,
-        active,
-        frozenset(configured),
-        tables,
+        p.active,
+        frozenset(p.configured),
+        p.tables,
     )
 
 

@@ -28,7 +28,7 @@ A subsonic mixer entry that the flow cannot reach adds its excess to the mixer r
 solver still sees a continuous residual that points back to the physical branch.
 
 To add an element type: its kernel in :mod:`~turbotrack.engine.components`, one ``elif`` branch
-below that calls it, and its registration in :mod:`~turbotrack.engine.elements`.
+below that calls its branch function, and its registration in :mod:`~turbotrack.engine.elements`.
 """
 
 from __future__ import annotations
@@ -96,6 +96,265 @@ def _table_recovery(mach, prm, po):
 
 
 @_jit
+def _inlet(fc, prm, tab, out, r, st0, po, oo):
+    rec = 1.0
+    if prm[po] == 0.0:
+        rec = inlet_recovery(fc[L.FC_MACH])
+    elif prm[po] == 2.0:
+        rec = _table_recovery(fc[L.FC_MACH], prm, po)
+    _set(out, st0, tab[r + L.E_IN], 0.0, fc[L.FC_PT], fc[L.FC_TT], 0.0)
+    _set(out, st0, tab[r + L.E_OUT], 0.0, fc[L.FC_PT] * rec, fc[L.FC_TT], 0.0)
+    out[oo] = rec
+
+
+@_jit
+def _compressor(x, hp, prm, tab, mb, out, r, st0, po, oo, si):
+    W = out[si + L.SW]
+    Pt = out[si + L.SPT]
+    Tt = out[si + L.STT]
+    far = out[si + L.SFAR]
+    sh = tab[r + L.E_SHAFT]
+    rline = x[tab[r + L.E_XO]]
+    d_eff, d_flow, ri = corrected_health(hp, tab[r + L.E_HO], Tt, Pt, prm, po + 9)
+    Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
+        Tt,
+        Pt,
+        out[sh + L.SO_SPEED],
+        rline,
+        prm[po],
+        prm[po + 1],
+        prm[po + 2],
+        prm[po + 3],
+        d_eff,
+        d_flow,
+        mb,
+        int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
+        prm[po + 4],
+    )
+    if tab[r + L.E_FLAG] != 0:
+        W = Wm
+        out[si + L.SW] = W
+    else:
+        out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 5]
+    P = W * dh
+    out[sh + L.SO_COMP] += P
+    # customer bleed (at most half the flow) and cooling air leave at the exit
+    bleed = min(prm[po + 6] * W + prm[po + 7], 0.5 * W)
+    wcool = prm[po + 8] * W
+    W_x = W - bleed - wcool
+    Tt_o = _soak(
+        out, oo + 12, x, tab[r + L.E_SO], Tt_o, W, far, prm[po + 12], prm[po + 13], prm[po + 5]
+    )
+    _set(out, st0, tab[r + L.E_OUT], W_x, Pt_o, Tt_o, far)
+    out[oo + 9] = bleed
+    out[oo + 10] = wcool
+    out[oo + 11] = ri
+    out[oo] = pr
+    out[oo + 1] = eff
+    out[oo + 2] = nc
+    out[oo + 3] = rline
+    out[oo + 4] = sm
+    out[oo + 5] = wc
+    out[oo + 6] = P
+    out[oo + 7] = Wm
+    out[oo + 8] = off
+
+
+@_jit
+def _splitter(x, tab, out, r, st0, oo, si):
+    W = out[si + L.SW]
+    bpr = x[tab[r + L.E_XO]]
+    W_core = W / (1.0 + bpr)
+    Pt, Tt, far = out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    _set(out, st0, tab[r + L.E_OUT], W_core, Pt, Tt, far)
+    _set(out, st0, tab[r + L.E_OUT2], W - W_core, Pt, Tt, far)
+    out[oo] = bpr
+
+
+@_jit
+def _burner(x, prm, tab, out, r, st0, po, oo, si):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    Wf = x[tab[r + L.E_AO]]
+    W4, Tt4, far4 = burner(W, Tt, far, Wf, prm[po], prm[po + 2])
+    Tt4 = _soak(
+        out, oo + 2, x, tab[r + L.E_SO], Tt4, W4, far4, prm[po + 4], prm[po + 5], prm[po + 3]
+    )
+    _set(out, st0, tab[r + L.E_OUT], W4, Pt * (1.0 - prm[po + 1]), Tt4, far4)
+    if Tt4 > T_MAX or Tt4 < T_MIN:
+        out[L.G_T_RANGE] = Tt4
+    out[L.G_WFUEL] += Wf
+    out[oo] = Wf
+    out[oo + 1] = far4
+
+
+@_jit
+def _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    sh = tab[r + L.E_SHAFT]
+    pr = x[tab[r + L.E_XO]]
+    d_eff, d_flow, ri = corrected_health(hp, tab[r + L.E_HO], Tt, Pt, prm, po + 6)
+    Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
+        Tt,
+        Pt,
+        far,
+        out[sh + L.SO_SPEED],
+        pr,
+        prm[po],
+        prm[po + 1],
+        prm[po + 2],
+        prm[po + 3],
+        d_eff,
+        d_flow,
+        mb,
+        int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
+    )
+    P = W * dh
+    out[sh + L.SO_TURB] += P
+    out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
+    Tt_o = _soak(
+        out, oo + 8, x, tab[r + L.E_SO], Tt_o, W, far, prm[po + 9], prm[po + 10], prm[po + 4]
+    )
+    W_o = W
+    far_o = far
+    wcool = 0.0
+    src = tab[r + L.E_FLAG]
+    if src > 0 and prm[po + 5] > 0.0:  # cooling air mixed in at the exit
+        rs = e0 + (src - 1) * L.NE
+        sc_in = st0 + tab[rs + L.E_IN] * L.N_SV
+        sc_out = st0 + tab[rs + L.E_OUT] * L.N_SV
+        wcool = prm[po + 5] * out[sc_in + L.SW]
+        W_o, Tt_o, far_o = mix_streams(
+            W, Tt_o, far, wcool, out[sc_out + L.STT], out[sc_out + L.SFAR]
+        )
+    _set(out, st0, tab[r + L.E_OUT], W_o, Pt_o, Tt_o, far_o)
+    out[oo + 6] = wcool
+    out[oo + 7] = ri
+    out[oo] = pr
+    out[oo + 1] = eff
+    out[oo + 2] = np_
+    out[oo + 3] = P
+    out[oo + 4] = Wm
+    out[oo + 5] = off
+
+
+@_jit
+def _mixer(prm, tab, out, r, st0, po, oo, si):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    sb = st0 + tab[r + L.E_IN2] * L.N_SV
+    Wb = out[sb + L.SW]
+    Ptb = out[sb + L.SPT]
+    Ttb = out[sb + L.STT]
+    farb = out[sb + L.SFAR]
+    A1 = prm[po]
+    A2 = prm[po + 1]
+    Ps1, V1, M1, x1 = subsonic_static(W, A1, Tt, Pt, far)
+    if Wb > 0.0:
+        Ps2, V2, M2, x2 = subsonic_static(Wb, A2, Ttb, Ptb, farb)
+    else:
+        Ps2, V2, M2, x2 = Ptb, 0.0, 0.0, 0.0
+    W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2)
+    _set(out, st0, tab[r + L.E_OUT], W6, Pt6, Tt6, far6)
+    out[tab[r + L.E_RO]] = (Ps2 - Ps1) / prm[po + 2] + x2 - x1 + x6
+    if x1 > 0.0 or x2 > 0.0 or x6 > 0.0:
+        out[L.G_OFF_MIX] = 1.0
+    out[oo] = Ps1
+    out[oo + 1] = Ps2
+    out[oo + 2] = M1
+    out[oo + 3] = M2
+    out[oo + 4] = M6
+    out[oo + 5] = Ps6
+    out[oo + 6] = V1
+    out[oo + 7] = V2
+    out[oo + 8] = V6
+
+
+@_jit
+def _afterburner(x, prm, tab, out, r, st0, po, oo, si):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    Wfab = x[tab[r + L.E_AO]]
+    if Wfab > 0.0:
+        W7, Tt7, far7 = burner(W, Tt, far, Wfab, prm[po + 1], prm[po + 2])
+        # dry loss plus the fundamental (Rayleigh, low Mach) heat-addition loss
+        mi = tab[r + L.E_FLAG]
+        Mi = out[mi] if mi >= 0 else 0.0
+        rayleigh = 0.5 * 1.3 * Mi * Mi * (Tt7 / Tt - 1.0)
+        Pt7 = Pt * (1.0 - prm[po]) * (1.0 - rayleigh)
+        if Tt7 > T_MAX:
+            out[L.G_T_RANGE] = Tt7
+    else:
+        W7, Tt7, far7 = W, Tt, far
+        Pt7 = Pt * (1.0 - prm[po])
+    _set(out, st0, tab[r + L.E_OUT], W7, Pt7, Tt7, far7)
+    out[L.G_WFUEL] += Wfab
+    out[oo] = Wfab
+
+
+@_jit
+def _nozzle(x, prm, tab, out, r, st0, po, oo, si, Pamb):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    ao = tab[r + L.E_AO]
+    A8 = x[ao] if ao >= 0 else prm[po + 2]
+    if tab[r + L.E_FLAG] == 1:
+        Wcap, Fg, Ps8, V8, choked, Ps9, V9, M9 = nozzle_cd(
+            Tt, Pt, far, A8, prm[po + 3], Pamb, prm[po]
+        )
+    else:
+        Wcap, Fg, Ps8, V8, choked = nozzle_convergent(Tt, Pt, far, A8, Pamb, prm[po])
+        Ps9, V9, M9 = Ps8, V8, 0.0
+    _set(out, st0, tab[r + L.E_OUT], W, Pt, Tt, far)
+    out[tab[r + L.E_RO]] = (Wcap - W) / prm[po + 1]
+    out[L.G_FG] += Fg
+    out[oo] = A8
+    out[oo + 1] = Ps8
+    out[oo + 2] = V8
+    out[oo + 3] = choked
+    out[oo + 4] = Wcap
+    out[oo + 5] = Fg
+    out[oo + 6] = Ps9
+    out[oo + 7] = V9
+    out[oo + 8] = M9
+
+
+@_jit
+def _reset(x, tab, out, nsh, s0):
+    out[L.G_FG] = 0.0
+    out[L.G_RAM] = 0.0
+    out[L.G_WFUEL] = 0.0
+    out[L.G_T_RANGE] = 0.0
+    out[L.G_OFF_MIX] = 0.0
+    for k in range(nsh):
+        so = tab[s0 + k * L.NSH + L.SH_OO]
+        out[so + L.SO_COMP] = 0.0
+        out[so + L.SO_TURB] = 0.0
+        out[so + L.SO_SPEED] = x[tab[s0 + k * L.NSH + L.SH_XO]]
+
+
+@_jit
+def _close(fc, prm, tab, out, nel, nsh, e0, s0, st0):
+    """Inlets (the flow set downstream, its ram drag), shaft power balances, thrust, TSFC."""
+    for e in range(nel):
+        r = e0 + e * L.NE
+        if tab[r + L.E_TYPE] == L.T_INLET:
+            W = out[st0 + tab[r + L.E_OUT] * L.N_SV + L.SW]
+            out[st0 + tab[r + L.E_IN] * L.N_SV + L.SW] = W
+            out[L.G_RAM] += W * fc[L.FC_V]
+    for k in range(nsh):
+        b = s0 + k * L.NSH
+        so = tab[b + L.SH_OO]
+        sp = tab[b + L.SH_PO]
+        net = (
+            out[so + L.SO_TURB] * prm[sp + L.SP_MECH] - out[so + L.SO_COMP] - prm[sp + L.SP_OFFTAKE]
+        )
+        out[so + L.SO_NET] = net
+        out[tab[b + L.SH_RO]] = net / prm[sp + L.SP_SCALE]
+        w = out[so + L.SO_SPEED] * math.pi / 30.0
+        out[so + L.SO_TORQUE] = net / w if w > 0.0 else 0.0
+    Fn = out[L.G_FG] - out[L.G_RAM]
+    out[L.G_FN] = Fn
+    out[L.G_TSFC] = out[L.G_WFUEL] / Fn if Fn > 0.0 else math.inf
+
+
+@_jit
 def evaluate(x, fc, hp, prm, tab, mb, out):
     """One pass through the engine.
 
@@ -110,278 +369,30 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
     st0 = tab[L.TB_ST0]
     e0 = tab[L.TB_EL0]
     s0 = e0 + nel * L.NE
-    out[L.G_FG] = 0.0
-    out[L.G_RAM] = 0.0
-    out[L.G_WFUEL] = 0.0
-    out[L.G_T_RANGE] = 0.0
-    out[L.G_OFF_MIX] = 0.0
-    for k in range(nsh):
-        so = tab[s0 + k * L.NSH + L.SH_OO]
-        out[so + L.SO_COMP] = 0.0
-        out[so + L.SO_TURB] = 0.0
-        out[so + L.SO_SPEED] = x[tab[s0 + k * L.NSH + L.SH_XO]]
-    Pamb = fc[L.FC_PS]
-
+    _reset(x, tab, out, nsh, s0)
     for e in range(nel):
         r = e0 + e * L.NE
         typ = tab[r + L.E_TYPE]
         po = tab[r + L.E_PO]
         oo = tab[r + L.E_OO]
         si = st0 + tab[r + L.E_IN] * L.N_SV
-        W = out[si + L.SW]
-        Pt = out[si + L.SPT]
-        Tt = out[si + L.STT]
-        far = out[si + L.SFAR]
-        so_out = tab[r + L.E_OUT]
-
         if typ == L.T_INLET:
-            rec = 1.0
-            if prm[po] == 0.0:
-                rec = inlet_recovery(fc[L.FC_MACH])
-            elif prm[po] == 2.0:
-                rec = _table_recovery(fc[L.FC_MACH], prm, po)
-            _set(out, st0, tab[r + L.E_IN], 0.0, fc[L.FC_PT], fc[L.FC_TT], 0.0)
-            _set(out, st0, so_out, 0.0, fc[L.FC_PT] * rec, fc[L.FC_TT], 0.0)
-            out[oo] = rec
-
+            _inlet(fc, prm, tab, out, r, st0, po, oo)
         elif typ == L.T_COMPRESSOR:
-            sh = tab[r + L.E_SHAFT]
-            ho = tab[r + L.E_HO]
-            rline = x[tab[r + L.E_XO]]
-            d_eff, d_flow, ri = corrected_health(hp, ho, Tt, Pt, prm, po + 9)
-            Wm, Tt_o, Pt_o, dh, pr, eff, nc, wc, sm, off = compressor(
-                Tt,
-                Pt,
-                out[sh + L.SO_SPEED],
-                rline,
-                prm[po],
-                prm[po + 1],
-                prm[po + 2],
-                prm[po + 3],
-                d_eff,
-                d_flow,
-                mb,
-                int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
-                prm[po + 4],
-            )
-            if tab[r + L.E_FLAG] != 0:
-                W = Wm
-                out[si + L.SW] = W
-            else:
-                out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 5]
-            P = W * dh
-            out[sh + L.SO_COMP] += P
-            # customer bleed (at most half the flow) and cooling air leave at the exit
-            bleed = min(prm[po + 6] * W + prm[po + 7], 0.5 * W)
-            wcool = prm[po + 8] * W
-            W_x = W - bleed - wcool
-            Tt_o = _soak(
-                out,
-                oo + 12,
-                x,
-                tab[r + L.E_SO],
-                Tt_o,
-                W,
-                far,
-                prm[po + 12],
-                prm[po + 13],
-                prm[po + 5],
-            )
-            _set(out, st0, so_out, W_x, Pt_o, Tt_o, far)
-            out[oo + 9] = bleed
-            out[oo + 10] = wcool
-            out[oo + 11] = ri
-            out[oo] = pr
-            out[oo + 1] = eff
-            out[oo + 2] = nc
-            out[oo + 3] = rline
-            out[oo + 4] = sm
-            out[oo + 5] = wc
-            out[oo + 6] = P
-            out[oo + 7] = Wm
-            out[oo + 8] = off
-
+            _compressor(x, hp, prm, tab, mb, out, r, st0, po, oo, si)
         elif typ == L.T_SPLITTER:
-            bpr = x[tab[r + L.E_XO]]
-            W_core = W / (1.0 + bpr)
-            _set(out, st0, so_out, W_core, Pt, Tt, far)
-            _set(out, st0, tab[r + L.E_OUT2], W - W_core, Pt, Tt, far)
-            out[oo] = bpr
-
+            _splitter(x, tab, out, r, st0, oo, si)
         elif typ == L.T_DUCT:
-            _set(out, st0, so_out, W, Pt * (1.0 - prm[po]), Tt, far)
-
+            W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+            _set(out, st0, tab[r + L.E_OUT], W, Pt * (1.0 - prm[po]), Tt, far)
         elif typ == L.T_BURNER:
-            Wf = x[tab[r + L.E_AO]]
-            W4, Tt4, far4 = burner(W, Tt, far, Wf, prm[po], prm[po + 2])
-            Tt4 = _soak(
-                out,
-                oo + 2,
-                x,
-                tab[r + L.E_SO],
-                Tt4,
-                W4,
-                far4,
-                prm[po + 4],
-                prm[po + 5],
-                prm[po + 3],
-            )
-            _set(out, st0, so_out, W4, Pt * (1.0 - prm[po + 1]), Tt4, far4)
-            if Tt4 > T_MAX or Tt4 < T_MIN:
-                out[L.G_T_RANGE] = Tt4
-            out[L.G_WFUEL] += Wf
-            out[oo] = Wf
-            out[oo + 1] = far4
-
+            _burner(x, prm, tab, out, r, st0, po, oo, si)
         elif typ == L.T_TURBINE:
-            sh = tab[r + L.E_SHAFT]
-            ho = tab[r + L.E_HO]
-            pr = x[tab[r + L.E_XO]]
-            d_eff, d_flow, ri = corrected_health(hp, ho, Tt, Pt, prm, po + 6)
-            Wm, Tt_o, Pt_o, dh, eff, np_, off = turbine(
-                Tt,
-                Pt,
-                far,
-                out[sh + L.SO_SPEED],
-                pr,
-                prm[po],
-                prm[po + 1],
-                prm[po + 2],
-                prm[po + 3],
-                d_eff,
-                d_flow,
-                mb,
-                int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
-            )
-            P = W * dh
-            out[sh + L.SO_TURB] += P
-            out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
-            Tt_o = _soak(
-                out,
-                oo + 8,
-                x,
-                tab[r + L.E_SO],
-                Tt_o,
-                W,
-                far,
-                prm[po + 9],
-                prm[po + 10],
-                prm[po + 4],
-            )
-            W_o = W
-            far_o = far
-            wcool = 0.0
-            src = tab[r + L.E_FLAG]
-            if src > 0 and prm[po + 5] > 0.0:  # cooling air mixed in at the exit
-                rs = e0 + (src - 1) * L.NE
-                sc_in = st0 + tab[rs + L.E_IN] * L.N_SV
-                sc_out = st0 + tab[rs + L.E_OUT] * L.N_SV
-                wcool = prm[po + 5] * out[sc_in + L.SW]
-                W_o, Tt_o, far_o = mix_streams(
-                    W, Tt_o, far, wcool, out[sc_out + L.STT], out[sc_out + L.SFAR]
-                )
-            _set(out, st0, so_out, W_o, Pt_o, Tt_o, far_o)
-            out[oo + 6] = wcool
-            out[oo + 7] = ri
-            out[oo] = pr
-            out[oo + 1] = eff
-            out[oo + 2] = np_
-            out[oo + 3] = P
-            out[oo + 4] = Wm
-            out[oo + 5] = off
-
+            _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si)
         elif typ == L.T_MIXER:
-            sb = st0 + tab[r + L.E_IN2] * L.N_SV
-            Wb = out[sb + L.SW]
-            Ptb = out[sb + L.SPT]
-            Ttb = out[sb + L.STT]
-            farb = out[sb + L.SFAR]
-            A1 = prm[po]
-            A2 = prm[po + 1]
-            Ps1, V1, M1, x1 = subsonic_static(W, A1, Tt, Pt, far)
-            if Wb > 0.0:
-                Ps2, V2, M2, x2 = subsonic_static(Wb, A2, Ttb, Ptb, farb)
-            else:
-                Ps2, V2, M2, x2 = Ptb, 0.0, 0.0, 0.0
-            W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(
-                W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2
-            )
-            _set(out, st0, so_out, W6, Pt6, Tt6, far6)
-            out[tab[r + L.E_RO]] = (Ps2 - Ps1) / prm[po + 2] + x2 - x1 + x6
-            if x1 > 0.0 or x2 > 0.0 or x6 > 0.0:
-                out[L.G_OFF_MIX] = 1.0
-            out[oo] = Ps1
-            out[oo + 1] = Ps2
-            out[oo + 2] = M1
-            out[oo + 3] = M2
-            out[oo + 4] = M6
-            out[oo + 5] = Ps6
-            out[oo + 6] = V1
-            out[oo + 7] = V2
-            out[oo + 8] = V6
-
+            _mixer(prm, tab, out, r, st0, po, oo, si)
         elif typ == L.T_AFTERBURNER:
-            Wfab = x[tab[r + L.E_AO]]
-            if Wfab > 0.0:
-                W7, Tt7, far7 = burner(W, Tt, far, Wfab, prm[po + 1], prm[po + 2])
-                # dry loss plus the fundamental (Rayleigh, low Mach) heat-addition loss
-                mi = tab[r + L.E_FLAG]
-                Mi = out[mi] if mi >= 0 else 0.0
-                rayleigh = 0.5 * 1.3 * Mi * Mi * (Tt7 / Tt - 1.0)
-                Pt7 = Pt * (1.0 - prm[po]) * (1.0 - rayleigh)
-                if Tt7 > T_MAX:
-                    out[L.G_T_RANGE] = Tt7
-            else:
-                W7, Tt7, far7 = W, Tt, far
-                Pt7 = Pt * (1.0 - prm[po])
-            _set(out, st0, so_out, W7, Pt7, Tt7, far7)
-            out[L.G_WFUEL] += Wfab
-            out[oo] = Wfab
-
+            _afterburner(x, prm, tab, out, r, st0, po, oo, si)
         elif typ == L.T_NOZZLE:
-            ao = tab[r + L.E_AO]
-            A8 = x[ao] if ao >= 0 else prm[po + 2]
-            if tab[r + L.E_FLAG] == 1:
-                Wcap, Fg, Ps8, V8, choked, Ps9, V9, M9 = nozzle_cd(
-                    Tt, Pt, far, A8, prm[po + 3], Pamb, prm[po]
-                )
-            else:
-                Wcap, Fg, Ps8, V8, choked = nozzle_convergent(Tt, Pt, far, A8, Pamb, prm[po])
-                Ps9, V9, M9 = Ps8, V8, 0.0
-            _set(out, st0, so_out, W, Pt, Tt, far)
-            out[tab[r + L.E_RO]] = (Wcap - W) / prm[po + 1]
-            out[L.G_FG] += Fg
-            out[oo] = A8
-            out[oo + 1] = Ps8
-            out[oo + 2] = V8
-            out[oo + 3] = choked
-            out[oo + 4] = Wcap
-            out[oo + 5] = Fg
-            out[oo + 6] = Ps9
-            out[oo + 7] = V9
-            out[oo + 8] = M9
-
-    # inlets: the flow set downstream, and its ram drag
-    for e in range(nel):
-        r = e0 + e * L.NE
-        if tab[r + L.E_TYPE] == L.T_INLET:
-            W = out[st0 + tab[r + L.E_OUT] * L.N_SV + L.SW]
-            out[st0 + tab[r + L.E_IN] * L.N_SV + L.SW] = W
-            out[L.G_RAM] += W * fc[L.FC_V]
-
-    # shafts: power balances and torques
-    for k in range(nsh):
-        b = s0 + k * L.NSH
-        so = tab[b + L.SH_OO]
-        sp = tab[b + L.SH_PO]
-        net = (
-            out[so + L.SO_TURB] * prm[sp + L.SP_MECH] - out[so + L.SO_COMP] - prm[sp + L.SP_OFFTAKE]
-        )
-        out[so + L.SO_NET] = net
-        out[tab[b + L.SH_RO]] = net / prm[sp + L.SP_SCALE]
-        w = out[so + L.SO_SPEED] * math.pi / 30.0
-        out[so + L.SO_TORQUE] = net / w if w > 0.0 else 0.0
-
-    Fn = out[L.G_FG] - out[L.G_RAM]
-    out[L.G_FN] = Fn
-    out[L.G_TSFC] = out[L.G_WFUEL] / Fn if Fn > 0.0 else math.inf
+            _nozzle(x, prm, tab, out, r, st0, po, oo, si, fc[L.FC_PS])
+    _close(fc, prm, tab, out, nel, nsh, e0, s0, st0)
