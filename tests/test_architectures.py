@@ -77,7 +77,9 @@ def conservation(engine, p):
     W = {s: v["W_kg_s"] for s, v in st.items()}
     errs = {}
     for e in a.elements:
-        ins, outs = e.st_in, e.st_out
+        # bleed ports leave it, the ports whose air it takes in enter it
+        ins = (*e.st_in, *(pt.station for pt in e.inflows))
+        outs = (*e.st_out, *(pt.station for pt in e.ports))
         if e.kind.type == "inlet":
             continue
         fuel = p.output(e.name + "_Wf") if e.kind.type in ("burner", "afterburner") else 0.0

@@ -30,8 +30,10 @@ import numpy as np
 from . import layout as L
 from .effects import select
 from .effect_tables import parse_effect_tables, parse_switches
+from .bleeds import link_ports, parse_ports
 from .elements import ELEMENT_TYPES, REQUIRED, Param
 from ..errors import EngineDefinitionError
+from ..gas.fuels import fuel_from
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,10 @@ class Element:
     residual_name: str = ""
     so: int = -1  # x slot of its metal temperature (heat soak)
     cool_drawn: float = 0.0  # compressor: cooling air drawn by turbines [fraction of its flow]
+    ports: list = field(default_factory=list)  # its bleed ports (engine.bleeds.Port)
+    inflows: list = field(default_factory=list)  # the ports whose air it takes in
+    mix_station: str = ""  # its inlet stream with the ports' air mixed in (to_station)
+    xpo: int = -1  # prm offset of its port fractions (3 a port) and its inflows' entry fractions
 
 
 @dataclass
@@ -295,7 +301,22 @@ def _v_string(src, where, spec, v):
     return v
 
 
+def _v_fuel(src, where, spec, v):
+    return fuel_from(src, where, v)
+
+
+def _v_ports_compressor(src, where, spec, v):
+    return parse_ports(src, where, v, compressor=True)
+
+
+def _v_ports_duct(src, where, spec, v):
+    return parse_ports(src, where, v, compressor=False)
+
+
 _VALUE_KINDS = {
+    "fuel": _v_fuel,
+    "pc": _v_ports_compressor,
+    "pd": _v_ports_duct,
     "f": _v_number,
     "fm": _v_number_or_mixer,
     "c": _v_choice,
@@ -385,6 +406,8 @@ def _parse_elements(doc, src):
                 _err(src, f"element {name!r} ({typ}): missing field {k!r} ({spec.doc})")
             else:
                 p[k] = spec.default
+        if "fuel" in kind.params:
+            _resolve_heat_release(src, f"element {name!r} ({typ})", p, "LHV_J_kg" in t)
         el = Element(
             name,
             kind,
@@ -477,6 +500,19 @@ def _parse_shaft(src, i, t, by_name, seen):
 SHAFT_MECH_EFF_DEFAULT = 0.99  # a shaft's mechanical efficiency where the file gives none
 
 
+LHV_DEFAULT = 43.0e6  # J/kg, a burner's heat release where it names no fuel and no LHV
+
+
+def _resolve_heat_release(src, where, p, lhv_given):
+    """A burner's heat release: its fuel's (``fuel``), its ``LHV_J_kg``, or 43 MJ/kg."""
+    if p["fuel"] is not None and lhv_given:
+        _err(src, f"{where}: give fuel or LHV_J_kg, not both")
+    if p["fuel"] is not None:
+        p["LHV_J_kg"] = p["fuel"].heat_release_J_kg
+    elif p["LHV_J_kg"] is None:
+        p["LHV_J_kg"] = LHV_DEFAULT
+
+
 def _parse_shafts(doc, src, elements):
     raw = doc.get("shafts")
     if not isinstance(raw, list) or not raw:
@@ -549,7 +585,12 @@ def _topological(elements, src):
     pending = list(elements)
     while pending:
         e = next(
-            (e for e in pending if e.kind.type == "inlet" or all(s in done for s in e.st_in)),
+            (
+                e
+                for e in pending
+                if e.kind.type == "inlet"
+                or all(s in done for s in (*e.st_in, *(p.station for p in e.inflows)))
+            ),
             None,
         )
         if e is None:
@@ -560,6 +601,7 @@ def _topological(elements, src):
             )
         order.append(e)
         done.update(e.st_out)
+        done.update(p.station for p in e.ports)
         if e.kind.type == "inlet":
             done.update(e.st_in)
         pending.remove(e)
@@ -661,6 +703,7 @@ def _parse(doc, src, effects) -> _Parsed:
     design = _parse_design(doc, src)
     elements = _parse_elements(doc, src)
     shafts = _parse_shafts(doc, src, elements)
+    link_ports(elements, src)
     elements, producer, consumers = _flow_order(elements, src)
     configured, tables = parse_effect_tables(doc, src, elements, shafts)
     switches = parse_switches(doc, src)
@@ -679,7 +722,10 @@ def _station_list(elements):
     """Stations in order of first appearance along the flow."""
     stations = []
     for e in elements:
-        for s in (*e.st_in, *e.st_out):
+        if any(p.to_station for p in e.inflows):
+            e.mix_station = f"{e.name}_in"
+        mix = (e.mix_station,) if e.mix_station else ()
+        for s in (*e.st_in, *mix, *e.st_out, *(p.station for p in e.ports)):
             if s not in stations:
                 stations.append(s)
     return stations
@@ -804,6 +850,14 @@ def _element_slots(reg, elements):
         e.po = n_prm
         n_prm += len(e.kind.prm)
         prm_names += [f"{e.name}.{k}" for k in e.kind.prm]
+        if e.ports or e.inflows:
+            e.xpo = n_prm
+            for pt in e.ports:
+                prm_names += [
+                    f"{pt.station}.{k}" for k in ("frac_W_in", "frac_Pt_rise", "frac_work")
+                ]
+            prm_names += [f"{e.name}.{pt.station}.enters" for pt in e.inflows]
+            n_prm += 3 * len(e.ports) + len(e.inflows)
         e.oo = reg.o
         ports = dict(zip(e.kind.ports_in, e.st_in)) | dict(zip(e.kind.ports_out, e.st_out))
         for j, (suffix, unit, desc) in enumerate(e.kind.outputs):
@@ -926,13 +980,18 @@ def _element_row(e, stations):
         L.E_AO: e.ao,
         L.E_FLAG: flag,
         L.E_SO: e.so,
+        L.E_NP: len(e.ports),
+        L.E_NC: len(e.inflows),
+        L.E_XPO: e.xpo,
+        L.E_MIX: stations.index(e.mix_station) if e.mix_station else -1,
     }
 
 
 def _emit_table(elements, shafts, stations, st0) -> np.ndarray:
     """Step 3: the integer table the interpreter walks (read-only)."""
     nel, nsh = len(elements), len(shafts)
-    tab = np.full(L.N_TB_HEAD + nel * L.NE + nsh * L.NSH, -1, dtype=np.int64)
+    n_links = sum(len(e.ports) + len(e.inflows) for e in elements)
+    tab = np.full(L.N_TB_HEAD + nel * L.NE + nsh * L.NSH + n_links, -1, dtype=np.int64)
     tab[L.TB_NEL] = nel
     tab[L.TB_NSH] = nsh
     tab[L.TB_NST] = len(stations)
@@ -948,6 +1007,15 @@ def _emit_table(elements, shafts, stations, st0) -> np.ndarray:
         tab[r + L.SH_PO] = sh.po
         tab[r + L.SH_OO] = sh.oo
         tab[r + L.SH_RO] = sh.ro
+    # the port and inflow lists: station indices, each element's contiguous
+    o = L.N_TB_HEAD + nel * L.NE + nsh * L.NSH
+    for i, e in enumerate(elements):
+        r = L.N_TB_HEAD + i * L.NE
+        for col, lst in ((L.E_P0, e.ports), (L.E_C0, e.inflows)):
+            tab[r + col] = o
+            for pt in lst:
+                tab[o] = stations.index(pt.station)
+                o += 1
     tab.setflags(write=False)
     return tab
 

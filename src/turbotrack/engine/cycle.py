@@ -51,7 +51,7 @@ from .components import (
 )
 from .effects import corrected_health
 from .soak import soak_exchange
-from ..gas.thermo import T_MAX, T_MIN, T_from_h, h
+from ..gas.thermo import T_MAX, T_MIN, T_from_h, T_from_phi, gas_R, h, phi
 
 _jit = numba.njit(cache=True)
 
@@ -96,6 +96,80 @@ def _table_recovery(mach, prm, po):
 
 
 @_jit
+def _ports(prm, tab, out, r, st0, W, Pt, Pt_o, h_in, dh, Tt_o, far):
+    """The bleed ports of an element (turbotrack.engine.bleeds): writes their stations from the
+    inlet flow W, inlet and exit Pt, inlet enthalpy h_in, specific work dh and exit Tt_o; returns
+    (the flow they take, the power their air does not absorb)."""
+    p0 = tab[r + L.E_P0]
+    xo = tab[r + L.E_XPO]
+    taken = 0.0
+    saved = 0.0
+    for k in range(tab[r + L.E_NP]):
+        fw = prm[xo + 3 * k + 2]
+        Wb = prm[xo + 3 * k] * W
+        Pb = Pt + prm[xo + 3 * k + 1] * (Pt_o - Pt)
+        Tb = Tt_o if fw == 1.0 else T_from_h(h_in + fw * dh, far, Tt_o)
+        _set(out, st0, tab[p0 + k], Wb, Pb, Tb, far)
+        taken += Wb
+        saved += Wb * (1.0 - fw) * dh
+    return taken, saved
+
+
+@_jit
+def _mix_inflows(tab, out, r, st0, si):
+    """The inlet stream of an element with its ports' air mixed in at its total pressure, written
+    to the element's mix station; returns that station's offset in out."""
+    W = out[si + L.SW]
+    Tt = out[si + L.STT]
+    far = out[si + L.SFAR]
+    fuel = W * far / (1.0 + far)
+    H = W * h(Tt, far)
+    c0 = tab[r + L.E_C0]
+    for k in range(tab[r + L.E_NC]):
+        sc = st0 + tab[c0 + k] * L.N_SV
+        Wc = out[sc + L.SW]
+        fc = out[sc + L.SFAR]
+        W += Wc
+        fuel += Wc * fc / (1.0 + fc)
+        H += Wc * h(out[sc + L.STT], fc)
+    far_m = fuel / (W - fuel)
+    sm = tab[r + L.E_MIX]
+    _set(out, st0, sm, W, out[si + L.SPT], T_from_h(H / W, far_m, Tt), far_m)
+    return st0 + sm * L.N_SV
+
+
+@_jit
+def _cooling(prm, tab, out, r, st0, W, Pt, Pt_o, Tt_o, far, eff):
+    """A turbine's cooling flows (its inflows): each enters where the fraction ``enters`` of its
+    pressure drop is ahead and expands from there to the exit at the turbine's efficiency.
+    Returns (exit W, Tt, FAR with them mixed in, the power they deliver, their flow)."""
+    fuel = W * far / (1.0 + far)
+    H = W * h(Tt_o, far)
+    P = 0.0
+    Wc_all = 0.0
+    c0 = tab[r + L.E_C0]
+    xo = tab[r + L.E_XPO] + 3 * tab[r + L.E_NP]
+    for k in range(tab[r + L.E_NC]):
+        sc = st0 + tab[c0 + k] * L.N_SV
+        Wc = out[sc + L.SW]
+        Tc = out[sc + L.STT]
+        fc = out[sc + L.SFAR]
+        P_at = Pt_o + prm[xo + k] * (Pt - Pt_o)
+        hc = h(Tc, fc)
+        dhc = 0.0
+        if P_at > Pt_o:
+            T_is = T_from_phi(phi(Tc, fc) - gas_R(fc) * math.log(P_at / Pt_o), fc, Tc)
+            dhc = eff * (hc - h(T_is, fc))
+        P += Wc * dhc
+        Wc_all += Wc
+        fuel += Wc * fc / (1.0 + fc)
+        H += Wc * (hc - dhc)
+    W_o = W + Wc_all
+    far_o = fuel / (W_o - fuel)
+    return W_o, T_from_h(H / W_o, far_o, Tt_o), far_o, P, Wc_all
+
+
+@_jit
 def _inlet(fc, prm, tab, out, r, st0, po, oo):
     rec = 1.0
     if prm[po] == 0.0:
@@ -137,11 +211,15 @@ def _compressor(x, hp, prm, tab, mb, out, r, st0, po, oo, si):
     else:
         out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 5]
     P = W * dh
-    out[sh + L.SO_COMP] += P
     # customer bleed (at most half the flow) and cooling air leave at the exit
     bleed = min(prm[po + 6] * W + prm[po + 7], 0.5 * W)
     wcool = prm[po + 8] * W
     W_x = W - bleed - wcool
+    if tab[r + L.E_NP] > 0:  # bleed ports between stages
+        taken, saved = _ports(prm, tab, out, r, st0, W, Pt, Pt_o, h(Tt, far), dh, Tt_o, far)
+        W_x -= taken
+        P -= saved
+    out[sh + L.SO_COMP] += P
     Tt_o = _soak(
         out, oo + 12, x, tab[r + L.E_SO], Tt_o, W, far, prm[po + 12], prm[po + 13], prm[po + 5]
     )
@@ -169,6 +247,15 @@ def _splitter(x, tab, out, r, st0, oo, si):
     _set(out, st0, tab[r + L.E_OUT], W_core, Pt, Tt, far)
     _set(out, st0, tab[r + L.E_OUT2], W - W_core, Pt, Tt, far)
     out[oo] = bpr
+
+
+@_jit
+def _duct(prm, tab, out, r, st0, po, si):
+    W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
+    Pt_o = Pt * (1.0 - prm[po])
+    if tab[r + L.E_NP] > 0:  # bleed ports at its exit state
+        W -= _ports(prm, tab, out, r, st0, W, Pt_o, Pt_o, h(Tt, far), 0.0, Tt, far)[0]
+    _set(out, st0, tab[r + L.E_OUT], W, Pt_o, Tt, far)
 
 
 @_jit
@@ -209,7 +296,6 @@ def _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si):
         int(mb[L.MB_MAPS + tab[r + L.E_MAP]]),
     )
     P = W * dh
-    out[sh + L.SO_TURB] += P
     out[tab[r + L.E_RO]] = (Wm - W) / prm[po + 4]
     Tt_o = _soak(
         out, oo + 8, x, tab[r + L.E_SO], Tt_o, W, far, prm[po + 9], prm[po + 10], prm[po + 4]
@@ -226,6 +312,11 @@ def _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si):
         W_o, Tt_o, far_o = mix_streams(
             W, Tt_o, far, wcool, out[sc_out + L.STT], out[sc_out + L.SFAR]
         )
+    if tab[r + L.E_NC] > 0:  # cooling air from bleed ports
+        W_o, Tt_o, far_o, Pc, Wc = _cooling(prm, tab, out, r, st0, W_o, Pt, Pt_o, Tt_o, far_o, eff)
+        P += Pc
+        wcool += Wc
+    out[sh + L.SO_TURB] += P
     _set(out, st0, tab[r + L.E_OUT], W_o, Pt_o, Tt_o, far_o)
     out[oo + 6] = wcool
     out[oo + 7] = ri
@@ -376,6 +467,8 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
         po = tab[r + L.E_PO]
         oo = tab[r + L.E_OO]
         si = st0 + tab[r + L.E_IN] * L.N_SV
+        if tab[r + L.E_MIX] >= 0:
+            si = _mix_inflows(tab, out, r, st0, si)
         if typ == L.T_INLET:
             _inlet(fc, prm, tab, out, r, st0, po, oo)
         elif typ == L.T_COMPRESSOR:
@@ -383,8 +476,7 @@ def evaluate(x, fc, hp, prm, tab, mb, out):
         elif typ == L.T_SPLITTER:
             _splitter(x, tab, out, r, st0, oo, si)
         elif typ == L.T_DUCT:
-            W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
-            _set(out, st0, tab[r + L.E_OUT], W, Pt * (1.0 - prm[po]), Tt, far)
+            _duct(prm, tab, out, r, st0, po, si)
         elif typ == L.T_BURNER:
             _burner(x, prm, tab, out, r, st0, po, oo, si)
         elif typ == L.T_TURBINE:

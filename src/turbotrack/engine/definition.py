@@ -25,7 +25,7 @@ from pathlib import Path
 from .arch import Architecture, build_architecture
 from ..errors import EngineDefinitionError
 
-PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf")
+PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf", "pycycle-hbtf")
 
 
 @dataclass(frozen=True)

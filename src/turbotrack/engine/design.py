@@ -22,6 +22,7 @@ from scipy.optimize import brentq
 
 from . import layout as L
 from .solver import evaluate_packed
+from .bleeds import design_mix
 from .elements import DesignContext
 from ..atmosphere import flight_condition
 from ..errors import EngineDefinitionError
@@ -131,7 +132,13 @@ def _walk_balanced(arch, fc, map_objects, map_arrays, W):
 def _walk(arch, fc, map_objects, map_arrays, W, bpr=None):
     c = DesignContext(arch, fc, map_objects, W, bpr)
     for e in arch.elements:
-        e.kind.design(e, c)
+        if e.mix_station:  # ports' air mixed into its inlet stream (turbotrack.engine.bleeds)
+            own = c.st[e.st_in[0]]
+            c.st[e.mix_station] = c.st[e.st_in[0]] = design_mix(e, c)
+            e.kind.design(e, c)
+            c.st[e.st_in[0]] = own
+        else:
+            e.kind.design(e, c)
     prm = np.array(c.prm, dtype=np.float64)
     for sh in arch.shafts:
         prm[sh.po + L.SP_MECH] = sh.mech_eff
@@ -154,6 +161,14 @@ def _walk(arch, fc, map_objects, map_arrays, W, bpr=None):
     return prm, x, out, c
 
 
+def _first_sized(fn_err, w):
+    """fn_err(w), or None where the engine cannot be sized at that flow."""
+    try:
+        return fn_err(w)
+    except EngineDefinitionError:
+        return None
+
+
 def size_engine(arch) -> DesignData:
     """Size the engine of architecture ``arch`` at its design point."""
     d = arch.design
@@ -169,7 +184,10 @@ def size_engine(arch) -> DesignData:
             return _walk_balanced(arch, fc, map_objects, maps, w)[2][L.G_FN] - target
 
         lo, hi = 1.0, 10.0
-        f_lo = fn_err(lo)
+        f_lo = _first_sized(fn_err, lo)
+        if f_lo is None:  # too small a flow for its fixed loads (offtake): start larger
+            lo, hi = 10.0, 100.0
+            f_lo = fn_err(lo)
         while f_lo > 0.0 and lo > 0.1:
             lo /= 2.0
             f_lo = fn_err(lo)

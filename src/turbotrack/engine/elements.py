@@ -41,6 +41,7 @@ from .components import (
     turbine,
 )
 from .effects import REYNOLDS_EXPONENT, rni
+from .bleeds import design_cooling, design_ports, mix_in
 from .soak import METAL_CP
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
@@ -325,9 +326,14 @@ def _compressor_design(el, c):
     Wm, Tt_o, Pt_o, dh, *_ = compressor(
         Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, map_block(m), 0, mo.rline_stall
     )
-    c.st[el.st_out[0]] = (W_exit, Pt_o, Tt_o, far)
+    taken, saved = design_ports(el, c, W, Pt, Pt_o, h(Tt, far), dh, Tt_o, far)
+    if W_exit - taken < 0.5 * W:
+        c.fail(el, "bleed ports, bleed and cooling take more than half its design flow")
+    c.st[el.st_out[0]] = (W_exit - taken, Pt_o, Tt_o, far)
     c.x[el.unknown_name] = mo.rline_design
-    c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + W * dh
+    c.comp_power[el.shaft.name] = c.comp_power.get(el.shaft.name, 0.0) + (
+        W * dh - saved if el.ports else W * dh
+    )
 
 
 register(
@@ -359,6 +365,12 @@ register(
                 unit="kg/s",
                 doc="customer bleed overboard, a constant flow (effect 'bleed'; at most half "
                 "the flow is taken)",
+            ),
+            "bleeds": Param(
+                "pc",
+                default=None,
+                doc="bleed ports between stages: [{name, frac_W_in, frac_Pt_rise, frac_work, "
+                "to | to_station, enters}, ...] (turbotrack.engine.bleeds)",
             ),
             **REYNOLDS_PARAMS,
             **SOAK_PARAMS,
@@ -431,7 +443,9 @@ register(
 def _duct_design(el, c):
     W, Pt, Tt, far = c.st[el.st_in[0]]
     c.set(el, "dp", el.p["dp"])
-    c.st[el.st_out[0]] = (W, Pt * (1.0 - el.p["dp"]), Tt, far)
+    Pt_o = Pt * (1.0 - el.p["dp"])
+    taken, _ = design_ports(el, c, W, Pt_o, Pt_o, h(Tt, far), 0.0, Tt, far)
+    c.st[el.st_out[0]] = (W - taken, Pt_o, Tt, far)
 
 
 register(
@@ -440,7 +454,15 @@ register(
         L.T_DUCT,
         ("in",),
         ("out",),
-        {"dp": Param("f", 0.0, 0.3, default=0.0, doc="total pressure loss fraction")},
+        {
+            "dp": Param("f", 0.0, 0.3, default=0.0, doc="total pressure loss fraction"),
+            "bleeds": Param(
+                "pd",
+                default=None,
+                doc="bleed ports at its exit state: [{name, frac_W_in, to | to_station, "
+                "enters}, ...] (turbotrack.engine.bleeds)",
+            ),
+        },
         ("dp",),
         (),
         _duct_design,
@@ -481,8 +503,21 @@ register(
         {
             "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
             "dp": Param("f", 0.0, 0.3, doc="total pressure loss fraction"),
+            "fuel": Param(
+                "fuel",
+                default=None,
+                doc='the fuel: a packaged name ("jet-a", "jp-7", "pycycle-jet-a", '
+                '"pycycle-jp-7") or {C, H, hf_J_mol}; its heat release follows from its '
+                "enthalpy of formation and its products (turbotrack.gas.fuels); instead of "
+                "LHV_J_kg",
+            ),
             "LHV_J_kg": Param(
-                "f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"
+                "f",
+                1.0e7,
+                1.5e8,
+                default=None,
+                unit="J/kg",
+                doc="fuel lower heating value (instead of fuel; 43 MJ/kg where neither is given)",
             ),
             "T_out_K": Param(
                 "f",
@@ -503,41 +538,103 @@ register(
 
 
 # ============================================================================ turbine
+def _turbine_scalars(mo, m, Tt, Pt, W, N, pr, eff):
+    """Map scalars (s_np, s_wp, s_pr, s_eff) that put the map's design point at pressure ratio pr."""
+    wp_m, eff_m, _ = turbine_read_f(map_block(m), 0, mo.np_map_design, mo.pr_map_design)
+    s_np = mo.np_map_design * math.sqrt(Tt) / N
+    s_wp = W * math.sqrt(Tt) / Pt / wp_m
+    return (s_np, s_wp, (mo.pr_map_design - 1.0) / (pr - 1.0), eff / eff_m)
+
+
+def _turbine_power_need(el, c):
+    """The power [W] this turbine delivers at design: the shaft's compressor power and offtake
+    over the mechanical efficiency less what its other turbines deliver; None where it gives
+    its pressure ratio (``pr``)."""
+    sh = el.shaft
+    turbs = [t for t in c.arch.elements if t.shaft is sh and t.kind.type == "turbine"]
+    free = [t.name for t in turbs if t.p["pr"] is None]
+    if len(free) != 1:
+        c.fail(
+            el,
+            f"shaft {sh.name!r} has {len(turbs)} turbines, {len(free)} of them without a "
+            "design pr: all but one give pr (the one without closes the power balance)",
+        )
+    if el.p["pr"] is not None:
+        return None
+    if turbs[-1] is not el:
+        c.fail(el, f"the turbine without pr must be the last of shaft {sh.name!r} in flow order")
+    offtake = sh.offtake_W if "offtake" in c.arch.effects else 0.0
+    need = (c.comp_power.get(sh.name, 0.0) + offtake) / sh.mech_eff - c.turb_done.get(sh.name, 0.0)
+    if need <= 0.0:
+        c.fail(el, f"shaft {sh.name!r}: no compressor power left to deliver at design")
+    return need
+
+
+def _turbine_pr_for(el, c, need, W, Pt, Tt, far, eff):
+    """The pressure ratio at which the main flow and the cooling flows deliver ``need`` [W]."""
+    R, h_in, phi_in = gas_R(far), h(Tt, far), phi(Tt, far)
+
+    def power(pr):
+        T_is = T_from_phi(phi_in - R * math.log(pr), far, Tt * pr**-0.25)
+        return W * eff * (h_in - h(T_is, far)) + sum(
+            f[0] * f[3] for f in design_cooling(el, c, Pt, Pt / pr, eff, check=False)
+        )
+
+    if power(50.0) < need:
+        c.fail(el, f"no pressure ratio up to 50 delivers the shaft power {need:.0f} W")
+    return brentq(lambda pr: power(pr) - need, 1.0 + 1e-9, 50.0, xtol=1e-14, rtol=1e-15)
+
+
 def _turbine_design_el(el, c):
     mo = c.maps[el.name]
     m = mo.arrays()
     W, Pt, Tt, far = c.st[el.st_in[0]]
     sh = el.shaft
-    if sh.name in c.turb_done:
-        c.fail(
-            el,
-            f"shaft {sh.name!r} has a second turbine ({c.turb_done[sh.name]!r} sized its "
-            "power): one turbine per shaft is supported",
-        )
-    c.turb_done[sh.name] = el.name
-    offtake = sh.offtake_W if "offtake" in c.arch.effects else 0.0
-    need = (c.comp_power.get(sh.name, 0.0) + offtake) / sh.mech_eff
-    if need <= 0.0:
-        c.fail(el, f"shaft {sh.name!r}: no compressor power to deliver at design")
     N = sh.design_rpm
-    pr, s = _turbine_design(mo, m, Tt, Pt, far, W, N, need, el.p["eff"])
+    eff = el.p["eff"]
+    need = _turbine_power_need(el, c)
+    if need is None or el.inflows:
+        pr = el.p["pr"] if need is None else _turbine_pr_for(el, c, need, W, Pt, Tt, far, eff)
+        s = _turbine_scalars(mo, m, Tt, Pt, W, N, pr, eff)
+    else:
+        pr, s = _turbine_design(mo, m, Tt, Pt, far, W, N, need, eff)
     if not (pr > 1.0 and math.isfinite(pr)):
         c.fail(el, f"no pressure ratio delivers the shaft power {need:.0f} W")
     for k, v in zip(("s_np", "s_wp", "s_pr", "s_eff"), s):
         c.set(el, k, v)
     c.set(el, "w_scale", W)
-    _effects_design(el, c, Tt, Pt, el.p["eff"])
-    _, Tt_o, Pt_o, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0)
+    _effects_design(el, c, Tt, Pt, eff)
+    _, Tt_o, Pt_o, dh, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0)
     frac = el.p["cooling_frac"] if "cooling" in c.arch.effects else 0.0
     c.set(el, "cool_frac", frac)
     W_o, far_o = W, far
     if frac > 0.0:
         src = c.arch.element(el.p["cooling_from"])
         W_src = c.st[src.st_in[0]][0]
-        _, _, Tc, farc = c.st[src.st_out[0]]
+        _, Pc, Tc, farc = c.st[src.st_out[0]]
+        if Pc < Pt_o:
+            c.fail(
+                el,
+                f"cooling_from = {src.name!r}: its exit pressure ({Pc / 1e3:.2f} kPa at design) "
+                f"is below this turbine's exit pressure ({Pt_o / 1e3:.2f} kPa), where the air "
+                "enters: it cannot flow there",
+            )
         W_o, Tt_o, far_o = mix_streams(W, Tt_o, far, frac * W_src, Tc, farc)
+    P = W * dh
+    if el.inflows:
+        flows = design_cooling(el, c, Pt, Pt_o, eff)
+        P += sum(f[0] * f[3] for f in flows)
+        W_o, _, Tt_o, far_o = mix_in(
+            W_o, Pt_o, Tt_o, far_o, [(f[0], 0.0, T_after(f), f[2]) for f in flows]
+        )
+    c.turb_done[sh.name] = c.turb_done.get(sh.name, 0.0) + P
     c.st[el.st_out[0]] = (W_o, Pt_o, Tt_o, far_o)
     c.x[el.unknown_name] = pr
+
+
+def T_after(f):
+    """Temperature of a cooling flow (W, Tt, FAR, specific work) after its work."""
+    return T_from_h(h(f[1], f[2]) - f[3], f[2], f[1])
 
 
 register(
@@ -549,6 +646,14 @@ register(
         {
             "map": Param("s", doc="turbine map: a packaged name or a file path"),
             "eff": Param("f", 0.5, 0.99, doc="design adiabatic efficiency"),
+            "pr": Param(
+                "f",
+                1.01,
+                20.0,
+                default=None,
+                doc="design pressure ratio; on a shaft with several turbines all but the last "
+                "give it (the last closes the shaft's power balance)",
+            ),
             "cooling_from": Param(
                 "s",
                 default=None,
@@ -714,8 +819,21 @@ register(
         {
             "dp_dry": Param("f", 0.0, 0.3, doc="unlit total pressure loss fraction"),
             "eff": Param("f", 0.5, 1.0, doc="combustion efficiency"),
+            "fuel": Param(
+                "fuel",
+                default=None,
+                doc='the fuel: a packaged name ("jet-a", "jp-7", "pycycle-jet-a", '
+                '"pycycle-jp-7") or {C, H, hf_J_mol}; its heat release follows from its '
+                "enthalpy of formation and its products (turbotrack.gas.fuels); instead of "
+                "LHV_J_kg",
+            ),
             "LHV_J_kg": Param(
-                "f", 1.0e7, 1.5e8, default=43.0e6, unit="J/kg", doc="fuel lower heating value"
+                "f",
+                1.0e7,
+                1.5e8,
+                default=None,
+                unit="J/kg",
+                doc="fuel lower heating value (instead of fuel; 43 MJ/kg where neither is given)",
             ),
             "T_max_K": Param(
                 "f", 1000.0, 2400.0, unit="K", doc="maximum exit temperature (control)"

@@ -52,7 +52,14 @@ E_AO = 12  # index in x of its actuator (fuel flow, area) (-1: fixed)
 E_FLAG = 13  # type-specific option (compressor: sets the flow; nozzle: 1 = convergent-divergent;
 # turbine: 1 + the element index of the compressor supplying its cooling air, 0 none)
 E_SO = 14  # index in x of its metal temperature (heat soak; -1: none)
-NE = 15
+E_P0 = 15  # offset in tab of the station indices of its bleed ports (engine.bleeds), and count
+E_NP = 16
+E_C0 = 17  # offset in tab of the station indices of the ports whose air it takes in, and count
+E_NC = 18
+E_XPO = 19  # offset in prm of its ports' (frac_W_in, frac_Pt_rise, frac_work), then its inflows'
+# entry fractions (turbine cooling: the fraction of its pressure drop ahead of the air)
+E_MIX = 20  # the station of its inlet stream with the ports' air mixed in (-1: none)
+NE = 21
 
 # ---------------------------------------------------------------- one shaft row of tab
 SH_XO = 0  # index in x of the shaft speed

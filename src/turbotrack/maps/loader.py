@@ -53,7 +53,17 @@ __all__ = [
 ]
 
 #: Names of the maps shipped in ``turbotrack/maps/data`` (file ``<name>.json``).
-PACKAGED_MAPS = ("axi5", "hpcmap", "ncp01", "hpt1269", "lpt2269")
+PACKAGED_MAPS = (
+    "axi5",
+    "hpcmap",
+    "ncp01",
+    "hpt1269",
+    "lpt2269",
+    "fanmap",
+    "lpcmap",
+    "hptmap",
+    "lptmap",
+)
 
 
 def _frozen_array(a) -> np.ndarray:
