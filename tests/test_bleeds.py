@@ -175,3 +175,34 @@ def test_two_turbines_on_a_shaft(tmp_path):
     )
     with pytest.raises(EngineDefinitionError, match="all but one give pr"):
         EngineModel(str(bad))
+
+
+def test_variable_bleed_valve_schedule():
+    """A booster VBV (a port with a schedule on corrected speed, into the bypass stream): closed
+    at design, open at part power; the hbtf then trims at 11 km, Ma 0.8 down to N1 0.8, where
+    without it the booster surges."""
+    import numpy as np
+
+    from turbotrack.engine.definition import packaged_engine_text, parse_engine
+    from turbotrack.errors import SurgeError
+
+    text = packaged_engine_text("hbtf")
+    old = "pr = 1.55\neff = 0.88\n"
+    sched = [[0.7, 0.35], [0.98, 0.0]]
+    vbv = f'{old}bleeds = [{{ name = "vbv", schedule = {sched}, to_station = "13" }}]\n'
+    e = EngineModel(parse_engine(text.replace(old, vbv), "vbv.toml"))
+    assert e.design_point.output("Wlpc_vbv") == 0.0
+    plain = EngineModel("hbtf")
+    with pytest.raises(SurgeError):
+        plain.trim(11000.0, 0.8, n1=0.8)
+    g = None
+    for n1 in (0.95, 0.9, 0.85, 0.8):
+        p = e.trim(11000.0, 0.8, n1=n1, guess=g)
+        g = p
+        nc = p.output("lpc_Nc") / e.data.map_objects["lpc"].nc_map_design
+        frac = float(np.interp(nc, [0.7, 0.98], [0.35, 0.0]))
+        assert p.output("Wlpc_vbv") == pytest.approx(frac * p.output("W22"), rel=1e-12)
+        errs = _balances(e, p)
+        worst = max(errs, key=lambda k: abs(errs[k]))
+        assert abs(errs[worst]) < 1e-9, (n1, worst, errs[worst])
+    assert p.output("Wlpc_vbv") > 0.05 * p.output("W22")

@@ -32,8 +32,8 @@ from turbotrack.maps import (
     turbine_scalars,
 )
 
-COMPRESSORS = ("axi5", "hpcmap", "ncp01")
-TURBINES = ("hpt1269", "lpt2269")
+COMPRESSORS = ("axi5", "hpcmap", "ncp01", "fanmap", "lpcmap")
+TURBINES = ("hpt1269", "lpt2269", "hptmap", "lptmap")
 
 
 def _data_dir():
@@ -62,7 +62,8 @@ def test_packaged_maps_load():
         m = load_map(name)
         assert isinstance(m, CompressorMap)
         assert m.rline_stall == 1.0
-        assert "Apache-2.0" in m.license and "om-pycycle 4.4.0" in m.source
+        assert "Apache-2.0" in m.license
+        assert "om-pycycle 4.4.0" in m.source or "OpenMDAO/pyCycle at commit 65faca6" in m.source
     for name in TURBINES:
         m = load_map(name)
         assert isinstance(m, TurbineMap)
@@ -77,6 +78,10 @@ def test_expected_shapes_and_design_points():
         "ncp01": (11, 12),
         "hpt1269": (6, 20),
         "lpt2269": (7, 20),
+        "fanmap": (14, 11),
+        "lpcmap": (14, 11),
+        "hptmap": (6, 20),
+        "lptmap": (7, 20),
     }
     for name, shape in shapes.items():
         m = load_map(name)

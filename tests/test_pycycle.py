@@ -127,3 +127,36 @@ def test_burner_fuel_fields(tmp_path):
     c = EngineModel(str(f)).design_point  # real Jet-A releases less heat: more fuel
     ratio = FUELS["pycycle-jet-a"].heat_release_J_kg / FUELS["jet-a"].heat_release_J_kg
     assert c.output("Wf") / b.output("Wf") == pytest.approx(ratio, rel=2e-3)
+
+
+def test_limits_relative_to_the_envelope(pyc):
+    """A cruise-designed engine at sea level: pyCycle's HBTF makes 82.6 kN there against 26.2 kN
+    at its 35 kft design; --fn accepts it and no far-beyond-design diagnostic fires."""
+    p = pyc.trim(0.0, 0.0, fn=82.6e3)
+    assert p.Fn == pytest.approx(82.6e3, rel=1e-6)
+    assert not [m for m in p.solver.diagnostics if "far beyond design" in m]
+    from turbotrack.errors import EnvelopeError
+
+    with pytest.raises(EnvelopeError, match="fn = "):  # beyond 3x, scaled to the condition
+        pyc.trim(0.0, 0.0, fn=3.0 * pyc.design_point.Fn * 101325.0 / 36000.0)
+
+
+def test_offmap_margin_setting(tmp_path):
+    from turbotrack.engine.definition import packaged_engine_text, parse_engine
+
+    text = packaged_engine_text("pycycle-hbtf")
+    head = '[engine]\nname = "pycycle-hbtf (pyCycle example high-bypass turbofan)"'
+    assert head in text
+    assert parse_engine(text, "a.toml").arch.offmap_margin == 0.10  # the default
+    a = parse_engine(text.replace(head, head + '\noffmap_margin = "extrapolate"'), "b.toml")
+    assert a.arch.offmap_margin == float("inf")
+    assert (
+        parse_engine(
+            text.replace(head, head + "\noffmap_margin = 0.3"), "c.toml"
+        ).arch.offmap_margin
+        == 0.3
+    )
+    with pytest.raises(EngineDefinitionError, match="offmap_margin"):
+        parse_engine(text.replace(head, head + '\noffmap_margin = "wide"'), "d.toml")
+    with pytest.raises(EngineDefinitionError, match="offmap_margin"):
+        parse_engine(text.replace(head, head + "\noffmap_margin = 2.0"), "e.toml")

@@ -30,7 +30,7 @@ import numpy as np
 from . import layout as L
 from .effects import select
 from .effect_tables import parse_effect_tables, parse_switches
-from .bleeds import link_ports, parse_ports
+from .bleeds import PORT_PRM_NAMES, link_ports, parse_ports
 from .elements import ELEMENT_TYPES, REQUIRED, Param
 from ..errors import EngineDefinitionError
 from ..gas.fuels import fuel_from
@@ -131,6 +131,9 @@ class Architecture:
     effects: frozenset = frozenset()  # the effects on (turbotrack.engine.effects)
     configured: frozenset = frozenset()  # the effects the definition configures
     effect_tables: dict = field(default_factory=dict)  # actuators, sensor_dynamics, scatter
+    # how far beyond a map's table a trim may read (a fraction of the axis span; inf:
+    # "extrapolate", with a warning at every point off the map)
+    offmap_margin: float = 0.10
 
     # ------------------------------------------------------------------ lookups
     def element(self, name: str) -> Element:
@@ -636,6 +639,7 @@ class _Parsed:
     """What parsing a definition gives (the first of the three steps of build_architecture)."""
 
     name: str
+    offmap_margin: float
     design: dict
     elements: list  # in flow order
     shafts: list
@@ -671,9 +675,19 @@ def _parse_engine_table(doc, src):
     if not isinstance(eng, dict) or not isinstance(eng.get("name"), str) or not eng["name"]:
         _err(src, "[engine] name (a non-empty string) is missing")
     for k in eng:
-        if k not in ("name", "description"):
-            _err(src, f"unknown field [engine] {k} (allowed: description, name)")
-    return eng["name"]
+        if k not in ("name", "description", "offmap_margin"):
+            _err(src, f"unknown field [engine] {k} (allowed: description, name, offmap_margin)")
+    return eng["name"], _offmap_margin(src, eng.get("offmap_margin", OFFMAP_MARGIN_DEFAULT))
+
+
+OFFMAP_MARGIN_DEFAULT = 0.10
+
+
+def _offmap_margin(src, v):
+    """[engine] offmap_margin: a fraction of a map axis' span in [0, 1], or "extrapolate"."""
+    if v == "extrapolate":
+        return math.inf
+    return _v_number(src, '[engine] offmap_margin (or "extrapolate")', Param("f", 0.0, 1.0), v)
 
 
 def _mark_flow_setters(elements, consumers, src):
@@ -699,7 +713,7 @@ def _mark_flow_setters(elements, consumers, src):
 
 def _parse(doc, src, effects) -> _Parsed:
     """Step 1: read and check the document; elements in flow order, shafts, effects."""
-    name = _parse_engine_table(doc, src)
+    name, margin = _parse_engine_table(doc, src)
     design = _parse_design(doc, src)
     elements = _parse_elements(doc, src)
     shafts = _parse_shafts(doc, src, elements)
@@ -713,7 +727,17 @@ def _parse(doc, src, effects) -> _Parsed:
     _mark_flow_setters(elements, consumers, src)
     control = _parse_control(doc, src, elements)
     return _Parsed(
-        name, design, elements, shafts, producer, consumers, configured, tables, active, control
+        name,
+        margin,
+        design,
+        elements,
+        shafts,
+        producer,
+        consumers,
+        configured,
+        tables,
+        active,
+        control,
     )
 
 
@@ -853,11 +877,9 @@ def _element_slots(reg, elements):
         if e.ports or e.inflows:
             e.xpo = n_prm
             for pt in e.ports:
-                prm_names += [
-                    f"{pt.station}.{k}" for k in ("frac_W_in", "frac_Pt_rise", "frac_work")
-                ]
+                prm_names += [f"{pt.station}.{k}" for k in PORT_PRM_NAMES]
             prm_names += [f"{e.name}.{pt.station}.enters" for pt in e.inflows]
-            n_prm += 3 * len(e.ports) + len(e.inflows)
+            n_prm += L.N_PORT_PRM * len(e.ports) + len(e.inflows)
         e.oo = reg.o
         ports = dict(zip(e.kind.ports_in, e.st_in)) | dict(zip(e.kind.ports_out, e.st_out))
         for j, (suffix, unit, desc) in enumerate(e.kind.outputs):
@@ -1048,6 +1070,7 @@ def build_architecture(doc: dict, src: str, base_dir: str = "", effects=None) ->
         p.active,
         frozenset(p.configured),
         p.tables,
+        p.offmap_margin,
     )
 
 

@@ -22,6 +22,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from . import layout as L
 from ..errors import EngineDefinitionError
 from ..gas.thermo import T_from_h, T_from_phi, gas_R, h, phi
 
@@ -36,7 +39,15 @@ PORT_FIELDS = {
     "enters": 'turbine cooling: "inlet" (non-chargeable), "exit" (chargeable) or the fraction of '
     "the turbine's total-pressure drop still ahead of it where it enters (1 inlet, 0 exit)",
     "to_station": "instead of to: the station into whose stream it is mixed",
+    "schedule": "compressor, instead of frac_W_in: [[Nc, frac_W_in], ...], its flow fraction "
+    "against the compressor's corrected speed (a fraction of its design value), 2 to 8 rows, "
+    "linear between rows, held beyond the ends (a variable bleed valve)",
 }
+PORT_PRM_NAMES = (
+    ("frac_W_in", "frac_Pt_rise", "frac_work", "nc_design", "n_schedule")
+    + tuple(f"nc{k}" for k in range(L.PORT_SCHED_MAX))
+    + tuple(f"frac{k}" for k in range(L.PORT_SCHED_MAX))
+)
 MAX_PORTS = 8  # ports of one element, and inflows of one element
 # element types whose inlet stream can take a port's air (to_station): not a compressor (the
 # first one sets the flow), not a mixer's second inlet
@@ -56,6 +67,7 @@ class Port:
     to: str  # "overboard" or an element name
     to_station: str | None
     enters: float  # turbine cooling: fraction of the turbine's Pt drop ahead of it
+    schedule: tuple | None = None  # ((Nc fraction, frac_W_in), ...)
     row: int = -1  # its row in the port table of tab
 
 
@@ -79,13 +91,30 @@ def _enters(src, where, v):
     return _frac(src, where, v, 0.0, 1.0)
 
 
+def _schedule(src, where, v):
+    rows = v if isinstance(v, list) else None
+    if (
+        rows is None
+        or not 2 <= len(rows) <= L.PORT_SCHED_MAX
+        or not all(isinstance(r, list) and len(r) == 2 for r in rows)
+    ):
+        _err(src, f"{where} must be 2 to {L.PORT_SCHED_MAX} rows [Nc, frac_W_in], got {v!r}")
+    xs = [_frac(src, f"{where} Nc", r[0], 0.0, 2.0) for r in rows]
+    ys = [_frac(src, f"{where} frac_W_in", r[1], 0.0, 0.5) for r in rows]
+    if any(b <= a for a, b in zip(xs, xs[1:])):
+        _err(src, f"{where}: the corrected speeds must increase strictly, got {xs}")
+    return tuple(zip(xs, ys))
+
+
 def parse_ports(src, where, v, compressor: bool) -> tuple:
     """The checked port list of one element (a tuple of field dicts; linked later)."""
     if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
         _err(src, f"{where} must be a list of tables {{name = ..., frac_W_in = ...}}, got {v!r}")
     if len(v) > MAX_PORTS:
         _err(src, f"{where}: {len(v)} ports (at most {MAX_PORTS})")
-    allowed = set(PORT_FIELDS) - (set() if compressor else {"frac_Pt_rise", "frac_work"})
+    allowed = set(PORT_FIELDS) - (
+        set() if compressor else {"frac_Pt_rise", "frac_work", "schedule"}
+    )
     out, names = [], set()
     for i, t in enumerate(v):
         w = f"{where} #{i + 1}"
@@ -99,8 +128,9 @@ def parse_ports(src, where, v, compressor: bool) -> tuple:
             _err(src, f"{where}: port {name!r} is defined twice")
         names.add(name)
         w = f"{where} {name!r}"
-        if "frac_W_in" not in t:
-            _err(src, f"{w}: missing field 'frac_W_in' ({PORT_FIELDS['frac_W_in']})")
+        if ("frac_W_in" in t) == ("schedule" in t):
+            _err(src, f"{w}: give frac_W_in ({PORT_FIELDS['frac_W_in']}) or schedule, one of them")
+        sched = _schedule(src, f"{w}: schedule", t["schedule"]) if "schedule" in t else None
         if "to" in t and "to_station" in t:
             _err(src, f"{w}: give to or to_station, not both")
         to = t.get("to", "overboard")
@@ -114,7 +144,10 @@ def parse_ports(src, where, v, compressor: bool) -> tuple:
         out.append(
             {
                 "name": name,
-                "frac_W_in": _frac(src, f"{w}: frac_W_in", t["frac_W_in"], 0.0, 0.5),
+                "frac_W_in": sched[-1][1]
+                if sched
+                else _frac(src, f"{w}: frac_W_in", t["frac_W_in"], 0.0, 0.5),
+                "schedule": sched,
                 "frac_Pt_rise": _frac(src, f"{w}: frac_Pt_rise", t.get("frac_Pt_rise", 1.0), 0, 1),
                 "frac_work": _frac(src, f"{w}: frac_work", t.get("frac_work", 1.0), 0.0, 1.0),
                 "to": to,
@@ -166,7 +199,9 @@ def link_ports(elements, src) -> None:
     for e in elements:
         if len(e.inflows) > MAX_PORTS:
             _err(src, f"element {e.name!r}: {len(e.inflows)} bleed inflows (at most {MAX_PORTS})")
-        taken = sum(pt.frac_W_in for pt in e.ports)
+        taken = sum(
+            max(y for _, y in pt.schedule) if pt.schedule else pt.frac_W_in for pt in e.ports
+        )
         if taken > 0.5:
             _err(
                 src, f"element {e.name!r}: its bleed ports take {taken:g} of its flow (at most 0.5)"
@@ -180,9 +215,18 @@ def design_ports(el, c, W, Pt, Pt_o, h_in, dh, Tt_o, far):
     they take, the power their air does not absorb: sum W_b (1 - frac_work) dh)."""
     taken = saved = 0.0
     for k, pt in enumerate(el.ports):
-        o = el.xpo + 3 * k
-        c.prm[o : o + 3] = [pt.frac_W_in, pt.frac_Pt_rise, pt.frac_work]
-        Wb = pt.frac_W_in * W
+        o = el.xpo + L.N_PORT_PRM * k
+        frac = pt.frac_W_in
+        c.prm[o : o + 3] = [frac, pt.frac_Pt_rise, pt.frac_work]
+        if pt.schedule:
+            mo = c.maps[el.name]
+            c.prm[o + L.PORT_NC] = mo.nc_map_design
+            c.prm[o + L.PORT_NS] = len(pt.schedule)
+            for j, (x, y) in enumerate(pt.schedule):
+                c.prm[o + L.PORT_X0 + j] = x
+                c.prm[o + L.PORT_Y0 + j] = y
+            frac = float(np.interp(1.0, *zip(*pt.schedule)))  # at design: its design speed
+        Wb = frac * W
         Pb = Pt + pt.frac_Pt_rise * (Pt_o - Pt)
         Tb = Tt_o if pt.frac_work == 1.0 else T_from_h(h_in + pt.frac_work * dh, far, Tt_o)
         c.st[pt.station] = (Wb, Pb, Tb, far)
@@ -207,7 +251,7 @@ def design_mix(el, c):
     the pressures, fills the inflow prm slots and returns the mixed station tuple."""
     W, Pt, Tt, far = c.st[el.st_in[0]]
     for k, pt in enumerate(el.inflows):
-        c.prm[el.xpo + 3 * len(el.ports) + k] = 0.0
+        c.prm[el.xpo + L.N_PORT_PRM * len(el.ports) + k] = 0.0
         _check_pressure(el, c, pt, Pt, f"station {el.st_in[0]!r}")
     return mix_in(W, Pt, Tt, far, [c.st[pt.station] for pt in el.inflows])
 
@@ -240,7 +284,7 @@ def design_cooling(el, c, Pt, Pt_o, eff, check=True):
     returns [(W, Tt, FAR, specific work)] of its cooling flows."""
     flows = []
     for k, pt in enumerate(el.inflows):
-        c.prm[el.xpo + 3 * len(el.ports) + k] = pt.enters
+        c.prm[el.xpo + L.N_PORT_PRM * len(el.ports) + k] = pt.enters
         P_at = Pt_o + pt.enters * (Pt - Pt_o)
         where = "at the inlet of" if pt.enters == 1.0 else "into"
         if check:

@@ -250,6 +250,8 @@ class EngineModel:
         self._st_p = np.array(st, dtype=np.int64) + L.SPT
         self._design_w = d.out[self._st_w].copy()
         self._design_p = d.out[self._st_p].copy()
+        inlet = next(e for e in a.elements if e.kind.type == "inlet")
+        self._pt0_slot = a.station_slot(inlet.st_in[0], L.SPT)
 
     # ------------------------------------------------------------------ public API
     @property
@@ -373,7 +375,12 @@ class EngineModel:
                 t5 = _positive("t5", t5, 400.0, 2000.0)
                 target_slot, target, tscale = self._t5_slot, t5, d.out[t4_slot]
             else:
-                fn = _positive("fn", fn, 0.01 * d.Fn, 3.0 * d.Fn)
+                # relative to the envelope: a cruise-designed engine makes several times its
+                # design thrust at sea level; the design thrust scaled by the inlet total
+                # pressure (thrust at a corrected power setting goes with it), never tighter
+                # than 3x the design thrust
+                k = fc[L.FC_PT] / d.fc[L.FC_PT]
+                fn = _positive("fn", fn, 0.01 * d.Fn * min(1.0, k), 3.0 * d.Fn * max(1.0, k))
                 target_slot, target, tscale = L.G_FN, fn, d.Fn
         free = np.array(free, dtype=np.int64)
         out = np.zeros(a.n_out)
@@ -548,7 +555,11 @@ class EngineModel:
                 ("mass flow", self._st_w, self._design_w),
                 ("total pressure", self._st_p, self._design_p),
             ):
-                r = out[slots] / ref
+                # a bleed port closed at design (a valve's schedule) has no design value
+                r = np.divide(out[slots], ref, out=np.zeros(len(ref)), where=ref > 0.0)
+                # relative to the flight condition: flows and pressures go with the inlet
+                # total pressure (a cruise-designed engine at sea level), never tighter
+                r /= max(1.0, out[self._pt0_slot] / self.data.out[self._pt0_slot])
                 k = int(np.argmax(r))
                 if r[k] > FAR_BEYOND_DESIGN:
                     msgs.append(
@@ -610,7 +621,8 @@ class EngineModel:
         if far:
             raise OffMapError(
                 f"trim at {where}: " + "; ".join(far) + f" (more than "
-                f"{OFFMAP_MARGIN:.0%} of the axis span beyond the table)",
+                f"{self.arch.offmap_margin:.0%} of the axis span beyond the table; the "
+                "definition's [engine] offmap_margin sets it)",
                 p,
             )
         if any(out[spec[1]] for spec in self._offmap_spec):
@@ -619,14 +631,15 @@ class EngineModel:
             )
 
     def _beyond_margin(self, out) -> list:
-        """Texts for each map read further beyond its table than OFFMAP_MARGIN of the span."""
+        """Texts for each map read further beyond its table than the engine's margin (a fraction
+        of the span, OFFMAP_MARGIN by default; none where it extrapolates)."""
         msgs = []
         for name, _code, xv, yv, mo in self._offmap(out):
             xa, ya = mo.arrays()[0], mo.arrays()[1]
             for v, ax, label in ((xv, xa, mo.x_label), (yv, ya, mo.y_label)):
                 span = float(ax[-1] - ax[0])
                 d = max(float(ax[0]) - v, v - float(ax[-1]), 0.0)
-                if d > OFFMAP_MARGIN * span:
+                if d > self.arch.offmap_margin * span:
                     msgs.append(
                         f"the {name} map reads {label} {v:.4g}, {d / span:.0%} of the "
                         f"span beyond its table [{float(ax[0]):.4g}, {float(ax[-1]):.4g}]"
