@@ -16,6 +16,7 @@ nav:
           - Reference turbofan as a real engine: engines/reference-real.md
           - Turbojet: engines/turbojet.md
           - High-bypass turbofan: engines/hbtf.md
+          - pyCycle's high-bypass turbofan: engines/pycycle-hbtf.md
       - Output names: outputs.md
       - Component maps: guide/maps.md
       - Scenarios and results: guide/scenarios.md

@@ -160,3 +160,39 @@ def test_offmap_margin_setting(tmp_path):
         parse_engine(text.replace(head, head + '\noffmap_margin = "wide"'), "d.toml")
     with pytest.raises(EngineDefinitionError, match="offmap_margin"):
         parse_engine(text.replace(head, head + "\noffmap_margin = 2.0"), "e.toml")
+
+
+def test_cli_small_things(capsys):
+    """trim --json: nozzle areas and a top-level FAR; --throttle a fraction of the thrust at the
+    design T4; design --json: each shaft's mech_eff and whether it is the default."""
+    import json
+
+    from turbotrack.cli import main
+
+    assert main(["trim", "--engine", "turbojet", "--alt", "0", "--mach", "0", "--throttle", "0.8",
+                 "--json"]) == 0  # fmt: skip
+    d = json.loads(capsys.readouterr().out)
+    e = EngineModel("turbojet")
+    full = e.trim(0.0, 0.0, t4=e.design_point.T4)
+    assert d["Fn_N"] == pytest.approx(0.8 * full.Fn, rel=1e-6)
+    assert d["FAR"] == pytest.approx(e.trim(0.0, 0.0, fn=d["Fn_N"]).output("burner_FAR"), rel=1e-6)
+    assert d["nozzle_areas_m2"]["A8"] == pytest.approx(e.design_point.output("A8"))
+    assert main(["design", "--engine", "hbtf", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["shafts"]["lp"] == {"mech_eff": 0.99, "mech_eff_source": "definition"}
+    assert main(["trim", "--alt", "0", "--mach", "0", "--throttle", "1.5"]) == 2
+
+
+def test_cli_broken_pipe():
+    """`turbotrack design | head -1`: the reader has gone (a pipe whose read end is closed, so
+    the first write fails): no "Broken pipe" error, status 0 (before: status 2, "Broken pipe")."""
+    import subprocess
+    import sys
+
+    code = (
+        "import os, sys; r, w = os.pipe(); os.close(r); os.dup2(w, 1); "
+        "from turbotrack.cli import main; sys.exit(main(['design', '--engine', 'turbojet']))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "Broken pipe" not in r.stderr, (r.returncode, r.stderr)
+    assert "BrokenPipe" not in r.stderr, r.stderr

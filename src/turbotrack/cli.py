@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import warnings
 
@@ -73,6 +74,13 @@ def _cmd_design(args):
         d["engine"] = engine.definition.name
         d["areas_m2"] = engine.design_areas()
         d["map_scalars"] = engine.map_scalars()
+        d["shafts"] = {
+            sh.name: {
+                "mech_eff": sh.mech_eff,
+                "mech_eff_source": "definition" if sh.mech_eff_given else "default",
+            }
+            for sh in engine.arch.shafts
+        }
         print(json.dumps(d, indent=2))
     else:
         _print_point(
@@ -108,9 +116,23 @@ def _cmd_trim(args):
             kw[k] = getattr(args, k)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        if args.throttle is not None:  # a fraction of the thrust at the design T4 here
+            if not 0.05 <= args.throttle <= 1.0:
+                raise TurbotrackError(
+                    f"--throttle = {args.throttle!r} is outside the allowed range [0.05, 1]"
+                )
+            full = engine.trim(args.alt, args.mach, args.dT, t4=engine.design_point.T4, **kw)
+            kw["fn"] = args.throttle * full.Fn
+            kw["guess"] = full
         p = engine.trim(args.alt, args.mach, args.dT, **kw)
     if args.json:
-        print(json.dumps(p.to_dict(), indent=2))
+        d = p.to_dict()
+        a = engine.arch
+        d["FAR"] = p.output(f"{a.elements_of('burner')[0].name}_FAR")  # main burner exit
+        d["nozzle_areas_m2"] = {
+            f"A{e.st_out[0]}": p.output(f"A{e.st_out[0]}") for e in a.elements_of("nozzle")
+        }
+        print(json.dumps(d, indent=2))
     else:
         _print_point(p, f"Trim at H {args.alt:.0f} m, Ma {args.mach:.3f}")
     for w in caught:
@@ -317,6 +339,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--t4", type=float, help="burner exit temperature target [K]")
     g.add_argument("--t5", type=float, help="station-5 (LPT exit) temperature target [K]")
     g.add_argument("--fn", type=float, help="net thrust target [N]")
+    g.add_argument(
+        "--throttle",
+        type=float,
+        help="a fraction of the maximum thrust at the flight condition (the thrust at the "
+        "design T4) [0.05-1]",
+    )
     p.add_argument("--a8", type=float, help="nozzle throat area [m^2] (default: design A8)")
     p.add_argument(
         "--health",
@@ -549,6 +577,9 @@ def main(argv=None) -> int:
             raise
         print(f"turbotrack {args.cmd}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `turbotrack ... | head`: the reader has gone, not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         if args.debug:
             raise

@@ -88,6 +88,7 @@ class Shaft:
     oo: int = -1
     xo: int = -1
     ro: int = -1
+    mech_eff_given: bool = True  # False: the default SHAFT_MECH_EFF_DEFAULT
 
 
 @dataclass(frozen=True)
@@ -497,7 +498,9 @@ def _parse_shaft(src, i, t, by_name, seen):
     off = _value(src, f"{w}: offtake_kW", Param("f", 0.0, 1e5), t.get("offtake_kW", 0.0))
     rng = _speed_range(src, w, t.get("speed_range", [0.2, 1.4]))
     els = _shaft_elements(src, w, name, t["elements"], by_name, seen)
-    return Shaft(name, speed, rpm, mech, J, 1000.0 * off, rng, els)
+    sh = Shaft(name, speed, rpm, mech, J, 1000.0 * off, rng, els)
+    sh.mech_eff_given = "mech_eff" in t
+    return sh
 
 
 SHAFT_MECH_EFF_DEFAULT = 0.99  # a shaft's mechanical efficiency where the file gives none
