@@ -106,6 +106,50 @@ def _schedule(src, where, v):
     return tuple(zip(xs, ys))
 
 
+def _destination(src, w, t):
+    """(to, to_station) of a port table, checked."""
+    if "to" in t and "to_station" in t:
+        _err(src, f"{w}: give to or to_station, not both")
+    to = t.get("to", "overboard")
+    if not isinstance(to, str) or not (to == "overboard" or to.isidentifier()):
+        _err(src, f'{w}: to must be "overboard" or a turbine name, got {to!r}')
+    st = t.get("to_station")
+    if st is not None and (not isinstance(st, str) or not st or " " in st):
+        _err(src, f"{w}: to_station must be a station name, got {st!r}")
+    if "enters" in t and (to == "overboard" or st is not None):
+        _err(src, f"{w}: enters applies to turbine cooling (to = a turbine) only")
+    return to, st
+
+
+def _parse_port(src, where, i, t, allowed, names):
+    w = f"{where} #{i + 1}"
+    for k in t:
+        if k not in allowed:
+            _err(src, f"{w}: unknown field {k!r} (allowed: {', '.join(sorted(allowed))})")
+    name = t.get("name")
+    if not isinstance(name, str) or not name.isidentifier():
+        _err(src, f"{w}: name must be an identifier, got {name!r}")
+    if name in names:
+        _err(src, f"{where}: port {name!r} is defined twice")
+    names.add(name)
+    w = f"{where} {name!r}"
+    if ("frac_W_in" in t) == ("schedule" in t):
+        _err(src, f"{w}: give frac_W_in ({PORT_FIELDS['frac_W_in']}) or schedule, one of them")
+    sched = _schedule(src, f"{w}: schedule", t["schedule"]) if "schedule" in t else None
+    to, st = _destination(src, w, t)
+    fw = sched[-1][1] if sched else _frac(src, f"{w}: frac_W_in", t["frac_W_in"], 0.0, 0.5)
+    return {
+        "name": name,
+        "frac_W_in": fw,
+        "schedule": sched,
+        "frac_Pt_rise": _frac(src, f"{w}: frac_Pt_rise", t.get("frac_Pt_rise", 1.0), 0, 1),
+        "frac_work": _frac(src, f"{w}: frac_work", t.get("frac_work", 1.0), 0.0, 1.0),
+        "to": to,
+        "to_station": st,
+        "enters": _enters(src, f"{w}: enters", t.get("enters", "exit")),
+    }
+
+
 def parse_ports(src, where, v, compressor: bool) -> tuple:
     """The checked port list of one element (a tuple of field dicts; linked later)."""
     if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
@@ -115,47 +159,42 @@ def parse_ports(src, where, v, compressor: bool) -> tuple:
     allowed = set(PORT_FIELDS) - (
         set() if compressor else {"frac_Pt_rise", "frac_work", "schedule"}
     )
-    out, names = [], set()
-    for i, t in enumerate(v):
-        w = f"{where} #{i + 1}"
-        for k in t:
-            if k not in allowed:
-                _err(src, f"{w}: unknown field {k!r} (allowed: {', '.join(sorted(allowed))})")
-        name = t.get("name")
-        if not isinstance(name, str) or not name.isidentifier():
-            _err(src, f"{w}: name must be an identifier, got {name!r}")
-        if name in names:
-            _err(src, f"{where}: port {name!r} is defined twice")
-        names.add(name)
-        w = f"{where} {name!r}"
-        if ("frac_W_in" in t) == ("schedule" in t):
-            _err(src, f"{w}: give frac_W_in ({PORT_FIELDS['frac_W_in']}) or schedule, one of them")
-        sched = _schedule(src, f"{w}: schedule", t["schedule"]) if "schedule" in t else None
-        if "to" in t and "to_station" in t:
-            _err(src, f"{w}: give to or to_station, not both")
-        to = t.get("to", "overboard")
-        if not isinstance(to, str) or not (to == "overboard" or to.isidentifier()):
-            _err(src, f'{w}: to must be "overboard" or a turbine name, got {to!r}')
-        st = t.get("to_station")
-        if st is not None and (not isinstance(st, str) or not st or " " in st):
-            _err(src, f"{w}: to_station must be a station name, got {st!r}")
-        if "enters" in t and (to == "overboard" or st is not None):
-            _err(src, f"{w}: enters applies to turbine cooling (to = a turbine) only")
-        out.append(
-            {
-                "name": name,
-                "frac_W_in": sched[-1][1]
-                if sched
-                else _frac(src, f"{w}: frac_W_in", t["frac_W_in"], 0.0, 0.5),
-                "schedule": sched,
-                "frac_Pt_rise": _frac(src, f"{w}: frac_Pt_rise", t.get("frac_Pt_rise", 1.0), 0, 1),
-                "frac_work": _frac(src, f"{w}: frac_work", t.get("frac_work", 1.0), 0.0, 1.0),
-                "to": to,
-                "to_station": st,
-                "enters": _enters(src, f"{w}: enters", t.get("enters", "exit")),
-            }
+    names = set()
+    return tuple(_parse_port(src, where, i, t, allowed, names) for i, t in enumerate(v))
+
+
+def _receiver(src, w, port, elements, fed_by, by_name):
+    """The element that takes a port's air in (None: overboard)."""
+    if port.to_station is not None:
+        recv = fed_by.get(port.to_station)
+        if recv is None or recv.kind.type not in RECEIVERS:
+            _err(
+                src,
+                f"{w}: to_station = {port.to_station!r} must be a station that feeds "
+                f"a {', '.join(RECEIVERS)} (its stream takes the air in)",
+            )
+        if recv.st_in[0] != port.to_station:
+            _err(src, f"{w}: to_station = {port.to_station!r} is not a first inlet")
+        return recv
+    if port.to == "overboard":
+        return None
+    t = by_name.get(port.to)
+    if t is None or t.kind.type != "turbine":
+        turbs = [x.name for x in elements if x.kind.type == "turbine"]
+        _err(
+            src,
+            f"{w}: to = {port.to!r} is not a turbine (turbines: {', '.join(turbs)}; "
+            'or "overboard", or to_station)',
         )
-    return tuple(out)
+    return t
+
+
+def _check_counts(src, e):
+    if len(e.inflows) > MAX_PORTS:
+        _err(src, f"element {e.name!r}: {len(e.inflows)} bleed inflows (at most {MAX_PORTS})")
+    taken = sum(max(y for _, y in pt.schedule) if pt.schedule else pt.frac_W_in for pt in e.ports)
+    if taken > 0.5:
+        _err(src, f"element {e.name!r}: its bleed ports take {taken:g} of its flow (at most 0.5)")
 
 
 def link_ports(elements, src) -> None:
@@ -175,37 +214,11 @@ def link_ports(elements, src) -> None:
             port = Port(owner=e, station=st, **d)
             e.ports.append(port)
             w = f"element {e.name!r}: bleed port {d['name']!r}"
-            if port.to_station is not None:
-                recv = fed_by.get(port.to_station)
-                if recv is None or recv.kind.type not in RECEIVERS:
-                    _err(
-                        src,
-                        f"{w}: to_station = {port.to_station!r} must be a station that feeds "
-                        f"a {', '.join(RECEIVERS)} (its stream takes the air in)",
-                    )
-                if recv.st_in[0] != port.to_station:
-                    _err(src, f"{w}: to_station = {port.to_station!r} is not a first inlet")
+            recv = _receiver(src, w, port, elements, fed_by, by_name)
+            if recv is not None:
                 recv.inflows.append(port)
-            elif port.to != "overboard":
-                t = by_name.get(port.to)
-                if t is None or t.kind.type != "turbine":
-                    turbs = [x.name for x in elements if x.kind.type == "turbine"]
-                    _err(
-                        src,
-                        f"{w}: to = {port.to!r} is not a turbine (turbines: {', '.join(turbs)}; "
-                        'or "overboard", or to_station)',
-                    )
-                t.inflows.append(port)
     for e in elements:
-        if len(e.inflows) > MAX_PORTS:
-            _err(src, f"element {e.name!r}: {len(e.inflows)} bleed inflows (at most {MAX_PORTS})")
-        taken = sum(
-            max(y for _, y in pt.schedule) if pt.schedule else pt.frac_W_in for pt in e.ports
-        )
-        if taken > 0.5:
-            _err(
-                src, f"element {e.name!r}: its bleed ports take {taken:g} of its flow (at most 0.5)"
-            )
+        _check_counts(src, e)
 
 
 # ---------------------------------------------------------------- design walk (engine/design.py)
