@@ -26,7 +26,7 @@ from .arch import Architecture, build_architecture
 from ..errors import EngineDefinitionError
 from ..safe_io import loads_toml, read_text
 
-PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf")
+PACKAGED_ENGINES = ("reference", "reference-real", "turbojet", "hbtf", "pycycle-hbtf")
 
 
 @dataclass(frozen=True)
