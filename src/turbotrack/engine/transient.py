@@ -89,6 +89,10 @@ class TransientEngine:
         Step [s] (default 0.02 s).
     substeps : int
         Heun sub-steps per step (the engine integrates at dt / substeps).
+    method : str
+        The integrator (:data:`turbotrack.engine.tstep.METHODS`): ``"heun"`` (the reference:
+        Heun's method, every stage solved to ``tol``) or ``"lintrap"`` (one cycle evaluation a
+        step, see :mod:`turbotrack.engine.tstep`).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
         The default 1e-8 moves a PLA step response by < 3e-9 (N1, N2), < 3e-8 (T5) and < 2e-7
@@ -104,6 +108,7 @@ class TransientEngine:
         substeps: int = 1,
         tol: float = 1e-8,
         maxit: int = 30,
+        method: str = T.DEFAULT_METHOD,
     ):
         if point is None:
             point = engine.design_point
@@ -111,7 +116,10 @@ class TransientEngine:
             raise EnvelopeError(f"dt = {dt!r} s is outside (0, 0.5] s")
         if not (isinstance(substeps, int) and 1 <= substeps <= 100):
             raise EnvelopeError(f"substeps = {substeps!r} must be an integer in [1, 100]")
+        if method not in T.METHODS:
+            raise EnvelopeError(f"method = {method!r} must be one of {', '.join(T.METHODS)}")
         self.engine = engine
+        self.method = method
         self.dt = float(dt)
         self.substeps = substeps
         self.tol = float(tol)
@@ -134,6 +142,7 @@ class TransientEngine:
         # public arrays N, x, u, fc, hp, out are views into it
         fb = np.zeros(off[-1])
         fb[: len(sizes)] = sizes
+        fb[T.H_METHOD] = T.METHODS.index(method)
         self._fb = fb
         (o_n, o_x, o_u, o_fc, o_hp, o_out, o_j, o_g, o_xs, o_xl, o_xh, o_ps, *rest) = off
         self._N = fb[o_n : o_n + nsh]

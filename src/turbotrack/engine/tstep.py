@@ -51,7 +51,9 @@ STATUS_BAD_SPEED = 5
 RPM_PER_RAD_S = 30.0 / math.pi
 
 # head of fb: the sizes
-H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT = range(7)
+H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT, H_METHOD = range(8)
+METHODS = ("heun",)
+DEFAULT_METHOD = "heun"
 N_HEAD = 8
 # ix: index lists, each preceded by its length: free (algebraic x slots), element residual slots,
 # predictor parameter x slots, non-predicted actuator x slots, actuator x slots, speed x slots,

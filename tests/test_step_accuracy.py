@@ -1,0 +1,38 @@
+"""The transient step against its reference solution (issue 22): the same model at dt / 16 with a
+tight Newton tolerance and the same zero-order-hold inputs, on the reference transients of
+turbotrack.engine.step_accuracy (fuel staircases on every packaged engine, a throttle chop, Mach
+and altitude sweeps, heat soak). The budget: Fn and N1/N2 within 1e-4 (relative) in transients,
+steady states equal to the trim to 1e-7."""
+
+import pytest
+
+from turbotrack.engine import step_accuracy as A
+from turbotrack.engine.tstep import METHODS
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_reference_transient_within_budget(method):
+    res = A.measure(short=True, method=method)
+    bad = {
+        name: r
+        for name, r in res["cases"].items()
+        if r["fn"] > A.BUDGET["fn"] or r["n"] > A.BUDGET["n"]
+    }
+    assert not bad, f"{method}: outside the budget {A.BUDGET}: {bad}"
+    assert res["max_steady"] <= A.BUDGET["steady"], res["steady"]
+    assert res["within_budget"]
+    # the errors are measured, not zero: the step differs from its reference
+    assert res["max_fn"] > 0.0
+
+
+def test_budget_catches_a_coarse_step():
+    """The criterion can fail: Heun at 0.02 s is inside the budget, the same chop at ten times
+    the step is not (second order: the error grows as dt^2, measured 2.8e-3 of thrust)."""
+    import dataclasses
+
+    case = next(c for c in A.cases() if c.name == "chop")
+    ok = A.case_error(case, method="heun")
+    assert ok["fn"] < A.BUDGET["fn"]
+    coarse = dataclasses.replace(case, name="chop_coarse", dt=0.2)
+    err = A.case_error(coarse, method="heun")
+    assert err["fn"] > A.BUDGET["fn"]
