@@ -85,30 +85,52 @@ def bench_trim(repeats: int = 5) -> dict:
     return {"trim_cold_ms": round(cold_s * 1e3, 4), "trim_warm_us": round(warm_s * 1e6, 2)}
 
 
-def bench_transient(repeats: int = 5, steps: int = 2000, engine: str | None = None) -> dict:
+def bench_transient(
+    repeats: int = 5, steps: int = 2000, engine: str | None = None, method: str | None = None
+) -> dict:
     """One 0.02 s step of the engine model alone, during a throttle transient (fuel stepping
     between two levels every 1 s so the matching always has work to do). ``engine``: a packaged
-    name (default the reference engine, the onboard model's cost)."""
+    name (default the reference engine, the onboard model's cost); ``method`` the integrator
+    (default the step's default, :data:`turbotrack.engine.tstep.DEFAULT_METHOD`)."""
     from .engine.model import EngineModel
     from .engine.transient import TransientEngine
 
     engine = EngineModel(engine)
     p = engine.trim(0.0, 0.0, n1=0.95)
-    sim = TransientEngine(engine, p)
+    sim = TransientEngine(engine, p, **({"method": method} if method else {}))
     wf_lo, wf_hi = p.WF, 1.1 * p.WF
     for _ in range(100):
         sim.advance()
+
+    nev = [0]
 
     def run():
         for k in range(steps):
             if k % 50 == 0:
                 sim.set_inputs(wf=wf_hi if (k // 50) % 2 == 0 else wf_lo)
             sim.advance()
+            nev[0] += sim.last_evaluations
 
     per_step = _median_time(run, repeats) / steps
     return {
         "step_us": round(per_step * 1e6, 2),
         "engine_realtime_factor": round(sim.dt / per_step, 1),
+        "step_evaluations": round(nev[0] / (repeats * steps), 3),
+    }
+
+
+def bench_accuracy(short: bool = False) -> dict:
+    """The step's integration error next to its speed: the worst relative Fn and N errors over
+    the reference transients of :mod:`turbotrack.engine.step_accuracy` (against the same model at
+    dt / 16) and the worst departure of a held trim, with the default integrator."""
+    from .engine import step_accuracy
+
+    r = step_accuracy.measure(short=short)
+    return {
+        "step_error_fn": float(f"{r['max_fn']:.3g}"),
+        "step_error_n": float(f"{r['max_n']:.3g}"),
+        "step_error_steady": float(f"{r['max_steady']:.3g}"),
+        "step_within_budget": r["within_budget"],
     }
 
 
@@ -156,6 +178,7 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
         res["compile_loop_s"] = round(bench_compile(loop=True), 3)
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
+    res.update(bench_accuracy())
     # the real engine with every effect on (heat-soak states, Reynolds, bleed, cooling ...)
     res["real_engine_step_us"] = bench_transient(repeats, engine="reference-real")["step_us"]
     res.update(bench_loop(max(1, repeats)))

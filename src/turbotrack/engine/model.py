@@ -307,7 +307,7 @@ class EngineModel:
         """
         fc_obj = flight_condition(alt_m, mach, dT_K)
         fc = fc_array(fc_obj)
-        a, d = self.arch, self.data
+        a = self.arch
         hp = health_vector(health, a.health_names)
         targets = [
             k
@@ -319,12 +319,36 @@ class EngineModel:
                 "give exactly one of wf (fuel flow), n1, n2, t4, t5 or fn "
                 f"(got {', '.join(targets) or 'none'})"
             )
+        x = guess.x.copy() if guess is not None else self._generic_guess(fc, n1)
+        self._set_actuators(x, inputs, a8, wfab)
+        free, target_slot, target, tscale = self._free_unknowns(x, wf, n1, n2, t4, t5, fn)
+        out = np.zeros(a.n_out)
+        status, it, norm, nev, x, out = self._trim_solve(
+            x, free, target_slot, target, tscale, fc, hp, out, tol, maxit, guess is not None
+        )
+        solver = SolverResult(
+            status == 0,
+            status,
+            STATUS_TEXT[status],
+            int(it),
+            float(norm),
+            int(nev),
+            self._residual_dict(out),
+            tuple(self._diagnostics(out)),
+        )
+        point = self._point(x, fc, hp, out, alt_m, mach, dT_K, solver)
+        if check:
+            self._check(point)
+        return point
+
+    def _set_actuators(self, x, inputs, a8, wfab):
+        """The trim's settable actuators (other than the fuel flow) into x, checked."""
+        a, d = self.arch, self.data
         acts = dict(inputs or {})
         if a8 is not None:
             acts["A8"] = a8
         if wfab:
             acts["Wfab"] = wfab
-        x = guess.x.copy() if guess is not None else self._generic_guess(fc, n1)
         for i in self._other_acts:
             x[i] = d.x[i]
         for name, v in acts.items():
@@ -345,13 +369,17 @@ class EngineModel:
                 x[i] = _positive(name.lower(), v, 0.1 * d.x[i], 5 * d.x[i])
             else:
                 x[i] = _positive(name.lower(), v, 0.0, 10.0 * d.x[self.fuel_slot], allow_zero=True)
+
+    def _free_unknowns(self, x, wf, n1, n2, t4, t5, fn):
+        """The unknowns the trim solves and its target residual (slot, value, scale) for the one
+        given driver; a fixed speed or fuel flow goes into x."""
+        a, d = self.arch, self.data
         speeds = self._speeds
         alg = self._alg
         fs = self.fuel_slot
         target_slot, target, tscale = -1, 0.0, 1.0
-        wf_d = d.x[fs]
         if wf is not None:
-            x[fs] = _positive("wf", wf, 1e-4 * wf_d, 6.0 * wf_d)
+            x[fs] = _positive("wf", wf, 1e-4 * d.x[fs], 6.0 * d.x[fs])
             free = speeds + alg
         elif n1 is not None:
             x[speeds[0]] = _positive("n1", n1, 0.1, 1.3) * d.x[speeds[0]]
@@ -363,23 +391,30 @@ class EngineModel:
             free = [speeds[0]] + speeds[2:] + alg + [fs]
         else:
             free = speeds + alg + [fs]
-            t4_slot = self._t4_slot
-            if t4 is not None:
-                t4 = _positive("t4", t4, 700.0, 2300.0)
-                target_slot, target, tscale = t4_slot, t4, d.out[t4_slot]
-            elif t5 is not None:
-                if self._t5_slot < 0:
-                    raise EnvelopeError(f"t5: engine {a.name!r} has no station 5")
-                t5 = _positive("t5", t5, 400.0, 2000.0)
-                target_slot, target, tscale = self._t5_slot, t5, d.out[t4_slot]
-            else:
-                fn = _positive("fn", fn, 0.01 * d.Fn, 3.0 * d.Fn)
-                target_slot, target, tscale = L.G_FN, fn, d.Fn
-        free = np.array(free, dtype=np.int64)
-        out = np.zeros(a.n_out)
-        if guess is not None:
-            # warm start: one finite-difference Jacobian, then Broyden updates; a fresh
-            # Jacobian every iteration from the same start if that does not converge
+            target_slot, target, tscale = self._target(t4, t5, fn)
+        return np.array(free, dtype=np.int64), target_slot, target, tscale
+
+    def _target(self, t4, t5, fn):
+        """(slot, value, scale) of the trim's temperature or thrust target."""
+        a, d = self.arch, self.data
+        t4_slot = self._t4_slot
+        if t4 is not None:
+            t4 = _positive("t4", t4, 700.0, 2300.0)
+            return t4_slot, t4, d.out[t4_slot]
+        if t5 is not None:
+            if self._t5_slot < 0:
+                raise EnvelopeError(f"t5: engine {a.name!r} has no station 5")
+            t5 = _positive("t5", t5, 400.0, 2000.0)
+            return self._t5_slot, t5, d.out[t4_slot]
+        fn = _positive("fn", fn, 0.01 * d.Fn, 3.0 * d.Fn)
+        return L.G_FN, fn, d.Fn
+
+    def _trim_solve(self, x, free, target_slot, target, tscale, fc, hp, out, tol, maxit, warm):
+        """The trim's solve: from a warm start one Jacobian then Broyden updates (a fresh
+        Jacobian every iteration from the same start if that fails), else fresh Jacobians with
+        a continuation from the design point on failure. Returns (status, iterations, norm,
+        evaluations, x, out)."""
+        if warm:
             x0 = x.copy()
             status, it, norm, nev = self._solve(
                 x, free, target_slot, target, tscale, fc, hp, out, tol, maxit, jac_mode=1
@@ -390,28 +425,15 @@ class EngineModel:
                     x, free, target_slot, target, tscale, fc, hp, out, tol, maxit
                 )
                 it, nev = it + it2, nev + nev2
-        else:
-            status, it, norm, nev = self._solve(
-                x, free, target_slot, target, tscale, fc, hp, out, tol, maxit
-            )
-        if status != 0 and guess is None:
-            status, it, norm, nev, x, out = self._continuation(
+            return status, it, norm, nev, x, out
+        status, it, norm, nev = self._solve(
+            x, free, target_slot, target, tscale, fc, hp, out, tol, maxit
+        )
+        if status != 0:
+            return self._continuation(
                 x, free, target_slot, target, tscale, fc, hp, tol, maxit, it, nev
             )
-        solver = SolverResult(
-            status == 0,
-            status,
-            STATUS_TEXT[status],
-            int(it),
-            float(norm),
-            int(nev),
-            self._residual_dict(out),
-            tuple(self._diagnostics(out)),
-        )
-        point = self._point(x, fc, hp, out, alt_m, mach, dT_K, solver)
-        if check:
-            self._check(point)
-        return point
+        return status, it, norm, nev, x, out
 
     def design_areas(self) -> dict:
         """Areas sized at design [m^2]: mixer entries and mixed stream, nozzle throats (and exits)."""

@@ -118,7 +118,12 @@ def _fd_jacobian(
     J,
     zt,
     rt,
+    extra,
+    rx,
+    K,
 ):
+    """Forward-difference J = dr/dz at z (r the residual there); with ``extra`` (out slots, their
+    values rx at z) also K[:, :n] = d out[extra] / dz from the same evaluations."""
     n = z.size
     for j in range(n):
         for i in range(n):
@@ -144,7 +149,107 @@ def _fd_jacobian(
         )
         for i in range(n):
             J[i, j] = (rt[i] - r[i]) / dz
+        for i in range(extra.size):
+            K[i, j] = (out[extra[i]] - rx[i]) / dz
     return n
+
+
+@_jit
+def _fd_params(
+    z, r, x, free, xscale, res_slots, pslots, pscale, fc, hp, prm, tab, mb, out, G, rt, extra, rx, K
+):
+    """Forward-difference G = dr/dp [n, np] at (z, p) for the parameters p = x[pslots] / pscale
+    (r the residual there), and K[:, n:] = d out[extra] / dp."""
+    n = z.size
+    for j in range(pslots.size):
+        k = pslots[j]
+        v0 = x[k]
+        d = 1e-6 * max(1.0, abs(v0 / pscale[j]))
+        x[k] = v0 + d * pscale[j]
+        _residuals(z, x, free, xscale, res_slots, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, rt)
+        x[k] = v0
+        for i in range(n):
+            G[i, j] = (rt[i] - r[i]) / d
+        for i in range(extra.size):
+            K[i, n + j] = (out[extra[i]] - rx[i]) / d
+    return pslots.size
+
+
+@_jit
+def jacobians(
+    z,
+    r,
+    x,
+    free,
+    xscale,
+    res_slots,
+    tslot,
+    target,
+    tscale,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    out,
+    J,
+    zt,
+    rt,
+    pslots,
+    pscale,
+    G,
+    extra,
+    rx,
+    K,
+):
+    """J (and, with parameters ``pslots``, G; with ``extra`` slots, K) by forward differences at
+    z; returns the evaluations."""
+    nev = _fd_jacobian(
+        z,
+        r,
+        x,
+        free,
+        xscale,
+        res_slots,
+        tslot,
+        target,
+        tscale,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        J,
+        zt,
+        rt,
+        extra,
+        rx,
+        K,
+    )
+    if pslots.size > 0:
+        nev += _fd_params(
+            z,
+            r,
+            x,
+            free,
+            xscale,
+            res_slots,
+            pslots,
+            pscale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            G,
+            rt,
+            extra,
+            rx,
+            K,
+        )
+    return nev
 
 
 @_jit
@@ -242,6 +347,261 @@ def _broyden_update(J, z, zt, r, rt, dz):
 
 
 @_jit
+def _broyden_rows(K, dz, rx, out, extra):
+    """The same least-change update of the extra rows K[:, :n] along the step dz (zt - z, as
+    :func:`_broyden_update` leaves it): rx holds out[extra] at z and becomes out[extra] (at zt)."""
+    n = dz.size
+    ss = 0.0
+    for i in range(n):
+        ss += dz[i] * dz[i]
+    for i in range(extra.size):
+        tx = out[extra[i]]
+        if ss > 0.0:
+            kd = 0.0
+            for j in range(n):
+                kd += K[i, j] * dz[j]
+            c = (tx - rx[i] - kd) / ss
+            for j in range(n):
+                K[i, j] += c * dz[j]
+        rx[i] = tx
+
+
+@_jit
+def newton_iterate(
+    z,
+    r,
+    norm,
+    x,
+    free,
+    xscale,
+    xlo,
+    xhi,
+    res_slots,
+    tslot,
+    target,
+    tscale,
+    fc,
+    hp,
+    prm,
+    tab,
+    mb,
+    out,
+    J,
+    tol,
+    maxit,
+    max_step,
+    jac_mode,
+    fresh_start,
+    pslots,
+    pscale,
+    G,
+    extra,
+    rx,
+    K,
+    zt,
+    rt,
+    dz,
+    M,
+):
+    """The Newton iterations of every matching solve (the trim's :func:`newton` and the
+    transient step's), from z with the residual r (max-norm ``norm``) evaluated there.
+
+    ``J`` is computed by forward differences first with ``fresh_start``, else taken as kept;
+    each iteration takes the damped, bounded Newton step (:func:`_damped_line_search`); then
+    ``jac_mode`` 0 recomputes J, otherwise J gets Broyden's update. A kept J that gives no
+    descent is recomputed at the same point and the iteration retried (refresh-and-retry). A
+    recomputation also gives G = dr/dp for the parameters ``pslots`` (scaled by ``pscale``) and
+    the rows K of the ``extra`` out slots (values rx at z; Broyden-updated with J); empty
+    ``pslots`` / ``extra`` for none. zt, rt, dz [n], M [n, n] are scratch.
+
+    Returns (status, iterations, norm, evaluations, refreshed); on success z, r, x and out hold
+    the solution, on failure the best point (x and out re-evaluated there, except status 2).
+    """
+    n = z.size
+    nev = 0
+    refreshed = False
+    fresh = False
+    if fresh_start:
+        nev += jacobians(
+            z,
+            r,
+            x,
+            free,
+            xscale,
+            res_slots,
+            tslot,
+            target,
+            tscale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            J,
+            zt,
+            rt,
+            pslots,
+            pscale,
+            G,
+            extra,
+            rx,
+            K,
+        )
+        fresh = True
+        refreshed = True
+    for it in range(1, maxit + 1):
+        if not _lu_solve(J, r, dz, M):
+            if fresh:
+                return 2, it, norm, nev, refreshed
+            nev += jacobians(
+                z,
+                r,
+                x,
+                free,
+                xscale,
+                res_slots,
+                tslot,
+                target,
+                tscale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                zt,
+                rt,
+                pslots,
+                pscale,
+                G,
+                extra,
+                rx,
+                K,
+            )
+            fresh = True
+            refreshed = True
+            if not _lu_solve(J, r, dz, M):
+                return 2, it, norm, nev, refreshed
+        accepted, nt, k = _damped_line_search(
+            z,
+            dz,
+            max_step,
+            xlo,
+            xhi,
+            x,
+            free,
+            xscale,
+            res_slots,
+            tslot,
+            target,
+            tscale,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            zt,
+            rt,
+            norm,
+            tol,
+        )
+        nev += k
+        if not accepted:
+            # leave x and out at the best point found
+            _residuals(
+                z, x, free, xscale, res_slots, tslot, target, tscale, fc, hp, prm, tab, mb, out, r
+            )
+            nev += 1
+            if fresh:
+                return 4, it, norm, nev, refreshed
+            # the Broyden Jacobian went stale: refresh it and retry from the same point
+            for i in range(extra.size):
+                rx[i] = out[extra[i]]
+            nev += jacobians(
+                z,
+                r,
+                x,
+                free,
+                xscale,
+                res_slots,
+                tslot,
+                target,
+                tscale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                zt,
+                rt,
+                pslots,
+                pscale,
+                G,
+                extra,
+                rx,
+                K,
+            )
+            fresh = True
+            refreshed = True
+            continue
+        if nt < tol:
+            # out already holds the evaluation at zt
+            for i in range(n):
+                z[i] = zt[i]
+                r[i] = rt[i]
+            return 0, it, nt, nev, refreshed
+        if jac_mode == 0:
+            for i in range(n):
+                z[i] = zt[i]
+                r[i] = rt[i]
+            for i in range(extra.size):
+                rx[i] = out[extra[i]]
+            nev += jacobians(
+                z,
+                r,
+                x,
+                free,
+                xscale,
+                res_slots,
+                tslot,
+                target,
+                tscale,
+                fc,
+                hp,
+                prm,
+                tab,
+                mb,
+                out,
+                J,
+                zt,
+                rt,
+                pslots,
+                pscale,
+                G,
+                extra,
+                rx,
+                K,
+            )
+            fresh = True
+            refreshed = True
+        else:
+            _broyden_update(J, z, zt, r, rt, dz)
+            _broyden_rows(K, dz, rx, out, extra)
+            for i in range(n):
+                z[i] = zt[i]
+                r[i] = rt[i]
+            fresh = False
+        norm = nt
+    _residuals(z, x, free, xscale, res_slots, tslot, target, tscale, fc, hp, prm, tab, mb, out, r)
+    return 1, maxit, norm, nev + 1, refreshed
+
+
+@_jit
 def newton(
     x,
     free,
@@ -284,7 +644,6 @@ def newton(
     M = np.empty((n, n))
     for i in range(n):
         z[i] = x[free[i]] / xscale[i]
-    nev = 1
     norm = _residuals(
         z,
         x,
@@ -303,189 +662,19 @@ def newton(
         r,
     )
     if not (norm < math.inf):
-        return 3, 0, norm, nev
+        return 3, 0, norm, 1
     if norm < tol:
-        return 0, 0, norm, nev
-    fresh = False
-    if jac_mode != 2:
-        nev += _fd_jacobian(
-            z,
-            r,
-            x,
-            free,
-            xscale,
-            res_slots,
-            target_slot,
-            target,
-            target_scale,
-            fc,
-            hp,
-            prm,
-            tab,
-            mb,
-            out,
-            J,
-            zt,
-            rt,
-        )
-        fresh = True
-    for it in range(1, maxit + 1):
-        if not _lu_solve(J, r, dz, M):
-            if fresh:
-                return 2, it, norm, nev
-            nev += _fd_jacobian(
-                z,
-                r,
-                x,
-                free,
-                xscale,
-                res_slots,
-                target_slot,
-                target,
-                target_scale,
-                fc,
-                hp,
-                prm,
-                tab,
-                mb,
-                out,
-                J,
-                zt,
-                rt,
-            )
-            fresh = True
-            if not _lu_solve(J, r, dz, M):
-                return 2, it, norm, nev
-        accepted, nt, k = _damped_line_search(
-            z,
-            dz,
-            max_step,
-            xlo,
-            xhi,
-            x,
-            free,
-            xscale,
-            res_slots,
-            target_slot,
-            target,
-            target_scale,
-            fc,
-            hp,
-            prm,
-            tab,
-            mb,
-            out,
-            zt,
-            rt,
-            norm,
-            tol,
-        )
-        nev += k
-        if not accepted:
-            if not fresh:
-                # the Broyden Jacobian went stale: refresh it and retry from the same point
-                _residuals(
-                    z,
-                    x,
-                    free,
-                    xscale,
-                    res_slots,
-                    target_slot,
-                    target,
-                    target_scale,
-                    fc,
-                    hp,
-                    prm,
-                    tab,
-                    mb,
-                    out,
-                    r,
-                )
-                nev += 1 + _fd_jacobian(
-                    z,
-                    r,
-                    x,
-                    free,
-                    xscale,
-                    res_slots,
-                    target_slot,
-                    target,
-                    target_scale,
-                    fc,
-                    hp,
-                    prm,
-                    tab,
-                    mb,
-                    out,
-                    J,
-                    zt,
-                    rt,
-                )
-                fresh = True
-                continue
-            # leave x and out at the best point found
-            _residuals(
-                z,
-                x,
-                free,
-                xscale,
-                res_slots,
-                target_slot,
-                target,
-                target_scale,
-                fc,
-                hp,
-                prm,
-                tab,
-                mb,
-                out,
-                r,
-            )
-            return 4, it, norm, nev + 1
-        if nt < tol:
-            # out already holds the evaluation at zt
-            for i in range(n):
-                z[i] = zt[i]
-            return 0, it, nt, nev
-        if jac_mode == 0:
-            for i in range(n):
-                z[i] = zt[i]
-                r[i] = rt[i]
-            norm = nt
-            nev += _fd_jacobian(
-                z,
-                r,
-                x,
-                free,
-                xscale,
-                res_slots,
-                target_slot,
-                target,
-                target_scale,
-                fc,
-                hp,
-                prm,
-                tab,
-                mb,
-                out,
-                J,
-                zt,
-                rt,
-            )
-            # restore out to the accepted point's evaluation for consistency of the next step
-            fresh = True
-        else:
-            _broyden_update(J, z, zt, r, rt, dz)
-            for i in range(n):
-                z[i] = zt[i]
-                r[i] = rt[i]
-            norm = nt
-            fresh = False
-    _residuals(
+        return 0, 0, norm, 1
+    none = np.empty(0, dtype=np.int64)
+    st, it, norm, nev, _ = newton_iterate(
         z,
+        r,
+        norm,
         x,
         free,
         xscale,
+        xlo,
+        xhi,
         res_slots,
         target_slot,
         target,
@@ -496,9 +685,24 @@ def newton(
         tab,
         mb,
         out,
-        r,
+        J,
+        tol,
+        maxit,
+        max_step,
+        jac_mode,
+        jac_mode != 2,
+        none,
+        np.empty(0),
+        np.empty((n, 0)),
+        none,
+        np.empty(0),
+        np.empty((0, n)),
+        zt,
+        rt,
+        dz,
+        M,
     )
-    return 1, maxit, norm, nev + 1
+    return st, it, norm, nev + 1
 
 
 @_jit

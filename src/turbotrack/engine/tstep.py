@@ -1,8 +1,28 @@
 """The compiled fixed-step transient step of :class:`turbotrack.engine.transient.TransientEngine`.
 
-Same integration as :mod:`turbotrack.engine.dynamics` (Heun's method, three algebraic
-solves a step: the two stages and a final solve at the new speeds), made cheaper where it can be
-without changing what is solved (every solve still converges to the same tolerance):
+Two integrators (``METHODS``, chosen per engine in the head of ``fb``):
+
+``"lintrap"`` (the default): the linearly implicit trapezoidal rule on the spool speeds with the
+algebraic unknowns eliminated through the kept matrices, one cycle evaluation a step. At the last
+evaluation (z_c, p_c) with residual r_c and shaft torques t_c, the kept ``J = dR/dz``,
+``G = dR/dp`` and ``K = dt/d(z, p)`` give the solution manifold to first order,
+z(p) = z_c - J^-1 (r_c + G (p - p_c)), the accelerations on it, a(N) = (30/pi) t / I, and their
+Jacobian A = da/dN (shafts x shafts). The speeds advance by
+
+    (I - h/2 A) dN = h a(N_n),
+
+second order in h (A-stable; the spool eigenvalues, -1 to -10 1/s, give |h lambda| <= 0.2 at
+0.02 s), and the unknowns are predicted at the new speeds on the same manifold. One evaluation
+there gives the outputs, the residual and the torques; the residual left (second order in the
+step) is corrected by the next step's prediction, so a held input converges to the trim. The
+evaluation's change against the prediction updates [J G; K] (Broyden). Where the residual exceeds
+``LOOSE`` (a large, sudden input change) the step iterates to ``tol`` with the shared Newton; a
+change of flight condition, health or a non-predicted actuator (afterburner fuel) is first solved
+at the current speeds.
+
+``"heun"`` (the reference): the integration of :mod:`turbotrack.engine.dynamics` (Heun's method,
+three algebraic solves a step: the two stages and a final solve at the new speeds), made cheaper
+where it can be without changing what is solved (every solve converges to ``tol``):
 
 * **Tangent predictor.** Besides the kept (Broyden-updated) Jacobian ``J = dR/dz`` of the
   algebraic unknowns, the step keeps ``G = dR/dp`` for the parameters that move between solves,
@@ -24,7 +44,9 @@ without changing what is solved (every solve still converges to the same toleran
 * **Any architecture.** One speed state per shaft; the sizes (unknowns, residuals, predictor
   parameters, shafts) are read from the head of ``fb`` at run time.
 
-Status codes: those of :mod:`turbotrack.engine.solver` plus 5, non-finite or negative spool speed.
+The algebraic solve is :mod:`turbotrack.engine.tstep_solve` (its Newton iterations are those of
+the trim, :func:`turbotrack.engine.solver.newton_iterate`). Status codes: those of
+:mod:`turbotrack.engine.solver` plus 5, non-finite or negative spool speed.
 """
 
 from __future__ import annotations
@@ -34,30 +56,52 @@ import math
 import numba
 import numpy as np
 
-from .solver import (
-    _broyden_update,
-    _damped_line_search,
-    _fd_jacobian,
-    _lu_solve,
-    _residuals,
-    clipped_step,
-    prm_view,
+from .solver import _lu_solve, _residuals, clipped_step, newton_iterate, prm_view
+from .tstep_solve import (
+    IX_ACTS,
+    IX_FREE,
+    IX_INERTIA,
+    IX_NONPRED,
+    IX_PRED,
+    IX_RES,
+    IX_SPEEDS,
+    IX_TORQUE,
+    MAX_STEP,
+    _ix,
+    _solve,
+    converged,
+    param_step,
+    refresh,
+    same_context,
+    secant_from,
 )
 
 _jit = numba.njit(cache=True)
 
-MAX_STEP = 0.2  # Newton step limit (normalised units), as in dynamics.derivatives
 STATUS_BAD_SPEED = 5
 RPM_PER_RAD_S = 30.0 / math.pi
+# the linearly implicit step iterates to tol where its one evaluation leaves a residual above this
+# (max-norm, normalised): a large sudden input change
+LOOSE = 1e-5
+# an actuator change above this (normalised by its design value) is evaluated at the current speeds
+# before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
+# (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
+JUMP = 5e-3
+# the kept matrices are recomputed when the speeds moved by more than this (normalised by the
+# design speeds) since they were: the step's second-order term h^2/2 A a is only as good as A
+# (measured on the throttle chop: 1.1e-4 of thrust with the matrices of the start, kept by secant
+# updates; 1.0e-5 with fresh ones every step)
+REFRESH_DN = 0.01
+# no secant update along a step shorter than this (normalised): round-off in the residuals would
+# dominate the difference quotient
+SECANT_MIN = 1e-7
 
-# head of fb: the sizes
+# head of fb: the sizes and the method
 H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT, H_METHOD = range(8)
-METHODS = ("heun",)
-DEFAULT_METHOD = "heun"
 N_HEAD = 8
-# ix: index lists, each preceded by its length: free (algebraic x slots), element residual slots,
-# predictor parameter x slots, non-predicted actuator x slots, actuator x slots, speed x slots,
-# torque out slots, inertia prm slots
+METHODS = ("lintrap", "heun")
+DEFAULT_METHOD = "lintrap"
+M_LINTRAP, M_HEUN = range(2)
 
 
 def index_lists(arch) -> np.ndarray:
@@ -88,18 +132,9 @@ def index_lists(arch) -> np.ndarray:
 
 
 @_jit
-def _ix(ix, k):
-    """The k-th index list of ix."""
-    o = 0
-    for _ in range(k):
-        o += 1 + ix[o]
-    return ix[o + 1 : o + 1 + ix[o]]
-
-
-@_jit
 def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     """Offsets in fb: N, x, u, fc, hp, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc, save_N,
-    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, end."""
+    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, end."""
     o_n = N_HEAD
     o_x = o_n + nsh
     o_u = o_x + nx
@@ -120,11 +155,14 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_fl = o_so + nout
     o_corr = o_fl + 3
     o_scr = o_corr + 3 * nf + 3
-    o_k1 = o_scr + 9 * nf + nf * nf + np_
+    o_k1 = o_scr + 11 * nf + nf * nf + np_ + nsh
     o_k2 = o_k1 + nsh
     o_n0 = o_k2 + nsh
     o_nt = o_n0 + nsh
-    end = o_nt + nsh
+    o_k = o_nt + nsh
+    o_tc = o_k + nsh * (nf + np_)
+    o_lin = o_tc + 2 * nsh
+    end = o_lin + 5 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
     return (
         o_n,
         o_x,
@@ -150,376 +188,16 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
         o_k2,
         o_n0,
         o_nt,
+        o_k,
+        o_tc,
+        o_lin,
         end,
     )
 
 
 @_jit
-def _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale, rt):
-    """Forward-difference dR/dp [nf, np] at (z, p) (normalised p); r the residual there."""
-    nf = z.size
-    for j in range(pslots.size):
-        k = pslots[j]
-        v0 = x[k]
-        d = 1e-6 * max(1.0, abs(v0 / pscale[j]))
-        x[k] = v0 + d * pscale[j]
-        _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, rt)
-        x[k] = v0
-        for i in range(nf):
-            G[i, j] = (rt[i] - r[i]) / d
-    return pslots.size
-
-
-@_jit
-def _refresh(
-    z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, J, G, xscale, pscale, zt, rt, flags
-):
-    nev = _fd_jacobian(
-        z, r, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, J, zt, rt
-    )
-    nev += _fd_params(z, r, x, free, res, pslots, fc, hp, prm, tab, mb, out, G, xscale, pscale, rt)
-    flags[0] = 1.0
-    flags[1] = 1.0
-    return nev
-
-
-@_jit
-def _converged(z, r, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same):
-    """Mark x/out a converged solution at (fc, hp); with ``same`` (same context as the last
-    solution), secant-update [J G] along the solution curve from (zc, p_c) to (z, p)."""
-    nf = z.size
-    np_ = dp.size
-    flags[2] = 1.0
-    for i in range(fc.size):
-        fcc[i] = fc[i]
-    for i in range(hp.size):
-        hpc[i] = hp[i]
-    if same and flags[0] != 0.0:
-        ss = pp
-        for j in range(nf):
-            ss += (z[j] - zc[j]) ** 2
-        if ss > 0.0:
-            for i in range(nf):
-                v = r[i] - rc[i]
-                for j in range(nf):
-                    v -= J[i, j] * (z[j] - zc[j])
-                for j in range(np_):
-                    v -= G[i, j] * dp[j]
-                c = v / ss
-                for j in range(nf):
-                    J[i, j] += c * (z[j] - zc[j])
-                for j in range(np_):
-                    G[i, j] += c * dp[j]
-
-
-@_jit
-def _record(z, ztan, corr, kind, ok):
-    """Keep the error of the tangent prediction of this solve: the next step's solve of the same
-    kind adds it to its own tangent prediction (the error varies slowly along a transient)."""
-    nf = z.size
-    if ok:
-        for i in range(nf):
-            corr[kind * nf + i] = z[i] - ztan[i]
-        corr[3 * nf + kind] = 1.0
-    else:
-        corr[3 * nf + kind] = 0.0
-
-
-@_jit
-def _solve(
-    Nt,
-    x,
-    u,
-    fc,
-    hp,
-    prm,
-    tab,
-    mb,
-    ix,
-    out,
-    J,
-    G,
-    xscale,
-    xlo,
-    xhi,
-    pscale,
-    fcc,
-    hpc,
-    flags,
-    tol,
-    maxit,
-    fresh_jac,
-    scr,
-    kind,
-    corr,
-):
-    """Solve the algebraic unknowns at shaft speeds ``Nt`` with the actuators u. Returns (status,
-    iterations, evaluations); x and out end at the solution (or the best point found)."""
-    free = _ix(ix, 0)
-    res = _ix(ix, 1)
-    pslots = _ix(ix, 2)
-    nonpred = _ix(ix, 3)
-    acts = _ix(ix, 4)
-    speeds = _ix(ix, 5)
-    n = free.size
-    np_ = pslots.size
-    nsh = speeds.size
-    z = scr[0:n]
-    zt = scr[n : 2 * n]
-    r = scr[2 * n : 3 * n]
-    rt = scr[3 * n : 4 * n]
-    dz = scr[4 * n : 5 * n]
-    rc = scr[5 * n : 6 * n]
-    sz = scr[6 * n : 7 * n]
-    zc = scr[7 * n : 8 * n]
-    ztan = scr[8 * n : 9 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
-    dp = scr[9 * n + n * n : 9 * n + n * n + np_]
-
-    if fresh_jac:
-        flags[0] = 0.0
-    conv = flags[2] != 0.0
-    flags[2] = 0.0
-    same = conv
-    for i in range(nonpred.size):
-        for j in range(acts.size):
-            if acts[j] == nonpred[i] and u[j] != x[nonpred[i]]:
-                same = False
-    if same:
-        for i in range(fc.size):
-            if fc[i] != fcc[i]:
-                same = False
-        for i in range(hp.size):
-            if hp[i] != hpc[i]:
-                same = False
-    # predictor parameters: new speeds and actuator values against those of the last solve
-    moved = False
-    for j in range(np_):
-        k = pslots[j]
-        if j < nsh:
-            v = Nt[j]
-        else:
-            v = x[k]
-            for i in range(acts.size):
-                if acts[i] == k:
-                    v = u[i]
-        dp[j] = (v - x[k]) / pscale[j]
-        if j >= nsh and dp[j] != 0.0:
-            moved = True
-    pp = 0.0
-    for j in range(np_):
-        pp += dp[j] * dp[j]
-    if not same or moved:
-        for k in range(3):
-            corr[3 * n + k] = 0.0
-    if same and pp == 0.0:
-        # x and out already hold the converged solution at these speeds and inputs
-        flags[2] = 1.0
-        return 0, 0, 0
-
-    for i in range(n):
-        z[i] = x[free[i]] / xscale[i]
-        zc[i] = z[i]
-        rc[i] = out[res[i]]
-    predicted = False
-    if conv and flags[0] != 0.0 and flags[1] != 0.0:
-        # tangent predictor: J dz = -(r_c + G dp)
-        for i in range(n):
-            s = rc[i]
-            for j in range(np_):
-                s += G[i, j] * dp[j]
-            rt[i] = s
-        if _lu_solve(J, rt, dz, M):
-            big = 0.0
-            for i in range(n):
-                if abs(dz[i]) > big:
-                    big = abs(dz[i])
-            sc = 1.0
-            if big > MAX_STEP:
-                sc = MAX_STEP / big
-            clipped_step(z, dz, -sc, xlo, xhi, xscale, ztan)
-            usec = corr[3 * n + kind] != 0.0
-            for i in range(n):
-                v = ztan[i]
-                if usec:
-                    v += corr[kind * n + i]
-                    lo = xlo[i] / xscale[i]
-                    hi = xhi[i] / xscale[i]
-                    if v < lo:
-                        v = lo
-                    if v > hi:
-                        v = hi
-                sz[i] = v - z[i]
-                z[i] = v
-            predicted = True
-
-    for j in range(nsh):
-        x[speeds[j]] = Nt[j]
-    for j in range(acts.size):
-        x[acts[j]] = u[j]
-    nev = 1
-    norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-    if predicted and not (norm < math.inf):
-        # the prediction left the physical range: start from the last solution instead
-        predicted = False
-        for i in range(n):
-            z[i] = zc[i]
-        nev += 1
-        norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-    if not (norm < math.inf):
-        return 3, 0, nev
-    if predicted and same:
-        # secant (Broyden) update of [J G] with the step (sz, dp) from the last solution
-        ss = pp
-        for i in range(n):
-            ss += sz[i] * sz[i]
-        if ss > 0.0:
-            for i in range(n):
-                v = r[i] - rc[i]
-                for j in range(n):
-                    v -= J[i, j] * sz[j]
-                for j in range(np_):
-                    v -= G[i, j] * dp[j]
-                c = v / ss
-                for j in range(n):
-                    J[i, j] += c * sz[j]
-                for j in range(np_):
-                    G[i, j] += c * dp[j]
-    if norm < tol:
-        _converged(z, r, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same)
-        _record(z, ztan, corr, kind, predicted and same)
-        return 0, 0, nev
-
-    fresh = False
-    if flags[0] == 0.0:
-        nev += _refresh(
-            z,
-            r,
-            x,
-            free,
-            res,
-            pslots,
-            fc,
-            hp,
-            prm,
-            tab,
-            mb,
-            out,
-            J,
-            G,
-            xscale,
-            pscale,
-            zt,
-            rt,
-            flags,
-        )
-        fresh = True
-    for it in range(1, maxit + 1):
-        if not _lu_solve(J, r, dz, M):
-            if fresh:
-                flags[0] = 0.0
-                return 2, it, nev
-            nev += _refresh(
-                z,
-                r,
-                x,
-                free,
-                res,
-                pslots,
-                fc,
-                hp,
-                prm,
-                tab,
-                mb,
-                out,
-                J,
-                G,
-                xscale,
-                pscale,
-                zt,
-                rt,
-                flags,
-            )
-            fresh = True
-            if not _lu_solve(J, r, dz, M):
-                flags[0] = 0.0
-                return 2, it, nev
-        accepted, nt, k = _damped_line_search(
-            z,
-            dz,
-            MAX_STEP,
-            xlo,
-            xhi,
-            x,
-            free,
-            xscale,
-            res,
-            -1,
-            0.0,
-            1.0,
-            fc,
-            hp,
-            prm,
-            tab,
-            mb,
-            out,
-            zt,
-            rt,
-            norm,
-            tol,
-        )
-        nev += k
-        if not accepted:
-            if not fresh:
-                # the Broyden Jacobian went stale: refresh it and retry from the same point
-                _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-                nev += 1 + _refresh(
-                    z,
-                    r,
-                    x,
-                    free,
-                    res,
-                    pslots,
-                    fc,
-                    hp,
-                    prm,
-                    tab,
-                    mb,
-                    out,
-                    J,
-                    G,
-                    xscale,
-                    pscale,
-                    zt,
-                    rt,
-                    flags,
-                )
-                fresh = True
-                continue
-            _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-            return 4, it, nev + 1
-        if nt < tol:
-            _converged(zt, rt, zc, rc, dp, pp, J, G, fc, hp, fcc, hpc, flags, same)
-            _record(zt, ztan, corr, kind, predicted and same)
-            return 0, it, nev
-        _broyden_update(J, z, zt, r, rt, dz)
-        for i in range(n):
-            z[i] = zt[i]
-            r[i] = rt[i]
-        norm = nt
-        fresh = False
-    _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
-    return 1, maxit, nev + 1
-
-
-@_jit
-def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
-    """Advance the engine held in ``fb`` by ``dt`` [s] in ``substeps`` Heun steps.
-
-    Returns (status, iterations, evaluations). On failure (status != 0) the speeds, unknowns and
-    outputs are restored to their values at the start of the step and the kept Jacobian is
-    marked stale.
-    """
+def _views(fb):
+    """The named views into fb (see :func:`offsets`)."""
     nx = int(fb[H_NX])
     nf = int(fb[H_NF])
     np_ = int(fb[H_NP])
@@ -527,66 +205,87 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     nhp = int(fb[H_NHP])
     nsh = int(fb[H_NSH])
     nact = int(fb[H_NACT])
-    (
-        o_n,
-        o_x,
-        o_u,
-        o_fc,
-        o_hp,
-        o_out,
-        o_j,
-        o_g,
-        o_xs,
-        o_xl,
-        o_xh,
-        o_ps,
-        o_fcc,
-        o_hpc,
-        o_sn,
-        o_sx,
-        o_so,
-        o_fl,
-        o_corr,
-        o_scr,
-        o_k1,
-        o_k2,
-        o_n0,
-        o_nt,
-        end,
-    ) = offsets(nx, nf, np_, nout, nhp, nsh, nact)
-    N = fb[o_n : o_n + nsh]
-    x = fb[o_x : o_x + nx]
-    u = fb[o_u : o_u + nact]
-    fc = fb[o_fc : o_fc + 6]
-    hp = fb[o_hp : o_hp + nhp]
-    out = fb[o_out : o_out + nout]
-    J = fb[o_j : o_j + nf * nf].reshape((nf, nf))
-    G = fb[o_g : o_g + nf * np_].reshape((nf, np_))
-    xscale = fb[o_xs : o_xs + nf]
-    xlo = fb[o_xl : o_xl + nf]
-    xhi = fb[o_xh : o_xh + nf]
-    pscale = fb[o_ps : o_ps + np_]
-    fcc = fb[o_fcc : o_fcc + 6]
-    hpc = fb[o_hpc : o_hpc + nhp]
-    flags = fb[o_fl : o_fl + 3]
-    corr = fb[o_corr : o_corr + 3 * nf + 3]
-    scr = fb[o_scr:o_k1]
-    k1 = fb[o_k1 : o_k1 + nsh]
-    k2 = fb[o_k2 : o_k2 + nsh]
-    n0 = fb[o_n0 : o_n0 + nsh]
-    Nt = fb[o_nt : o_nt + nsh]
-    torque = _ix(ix, 6)
-    jslots = _ix(ix, 7)
-    prm = prm_view(mb)
+    o = offsets(nx, nf, np_, nout, nhp, nsh, nact)
+    return (
+        fb[o[0] : o[0] + nsh],  # N
+        fb[o[1] : o[1] + nx],  # x
+        fb[o[2] : o[2] + nact],  # u
+        fb[o[3] : o[3] + 6],  # fc
+        fb[o[4] : o[4] + nhp],  # hp
+        fb[o[5] : o[5] + nout],  # out
+        fb[o[6] : o[6] + nf * nf].reshape((nf, nf)),  # J
+        fb[o[7] : o[7] + nf * np_].reshape((nf, np_)),  # G
+        fb[o[24] : o[24] + nsh * (nf + np_)].reshape((nsh, nf + np_)),  # K
+        fb[o[8] : o[8] + nf],  # xscale
+        fb[o[9] : o[9] + nf],  # xlo
+        fb[o[10] : o[10] + nf],  # xhi
+        fb[o[11] : o[11] + np_],  # pscale
+        fb[o[12] : o[12] + 6],  # fcc
+        fb[o[13] : o[13] + nhp],  # hpc
+        fb[o[17] : o[17] + 3],  # flags
+        fb[o[18] : o[18] + 3 * nf + 3],  # corr
+        fb[o[19] : o[20]],  # scr
+        fb[o[20] : o[24]].reshape((4, nsh)),  # k1, k2, n0, Nt
+        fb[o[25] : o[25] + 2 * nsh],  # tc
+        fb[o[26] : o[27]],  # lin
+        fb[o[14] : o[17]],  # save: N, x, out
+    )
 
-    for i in range(nsh):
-        fb[o_sn + i] = N[i]
-    for i in range(nx):
-        fb[o_sx + i] = x[i]
-    for i in range(nout):
-        fb[o_so + i] = out[i]
 
-    h = dt / substeps
+@_jit
+def _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind):
+    """The solve at speeds Nt, retried with a fresh Jacobian on failure."""
+    N, x, u, fc, hp, out, J, G, K, xs, xlo, xhi, ps, fcc, hpc, flags, corr, scr = v[:18]
+    tc = v[19]
+    its = 0
+    nevs = 0
+    for fresh in (False, True):
+        st, it, nev = _solve(
+            Nt,
+            x,
+            u,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            ix,
+            out,
+            J,
+            G,
+            K,
+            xs,
+            xlo,
+            xhi,
+            ps,
+            fcc,
+            hpc,
+            flags,
+            tol,
+            maxit,
+            fresh,
+            scr,
+            kind,
+            corr,
+            tc,
+        )
+        its += it
+        nevs += nev
+        if st == 0:
+            break
+    return st, its, nevs
+
+
+@_jit
+def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
+    """``substeps`` Heun steps of h (each stage's solve converged to tol)."""
+    N = v[0]
+    out = v[5]
+    kk = v[18]
+    k1, k2, n0, Nt = kk[0], kk[1], kk[2], kk[3]
+    torque = _ix(ix, IX_TORQUE)
+    jslots = _ix(ix, IX_INERTIA)
+    nsh = N.size
     its = 0
     nevs = 0
     st = 0
@@ -599,93 +298,350 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
                 break
             kind = 2 if s == substeps else stage
             for i in range(nsh):
-                if stage == 0:
-                    Nt[i] = N[i]
-                else:
-                    Nt[i] = n0[i] + h * k1[i]
-            st, it, nev = _solve(
-                Nt,
-                x,
-                u,
-                fc,
-                hp,
-                prm,
-                tab,
-                mb,
-                ix,
-                out,
-                J,
-                G,
-                xscale,
-                xlo,
-                xhi,
-                pscale,
-                fcc,
-                hpc,
-                flags,
-                tol,
-                maxit,
-                False,
-                scr,
-                kind,
-                corr,
-            )
+                Nt[i] = N[i] if stage == 0 else n0[i] + h * k1[i]
+            st, it, nev = _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind)
             its += it
             nevs += nev
             if st != 0:
-                st, it, nev = _solve(
-                    Nt,
-                    x,
-                    u,
-                    fc,
-                    hp,
-                    prm,
-                    tab,
-                    mb,
-                    ix,
-                    out,
-                    J,
-                    G,
-                    xscale,
-                    xlo,
-                    xhi,
-                    pscale,
-                    fcc,
-                    hpc,
-                    flags,
-                    tol,
-                    maxit,
-                    True,
-                    scr,
-                    kind,
-                    corr,
-                )
-                its += it
-                nevs += nev
-                if st != 0:
-                    break
+                return st, its, nevs
             for i in range(nsh):
-                jinv = RPM_PER_RAD_S / prm[jslots[i]]
+                a = RPM_PER_RAD_S / prm[jslots[i]] * out[torque[i]]
                 if stage == 0:
-                    k1[i] = jinv * out[torque[i]]
+                    k1[i] = a
                 else:
-                    k2[i] = jinv * out[torque[i]]
-        if st != 0:
-            break
+                    k2[i] = a
         if s < substeps:
             for i in range(nsh):
                 N[i] = n0[i] + 0.5 * h * (k1[i] + k2[i])
+    return st, its, nevs
+
+
+@_jit
+def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
+    """The first-order solution manifold at the current speeds and inputs: w = dz to it
+    (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
+    ((I - h/2 A) dN = h a). Returns (ok, w, W, dN)."""
+    w = lin[0:n]
+    W = lin[n : n + n * nsh].reshape((n, nsh))
+    o = n + n * nsh
+    a = lin[o : o + nsh]
+    dN = lin[o + nsh : o + 2 * nsh]
+    Mn = lin[o + 2 * nsh : o + 2 * nsh + nsh * nsh].reshape((nsh, nsh))
+    Mt = lin[o + 2 * nsh + nsh * nsh : o + 2 * nsh + 2 * nsh * nsh].reshape((nsh, nsh))
+    rt = scr[3 * n : 4 * n]
+    dz = scr[4 * n : 5 * n]
+    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    for i in range(n):
+        s = rc[i]
+        for j in range(dp.size):
+            s += G[i, j] * dp[j]
+        rt[i] = s
+    if not _lu_solve(J, rt, w, M):
+        return False, w, W, dN
+    for i in range(n):
+        w[i] = -w[i]
+    for j in range(nsh):
+        for i in range(n):
+            rt[i] = G[i, j]
+        _lu_solve(J, rt, dz, M)
+        for i in range(n):
+            W[i, j] = -dz[i]
+    for i in range(nsh):
+        jinv = RPM_PER_RAD_S / prm[jslots[i]]
+        t = tc[i]
+        for k in range(n):
+            t += K[i, k] * w[k]
+        for j in range(dp.size):
+            t += K[i, n + j] * dp[j]
+        a[i] = h * jinv * t
+        for j in range(nsh):
+            d = K[i, n + j]
+            for k in range(n):
+                d += K[i, k] * W[k, j]
+            Mn[i, j] = (1.0 if i == j else 0.0) - 0.5 * h * jinv * d / pscale[j]
+    ok = _lu_solve(Mn, a, dN, Mt)
+    return ok, w, W, dN
+
+
+@_jit
+def _jump(N, x, u, pslots, acts, pscale, nsh, dp):
+    """Whether an actuator moved by more than ``JUMP`` (normalised) since the last evaluation."""
+    param_step(N, x, u, pslots, acts, pscale, nsh, dp)
+    for j in range(nsh, dp.size):
+        if abs(dp[j]) > JUMP:
+            return True
+    return False
+
+
+@_jit
+def _lin_views(lin, scr, n, nsh, np_):
+    """zc, rc, dp, the secant scratch (in lin) and z, zt, r, rt, dz, M (in scr) of the linearly
+    implicit step."""
+    o = n + n * nsh + 2 * nsh + 2 * nsh * nsh
+    return (
+        lin[o : o + n],
+        lin[o + n : o + 2 * n],
+        lin[o + 2 * n : o + 2 * n + np_],
+        lin[o + 2 * n + np_ :],
+        scr[0:n],
+        scr[n : 2 * n],
+        scr[2 * n : 3 * n],
+        scr[3 * n : 4 * n],
+        scr[4 * n : 5 * n],
+        scr[9 * n : 9 * n + n * n].reshape((n, n)),
+    )
+
+
+@_jit
+def _lin_start(v, prm, tab, mb, ix, maxit):
+    """The last evaluation made current: solved at the current speeds (to LOOSE) after a change
+    of context or a large input change; its point, residual and torques kept (zc, rc, tc); the
+    matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
+    Returns (status, iterations, evaluations)."""
+    N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
+    scr, tc, lin = v[17], v[19], v[20]
+    free = _ix(ix, IX_FREE)
+    res = _ix(ix, IX_RES)
+    pslots = _ix(ix, IX_PRED)
+    acts = _ix(ix, IX_ACTS)
+    torque = _ix(ix, IX_TORQUE)
+    n, nsh = free.size, N.size
+    zc, rc, dp, _, _, zt, _, rt, _, _ = _lin_views(lin, scr, n, nsh, pslots.size)
+    its = 0
+    nev = 0
+    same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, _ix(ix, IX_NONPRED), acts)
+    if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
+        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, LOOSE, maxit, 0)
+        if st != 0:
+            return st, its, nev
+    for i in range(n):
+        zc[i] = x[free[i]] / xscale[i]
+        rc[i] = out[res[i]]
+    for i in range(nsh):
+        tc[i] = out[torque[i]]
+    nref = lin[lin.size - nsh :]
+    for j in range(nsh):
+        if abs(N[j] - nref[j]) > REFRESH_DN * pscale[j]:
+            flags[0] = 0.0
+    if flags[0] == 0.0:
+        for j in range(nsh):
+            nref[j] = N[j]
+        nev += refresh(
+            zc,
+            rc,
+            x,
+            free,
+            res,
+            pslots,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            J,
+            G,
+            K,
+            torque,
+            tc,
+            xscale,
+            pscale,
+            zt,
+            rt,
+            flags,
+        )
+    return 0, its, nev
+
+
+@_jit
+def _lin_advance(v, prm, tab, mb, ix, h):
+    """The speeds advanced by the linearly implicit trapezoidal rule from the current last
+    evaluation, the unknowns predicted on the manifold there, and the one evaluation. Returns
+    (status: 0, or 2 for a singular matrix, residual norm, |dp|^2)."""
+    N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
+    scr, tc, lin = v[17], v[19], v[20]
+    free = _ix(ix, IX_FREE)
+    pslots = _ix(ix, IX_PRED)
+    acts = _ix(ix, IX_ACTS)
+    speeds = _ix(ix, IX_SPEEDS)
+    n, nsh, np_ = free.size, N.size, pslots.size
+    zc, rc, dp, _, z, _, r, _, dz, _ = _lin_views(lin, scr, n, nsh, np_)
+    param_step(N, x, u, pslots, acts, pscale, nsh, dp)
+    ok, w, W, dN = _manifold(
+        J, G, K, rc, tc, dp, prm, _ix(ix, IX_INERTIA), pscale, h, lin, scr, n, nsh
+    )
+    if not ok:
+        return 2, math.inf, 0.0
+    # the unknowns predicted at the new speeds on the manifold (step-limited, clipped)
+    big = 0.0
+    for i in range(n):
+        s = w[i]
+        for j in range(nsh):
+            s += W[i, j] * dN[j] / pscale[j]
+        dz[i] = s
+        big = max(big, abs(s))
+    clipped_step(zc, dz, 1.0 if big <= MAX_STEP else MAX_STEP / big, xlo, xhi, xscale, z)
+    pp = 0.0
+    for j in range(np_):
+        if j < nsh:
+            dp[j] += dN[j] / pscale[j]
+        pp += dp[j] * dp[j]
+    for j in range(nsh):
+        N[j] += dN[j]
+        x[speeds[j]] = N[j]
+    for j in range(acts.size):
+        x[acts[j]] = u[j]
+    norm = _residuals(
+        z, x, free, xscale, _ix(ix, IX_RES), -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r
+    )
+    return 0, norm, pp
+
+
+@_jit
+def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
+    """One linearly implicit trapezoidal step of h (see the module docstring)."""
+    N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
+    scr, tc, lin = v[17], v[19], v[20]
+    free = _ix(ix, IX_FREE)
+    pslots = _ix(ix, IX_PRED)
+    torque = _ix(ix, IX_TORQUE)
+    n, nsh = free.size, N.size
+    zc, rc, dp, sscr, z, zt, r, rt, dz, M = _lin_views(lin, scr, n, nsh, pslots.size)
+    st, its, nev = _lin_start(v, prm, tab, mb, ix, maxit)
+    if st != 0:
+        return st, its, nev
+    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
+    if st != 0:
+        flags[0] = 0.0
+        return st, its, nev
+    nev += 1
+    if not (norm < math.inf):
+        # the prediction left the physical range: solve at the new speeds from the last point
+        for i in range(n):
+            x[free[i]] = zc[i] * xscale[i]
+        flags[2] = 0.0
+        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 2)
+        return st, its + it, nev + k
+    ss = pp
+    for i in range(n):
+        ss += (z[i] - zc[i]) ** 2
+    if ss > SECANT_MIN * SECANT_MIN:
+        secant_from(J, G, K, z, zc, r, rc, dp, pp, out, torque, tc, sscr)
+    if norm > LOOSE:
+        rx = tc[nsh : 2 * nsh]
+        for i in range(nsh):
+            rx[i] = out[torque[i]]
+        st, it, _, k, refreshed = newton_iterate(
+            z,
+            r,
+            norm,
+            x,
+            free,
+            xscale,
+            xlo,
+            xhi,
+            _ix(ix, IX_RES),
+            -1,
+            0.0,
+            1.0,
+            fc,
+            hp,
+            prm,
+            tab,
+            mb,
+            out,
+            J,
+            tol,
+            maxit,
+            MAX_STEP,
+            1,
+            False,
+            pslots,
+            pscale,
+            G,
+            torque,
+            rx,
+            K,
+            zt,
+            rt,
+            dz,
+            M,
+        )
+        its += it
+        nev += k
+        if refreshed:
+            flags[1] = 1.0
+        if st != 0:
+            flags[0] = 0.0
+            return st, its, nev
+    converged(fc, hp, fcc, hpc, flags)
+    return 0, its, nev
+
+
+@_jit
+def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit):
+    """``substeps`` linearly implicit steps of h; a failed one is retried once from the step's
+    start with a fresh solve and fresh matrices."""
+    N, x, out, flags = v[0], v[1], v[5], v[15]
+    save = v[21]
+    nsh, nx = N.size, x.size
+    its = 0
+    nevs = 0
+    st = 0
+    for attempt in range(2):
+        for _ in range(substeps):
+            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit)
+            its += it
+            nevs += nev
+            if st != 0:
+                break
+        if st == 0 or attempt == 1:
+            break
+        _restore(N, x, out, save, nsh, nx)
+        flags[0] = 0.0
+        flags[2] = 0.0
+    return st, its, nevs
+
+
+@_jit
+def _restore(N, x, out, save, nsh, nx):
+    for i in range(nsh):
+        N[i] = save[i]
+    for i in range(nx):
+        x[i] = save[nsh + i]
+    for i in range(out.size):
+        out[i] = save[nsh + nx + i]
+
+
+@_jit
+def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
+    """Advance the engine held in ``fb`` by ``dt`` [s] in ``substeps`` steps of its method.
+
+    Returns (status, iterations, evaluations). On failure (status != 0) the speeds, unknowns and
+    outputs are restored to their values at the start of the step and the kept Jacobian is
+    marked stale.
+    """
+    v = _views(fb)
+    N, x, out, flags, save = v[0], v[1], v[5], v[15], v[21]
+    nsh, nx = N.size, x.size
+    for i in range(nsh):
+        save[i] = N[i]
+    for i in range(nx):
+        save[nsh + i] = x[i]
+    for i in range(out.size):
+        save[nsh + nx + i] = out[i]
+    prm = prm_view(mb)
+    h = dt / substeps
+    if int(fb[H_METHOD]) == M_HEUN:
+        st, its, nevs = _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit)
+    else:
+        st, its, nevs = _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit)
     if st == 0:
         for i in range(nsh):
             if not (N[i] > 0.0 and N[i] < math.inf):
                 st = STATUS_BAD_SPEED
     if st != 0:
-        for i in range(nsh):
-            N[i] = fb[o_sn + i]
-        for i in range(nx):
-            x[i] = fb[o_sx + i]
-        for i in range(nout):
-            out[i] = fb[o_so + i]
+        _restore(N, x, out, save, nsh, nx)
         flags[0] = 0.0
         flags[2] = 0.0
     return st, its, nevs
