@@ -19,6 +19,18 @@ estimated thrust and sensors to ``THRUST_XPLATFORM`` (ten times the Newton toler
 filters' tuners and innovations to ``STATE_XPLATFORM`` of each column's largest magnitude (ten
 times the largest measured spread). A change of the model or a filter moves these by 1e-4
 relative or more.
+
+Release 0.3 judges the transient step by its error against a reference solution
+(turbotrack.engine.step_accuracy: max |Fn error| and |N error| <= 1e-4 relative, steady states on
+the trim to 1e-7), not by identity with an implementation. The default step is still Heun's
+(the reference integrator), whose results are unchanged to the last bit, so these files remain
+the regression data and the criteria above stand. A run with another integrator inside that
+budget differs from the golden data by up to twice the budget in the real engine's thrust and
+speeds (both within 1e-4 of the same reference), which these criteria do not allow: such an
+integrator becomes the default together with golden data regenerated from it (make_golden.py),
+after the paper study's estimation errors are shown to move by less than 0.002 percentage points
+(measured for the linearly implicit step, "lintrap": up to 0.14 points in P5, realistic setting,
+so Heun stays).
 """
 
 from __future__ import annotations

@@ -90,9 +90,10 @@ class TransientEngine:
     substeps : int
         Heun sub-steps per step (the engine integrates at dt / substeps).
     method : str
-        The integrator (:data:`turbotrack.engine.tstep.METHODS`): ``"heun"`` (the reference:
-        Heun's method, every stage solved to ``tol``) or ``"lintrap"`` (one cycle evaluation a
-        step, see :mod:`turbotrack.engine.tstep`).
+        The integrator (:data:`turbotrack.engine.tstep.METHODS`; default
+        :data:`turbotrack.engine.tstep.DEFAULT_METHOD`, read when the engine is made):
+        ``"lintrap"`` (one cycle evaluation a step, see :mod:`turbotrack.engine.tstep`) or
+        ``"heun"`` (the reference: Heun's method, every stage solved to ``tol``).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
         The default 1e-8 moves a PLA step response by < 3e-9 (N1, N2), < 3e-8 (T5) and < 2e-7
@@ -108,7 +109,7 @@ class TransientEngine:
         substeps: int = 1,
         tol: float = 1e-8,
         maxit: int = 30,
-        method: str = T.DEFAULT_METHOD,
+        method: str | None = None,
     ):
         if point is None:
             point = engine.design_point
@@ -116,6 +117,7 @@ class TransientEngine:
             raise EnvelopeError(f"dt = {dt!r} s is outside (0, 0.5] s")
         if not (isinstance(substeps, int) and 1 <= substeps <= 100):
             raise EnvelopeError(f"substeps = {substeps!r} must be an integer in [1, 100]")
+        method = T.DEFAULT_METHOD if method is None else method
         if method not in T.METHODS:
             raise EnvelopeError(f"method = {method!r} must be one of {', '.join(T.METHODS)}")
         self.engine = engine

@@ -2,7 +2,7 @@
 
 Two integrators (``METHODS``, chosen per engine in the head of ``fb``):
 
-``"lintrap"`` (the default): the linearly implicit trapezoidal rule on the spool speeds with the
+``"lintrap"``: the linearly implicit trapezoidal rule on the spool speeds with the
 algebraic unknowns eliminated through the kept matrices, one cycle evaluation a step. At the last
 evaluation (z_c, p_c) with residual r_c and shaft torques t_c, the kept ``J = dR/dz``,
 ``G = dR/dp`` and ``K = dt/d(z, p)`` give the solution manifold to first order,
@@ -18,11 +18,19 @@ step) is corrected by the next step's prediction, so a held input converges to t
 evaluation's change against the prediction updates [J G; K] (Broyden). Where the residual exceeds
 ``LOOSE`` (a large, sudden input change) the step iterates to ``tol`` with the shared Newton; a
 change of flight condition, health or a non-predicted actuator (afterburner fuel) is first solved
-at the current speeds.
+at the current speeds. Inside the budget of :mod:`turbotrack.engine.step_accuracy` on its
+reference transients (worst: 6.6e-5 of thrust in the throttle chop, Heun 2.1e-5) at 2.6
+evaluations a step in the benchmark's fuel staircase (Heun 4.5), but not yet the default: in the
+closed-loop scenario P5 its thrust departs from the reference solution by up to 1.15e-4 (Heun
+7.0e-5), and the paper study's estimation errors have not been shown to stay within 0.002
+points with it (with ``LOOSE`` = 1e-5 and context changes solved to it, 1.3 evaluations a step,
+they moved by up to 0.14 points: the residual left biased the fuel flow of P5's speed loop
+through the altitude sweep, 4.1e-4 of thrust, and roughened the CTF's tuners).
 
-``"heun"`` (the reference): the integration of :mod:`turbotrack.engine.dynamics` (Heun's method,
-three algebraic solves a step: the two stages and a final solve at the new speeds), made cheaper
-where it can be without changing what is solved (every solve converges to ``tol``):
+``"heun"`` (the default and the reference): the integration of
+:mod:`turbotrack.engine.dynamics` (Heun's method, three algebraic solves a step: the two stages
+and a final solve at the new speeds), made cheaper where it can be without changing what is
+solved (every solve converges to ``tol``):
 
 * **Tangent predictor.** Besides the kept (Broyden-updated) Jacobian ``J = dR/dz`` of the
   algebraic unknowns, the step keeps ``G = dR/dp`` for the parameters that move between solves,
@@ -81,8 +89,10 @@ _jit = numba.njit(cache=True)
 STATUS_BAD_SPEED = 5
 RPM_PER_RAD_S = 30.0 / math.pi
 # the linearly implicit step iterates to tol where its one evaluation leaves a residual above this
-# (max-norm, normalised): a large sudden input change
-LOOSE = 1e-5
+# (max-norm, normalised; the Newton tolerance is 1e-8): at 1e-5 the residual left biased P5's
+# closed-loop thrust by 4.1e-4 through the altitude sweep (an ill-conditioned J turns a small
+# residual into a larger error of the unknowns)
+LOOSE = 1e-7
 # an actuator change above this (normalised by its design value) is evaluated at the current speeds
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
@@ -100,7 +110,7 @@ SECANT_MIN = 1e-7
 H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT, H_METHOD = range(8)
 N_HEAD = 8
 METHODS = ("lintrap", "heun")
-DEFAULT_METHOD = "lintrap"
+DEFAULT_METHOD = "heun"
 M_LINTRAP, M_HEUN = range(2)
 
 
@@ -393,8 +403,8 @@ def _lin_views(lin, scr, n, nsh, np_):
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, maxit):
-    """The last evaluation made current: solved at the current speeds (to LOOSE) after a change
+def _lin_start(v, prm, tab, mb, ix, tol, maxit):
+    """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change; its point, residual and torques kept (zc, rc, tc); the
     matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
     Returns (status, iterations, evaluations)."""
@@ -411,7 +421,7 @@ def _lin_start(v, prm, tab, mb, ix, maxit):
     nev = 0
     same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, _ix(ix, IX_NONPRED), acts)
     if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
-        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, LOOSE, maxit, 0)
+        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 0)
         if st != 0:
             return st, its, nev
     for i in range(n):
@@ -507,7 +517,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
     torque = _ix(ix, IX_TORQUE)
     n, nsh = free.size, N.size
     zc, rc, dp, sscr, z, zt, r, rt, dz, M = _lin_views(lin, scr, n, nsh, pslots.size)
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, maxit)
+    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit)
     if st != 0:
         return st, its, nev
     st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
