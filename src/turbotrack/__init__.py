@@ -28,7 +28,7 @@ from .linear import LinearModel, paper_model
 from .linear.interop import linear_model
 from .linear.interop import state_space
 
-__version__ = "0.2.0.dev0"  # the one place the version is written (pyproject reads it)
+__version__ = "0.3.0.dev0"  # the one place the version is written (pyproject reads it)
 
 __all__ = [
     "EngineModel",

@@ -81,16 +81,7 @@ def check_scheduler(address, tls: TLSFiles | None = None) -> str | None:
             f"--scheduler {a!r}: {scheme}:// is not allowed ({why}); give tcp://HOST:PORT or "
             "tls://HOST:PORT"
         )
-    host, colon, port = rest.rpartition(":")
-    host = host.strip("[]")
-    if (
-        not colon
-        or not host
-        or not port.isdigit()
-        or not 1 <= int(port) <= 65535
-        or "/" in rest
-        or "@" in rest
-    ):
+    if not _host_port(rest):
         raise ClusterError(
             f"--scheduler {a!r} is not an address: give {scheme}://HOST:PORT (a port in "
             "[1, 65535], e.g. tcp://10.0.0.5:8786)"
@@ -101,25 +92,45 @@ def check_scheduler(address, tls: TLSFiles | None = None) -> str | None:
             "authenticated nor encrypted)"
         )
     if scheme == "tls":
-        if tls.given():
-            for opt, path in (
-                ("--tls-ca-file", tls.ca_file),
-                ("--tls-cert", tls.cert),
-                ("--tls-key", tls.key),
-            ):
-                if not path:
-                    raise ClusterError(
-                        f"--scheduler {a!r}: {opt} is missing (tls:// needs --tls-ca-file, "
-                        "--tls-cert and --tls-key)"
-                    )
-                if not os.path.isfile(path):
-                    raise ClusterError(f"{opt} {path}: no such file (or not a regular file)")
-        elif not _dask_tls_configured():
-            raise ClusterError(
-                f"--scheduler {a!r}: tls:// needs certificates: give --tls-ca-file, --tls-cert "
-                "and --tls-key (or set Dask's distributed.comm.tls configuration)"
-            )
+        _check_tls(a, tls)
     return f"{scheme}://{rest}"
+
+
+def _host_port(rest: str) -> bool:
+    """Whether ``rest`` (the address after the scheme) is HOST:PORT with a port in [1, 65535]."""
+    host, colon, port = rest.rpartition(":")
+    host = host.strip("[]")
+    return bool(
+        colon
+        and host
+        and port.isdigit()
+        and 1 <= int(port) <= 65535
+        and "/" not in rest
+        and "@" not in rest
+    )
+
+
+def _check_tls(a: str, tls: TLSFiles) -> None:
+    """A tls:// address has its three certificate files (regular files) or Dask's TLS
+    configuration."""
+    if tls.given():
+        for opt, path in (
+            ("--tls-ca-file", tls.ca_file),
+            ("--tls-cert", tls.cert),
+            ("--tls-key", tls.key),
+        ):
+            if not path:
+                raise ClusterError(
+                    f"--scheduler {a!r}: {opt} is missing (tls:// needs --tls-ca-file, "
+                    "--tls-cert and --tls-key)"
+                )
+            if not os.path.isfile(path):
+                raise ClusterError(f"{opt} {path}: no such file (or not a regular file)")
+    elif not _dask_tls_configured():
+        raise ClusterError(
+            f"--scheduler {a!r}: tls:// needs certificates: give --tls-ca-file, --tls-cert "
+            "and --tls-key (or set Dask's distributed.comm.tls configuration)"
+        )
 
 
 def _dask_tls_configured() -> bool:

@@ -59,9 +59,16 @@ def unpack(raw) -> dict:
 def check_row(row: dict, base: dict, ds) -> dict:
     """``row`` if it is a valid result of the run described by ``base`` (the row the driver
     drew: run id and inputs) for the dataset ``ds``; raises :class:`ResultRefused`."""
-    import pyarrow as pa
-
     types = {f.name: f.type for f in ds.schema}
+    _check_columns(row, base, types)
+    for k, v in row.items():
+        _check_value(k, v, types[k])
+    _check_status(row)
+    return row
+
+
+def _check_columns(row, base, types) -> None:
+    """Only the dataset's columns, the required ones present, the run and inputs asked for."""
     for k in row:
         if not isinstance(k, str) or k not in types:
             raise ResultRefused(f"unknown column {str(k)[:40]!r}")
@@ -74,32 +81,39 @@ def check_row(row: dict, base: dict, ds) -> dict:
             raise ResultRefused(
                 f"{what} {_show(row.get(k))} where {_show(v)} was asked (a result of another run)"
             )
-    for k, v in row.items():
-        t = types[k]
-        if t == pa.string():
-            if not isinstance(v, str):
-                raise ResultRefused(f"{k!r} is a {type(v).__name__}, not a string")
-            if len(v) > MAX_ERROR_CHARS:
-                raise ResultRefused(f"{k!r} is {len(v)} characters long")
-        elif t == pa.int64():
-            if isinstance(v, bool) or not isinstance(v, int) or not -(2**63) <= v < 2**63:
-                raise ResultRefused(f"{k!r} = {_show(v)} is not a 64-bit integer")
-        elif v is not None:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ResultRefused(f"{k!r} is a {type(v).__name__}, not a number")
-            try:
-                finite = math.isfinite(float(v))
-            except OverflowError:
-                finite = False
-            if not finite:
-                raise ResultRefused(f"{k!r} = {_show(v)} is not a finite number")
+
+
+def _check_value(k, v, t) -> None:
+    """A string, a 64-bit integer or a finite number (or None) as the column's type says."""
+    import pyarrow as pa  # deferred: pyarrow is heavy and only the driver checks rows
+
+    if t == pa.string():
+        if not isinstance(v, str):
+            raise ResultRefused(f"{k!r} is a {type(v).__name__}, not a string")
+        if len(v) > MAX_ERROR_CHARS:
+            raise ResultRefused(f"{k!r} is {len(v)} characters long")
+    elif t == pa.int64():
+        if isinstance(v, bool) or not isinstance(v, int) or not -(2**63) <= v < 2**63:
+            raise ResultRefused(f"{k!r} = {_show(v)} is not a 64-bit integer")
+    elif v is not None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ResultRefused(f"{k!r} is a {type(v).__name__}, not a number")
+        try:
+            finite = math.isfinite(float(v))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise ResultRefused(f"{k!r} = {_show(v)} is not a finite number")
+
+
+def _check_status(row) -> None:
+    """A known status that agrees with the error text; no negative wall time."""
     if row["status"] not in STATUSES:
         raise ResultRefused(f"status {_show(row['status'])} is not one of {', '.join(STATUSES)}")
     if (row["status"] == "ok") != (row["error"] == ""):
         raise ResultRefused(f"status {row['status']!r} with error {_show(row['error'])}")
     if "wall_s" in row and row["wall_s"] is not None and row["wall_s"] < 0:
         raise ResultRefused(f"wall_s = {row['wall_s']!r} is negative")
-    return row
 
 
 def _show(v) -> str:
