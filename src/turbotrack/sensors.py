@@ -42,6 +42,7 @@ import numba
 
 from .errors import SensorError
 from .layouts import declare
+from .engine.definition import load_engine
 
 _jit = numba.njit(cache=True)
 
@@ -55,7 +56,6 @@ QUANTUM_MAX = 1e7  # [sensor unit]: above any value a sensor reads (Pa, rpm, K, 
 @lru_cache(maxsize=1)
 def reference_arch():
     """The reference engine's architecture (built on first use; no sizing)."""
-    from .engine.definition import load_engine
 
     return load_engine("reference").arch
 

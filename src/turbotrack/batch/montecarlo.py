@@ -33,6 +33,21 @@ from ..simulation.scenario import ScenarioError, load_scenario, retarget
 from ..study.metrics import finite_or_none
 from .dataset import RunDataset
 from .results import MAX_ERROR_CHARS, RefusedResults
+from ..engine.model import EngineModel
+from ..simulation.runner import SimulationError, run_scenario
+from .identity import engine_sha256, scenario_sha256
+from ..safe_io import loads_json, read_text
+from .identity import batch_id
+from ..simulation.files import write_text
+from ..errors import Interrupted
+from ..simulation.files import output_folder
+from .cluster import check_scheduler
+from .cluster import dask_client, interrupt_on_sigterm
+from dask.distributed import as_completed
+from .results import ResultRefused, check_row, plain_task, refusal, unpack
+from ..simulation.files import atomic_path
+from ..simulation.progress import ProgressBar
+from .cluster import ClusterError
 
 _log = logging.getLogger(__name__)
 
@@ -101,8 +116,6 @@ def _worker_state(scenario, engine):
     """The engine model and scenario of this worker process, built once per (scenario, engine)."""
     key = (scenario, engine)
     if key not in _WORKER:
-        from ..engine.model import EngineModel
-
         sc = load_scenario(scenario)
         model = (
             EngineModel(engine)
@@ -116,7 +129,6 @@ def _worker_state(scenario, engine):
 def run_one(scenario, engine, i, noise_seed, health, noise, amplitude) -> dict:
     """One run of the batch (a task on a worker): its summary row. A run that fails is a row
     with its error; it does not raise."""
-    from ..simulation.runner import SimulationError, run_scenario
 
     model, sc = _worker_state(scenario, engine)
     sens = sc.sensors
@@ -169,7 +181,6 @@ _BATCH_KEYS = ("scenario", "runs", "seed", "scatter", "noise", "amplitude", "eng
 def batch_description(spec: MonteCarloSpec, sc) -> dict:
     """What batch.json records: the settings that make the batch and the sha256 of its
     scenario and engine definitions (content, not paths)."""
-    from .identity import engine_sha256, scenario_sha256
 
     mine = {k: getattr(spec, k) for k in _BATCH_KEYS}
     mine["scenario_sha256"] = scenario_sha256(spec.scenario)
@@ -185,8 +196,6 @@ def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset, runs: int |
     ``resume`` every part is verified (:meth:`.RunDataset.verify`, ``runs`` the batch's size):
     a bad one is moved aside and its run counted missing, a stray one reported and ignored.
     Writes nothing else (see :func:`claim_batch`)."""
-    from ..safe_io import loads_json, read_text
-    from .identity import batch_id
 
     meta = out / "batch.json"
     ds.identity = batch_id(mine)
@@ -231,7 +240,6 @@ def check_batch(out: Path, mine: dict, resume: bool, ds: RunDataset, runs: int |
 
 def claim_batch(out: Path, mine: dict, ds: RunDataset) -> None:
     """Write ``batch.json`` and create the dataset folder (once the cluster is up)."""
-    from ..simulation.files import write_text
 
     ds.prepare()
     write_text(out / "batch.json", json.dumps(mine, indent=2) + "\n")
@@ -241,7 +249,6 @@ def batch_command(label: str, bar, fn):
     """Run ``fn()`` for a batch command: (result, 0); (None, 130) when interrupted (what
     finished is kept; the message says how to resume); (None, 2) for bad input. The progress
     bar is closed in every case."""
-    from ..errors import Interrupted
 
     try:
         return fn(), 0
@@ -273,8 +280,6 @@ def run_montecarlo(
     refused (not written; the summary lists them) and raise :class:`.results.RefusedResults`
     once the outputs are written. ``scheduler`` is checked first (``tls``: its certificate
     files, :class:`.cluster.TLSFiles`)."""
-    from ..simulation.files import output_folder
-    from .cluster import check_scheduler
 
     check_scheduler(scheduler, tls)
     spec.validate()
@@ -283,8 +288,6 @@ def run_montecarlo(
 
 
 def _run(spec, out, progress, resume, scheduler, tls=None):
-    from ..errors import Interrupted
-    from .cluster import dask_client, interrupt_on_sigterm
 
     sc = load_scenario(spec.scenario)
     names = spec.health_names()
@@ -350,9 +353,6 @@ def drive_batch(client, tasks, window, ds, progress=None, n_done0=0, key="run", 
     appended to ``refused`` as {"run", "reason"}. A task that fails (its worker lost too often)
     becomes a failed row from its base row. Returns (ok, failed) counts. On any exception (an
     interrupt, an output error) the outstanding futures are cancelled and it re-raises."""
-    from dask.distributed import as_completed
-
-    from .results import ResultRefused, check_row, plain_task, refusal, unpack
 
     pending = {}
     ac = as_completed()
@@ -433,7 +433,6 @@ def _summary(spec, sc, df, wall, ok_now, completed) -> dict:
 
 
 def _write_outputs(out, df, summary):
-    from ..simulation.files import atomic_path, write_text
 
     with atomic_path(out / "runs.csv") as tmp:
         df.to_csv(tmp, index=False, float_format="%.10g")
@@ -473,9 +472,6 @@ def montecarlo_command(
     """What ``turbotrack montecarlo SCENARIO --runs N ...`` does: 0 when every run finished,
     2 for bad input or an output that cannot be written, 130 when interrupted (what finished
     is kept; the message says how to resume)."""
-    from ..simulation.progress import ProgressBar
-
-    from .cluster import ClusterError, check_scheduler
 
     spec = MonteCarloSpec(scenario, runs, seed, scatter, noise, amplitude, workers, engine)
     try:

@@ -52,7 +52,7 @@ import math
 import numba
 import numpy as np
 
-from ..errors import MatchingError
+from ..errors import InputError, MatchingError
 from ..layouts import declare
 from .schedules import (
     PLA_MAX_DRY,
@@ -258,7 +258,7 @@ class SpeedController:
         law: str = "paper",
     ):
         if law not in LAWS:
-            raise ValueError(f"law = {law!r} is not one of {', '.join(LAWS)}")
+            raise InputError(f"law = {law!r} is not one of {', '.join(LAWS)}")
         self.law = law
         # defaults: the engine definition's [control] table, else the values documented above
         cfg = dict(CONTROL_DEFAULTS, **engine.arch.control)
@@ -421,7 +421,7 @@ class ThrustController(SpeedController):
     def check_thrust_signal(thrust) -> None:
         """ValueError unless the thrust signal is a finite number."""
         if thrust is None or not math.isfinite(thrust):
-            raise ValueError(f"thrust mode needs a finite thrust signal, got {thrust!r}")
+            raise InputError(f"thrust mode needs a finite thrust signal, got {thrust!r}")
 
     def _params(self) -> np.ndarray:
         p = super()._params()

@@ -83,6 +83,7 @@ from .tstep_solve import (
     same_context,
     secant_from,
 )
+from . import layout as L
 
 _jit = numba.njit(cache=True)
 
@@ -116,7 +117,6 @@ M_LINTRAP, M_HEUN = range(2)
 
 def index_lists(arch) -> np.ndarray:
     """The index lists ``ix`` of :func:`tstep` for an architecture."""
-    from . import layout as L
 
     pred = [s.xo for s in arch.shafts] + [
         i for i, v in enumerate(arch.variables) if v.kind == "actuator" and v.predicted

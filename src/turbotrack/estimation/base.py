@@ -29,6 +29,8 @@ from .kernels import model_outputs as kernel_model_outputs
 from .laws import compile_law
 from .tuners import Tuners
 from ..health import DEFAULT_TUNERS  # the paper's, in its order (one definition, in health.py)
+from ..plugins import PluginError, load_class
+from ..control.baseline import control_signals
 
 
 GROSS = L.GROSS  # an innovation beyond GROSS * diverge_limit stops the filter at once
@@ -62,7 +64,6 @@ def load_plugin(path: str) -> type:
     :class:`TrackingFilter` (raises :class:`EstimatorError` naming what is wrong). A plug-in is
     code: its module is imported only when the user allowed it or it is a registered entry
     point (:mod:`turbotrack.plugins`)."""
-    from ..plugins import PluginError, load_class
 
     try:
         cls = load_class(path, "estimator")
@@ -237,8 +238,6 @@ class TrackingFilter(ABC):
         if tuple(sensors) == DEFAULT_SENSORS and not all(
             s in engine.arch.outputs or s in engine.arch.aliases for s in sensors
         ):
-            from ..control.baseline import control_signals
-
             sensors = tuple(dict.fromkeys(control_signals(engine)))
         if not isinstance(tuners, Tuners):
             for t in tuners:

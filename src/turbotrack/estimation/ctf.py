@@ -32,6 +32,7 @@ from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import ctf_discrete_closed_loop, ctf_gains, zoh
 from ..sensors import DEFAULT_SENSORS
+from ..errors import InputError
 
 DEFAULT_QE = 2.0e3
 DEFAULT_QX = 1.0e-6
@@ -60,12 +61,12 @@ class CTFCore:
         self.lo, self.hi = bounds
         self.eta = np.zeros(self.Ke.shape[0])
         if state not in ("internal", "model"):
-            raise ValueError(f"state = {state!r}: use 'internal' or 'model'")
+            raise InputError(f"state = {state!r}: use 'internal' or 'model'")
         self.state = state
         n = self.Kx.shape[1]
         if state == "internal":
             if Ap is None or Bp is None:
-                raise ValueError("state = 'internal' needs the design model's Ap, Bp")
+                raise InputError("state = 'internal' needs the design model's Ap, Bp")
             self.Phi, self.Gam = zoh(np.asarray(Ap, float), np.asarray(Bp, float), self.dt)
         self.xi = np.zeros(n)
         self._xi_prev = None
@@ -139,7 +140,7 @@ class ControllerTrackingFilter(TrackingFilter):
         self.linear_model = lm
         n, p, m = lm.A.shape[0], len(self.tuner_names), len(self.sensor_names)
         if m < p:
-            raise ValueError(f"{self.name}: {p} tuners need at least as many sensors (got {m})")
+            raise InputError(f"{self.name}: {p} tuners need at least as many sensors (got {m})")
         # more sensors than tuners: the integral action acts on the p error combinations the
         # tuners can null in the least-squares sense, S e with S = pinv(Sy) (Sy the DC sensitivity
         # of the sensors to the tuners); Ke = Ke_r S keeps the filter's form d_eta = Ke int(e) + ...
@@ -163,7 +164,7 @@ class ControllerTrackingFilter(TrackingFilter):
             self.eig_c = None
         lo, hi = bounds
         if not (lo < 0 < hi):
-            raise ValueError(f"bounds = {bounds!r}: need lo < 0 < hi")
+            raise InputError(f"bounds = {bounds!r}: need lo < 0 < hi")
         self.core = CTFCore(Ke, Kx, dt, (lo, hi), lm.A, lm.G, state)
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self._x0 = np.array(lm.x0, float)

@@ -22,8 +22,9 @@ from . import layout as L
 from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .design import ktf_augmented, ktf_gain_discrete
-from ..errors import TurbotrackError
+from ..errors import InputError, TurbotrackError
 from ..sensors import DEFAULT_SENSORS
+from ..linear import linearize
 
 PAPER_Q = 0.002**2
 PAPER_R = 0.002**2
@@ -74,12 +75,12 @@ class ExtendedKalmanFilter(TrackingFilter):
             **faults,
         )
         if not self.tuner_set.is_named:
-            raise ValueError("the EKF takes named tuners (health parameters) only")
+            raise InputError("the EKF takes named tuners (health parameters) only")
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
         self.Q = np.eye(n + p) * Q if np.isscalar(Q) else np.asarray(Q, float)
         self.R = np.eye(m) * R if np.isscalar(R) else np.asarray(R, float)
         if not (isinstance(relin_s, (int, float)) and 0.0 <= relin_s <= 3600.0):
-            raise ValueError(f"relin_s = {relin_s!r} must be in [0, 3600] s")
+            raise InputError(f"relin_s = {relin_s!r} must be in [0, 3600] s")
         self.relin_s = float(relin_s)
         self.lo, self.hi = bounds
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
@@ -114,7 +115,6 @@ class ExtendedKalmanFilter(TrackingFilter):
         self._block(L.EP_K, L_.size, of=self.params)[:] = L_.ravel()
 
     def _design(self, point):
-        from ..linear import linearize
 
         lm = linearize(
             self.engine,

@@ -26,6 +26,7 @@ from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import linear_model_for
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
 from ..sensors import DEFAULT_SENSORS
+from ..errors import InputError
 
 PAPER_Q = 0.002**2
 PAPER_R = 0.002**2
@@ -44,7 +45,7 @@ class KTFCore:
         self.n = np.atleast_2d(A).shape[0]
         self.design = design
         if design not in ("continuous", "discrete"):
-            raise ValueError(f"design = {design!r}: use 'continuous' or 'discrete'")
+            raise InputError(f"design = {design!r}: use 'continuous' or 'discrete'")
         if gain is not None:
             self._given_gain(gain, dt)
         elif design == "continuous":
@@ -66,9 +67,9 @@ class KTFCore:
         try:
             K = np.array(gain, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"gain: expected a {shape[0]}x{shape[1]} matrix of numbers") from None
+            raise InputError(f"gain: expected a {shape[0]}x{shape[1]} matrix of numbers") from None
         if K.shape != shape or not np.isfinite(K).all():
-            raise ValueError(
+            raise InputError(
                 f"gain: expected a finite {shape[0]}x{shape[1]} matrix (states + tuners by "
                 f"sensors), got shape {K.shape}"
             )
@@ -158,7 +159,7 @@ class KalmanTrackingFilter(TrackingFilter):
             **faults,
         )
         if mode not in ("indirect", "direct"):
-            raise ValueError(f"mode = {mode!r}: use 'indirect' or 'direct'")
+            raise InputError(f"mode = {mode!r}: use 'indirect' or 'direct'")
         lm = linear_model or linear_model_for(engine, self.point, self.tuner_set, self.sensor_names)
         self.linear_model = lm
         n, p, m = lm.A.shape[0], len(self.tuner_names), len(self.sensor_names)

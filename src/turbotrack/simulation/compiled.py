@@ -50,6 +50,7 @@ from . import loop_layout as K
 from .actuators import ACTUATOR_STATE, ACTUATORS
 from .loop_kernel import run_block
 from .scenario import Profile
+from ..errors import Interrupted
 
 BLOCK = 500  # samples per kernel call (10 s simulated: progress, Ctrl-C between blocks)
 LOOPS = ("auto", "compiled", "python")
@@ -285,8 +286,6 @@ class CompiledRun:
                 if code != K.OK or rows == self.n + 1:
                     break
         except KeyboardInterrupt:
-            from ..errors import Interrupted
-
             k = int(self.RS[K.RUN.rows])  # the rows the kernel finished before the interrupt
             self._finish(k)
             t = float(self.ts[min(k, self.n)])

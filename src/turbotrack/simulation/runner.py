@@ -40,6 +40,18 @@ from ..warmup import compile_timer
 from .results import Results
 from .row import ROW_CTL, ROW_HEAD, ROW_SOLVER, RowLayout, truth_signals  # noqa: F401 - truth_signals re-exported
 from .scenario import Scenario, ScenarioError, load_scenario
+from ..estimation import make_estimator
+from ..estimation import optimal_tuners
+from ..estimation.base import TrackingFilter
+from ..control.baseline import control_signals
+from ..engine.definition import load_engine
+from ..control.schedules import ab_fraction
+from ..control.baseline import N1_MAX
+import signal
+import sys
+from .files import FolderLock, prepare_folder
+from .files import atomic_path
+from .run_metrics import format_thrust_errors
 
 _log = logging.getLogger(__name__)
 
@@ -79,7 +91,6 @@ def _cached(d):
 
 
 def _build_on(engine, cfgs, sc, p0):
-    from ..estimation import make_estimator
 
     own = p0.arch is None or p0.arch.x_names == engine.arch.x_names
     if any(abs(v) > 0 for v in p0.health.values()) or not own:
@@ -104,15 +115,12 @@ def _build_on(engine, cfgs, sc, p0):
         point = engine.design_point if cfg.design_point == "design" else start
         kw = cfg.settings()
         if cfg.tuners == ("optimal",):
-            from ..estimation import optimal_tuners
-
             kw["tuners"] = optimal_tuners(engine, point, cfg.prior_std)
         ests.append(make_estimator(cfg.kind, engine, point, start=start, dt=sc.dt_s, **kw))
     return ests
 
 
 def _check_objects(objs, sc, engine):
-    from ..estimation.base import TrackingFilter
 
     names = {e.name for e in sc.estimators}
     for i, e in enumerate(objs):
@@ -138,7 +146,6 @@ def _check_objects(objs, sc, engine):
 def _sensor_set(cfg, engine) -> SensorSet:
     """The sensors of the real engine ``engine``: the scenario's, with the lags of the engine's
     ``[sensor_dynamics]`` where that effect is on."""
-    from ..control.baseline import control_signals
 
     ctrl = list(dict.fromkeys(control_signals(engine)))
     names = list(cfg.names) + [n for n in ctrl if n not in cfg.names]
@@ -186,7 +193,6 @@ def _onboard(sc, real):
     scenario's onboard definition and effects give the same engine)."""
     if sc.onboard_engine is None or sc.onboard_engine == sc.engine:
         return _model(real, sc.onboard_effects)
-    from ..engine.definition import load_engine
 
     return _cached(load_engine(sc.onboard_engine, effects=sc.onboard_effects))
 
@@ -198,7 +204,6 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
         a8 = sc.a8(0.0) if sc.a8 is not None else None
         return engine.trim(alt0, m0, sc.dT_K, wf=sc.wf(0.0), a8=a8, health=h)
     th = theta2(flight_condition(alt0, m0, sc.dT_K).Tt_K)
-    from ..control.schedules import ab_fraction
 
     ab = ab_fraction(pla0)
     a8 = ctrl.a8_demand(pla0, ab)
@@ -207,8 +212,6 @@ def _initial_point(engine, sc: Scenario, ctrl, hp):
         return engine.trim(alt0, m0, sc.dT_K, fn=fn, a8=a8, health=h)
     n1 = pla_to_n1c(pla0) * th
     if getattr(ctrl, "law", "paper") == "realistic":
-        from ..control.baseline import N1_MAX
-
         n1 = min(n1, N1_MAX)  # the physical fan speed cap of the realistic law
     p = engine.trim(alt0, m0, sc.dT_K, n1=n1, a8=a8, health=h)
     p = _respect_limits(engine, ctrl, p, alt0, m0, sc.dT_K, a8, h)
@@ -583,7 +586,6 @@ class _deferred_interrupts:
     on; outside the main thread it changes nothing."""
 
     def __enter__(self):
-        import signal
 
         self.got, self.old = [], {}
         try:
@@ -594,7 +596,6 @@ class _deferred_interrupts:
         return self.got
 
     def __exit__(self, *exc):
-        import signal
 
         for sig, h in self.old.items():
             signal.signal(sig, h)
@@ -609,7 +610,6 @@ def simulate_command(
     (default ``turbotrack-out/<name>``); ``engine`` (a packaged name or a definition file)
     replaces the scenario's own. Returns 0 on success, 1 when the run stopped early (the
     partial results and the error are written), 2 for an invalid scenario (nothing runs)."""
-    import sys
 
     stream = stream or sys.stderr
     try:
@@ -618,8 +618,6 @@ def simulate_command(
         _log.error(f"turbotrack simulate: invalid scenario: {exc}")
         return 2
     out = Path(out_dir) if out_dir is not None else Path("turbotrack-out") / sc.name
-    import signal
-    from .files import FolderLock, prepare_folder
 
     def _term(signum, frame):
         raise KeyboardInterrupt
@@ -648,8 +646,6 @@ def simulate_command(
         with _deferred_interrupts() as late:
             paths = res.write(out, sc.name, summary=False)
             if res.n > 1:
-                from .files import atomic_path
-
                 png = out / f"{sc.name}.png"
                 with atomic_path(png) as tmp:
                     res.plot(tmp)
@@ -675,8 +671,6 @@ def simulate_command(
             f"real-time factor {rt:.1f}; wrote {out}"
         )
     if code in (0, 1) and res.n > 1:
-        from .run_metrics import format_thrust_errors
-
         table = format_thrust_errors(res.thrust_errors())
         if table:
             _log.info(table)

@@ -110,6 +110,9 @@ from ..sensors import (
     resolve,
 )
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
+from ..engine.model import EngineModel
+from dataclasses import replace
+from ..engine.effects import EFFECTS
 
 
 MODES = ("speed", "thrust", "fuel")
@@ -399,14 +402,12 @@ class Scenario:
     def real_engine(self):
         """The real engine: an :class:`~turbotrack.engine.model.EngineModel` of ``engine`` with
         ``real_effects``."""
-        from ..engine.model import EngineModel
 
         return EngineModel(self.engine, effects=self.real_effects)
 
     def onboard_model(self, real=None):
         """The estimators' onboard model (the real engine itself when the two definitions and
         their effects are the same)."""
-        from ..engine.model import EngineModel
 
         same = self.onboard_engine is None or self.onboard_engine == self.engine
         m = EngineModel(self.engine if same else self.onboard_engine, effects=self.onboard_effects)
@@ -421,7 +422,6 @@ class Scenario:
     def with_changes(self, **kw) -> "Scenario":
         """A copy with some fields replaced (re-validated through :func:`parse_scenario` is not
         done: use for programmatic variants such as a different seed or step)."""
-        from dataclasses import replace
 
         return replace(self, **kw)
 
@@ -775,7 +775,6 @@ def _engine_path(engine: str, source: str) -> str:
 
 def _effects(v, where):
     """An effects selection: "all", "none", "lean" or a list of effect names."""
-    from ..engine.effects import EFFECTS
 
     if isinstance(v, str) and v in ("all", "none", "lean"):
         return v
