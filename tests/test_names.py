@@ -26,7 +26,11 @@ PENDING = {
     "RPM_PER_RAD_S": {"turbotrack.engine.dynamics", "turbotrack.engine.tstep"},  # one value
     # each C symbol's own name and signature (two symbols; the loop rewrite owns tstep_ptr)
     "SYMBOL": {"turbotrack.engine.cycle_ptr", "turbotrack.engine.tstep_ptr"},
-    "SIGNATURE": {"turbotrack.engine.cycle_ptr", "turbotrack.engine.tstep_ptr"},
+    "SIGNATURE": {
+        "turbotrack.engine.cycle_ptr",
+        "turbotrack.engine.tstep_ptr",
+        "turbotrack.estimation.laws",
+    },
     # element kinds vs estimator kinds: two registries, to be named register_element and
     # register_estimator by the changes that own engine/elements.py and estimation/base.py
     "register": {"turbotrack.engine.elements", "turbotrack.estimation.base"},

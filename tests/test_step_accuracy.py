@@ -12,7 +12,7 @@ from turbotrack.engine.tstep import METHODS
 
 @pytest.mark.parametrize("method", METHODS)
 def test_every_reference_transient_within_budget(method):
-    res = A.measure(short=True, method=method)
+    res = A.measure_errors(short=True, method=method)
     bad = {
         name: r
         for name, r in res["cases"].items()

@@ -434,7 +434,7 @@ def _terminate_when_started(p, summary, wait_s=600):
     while not _started(summary) and p.poll() is None and time.time() - t0 < wait_s:
         time.sleep(0.1)
     assert _started(summary), p.communicate()[1]
-    time.sleep(1.0)  # into the runs
+    time.sleep(0.1)  # into the runs (a quick study runs in about a second)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=300)
     return p.returncode, err

@@ -126,7 +126,7 @@ def bench_accuracy(short: bool = False) -> dict:
     dt / 16) and the worst departure of a held trim, with the default integrator."""
     from .engine import step_accuracy
 
-    r = step_accuracy.measure(short=short)
+    r = step_accuracy.measure_errors(short=short)
     return {
         "step_error_fn": float(f"{r['max_fn']:.3g}"),
         "step_error_n": float(f"{r['max_n']:.3g}"),

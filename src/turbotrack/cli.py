@@ -624,9 +624,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="turbotrack-out", help="output folder")
     p.set_defaults(func=_cmd_run)
 
-    from .newcomer_cli import register
+    from .newcomer_cli import add_commands
 
-    register(sub)
+    add_commands(sub)
     return ap
 
 

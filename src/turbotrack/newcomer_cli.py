@@ -1,5 +1,5 @@
 """The subcommands for a user's first hour and their tools: ``warmup`` (compile ahead) and
-``fmu`` (export an FMI 2.0 co-simulation FMU). :func:`register` adds them to the parser of
+``fmu`` (export an FMI 2.0 co-simulation FMU). :func:`add_commands` adds them to the parser of
 :mod:`turbotrack.cli`."""
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def _cmd_fmu(args):
     )
 
 
-def register(sub) -> None:
+def add_commands(sub) -> None:
     """Add ``warmup`` and ``fmu`` to the subparsers ``sub``."""
     p = sub.add_parser(
         "warmup",
@@ -61,4 +61,4 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_fmu)
 
 
-__all__ = ["register"]
+__all__ = ["add_commands"]

@@ -69,7 +69,8 @@ def registered() -> set[str]:
 def is_allowed(path: str) -> bool:
     mod, _ = _check_path(path)
     allowed = _allowed | {x.strip() for x in os.environ.get(ENV, "").split(",") if x.strip()}
-    return path in allowed or mod in allowed or path in registered()
+    own = mod == "turbotrack" or mod.startswith("turbotrack.")  # this package: not foreign code
+    return own or path in allowed or mod in allowed or path in registered()
 
 
 def load_class(path: str, what: str = "estimator"):

@@ -176,7 +176,7 @@ def _fd_params(
 
 
 @_jit
-def jacobians(
+def newton_jacobians(
     z,
     r,
     x,
@@ -422,7 +422,7 @@ def newton_iterate(
     refreshed = False
     fresh = False
     if fresh_start:
-        nev += jacobians(
+        nev += newton_jacobians(
             z,
             r,
             x,
@@ -454,7 +454,7 @@ def newton_iterate(
         if not _lu_solve(J, r, dz, M):
             if fresh:
                 return 2, it, norm, nev, refreshed
-            nev += jacobians(
+            nev += newton_jacobians(
                 z,
                 r,
                 x,
@@ -520,7 +520,7 @@ def newton_iterate(
             # the Broyden Jacobian went stale: refresh it and retry from the same point
             for i in range(extra.size):
                 rx[i] = out[extra[i]]
-            nev += jacobians(
+            nev += newton_jacobians(
                 z,
                 r,
                 x,
@@ -561,7 +561,7 @@ def newton_iterate(
                 r[i] = rt[i]
             for i in range(extra.size):
                 rx[i] = out[extra[i]]
-            nev += jacobians(
+            nev += newton_jacobians(
                 z,
                 r,
                 x,

@@ -153,7 +153,7 @@ def steady_error(engine_name: str = "reference", seconds: float = 2.0, **step) -
     return worst
 
 
-def measure(short: bool = True, **step) -> dict:
+def measure_errors(short: bool = True, **step) -> dict:
     """Every case's errors and the steady-state departure of every engine, with the worst of each
     kind (``max_fn``, ``max_n``, ``max_steady``) and ``within_budget``."""
     res = {c.name: case_error(c, **step) for c in cases(short)}

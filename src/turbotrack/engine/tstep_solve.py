@@ -17,7 +17,7 @@ import math
 
 import numba
 
-from .solver import _lu_solve, _residuals, clipped_step, jacobians, newton_iterate
+from .solver import _lu_solve, _residuals, clipped_step, newton_jacobians, newton_iterate
 
 _jit = numba.njit(cache=True)
 
@@ -211,7 +211,7 @@ def refresh(
     flags,
 ):
     """J, G and K by forward differences at z (residual r, torques tc there)."""
-    nev = jacobians(
+    nev = newton_jacobians(
         z,
         r,
         x,

@@ -28,15 +28,13 @@ from .kernels import est_step, guard, screen
 from .kernels import model_outputs as kernel_model_outputs
 from .laws import compile_law
 from .tuners import Tuners
+from .layout import GROSS  # noqa: F401 - re-exported; one definition, in estimation/layout.py
 from ..health import DEFAULT_TUNERS  # the paper's, in its order (one definition, in health.py)
 from ..plugins import PluginError, load_class
 from ..control.baseline import control_signals
 
 
-GROSS = L.GROSS  # an innovation beyond GROSS * diverge_limit stops the filter at once
-
-
-def engine_inputs(engine) -> tuple:
+def estimator_inputs(engine) -> tuple:
     """The actuators an estimator's inputs u are (in order)."""
     return engine.arch.actuator_names
 
@@ -295,7 +293,7 @@ class TrackingFilter(ABC):
         self._G = None
         self._work = (np.zeros(L.INFO.width), np.zeros(m), np.zeros(m))
         self._events = (np.zeros((m, L.FAULT_EVENT.width)), np.zeros(1))
-        self._redesign_req = np.zeros((1, L.REDESIGN.u + len(engine_inputs(self.engine))))
+        self._redesign_req = np.zeros((1, L.REDESIGN.u + len(estimator_inputs(self.engine))))
         self._fct, self._fct_key = np.zeros((1, 9)), None
         self._bind()
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .run_metrics import STARTUP_S, estimator_names, thrust_error
+from .run_metrics import STARTUP_S, results_estimators, thrust_error
 
 
 def _lab(res, n):
@@ -26,7 +26,7 @@ def draw_pla(res, ax):
 def draw_thrust(res, ax):
     t = res["t"]
     ax.plot(t, res["Fn"] / 1e3, label="true Fn")
-    for name in estimator_names(res):
+    for name in results_estimators(res):
         ax.plot(t, res[f"Fn_{name}"] / 1e3, ":", label=f"{name} estimate")
     if "Fn_demand" in res.signals and np.isfinite(res["Fn_demand"]).any():
         ax.plot(t, res["Fn_demand"] / 1e3, "--", label="demand")
@@ -37,7 +37,7 @@ def draw_thrust(res, ax):
 def draw_error(res, ax):
     """Each estimator's relative thrust error [%], the start-up shaded."""
     t = res["t"]
-    for name in estimator_names(res):
+    for name in results_estimators(res):
         ax.plot(t, thrust_error(res, name), label=f"{name} error")
     ax.axhline(0.0, color="0.5", lw=0.6, label="_zero")
     if res.n:
@@ -101,7 +101,7 @@ def draw_health(res, ax):
 
 def draw_tuners(res, ax):
     """Each filter's tuner estimates [%] (what the filter believes the health is)."""
-    for name in estimator_names(res):
+    for name in results_estimators(res):
         for n, sg in res.signals.items():
             if n.startswith(f"{name}_") and sg.description.startswith(f"{name} tuner estimate"):
                 ax.plot(res["t"], 100 * res[n], lw=0.8, label=n)

@@ -21,7 +21,7 @@ STARTUP_S = 1.0
 METRICS = ("steady_pct", "peak_pct", "peak_t_s", "rms_pct", "steady_window_s")
 
 
-def estimator_names(res) -> list[str]:
+def results_estimators(res) -> list[str]:
     """The estimators whose thrust estimate the run holds (``Fn_<name>`` columns)."""
     return [
         n[3:]
@@ -64,7 +64,7 @@ def thrust_errors(res, startup_s: float = STARTUP_S) -> dict:
     k_steady = k0 + (res.n - k0) // 2
     k_steady = min(k_steady, res.n - 1)
     out = {}
-    for name in estimator_names(res):
+    for name in results_estimators(res):
         e = thrust_error(res, name)
         ea = e[after & np.isfinite(e)]
         if ea.size == 0:
@@ -95,4 +95,4 @@ def format_thrust_errors(errors: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["thrust_error", "thrust_errors", "format_thrust_errors", "estimator_names"]
+__all__ = ["thrust_error", "thrust_errors", "format_thrust_errors", "results_estimators"]

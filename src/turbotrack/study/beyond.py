@@ -38,7 +38,7 @@ from ..atmosphere import flight_condition
 from ..engine.definition import load_engine
 from ..engine.effects import EFFECTS
 from ..engine.model import EngineModel
-from ..errors import InputError, TurbotrackError
+from ..errors import InputError, Interrupted, TurbotrackError
 from ..simulation.scenario import retarget
 from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.files import output_folder, save_and_close, write_csv, write_text
@@ -423,6 +423,8 @@ def _run_scenario_obj(sc, engine, batch=True):
             sc = retarget(sc, real)
         return run_scenario(sc, real, onboard=onboard), None
     except SimulationError as exc:
+        if isinstance(exc.cause, Interrupted):  # SIGINT/SIGTERM ends the study, not one run
+            raise exc.cause from None
         return exc.results, str(exc)
     except TurbotrackError as exc:
         return None, str(exc)

@@ -12,8 +12,10 @@ import math
 
 import numpy as np
 
+from ..simulation.run_metrics import STARTUP_S  # one definition: the first 1 s of start-up
+
 STEADY_WINDOW_S = 1.0  # steady-state error: mean over the last 1 s before the next event
-STARTUP_S = 1.0  # peak error: ignore the first 1 s of filter start-up
+
 SETTLING_BAND_PCT = 0.02  # settling time: |e - final| stays within 0.02 %
 
 _EPS = 1e-9
