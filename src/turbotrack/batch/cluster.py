@@ -21,6 +21,7 @@ local cluster listens on 127.0.0.1 only, its dashboard too.
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import signal
@@ -269,12 +270,21 @@ def optional_client(workers: int, scheduler: str | None = None, tls: TLSFiles | 
 def interrupt_on_sigterm():
     """Within the block, SIGTERM interrupts like SIGINT (a KeyboardInterrupt in the main
     thread). A signal that arrives inside a finalizer (``__del__``, where Python would print the
-    exception and drop it) is sent again a moment later, outside it."""
+    exception and drop it) or a gc callback is sent again a moment later, outside it."""
+
+    def _dropping(code) -> bool:
+        # Python prints and drops an exception raised in a finalizer or in a gc callback (Dask's
+        # GC diagnosis is one)
+        if code.co_name == "__del__":
+            return True
+        return any(
+            getattr(getattr(cb, "__func__", cb), "__code__", None) is code for cb in gc.callbacks
+        )
 
     def handler(signum, frame):
         f = frame
         while f is not None:
-            if f.f_code.co_name == "__del__":
+            if _dropping(f.f_code):
                 import threading
 
                 threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
