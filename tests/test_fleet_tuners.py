@@ -146,6 +146,7 @@ def test_calibrated_std_covers_95_percent_on_a_gaussian_toy(engine, design, kind
     assert 0.93 <= cover <= 0.97
     # the error's moments are the calibration's: its mean (the fleet's mean wear) and RMS
     parts = f.std_parts
+    assert parts["model_form"] == 0.0  # the toy's model is its engine: no model-form term
     assert np.mean(err) == pytest.approx(parts["mean"], abs=0.05 * parts["rms"])
     assert np.sqrt(np.mean(err**2)) == pytest.approx(parts["rms"], rel=0.05)
 
@@ -186,8 +187,8 @@ def test_optimal_filters_in_both_loops_with_a_std():
 
 
 def test_bad_settings_name_the_field():
-    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.thrust_std .*fleet, design"):
-        _run([{"kind": "KTF", "thrust_std": "prior"}], "python", 0.1)
+    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.thrust_std .*fleet, design, prior"):
+        _run([{"kind": "KTF", "thrust_std": "posterior"}], "python", 0.1)
     with pytest.raises(ScenarioError, match=r"estimators\[0\]\.map_shape .*local, ignore"):
         _run([{"kind": "CTF-opt", "map_shape": "edge"}], "python", 0.1)
     with pytest.raises(ScenarioError, match="is for the KTF and the CTF"):

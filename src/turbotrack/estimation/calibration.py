@@ -27,19 +27,40 @@ over-cover, 97 % for the paper's KTF).
 
 Both are computed once, at the filter's ``start`` operating point (the run's initial condition:
 one linearization of the onboard model over every health parameter there), and compiled as the
-constant relative std ``fn_std_rel`` (the per-sample step reports |F| x it). What neither part
-holds: transients (the filters lag a throttle step) and the onboard model's own form errors
-beyond the prior's map-shape term.
+constant relative std ``fn_std_rel`` (the per-sample step reports |F| x it).
+
+What neither part holds is **model form**: the onboard model is not the real engine beyond the
+prior's unknowns (heat soak the informed model lacks, the map shape beyond its local linear
+term, the nonlinearity over the fleet's health spread, the filter still converging from its
+healthy start in a short run, transients). That part is measured, not derived: a third,
+independent, zero-mean term of std ``s_mf``, so that the std reported is
+``sqrt(s95^2 + s_mf^2)`` (s95 the prior's interval std). ``s_mf`` is data
+(``estimation/data/model_form.toml``, :func:`model_form_table`), fitted on the benchmark's
+``dev`` split (never ``test``: :mod:`.model_form`) as the smallest std that makes the 95 %
+interval cover 95 % of the dev runs' samples after the start-up, per estimator kind, sensor
+set, onboard fidelity and flight regime, with its provenance (split, seed, engines, cases).
+It is looked up by the onboard model's fidelity (:func:`onboard_fidelity`): an onboard model that
+leaves nothing of its definition out (the ideal setting, the linear toy) has no model-form
+error and gets 0; a fidelity, kind or sensor set the table does not hold gets 0 too, and says
+so (``std_parts["model_form_source"]``). ``thrust_std = "prior"`` leaves the term out.
 """
 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
+from ..errors import ScenarioError
 from .design import ctf_discrete_closed_loop, zoh
+from .learned_kernel import Z95  # the 97.5 % normal quantile, defined once
+
+MODEL_FORM_FILE = "model_form.toml"  # the packaged model-form table (estimation/data)
+MODEL_FORM_FORMAT = "turbotrack-model-form-1"
 
 
 def _stationary_var(Acl, B, c, noise_var) -> float:
@@ -127,8 +148,8 @@ def interval_std(mean: float, var: float, level: float = 0.95) -> float:
         return math.nan
     sd = sqrt(max(var, 0.0))
     if mean == 0.0 or sd == 0.0:
-        return sd if mean == 0.0 else abs(mean) / 1.959963984540054
-    z = 1.959963984540054
+        return sd if mean == 0.0 else abs(mean) / Z95
+    z = Z95
 
     def cover(s):
         lo, hi = (-z * s - mean) / sd, (z * s - mean) / sd
@@ -141,19 +162,168 @@ def interval_std(mean: float, var: float, level: float = 0.95) -> float:
     return 0.5 * (a + b)
 
 
-def thrust_std(design, T, G, noise_var) -> tuple:
-    """(the calibrated relative std, its parts {mean, steady, noise, rms}): the error over the
-    fleet is N(mean, steady^2 + noise^2) (normalized thrust), reported as :func:`interval_std`
-    (so that F +- 1.96 std covers 95 % of it); ``rms`` its root mean square."""
+def thrust_std(design, T, G, noise_var, model_form_std: float = 0.0) -> tuple:
+    """(the calibrated relative std, its parts {mean, steady, noise, rms, prior95, model_form}):
+    the error over the fleet is N(mean, steady^2 + noise^2) (normalized thrust), reported as
+    :func:`interval_std` (so that F +- 1.96 std covers 95 % of it: ``prior95``), combined in
+    quadrature with the measured model-form std (:func:`model_form_std`); ``rms`` the prior
+    part's root mean square."""
     mu, var = steady_moments(design, T, G)
     tot = var + noise_var
+    s95 = interval_std(mu, tot)
+    mf = float(model_form_std)
     parts = {
         "mean": mu,
         "steady": float(np.sqrt(var)),
         "noise": float(np.sqrt(noise_var)),
         "rms": float(np.sqrt(mu * mu + tot)),
+        "prior95": s95,
+        "model_form": mf,
     }
-    return interval_std(mu, tot), parts
+    return (float(np.hypot(s95, mf)) if mf > 0.0 else s95), parts
+
+
+# -- the model-form term: data measured on the dev split (see the module docstring) ----------
+
+
+def onboard_fidelity(engine) -> str | None:
+    """The onboard fidelity level (:data:`~turbotrack.engine.effects.FIDELITY`) of ``engine``
+    (an :class:`~turbotrack.engine.model.EngineModel`): the level whose left-out effects are the
+    ones this model leaves out of its definition's; None where it leaves none out (the model is
+    its definition: no model-form error), ``"custom"`` for another selection."""
+    from ..engine.effects import FIDELITY
+
+    arch = engine.arch
+    configured = set(arch.configured)
+    left = configured - set(arch.effects)
+    if not left:
+        return None
+    for level, off in FIDELITY.items():
+        if left == configured & set(off):
+            return level
+    return "custom"
+
+
+def _num(v, where, lo=-math.inf, hi=math.inf):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+        raise ScenarioError(f"{where} = {v!r} must be a number in [{lo}, {hi}]")
+    return float(v)
+
+
+def check_model_form_table(doc: dict, src: str) -> dict:
+    """Check a model-form table (the TOML document): ``format``, ``[provenance]`` (split dev or
+    train, seed, engines, cases, onboard), ``[[entries]]`` each with ``definition``,
+    ``onboard``, ``kind``, ``sensors`` and ``[[entries.regimes]]`` (``name``, ``std_pct`` in
+    [0, 5], ``bounds``: {start-point attribute: [lo, hi]}). Returns it."""
+    if not isinstance(doc, dict) or doc.get("format") != MODEL_FORM_FORMAT:
+        raise ScenarioError(f"{src}: format must be {MODEL_FORM_FORMAT!r}")
+    prov = doc.get("provenance")
+    if not isinstance(prov, dict) or prov.get("split") not in ("train", "dev"):
+        raise ScenarioError(
+            f"{src}: [provenance] split must be 'train' or 'dev' (never the test split)"
+        )
+    for k in ("seed", "engines"):
+        _num(prov.get(k), f"{src}: [provenance] {k}", 0)
+    entries = doc.get("entries")
+    if not isinstance(entries, list) or not entries:
+        raise ScenarioError(f"{src}: [[entries]] must be a non-empty list")
+    for i, e in enumerate(entries):
+        w = f"{src}: entries[{i}]"
+        for k in ("definition", "onboard", "kind"):
+            if not isinstance(e.get(k), str) or not e[k]:
+                raise ScenarioError(f"{w}.{k} must be a non-empty string")
+        if not isinstance(e.get("sensors"), list) or not all(
+            isinstance(s, str) for s in e["sensors"]
+        ):
+            raise ScenarioError(f"{w}.sensors must be a list of sensor names")
+        regs = e.get("regimes")
+        if not isinstance(regs, list) or not regs:
+            raise ScenarioError(f"{w}.regimes must be a non-empty list")
+        for j, r in enumerate(regs):
+            wr = f"{w}.regimes[{j}]"
+            _num(r.get("std_pct"), f"{wr}.std_pct", 0.0, 5.0)
+            b = r.get("bounds", {})
+            if not isinstance(b, dict):
+                raise ScenarioError(f"{wr}.bounds must be a table of [lo, hi]")
+            for name, v in b.items():
+                if not (isinstance(v, list) and len(v) == 2):
+                    raise ScenarioError(f"{wr}.bounds.{name} must be [lo, hi]")
+                lo, hi = (_num(x, f"{wr}.bounds.{name}") for x in v)
+                if not lo <= hi:
+                    raise ScenarioError(f"{wr}.bounds.{name} = {v!r}: need lo <= hi")
+    return doc
+
+
+@lru_cache(maxsize=8)
+def _load_table(path: str | None) -> dict:
+    import tomllib
+
+    if path is None:
+        res = resources.files("turbotrack.estimation").joinpath("data", MODEL_FORM_FILE)
+        if not res.is_file():
+            return {}
+        text, src = res.read_text(encoding="utf-8"), f"estimation/data/{MODEL_FORM_FILE}"
+    else:
+        text, src = Path(path).read_text(encoding="utf-8"), str(path)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{src}: not a valid TOML file ({exc})") from None
+    return check_model_form_table(doc, src)
+
+
+def model_form_table(path=None) -> dict:
+    """The model-form table (``path``, or the packaged one; {} where none is packaged)."""
+    return _load_table(None if path is None else str(path))
+
+
+def model_form_std(engine, kind: str, sensors, point, table=None) -> tuple:
+    """(relative std, source) of the model-form term for the filter ``kind`` on the onboard
+    model ``engine`` with ``sensors``, started at ``point``: the table's entry of the engine's
+    definition (its file's name: ``reference-real``), fidelity (:func:`onboard_fidelity`),
+    kind and sensors, its first regime whose bounds hold ``point`` (the largest regime's std
+    where none does: outside the measured envelope the term is not smaller than inside it).
+    (0.0, why) where no entry applies."""
+    level = onboard_fidelity(engine)
+    if level is None:
+        return 0.0, "none: the onboard model is its definition (no model-form error)"
+    tab = model_form_table() if table is None else table
+    name = Path(engine.definition.source).stem  # the packaged definition's name
+    for e in tab.get("entries", ()):
+        if (e["definition"], e["onboard"], e["kind"]) == (name, level, kind) and tuple(
+            e["sensors"]
+        ) == tuple(sensors):
+            for r in e["regimes"]:
+                if all(lo <= float(getattr(point, a)) <= hi for a, (lo, hi) in r["bounds"].items()):
+                    return r["std_pct"] / 100.0, f"{name}/{level}/{kind}: {r['name']}"
+            big = max(e["regimes"], key=lambda r: r["std_pct"])
+            return big["std_pct"] / 100.0, f"{name}/{level}/{kind}: outside, {big['name']}"
+    return 0.0, f"not measured for {name}/{level}/{kind} on {','.join(sensors)}"
+
+
+def fit_model_form_std(err, std, level: float = 0.95) -> float:
+    """The smallest s >= 0 with which the intervals +- z sqrt(std^2 + s^2) (z the normal
+    quantile of ``level``) cover ``level`` of the errors ``err`` (relative, any shape; ``std``
+    the prior's interval stds of the same samples): 0 where they already do (bisection)."""
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + level / 2.0))
+    e, s = np.abs(np.ravel(err)), np.ravel(np.broadcast_to(std, np.shape(err)))
+    ok = np.isfinite(e) & np.isfinite(s)
+    e, s = e[ok], s[ok]
+    if e.size == 0:
+        raise ScenarioError("fit_model_form_std: no finite samples")
+
+    def cover(x):
+        return float(np.mean(e <= z * np.sqrt(s * s + x * x)))
+
+    if cover(0.0) >= level:
+        return 0.0
+    lo, hi = 0.0, float(np.max(e)) / z + 1e-12
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cover(mid) < level else (lo, mid)
+    return hi
 
 
 __all__ = [
@@ -163,4 +333,9 @@ __all__ = [
     "steady_moments",
     "interval_std",
     "thrust_std",
+    "onboard_fidelity",
+    "model_form_table",
+    "check_model_form_table",
+    "model_form_std",
+    "fit_model_form_std",
 ]

@@ -25,7 +25,8 @@ Its thrust standard deviation (``Fn_std_<name>``; ``thrust_std = "fleet"``, the 
 has no covariance, but settled it is a linear estimator like the KTF (its integral action nulls
 the errors its tuners can explain: ``S e = 0``), so its error under the fleet prior is known in
 the same way, the steady part at the operating point's own gains plus its closed loop's response
-to the sensor noise (:mod:`turbotrack.estimation.calibration`). ``"none"``: NaN (release 0.3's).
+to the sensor noise (:mod:`turbotrack.estimation.calibration`), and the model-form term measured
+on the benchmark's dev split; ``"prior"``: without that term; ``"none"``: NaN (release 0.3's).
 The untuned :class:`~turbotrack.estimation.open_model.OpenModel` reports none.
 
 ``kind = "CTF-opt"`` (:class:`OptimalCTF`): the same filter with the optimal tuners of the fleet
@@ -54,7 +55,7 @@ DEFAULT_QX = 1.0e-6
 #: speed (slowest time constant 0.48 s against 0.54 s, fastest pole 43 rad/s, reference engine)
 OPT_QE = DEFAULT_QE / 16.0
 #: the CTF's thrust std: from the fleet prior (calibrated) or none (NaN)
-CTF_THRUST_STD = ("fleet", "none")
+CTF_THRUST_STD = ("fleet", "none", "prior")
 
 
 class CTFCore:
@@ -145,7 +146,7 @@ class ControllerTrackingFilter(TrackingFilter):
     per sensor] each sensor's steady error standard deviation, the weights of the integral
     action with more sensors than tuners (default: the fleet prior's bias of the sensor's class,
     :func:`~turbotrack.benchmark.sensor_suites.sensor_error_std`; see
-    :func:`weighted_error_projection`), ``thrust_std`` "fleet" | "none" and ``prior`` (the
+    :func:`weighted_error_projection`), ``thrust_std`` "fleet" | "prior" | "none" and ``prior`` (the
     fleet prior of the calibrated std: a dict, a path or None, the packaged one; see the module
     docstring).
     """
@@ -245,7 +246,9 @@ class ControllerTrackingFilter(TrackingFilter):
 
         untuned = isinstance(gains, (int, float)) and gains == 0
         self.thrust_std_source = "none" if untuned else thrust_std
-        self._std_rel = self._calibrated_std(prior) if self.thrust_std_source == "fleet" else 0.0
+        self._std_rel = (
+            self._calibrated_std(prior) if self.thrust_std_source in ("fleet", "prior") else 0.0
+        )
 
         c = self.core
         internal = c.state == "internal"
@@ -293,7 +296,14 @@ class ControllerTrackingFilter(TrackingFilter):
         noise = calibration.ctf_noise_variance(
             self.linear_model, self.core.Ke, self.core.Kx, S, d.noise, self.dt
         )
-        rel, self.std_parts = calibration.thrust_std(d, T, G, noise)
+        if self.thrust_std_source == "prior":
+            mf, src = 0.0, "left out (thrust_std = prior)"
+        else:
+            mf, src = calibration.model_form_std(
+                self.engine, self.kind, self.sensor_names, self.start
+            )
+        rel, self.std_parts = calibration.thrust_std(d, T, G, noise, mf)
+        self.std_parts["model_form_source"] = src
         return rel
 
     def thrust_std_rel(self) -> float:

@@ -17,8 +17,9 @@ normalized difference r = (y_engine - y_nominal) / y_nominal. Estimation modes:
 
 Its thrust standard deviation (``Fn_std_<name>``): by default (``thrust_std = "fleet"``) the
 calibrated one of :mod:`turbotrack.estimation.calibration` (the steady error of its tuners under the
-fleet prior plus its response to the sensor noise); ``"design"``: that of its design covariance,
-sqrt(cz P cz') from Q and R (release 0.3's, not calibrated).
+fleet prior plus its response to the sensor noise, and the model-form term measured on the
+benchmark's dev split); ``"prior"``: without the model-form term; ``"design"``: that of its
+design covariance, sqrt(cz P cz') from Q and R (release 0.3's, not calibrated).
 
 ``kind = "KTF-opt"`` (:class:`OptimalKTF`): the same filter with the optimal tuners of the fleet
 prior (:func:`~turbotrack.estimation.tuners.fleet_optimal_tuners`) designed at its ``point``.
@@ -40,7 +41,7 @@ from ..errors import EstimatorError, InputError
 PAPER_Q = 0.002**2
 PAPER_R = 0.002**2
 #: where the KTF's thrust std comes from: the fleet prior (calibrated) or its design covariance
-KTF_THRUST_STD = ("fleet", "design")
+KTF_THRUST_STD = ("fleet", "design", "prior")
 
 
 class KTFCore:
@@ -194,7 +195,7 @@ class KalmanTrackingFilter(TrackingFilter):
             else None
         )
         self.thrust_std_source = thrust_std
-        self._std_rel = self._calibrated_std(prior) if thrust_std == "fleet" else None
+        self._std_rel = self._calibrated_std(prior) if thrust_std in ("fleet", "prior") else None
 
         c = self.core
         na = c.Abar.shape[0]
@@ -244,8 +245,17 @@ class KalmanTrackingFilter(TrackingFilter):
             self.core, self.linear_model, d.noise, self.dt, self.mode
         )
         G = calibration.ktf_steady_gain(self.core)
-        rel, self.std_parts = calibration.thrust_std(d, self.tuner_set.matrix, G, noise)
+        mf, src = self._model_form()
+        rel, self.std_parts = calibration.thrust_std(d, self.tuner_set.matrix, G, noise, mf)
+        self.std_parts["model_form_source"] = src
         return rel
+
+    def _model_form(self) -> tuple:
+        """(std, source) of the measured model-form term (:func:`.calibration.model_form_std`;
+        none with ``thrust_std = "prior"``)."""
+        if self.thrust_std_source == "prior":
+            return 0.0, "left out (thrust_std = prior)"
+        return calibration.model_form_std(self.engine, self.kind, self.sensor_names, self.start)
 
     def thrust_std_rel(self) -> float:
         """The calibrated relative thrust std (``thrust_std = "fleet"``) or the design

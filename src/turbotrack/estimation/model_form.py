@@ -1,0 +1,209 @@
+"""Measuring the model-form term of the calibrated thrust std (:mod:`.calibration`) on the
+benchmark's ``dev`` split (or ``train``; never ``test``).
+
+:func:`measure` runs the ``fleet`` suite's cases on engines 0..N-1 of the split, as the
+benchmark runs them (the fleet's real engine, the onboard model of the fidelity asked, the
+sensor suite, every filter of ``kinds`` side by side, each with ``thrust_std = "prior"``: the
+prior's calibrated std without the model-form term), and keeps per run the relative thrust
+error of each filter and its prior std at every sample from the start-up on (the samples the
+benchmark's coverage counts). :func:`fit` then gives, per filter and flight regime (a group of
+the cases, named by the bounds of their start points), the smallest model-form std
+:func:`.calibration.fit_model_form_std` with which the 95 % intervals cover 95 % of those
+samples, and :func:`table_toml` writes the table (with its provenance: split, seed, engines,
+cases, onboard, sensors) that :func:`.calibration.model_form_std` reads.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .calibration import MODEL_FORM_FORMAT, fit_model_form_std
+
+#: the filters whose calibrated std has the term
+KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt")
+
+
+def measure(
+    engines: int,
+    *,
+    split: str = "dev",
+    seed: int | None = None,
+    sensors: str = "paper",
+    onboard: str = "informed",
+    kinds=KINDS,
+    progress=None,
+) -> dict:
+    """The runs of the fleet suite on engines 0..engines-1 of ``split`` (dev or train):
+    {"runs": [{"case", "engine", "alt_m", "mach", "err": {kind: [n]}, "std": {kind: [n]}}],
+    "spec": {...}, "sensors": (...)}; a run a filter diverged in is left out for that filter."""
+    from ..benchmark.draw import draw_engine
+    from ..benchmark.evaluate import SENSOR_SUITES, sensor_names
+    from ..benchmark.prior import load_prior
+    from ..benchmark.runs import _design_configs, _models, fleet_scenario
+    from ..benchmark.splits import DEFAULT_SEED, check_split
+    from ..benchmark.suites import suite_cases
+    from ..engine.effects import FIDELITY
+    from ..simulation.run_metrics import STARTUP_S
+    from ..simulation.runner import SimulationError, run_scenario
+
+    seed = DEFAULT_SEED if seed is None else seed
+    if split not in ("dev", "train"):
+        raise ScenarioError(
+            f"split = {split!r}: the model-form term is measured on the dev or train split "
+            "(never test)"
+        )
+    check_split(split, seed, engines)
+    if sensors not in SENSOR_SUITES:
+        raise ScenarioError(f"sensors = {sensors!r} must be one of {', '.join(SENSOR_SUITES)}")
+    if onboard not in FIDELITY:
+        raise ScenarioError(f"onboard = {onboard!r} must be one of {', '.join(FIDELITY)}")
+    tables = [{"kind": k, "name": k, "thrust_std": "prior"} for k in kinds]
+    if sensors != "paper":
+        tables = [dict(t, sensors=sensors) for t in tables]
+    prior = load_prior()
+    sens = sensor_names(sensors)
+    cases = suite_cases("fleet")
+    runs, t0 = [], time.perf_counter()
+    total, done = len(cases) * engines, 0
+    for case in cases:
+        real, onb = _models(case, onboard)
+        names = real.arch.health_names
+        for i in range(engines):
+            draw = draw_engine(prior, split, seed, i, names)
+            sc = fleet_scenario(case, draw, sens, tables, real, prior)
+            ests = list(_design_configs(sc.estimators, onb))
+            res = None
+            while ests:
+                try:
+                    res = run_scenario(sc.with_changes(estimators=tuple(ests)), real, onboard=onb)
+                    break
+                except SimulationError as exc:  # a diverged filter: the run again without it
+                    bad = getattr(getattr(exc, "cause", None), "estimator", None)
+                    if bad not in {e.name for e in ests}:
+                        raise
+                    ests = [e for e in ests if e.name != bad]
+            done += 1
+            if res is None:
+                continue
+            t, F = res["t"], res["Fn"]
+            m = t >= STARTUP_S - 1e-9
+            run = {
+                "case": case.id,
+                "engine": i,
+                "alt_m": _first(case.profiles.get("alt_m", 0.0)),
+                "mach": _first(case.profiles.get("mach", 0.0)),
+                "err": {},
+                "std": {},
+            }
+            for e in ests:
+                run["err"][e.name] = (res["Fn_" + e.name][m] - F[m]) / F[m]
+                run["std"][e.name] = res["Fn_std_" + e.name][m] / np.abs(F[m])
+            runs.append(run)
+            if progress is not None:
+                progress(done, total)
+    spec = {
+        "split": split,
+        "seed": seed,
+        "engines": engines,
+        "onboard": onboard,
+        "sensor_suite": sensors,
+        "cases": [c.id for c in cases],
+        "real_engine": "reference-real",
+        "measure_s": round(time.perf_counter() - t0, 1),
+    }
+    return {"runs": runs, "spec": spec, "sensors": tuple(sens), "kinds": tuple(kinds)}
+
+
+def _first(v) -> float:
+    return float(v[0][1]) if isinstance(v, list) else float(v)
+
+
+def fit(data: dict, regimes: dict, exclude=()) -> list:
+    """The table's entries of the measured ``data`` (:func:`measure`): per kind, per regime of
+    ``regimes`` ({name: {"cases": [...], "bounds": {attribute: [lo, hi]}}}, the cases pooled,
+    every case in exactly one regime or in ``exclude``: cases a std fixed at the start point
+    cannot tell, e.g. a throttle transient that starts from a sea-level hold) the model-form
+    std [%] and the coverage before/after."""
+    cases = {r["case"] for r in data["runs"]}
+    named = [c for g in regimes.values() for c in g["cases"]] + list(exclude)
+    if sorted(named) != sorted(cases):
+        raise ScenarioError(
+            f"regimes: name each measured case once, in a regime or excluded ({sorted(cases)})"
+        )
+    entries = []
+    for k in data["kinds"]:
+        regs = []
+        for name, g in regimes.items():
+            rr = [r for r in data["runs"] if r["case"] in g["cases"] and k in r["err"]]
+            if not rr:
+                continue
+            e = np.concatenate([r["err"][k] for r in rr])
+            s = np.concatenate([r["std"][k] for r in rr])
+            mf = fit_model_form_std(e, s)
+            regs.append(
+                {
+                    "name": name,
+                    "cases": list(g["cases"]),
+                    "bounds": g["bounds"],
+                    "std_pct": round(100.0 * mf, 4),
+                    "runs": len(rr),
+                    "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
+                    "coverage": round(
+                        float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4
+                    ),
+                }
+            )
+        entries.append(
+            {
+                "definition": data["spec"]["real_engine"],
+                "onboard": data["spec"]["onboard"],
+                "kind": k,
+                "sensors": list(data["sensors"]),
+                "regimes": regs,
+            }
+        )
+    return entries
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ScenarioError(f"table: a non-finite number {v!r}")
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise ScenarioError(f"table: cannot write {type(v).__name__}")
+
+
+def table_toml(provenance: list, entries: list, header: str = "") -> str:
+    """The model-form table as TOML text (:func:`.calibration.check_model_form_table`):
+    ``provenance`` one dict per measurement (the first is the table's ``[provenance]``, the
+    others kept as ``[[measurements]]``)."""
+    out = [f"# {line}" for line in header.splitlines()] + [
+        f"format = {_toml_value(MODEL_FORM_FORMAT)}",
+        "",
+    ]
+    first = provenance[0]
+    out.append("[provenance]")
+    out += [f"{k} = {_toml_value(v)}" for k, v in first.items()]
+    for p in provenance:
+        out += ["", "[[measurements]]"] + [f"{k} = {_toml_value(v)}" for k, v in p.items()]
+    for e in entries:
+        out += ["", "[[entries]]"]
+        out += [f"{k} = {_toml_value(v)}" for k, v in e.items() if k != "regimes"]
+        for r in e["regimes"]:
+            out += ["", "[[entries.regimes]]"] + [f"{k} = {_toml_value(v)}" for k, v in r.items()]
+    return "\n".join(out) + "\n"
+
+
+__all__ = ["measure", "fit", "table_toml", "KINDS"]
