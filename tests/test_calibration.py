@@ -142,3 +142,37 @@ def test_an_informed_filter_carries_the_term_and_the_ideal_one_none():
     assert f.thrust_std_rel() == pytest.approx(np.hypot(g.thrust_std_rel(), mf), rel=1e-12)
     ideal = make_estimator("CTF-opt", EngineModel(load_engine("reference")), None)
     assert ideal.std_parts["model_form"] == 0.0
+
+
+def test_build_fits_each_regime_of_a_synthetic_measurement():
+    """A measurement whose errors have a known model-form std per regime (the pla_transient
+    case measured, not fitted): the table built holds it, with its provenance."""
+    import tomllib
+
+    rng = np.random.default_rng(5)
+    true = {"part power": 0.01, "sea level": 0.002, "altitude": 0.004}
+    runs = []
+    for name, g in model_form.REGIMES.items():
+        for c in g["cases"]:
+            for i in range(40):
+                s = np.full(50, 0.003)
+                e = np.full(50, rng.standard_normal() * np.sqrt(0.003**2 + true[name] ** 2))
+                runs.append({"case": c, "engine": i, "err": {"CTF": e}, "std": {"CTF": s}})
+    runs.append(
+        {
+            "case": "pla_transient",
+            "engine": 0,
+            "err": {"CTF": np.ones(5)},
+            "std": {"CTF": np.ones(5)},
+        }
+    )
+    spec = {"split": "dev", "seed": 2026, "engines": 40, "onboard": "informed"}
+    spec["real_engine"] = "reference-real"
+    d = {"runs": runs, "kinds": ("CTF",), "sensors": ("N1", "N2", "P3", "T5"), "spec": spec}
+    t = C.check_model_form_table(tomllib.loads(model_form.build([d])), "built")
+    assert t["provenance"]["not_fitted"] == ["pla_transient"]
+    got = {r["name"]: r["std_pct"] / 100 for r in t["entries"][0]["regimes"]}
+    for name, v in true.items():
+        assert got[name] == pytest.approx(v, rel=0.35), name
+    with pytest.raises(ScenarioError, match="name each measured case once"):
+        model_form.fit(d, model_form.REGIMES, exclude=())

@@ -25,6 +25,34 @@ from .calibration import MODEL_FORM_FORMAT, fit_model_form_std
 
 #: the filters whose calibrated std has the term
 KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt")
+#: the flight regimes of the packaged table: the fleet suite's cases pooled by what the start
+#: point tells (bounds on its attributes: altitude, the fan's corrected speed, 1 at design)
+REGIMES = {
+    "part power": {"cases": ["descent_6km"], "bounds": {"fan_Nc": [0.0, 0.85]}},
+    "sea level": {
+        "cases": ["sl_hot_day", "sl_takeoff"],
+        "bounds": {"alt_m": [-1000.0, 1000.0], "fan_Nc": [0.85, 2.0]},
+    },
+    "altitude": {
+        "cases": [
+            "climb_4km",
+            "cruise_8km",
+            "cruise_11km",
+            "super_12km",
+            "mach_sweep",
+            "alt_sweep",
+        ],
+        "bounds": {"alt_m": [1000.0, 20000.0], "fan_Nc": [0.85, 2.0]},
+    },
+}
+#: measured, not fitted: a throttle transient from a sea-level hold (a std fixed at the start
+#: point cannot tell it from the hold)
+EXCLUDE = ("pla_transient",)
+HEADER = (
+    "The model-form term of the calibrated thrust std (turbotrack.estimation.calibration):\n"
+    "std_pct per filter kind, sensor set, onboard fidelity and flight regime, measured on the\n"
+    "benchmark's dev split (never test): turbotrack.estimation.model_form.measure, build."
+)
 
 
 def measure(
@@ -206,4 +234,30 @@ def table_toml(provenance: list, entries: list, header: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
-__all__ = ["measure", "fit", "table_toml", "KINDS"]
+def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER) -> str:
+    """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure`'s,
+    e.g. one per sensor suite): :func:`fit` of each with ``regimes`` (default
+    :data:`REGIMES`), each measurement's spec as its provenance."""
+    import tomllib
+
+    from .calibration import check_model_form_table
+
+    regimes = REGIMES if regimes is None else regimes
+    prov, entries = [], []
+    for d in datasets:
+        entries += fit(d, regimes, exclude)
+        prov.append(
+            {
+                **d["spec"],
+                "runs": len(d["runs"]),
+                "not_fitted": list(exclude),
+                "samples": "every sample from STARTUP_S (1 s) on",
+                "thrust_std": "prior (the term left out while measuring)",
+            }
+        )
+    text = table_toml(prov, entries, header)
+    check_model_form_table(tomllib.loads(text), "the table built")
+    return text
+
+
+__all__ = ["measure", "fit", "build", "table_toml", "KINDS", "REGIMES", "EXCLUDE"]
