@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from turbotrack.benchmark import evaluate as E
 from turbotrack.benchmark.leaderboard import SHAPE_KEYS as SHAPE
 from turbotrack.cli import main
 
@@ -88,7 +89,10 @@ def test_a_plugin_scored_by_one_command_and_resume(tmp_path, monkeypatch):
     args += ["--estimator", "CTF", "compiled_filter:CompiledIntegralTracker"]
     args += ["--sensors", "production"]  # the estimators read the production suite
     a, b = tmp_path / "a", tmp_path / "b"
-    assert main(args + ["--out", str(a)]) == 0
+    with monkeypatch.context() as m:  # several runs a task (as in a full split), each its part
+        m.setattr(E, "runs_per_task", lambda missing, workers: 4)
+        assert main(args + ["--out", str(a)]) == 0
+    assert len(list((a / "runs").glob("part-*.parquet"))) == 6
     doc = json.loads((a / "leaderboard.json").read_text())
     assert set(doc["estimators"]) == {"CTF", "CompiledIntegralTracker"}
     plug = doc["estimators"]["CompiledIntegralTracker"]
@@ -101,7 +105,9 @@ def test_a_plugin_scored_by_one_command_and_resume(tmp_path, monkeypatch):
     for p in parts[1::2]:
         p.unlink()
     assert main(args + ["--out", str(b)]) == 2  # finished runs there: needs --resume
-    assert main(args + ["--out", str(b), "--resume"]) == 0
+    with monkeypatch.context() as m:  # the missing runs (not consecutive) in one task
+        m.setattr(E, "runs_per_task", lambda missing, workers: missing)
+        assert main(args + ["--out", str(b), "--resume"]) == 0
     ra = pd.read_csv(a / "runs.csv").drop(columns=["wall_s", "cpu_s"])
     rb = pd.read_csv(b / "runs.csv").drop(columns=["wall_s", "cpu_s"])
     pd.testing.assert_frame_equal(ra, rb)

@@ -15,7 +15,8 @@ from turbotrack.benchmark.prior import load_prior
 from turbotrack.benchmark.suites import FLEET_CONDITIONS, BenchmarkCase
 from turbotrack.benchmark.traces import envelopes, trace_times, traced
 from turbotrack.engine.effects import FIDELITY
-from turbotrack.simulation.scenario import parse_scenario
+from turbotrack.errors import ScenarioError
+from turbotrack.simulation.scenario import parse_engine_tables, parse_scenario
 
 
 @pytest.fixture(scope="module")
@@ -43,14 +44,19 @@ def test_the_shared_design_gives_the_same_run(fleet, monkeypatch):
     real, onb = R._models(case, "informed")
     cfgs = R._design_configs(R._estimator_configs(tables), onb)
     given = {e.name for e in cfgs if "linear_model" in dict(e.options)}
-    assert given == {
-        "KTF",
-        "CTF",
-        "OpenModel",
-    }  # the EKF designs itself (not the same linear model)
+    # the EKF designs itself (not the same linear model); the -opt filters their own tuners'
+    assert given == {"KTF", "CTF", "OpenModel", "KTF-opt", "CTF-opt"}
     lm = dict(cfgs[0].options)["linear_model"]
-    assert all(dict(e.options).get("linear_model", lm) is lm for e in cfgs)  # one for all
-    assert not lm.A.flags.writeable  # shared: read-only
+    paper = [e for e in cfgs if e.kind in R.LINEAR_MODEL_KINDS]
+    assert len(paper) == 3 and all(dict(e.options)["linear_model"] is lm for e in paper)
+    opt = {e.kind: dict(e.options)["linear_model"] for e in cfgs if e.kind in R.OPT_KINDS}
+    assert opt["KTF-opt"] is not lm and opt["KTF-opt"].G.shape[1] == 4  # its 4 optimal tuners
+    assert not any(m.A.flags.writeable for m in [lm, *opt.values()])  # shared: read-only
+    again = R._design_configs(R._estimator_configs(tables), onb)
+    assert all(
+        dict(a.options).get("linear_model") is dict(b.options).get("linear_model")
+        for a, b in zip(cfgs, again)
+    )  # made once per process
     monkeypatch.setattr(R, "_design_configs", lambda ests, onb: tuple(ests))
     own = R.run_benchmark_case(case, draw, base, sensors, tables, False, "informed", pri)
     assert shared["status"] == own["status"] == "ok"
@@ -69,6 +75,11 @@ def test_the_scenario_parsed_once_per_case_equals_a_full_parse(fleet):
             fast = R.fleet_scenario(case, draw, sensors, tables, real, pri)
             d = R.scenario_doc(case, draw, sensors, tables, names, pri)
             assert fast == parse_scenario(d, d["name"]), (case.id, i)
+    d["real_engine"]["shape"] = {}  # what parse_scenario refuses, parse_engine_tables too
+    with pytest.raises(ScenarioError, match="unknown key real_engine.shape"):
+        parse_engine_tables(d, real.arch, case.duration_s, d["name"])
+    with pytest.raises(ScenarioError, match="unknown key real_engine.shape"):
+        parse_scenario(d, d["name"])
 
 
 @pytest.mark.parametrize("onboard", ["informed", "lean"])
@@ -116,3 +127,27 @@ def test_envelopes_of_hand_made_traces():
     np.testing.assert_allclose(e["A"]["p95"], 0.9 * t, atol=1e-12)  # 95 % of 0..20 is 19
     np.testing.assert_allclose(e["A"]["p05"], -0.9 * t, atol=1e-12)
     assert e["B"]["p05"] == e["B"]["p95"] == [1.0] * n
+
+
+def test_runs_per_task():
+    assert E.runs_per_task(10_000, 2) == E.RUNS_PER_TASK  # a full split: the most
+    assert E.runs_per_task(100, 2) == 3  # 16 tasks a worker at least
+    assert E.runs_per_task(6, 2) == E.runs_per_task(0, 2) == 1  # --quick: one run a task
+
+
+def test_the_designs_every_run_repeats_are_remembered_exactly():
+    from turbotrack.estimation import design as D
+
+    A, G = np.array([[-2.0, 0.5], [0.1, -1.0]]), np.array([[0.3], [0.2]])
+    Abar, Cbar = D.ktf_augmented(A, G, np.eye(2), np.array([[0.1], [0.4]]))
+    Q, R = np.eye(3) * 4e-6, np.eye(2) * 4e-6
+    first = D.ktf_gain(Abar, Cbar, Q, R)
+    first[0][0, 0] = 99.0  # a caller's result is its own copy
+    again = D.ktf_gain(Abar, Cbar, Q, R)
+    fresh = D.ktf_gain.__wrapped__(Abar, Cbar, Q, R)
+    assert again[0][0, 0] != 99.0
+    for x, y in zip(again, fresh):
+        assert np.array_equal(x, y)  # bit for bit the function's own result
+    Phi, Gam = D.zoh(A, G, 0.02)
+    assert np.array_equal(Phi, D.zoh.__wrapped__(A, G, 0.02)[0])
+    assert not np.array_equal(D.zoh(A, G, 0.04)[0], Phi)  # another argument, another result

@@ -44,7 +44,7 @@ from ..simulation.files import output_folder
 from .cluster import check_scheduler
 from .cluster import dask_client, interrupt_on_sigterm
 from dask.distributed import as_completed
-from .results import ResultRefused, check_row, plain_task, refusal, unpack
+from .results import MAX_RESULT_BYTES, ResultRefused, check_row, plain_task, refusal, unpack
 from .plain import encode
 from .series import MAX_SERIES_BYTES, SERIES_KEY, SeriesStore, series_keeper
 from ..simulation.files import atomic_path
@@ -380,7 +380,12 @@ def drive_batch(
     the rows carry their run's time series, checked and written before the row. A task that
     fails (its worker lost too often) becomes a failed row from its base row. Returns (ok,
     failed) counts. On any exception (an interrupt, an output error) the outstanding futures
-    are cancelled and it re-raises."""
+    are cancelled and it re-raises.
+
+    A task may run several runs (``base`` a list of base rows, one per run, and its function
+    returning ``{"rows": [row, ...]}`` in that order: :func:`run_several`), which saves the
+    cluster's overhead per task; each row is still checked against its own base and written
+    as its run's own part."""
 
     pending = {}
     ac = as_completed()
@@ -388,9 +393,28 @@ def drive_batch(
 
     def submit(item):
         fn, args, base = item
-        f = client.submit(plain_task, fn, *args, key=f"turbotrack-{key}-{base['run']}", pure=False)
+        first = base[0]["run"] if isinstance(base, list) else base["run"]
+        f = client.submit(plain_task, fn, *args, key=f"turbotrack-{key}-{first}", pure=False)
         pending[f.key] = base
         ac.add(f)
+
+    def results(fut, bases):
+        """[(base, row, exception)] of the task ``fut``'s runs."""
+        many = isinstance(bases, list)
+        limit = MAX_SERIES_BYTES if keep is not None else MAX_RESULT_BYTES
+        try:
+            raw = unpack(fut.result(), limit * len(bases) if many else limit)
+            if not many:
+                return [(bases, raw, None)]
+            rows = raw.get("rows")
+            if set(raw) != {"rows"} or not isinstance(rows, list) or len(rows) != len(bases):
+                raise ResultRefused(f"not the rows of the {len(bases)} runs asked")
+            bad = next((r for r in rows if not isinstance(r, dict)), None)
+            if bad is not None:
+                raise ResultRefused(f"a {type(bad).__name__}, not a row")
+            return list(zip(bases, rows, [None] * len(rows)))
+        except Exception as exc:  # noqa: BLE001 - checked per run below
+            return [(b, None, exc) for b in (bases if many else [bases])]
 
     tasks = iter(tasks)
     for _ in range(window):
@@ -402,37 +426,38 @@ def drive_batch(
     n = n_done0
     try:
         for fut in ac:
-            base = pending.pop(fut.key)
-            row = None
-            try:
-                raw = unpack(fut.result(), MAX_SERIES_BYTES if keep is not None else None)
-                sent = raw.pop(SERIES_KEY, None)
-                row = check_row(raw, base, ds)
-                if keep is not None:
-                    keep(base["run"], sent, row["status"] == "ok")
-            except ResultRefused as exc:
-                refused.append({"run": base["run"], "reason": str(exc)})
-            except Exception as exc:  # noqa: BLE001 - a task that died (worker lost 3 times)
-                why = refusal(exc)
-                if why is not None:
-                    refused.append({"run": base["run"], "reason": why})
+            for base, raw, exc in results(fut, pending.pop(fut.key)):
+                row = None
+                try:
+                    if exc is not None:
+                        raise exc
+                    sent = raw.pop(SERIES_KEY, None)
+                    row = check_row(raw, base, ds)
+                    if keep is not None:
+                        keep(base["run"], sent, row["status"] == "ok")
+                except ResultRefused as exc2:
+                    refused.append({"run": base["run"], "reason": str(exc2)})
+                except Exception as exc2:  # noqa: BLE001 - a task that died (worker lost 3 times)
+                    why = refusal(exc2)
+                    if why is not None:
+                        refused.append({"run": base["run"], "reason": why})
+                    else:
+                        msg = f"task failed: {type(exc2).__name__}: {exc2}"
+                        row = {**base, "status": "failed", "error": msg[:MAX_ERROR_CHARS]}
+                if row is None:
+                    _log.error(
+                        f"run {base['run']}: result refused: {refused[-1]['reason']} (not "
+                        "written; --resume runs it again)"
+                    )
                 else:
-                    msg = f"task failed: {type(exc).__name__}: {exc}"
-                    row = {**base, "status": "failed", "error": msg[:MAX_ERROR_CHARS]}
-            if row is None:
-                _log.error(
-                    f"run {base['run']}: result refused: {refused[-1]['reason']} (not written; "
-                    "--resume runs it again)"
-                )
-            else:
-                ds.write(row)
-                if row.get("status") == "ok":
-                    ok += 1
-                else:
-                    failed += 1
-                n += 1
-                if progress is not None:
-                    progress(n)
+                    ds.write(row)
+                    if row.get("status") == "ok":
+                        ok += 1
+                    else:
+                        failed += 1
+                    n += 1
+                    if progress is not None:
+                        progress(n)
             item = next(tasks, None)
             if item is not None:
                 submit(item)
@@ -441,6 +466,12 @@ def drive_batch(
             f.cancel()
         raise
     return ok, failed
+
+
+def run_several(items) -> dict:
+    """The rows of several runs in one task (see :func:`drive_batch`): ``items`` a list of
+    (function, args) whose results are the runs' rows, run in order on the worker."""
+    return {"rows": [fn(*args) for fn, args in items]}
 
 
 def _summary(spec, sc, df, wall, ok_now, completed) -> dict:

@@ -8,6 +8,8 @@ engine take one id each, in order): its draw depends only on the split, the seed
 index (:mod:`.splits`, :mod:`.draw`), never on the workers or the order of completion. Every
 finished run is one atomic Parquet part under ``OUT/runs`` (:mod:`turbotrack.batch.dataset`);
 ``--resume`` runs only the missing ones and a resumed evaluation equals an uninterrupted one.
+A Dask task runs up to :data:`RUNS_PER_TASK` consecutive missing runs (:func:`runs_per_task`),
+each still checked and written as its own part.
 The leaderboard (:mod:`.leaderboard`) is rebuilt from the dataset at the end.
 
 The limit of each fleet case (:func:`.runs.condition_limit`) and the estimators' cost are
@@ -51,6 +53,11 @@ PACKAGED = (
 BENCHMARK_SETTINGS = {"EKF": {"relin_s": 0.0}}
 SENSOR_SUITES = ("paper", "production")
 DEFAULT_ENGINES = 1000  # the test split of the leaderboard
+#: the most runs one Dask task runs (consecutive run ids, mostly one case): the cluster's own
+#: cost per task (scheduling, the result's round trip; measured about 15-20 ms of CPU a task
+#: on the 2-core machine, against about 0.3 s a run) is paid once for them; each run keeps its
+#: own part (:func:`turbotrack.batch.montecarlo.drive_batch`)
+RUNS_PER_TASK = 8
 QUICK_ENGINES = 2
 _DEFAULT_OUT = Path("turbotrack-out") / "evaluate"
 
@@ -125,6 +132,13 @@ def sensor_names(suite: str) -> tuple:
     from .sensor_suites import sensor_suite
 
     return sensor_suite(load_engine(REAL_ENGINE).arch, suite)
+
+
+def runs_per_task(missing: int, workers: int) -> int:
+    """How many runs one task runs: :data:`RUNS_PER_TASK` where there are enough runs for every
+    worker to have at least 16 tasks, fewer (down to one) in a small evaluation, so that the
+    last tasks still spread over the workers."""
+    return max(1, min(RUNS_PER_TASK, missing // (16 * max(1, workers))))
 
 
 def plan(spec: EvaluationSpec):
@@ -294,7 +308,7 @@ def _description(spec, pri) -> dict:
 
 def _evaluate(spec, pri, out, scheduler, resume, progress):
     from ..batch.cluster import dask_client, interrupt_on_sigterm
-    from ..batch.montecarlo import check_batch, claim_batch, drive_batch
+    from ..batch.montecarlo import check_batch, claim_batch, drive_batch, run_several
     from ..batch.results import plain_task
     from ..simulation.files import atomic_path
     from .draw import draw_columns, draw_engine
@@ -323,7 +337,16 @@ def _evaluate(spec, pri, out, scheduler, resume, progress):
         args = (case, draw, base, sensors, tables, spec.quick, spec.onboard, pri)
         return run_benchmark_case, args, base
 
-    tasks = (task(r) for r in range(n_runs) if r not in done)
+    missing = [r for r in range(n_runs) if r not in done]
+    k = runs_per_task(len(missing), spec.workers)
+
+    def group(rs):
+        items = [task(r) for r in rs]
+        if len(items) == 1:
+            return items[0]
+        return run_several, ([(fn, args) for fn, args, _ in items],), [b for _, _, b in items]
+
+    tasks = (group(missing[j : j + k]) for j in range(0, len(missing), k))
     t0 = time.perf_counter()
     interrupted = False
     ok = 0

@@ -122,25 +122,65 @@ def design_model(onb, tuners: tuple, sensors: tuple):
     return hit[1]
 
 
+#: the kinds whose tuners are the fleet prior's optimal ones at their design point
+#: (:func:`turbotrack.estimation.ktf.fleet_tuner_setup`), designed from the linear model of
+#: those tuners there (:func:`opt_design_model`)
+OPT_KINDS = ("KTF-opt", "CTF-opt")
+
+
+def opt_design_model(onb, kind: str, sensors: tuple, map_shape: str):
+    """The linear model an ``*-opt`` filter of ``kind`` on the onboard model ``onb`` designs
+    itself from at its design point: its optimal tuners of the packaged fleet prior there
+    (:func:`~turbotrack.estimation.ktf.fleet_tuner_setup`, as its constructor chooses them; the
+    same every run) and :func:`~turbotrack.estimation.tuners.linear_model_for` of them, once
+    per process, read-only like :func:`design_model`'s."""
+    from ..estimation.ktf import fleet_tuner_setup
+    from ..estimation.tuners import linear_model_for
+
+    key = ("opt", id(onb), kind, tuple(sensors), map_shape)
+    hit = _DESIGNS.get(key)
+    if hit is None or hit[0] is not onb:
+        p = onb.design_point
+        _, sens, opt = fleet_tuner_setup(kind, onb, p, None, sensors, None, map_shape)
+        lm = linear_model_for(onb, p, opt, sens)
+        for v in vars(lm).values():
+            if isinstance(v, np.ndarray):
+                v.setflags(write=False)
+        hit = _DESIGNS[key] = (onb, lm)
+    return hit[1]
+
+
 def _design_configs(ests, onb) -> tuple:
     """The estimator configurations ``ests`` with the shared linear model of
     :func:`design_model` given to those designed from it at the onboard model's design point
     (the kinds of :data:`LINEAR_MODEL_KINDS` on the run's onboard model, with named tuners and
-    sensors it has); the others as they are (they design themselves)."""
+    sensors it has) and that of :func:`opt_design_model` to the :data:`OPT_KINDS` (with the
+    packaged prior); the others as they are (they design themselves)."""
+    from ..estimation.base import DEFAULT_TUNERS
     from ..sensors import DEFAULT_SENSORS
 
     out = []
     for e in ests:
         sensors = tuple(e.sensors) if e.sensors is not None else DEFAULT_SENSORS
-        if (
-            e.kind in LINEAR_MODEL_KINDS
-            and e.design_point == "design"
+        opts = dict(e.options)
+        mine = (
+            e.design_point == "design"
             and e.onboard_effects is None
-            and "linear_model" not in dict(e.options)
-            and all(t in onb.health_names for t in e.tuners)
+            and "linear_model" not in opts
             and all(s in onb.arch.outputs or s in onb.arch.aliases for s in sensors)
-        ):
+        )
+        lm = None
+        if mine and e.kind in LINEAR_MODEL_KINDS and all(t in onb.health_names for t in e.tuners):
             lm = design_model(onb, tuple(e.tuners), sensors)
+        elif (
+            mine
+            and e.kind in OPT_KINDS
+            and tuple(e.tuners) == DEFAULT_TUNERS  # the unset default (they refuse others)
+            and opts.get("prior") is None
+            and opts.get("map_shape", "local") in ("local", "ignore")
+        ):
+            lm = opt_design_model(onb, e.kind, sensors, opts.get("map_shape", "local"))
+        if lm is not None:
             e = replace(e, options=tuple(e.options) + (("linear_model", lm),))
         out.append(e)
     return tuple(out)
@@ -215,8 +255,8 @@ def fleet_scenario(case: BenchmarkCase, draw, sensors, tables, real, prior):
     (:func:`scenario_doc`; ``real`` the fleet's real engine). The case's scenario is parsed in
     full once per process; for the next engines only what the draw changes (the name, the
     initial health, the sensors' bias and noise, the map-shape serial) is parsed and checked,
-    by the scenario parser's own functions for those tables, which skips reloading the two
-    engine definitions a full parse reads. Equal to ``parse_scenario(scenario_doc(...))``."""
+    by :func:`turbotrack.simulation.scenario.parse_engine_tables`, which skips reloading the
+    two engine definitions a full parse reads. Equal to ``parse_scenario(scenario_doc(...))``."""
     from ..simulation import scenario as S
 
     d = scenario_doc(case, draw, sensors, tables, real.arch.health_names, prior)
@@ -225,14 +265,7 @@ def fleet_scenario(case: BenchmarkCase, draw, sensors, tables, real, prior):
     if sc is None or d.get("engine") != REAL_ENGINE:
         sc = _TEMPLATES[key] = S.parse_scenario(d, d["name"])
         return sc
-    rt = S._table(d, "real_engine", "real_engine")
-    return sc.with_changes(
-        name=S._scenario_name(d, d["name"]),
-        source=d["name"],
-        health=S._health(d, real.arch.health_names, sc.duration_s),
-        sensors=S._sensors(d, real.arch, sc.duration_s),
-        map_shape=S._map_shape(S._table(rt, "map_shape", "real_engine.map_shape"), real.arch),
-    )
+    return sc.with_changes(**S.parse_engine_tables(d, real.arch, sc.duration_s, d["name"]))
 
 
 def _paper_scenario(case: BenchmarkCase, quick: bool, onboard: str, tables):
@@ -353,13 +386,8 @@ def _estimator_metrics(case, res, name, declared, sensor_fault) -> dict:
         out["latency_s"] = fm["latency"]
     std_col = f"Fn_std_{name}"  # the estimator's thrust standard deviation [N], where it has one
     if std_col in res.names:
-        out.update(
-            {
-                k2: v2
-                for k, k2 in (("coverage", "coverage"), ("width", "width_pct"), ("nll", "nll"))
-                for v2 in [M.interval_metrics(t, Fe, F, res[std_col], STARTUP_S)[k]]
-            }
-        )
+        im = M.interval_metrics(t, Fe, F, res[std_col], STARTUP_S)
+        out.update(coverage=im["coverage"], width_pct=im["width"], nll=im["nll"])
     return {f"{name}_{k}": float(v) for k, v in out.items()}
 
 

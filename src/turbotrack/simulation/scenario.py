@@ -604,6 +604,30 @@ def parse_scenario(d: dict, source: str = "<table>") -> Scenario:
     )
 
 
+def parse_engine_tables(d: dict, arch, duration_s: float, source: str = "<table>") -> dict:
+    """What of the scenario table ``d`` describes its one engine, parsed and checked as
+    :func:`parse_scenario` does: ``name`` (from ``source`` where the table has none), ``source``,
+    ``health`` ([health]), ``sensors`` ([sensors]) and ``map_shape`` ([real_engine.map_shape]),
+    the fields of :meth:`Scenario.with_changes`. ``arch`` is the real engine's architecture
+    (what :func:`parse_scenario` loads from the table's engine and ``real_engine.effects``) and
+    ``duration_s`` the scenario's duration. A benchmark that runs one scenario on many engines
+    parses it in full once and each engine's tables with this (without reloading the engine
+    definitions): ``sc.with_changes(**parse_engine_tables(d, arch, sc.duration_s, src))``
+    equals ``parse_scenario(d, src)`` where only these tables differ. Raises
+    :class:`ScenarioError`."""
+    if not isinstance(d, dict):
+        raise ScenarioError("a scenario must be a table")
+    real = _table(d, "real_engine", "real_engine")
+    _unknown(real, _REAL, "real_engine")
+    return {
+        "name": _scenario_name(d, source),
+        "source": source,
+        "health": _health(d, arch.health_names, duration_s),
+        "sensors": _sensors(d, arch, duration_s),
+        "map_shape": _map_shape(_table(real, "map_shape", "real_engine.map_shape"), arch),
+    }
+
+
 def _estimator_sensors(est, scfg, arch) -> tuple:
     """The estimators' sensor suites resolved on the engine; each name must be a sensor of the
     scenario (``[sensors] names`` or a control signal)."""
@@ -1089,6 +1113,7 @@ __all__ = [
     "SensorConfig",
     "load_scenario",
     "parse_scenario",
+    "parse_engine_tables",
     "packaged_scenarios",
     "MODES",
     "retarget",
