@@ -151,3 +151,36 @@ def test_the_designs_every_run_repeats_are_remembered_exactly():
     Phi, Gam = D.zoh(A, G, 0.02)
     assert np.array_equal(Phi, D.zoh.__wrapped__(A, G, 0.02)[0])
     assert not np.array_equal(D.zoh(A, G, 0.04)[0], Phi)  # another argument, another result
+
+
+def test_a_task_of_several_runs_is_checked_and_written_run_by_run(tmp_path):
+    from turbotrack.batch.cluster import dask_client
+    from turbotrack.batch.dataset import RunDataset
+    from turbotrack.batch.montecarlo import drive_batch, run_several
+
+    ds = RunDataset(tmp_path, ["run", "status", "error", "x"], identity="t")
+    ds.prepare()
+
+    def row(i, x):
+        return {"run": i, "status": "ok", "error": "", "x": x}
+
+    tasks = [
+        # runs 0-2 in one task: run 1's row says it is run 7 (refused), 0 and 2 written
+        (
+            run_several,
+            ([(dict, (row(0, 1.0),)), (dict, (row(7, 2.0),)), (dict, (row(2, 3.0),))],),
+            [{"run": 0}, {"run": 1}, {"run": 2}],
+        ),
+        # a task that sends one row for two runs: both refused
+        (dict, ({"rows": [row(3, 4.0)]},), [{"run": 3}, {"run": 4}]),
+        (dict, (row(5, 5.0),), {"run": 5}),  # one run a task, as before
+    ]
+    refused = []
+    with dask_client(1, None, plain=True) as client:
+        ok, failed = drive_batch(client, iter(tasks), 2, ds, refused=refused)
+    assert (ok, failed) == (3, 0)
+    assert sorted(r["run"] for r in refused) == [1, 3, 4]
+    assert "run id 7 where 1 was asked" in next(r["reason"] for r in refused if r["run"] == 1)
+    assert "not the rows of the 2 runs asked" in next(r["reason"] for r in refused if r["run"] == 4)
+    df = ds.read()
+    assert df["run"].tolist() == [0, 2, 5] and df["x"].tolist() == [1.0, 3.0, 5.0]
