@@ -1,15 +1,17 @@
-"""The paper study's metrics under each integrator of the transient step (issue 22's criterion:
-the estimation errors move by less than 0.002 percentage points).
+"""The paper study's metrics under each integrator of the transient step, against the reference
+solution (issue 22's criterion: the estimation errors move by less than 0.002 percentage points).
 
-    python benchmarks/paper_step_ab.py OUT [run|compare]
+    python benchmarks/paper_step_ab.py OUT [run [KIND ...] | compare]
 
-``run`` (the default) runs the full study (no figures, one process) three times into OUT: with
-``heun`` and ``lintrap`` as the default step (the real engine and the filters' onboard models),
-and ``ref``: Heun with the real engine integrated by the reference solution of
-turbotrack.engine.step_accuracy (dt / 16, Newton tolerance 1e-11; the onboard models at dt).
-``compare`` (also done after ``run``) prints, for each pair, the percent metrics (keys with
-``pct``, the tuners' left out: their overshoot is relative to a 0.1 % step) that moved by more
-than 0.002 points, the largest first.
+``run`` (the default) runs the full study (no figures, one process) into OUT/KIND for each KIND
+(default all of :data:`KINDS`): ``heun`` and ``lintrap`` as the step of the real engine and of the
+filters' onboard models; ``ref`` and ``ref_lintrap``: the real engine integrated by the reference
+solution of turbotrack.engine.step_accuracy (dt / 16, Newton tolerance 1e-11), the onboard models
+at dt with Heun or lintrap. ``compare`` (also done after ``run``) prints, for each pair, the
+percent metrics (keys with ``pct``, the tuners' left out: their overshoot is relative to a 0.1 %
+step) that moved by more than 0.002 points, the largest first, and the thrust-error summary:
+the largest |heun - ref| and |lintrap - ref| over the thrust-error metrics (the integration error
+each default leaves in the study's thrust errors, the truth being the reference).
 """
 
 import json
@@ -21,19 +23,27 @@ RUN = r"""
 import sys
 from turbotrack.engine import tstep
 kind, out = sys.argv[1], sys.argv[2]
-tstep.DEFAULT_METHOD = "heun" if kind == "ref" else kind
-if kind == "ref":
+tstep.DEFAULT_METHOD = {"ref": "heun", "ref_lintrap": "lintrap"}.get(kind, kind)
+if kind.startswith("ref"):
     from turbotrack.engine.transient import TransientEngine
     from turbotrack.simulation import runner
 
     def reference_engine(engine, p0, dt, substeps=1, **kw):
-        return TransientEngine(engine, p0, dt=dt, substeps=16, tol=1e-11, **kw)
+        kw.pop("method", None)
+        return TransientEngine(engine, p0, dt=dt, substeps=16, tol=1e-11, method="heun", **kw)
 
     runner.TransientEngine = reference_engine  # the real engine only
 from turbotrack.study.paper import run_study
 run_study(out, quick=False, progress=False, figures=False, report=False, workers=1)
 """
-KINDS = ("heun", "lintrap", "ref")
+KINDS = ("heun", "lintrap", "ref", "ref_lintrap")
+PAIRS = (
+    ("heun", "lintrap"),
+    ("ref", "heun"),
+    ("ref", "lintrap"),
+    ("ref_lintrap", "lintrap"),
+    ("ref", "ref_lintrap"),
+)
 LIMIT = 0.002
 
 
@@ -50,30 +60,53 @@ def leaves(a, b, path=()):
         yield abs(b - a), "/".join(path), a, b
 
 
+def is_pct(name):
+    return "pct" in name and "/tuners/" not in name
+
+
+def is_thrust(name):
+    return name.split("/")[-1].endswith("error_pct") or "error_pct/" in name
+
+
 def compare(out):
-    docs = {k: json.loads((out / k / "metrics.json").read_text()) for k in KINDS}
-    for x, y in (("heun", "lintrap"), ("ref", "heun"), ("ref", "lintrap")):
-        moved = sorted(
-            (r for r in leaves(docs[x], docs[y]) if "pct" in r[1] and "/tuners/" not in r[1]),
-            reverse=True,
-        )
+    docs = {
+        k: json.loads((out / k / "metrics.json").read_text()) for k in KINDS if (out / k).is_dir()
+    }
+    for x, y in PAIRS:
+        if x not in docs or y not in docs:
+            continue
+        moved = sorted((r for r in leaves(docs[x], docs[y]) if is_pct(r[1])), reverse=True)
         big = [r for r in moved if r[0] > LIMIT]
-        thrust = [
-            r for r in big if r[1].split("/")[-1].endswith("error_pct") or "error_pct/" in r[1]
-        ]
+        thrust = [r for r in moved if is_thrust(r[1])]
         print(
-            f"{x} -> {y}: {len(big)} of {len(moved)} metrics moved > {LIMIT} points "
-            f"({len(thrust)} thrust errors, largest {max((r[0] for r in thrust), default=0):.4f})"
+            f"{x} -> {y}: {len(big)} of {len(moved)} metrics moved > {LIMIT} points; "
+            f"thrust errors: {sum(r[0] > LIMIT for r in thrust)} of {len(thrust)} > {LIMIT}, "
+            f"largest {max((r[0] for r in thrust), default=0):.4f}"
         )
-        for d, name, a, b in big:
+        for d, name, a, b in big[:25]:
             print(f"  {d:.4f}  {name}  {a:.6g} -> {b:.6g}")
+    if {"ref", "heun", "lintrap"} <= docs.keys():
+        h = {n: (d, a, b) for d, n, a, b in leaves(docs["ref"], docs["heun"]) if is_pct(n)}
+        lt = {n: (d, a, b) for d, n, a, b in leaves(docs["ref"], docs["lintrap"]) if is_pct(n)}
+        for label, pick in (("thrust errors", is_thrust), ("all pct metrics", lambda n: True)):
+            names = [n for n in h if n in lt and pick(n)]
+            mh, ml = max(h[n][0] for n in names), max(lt[n][0] for n in names)
+            worse = [n for n in names if lt[n][0] > max(h[n][0], LIMIT)]
+            print(
+                f"against ref, {label} ({len(names)}): max |heun - ref| {mh:.4f}, "
+                f"max |lintrap - ref| {ml:.4f}; lintrap further than heun and > {LIMIT}: "
+                f"{len(worse)}"
+            )
+            top = sorted(names, key=lambda n: -max(h[n][0], lt[n][0]))[:12]
+            for n in top:
+                print(f"  heun {h[n][0]:.4f}  lintrap {lt[n][0]:.4f}  ref {h[n][1]:.6g}  {n}")
 
 
 def main():
     out = Path(sys.argv[1])
     what = sys.argv[2] if len(sys.argv) > 2 else "run"
     if what == "run":
-        for kind in KINDS:
+        for kind in sys.argv[3:] or KINDS:
             subprocess.run([sys.executable, "-c", RUN, kind, str(out / kind)], check=True)
     compare(out)
 

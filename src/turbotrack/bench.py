@@ -188,9 +188,10 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     res.update(bench_trim(repeats))
     res.update(bench_transient(repeats))
     res.update(bench_accuracy())
-    lin = bench_transient(repeats, method="lintrap")
-    res["step_us_lintrap"] = lin["step_us"]
-    res["step_evaluations_lintrap"] = lin["step_evaluations"]
+    # the reference integrator (Heun, by name) next to the default's cost
+    ref = bench_transient(repeats, method="heun")
+    res["step_us_heun"] = ref["step_us"]
+    res["step_evaluations_heun"] = ref["step_evaluations"]
     # the real engine with every effect on (heat-soak states, Reynolds, bleed, cooling ...)
     res["real_engine_step_us"] = bench_transient(repeats, engine="reference-real")["step_us"]
     res.update(bench_loop(max(1, repeats)))

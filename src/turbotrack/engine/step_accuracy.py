@@ -12,7 +12,7 @@ and compared at the step instants. The budget (:data:`BUDGET`):
   |Fn / Fn_trim - 1| <= 1e-7.
 
 The transients (:func:`cases`): a fuel staircase on each packaged engine (reference,
-reference-real, turbojet, hbtf), an open-loop throttle chop (fuel cut to 60 % in 0.2 s), Mach and
+reference-real, turbojet, hbtf, pycycle-hbtf), an open-loop throttle chop (fuel cut to 60 % in 0.2 s), Mach and
 altitude sweeps at fixed fuel flow, and a fuel step on reference-real with heat soak (its metal
 temperatures are states). ``short`` cases (the test's) last 2 s, the full ones (the benchmark's) 6 s.
 
@@ -35,7 +35,7 @@ BUDGET = {"fn": 1e-4, "n": 1e-4, "steady": 1e-7}
 REF_SUBSTEPS = 16
 REF_TOL = 1e-11
 DT = 0.02
-ENGINES = ("reference", "reference-real", "turbojet", "hbtf")
+ENGINES = ("reference", "reference-real", "turbojet", "hbtf", "pycycle-hbtf")
 
 
 @dataclass(frozen=True)

@@ -58,11 +58,12 @@ class TransientEngine:
     dt : float
         Step [s] (default 0.02 s).
     substeps : int
-        Heun sub-steps per step (the engine integrates at dt / substeps).
+        Sub-steps per step (the engine integrates at dt / substeps, either method).
     method : str
         The integrator (:data:`turbotrack.engine.tstep.METHODS`; default
         :data:`turbotrack.engine.tstep.DEFAULT_METHOD`, read when the engine is made):
-        ``"lintrap"`` (one cycle evaluation a step, see :mod:`turbotrack.engine.tstep`) or
+        ``"lintrap"`` (the default: one solve a step on the kept Jacobian, about 2.2 cycle
+        evaluations, see :mod:`turbotrack.engine.tstep`) or
         ``"heun"`` (the reference: Heun's method, every stage solved to ``tol``).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.

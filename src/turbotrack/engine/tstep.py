@@ -2,7 +2,9 @@
 
 Two integrators (``METHODS``, chosen per engine in the head of ``fb``):
 
-``"lintrap"``: the linearly implicit trapezoidal rule on the spool speeds with the
+``"lintrap"`` (the default, :data:`DEFAULT_METHOD`, since release 0.3: judged by its error against
+the reference solution of :mod:`turbotrack.engine.step_accuracy`, inside the budget on every
+reference transient and in closed loop): the linearly implicit trapezoidal rule on the spool speeds with the
 algebraic unknowns eliminated through the kept matrices, one cycle evaluation a step. At the last
 evaluation (z_c, p_c) with residual r_c and shaft torques t_c, the kept ``J = dR/dz``,
 ``G = dR/dp`` and ``K = dt/d(z, p)`` give the solution manifold to first order,
@@ -31,7 +33,8 @@ through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); 
 flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
 ``JUMP``, is first solved at the current speeds.
 
-``"heun"`` (the default and the reference): the integration of
+``"heun"`` (the reference, chosen by name: ``method="heun"``; the default up to release 0.2, and
+the integrator of the reference solution at dt / 16): the integration of
 :mod:`turbotrack.engine.dynamics` (Heun's method, three algebraic solves a step: the two stages
 and a final solve at the new speeds), made cheaper where it can be without changing what is
 solved (every solve converges to ``tol``):
@@ -122,7 +125,7 @@ C_LIN = 1
 H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT, H_METHOD = range(8)
 N_HEAD = 8
 METHODS = ("lintrap", "heun")
-DEFAULT_METHOD = "heun"
+DEFAULT_METHOD = "lintrap"
 M_LINTRAP, M_HEUN = range(2)
 
 
