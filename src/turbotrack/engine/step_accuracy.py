@@ -21,7 +21,9 @@ engine, no estimators) with the step under test against the same run at dt / 16 
 still samples at dt): the control's fuel flow follows the engine, so a step error feeds back.
 Scenario P5 (speed control; PLA 70 -> 40 deg at 5-6 s, back at 17-18 s, Mach and altitude
 sweeps): the worst thrust error of the whole 70 s is in the first PLA chop (t = 6.4-6.5 s), so
-the test's 8 s hold it.
+the test's 8 s hold it. On reference-real (heat soak, sensor lags, bleed, cooling) the hardest
+stretch is the re-acceleration (PLA back to 70 deg at 17-18 s): the maps' curvature at
+t = 18.7-19.5 s (Heun's solves take 9-12 iterations there); the test's 20 s hold it.
 """
 
 from __future__ import annotations
@@ -178,9 +180,10 @@ def measure_errors(short: bool = True, **step) -> dict:
     return {"cases": res, "steady": steady, **worst}
 
 
-def _closed_run(scenario, duration, method, substeps=1):
-    """(Fn, N1, N2) of ``scenario``'s first ``duration`` s with the real engine's step ``method``
-    at ``substeps`` (the estimators left out: they do not act on the engine)."""
+def _closed_run(scenario, duration, method, substeps=1, engine="reference"):
+    """(Fn, N1, N2) of ``scenario``'s first ``duration`` s with the real engine ``engine`` (a
+    packaged name), its step ``method`` at ``substeps`` (the estimators left out: they do not
+    act on the engine)."""
     from . import tstep
     from ..simulation import load_scenario, run_scenario
 
@@ -189,21 +192,24 @@ def _closed_run(scenario, duration, method, substeps=1):
     keep = tstep.DEFAULT_METHOD
     tstep.DEFAULT_METHOD = method  # read when the runner makes the engine
     try:
-        res = run_scenario(sc, _engine("reference"))
+        res = run_scenario(sc, _engine(engine))
     finally:
         tstep.DEFAULT_METHOD = keep
     return tuple(np.asarray(res[k], dtype=float) for k in ("Fn", "N1", "N2"))
 
 
-def closed_loop_error(scenario: str = "P5", duration: float = 8.0, method: str = "heun") -> dict:
+def closed_loop_error(
+    scenario: str = "P5", duration: float = 8.0, method: str = "heun", engine: str = "reference"
+) -> dict:
     """The closed-loop errors of the step ``method``: max relative Fn and speed errors of
-    ``scenario``'s first ``duration`` s against the same run with Heun at dt / REF_SUBSTEPS
-    (Newton tolerance the engine's default, 1e-8: its error is far below the budget)."""
-    key = ("closed", scenario, float(duration))
+    ``scenario``'s first ``duration`` s on the packaged ``engine`` against the same run with Heun
+    at dt / REF_SUBSTEPS (Newton tolerance the engine's default, 1e-8: its error is far below
+    the budget)."""
+    key = ("closed", scenario, float(duration), engine)
     if key not in _REFS:
-        _REFS[key] = _closed_run(scenario, duration, "heun", REF_SUBSTEPS)
+        _REFS[key] = _closed_run(scenario, duration, "heun", REF_SUBSTEPS, engine)
     ref = _REFS[key]
-    new = _closed_run(scenario, duration, method)
+    new = _closed_run(scenario, duration, method, 1, engine)
     return {
         "fn": float(np.max(np.abs(new[0] - ref[0]) / np.abs(ref[0]))),
         "n": float(max(np.max(np.abs(a - b) / b) for a, b in zip(new[1:], ref[1:]))),

@@ -117,6 +117,19 @@ SECANT_MIN = 1e-7
 # the speeds' corrector moving them by more than this (normalised) from the evaluation's makes the
 # step evaluate again there (see _settle)
 SETTLE = 1e-6
+# at most this many more evaluations a step where the corrected speeds' accelerations move the
+# trapezoidal corrector by more than SETTLE again (see _recorrect)
+RECORRECT = 2
+# a step whose solves took more than this many Newton iterations in all makes the next step start
+# with a solve at its speeds and inputs: the linearly implicit step's a_n is otherwise the last
+# evaluation's accelerations extrapolated to the new inputs through the kept K and W, whose error
+# (reference-real's re-acceleration in P5, t = 18.5-18.8 s, where the maps are strongly curved
+# and even Heun's solves take 9-12 iterations) slowed the speeds by up to 2.8e-5 of N2 a step:
+# 1.0e-3 of thrust in all, ten times the budget
+POOR_ITS = 4
+# the move onto the manifold, J^-1 r, is taken as noise where it exceeds the residual this many
+# times (normalised; see _onto_manifold)
+W_GAIN = 1e4
 # the slot of corr (tstep_solve: one per solve kind of Heun's step) that keeps the linearly
 # implicit step's last prediction error (Heun's stage-1 slot: the two methods never share a run)
 C_LIN = 1
@@ -537,6 +550,10 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
     torque = _ix(ix, IX_TORQUE)
     n, nsh = free.size, N.size
     zc, rc, dp, sscr, z, zt, r, rt, dz, M = _lin_views(lin, scr, n, nsh, pslots.size)
+    pscale = v[12]
+    n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
+    for i in range(nsh):
+        n0[i] = N[i]
     st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit)
     if st != 0:
         return st, its, nev
@@ -605,14 +622,23 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
         if st != 0:
             flags[0] = 0.0
             return st, its, nev
-    _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, v[16], n, nsh)
-    st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit)
-    its += it
-    nev += k
-    if st != 0:
-        flags[0] = 0.0
-        return st, its, nev
+    _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, v[16], n, nsh, tol, flags)
+    for p in range(RECORRECT + 1):
+        st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit)
+        its += it
+        nev += k
+        if st != 0:
+            flags[0] = 0.0
+            return st, its, nev
+        if k == 0 or p == RECORRECT:
+            break
+        if not _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flags):
+            break
     converged(fc, hp, fcc, hpc, flags)
+    if its > POOR_ITS:
+        # the kept matrices predict poorly here: the next step starts with a solve at its own
+        # speeds and inputs (its accelerations a_n solved, not extrapolated through K and W)
+        flags[2] = 0.0
     return 0, its, nev
 
 
@@ -709,7 +735,62 @@ def _settle(v, prm, tab, mb, ix, tol, maxit):
 
 
 @_jit
-def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh):
+def _onto_manifold(J, r, w, M, tol, flags):
+    """w = J^-1 r, the move of the last evaluation onto the solution manifold (its torques
+    then move by -K w), or 0 where that evaluation is already on it to the solve's own tolerance
+    (max |r| <= tol) or where the kept J amplifies the residual by more than ``W_GAIN`` (a
+    secant-degraded J: w is then noise, not a correction; the matrices are marked stale and
+    recomputed at the next step). Measured on reference-real's re-acceleration in P5 (t =
+    18.6-18.8 s, 9-12 Newton iterations a step with the secant-updated J): the torques moved by
+    J^-1 r of a converged point slowed the speeds by 4e-5 of N1 a step, 1e-3 of thrust in all."""
+    rn = 0.0
+    for i in range(r.size):
+        rn = max(rn, abs(r[i]))
+    ok = rn > tol and _lu_solve(J, r, w, M)
+    if ok:
+        wn = 0.0
+        for i in range(w.size):
+            wn = max(wn, abs(w[i]))
+        if wn > W_GAIN * rn:
+            ok = False
+            flags[0] = 0.0
+    if not ok:
+        for i in range(w.size):
+            w[i] = 0.0
+
+
+@_jit
+def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flags):
+    """The trapezoidal corrector again, with the accelerations of the evaluation :func:`_settle`
+    made at the corrected speeds: N = N_n + h/2 (a_n + a(N)), a fixed-point iteration of the
+    trapezoidal rule (each pass shrinks the speeds' error by h/2 |da/dN|, <= 0.1 at 0.02 s).
+    The first corrector is exact to second order only where the predictor's speeds are close:
+    where the kept A is far off (a refresh across a strongly curved stretch of the maps, e.g.
+    reference-real's re-acceleration in P5 at t = 18.7 s, where even Heun's solves take 9-12
+    iterations) its error, h/2 a' (dN - dN_exact), reached 4.6e-5 of N1 a step and 6.4e-4 of
+    thrust in closed loop. Returns whether the speeds moved by more than ``SETTLE``
+    (normalised): then the caller evaluates there again (at most ``RECORRECT`` times)."""
+    o = n + n * nsh
+    ha = lin[o : o + nsh]
+    w = lin[0:n]
+    r = scr[2 * n : 3 * n]  # the residual of _settle's evaluation
+    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    _onto_manifold(J, r, w, M, tol, flags)
+    torque = _ix(ix, IX_TORQUE)
+    jslots = _ix(ix, IX_INERTIA)
+    big = 0.0
+    for i in range(nsh):
+        t = out[torque[i]]
+        for k in range(n):
+            t -= K[i, k] * w[k]
+        nn = n0[i] + 0.5 * (ha[i] + h * RPM_PER_RAD_S / prm[jslots[i]] * t)
+        big = max(big, abs(nn - N[i]) / pscale[i])
+        N[i] = nn
+    return big > SETTLE
+
+
+@_jit
+def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol, flags):
     """The trapezoidal corrector of the speeds: N = N_n + h/2 (a_n + a_e), a_e the accelerations
     at the step's last evaluation (its torques moved onto the solution manifold, K J^-1 r). The
     linearly implicit step alone is second order only with the exact A = da/dN; the kept A
@@ -727,9 +808,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh):
     dN = lin[o + nsh : o + 2 * nsh]
     w = lin[0:n]
     M = scr[9 * n : 9 * n + n * n].reshape((n, n))
-    if not _lu_solve(J, r, w, M):
-        corr[3 * n + C_LIN] = 0.0
-        return
+    _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
     for i in range(n):
         corr[C_LIN * n + i] = z[i] - w[i] - zpure[i]
