@@ -21,20 +21,36 @@ times the largest measured spread). A change of the model or a filter moves thes
 relative or more.
 
 Release 0.3 judges the transient step by its error against a reference solution
-(turbotrack.engine.step_accuracy: max |Fn error| and |N error| <= 1e-4 relative, steady states on
-the trim to 1e-7, open loop and closed loop), not by identity with an implementation. The default
-step is still Heun's (the reference integrator), whose results are unchanged to the last bit, so
-these files remain the regression data and the criteria above stand. The linearly implicit step
-("lintrap", with its speed corrector) is inside that budget everywhere and more accurate than
-Heun (open loop 1.8e-5 of thrust against 2.1e-5, P5 closed loop 5.6e-5 against 7.0e-5) at half
-the evaluations, but it is not the default: the paper study's estimation metrics move by more
-than 0.002 points with it (measured against Heun: 15 non-tuner metrics, the largest 0.016 in a
-P5 transient tracking peak, thrust errors up to 0.0044; the ideal setting's CTF tuners reverse
-~80 times instead of 1-3). Heun itself, against the same study with the real engine integrated
-by the reference solution, moves the thrust errors by up to 0.0052 points (lintrap 0.0031) and
-the ideal CTF's reversals to 17-43: the metrics that move are those sensitive to any difference
-between the real engine's and the onboard model's integration. Making lintrap the default means
-regenerating these files from it (make_golden.py) together with that decision.
+(turbotrack.engine.step_accuracy: max |Fn error| and |N error| <= BUDGET = 1e-4 relative, steady
+states on the trim to 1e-7, open loop and closed loop), not by identity with an implementation,
+and its default step is the linearly implicit one (``lintrap``). So there are two sets of golden
+data:
+
+* release 0.1's (``GOLDEN``, ``GOLDEN_COMMIT``): the design point (no integrator in it: every
+  value to 1e-8) and the runs of Heun's step, the reference integrator, which 0.3 keeps
+  unchanged by name (``method="heun"``): a run with Heun is compared with them by the criteria
+  above (identity: measured equal);
+* release 0.3's (``GOLDEN_03``, ``GOLDEN_03_COMMIT``): the runs of the default step, written by
+  make_golden.py from the Python loop. On their platform every column to ``SAME_PLATFORM``
+  (the same code gives the same bits; measured equal, compiled loop included). Elsewhere only
+  what the budget bounds is compared, by :func:`compare_budget`: the real engine's thrust and
+  shaft speeds to ``ENGINE_BUDGET`` = 2 x BUDGET and the filters' estimated thrust to
+  ``THRUST_BUDGET`` = 2 x BUDGET + 2e-5.
+
+The derivation: two integrations a and b, each within BUDGET of the same reference solution r
+(relative, at every step instant), differ by |a - b| <= |a - r| + |r - b| <= 2 x BUDGET: a
+platform's last-bit differences, which can flip the step's decisions (iterate where one
+evaluation leaves a residual above LOOSE, evaluate again where the corrector moved the speeds
+by more than SETTLE), and any other step inside the budget (Heun against lintrap), pass; a
+change of the model beyond the budget does not. An estimated thrust is the onboard model's
+thrust, which follows the engine's through the sensors: its difference is the engine's (2 x
+BUDGET) plus the change of the estimation error, which the issue limits to 0.002 percentage
+points (2e-5 of thrust). Measured between Heun and lintrap (the widest pair: two different
+integrators): P1 Fn 2.3e-7, N 2.2e-7, estimated thrust 4.5e-7; P5 (speed control, PLA chops,
+Mach and altitude sweeps) Fn 1.22e-4, N 3.2e-5, estimated thrust 1.31e-4. The other columns
+(sensors, control, tuners: the budget does not bound them; the tuners move along weakly
+observable directions, 0.12 of their range between the two integrators in P5) are held by the
+same-platform check only.
 """
 
 from __future__ import annotations
@@ -47,6 +63,12 @@ import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
+GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
+GOLDEN_03_COMMIT = "6c177b08d2a9b9027b6f50c953f3f2dd517bb96d"
+BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
+ENGINE_BUDGET = 2 * BUDGET
+THRUST_BUDGET = 2 * BUDGET + 2e-5
+BUDGET_COLUMNS = ("Fn", "N1", "N2")
 SAME_PLATFORM = 1e-9
 THRUST_XPLATFORM = 1e-7
 STATE_XPLATFORM = 5e-4
@@ -104,4 +126,55 @@ def compare(new, old, renamed=None) -> tuple[bool, list]:
             bound = THRUST_XPLATFORM if kind == "thrust" else SAME_PLATFORM
         if measure > bound:
             bad.append((c, float(measure), bound))
+    return same, bad
+
+
+def compare_budget(new, old) -> list:
+    """The budget-derived comparison (see the module's docstring) of ``new`` with ``old``: the
+    real engine's Fn, N1, N2 to ``ENGINE_BUDGET``, every estimated thrust (``Fn_<filter>``) to
+    ``THRUST_BUDGET``, relative, element by element; returns the failures as (column, measure,
+    bound)."""
+    bad = []
+    for c in old.columns:
+        if c in BUDGET_COLUMNS:
+            bound = ENGINE_BUDGET
+        elif c.startswith("Fn_") and _kind(c) == "thrust":
+            bound = THRUST_BUDGET
+        else:
+            continue
+        x = np.asarray(new[c], dtype=float)
+        y = old[c].to_numpy(float)
+        fin = np.isfinite(y)
+        if not np.array_equal(np.isfinite(x), fin):
+            bad.append((c, "finite where the golden is not (or back)", None))
+            continue
+        if fin.any():
+            measure = float((np.abs(x[fin] - y[fin]) / np.abs(y[fin])).max())
+            if measure > bound:
+                bad.append((c, measure, bound))
+    return bad
+
+
+def compare_03(new, old) -> tuple[bool, list]:
+    """``new`` against release 0.3's golden ``old``: every numeric column to ``SAME_PLATFORM``
+    (difference over the column's largest magnitude) on the golden data's platform,
+    :func:`compare_budget` elsewhere; returns (same platform, failures)."""
+    same = same_platform(old.attrs["platform"])
+    if not same:
+        return same, compare_budget(new, old)
+    bad = []
+    for c in old.columns:
+        if old[c].dtype.kind not in "fiu":
+            continue
+        x = np.asarray(new[c], dtype=float)
+        y = old[c].to_numpy(float)
+        fin = np.isfinite(y)
+        if not np.array_equal(np.isfinite(x), fin):
+            bad.append((c, "finite where the golden is not (or back)", None))
+            continue
+        if fin.any():
+            scale = max(float(np.abs(y[fin]).max()), 1e-300)
+            measure = float(np.abs(x[fin] - y[fin]).max()) / scale
+            if measure > SAME_PLATFORM:
+                bad.append((c, measure, SAME_PLATFORM))
     return same, bad

@@ -1,4 +1,5 @@
-"""Engines as data: the reference engine against the 0.1 release's golden data, the packaged
+"""Engines as data: the reference engine against the golden data of releases 0.1 (the design
+point; Heun's step, by name) and 0.3 (the default step) (tests/golden_compare.py), the packaged
 turbojet and high-bypass turbofan (conservation, design reproduction, envelope, transients,
 filters), and the errors of bad definitions."""
 
@@ -52,12 +53,20 @@ def test_reference_design_point_equals_release_0_1(engines):
     assert not bad, bad[:5]
 
 
-def test_reference_p1_equals_release_0_1(engines):
-    """Every column of P1 against release 0.1's: to 1e-9 on the golden data's platform
-    (measured: equal), by the cross-platform criteria of tests/golden_compare.py elsewhere."""
+def _p1(engine):
+    return run_scenario(load_scenario("P1"), engine).to_dataframe().reset_index()
+
+
+def test_reference_p1_heun_equals_release_0_1(engines, monkeypatch):
+    """Every column of P1 with Heun's step (the reference integrator, kept by name) against
+    release 0.1's: to 1e-9 on the golden data's platform (measured: equal), by the cross-platform
+    criteria of tests/golden_compare.py elsewhere."""
+    from turbotrack.engine import tstep
+
+    monkeypatch.setattr(tstep, "DEFAULT_METHOD", "heun")
     old = pd.read_parquet(GOLDEN / "reference_P1.parquet")
     assert old.attrs["commit"] == GOLDEN_COMMIT
-    new = run_scenario(load_scenario("P1"), engines["reference"]).to_dataframe().reset_index()
+    new = _p1(engines["reference"])
     renamed = {"HPC_SM": "hpc_SM"}  # the only column renamed in 0.2 (element names)
     for c in old.columns:
         if old[c].dtype.kind not in "fiu":
@@ -66,6 +75,26 @@ def test_reference_p1_equals_release_0_1(engines):
     _, bad = golden_compare.compare(new, old, renamed)
     assert not bad, bad
     assert len(old) == len(new) == 1501
+
+
+def test_reference_p1_equals_release_0_3(engines):
+    """Every column of P1 with the default step against release 0.3's golden data: to 1e-9 on
+    its platform; elsewhere thrust and speeds by the budget-derived bounds of
+    tests/golden_compare.py (2 x 1e-4, estimated thrust 2 x 1e-4 + 2e-5)."""
+    from turbotrack.engine import tstep
+
+    assert tstep.DEFAULT_METHOD == "lintrap"
+    old = pd.read_parquet(golden_compare.GOLDEN_03 / "reference_P1.parquet")
+    assert old.attrs["commit"] == golden_compare.GOLDEN_03_COMMIT
+    new = _p1(engines["reference"])
+    assert len(old) == len(new) == 1501
+    for c in old.columns:
+        if old[c].dtype.kind not in "fiu":
+            assert (new[c].astype(str).to_numpy() == old[c].astype(str).to_numpy()).all(), c
+    _, bad = golden_compare.compare_03(new, old)
+    assert not bad, bad
+    # and, on any platform, within the budget-derived bounds of release 0.1's (Heun's) run
+    assert not golden_compare.compare_budget(new, pd.read_parquet(GOLDEN / "reference_P1.parquet"))
 
 
 # ------------------------------------------------------------------ conservation on any engine

@@ -84,6 +84,11 @@ def test_bench_json(capsys, monkeypatch):
     assert d["trim_cold_ms"] > 0 and d["trim_warm_us"] > 0 and "compile_s" in d
     assert "compile_loop_s" in d
     assert d["step_us"] > 0 and d["engine_realtime_factor"] > 0 and d["loop_realtime_factor"] > 0
+    # the default step (lintrap) next to the reference integrator's (Heun, by name): fewer
+    # cycle evaluations a step (measured 2.24 against 4.5 in this staircase)
+    assert d["step_us_heun"] > 0
+    assert 0 < d["step_evaluations"] < d["step_evaluations_heun"]
+    assert d["step_within_budget"] is True
     assert "paper_study_s" in d
 
 

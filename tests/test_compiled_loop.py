@@ -231,15 +231,18 @@ def test_ekf_gain_redesigns_between_blocks():
 
 
 @pytest.mark.parametrize("name", ["P2", "P5"])
-def test_compiled_loop_equals_release_0_1(name):
-    """The issue's criterion: the compiled loop against release 0.1's Python loop (golden data
-    taken from 994afb6 by tests/data/golden/make_golden.py; P1's is in test_architectures), 1e-9
-    relative in thrust and tuners, element by element, on the golden data's platform (measured:
-    equal); elsewhere by the cross-platform criteria of tests/golden_compare.py."""
+def test_compiled_loop_equals_release_0_1(name, monkeypatch):
+    """The issue's criterion: the compiled loop with Heun's step (the reference integrator, kept
+    by name) against release 0.1's Python loop (golden data taken from 994afb6 by
+    tests/data/golden/make_golden.py; P1's is in test_architectures), 1e-9 relative in thrust and
+    tuners, element by element, on the golden data's platform (measured: equal); elsewhere by
+    the cross-platform criteria of tests/golden_compare.py."""
     import pandas as pd
 
     import golden_compare
+    from turbotrack.engine import tstep
 
+    monkeypatch.setattr(tstep, "DEFAULT_METHOD", "heun")
     old = pd.read_parquet(golden_compare.GOLDEN / f"reference_{name}.parquet")
     assert old.attrs["commit"] == golden_compare.GOLDEN_COMMIT
     new = run_scenario(name, loop="compiled")
@@ -254,6 +257,36 @@ def test_compiled_loop_equals_release_0_1(name):
     t_held = {"P2": math.inf, "P5": 5.0}[name]
     k = int(np.searchsorted(old["t"].to_numpy(float), t_held + 1e-9))
     _, bad = golden_compare.compare({c: new[c][:k] for c in new.names}, old.iloc[:k])
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("name", ["P2", "P5"])
+def test_compiled_loop_equals_release_0_3(name, monkeypatch):
+    """The compiled loop with the default step (lintrap) against release 0.3's Python loop
+    (tests/data/golden/0.3), the whole run: every column to 1e-9 on the golden data's platform
+    (measured: equal), the budget-derived bounds of tests/golden_compare.py elsewhere; and on any
+    platform within those bounds of release 0.1's (Heun's) thrust up to P5's first PLA step (the
+    screening differs from 0.1's by design after it: see above) and of a Heun run of today over
+    the whole run (P5: Fn 1.22e-4 and estimated thrust 1.31e-4 measured, bounds 2e-4 and
+    2.2e-4)."""
+    import pandas as pd
+
+    import golden_compare
+    from turbotrack.engine import tstep
+
+    assert tstep.DEFAULT_METHOD == "lintrap"
+    old = pd.read_parquet(golden_compare.GOLDEN_03 / f"reference_{name}.parquet")
+    assert old.attrs["commit"] == golden_compare.GOLDEN_03_COMMIT
+    new = run_scenario(name, loop="compiled")
+    assert new.meta["loop"] == "compiled" and new.n == len(old)
+    _, bad = golden_compare.compare_03({c: new[c] for c in new.names}, old)
+    assert not bad, bad
+    old01 = pd.read_parquet(golden_compare.GOLDEN / f"reference_{name}.parquet")
+    k = int(np.searchsorted(old01["t"].to_numpy(float), {"P2": math.inf, "P5": 5.0}[name] + 1e-9))
+    assert not golden_compare.compare_budget({c: new[c][:k] for c in new.names}, old01.iloc[:k])
+    monkeypatch.setattr(tstep, "DEFAULT_METHOD", "heun")
+    heun = run_scenario(name, loop="compiled")
+    bad = golden_compare.compare_budget({c: heun[c] for c in heun.names}, old)
     assert not bad, bad
 
 
@@ -283,3 +316,15 @@ def test_golden_criteria_can_fail():
     assert {b[0] for b in golden_compare.compare(new, other)[1]} == engine_cols
     if same:
         assert len(golden_compare.compare(new, old)[1]) > len(engine_cols)
+    # the budget-derived bounds (release 0.3's data elsewhere than on its platform): 1.5e-4
+    # passes (inside 2 x 1e-4), 2.5e-4 of the engine's thrust and 2.5e-4 of an estimate do not
+    base = {c: old[c].to_numpy(float) for c in old.columns}
+    assert golden_compare.compare_budget(base, old) == []
+    new = dict(base, Fn=base["Fn"] * (1.0 + 1.5e-4))
+    assert golden_compare.compare_budget(new, old) == []
+    new = dict(base, Fn=base["Fn"] * (1.0 + 2.5e-4), Fn_KTF=base["Fn_KTF"] * (1.0 - 2.5e-4))
+    assert [b[0] for b in golden_compare.compare_budget(new, old)] == ["Fn", "Fn_KTF"]
+    new = dict(base, Fn=base["Fn"] * (1.0 + 1e-8))
+    assert [b[0] for b in golden_compare.compare_03(new, other)[1]] == []
+    if same:
+        assert [b[0] for b in golden_compare.compare_03(new, old)[1]] == ["Fn"]

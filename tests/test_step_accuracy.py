@@ -47,3 +47,45 @@ def test_closed_loop_within_budget(method):
     assert err["fn"] <= A.BUDGET["fn"], err
     assert err["n"] <= A.BUDGET["n"], err
     assert err["fn"] > 0.0
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_closed_loop_on_the_real_engine_within_budget(method):
+    """P5's first 20 s on reference-real (heat soak, sensor lags, bleed, cooling), whose
+    re-acceleration (PLA back to 70 deg at 17-18 s) crosses a strongly curved stretch of the maps
+    at t = 18.5-18.8 s (Heun's solves take 9-12 iterations there). Measured over the whole 70 s:
+    Heun 7.6e-5 of thrust; lintrap 6.4e-4 (outside the budget) until a step that needed many
+    iterations made the next one solve at its own speeds and inputs (tstep.POOR_ITS), now
+    inside it (see tstep)."""
+    err = A.closed_loop_error("P5", 20.0, method=method, engine="reference-real")
+    assert err["fn"] <= A.BUDGET["fn"], err
+    assert err["n"] <= A.BUDGET["n"], err
+    assert err["fn"] > 0.0
+
+
+def test_default_is_lintrap_and_heun_stays_by_name():
+    """Release 0.3's default step is the linearly implicit one; Heun's, the reference, is chosen
+    by name. On the throttle chop (the open-loop case with the largest error) the default is at
+    least as accurate as Heun (measured 1.8e-5 of thrust against 2.1e-5) with fewer cycle
+    evaluations a step (measured about 2.2 against 4.5 in bench's staircase)."""
+    import numpy as np
+
+    from turbotrack.engine import tstep
+    from turbotrack.engine.transient import TransientEngine
+
+    assert tstep.DEFAULT_METHOD == "lintrap" and "heun" in METHODS
+    case = next(c for c in A.cases() if c.name == "chop")
+    default, heun = A.case_error(case), A.case_error(case, method="heun")
+    assert default["fn"] <= heun["fn"] and default["n"] <= heun["n"], (default, heun)
+    engine = A._engine("reference")
+    p = engine.trim(0.0, 0.0, n1=0.95)
+    evals = {}
+    for method in (None, "heun"):
+        sim = TransientEngine(engine, p, **({"method": method} if method else {}))
+        sim.set_inputs(wf=1.05 * p.WF)
+        n = []
+        for _ in range(50):
+            sim.advance()
+            n.append(sim.last_evaluations)
+        evals[method] = np.mean(n)
+    assert evals[None] < evals["heun"], evals

@@ -4,7 +4,16 @@ Run it with the release to freeze on the path, e.g. from a worktree of that rele
     PYTHONPATH=<worktree>/src python tests/data/golden/make_golden.py <commit> tests/data/golden
 Writes reference_design.json (the design point's JSON), reference_P1.parquet (every column of
 the P1 run: true and estimated thrust, sensors, tuners, inputs) and reference_P2.parquet,
-reference_P5.parquet (the true and estimated thrust and the filters' tuners of P2 and P5).
+reference_P5.parquet (the true and estimated thrust and the filters' tuners of P2 and P5; the
+shaft speeds too from release 0.3 on, which the step's budget bounds), each
+run in the Python loop (``TURBOTRACK_LOOP=python`` unless set; releases before 0.3 have no
+other), so that the compiled loop's tests compare the two loops too.
+
+Two sets are kept (tests/golden_compare.py): release 0.1's in tests/data/golden (the design
+point and the runs of Heun's step, the reference integrator, unchanged by name since) and
+release 0.3's in tests/data/golden/0.3 (the runs of the default step, ``lintrap``; written with
+``--runs-only``: the design point has no integrator in it and stays 0.1's):
+    PYTHONPATH=src python tests/data/golden/make_golden.py <commit> tests/data/golden/0.3 --runs-only
 
 Each file records the platform it was computed on (:func:`platform_fingerprint`): the same
 release gives the same numbers to the last bit only on the same platform (the BLAS kernels
@@ -13,6 +22,7 @@ is the golden data's and by the cross-platform criteria of tests/golden_compare.
 """
 
 import json
+import os
 import platform
 import sys
 from pathlib import Path
@@ -51,16 +61,18 @@ def platform_fingerprint() -> dict:
     }
 
 
-def main(commit: str, out: str) -> None:
+def main(commit: str, out: str, design: bool = True) -> None:
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     engine = EngineModel()
-    d = engine.design_point.to_dict()
-    d["_source"] = {
-        "commit": commit,
-        "module": turbotrack.__file__,
-        "platform": platform_fingerprint(),
-    }
-    (out / "reference_design.json").write_text(json.dumps(d, indent=1, sort_keys=True))
+    if design:
+        d = engine.design_point.to_dict()
+        d["_source"] = {
+            "commit": commit,
+            "module": turbotrack.__file__,
+            "platform": platform_fingerprint(),
+        }
+        (out / "reference_design.json").write_text(json.dumps(d, indent=1, sort_keys=True))
     res = run_scenario(load_scenario("P1"), engine)
     df = res.to_dataframe().reset_index()
     df.attrs = {"commit": commit, "platform": json.dumps(platform_fingerprint())}
@@ -75,11 +87,12 @@ def thrust_and_tuners(commit, out, engine, names=("P2", "P5")) -> None:
         df = run_scenario(load_scenario(name), engine).to_dataframe().reset_index()
         keep = [c for c in df.columns if c.startswith("Fn") or c.endswith("_eff")]
         keep = [c for c in keep if c == "Fn" or c.startswith(("Fn_", "KTF_", "CTF_"))]
-        df = df[["t"] + keep]
+        df = df[["t"] + [c for c in ("N1", "N2") if c in df.columns] + keep]
         df.attrs = {"commit": commit, "platform": json.dumps(platform_fingerprint())}
         df.to_parquet(out / f"reference_{name}.parquet")
         print("golden", name, "rows", len(df), "cols", list(df.columns))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    os.environ.setdefault("TURBOTRACK_LOOP", "python")
+    main(sys.argv[1], sys.argv[2], design="--runs-only" not in sys.argv[3:])
