@@ -47,10 +47,12 @@ thrust, which follows the engine's through the sensors: its difference is the en
 BUDGET) plus the change of the estimation error, which the issue limits to 0.002 percentage
 points (2e-5 of thrust). Measured between Heun and lintrap (the widest pair: two different
 integrators): P1 Fn 2.3e-7, N 2.2e-7, estimated thrust 4.5e-7; P5 (speed control, PLA chops,
-Mach and altitude sweeps) Fn 1.22e-4, N 3.2e-5, estimated thrust 1.31e-4. The other columns
-(sensors, control, tuners: the budget does not bound them; the tuners move along weakly
-observable directions, 0.12 of their range between the two integrators in P5) are held by the
-same-platform check only.
+Mach and altitude sweeps) Fn 1.22e-4, N 2.9e-5, estimated thrust 1.25e-4 (each against the
+reference, the real engine at dt / 16: Heun 7.0e-5 / 1.8e-5 / 3.4e-5, lintrap 5.4e-5 / 2.1e-5
+/ 1.0e-4). The other columns (sensors, control, tuners: the budget does not bound them; the
+tuners move along weakly observable directions, 0.12 of their range between the two
+integrators in P5, 0.14 between Heun and the reference) are held by the same-platform check
+only.
 """
 
 from __future__ import annotations

@@ -267,7 +267,7 @@ def test_compiled_loop_equals_release_0_3(name, monkeypatch):
     (measured: equal), the budget-derived bounds of tests/golden_compare.py elsewhere; and on any
     platform within those bounds of release 0.1's (Heun's) thrust up to P5's first PLA step (the
     screening differs from 0.1's by design after it: see above) and of a Heun run of today over
-    the whole run (P5: Fn 1.22e-4 and estimated thrust 1.31e-4 measured, bounds 2e-4 and
+    the whole run (P5: Fn 1.22e-4 and estimated thrust 1.25e-4 measured, bounds 2e-4 and
     2.2e-4)."""
     import pandas as pd
 

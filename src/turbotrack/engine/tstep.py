@@ -21,10 +21,15 @@ the torques; with them the speeds get the trapezoidal corrector N = N_n + h/2 (a
 (a_e: the accelerations of that evaluation, its torques moved onto the manifold), which makes
 the step second order whatever the error of the kept A (the linearly implicit step alone leaves
 h^2/2 dA a a step: 6.6e-5 of thrust on the throttle chop, 1.15e-4 in closed-loop P5; with the
-corrector 1.8e-5 and 5.6e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved the speeds by
+corrector 1.5e-5 and 5.4e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved the speeds by
 more than ``SETTLE`` the step evaluates again at the corrected speeds (the unknowns moved along
-the manifold), so the reported outputs are those of the reported speeds (2.24 evaluations a step
-in the benchmark's fuel staircase, Heun 4.5); the next step's prediction starts from there. The
+the manifold), so the reported outputs are those of the reported speeds, and applies the
+corrector again with that evaluation's accelerations (at most ``RECORRECT`` times: a
+fixed-point iteration of the trapezoidal rule); 2.17 evaluations a step in the benchmark's fuel
+staircase, Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
+matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
+reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without it, 6.4e-5
+with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
 residual left is corrected by the next step's prediction, so a held input converges to the trim. The evaluation's change
 against the prediction updates [J G; K] (Broyden). Where the residual exceeds ``LOOSE`` the step
 iterates to ``tol`` with the shared Newton (so the reported outputs are those of a point within
