@@ -210,6 +210,15 @@ def test_diverging_estimator_stops_the_run_and_keeps_results(engine):
         run_scenario(parse_scenario(d), engine)
     res = info.value.results
     assert res.n > 10 and res.error is not None and "CTF" in res.error["message"]
+    # the guard's sensor-lag allowance comes from the readings (smooth: the engine is steady),
+    # not from the unstable filter's own output swings: it stops the filter within its
+    # diverge_persist_s even where the raw-innovation rule (fault_lag_s + diverge_persist_s,
+    # 11 s here) comes after the end of the run
+    d["estimators"][0]["fault_lag_s"] = 10.0
+    with pytest.raises(SimulationError, match="CTF") as info:
+        run_scenario(parse_scenario(d), engine)
+    res = info.value.results
+    assert "diverged" in res.error["message"] and res["t"][-1] < 10.0 - 1e-9
 
 
 def test_closed_thrust_loop_on_an_estimate(engine):

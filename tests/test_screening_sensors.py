@@ -97,3 +97,60 @@ def test_a_fast_chop_compares_like_with_like():
     assert np.abs(r["CTF_e_T5"]).max() < 1e-7 and np.abs(r["Fn_CTF"] / r["Fn"] - 1).max() < 1e-7
     assert np.abs(r["CTF_nolag_e_T5"]).max() > 0.2  # beyond the gross limit (5 x 5 %)
     assert r.meta["sensor_faults_declared"] == {"CTF": [], "CTF_nolag": []}
+
+
+def test_soak_fractions_are_per_sensor_data():
+    """The heat-soak fraction of each sensor (screening.SOAK_FRAC; aliases resolve), one
+    number for every sensor where given, the EP_SOAK block of the compiled tables."""
+    from turbotrack.errors import EstimatorError
+    from turbotrack.estimation.screening import SOAK_FRAC, SOAK_FRAC_OTHER, soak_fractions
+
+    arch = EngineModel().arch
+    got = soak_fractions(("N1", "N2", "P3", "T46", "P21"), arch)
+    want = [SOAK_FRAC["N1"], SOAK_FRAC["N2"], SOAK_FRAC["P3"], SOAK_FRAC["T5"], SOAK_FRAC_OTHER]
+    assert list(got) == want
+    assert SOAK_FRAC["P3"] < SOAK_FRAC["T5"]  # the pressure soaks less than the thermocouple
+    assert list(soak_fractions(("N1", "T5"), arch, 0.1)) == [0.1, 0.1]
+    e = EngineModel()
+    for given, want in ((None, list(soak_fractions(DEFAULT, arch))), (0.3, [0.3] * 4)):
+        est = make_estimator("CTF", e, fault_soak_frac=given)
+        o = est.table[0, L.EP_SOAK]
+        assert list(est.params[o : o + 4]) == want
+    with pytest.raises(EstimatorError, match="fault_soak_frac"):
+        make_estimator("CTF", e, fault_soak_frac=1.5)
+
+
+DEFAULT = ("N1", "N2", "P3", "T5")
+
+
+def test_a_p3_bias_after_a_throttle_step_is_declared():
+    """Realistic (reference-real, informed onboard model, noise): a 4 % P3 bias 1.5 s after a
+    throttle step. P3's heat-soak fraction (not the thermocouple's) keeps its threshold below
+    4 %: the CTF declares it within 0.1 s; with the thermocouple's fraction for every sensor
+    (the former single fraction) it is not declared."""
+    from turbotrack.simulation.runner import run_scenario
+    from turbotrack.simulation.scenario import parse_scenario
+
+    def run(**over):
+        d = {
+            "name": "p3-after-step",
+            "engine": "reference-real",
+            "duration_s": 8.5,
+            "profiles": {
+                "pla_deg": [[0.0, 70.0], [2.0, 70.0], [4.0, 62.0], [5.0, 62.0], [6.0, 66.0]]
+            },
+            "health": {"events": [{"name": "hpt_eff", "t_s": 1.0, "delta": -0.01}]},
+            "sensors": {
+                "noise": "gaussian",
+                "amplitude": 0.002,
+                "seed": 11,
+                "faults": [{"sensor": "P3", "kind": "bias", "t_s": 7.5, "value": 0.04}],
+            },
+            "onboard": {"engine": "reference-real", "effects": "informed"},
+            "estimators": [{"kind": "CTF", **over}],
+        }
+        return run_scenario(parse_scenario(d)).meta["sensor_faults_declared"]["CTF"]
+
+    ev = run()
+    assert [x["sensor"] for x in ev][:1] == ["P3"] and 7.5 <= ev[0]["time_s"] < 7.6
+    assert run(fault_soak_frac=0.25) == []

@@ -33,7 +33,7 @@ from .laws import compile_law
 from .tuners import Tuners
 from .layout import GROSS  # noqa: F401 - re-exported; one definition, in estimation/layout.py
 from .arming import arm_time_s
-from .screening import ARM_FALLBACK_S, AUTO, SCREENING, SCREENING_DEFAULTS
+from .screening import ARM_FALLBACK_S, AUTO, SCREENING, SCREENING_DEFAULTS, soak_fractions
 from ..health import DEFAULT_TUNERS  # the paper's, in its order (one definition, in health.py)
 from ..plugins import PluginError, load_class
 from ..control.baseline import control_signals
@@ -316,7 +316,8 @@ class TrackingFilter(ABC):
         P = L.EST_PARAMS
         prm[P.dt], prm[P.diverge_limit] = self.dt, self.diverge_limit
         for k, v in self.screening.items():
-            prm[getattr(P, k)] = v
+            if k != "fault_soak_frac":  # per sensor: the EP_SOAK block
+                prm[getattr(P, k)] = v
         if self.screening["fault_arm_s"] is None:
             prm[P.fault_arm_s] = arm_time_s(
                 self, kind, ARM_FALLBACK_S, self.screening["fault_window_s"]
@@ -331,6 +332,7 @@ class TrackingFilter(ABC):
                     L.EP_SCAL: prm,
                     L.EP_DROP: self.degrade_table(),
                     L.EP_SLAG: self.sensor_models(),
+                    L.EP_SOAK: self.soak_fractions(),
                     **(params or {}),
                 },
             ),
@@ -371,7 +373,7 @@ class TrackingFilter(ABC):
     def _common(self, m, p) -> dict:
         z = np.zeros(m)
         blocks = {L.ES_TUN: np.zeros(p), L.ES_INN: z, L.ES_FAIL: z, L.ES_HELD: z, L.ES_OVER: z}
-        return {**blocks, L.ES_SIG: np.zeros(5 * m), L.ES_AGR: z, L.ES_FRZ: np.full(p, np.nan)}
+        return {**blocks, L.ES_SIG: np.zeros(7 * m), L.ES_AGR: z, L.ES_FRZ: np.full(p, np.nan)}
 
     def sensor_models(self) -> np.ndarray:
         """The onboard model's sensors (layout :data:`turbotrack.sensors.SENSOR`, one row per
@@ -381,6 +383,14 @@ class TrackingFilter(ABC):
         model's outputs through them (the sensors' own lag step), so that the filter compares
         the real engine's lagged readings with lagged predictions."""
         return nominal_table(self.engine, self.sensor_names)
+
+    def soak_fractions(self) -> np.ndarray:
+        """The screening's heat-soak fraction of each sensor [-] (the EP_SOAK block):
+        ``fault_soak_frac`` where given (every sensor), else each sensor's default
+        (:func:`turbotrack.estimation.screening.soak_fractions`)."""
+        return soak_fractions(
+            self.sensor_names, self.engine.arch, self.screening["fault_soak_frac"]
+        )
 
     #: whether a declared sensor fault holds a tuner (fewer tuners; the prior filter: False)
     degrades = True

@@ -46,6 +46,7 @@ from .layout import (
     EP_PHI,
     EP_SCAL,
     EP_SLAG,
+    EP_SOAK,
     EP_TM,
     EP_X0,
     ERR_EST_DIVERGED,
@@ -206,8 +207,9 @@ def _model_outputs(G, S, i, ym):
 @_jit
 def screen_step(S, i, y, ym, EVENTS, NEV):
     """What runs before an update against the model outputs ym: the transient allowances
-    (:func:`_rates`), the screening where it is on (fault_limit > 0)."""
+    (:func:`_rates`, :func:`_measured_lag`), the screening where it is on (fault_limit > 0)."""
     _rates(S, i, ym)
+    _measured_lag(S, i, y)
     if _screening_on(S, i):
         screen(S, i, y, ym, EVENTS, NEV)
 
@@ -254,24 +256,49 @@ def _rates(S, i, ym):
     """The transient allowances of every sensor: the error a dynamics of time constant tau that
     the model does not know would make, |ym - lag_tau(ym)| / |ym| (a shorter one errs less,
     after a step or along a ramp), for tau = fault_lag_s (sensor lags: ES_SIG[m:2m], the lag
-    at [2m:3m]) and tau = fault_soak_s (heat soak, times fault_soak_frac: the part of a change
-    the soak leaves behind; [3m:4m], the lag at [4m:5m])."""
+    at [2m:3m]) and tau = fault_soak_s (heat soak, times the sensor's soak fraction EP_SOAK: the
+    part of a change the soak leaves behind; [3m:4m], the lag at [4m:5m])."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
-    sc, sig = EI[i, EP_SCAL], EI[i, ES_SIG]
+    sc, sig, soak = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, EP_SOAK]
     dt = EP[sc + EST_PARAMS.dt]
     for q in range(2):
         tau = EP[sc + (EST_PARAMS.fault_lag_s if q == 0 else EST_PARAMS.fault_soak_s)]
-        gain = 1.0 if q == 0 else EP[sc + EST_PARAMS.fault_soak_frac]
         o = sig + (1 + 2 * q) * m
         if not (tau > 0.0):
             continue
         a = 1.0 - math.exp(-dt / tau)
         for r in range(m):
+            gain = 1.0 if q == 0 else EP[soak + r]
             lp = ES[o + m + r]
             lp = ym[r] if lp == 0.0 else lp + a * (ym[r] - lp)
             ES[o + m + r] = lp
             ES[o + r] = gain * abs(ym[r] - lp) / abs(ym[r])
+
+
+#: the smoothing [s] of the measured rate behind the divergence guard's lag allowance
+#: (:func:`_measured_lag`)
+GUARD_RATE_S = 0.1
+
+
+@_jit
+def _measured_lag(S, i, y):
+    """The divergence guard's sensor-lag allowance from the measurements (ES_SIG[5m:6m]; the
+    smoothed readings at [6m:7m]): a first-order lag tau the model lacks errs by exactly
+    tau |dy/dt| / |y| (y = lag(x): x - y = tau dy/dt), with tau = fault_lag_s and the rate
+    smoothed over GUARD_RATE_S. An unstable filter swings its model's outputs, not the
+    engine's readings: this bound stays at the readings' own rate where the model-based one
+    (:func:`_rates`) grows with the filter's swings."""
+    EI, _, EP, ES = S
+    m = EI[i, EI_M]
+    sc, sig = EI[i, EP_SCAL], EI[i, ES_SIG]
+    tau = EP[sc + EST_PARAMS.fault_lag_s]
+    a = 1.0 - math.exp(-EP[sc + EST_PARAMS.dt] / GUARD_RATE_S)
+    for r in range(m):
+        lp = ES[sig + 6 * m + r]
+        lp = y[r] if lp == 0.0 else lp + a * (y[r] - lp)
+        ES[sig + 6 * m + r] = lp
+        ES[sig + 5 * m + r] = tau * abs(y[r] - lp) / (GUARD_RATE_S * abs(lp)) if lp != 0.0 else 0.0
 
 
 @_jit
@@ -858,8 +885,9 @@ def _update(G, S, i, y, u, FCT, row, info, RD):
 def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once,
-    less the sensor-lag allowance of a sensor whose lag the onboard model lacks (:func:`_rates`;
-    none where its sensor model has the lag: :func:`_sense`); a reading the screening holds out,
+    less the sensor-lag allowance of a sensor whose lag the onboard model lacks (the smaller of
+    :func:`_rates`' and :func:`_measured_lag`'s; none where its sensor model has the lag:
+    :func:`_sense`); a reading the screening holds out,
     in a transient the model cannot follow, has none), and the raw worst innovation beyond
     diverge_limit for fault_lag_s + diverge_persist_s whatever the allowance.
     Returns OK, ERR_EST_NONFINITE or ERR_EST_DIVERGED (the sensor and the worst in info)."""
@@ -880,7 +908,8 @@ def guard(S, i, info):
         return ERR_EST_NONFINITE
     inn, m = EI[i, ES_INN], EI[i, EI_M]
     # the worst innovation beyond its sensor-lag allowance, given where the onboard sensor
-    # model has no lag (a lag the model lacks; _rates), none where it has one
+    # model has no lag (a lag the model lacks; the smaller of _rates' bound from the model's
+    # outputs and _measured_lag's from the readings), none where it has one
     sig = EI[i, ES_SIG]
     worst, over, kw = 0.0, -math.inf, 0
     raw, kr = 0.0, 0
@@ -888,8 +917,8 @@ def guard(S, i, info):
         a = abs(ES[inn + r])
         if a > raw:
             raw, kr = a, r
-        if not _lag_known(S, i, r):
-            a -= ES[sig + m + r]
+        if not _lag_known(S, i, r):  # the smaller of the model's and the measured bound
+            a -= min(ES[sig + m + r], ES[sig + 5 * m + r])
         if a > over:
             over, worst, kw = a, abs(ES[inn + r]), r
     lim = EP[sc + P.diverge_limit]

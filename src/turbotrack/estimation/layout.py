@@ -55,8 +55,9 @@ KIND_LEARNED = 6  # the hybrid (a CTF + a learned correction) and the direct lea
 )
 EI_NLP, EI_NLS, EI_LAW = 32, 33, 34  # a law's parameter and state sizes, its cfunc's address
 # the screening's blocks (every kind): EP_DROP [m] the tuner held when sensor r is declared
-# failed (-1: none), ES_SIG [5m] the innovation variances it measures, the transient
-# allowances and lagged model outputs (sensor lag, heat soak), ES_AGR [m] how long a
+# failed (-1: none), ES_SIG [7m] the innovation variances it measures, the transient
+# allowances and lagged model outputs (sensor lag, heat soak), the divergence guard's
+# sensor-lag allowance from the measurements and their lagged values, ES_AGR [m] how long a
 # failed sensor has agreed again [s], ES_FRZ [p] the values of held tuners (NaN: free); the
 # prior filter's covariance ES_COV [nz, nz]
 EP_DROP, ES_SIG, ES_AGR, ES_FRZ, ES_COV = 35, 36, 37, 38, 39
@@ -64,7 +65,9 @@ EP_DROP, ES_SIG, ES_AGR, ES_FRZ, ES_COV = 35, 36, 37, 38, 39
 # sensors.nominal_table), ES_LAGY [2m] their lag states (sensors.SENSOR_STATE; NaN: unlagged
 # or not started) on the model at EI_ENG_A, then on the one at EI_ENG_B
 EP_SLAG, ES_LAGY = 40, 41
-EI_COLS = 42
+# the screening's per-sensor heat-soak fractions: EP_SOAK [m] (screening.soak_fractions)
+EP_SOAK = 42
+EI_COLS = 43
 #: the columns of EI holding offsets into EP, into ES, into the engine list, into ESN
 EP_COLS = (
     EP_SCAL,
@@ -79,6 +82,7 @@ EP_COLS = (
     EP_LAW,
     EP_DROP,
     EP_SLAG,
+    EP_SOAK,
 )
 ES_COLS = (
     ES_SCAL,
@@ -105,13 +109,13 @@ ENG_COLS = (EI_ENG_A, EI_ENG_B)
 #: the time constant of the measured innovation variance and how long the innovations must stay
 #: within their thresholds before arming; fault_readmit_s how long a failed sensor must agree
 #: again, 0 never; fault_lag_s, fault_soak_s the unknown dynamics the transient allowances
-#: cover; fn_std_rel
+#: cover (the soak's fraction per sensor: the EP_SOAK block); fn_std_rel
 #: a constant relative thrust std (KTF, EKF: their design covariance; 0 none))
 EST_PARAMS = declare(
     "EST_PARAMS",
     "dt diverge_limit fault_limit fault_persist_s lo hi relin_s diverge_persist_s "
     "fault_sigma fault_arm_s fault_window_s fault_readmit_s fault_lag_s fault_soak_s "
-    "fault_soak_frac fn_std_rel",
+    "fn_std_rel",
 )
 #: its scalar state (at ES_SCAL): ... fn_std the thrust std [N] (NaN: none), armed (1: the
 #: screening is armed), settled_s how long every innovation has been within its threshold

@@ -23,10 +23,9 @@ Two allowances: ``fault_lag_s`` (default 2 s: a thermocouple's lag, 0.5 s at des
 ``reference-real`` and slower at low flow, with the actuator lags and the fast part of the soak
 the onboard model leaves out) holds a reading out of the update in a fast transient;
 ``fault_soak_s`` (default 40 s: ``reference-real``'s slowest heat soak, which the lean and
-informed onboard models leave out; ``fault_soak_frac`` of the change, 0.25: after realistic
-P5's throttle chop T5 stays off by up to 3.3 % of its 25 % change) only widens the declaration
-threshold, so the tuners absorb the soak as they absorb any model error, and a fault is
-declared at steady conditions. With an onboard model that has the heat soak (``full``),
+informed onboard models leave out; ``fault_soak_frac`` of the change, per sensor, see below)
+only widens the declaration threshold, so the tuners absorb the soak as they absorb any model
+error, and a fault is declared at steady conditions. With an onboard model that has the heat soak (``full``),
 ``fault_soak_s = 0``. ``fault_arm_s = None`` (the constructor's) arms at the filter's own time
 constant (:mod:`turbotrack.estimation.arming`; see :data:`AUTO` for why it is not the
 default).
@@ -37,14 +36,26 @@ model) then declares P3 and T5 failed in its PLA steps (KTF and CTF, open and cl
 from t = 6.1 s): the lag allowance also covers the filters' own transient errors (the KTF's
 linear model, the CTF's tracking), which no onboard sensor model removes.
 
-Measured (issue 21, every-part scenario of tests/test_compiled_loop.py: a 4 % P3 bias 1.5 s
-after a throttle step, informed onboard model): not declared with the soak allowance (0.25 of
-P3's change lagged by 40 s puts its threshold above 4 %), declared in 0.02 s without it; the
-lag allowance makes no difference there.
+The heat-soak fraction is per sensor (:data:`SOAK_FRAC`; ``fault_soak_frac`` a number sets
+every sensor's). Calibration (issue 21): realistic P5, quick and full, KTF and CTF, informed
+onboard model, the real engine ``reference-real`` with and without its ``heat_soak``; per sensor
+the largest, over t >= 2.5 s, of (|d_soak - d_nosoak| - fault_limit - lag allowance) / base,
+base = |y_model - lag_40s(y_model)| / y_model (the soak allowance per unit fraction, from 2 s):
+the part of the residual the heat soak adds that the bare threshold's floor and the sensor-lag
+allowance do not already cover. Measured: N1 0.020, N2 0.030, P3 0.005, T5 0.027 (the pressure
+soaks far less than the thermocouple per unit of its change); the defaults are twice that,
+rounded up to 0.01. A sensor not in the table keeps the former single fraction, 0.25
+(:data:`SOAK_FRAC_OTHER`). With 0.25 for P3 a 4 % P3 bias 1.5 s after a throttle step
+(tests/test_screening_sensors.py; informed onboard model, noise) is not declared (its
+threshold is above 4 %); with P3's 0.01 (and up to 0.03) the CTF declares it in 0.02 s; the KTF
+(slower: it absorbs less of the step) only with neither allowance (fault_lag_s 0 too).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..sensors import resolve
 from .schema import Setting
 
 #: the screening's settings: key -> Setting (range, unit, default)
@@ -63,20 +74,51 @@ SCREENING = {
     ),
     "fault_lag_s": Setting("float", 0.0, 10.0, "s", default=2.0, doc="sensor-lag allowance"),
     "fault_soak_s": Setting("float", 0.0, 300.0, "s", default=40.0, doc="heat-soak allowance"),
-    "fault_soak_frac": Setting("float", 0.0, 1.0, "-", default=0.25, doc="heat-soak fraction"),
+    "fault_soak_frac": Setting(
+        "float", 0.0, 1.0, "-", default=None, doc="heat-soak fraction (default: per sensor)"
+    ),
 }
+
+#: each sensor's default heat-soak fraction [-] (``fault_soak_frac`` not given): how much of a
+#: reading's change the heat soak the onboard model lacks leaves in its residual, by sensor
+#: name (aliases resolve: T46 is T5); twice the fraction measured on the realistic P5 (see the
+#: module)
+SOAK_FRAC = {"N1": 0.04, "N2": 0.06, "P3": 0.01, "T5": 0.06}
+#: the fraction of a sensor not in SOAK_FRAC (not measured: the former single fraction)
+SOAK_FRAC_OTHER = 0.25
 
 #: the defaults, by key (None: derived from the filter, see AUTO)
 SCREENING_DEFAULTS = {k: s.default for k, s in SCREENING.items()}
-#: the settings that may be given as None (the estimator's constructor) to be derived from the
-#: filter: fault_arm_s, the time constant of its innovation
+#: the settings that may be given as None (the estimator's constructor) to be derived:
+#: fault_soak_frac (the default) per sensor from SOAK_FRAC (:func:`soak_fractions`);
+#: fault_arm_s from the filter, the time constant of its innovation
 #: (:func:`turbotrack.estimation.arming.arm_time_s`). Not the default: measured on the paper
 #: study (issue 21), the lean KTF (arming at 11 s instead of 2 s) is then unarmed through P5's
 #: first PLA steps, its lagged thermocouple readings are not held out, and its steady error
 #: grows from 1.37 to 8.19 % (transient peak 5.3 to 17.7 %)
-AUTO = ("fault_arm_s",)
+AUTO = ("fault_arm_s", "fault_soak_frac")
 #: the earliest arming [s] of a filter without a linear innovation map (the prior filter, a
 #: plug-in): the previous fixed default
 ARM_FALLBACK_S = 2.0
 
-__all__ = ["SCREENING", "SCREENING_DEFAULTS", "AUTO", "ARM_FALLBACK_S"]
+
+def soak_fractions(names, arch=None, given=None) -> np.ndarray:
+    """The heat-soak fraction [-] of each sensor of ``names`` (on the engine of ``arch``, an
+    Architecture; default the reference engine's): ``given`` (a number: every sensor) or, None,
+    each sensor's default (:data:`SOAK_FRAC` by the sensor's output, :data:`SOAK_FRAC_OTHER`
+    for one it does not name)."""
+    if given is not None:
+        return np.full(len(names), float(given))
+    slots = {resolve(k, arch)[0]: v for k, v in SOAK_FRAC.items()}
+    return np.array([slots.get(resolve(n, arch)[0], SOAK_FRAC_OTHER) for n in names], float)
+
+
+__all__ = [
+    "SCREENING",
+    "SCREENING_DEFAULTS",
+    "AUTO",
+    "ARM_FALLBACK_S",
+    "SOAK_FRAC",
+    "SOAK_FRAC_OTHER",
+    "soak_fractions",
+]

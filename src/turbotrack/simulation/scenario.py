@@ -80,7 +80,7 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     fault_readmit_s = 2.0        # a failed sensor that agrees again for 2 s is re-admitted (0: never)
     fault_lag_s = 2.0            # transient allowances: an unknown sensor lag up to 2 s ...
     fault_soak_s = 40.0          # ... and heat soak up to 40 s (estimation/screening.py), ...
-    fault_soak_frac = 0.25       # ... a quarter of each reading's change
+    fault_soak_frac = 0.25       # ... 25 % of each reading's change (default per sensor: screening.SOAK_FRAC)
     diverge_persist_s = 1.0      # an innovation beyond 5 % this long stops the filter (0: at once)
     onboard_effects = "all"      # this estimator's onboard model: [onboard]'s definition with
                                  # these effects (default: [onboard] as it is)
