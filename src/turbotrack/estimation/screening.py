@@ -37,18 +37,23 @@ from t = 6.1 s): the lag allowance also covers the filters' own transient errors
 linear model, the CTF's tracking), which no onboard sensor model removes.
 
 The heat-soak fraction is per sensor (:data:`SOAK_FRAC`; ``fault_soak_frac`` a number sets
-every sensor's). Calibration (issue 21): realistic P5, quick and full, KTF and CTF, informed
-onboard model, the real engine ``reference-real`` with and without its ``heat_soak``; per sensor
-the largest, over t >= 2.5 s, of (|d_soak - d_nosoak| - fault_limit - lag allowance) / base,
-base = |y_model - lag_40s(y_model)| / y_model (the soak allowance per unit fraction, from 2 s):
-the part of the residual the heat soak adds that the bare threshold's floor and the sensor-lag
-allowance do not already cover. Measured: N1 0.020, N2 0.030, P3 0.005, T5 0.027 (the pressure
-soaks far less than the thermocouple per unit of its change); the defaults are twice that,
-rounded up to 0.01. A sensor not in the table keeps the former single fraction, 0.25
-(:data:`SOAK_FRAC_OTHER`). With 0.25 for P3 a 4 % P3 bias 1.5 s after a throttle step
-(tests/test_screening_sensors.py; informed onboard model, noise) is not declared (its
-threshold is above 4 %); with P3's 0.01 (and up to 0.03) the CTF declares it in 0.02 s; the KTF
-(slower: it absorbs less of the step) only with neither allowance (fault_lag_s 0 too).
+every sensor's). Calibration (issue 21): realistic P5, quick and full, KTF and CTF, the real
+engine ``reference-real`` with and without its ``heat_soak``; per sensor the largest, over
+t >= 2.5 s, of (|d| - fault_limit - lag allowance) / base, base = |y_model - lag_40s(y_model)|
+/ y_model (the soak allowance per unit fraction, from 2 s): the part of the residual d that
+the bare threshold's floor and the sensor-lag allowance do not already cover. With the
+informed onboard model and d the part the heat soak adds (d with the soak minus d without):
+N1 0.020, N2 0.030, P3 0.005, T5 0.027 (the pressure soaks far less than the thermocouple per
+unit of its change). With the lean onboard model and d itself (its model-form error after a
+throttle step, which the lean model leaves to this allowance too; with or without the real
+engine's soak it declares T5 failed below about 0.2): N1 0.035, N2 0.030, P3 0.027, T5 0.219.
+The defaults: the larger of twice the first and the second, rounded up to 0.01 (N1 0.04, N2
+0.06, P3 0.03), T5 the former single fraction 0.25 (above its 0.22). A sensor not in the
+table keeps 0.25 (:data:`SOAK_FRAC_OTHER`). With 0.25 for P3 a 4 % P3 bias 1.5 s after a
+throttle step (tests/test_screening_sensors.py; informed onboard model, noise) is not declared
+(its threshold is above 4 %); with P3's 0.03 (0.01 to 0.03; not 0.05) the CTF declares it in
+0.02 s; the KTF (slower: it absorbs less of the step) only with neither allowance
+(fault_lag_s 0 too).
 """
 
 from __future__ import annotations
@@ -81,9 +86,8 @@ SCREENING = {
 
 #: each sensor's default heat-soak fraction [-] (``fault_soak_frac`` not given): how much of a
 #: reading's change the heat soak the onboard model lacks leaves in its residual, by sensor
-#: name (aliases resolve: T46 is T5); twice the fraction measured on the realistic P5 (see the
-#: module)
-SOAK_FRAC = {"N1": 0.04, "N2": 0.06, "P3": 0.01, "T5": 0.06}
+#: name (aliases resolve: T46 is T5); measured on the realistic P5 (see the module)
+SOAK_FRAC = {"N1": 0.04, "N2": 0.06, "P3": 0.03, "T5": 0.25}
 #: the fraction of a sensor not in SOAK_FRAC (not measured: the former single fraction)
 SOAK_FRAC_OTHER = 0.25
 
