@@ -111,6 +111,12 @@ def test_soak_fractions_are_per_sensor_data():
     assert list(got) == want
     assert SOAK_FRAC["P3"] < SOAK_FRAC["T5"]  # the pressure soaks less than the thermocouple
     assert list(soak_fractions(("N1", "T5"), arch, 0.1)) == [0.1, 0.1]
+    jet = load_engine("turbojet").arch  # one shaft (N): the table's N1, N2 do not apply
+    assert list(soak_fractions(("N", "P3", "T5"), jet)) == [
+        SOAK_FRAC_OTHER,
+        SOAK_FRAC["P3"],
+        SOAK_FRAC["T5"],
+    ]
     e = EngineModel()
     for given, want in ((None, list(soak_fractions(DEFAULT, arch))), (0.3, [0.3] * 4)):
         est = make_estimator("CTF", e, fault_soak_frac=given)

@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sensors import resolve
+from ..sensors import SensorError, resolve
 from .schema import Setting
 
 #: the screening's settings: key -> Setting (range, unit, default)
@@ -110,10 +110,15 @@ def soak_fractions(names, arch=None, given=None) -> np.ndarray:
     """The heat-soak fraction [-] of each sensor of ``names`` (on the engine of ``arch``, an
     Architecture; default the reference engine's): ``given`` (a number: every sensor) or, None,
     each sensor's default (:data:`SOAK_FRAC` by the sensor's output, :data:`SOAK_FRAC_OTHER`
-    for one it does not name)."""
+    for one it does not name; a name of the table the engine lacks is skipped)."""
     if given is not None:
         return np.full(len(names), float(given))
-    slots = {resolve(k, arch)[0]: v for k, v in SOAK_FRAC.items()}
+    slots = {}
+    for k, v in SOAK_FRAC.items():  # the table's sensors this engine has (a turbojet: no N1)
+        try:
+            slots[resolve(k, arch)[0]] = v
+        except SensorError:
+            continue
     return np.array([slots.get(resolve(n, arch)[0], SOAK_FRAC_OTHER) for n in names], float)
 
 
