@@ -70,12 +70,19 @@ def test_onboard_sensor_models_are_the_nominal_sensors():
     assert not make_estimator("CTF", lean).sensor_models()[:, SENSOR.lag_s].any()
 
 
-def test_a_fast_chop_compares_like_with_like():
+def test_a_fast_chop_compares_like_with_like(monkeypatch):
     """The real engine with exactly the informed physics (no unknowns), its thermocouple lagged:
     a 0.2 s PLA chop. The CTF on the informed model (the lag in its sensor model) tracks it
     exactly; the same model without the sensor lag is 20 % off in T5, which the divergence
-    guard allows for (its sensor-lag allowance: the model lacks the lag) instead of stopping."""
+    guard allows for (its sensor-lag allowance: the model lacks the lag) instead of stopping.
+    Both engines step with Heun here, whose solves are exact to the Newton tolerance: the default
+    ``lintrap`` solves linearly on each engine's own kept Jacobian, so two engines with the same
+    physics but different Jacobian histories differ by its integration error (1.4e-6 of thrust
+    in this chop, inside the step's 1e-4 budget), which would hide what this test checks."""
+    from turbotrack.engine import tstep
     from turbotrack.simulation.runner import run_scenario
+
+    monkeypatch.setattr(tstep, "DEFAULT_METHOD", "heun")
     from turbotrack.simulation.scenario import parse_scenario
 
     physics = [x for x in EFFECTS if x not in FIDELITY["informed"]]
