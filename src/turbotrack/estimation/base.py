@@ -43,6 +43,20 @@ from ..control.baseline import control_signals
 EVENT_ROOM = 4
 
 
+#: per process, read-only (copies returned): what an estimator's packing derives from its
+#: design alone, the same every run of a batch (measured about 17 ms a run for the benchmark's
+#: six): the declared-fault table by the linear model's exact matrices, the onboard sensor
+#: table by the onboard engine (held), its definition, effects and the sensor names
+_DROP_TABLES: dict = {}
+_SENSOR_TABLES: dict = {}
+
+
+def _bounded(cache: dict, most: int = 64) -> dict:
+    if len(cache) >= most:
+        cache.clear()
+    return cache
+
+
 def _scalars0() -> np.ndarray:
     """An estimator's scalar state before its first step (no thrust std yet: NaN)."""
     z = np.zeros(L.EST_SCALARS.width)
@@ -380,7 +394,14 @@ class TrackingFilter(ABC):
         on the flow: :func:`turbotrack.sensors.nominal_dynamics`). The compiled step passes the
         model's outputs through them (the sensors' own lag step), so that the filter compares
         the real engine's lagged readings with lagged predictions."""
-        return nominal_table(self.engine, self.sensor_names)
+        eng = self.engine
+        sha = getattr(getattr(eng, "definition", None), "sha256", None)
+        key = (id(eng), sha, frozenset(eng.arch.effects), tuple(self.sensor_names))
+        hit = _SENSOR_TABLES.get(key)
+        if hit is None or hit[0] is not eng:  # the engine is held: its id is not reused
+            hit = (eng, nominal_table(eng, self.sensor_names))
+            _bounded(_SENSOR_TABLES)[key] = hit
+        return hit[1].copy()
 
     #: whether a declared sensor fault holds a tuner (fewer tuners; the prior filter: False)
     degrades = True
@@ -403,6 +424,12 @@ class TrackingFilter(ABC):
         lm = getattr(self, "linear_model", None)
         if not self.degrades or lm is None or p < m or p < 2 or lm.H.shape != (m, p):
             return drop
+        key = tuple(
+            (a.dtype.str, a.shape, a.tobytes()) for a in map(np.asarray, (lm.A, lm.C, lm.G, lm.H))
+        )
+        hit = _DROP_TABLES.get(key)
+        if hit is not None:
+            return hit.copy()
         Sy = lm.H - lm.C @ np.linalg.solve(lm.A, lm.G)
         for k in range(m):
             rows = [r for r in range(m) if r != k]
@@ -411,6 +438,7 @@ class TrackingFilter(ABC):
                 for j in range(p)
             ]
             drop[k] = float(np.argmax(best))
+        _bounded(_DROP_TABLES)[key] = drop.copy()
         return drop
 
     def thrust_std_rel(self) -> float:

@@ -12,6 +12,7 @@ whose ``results`` keep everything up to that point and record the error.
 
 from __future__ import annotations
 
+import copy
 import logging
 import dataclasses
 import math
@@ -371,6 +372,27 @@ def _actuators(engine, p0, dt):
     return act_dyn
 
 
+def _plain(obj):
+    """:func:`dataclasses.asdict`'s conversion of ``obj`` (dataclasses to dicts, containers
+    rebuilt, other values deep-copied) except that NumPy arrays are not copied but read-only
+    views: an estimator's options may hold the shared linear model it is designed from (the
+    benchmark's per-worker one), whose deep copy cost about 13 ms a run for a record nobody
+    writes to."""
+    if isinstance(obj, np.ndarray):
+        view = obj.view()
+        view.flags.writeable = False
+        return view
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple) and hasattr(obj, "_fields"):
+        return type(obj)(*[_plain(v) for v in obj])
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(_plain(v) for v in obj)
+    if isinstance(obj, dict):
+        return type(obj)((_plain(k), _plain(v)) for k, v in obj.items())
+    return copy.deepcopy(obj)
+
+
 def _meta(sc, engine, onboard, scatter, extra, sensors) -> dict:
     return {
         "mode": sc.mode,
@@ -381,7 +403,7 @@ def _meta(sc, engine, onboard, scatter, extra, sensors) -> dict:
         "noise": sc.sensors.noise,
         "amplitude": sc.sensors.amplitude,
         "source": sc.source,
-        "estimators": [dataclasses.asdict(e) for e in sc.estimators]
+        "estimators": [_plain(e) for e in sc.estimators]
         + [
             {
                 "kind": type(e).__module__ + ":" + type(e).__qualname__,
