@@ -372,18 +372,32 @@ def _actuators(engine, p0, dt):
     return act_dyn
 
 
+_PLAIN = {}  # id -> (a frozen dataclass, held, its _plain dict): the shared linear models
+
+
 def _plain(obj):
     """:func:`dataclasses.asdict`'s conversion of ``obj`` (dataclasses to dicts, containers
     rebuilt, other values deep-copied) except that NumPy arrays are not copied but read-only
     views: an estimator's options may hold the shared linear model it is designed from (the
-    benchmark's per-worker one), whose deep copy cost about 13 ms a run for a record nobody
-    writes to."""
+    benchmark's per-worker one), whose conversion cost about 6 ms a run (profiled) for a
+    record nobody writes to; a frozen dataclass's conversion is kept (the object held) and
+    given again as a new top-level dict of the same read-only values."""
     if isinstance(obj, np.ndarray):
         view = obj.view()
         view.flags.writeable = False
         return view
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        frozen = obj.__dataclass_params__.frozen
+        hit = _PLAIN.get(id(obj)) if frozen else None
+        if hit is not None and hit[0] is obj:  # the object is held: its id is not reused
+            return dict(hit[1])
+        out = {f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        if frozen:
+            if len(_PLAIN) >= 64:
+                _PLAIN.clear()
+            _PLAIN[id(obj)] = (obj, out)
+            out = dict(out)
+        return out
     if isinstance(obj, tuple) and hasattr(obj, "_fields"):
         return type(obj)(*[_plain(v) for v in obj])
     if isinstance(obj, (list, tuple)):
