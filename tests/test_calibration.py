@@ -111,7 +111,7 @@ def test_bad_tables_are_refused():
     with pytest.raises(ScenarioError, match="lo <= hi"):
         C.check_model_form_table(bad, "t.toml")
     with pytest.raises(ScenarioError, match="never test"):
-        model_form.measure(2, split="test")
+        model_form.measure_settled_errors(2, split="test")
 
 
 def test_the_packaged_table_is_from_the_dev_split_and_round_trips(tmp_path):

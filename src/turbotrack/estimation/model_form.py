@@ -1,7 +1,7 @@
 """Measuring the model-form term of the calibrated thrust std (:mod:`.calibration`) on the
 benchmark's ``dev`` split (or ``train``; never ``test``).
 
-:func:`measure` runs the ``fleet`` suite's cases on engines 0..N-1 of the split, as the
+:func:`measure_settled_errors` runs the ``fleet`` suite's cases on engines 0..N-1 of the split, as the
 benchmark runs them (the fleet's real engine, the onboard model of the fidelity asked, the
 sensor suite, every filter of ``kinds`` side by side, each with ``thrust_std = "prior"``: the
 prior's calibrated std without the model-form term), and keeps per run the relative thrust
@@ -24,7 +24,7 @@ from ..errors import ScenarioError
 from .calibration import MODEL_FORM_FORMAT, fit_model_form_std
 
 #: the filters whose calibrated std has the term
-KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt")
+FILTER_KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt")
 #: the flight regimes of the packaged table: the fleet suite's cases pooled by what the start
 #: point tells (bounds on its attributes: altitude, the fan's corrected speed, 1 at design)
 REGIMES = {
@@ -51,18 +51,18 @@ EXCLUDE = ("pla_transient",)
 HEADER = (
     "The model-form term of the calibrated thrust std (turbotrack.estimation.calibration):\n"
     "std_pct per filter kind, sensor set, onboard fidelity and flight regime, measured on the\n"
-    "benchmark's dev split (never test): turbotrack.estimation.model_form.measure, build."
+    "benchmark's dev split (never test): turbotrack.estimation.model_form.measure_settled_errors, build."
 )
 
 
-def measure(
+def measure_settled_errors(
     engines: int,
     *,
     split: str = "dev",
     seed: int | None = None,
     sensors: str = "paper",
     onboard: str = "informed",
-    kinds=KINDS,
+    kinds=FILTER_KINDS,
     progress=None,
 ) -> dict:
     """The runs of the fleet suite on engines 0..engines-1 of ``split`` (dev or train):
@@ -151,7 +151,7 @@ def _first(v) -> float:
 
 
 def fit(data: dict, regimes: dict, exclude=()) -> list:
-    """The table's entries of the measured ``data`` (:func:`measure`): per kind, per regime of
+    """The table's entries of the measured ``data`` (:func:`measure_settled_errors`): per kind, per regime of
     ``regimes`` ({name: {"cases": [...], "bounds": {attribute: [lo, hi]}}}, the cases pooled,
     every case in exactly one regime or in ``exclude``: cases a std fixed at the start point
     cannot tell, e.g. a throttle transient that starts from a sea-level hold) the model-form
@@ -235,7 +235,7 @@ def table_toml(provenance: list, entries: list, header: str = "") -> str:
 
 
 def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER) -> str:
-    """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure`'s,
+    """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure_settled_errors`'s,
     e.g. one per sensor suite): :func:`fit` of each with ``regimes`` (default
     :data:`REGIMES`), each measurement's spec as its provenance."""
     import tomllib
@@ -260,4 +260,12 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER) -> str:
     return text
 
 
-__all__ = ["measure", "fit", "build", "table_toml", "KINDS", "REGIMES", "EXCLUDE"]
+__all__ = [
+    "measure_settled_errors",
+    "fit",
+    "build",
+    "table_toml",
+    "FILTER_KINDS",
+    "REGIMES",
+    "EXCLUDE",
+]
