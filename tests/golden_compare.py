@@ -131,6 +131,18 @@ def compare(new, old, renamed=None) -> tuple[bool, list]:
     return same, bad
 
 
+def _finite_pair(new, old, c, bad):
+    """Column ``c`` of ``new`` and of the golden ``old`` as floats, and where the golden is
+    finite; (.., None) with a failure in ``bad`` if ``new`` is finite elsewhere."""
+    x = np.asarray(new[c], dtype=float)
+    y = old[c].to_numpy(float)
+    fin = np.isfinite(y)
+    if not np.array_equal(np.isfinite(x), fin):
+        bad.append((c, "finite where the golden is not (or back)", None))
+        return x, y, None
+    return x, y, fin
+
+
 def compare_budget(new, old) -> list:
     """The budget-derived comparison (see the module's docstring) of ``new`` with ``old``: the
     real engine's Fn, N1, N2 to ``ENGINE_BUDGET``, every estimated thrust (``Fn_<filter>``) to
@@ -144,13 +156,8 @@ def compare_budget(new, old) -> list:
             bound = THRUST_BUDGET
         else:
             continue
-        x = np.asarray(new[c], dtype=float)
-        y = old[c].to_numpy(float)
-        fin = np.isfinite(y)
-        if not np.array_equal(np.isfinite(x), fin):
-            bad.append((c, "finite where the golden is not (or back)", None))
-            continue
-        if fin.any():
+        x, y, fin = _finite_pair(new, old, c, bad)
+        if fin is not None and fin.any():
             measure = float((np.abs(x[fin] - y[fin]) / np.abs(y[fin])).max())
             if measure > bound:
                 bad.append((c, measure, bound))
@@ -168,13 +175,8 @@ def compare_03(new, old) -> tuple[bool, list]:
     for c in old.columns:
         if old[c].dtype.kind not in "fiu":
             continue
-        x = np.asarray(new[c], dtype=float)
-        y = old[c].to_numpy(float)
-        fin = np.isfinite(y)
-        if not np.array_equal(np.isfinite(x), fin):
-            bad.append((c, "finite where the golden is not (or back)", None))
-            continue
-        if fin.any():
+        x, y, fin = _finite_pair(new, old, c, bad)
+        if fin is not None and fin.any():
             scale = max(float(np.abs(y[fin]).max()), 1e-300)
             measure = float(np.abs(x[fin] - y[fin]).max()) / scale
             if measure > SAME_PLATFORM:

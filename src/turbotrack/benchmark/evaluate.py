@@ -115,10 +115,7 @@ def _validate(spec: EvaluationSpec):
     if len(set(spec.suites)) != len(spec.suites):
         raise ScenarioError(f"suites = {list(spec.suites)}: a suite is given twice")
     check_split(spec.split, spec.seed, spec.n_engines())
-    if spec.onboard not in FIDELITY:
-        raise ScenarioError(f"onboard = {spec.onboard!r} must be one of {', '.join(FIDELITY)}")
-    if spec.sensors not in SENSOR_SUITES:
-        raise ScenarioError(f"sensors = {spec.sensors!r} must be one of {', '.join(SENSOR_SUITES)}")
+    check_world(spec.onboard, spec.sensors)
     if isinstance(spec.workers, bool) or not isinstance(spec.workers, int):
         raise ScenarioError(f"workers = {spec.workers!r} must be an integer in [1, 256]")
     if not 1 <= spec.workers <= 256:
@@ -132,6 +129,16 @@ def sensor_names(suite: str) -> tuple:
     from .sensor_suites import sensor_suite
 
     return sensor_suite(load_engine(REAL_ENGINE).arch, suite)
+
+
+def check_world(onboard: str, sensors: str) -> None:
+    """Refuse an onboard fidelity that is not one of ``FIDELITY`` or a sensor suite that is not
+    one of :data:`SENSOR_SUITES` (the evaluation, the model-form measurement and the learned
+    estimators' training take the same two choices)."""
+    if onboard not in FIDELITY:
+        raise ScenarioError(f"onboard = {onboard!r} must be one of {', '.join(FIDELITY)}")
+    if sensors not in SENSOR_SUITES:
+        raise ScenarioError(f"sensors = {sensors!r} must be one of {', '.join(SENSOR_SUITES)}")
 
 
 def runs_per_task(missing: int, workers: int) -> int:

@@ -42,7 +42,7 @@ from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import fleet_prior_design, linear_model_for
 from . import calibration
-from .ktf import fleet_tuner_setup
+from .ktf import MAP_SHAPE_SETTING, fleet_tuner_setup
 from .design import ctf_discrete_closed_loop, ctf_gains, zoh
 from ..sensors import DEFAULT_SENSORS
 from ..errors import InputError
@@ -325,7 +325,7 @@ class OptimalCTF(ControllerTrackingFilter):
 
     settings = {
         **ControllerTrackingFilter.settings,
-        "map_shape": Setting("choice", choices=("local", "ignore"), doc="map shape in the prior"),
+        "map_shape": MAP_SHAPE_SETTING,
     }
     takes_optimal_tuners = False
 

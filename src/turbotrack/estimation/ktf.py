@@ -285,6 +285,10 @@ def _own_tuners(kind, tuners):
     )
 
 
+#: how the map-shape error enters the fleet prior of the optimal tuners (KTF-opt, CTF-opt)
+MAP_SHAPE_SETTING = Setting("choice", choices=("local", "ignore"), doc="map shape in the prior")
+
+
 @register("KTF-opt")
 class OptimalKTF(KalmanTrackingFilter):
     """The KTF with the optimal tuners of the fleet prior at its ``point`` (one per sensor that
@@ -295,7 +299,7 @@ class OptimalKTF(KalmanTrackingFilter):
 
     settings = {
         **KalmanTrackingFilter.settings,
-        "map_shape": Setting("choice", choices=("local", "ignore"), doc="map shape in the prior"),
+        "map_shape": MAP_SHAPE_SETTING,
     }
     takes_optimal_tuners = False
 

@@ -33,9 +33,8 @@ BASE = "base"  # the name of the training runs' CTF
 
 
 def _check(kind, split, seed, engines, sensors, onboard, stride):
-    from ..benchmark.evaluate import SENSOR_SUITES
+    from ..benchmark.evaluate import check_world
     from ..benchmark.splits import check_split
-    from ..engine.effects import FIDELITY
 
     if kind not in LEARNED_KINDS:
         raise ScenarioError(f"estimator = {kind!r} must be one of {', '.join(LEARNED_KINDS)}")
@@ -45,10 +44,7 @@ def _check(kind, split, seed, engines, sensors, onboard, stride):
             "(dev and test are the benchmark's)"
         )
     check_split(split, seed, engines)
-    if sensors not in SENSOR_SUITES:
-        raise ScenarioError(f"sensors = {sensors!r} must be one of {', '.join(SENSOR_SUITES)}")
-    if onboard not in FIDELITY:
-        raise ScenarioError(f"onboard = {onboard!r} must be one of {', '.join(FIDELITY)}")
+    check_world(onboard, sensors)
     if isinstance(stride, bool) or not isinstance(stride, int) or not 1 <= stride <= 100:
         raise ScenarioError(f"stride = {stride!r} must be an integer in [1, 100]")
 

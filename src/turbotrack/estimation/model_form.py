@@ -69,12 +69,11 @@ def measure_settled_errors(
     {"runs": [{"case", "engine", "alt_m", "mach", "err": {kind: [n]}, "std": {kind: [n]}}],
     "spec": {...}, "sensors": (...)}; a run a filter diverged in is left out for that filter."""
     from ..benchmark.draw import draw_engine
-    from ..benchmark.evaluate import SENSOR_SUITES, sensor_names
+    from ..benchmark.evaluate import check_world, sensor_names
     from ..benchmark.prior import load_prior
     from ..benchmark.runs import _design_configs, _models, fleet_scenario
     from ..benchmark.splits import DEFAULT_SEED, check_split
     from ..benchmark.suites import suite_cases
-    from ..engine.effects import FIDELITY
     from ..simulation.run_metrics import STARTUP_S
     from ..simulation.runner import SimulationError, run_scenario
 
@@ -85,10 +84,7 @@ def measure_settled_errors(
             "(never test)"
         )
     check_split(split, seed, engines)
-    if sensors not in SENSOR_SUITES:
-        raise ScenarioError(f"sensors = {sensors!r} must be one of {', '.join(SENSOR_SUITES)}")
-    if onboard not in FIDELITY:
-        raise ScenarioError(f"onboard = {onboard!r} must be one of {', '.join(FIDELITY)}")
+    check_world(onboard, sensors)
     tables = [{"kind": k, "name": k, "thrust_std": "prior"} for k in kinds]
     if sensors != "paper":
         tables = [dict(t, sensors=sensors) for t in tables]
