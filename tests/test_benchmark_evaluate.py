@@ -29,9 +29,18 @@ def test_quick_evaluation_of_the_packaged_estimators(tmp_path, capsys):
         "paper",
     )
     assert doc["completed"] and doc["failed"] == 0 and doc["runs"] == 3 * 2
-    assert set(doc["estimators"]) == {"KTF", "CTF", "KTF-opt", "CTF-opt", "EKF", "OpenModel"}
+    assert set(doc["estimators"]) == {
+        "KTF",
+        "CTF",
+        "KTF-opt",
+        "CTF-opt",
+        "EKF",
+        "prior_ekf",
+        "OpenModel",
+    }
     # what the benchmark sets on a packaged estimator is recorded (the EKF's constant gain)
     assert doc["estimators"]["EKF"]["settings"] == {"relin_s": 0.0}
+    assert doc["estimators"]["prior_ekf"]["settings"] == {"design_point": "initial"}
     assert doc["estimators"]["KTF"]["settings"] == {}
     assert doc["timing"]["cpu_s_per_run"] > 0.0
     assert doc["prior"]["scatter"]["eff_std"] == 0.005  # the prior is recorded

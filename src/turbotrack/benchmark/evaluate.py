@@ -43,14 +43,19 @@ PACKAGED = (
     ("KTF-opt", "KTF-opt"),
     ("CTF-opt", "CTF-opt"),
     ("EKF", "EKF"),
+    ("prior_ekf", "prior_ekf"),
     ("turbotrack.estimation.open_model:OpenModel", "OpenModel"),
 )
 #: what the benchmark sets on a packaged estimator, by name (recorded in the leaderboard's
 #: ``estimators`` tables): the EKF keeps the gain of its design point (``relin_s`` 0) instead
 #: of redesigning it every second, which cost two thirds of its share of a run (measured: 0.25
 #: against 0.08 CPU s for a 6 s fleet run with the EKF alone) for steady errors within a few
-#: hundredths of a percent either way on the dev fleet
-BENCHMARK_SETTINGS = {"EKF": {"relin_s": 0.0}}
+#: hundredths of a percent either way on the dev fleet; the prior EKF linearizes at the run's
+#: initial point (a FADEC schedules its Jacobians with the operating point) instead of the
+#: design point, measured on 20 dev engines (production sensors): the low-power descent's
+#: coverage95 0.55 -> 0.93 and steady p95 1.39 -> 1.17 %, the other holds within a few
+#: hundredths either way
+BENCHMARK_SETTINGS = {"EKF": {"relin_s": 0.0}, "prior_ekf": {"design_point": "initial"}}
 SENSOR_SUITES = ("paper", "production")
 DEFAULT_ENGINES = 1000  # the test split of the leaderboard
 #: the most runs one Dask task runs (consecutive run ids, mostly one case): the cluster's own
