@@ -270,8 +270,11 @@ def optional_client(workers: int, scheduler: str | None = None, tls: TLSFiles | 
 @contextlib.contextmanager
 def interrupt_on_sigterm():
     """Within the block, SIGTERM interrupts like SIGINT (a KeyboardInterrupt in the main
-    thread). A signal that arrives inside a finalizer (``__del__``, where Python would print the
-    exception and drop it) or a gc callback is sent again a moment later, outside it."""
+    thread). A signal, SIGINT as well, that arrives inside a finalizer (``__del__``, where Python
+    would print the exception and drop it) or a gc callback is sent again a moment later,
+    outside it. (Python's own SIGINT handler raises there too, and the interrupt was lost: a
+    ``simulate`` interrupted while numba compiled, when llvmlite's finalizers run all the time,
+    ran on to its end and exited 0.)"""
 
     def _dropping(code) -> bool:
         # Python prints and drops an exception raised in a finalizer or in a gc callback (Dask's
@@ -293,15 +296,18 @@ def interrupt_on_sigterm():
             f = f.f_back
         raise KeyboardInterrupt
 
+    old = {}
     try:
-        old = signal.signal(signal.SIGTERM, handler)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old[sig] = signal.signal(sig, handler)
     except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 __all__ = [
