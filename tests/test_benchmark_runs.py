@@ -90,15 +90,18 @@ def test_the_effects_suite_is_run_against_the_onboard_model_given(onboard):
     assert effects and not effects & known  # only what the model does not know
     assert not effects & {"scatter"}
     assert len(runs) == len(cases)  # one nominal engine each
-    for fx in ("heat_soak", "map_shape", "sensor_bias"):  # unknown to both fidelities
+    for fx in ("soak_scatter", "map_shape", "sensor_bias"):  # unknown to both fidelities
         assert fx in effects
-    case = next(c for c in cases if c.effect == "heat_soak")
+    case = next(c for c in cases if c.effect == "soak_scatter")
     real, onb = R._models(case, onboard)
     assert set(onb.arch.effects) == known
-    assert set(real.arch.effects) == known | {"heat_soak"}
+    assert set(real.arch.effects) == known | {"soak_scatter"}
     if onboard == "informed":
-        assert {"demands", "reynolds"} <= known and "heat_soak" in FIDELITY["informed"]
+        assert {"demands", "reynolds", "heat_soak"} <= known
+        assert "soak_scatter" in FIDELITY["informed"]
         assert "bleed" not in effects  # the informed model knows the bleed demand
+    else:
+        assert "heat_soak" in effects
 
 
 def test_envelopes_of_hand_made_traces():

@@ -57,11 +57,13 @@ def _slots(model):
 
 # ------------------------------------------------------------------ the effects as data
 def test_the_unknowns_are_effects_no_onboard_model_has():
-    assert {"scatter", "map_shape", "sensor_bias"} <= set(UNKNOWNS)
+    assert {"scatter", "soak_scatter", "map_shape", "sensor_bias"} <= set(UNKNOWNS)
     for level, off in FIDELITY.items():
-        assert set(UNKNOWNS) <= set(off), level
+        # the full level is the oracle of the thermal scatter (tests/test_soak_scatter.py)
+        given = {"soak_scatter"} if level == "full" else set()
+        assert set(UNKNOWNS) - given <= set(off), level
         arch = load_engine(REAL, effects=level)
-        assert not set(UNKNOWNS) & arch.effects, level
+        assert set(UNKNOWNS) & arch.effects == given, level
     t = load_engine(REAL).arch.effect_tables
     assert t["map_shape"] == {"seed": 2026, "flow_std": 0.005, "eff_std": 0.005}
     assert t["sensor_bias"]["temperature"] == 0.005 and t["sensor_bias"]["speed"] == 0.0005

@@ -10,7 +10,11 @@ Engine ``i`` of a split (:func:`.splits.engine_seed`) draws, in this order:
   the prior's ``map_shape`` table);
 - a fixed bias of every sensor of :data:`BIAS_SENSORS`, normal with the prior's 1 sigma of its
   class (:func:`.prior.sensor_kind`), clipped like the scatter;
-- the sensor-noise amplitude (one of ``noise.amplitudes``) and the noise seed.
+- the sensor-noise amplitude (one of ``noise.amplitudes``) and the noise seed;
+- the thermal-scatter seed (the engine's serial of its soak time constants: each soaking
+  element's ``soak_tau_s`` times ``1 + heat_soak.tau_std z``, z clipped like the scatter,
+  :func:`turbotrack.engine.effects.soak_tau_factors`), drawn last so that the draws above are
+  those of the fleet before it had one.
 
 The draw does not depend on the suite, the sensors scored or the estimators, so every case and
 every sensor suite sees the same engine ``i``.
@@ -31,7 +35,7 @@ BIAS_SENSORS = ("N1", "N2", "P3", "T5", "T25", "T3", "P13", "Wf_total")
 def draw_engine(prior: dict, split: str, seed: int, i: int, health_names) -> dict:
     """Engine ``i``'s draw as a flat dict of numbers: ``engine``, ``h_<name>`` (initial health
     deviation [-]: scatter + wear), ``wear_fraction``, ``map_seed``, ``bias_<sensor>`` [-],
-    ``noise_amplitude`` [-], ``noise_seed``."""
+    ``noise_amplitude`` [-], ``noise_seed``, ``soak_seed``."""
 
     rng = np.random.default_rng(engine_seed(split, seed, i))
     sc = prior["scatter"]
@@ -52,6 +56,7 @@ def draw_engine(prior: dict, split: str, seed: int, i: int, health_names) -> dic
     amps = prior["noise"]["amplitudes"]
     out["noise_amplitude"] = float(amps[int(rng.integers(0, len(amps)))])
     out["noise_seed"] = int(rng.integers(0, 2**31 - 1))
+    out["soak_seed"] = int(rng.integers(0, 2**31 - 1))
     return out
 
 
@@ -59,7 +64,7 @@ def draw_columns(health_names) -> list:
     """The dataset columns of a draw (in :func:`draw_engine`'s order)."""
     cols = ["engine", "wear_fraction"] + [f"h_{n}" for n in health_names] + ["map_seed"]
     cols += [f"bias_{s}" for s in BIAS_SENSORS]
-    return cols + ["noise_amplitude", "noise_seed"]
+    return cols + ["noise_amplitude", "noise_seed", "soak_seed"]
 
 
 __all__ = ["draw_engine", "draw_columns", "BIAS_SENSORS"]

@@ -23,6 +23,7 @@ _RANGES = {
     ("sensor_bias", "pressure"): (0.0, 0.05),
     ("sensor_bias", "temperature"): (0.0, 0.05),
     ("sensor_bias", "fuel_flow"): (0.0, 0.05),
+    ("heat_soak", "tau_std"): (0.0, 0.3),
 }
 
 
@@ -34,6 +35,12 @@ def _check(doc: dict, src: str) -> dict:
     w = doc["wear"]
     if w["fraction_lo"] > w["fraction_hi"]:
         raise ScenarioError(f"{src}: [wear] fraction_lo must be <= fraction_hi")
+    k = doc["heat_soak"]["tau_std"] * doc["scatter"]["clip_sigma"]
+    if k >= 1.0:
+        raise ScenarioError(
+            f"{src}: [heat_soak] tau_std times [scatter] clip_sigma = {k:g} must be < 1 (the "
+            "smallest factor of a soak time constant, 1 - tau_std clip_sigma, must stay > 0)"
+        )
     pattern = w.get("pattern")
     if not isinstance(pattern, dict) or not all(
         isinstance(v, (int, float)) and -0.2 <= v <= 0.2 for v in pattern.values()
@@ -51,7 +58,7 @@ def _check(doc: dict, src: str) -> dict:
 
 def load_prior(path: str | Path | None = None) -> dict:
     """The fleet prior as a dict of tables (``scatter``, ``wear``, ``map_shape``, ``sensor_bias``,
-    ``noise``): the packaged one, or the TOML file at ``path``."""
+    ``heat_soak``, ``noise``): the packaged one, or the TOML file at ``path``."""
 
     if path is None:
         src = "fleet_prior.toml"

@@ -34,7 +34,8 @@ from .traces import trace_values, traced
 
 REAL_ENGINE = "reference-real"
 #: the fleet's real engine: every effect of reference-real but its own fixed draws of scatter
-#: and sensor bias (each fleet engine draws its own; its map-shape serial too)
+#: and sensor bias (each fleet engine draws its own; its map-shape and thermal-scatter serials
+#: too: ``[real_engine.map_shape]``, ``[real_engine.soak_scatter]``)
 FLEET_EFFECTS = tuple(x for x in EFFECTS if x not in ("scatter", "sensor_bias"))
 IDEAL_ENGINE = "reference"
 #: the per-estimator columns of a run's row (suffixes of ``<estimator>_``)
@@ -194,7 +195,7 @@ def _estimator_configs(tables) -> tuple:
 def scenario_doc(case: BenchmarkCase, draw, sensors, tables, health_names, prior=None) -> dict:
     """The scenario table of ``case`` on the engine ``draw`` (None: the nominal engine, no
     noise), with the sensors ``sensors`` and the estimator tables ``tables``; ``prior``: the
-    fleet prior (the map-shape amplitudes of a drawn engine)."""
+    fleet prior (the map-shape amplitudes and the thermal scatter of a drawn engine)."""
     from ..study.beyond import WEAR
 
     faults = []
@@ -212,6 +213,11 @@ def scenario_doc(case: BenchmarkCase, draw, sensors, tables, health_names, prior
                 "seed": int(draw["map_seed"]),
                 "flow_std": ms["flow_std"],
                 "eff_std": ms["eff_std"],
+            },
+            "soak_scatter": {
+                "seed": int(draw["soak_seed"]),
+                "tau_std": prior["heat_soak"]["tau_std"],
+                "clip_sigma": prior["scatter"]["clip_sigma"],
             },
         }
         if draw["noise_amplitude"] > 0:
@@ -254,7 +260,8 @@ def fleet_scenario(case: BenchmarkCase, draw, sensors, tables, real, prior):
     """The scenario of the fleet or faults case ``case`` on the engine ``draw``
     (:func:`scenario_doc`; ``real`` the fleet's real engine). The case's scenario is parsed in
     full once per process; for the next engines only what the draw changes (the name, the
-    initial health, the sensors' bias and noise, the map-shape serial) is parsed and checked,
+    initial health, the sensors' bias and noise, the map-shape and thermal serials) is parsed
+    and checked,
     by :func:`turbotrack.simulation.scenario.parse_engine_tables`, which skips reloading the
     two engine definitions a full parse reads. Equal to ``parse_scenario(scenario_doc(...))``."""
     from ..simulation import scenario as S

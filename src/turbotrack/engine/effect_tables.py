@@ -176,7 +176,9 @@ def _own_tables(doc, src) -> tuple:
         tables["sensor_dynamics"] = _sensor_dynamics(sd, src)
         configured.add("sensor_dynamics")
     amp = {"eff_std": 0.0, "flow_std": 0.0}
-    _seeded(doc, src, "scatter", SCATTER_FIELDS, amp, configured, tables)
+    _seeded(doc, src, "scatter", SCATTER_FIELDS, amp | {"soak_tau_std": 0.0}, configured, tables)
+    if tables.get("scatter", {}).get("soak_tau_std", 0.0) > 0.0:
+        configured.add("soak_scatter")  # the serial's thermal scatter (effects.soak_tau_factors)
     _seeded(doc, src, "map_shape", MAP_SHAPE_FIELDS, amp, configured, tables)
     bias = dict.fromkeys(SENSOR_CLASSES, 0.0)
     _seeded(doc, src, "sensor_bias", SENSOR_BIAS_FIELDS, bias, configured, tables)
@@ -195,4 +197,10 @@ def parse_effect_tables(doc, src, elements, shafts):
     if configured & {"bleed", "offtake"}:  # their runtime demands ([inputs] profiles)
         configured.add("demands")
     own, tables = _own_tables(doc, src)
+    if "soak_scatter" in own and "heat_soak" not in configured:
+        _err(
+            src,
+            "[scatter] soak_tau_std: no element has heat soak (soak_mass_kg and soak_tau_s) for "
+            "the thermal scatter to act on",
+        )
     return configured | own, tables

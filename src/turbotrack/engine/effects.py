@@ -30,6 +30,9 @@ sensor_dynamics sensor lags, a thermocouple's depending on the flow         ``[s
                 (``[sensor_dynamics.<sensor>]``)
 scatter         fixed per-engine deltas of every health modifier            ``[scatter]``
                 (manufacturing scatter, ``[scatter]``)
+soak_scatter    the serial's thermal scatter: every soaking element's       ``[scatter]``
+                ``soak_tau_s`` times a per-engine factor (``[scatter]``     ``soak_tau_std``
+                ``soak_tau_std``, drawn from its seed; :func:`soak_tau_factors`)
 map_shape       a smooth per-engine distortion of every turbomachine map's  ``[map_shape]``; see
                 corrected flow and efficiency (``[map_shape]``)             :mod:`.map_shape`
 sensor_bias     a fixed per-engine bias of every sensor, a fraction of its  ``[sensor_bias]``
@@ -42,9 +45,23 @@ configured and not switched off is on. :func:`turbotrack.engine.definition.load_
 ``"informed"``, ``"full"``: :data:`FIDELITY`) to keep a subset: the *lean*
 onboard model of a definition (``"lean"``) leaves out what an onboard model cannot know or does not
 model (``LEAN_OFF``: Reynolds corrections, heat soak, customer bleed and the runtime demands,
-actuator and sensor dynamics, and the :data:`UNKNOWNS` of the engine's serial: scatter, map-shape
-error, sensor bias) and keeps the cooling flows, bleed ports, (nominal) power offtake and inlet
-table of its cycle.
+actuator and sensor dynamics, and the :data:`UNKNOWNS` of the engine's serial: scatter, thermal
+scatter, map-shape error, sensor bias) and keeps the cooling flows, bleed ports, (nominal) power
+offtake and inlet table of its cycle.
+
+**Thermal scatter** (effect ``soak_scatter``): the heat soak's time constants of one serial are
+not the drawing's. ``tau = m c / (h A)``: the metal mass m is a drawing quantity (castings and
+forgings within a few per cent), the heat transfer h A is not (tip and seal clearances, surface
+roughness, the cooling and leakage flows of one build), so the serial's factor multiplies
+``soak_tau_s`` (h A divided by it) and leaves ``soak_mass_kg`` as drawn: the heat a transient
+stores is the nominal one, its rate is the serial's. Each soaking element's factor is
+``1 + soak_tau_std z``, z normal from the stream ``default_rng([seed, crc32("soak:" + element)])``
+clipped to +-``clip_sigma`` (:func:`soak_tau_factors`; the definition's ``[scatter] seed`` and
+``soak_tau_std``, 3 sigma; the benchmark's fleet draws its own serial per engine:
+:mod:`turbotrack.benchmark.draw`). A run gives the factors to its real engine
+(:meth:`turbotrack.engine.model.EngineModel.with_soak_factors`, the prm's ``soak_hA`` only: the
+trims are the same) and to an onboard model that has the effect on: only ``full``, the
+diagnostic oracle of the thermal unknown.
 
 **Reynolds number index** (RNI) of a turbomachine's inlet: ``RNI = delta / (sqrt(theta) mu/mu_0)``
 with delta, theta the inlet total pressure and temperature over ISA sea level and mu the
@@ -93,13 +110,15 @@ EFFECTS = (
     "actuators",
     "sensor_dynamics",
     "scatter",
+    "soak_scatter",
     "map_shape",
     "sensor_bias",
 )
 
-#: what stays unknown to every onboard model: the effects of one engine's serial (manufacturing
-#: scatter, map-shape error, sensor bias)
-UNKNOWNS = ("scatter", "map_shape", "sensor_bias")
+#: what stays unknown to an onboard model: the effects of one engine's serial (manufacturing
+#: scatter, thermal scatter, map-shape error, sensor bias); the ``full`` level alone is given
+#: the serial's thermal scatter (a diagnostic oracle, see :data:`FIDELITY`)
+UNKNOWNS = ("scatter", "soak_scatter", "map_shape", "sensor_bias")
 # what the lean real-time onboard model of a definition leaves out (``effects="lean"``): the
 # effects it cannot know or does not model, the runtime demands among them (it keeps its nominal
 # offtake); cooling flows, bleed ports, power offtake and an inlet table stay (they are part of
@@ -108,11 +127,14 @@ LEAN_OFF = ("reynolds", "heat_soak", "bleed", "demands", "actuators", "sensor_dy
 #: the onboard fidelity levels (an ``effects`` selection each): the effects each leaves out of the
 #: definition's. ``lean``: today's real-time model; ``informed``: knows what a FADEC knows (the
 #: customer bleed and power offtake demands over the aircraft bus, the Reynolds corrections of the
-#: flight condition, the nominal actuator and sensor dynamics); ``full``: adds heat soak.
+#: flight condition, the nominal actuator and sensor dynamics, the nominal heat soak: a FADEC's
+#: thermal model); ``full``: informed plus the serial's own soak time constants (effect
+#: ``soak_scatter``: the run gives it the real engine's), an oracle of the thermal unknown that no
+#: real onboard model has, for diagnosis only.
 FIDELITY = {
     "lean": LEAN_OFF,
-    "informed": ("heat_soak",) + UNKNOWNS,
-    "full": UNKNOWNS,
+    "informed": UNKNOWNS,
+    "full": tuple(x for x in UNKNOWNS if x != "soak_scatter"),
 }
 #: every named effects selection
 SELECTIONS = ("all", "none") + tuple(FIDELITY)
@@ -143,7 +165,15 @@ SCATTER_FIELDS = {
     "seed": (0, 2**63 - 1, "-", "the engine's serial: seeds the fixed deltas"),
     "eff_std": (0.0, 0.02, "-", "standard deviation of each efficiency modifier's delta"),
     "flow_std": (0.0, 0.02, "-", "standard deviation of each flow modifier's delta"),
+    "soak_tau_std": (
+        0.0,
+        0.3,
+        "-",
+        "1-sigma of each soaking element's soak_tau_s factor (thermal scatter), clipped to 3 sigma",
+    ),
 }
+#: the definition's thermal scatter is clipped to this many sigma (the fleet's: its prior's)
+SOAK_CLIP_SIGMA = 3.0
 # [map_shape] (turbotrack.engine.map_shape)
 MAP_SHAPE_FIELDS = {
     "seed": (0, 2**63 - 1, "-", "the engine's serial: seeds the distortion of every map"),
@@ -259,6 +289,50 @@ def scatter_deltas(arch, seed=None):
     z = rng.standard_normal(len(names))
     std = np.array([t["eff_std"] if n.endswith("_eff") else t["flow_std"] for n in names])
     return z * std
+
+
+def soak_elements(arch) -> list:
+    """The names of the elements with heat soak configured (``soak_mass_kg``, ``soak_tau_s``),
+    in element order."""
+    return [e.name for e in arch.elements if e.p.get("soak_tau_s") is not None]
+
+
+def soak_tau_factors(arch, seed, tau_std, clip_sigma=SOAK_CLIP_SIGMA, where="soak_scatter"):
+    """The serial ``seed``'s thermal scatter (see the module): {element: factor of its
+    ``soak_tau_s``}, ``1 + tau_std z`` with z normal from ``default_rng([seed,
+    crc32("soak:" + element)])`` clipped to +-``clip_sigma``, for every soaking element
+    (:func:`soak_elements`; the same element has the same factor whatever else the engine has).
+    Raises :class:`EngineDefinitionError` naming ``where`` for a bad seed, a std outside [0, 0.3],
+    a clip outside [1, 10] or a product ``tau_std * clip_sigma`` of 1 or more (a factor <= 0)."""
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise EngineDefinitionError(f"{where}: seed = {seed!r} must be an integer in [0, 2^63)")
+    lo, hi = SCATTER_FIELDS["soak_tau_std"][:2]
+    for name, v, a, b in (("tau_std", tau_std, lo, hi), ("clip_sigma", clip_sigma, 1.0, 10.0)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not a <= v <= b:
+            raise EngineDefinitionError(f"{where}: {name} = {v!r} must be a number in [{a}, {b}]")
+    if tau_std * clip_sigma >= 1.0:
+        raise EngineDefinitionError(
+            f"{where}: tau_std * clip_sigma = {tau_std * clip_sigma:g} must be < 1 (the "
+            "smallest factor 1 - tau_std clip_sigma of a time constant must stay > 0)"
+        )
+    out = {}
+    for n in soak_elements(arch):
+        z = np.random.default_rng([int(seed), zlib.crc32(("soak:" + n).encode())]).standard_normal()
+        out[n] = float(1.0 + tau_std * np.clip(z, -clip_sigma, clip_sigma))
+    return out
+
+
+def definition_soak_factors(arch, seed=None):
+    """The thermal scatter of the definition's serial (``[scatter] seed``, or ``seed``, and
+    ``soak_tau_std``, clipped to :data:`SOAK_CLIP_SIGMA`) where effects ``soak_scatter`` and
+    ``heat_soak`` are on, else None."""
+    if "soak_scatter" not in arch.effects or "heat_soak" not in arch.effects:
+        return None
+    t = arch.effect_tables["scatter"]
+    return soak_tau_factors(
+        arch, t["seed"] if seed is None else seed, t["soak_tau_std"], where="[scatter]"
+    )
 
 
 def sensor_class(name: str):

@@ -327,6 +327,33 @@ class EngineModel:
         other.set_map_shape(seed, flow_std, eff_std)
         return other
 
+    @property
+    def soak_factors(self):
+        """The thermal scatter this engine has (effect ``soak_scatter``,
+        :func:`turbotrack.engine.effects.soak_tau_factors`): {element: factor of its
+        ``soak_tau_s``} as :meth:`set_soak_factors` gave it, or None. Like the map-shape error a
+        property of one serial: a run gives it to its real engine."""
+        return getattr(self, "_soak_factors", None)
+
+    def set_soak_factors(self, factors=None) -> None:
+        """Give this engine's soaking elements the time constants ``soak_tau_s`` times
+        ``factors`` ({element: factor > 0}; None: the definition's). Rewrites the heat soak's
+        ``soak_hA`` parameters only (:func:`turbotrack.engine.soak.apply_factors`): the trims are
+        the same, transients made afterwards see it."""
+        from . import soak
+
+        if factors is not None:
+            factors = soak.check_factors(self.arch, factors, "set_soak_factors:")
+        self.data = soak.apply_factors(self.arch, self.data, factors)
+        self._soak_factors = factors or None
+
+    def with_soak_factors(self, factors=None):
+        """A copy of this engine with the thermal scatter of :meth:`set_soak_factors` (this one
+        unchanged)."""
+        other = copy.copy(self)
+        other.set_soak_factors(factors)
+        return other
+
     def trim(
         self,
         alt_m: float = 0.0,

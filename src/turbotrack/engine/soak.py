@@ -16,13 +16,22 @@ In a trim the metal is in equilibrium with the gas (the x slot of T_m holds 0, w
 reads as "no heat flux"): heat soak changes transients only, as in the engine. A transient
 (:class:`turbotrack.engine.transient.TransientEngine`) starts its metal at the trimmed gas
 temperatures. The lean onboard model has no metal states.
+
+A serial's thermal scatter (effect ``soak_scatter``, :func:`turbotrack.engine.effects.soak_tau_factors`)
+multiplies each element's tau_d by its factor f: (h A)_d = m c / (f tau_d), the mass as drawn
+(:func:`apply_factors`, what :meth:`turbotrack.engine.model.EngineModel.set_soak_factors` does).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numba
+import numpy as np
+
+from ..errors import EngineDefinitionError
+from . import layout as L
 
 METAL_CP = 500.0  # [J/(kg K)]
 H_EXPONENT = 0.8  # h A ~ W^0.8 (Dittus-Boelter)
@@ -45,3 +54,50 @@ def advance_metal(Tm: float, Tg: float, tau: float, dt: float) -> float:
     if tau <= 0.0:
         return Tg
     return Tm + (1.0 - math.exp(-dt / tau)) * (Tg - Tm)
+
+
+def check_factors(arch, factors: dict, where: str = "soak factors") -> dict:
+    """``factors`` ({element: factor of its soak_tau_s}) checked: every key an element with heat
+    soak, every factor a finite number > 0 (at most 10); raises :class:`EngineDefinitionError`
+    naming the element and the range."""
+    soaking = {e.name for e in arch.elements if e.p.get("soak_tau_s") is not None}
+    out = {}
+    for n, f in dict(factors).items():
+        if n not in soaking:
+            raise EngineDefinitionError(
+                f"{where}: {n!r} is not an element with heat soak (those: "
+                f"{', '.join(sorted(soaking)) or 'none'})"
+            )
+        if (
+            isinstance(f, bool)
+            or not isinstance(f, (int, float, np.floating))
+            or not math.isfinite(f)
+            or not 0.0 < f <= 10.0
+        ):
+            raise EngineDefinitionError(
+                f"{where}: {n} = {f!r} must be a number in (0, 10] (the factor of its soak_tau_s)"
+            )
+        out[n] = float(f)
+    return out
+
+
+def apply_factors(arch, data, factors: dict | None):
+    """The design data ``data`` with each soaking element's design heat transfer
+    ``soak_hA = m c / (f tau_d)`` for its factor f in ``factors`` (1 where it has none; None:
+    every factor 1, the drawing's constants); new ``prm`` and ``mb``, everything else shared.
+    Elements whose heat soak is off (``soak_hA`` 0) stay off."""
+    factors = {} if factors is None else factors
+    prm = np.array(data.prm, dtype=np.float64)
+    for e in arch.elements:
+        if "soak_hA" not in e.kind.prm or e.p.get("soak_tau_s") is None:
+            continue
+        o = e.po + e.kind.prm.index("soak_hA")
+        mc = prm[e.po + e.kind.prm.index("soak_mc")]
+        if prm[o] <= 0.0 or mc <= 0.0:
+            continue
+        prm[o] = mc / (e.p["soak_tau_s"] * factors.get(e.name, 1.0))
+    mb = np.array(data.mb)
+    mb[L.MB_PRM : L.MB_PRM + prm.size] = prm
+    for a in (prm, mb):
+        a.setflags(write=False)
+    return dataclasses.replace(data, prm=prm, mb=mb)

@@ -340,6 +340,13 @@ def _engines(sc, engine, estimators, onboard):
     shape = sc.real_map_shape(engine.arch)
     if shape is not None and shape != engine.map_shape:
         engine = engine.with_map_shape(*shape)
+    # its thermal scatter (effect soak_scatter) likewise; an onboard model with that effect on
+    # (the ``full`` fidelity, an oracle) is given the same soak time constants
+    soak = sc.real_soak_factors(engine.arch)
+    if soak is not None and soak != engine.soak_factors:
+        engine = engine.with_soak_factors(soak)
+    if soak is not None and "soak_scatter" in onboard.arch.effects and soak != onboard.soak_factors:
+        onboard = onboard.with_soak_factors(soak)
     if tuple(sc.health.names) != tuple(engine.health_names):
         raise ScenarioError(
             f"scenario {sc.name}: its health modifiers ({', '.join(sc.health.names)}) "
@@ -433,12 +440,14 @@ def _meta(sc, engine, onboard, scatter, extra, sensors) -> dict:
             "effects": sorted(engine.arch.effects),
             "scatter": dict(zip(engine.health_names, map(float, scatter))),
             "map_shape": dict(zip(("seed", "flow_std", "eff_std"), engine.map_shape or ())) or None,
+            "soak_factors": engine.soak_factors,
             "sensor_bias": {s.name: float(s.bias) for s in sensors.sensors if s.bias != 0.0},
         },
         "onboard_model": {
             "name": onboard.name,
             "sha256": onboard.definition.sha256,
             "effects": sorted(onboard.arch.effects),
+            "soak_factors": onboard.soak_factors,
             "is_real_engine": onboard is engine,
         },
     }

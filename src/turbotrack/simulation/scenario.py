@@ -92,6 +92,10 @@ Layout (every field but ``duration_s`` optional; units in the key names)::
     seed = 11                    # definition's [map_shape]: the serial, and the 1-sigma at the
     flow_std = 0.005             # maps' corners of the corrected-flow and efficiency deviations
     eff_std = 0.005              # (default the definition's [map_shape] amplitudes)
+    [real_engine.soak_scatter]   # its thermal scatter (turbotrack.engine.effects.soak_tau_factors):
+    seed = 11                    # the serial, each soaking element's soak_tau_s times
+    tau_std = 0.2                # 1 + tau_std z (z normal, clipped to +- clip_sigma, default 3);
+    clip_sigma = 3.0             # default: the definition's [scatter] soak_tau_std (effect soak_scatter)
 
     [onboard]                    # the estimators' onboard model (and the control's nominal
     engine = "reference"         # engine): default the real engine's definition ...
@@ -138,7 +142,7 @@ from ..benchmark.sensor_suites import resolve_sensors, sensor_suite
 from .health_profiles import EVENT_KINDS, HealthEvent, HealthProfile
 from ..engine.model import EngineModel
 from dataclasses import replace
-from ..engine.effects import EFFECTS, SELECTIONS
+from ..engine.effects import EFFECTS, SELECTIONS, definition_soak_factors, soak_tau_factors
 from ..engine.layout import NOMINAL
 from ..engine.map_shape import check_amplitudes, definition_draw
 
@@ -371,8 +375,9 @@ _TOP = {
     "onboard",
     "inputs",
 }
-_REAL = {"effects", "scatter_seed", "map_shape"}
+_REAL = {"effects", "scatter_seed", "map_shape", "soak_scatter"}
 _MAP_SHAPE = {"seed", "flow_std", "eff_std"}
+_SOAK_SCATTER = {"seed", "tau_std", "clip_sigma"}
 _ONBOARD = {"engine", "effects"}
 _CONTROL = {"mode", "thrust_signal", "law"}
 _PROFILES = {
@@ -447,6 +452,8 @@ class Scenario:
     scatter_seed: int | None = None  # overrides the definition's [scatter] seed
     # the real engine's map-shape error over the definition's: {seed, flow_std, eff_std} or None
     map_shape: dict | None = None
+    # the real engine's thermal scatter: {seed, tau_std, clip_sigma} or None (the definition's)
+    soak_scatter: dict | None = None
     onboard_engine: str | None = None  # the onboard models' definition (None: the engine's)
     onboard_effects: object = "lean"
     bleed: Profile | None = None  # [inputs] customer bleed demand [kg/s] (None: nominal)
@@ -476,6 +483,16 @@ class Scenario:
         if self.map_shape is not None:
             return tuple(self.map_shape[k] for k in ("seed", "flow_std", "eff_std"))
         return definition_draw(arch)
+
+    def real_soak_factors(self, arch):
+        """{element: factor of its soak_tau_s} of the real engine's thermal scatter in a run: the
+        scenario's ``[real_engine.soak_scatter]``, else the definition's serial
+        (``[scatter]``, its seed or ``scatter_seed``) where effect ``soak_scatter`` is on, else
+        None (``arch``: the real engine's architecture)."""
+        if self.soak_scatter is not None:
+            t = self.soak_scatter
+            return soak_tau_factors(arch, t["seed"], t["tau_std"], t["clip_sigma"])
+        return definition_soak_factors(arch, self.scatter_seed)
 
     def onboard_model(self, real=None):
         """The estimators' onboard model (the real engine itself when the two definitions and
@@ -625,6 +642,9 @@ def parse_engine_tables(d: dict, arch, duration_s: float, source: str = "<table>
         "health": _health(d, arch.health_names, duration_s),
         "sensors": _sensors(d, arch, duration_s),
         "map_shape": _map_shape(_table(real, "map_shape", "real_engine.map_shape"), arch),
+        "soak_scatter": _soak_scatter(
+            _table(real, "soak_scatter", "real_engine.soak_scatter"), arch
+        ),
     }
 
 
@@ -716,6 +736,7 @@ def _engines(d, source) -> dict:
             "configures none, or real_engine.effects leaves it out)"
         )
     shape = _map_shape(_table(real, "map_shape", "real_engine.map_shape"), arch)
+    soak = _soak_scatter(_table(real, "soak_scatter", "real_engine.soak_scatter"), arch)
     try:
         onboard_arch = load_engine(onboard or engine, effects=onboard_fx).arch
     except EngineDefinitionError as exc:
@@ -730,6 +751,7 @@ def _engines(d, source) -> dict:
         "real_effects": real_fx,
         "scatter_seed": serial,
         "map_shape": shape,
+        "soak_scatter": soak,
         "onboard_engine": onboard,
         "onboard_effects": onboard_fx,
         "arch": arch,
@@ -757,6 +779,31 @@ def _map_shape(t, arch) -> dict | None:
         t["seed"], vals["flow_std"], vals["eff_std"], "real_engine.map_shape", ScenarioError
     )
     return {"seed": seed, "flow_std": fs, "eff_std": es}
+
+
+def _soak_scatter(t, arch) -> dict | None:
+    """[real_engine.soak_scatter]: {seed, tau_std, clip_sigma} (clip_sigma default 3), checked
+    (:func:`~turbotrack.engine.effects.soak_tau_factors`), or None where the table is not
+    given."""
+    if not t:
+        return None
+    _unknown(t, _SOAK_SCATTER, "real_engine.soak_scatter")
+    for k in ("seed", "tau_std"):
+        if k not in t:
+            raise ScenarioError(f"real_engine.soak_scatter.{k} is missing")
+    if "heat_soak" not in arch.effects:
+        raise ScenarioError(
+            "real_engine.soak_scatter: the real engine has no heat soak on (its definition "
+            "configures none, or real_engine.effects leaves it out)"
+        )
+    out = {"seed": t["seed"], "tau_std": t["tau_std"], "clip_sigma": t.get("clip_sigma", 3.0)}
+    try:
+        soak_tau_factors(arch, **out, where="real_engine.soak_scatter")
+    except EngineDefinitionError as exc:
+        raise ScenarioError(str(exc)) from None
+    out["seed"] = int(out["seed"])
+    out["tau_std"], out["clip_sigma"] = float(out["tau_std"]), float(out["clip_sigma"])
+    return out
 
 
 def _control(d) -> tuple:
