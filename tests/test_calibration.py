@@ -112,6 +112,8 @@ def test_bad_tables_are_refused():
         C.check_model_form_table(bad, "t.toml")
     with pytest.raises(ScenarioError, match="never test"):
         model_form.measure_settled_errors(2, split="test")
+    with pytest.raises(ScenarioError, match=r"kinds = \('OpenModel',\): give one or more of KTF"):
+        model_form.measure_settled_errors(2, kinds=("OpenModel",))
 
 
 def test_the_packaged_table_is_from_the_dev_split_and_round_trips(tmp_path):
@@ -120,6 +122,9 @@ def test_the_packaged_table_is_from_the_dev_split_and_round_trips(tmp_path):
     assert prov["split"] == "dev" and prov["engines"] >= 8
     kinds = {(e["kind"], len(e["sensors"])) for e in t["entries"]}
     assert {("CTF-opt", 4), ("CTF-opt", 8), ("KTF-opt", 4), ("KTF-opt", 8)} <= kinds
+    assert {("EKF", 4), ("EKF", 8)} <= kinds and set(model_form.FILTER_KINDS) == {
+        k for k, _ in kinds
+    }
     for e in t["entries"]:
         for r in e["regimes"]:
             assert r["coverage"] >= 0.949 and r["std_pct"] >= 0.0
@@ -176,3 +181,134 @@ def test_build_fits_each_regime_of_a_synthetic_measurement():
         assert got[name] == pytest.approx(v, rel=0.35), name
     with pytest.raises(ScenarioError, match="name each measured case once"):
         model_form.fit(d, model_form.REGIMES, exclude=())
+    # one kind measured again into a table (keep): its entry replaced, every other one kept,
+    # the table's measurements first
+    old = C.model_form_table()
+    merged = tomllib.loads(model_form.build([d], keep=old))
+    key = ("CTF", tuple(d["sensors"]))
+    rest = [e for e in old["entries"] if (e["kind"], tuple(e["sensors"])) != key]
+    assert merged["entries"][: len(rest)] == rest
+    assert [e["kind"] for e in merged["entries"][len(rest) :]] == ["CTF"]
+    assert merged["entries"][-1]["regimes"] == t["entries"][0]["regimes"]
+    assert merged["measurements"][:-1] == old["measurements"]
+    assert merged["measurements"][-1]["engines"] == 40
+
+
+# -- the EKF: its design covariance's std and the model-form term ------------------------------
+
+PAPER = ("N1", "N2", "P3", "T5")
+
+
+def _ekf_table(low=0.3, high=0.7, split_m=3000.0):
+    """A table with an EKF entry for the paper sensors on the informed onboard model: ``low``
+    [%] below ``split_m`` of altitude, ``high`` above."""
+    e = _table()["entries"][0]
+    e = dict(e, kind="EKF")
+    e["regimes"] = [
+        {"name": "low", "std_pct": low, "bounds": {"alt_m": [-1000.0, split_m]}},
+        {"name": "high", "std_pct": high, "bounds": {"alt_m": [split_m, 20000.0]}},
+    ]
+    return _table(entries=[e])
+
+
+@pytest.fixture(scope="module")
+def informed_model():
+    return EngineModel(load_engine("reference-real", effects="informed"))
+
+
+def test_ekf_std_is_its_covariance_and_the_term_by_regime(informed_model, monkeypatch):
+    """The EKF reports sqrt(cz P+ cz' + s_mf^2): the covariance part its own (the same with
+    thrust_std = "prior"), the term of the regime of its start point."""
+    from turbotrack.errors import InputError
+    from turbotrack.estimation import make_estimator
+
+    onb = informed_model
+    dp = onb.design_point
+    alt = onb.trim(8000.0, 0.7, 0.0, n2=0.93)
+    assert dp.alt_m < 3000.0 < alt.alt_m
+    monkeypatch.setattr(C, "model_form_table", lambda path=None: _ekf_table())
+    for start, mf in ((dp, 0.003), (alt, 0.007)):
+        f = make_estimator("EKF", onb, start, relin_s=0.0)
+        g = make_estimator("EKF", onb, start, relin_s=0.0, thrust_std="prior")
+        cov = g.thrust_std_rel()
+        assert cov > 0.0 and g.std_parts == {
+            "covariance": cov,
+            "model_form": 0.0,
+            "model_form_source": "left out (thrust_std = prior)",
+        }
+        assert f.std_parts["covariance"] == cov
+        assert f.std_parts["model_form"] == pytest.approx(mf, rel=1e-12)
+        assert f.thrust_std_rel() == pytest.approx(np.sqrt(cov**2 + mf**2), rel=1e-12)
+        assert f.std_parts["model_form_source"].startswith("reference-real/informed/EKF")
+    # a sensor set the table holds no entry for: the term is 0 and says so (as for the others)
+    h = make_estimator("EKF", onb, dp, relin_s=0.0, sensors=PAPER + ("T3",))
+    assert h.std_parts["model_form"] == 0.0 and h.thrust_std_rel() == h.std_parts["covariance"]
+    assert h.std_parts["model_form_source"].startswith("not measured for reference-real")
+    with pytest.raises(InputError, match="thrust_std = 'x': use fleet or prior"):
+        make_estimator("EKF", onb, dp, thrust_std="x")
+
+
+def test_ekf_interval_covers_95_percent_of_a_gaussian_toy(informed_model, monkeypatch):
+    """A known answer end to end: errors N(0, cov^2 + s^2) per sample (cov the EKF's own
+    covariance std, s a model-form std), measured on 'dev' draws, fitted by build() into the
+    table, read back by the EKF: its reported interval covers 95 % of fresh draws."""
+    import tomllib
+
+    from turbotrack.estimation import make_estimator
+
+    onb, rng = informed_model, np.random.default_rng(21)
+    cov = make_estimator("EKF", onb, None, relin_s=0.0, thrust_std="prior").thrust_std_rel()
+    s_true = 2.0 * cov
+    runs = []
+    for g in model_form.REGIMES.values():
+        for c in g["cases"]:
+            for i in range(60):
+                e = rng.standard_normal(40) * np.hypot(cov, s_true)
+                runs.append(
+                    {"case": c, "engine": i, "err": {"EKF": e}, "std": {"EKF": e * 0 + cov}}
+                )
+    runs.append(
+        {"case": "pla_transient", "engine": 0, "err": {"EKF": [0.0]}, "std": {"EKF": [cov]}}
+    )
+    spec = {"split": "dev", "seed": 2026, "engines": 60, "onboard": "informed"}
+    spec["real_engine"] = "reference-real"
+    d = {"runs": runs, "kinds": ("EKF",), "sensors": PAPER, "spec": spec}
+    t = C.check_model_form_table(tomllib.loads(model_form.build([d])), "built")
+    monkeypatch.setattr(C, "model_form_table", lambda path=None: t)
+    f = make_estimator("EKF", onb, None, relin_s=0.0)
+    assert f.std_parts["model_form"] == pytest.approx(s_true, rel=0.1)
+    test = rng.standard_normal(200_000) * np.hypot(cov, s_true)
+    assert np.mean(np.abs(test) <= 1.96 * f.thrust_std_rel()) == pytest.approx(0.95, abs=0.01)
+    # without the term the covariance alone covers far less
+    assert np.mean(np.abs(test) <= 1.96 * cov) < 0.75
+
+
+def test_ekf_std_per_sample_in_the_compiled_loop_carries_the_term(monkeypatch):
+    """Fn_std of the EKF in the compiled loop, gain redesigned every 0.5 s: at every sample
+    |F| sqrt(cov^2 + s_mf^2) with the same thrust and covariance as thrust_std = "prior"."""
+    from turbotrack.simulation.runner import run_scenario
+    from turbotrack.simulation.scenario import parse_scenario
+
+    monkeypatch.setattr(C, "model_form_table", lambda path=None: _ekf_table())
+    sc = parse_scenario(
+        {
+            "name": "ekf-std",
+            "engine": "reference-real",
+            "duration_s": 1.5,
+            "profiles": {"pla_deg": [[0.0, 70.0], [0.5, 66.0]], "alt_m": 0.0, "mach": 0.0},
+            "onboard": {"effects": "informed"},
+            "estimators": [
+                {"kind": "EKF", "relin_s": 0.5},
+                {"kind": "EKF", "name": "EKFp", "relin_s": 0.5, "thrust_std": "prior"},
+            ],
+        }
+    )
+    r = run_scenario(sc, loop="compiled")
+    assert r.meta["loop"] == "compiled"
+    F = np.abs(r["Fn_EKF"])
+    assert np.array_equal(r["Fn_EKF"], r["Fn_EKFp"])
+    sf, sp = r["Fn_std_EKF"][1:] / F[1:], r["Fn_std_EKFp"][1:] / F[1:]  # row 0: before any update
+    mf = 0.003  # sea level: the table's "low" regime
+    assert np.all(np.isfinite(sp)) and np.all(sp > 0.0)
+    assert len(np.unique(sp)) > 1  # the covariance's std follows the redesigns
+    assert np.allclose(sf, np.sqrt(sp**2 + mf**2), rtol=1e-12, atol=0.0)

@@ -43,6 +43,10 @@ It is looked up by the onboard model's fidelity (:func:`onboard_fidelity`): an o
 leaves nothing of its definition out (the ideal setting, the linear toy) has no model-form
 error and gets 0; a fidelity, kind or sensor set the table does not hold gets 0 too, and says
 so (``std_parts["model_form_source"]``). ``thrust_std = "prior"`` leaves the term out.
+
+The EKF (:mod:`.ekf`) has no fleet-prior part: its own gain design's covariance gives its
+std, which it combines with its entries' term the same way, ``sqrt(cz P+ cz' + s_mf^2)``
+(:func:`model_form_std` with kind ``EKF``; measured on that covariance's std).
 """
 
 from __future__ import annotations

@@ -11,6 +11,15 @@ between redesigns (after Kobayashi, Simon and Litt 2005, the paper's reference [
 corrects the nonlinear model with its own innovation, a persistent sensor error keeps moving the
 tuners (as the CTF's integral does) and no design-point bias is left; because of the paper's
 small Q it is about as slow as the KTF.
+
+Its thrust std (``Fn_std_<name>``): by default (``thrust_std = "fleet"``) its gain design's
+covariance, ``sqrt(cz P+ cz')`` (the a-posteriori covariance of [dN, tuners] from the paper's Q
+and R, cz the thrust's row of the linear model), combined in quadrature with the model-form term
+measured on the benchmark's dev split (:func:`.calibration.model_form_std`, the KTF's and CTF's
+term, its entry of kind ``EKF``): ``sqrt(cz P+ cz' + s_mf^2)``; both are recomputed at each gain
+redesign (the term by the regime of the redesign's operating point) and compiled as the constant
+relative std ``fn_std_rel`` the per-sample step reports |F| x. ``"prior"``: the covariance's
+alone (release 0.3's; the name the other filters use for leaving the term out).
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import calibration
 from . import layout as L
 from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
@@ -28,6 +38,9 @@ from ..linear import linearize
 
 PAPER_Q = 0.002**2
 PAPER_R = 0.002**2
+#: where the EKF's thrust std comes from: its covariance plus the model-form term, or the
+#: covariance alone
+EKF_THRUST_STD = ("fleet", "prior")
 
 
 @register("EKF")
@@ -36,7 +49,8 @@ class ExtendedKalmanFilter(TrackingFilter):
 
     Parameters (besides those of :class:`TrackingFilter`): ``Q`` (scalar times I, or a matrix
     over [N1, N2, tuners]), ``R`` (scalar or matrix), ``relin_s`` [s] the redesign interval
-    (0: keep the gain of ``point``), ``bounds`` of the tuners.
+    (0: keep the gain of ``point``), ``bounds`` of the tuners, ``thrust_std`` "fleet" |
+    "prior" (see the module docstring).
     """
 
     settings = {
@@ -44,6 +58,7 @@ class ExtendedKalmanFilter(TrackingFilter):
         "relin_s": Setting("float", 0.0, 3600.0, "s", field="relin_s", doc="gain redesigns"),
         "q": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="Q", field="q"),
         "r": Setting("float", 0.0, 1e12, "-", lo_open=True, arg="R", field="r"),
+        "thrust_std": Setting("choice", choices=EKF_THRUST_STD, doc="Fn_std from"),
     }
 
     def __init__(
@@ -57,12 +72,15 @@ class ExtendedKalmanFilter(TrackingFilter):
         R=PAPER_R,
         relin_s=1.0,
         bounds=(-0.2, 0.2),
+        thrust_std="fleet",
         dt=0.02,
         diverge_limit=0.05,
         name=None,
         start=None,
         **faults,
     ):
+        if thrust_std not in EKF_THRUST_STD:
+            raise InputError(f"thrust_std = {thrust_std!r}: use {' or '.join(EKF_THRUST_STD)}")
         super().__init__(
             engine,
             point,
@@ -86,7 +104,8 @@ class ExtendedKalmanFilter(TrackingFilter):
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self.redesigns = 0
         self.redesign_failures = 0
-        self._design(self.point)
+        self.thrust_std_source = thrust_std
+        self._design(self.point, self.start)
         self._pack(
             L.KIND_EKF,
             ints={L.EI_NA: n + p, L.EI_N: n, L.EI_ENG_A: 0, L.EI_NHP: len(self.onboard.sim.hp)},
@@ -116,10 +135,13 @@ class ExtendedKalmanFilter(TrackingFilter):
         self.params[self.table[0, L.EP_SCAL] + L.EST_PARAMS.fn_std_rel] = self._fn_std_rel
 
     def thrust_std_rel(self) -> float:
-        """The thrust's relative std [-] of the gain design's covariance (the paper's Q, R)."""
+        """The thrust's relative std [-]: the gain design's covariance (the paper's Q, R) and,
+        with ``thrust_std = "fleet"``, the model-form term, in quadrature (``std_parts``)."""
         return getattr(self, "_fn_std_rel", 0.0)
 
-    def _design(self, point):
+    def _design(self, point, at=None):
+        """The gain and the thrust std designed at ``point``; ``at`` the operating point whose
+        flight regime selects the model-form term (default ``point``)."""
 
         lm = linearize(
             self.engine,
@@ -135,7 +157,15 @@ class ExtendedKalmanFilter(TrackingFilter):
         # the a posteriori covariance of [dN, tuners], the thrust's relative std from it
         Ppost = Pp - self.L @ Cbar @ Pp
         cz = np.concatenate([lm.Cz[0], lm.M[0]])
-        self._fn_std_rel = float(np.sqrt(max(cz @ Ppost @ cz, 0.0)))
+        cov = float(np.sqrt(max(cz @ Ppost @ cz, 0.0)))
+        if self.thrust_std_source == "prior":
+            mf, src = 0.0, "left out (thrust_std = prior)"
+        else:
+            mf, src = calibration.model_form_std(
+                self.engine, self.kind, self.sensor_names, point if at is None else at
+            )
+        self._fn_std_rel = float(np.hypot(cov, mf))
+        self.std_parts = {"covariance": cov, "model_form": mf, "model_form_source": src}
 
     def _redesign(self, u, flight):
         """Redesign the gain at the current inputs, flight condition and tuner estimates."""

@@ -23,8 +23,9 @@ import numpy as np
 from ..errors import ScenarioError
 from .calibration import MODEL_FORM_FORMAT, fit_model_form_std
 
-#: the filters whose calibrated std has the term
-FILTER_KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt")
+#: the filters whose calibrated std has the term (the EKF's: its design covariance's and the
+#: term, :mod:`.ekf`); :func:`measure_settled_errors` runs them all side by side by default
+FILTER_KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt", "EKF")
 #: the flight regimes of the packaged table: the fleet suite's cases pooled by what the start
 #: point tells (bounds on its attributes: altitude, the fan's corrected speed, 1 at design)
 REGIMES = {
@@ -69,7 +70,7 @@ def measure_settled_errors(
     {"runs": [{"case", "engine", "alt_m", "mach", "err": {kind: [n]}, "std": {kind: [n]}}],
     "spec": {...}, "sensors": (...)}; a run a filter diverged in is left out for that filter."""
     from ..benchmark.draw import draw_engine
-    from ..benchmark.evaluate import check_world, sensor_names
+    from ..benchmark.evaluate import check_world, estimator_tables, sensor_names
     from ..benchmark.prior import load_prior
     from ..benchmark.runs import _design_configs, _models, fleet_scenario
     from ..benchmark.splits import DEFAULT_SEED, check_split
@@ -85,7 +86,12 @@ def measure_settled_errors(
         )
     check_split(split, seed, engines)
     check_world(onboard, sensors)
-    tables = [{"kind": k, "name": k, "thrust_std": "prior"} for k in kinds]
+    kinds = tuple(kinds)
+    bad = [k for k in kinds if k not in FILTER_KINDS]
+    if not kinds or bad:
+        raise ScenarioError(f"kinds = {kinds!r}: give one or more of {', '.join(FILTER_KINDS)}")
+    # as the benchmark runs them (its settings: the EKF's relin_s), named by kind
+    tables = [dict(t, thrust_std="prior") for t in estimator_tables(kinds)]
     if sensors != "paper":
         tables = [dict(t, sensors=sensors) for t in tables]
     prior = load_prior()
@@ -137,7 +143,9 @@ def measure_settled_errors(
         "sensor_suite": sensors,
         "cases": [c.id for c in cases],
         "real_engine": "reference-real",
+        "kinds": list(kinds),
         "measure_s": round(time.perf_counter() - t0, 1),
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
     }
     return {"runs": runs, "spec": spec, "sensors": tuple(sens), "kinds": tuple(kinds)}
 
@@ -230,10 +238,17 @@ def table_toml(provenance: list, entries: list, header: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
-def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER) -> str:
+def _key(e) -> tuple:
+    return (e["definition"], e["onboard"], e["kind"], tuple(e["sensors"]))
+
+
+def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> str:
     """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure_settled_errors`'s,
     e.g. one per sensor suite): :func:`fit` of each with ``regimes`` (default
-    :data:`REGIMES`), each measurement's spec as its provenance."""
+    :data:`REGIMES`), each measurement's spec as its provenance. ``keep``: a table
+    (:func:`.calibration.model_form_table`) whose entries the new measurements do not replace
+    (same definition, onboard, kind and sensors) stay, with its measurements' provenance first
+    (e.g. one kind measured again or added: ``kinds = ("EKF",)``); none: only the new ones."""
     import tomllib
 
     from .calibration import check_model_form_table
@@ -251,6 +266,11 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER) -> str:
                 "thrust_std": "prior (the term left out while measuring)",
             }
         )
+    if keep:
+        new = {_key(e) for e in entries}
+        old = keep.get("measurements") or [keep["provenance"]]
+        prov = [dict(p) for p in old] + prov
+        entries = [e for e in keep["entries"] if _key(e) not in new] + entries
     text = table_toml(prov, entries, header)
     check_model_form_table(tomllib.loads(text), "the table built")
     return text
