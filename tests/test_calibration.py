@@ -246,6 +246,11 @@ def test_ekf_std_is_its_covariance_and_the_term_by_regime(informed_model, monkey
     assert h.std_parts["model_form_source"].startswith("not measured for reference-real")
     with pytest.raises(InputError, match="thrust_std = 'x': use fleet or prior"):
         make_estimator("EKF", onb, dp, thrust_std="x")
+    from turbotrack.simulation.scenario import parse_scenario
+
+    doc = {"name": "x", "duration_s": 1.0, "estimators": [{"kind": "EKF", "thrust_std": "design"}]}
+    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.thrust_std = 'design' is not one"):
+        parse_scenario(doc)
 
 
 def test_ekf_interval_covers_95_percent_of_a_gaussian_toy(informed_model, monkeypatch):
