@@ -192,6 +192,11 @@ def test_build_fits_each_regime_of_a_synthetic_measurement():
     assert merged["entries"][-1]["regimes"] == t["entries"][0]["regimes"]
     assert merged["measurements"][:-1] == old["measurements"]
     assert merged["measurements"][-1]["engines"] == 40
+    # measured again into the merged table: its entry and its measurement replaced, not added
+    spec2 = dict(spec, sensor_suite="paper", kinds=["CTF"])
+    once = tomllib.loads(model_form.build([dict(d, spec=spec2)], keep=old))
+    twice = tomllib.loads(model_form.build([dict(d, spec=spec2)], keep=once))
+    assert twice["entries"] == once["entries"] and twice["measurements"] == once["measurements"]
 
 
 # -- the EKF: its design covariance's std and the model-form term ------------------------------

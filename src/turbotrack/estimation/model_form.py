@@ -248,7 +248,8 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> 
     :data:`REGIMES`), each measurement's spec as its provenance. ``keep``: a table
     (:func:`.calibration.model_form_table`) whose entries the new measurements do not replace
     (same definition, onboard, kind and sensors) stay, with its measurements' provenance first
-    (e.g. one kind measured again or added: ``kinds = ("EKF",)``); none: only the new ones."""
+    (less those whose every kind is measured again on the same sensor suite), e.g. one kind
+    measured again or added: ``kinds = ("EKF",)``; none: only the new ones."""
     import tomllib
 
     from .calibration import check_model_form_table
@@ -268,7 +269,13 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> 
         )
     if keep:
         new = {_key(e) for e in entries}
-        old = keep.get("measurements") or [keep["provenance"]]
+        # a kept measurement whose every kind this one measures again (same sensor suite) goes
+        redone = {(k, d["spec"].get("sensor_suite")) for d in datasets for k in d["kinds"]}
+        old = [
+            p
+            for p in keep.get("measurements") or [keep["provenance"]]
+            if not ("kinds" in p and {(k, p.get("sensor_suite")) for k in p["kinds"]} <= redone)
+        ]
         prov = [dict(p) for p in old] + prov
         entries = [e for e in keep["entries"] if _key(e) not in new] + entries
     text = table_toml(prov, entries, header)
