@@ -322,3 +322,44 @@ def test_ekf_std_per_sample_in_the_compiled_loop_carries_the_term(monkeypatch):
     assert np.all(np.isfinite(sp)) and np.all(sp > 0.0)
     assert len(np.unique(sp)) > 1  # the covariance's std follows the redesigns
     assert np.allclose(sf, np.sqrt(sp**2 + mf**2), rtol=1e-12, atol=0.0)
+
+
+def test_prior_ekf_std_per_sample_carries_the_term(monkeypatch):
+    """The prior EKF's Fn_std in the compiled loop: |F| sqrt(cz P cz' + s_mf^2) at every sample,
+    its covariance part that of thrust_std = "prior" (the same run otherwise), s_mf the
+    table's entry for the run's start (sea level: the "low" regime)."""
+    from turbotrack.simulation.runner import run_scenario
+    from turbotrack.simulation.scenario import parse_scenario
+
+    tab = _ekf_table(low=0.4)
+    tab["entries"] = [dict(tab["entries"][0], kind="prior_ekf")]
+    monkeypatch.setattr(C, "model_form_table", lambda path=None: tab)
+    sc = parse_scenario(
+        {
+            "name": "prior-std",
+            "engine": "reference-real",
+            "duration_s": 1.0,
+            "profiles": {"pla_deg": [[0.0, 70.0], [0.5, 66.0]], "alt_m": 0.0, "mach": 0.0},
+            "onboard": {"effects": "informed"},
+            "estimators": [
+                {"kind": "prior_ekf", "name": "pf"},
+                {"kind": "prior_ekf", "name": "pp", "thrust_std": "prior"},
+            ],
+        }
+    )
+    r = run_scenario(sc, loop="compiled")
+    assert r.meta["loop"] == "compiled"
+    assert np.array_equal(r["Fn_pf"], r["Fn_pp"])  # the term changes the std only
+    F = np.abs(r["Fn_pf"][1:])
+    sf, sp = r["Fn_std_pf"][1:] / F, r["Fn_std_pp"][1:] / F
+    assert np.all(np.isfinite(sp)) and np.all(sp > 0.0) and len(np.unique(sp)) > 1
+    assert np.allclose(sf, np.sqrt(sp**2 + 0.004**2), rtol=1e-12, atol=0.0)
+    with pytest.raises(Exception, match="thrust_std"):
+        parse_scenario(
+            {
+                "name": "bad",
+                "engine": "reference",
+                "duration_s": 1.0,
+                "estimators": [{"kind": "prior_ekf", "thrust_std": "design"}],
+            }
+        )

@@ -809,7 +809,8 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
         var += EP[cz + a] * acc
     F = ES[ss + Z.thrust] * (1.0 + dF)
     ES[ss + Z.thrust] = F
-    ES[ss + Z.fn_std] = abs(F) * math.sqrt(max(var, 0.0))
+    mf = EP[sc + P_.fn_std_rel]  # the model-form term (0: none)
+    ES[ss + Z.fn_std] = abs(F) * math.sqrt(max(var, 0.0) + mf * mf)
     ES[ss + Z.since] += EP[sc + P_.dt]
     relin = EP[sc + P_.relin_s]
     if relin > 0.0 and ES[ss + Z.since] >= relin - 1e-9:

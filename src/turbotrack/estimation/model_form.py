@@ -23,9 +23,10 @@ import numpy as np
 from ..errors import ScenarioError
 from .calibration import MODEL_FORM_FORMAT, fit_model_form_std
 
-#: the filters whose calibrated std has the term (the EKF's: its design covariance's and the
-#: term, :mod:`.ekf`); :func:`measure_settled_errors` runs them all side by side by default
-FILTER_KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt", "EKF")
+#: the filters whose calibrated std has the term (the EKF's and the prior EKF's: their own
+#: covariance's and the term, :mod:`.ekf`, :mod:`.prior_ekf`); :func:`measure_settled_errors`
+#: runs them all side by side by default
+FILTER_KINDS = ("KTF", "CTF", "KTF-opt", "CTF-opt", "EKF", "prior_ekf")
 #: the flight regimes of the packaged table: the fleet suite's cases pooled by what the start
 #: point tells (bounds on its attributes: altitude, the fan's corrected speed, 1 at design)
 REGIMES = {

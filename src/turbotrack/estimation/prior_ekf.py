@@ -10,7 +10,11 @@ amplitudes (as extra variance of the same modifiers: a per-engine distortion of 
 one operating point, a health offset); the sensor biases start at 0 with the fleet's bias
 variances. Wear is a slow random walk (``wear_rate``); the biases are constants. Directions the
 sensors do not see stay at the prior; the filter's thrust std follows from its covariance,
-``Fn_std = F sqrt(cz P cz')`` (cz the thrust's row of the linear model: ``[Cz, M, 0]``).
+``Fn_std = F sqrt(cz P cz' + s_mf^2)`` (cz the thrust's row of the linear model: ``[Cz, M, 0]``)
+with, by default (``thrust_std = "fleet"``), the model-form term s_mf of the onboard model's
+fidelity, the sensors and the flight regime of the run's start, measured on the benchmark's dev
+split as the other filters' (:func:`turbotrack.estimation.calibration.model_form_std`: what the
+prior does not describe, the onboard model's own errors); ``"prior"``: the covariance alone.
 
 Why an EKF and not a UKF: the nonlinear onboard model already propagates the state (the speeds
 through the transient step, health through the maps); what the filter needs besides is the
@@ -34,8 +38,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
+from . import calibration
 from . import layout as L
 from .base import OnboardModel, TrackingFilter, register
+from .ekf import EKF_THRUST_STD
 from .schema import Setting
 from ..errors import EstimatorError, TurbotrackError
 from ..sensors import DEFAULT_SENSORS
@@ -96,6 +102,7 @@ class PriorKalmanFilter(TrackingFilter):
         "jacobian_s": Setting("float", 0.0, 3600.0, "s", doc="Jacobian refresh"),
         "states": Setting("choice", choices=("all", "tuners"), doc="health states"),
         "health_bounds": Setting("bounds", -0.5, 0.5, "-", doc="health clip"),
+        "thrust_std": Setting("choice", choices=EKF_THRUST_STD, doc="Fn_std from"),
     }
     degrades = False  # a failed sensor is dropped; the prior carries the estimate on
 
@@ -116,6 +123,7 @@ class PriorKalmanFilter(TrackingFilter):
         jacobian_s=0.0,
         health_bounds=(-0.2, 0.2),
         states="all",
+        thrust_std="fleet",
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -148,6 +156,7 @@ class PriorKalmanFilter(TrackingFilter):
             "sensor_bias": (sensor_bias, self.settings["sensor_bias"]),
             "relin_s": (jacobian_s, self.settings["jacobian_s"]),
             "bounds": (health_bounds, self.settings["health_bounds"]),
+            "thrust_std": (thrust_std, self.settings["thrust_std"]),
         }
         v = {k: st.check(x, f"{self.name}: {k}", EstimatorError) for k, (x, st) in checks.items()}
         self.prior = _prior(prior)
@@ -155,6 +164,13 @@ class PriorKalmanFilter(TrackingFilter):
         self.wear_rate, self.speed_rate = v["wear_rate"], v["speed_rate"]
         self.noise_std, self.sensor_bias = v["noise_std"], v["sensor_bias"]
         self.relin_s, (self.lo, self.hi) = v["relin_s"], v["bounds"]
+        self.thrust_std_source = v["thrust_std"]
+        if self.thrust_std_source == "prior":
+            mf, src = 0.0, "left out (thrust_std = prior)"
+        else:
+            mf, src = calibration.model_form_std(engine, self.kind, self.sensor_names, self.start)
+        self._model_form_rel = float(mf)
+        self.std_parts = {"covariance": "per sample", "model_form": mf, "model_form_source": src}
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
         nb = m if self.sensor_bias == "estimate" else 0
         self.n_shafts, self.n_bias = n, nb
@@ -210,6 +226,11 @@ class PriorKalmanFilter(TrackingFilter):
         self._tuners = x0[n : n + p]
 
     compiled_kind = L.KIND_PRIOR
+
+    def thrust_std_rel(self) -> float:
+        """The model-form term s_mf [-] (the compiled update adds it in quadrature to its
+        covariance's thrust variance every sample)."""
+        return getattr(self, "_model_form_rel", 0.0)
 
     # ------------------------------------------------------------------ design
     def _design(self, point):
