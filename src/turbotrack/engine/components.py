@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from ..gas.thermo import T_from_h, T_from_phi, cp, gamma, gas_R, h, phi
+from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, phi
 from ..maps.interp import compressor_read_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
@@ -57,7 +57,9 @@ def compressor(
     h_in = h(Tt_in, 0.0)
     T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr**0.2857)
     dh = (h(T_is, 0.0) - h_in) / eff
-    Tt_out = T_from_h(h_in + dh, 0.0, T_is)
+    # first guess at constant cp, T_in + (T_is - T_in) / eff: within ~1e-3 of the answer (the
+    # isentropic end T_is, 5-10 % off, took one Newton iteration more)
+    Tt_out = T_from_h(h_in + dh, 0.0, Tt_in + (T_is - Tt_in) / eff)
     # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
     wc_s, pr_s, eff_s, code_s = compressor_read_f(mb, mk, nc_map, r_stall)
     pr_surge = s_pr * (pr_s - 1.0) + 1.0
@@ -87,7 +89,7 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
     h_in = h(Tt_in, far)
     T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr**-0.25)
     dh = eff * (h_in - h(T_is, far))
-    Tt_out = T_from_h(h_in - dh, far, T_is)
+    Tt_out = T_from_h(h_in - dh, far, Tt_in - eff * (Tt_in - T_is))  # guess at constant cp
     return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
 
 
@@ -123,36 +125,61 @@ def static_from_total(Tt, Pt, far, Ts):
     """Static state on the isentrope of (Tt, Pt) at static temperature Ts [K].
 
     Returns (Ps [Pa], V [m/s], flux rho*V [kg/s/m^2], Mach [-])."""
+    return static_from_total_ht(Tt, Pt, far, Ts, h(Tt, far), phi(Tt, far))
+
+
+@_jit
+def static_from_total_ht(Tt, Pt, far, Ts, ht, phit):
+    """:func:`static_from_total` with the totals' enthalpy ``ht`` = h(Tt, far) [J/kg] and entropy
+    function ``phit`` = phi(Tt, far) [J/kg/K] the caller already has (the same numbers: a caller
+    that computed them does not compute them again)."""
     R = gas_R(far)
-    dh = h(Tt, far) - h(Ts, far)
+    dh = ht - h(Ts, far)
     V = math.sqrt(2.0 * dh) if dh > 0.0 else 0.0
-    Ps = Pt * math.exp((phi(Ts, far) - phi(Tt, far)) / R)
+    Ps = Pt * math.exp((phi(Ts, far) - phit) / R)
     a = math.sqrt(gamma(Ts, far) * R * Ts)
     return Ps, V, Ps / (R * Ts) * V, V / a
 
 
+#: the sonic temperature's Newton stops after a step below this (relative): its convergence is
+#: quadratic, so the step's own error, ~ |f''/(2 f')| dT^2 < 1e-15 Ts, is round-off
+SONIC_RTOL = 1e-7
+
+
 @_jit
-def sonic_temperature(Tt, far):
-    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K]."""
+def sonic_temperature_its(Tt, far):
+    """:func:`sonic_temperature` and what it computed on the way: (Ts [K], ht = h(Tt, far)
+    [J/kg], Newton iterations)."""
     R = gas_R(far)
     ht = h(Tt, far)
     Ts = Tt / 1.2
+    its = 0
     for _ in range(30):
-        g = gamma(Ts, far)
+        its += 1
+        c, dc = cp_slope(Ts, far)
+        cv = c - R
+        g = c / cv
         f = 2.0 * (ht - h(Ts, far)) - g * R * Ts
-        # d/dTs: -2 cp - g R (gamma's own derivative neglected: Newton still converges)
-        cpv = g * R / (g - 1.0)
-        dT = f / (2.0 * cpv + g * R)
+        # the exact slope: -2 cp - R (gamma + Ts dgamma/dTs), dgamma/dTs = -R (dcp/dT) / cv^2
+        # (quadratic convergence: 3-4 iterations; without gamma's own derivative 5-6)
+        dT = f / (2.0 * c + R * (g - Ts * R * dc / (cv * cv)))
         Ts += dT
-        if abs(dT) < 1e-10 * Ts:
+        if not (abs(dT) > SONIC_RTOL * Ts):  # converged, or NaN (then Ts is NaN too)
             break
-    return Ts
+    return Ts, ht, its
+
+
+@_jit
+def sonic_temperature(Tt, far):
+    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K] (Newton on
+    2 (h(Tt) - h(Ts)) = gamma(Ts) R Ts, started from the constant-gamma 1.4 value Tt / 1.2)."""
+    return sonic_temperature_its(Tt, far)[0]
 
 
 @_jit
 def _sonic_state(Tt, Pt, far):
-    Ts = sonic_temperature(Tt, far)
-    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    Ts, ht, _ = sonic_temperature_its(Tt, far)
+    Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phi(Tt, far))
     return Ts, Ps, V, flux
 
 
@@ -210,7 +237,7 @@ def subsonic_static(W, A, Tt, Pt, far):
                 break
             Ts = Ts_new
         if ok:
-            Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+            Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
             return Ps, V, M, 0.0
     # near or beyond choking: bracket with the exact sonic state
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
@@ -228,7 +255,7 @@ def subsonic_static(W, A, Tt, Pt, far):
         Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s),
         -1.0,
     )
-    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
     return Ps, V, M, 0.0
 
 
@@ -342,8 +369,9 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
     velocity. Returns (W [kg/s] flow the throat passes, Fg [N] gross thrust including the pressure
     term when choked, Ps8 [Pa], V8 [m/s] actual jet velocity, choked flag 1.0/0.0).
     """
-    Ts_star = sonic_temperature(Tt, far)
-    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    Ts_star, ht, _ = sonic_temperature_its(Tt, far)
+    phit = phi(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     if Ps_s >= Pamb:
         W = flux_s * A8
         V8 = cv * V_s
@@ -353,8 +381,8 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
         # no expansion possible: reverse-flow guard, a continuous negative capacity
         W = -A8 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
-    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A8
     V8 = cv * V
     return W, W * V8, Pamb, V8, 0.0
@@ -396,8 +424,9 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     Returns (W [kg/s] throat capacity, Fg [N], Ps8 [Pa], V8 [m/s] at the throat, choked flag,
     Ps9 [Pa], V9 [m/s] (actual), M9 [-] at the exit).
     """
-    Ts_star = sonic_temperature(Tt, far)
-    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    Ts_star, ht, _ = sonic_temperature_its(Tt, far)
+    phit = phi(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     W_ch = flux_s * A8
     # exit static pressure of the subsonic (venturi) branch at the choked flow
     Ps_sub, V_sub, M_sub, ex = subsonic_static(W_ch, A9, Tt, Pt, far)
@@ -409,8 +438,8 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     if Pt <= Pamb:
         W = -A9 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
-    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A9
     V9a = cv * V
     a = math.sqrt(gamma(Ts, far) * R * Ts)

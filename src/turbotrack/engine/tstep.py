@@ -32,7 +32,7 @@ reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without
 with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
 residual left is corrected by the next step's prediction, so a held input converges to the trim. The evaluation's change
 against the prediction updates [J G; K] (Broyden). Where the residual exceeds ``LOOSE`` the step
-iterates to ``tol`` with the shared Newton (so the reported outputs are those of a point within
+iterates with the shared Newton until it is below ``LOOSE`` (so the reported outputs are those of a point within
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
@@ -101,10 +101,13 @@ _jit = numba.njit(cache=True)
 
 STATUS_BAD_SPEED = 5
 RPM_PER_RAD_S = 30.0 / math.pi
-# the linearly implicit step iterates to tol where its one evaluation leaves a residual above this
+# the linearly implicit step iterates (to LOOSE) where its one evaluation leaves a residual above this
 # (max-norm, normalised; the Newton tolerance is 1e-8): at 1e-5 the residual left biased P5's
 # closed-loop thrust by 4.1e-4 through the altitude sweep (an ill-conditioned J turns a small
-# residual into a larger error of the unknowns)
+# residual into a larger error of the unknowns). The iteration stops once the residual is below
+# LOOSE too (the point is then as good as an accepted prediction; iterating on to 1e-8 took a
+# second evaluation in most of the steps that iterate: 2.02 evaluations a step in the fuel
+# staircase against 2.43)
 LOOSE = 1e-7
 # an actuator change above this (normalised by its design value) is evaluated at the current speeds
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
@@ -114,8 +117,11 @@ JUMP = 5e-3
 # design speeds) since they were: they give the manifold's slope W and the predictor's A (the
 # trapezoidal corrector makes the step second order whatever A's error, so they need only be good
 # enough for the prediction's residual; without the corrector the h^2/2 dA a term gave 1.1e-4 of
-# thrust on the throttle chop with the matrices of the start, 6.6e-5 refreshed at 1 %)
-REFRESH_DN = 0.03
+# thrust on the throttle chop with the matrices of the start, 6.6e-5 refreshed at 1 %). At 1 %
+# rather than 3 % the predictions' residuals are smaller (median 8e-8 against 7e-7 in the
+# benchmark's fuel staircase) and fewer steps iterate: 1.79 evaluations a step against 2.02 (one
+# refresh, n + np evaluations, every 1 % of speed)
+REFRESH_DN = 0.01
 # no secant update along a step shorter than this (normalised): round-off in the residuals would
 # dominate the difference quotient
 SECANT_MIN = 1e-7
@@ -604,7 +610,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
             mb,
             out,
             J,
-            tol,
+            max(tol, LOOSE),
             maxit,
             MAX_STEP,
             1,
