@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, phi
+from ..gas.thermo import T_from_h, T_from_phi, cp, gamma, gas_R, h, phi
 from ..maps.interp import compressor_read_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
@@ -57,9 +57,7 @@ def compressor(
     h_in = h(Tt_in, 0.0)
     T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr**0.2857)
     dh = (h(T_is, 0.0) - h_in) / eff
-    # first guess at constant cp, T_in + (T_is - T_in) / eff: within ~1e-3 of the answer (the
-    # isentropic end T_is, 5-10 % off, took one Newton iteration more)
-    Tt_out = T_from_h(h_in + dh, 0.0, Tt_in + (T_is - Tt_in) / eff)
+    Tt_out = T_from_h(h_in + dh, 0.0, T_is)
     # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
     wc_s, pr_s, eff_s, code_s = compressor_read_f(mb, mk, nc_map, r_stall)
     pr_surge = s_pr * (pr_s - 1.0) + 1.0
@@ -89,7 +87,7 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
     h_in = h(Tt_in, far)
     T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr**-0.25)
     dh = eff * (h_in - h(T_is, far))
-    Tt_out = T_from_h(h_in - dh, far, Tt_in - eff * (Tt_in - T_is))  # guess at constant cp
+    Tt_out = T_from_h(h_in - dh, far, T_is)
     return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
 
 
@@ -141,58 +139,57 @@ def static_from_total_ht(Tt, Pt, far, Ts, ht, phit):
     return Ps, V, Ps / (R * Ts) * V, V / a
 
 
-#: the sonic temperature's Newton stops after a step below this (relative): its convergence is
-#: quadratic, so the step's own error, ~ |f''/(2 f')| dT^2 < 1e-15 Ts, is round-off
-SONIC_RTOL = 1e-7
-
-
 @_jit
-def sonic_temperature_its(Tt, far):
-    """:func:`sonic_temperature` and what it computed on the way: (Ts [K], ht = h(Tt, far)
-    [J/kg], Newton iterations)."""
+def sonic_temperature_ht(Tt, far):
+    """:func:`sonic_temperature` and the totals' enthalpy it computed on the way: (Ts [K],
+    ht = h(Tt, far) [J/kg])."""
     R = gas_R(far)
     ht = h(Tt, far)
     Ts = Tt / 1.2
-    its = 0
     for _ in range(30):
-        its += 1
-        c, dc = cp_slope(Ts, far)
-        cv = c - R
-        g = c / cv
+        g = gamma(Ts, far)
         f = 2.0 * (ht - h(Ts, far)) - g * R * Ts
-        # the exact slope: -2 cp - R (gamma + Ts dgamma/dTs), dgamma/dTs = -R (dcp/dT) / cv^2
-        # (quadratic convergence: 3-4 iterations; without gamma's own derivative 5-6)
-        dT = f / (2.0 * c + R * (g - Ts * R * dc / (cv * cv)))
+        # d/dTs: -2 cp - g R (gamma's own derivative neglected: Newton still converges)
+        cpv = g * R / (g - 1.0)
+        dT = f / (2.0 * cpv + g * R)
         Ts += dT
-        if not (abs(dT) > SONIC_RTOL * Ts):  # converged, or NaN (then Ts is NaN too)
+        if abs(dT) < 1e-10 * Ts:
             break
-    return Ts, ht, its
+    return Ts, ht
 
 
 @_jit
 def sonic_temperature(Tt, far):
-    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K] (Newton on
-    2 (h(Tt) - h(Ts)) = gamma(Ts) R Ts, started from the constant-gamma 1.4 value Tt / 1.2)."""
-    return sonic_temperature_its(Tt, far)[0]
+    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K]."""
+    return sonic_temperature_ht(Tt, far)[0]
 
 
 @_jit
 def _sonic_state(Tt, Pt, far):
-    Ts, ht, _ = sonic_temperature_its(Tt, far)
+    Ts, ht = sonic_temperature_ht(Tt, far)
     Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phi(Tt, far))
     return Ts, Ps, V, flux
 
 
 @_jit
 def subsonic_static(W, A, Tt, Pt, far):
+    """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2]:
+    (Ps [Pa], V [m/s], Mach [-], excess [-]) of :func:`subsonic_static_ht`."""
+    Ps, V, M, excess, _ = subsonic_static_ht(W, A, Tt, Pt, far)
+    return Ps, V, M, excess
+
+
+@_jit
+def subsonic_static_ht(W, A, Tt, Pt, far):
     """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2].
 
     Newton on the static temperature with the analytic slope
     d ln(rho V)/d Ts = cp/(R Ts) - 1/Ts - cp/V^2 (negative on the subsonic branch, zero at Mach 1),
     started from the constant-gamma solution of the flow function.
 
-    Returns (Ps [Pa], V [m/s], Mach [-], excess [-]); excess is 0 where a subsonic solution exists
-    and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the state is sonic).
+    Returns (Ps [Pa], V [m/s], Mach [-], excess [-], ht [J/kg]); excess is 0 where a subsonic
+    solution exists and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the
+    state is sonic); ht = h(Tt, far), computed on the way (for a caller that needs it too).
     """
     target = W / A
     R = gas_R(far)
@@ -238,11 +235,11 @@ def subsonic_static(W, A, Tt, Pt, far):
             Ts = Ts_new
         if ok:
             Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
-            return Ps, V, M, 0.0
+            return Ps, V, M, 0.0, ht
     # near or beyond choking: bracket with the exact sonic state
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
     if target >= flux_s:
-        return Ps_s, V_s, 1.0, target / flux_s - 1.0
+        return Ps_s, V_s, 1.0, target / flux_s - 1.0, ht
     Ts = _bracketed_static(
         Tt,
         Pt,
@@ -256,7 +253,7 @@ def subsonic_static(W, A, Tt, Pt, far):
         -1.0,
     )
     Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
-    return Ps, V, M, 0.0
+    return Ps, V, M, 0.0, ht
 
 
 @_jit
@@ -286,19 +283,28 @@ def _bracketed_static(Tt, Pt, far, R, target, ln_target, lo, hi, Ts, branch):
 
 @_jit
 def mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2):
+    """:func:`mixer_h` with the streams' total enthalpies computed here."""
+    return mixer_h(
+        W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h(Tt1, far1), h(Tt2, far2)
+    )
+
+
+@_jit
+def mixer_h(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h1, h2):
     """Constant-area complete mixing of two streams; mass, energy and momentum conserved.
 
     Inlets: flow W [kg/s], total temperature Tt [K], fuel-air ratio far [-], static pressure Ps [Pa],
     velocity V [m/s], area A [m^2] of the core (1) and bypass (2) streams. The exit area is A1 + A2.
     The exit state solves W (R Ts / V + V) = impulse on the subsonic branch, Newton on the exit
     static temperature Ts (V from the energy equation).
+    h1, h2 [J/kg]: the streams' total enthalpies h(Tt1, far1), h(Tt2, far2).
     Returns (W [kg/s], Tt [K], Pt [Pa], far [-], Ps [Pa], V [m/s], Mach [-], excess [-]); excess > 0
     when the mixed flow cannot pass the area subsonically (then the sonic state is returned).
     """
     W = W1 + W2
     air = W1 / (1.0 + far1) + W2 / (1.0 + far2)
     far = W / air - 1.0
-    ht = (W1 * h(Tt1, far1) + W2 * h(Tt2, far2)) / W
+    ht = (W1 * h1 + W2 * h2) / W
     Tt = T_from_h(ht, far, (W1 * Tt1 + W2 * Tt2) / W)
     A = A1 + A2
     imp = (Ps1 * A1 + W1 * V1 + Ps2 * A2 + W2 * V2) / W
@@ -369,7 +375,7 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
     velocity. Returns (W [kg/s] flow the throat passes, Fg [N] gross thrust including the pressure
     term when choked, Ps8 [Pa], V8 [m/s] actual jet velocity, choked flag 1.0/0.0).
     """
-    Ts_star, ht, _ = sonic_temperature_its(Tt, far)
+    Ts_star, ht = sonic_temperature_ht(Tt, far)
     phit = phi(Tt, far)
     Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     if Ps_s >= Pamb:
@@ -424,7 +430,7 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     Returns (W [kg/s] throat capacity, Fg [N], Ps8 [Pa], V8 [m/s] at the throat, choked flag,
     Ps9 [Pa], V9 [m/s] (actual), M9 [-] at the exit).
     """
-    Ts_star, ht, _ = sonic_temperature_its(Tt, far)
+    Ts_star, ht = sonic_temperature_ht(Tt, far)
     phit = phi(Tt, far)
     Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     W_ch = flux_s * A8

@@ -44,10 +44,10 @@ from .components import (
     compressor,
     inlet_recovery,
     mix_streams,
-    mixer,
+    mixer_h,
     nozzle_cd,
     nozzle_convergent,
-    subsonic_static,
+    subsonic_static_ht,
     turbine,
 )
 from .effects import corrected_health
@@ -377,12 +377,14 @@ def _mixer(prm, tab, out, r, st0, po, oo, si):
     farb = out[sb + L.SFAR]
     A1 = prm[po]
     A2 = prm[po + 1]
-    Ps1, V1, M1, x1 = subsonic_static(W, A1, Tt, Pt, far)
+    Ps1, V1, M1, x1, h1 = subsonic_static_ht(W, A1, Tt, Pt, far)
     if Wb > 0.0:
-        Ps2, V2, M2, x2 = subsonic_static(Wb, A2, Ttb, Ptb, farb)
+        Ps2, V2, M2, x2, h2 = subsonic_static_ht(Wb, A2, Ttb, Ptb, farb)
     else:
-        Ps2, V2, M2, x2 = Ptb, 0.0, 0.0, 0.0
-    W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer(W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2)
+        Ps2, V2, M2, x2, h2 = Ptb, 0.0, 0.0, 0.0, h(Ttb, farb)
+    W6, Tt6, Pt6, far6, Ps6, V6, M6, x6 = mixer_h(
+        W, Tt, far, Ps1, V1, A1, Wb, Ttb, farb, Ps2, V2, A2, h1, h2
+    )
     _set(out, st0, tab[r + L.E_OUT], W6, Pt6, Tt6, far6)
     out[tab[r + L.E_RO]] = (Ps2 - Ps1) / prm[po + 2] + x2 - x1 + x6
     if x1 > 0.0 or x2 > 0.0 or x6 > 0.0:
