@@ -25,8 +25,9 @@ corrector 1.5e-5 and 5.4e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved 
 more than ``SETTLE`` the step evaluates again at the corrected speeds (the unknowns moved along
 the manifold), so the reported outputs are those of the reported speeds, and applies the
 corrector again with that evaluation's accelerations (at most ``RECORRECT`` times: a
-fixed-point iteration of the trapezoidal rule); 2.17 evaluations a step in the benchmark's fuel
-staircase, Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
+fixed-point iteration of the trapezoidal rule); about 1.6 evaluations a step in the benchmark's
+fuel staircase (2.17 before the iteration stopped at ``LOOSE`` and the matrices were refreshed
+every 1 % of speed), Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
 matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
 reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without it, 6.4e-5
 with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
@@ -104,11 +105,12 @@ RPM_PER_RAD_S = 30.0 / math.pi
 # the linearly implicit step iterates (to LOOSE) where its one evaluation leaves a residual above this
 # (max-norm, normalised; the Newton tolerance is 1e-8): at 1e-5 the residual left biased P5's
 # closed-loop thrust by 4.1e-4 through the altitude sweep (an ill-conditioned J turns a small
-# residual into a larger error of the unknowns). The iteration stops once the residual is below
-# LOOSE too (the point is then as good as an accepted prediction; iterating on to 1e-8 took a
-# second evaluation in most of the steps that iterate: 2.02 evaluations a step in the fuel
-# staircase against 2.43)
-LOOSE = 1e-7
+# residual into a larger error of the unknowns; the bias scales with LOOSE: 1.2e-5 at 3e-7). The
+# iteration stops once the residual is below LOOSE too (the point is then as good as an accepted
+# prediction; iterating on to 1e-8 took a second evaluation in most of the steps that iterate).
+# Counted in the benchmark's fuel staircase (evaluations a step): iterating to 1e-8 above 1e-7
+# 2.43, to 1e-7 2.02; with REFRESH_DN 1 % 1.79; LOOSE 3e-7 1.58
+LOOSE = 3e-7
 # an actuator change above this (normalised by its design value) is evaluated at the current speeds
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
@@ -120,7 +122,7 @@ JUMP = 5e-3
 # thrust on the throttle chop with the matrices of the start, 6.6e-5 refreshed at 1 %). At 1 %
 # rather than 3 % the predictions' residuals are smaller (median 8e-8 against 7e-7 in the
 # benchmark's fuel staircase) and fewer steps iterate: 1.79 evaluations a step against 2.02 (one
-# refresh, n + np evaluations, every 1 % of speed)
+# refresh, n + np evaluations, every 1 % of speed; 0.5 % refreshed too often: 1.99)
 REFRESH_DN = 0.01
 # no secant update along a step shorter than this (normalised): round-off in the residuals would
 # dominate the difference quotient
