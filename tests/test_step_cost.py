@@ -30,11 +30,11 @@ def _staircase_evaluations(method=None, steps=600):
 
 
 def test_default_step_evaluations_in_the_staircase():
-    """The default step's Newton stops once the residual is below LOOSE and its matrices are
-    refreshed every 1 % of speed: measured 1.76 evaluations a step (release 0.3 before this
-    change 2.17, Heun 4.2)."""
+    """The default step's Newton stops once the residual is below LOOSE (3e-7) and its matrices
+    are refreshed every 1 % of speed: measured 1.58 evaluations a step (release 0.3 before this
+    change 2.17; iterating to 1e-7 with the same refresh 1.76; Heun 4.8 here)."""
     lin = _staircase_evaluations()
-    assert lin < 1.95, lin
+    assert lin < 1.7, lin
     assert lin < 0.5 * _staircase_evaluations("heun", steps=200)
 
 
