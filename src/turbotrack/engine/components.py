@@ -123,17 +123,26 @@ def static_from_total(Tt, Pt, far, Ts):
     """Static state on the isentrope of (Tt, Pt) at static temperature Ts [K].
 
     Returns (Ps [Pa], V [m/s], flux rho*V [kg/s/m^2], Mach [-])."""
+    return static_from_total_ht(Tt, Pt, far, Ts, h(Tt, far), phi(Tt, far))
+
+
+@_jit
+def static_from_total_ht(Tt, Pt, far, Ts, ht, phit):
+    """:func:`static_from_total` with the totals' enthalpy ``ht`` = h(Tt, far) [J/kg] and entropy
+    function ``phit`` = phi(Tt, far) [J/kg/K] the caller already has (the same numbers: a caller
+    that computed them does not compute them again)."""
     R = gas_R(far)
-    dh = h(Tt, far) - h(Ts, far)
+    dh = ht - h(Ts, far)
     V = math.sqrt(2.0 * dh) if dh > 0.0 else 0.0
-    Ps = Pt * math.exp((phi(Ts, far) - phi(Tt, far)) / R)
+    Ps = Pt * math.exp((phi(Ts, far) - phit) / R)
     a = math.sqrt(gamma(Ts, far) * R * Ts)
     return Ps, V, Ps / (R * Ts) * V, V / a
 
 
 @_jit
-def sonic_temperature(Tt, far):
-    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K]."""
+def sonic_temperature_ht(Tt, far):
+    """:func:`sonic_temperature` and the totals' enthalpy it computed on the way: (Ts [K],
+    ht = h(Tt, far) [J/kg])."""
     R = gas_R(far)
     ht = h(Tt, far)
     Ts = Tt / 1.2
@@ -146,26 +155,41 @@ def sonic_temperature(Tt, far):
         Ts += dT
         if abs(dT) < 1e-10 * Ts:
             break
-    return Ts
+    return Ts, ht
+
+
+@_jit
+def sonic_temperature(Tt, far):
+    """Static temperature [K] at Mach 1 on the isentrope of total temperature Tt [K]."""
+    return sonic_temperature_ht(Tt, far)[0]
 
 
 @_jit
 def _sonic_state(Tt, Pt, far):
-    Ts = sonic_temperature(Tt, far)
-    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
+    Ts, ht = sonic_temperature_ht(Tt, far)
+    Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phi(Tt, far))
     return Ts, Ps, V, flux
 
 
 @_jit
 def subsonic_static(W, A, Tt, Pt, far):
+    """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2]:
+    (Ps [Pa], V [m/s], Mach [-], excess [-]) of :func:`subsonic_static_ht`."""
+    Ps, V, M, excess, _ = subsonic_static_ht(W, A, Tt, Pt, far)
+    return Ps, V, M, excess
+
+
+@_jit
+def subsonic_static_ht(W, A, Tt, Pt, far):
     """Subsonic static state of a flow W [kg/s] at totals Tt [K], Pt [Pa] through area A [m^2].
 
     Newton on the static temperature with the analytic slope
     d ln(rho V)/d Ts = cp/(R Ts) - 1/Ts - cp/V^2 (negative on the subsonic branch, zero at Mach 1),
     started from the constant-gamma solution of the flow function.
 
-    Returns (Ps [Pa], V [m/s], Mach [-], excess [-]); excess is 0 where a subsonic solution exists
-    and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the state is sonic).
+    Returns (Ps [Pa], V [m/s], Mach [-], excess [-], ht [J/kg]); excess is 0 where a subsonic
+    solution exists and W/W_choked - 1 > 0 where the flow exceeds what the area passes (then the
+    state is sonic); ht = h(Tt, far), computed on the way (for a caller that needs it too).
     """
     target = W / A
     R = gas_R(far)
@@ -210,12 +234,12 @@ def subsonic_static(W, A, Tt, Pt, far):
                 break
             Ts = Ts_new
         if ok:
-            Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-            return Ps, V, M, 0.0
+            Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
+            return Ps, V, M, 0.0, ht
     # near or beyond choking: bracket with the exact sonic state
     Ts_s, Ps_s, V_s, flux_s = _sonic_state(Tt, Pt, far)
     if target >= flux_s:
-        return Ps_s, V_s, 1.0, target / flux_s - 1.0
+        return Ps_s, V_s, 1.0, target / flux_s - 1.0, ht
     Ts = _bracketed_static(
         Tt,
         Pt,
@@ -228,8 +252,8 @@ def subsonic_static(W, A, Tt, Pt, far):
         Ts_s + 0.5 * (Tt - Ts_s) * (1.0 - target / flux_s),
         -1.0,
     )
-    Ps, V, flux, M = static_from_total(Tt, Pt, far, Ts)
-    return Ps, V, M, 0.0
+    Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
+    return Ps, V, M, 0.0, ht
 
 
 @_jit
@@ -259,19 +283,28 @@ def _bracketed_static(Tt, Pt, far, R, target, ln_target, lo, hi, Ts, branch):
 
 @_jit
 def mixer(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2):
+    """:func:`mixer_h` with the streams' total enthalpies computed here."""
+    return mixer_h(
+        W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h(Tt1, far1), h(Tt2, far2)
+    )
+
+
+@_jit
+def mixer_h(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h1, h2):
     """Constant-area complete mixing of two streams; mass, energy and momentum conserved.
 
     Inlets: flow W [kg/s], total temperature Tt [K], fuel-air ratio far [-], static pressure Ps [Pa],
     velocity V [m/s], area A [m^2] of the core (1) and bypass (2) streams. The exit area is A1 + A2.
     The exit state solves W (R Ts / V + V) = impulse on the subsonic branch, Newton on the exit
     static temperature Ts (V from the energy equation).
+    h1, h2 [J/kg]: the streams' total enthalpies h(Tt1, far1), h(Tt2, far2).
     Returns (W [kg/s], Tt [K], Pt [Pa], far [-], Ps [Pa], V [m/s], Mach [-], excess [-]); excess > 0
     when the mixed flow cannot pass the area subsonically (then the sonic state is returned).
     """
     W = W1 + W2
     air = W1 / (1.0 + far1) + W2 / (1.0 + far2)
     far = W / air - 1.0
-    ht = (W1 * h(Tt1, far1) + W2 * h(Tt2, far2)) / W
+    ht = (W1 * h1 + W2 * h2) / W
     Tt = T_from_h(ht, far, (W1 * Tt1 + W2 * Tt2) / W)
     A = A1 + A2
     imp = (Ps1 * A1 + W1 * V1 + Ps2 * A2 + W2 * V2) / W
@@ -342,8 +375,9 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
     velocity. Returns (W [kg/s] flow the throat passes, Fg [N] gross thrust including the pressure
     term when choked, Ps8 [Pa], V8 [m/s] actual jet velocity, choked flag 1.0/0.0).
     """
-    Ts_star = sonic_temperature(Tt, far)
-    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    Ts_star, ht = sonic_temperature_ht(Tt, far)
+    phit = phi(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     if Ps_s >= Pamb:
         W = flux_s * A8
         V8 = cv * V_s
@@ -353,8 +387,8 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
         # no expansion possible: reverse-flow guard, a continuous negative capacity
         W = -A8 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
-    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A8
     V8 = cv * V
     return W, W * V8, Pamb, V8, 0.0
@@ -396,8 +430,9 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     Returns (W [kg/s] throat capacity, Fg [N], Ps8 [Pa], V8 [m/s] at the throat, choked flag,
     Ps9 [Pa], V9 [m/s] (actual), M9 [-] at the exit).
     """
-    Ts_star = sonic_temperature(Tt, far)
-    Ps_s, V_s, flux_s, M_s = static_from_total(Tt, Pt, far, Ts_star)
+    Ts_star, ht = sonic_temperature_ht(Tt, far)
+    phit = phi(Tt, far)
+    Ps_s, V_s, flux_s, M_s = static_from_total_ht(Tt, Pt, far, Ts_star, ht, phit)
     W_ch = flux_s * A8
     # exit static pressure of the subsonic (venturi) branch at the choked flow
     Ps_sub, V_sub, M_sub, ex = subsonic_static(W_ch, A9, Tt, Pt, far)
@@ -409,8 +444,8 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     if Pt <= Pamb:
         W = -A9 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phi(Tt, far) + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
-    V = math.sqrt(2.0 * max(h(Tt, far) - h(Ts, far), 0.0))
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A9
     V9a = cv * V
     a = math.sqrt(gamma(Ts, far) * R * Ts)
