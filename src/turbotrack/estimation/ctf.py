@@ -43,7 +43,7 @@ from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
 from .tuners import fleet_prior_design, linear_model_for
 from . import calibration
 from .ktf import MAP_SHAPE_SETTING, fleet_tuner_setup
-from .design import ctf_discrete_closed_loop, ctf_gains, zoh
+from .design import ctf_discrete_closed_loop, ctf_gains, ctf_kalman_weights, zoh
 from ..sensors import DEFAULT_SENSORS
 from ..errors import InputError
 from ..benchmark.sensor_suites import sensor_error_std
@@ -54,6 +54,8 @@ DEFAULT_QX = 1.0e-6
 #: much per unit as the paper's efficiencies, so 1/16 of the CTF's q_e gives the paper CTF's loop
 #: speed (slowest time constant 0.48 s against 0.54 s, fastest pole 43 rad/s, reference engine)
 OPT_QE = DEFAULT_QE / 16.0
+#: CTF-opt's tuners' random walk: the time [s] in which it spreads over their prior covariance
+HEALTH_S = 10.0
 #: the CTF's thrust std: from the fleet prior (calibrated) or none (NaN)
 CTF_THRUST_STD = ("fleet", "none", "prior")
 
@@ -217,8 +219,7 @@ class ControllerTrackingFilter(TrackingFilter):
         self.error_projection = S
         Cr, Hr = S @ lm.C, S @ lm.H
         if Q is None:
-            Qe = float(q_e) * Qe_shape
-            Q = np.block([[DEFAULT_QX * np.eye(n), np.zeros((n, p))], [np.zeros((p, n)), Qe]])
+            Q, R = self._weights(lm, S, Qe_shape, q_e, R)
         R = np.eye(p) * R if np.isscalar(R) else np.asarray(R, float)
         self.Q, self.R = np.asarray(Q, float), R
         if gains is None:
@@ -284,6 +285,14 @@ class ControllerTrackingFilter(TrackingFilter):
             self.core.eta = self._block(L.ES_X, len(self.tuner_names))
             self.core.xi = self._block(L.ES_XI, int(self.table[0, L.EI_N]))
 
+    def _weights(self, lm, S, Qe_shape, q_e, R) -> tuple:
+        """The LQR weights (Q, R) when no Q is given: the paper's, ``Q = diag(1e-6 I_n, q_e
+        Qe_shape)`` (see :func:`weighted_error_projection`) with the given R."""
+        n, p = lm.A.shape[0], S.shape[0]
+        Qe = float(q_e) * Qe_shape
+        Q = np.block([[DEFAULT_QX * np.eye(n), np.zeros((n, p))], [np.zeros((p, n)), Qe]])
+        return Q, R
+
     def _calibrated_std(self, prior, design=None) -> float:
         """The calibrated relative thrust std at ``start`` (module docstring); ``design``: the
         fleet design of ``start`` if already made."""
@@ -320,12 +329,22 @@ class ControllerTrackingFilter(TrackingFilter):
 @register("CTF-opt")
 class OptimalCTF(ControllerTrackingFilter):
     """The CTF with the optimal tuners of the fleet prior at its ``point`` (see
-    :class:`~turbotrack.estimation.ktf.OptimalKTF`); ``prior``, ``map_shape`` as there; the
-    error weight ``q_e`` defaults to :data:`OPT_QE`. Everything else is the CTF's."""
+    :class:`~turbotrack.estimation.ktf.OptimalKTF`); ``prior``, ``map_shape`` as there.
+
+    Its LQR weights are designed for its sensors' noise (module docstring, *CTF-opt's
+    weights*): :func:`~turbotrack.estimation.design.ctf_kalman_weights` with ``noise_std``
+    [fraction, 1 sigma per sample] the sensor noise it expects (default: the fleet prior's, the
+    RMS of its per-engine amplitudes, as its tuners are designed for) and ``health_s`` [s] the
+    time in which its tuners' random walk spreads over their prior (default
+    :data:`HEALTH_S`). Given an error weight ``q_e`` (setting ``q``) it has the paper CTF's
+    weights instead, ``q_e`` times the error shape with R (the release-0.3 CTF-opt: ``q_e =``
+    :data:`OPT_QE`, R = 1). Everything else is the CTF's."""
 
     settings = {
         **ControllerTrackingFilter.settings,
         "map_shape": MAP_SHAPE_SETTING,
+        "noise_std": Setting("float", 0.0, 0.05, "-", lo_open=True, doc="design sensor noise"),
+        "health_s": Setting("float", 0.01, 1e6, "s", doc="tuners' random walk: prior in"),
     }
     takes_optimal_tuners = False
 
@@ -338,11 +357,47 @@ class OptimalCTF(ControllerTrackingFilter):
         sensors=DEFAULT_SENSORS,
         prior=None,
         map_shape="local",
+        noise_std=None,
+        health_s=None,
+        q_e=None,
         **kw,
     ):
-        kw.setdefault("q_e", OPT_QE)
         self.fleet_design, sensors, opt = fleet_tuner_setup(
             self.kind, engine, point, tuners, sensors, prior, map_shape
         )
         self._fd_local = map_shape == "local"
-        super().__init__(engine, point, tuners=opt, sensors=sensors, prior=prior, **kw)
+        self.weights = "paper" if q_e is not None else "noise"
+        if q_e is not None and (noise_std is not None or health_s is not None):
+            raise InputError(
+                f"{self.kind}: q_e sets the paper's weights; noise_std and health_s the "
+                "noise design's: give one or the other"
+            )
+        d = self.fleet_design
+        self.design_noise_std = d.noise.copy() if noise_std is None else noise_std
+        self.health_s = HEALTH_S if health_s is None else health_s
+        super().__init__(
+            engine,
+            point,
+            tuners=opt,
+            sensors=sensors,
+            prior=prior,
+            q_e=OPT_QE if q_e is None else q_e,
+            **kw,
+        )
+
+    def _weights(self, lm, S, Qe_shape, q_e, R) -> tuple:
+        """The noise design's weights (class docstring); the paper's with ``q_e`` given."""
+        if self.weights == "paper":
+            return super()._weights(lm, S, Qe_shape, q_e, R)
+        d = self.fleet_design
+        Sy = S @ d.Sy  # the projected errors' steady gains to the health
+        G = np.linalg.solve(Sy @ self.tuner_set.matrix, Sy)  # settled tuners = G dh
+        return ctf_kalman_weights(
+            lm.A.shape[0],
+            S,
+            self.design_noise_std,
+            G @ d.M2 @ G.T,
+            self.health_s,
+            self.dt,
+            DEFAULT_QX,
+        )

@@ -212,3 +212,44 @@ def ctf_discrete_closed_loop(Ap, Bp, Cp, Dp, Ke, Kx, dt):
     T[2 * n :, n : 2 * n] = Exm
     T[2 * n :, 2 * n :] = Ee
     return T
+
+
+def ctf_kalman_weights(n, S, noise_std, tuner_cov, health_s, dt, qx=1.0e-6):
+    """The CTF's LQR weights (Q, R) for its sensors' noise: those whose LQR is the dual of the
+    steady Kalman filter of its tuners as random walks.
+
+    Quasi-static (the model's states settled against the tuners: ``e = r - D eta``, ``D = Sy T``
+    the tuners' steady gains), the CTF is ``d_eta/dt = Ke e`` and the LQR on ``e' = -D u``
+    with weights Qe on e and R on u gives ``Ke = R^-1 D' P`` with ``P D R^-1 D' P = Qe``. With
+    ``Qe = Rv^-1`` and ``R = Qw^-1`` that is the Kalman-Bucy gain ``Pk D' Rv^-1`` of the tuners
+    as random walks of intensity Qw seen through D in white noise of intensity Rv (``P =
+    D^-T Pk^-1 D^-1`` solves it; ``Ke D`` has the Kalman filter's poles). So:
+
+    - ``Rv = S diag(noise_std^2 dt) S'``: the intensity of the sampled white noise (``noise_std``
+      [fraction, one per sensor or a scalar] per sample at ``dt`` [s]) on the projected errors
+      ``S e`` [p x m] (:func:`~turbotrack.estimation.ctf.weighted_error_projection`);
+    - ``Qw = tuner_cov / health_s``: a random walk that spreads the tuners over their prior
+      covariance ``tuner_cov`` [p x p] in ``health_s`` [s].
+
+    Each direction of the tuners is then followed as fast as its signal-to-noise ratio allows
+    (a well-seen, slowly varying one slowly, its noise averaged), instead of one error weight
+    for all. The model-state weight is ``qx I_n`` (the paper's small 1e-6). Returns (Q [(n+p) x
+    (n+p)], R [p x p]).
+    """
+    S = np.atleast_2d(np.asarray(S, float))
+    p, m = S.shape
+    sd = np.broadcast_to(np.asarray(noise_std, float), (m,))
+    if not (np.all(np.isfinite(sd)) and np.all(sd > 0)):
+        raise InputError(f"noise_std = {noise_std!r}: one positive value per sensor")
+    if not (np.isfinite(health_s) and health_s > 0):
+        raise InputError(f"health_s = {health_s!r} must be positive [s]")
+    C = _sym(np.atleast_2d(np.asarray(tuner_cov, float)))
+    if C.shape != (p, p) or np.min(np.linalg.eigvalsh(C)) <= 0:
+        raise InputError(f"tuner_cov must be a positive definite [{p} x {p}] matrix")
+    Rv = S @ np.diag(sd**2 * float(dt)) @ S.T
+    Qe = _sym(np.linalg.inv(Rv))
+    R = _sym(np.linalg.inv(C / float(health_s)))
+    Q = np.zeros((n + p, n + p))
+    Q[:n, :n] = float(qx) * np.eye(n)
+    Q[n:, n:] = Qe
+    return Q, R
