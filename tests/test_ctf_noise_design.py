@@ -131,3 +131,22 @@ def test_ctf_opt_has_less_thrust_noise_than_the_release_weights(engine, sensors)
     assert new.discrete_closed_loop_max_eig < 1.0
     with pytest.raises(InputError, match="one or the other"):
         make_estimator("CTF-opt", engine, None, sensors=names, q_e=OPT_QE, health_s=3.0)
+
+
+def test_scenario_settings_reach_the_filter_and_bad_ones_name_the_field(engine):
+    from turbotrack.errors import ScenarioError
+    from turbotrack.simulation.scenario import parse_scenario
+
+    def est(**kw):
+        d = {"name": "t", "duration_s": 0.1, "estimators": [{"kind": "CTF-opt", **kw}]}
+        return parse_scenario(d).estimators[0]
+
+    with pytest.raises(ScenarioError, match="health_s"):
+        est(health_s=0.0)
+    with pytest.raises(ScenarioError, match="noise_std"):
+        est(noise_std=0.5)
+    e = est(health_s=3.0, noise_std=0.002)
+    f = make_estimator("CTF-opt", engine, None, **dict(e.options))
+    assert f.health_s == 3.0 and f.design_noise_std == 0.002 and f.weights == "noise"
+    slow = make_estimator("CTF-opt", engine, None)  # health_s 10: slower, less noise
+    assert np.max(np.abs(f.core.Ke)) > np.max(np.abs(slow.core.Ke))
