@@ -127,7 +127,7 @@ def test_ctf_opt_has_less_thrust_noise_than_the_release_weights(engine, sensors)
             f.linear_model, f.core.Ke, f.core.Kx, f.error_projection, 0.005, f.dt
         )
 
-    assert noise(new) < 0.3 * noise(old)  # measured: 0.21 (paper sensors), 0.09 (production)
+    assert noise(new) < 0.3 * noise(old)  # measured: 0.12 (paper sensors), 0.05 (production)
     assert new.discrete_closed_loop_max_eig < 1.0
     with pytest.raises(InputError, match="one or the other"):
         make_estimator("CTF-opt", engine, None, sensors=names, q_e=OPT_QE, health_s=3.0)
@@ -148,5 +148,5 @@ def test_scenario_settings_reach_the_filter_and_bad_ones_name_the_field(engine):
     e = est(health_s=3.0, noise_std=0.002)
     f = make_estimator("CTF-opt", engine, None, **dict(e.options))
     assert f.health_s == 3.0 and f.design_noise_std == 0.002 and f.weights == "noise"
-    slow = make_estimator("CTF-opt", engine, None)  # health_s 10: slower, less noise
+    slow = make_estimator("CTF-opt", engine, None)  # health_s 30: slower, less noise
     assert np.max(np.abs(f.core.Ke)) > np.max(np.abs(slow.core.Ke))

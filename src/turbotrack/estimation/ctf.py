@@ -62,7 +62,7 @@ DEFAULT_QX = 1.0e-6
 #: speed (slowest time constant 0.48 s against 0.54 s, fastest pole 43 rad/s, reference engine)
 OPT_QE = DEFAULT_QE / 16.0
 #: CTF-opt's tuners' random walk: the time [s] in which it spreads over their prior covariance
-HEALTH_S = 10.0
+HEALTH_S = 30.0
 #: the CTF's thrust std: from the fleet prior (calibrated) or none (NaN)
 CTF_THRUST_STD = ("fleet", "none", "prior")
 
