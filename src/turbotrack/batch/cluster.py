@@ -25,6 +25,7 @@ import gc
 import logging
 import os
 import signal
+import sys
 from dataclasses import dataclass
 
 from ..errors import ClusterError
@@ -270,11 +271,14 @@ def optional_client(workers: int, scheduler: str | None = None, tls: TLSFiles | 
 @contextlib.contextmanager
 def interrupt_on_sigterm():
     """Within the block, SIGTERM interrupts like SIGINT (a KeyboardInterrupt in the main
-    thread). A signal, SIGINT as well, that arrives inside a finalizer (``__del__``, where Python
-    would print the exception and drop it) or a gc callback is sent again a moment later,
-    outside it. (Python's own SIGINT handler raises there too, and the interrupt was lost: a
-    ``simulate`` interrupted while numba compiled, when llvmlite's finalizers run all the time,
-    ran on to its end and exited 0.)"""
+    thread), and neither is lost where Python drops an exception: one that arrives inside a
+    finalizer (``__del__``), a gc callback or a weakref callback is sent again a moment later,
+    outside it (the finalizer and gc-callback frames are recognised at once; elsewhere the
+    dropped KeyboardInterrupt reaches ``sys.unraisablehook``, which sends it again). Before,
+    Python's own SIGINT handler raised there and the interrupt was lost: a ``simulate``
+    interrupted while numba compiled, when llvmlite's finalizers run all the time, ran on to
+    its end and exited 0."""
+    import threading
 
     def _dropping(code) -> bool:
         # Python prints and drops an exception raised in a finalizer or in a gc callback (Dask's
@@ -285,27 +289,39 @@ def interrupt_on_sigterm():
             getattr(getattr(cb, "__func__", cb), "__code__", None) is code for cb in gc.callbacks
         )
 
+    def _again(signum):
+        threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+
     def handler(signum, frame):
         f = frame
         while f is not None:
             if _dropping(f.f_code):
-                import threading
-
-                threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+                _again(signum)
                 return
             f = f.f_back
-        raise KeyboardInterrupt
+        exc = KeyboardInterrupt()
+        exc.turbotrack_signal = signum  # for the unraisable hook, if it is dropped after all
+        raise exc
 
-    old = {}
+    def unraisable(u):
+        signum = getattr(u.exc_value, "turbotrack_signal", None)
+        if isinstance(u.exc_value, KeyboardInterrupt) and signum is not None:
+            _again(signum)
+            return
+        old_hook(u)
+
+    old, old_hook = {}, sys.unraisablehook
     try:
         for sig in (signal.SIGINT, signal.SIGTERM):
             old[sig] = signal.signal(sig, handler)
     except ValueError:  # not the main thread
         yield
         return
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = old_hook
         for sig, h in old.items():
             signal.signal(sig, h)
 

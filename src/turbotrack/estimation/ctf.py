@@ -21,12 +21,13 @@ about 0.5 s) while the fastest pole stays below 40 rad/s, a small fraction of th
 Nyquist rate (see ``discrete_closed_loop_max_eig``). Raise q_e for faster tracking and more noise,
 lower it for smoother tuners.
 
-CTF-opt's weights: designed for the sensor noise (:func:`~turbotrack.estimation.design.
-ctf_kalman_weights`): ``Qe = Rv^-1`` on the projected errors (Rv the intensity of the sensor
-noise the filter expects) and ``R = Qw^-1`` (Qw its tuners' prior covariance over ``health_s``),
-whose LQR is, quasi-static, the Kalman-Bucy filter of the tuners as random walks: each tuner
-direction as fast as its signal-to-noise ratio allows. The paper's one error weight made every
-direction fast (slowest time constant 0.5 s) and the thrust estimate followed the noise.
+CTF-opt's weights: designed for the sensor noise
+(:func:`~turbotrack.estimation.design.ctf_kalman_weights`): ``Qe = Rv^-1`` on the projected
+errors (Rv the intensity of the sensor noise the filter expects) and ``R = Qw^-1`` (Qw its
+tuners' prior covariance over ``health_s``), whose LQR is, quasi-static, the Kalman-Bucy filter
+of the tuners as random walks: each tuner direction as fast as its signal-to-noise ratio allows.
+The paper's one error weight made every direction fast (slowest time constant 0.5 s) and the
+thrust estimate followed the noise.
 
 Its thrust standard deviation (``Fn_std_<name>``; ``thrust_std = "fleet"``, the default): the CTF
 has no covariance, but settled it is a linear estimator like the KTF (its integral action nulls
