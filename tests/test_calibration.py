@@ -293,31 +293,38 @@ def test_ekf_interval_covers_95_percent_of_a_gaussian_toy(informed_model, monkey
     assert np.mean(np.abs(test) <= 1.96 * cov) < 0.75
 
 
-def test_ekf_std_per_sample_in_the_compiled_loop_carries_the_term(monkeypatch):
-    """Fn_std of the EKF in the compiled loop, gain redesigned every 0.5 s: at every sample
-    |F| sqrt(cov^2 + s_mf^2) with the same thrust and covariance as thrust_std = "prior"."""
+def _std_pair_run(kind, names, duration_s, **options):
+    """A compiled run of two ``kind`` filters named ``names`` on the informed model of
+    reference-real through a throttle step, the second with thrust_std = "prior": (results,
+    the first's relative std, the second's) from row 1 on (row 0: before any update)."""
     from turbotrack.simulation.runner import run_scenario
     from turbotrack.simulation.scenario import parse_scenario
 
-    monkeypatch.setattr(C, "model_form_table", lambda path=None: _ekf_table())
     sc = parse_scenario(
         {
-            "name": "ekf-std",
+            "name": f"{kind}-std",
             "engine": "reference-real",
-            "duration_s": 1.5,
+            "duration_s": duration_s,
             "profiles": {"pla_deg": [[0.0, 70.0], [0.5, 66.0]], "alt_m": 0.0, "mach": 0.0},
             "onboard": {"effects": "informed"},
             "estimators": [
-                {"kind": "EKF", "relin_s": 0.5},
-                {"kind": "EKF", "name": "EKFp", "relin_s": 0.5, "thrust_std": "prior"},
+                {"kind": kind, "name": names[0], **options},
+                {"kind": kind, "name": names[1], "thrust_std": "prior", **options},
             ],
         }
     )
     r = run_scenario(sc, loop="compiled")
     assert r.meta["loop"] == "compiled"
-    F = np.abs(r["Fn_EKF"])
-    assert np.array_equal(r["Fn_EKF"], r["Fn_EKFp"])
-    sf, sp = r["Fn_std_EKF"][1:] / F[1:], r["Fn_std_EKFp"][1:] / F[1:]  # row 0: before any update
+    assert np.array_equal(r["Fn_" + names[0]], r["Fn_" + names[1]])  # the term: the std only
+    F = np.abs(r["Fn_" + names[0]][1:])
+    return r, r["Fn_std_" + names[0]][1:] / F, r["Fn_std_" + names[1]][1:] / F
+
+
+def test_ekf_std_per_sample_in_the_compiled_loop_carries_the_term(monkeypatch):
+    """Fn_std of the EKF in the compiled loop, gain redesigned every 0.5 s: at every sample
+    |F| sqrt(cov^2 + s_mf^2) with the same thrust and covariance as thrust_std = "prior"."""
+    monkeypatch.setattr(C, "model_form_table", lambda path=None: _ekf_table())
+    _, sf, sp = _std_pair_run("EKF", ("EKF", "EKFp"), 1.5, relin_s=0.5)
     mf = 0.003  # sea level: the table's "low" regime
     assert np.all(np.isfinite(sp)) and np.all(sp > 0.0)
     assert len(np.unique(sp)) > 1  # the covariance's std follows the redesigns
@@ -328,33 +335,15 @@ def test_prior_ekf_std_per_sample_carries_the_term(monkeypatch):
     """The prior EKF's Fn_std in the compiled loop: |F| sqrt(cz P cz' + s_mf^2) at every sample,
     its covariance part that of thrust_std = "prior" (the same run otherwise), s_mf the
     table's entry for the run's start (sea level: the "low" regime)."""
-    from turbotrack.simulation.runner import run_scenario
     from turbotrack.simulation.scenario import parse_scenario
 
     tab = _ekf_table(low=0.4)
     tab["entries"] = [dict(tab["entries"][0], kind="prior_ekf")]
     monkeypatch.setattr(C, "model_form_table", lambda path=None: tab)
-    sc = parse_scenario(
-        {
-            "name": "prior-std",
-            "engine": "reference-real",
-            "duration_s": 1.0,
-            "profiles": {"pla_deg": [[0.0, 70.0], [0.5, 66.0]], "alt_m": 0.0, "mach": 0.0},
-            "onboard": {"effects": "informed"},
-            "estimators": [
-                {"kind": "prior_ekf", "name": "pf"},
-                {"kind": "prior_ekf", "name": "pp", "thrust_std": "prior"},
-            ],
-        }
-    )
-    r = run_scenario(sc, loop="compiled")
-    assert r.meta["loop"] == "compiled"
-    assert np.array_equal(r["Fn_pf"], r["Fn_pp"])  # the term changes the std only
-    F = np.abs(r["Fn_pf"][1:])
-    sf, sp = r["Fn_std_pf"][1:] / F, r["Fn_std_pp"][1:] / F
+    _, sf, sp = _std_pair_run("prior_ekf", ("pf", "pp"), 1.0)
     assert np.all(np.isfinite(sp)) and np.all(sp > 0.0) and len(np.unique(sp)) > 1
     assert np.allclose(sf, np.sqrt(sp**2 + 0.004**2), rtol=1e-12, atol=0.0)
-    with pytest.raises(Exception, match="thrust_std"):
+    with pytest.raises(ScenarioError, match="thrust_std"):
         parse_scenario(
             {
                 "name": "bad",

@@ -64,9 +64,11 @@ def test_a_signal_inside_a_finalizer_still_interrupts(sig, where):
     assert sys.unraisablehook is hook
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
-def test_python_alone_drops_it():
+def test_python_alone_drops_it(monkeypatch):
     """What the handler mends: Python's own SIGINT handler raises in the finalizer, where the
-    exception is printed and dropped."""
+    exception is handed to sys.unraisablehook and dropped (recorded here instead of printed)."""
+    dropped = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: dropped.append(u.exc_type))
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert not _interrupted_after_finalizer(signal.SIGINT)
+    assert dropped == [KeyboardInterrupt]

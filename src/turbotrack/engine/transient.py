@@ -62,11 +62,13 @@ class TransientEngine:
     method : str
         The integrator (:data:`turbotrack.engine.tstep.METHODS`; default
         :data:`turbotrack.engine.tstep.DEFAULT_METHOD`, read when the engine is made):
-        ``"lintrap"`` (the default: one solve a step on the kept Jacobian, about 2.2 cycle
+        ``"lintrap"`` (the default: one solve a step on the kept Jacobian, about 1.6 cycle
         evaluations, see :mod:`turbotrack.engine.tstep`) or
         ``"heun"`` (the reference: Heun's method, every stage solved to ``tol``).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
+        ``lintrap`` accepts a step whose residual is below ``max(tol, tstep.LOOSE)`` (LOOSE
+        3e-7: its error budget is set by it, not by ``tol``); ``heun`` solves to ``tol``.
         The default 1e-8 moves a PLA step response by < 3e-9 (N1, N2), < 3e-8 (T5) and < 2e-7
         (surge margins) relative to 1e-10, for two fewer cycle evaluations a step.
     """
