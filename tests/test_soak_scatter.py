@@ -224,3 +224,33 @@ def test_the_prior_is_checked(tmp_path):
         ScenarioError, match=r"tau_std times \[scatter\] clip_sigma = 1.2 must be < 1"
     ):
         load_prior(p)
+
+
+def test_study_b7_gives_each_fleet_engine_its_thermal_scatter(monkeypatch):
+    from turbotrack.study import fleet as B7
+
+    spec = B7.FleetSpec(runs=4, seed=3)
+    names = load_engine(REAL).arch.health_names
+    draws = [B7.fleet_draw(spec, i, names) for i in range(3)]
+    assert draws[1] == B7.fleet_draw(spec, 1, names)
+    assert len({d["soak_seed"] for d in draws}) == 3
+    real, onb = B7.fleet_engines(None, "realistic", "informed")
+    tau_std = real.arch.effect_tables["scatter"]["soak_tau_std"]
+    assert tau_std == 0.2
+    ideal, _ = B7.fleet_engines(None, "ideal")
+    assert B7.fleet_soak_factors(ideal, 5) is None  # the onboard model as its own truth
+
+    seen = []
+
+    def fake_run(sc, engine, onboard=None):
+        seen.append((engine.soak_factors, onboard.soak_factors))
+        raise B7.TurbotrackError("not run")
+
+    monkeypatch.setattr(B7, "run_scenario", fake_run)
+    for fidelity in ("informed", "full"):
+        row = B7.fleet_run(None, 8.0, draws[0], "realistic", fidelity)
+        assert row["status"] == "failed" and row["soak_seed"] == draws[0]["soak_seed"]
+    want = soak_tau_factors(real.arch, draws[0]["soak_seed"], tau_std)
+    assert len(want) >= 1 and want != soak_tau_factors(real.arch, draws[1]["soak_seed"], tau_std)
+    assert seen == [(want, None), (want, want)]  # informed: nominal taus; full: the oracle
+    assert real.soak_factors is None  # the cached engine stays nominal

@@ -7,13 +7,16 @@ Each run is one engine of a fleet at one flight condition:
   clipped to 3 sigma: manufacturing scatter), then at :data:`WEAR_T` a step of wear, a uniform
   fraction of study B1's wear pattern (efficiencies and flow capacities of all four
   turbomachines: the flows lie outside the filters' efficiency tuners);
-- the sensors: Gaussian noise of an amplitude drawn from :data:`NOISE_AMPLITUDES`, its own seed.
+- the sensors: Gaussian noise of an amplitude drawn from :data:`NOISE_AMPLITUDES`, its own seed;
+- (realistic) its thermal scatter: each soaking element's ``soak_tau_s`` times ``1 + s z`` with
+  ``s`` the definition's ``[scatter] soak_tau_std`` and the run's ``soak_seed`` (drawn last;
+  :func:`fleet_soak_factors`); the onboard model keeps the nominal soak (``full``: the serial's).
 
 The KTF and the CTF (designed at the design point, onboard models started from the healthy
 engine at the run's initial point) run side by side under speed control. Setting ``realistic``
 (the default): every engine of the fleet is the real engine reference-real (every effect on but
 its own fixed ``[scatter]``: the fleet draws each engine's scatter) and the filters' onboard
-models are its lean model; ``ideal``: the real engine is the onboard model. Per run: the final
+models are its model of fidelity ``onboard`` (default ``informed``); ``ideal``: the real engine is the onboard model. Per run: the final
 thrust error (mean over the last 2 s) and the peak error after the start-up. Per flight
 condition: the percentiles of |final| and of the peak error over the fleet, and a figure.
 
@@ -35,7 +38,7 @@ import numpy as np
 
 from ..errors import Interrupted, TurbotrackError
 from ..engine.definition import load_engine
-from ..engine.effects import EFFECTS, FIDELITY, UNKNOWNS
+from ..engine.effects import EFFECTS, FIDELITY, UNKNOWNS, soak_elements, soak_tau_factors
 from ..errors import ScenarioError
 from ..simulation.files import atomic_path, output_folder, save_and_close, write_text
 from ..simulation.progress import ProgressBar
@@ -99,12 +102,14 @@ def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
     noise_seed = int(rng.integers(0, 2**31 - 1))
     d = np.clip(rng.normal(0.0, spec.scatter, len(names)), -3 * spec.scatter, 3 * spec.scatter)
     wear = float(rng.uniform(0.0, spec.wear_max))
+    soak_seed = int(rng.integers(0, 2**63 - 1))  # drawn last: the draws above are unchanged
     return {
         "run": i,
         "condition": k,
         "noise_amplitude": amp,
         "noise_seed": noise_seed,
         "wear_scale": wear,
+        "soak_seed": soak_seed,
         **{f"h_{n}": float(v) for n, v in zip(names, d)},
     }
 
@@ -122,12 +127,30 @@ def fleet_engines(engine_name, setting="realistic", onboard="informed") -> tuple
     return realistic_pair(engine_name, effects=fx, onboard=onboard)
 
 
+def fleet_soak_factors(engine, soak_seed):
+    """The thermal scatter of a fleet engine: the serial ``soak_seed``'s factors of every
+    soaking element's ``soak_tau_s`` with the definition's ``[scatter] soak_tau_std``
+    (:func:`turbotrack.engine.effects.soak_tau_factors`), or None where the engine has no heat
+    soak or its definition no thermal scatter (the ideal setting's engine, a lean one)."""
+
+    tau_std = engine.arch.effect_tables.get("scatter", {}).get("soak_tau_std", 0.0)
+    if "heat_soak" not in engine.arch.effects or not tau_std or not soak_elements(engine.arch):
+        return None
+    return soak_tau_factors(engine.arch, int(soak_seed), tau_std, where="B7 soak_seed")
+
+
 def fleet_run(
     engine_name, duration_s, base: dict, setting: str = "realistic", onboard="informed"
 ) -> dict:
     """One engine of the fleet (a task on a worker): its row."""
 
     engine, onboard = fleet_engines(engine_name, setting, onboard)
+    if setting == "realistic" and base.get("soak_seed") is not None:
+        soak = fleet_soak_factors(engine, base["soak_seed"])
+        if soak is not None:  # the serial's own soak time constants (informed: nominal onboard)
+            engine = engine.with_soak_factors(soak)
+            if "soak_scatter" in onboard.arch.effects:  # the ``full`` fidelity's oracle
+                onboard = onboard.with_soak_factors(soak)
     alt, mach, pla = CONDITIONS[base["condition"]]
     initial = {n: base[f"h_{n}"] for n in engine.health_names}
     d = {
@@ -181,6 +204,7 @@ def _columns(names):
         "condition",
         "noise_amplitude",
         "wear_scale",
+        "soak_seed",
         "Fn_true_N",
     ]
     cols += [f"h_{n}" for n in names]
