@@ -222,13 +222,22 @@ def _check_calibration(raw, names) -> dict:
     return out
 
 
-def _check_limit(raw, cid) -> float:
+def _check_limit(raw, cid) -> dict:
+    """A limit task's answer checked: {"p95_pct": the prior's, "here_p95_pct": on the engines
+    evaluated (None where not computed)}."""
     from ..batch.results import unpack
 
-    v = unpack(raw).get("p95_pct")
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 100:
-        raise ScenarioError(f"limit of {cid}: not a number in (0, 100) %")
-    return float(v)
+    d = unpack(raw)
+    out = {}
+    for k in ("p95_pct", "here_p95_pct"):
+        v = d.get(k)
+        if v is None and k == "here_p95_pct":
+            out[k] = None
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 100:
+            raise ScenarioError(f"limit of {cid}: {k} is not a number in (0, 100) %")
+        out[k] = float(v)
+    return out
 
 
 def evaluate_benchmark(
@@ -379,8 +388,16 @@ def _evaluate(spec, pri, out, scheduler, resume, progress):
                     spec.quick,
                     pure=False,
                 )
+                # the limit over the prior, and the limit's estimator on the engines evaluated
+                # (the sample's own p95: a ratio to it takes the sampling out)
+                draws = [
+                    draw_engine(pri, spec.split, spec.seed, i, names)
+                    for i in range(spec.n_engines())
+                ]
                 lim_futs = {
-                    c.id: client.submit(plain_task, condition_limit, c, sensors, pri, pure=False)
+                    c.id: client.submit(
+                        plain_task, condition_limit, c, sensors, pri, draws, pure=False
+                    )
                     for c in cases
                     if c.suite == "fleet"
                 }

@@ -10,7 +10,8 @@ against the limit).
      "estimators": {NAME: {"kind", "cost_us_per_sample", "loop", "sensors",
                            "conditions": {CONDITION: {"runs", "steady_p50_pct", "steady_p95_pct",
                               "steady_max_pct", "transient_peak_p95_pct", "coverage95",
-                              "limit_p95_pct", "ratio_to_limit", ... (metrics.condition_metrics)}}}},
+                              "limit_p95_pct", "ratio_to_limit", "limit_here_p95_pct",
+                              "ratio_to_limit_here", ... (metrics.condition_metrics)}}}},
      "runs", "failed", "timing", "completed", "limit",
      "envelopes": {CASE: {"t_s": [...], NAME: {"runs", "p05", "p50", "p95"}}}}
 
@@ -22,7 +23,10 @@ fleet's runs that the estimator finished.
 order: the linear-Gaussian posterior (:mod:`turbotrack.benchmark.limit`; 1.96 times its thrust
 standard deviation at one noise amplitude, the fleet's mixture of amplitudes here), and
 ``ratio_to_limit`` the estimator's ``steady_p95_pct`` over it; both are null where no limit is
-computed (the suites other than fleet).
+computed (the suites other than fleet). ``limit_here_p95_pct`` is the p95 that estimator has on
+the very engines evaluated (:mod:`turbotrack.benchmark.sample_limit`: their drawn unknowns, the
+noise integrated out) and ``ratio_to_limit_here`` the ratio to it: with few engines the sample's
+p95 differs from the prior's by sampling, and this ratio takes that out.
 """
 
 from __future__ import annotations
@@ -48,13 +52,18 @@ SHAPE_KEYS = (
     "coverage95",
     "limit_p95_pct",
     "ratio_to_limit",
+    "limit_here_p95_pct",
+    "ratio_to_limit_here",
 )
 
 
 def build_leaderboard(spec, pri, cases, df, names, cost, sensors, timing, limits=None) -> dict:
     """The leaderboard document (see the module docstring); ``limits``: case id -> the
-    limit's p95 [%] (:func:`.runs.condition_limit`) where one is computed."""
-    limits = dict(limits or {})
+    limit's p95 [%] over the prior, or {"p95_pct": it, "here_p95_pct": the limit's estimator's
+    p95 on the engines evaluated} (:func:`.runs.condition_limit`), where one is computed."""
+    limits = {k: v if isinstance(v, dict) else {"p95_pct": v} for k, v in (limits or {}).items()}
+    here = {k: v.get("here_p95_pct") for k, v in limits.items()}
+    limits = {k: v.get("p95_pct") for k, v in limits.items()}
     ok = df[df["status"] == "ok"]
     conds = {}
     for c in cases:
@@ -93,6 +102,9 @@ def build_leaderboard(spec, pri, cases, df, names, cost, sensors, timing, limits
             cm["limit_p95_pct"] = lim
             p95 = cm["steady_p95_pct"]
             cm["ratio_to_limit"] = p95 / lim if lim and p95 is not None else None
+            lh = here.get(c.id)
+            cm["limit_here_p95_pct"] = lh
+            cm["ratio_to_limit_here"] = p95 / lh if lh and p95 is not None else None
             per[c.id] = cm
         cst = cost.get(n, {})
         loops = ok["loop_compiled"].to_numpy(float)
@@ -119,6 +131,7 @@ def build_leaderboard(spec, pri, cases, df, names, cost, sensors, timing, limits
     have_limit = any(v is not None for v in limits.values())
     for c in cases:
         conds[c.id]["limit_p95_pct"] = limits.get(c.id)
+        conds[c.id]["limit_here_p95_pct"] = here.get(c.id)
     doc = {
         "benchmark": "turbotrack evaluate",
         "suites": list(spec.suites),
@@ -134,7 +147,10 @@ def build_leaderboard(spec, pri, cases, df, names, cost, sensors, timing, limits
             "turbotrack.benchmark.limit.thrust_limit at each fleet case's settled condition "
             "(realistic control, the settled window, the fleet's sensor suite): the 95th "
             "percentile of |e_F| over the fleet (its noise amplitudes in equal shares) of the "
-            "linear-Gaussian posterior; steady-state fleet cases only"
+            "linear-Gaussian posterior; steady-state fleet cases only. limit_here: the p95 of "
+            "the posterior mean's error on the engines evaluated (their drawn scatter, wear, "
+            "map shape and biases; the noise integrated out: turbotrack.benchmark."
+            "sample_limit), the limit those engines allow"
             if have_limit
             else None
         ),
@@ -167,7 +183,11 @@ def markdown(doc) -> str:
         "Thrust error |e_F| [%] over the fleet: settled steady p50 / p95 / max, transient peak "
         "p95, t90 after the health step p50 [s], 95 % interval coverage, the limit (the fleet's "
         "p95 of the linear-Gaussian posterior, turbotrack.benchmark.limit) and the steady p95's "
-        "ratio to it" + ("" if doc["limit"] else " (no limit computed: -)") + ".",
+        "ratio to it, and the limit on these engines (the posterior mean's p95 on the engines "
+        "evaluated, turbotrack.benchmark.sample_limit: on few engines the two differ by "
+        "sampling) and the ratio to that"
+        + ("" if doc["limit"] else " (no limit computed: -)")
+        + ".",
         "",
     ]
     lines.append("| estimator | cost [us/sample] | loop |")
@@ -180,8 +200,8 @@ def markdown(doc) -> str:
             f"## {cid}: {c['label']}",
             "",
             "| estimator | steady p50 | p95 | max | peak p95 | t90 p50 | false alarms | missed "
-            "| coverage95 | limit p95 | ratio |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "| coverage95 | limit p95 | ratio | limit here | ratio here |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for n, e in doc["estimators"].items():
             m = e["conditions"][cid]
@@ -190,7 +210,8 @@ def markdown(doc) -> str:
                 f"{_fmt(m['steady_max_pct'])} | {_fmt(m['transient_peak_p95_pct'])} | "
                 f"{_fmt(m['t90_p50_s'], 2)} | {m['false_alarms']} | "
                 f"{_fmt(m['missed_detections'])} | {_fmt(m['coverage95'])} | "
-                f"{_fmt(m['limit_p95_pct'])} | {_fmt(m['ratio_to_limit'], 2)} |"
+                f"{_fmt(m['limit_p95_pct'])} | {_fmt(m['ratio_to_limit'], 2)} | "
+                f"{_fmt(m.get('limit_here_p95_pct'))} | {_fmt(m.get('ratio_to_limit_here'), 2)} |"
             )
         lines.append("")
     return "\n".join(lines)

@@ -427,15 +427,18 @@ def fleet_p95(stds) -> float:
     return 0.5 * (lo + hi)
 
 
-def condition_limit(case: BenchmarkCase, sensors, prior) -> dict:
+def condition_limit(case: BenchmarkCase, sensors, prior, draws=None) -> dict:
     """The limit of a fleet case (a task on a worker): :func:`.limit.thrust_limit` at the
     case's final flight condition (its settled window's), the fleet's real engine, the realistic
     control and the settled window's length, at each noise amplitude of the prior; ``p95_pct``
-    the 95th percentile of |e_F| of the fleet (the amplitudes in equal shares)."""
+    the 95th percentile of |e_F| of the fleet (the amplitudes in equal shares). With ``draws``
+    (the evaluated engines' :func:`.draw.draw_engine` dicts) also ``here_p95_pct``: the p95 the
+    limit's estimator has on those engines (:mod:`.sample_limit`)."""
     from .limit import thrust_limit
 
     p = case.profiles
     cond = (_final(p["alt_m"]), _final(p["mach"]), _final(p["pla_deg"]), float(p.get("dT_K", 0.0)))
+    window = case.steady_window[1] - case.steady_window[0]
     stds = {}
     for a in prior["noise"]["amplitudes"]:
         r = thrust_limit(
@@ -445,7 +448,14 @@ def condition_limit(case: BenchmarkCase, sensors, prior) -> dict:
             tuple(sensors),
             noise_amplitude=float(a),
             control="realistic",
-            window_s=case.steady_window[1] - case.steady_window[0],
+            window_s=window,
         )
         stds[str(a)] = r["std_pct"]
-    return {"p95_pct": fleet_p95(list(stds.values())), "std_pct": stds}
+    out = {"p95_pct": fleet_p95(list(stds.values())), "std_pct": stds}
+    if draws:
+        from .sample_limit import engine_errors, sample_p95
+
+        e = engine_errors(REAL_ENGINE, cond, prior, tuple(sensors), draws, window_s=window)
+        out["here_p95_pct"] = 100.0 * sample_p95(e["d"], e["s"])
+        out["here_engines"] = len(e["d"])
+    return out

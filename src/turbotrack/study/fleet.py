@@ -16,9 +16,10 @@ The KTF and the CTF (designed at the design point, onboard models started from t
 engine at the run's initial point) run side by side under speed control. Setting ``realistic``
 (the default): every engine of the fleet is the real engine reference-real (every effect on but
 its own fixed ``[scatter]``: the fleet draws each engine's scatter) and the filters' onboard
-models are its model of fidelity ``onboard`` (default ``informed``); ``ideal``: the real engine is the onboard model. Per run: the final
-thrust error (mean over the last 2 s) and the peak error after the start-up. Per flight
-condition: the percentiles of |final| and of the peak error over the fleet, and a figure.
+models are its model of fidelity ``onboard`` (default ``informed``); ``ideal``: the real
+engine is the onboard model. Per run: the final thrust error (mean over the last 2 s) and the
+peak error after the start-up. Per flight condition: the percentiles of |final| and of the
+peak error over the fleet, and a figure.
 
 Run i draws from the i-th child of ``SeedSequence(seed)`` (same rows for any number of
 workers); the runs are written as they finish (the dataset of :mod:`turbotrack.batch.dataset`)
