@@ -51,6 +51,10 @@ def test_quick_evaluation_of_the_packaged_estimators(tmp_path, capsys):
         assert set(e["conditions"]) == set(doc["conditions"])
         for cid, m in e["conditions"].items():
             assert all(k in m for k in SHAPE), (name, cid)
+            if m["limit_p95_pct"] is not None:  # a steady fleet case: the limit on these engines
+                assert 0.0 < m["limit_here_p95_pct"] < 100.0, (name, cid)
+                want = m["steady_p95_pct"] / m["limit_here_p95_pct"]
+                assert m["ratio_to_limit_here"] == pytest.approx(want, rel=1e-12), (name, cid)
             # no estimator stopped, the PLA transient's included: the onboard models' sensor
             # models have the thermocouple's lag (issue 21; before, the guard stopped the KTF,
             # CTF and EKF there on both engines)
