@@ -233,3 +233,28 @@ def test_study_b7_fleet_quick(tmp_path, capsys):
     assert "H 12000 m Ma 1.5" in capsys.readouterr().err
     assert main(["study", "B3", "--runs", "8", "--out", str(tmp_path / "x")]) == 2
     assert "batch options of study B7 only" in capsys.readouterr().err
+
+
+def test_study_b7_shares_the_filters_design_bit_for_bit(monkeypatch):
+    """B7's runs give their KTF and CTF the linear model made once per process (the benchmark's
+    shared design) and the engines parsed once: the row equals one with each filter's own
+    design."""
+    import math
+
+    from turbotrack.benchmark import runs as R
+    from turbotrack.engine.definition import load_engine
+    from turbotrack.study import fleet as B7
+
+    spec = B7.FleetSpec(runs=2, seed=1)
+    names = load_engine("reference-real").arch.health_names
+    base = B7.fleet_draw(spec, 1, names)
+    shared = B7.fleet_run(None, 8.0, base)
+    assert B7.fleet_engines(None) is B7.fleet_engines(None)  # once per process
+    monkeypatch.setattr(R, "_design_configs", lambda ests, onb: tuple(ests))
+    own = B7.fleet_run(None, 8.0, base)
+    assert shared["status"] == own["status"] == "ok"
+
+    def same(a, b):
+        return a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+
+    assert [k for k in own if k != "wall_s" and not same(own[k], shared[k])] == []

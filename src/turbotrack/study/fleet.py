@@ -115,17 +115,24 @@ def fleet_draw(spec: FleetSpec, i: int, names) -> dict:
     }
 
 
+_ENGINES = {}  # (engine name, setting, onboard) -> (real engine, onboard model), per process
+
+
 def fleet_engines(engine_name, setting="realistic", onboard="informed") -> tuple:
     """(real engine, onboard model of fidelity ``onboard``) of the fleet (see the module
-    docstring)."""
+    docstring), made once per process (the definitions are parsed once, not every run)."""
 
-    if setting == "ideal":
-        e = _engine_on_worker(load_engine(engine_name))
-        return e, e
-    # the fleet draws each engine's scatter: the definition's fixed serial (its scatter,
-    # map-shape error and sensor biases) stays off
-    fx = [x for x in EFFECTS if x not in UNKNOWNS]
-    return realistic_pair(engine_name, effects=fx, onboard=onboard)
+    key = (engine_name, setting, onboard)
+    if key not in _ENGINES:
+        if setting == "ideal":
+            e = _engine_on_worker(load_engine(engine_name))
+            _ENGINES[key] = (e, e)
+        else:
+            # the fleet draws each engine's scatter: the definition's fixed serial (its
+            # scatter, map-shape error and sensor biases) stays off
+            fx = [x for x in EFFECTS if x not in UNKNOWNS]
+            _ENGINES[key] = realistic_pair(engine_name, effects=fx, onboard=onboard)
+    return _ENGINES[key]
 
 
 def fleet_soak_factors(engine, soak_seed):
@@ -144,6 +151,7 @@ def fleet_run(
     engine_name, duration_s, base: dict, setting: str = "realistic", onboard="informed"
 ) -> dict:
     """One engine of the fleet (a task on a worker): its row."""
+    from ..benchmark.runs import _design_configs
 
     engine, onboard = fleet_engines(engine_name, setting, onboard)
     if setting == "realistic" and base.get("soak_seed") is not None:
@@ -176,7 +184,11 @@ def fleet_run(
     row = dict(base)
     t0 = time.perf_counter()
     try:
-        res = run_scenario(parse_scenario(d, d["name"]), engine, onboard=onboard)
+        sc = parse_scenario(d, d["name"])
+        # the filters designed at the onboard model's design point: one linear model per
+        # process for every run (the benchmark's shared design; the gains are the same)
+        sc = sc.with_changes(estimators=_design_configs(sc.estimators, onboard))
+        res = run_scenario(sc, engine, onboard=onboard)
         row["error"] = ""
     except SimulationError as exc:
         res, row["error"] = None, str(exc)
