@@ -258,3 +258,27 @@ def test_study_b7_shares_the_filters_design_bit_for_bit(monkeypatch):
         return a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
 
     assert [k for k in own if k != "wall_s" and not same(own[k], shared[k])] == []
+
+
+def test_study_b7_runs_several_runs_a_task(tmp_path, monkeypatch):
+    """With many runs B7 gives a task several runs (the benchmark's runs_per_task); every run is
+    still its own row, equal to the run alone."""
+    import json
+
+    from turbotrack.benchmark import evaluate as E
+    from turbotrack.engine.definition import load_engine
+    from turbotrack.study import fleet as B7
+
+    monkeypatch.setattr(E, "runs_per_task", lambda missing, workers: 4)
+    out = tmp_path / "B7"
+    argv = ["study", "B7", "--quick", "--runs", "6", "--out", str(out), "--no-progress"]
+    assert main(argv + ["--workers", "1"]) == 0
+    assert json.loads((out / "B7.json").read_text())["finished"] == 6
+    df = pd.read_parquet(out / "runs").sort_values("run")
+    assert list(df["run"]) == list(range(6)) and (df["status"] == "ok").all()
+    spec = B7.FleetSpec(
+        runs=6, seed=0, duration_s=json.loads((out / "B7.json").read_text())["spec"]["duration_s"]
+    )
+    names = load_engine("reference").arch.health_names
+    alone = B7.fleet_run("reference", spec.duration_s, B7.fleet_draw(spec, 5, names))
+    assert df.iloc[5]["KTF_final_error_pct"] == alone["KTF_final_error_pct"]

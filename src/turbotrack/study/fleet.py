@@ -309,7 +309,8 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
     from ..batch.cluster import dask_client, interrupt_on_sigterm
     from ..batch.dataset import RunDataset
     from ..batch.identity import engine_sha256
-    from ..batch.montecarlo import check_batch, claim_batch, drive_batch
+    from ..batch.montecarlo import check_batch, claim_batch, drive_batch, run_several
+    from ..benchmark.evaluate import runs_per_task
 
     spec.validate()
     engine = spec.engine or "reference"
@@ -320,10 +321,21 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
         mine["study"] = "B7"
         mine["engine_sha256"] = engine_sha256(engine)  # the definition's content, not its name
         done = check_batch(out, mine, resume, ds, spec.runs)
-        tasks = (
-            (fleet_run, (engine, spec.duration_s, b, spec.setting, spec.onboard), b)
-            for b in (fleet_draw(spec, i, names) for i in range(spec.runs) if i not in done)
-        )
+        missing = [i for i in range(spec.runs) if i not in done]
+        # several runs a task where there are many (the cluster's overhead per task), as the
+        # benchmark's evaluate does; each row is still checked and written as its own part
+        k = runs_per_task(len(missing), spec.workers)
+
+        def group(ids):
+            items = [
+                (fleet_run, (engine, spec.duration_s, b, spec.setting, spec.onboard), b)
+                for b in (fleet_draw(spec, i, names) for i in ids)
+            ]
+            if len(items) == 1:
+                return items[0]
+            return run_several, ([(fn, args) for fn, args, _ in items],), [b for *_, b in items]
+
+        tasks = (group(missing[j : j + k]) for j in range(0, len(missing), k))
         t0 = time.perf_counter()
         interrupted = False
         ok = 0
