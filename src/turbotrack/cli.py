@@ -457,7 +457,7 @@ def _evaluate_parser(sub):
         action="extend",
         metavar="KIND|pkg.mod:Class",
         help="estimators to score on the same runs (default: KTF, CTF, KTF-opt, CTF-opt, EKF, "
-        "the untuned OpenModel; also prior_ekf, hybrid, direct); an import path names a "
+        "prior_ekf, the untuned OpenModel; also hybrid, direct); an import path names a "
         "plug-in (allowed by naming it here)",
     )
     p.add_argument(
