@@ -19,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-from ..engine.stepping import EN, FB_FLAGS, FBO, H_NACT, H_NHP, _fb_of, _offs0, _out
+from ..engine.stepping import EN, FB_FLAGS, FBO, FC_ROW, H_NACT, H_NHP, _fb_of, _offs0, _out
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
 from .layout import (
@@ -743,6 +743,102 @@ def kalman_update(H, Rd, mask, nu, P, dz, ph, svar):
                 P[a, c] -= ka * ph[c]
 
 
+#: the prior filter's per-sensor blocks: ES_XI [PRIOR_XI * m] = S_rr (its prior innovation
+#: variances, read by the screening), the measured noise variance, the last two innovations,
+#: how many innovations the variance has seen, the R of this sample; EP_GAM = [R0 (m), then
+#: PRIOR_GAM scalars (noise_adapt_s, wear_follows_noise), the model-form regimes: count,
+#: fallback std, then per regime PRIOR_REGIME values: (attribute, lo, hi) x 2 and its std]
+#: (prior_ekf.py packs them)
+PRIOR_XI = 6
+PRIOR_GAM = 2
+PRIOR_REGIME = 7
+#: a regime attribute read from the flight condition (else an output slot of the model)
+PRIOR_ATTR_ALT, PRIOR_ATTR_MACH = -1.0, -2.0
+#: an innovation's second difference beyond this many of its std counts this much
+PRIOR_NOISE_CLIP = 4.0
+
+
+@_jit
+def _prior_noise(EP, ES, gam, xi, inn, scr, m, dt):
+    """The R of this sample (at ES[xi + 5m]): each sensor's R0 or, where noise_adapt_s > 0,
+    the larger of R0 and its measured noise variance: an exponential average (time constant
+    noise_adapt_s; the running mean over its first samples) of d^2 / 6, d the second
+    difference of its innovation (white noise of variance v has var(d) = 6 v; the model's
+    slow errors and the manoeuvre's curvature mostly cancel), d clipped at PRIOR_NOISE_CLIP
+    of its std (a fault's step does not widen it). A masked sensor restarts its history."""
+    tau = EP[gam + m]
+    for r in range(m):
+        r0 = EP[gam + r]
+        if not (tau > 0.0):
+            ES[xi + 5 * m + r] = r0
+            continue
+        v, p1, p2, c = xi + m + r, xi + 2 * m + r, xi + 3 * m + r, xi + 4 * m + r
+        if ES[scr + r] != 0.0:
+            ES[c] = 0.0
+        else:
+            nu = ES[inn + r]
+            if ES[c] >= 2.0:
+                d = nu - 2.0 * ES[p1] + ES[p2]
+                lim = PRIOR_NOISE_CLIP * PRIOR_NOISE_CLIP * 6.0 * max(ES[v], r0)
+                q = min(d * d, lim) / 6.0
+                n = ES[c] - 1.0
+                ES[v] += max(dt / tau, 1.0 / n) * (q - ES[v])
+            ES[p2] = ES[p1]
+            ES[p1] = nu
+            ES[c] += 1.0
+        ES[xi + 5 * m + r] = max(r0, ES[v]) if ES[c] >= 3.0 else r0
+
+
+@_jit
+def _prior_wear(EP, ES, Pm, qo, gam, xi, m, n, p, nz):
+    """The health's random walk of this sample follows the measured noise (wear_follows_noise
+    w > 0): Qd's health block times 1 + w (rho - 1), rho the mean over the sensors of R / R0 (the
+    prediction added Qd once: this adds the rest). With w = 1 the health's gain, and so the time
+    it takes to follow a wear step, is what noise_std and wear_rate design, whatever the
+    sensors' noise; the speeds' and biases' gains fall with the noise (a noisier engine's thrust
+    estimate jitters less)."""
+    w = EP[gam + m + 1]
+    if not (w > 0.0):
+        return
+    rho = 0.0
+    for r in range(m):
+        rho += ES[xi + 5 * m + r] / EP[gam + r]
+    f = w * (rho / m - 1.0)
+    Qd = _mat(EP, qo, nz, nz)
+    for j in range(n, n + p):
+        Pm[j, j] += f * Qd[j, j]
+
+
+@_jit
+def _prior_model_form(G, EP, e, gam, m, FCT, row, start):
+    """The model-form term of this sample: the std of the first regime (of the table at
+    EP[gam + m + PRIOR_GAM:]) whose bounds hold the current operating point (the flight condition's
+    altitude or Mach, the onboard model's outputs), the fallback where none does; ``start``
+    (the start point's) where the table is empty."""
+    _, ENT, _, FB, _, _, _, _, _ = G
+    o = gam + m + PRIOR_GAM
+    nreg = int(EP[o])
+    if nreg <= 0:
+        return start
+    out = _out(FB, ENT, e)
+    for k in range(nreg):
+        b = o + 2 + k * PRIOR_REGIME
+        inside = True
+        for j in range(2):
+            a, lo, hi = EP[b + 3 * j], EP[b + 3 * j + 1], EP[b + 3 * j + 2]
+            if a == PRIOR_ATTR_ALT:
+                x = FCT[row, FC_ROW.alt]
+            elif a == PRIOR_ATTR_MACH:
+                x = FCT[row, FC_ROW.mach]
+            else:
+                x = out[int(a)]
+            if not (lo <= x <= hi):
+                inside = False
+        if inside:
+            return EP[b + 6]
+    return EP[o + 1]
+
+
 @_jit
 def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     """The prior Kalman filter (:mod:`turbotrack.estimation.prior_ekf`) over z = [dN (n
@@ -750,10 +846,13 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     advanced at the health estimate (the nonlinear prediction of the speeds), the covariance
     predicted with the stored Jacobians (P = Phi P Phi' + Qd), the innovation nu = (1 + e) /
     (1 + b) - 1 of every sensor not masked processed one at a time (R diagonal: S_r = H_r P H_r'
-    + R_r, K = P H_r' / S_r, P -= K S_r K'), the correction of the speeds (N (1 + dN)), the
-    health (clipped to the bounds) and the biases; the thrust F_model (1 + cz dz) and its std
-    F sqrt(cz P cz'); S_rr of every sensor (prior P) kept for the screening (at ES_XI). A
-    Jacobian refresh is asked every relin_s (Python relinearizes, as for the EKF)."""
+    + R_r, K = P H_r' / S_r, P -= K S_r K'; R_r the measured noise where it exceeds R0:
+    :func:`_prior_noise`; the health's random walk scaled with it: :func:`_prior_wear`), the
+    correction of the speeds (N (1 + dN)), the health (clipped to
+    the bounds) and the biases; the thrust F_model (1 + cz dz) and its std F sqrt(cz P cz' +
+    s_mf^2), s_mf the model-form term of the current operating point
+    (:func:`_prior_model_form`); S_rr of every sensor (prior P) kept for the screening (at
+    ES_XI). A Jacobian refresh is asked every relin_s (Python relinearizes, as for the EKF)."""
     EI, _, EP, ES = S
     m, p, nz, n = EI[i, EI_M], EI[i, EI_P], EI[i, EI_NA], EI[i, EI_N]
     nb = m if EI[i, EI_MODE] == 1 else 0
@@ -775,15 +874,18 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     for r in range(m):
         if nb > 0 and ES[scr + r] == 0.0:
             ES[inn + r] = (1.0 + ES[inn + r]) / (1.0 + ES[xo + n + p + r]) - 1.0
+    xi, gam = EI[i, ES_XI], EI[i, EP_GAM]
+    _prior_noise(EP, ES, gam, xi, inn, scr, m, EP[sc + P_.dt])
+    _prior_wear(EP, ES, Pm, EI[i, EP_K], gam, xi, m, n, p, nz)
     kalman_update(
         _mat(EP, EI[i, EP_CBAR], m, nz),
-        EP[EI[i, EP_GAM] : EI[i, EP_GAM] + m],
+        ES[xi + 5 * m : xi + 6 * m],
         ES[scr : scr + m],
         ES[inn : inn + m],
         Pm,
         ES[g1 : g1 + nz],
         ES[g2 : g2 + nz],
-        ES[EI[i, ES_XI] : EI[i, ES_XI] + m],
+        ES[xi : xi + m],
     )
     # the correction: speeds (the model's own), health (clipped), biases
     fb = _fb_of(G, EI[i, EI_ENG_A])
@@ -809,7 +911,8 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
         var += EP[cz + a] * acc
     F = ES[ss + Z.thrust] * (1.0 + dF)
     ES[ss + Z.thrust] = F
-    mf = EP[sc + P_.fn_std_rel]  # the model-form term (0: none)
+    # the model-form term (0: none) of the current operating point
+    mf = _prior_model_form(G, EP, EI[i, EI_ENG_A], gam, m, FCT, row, EP[sc + P_.fn_std_rel])
     ES[ss + Z.fn_std] = abs(F) * math.sqrt(max(var, 0.0) + mf * mf)
     ES[ss + Z.since] += EP[sc + P_.dt]
     relin = EP[sc + P_.relin_s]

@@ -239,6 +239,36 @@ def table_toml(provenance: list, entries: list, header: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
+def regimes_of(engine, kind: str, sensors, table=None) -> list:
+    """The regimes [(bounds {attribute: (lo, hi)}, std [-]), ...] of the table's entry for the
+    filter ``kind`` on the onboard model ``engine`` with ``sensors`` (the entry
+    :func:`.calibration.model_form_std` reads, in its order: the first whose bounds hold an
+    operating point applies; the largest std outside them all); [] where no entry applies.
+    What a filter needs to look the term up at its current operating point (the prior EKF's
+    compiled step: ``model_form = "current"``)."""
+    from pathlib import Path
+
+    from .calibration import model_form_table, onboard_fidelity
+
+    level = onboard_fidelity(engine)
+    if level is None:
+        return []
+    tab = model_form_table() if table is None else table
+    name = Path(engine.definition.source).stem
+    for e in tab.get("entries", ()):
+        if (e["definition"], e["onboard"], e["kind"]) == (name, level, kind) and tuple(
+            e["sensors"]
+        ) == tuple(sensors):
+            return [
+                (
+                    {a: (float(lo), float(hi)) for a, (lo, hi) in r["bounds"].items()},
+                    r["std_pct"] / 100.0,
+                )
+                for r in e["regimes"]
+            ]
+    return []
+
+
 def _key(e) -> tuple:
     return (e["definition"], e["onboard"], e["kind"], tuple(e["sensors"]))
 
@@ -286,6 +316,7 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> 
 
 __all__ = [
     "measure_settled_errors",
+    "regimes_of",
     "fit",
     "build",
     "table_toml",

@@ -42,10 +42,16 @@ from . import calibration
 from . import layout as L
 from .base import OnboardModel, TrackingFilter, register
 from .ekf import EKF_THRUST_STD
+from .model_form import regimes_of
 from .schema import Setting
 from ..errors import EstimatorError, TurbotrackError
 from ..sensors import DEFAULT_SENSORS
 from ..linear import linearize
+from .kernels import PRIOR_ATTR_ALT, PRIOR_ATTR_MACH, PRIOR_GAM, PRIOR_REGIME, PRIOR_XI
+
+#: where the model-form term is looked up: the run's start point, or the current operating
+#: point every sample (the compiled step reads the regime table)
+MODEL_FORM_AT = ("current", "start")
 
 
 def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0):
@@ -103,6 +109,9 @@ class PriorKalmanFilter(TrackingFilter):
         "states": Setting("choice", choices=("all", "tuners"), doc="health states"),
         "health_bounds": Setting("bounds", -0.5, 0.5, "-", doc="health clip"),
         "thrust_std": Setting("choice", choices=EKF_THRUST_STD, doc="Fn_std from"),
+        "noise_adapt_s": Setting("float", 0.0, 60.0, "s", doc="measured noise (0: R0)"),
+        "wear_follows_noise": Setting("float", 0.0, 1.0, "-", doc="health walk x R / R0"),
+        "model_form": Setting("choice", choices=MODEL_FORM_AT, doc="model-form term at"),
     }
     degrades = False  # a failed sensor is dropped; the prior carries the estimate on
 
@@ -124,6 +133,9 @@ class PriorKalmanFilter(TrackingFilter):
         health_bounds=(-0.2, 0.2),
         states="all",
         thrust_std="fleet",
+        noise_adapt_s=1.0,
+        wear_follows_noise=1.0,
+        model_form="current",
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -157,6 +169,9 @@ class PriorKalmanFilter(TrackingFilter):
             "relin_s": (jacobian_s, self.settings["jacobian_s"]),
             "bounds": (health_bounds, self.settings["health_bounds"]),
             "thrust_std": (thrust_std, self.settings["thrust_std"]),
+            "noise_adapt_s": (noise_adapt_s, self.settings["noise_adapt_s"]),
+            "wear_follows_noise": (wear_follows_noise, self.settings["wear_follows_noise"]),
+            "model_form": (model_form, self.settings["model_form"]),
         }
         v = {k: st.check(x, f"{self.name}: {k}", EstimatorError) for k, (x, st) in checks.items()}
         self.prior = _prior(prior)
@@ -165,10 +180,16 @@ class PriorKalmanFilter(TrackingFilter):
         self.noise_std, self.sensor_bias = v["noise_std"], v["sensor_bias"]
         self.relin_s, (self.lo, self.hi) = v["relin_s"], v["bounds"]
         self.thrust_std_source = v["thrust_std"]
+        self.noise_adapt_s, self.model_form_at = v["noise_adapt_s"], v["model_form"]
+        self.wear_follows_noise = v["wear_follows_noise"]
+        self.regimes = []
         if self.thrust_std_source == "prior":
             mf, src = 0.0, "left out (thrust_std = prior)"
         else:
             mf, src = calibration.model_form_std(engine, self.kind, self.sensor_names, self.start)
+            if self.model_form_at == "current":
+                self.regimes = regimes_of(engine, self.kind, self.sensor_names)
+                src += " (at the start; each sample: the current point's regime)"
         self._model_form_rel = float(mf)
         self.std_parts = {"covariance": "per sample", "model_form": mf, "model_form_source": src}
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
@@ -206,13 +227,13 @@ class PriorKalmanFilter(TrackingFilter):
                 L.EP_CBAR: self.Hz,
                 L.EP_CZ: self.cz,
                 L.EP_K: self.Qd,
-                L.EP_GAM: self.Rd,
+                L.EP_GAM: self._noise_block(),
                 L.EP_TM: self.onboard.tuners.matrix,
             },
-            # ES_XI: the innovation variances S_rr; ES_XIP: scratch [nz, nz]
+            # ES_XI: S_rr, the measured noise (kernels.PRIOR_XI blocks); ES_XIP: scratch
             state={
                 L.ES_X: x0,
-                L.ES_XI: np.zeros(m),
+                L.ES_XI: np.zeros(PRIOR_XI * m),
                 L.ES_XIP: np.zeros(nz * nz),
                 L.ES_COV: P0,
             },
@@ -231,6 +252,47 @@ class PriorKalmanFilter(TrackingFilter):
         """The model-form term s_mf [-] (the compiled update adds it in quadrature to its
         covariance's thrust variance every sample)."""
         return getattr(self, "_model_form_rel", 0.0)
+
+    def _noise_block(self) -> np.ndarray:
+        """EP_GAM: R0 (noise_std^2 per sensor), noise_adapt_s, the model-form regimes (count,
+        the largest std, then per regime (attribute, lo, hi) x 2 and its std; attribute
+        kernels.PRIOR_ATTR_ALT / _MACH or an output slot of the onboard model)."""
+        rows = []
+        for bounds, std in self.regimes:
+            if not 1 <= len(bounds) <= 2:
+                raise EstimatorError(
+                    f"{self.name}: a model-form regime bounds 1 or 2 attributes, not {bounds}"
+                )
+            row = []
+            for a, (lo, hi) in list(bounds.items()) + [("alt_m", (-np.inf, np.inf))] * (
+                2 - len(bounds)
+            ):
+                row += [self._attribute(a), lo, hi]
+            rows.append(row + [std])
+        assert all(len(r) == PRIOR_REGIME for r in rows) and PRIOR_GAM == 2
+        big = max((std for _, std in self.regimes), default=0.0)
+        return np.concatenate(
+            [
+                self.Rd,
+                [self.noise_adapt_s, self.wear_follows_noise],  # kernels.PRIOR_GAM of them
+                [len(rows), big],
+                np.ravel(rows),
+            ]
+        )
+
+    def _attribute(self, name) -> float:
+        """A regime attribute's code for the compiled step (see :meth:`_noise_block`)."""
+        if name == "alt_m":
+            return PRIOR_ATTR_ALT
+        if name == "mach":
+            return PRIOR_ATTR_MACH
+        try:
+            return float(self.engine.arch.slot(name))
+        except (KeyError, ValueError, TurbotrackError):
+            raise EstimatorError(
+                f"{self.name}: model-form regime attribute {name!r}: use alt_m, mach or an "
+                "output of the onboard model"
+            ) from None
 
     # ------------------------------------------------------------------ design
     def _design(self, point):
@@ -293,6 +355,13 @@ class PriorKalmanFilter(TrackingFilter):
     def innovation_variance(self) -> np.ndarray:
         """S_rr of each sensor's normalized innovation at the last update [-]."""
         return self._block(L.ES_XI, len(self.sensor_names)).copy()
+
+    @property
+    def noise_variance(self) -> np.ndarray:
+        """The R [-] of each sensor at the last update: noise_std^2, or the measured noise
+        variance where that is larger (``noise_adapt_s`` > 0)."""
+        m = len(self.sensor_names)
+        return self._block(L.ES_XI, PRIOR_XI * m)[5 * m :].copy()
 
     @property
     def gains(self) -> dict:
