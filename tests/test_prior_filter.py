@@ -186,3 +186,133 @@ def test_screening_catches_a_bias_and_readmits_the_sensor():
         failed = res[f"{name}_failed_T5"]
         t = res["t"]
         assert failed[(t > 4.3) & (t < 5.9)].all() and not failed[t > 6.6].any()
+
+
+def _noise_tables(r0, tau, w=0.0):
+    """EP (R0, noise_adapt_s, wear_follows_noise, no regimes) and ES (innovations, mask, the
+    PRIOR_XI blocks) for the compiled noise step of m = len(r0) sensors."""
+    from turbotrack.estimation.kernels import PRIOR_XI
+
+    m = len(r0)
+    EP = np.concatenate([r0, [tau, w, 0.0, 0.0]])
+    ES = np.zeros(2 * m + PRIOR_XI * m)
+    return EP, ES, m
+
+
+def test_measured_noise_is_the_white_variance_of_the_innovations():
+    """The compiled noise step (kernels._prior_noise) on innovations that are a slow model error
+    (a ramp and a 0.2 Hz swing of 1 %) plus white noise of 0.5 % and 0.05 %: R settles to the
+    first's variance (within 15 %: 1 s averaging of 50 samples, averaged over the last 20 s) and
+    to R0 for the second (below the floor); a 3 % step (a fault) widens R by less than 2x and for
+    less than 5 s; a masked sensor restarts its history."""
+    from turbotrack.estimation.kernels import _prior_noise
+
+    r0 = np.array([0.002**2, 0.002**2])
+    EP, ES, m = _noise_tables(r0, 1.0)
+    inn, scr, xi, dt = 0, m, 2 * m, 0.02
+    rng = np.random.default_rng(5)
+    sig = np.array([0.005, 0.0005])
+    t = np.arange(0, 60.0, dt)
+    slow = 0.002 * t / 60.0 + 0.01 * np.sin(2 * np.pi * 0.2 * t)
+    R = np.zeros((t.size, m))
+    for k, tk in enumerate(t):
+        ES[inn : inn + m] = slow[k] + sig * rng.standard_normal(m) + (0.03 if tk >= 50.0 else 0)
+        _prior_noise(EP, ES, 0, xi, inn, scr, m, dt)
+        R[k] = ES[xi + 5 * m : xi + 6 * m]
+    settled = (t >= 30.0) & (t < 50.0)
+    assert np.mean(R[settled, 0]) == pytest.approx(sig[0] ** 2, rel=0.15)
+    assert np.all(R[settled, 1] == r0[1])
+    after = t >= 50.0
+    assert np.max(R[after, 0]) < 2.0 * sig[0] ** 2
+    assert np.mean(R[t >= 55.0, 0]) == pytest.approx(sig[0] ** 2, rel=0.15)
+    # masked: the history restarts (R0 until three innovations are seen again)
+    ES[scr] = 1.0
+    _prior_noise(EP, ES, 0, xi, inn, scr, m, dt)
+    assert ES[xi + 4 * m] == 0.0 and ES[xi + 5 * m] == r0[0]
+    # noise_adapt_s = 0: R0 always
+    EP0, ES0, _ = _noise_tables(r0, 0.0)
+    ES0[0:m] = 0.05
+    _prior_noise(EP0, ES0, 0, xi, inn, scr, m, dt)
+    assert np.array_equal(ES0[xi + 5 * m : xi + 6 * m], r0)
+
+
+def test_the_health_walk_follows_the_measured_noise():
+    """kernels._prior_wear: with R = 4 R0 on both sensors, wear_follows_noise w adds w (4 - 1)
+    Qd to the health block of P (the speeds' and the biases' untouched); w = 0 adds nothing."""
+    from turbotrack.estimation.kernels import _prior_wear
+
+    r0 = np.array([1e-6, 4e-6])
+    n, p, m = 1, 2, 2
+    nz = n + p + m
+    Qd = np.diag([1.0, 2.0, 3.0, 0.0, 0.0]) * 1e-8
+    for w in (0.0, 0.5, 1.0):
+        EP, ES, _ = _noise_tables(r0, 1.0, w)
+        qo = EP.size
+        EP = np.concatenate([EP, Qd.ravel()])
+        xi = 2 * m
+        ES[xi + 5 * m : xi + 6 * m] = 4.0 * r0
+        Pm = np.eye(nz) * 1e-6
+        _prior_wear(EP, ES, Pm, qo, 0, xi, m, n, p, nz)
+        add = np.diag(Pm) - 1e-6
+        np.testing.assert_allclose(add, w * 3.0 * np.diag(Qd) * [0, 1, 1, 0, 0], atol=1e-20)
+
+
+def test_model_form_term_at_the_current_operating_point():
+    """On reference-real's informed model through a throttle chop (PLA 70 -> 40 -> 70 at sea
+    level), model_form = "current" (the default) looks the term up at each sample's operating
+    point in the compiled step: the table's sea-level std at the start and the end, its part-power
+    std while the fan's corrected speed is below 0.85; "start" keeps the start's; the thrust
+    itself is the same; the Python loop gives the same rows."""
+    from turbotrack.estimation import model_form
+    from turbotrack import EngineModel
+
+    def run(loop):
+        d = {
+            "name": "mf",
+            "engine": "reference-real",
+            "duration_s": 4.0,
+            "profiles": {
+                "pla_deg": [[0.0, 70.0], [1.0, 70.0], [1.3, 40.0], [2.5, 40.0], [2.8, 70.0]],
+                "alt_m": 0.0,
+                "mach": 0.0,
+            },
+            "onboard": {"effects": "informed"},
+            "estimators": [
+                {"kind": "prior_ekf", "name": "cur"},
+                {"kind": "prior_ekf", "name": "start", "model_form": "start"},
+                {"kind": "prior_ekf", "name": "bare", "thrust_std": "prior"},
+            ],
+        }
+        return run_scenario(parse_scenario(d), loop=loop)
+
+    a, b = run("compiled"), run("python")
+    assert a.meta["loop"] == "compiled"
+    for c in ("Fn_cur", "Fn_std_cur", "Fn_std_start"):
+        np.testing.assert_array_equal(a[c], b[c])
+    np.testing.assert_array_equal(a["Fn_cur"], a["Fn_start"])
+    onb = EngineModel("reference-real", effects="informed")
+    regs = model_form.regimes_of(onb, "prior_ekf", ("N1", "N2", "P3", "T5"))
+
+    def std_at(alt_m, fan_Nc):
+        x = {"alt_m": alt_m, "fan_Nc": fan_Nc}
+        return next(s for bd, s in regs if all(lo <= x[a] <= hi for a, (lo, hi) in bd.items()))
+
+    part, sea = std_at(0.0, 0.7), std_at(0.0, 0.95)
+    assert part > sea > 0.0
+    F = np.abs(a["Fn_cur"][1:])
+    cov = a["Fn_std_bare"][1:] / F
+    mf_cur = np.sqrt(np.maximum((a["Fn_std_cur"][1:] / F) ** 2 - cov**2, 0.0))
+    mf_start = np.sqrt(np.maximum((a["Fn_std_start"][1:] / F) ** 2 - cov**2, 0.0))
+    nc = a["fan_Nc"][1:]  # the real engine's: the model's is within a few tenths of a percent
+    np.testing.assert_allclose(mf_start, sea, rtol=1e-6)
+    assert np.allclose(mf_cur[nc > 0.87], sea, rtol=1e-6)
+    assert np.allclose(mf_cur[nc < 0.83], part, rtol=1e-6) and (nc < 0.83).sum() > 20
+
+
+def test_new_settings_are_checked_with_field_and_range():
+    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.noise_adapt_s .*\[0, 60\]"):
+        _run([{"kind": "prior_ekf", "noise_adapt_s": -1.0}], 1.0)
+    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.wear_follows_noise .*\[0, 1\]"):
+        _run([{"kind": "prior_ekf", "wear_follows_noise": 2.0}], 1.0)
+    with pytest.raises(ScenarioError, match=r"estimators\[0\]\.model_form"):
+        _run([{"kind": "prior_ekf", "model_form": "later"}], 1.0)

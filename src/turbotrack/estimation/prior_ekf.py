@@ -31,6 +31,15 @@ innovation nu = (y / y_model) / (1 + b) - 1, sequential scalar updates over the 
 masked by the screening, the correction of the speeds, health (clipped to ``bounds``) and biases,
 the thrust and its std. A declared sensor fault simply removes that sensor: the prior carries the
 estimate on the others (no tuner is held).
+
+The sensors' noise is measured (``noise_adapt_s`` > 0): each sensor's R is the larger of
+``noise_std^2`` and the variance of its innovation's second difference / 6 (white noise), so that
+an engine with noisier sensors than ``noise_std`` is not over-trusted (its thrust estimate would
+jitter: most of the benchmark's transient peaks on the 0.5 % engines were that); with
+``wear_follows_noise`` the health's random walk grows with R / R0, keeping the health's gain
+(the time to follow a wear step) as designed. The model-form term is looked up at each sample's
+operating point (``model_form = "current"``: the regimes of
+:func:`turbotrack.estimation.model_form.regimes_of` in the compiled step), not only at the start.
 """
 
 from __future__ import annotations
@@ -95,7 +104,10 @@ class PriorKalmanFilter(TrackingFilter):
     white noise (1 sigma, a fraction of the reading), ``sensor_bias`` "estimate" (bias states
     with the fleet's variances) | "ignore", ``jacobian_s`` [s] the Jacobian refresh (0: those
     of ``point``), ``health_bounds`` of the health estimates, ``states`` "all" (every health modifier) |
-    "tuners" (the given tuners only).
+    "tuners" (the given tuners only), ``noise_adapt_s`` [s] the averaging time of the measured
+    sensor noise (0: R = noise_std^2), ``wear_follows_noise`` [-] w: the health's random walk
+    times 1 + w (R / R0 - 1), ``model_form`` "current" | "start" where the model-form term is
+    looked up.
     """
 
     settings = {
