@@ -14,15 +14,30 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
+from numba import carray
 
 from ..layouts import declare
+from .cycle_ptr import address_as_pointer
 from .tstep import H_NACT, H_NF, H_NHP, H_NOUT, H_NP, H_NSH, H_NX, offsets
 from .tstep_ptr import step
 from .layout import FC_BLEED, FC_OFFTAKE, N_FC
 
 _jit = numba.njit(cache=True)
 
-__all__ = ["H_NACT", "H_NHP", "FBO", "FB_FLAGS", "EN", "EF", "INFO", "eng_step", "set_flight"]
+__all__ = [
+    "H_NACT",
+    "H_NHP",
+    "FBO",
+    "FB_FLAGS",
+    "EN",
+    "EF",
+    "INFO",
+    "eng_step",
+    "eng_step_at",
+    "table_addresses",
+    "set_flight",
+]
 
 #: the fields of :func:`turbotrack.engine.tstep.offsets`' tuple: where each array of the
 #: transient buffer starts (``offsets(...)[FBO.N]`` the shaft speeds)
@@ -130,6 +145,48 @@ def eng_step(G, e, info):
             return SURGE
     EFT[e, EF.t] += h
     return 0
+
+
+def table_addresses(G) -> np.ndarray:
+    """The data addresses and sizes of the arrays of the table ``G`` (layout: address, size per
+    array, in G's order) for :func:`eng_step_at`. The caller keeps ``G`` alive (the addresses
+    are its arrays')."""
+    a = np.zeros(2 * len(G), dtype=np.int64)
+    for k, arr in enumerate(G):
+        a[2 * k] = arr.ctypes.data
+        a[2 * k + 1] = arr.size
+    return a
+
+
+@_jit
+def _i64(A, k, shape):
+    return carray(address_as_pointer(A[2 * k]), shape, np.int64)
+
+
+@_jit
+def _f64(A, k, shape):
+    return carray(address_as_pointer(A[2 * k]), shape, np.float64)
+
+
+@_jit
+def eng_step_at(A, e, info):
+    """:func:`eng_step` of the table whose arrays' addresses and sizes are ``A``
+    (:func:`table_addresses`): what :meth:`TransientEngine.advance` calls from Python, one
+    array to unbox instead of the table's nine (measured: about 1.9 us of a held step's 11 us
+    from Python went to unboxing the tuple)."""
+    ne = A[3] // EN.width
+    G = (
+        _i64(A, 0, (A[1],)),
+        _i64(A, 1, (ne, EN.width)),
+        _f64(A, 2, (ne, EF.width)),
+        _f64(A, 3, (A[7],)),
+        _f64(A, 4, (A[9],)),
+        _i64(A, 5, (A[11],)),
+        _i64(A, 6, (A[13],)),
+        _i64(A, 7, (A[15],)),
+        _f64(A, 8, (A[17],)),
+    )
+    return eng_step(G, e, info)
 
 
 @_jit

@@ -36,7 +36,7 @@ import numpy as np
 from .design import fc_array
 from . import layout as L
 from . import tstep as T
-from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, eng_step
+from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, eng_step_at, table_addresses
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, TransientError, TransientSurgeError
@@ -106,8 +106,8 @@ class TransientEngine:
         self._tab = a.tab
         self._ix = T.index_lists(a)
         self._info = np.zeros(INFO.width)  # the last step's details (layout INFO)
-        self._table = None  # this engine as compiled code steps it (engine_tables)
-        self._table_of = None  # the buffer and floats it was built on
+        self._table = None  # the addresses of this engine as compiled code steps it
+        self._table_arrays = None  # (engine_tables on its own buffer and floats)
         nx, nf = len(a.variables), len(a.algebraic_slots)
         pslots = [s.xo for s in a.shafts] + [
             i for i, v in enumerate(a.variables) if v.kind == "actuator" and v.predicted
@@ -152,8 +152,6 @@ class TransientEngine:
             (e.name, a.slot(e.name + "_Rline"), float(d.prm[e.po + e.kind.prm.index("r_stall")]))
             for e in a.elements_of("compressor")
         ]
-        self.last_iterations = 0
-        self.last_evaluations = 0
 
     def _views(self, fb):
         """N, x, u, fc, hp, out and the flags as views of the buffer fb."""
@@ -162,6 +160,7 @@ class TransientEngine:
         sizes = {"N": len(a.shafts), "x": len(a.variables), "u": len(a.actuator_slots)}
         sizes.update(fc=L.N_FC, hp=len(a.health_names), out=a.n_out, flags=FB_FLAGS.width)
         self._fb = fb
+        self._table = None  # the buffer moved: the compiled table is rebuilt on the next step
         for name, size in sizes.items():
             o = off[getattr(FBO, name)]
             setattr(self, "_" + name, fb[o : o + size])
@@ -201,6 +200,7 @@ class TransientEngine:
         floats) and keep them there."""
         row[:] = self.floats
         self.floats = row
+        self._table = None
 
     t = property(
         lambda self: float(self.floats[EF.t]),
@@ -350,28 +350,43 @@ class TransientEngine:
 
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
-        h = self.dt if dt is None else float(dt)
         info = self._info
-        self.floats[EF.dt] = h
-        try:
-            st = eng_step(self._own_table(), 0, info)
-        finally:
-            self.floats[EF.dt] = self.dt
-        if st != 0 and st != SURGE:
-            # the compiled step has restored N, x and out to the last good state
-            raise self.step_error(st)
-        self.last_iterations = int(info[INFO.iterations])
-        self.last_evaluations = int(info[INFO.evaluations])
-        if st == SURGE:  # the step is kept: the state is the surge point
-            raise self.surge_error(int(info[INFO.extra]))
-        return self.last_iterations  # the step advanced t (floats)
+        table = self._table
+        if table is None:
+            table = self._own_table()
+        if dt is None:
+            st = eng_step_at(table, 0, info)
+        else:
+            self.floats[EF.dt] = float(dt)
+            try:
+                st = eng_step_at(table, 0, info)
+            finally:
+                self.floats[EF.dt] = self.dt
+        if st != 0:
+            if st != SURGE:
+                # the compiled step has restored N, x and out to the last good state
+                raise self.step_error(st)
+            raise self.surge_error(int(info[INFO.extra]))  # the state is the surge point
+        return int(info[INFO.iterations])  # the step advanced t (floats)
+
+    # the last step's solver counts (read from the step's info; compiled runs set them)
+    def _count(k):
+        def fset(self, v):
+            self._info[k] = v
+
+        return property(lambda self: int(self._info[k]), fset)
+
+    last_iterations = _count(INFO.iterations)
+    last_evaluations = _count(INFO.evaluations)
+    del _count
 
     def _own_table(self):
-        """This engine alone as compiled code steps it (engine_tables' G, on its own buffer
-        and floats)."""
-        if self._table is None or self._table_of != (id(self._fb), id(self.floats)):
-            self._table = engine_tables([self], adopt=False)
-            self._table_of = (id(self._fb), id(self.floats))
+        """This engine alone as compiled code steps it: the addresses of engine_tables' G on its
+        own buffer and floats (:func:`turbotrack.engine.stepping.table_addresses`); G is kept
+        alive with them, and both are dropped when the buffer or the floats move."""
+        if self._table is None:
+            self._table_arrays = engine_tables([self], adopt=False)
+            self._table = table_addresses(self._table_arrays)
         return self._table
 
     def step_error(self, st: int) -> TransientError:
