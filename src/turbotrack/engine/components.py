@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from ..gas.thermo import T_from_h, T_from_phi, cp, gamma, gas_R, h, phi
+from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, phi
 from ..maps.interp import compressor_read_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
@@ -57,7 +57,9 @@ def compressor(
     h_in = h(Tt_in, 0.0)
     T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr**0.2857)
     dh = (h(T_is, 0.0) - h_in) / eff
-    Tt_out = T_from_h(h_in + dh, 0.0, T_is)
+    # first guess at constant cp, T_in + (T_is - T_in) / eff: within ~1e-3 of the answer (the
+    # isentropic end T_is, 5-10 % off, took one Newton iteration more)
+    Tt_out = T_from_h(h_in + dh, 0.0, Tt_in + (T_is - Tt_in) / eff)
     # surge margin at constant corrected speed: (PR_s / Wc_s) / (PR / Wc) - 1
     wc_s, pr_s, eff_s, code_s = compressor_read_f(mb, mk, nc_map, r_stall)
     pr_surge = s_pr * (pr_s - 1.0) + 1.0
@@ -87,7 +89,7 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
     h_in = h(Tt_in, far)
     T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr**-0.25)
     dh = eff * (h_in - h(T_is, far))
-    Tt_out = T_from_h(h_in - dh, far, T_is)
+    Tt_out = T_from_h(h_in - dh, far, Tt_in - eff * (Tt_in - T_is))  # guess at constant cp
     return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
 
 
@@ -139,22 +141,39 @@ def static_from_total_ht(Tt, Pt, far, Ts, ht, phit):
     return Ps, V, Ps / (R * Ts) * V, V / a
 
 
+#: the sonic temperature's Newton stops after a step below this (relative): its convergence is
+#: quadratic, so the step's own error, ~ |f''/(2 f')| dT^2 < 1e-15 Ts, is round-off
+SONIC_RTOL = 1e-7
+
+
+@_jit
+def sonic_temperature_its(Tt, far):
+    """:func:`sonic_temperature` and what it computed on the way: (Ts [K], ht = h(Tt, far)
+    [J/kg], Newton iterations)."""
+    R = gas_R(far)
+    ht = h(Tt, far)
+    Ts = Tt / 1.2
+    its = 0
+    for _ in range(30):
+        its += 1
+        c, dc = cp_slope(Ts, far)
+        cv = c - R
+        g = c / cv
+        f = 2.0 * (ht - h(Ts, far)) - g * R * Ts
+        # the exact slope: -2 cp - R (gamma + Ts dgamma/dTs), dgamma/dTs = -R (dcp/dT) / cv^2
+        # (quadratic convergence: 3-4 iterations; without gamma's own derivative 5-6)
+        dT = f / (2.0 * c + R * (g - Ts * R * dc / (cv * cv)))
+        Ts += dT
+        if not (abs(dT) > SONIC_RTOL * Ts):  # converged, or NaN (then Ts is NaN too)
+            break
+    return Ts, ht, its
+
+
 @_jit
 def sonic_temperature_ht(Tt, far):
     """:func:`sonic_temperature` and the totals' enthalpy it computed on the way: (Ts [K],
     ht = h(Tt, far) [J/kg])."""
-    R = gas_R(far)
-    ht = h(Tt, far)
-    Ts = Tt / 1.2
-    for _ in range(30):
-        g = gamma(Ts, far)
-        f = 2.0 * (ht - h(Ts, far)) - g * R * Ts
-        # d/dTs: -2 cp - g R (gamma's own derivative neglected: Newton still converges)
-        cpv = g * R / (g - 1.0)
-        dT = f / (2.0 * cpv + g * R)
-        Ts += dT
-        if abs(dT) < 1e-10 * Ts:
-            break
+    Ts, ht, _ = sonic_temperature_its(Tt, far)
     return Ts, ht
 
 

@@ -111,6 +111,14 @@ RPM_PER_RAD_S = 30.0 / math.pi
 # Counted in the benchmark's fuel staircase (evaluations a step): iterating to 1e-8 above 1e-7
 # 2.43, to 1e-7 2.02; with REFRESH_DN 1 % 1.79; LOOSE 3e-7 1.58
 LOOSE = 3e-7
+# "lin1" (the one-evaluation step) accepts its predicted evaluation, and the settling one, below
+# this residual instead of LOOSE: the residual left is not iterated away but carried, through
+# the kept matrices, into the next step's prediction (its start point is the evaluation, its
+# residual rc is part of the manifold's w = -J^-1 (rc + G dp)); only the reported outputs keep
+# the off-manifold error, which scales with the accepted residual (measured with lintrap: 1.2e-5
+# of thrust in closed-loop P5 at LOOSE 3e-7, 4.1e-4 at 1e-5). At 1e-6: see step_accuracy's
+# errors in docs/api/transient.md (inside the 1e-4 budget on every reference transient)
+ACCEPT_1 = 1e-6
 # an actuator change above this (normalised by its design value) is evaluated at the current speeds
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
@@ -150,9 +158,9 @@ C_LIN = 1
 # head of fb: the sizes and the method
 H_NX, H_NF, H_NP, H_NOUT, H_NHP, H_NSH, H_NACT, H_METHOD = range(8)
 N_HEAD = 8
-METHODS = ("lintrap", "heun")
+METHODS = ("lintrap", "heun", "lin1")
 DEFAULT_METHOD = "lintrap"
-M_LINTRAP, M_HEUN = range(2)
+M_LINTRAP, M_HEUN, M_LIN1 = range(3)
 
 
 def index_lists(arch) -> np.ndarray:
@@ -554,8 +562,9 @@ def _lin_advance(v, prm, tab, mb, ix, h):
 
 
 @_jit
-def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
-    """One linearly implicit trapezoidal step of h (see the module docstring)."""
+def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
+    """One linearly implicit trapezoidal step of h (see the module docstring); an evaluation
+    whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -588,7 +597,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
         ss += (z[i] - zc[i]) ** 2
     if ss > SECANT_MIN * SECANT_MIN:
         secant_from(J, G, K, z, zc, r, rc, dp, pp, out, torque, tc, sscr)
-    if norm > LOOSE:
+    if norm > loose:
         rx = tc[nsh : 2 * nsh]
         for i in range(nsh):
             rx[i] = out[torque[i]]
@@ -612,7 +621,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
             mb,
             out,
             J,
-            max(tol, LOOSE),
+            max(tol, loose),
             maxit,
             MAX_STEP,
             1,
@@ -637,7 +646,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
             return st, its, nev
     _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, v[16], n, nsh, tol, flags)
     for p in range(RECORRECT + 1):
-        st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit)
+        st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit, loose)
         its += it
         nev += k
         if st != 0:
@@ -656,10 +665,10 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit):
 
 
 @_jit
-def _settle(v, prm, tab, mb, ix, tol, maxit):
+def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
     """Where the corrector moved the speeds by more than ``SETTLE`` (normalised) from those of
     the evaluation, the unknowns moved along the manifold's slope W to the corrected speeds and
-    evaluated there (iterated to tol where the residual exceeds ``LOOSE``): the reported outputs
+    evaluated there (iterated to tol where the residual exceeds ``loose``): the reported outputs
     are then those of the reported speeds, not of the predictor's (which differ by the
     corrector's h^2/2 dA a, up to 1e-5 in a throttle transient, and by a different amount in
     every engine: a tracking filter's onboard model and the engine it tracks disagreed by that
@@ -699,7 +708,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit):
         v[15][2] = 0.0
         st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 2)
         return st, it, k + 1
-    if norm <= LOOSE:
+    if norm <= loose:
         return 0, 0, 1
     torque = _ix(ix, IX_TORQUE)
     tc = v[19]
@@ -836,7 +845,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
 
 
 @_jit
-def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit):
+def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     """``substeps`` linearly implicit steps of h; a failed one is retried once from the step's
     start with a fresh solve and fresh matrices."""
     N, x, out, flags = v[0], v[1], v[5], v[15]
@@ -847,7 +856,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit):
     st = 0
     for attempt in range(2):
         for _ in range(substeps):
-            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit)
+            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose)
             its += it
             nevs += nev
             if st != 0:
@@ -897,10 +906,12 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
         save[nsh + nx + i] = out[i]
     prm = prm_view(mb)
     h = dt / substeps
-    if int(fb[H_METHOD]) == M_HEUN:
+    method = int(fb[H_METHOD])
+    if method == M_HEUN:
         st, its, nevs = _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit)
     else:
-        st, its, nevs = _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit)
+        loose = ACCEPT_1 if method == M_LIN1 else LOOSE
+        st, its, nevs = _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose)
     if st == 0:
         for i in range(nsh):
             if not (N[i] > 0.0 and N[i] < math.inf):

@@ -203,6 +203,16 @@ def phi(T, far):
 
 
 @numba.njit(cache=True)
+def cp_slope(T, far):
+    """Specific heat at constant pressure and its temperature derivative.
+
+    Parameters: T [K], far [kg fuel / kg air].
+    Returns: (cp [J/kg/K], dcp/dT [J/kg/K^2]).
+    """
+    return _cp_dcp(T, far)
+
+
+@numba.njit(cache=True)
 def gamma(T, far):
     """Ratio of specific heats cp/cv.
 
