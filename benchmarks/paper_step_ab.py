@@ -2,6 +2,7 @@
 solution (issue 22's criterion: the estimation errors move by less than 0.002 percentage points).
 
     python benchmarks/paper_step_ab.py OUT [run [KIND ...] | compare]
+    python benchmarks/paper_step_ab.py OUT against OTHER_TREE [KIND ...]
 
 ``run`` (the default) runs the full study (no figures, one process) into OUT/KIND for each KIND
 (default all of :data:`KINDS`): ``heun`` and ``lintrap`` as the step of the real engine and of the
@@ -12,18 +13,27 @@ percent metrics (keys with ``pct``, the tuners' left out: their overshoot is rel
 step) that moved by more than 0.002 points, the largest first, and the thrust-error summary:
 the largest |heun - ref| and |lintrap - ref| over the thrust-error metrics (the integration error
 each default leaves in the study's thrust errors, the truth being the reference).
+
+``against OTHER_TREE`` runs the study with OTHER_TREE's sources and its default step into
+OUT/base, and with this tree's KINDs (default its default, :data:`DEFAULT`) into OUT/KIND, and
+prints for each KIND the percent metrics that moved by more than 0.002 points from the base (a
+change of the step or the model against the tree before it: the issue's 0.002-pp criterion).
 """
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
 
 RUN = r"""
 import sys
 from turbotrack.engine import tstep
 kind, out = sys.argv[1], sys.argv[2]
-tstep.DEFAULT_METHOD = {"ref": "heun", "ref_lintrap": "lintrap"}.get(kind, kind)
+if kind != "base":
+    tstep.DEFAULT_METHOD = {"ref": "heun", "ref_lintrap": "lintrap"}.get(kind, kind)
 if kind.startswith("ref"):
     from turbotrack.engine.transient import TransientEngine
     from turbotrack.simulation import runner
@@ -45,6 +55,7 @@ PAIRS = (
     ("ref", "ref_lintrap"),
 )
 LIMIT = 0.002
+DEFAULT = "lintrap"
 
 
 def leaves(a, b, path=()):
@@ -102,9 +113,31 @@ def compare(out):
                 print(f"  heun {h[n][0]:.4f}  lintrap {lt[n][0]:.4f}  ref {h[n][1]:.6g}  {n}")
 
 
+def moved_from(base, doc):
+    """(count over LIMIT, count, the largest moves) of the percent metrics from base to doc."""
+    moved = sorted((r for r in leaves(base, doc) if is_pct(r[1])), reverse=True)
+    return sum(r[0] > LIMIT for r in moved), len(moved), moved[:10]
+
+
+def against(out, other, kinds):
+    runs = [("base", Path(other))] + [(k, HERE) for k in kinds]
+    for kind, tree in runs:
+        env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+        subprocess.run([sys.executable, "-c", RUN, kind, str(out / kind)], check=True, env=env)
+    base = json.loads((out / "base" / "metrics.json").read_text())
+    for kind in kinds:
+        doc = json.loads((out / kind / "metrics.json").read_text())
+        big, n, top = moved_from(base, doc)
+        print(f"base -> {kind}: {big} of {n} percent metrics moved > {LIMIT} points; largest:")
+        for d, name, a, b in top:
+            print(f"  {d:.5f}  {name}  {a:.6g} -> {b:.6g}")
+
+
 def main():
     out = Path(sys.argv[1])
     what = sys.argv[2] if len(sys.argv) > 2 else "run"
+    if what == "against":
+        return against(out, sys.argv[3], sys.argv[4:] or [DEFAULT])
     if what == "run":
         for kind in sys.argv[3:] or KINDS:
             subprocess.run([sys.executable, "-c", RUN, kind, str(out / kind)], check=True)

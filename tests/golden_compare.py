@@ -27,9 +27,13 @@ and its default step is the linearly implicit one (``lintrap``). So there are tw
 data:
 
 * release 0.1's (``GOLDEN``, ``GOLDEN_COMMIT``): the design point (no integrator in it: every
-  value to 1e-8) and the runs of Heun's step, the reference integrator, which 0.3 keeps
-  unchanged by name (``method="heun"``): a run with Heun is compared with them by the criteria
-  above (identity: measured equal);
+  value to 1e-8) and the runs of Heun's step, the reference integrator, kept by name
+  (``method="heun"``). Up to the gas-property first guesses of release 0.3 (the sonic
+  temperature's exact-slope Newton, the turbomachines' exit temperatures from the constant-cp
+  guess: an inversion converged to its tolerance from another guess ends elsewhere inside that
+  tolerance) a Heun run equalled them (measured equal); with them it differs by about 1e-8 of
+  thrust (P2 1.7e-8), and that is identity with an old implementation, not accuracy: a Heun run
+  is now compared with 0.1's by :func:`compare_heun_01`, the budget-derived bounds below;
 * release 0.3's (``GOLDEN_03``, ``GOLDEN_03_COMMIT``): the runs of the default step, written by
   make_golden.py from the Python loop. On their platform every column to ``SAME_PLATFORM``
   (the same code gives the same bits; measured equal, compiled loop included). Elsewhere only
@@ -162,6 +166,15 @@ def compare_budget(new, old) -> list:
             if measure > bound:
                 bad.append((c, measure, bound))
     return bad
+
+
+def compare_heun_01(new, old, renamed=None) -> list:
+    """A Heun run ``new`` against release 0.1's golden ``old`` (Heun's too): :func:`compare_budget`
+    (the real engine's Fn, N1, N2 to ``ENGINE_BUDGET``, estimated thrust to ``THRUST_BUDGET``)
+    with 0.1's column names mapped by ``renamed`` (old -> new); returns the failures."""
+    renamed = renamed or {}
+    cols = [c for c in old.columns if c in BUDGET_COLUMNS or c.startswith("Fn_")]
+    return compare_budget({c: new[renamed.get(c, c)] for c in cols}, old[cols])
 
 
 def compare_03(new, old) -> tuple[bool, list]:

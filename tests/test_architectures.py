@@ -59,8 +59,9 @@ def _p1(engine):
 
 def test_reference_p1_heun_equals_release_0_1(engines, monkeypatch):
     """Every column of P1 with Heun's step (the reference integrator, kept by name) against
-    release 0.1's: to 1e-9 on the golden data's platform (measured: equal), by the cross-platform
-    criteria of tests/golden_compare.py elsewhere."""
+    release 0.1's: the text columns equal, thrust, speeds and estimated thrust within the
+    budget-derived bounds of tests/golden_compare.py (compare_heun_01: 0.3's gas-property
+    first guesses move Heun's run by about 1e-8, identity with 0.1 is not the criterion)."""
     from turbotrack.engine import tstep
 
     monkeypatch.setattr(tstep, "DEFAULT_METHOD", "heun")
@@ -72,7 +73,7 @@ def test_reference_p1_heun_equals_release_0_1(engines, monkeypatch):
         if old[c].dtype.kind not in "fiu":
             a = new[renamed.get(c, c)]
             assert (a.astype(str).to_numpy() == old[c].astype(str).to_numpy()).all(), c
-    _, bad = golden_compare.compare(new, old, renamed)
+    bad = golden_compare.compare_heun_01(new, old, renamed)
     assert not bad, bad
     assert len(old) == len(new) == 1501
 

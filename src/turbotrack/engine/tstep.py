@@ -118,7 +118,7 @@ LOOSE = 3e-7
 # the off-manifold error, which scales with the accepted residual (measured with lintrap: 1.2e-5
 # of thrust in closed-loop P5 at LOOSE 3e-7, 4.1e-4 at 1e-5). At 1e-6: see step_accuracy's
 # errors in docs/api/transient.md (inside the 1e-4 budget on every reference transient)
-ACCEPT_1 = 1e-6
+ACCEPT_1 = 3e-6
 # an actuator change above this (normalised by its design value) is evaluated at the current speeds
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
