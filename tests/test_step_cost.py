@@ -38,6 +38,15 @@ def test_default_step_evaluations_in_the_staircase():
     assert lin < 0.5 * _staircase_evaluations("heun", steps=200)
 
 
+def test_one_evaluation_step_evaluations_in_the_staircase():
+    """lin1 accepts an evaluation below ACCEPT_1 (3e-6) and carries its residual into the next
+    prediction: measured 1.28 evaluations a step (lintrap 1.57); the rest are the solves and
+    refreshes at the fuel steps and the Newton in the 2-4 steps after them."""
+    one = _staircase_evaluations("lin1")
+    assert one < 1.4, one
+    assert one < _staircase_evaluations() - 0.15
+
+
 @pytest.mark.parametrize("far", [0.0, 0.02, gas.FAR_STOICH])
 def test_static_states_reuse_the_same_numbers(far):
     """static_from_total_ht, subsonic_static_ht and mixer_h take the totals' h and phi the

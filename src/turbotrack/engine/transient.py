@@ -64,7 +64,9 @@ class TransientEngine:
         :data:`turbotrack.engine.tstep.DEFAULT_METHOD`, read when the engine is made):
         ``"lintrap"`` (the default: one solve a step on the kept Jacobian, about 1.6 cycle
         evaluations, see :mod:`turbotrack.engine.tstep`) or
-        ``"heun"`` (the reference: Heun's method, every stage solved to ``tol``).
+        ``"heun"`` (the reference: Heun's method, every stage solved to ``tol``) or ``"lin1"``
+        (the one-evaluation step: lintrap accepting an evaluation below ``tstep.ACCEPT_1``,
+        3e-6, its residual carried into the next step's prediction; about 1.3 evaluations).
     tol, maxit :
         Newton tolerance (max-norm of the normalised residuals) and iteration limit per solve.
         ``lintrap`` accepts a step whose residual is below ``max(tol, tstep.LOOSE)`` (LOOSE

@@ -1,6 +1,6 @@
 """The compiled fixed-step transient step of :class:`turbotrack.engine.transient.TransientEngine`.
 
-Two integrators (``METHODS``, chosen per engine in the head of ``fb``):
+Three integrators (``METHODS``, chosen per engine in the head of ``fb``):
 
 ``"lintrap"`` (the default, :data:`DEFAULT_METHOD`, since release 0.3: judged by its error against
 the reference solution of :mod:`turbotrack.engine.step_accuracy`, inside the budget on every
@@ -38,6 +38,17 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
 ``JUMP``, is first solved at the current speeds.
+
+``"lin1"`` (the one-evaluation step, chosen by name): the same step, but an evaluation whose
+residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
+residual is not lost: the next step starts its prediction from that evaluation, so the kept
+Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
+only the reported outputs keep the off-manifold error. 1.28 evaluations a step in the fuel
+staircase (lintrap 1.57); the Newton is left to the solves after large input changes (``JUMP``)
+and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
+predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
+1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
+reference-real left 1.26e-4, outside the budget.
 
 ``"heun"`` (the reference, chosen by name: ``method="heun"``; the default up to release 0.2, and
 the integrator of the reference solution at dt / 16): the integration of
