@@ -70,7 +70,7 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
-GOLDEN_03_COMMIT = "16f12ac3f9b982cead1d4358209f2f2e7e458d31"
+GOLDEN_03_COMMIT = "878c87849b3743e944387cf44d0d4a39d280c629"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5

@@ -39,6 +39,11 @@ def _compare(new, old, path, bad):
             _compare(new[k], v, f"{path}/{k}", bad)
     elif isinstance(old, bool) or old is None or isinstance(old, str):
         assert new == old, path
+    elif isinstance(old, (int, float)) and path.endswith("residual_norm"):
+        # the solve's residual at convergence (round-off, ~1e-13): compared absolutely, as
+        # round-off (0.3's gas-property first guesses move it by 4e-15)
+        if abs(new - old) > 1e-11:
+            bad.append((path, new, old))
     elif isinstance(old, (int, float)):
         rel = abs(new - old) / abs(old) if old != 0 else abs(new)
         if rel > 1e-8:
