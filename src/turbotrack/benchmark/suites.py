@@ -9,7 +9,8 @@ steady window (its last :data:`SETTLED_WINDOW_S`), the steady error's window.
   descent: steady holds (a health step of :data:`STEP_FRACTION` times B1's wear pattern at
   :data:`STEP_T`, the t90's step), a PLA transient, a Mach sweep and an altitude sweep;
 - ``faults``: sensor faults (bias, drift, stuck, dropout) and an abrupt component fault on fleet
-  engines at two conditions;
+  engines at two conditions (the stuck sensor with a throttle pull-back after it: stuck in a
+  steady hold it is undetectable in principle, :data:`STUCK_DELAY_S`);
 - ``effects``: each effect of the real engine that the onboard model (``--onboard``) leaves
   out, alone, added to what the model knows (study B8's comparison), on the nominal engine at
   B8's two conditions through a PLA excursion;
@@ -111,16 +112,44 @@ _FAULTS = (
         "P3 drift +1 %/s",
         {"sensor": "P3", "kind": "drift", "t_s": STEP_T, "value": 0.01},
     ),
-    ("N2_stuck", "N2 stuck", {"sensor": "N2", "kind": "stuck", "t_s": STEP_T}),
+    (
+        "N2_stuck",
+        "N2 stuck, then PLA -10 deg",
+        {"sensor": "N2", "kind": "stuck", "t_s": STEP_T},
+    ),
     ("T5_dropout", "T5 dropout", {"sensor": "T5", "kind": "dropout", "t_s": STEP_T}),
     ("hpt_step", "HPT efficiency -2 % (abrupt)", {"health": "hpt_eff", "delta": -0.02}),
 )
+#: the throttle manoeuvre after a stuck sensor [s, deg]: a sensor stuck at its reading in a
+#: steady hold reads what it would have read (to its noise) until the engine moves, so no
+#: screening can see it there; the stuck case pulls PLA back by this much over
+#: STUCK_MANOEUVRE_S, starting STUCK_DELAY_S after the onset, and holds it to the end
+STUCK_DELAY_S = 0.5
+STUCK_MANOEUVRE_S = 0.5
+STUCK_PLA_STEP_DEG = -10.0
+
+
+def stuck_pla_profile(pla: float, t_s: float) -> list:
+    """The PLA profile [[t [s], PLA [deg]], ...] of a hold at ``pla`` [deg] with the
+    throttle manoeuvre after a sensor stuck at ``t_s`` [s] (see :data:`STUCK_DELAY_S`)."""
+    t1 = float(t_s) + STUCK_DELAY_S
+    return [[0.0, pla], [t1, pla], [t1 + STUCK_MANOEUVRE_S, pla + STUCK_PLA_STEP_DEG]]
+
+
+def _fault_profiles(prof: dict, fault: dict) -> dict:
+    """A faults case's profiles: the condition's, with the throttle manoeuvre after a stuck
+    sensor (:func:`stuck_pla_profile`)."""
+    if fault.get("kind") != "stuck":
+        return dict(prof)
+    return {**prof, "pla_deg": stuck_pla_profile(float(prof["pla_deg"]), fault["t_s"])}
+
+
 FAULT_CASES = tuple(
     BenchmarkCase(
         f"{fid}_{cid}",
         "faults",
         f"{flab}, {clab}",
-        profiles=prof,
+        profiles=_fault_profiles(prof, f),
         step_t=STEP_T if "health" in f else None,
         fault=f,
     )
@@ -205,5 +234,6 @@ __all__ = [
     "FLEET_CONDITIONS",
     "FAULT_CASES",
     "suite_cases",
+    "stuck_pla_profile",
     "STEP_FRACTION",
 ]

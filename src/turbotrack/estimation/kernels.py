@@ -303,24 +303,35 @@ def _measured_lag(S, i, y):
 
 @_jit
 def _event(S, i, k, dev, kind, EVENTS, NEV):
-    """A screening event (layout FAULT_EVENT) into EVENTS[NEV] (counted beyond its rows)."""
-    EI, _, _, ES = S
+    """A screening event (layout FAULT_EVENT) into EVENTS[NEV] (counted beyond its rows),
+    stamped with the time of the reading it judged: the estimator's clock EST_SCALARS.t is the
+    start of the step (guard advances it after the update), the reading is taken dt later."""
+    EI, _, EP, ES = S
     n = int(NEV[0])
     if n < EVENTS.shape[0]:
         V = FAULT_EVENT
         EVENTS[n, V.estimator] = i
-        EVENTS[n, V.time] = ES[EI[i, ES_SCAL] + EST_SCALARS.t]
+        EVENTS[n, V.time] = ES[EI[i, ES_SCAL] + EST_SCALARS.t] + EP[EI[i, EP_SCAL] + EST_PARAMS.dt]
         EVENTS[n, V.sensor] = k
         EVENTS[n, V.deviation] = dev
         EVENTS[n, V.gross] = kind
     NEV[0] += 1
 
 
+#: once armed, the innovation variances learn only from the samples within this fraction of
+#: their bare threshold (fault_sigma / 2 = 2.5 stds by default). At 1 (the bare threshold
+#: itself) a slow sensor drift widened its own threshold as fast as it grew (its d^2 fed the
+#: variance while it stayed within 5 stds, and 5 stds of its own history grow with it): the
+#: fleet's P3 drift was missed by every filter
+LEARN_GATE = 0.5
+
+
 @_jit
 def _learn(S, i, y, ym, tau, skip_over):
     """The measured innovation variances: an exponential average (time constant tau [s]) of
-    d^2, d = y / ym - 1, over the sensors not failed (nor, ``skip_over``, beyond their bare
-    threshold this sample: a transient or a fault does not widen it)."""
+    d^2, d = y / ym - 1, over the sensors not failed (nor, ``skip_over``, beyond
+    :data:`LEARN_GATE` of their bare threshold this sample: a transient, a fault or a slow
+    drift does not widen it)."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
     sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
@@ -329,14 +340,25 @@ def _learn(S, i, y, ym, tau, skip_over):
         if ES[fail + r] != 0.0:
             continue
         d = y[r] / ym[r] - 1.0
-        if skip_over and abs(d) > _bare(S, i, r):
+        if skip_over and abs(d) > LEARN_GATE * _bare(S, i, r):
             continue
         ES[sig + r] += a * (d * d - ES[sig + r])
 
 
+#: before arming, the innovation variances average d^2 over this fraction of fault_window_s
+#: (their time constant): the variance the screening arms with is that of the last part of
+#: the settled window (the part before it weighs e^-4 = 2 %). With fault_window_s itself (37 %
+#: from before the window) the filter's own convergence from the healthy model (|d| of 1-3 %
+#: in the first second on a fleet engine) stayed in the thresholds long after arming (the
+#: slow learning after it, ten times fault_window_s): on a noise-free fleet engine the KTF's
+#: P3 threshold was 4.3 % at 2 s with |d| 0.13 %, the CTF's 0.76 % with |d| 0.01 %
+ARM_LEARN_FRAC = 0.25
+
+
 @_jit
 def _arm(S, i, y, ym):
-    """Before arming: learn the innovation variances (time constant fault_window_s); arm once
+    """Before arming: learn the innovation variances (time constant ARM_LEARN_FRAC times
+    fault_window_s); arm once
     t >= fault_arm_s and every |d| has stayed within fault_sigma * fault_limit (the filter has
     converged onto the engine; plus the transient allowance) for fault_window_s without a
     break; the heat-soak allowance then starts from the converged outputs. Returns whether armed."""
@@ -344,7 +366,7 @@ def _arm(S, i, y, ym):
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     P, Z = EST_PARAMS, EST_SCALARS
     win = EP[sc + P.fault_window_s]
-    _learn(S, i, y, ym, win, False)
+    _learn(S, i, y, ym, ARM_LEARN_FRAC * win, False)
     lim = EP[sc + P.fault_sigma] * EP[sc + P.fault_limit]
     m = EI[i, EI_M]
     inside = True

@@ -44,6 +44,7 @@ from ..simulation.runner import SimulationError, run_scenario
 from ..simulation.files import output_folder, save_and_close, write_csv, write_text
 from ..simulation.scenario import EstimatorConfig
 from ..simulation.scenario import parse_scenario
+from ..benchmark.suites import stuck_pla_profile
 from .metrics import noise_std, settling_time, steady_errors, thrust_error_pct
 from .paper import _engine_doc, _engine_on_worker, build_experiments, check_paper_engine
 from .paper import paper_workers, realistic_engine, realistic_experiments, realistic_pair
@@ -346,8 +347,11 @@ B6_FAULTS = (
 
 
 def study_b6(engine=None, quick=False, setting="realistic", onboard="informed") -> dict:
-    """Sensor faults at the design point (after a -0.2 % HPC efficiency step at 5 s, the fault at
-    15 s), each run with the filters' fault screening on and, as the reference, off."""
+    """Sensor faults at the design point (after a -0.2 % HPC efficiency step at 2 s, the fault at
+    15 s), each run with the filters' fault screening on and, as the reference, off. A stuck
+    sensor is followed by the benchmark's throttle pull-back (PLA -10 deg, from 0.5 s after
+    the onset: :func:`turbotrack.benchmark.suites.stuck_pla_profile`): stuck in a steady
+    hold it reads what it would have read, which no screening can tell from a sound sensor."""
     engine = setting_engines(setting, engine, onboard)
     dur, t_f = (20.0, 15.0) if not quick else (8.0, 4.0)
     faults = B6_FAULTS if not quick else B6_FAULTS[:1] + B6_FAULTS[5:6]
@@ -359,7 +363,7 @@ def study_b6(engine=None, quick=False, setting="realistic", onboard="informed") 
             d = {
                 "name": f"B6_{sensor}_{kind}",
                 "duration_s": dur,
-                "profiles": {"pla_deg": 70.0},
+                "profiles": {"pla_deg": stuck_pla_profile(70.0, t_f) if kind == "stuck" else 70.0},
                 "health": {"events": [{"name": "hpc_eff", "t_s": 2.0, "delta": -0.002}]},
                 "sensors": {
                     "faults": [{"sensor": sensor, "kind": kind, "t_s": t_f, "value": value}]
