@@ -51,6 +51,26 @@ def test_fault_detection_counts():
         "latency": None,
     }
     assert M.fault_metrics([], None, None) == {"false_alarms": 0, "missed": None, "latency": None}
+    # a re-admission (a sensor taken back) is neither an alarm nor a detection; a fault caught
+    # on its first reading (stamped with the reading's time, the onset) has latency 0
+    ev = [(2.0, "P3", "persistent"), (4.0, "P3", "readmitted"), (3.0, "T5", "gross")]
+    assert M.fault_metrics(ev, "T5", 3.0) == {"false_alarms": 1, "missed": 0, "latency": 0.0}
+    assert M.fault_metrics([(3.5, "T5", "readmitted")], "T5", 3.0)["missed"] == 1
+
+
+def test_a_stuck_sensor_case_moves_the_engine_after_the_onset():
+    """A sensor stuck in a steady hold reads what it would have read: the faults suite's stuck
+    cases pull the throttle back after the onset (and every other case holds it)."""
+    from turbotrack.benchmark.suites import FAULT_CASES, STUCK_DELAY_S, STUCK_PLA_STEP_DEG
+
+    for c in FAULT_CASES:
+        pla = c.profiles["pla_deg"]
+        if c.fault.get("kind") != "stuck":
+            assert isinstance(pla, float), c.id
+            continue
+        t0 = c.fault["t_s"]
+        assert pla[1] == [t0 + STUCK_DELAY_S, pla[0][1]] and pla[0][0] == 0.0
+        assert pla[-1][1] == pla[0][1] + STUCK_PLA_STEP_DEG and pla[-1][0] < c.duration_s - 1.0
 
 
 def test_interval_metrics_of_a_known_gaussian():

@@ -131,6 +131,18 @@ def test_soak_fractions_are_per_sensor_data():
         assert list(est.params[o : o + 4]) == want
     with pytest.raises(EstimatorError, match="fault_soak_frac"):
         make_estimator("CTF", e, fault_soak_frac=1.5)
+    # an onboard model with the nominal heat soak (informed, full): only the thermal scatter
+    # is left to allow for, SOAK_FRAC_SOAKED (a sensor it does not name keeps SOAK_FRAC's)
+    from turbotrack.estimation.screening import SOAK_FRAC_SOAKED
+
+    for fid in ("informed", "full"):
+        soaked = load_engine("reference-real", effects=fid).arch
+        got = soak_fractions(("N1", "N2", "P3", "T5", "P21"), soaked)
+        want = [SOAK_FRAC_SOAKED[k] for k in ("N1", "N2", "P3", "T5")] + [SOAK_FRAC_OTHER]
+        assert list(got) == want, fid
+        assert all(SOAK_FRAC_SOAKED[k] < SOAK_FRAC[k] for k in SOAK_FRAC_SOAKED)
+    lean = load_engine("reference-real", effects="lean").arch
+    assert list(soak_fractions(DEFAULT, lean)) == [SOAK_FRAC[k] for k in DEFAULT]
 
 
 DEFAULT = ("N1", "N2", "P3", "T5")

@@ -86,6 +86,8 @@ def test_dropout_is_declared_at_once_else_the_run_stops(engine):
     for f in ("KTF", "CTF"):
         ev = res.meta["sensor_faults_declared"][f]
         assert ev[0]["sensor"] == "T5" and ev[0]["kind"] == "gross"
+        # stamped with the time of the reading it judged: the first dead one, at the onset
+        assert ev[0]["time_s"] == pytest.approx(3.0, abs=1e-9)
     with pytest.raises(SimulationError, match="diverged"):
         _run(engine, fault, screening=False, duration=5.0)
 
@@ -118,3 +120,28 @@ def test_b6_quick(engine):
     assert abs(rows[("bias", True)]["CTF_final_error_pct"]) < 0.01
     assert abs(rows[("bias", False)]["CTF_final_error_pct"]) > 0.1
     assert rows[("dropout", False)]["error"] and "diverged" in rows[("dropout", False)]["error"]
+
+
+def test_a_slow_drift_does_not_widen_its_own_threshold():
+    """The benchmark's P3 drift (+1 %/s from 3 s, sea level) on dev engine 1 (noise-free): the
+    KTF declares it within 2 s (about 1.5 % of drift). Once armed, the innovation variance
+    learns only from readings within half the bare threshold at steady conditions
+    (kernels.LEARN_GATE) and it arms from the last part of its settled window
+    (kernels.ARM_LEARN_FRAC); before, the drift's own readings widened its threshold as fast
+    as it grew, and no filter declared it on any of 20 dev engines."""
+    from turbotrack.benchmark import evaluate as E
+    from turbotrack.benchmark.draw import draw_engine
+    from turbotrack.benchmark.prior import load_prior
+    from turbotrack.benchmark.runs import run_benchmark_case
+    from turbotrack.benchmark.suites import FAULT_CASES
+
+    pri = load_prior(None)
+    case = next(c for c in FAULT_CASES if c.id == "P3_drift_sl")
+    names = load_engine("reference-real").arch.health_names
+    draw = draw_engine(pri, "dev", E.DEFAULT_SEED, 1, names)
+    assert draw["noise_amplitude"] == 0.0
+    tables = E.estimator_tables(("KTF",))
+    row = run_benchmark_case(case, draw, {}, E.sensor_names("paper"), tables, prior=pri)
+    assert row["status"] == "ok", row["error"]
+    assert row["KTF_missed"] == 0.0 and row["KTF_false_alarms"] == 0.0
+    assert 0.5 < row["KTF_latency_s"] < 2.0, row["KTF_latency_s"]

@@ -11,9 +11,11 @@ Per run (thrust error ``e = 100 (F_est - F) / F`` [%], time ``t`` [s]):
   window; the estimate's change on a 0.1 s trailing mean; NaN when the change is below 0.05 %
   of thrust or is never followed);
 - ``noise``: the standard deviation of ``e`` over the settled window;
-- sensor faults (from the estimator's declarations): ``false_alarms`` (declarations of a sensor
-  that has no fault, or before its fault), ``missed`` (1 when the faulted sensor is never
-  declared at or after the onset), ``latency`` [s] (from the onset to the first declaration);
+- sensor faults (from the estimator's declarations, each stamped with the time of the reading
+  it judged; a re-admission is not one): ``false_alarms`` (declarations of a sensor that has no
+  fault, or before its fault), ``missed`` (1 when the faulted sensor is never declared at or
+  after the onset), ``latency`` [s] (from the onset to the first declaration: 0 for a fault
+  caught on its first reading);
 - with a thrust standard deviation ``s`` [N]: ``coverage`` (the fraction of samples after the
   start-up with ``|F_est - F| <= 1.96 s``), ``width`` (the mean 95 % interval width, % of
   thrust) and ``nll`` (the mean Gaussian negative log-likelihood of the true thrust, in units of
@@ -95,12 +97,16 @@ def time_to_90(t, f_est, f_true, t_step, window, smooth_s=T90_SMOOTH_S) -> float
 
 
 def fault_metrics(declared, sensor=None, t_fault=None) -> dict:
-    """``declared``: the estimator's declarations [(time [s], sensor)]; ``sensor``, ``t_fault``:
-    the injected sensor fault (None: none). Returns false_alarms, missed (None without a fault)
-    and latency [s] (None when not detected)."""
+    """``declared``: the estimator's screening events [(time [s], sensor)] or [(time [s],
+    sensor, kind)] (a ``readmitted`` event, a sensor taken back, is neither an alarm nor a
+    detection); ``sensor``, ``t_fault``: the injected sensor fault (None: none). Returns
+    false_alarms, missed (None without a fault) and latency [s] (None when not detected)."""
     fa = 0
     first = None
-    for tt, s in declared:
+    for ev in declared:
+        tt, s = ev[0], ev[1]
+        if len(ev) > 2 and ev[2] == "readmitted":
+            continue
         if sensor is not None and s == sensor and tt >= t_fault - 1e-9:
             first = tt if first is None else min(first, tt)
         else:

@@ -382,7 +382,7 @@ def _estimator_metrics(case, res, name, declared, sensor_fault) -> dict:
         out["t90_s"] = v
         out["t90_missed"] = (1.0 if not math.isfinite(v) else 0.0) if defined else math.nan
     fm = M.fault_metrics(
-        [(d["time_s"], d["sensor"]) for d in declared],
+        [(d["time_s"], d["sensor"], d.get("kind", "persistent")) for d in declared],
         sensor_fault["sensor"] if sensor_fault else None,
         sensor_fault["t_s"] if sensor_fault else None,
     )

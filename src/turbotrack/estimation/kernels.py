@@ -319,10 +319,13 @@ def _event(S, i, k, dev, kind, EVENTS, NEV):
 
 
 #: once armed, the innovation variances learn only from the samples within this fraction of
-#: their bare threshold (fault_sigma / 2 = 2.5 stds by default). At 1 (the bare threshold
-#: itself) a slow sensor drift widened its own threshold as fast as it grew (its d^2 fed the
-#: variance while it stayed within 5 stds, and 5 stds of its own history grow with it): the
-#: fleet's P3 drift was missed by every filter
+#: their bare threshold (fault_sigma / 2 = 2.5 stds by default) plus the sensor-lag allowance
+#: where both the model's outputs and the readings move (the smaller of :func:`_rates`' and
+#: :func:`_measured_lag`'s, as the divergence guard: a throttle transient, not the filter's
+#: own convergence after the start-up), at most the whole bare threshold. At 1 (the bare threshold
+#: itself, also at steady conditions) a slow sensor drift widened its own threshold as fast
+#: as it grew (its d^2 fed the variance while it stayed within 5 stds, and 5 stds of its own
+#: history grow with it): the fleet's P3 drift was missed by every filter
 LEARN_GATE = 0.5
 
 
@@ -330,8 +333,8 @@ LEARN_GATE = 0.5
 def _learn(S, i, y, ym, tau, skip_over):
     """The measured innovation variances: an exponential average (time constant tau [s]) of
     d^2, d = y / ym - 1, over the sensors not failed (nor, ``skip_over``, beyond
-    :data:`LEARN_GATE` of their bare threshold this sample: a transient, a fault or a slow
-    drift does not widen it)."""
+    :data:`LEARN_GATE` of their bare threshold plus their sensor-lag allowance, at most the
+    bare threshold, this sample: a fault or a slow drift does not widen it)."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
     sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
@@ -340,8 +343,11 @@ def _learn(S, i, y, ym, tau, skip_over):
         if ES[fail + r] != 0.0:
             continue
         d = y[r] / ym[r] - 1.0
-        if skip_over and abs(d) > LEARN_GATE * _bare(S, i, r):
-            continue
+        if skip_over:  # the gate: LEARN_GATE of the bare threshold, all of it in a transient
+            lag = min(ES[sig + m + r], ES[sig + 5 * m + r])
+            b = _bare(S, i, r)
+            if abs(d) > min(b, LEARN_GATE * b + lag):
+                continue
         ES[sig + r] += a * (d * d - ES[sig + r])
 
 

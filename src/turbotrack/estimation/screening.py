@@ -49,7 +49,19 @@ throttle step, which the lean model leaves to this allowance too; with or withou
 engine's soak it declares T5 failed below about 0.2): N1 0.035, N2 0.030, P3 0.027, T5 0.219.
 The defaults: the larger of twice the first and the second, rounded up to 0.01 (N1 0.04, N2
 0.06, P3 0.03), T5 the former single fraction 0.25 (above its 0.22). A sensor not in the
-table keeps 0.25 (:data:`SOAK_FRAC_OTHER`). With 0.25 for P3 a 4 % P3 bias 1.5 s after a
+table keeps 0.25 (:data:`SOAK_FRAC_OTHER`). Since the informed onboard model has the nominal
+heat soak, an onboard model with the effect ``heat_soak`` (informed, full) takes
+:data:`SOAK_FRAC_SOAKED` instead: what is left is the serial's thermal scatter. Measured the
+same way on 6 dev-split fleet engines (0-5, noise-free, sea level, PLA 70 -> 45 -> 70 -> 55 ->
+70 over 24 s; KTF, CTF, CTF-opt, prior_ekf), d the part the thermal scatter adds (d with the
+engine's soak scatter minus d with its nominal soak): no sensor needs any beyond the floor and
+the sensor-lag allowance but the CTF's T5 (0.008): T5 0.02 (twice, rounded up), the others
+0.01. Its effect is small (20 dev engines, faults suite, paper sensors; before: the lean
+table, with the learning gate of kernels.LEARN_GATE still without its transient
+exception): T5 +3 % bias missed by prior_ekf on 6 + 9 of 20 (sea level +
+cruise; 6 + 10 before), the CTF 5 + 6 (6 + 6), CTF-opt 4 + 2 (5 + 2); no sensor declared in
+the quick paper study. The misses left are mostly the noisiest engines' (0.5 % noise: a 3 %
+bias is 6 noise stds, at a threshold of 5 plus the model's own misfit). With 0.25 for P3 a 4 % P3 bias 1.5 s after a
 throttle step (tests/test_screening_sensors.py; informed onboard model, noise) is not declared
 (its threshold is above 4 %); with P3's 0.03 (0.01 to 0.03; not 0.05) the CTF declares it in
 0.02 s; the KTF (slower: it absorbs less of the step) only with neither allowance
@@ -88,6 +100,11 @@ SCREENING = {
 #: reading's change the heat soak the onboard model lacks leaves in its residual, by sensor
 #: name (aliases resolve: T46 is T5); measured on the realistic P5 (see the module)
 SOAK_FRAC = {"N1": 0.04, "N2": 0.06, "P3": 0.03, "T5": 0.25}
+#: each sensor's default heat-soak fraction [-] where the onboard model has the nominal heat
+#: soak (effect ``heat_soak``: the informed and full models): what is left is the serial's
+#: thermal scatter (``soak_scatter``, the soak constants +-20 %), measured on 6 dev-split fleet
+#: engines (module docstring); a sensor not in it keeps SOAK_FRAC's
+SOAK_FRAC_SOAKED = {"N1": 0.01, "N2": 0.01, "P3": 0.01, "T5": 0.02}
 #: the fraction of a sensor not in SOAK_FRAC (not measured: the former single fraction)
 SOAK_FRAC_OTHER = 0.25
 
@@ -107,14 +124,19 @@ ARM_FALLBACK_S = 2.0
 
 
 def soak_fractions(names, arch=None, given=None) -> np.ndarray:
-    """The heat-soak fraction [-] of each sensor of ``names`` (on the engine of ``arch``, an
-    Architecture; default the reference engine's): ``given`` (a number: every sensor) or, None,
-    each sensor's default (:data:`SOAK_FRAC` by the sensor's output, :data:`SOAK_FRAC_OTHER`
-    for one it does not name; a name of the table the engine lacks is skipped)."""
+    """The heat-soak fraction [-] of each sensor of ``names`` (on the onboard engine of
+    ``arch``, an Architecture; default the reference engine's): ``given`` (a number: every
+    sensor) or, None, each sensor's default (:data:`SOAK_FRAC` by the sensor's output, or
+    :data:`SOAK_FRAC_SOAKED` where ``arch`` has the effect ``heat_soak``;
+    :data:`SOAK_FRAC_OTHER` for one neither names; a name of the table the engine lacks is
+    skipped)."""
     if given is not None:
         return np.full(len(names), float(given))
+    table = dict(SOAK_FRAC)
+    if arch is not None and "heat_soak" in getattr(arch, "effects", ()):
+        table.update(SOAK_FRAC_SOAKED)
     slots = {}
-    for k, v in SOAK_FRAC.items():  # the table's sensors this engine has (a turbojet: no N1)
+    for k, v in table.items():  # the table's sensors this engine has (a turbojet: no N1)
         try:
             slots[resolve(k, arch)[0]] = v
         except SensorError:
@@ -128,6 +150,7 @@ __all__ = [
     "AUTO",
     "ARM_FALLBACK_S",
     "SOAK_FRAC",
+    "SOAK_FRAC_SOAKED",
     "SOAK_FRAC_OTHER",
     "soak_fractions",
 ]
