@@ -87,6 +87,8 @@ def test_bench_json(capsys, monkeypatch):
     # the default step (lintrap) next to the reference integrator's (Heun, by name): fewer
     # cycle evaluations a step (measured 2.24 against 4.5 in this staircase)
     assert d["step_us_heun"] > 0
+    # the one-evaluation step (lin1, by name): fewer evaluations still (1.28 against 1.57)
+    assert d["step_us_lin1"] > 0 and 1.0 <= d["step_evaluations_lin1"] < d["step_evaluations"]
     assert 0 < d["step_evaluations"] < d["step_evaluations_heun"]
     assert d["step_within_budget"] is True
     assert "paper_study_s" in d

@@ -192,6 +192,10 @@ def run_benchmarks(repeats: int = 5, compile_time: bool = True, paper: bool = Tr
     ref = bench_transient(repeats, method="heun")
     res["step_us_heun"] = ref["step_us"]
     res["step_evaluations_heun"] = ref["step_evaluations"]
+    # the one-evaluation step (lin1, by name: inside the error budget, not the default)
+    one = bench_transient(repeats, method="lin1")
+    res["step_us_lin1"] = one["step_us"]
+    res["step_evaluations_lin1"] = one["step_evaluations"]
     # the real engine with every effect on (heat-soak states, Reynolds, bleed, cooling ...)
     res["real_engine_step_us"] = bench_transient(repeats, engine="reference-real")["step_us"]
     res.update(bench_loop(max(1, repeats)))
