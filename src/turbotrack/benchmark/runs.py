@@ -417,14 +417,12 @@ def _final(v) -> float:
 
 def fleet_p95(stds) -> float:
     """The 95th percentile of |e| over a fleet whose engines split evenly between zero-mean
-    Gaussians of the standard deviations ``stds`` (bisection on the mixture's CDF)."""
-    s = [float(x) for x in stds]
-    lo, hi = 0.0, 10.0 * max(s)
-    for _ in range(200):
-        x = 0.5 * (lo + hi)
-        p = sum(math.erf(x / (si * math.sqrt(2.0))) if si > 0 else 1.0 for si in s) / len(s)
-        lo, hi = (x, hi) if p < 0.95 else (lo, x)
-    return 0.5 * (lo + hi)
+    Gaussians of the standard deviations ``stds``: :func:`.sample_limit.sample_p95` with no
+    offsets."""
+    from .sample_limit import sample_p95
+
+    s = np.asarray([float(x) for x in stds])
+    return sample_p95(np.zeros(s.size), s)
 
 
 def condition_limit(case: BenchmarkCase, sensors, prior, draws=None) -> dict:

@@ -81,13 +81,14 @@ def sample_p95(d, s) -> float:
         raise InputError("sample_p95: d and s must be finite arrays of one size, s >= 0")
     lo, hi = 0.0, float(np.max(d + 6.0 * s)) + 1e-300
 
+    from scipy.special import erf
+
+    pos = s > 0
+    sq = s[pos] * math.sqrt(2.0)
+
     def inside(x):  # mean_i P(|d_i + s_i Z| <= x)
-        out = np.where(s > 0, 0.0, (d <= x).astype(float))
-        pos = s > 0
-        if np.any(pos):
-            sq = s[pos] * math.sqrt(2.0)
-            erf = np.vectorize(math.erf)
-            out[pos] = 0.5 * (erf((x - d[pos]) / sq) + erf((x + d[pos]) / sq))
+        out = (d <= x).astype(float)  # a point mass where s_i = 0
+        out[pos] = 0.5 * (erf((x - d[pos]) / sq) + erf((x + d[pos]) / sq))
         return float(np.mean(out))
 
     for _ in range(100):

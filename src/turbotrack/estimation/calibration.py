@@ -291,18 +291,32 @@ def model_form_std(engine, kind: str, sensors, point, table=None) -> tuple:
     level = onboard_fidelity(engine)
     if level is None:
         return 0.0, "none: the onboard model is its definition (no model-form error)"
-    tab = model_form_table() if table is None else table
     name = Path(engine.definition.source).stem  # the packaged definition's name
+    e = model_form_entry(engine, kind, sensors, table)
+    if e is None:
+        return 0.0, f"not measured for {name}/{level}/{kind} on {','.join(sensors)}"
+    for r in e["regimes"]:
+        if all(lo <= float(getattr(point, a)) <= hi for a, (lo, hi) in r["bounds"].items()):
+            return r["std_pct"] / 100.0, f"{name}/{level}/{kind}: {r['name']}"
+    big = max(e["regimes"], key=lambda r: r["std_pct"])
+    return big["std_pct"] / 100.0, f"{name}/{level}/{kind}: outside, {big['name']}"
+
+
+def model_form_entry(engine, kind: str, sensors, table=None):
+    """The model-form table's entry (a dict with its ``regimes``) of the onboard model
+    ``engine``'s definition (its file's name) and fidelity (:func:`onboard_fidelity`), the filter
+    ``kind`` and ``sensors``, or None (no entry, or the onboard model is its definition)."""
+    level = onboard_fidelity(engine)
+    if level is None:
+        return None
+    tab = model_form_table() if table is None else table
+    name = Path(engine.definition.source).stem
     for e in tab.get("entries", ()):
         if (e["definition"], e["onboard"], e["kind"]) == (name, level, kind) and tuple(
             e["sensors"]
         ) == tuple(sensors):
-            for r in e["regimes"]:
-                if all(lo <= float(getattr(point, a)) <= hi for a, (lo, hi) in r["bounds"].items()):
-                    return r["std_pct"] / 100.0, f"{name}/{level}/{kind}: {r['name']}"
-            big = max(e["regimes"], key=lambda r: r["std_pct"])
-            return big["std_pct"] / 100.0, f"{name}/{level}/{kind}: outside, {big['name']}"
-    return 0.0, f"not measured for {name}/{level}/{kind} on {','.join(sensors)}"
+            return e
+    return None
 
 
 def fit_model_form_std(err, std, level: float = 0.95) -> float:

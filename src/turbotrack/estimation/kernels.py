@@ -19,7 +19,18 @@ import math
 import numba
 import numpy as np
 
-from ..engine.stepping import EN, FB_FLAGS, FBO, FC_ROW, H_NACT, H_NHP, _fb_of, _offs0, _out
+from ..engine.stepping import (
+    EN,
+    FB_FLAGS,
+    FBO,
+    FC_ROW,
+    H_NACT,
+    H_NHP,
+    _fb_of,
+    _offs0,
+    _out,
+    _out_of,
+)
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
 from .layout import (
@@ -843,12 +854,11 @@ def _prior_model_form(G, EP, e, gam, m, FCT, row, start):
     EP[gam + m + PRIOR_GAM:]) whose bounds hold the current operating point (the flight condition's
     altitude or Mach, the onboard model's outputs), the fallback where none does; ``start``
     (the start point's) where the table is empty."""
-    _, ENT, _, FB, _, _, _, _, _ = G
     o = gam + m + PRIOR_GAM
     nreg = int(EP[o])
     if nreg <= 0:
         return start
-    out = _out(FB, ENT, e)
+    out = _out_of(G, e)
     for k in range(nreg):
         b = o + 2 + k * PRIOR_REGIME
         inside = True

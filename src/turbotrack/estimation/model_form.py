@@ -246,27 +246,15 @@ def regimes_of(engine, kind: str, sensors, table=None) -> list:
     operating point applies; the largest std outside them all); [] where no entry applies.
     What a filter needs to look the term up at its current operating point (the prior EKF's
     compiled step: ``model_form = "current"``)."""
-    from pathlib import Path
+    from .calibration import model_form_entry
 
-    from .calibration import model_form_table, onboard_fidelity
-
-    level = onboard_fidelity(engine)
-    if level is None:
+    e = model_form_entry(engine, kind, sensors, table)
+    if e is None:
         return []
-    tab = model_form_table() if table is None else table
-    name = Path(engine.definition.source).stem
-    for e in tab.get("entries", ()):
-        if (e["definition"], e["onboard"], e["kind"]) == (name, level, kind) and tuple(
-            e["sensors"]
-        ) == tuple(sensors):
-            return [
-                (
-                    {a: (float(lo), float(hi)) for a, (lo, hi) in r["bounds"].items()},
-                    r["std_pct"] / 100.0,
-                )
-                for r in e["regimes"]
-            ]
-    return []
+    return [
+        ({a: (float(lo), float(hi)) for a, (lo, hi) in r["bounds"].items()}, r["std_pct"] / 100.0)
+        for r in e["regimes"]
+    ]
 
 
 def _key(e) -> tuple:
