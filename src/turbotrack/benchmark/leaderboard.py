@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from ..simulation.files import write_text
+from ..simulation.files import layout_done, write_text
 from ..study.metrics import finite_or_none
 from . import metrics as M
 from .runs import RUN_METRICS
@@ -258,6 +258,7 @@ def _figure_png(doc, df, cases) -> str:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=min(5, len(names) + 1))
     fig.tight_layout()
+    layout_done(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
@@ -292,6 +293,7 @@ def _envelope_png(doc) -> str:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=4)
     fig.tight_layout()
+    layout_done(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)

@@ -84,9 +84,25 @@ def write_csv(target, header, rows) -> Path:
     return Path(target)
 
 
+def layout_done(fig) -> None:
+    """Drop the placeholder layout engine that ``fig.tight_layout()`` leaves on a figure.
+
+    With any layout engine set, ``savefig`` draws the whole figure once (rendering disabled) to
+    lay it out before it draws it into the file; a placeholder engine lays out nothing, so that
+    first draw is wasted: a third of the time of a study's PNG and SVG saves. Without it the
+    files are byte for byte the same (tests/test_figure_save.py). A real engine (constrained,
+    tight) is kept: it needs the draw."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine  # matplotlib: only for figures
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig.set_layout_engine(None)
+
+
 def save_figure(fig, target, **savefig_kw) -> Path:
-    """``fig.savefig`` atomically (the format from the target's suffix)."""
+    """``fig.savefig`` atomically (the format from the target's suffix), without the wasted
+    layout draw of a figure already laid out (:func:`layout_done`)."""
     target = Path(target)
+    layout_done(fig)
     with atomic_path(target) as tmp:
         fig.savefig(tmp, format=target.suffix.lstrip(".") or None, **savefig_kw)
     return target
