@@ -20,6 +20,7 @@ import numpy as np
 from llvmlite import ir
 from numba import carray, cfunc, types
 from numba.core import cgutils
+from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 
 from .cycle import evaluate
@@ -37,6 +38,24 @@ def address_as_pointer(typingctx, src):
 
     def codegen(cgctx, builder, sig, args):
         return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return sig, codegen
+
+
+@intrinsic
+def readonly(typingctx, a):
+    """The array ``a`` typed read-only (the same array, no copy). The engine's constants (``prm``,
+    ``tab``, ``mb``, index lists) are read-only numpy arrays where Python passes them and
+    writable ``carray`` views inside the C callbacks: numba compiles a function once per
+    argument type, so every function beneath was compiled twice on a cold cache (the maps, the
+    element kernels, the Newton). The callbacks and :func:`turbotrack.engine.solver.newton` make
+    them read-only, so both reach the same compiled code."""
+    if not isinstance(a, types.Array):
+        raise TypeError(f"readonly needs an array, got {a}")
+    sig = a.copy(readonly=True)(a)
+
+    def codegen(cgctx, builder, sig, args):
+        return impl_ret_borrowed(cgctx, builder, sig.return_type, args[0])
 
     return sig, codegen
 
@@ -64,9 +83,9 @@ def evaluate_cfunc(px, nx, pfc, nfc, php, nhp, pprm, nprm, ptab, ntab, pmb, nmb,
     x = carray(address_as_pointer(px), (nx,), np.float64)
     fc = carray(address_as_pointer(pfc), (nfc,), np.float64)
     hp = carray(address_as_pointer(php), (nhp,), np.float64)
-    prm = carray(address_as_pointer(pprm), (nprm,), np.float64)
-    tab = carray(address_as_pointer(ptab), (ntab,), np.int64)
-    mb = carray(address_as_pointer(pmb), (nmb,), np.float64)
+    prm = readonly(carray(address_as_pointer(pprm), (nprm,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
     out = carray(address_as_pointer(pout), (nout,), np.float64)
     evaluate(x, fc, hp, prm, tab, mb, out)
 

@@ -23,7 +23,7 @@ import math
 
 import numba
 
-from .solver import newton, prm_view
+from .solver import NO_TARGET, newton, prm_view
 
 RPM_PER_RAD_S = 30.0 / math.pi
 
@@ -72,7 +72,7 @@ def derivatives(
         xlo,
         xhi,
         res,
-        -1,
+        NO_TARGET,
         0.0,
         1.0,
         fc,

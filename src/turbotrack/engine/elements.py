@@ -353,7 +353,7 @@ def _compressor_design(el, c):
             "(at most 50 %)",
         )
     Wm, Tt_o, Pt_o, dh, *_ = compressor(
-        Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, map_block(m), 0, mo.rline_stall
+        Tt, Pt, N, mo.rline_design, *s, 0.0, 0.0, map_block(m), 0, mo.rline_stall, 0.0
     )
     taken, saved = design_ports(el, c, W, Pt, Pt_o, h(Tt, far), dh, Tt_o, far)
     if W_exit - taken < 0.5 * W:
@@ -634,7 +634,7 @@ def _turbine_design_el(el, c):
         c.set(el, k, v)
     c.set(el, "w_scale", W)
     _effects_design(el, c, Tt, Pt, eff)
-    _, Tt_o, Pt_o, dh, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0)
+    _, Tt_o, Pt_o, dh, *_ = turbine(Tt, Pt, far, N, pr, *s, 0.0, 0.0, map_block(m), 0, 0.0)
     frac = el.p["cooling_frac"] if "cooling" in c.arch.effects else 0.0
     c.set(el, "cool_frac", frac)
     W_o, far_o = W, far

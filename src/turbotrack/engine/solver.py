@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from . import layout as L
-from .cycle_ptr import call_evaluate
+from .cycle_ptr import call_evaluate, readonly
 
 STATUS_TEXT = (
     "converged",
@@ -35,6 +35,13 @@ STATUS_TEXT = (
 )
 
 _jit = numba.njit(cache=True)
+
+# No target residual (``target_slot``). An int64 scalar, not the literal -1: numba compiles a
+# function once per literal argument value (a literal -1 here and a run-time target slot
+# elsewhere were two compiled copies of the Newton and everything below it on a cold cache).
+NO_TARGET = np.int64(-1)
+JAC_BROYDEN = np.int64(1)  # jac_mode 1 (see the module docstring), as an int64 for the same reason
+KEEP_J = np.bool_(False)  # newton_iterate's fresh_start False, a run-time bool for the same reason
 
 
 @_jit
@@ -166,7 +173,9 @@ def _fd_params(
         v0 = x[k]
         d = 1e-6 * max(1.0, abs(v0 / pscale[j]))
         x[k] = v0 + d * pscale[j]
-        _residuals(z, x, free, xscale, res_slots, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, rt)
+        _residuals(
+            z, x, free, xscale, res_slots, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rt
+        )
         x[k] = v0
         for i in range(n):
             G[i, j] = (rt[i] - r[i]) / d
@@ -635,6 +644,12 @@ def newton(
 
     Returns (status, iterations, residual max-norm, residual evaluations).
     """
+    # the constants typed read-only, as the transient step's are (one compiled Newton for both)
+    free = readonly(free)
+    res_slots = readonly(res_slots)
+    prm = readonly(prm)
+    tab = readonly(tab)
+    mb = readonly(mb)
     n = free.size
     z = np.empty(n)
     zt = np.empty(n)
@@ -665,7 +680,7 @@ def newton(
         return 3, 0, norm, 1
     if norm < tol:
         return 0, 0, norm, 1
-    none = np.empty(0, dtype=np.int64)
+    none = readonly(np.empty(0, dtype=np.int64))
     st, it, norm, nev, _ = newton_iterate(
         z,
         r,
@@ -738,7 +753,7 @@ def newton_packed(
     prm = prm_view(mb)
     return newton(
         x,
-        free,
+        readonly(free),  # as the linearisation's (one compiled newton)
         xscale,
         xlo,
         xhi,

@@ -24,6 +24,7 @@ from .tstep_ptr import step
 from .layout import FC_BLEED, FC_OFFTAKE, N_FC
 
 _jit = numba.njit(cache=True)
+_inl = numba.njit(cache=True, inline="always")  # one-line views, inlined (not one copy per literal)
 
 __all__ = [
     "H_NACT",
@@ -158,12 +159,12 @@ def table_addresses(G) -> np.ndarray:
     return a
 
 
-@_jit
+@_inl
 def _i64(A, k, shape):
     return carray(address_as_pointer(A[2 * k]), shape, np.int64)
 
 
-@_jit
+@_inl
 def _f64(A, k, shape):
     return carray(address_as_pointer(A[2 * k]), shape, np.float64)
 

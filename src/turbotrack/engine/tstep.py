@@ -88,7 +88,16 @@ import math
 import numba
 import numpy as np
 
-from .solver import _lu_solve, _residuals, clipped_step, newton_iterate, prm_view
+from .solver import (
+    JAC_BROYDEN,
+    KEEP_J,
+    NO_TARGET,
+    _lu_solve,
+    _residuals,
+    clipped_step,
+    newton_iterate,
+    prm_view,
+)
 from .tstep_solve import (
     IX_ACTS,
     IX_FREE,
@@ -99,6 +108,8 @@ from .tstep_solve import (
     IX_SPEEDS,
     IX_TORQUE,
     MAX_STEP,
+    SOLVE_FINAL,
+    SOLVE_START,
     _ix,
     _solve,
     converged,
@@ -110,6 +121,14 @@ from .tstep_solve import (
 from . import layout as L
 
 _jit = numba.njit(cache=True)
+# tstep and _lintrap, thin wrappers with one caller each, are inlined into it (numba's
+# inline="always", at the IR): every separately compiled function is a library of its own, and
+# numba links, re-optimizes and generates the machine code of a callee's whole call tree again in
+# each caller's library, so each thin level above the solve paid the step's compile once more on
+# a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
+# inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
+# every level). Same arithmetic (no fast-math anywhere).
+_inl = numba.njit(cache=True, inline="always")
 
 STATUS_BAD_SPEED = 5
 RPM_PER_RAD_S = 30.0 / math.pi
@@ -481,7 +500,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, _ix(ix, IX_NONPRED), acts)
     if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
         v[16][3 * n + C_LIN] = 0.0
-        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 0)
+        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
         if st != 0:
             return st, its, nev
     for i in range(n):
@@ -567,7 +586,7 @@ def _lin_advance(v, prm, tab, mb, ix, h):
     for j in range(acts.size):
         x[acts[j]] = u[j]
     norm = _residuals(
-        z, x, free, xscale, _ix(ix, IX_RES), -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r
+        z, x, free, xscale, _ix(ix, IX_RES), NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, r
     )
     return 0, norm, pp
 
@@ -601,7 +620,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             x[free[i]] = zc[i] * xscale[i]
         flags[2] = 0.0
         v[16][3 * n + C_LIN] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 2)
+        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, its + it, nev + k
     ss = pp
     for i in range(n):
@@ -622,7 +641,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             xlo,
             xhi,
             _ix(ix, IX_RES),
-            -1,
+            NO_TARGET,
             0.0,
             1.0,
             fc,
@@ -635,8 +654,8 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             max(tol, loose),
             maxit,
             MAX_STEP,
-            1,
-            False,
+            JAC_BROYDEN,
+            KEEP_J,
             pslots,
             pscale,
             G,
@@ -712,12 +731,12 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
     for j in range(nsh):
         x[speeds[j]] = N[j]
     res = _ix(ix, IX_RES)
-    norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
+    norm = _residuals(z, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
     if not (norm < math.inf):
         for i in range(n):
             x[free[i]] = zt[i] * xscale[i]
         v[15][2] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 2)
+        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, it, k + 1
     if norm <= loose:
         return 0, 0, 1
@@ -736,7 +755,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         xlo,
         xhi,
         res,
-        -1,
+        NO_TARGET,
         0.0,
         1.0,
         fc,
@@ -749,8 +768,8 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         tol,
         maxit,
         MAX_STEP,
-        1,
-        False,
+        JAC_BROYDEN,
+        KEEP_J,
         _ix(ix, IX_PRED),
         pscale,
         G,
@@ -855,7 +874,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
         N[i] += 0.5 * (ha[i] + h * RPM_PER_RAD_S / prm[jslots[i]] * t) - dN[i]
 
 
-@_jit
+@_inl
 def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     """``substeps`` linearly implicit steps of h; a failed one is retried once from the step's
     start with a fresh solve and fresh matrices."""
@@ -898,7 +917,7 @@ def _restore(N, x, out, save, nsh, nx):
         out[i] = save[nsh + nx + i]
 
 
-@_jit
+@_inl
 def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     """Advance the engine held in ``fb`` by ``dt`` [s] in ``substeps`` steps of its method.
 

@@ -23,7 +23,7 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from .cycle_ptr import address_as_pointer, array_args, check_arrays
+from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 from .tstep import tstep
 
 
@@ -34,9 +34,9 @@ SIGNATURE = types.int64(P, N, P, N, P, N, P, N, F, N, F, N, P)
 @cfunc(SIGNATURE, cache=True)
 def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, maxit, pinfo):
     fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
-    mb = carray(address_as_pointer(pmb), (nmb,), np.float64)
-    tab = carray(address_as_pointer(ptab), (ntab,), np.int64)
-    ix = carray(address_as_pointer(pix), (nix,), np.int64)
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
     info = carray(address_as_pointer(pinfo), (2,), np.int64)
     st, it, nev = tstep(fb, mb, tab, ix, dt, substeps, tol, maxit)
     info[0] = it

@@ -17,7 +17,17 @@ import math
 
 import numba
 
-from .solver import _lu_solve, _residuals, clipped_step, newton_jacobians, newton_iterate
+import numpy as np
+
+from .solver import (
+    JAC_BROYDEN,
+    NO_TARGET,
+    _lu_solve,
+    _residuals,
+    clipped_step,
+    newton_iterate,
+    newton_jacobians,
+)
 
 _jit = numba.njit(cache=True)
 
@@ -25,7 +35,13 @@ MAX_STEP = 0.2  # Newton step limit (normalised units), as in dynamics.derivativ
 # ix: index lists, each preceded by its length: free (algebraic x slots), element residual slots,
 # predictor parameter x slots, non-predicted actuator x slots, actuator x slots, speed x slots,
 # torque out slots, inertia prm slots
-IX_FREE, IX_RES, IX_PRED, IX_NONPRED, IX_ACTS, IX_SPEEDS, IX_TORQUE, IX_INERTIA = range(8)
+# (int64 scalars, not int literals: numba compiles a function once per literal argument value)
+IX_FREE, IX_RES, IX_PRED, IX_NONPRED, IX_ACTS, IX_SPEEDS, IX_TORQUE, IX_INERTIA = (
+    np.int64(k) for k in range(8)
+)
+# the kinds of solve (their slots of corr): Heun's stages 0 and 1, the final solve at the new
+# speeds 2 (int64 scalars, as the IX_ ones: every caller passes an int64, one compiled _solve)
+SOLVE_START, SOLVE_FINAL = np.int64(0), np.int64(2)
 
 
 @_jit
@@ -218,7 +234,7 @@ def refresh(
         free,
         xscale,
         res,
-        -1,
+        NO_TARGET,
         0.0,
         1.0,
         fc,
@@ -303,14 +319,16 @@ def _first_evaluation(
     for j in range(acts.size):
         x[acts[j]] = u[j]
     nev = 1
-    norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
+    norm = _residuals(z, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
     if predicted and not (norm < math.inf):
         # the prediction left the physical range: start from the last solution instead
         predicted = False
         for i in range(n):
             z[i] = zc[i]
         nev += 1
-        norm = _residuals(z, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, r)
+        norm = _residuals(
+            z, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, r
+        )
     return predicted, norm, nev
 
 
@@ -428,7 +446,7 @@ def _solve(
         xlo,
         xhi,
         res,
-        -1,
+        NO_TARGET,
         0.0,
         1.0,
         fc,
@@ -441,7 +459,7 @@ def _solve(
         tol,
         maxit,
         MAX_STEP,
-        1,
+        JAC_BROYDEN,
         flags[0] == 0.0,
         pslots,
         pscale,

@@ -101,6 +101,9 @@ from .learned_kernel import correct as _learned_correct
 from ..sensors import SENSOR, lag_step
 
 _jit = numba.njit(cache=True)
+# int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
+# argument value (a literal 0 and a run-time index were two compiled copies)
+_0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
 
 # ------------------------------------------------------------------ matrix products
 
@@ -203,7 +206,7 @@ def _model_outputs(G, S, i, ym):
         xo = EI[i, ES_X]
         _gemv(_mat(EP, EI[i, EP_CBAR], m, na), ES[xo : xo + na], ym[:m])
         for r in range(m):
-            ym[r] = _sensed(G, S, i, ea, 0, r) * (1.0 + ym[r])
+            ym[r] = _sensed(G, S, i, ea, _0, r) * (1.0 + ym[r])
     else:
         half = 1 if kind == KIND_KTF else 0
         e = EI[i, EI_ENG_B] if kind == KIND_KTF else EI[i, EI_ENG_A]
@@ -383,7 +386,7 @@ def _arm(S, i, y, ym):
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     P, Z = EST_PARAMS, EST_SCALARS
     win = EP[sc + P.fault_window_s]
-    _learn(S, i, y, ym, ARM_LEARN_FRAC * win, False)
+    _learn(S, i, y, ym, ARM_LEARN_FRAC * win, _NO)
     lim = EP[sc + P.fault_sigma] * EP[sc + P.fault_limit]
     m = EI[i, EI_M]
     inside = True
@@ -463,7 +466,7 @@ def screen(S, i, y, ym, EVENTS, NEV):
             if d > _bare(S, i, r) and d <= _fast(S, i, r):
                 ES[held + r] = 1.0
                 ES[ss + Z.any_held] = 1.0
-    _learn(S, i, y, ym, 10.0 * EP[sc + P.fault_window_s], True)
+    _learn(S, i, y, ym, 10.0 * EP[sc + P.fault_window_s], _YES)
     if ES[ss + Z.any_failed] == 0.0 and _usual(S, i, y, ym, m):
         if ES[ss + Z.any_over] != 0.0:  # the usual sample: no count
             ES[over : over + m] = 0.0
@@ -571,13 +574,13 @@ def _update_ktf(G, S, i, y, u, FCT, row, info):
     ss, xo, inn, tun, scr = EI[i, ES_SCAL], EI[i, ES_X], EI[i, ES_INN], EI[i, ES_TUN], EI[i, ES_SCR]
     rr, tt, g1, g2, anyf = _scratch(S, i)
     ea = EI[i, EI_ENG_A]
-    st = _advance_model(G, S, i, ea, 0, 0, u, FCT, row, info)
+    st = _advance_model(G, S, i, ea, _0, _0, u, FCT, row, info)
     if st != OK:
         return st
-    _sense(G, S, i, ea, 0)
+    _sense(G, S, i, ea, _0)
     out = _out(FB, ENT, ea)
     for r in range(m):
-        yn = _sensed(G, S, i, ea, 0, r)
+        yn = _sensed(G, S, i, ea, _0, r)
         ES[rr + r] = (y[r] - yn) / yn
     xhat = ES[xo : xo + na]
     _gemv(_mat(EP, EI[i, EP_CBAR], m, na), xhat, ES[g1 : g1 + m])  # Cbar xhat
@@ -606,10 +609,10 @@ def _update_ktf(G, S, i, y, u, FCT, row, info):
         st = _advance_model(G, S, i, eb, tun, p, u, FCT, row, info)
         if st != OK:
             return st
-        _sense(G, S, i, eb, 1)
+        _sense(G, S, i, eb, _1)
         ES[ss + EST_SCALARS.thrust] = _out(FB, ENT, eb)[ENT[eb, EN.fn]]
     else:
-        _gemv(_mat(EP, EI[i, EP_CZ], 1, na), xhat, ES[g1 : g1 + 1])
+        _gemv(_mat(EP, EI[i, EP_CZ], _1, na), xhat, ES[g1 : g1 + 1])
         ES[ss + EST_SCALARS.thrust] = out[ENT[ea, EN.fn]] * (1.0 + ES[g1])
     return OK
 
@@ -628,10 +631,10 @@ def _track(G, S, i, vo, y, u, FCT, row, info):
     st = _advance_model(G, S, i, ea, vo, p, u, FCT, row, info)
     if st != OK:
         return st
-    _sense(G, S, i, ea, 0)
+    _sense(G, S, i, ea, _0)
     out = _out(FB, ENT, ea)
     for r in range(m):
-        ymr = _sensed(G, S, i, ea, 0, r)
+        ymr = _sensed(G, S, i, ea, _0, r)
         v = (y[r] - ymr) / ymr
         if ES[scr + r] != 0.0:
             v = 0.0  # a failed sensor no longer drives the tuners

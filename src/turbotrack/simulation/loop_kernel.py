@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from ..layouts import declare
 
@@ -83,10 +84,17 @@ from .loop_layout import (
 from .row import EST_ROW, ROW, ROW_CTL, ROW_HEAD, ROW_SOLVER
 
 _jit = numba.njit(cache=True)
+# _estimate, a thin loop with one caller, is inlined into run_block: a separately compiled function
+# is a library of its own, and numba re-optimizes and generates the machine code of a callee's
+# whole call tree (here every estimator's step) again in each caller's library
+_inl = numba.njit(cache=True, inline="always")
 #: the commands of a sample (the control's or the open loop's)
 CMD = declare("CMD", "wf a8 wfab")
 MODE_THRUST = 2  # CONTROL.mode of the thrust loop (1 speed, 0 the open loop)
-REAL = 0  # the real engine's row in the engine table (the estimators' models follow)
+# the real engine's row in the engine table (the estimators' models follow); an int64 scalar, not
+# the literal 0, so stepping's functions compile once for it and the estimators' rows (numba
+# compiles a function once per literal argument value)
+REAL = np.int64(0)
 
 
 @_jit
@@ -224,7 +232,7 @@ def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
     return OK
 
 
-@_jit
+@_inl
 def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
     """Every estimator's step with the real engine's inputs of the last step."""
     EI, _, _, _ = S
