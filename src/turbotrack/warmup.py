@@ -27,6 +27,8 @@ class Part:
     name: str
     what: str
     about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
+    # (release 0.3, `turbotrack paper` from an empty cache on 2 shared cores, load about 3:
+    # import 29 s, engine 3 s, loop 40 s wall)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
 
 
@@ -34,13 +36,13 @@ PARTS = (
     Part(
         "engine",
         "the engine model (gas properties, component maps, matching solver)",
-        30,
+        5,
         (("turbotrack.engine.solver", "newton_packed"),),
     ),
     Part(
         "loop",
         "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
-        60,
+        45,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
@@ -63,7 +65,7 @@ NEEDS = {
 }
 
 
-IMPORT_ABOUT_S = 45  # the cycle interpreter, compiled when the package is imported
+IMPORT_ABOUT_S = 30  # the cycle interpreter, compiled when the package is imported
 
 
 def cycle_cached() -> bool:
