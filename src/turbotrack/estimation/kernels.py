@@ -312,6 +312,57 @@ def _measured_lag(S, i, y):
         ES[sig + 5 * m + r] = tau * abs(y[r] - lp) / (GUARD_RATE_S * abs(lp)) if lp != 0.0 else 0.0
 
 
+#: an engine move: a sample in which the readings of at least two sensors jumped against a
+#: steady model (each by more than JUMP_SIGMA stds of its own sample-to-sample change plus
+#: JUMP_FLOOR, the model's output moving by less than half of that). A sensor fault moves one
+#: reading; an abrupt change of the engine (a health step) moves several at once, the fast
+#: pressures first, and the filter takes seconds to follow it. For SHARE_S after an engine
+#: move a sensor alone beyond its threshold is the filter catching up with the engine, not a
+#: fault: it is not counted towards a declaration and stays in the update (a gross deviation,
+#: beyond the divergence limit, is still declared at once), and the variances learn from every
+#: reading, as before arming (the filter's misfit after the move is a new one: a four-tuner
+#: CTF's on a health change it cannot represent stays beyond the old threshold; gated, the CTF
+#: declared it when the window ended on 4 of 100 dev engines in the descent). Measured on 100 dev engines
+#: (fleet holds, production sensors, KTF / CTF / EKF): every false alarm in the steady holds
+#: came after the 3 s health step, the excursions starting 0.06-1.8 s after it (the CTF's
+#: latest), the step's first sample moving P3 by 0.3-0.4 % and T3 / T25 / P13 by 0.05-0.2 %
+#: on the noise-free engines (their thresholds at the 0.5 % floor)
+SHARE_S = 2.0
+#: an engine move's jump, in stds of a sensor's sample-to-sample change of its deviation d
+JUMP_SIGMA = 4.0
+#: an engine move's jump [-]: at least this change of d in one sample (a noise-free engine's
+#: own d moves 0.01-0.02 % a sample at steady conditions, after the step too)
+JUMP_FLOOR = 0.0005
+
+
+@_jit
+def _moves(S, i, y, ym):
+    """Whether the engine moved this sample (:data:`SHARE_S`): the readings of at least two
+    sensors (not failed) jumped against a steady model. Keeps each sensor's reading and model
+    output (ES_SIG[7m:8m], [8m:9m]) for the next sample and the variance of its
+    sample-to-sample change of d (at [9m:10m]; an exponential average, time constant
+    fault_window_s, of that change squared, clipped at JUMP_SIGMA stds or JUMP_FLOOR: a jump
+    does not widen it); the end of the window after the last move at [10m]."""
+    EI, _, EP, ES = S
+    m = EI[i, EI_M]
+    sc, sig, fail = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, ES_FAIL]
+    yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
+    a = min(1.0, EP[sc + EST_PARAMS.dt] / EP[sc + EST_PARAMS.fault_window_s])
+    jumps = 0
+    for r in range(m):
+        if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
+            dd = y[r] / ym[r] - ES[yp + r] / ES[mp + r]
+            dm = abs(ym[r] / ES[mp + r] - 1.0)
+            lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + JUMP_FLOOR
+            if abs(dd) > lim and dm <= 0.5 * abs(dd):
+                jumps += 1
+            q = min(dd * dd, max(JUMP_SIGMA * JUMP_SIGMA * ES[vn + r], JUMP_FLOOR * JUMP_FLOOR))
+            ES[vn + r] += a * (q - ES[vn + r])
+        ES[yp + r] = y[r]
+        ES[mp + r] = ym[r]
+    return jumps >= 2
+
+
 @_jit
 def _event(S, i, k, dev, kind, EVENTS, NEV):
     """A screening event (layout FAULT_EVENT) into EVENTS[NEV] (counted beyond its rows),
@@ -449,6 +500,10 @@ def screen(S, i, y, ym, EVENTS, NEV):
     sc, ss = EI[i, EP_SCAL], EI[i, ES_SCAL]
     P, Z = EST_PARAMS, EST_SCALARS
     fail, held, over = EI[i, ES_FAIL], EI[i, ES_HELD], EI[i, ES_OVER]
+    t_read = ES[ss + Z.t] + EP[sc + P.dt]  # the reading's time (as the events')
+    share = EI[i, ES_SIG] + 10 * m  # the end of the window after the last engine move
+    if _moves(S, i, y, ym):
+        ES[share] = t_read + SHARE_S
     if ES[ss + Z.armed] == 0.0 and not _arm(S, i, y, ym):
         return
     if ES[ss + Z.any_failed] != 0.0:
@@ -463,7 +518,8 @@ def screen(S, i, y, ym, EVENTS, NEV):
             if d > _bare(S, i, r) and d <= _fast(S, i, r):
                 ES[held + r] = 1.0
                 ES[ss + Z.any_held] = 1.0
-    _learn(S, i, y, ym, 10.0 * EP[sc + P.fault_window_s], True)
+    moved = t_read < ES[share]  # within SHARE_S of an engine move: every reading teaches
+    _learn(S, i, y, ym, 10.0 * EP[sc + P.fault_window_s], not moved)
     if ES[ss + Z.any_failed] == 0.0 and _usual(S, i, y, ym, m):
         if ES[ss + Z.any_over] != 0.0:  # the usual sample: no count
             ES[over : over + m] = 0.0
@@ -473,13 +529,17 @@ def screen(S, i, y, ym, EVENTS, NEV):
     if k < 0:
         ES[over : over + m] = 0.0
         return
+    div = EP[sc + P.diverge_limit] + _threshold(S, i, k) - _bare(S, i, k)  # + the allowances
+    dk = abs(y[k] / ym[k] - 1.0)
+    if dk <= div and moved:  # the filter following an engine move: no count
+        ES[over : over + m] = 0.0
+        ES[ss + Z.any_over] = 0.0
+        return
     for r in range(m):
         if r != k:
             ES[over + r] = 0.0
     ES[over + k] += EP[sc + P.dt]
     ES[ss + Z.any_over] = 1.0
-    div = EP[sc + P.diverge_limit] + _threshold(S, i, k) - _bare(S, i, k)  # + the allowances
-    dk = abs(y[k] / ym[k] - 1.0)
     if dk > div or ES[over + k] >= EP[sc + P.fault_persist_s] - 1e-12:
         ES[fail + k] = 1.0
         ES[EI[i, ES_AGR] + k] = 0.0

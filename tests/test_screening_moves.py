@@ -1,0 +1,94 @@
+"""Issue 21 item 4: the screening tells an engine move (several readings jump in one sample, as
+after a health step) from a sensor fault (one reading) and counts no fault while the filter
+follows the engine (kernels.SHARE_S)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from turbotrack import load_engine
+from turbotrack.engine.model import EngineModel
+from turbotrack.estimation import kernels as K
+from turbotrack.estimation import layout as L
+from turbotrack.estimation import make_estimator
+
+
+def _armed_ctf():
+    """A CTF on the paper's sensors (N1, N2, P3, T5), armed, its innovation variances tiny
+    (a noise-free engine: every threshold at the 0.5 % floor)."""
+    est = make_estimator("CTF", EngineModel())
+    est.t = 3.0
+    est._set_scalar("armed", 1.0)
+    S = (est.table, est.sensor_table, est.params, est.state)
+    m = len(est.sensor_names)
+    sig = int(est.table[0, L.ES_SIG])
+    est.state[sig : sig + m] = 1e-10
+    dt = float(est.params[int(est.table[0, L.EP_SCAL]) + L.EST_PARAMS.dt])
+    events = (np.zeros((16, L.FAULT_EVENT.width)), np.zeros(1))
+    return est, S, m, dt, events
+
+
+def _feed(est, S, dt, events, ys, ym):
+    """Screen the readings ys (one row a sample) against the steady model outputs ym; returns
+    the declared (time, sensor index) pairs."""
+    for y in ys:
+        K.screen(S, 0, np.asarray(y, float), ym, *events)
+        est.t = est.t + dt
+    ev, n = events
+    return [
+        (round(float(ev[k, L.FAULT_EVENT.time]), 2), int(ev[k, L.FAULT_EVENT.sensor]))
+        for k in range(int(n[0]))
+    ]
+
+
+@pytest.mark.parametrize("together", [False, True])
+def test_a_jump_of_several_readings_is_the_engine_not_a_sensor(together):
+    """P3 jumps 0.8 % (beyond its 0.5 % floor) at 3.22 s and stays there. Alone: declared
+    after the persistence (3 samples, 0.04 s). With T5 and N2 jumping 0.2 % in the same sample
+    (what the benchmark's health step does on a noise-free engine with the production sensors,
+    P3 moving first and most): the engine moved; for SHARE_S P3 is not counted and every
+    reading teaches the variances, so the new misfit is inside P3's threshold when the window
+    ends (a fault that begins with an engine move is taken for the filter's misfit)."""
+    est, S, m, dt, events = _armed_ctf()
+    names = list(est.sensor_names)
+    p3, t5, n2 = names.index("P3"), names.index("T5"), names.index("N2")
+    ym = np.array([1000.0 + 100 * r for r in range(m)])
+    steady = [ym.copy() for _ in range(10)]
+    jump = ym.copy()
+    jump[p3] *= 1.008
+    if together:
+        jump[t5] *= 1.002
+        jump[n2] *= 1.002
+    after = [jump.copy() for _ in range(int(round((K.SHARE_S + 0.5) / dt)))]
+    got = _feed(est, S, dt, events, steady + after, ym)
+    t_jump = 3.0 + 10 * dt + dt  # the reading's time of the first jumped sample
+    if together:
+        assert got == []
+        sig = int(est.table[0, L.ES_SIG])
+        assert est.state[sig + 10 * m] == pytest.approx(t_jump + K.SHARE_S)  # the window
+    else:
+        assert len(got) == 1 and got[0][1] == p3, got
+        assert got[0][0] == pytest.approx(t_jump + 2 * dt, abs=1e-9), got
+
+
+def test_no_false_alarm_after_the_health_step_of_a_noise_free_fleet_engine():
+    """Dev engine 9 (noise-free), 11 km hold, production sensors: the health step at 3 s moves
+    P3 by 0.4 % in its first sample (T3, T25 by 0.14-0.19 %) while the filters take seconds to
+    follow; the KTF and the EKF declared P3 failed at 3.08-3.10 s before SHARE_S."""
+    from turbotrack.benchmark import evaluate as E
+    from turbotrack.benchmark.draw import draw_engine
+    from turbotrack.benchmark.prior import load_prior
+    from turbotrack.benchmark.runs import run_benchmark_case
+    from turbotrack.benchmark.suites import suite_cases
+
+    pri = load_prior(None)
+    case = next(c for c in suite_cases("fleet") if c.id == "cruise_11km")
+    names = load_engine("reference-real").arch.health_names
+    draw = draw_engine(pri, "dev", E.DEFAULT_SEED, 9, names)
+    assert draw["noise_amplitude"] == 0.0
+    sensors = E.sensor_names("production")
+    tables = tuple(dict(t, sensors="production") for t in E.estimator_tables(("KTF", "EKF")))
+    row = run_benchmark_case(case, draw, {}, sensors, tables, prior=pri)
+    assert row["status"] == "ok", row["error"]
+    assert row["KTF_false_alarms"] == 0.0 and row["EKF_false_alarms"] == 0.0
