@@ -66,7 +66,8 @@ def test_a_jump_of_several_readings_is_the_engine_not_a_sensor(together):
     if together:
         assert got == []
         sig = int(est.table[0, L.ES_SIG])
-        assert est.state[sig + 10 * m] == pytest.approx(t_jump + K.SHARE_S)  # the window
+        # the window, from the next sample (the model stayed steady: not a throttle step)
+        assert est.state[sig + 10 * m] == pytest.approx(t_jump + dt + K.SHARE_S)
     else:
         assert len(got) == 1 and got[0][1] == p3, got
         assert got[0][0] == pytest.approx(t_jump + 2 * dt, abs=1e-9), got
@@ -92,3 +93,23 @@ def test_no_false_alarm_after_the_health_step_of_a_noise_free_fleet_engine():
     row = run_benchmark_case(case, draw, {}, sensors, tables, prior=pri)
     assert row["status"] == "ok", row["error"]
     assert row["KTF_false_alarms"] == 0.0 and row["EKF_false_alarms"] == 0.0
+
+
+def test_a_throttle_step_is_no_engine_move():
+    """In a throttle step's first sample the readings move before the model (P3, T5, N2 jump
+    together, the model unmoved); in the next the model follows them: no engine move, no
+    window (a move must find the model steady in the sample after the jump too)."""
+    est, S, m, dt, events = _armed_ctf()
+    names = list(est.sensor_names)
+    ym = np.array([1000.0 + 100 * r for r in range(m)])
+    y = ym.copy()
+    for n, f in (("P3", 1.008), ("T5", 1.002), ("N2", 1.002)):
+        y[names.index(n)] *= f
+    for _ in range(10):
+        K.screen(S, 0, ym.copy(), ym, *events)
+        est.t = est.t + dt
+    K.screen(S, 0, y, ym, *events)  # the readings first
+    est.t = est.t + dt
+    K.screen(S, 0, y, y.copy(), *events)  # the model follows
+    sig = int(est.table[0, L.ES_SIG])
+    assert est.state[sig + 10 * m] == 0.0 and events[1][0] == 0.0

@@ -331,36 +331,59 @@ SHARE_S = 2.0
 #: an engine move's jump, in stds of a sensor's sample-to-sample change of its deviation d
 JUMP_SIGMA = 4.0
 #: an engine move's jump [-]: at least this change of d in one sample (a noise-free engine's
-#: own d moves 0.01-0.02 % a sample at steady conditions, after the step too)
+#: own d moves 0.01-0.02 % a sample at steady conditions, after the step too); no model output
+#: may move by more than this in that sample either (in a throttle ramp the model moves every
+#: sample)
 JUMP_FLOOR = 0.0005
+#: an engine move is looked for at steady conditions only: every sensor's sensor-lag allowance
+#: (:func:`_rates`, the model output's change against its lag of fault_lag_s) below this [-]
+#: (measured at the fleet holds' health step: 0.03-0.84 %, the CTF still converging in the
+#: descent; in the paper's P5 PLA ramps 1-19 %, where a move was found without this guard and
+#: the filters' results moved; after the faults suite's stuck-sensor pull-back, too)
+MOVE_STEADY = 0.02
 
 
 @_jit
 def _moves(S, i, y, ym):
-    """Whether the engine moved this sample (:data:`SHARE_S`): the readings of at least two
-    sensors (not failed) jumped against a steady model. Keeps each sensor's reading and model
+    """Whether the engine moved this sample (:data:`SHARE_S`): at steady conditions
+    (:data:`MOVE_STEADY`, no model output moving by JUMP_FLOOR, in this sample and the next),
+    the readings of at least two sensors (not failed) jumped against the model. Keeps each sensor's reading and model
     output (ES_SIG[7m:8m], [8m:9m]) for the next sample and the variance of its
     sample-to-sample change of d (at [9m:10m]; an exponential average, time constant
     fault_window_s, of that change squared, clipped at JUMP_SIGMA stds or JUMP_FLOOR: a jump
-    does not widen it); the end of the window after the last move at [10m]."""
+    does not widen it); the end of the window after the last move at [10m], a jump awaiting
+    the next sample's steady model at [10m + 1]."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
     sc, sig, fail = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, ES_FAIL]
     yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
     a = min(1.0, EP[sc + EST_PARAMS.dt] / EP[sc + EST_PARAMS.fault_window_s])
+    steady = True
+    for r in range(m):
+        if ES[sig + m + r] > MOVE_STEADY:
+            steady = False
+        if ES[mp + r] != 0.0 and abs(ym[r] / ES[mp + r] - 1.0) > JUMP_FLOOR:
+            steady = False
+    # a jump seen last sample is a move if the model stays steady this one too (in a throttle
+    # step's first sample the readings move before the model, which catches up in the next)
+    cand = sig + 10 * m + 1
+    moved = ES[cand] != 0.0 and steady
+    ES[cand] = 0.0
     jumps = 0
     for r in range(m):
         if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
             dd = y[r] / ym[r] - ES[yp + r] / ES[mp + r]
             dm = abs(ym[r] / ES[mp + r] - 1.0)
             lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + JUMP_FLOOR
-            if abs(dd) > lim and dm <= 0.5 * abs(dd):
+            if steady and abs(dd) > lim and dm <= 0.5 * abs(dd):
                 jumps += 1
             q = min(dd * dd, max(JUMP_SIGMA * JUMP_SIGMA * ES[vn + r], JUMP_FLOOR * JUMP_FLOOR))
             ES[vn + r] += a * (q - ES[vn + r])
         ES[yp + r] = y[r]
         ES[mp + r] = ym[r]
-    return jumps >= 2
+    if steady and jumps >= 2:
+        ES[cand] = 1.0
+    return moved
 
 
 @_jit

@@ -19,9 +19,9 @@ without it is then held at its value (fewer tuners: ``TrackingFilter.degrade_tab
 filter holds none, its prior carries the estimate on the other sensors). A failed sensor within
 its threshold for ``fault_readmit_s`` is re-admitted (0: never). For
 :data:`~turbotrack.estimation.kernels.SHARE_S` after an engine move (the readings of two sensors
-or more jumping in one sample against a steady model, as after a health step) a sensor alone
-beyond its threshold is not counted (the filter following the engine) and every reading teaches
-the variances (the filter's misfit after the move is a new one).
+or more jumping in one sample against a model that stays steady, as after a health step) a
+sensor alone beyond its threshold is not counted (the filter following the engine) and every
+reading teaches the variances (the filter's misfit after the move is a new one).
 
 Two allowances: ``fault_lag_s`` (default 2 s: a thermocouple's lag, 0.5 s at design on
 ``reference-real`` and slower at low flow, with the actuator lags and the fast part of the soak
