@@ -134,6 +134,12 @@ ACCEPT_1 = 3e-6
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
 JUMP = 5e-3
+# a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
+# at the current speeds: the residual and torques are evaluated there at the new health (one
+# evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
+# correction; only a residual there above this is solved first (a health step of the real engine).
+# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without
+HEALTH_SOFT = 1e-4
 # the kept matrices are recomputed when the speeds moved by more than this (normalised by the
 # design speeds) since they were: they give the manifold's slope W and the predictor's A (the
 # trapezoidal corrector makes the step second order whatever A's error, so they need only be good
@@ -464,7 +470,8 @@ def _lin_views(lin, scr, n, nsh, np_):
 @_jit
 def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
-    of context or a large input change; its point, residual and torques kept (zc, rc, tc); the
+    of context or a large input change (a change of health alone: evaluated at the new health,
+    solved only above HEALTH_SOFT); its point, residual and torques kept (zc, rc, tc); the
     matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
     Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
@@ -478,10 +485,26 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     zc, rc, dp, _, _, zt, _, rt, _, _ = _lin_views(lin, scr, n, nsh, pslots.size)
     its = 0
     nev = 0
-    same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, _ix(ix, IX_NONPRED), acts)
+    nonpred = _ix(ix, IX_NONPRED)
+    same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
+    if (
+        not same
+        and flags[2] != 0.0
+        and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)  # the health alone changed
+        and not _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    ):
+        v[16][3 * n + C_LIN] = 0.0
+        for i in range(n):
+            zc[i] = x[free[i]] / xscale[i]
+        norm = _residuals(zc, x, free, xscale, res, -1, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc)
+        nev += 1
+        same = norm <= HEALTH_SOFT
+        if not same:
+            flags[2] = 0.0  # solved below from this evaluation's point
     if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
         v[16][3 * n + C_LIN] = 0.0
-        st, its, nev = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 0)
+        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, 0)
+        nev += k
         if st != 0:
             return st, its, nev
     for i in range(n):
