@@ -9,7 +9,7 @@ The engines are :mod:`turbotrack.engine.stepping`'s table ``G``. An estimator's 
 state and scratch are slices of ``EP`` and ``ES`` at the offsets of its row in ``EI``;
 ``S = (EI, ESN, EP, ES)`` (:mod:`turbotrack.estimation.layout`; ESN: the m indices of its
 sensors in the measurement vector, then the m output slots of its model). Nothing here
-allocates: matrix products write into the scratch, through BLAS as numpy's (:func:`_gemv`).
+allocates: the small matrix products write into the scratch (:func:`_gemv`, no BLAS call).
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from ..engine.stepping import (
     EN,
@@ -113,13 +112,15 @@ def _mat(EP, off, r, c):
 
 @_jit
 def _gemv(A, x, out):
-    """out = A @ x as numpy computes it (BLAS gemv; a one-row matrix as a dot product), so that
-    the compiled loop rounds as the Python loop does: a closed loop through the Newton solves
-    amplifies a difference in the last bit to 1e-8 or more within seconds."""
-    if A.shape[0] == 1:
-        out[0] = np.dot(A[0], x)
-    else:
-        np.dot(A, x, out)
+    """out = A @ x for the filters' small fixed matrices (A [r, c], out not x): a plain loop
+    (measured: numba's BLAS gemv call 200 ns with the view, the loop 6-25 ns; a filter step
+    makes 4-5 of them). Both loops call this one step, so they round alike."""
+    r, c = A.shape
+    for a in range(r):
+        acc = 0.0
+        for k in range(c):
+            acc += A[a, k] * x[k]
+        out[a] = acc
 
 
 # ------------------------------------------------------------------ onboard models
