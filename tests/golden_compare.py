@@ -70,7 +70,10 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
-GOLDEN_03_COMMIT = "878c87849b3743e944387cf44d0d4a39d280c629"
+# rewritten at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
+# filters' products without BLAS): against the data of 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7,
+# estimated thrust 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
+GOLDEN_03_COMMIT = "602c22649a586cf9aec88edd33eb3b47b0ebfe37"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5
