@@ -9,7 +9,6 @@ import pytest
 
 from turbotrack import EngineModel
 from turbotrack.engine import step_accuracy as A
-from turbotrack.engine import tstep
 from turbotrack.engine.transient import TransientEngine
 
 DT = 0.02
@@ -62,14 +61,18 @@ def test_moving_health_within_budget_and_cheaper(engine):
 
 def test_a_health_step_is_still_solved(engine):
     """A health step whose residual is above HEALTH_SOFT (the real engine's degradation events)
-    is solved at the current speeds first: the step after it takes more than two evaluations."""
+    is solved at the current speeds first (more than two evaluations); a small one (a tracker's
+    sample) is not (two: the evaluation at the new health and the step's)."""
     p = engine.trim(0.0, 0.0, n1=0.95)
-    sim = TransientEngine(engine, p, dt=DT)
-    for _ in range(20):
+    counts = {}
+    for dh in (1e-6, 1e-2):
+        sim = TransientEngine(engine, p, dt=DT)
+        for _ in range(20):
+            sim.advance()
+        hp = sim.hp.copy()
+        hp[:] -= dh
+        sim.set_health(hp)
         sim.advance()
-    hp = sim.hp.copy()
-    hp[:] -= 0.01
-    sim.set_health(hp)
-    sim.advance()
-    assert sim.last_evaluations > 2
-    assert tstep.HEALTH_SOFT < 1e-3
+        counts[dh] = sim.last_evaluations
+    assert counts[1e-6] == 2, counts
+    assert counts[1e-2] > 2, counts
