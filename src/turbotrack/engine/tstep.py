@@ -37,7 +37,8 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds (an input jump alone only to ``JUMP_TOL``, its
+``JUMP``, is first solved at the current speeds (an input jump with the flight condition
+unchanged only to ``JUMP_TOL``, its
 residual carried by the prediction: a speed loop fed by noisy sensors moves the fuel by 1-3 % a
 step, 4.5 evaluations a step with the jump solved to tol, 2.9 so).
 
@@ -136,7 +137,8 @@ ACCEPT_1 = 3e-6
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
 JUMP = 5e-3
-# an input jump alone (flight condition, health and non-predicted actuators unchanged) is solved
+# an input jump with the flight condition and non-predicted actuators unchanged (the health may
+# have moved too: an onboard model at its filter's tuners, whose fuel follows the engine's) is solved
 # at the current speeds only until its residual is below this (max-norm, normalised), not to the
 # Newton tolerance: its point, residual and torques start the step, whose prediction
 # z = z_c - J^-1 (r_c + G dp) carries the Newton correction of the residual left (as for a health
@@ -495,12 +497,10 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     nev = 0
     nonpred = _ix(ix, IX_NONPRED)
     same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
-    if (
-        not same
-        and flags[2] != 0.0
-        and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)  # the health alone changed
-        and not _jump(N, x, u, pslots, acts, pscale, nsh, dp)
-    ):
+    # all but the health unchanged (flight condition, non-predicted actuators)
+    ctx = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)
+    jump = _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    if not same and ctx and not jump:  # the health alone changed
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
@@ -509,10 +509,11 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
         same = norm <= HEALTH_SOFT
         if not same:
             flags[2] = 0.0  # solved below from this evaluation's point
-    if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
+    if not same or jump:
         v[16][3 * n + C_LIN] = 0.0
-        # an input jump alone (the context unchanged) is solved to JUMP_TOL only (lintrap)
-        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol if not same else jtol, maxit, 0)
+        # an input jump with the flight condition unchanged (the health may have moved: an
+        # onboard model at its filter's tuners) is solved to jtol (JUMP_TOL: lintrap) only
+        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if ctx and jump else tol, maxit, 0)
         nev += k
         if st != 0:
             return st, its, nev
