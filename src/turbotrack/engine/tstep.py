@@ -47,7 +47,7 @@ residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton 
 residual is not lost: the next step starts its prediction from that evaluation, so the kept
 Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
 only the reported outputs keep the off-manifold error. 1.28 evaluations a step in the fuel
-staircase (lintrap 1.57); the Newton is left to the solves after large input changes (``JUMP``)
+staircase (lintrap 1.45); the Newton is left to the solves after large input changes (``JUMP``)
 and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
 predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
 1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
