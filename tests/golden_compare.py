@@ -73,10 +73,7 @@ GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
 # rewritten at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
 # filters' products without BLAS): against the data of 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7,
 # estimated thrust 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
-# rewritten at ef1afff (an input jump, the flight condition unchanged, solved to tstep.JUMP_TOL):
-# against the data of 602c226 P1 / P2 equal, P5 thrust 3.6e-6, N1 1.5e-6, estimated thrust 3.7e-6
-# (KTF) / 4.5e-6 (CTF)
-GOLDEN_03_COMMIT = "ef1afff9754c8f29a60269e053c0f10b1131cbca"
+GOLDEN_03_COMMIT = "602c22649a586cf9aec88edd33eb3b47b0ebfe37"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5

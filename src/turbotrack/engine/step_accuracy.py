@@ -13,10 +13,8 @@ and compared at the step instants. The budget (:data:`BUDGET`):
 
 The transients (:func:`cases`): a fuel staircase on each packaged engine (reference,
 reference-real, turbojet, hbtf, pycycle-hbtf), an open-loop throttle chop (fuel cut to 60 % in 0.2 s), Mach and
-altitude sweeps at fixed fuel flow, a fuel step on reference-real with heat soak (its metal
-temperatures are states), and a noisy fuel flow (:data:`NOISY_FUEL`, a new value every step: the
-small alternating input moves of a control fed by noisy sensors) on reference and
-reference-real. ``short`` cases (the test's) last 2 s, the full ones (the benchmark's) 6 s.
+altitude sweeps at fixed fuel flow, and a fuel step on reference-real with heat soak (its metal
+temperatures are states). ``short`` cases (the test's) last 2 s, the full ones (the benchmark's) 6 s.
 
 Closed loop (:func:`closed_loop_error`): a scenario run by the runner (its control on the real
 engine, no estimators) with the step under test against the same run at dt / 16 (the control
@@ -64,18 +62,8 @@ def cases(short: bool = True) -> list:
         Case("mach_sweep", "reference", (3000.0, 0.3, 0.95), d, "mach"),
         Case("alt_sweep", "reference", (0.0, 0.5, 0.95), d, "alt"),
         Case("heat_soak", "reference-real", (0.0, 0.0, 0.9), d, "soak"),
-        Case("noisy_fuel", "reference", (0.0, 0.0, 0.9), d, "noisy"),
-        Case("noisy_fuel_real", "reference-real", (0.0, 0.0, 0.9), d, "noisy"),
     ]
     return out
-
-
-# the noisy-fuel transients' fuel flow: the trim's times 1 + NOISY_FUEL z_k, z_k standard normal
-# (seeded, drawn anew every 0.02 s step): a speed loop reacting to noisy sensors (B7's runs with
-# sensor noise 0.005 move the fuel command by 1.5 % a step at the median, 9 % at the 99th
-# percentile; here 1.9 % and about 7 %)
-NOISY_FUEL = 0.02
-_NOISE = np.random.default_rng(22).standard_normal(4096)
 
 
 def _inputs(case, p, t):
@@ -90,8 +78,6 @@ def _inputs(case, p, t):
         wf = wf0 * (1.0 - 0.4 * min(max((t - 0.1) / 0.2, 0.0), 1.0))
     elif case.kind == "soak":
         wf = wf0 * (1.08 if t >= 0.1 else 1.0)
-    elif case.kind == "noisy":
-        wf = wf0 * (1.0 + NOISY_FUEL * _NOISE[int(round(t / case.dt)) % _NOISE.size])
     else:
         wf = wf0
         if case.kind == "mach":

@@ -37,17 +37,14 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds (an input jump with the flight condition
-unchanged only to ``JUMP_TOL``, its
-residual carried by the prediction: a speed loop fed by noisy sensors moves the fuel by 1-3 % a
-step, 4.5 evaluations a step with the jump solved to tol, 2.9 so).
+``JUMP``, is first solved at the current speeds.
 
 ``"lin1"`` (the one-evaluation step, chosen by name): the same step, but an evaluation whose
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
 residual is not lost: the next step starts its prediction from that evaluation, so the kept
 Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
 only the reported outputs keep the off-manifold error. 1.28 evaluations a step in the fuel
-staircase (lintrap 1.45); the Newton is left to the solves after large input changes (``JUMP``)
+staircase (lintrap 1.57); the Newton is left to the solves after large input changes (``JUMP``)
 and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
 predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
 1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
@@ -156,13 +153,6 @@ ACCEPT_1 = 3e-6
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
 JUMP = 5e-3
-# an input jump with the flight condition and non-predicted actuators unchanged (the health may
-# have moved too: an onboard model at its filter's tuners, whose fuel follows the engine's) is solved
-# at the current speeds only until its residual is below this (max-norm, normalised), not to the
-# Newton tolerance: its point, residual and torques start the step, whose prediction
-# z = z_c - J^-1 (r_c + G dp) carries the Newton correction of the residual left (as for a health
-# change, HEALTH_SOFT); the step's own evaluation is iterated to LOOSE as always
-JUMP_TOL = 1e-4
 # a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
@@ -497,12 +487,12 @@ def _lin_views(lin, scr, n, nsh, np_):
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
+def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: evaluated at the new health,
     solved only above HEALTH_SOFT); its point, residual and torques kept (zc, rc, tc); the
-    matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were. An
-    input jump alone is solved to ``jtol``. Returns (status, iterations, evaluations)."""
+    matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
+    Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -516,10 +506,12 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     nev = 0
     nonpred = _ix(ix, IX_NONPRED)
     same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
-    # all but the health unchanged (flight condition, non-predicted actuators)
-    ctx = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)
-    jump = _jump(N, x, u, pslots, acts, pscale, nsh, dp)
-    if not same and ctx and not jump:  # the health alone changed
+    if (
+        not same
+        and flags[2] != 0.0
+        and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)  # the health alone changed
+        and not _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    ):
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
@@ -530,13 +522,9 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
         same = norm <= HEALTH_SOFT
         if not same:
             flags[2] = 0.0  # solved below from this evaluation's point
-    if not same or jump:
+    if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
         v[16][3 * n + C_LIN] = 0.0
-        # an input jump with the flight condition unchanged (the health may have moved: an
-        # onboard model at its filter's tuners) is solved to jtol (JUMP_TOL: lintrap) only
-        st, its, k = _solve_twice(
-            N, v, prm, tab, mb, ix, jtol if ctx and jump else tol, maxit, SOLVE_START
-        )
+        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev
@@ -643,10 +631,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
     n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
     for i in range(nsh):
         n0[i] = N[i]
-    # lintrap solves an input jump to JUMP_TOL; lin1 (which accepts its step's evaluation at
-    # ACCEPT_1 already) to tol: with both, P5's first 20 s on reference-real left 1.09e-4 of thrust
-    jtol = max(tol, JUMP_TOL) if loose <= LOOSE else tol
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
+    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit)
     if st != 0:
         return st, its, nev
     st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
