@@ -77,6 +77,29 @@ def test_plot_returns_the_figure_and_draws_into_an_axes(short, tmp_path):
         short.plot(ax=ax, kind="nope")
 
 
+def test_plot_saves_with_one_draw_to_a_path_and_to_a_file_object(short, tmp_path, monkeypatch):
+    import io
+
+    from matplotlib.figure import Figure
+
+    draws = []
+    real_draw = Figure.draw
+
+    def counted(self, renderer):
+        draws.append(type(renderer).__name__)
+        return real_draw(self, renderer)
+
+    monkeypatch.setattr(Figure, "draw", counted)
+    short.plot(tmp_path / "one.png")
+    assert len(draws) == 1, draws  # matplotlib's own save of a tight_layout figure draws twice
+    assert (tmp_path / "one.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    buf = io.BytesIO()
+    short.plot(buf)  # a file object: matplotlib's own save
+    assert buf.getvalue()[:8] == b"\x89PNG\r\n\x1a\n"
+    short.plot(str(tmp_path / "bare"))  # no suffix: matplotlib adds its default format's
+    assert (tmp_path / "bare.png").stat().st_size > 10_000
+
+
 def test_plot_sets_no_backend(short):
     import matplotlib
 

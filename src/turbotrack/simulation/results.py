@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -191,8 +192,12 @@ class Results:
             fig = panel(self, ax, kind)
         else:
             fig = dashboard(self, title)
-        if path is not None:
-            fig.savefig(path, dpi=90)
+        if isinstance(path, (str, os.PathLike)) and Path(path).suffix:
+            from .files import save_figure
+
+            save_figure(fig, path, dpi=90)  # atomic, and without a second layout draw
+        elif path is not None:
+            fig.savefig(path, dpi=90)  # a file-like object, or a name matplotlib completes
         return fig
 
     def thrust_errors(self, startup_s: float = 1.0) -> dict:
