@@ -16,6 +16,7 @@ reference engine with the effects a real engine has and the lean model leaves ou
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import tomllib
 from dataclasses import dataclass
@@ -112,7 +113,11 @@ def load_engine(path: str | Path | None = None, effects=None) -> EngineDefinitio
     if path is None:
         path = "reference"
     if isinstance(path, str) and path in PACKAGED_ENGINES:
-        return parse_engine(packaged_engine_text(path), f"{path}.toml", effects=effects)
+        try:
+            key = _effects_key(effects)
+        except TypeError:  # not a collection of names: parse_engine says what is wrong
+            return parse_engine(packaged_engine_text(path), f"{path}.toml", effects=effects)
+        return _packaged(path, key)
     p = Path(path)
     try:
         text = read_text(p, limit=2_000_000)  # a regular file, its size checked first
@@ -122,3 +127,23 @@ def load_engine(path: str | Path | None = None, effects=None) -> EngineDefinitio
         hint = "" if p.suffix else f" (packaged engines: {', '.join(PACKAGED_ENGINES)})"
         raise EngineDefinitionError(f"{p}: cannot read engine file: {exc.strerror}{hint}") from None
     return parse_engine(text, str(p), str(p.parent), effects=effects)
+
+
+def _effects_key(effects):
+    """``effects`` as a hashable key (a name, "all", "none", None or a collection of names)."""
+    if effects is None or isinstance(effects, str):
+        return effects
+    key = tuple(sorted(effects))
+    hash(key)  # a TypeError for names that are not strings
+    return key
+
+
+@functools.lru_cache(maxsize=32)
+def _packaged(name: str, effects):
+    """A packaged engine's definition, parsed once a process for each effects selection (a
+    definition is immutable; a fleet study loads the same two for every run)."""
+    return parse_engine(
+        packaged_engine_text(name),
+        f"{name}.toml",
+        effects=list(effects) if isinstance(effects, tuple) else effects,
+    )

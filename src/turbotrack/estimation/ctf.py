@@ -48,7 +48,7 @@ import numpy as np
 from . import layout as L
 from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
-from .tuners import fleet_prior_design, linear_model_for
+from .tuners import linear_model_for, start_design
 from . import calibration
 from .ktf import MAP_SHAPE_SETTING, fleet_tuner_setup
 from .design import ctf_discrete_closed_loop, ctf_gains, ctf_kalman_weights, zoh
@@ -307,7 +307,7 @@ class ControllerTrackingFilter(TrackingFilter):
         fd = getattr(self, "fleet_design", None)  # an *-opt filter's, made at ``point``
         if design is None and fd is not None and self.start is self.point and self._fd_local:
             design = fd
-        d = design or fleet_prior_design(self.engine, self.start, self.sensor_names, prior)
+        d = design or start_design(self.engine, self.start, self.sensor_names, prior)
         T, S = self.tuner_set.matrix, self.error_projection
         G = np.linalg.solve(S @ d.Sy @ T, S)  # settled tuners per residual: S (r - Sy T eta) = 0
         noise = calibration.ctf_noise_variance(

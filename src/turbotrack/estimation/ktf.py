@@ -32,7 +32,13 @@ import numpy as np
 from . import layout as L
 from .schema import Setting
 from .base import DEFAULT_TUNERS, OnboardModel, TrackingFilter, register
-from .tuners import Tuners, fleet_optimal_tuners, fleet_prior_design, linear_model_for
+from .tuners import (
+    Tuners,
+    fleet_optimal_tuners,
+    fleet_prior_design,
+    linear_model_for,
+    start_design,
+)
 from . import calibration
 from .design import discretize_filter, ktf_augmented, ktf_gain, ktf_gain_discrete
 from ..sensors import DEFAULT_SENSORS
@@ -240,7 +246,7 @@ class KalmanTrackingFilter(TrackingFilter):
         fd = getattr(self, "fleet_design", None)  # an *-opt filter's, made at ``point``
         if design is None and fd is not None and self.start is self.point and self._fd_local:
             design = fd
-        d = design or fleet_prior_design(self.engine, self.start, self.sensor_names, prior)
+        d = design or start_design(self.engine, self.start, self.sensor_names, prior)
         noise = calibration.ktf_noise_variance(
             self.core, self.linear_model, d.noise, self.dt, self.mode
         )

@@ -178,6 +178,7 @@ def fleet_prior_design(
     noise_std: float | None = None,
     window_s: float = 2.0,
     dt: float = 0.02,
+    step: float | None = None,
 ) -> FleetPriorDesign:
     """The :class:`FleetPriorDesign` of ``engine`` at ``point`` (default the design point) for
     ``sensors`` (default the control signals) and the fleet ``prior`` (a dict of
@@ -190,7 +191,9 @@ def fleet_prior_design(
     local 1 sigma at ``point`` (``map_shape="local"``, :func:`turbotrack.engine.map_shape.
     local_std`, as the benchmark's limit does) or not at all (``"ignore"``). Sensor errors: each
     sensor's bias of its class and white noise of ``noise_std`` (default: the RMS of the prior's
-    noise amplitudes), averaged over ``window_s`` [s] at ``dt`` for the tuner design."""
+    noise amplitudes), averaged over ``window_s`` [s] at ``dt`` for the tuner design. ``step``:
+    the linearization's relative finite-difference step (None: chosen by its sweep; see
+    :func:`start_design`)."""
 
     point = engine.design_point if point is None else point
     key = None
@@ -203,11 +206,12 @@ def fleet_prior_design(
             noise_std,
             window_s,
             dt,
+            step,
         )
         hit = _DESIGNS.get(key)
         if hit is not None and hit[0] is engine and hit[1] is point:
             return hit[2]
-    d = _fleet_prior_design(engine, point, sensors, prior, map_shape, noise_std, window_s, dt)
+    d = _fleet_prior_design(engine, point, sensors, prior, map_shape, noise_std, window_s, dt, step)
     if key is not None:
         if len(_DESIGNS) >= 16:
             _DESIGNS.pop(next(iter(_DESIGNS)))
@@ -218,7 +222,46 @@ def fleet_prior_design(
 _DESIGNS: dict = {}  # (engine, point, ...) -> (engine, point, design): the objects kept alive
 
 
-def _fleet_prior_design(engine, point, sensors, prior, map_shape, noise_std, window_s, dt):
+def start_design(engine, start, sensors=None, prior=None) -> FleetPriorDesign:
+    """The :class:`FleetPriorDesign` at a run's ``start`` point (a filter's calibrated thrust
+    std), linearized with the finite-difference step that the step sweep chooses at the engine's
+    design point (:func:`design_step`): one Jacobian instead of the sweep's seven, a run's
+    largest set-up cost in the fleet studies (13 of 120 ms a B7 run). At the design point itself
+    the sweep's own design."""
+    if start is engine.design_point:
+        return fleet_prior_design(engine, start, sensors, prior)
+    step = design_step(engine, sensors)
+    return fleet_prior_design(engine, start, sensors, prior, step=step)
+
+
+def design_step(engine, sensors=None) -> float:
+    """The relative finite-difference step that the step sweep of :func:`linearize` chooses
+    at ``engine``'s design point for the fleet design's linear model (all health parameters,
+    ``sensors`` measured, Fn unmeasured); one sweep per engine object and sensor set."""
+    sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else tuple(sensors)
+    key = (id(engine), sensors)
+    hit = _STEPS.get(key)
+    if hit is not None and hit[0] is engine:
+        return hit[1]
+    lm = linearize(
+        engine,
+        engine.design_point,
+        tuners=tuple(engine.health_names),
+        outputs=sensors,
+        unmeasured=("Fn",),
+    )
+    if len(_STEPS) >= 16:
+        _STEPS.pop(next(iter(_STEPS)))
+    _STEPS[key] = (engine, float(lm.step))
+    return float(lm.step)
+
+
+_STEPS: dict = {}  # (engine, sensors) -> (engine, step): the engine kept alive with its key
+
+
+def _fleet_prior_design(
+    engine, point, sensors, prior, map_shape, noise_std, window_s, dt, step=None
+):
     from ..benchmark.limit import clipped_normal_variance
     from ..benchmark.prior import load_prior, sensor_kind
 
@@ -229,7 +272,7 @@ def _fleet_prior_design(engine, point, sensors, prior, map_shape, noise_std, win
     prior = prior if isinstance(prior, dict) else load_prior(prior)
     sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else tuple(sensors)
     health = tuple(engine.health_names)
-    lm = linearize(engine, point, tuners=health, outputs=sensors, unmeasured=("Fn",))
+    lm = linearize(engine, point, tuners=health, outputs=sensors, unmeasured=("Fn",), step=step)
     Sy, Sz = dc_sensitivities(lm)
     sc, w, ms = prior["scatter"], prior["wear"], prior["map_shape"]
     sd = np.array([sc["eff_std"] if h.endswith("_eff") else sc["flow_std"] for h in health])
