@@ -505,13 +505,13 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     its = 0
     nev = 0
     nonpred = _ix(ix, IX_NONPRED)
-    same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
-    if (
-        not same
-        and flags[2] != 0.0
-        and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)  # the health alone changed
-        and not _jump(N, x, u, pslots, acts, pscale, nsh, dp)
-    ):
+    ctx = flags[2] != 0.0
+    same = ctx and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
+    health_alone = ctx and not same and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)
+    # an input jump is looked for once (dp: the predicted increments, rewritten by _lin_advance),
+    # where no change of context makes the step solve first anyway
+    jump = (same or health_alone) and _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    if health_alone and not jump:
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
@@ -522,7 +522,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
         same = norm <= HEALTH_SOFT
         if not same:
             flags[2] = 0.0  # solved below from this evaluation's point
-    if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
+    if not same or jump:
         v[16][3 * n + C_LIN] = 0.0
         st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
         nev += k
