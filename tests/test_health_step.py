@@ -1,8 +1,10 @@
 """The transient step of an engine whose health moves every step (an onboard model at its tracking
-filter's tuners): a change of health alone is evaluated at the current point and carried by the
-step's prediction (tstep.HEALTH_SOFT), not solved at the current speeds first. Its accuracy
-against the reference solution (Heun at dt / 16, tight tolerance, the same zero-order-hold health
-and fuel), and its cost in evaluations."""
+filter's tuners): a small change of health alone moves the residual and torques at the current
+point by the kept health Jacobian dR/dh (tstep.HEALTH_LIN, _health_residual: no evaluation), a
+larger one is evaluated there, and either is carried by the step's prediction, solved at the
+current speeds first only above tstep.HEALTH_SOFT. Its accuracy against the reference solution
+(Heun at dt / 16, tight tolerance, the same zero-order-hold health and fuel), and its cost in
+evaluations."""
 
 import numpy as np
 import pytest
@@ -53,26 +55,65 @@ def test_moving_health_within_budget_and_cheaper(engine):
     assert e_fn <= A.BUDGET["fn"], e_fn
     assert e_n1 <= A.BUDGET["n"], e_n1
     assert e_fn > 0.0  # measured, not identical
-    # away from the fuel step (its solve and refresh), one evaluation at the new health and one
-    # for the step: 2, where the solve at the current speeds took 3
+    # away from the fuel step (its solve and refresh), the step's one evaluation: the new
+    # health's residual comes from the kept dR/dh (measured: 1.24 a step on average, the rest
+    # Newton iterations and refreshes; the evaluation at the new health made it 2.24, the solve
+    # at the current speeds 3)
     quiet = np.r_[evals[60:]]
-    assert np.median(quiet) <= 2.0, np.bincount(quiet)
+    assert np.median(quiet) == 1.0, np.bincount(quiet)
+    assert quiet.mean() < 1.5, np.bincount(quiet)
 
 
 def test_a_health_step_is_still_solved(engine):
-    """A health step whose residual is above HEALTH_SOFT (the real engine's degradation events)
-    is solved at the current speeds first (more than two evaluations); a small one (a tracker's
-    sample) is not (two: the evaluation at the new health and the step's)."""
+    """A health step above HEALTH_LIN (the real engine's degradation events) is evaluated at the
+    current speeds and, its residual there above HEALTH_SOFT, solved first (more than two
+    evaluations); a small one (a tracker's sample) costs the step's one evaluation once the
+    health Jacobian's columns of the moving parameters are computed (the first small change:
+    one evaluation at the old health and one a moving parameter, then the step's)."""
     p = engine.trim(0.0, 0.0, n1=0.95)
-    counts = {}
-    for dh in (1e-6, 1e-2):
-        sim = TransientEngine(engine, p, dt=DT)
-        for _ in range(20):
-            sim.advance()
-        hp = sim.hp.copy()
-        hp[:] -= dh
+    sim = TransientEngine(engine, p, dt=DT)
+    for _ in range(20):
+        sim.advance()
+    hp = sim.hp.copy()
+    tuners = [engine.health_names.index(t) for t in ("fan_eff", "hpc_eff")]
+    counts = []
+    for _ in range(3):
+        hp[tuners] -= 1e-6
         sim.set_health(hp)
         sim.advance()
-        counts[dh] = sim.last_evaluations
-    assert counts[1e-6] == 2, counts
-    assert counts[1e-2] > 2, counts
+        counts.append(sim.last_evaluations)
+    assert counts == [1 + len(tuners) + 1, 1, 1], counts
+    hp[:] -= 1e-2
+    sim.set_health(hp)
+    sim.advance()
+    assert sim.last_evaluations > 2, sim.last_evaluations
+
+
+def test_the_health_jacobian_is_recomputed_with_the_matrices(engine):
+    """dR/dh is kept with the matrices J, G, K: the columns are computed again (one evaluation at
+    the old health and one a moving parameter) at the first small health change after the
+    matrices were refreshed (the speeds moved by REFRESH_DN), and a new flight condition makes
+    them stale too."""
+    p = engine.trim(0.0, 0.0, n1=0.95)
+    sim = TransientEngine(engine, p, dt=DT)
+    for _ in range(20):
+        sim.advance()
+    hp = sim.hp.copy()
+    k = engine.health_names.index("hpt_eff")
+
+    def small_step():
+        hp[k] -= 1e-6
+        sim.set_health(hp)
+        sim.advance()
+        return sim.last_evaluations
+
+    assert small_step() >= 3  # base + column + the step's
+    assert small_step() == 1
+    sim.set_inputs(wf=1.2 * p.WF)  # the speeds move by several percent: the matrices refreshed
+    for _ in range(250):
+        sim.advance()
+    assert small_step() >= 3
+    assert small_step() == 1
+    sim.set_flight_condition(200.0, 0.0)
+    sim.advance()
+    assert small_step() >= 3

@@ -159,6 +159,13 @@ JUMP = 5e-3
 # correction; only a residual there above this is solved first (a health step of the real engine).
 # Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without
 HEALTH_SOFT = 1e-4
+# a change of health alone of at most HEALTH_LIN in every parameter (a tracker's sample) takes
+# the residual and torques at the new health from the kept health Jacobian dR/dh (no
+# evaluation; see _health_residual); a larger one (a health step of the real engine) is
+# evaluated as above
+HEALTH_LIN = 1e-3
+# the forward-difference step of the health Jacobian (health modifiers are fractions)
+HEALTH_FD = 1e-6
 # the kept matrices are recomputed when the speeds moved by more than this (normalised by the
 # design speeds) since they were: they give the manifold's slope W and the predictor's A (the
 # trapezoidal corrector makes the step second order whatever A's error, so they need only be good
@@ -228,7 +235,8 @@ def index_lists(arch) -> np.ndarray:
 @_jit
 def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     """Offsets in fb: N, x, u, fc, hp, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc, save_N,
-    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, end."""
+    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, hj (the health Jacobian of
+    :func:`_health_residual`), end."""
     o_n = N_HEAD
     o_x = o_n + nsh
     o_u = o_x + nx
@@ -256,7 +264,8 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_k = o_nt + nsh
     o_tc = o_k + nsh * (nf + np_)
     o_lin = o_tc + 2 * nsh
-    end = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    o_hj = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    end = o_hj + (nf + nsh + 2) * nhp
     return (
         o_n,
         o_x,
@@ -285,6 +294,7 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
         o_k,
         o_tc,
         o_lin,
+        o_hj,
         end,
     )
 
@@ -323,6 +333,7 @@ def _views(fb):
         fb[o[25] : o[25] + 2 * nsh],  # tc
         fb[o[26] : o[27]],  # lin
         fb[o[14] : o[17]],  # save: N, x, out
+        fb[o[27] : o[28]],  # hj
     )
 
 
@@ -487,6 +498,102 @@ def _lin_views(lin, scr, n, nsh, np_):
 
 
 @_jit
+def _moved(N, nref, pscale):
+    """Whether the speeds moved by more than ``REFRESH_DN`` since the matrices were computed."""
+    for j in range(N.size):
+        if abs(N[j] - nref[j]) > REFRESH_DN * pscale[j]:
+            return True
+    return False
+
+
+@_jit
+def _small(hp, hpc):
+    """Whether the health moved by at most ``HEALTH_LIN`` in every parameter."""
+    for k in range(hp.size):
+        if abs(hp[k] - hpc[k]) > HEALTH_LIN:
+            return False
+    return True
+
+
+@_jit
+def _health_views(hj, n, nsh, nhp):
+    """The health Jacobian's parts in hj: H = dR/dh (n x nhp), Kh = d torque / dh (nsh x nhp),
+    each column's validity (1: computed since the matrices were), a health scratch vector."""
+    o = (n + nsh) * nhp
+    return (
+        hj[0 : n * nhp].reshape((n, nhp)),
+        hj[n * nhp : o].reshape((nsh, nhp)),
+        hj[o : o + nhp],
+        hj[o + nhp : o + 2 * nhp],
+    )
+
+
+@_jit
+def _health_stale(hj, nhp):
+    """Every column of the health Jacobian to be recomputed where next needed."""
+    o = hj.size - 2 * nhp
+    for k in range(nhp):
+        hj[o + k] = 0.0
+
+
+@_jit
+def _health_residual(
+    zc, rc, tc, rt, x, free, xscale, res, torque, fc, hp, hpc, prm, tab, mb, out, hj, nsh
+):
+    """The residual and torques at the last evaluation's point (zc) with the new health hp, to
+    first order from those at its health hpc: rc = r + H (hp - hpc), tc = t + Kh (hp - hpc), the
+    kept health Jacobian H = dR/dh, Kh = d torque / dh (tc's first nsh values). A column of a
+    parameter that moved and was not computed since the matrices were is computed first by a
+    forward difference of ``HEALTH_FD`` at (zc, hpc), from a fresh evaluation there (one
+    evaluation more: the heat soak moves the metal temperatures after the last one); only the
+    columns of the parameters that move (a tracker's tuners) are ever computed. Returns (max
+    |rc|, evaluations); max |rc| is inf where an evaluation left the physical range."""
+    n, nhp = zc.size, hp.size
+    H, Kh, valid, ht = _health_views(hj, n, nsh, nhp)
+    for i in range(n):
+        rc[i] = out[res[i]]
+    for i in range(nsh):
+        tc[i] = out[torque[i]]
+    nev = 0
+    for k in range(nhp):
+        if hp[k] == hpc[k] or valid[k] != 0.0:
+            continue
+        if nev == 0:
+            for j in range(nhp):
+                ht[j] = hpc[j]
+            nev = 1
+            b = _residuals(
+                zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, ht, prm, tab, mb, out, rc
+            )
+            if not (b < math.inf):
+                return math.inf, nev
+            for i in range(nsh):
+                tc[i] = out[torque[i]]
+        ht[k] = hpc[k] + HEALTH_FD
+        b = _residuals(zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, ht, prm, tab, mb, out, rt)
+        ht[k] = hpc[k]
+        nev += 1
+        if not (b < math.inf):
+            return math.inf, nev
+        for i in range(n):
+            H[i, k] = (rt[i] - rc[i]) / HEALTH_FD
+        for i in range(nsh):
+            Kh[i, k] = (out[torque[i]] - tc[i]) / HEALTH_FD
+        valid[k] = 1.0
+    for k in range(nhp):
+        d = hp[k] - hpc[k]
+        if d != 0.0:
+            for i in range(n):
+                rc[i] += H[i, k] * d
+            for i in range(nsh):
+                tc[i] += Kh[i, k] * d
+    norm = 0.0
+    for i in range(n):
+        norm = max(norm, abs(rc[i]))
+    return norm, nev
+
+
+@_jit
 def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: evaluated at the new health,
@@ -511,35 +618,68 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     # an input jump is looked for once (dp: the predicted increments, rewritten by _lin_advance),
     # where no change of context makes the step solve first anyway
     jump = (same or health_alone) and _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    nref = lin[lin.size - nsh :]
+    hj = v[22]
+    kept = False  # zc, rc, tc set here (the health Jacobian's residual), not from x and out
     if health_alone and not jump:
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
-        norm = _residuals(
-            zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc
-        )
-        nev += 1
+        if flags[0] != 0.0 and not _moved(N, nref, pscale) and _small(hp, hpc):
+            # the kept matrices stay: the residual at the new health from dR/dh
+            norm, k = _health_residual(
+                zc,
+                rc,
+                tc,
+                rt,
+                x,
+                free,
+                xscale,
+                res,
+                torque,
+                fc,
+                hp,
+                hpc,
+                prm,
+                tab,
+                mb,
+                out,
+                hj,
+                nsh,
+            )
+            kept = True
+        else:
+            # the matrices are refreshed below: the residual evaluated at the new health (their
+            # base point), dR/dh recomputed where next needed
+            norm = _residuals(
+                zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc
+            )
+            k = 1
+        nev += k
         same = norm <= HEALTH_SOFT
         if not same:
             flags[2] = 0.0  # solved below from this evaluation's point
+            kept = False
     if not same or jump:
         v[16][3 * n + C_LIN] = 0.0
+        if not same and not health_alone:
+            _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev
-    for i in range(n):
-        zc[i] = x[free[i]] / xscale[i]
-        rc[i] = out[res[i]]
-    for i in range(nsh):
-        tc[i] = out[torque[i]]
-    nref = lin[lin.size - nsh :]
-    for j in range(nsh):
-        if abs(N[j] - nref[j]) > REFRESH_DN * pscale[j]:
-            flags[0] = 0.0
+    if not kept:
+        for i in range(n):
+            zc[i] = x[free[i]] / xscale[i]
+            rc[i] = out[res[i]]
+        for i in range(nsh):
+            tc[i] = out[torque[i]]
+    if _moved(N, nref, pscale):
+        flags[0] = 0.0
     if flags[0] == 0.0:
         for j in range(nsh):
             nref[j] = N[j]
+        _health_stale(hj, hp.size)
         nev += refresh(
             zc,
             rc,
