@@ -36,8 +36,12 @@ against the prediction updates [J G; K] (Broyden). Where the residual exceeds ``
 iterates with the shared Newton until it is below ``LOOSE`` (so the reported outputs are those of a point within
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
-flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds.
+flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
+``JUMP``, is first solved at the current speeds. A change of health alone (an onboard model at
+its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
+current point are moved by the kept health Jacobian dR/dh (no evaluation, see
+:func:`_health_residual`), above it evaluated there at the new health; either is solved first
+only where that residual exceeds ``HEALTH_SOFT``.
 
 ``"lin1"`` (the one-evaluation step, chosen by name): the same step, but an evaluation whose
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
@@ -127,7 +131,10 @@ _jit = numba.njit(cache=True)
 # each caller's library, so each thin level above the solve paid the step's compile once more on
 # a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
 # inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
-# every level). Same arithmetic (no fast-math anywhere).
+# every level). Same arithmetic (no fast-math anywhere). So are the small functions that only
+# return views of the buffers (_views, _lin_views, _health_views, _zpure): the arrays a
+# separately compiled function returns are reference-counted across the call (measured from a
+# compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
 _inl = numba.njit(cache=True, inline="always")
 
 STATUS_BAD_SPEED = 5
@@ -157,7 +164,8 @@ JUMP = 5e-3
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
 # correction; only a residual there above this is solved first (a health step of the real engine).
-# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without
+# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without, 1.01
+# with the health Jacobian below HEALTH_LIN (the tuned models in P1's Python loop: 1.84 before)
 HEALTH_SOFT = 1e-4
 # a change of health alone of at most HEALTH_LIN in every parameter (a tracker's sample) takes
 # the residual and torques at the new health from the kept health Jacobian dR/dh (no
@@ -299,7 +307,7 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     )
 
 
-@_jit
+@_inl
 def _views(fb):
     """The named views into fb (see :func:`offsets`)."""
     nx = int(fb[H_NX])
@@ -422,6 +430,59 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
 
 
 @_jit
+def _lu_solve_w(A, w, W, M):
+    """A [w W] = [w W] in place, one Gaussian elimination with partial pivoting for the
+    right-hand sides w and W's columns (A copied into M): for each of them the arithmetic of
+    solver._lu_solve (the same pivots, multipliers and order: the same bits), the matrix
+    factored once instead of once a right-hand side (measured: a 5 x 5 _lu_solve about 0.35 us
+    from a compiled loop). Returns False when A is singular."""
+    n = w.size
+    m = W.shape[1]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = A[i, j]
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big < 1e-14:
+            return False
+        if p != k:
+            for j in range(n):
+                t = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = t
+            t = w[k]
+            w[k] = w[p]
+            w[p] = t
+            for c in range(m):
+                t = W[k, c]
+                W[k, c] = W[p, c]
+                W[p, c] = t
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            w[i] -= f * w[k]
+            for c in range(m):
+                W[i, c] -= f * W[k, c]
+    for i in range(n - 1, -1, -1):
+        s = w[i]
+        for j in range(i + 1, n):
+            s -= M[i, j] * w[j]
+        w[i] = s / M[i, i]
+        for c in range(m):
+            s = W[i, c]
+            for j in range(i + 1, n):
+                s -= M[i, j] * W[j, c]
+            W[i, c] = s / M[i, i]
+    return True
+
+
+@_jit
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
@@ -433,24 +494,20 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     dN = lin[o + nsh : o + 2 * nsh]
     Mn = lin[o + 2 * nsh : o + 2 * nsh + nsh * nsh].reshape((nsh, nsh))
     Mt = lin[o + 2 * nsh + nsh * nsh : o + 2 * nsh + 2 * nsh * nsh].reshape((nsh, nsh))
-    rt = scr[3 * n : 4 * n]
-    dz = scr[4 * n : 5 * n]
     M = scr[9 * n : 9 * n + n * n].reshape((n, n))
     for i in range(n):
         s = rc[i]
         for j in range(dp.size):
             s += G[i, j] * dp[j]
-        rt[i] = s
-    if not _lu_solve(J, rt, w, M):
+        w[i] = s
+        for j in range(nsh):
+            W[i, j] = G[i, j]
+    if not _lu_solve_w(J, w, W, M):
         return False, w, W, dN
     for i in range(n):
         w[i] = -w[i]
-    for j in range(nsh):
-        for i in range(n):
-            rt[i] = G[i, j]
-        _lu_solve(J, rt, dz, M)
-        for i in range(n):
-            W[i, j] = -dz[i]
+        for j in range(nsh):
+            W[i, j] = -W[i, j]
     for i in range(nsh):
         jinv = RPM_PER_RAD_S / prm[jslots[i]]
         t = tc[i]
@@ -478,7 +535,7 @@ def _jump(N, x, u, pslots, acts, pscale, nsh, dp):
     return False
 
 
-@_jit
+@_inl
 def _lin_views(lin, scr, n, nsh, np_):
     """zc, rc, dp, the secant scratch (in lin) and z, zt, r, rt, dz, M (in scr) of the linearly
     implicit step."""
@@ -515,7 +572,7 @@ def _small(hp, hpc):
     return True
 
 
-@_jit
+@_inl
 def _health_views(hj, n, nsh, nhp):
     """The health Jacobian's parts in hj: H = dR/dh (n x nhp), Kh = d torque / dh (nsh x nhp),
     each column's validity (1: computed since the matrices were), a health scratch vector."""
@@ -596,10 +653,12 @@ def _health_residual(
 @_jit
 def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
-    of context or a large input change (a change of health alone: evaluated at the new health,
-    solved only above HEALTH_SOFT); its point, residual and torques kept (zc, rc, tc); the
-    matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
-    Returns (status, iterations, evaluations)."""
+    of context or a large input change (a change of health alone: its residual and torques
+    moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
+    matrices stay, else evaluated at the new health; solved only above HEALTH_SOFT); its point,
+    residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
+    speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
+    needed). Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -1066,7 +1125,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     return st, its, nevs
 
 
-@_jit
+@_inl
 def _zpure(lin, n, nsh):
     """The last step's prediction on the manifold, before the kept prediction error is added."""
     return lin[lin.size - nsh - n : lin.size - nsh]
