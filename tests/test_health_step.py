@@ -47,7 +47,12 @@ def _run(engine, **step):
     return np.array(fn), np.array(n1), np.array(evals)
 
 
-def test_moving_health_within_budget_and_cheaper(engine):
+@pytest.mark.parametrize("name", ["reference", "reference-real"])
+def test_moving_health_within_budget_and_cheaper(engine, name):
+    """reference-real's heat soak moves the metal temperatures after every step: the health
+    Jacobian's columns are differenced from a fresh evaluation at the old health, not from the
+    last step's outputs (measured: thrust 9.9e-7, N1 4.7e-7, 1.25 evaluations a step)."""
+    engine = engine if name == "reference" else EngineModel(name)
     fn_r, n1_r, _ = _run(engine, method="heun", substeps=A.REF_SUBSTEPS, tol=A.REF_TOL)
     fn, n1, evals = _run(engine, method="lintrap")
     e_fn = np.max(np.abs(fn - fn_r) / np.abs(fn_r))
