@@ -103,6 +103,7 @@ from .solver import (
     prm_view,
 )
 from .tstep_solve import (
+    as_matrix,
     IX_ACTS,
     IX_FREE,
     IX_INERTIA,
@@ -325,9 +326,9 @@ def _views(fb):
         fb[o[3] : o[3] + L.N_FC],  # fc
         fb[o[4] : o[4] + nhp],  # hp
         fb[o[5] : o[5] + nout],  # out
-        fb[o[6] : o[6] + nf * nf].reshape((nf, nf)),  # J
-        fb[o[7] : o[7] + nf * np_].reshape((nf, np_)),  # G
-        fb[o[24] : o[24] + nsh * (nf + np_)].reshape((nsh, nf + np_)),  # K
+        as_matrix(fb[o[6] :], nf, nf),  # J
+        as_matrix(fb[o[7] :], nf, np_),  # G
+        as_matrix(fb[o[24] :], nsh, nf + np_),  # K
         fb[o[8] : o[8] + nf],  # xscale
         fb[o[9] : o[9] + nf],  # xlo
         fb[o[10] : o[10] + nf],  # xhi
@@ -337,7 +338,7 @@ def _views(fb):
         fb[o[17] : o[17] + 3],  # flags
         fb[o[18] : o[18] + 3 * nf + 3],  # corr
         fb[o[19] : o[20]],  # scr
-        fb[o[20] : o[24]].reshape((4, nsh)),  # k1, k2, n0, Nt
+        as_matrix(fb[o[20] :], 4, nsh),  # k1, k2, n0, Nt
         fb[o[25] : o[25] + 2 * nsh],  # tc
         fb[o[26] : o[27]],  # lin
         fb[o[14] : o[17]],  # save: N, x, out
@@ -488,13 +489,13 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
     ((I - h/2 A) dN = h a). Returns (ok, w, W, dN)."""
     w = lin[0:n]
-    W = lin[n : n + n * nsh].reshape((n, nsh))
+    W = as_matrix(lin[n:], n, nsh)
     o = n + n * nsh
     a = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
-    Mn = lin[o + 2 * nsh : o + 2 * nsh + nsh * nsh].reshape((nsh, nsh))
-    Mt = lin[o + 2 * nsh + nsh * nsh : o + 2 * nsh + 2 * nsh * nsh].reshape((nsh, nsh))
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    Mn = as_matrix(lin[o + 2 * nsh :], nsh, nsh)
+    Mt = as_matrix(lin[o + 2 * nsh + nsh * nsh :], nsh, nsh)
+    M = as_matrix(scr[9 * n :], n, n)
     for i in range(n):
         s = rc[i]
         for j in range(dp.size):
@@ -550,7 +551,7 @@ def _lin_views(lin, scr, n, nsh, np_):
         scr[2 * n : 3 * n],
         scr[3 * n : 4 * n],
         scr[4 * n : 5 * n],
-        scr[9 * n : 9 * n + n * n].reshape((n, n)),
+        as_matrix(scr[9 * n :], n, n),
     )
 
 
@@ -578,8 +579,8 @@ def _health_views(hj, n, nsh, nhp):
     each column's validity (1: computed since the matrices were), a health scratch vector."""
     o = (n + nsh) * nhp
     return (
-        hj[0 : n * nhp].reshape((n, nhp)),
-        hj[n * nhp : o].reshape((nsh, nhp)),
+        as_matrix(hj, n, nhp),
+        as_matrix(hj[n * nhp :], nsh, nhp),
         hj[o : o + nhp],
         hj[o + nhp : o + 2 * nhp],
     )
@@ -937,13 +938,13 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         big = max(big, abs(N[j] - x[speeds[j]]) / pscale[j])
     if big <= SETTLE:
         return 0, 0, 0
-    W = lin[n : n + n * nsh].reshape((n, nsh))
+    W = as_matrix(lin[n:], n, nsh)
     z = scr[0:n]
     zt = scr[n : 2 * n]
     r = scr[2 * n : 3 * n]
     rt = scr[3 * n : 4 * n]
     dz = scr[4 * n : 5 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr[9 * n :], n, n)
     for i in range(n):
         s = 0.0
         for j in range(nsh):
@@ -1050,7 +1051,7 @@ def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flag
     ha = lin[o : o + nsh]
     w = lin[0:n]
     r = scr[2 * n : 3 * n]  # the residual of _settle's evaluation
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr[9 * n :], n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     torque = _ix(ix, IX_TORQUE)
     jslots = _ix(ix, IX_INERTIA)
@@ -1083,7 +1084,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
     ha = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
     w = lin[0:n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr[9 * n :], n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
     for i in range(n):

@@ -16,8 +16,10 @@ from __future__ import annotations
 import math
 
 import numba
-
 import numpy as np
+from numba import carray
+
+from .cycle_ptr import address_as_pointer
 
 from .solver import (
     JAC_BROYDEN,
@@ -30,6 +32,17 @@ from .solver import (
 )
 
 _jit = numba.njit(cache=True)
+
+
+@numba.njit(cache=True, inline="always")
+def as_matrix(a, rows, cols):
+    """The first rows x cols values of the contiguous float64 array ``a`` as a C-order matrix,
+    the same memory (what ``a[:rows * cols].reshape((rows, cols))`` gives: numba's reshape costs
+    about 50 ns a call, and the step made about 15 of them; this view about 1 ns). The view is
+    not reference-counted: it is used only while ``a`` (a slice of a step's buffer) is alive,
+    within the step."""
+    return carray(address_as_pointer(a.ctypes.data), (rows, cols), np.float64)
+
 
 MAX_STEP = 0.2  # Newton step limit (normalised units), as in dynamics.derivatives
 # ix: index lists, each preceded by its length: free (algebraic x slots), element residual slots,
@@ -302,7 +315,7 @@ def _first_evaluation(
     sz = scr[6 * n : 7 * n]
     zc = scr[7 * n : 8 * n]
     ztan = scr[8 * n : 9 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr[9 * n :], n, n)
     dp = scr[9 * n + n * n : 9 * n + n * n + np_]
     for i in range(n):
         z[i] = x[free[i]] / xscale[i]
@@ -381,7 +394,7 @@ def _solve(
     rc = scr[5 * n : 6 * n]
     zc = scr[7 * n : 8 * n]
     ztan = scr[8 * n : 9 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr[9 * n :], n, n)
     dp = scr[9 * n + n * n : 9 * n + n * n + np_]
 
     if fresh_jac:
