@@ -104,6 +104,7 @@ from .solver import (
 )
 from .tstep_solve import (
     as_matrix,
+    as_vector,
     IX_ACTS,
     IX_FREE,
     IX_INERTIA,
@@ -320,29 +321,29 @@ def _views(fb):
     nact = int(fb[H_NACT])
     o = offsets(nx, nf, np_, nout, nhp, nsh, nact)
     return (
-        fb[o[0] : o[0] + nsh],  # N
-        fb[o[1] : o[1] + nx],  # x
-        fb[o[2] : o[2] + nact],  # u
-        fb[o[3] : o[3] + L.N_FC],  # fc
-        fb[o[4] : o[4] + nhp],  # hp
-        fb[o[5] : o[5] + nout],  # out
-        as_matrix(fb[o[6] :], nf, nf),  # J
-        as_matrix(fb[o[7] :], nf, np_),  # G
-        as_matrix(fb[o[24] :], nsh, nf + np_),  # K
-        fb[o[8] : o[8] + nf],  # xscale
-        fb[o[9] : o[9] + nf],  # xlo
-        fb[o[10] : o[10] + nf],  # xhi
-        fb[o[11] : o[11] + np_],  # pscale
-        fb[o[12] : o[12] + L.N_FC],  # fcc
-        fb[o[13] : o[13] + nhp],  # hpc
-        fb[o[17] : o[17] + 3],  # flags
-        fb[o[18] : o[18] + 3 * nf + 3],  # corr
-        fb[o[19] : o[20]],  # scr
-        as_matrix(fb[o[20] :], 4, nsh),  # k1, k2, n0, Nt
-        fb[o[25] : o[25] + 2 * nsh],  # tc
-        fb[o[26] : o[27]],  # lin
-        fb[o[14] : o[17]],  # save: N, x, out
-        fb[o[27] : o[28]],  # hj
+        as_vector(fb, o[0], nsh),  # N
+        as_vector(fb, o[1], nx),  # x
+        as_vector(fb, o[2], nact),  # u
+        as_vector(fb, o[3], L.N_FC),  # fc
+        as_vector(fb, o[4], nhp),  # hp
+        as_vector(fb, o[5], nout),  # out
+        as_matrix(fb, o[6], nf, nf),  # J
+        as_matrix(fb, o[7], nf, np_),  # G
+        as_matrix(fb, o[24], nsh, nf + np_),  # K
+        as_vector(fb, o[8], nf),  # xscale
+        as_vector(fb, o[9], nf),  # xlo
+        as_vector(fb, o[10], nf),  # xhi
+        as_vector(fb, o[11], np_),  # pscale
+        as_vector(fb, o[12], L.N_FC),  # fcc
+        as_vector(fb, o[13], nhp),  # hpc
+        as_vector(fb, o[17], 3),  # flags
+        as_vector(fb, o[18], 3 * nf + 3),  # corr
+        as_vector(fb, o[19], o[20] - o[19]),  # scr
+        as_matrix(fb, o[20], 4, nsh),  # k1, k2, n0, Nt
+        as_vector(fb, o[25], 2 * nsh),  # tc
+        as_vector(fb, o[26], o[27] - o[26]),  # lin
+        as_vector(fb, o[14], o[17] - o[14]),  # save: N, x, out
+        as_vector(fb, o[27], o[28] - o[27]),  # hj
     )
 
 
@@ -489,13 +490,13 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
     ((I - h/2 A) dN = h a). Returns (ok, w, W, dN)."""
     w = lin[0:n]
-    W = as_matrix(lin[n:], n, nsh)
+    W = as_matrix(lin, n, n, nsh)
     o = n + n * nsh
     a = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
-    Mn = as_matrix(lin[o + 2 * nsh :], nsh, nsh)
-    Mt = as_matrix(lin[o + 2 * nsh + nsh * nsh :], nsh, nsh)
-    M = as_matrix(scr[9 * n :], n, n)
+    Mn = as_matrix(lin, o + 2 * nsh, nsh, nsh)
+    Mt = as_matrix(lin, o + 2 * nsh + nsh * nsh, nsh, nsh)
+    M = as_matrix(scr, 9 * n, n, n)
     for i in range(n):
         s = rc[i]
         for j in range(dp.size):
@@ -542,16 +543,16 @@ def _lin_views(lin, scr, n, nsh, np_):
     implicit step."""
     o = n + n * nsh + 2 * nsh + 2 * nsh * nsh
     return (
-        lin[o : o + n],
-        lin[o + n : o + 2 * n],
-        lin[o + 2 * n : o + 2 * n + np_],
-        lin[o + 2 * n + np_ :],
-        scr[0:n],
-        scr[n : 2 * n],
-        scr[2 * n : 3 * n],
-        scr[3 * n : 4 * n],
-        scr[4 * n : 5 * n],
-        as_matrix(scr[9 * n :], n, n),
+        as_vector(lin, o, n),
+        as_vector(lin, o + n, n),
+        as_vector(lin, o + 2 * n, np_),
+        as_vector(lin, o + 2 * n + np_, lin.size - (o + 2 * n + np_)),
+        as_vector(scr, 0, n),
+        as_vector(scr, n, n),
+        as_vector(scr, 2 * n, n),
+        as_vector(scr, 3 * n, n),
+        as_vector(scr, 4 * n, n),
+        as_matrix(scr, 9 * n, n, n),
     )
 
 
@@ -579,8 +580,8 @@ def _health_views(hj, n, nsh, nhp):
     each column's validity (1: computed since the matrices were), a health scratch vector."""
     o = (n + nsh) * nhp
     return (
-        as_matrix(hj, n, nhp),
-        as_matrix(hj[n * nhp :], nsh, nhp),
+        as_matrix(hj, 0, n, nhp),
+        as_matrix(hj, n * nhp, nsh, nhp),
         hj[o : o + nhp],
         hj[o + nhp : o + 2 * nhp],
     )
@@ -938,13 +939,13 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         big = max(big, abs(N[j] - x[speeds[j]]) / pscale[j])
     if big <= SETTLE:
         return 0, 0, 0
-    W = as_matrix(lin[n:], n, nsh)
+    W = as_matrix(lin, n, n, nsh)
     z = scr[0:n]
     zt = scr[n : 2 * n]
     r = scr[2 * n : 3 * n]
     rt = scr[3 * n : 4 * n]
     dz = scr[4 * n : 5 * n]
-    M = as_matrix(scr[9 * n :], n, n)
+    M = as_matrix(scr, 9 * n, n, n)
     for i in range(n):
         s = 0.0
         for j in range(nsh):
@@ -1051,7 +1052,7 @@ def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flag
     ha = lin[o : o + nsh]
     w = lin[0:n]
     r = scr[2 * n : 3 * n]  # the residual of _settle's evaluation
-    M = as_matrix(scr[9 * n :], n, n)
+    M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     torque = _ix(ix, IX_TORQUE)
     jslots = _ix(ix, IX_INERTIA)
@@ -1084,7 +1085,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
     ha = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
     w = lin[0:n]
-    M = as_matrix(scr[9 * n :], n, n)
+    M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
     for i in range(n):

@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from numba import carray
 
-from .cycle_ptr import address_as_pointer
+from .cycle_ptr import address_as_pointer, readonly
 
 from .solver import (
     JAC_BROYDEN,
@@ -35,13 +35,23 @@ _jit = numba.njit(cache=True)
 
 
 @numba.njit(cache=True, inline="always")
-def as_matrix(a, rows, cols):
-    """The first rows x cols values of the contiguous float64 array ``a`` as a C-order matrix,
-    the same memory (what ``a[:rows * cols].reshape((rows, cols))`` gives: numba's reshape costs
-    about 50 ns a call, and the step made about 15 of them; this view about 1 ns). The view is
-    not reference-counted: it is used only while ``a`` (a slice of a step's buffer) is alive,
-    within the step."""
-    return carray(address_as_pointer(a.ctypes.data), (rows, cols), np.float64)
+def as_matrix(a, start, rows, cols):
+    """The rows x cols values of the contiguous float64 array ``a`` from ``start`` on as a C-order
+    matrix, the same memory (what ``a[start : start + rows * cols].reshape((rows, cols))``
+    gives: numba's reshape costs about 50 ns a call, and the step made about 15 of them; this
+    view about 1 ns). Not reference-counted (nor bounds-checked, as numba's indexing): used only
+    while ``a`` (a step's buffer) is alive, within the step."""
+    return carray(
+        address_as_pointer(a.ctypes.data + np.uint64(8 * start)), (rows, cols), np.float64
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def as_vector(a, start, n):
+    """``a[start : start + n]`` of the contiguous float64 array ``a`` as :func:`as_matrix` makes
+    it (a slice costs numba 5-10 ns: bounds fix-ups and a reference count; the step takes
+    about 60)."""
+    return carray(address_as_pointer(a.ctypes.data + np.uint64(8 * start)), (n,), np.float64)
 
 
 MAX_STEP = 0.2  # Newton step limit (normalised units), as in dynamics.derivatives
@@ -63,7 +73,10 @@ def _ix(ix, k):
     o = 0
     for _ in range(k):
         o += 1 + ix[o]
-    return ix[o + 1 : o + 1 + ix[o]]
+    # ix[o + 1 : o + 1 + ix[o]], read-only as ix (see as_vector)
+    return readonly(
+        carray(address_as_pointer(ix.ctypes.data + np.uint64(8 * (o + 1))), (ix[o],), np.int64)
+    )
 
 
 @_jit
@@ -315,7 +328,7 @@ def _first_evaluation(
     sz = scr[6 * n : 7 * n]
     zc = scr[7 * n : 8 * n]
     ztan = scr[8 * n : 9 * n]
-    M = as_matrix(scr[9 * n :], n, n)
+    M = as_matrix(scr, 9 * n, n, n)
     dp = scr[9 * n + n * n : 9 * n + n * n + np_]
     for i in range(n):
         z[i] = x[free[i]] / xscale[i]
@@ -394,7 +407,7 @@ def _solve(
     rc = scr[5 * n : 6 * n]
     zc = scr[7 * n : 8 * n]
     ztan = scr[8 * n : 9 * n]
-    M = as_matrix(scr[9 * n :], n, n)
+    M = as_matrix(scr, 9 * n, n, n)
     dp = scr[9 * n + n * n : 9 * n + n * n + np_]
 
     if fresh_jac:
