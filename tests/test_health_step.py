@@ -22,22 +22,23 @@ def engine():
     return EngineModel()
 
 
-def _walk(sim, k, hp0):
-    """A tracker's tuners: the health modifiers moved a little every step (a smooth walk of 1e-3
-    amplitude, about 1.6e-5 a step)."""
+def _walk(sim, k, hp0, amp):
+    """A tracker's tuners: the health modifiers moved a little every step (a smooth walk of
+    amplitude amp: 3e-4, at most 8e-6 a step, below tstep.HEALTH_LIN; 1e-3, up to 2.6e-5 a
+    step, above it)."""
     t = k * DT
     phase = np.arange(hp0.size)
-    return hp0 + 1e-3 * np.sin(np.pi * t / 4.0 + phase) * min(1.0, t / 2.0)
+    return hp0 + amp * np.sin(np.pi * t / 4.0 + phase) * min(1.0, t / 2.0)
 
 
-def _run(engine, **step):
+def _run(engine, amp=3e-4, **step):
     """4 s of the walk with a 5 % fuel step at 1 s (the kept matrices follow the speeds too)."""
     p = engine.trim(0.0, 0.0, n1=0.95)
     sim = TransientEngine(engine, p, dt=DT, **step)
     hp0 = sim.hp.copy()
     fn, n1, evals = [], [], []
     for k in range(STEPS):
-        sim.set_health(_walk(sim, k, hp0))
+        sim.set_health(_walk(sim, k, hp0, amp))
         if k == 50:
             sim.set_inputs(wf=1.05 * p.WF)
         sim.advance()
@@ -51,7 +52,7 @@ def _run(engine, **step):
 def test_moving_health_within_budget_and_cheaper(engine, name):
     """reference-real's heat soak moves the metal temperatures after every step: the health
     Jacobian's columns are differenced from a fresh evaluation at the old health, not from the
-    last step's outputs (measured: thrust 9.9e-7, N1 4.7e-7, 1.25 evaluations a step)."""
+    last step's outputs."""
     engine = engine if name == "reference" else EngineModel(name)
     fn_r, n1_r, _ = _run(engine, method="heun", substeps=A.REF_SUBSTEPS, tol=A.REF_TOL)
     fn, n1, evals = _run(engine, method="lintrap")
@@ -61,12 +62,21 @@ def test_moving_health_within_budget_and_cheaper(engine, name):
     assert e_n1 <= A.BUDGET["n"], e_n1
     assert e_fn > 0.0  # measured, not identical
     # away from the fuel step (its solve and refresh), the step's one evaluation: the new
-    # health's residual comes from the kept dR/dh (measured: 1.24 a step on average, the rest
-    # Newton iterations and refreshes; the evaluation at the new health made it 2.24, the solve
-    # at the current speeds 3)
+    # health's residual comes from the kept dR/dh (the evaluation at the new health made it 2,
+    # the solve at the current speeds 3)
     quiet = np.r_[evals[60:]]
     assert np.median(quiet) == 1.0, np.bincount(quiet)
     assert quiet.mean() < 1.5, np.bincount(quiet)
+
+
+def test_faster_health_changes_are_evaluated(engine):
+    """A walk whose steps exceed HEALTH_LIN is evaluated at the new health every step (two
+    evaluations a step away from the fuel step), inside the budget too."""
+    fn_r, n1_r, _ = _run(engine, 1e-3, method="heun", substeps=A.REF_SUBSTEPS, tol=A.REF_TOL)
+    fn, n1, evals = _run(engine, 1e-3, method="lintrap")
+    assert np.max(np.abs(fn - fn_r) / np.abs(fn_r)) <= A.BUDGET["fn"]
+    assert np.max(np.abs(n1 - n1_r) / n1_r) <= A.BUDGET["n"]
+    assert np.median(evals[60:]) == 2.0, np.bincount(evals[60:])
 
 
 def test_a_health_step_is_still_solved(engine):

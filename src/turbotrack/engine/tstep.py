@@ -166,14 +166,20 @@ JUMP = 5e-3
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
 # correction; only a residual there above this is solved first (a health step of the real engine).
-# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without, 1.01
-# with the health Jacobian below HEALTH_LIN (the tuned models in P1's Python loop: 1.84 before)
+# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without; with
+# the health Jacobian below HEALTH_LIN fewer (see docs/api/transient.md)
 HEALTH_SOFT = 1e-4
 # a change of health alone of at most HEALTH_LIN in every parameter (a tracker's sample) takes
 # the residual and torques at the new health from the kept health Jacobian dR/dh (no
-# evaluation; see _health_residual); a larger one (a health step of the real engine) is
-# evaluated as above
-HEALTH_LIN = 1e-3
+# evaluation; see _health_residual); a larger one (a filter's tuners moving fast, a health step
+# of the real engine) is evaluated as above. dR/dh is kept from its last computation (after the
+# matrices' refresh) while the speeds move by up to REFRESH_DN: its error times the change is
+# left in the residual. At 1e-3 that moved the paper study's realistic/P5/closed_loop/CTF
+# steady error by 0.0022 points (0.98591 -> 0.98374, the reference 0.98597: the CTF's tuners
+# move up to 2e-3 a sample in P5's transients); at 1e-5 by 0.00004 (dR/dh computed afresh every
+# step: 0.00001). The KTF's tuners move 1.8e-6 a sample at the median in P5 (99 %: 1.7e-5), the
+# CTF's 5e-10 (99 %: 3.6e-5)
+HEALTH_LIN = 1e-5
 # the forward-difference step of the health Jacobian (health modifiers are fractions)
 HEALTH_FD = 1e-6
 # the kept matrices are recomputed when the speeds moved by more than this (normalised by the
