@@ -36,8 +36,12 @@ against the prediction updates [J G; K] (Broyden). Where the residual exceeds ``
 iterates with the shared Newton until it is below ``LOOSE`` (so the reported outputs are those of a point within
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
-flight condition, health or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds.
+flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
+``JUMP``, is first solved at the current speeds. A change of health alone (an onboard model at
+its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
+current point are moved by the kept health Jacobian dR/dh (no evaluation, see
+:func:`_health_residual`), above it evaluated there at the new health; either is solved first
+only where that residual exceeds ``HEALTH_SOFT``.
 
 ``"lin1"`` (the one-evaluation step, chosen by name): the same step, but an evaluation whose
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
@@ -99,6 +103,8 @@ from .solver import (
     prm_view,
 )
 from .tstep_solve import (
+    as_matrix,
+    as_vector,
     IX_ACTS,
     IX_FREE,
     IX_INERTIA,
@@ -127,7 +133,10 @@ _jit = numba.njit(cache=True)
 # each caller's library, so each thin level above the solve paid the step's compile once more on
 # a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
 # inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
-# every level). Same arithmetic (no fast-math anywhere).
+# every level). Same arithmetic (no fast-math anywhere). So are the small functions that only
+# return views of the buffers (_views, _lin_views, _health_views, _zpure): the arrays a
+# separately compiled function returns are reference-counted across the call (measured from a
+# compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
 _inl = numba.njit(cache=True, inline="always")
 
 STATUS_BAD_SPEED = 5
@@ -157,8 +166,22 @@ JUMP = 5e-3
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
 # correction; only a residual there above this is solved first (a health step of the real engine).
-# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without
+# Measured on P1's onboard models: 3 evaluations a step (23 us) with the solve, 2 without; with
+# the health Jacobian below HEALTH_LIN fewer (see docs/api/transient.md)
 HEALTH_SOFT = 1e-4
+# a change of health alone of at most HEALTH_LIN in every parameter (a tracker's sample) takes
+# the residual and torques at the new health from the kept health Jacobian dR/dh (no
+# evaluation; see _health_residual); a larger one (a filter's tuners moving fast, a health step
+# of the real engine) is evaluated as above. dR/dh is kept from its last computation (after the
+# matrices' refresh) while the speeds move by up to REFRESH_DN: its error times the change is
+# left in the residual. At 1e-3 that moved the paper study's realistic/P5/closed_loop/CTF
+# steady error by 0.0022 points (0.98591 -> 0.98374, the reference 0.98597: the CTF's tuners
+# move up to 2e-3 a sample in P5's transients); at 1e-5 by 0.00004 (dR/dh computed afresh every
+# step: 0.00001). The KTF's tuners move 1.8e-6 a sample at the median in P5 (99 %: 1.7e-5), the
+# CTF's 5e-10 (99 %: 3.6e-5)
+HEALTH_LIN = 1e-5
+# the forward-difference step of the health Jacobian (health modifiers are fractions)
+HEALTH_FD = 1e-6
 # the kept matrices are recomputed when the speeds moved by more than this (normalised by the
 # design speeds) since they were: they give the manifold's slope W and the predictor's A (the
 # trapezoidal corrector makes the step second order whatever A's error, so they need only be good
@@ -228,7 +251,8 @@ def index_lists(arch) -> np.ndarray:
 @_jit
 def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     """Offsets in fb: N, x, u, fc, hp, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc, save_N,
-    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, end."""
+    save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, hj (the health Jacobian of
+    :func:`_health_residual`), end."""
     o_n = N_HEAD
     o_x = o_n + nsh
     o_u = o_x + nx
@@ -256,7 +280,8 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_k = o_nt + nsh
     o_tc = o_k + nsh * (nf + np_)
     o_lin = o_tc + 2 * nsh
-    end = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    o_hj = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    end = o_hj + (nf + nsh + 2) * nhp
     return (
         o_n,
         o_x,
@@ -285,11 +310,12 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
         o_k,
         o_tc,
         o_lin,
+        o_hj,
         end,
     )
 
 
-@_jit
+@_inl
 def _views(fb):
     """The named views into fb (see :func:`offsets`)."""
     nx = int(fb[H_NX])
@@ -301,28 +327,29 @@ def _views(fb):
     nact = int(fb[H_NACT])
     o = offsets(nx, nf, np_, nout, nhp, nsh, nact)
     return (
-        fb[o[0] : o[0] + nsh],  # N
-        fb[o[1] : o[1] + nx],  # x
-        fb[o[2] : o[2] + nact],  # u
-        fb[o[3] : o[3] + L.N_FC],  # fc
-        fb[o[4] : o[4] + nhp],  # hp
-        fb[o[5] : o[5] + nout],  # out
-        fb[o[6] : o[6] + nf * nf].reshape((nf, nf)),  # J
-        fb[o[7] : o[7] + nf * np_].reshape((nf, np_)),  # G
-        fb[o[24] : o[24] + nsh * (nf + np_)].reshape((nsh, nf + np_)),  # K
-        fb[o[8] : o[8] + nf],  # xscale
-        fb[o[9] : o[9] + nf],  # xlo
-        fb[o[10] : o[10] + nf],  # xhi
-        fb[o[11] : o[11] + np_],  # pscale
-        fb[o[12] : o[12] + L.N_FC],  # fcc
-        fb[o[13] : o[13] + nhp],  # hpc
-        fb[o[17] : o[17] + 3],  # flags
-        fb[o[18] : o[18] + 3 * nf + 3],  # corr
-        fb[o[19] : o[20]],  # scr
-        fb[o[20] : o[24]].reshape((4, nsh)),  # k1, k2, n0, Nt
-        fb[o[25] : o[25] + 2 * nsh],  # tc
-        fb[o[26] : o[27]],  # lin
-        fb[o[14] : o[17]],  # save: N, x, out
+        as_vector(fb, o[0], nsh),  # N
+        as_vector(fb, o[1], nx),  # x
+        as_vector(fb, o[2], nact),  # u
+        as_vector(fb, o[3], L.N_FC),  # fc
+        as_vector(fb, o[4], nhp),  # hp
+        as_vector(fb, o[5], nout),  # out
+        as_matrix(fb, o[6], nf, nf),  # J
+        as_matrix(fb, o[7], nf, np_),  # G
+        as_matrix(fb, o[24], nsh, nf + np_),  # K
+        as_vector(fb, o[8], nf),  # xscale
+        as_vector(fb, o[9], nf),  # xlo
+        as_vector(fb, o[10], nf),  # xhi
+        as_vector(fb, o[11], np_),  # pscale
+        as_vector(fb, o[12], L.N_FC),  # fcc
+        as_vector(fb, o[13], nhp),  # hpc
+        as_vector(fb, o[17], 3),  # flags
+        as_vector(fb, o[18], 3 * nf + 3),  # corr
+        as_vector(fb, o[19], o[20] - o[19]),  # scr
+        as_matrix(fb, o[20], 4, nsh),  # k1, k2, n0, Nt
+        as_vector(fb, o[25], 2 * nsh),  # tc
+        as_vector(fb, o[26], o[27] - o[26]),  # lin
+        as_vector(fb, o[14], o[17] - o[14]),  # save: N, x, out
+        as_vector(fb, o[27], o[28] - o[27]),  # hj
     )
 
 
@@ -411,35 +438,84 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
 
 
 @_jit
+def _lu_solve_w(A, w, W, M):
+    """A [w W] = [w W] in place, one Gaussian elimination with partial pivoting for the
+    right-hand sides w and W's columns (A copied into M): for each of them the arithmetic of
+    solver._lu_solve (the same pivots, multipliers and order: the same bits), the matrix
+    factored once instead of once a right-hand side (measured: a 5 x 5 _lu_solve about 0.35 us
+    from a compiled loop). Returns False when A is singular."""
+    n = w.size
+    m = W.shape[1]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = A[i, j]
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big < 1e-14:
+            return False
+        if p != k:
+            for j in range(n):
+                t = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = t
+            t = w[k]
+            w[k] = w[p]
+            w[p] = t
+            for c in range(m):
+                t = W[k, c]
+                W[k, c] = W[p, c]
+                W[p, c] = t
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            w[i] -= f * w[k]
+            for c in range(m):
+                W[i, c] -= f * W[k, c]
+    for i in range(n - 1, -1, -1):
+        s = w[i]
+        for j in range(i + 1, n):
+            s -= M[i, j] * w[j]
+        w[i] = s / M[i, i]
+        for c in range(m):
+            s = W[i, c]
+            for j in range(i + 1, n):
+                s -= M[i, j] * W[j, c]
+            W[i, c] = s / M[i, i]
+    return True
+
+
+@_jit
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
     ((I - h/2 A) dN = h a). Returns (ok, w, W, dN)."""
     w = lin[0:n]
-    W = lin[n : n + n * nsh].reshape((n, nsh))
+    W = as_matrix(lin, n, n, nsh)
     o = n + n * nsh
     a = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
-    Mn = lin[o + 2 * nsh : o + 2 * nsh + nsh * nsh].reshape((nsh, nsh))
-    Mt = lin[o + 2 * nsh + nsh * nsh : o + 2 * nsh + 2 * nsh * nsh].reshape((nsh, nsh))
-    rt = scr[3 * n : 4 * n]
-    dz = scr[4 * n : 5 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    Mn = as_matrix(lin, o + 2 * nsh, nsh, nsh)
+    Mt = as_matrix(lin, o + 2 * nsh + nsh * nsh, nsh, nsh)
+    M = as_matrix(scr, 9 * n, n, n)
     for i in range(n):
         s = rc[i]
         for j in range(dp.size):
             s += G[i, j] * dp[j]
-        rt[i] = s
-    if not _lu_solve(J, rt, w, M):
+        w[i] = s
+        for j in range(nsh):
+            W[i, j] = G[i, j]
+    if not _lu_solve_w(J, w, W, M):
         return False, w, W, dN
     for i in range(n):
         w[i] = -w[i]
-    for j in range(nsh):
-        for i in range(n):
-            rt[i] = G[i, j]
-        _lu_solve(J, rt, dz, M)
-        for i in range(n):
-            W[i, j] = -dz[i]
+        for j in range(nsh):
+            W[i, j] = -W[i, j]
     for i in range(nsh):
         jinv = RPM_PER_RAD_S / prm[jslots[i]]
         t = tc[i]
@@ -467,32 +543,130 @@ def _jump(N, x, u, pslots, acts, pscale, nsh, dp):
     return False
 
 
-@_jit
+@_inl
 def _lin_views(lin, scr, n, nsh, np_):
     """zc, rc, dp, the secant scratch (in lin) and z, zt, r, rt, dz, M (in scr) of the linearly
     implicit step."""
     o = n + n * nsh + 2 * nsh + 2 * nsh * nsh
     return (
-        lin[o : o + n],
-        lin[o + n : o + 2 * n],
-        lin[o + 2 * n : o + 2 * n + np_],
-        lin[o + 2 * n + np_ :],
-        scr[0:n],
-        scr[n : 2 * n],
-        scr[2 * n : 3 * n],
-        scr[3 * n : 4 * n],
-        scr[4 * n : 5 * n],
-        scr[9 * n : 9 * n + n * n].reshape((n, n)),
+        as_vector(lin, o, n),
+        as_vector(lin, o + n, n),
+        as_vector(lin, o + 2 * n, np_),
+        as_vector(lin, o + 2 * n + np_, lin.size - (o + 2 * n + np_)),
+        as_vector(scr, 0, n),
+        as_vector(scr, n, n),
+        as_vector(scr, 2 * n, n),
+        as_vector(scr, 3 * n, n),
+        as_vector(scr, 4 * n, n),
+        as_matrix(scr, 9 * n, n, n),
     )
+
+
+@_jit
+def _moved(N, nref, pscale):
+    """Whether the speeds moved by more than ``REFRESH_DN`` since the matrices were computed."""
+    for j in range(N.size):
+        if abs(N[j] - nref[j]) > REFRESH_DN * pscale[j]:
+            return True
+    return False
+
+
+@_jit
+def _small(hp, hpc):
+    """Whether the health moved by at most ``HEALTH_LIN`` in every parameter."""
+    for k in range(hp.size):
+        if abs(hp[k] - hpc[k]) > HEALTH_LIN:
+            return False
+    return True
+
+
+@_inl
+def _health_views(hj, n, nsh, nhp):
+    """The health Jacobian's parts in hj: H = dR/dh (n x nhp), Kh = d torque / dh (nsh x nhp),
+    each column's validity (1: computed since the matrices were), a health scratch vector."""
+    o = (n + nsh) * nhp
+    return (
+        as_matrix(hj, 0, n, nhp),
+        as_matrix(hj, n * nhp, nsh, nhp),
+        hj[o : o + nhp],
+        hj[o + nhp : o + 2 * nhp],
+    )
+
+
+@_jit
+def _health_stale(hj, nhp):
+    """Every column of the health Jacobian to be recomputed where next needed."""
+    o = hj.size - 2 * nhp
+    for k in range(nhp):
+        hj[o + k] = 0.0
+
+
+@_jit
+def _health_residual(
+    zc, rc, tc, rt, x, free, xscale, res, torque, fc, hp, hpc, prm, tab, mb, out, hj, nsh
+):
+    """The residual and torques at the last evaluation's point (zc) with the new health hp, to
+    first order from those at its health hpc: rc = r + H (hp - hpc), tc = t + Kh (hp - hpc), the
+    kept health Jacobian H = dR/dh, Kh = d torque / dh (tc's first nsh values). A column of a
+    parameter that moved and was not computed since the matrices were is computed first by a
+    forward difference of ``HEALTH_FD`` at (zc, hpc), from a fresh evaluation there (one
+    evaluation more: the heat soak moves the metal temperatures after the last one); only the
+    columns of the parameters that move (a tracker's tuners) are ever computed. Returns (max
+    |rc|, evaluations); max |rc| is inf where an evaluation left the physical range."""
+    n, nhp = zc.size, hp.size
+    H, Kh, valid, ht = _health_views(hj, n, nsh, nhp)
+    for i in range(n):
+        rc[i] = out[res[i]]
+    for i in range(nsh):
+        tc[i] = out[torque[i]]
+    nev = 0
+    for k in range(nhp):
+        if hp[k] == hpc[k] or valid[k] != 0.0:
+            continue
+        if nev == 0:
+            for j in range(nhp):
+                ht[j] = hpc[j]
+            nev = 1
+            b = _residuals(
+                zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, ht, prm, tab, mb, out, rc
+            )
+            if not (b < math.inf):
+                return math.inf, nev
+            for i in range(nsh):
+                tc[i] = out[torque[i]]
+        ht[k] = hpc[k] + HEALTH_FD
+        b = _residuals(zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, ht, prm, tab, mb, out, rt)
+        ht[k] = hpc[k]
+        nev += 1
+        if not (b < math.inf):
+            return math.inf, nev
+        for i in range(n):
+            H[i, k] = (rt[i] - rc[i]) / HEALTH_FD
+        for i in range(nsh):
+            Kh[i, k] = (out[torque[i]] - tc[i]) / HEALTH_FD
+        valid[k] = 1.0
+    for k in range(nhp):
+        d = hp[k] - hpc[k]
+        if d != 0.0:
+            for i in range(n):
+                rc[i] += H[i, k] * d
+            for i in range(nsh):
+                tc[i] += Kh[i, k] * d
+    norm = 0.0
+    for i in range(n):
+        norm = max(norm, abs(rc[i]))
+    return norm, nev
 
 
 @_jit
 def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
-    of context or a large input change (a change of health alone: evaluated at the new health,
-    solved only above HEALTH_SOFT); its point, residual and torques kept (zc, rc, tc); the
-    matrices recomputed there when stale or the speeds moved by REFRESH_DN since they were.
-    Returns (status, iterations, evaluations)."""
+    of context or a large input change (a change of health alone: its residual and torques
+    moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
+    matrices stay, else evaluated at the new health; solved only above HEALTH_SOFT); its point,
+    residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
+    speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
+    needed). Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -505,41 +679,74 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
     its = 0
     nev = 0
     nonpred = _ix(ix, IX_NONPRED)
-    same = flags[2] != 0.0 and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
-    if (
-        not same
-        and flags[2] != 0.0
-        and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)  # the health alone changed
-        and not _jump(N, x, u, pslots, acts, pscale, nsh, dp)
-    ):
+    ctx = flags[2] != 0.0
+    same = ctx and same_context(x, u, fc, hp, fcc, hpc, nonpred, acts)
+    health_alone = ctx and not same and same_context(x, u, fc, hp, fcc, hp, nonpred, acts)
+    # an input jump is looked for once (dp: the predicted increments, rewritten by _lin_advance),
+    # where no change of context makes the step solve first anyway
+    jump = (same or health_alone) and _jump(N, x, u, pslots, acts, pscale, nsh, dp)
+    nref = lin[lin.size - nsh :]
+    hj = v[22]
+    kept = False  # zc, rc, tc set here (the health Jacobian's residual), not from x and out
+    if health_alone and not jump:
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
-        norm = _residuals(
-            zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc
-        )
-        nev += 1
+        if flags[0] != 0.0 and not _moved(N, nref, pscale) and _small(hp, hpc):
+            # the kept matrices stay: the residual at the new health from dR/dh
+            norm, k = _health_residual(
+                zc,
+                rc,
+                tc,
+                rt,
+                x,
+                free,
+                xscale,
+                res,
+                torque,
+                fc,
+                hp,
+                hpc,
+                prm,
+                tab,
+                mb,
+                out,
+                hj,
+                nsh,
+            )
+            kept = True
+        else:
+            # the matrices are refreshed below: the residual evaluated at the new health (their
+            # base point), dR/dh recomputed where next needed
+            norm = _residuals(
+                zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc
+            )
+            k = 1
+        nev += k
         same = norm <= HEALTH_SOFT
         if not same:
             flags[2] = 0.0  # solved below from this evaluation's point
-    if not same or _jump(N, x, u, pslots, acts, pscale, nsh, dp):
+            kept = False
+    if not same or jump:
         v[16][3 * n + C_LIN] = 0.0
+        if not same and not health_alone:
+            _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev
-    for i in range(n):
-        zc[i] = x[free[i]] / xscale[i]
-        rc[i] = out[res[i]]
-    for i in range(nsh):
-        tc[i] = out[torque[i]]
-    nref = lin[lin.size - nsh :]
-    for j in range(nsh):
-        if abs(N[j] - nref[j]) > REFRESH_DN * pscale[j]:
-            flags[0] = 0.0
+    if not kept:
+        for i in range(n):
+            zc[i] = x[free[i]] / xscale[i]
+            rc[i] = out[res[i]]
+        for i in range(nsh):
+            tc[i] = out[torque[i]]
+    if _moved(N, nref, pscale):
+        flags[0] = 0.0
     if flags[0] == 0.0:
         for j in range(nsh):
             nref[j] = N[j]
+        _health_stale(hj, hp.size)
         nev += refresh(
             zc,
             rc,
@@ -738,13 +945,13 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         big = max(big, abs(N[j] - x[speeds[j]]) / pscale[j])
     if big <= SETTLE:
         return 0, 0, 0
-    W = lin[n : n + n * nsh].reshape((n, nsh))
+    W = as_matrix(lin, n, n, nsh)
     z = scr[0:n]
     zt = scr[n : 2 * n]
     r = scr[2 * n : 3 * n]
     rt = scr[3 * n : 4 * n]
     dz = scr[4 * n : 5 * n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr, 9 * n, n, n)
     for i in range(n):
         s = 0.0
         for j in range(nsh):
@@ -851,7 +1058,7 @@ def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flag
     ha = lin[o : o + nsh]
     w = lin[0:n]
     r = scr[2 * n : 3 * n]  # the residual of _settle's evaluation
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     torque = _ix(ix, IX_TORQUE)
     jslots = _ix(ix, IX_INERTIA)
@@ -884,7 +1091,7 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
     ha = lin[o : o + nsh]
     dN = lin[o + nsh : o + 2 * nsh]
     w = lin[0:n]
-    M = scr[9 * n : 9 * n + n * n].reshape((n, n))
+    M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
     for i in range(n):
@@ -926,7 +1133,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     return st, its, nevs
 
 
-@_jit
+@_inl
 def _zpure(lin, n, nsh):
     """The last step's prediction on the manifold, before the kept prediction error is added."""
     return lin[lin.size - nsh - n : lin.size - nsh]
