@@ -966,6 +966,24 @@ def _prior_model_form(G, EP, e, gam, m, FCT, row, start):
 
 
 @_jit
+def _prior_lags(S, i, go, nl, m):
+    """The correction of the onboard sensor models' lag states (ES_LAGY, the model at
+    EI_ENG_A): the q-th lagged sensor (:func:`_lag_known`, in sensor order) times 1 + dl_q,
+    dl = ES[go:go + nl] (the filter's lag states, :mod:`.prior_ekf` ``sensor_lags``)."""
+    EI, _, _, ES = S
+    lo = EI[i, ES_LAGY]
+    q = 0
+    for r in range(m):
+        if q >= nl:
+            return
+        if _lag_known(S, i, r):
+            v = ES[lo + r]
+            if not math.isnan(v):
+                ES[lo + r] = v * (1.0 + ES[go + q])
+            q += 1
+
+
+@_jit
 def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     """The prior Kalman filter (:mod:`turbotrack.estimation.prior_ekf`) over z = [dN (n
     shafts), h (p health parameters), b (m sensor biases, EI_MODE 1)]: the onboard model
@@ -975,7 +993,8 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     + R_r, K = P H_r' / S_r, P -= K S_r K'; R_r the measured noise where it exceeds R0:
     :func:`_prior_noise`; the health's random walk scaled with it: :func:`_prior_wear`), the
     correction of the speeds (N (1 + dN)), the health (clipped to
-    the bounds) and the biases; the thrust F_model (1 + cz dz) and its std F sqrt(cz P cz' +
+    the bounds), the biases and the lagged sensors' lag states (:func:`_prior_lags`; z ends
+    with their errors where the filter has them); the thrust F_model (1 + cz dz) and its std F sqrt(cz P cz' +
     s_mf^2), s_mf the model-form term of the current operating point
     (:func:`_prior_model_form`); S_rr of every sensor (prior P) kept for the screening (at
     ES_XI). A Jacobian refresh is asked every relin_s (Python relinearizes, as for the EKF)."""
@@ -1024,6 +1043,7 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
         ES[xo + n + j] = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
     for r in range(nb):
         ES[xo + n + p + r] += ES[g1 + n + p + r]
+    _prior_lags(S, i, g1 + n + p + nb, nz - n - p - nb, m)
     for j in range(p):
         ES[tun + j] = ES[xo + n + j]
     cz = EI[i, EP_CZ]

@@ -54,13 +54,17 @@ from .ekf import EKF_THRUST_STD
 from .model_form import regimes_of
 from .schema import Setting
 from ..errors import EstimatorError, TurbotrackError
-from ..sensors import DEFAULT_SENSORS
+from ..sensors import DEFAULT_SENSORS, SENSOR, lag_step
 from ..linear import linearize
 from .kernels import PRIOR_ATTR_ALT, PRIOR_ATTR_MACH, PRIOR_GAM, PRIOR_REGIME, PRIOR_XI
 
 #: where the model-form term is looked up: the run's start point, or the current operating
 #: point every sample (the compiled step reads the regime table)
 MODEL_FORM_AT = ("current", "start")
+#: the lagged sensors (a lag in the onboard sensor model, e.g. T5's thermocouple): their lag
+#: states in the filter's state ("state"), or read as if instantaneous ("ignore": before 0.3's
+#: lag states; the gain then over-corrects the health on a lagged sensor's slow innovation)
+SENSOR_LAGS = ("state", "ignore")
 
 
 def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0):
@@ -124,6 +128,7 @@ class PriorKalmanFilter(TrackingFilter):
         "noise_adapt_s": Setting("float", 0.0, 60.0, "s", doc="measured noise (0: R0)"),
         "wear_follows_noise": Setting("float", 0.0, 1.0, "-", doc="health walk x R / R0"),
         "model_form": Setting("choice", choices=MODEL_FORM_AT, doc="model-form term at"),
+        "sensor_lags": Setting("choice", choices=SENSOR_LAGS, doc="lagged sensors' states"),
     }
     degrades = False  # a failed sensor is dropped; the prior carries the estimate on
 
@@ -148,6 +153,7 @@ class PriorKalmanFilter(TrackingFilter):
         noise_adapt_s=1.0,
         wear_follows_noise=1.0,
         model_form="current",
+        sensor_lags="state",
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -184,6 +190,7 @@ class PriorKalmanFilter(TrackingFilter):
             "noise_adapt_s": (noise_adapt_s, self.settings["noise_adapt_s"]),
             "wear_follows_noise": (wear_follows_noise, self.settings["wear_follows_noise"]),
             "model_form": (model_form, self.settings["model_form"]),
+            "sensor_lags": (sensor_lags, self.settings["sensor_lags"]),
         }
         v = {k: st.check(x, f"{self.name}: {k}", EstimatorError) for k, (x, st) in checks.items()}
         self.prior = _prior(prior)
@@ -194,6 +201,7 @@ class PriorKalmanFilter(TrackingFilter):
         self.thrust_std_source = v["thrust_std"]
         self.noise_adapt_s, self.model_form_at = v["noise_adapt_s"], v["model_form"]
         self.wear_follows_noise = v["wear_follows_noise"]
+        self.sensor_lags = v["sensor_lags"]
         self.regimes = []
         if self.thrust_std_source == "prior":
             mf, src = 0.0, "left out (thrust_std = prior)"
@@ -206,25 +214,38 @@ class PriorKalmanFilter(TrackingFilter):
         self.std_parts = {"covariance": "per sample", "model_form": mf, "model_form_source": src}
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
         nb = m if self.sensor_bias == "estimate" else 0
-        self.n_shafts, self.n_bias = n, nb
-        nz = n + p + nb
-        self.h_mean, Ph = prior_moments(self.tuner_names, self.prior, self.prior_mean, map_weight)
-        P0 = np.zeros((nz, nz))
-        P0[:n, :n] = np.eye(n) * 0.01**2  # the speeds: measured, settled within the second
-        P0[n : n + p, n : n + p] = Ph
-        if nb:
-            P0[n + p :, n + p :] = np.diag(sensor_bias_std(self.sensor_names, self.prior) ** 2)
-        self.P0 = P0
-        self.Qd = np.diag(
-            np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)])
+        # the sensors whose onboard sensor model lags (kernels._lag_known: lag_s > 0), in order
+        lagged = self.sensor_models()[:, SENSOR.lag_s] > 0.0
+        self.lag_sensors = (
+            tuple(int(r) for r in np.flatnonzero(lagged)) if self.sensor_lags == "state" else ()
         )
-        self.Qd = np.pad(self.Qd, (0, nb)) * dt
-        self.Rd = np.full(m, self.noise_std**2)
+        nl = len(self.lag_sensors)
+        self.n_shafts, self.n_bias, self.n_lag = n, nb, nl
+        nz = n + p + nb + nl
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self.redesigns = 0
         self.redesign_failures = 0
         self._design(self.point)
-        x0 = np.concatenate([np.zeros(n), np.clip(self.h_mean, self.lo, self.hi), np.zeros(nb)])
+        self.h_mean, Ph = prior_moments(self.tuner_names, self.prior, self.prior_mean, map_weight)
+        nx = n + p + nb
+        P0 = np.zeros((nx, nx))
+        P0[:n, :n] = np.eye(n) * 0.01**2  # the speeds: measured, settled within the second
+        P0[n : n + p, n : n + p] = Ph
+        if nb:
+            P0[n + p :, n + p :] = np.diag(sensor_bias_std(self.sensor_names, self.prior) ** 2)
+        # a lag state starts at its sensor's first model output (sensors.lag_step): its error
+        # is that output's, dl = Hx z
+        T0 = np.vstack([np.eye(nx), self._hx_lag])
+        self.P0 = T0 @ P0 @ T0.T
+        Q = np.diag(np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)]))
+        Q = np.pad(Q, (0, nb)) * dt
+        # the walk of this sample reaches the lag states through the sensors' outputs
+        G = np.vstack([np.eye(nx), self._alpha[:, None] * self._hx_lag])
+        self.Qd = G @ Q @ G.T
+        self.Rd = np.full(m, self.noise_std**2)
+        x0 = np.concatenate(
+            [np.zeros(n), np.clip(self.h_mean, self.lo, self.hi), np.zeros(nb + nl)]
+        )
         self._pack(
             L.KIND_PRIOR,
             ints={
@@ -247,7 +268,7 @@ class PriorKalmanFilter(TrackingFilter):
                 L.ES_X: x0,
                 L.ES_XI: np.zeros(PRIOR_XI * m),
                 L.ES_XIP: np.zeros(nz * nz),
-                L.ES_COV: P0,
+                L.ES_COV: self.P0,
             },
             models=[self.onboard.sim],
             slots=self.onboard.sensor_slots,
@@ -309,7 +330,11 @@ class PriorKalmanFilter(TrackingFilter):
     # ------------------------------------------------------------------ design
     def _design(self, point):
         """The Jacobians at ``point``: Phi = expm([[A, G, 0], [0, 0, 0], [0, 0, 0]] dt), the
-        sensors' rows [C, H, I] (I: the biases), the thrust's row [Cz, M, 0] (normalized)."""
+        sensors' rows [C, H, I] (I: the biases), the thrust's row [Cz, M, 0] (normalized); with
+        lagged sensors (``sensor_lags = "state"``) z gains their lag states' errors dl, advanced
+        as the onboard sensor model advances them (:func:`turbotrack.sensors.lag_step`: dl' =
+        (1 - a) dl + a Hx z' with z' = Phi z, a = 1 - exp(-dt / tau) at ``point``'s flow), and
+        a lagged sensor's row reads dl (and its bias) instead of the instantaneous Hx z."""
         lm = linearize(
             self.engine,
             point,
@@ -319,13 +344,37 @@ class PriorKalmanFilter(TrackingFilter):
             step=3e-5,
         )
         n, p, nb, m = self.n_shafts, len(self.tuner_names), self.n_bias, len(self.sensor_names)
-        nz = n + p + nb
-        Ac = np.zeros((nz, nz))
+        nl, lag = self.n_lag, list(self.lag_sensors)
+        nx = n + p + nb
+        Ac = np.zeros((nx, nx))
         Ac[:n, :n], Ac[:n, n : n + p] = lm.A, lm.G
-        self.Phi = expm(Ac * self.dt)
-        self.Hz = np.hstack([lm.C, lm.H, np.eye(m)[:, :nb]])
-        self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb)])
+        Phi = expm(Ac * self.dt)
+        Hx = np.hstack([lm.C, lm.H, np.zeros((m, nb))])  # the model's outputs, unlagged
+        Hz = np.zeros((m, nx + nl))
+        Hz[:, :nx] = Hx
+        Hz[:, n + p : nx] = np.eye(m)[:, :nb]  # the biases
+        self._hx_lag = Hx[lag]
+        self._alpha = self._lag_factors(point)
+        if nl:
+            a = self._alpha
+            Phi = np.block(
+                [[Phi, np.zeros((nx, nl))], [a[:, None] * (Hx[lag] @ Phi), np.diag(1 - a)]]
+            )
+            Hz[lag, : n + p] = 0.0
+            Hz[lag, nx:] = np.eye(nl)
+        self.Phi, self.Hz = Phi, Hz
+        self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb + nl)])
         self.linear_model = lm
+
+    def _lag_factors(self, point) -> np.ndarray:
+        """a = 1 - exp(-dt / tau) of each lagged sensor at ``point`` (the onboard sensor
+        model's own step, :func:`turbotrack.sensors.lag_step`, from a zero state to 1)."""
+        tab = self.sensor_models()
+        out = np.asarray(point.out, dtype=np.float64)
+        return np.array(
+            [lag_step(tab[r], np.zeros(1), out, 1.0, self.dt) for r in self.lag_sensors],
+            dtype=np.float64,
+        )
 
     def redesign(self, u, flight) -> None:
         """The Jacobian refresh the compiled update asked for (every ``jacobian_s``): trim at the
