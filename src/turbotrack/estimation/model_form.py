@@ -129,6 +129,10 @@ def measure_settled_errors(
                 "mach": _first(case.profiles.get("mach", 0.0)),
                 "err": {},
                 "std": {},
+                # each sample's operating point (the regimes' attributes: the real engine's
+                # outputs, within a few tenths of a percent of the model's): fit(samples=
+                # "current") pools the samples by the regime they are in
+                "at": {a: _attribute(res, a)[m] for a in _ATTRIBUTES},
             }
             for e in ests:
                 run["err"][e.name] = (res["Fn_" + e.name][m] - F[m]) / F[m]
@@ -151,16 +155,49 @@ def measure_settled_errors(
     return {"runs": runs, "spec": spec, "sensors": tuple(sens), "kinds": tuple(kinds)}
 
 
+#: the operating-point attributes kept per sample (those of :data:`REGIMES`' bounds)
+_ATTRIBUTES = ("alt_m", "mach", "fan_Nc")
+
+
+def _attribute(res, name):
+    """The samples of a regime attribute in the results ``res`` (alt_m and mach: the flight
+    condition's columns ``alt`` and ``Mach``; an engine output by its name)."""
+    return np.asarray(res[{"alt_m": "alt", "mach": "Mach"}.get(name, name)], dtype=float)
+
+
+def _regime_mask(run, bounds, n):
+    """The samples of ``run`` whose operating point is inside ``bounds`` (all of them)."""
+    at = run.get("at")
+    if at is None:
+        raise ScenarioError("fit(samples='current'): the runs have no per-sample 'at' attributes")
+    m = np.ones(n, dtype=bool)
+    for a, (lo, hi) in bounds.items():
+        if a not in at:
+            raise ScenarioError(f"fit(samples='current'): attribute {a!r} was not kept")
+        x = np.asarray(at[a], dtype=float)
+        m &= (x >= lo) & (x <= hi)
+    return m
+
+
 def _first(v) -> float:
     return float(v[0][1]) if isinstance(v, list) else float(v)
 
 
-def fit(data: dict, regimes: dict, exclude=()) -> list:
+def fit(data: dict, regimes: dict, exclude=(), samples: str = "case") -> list:
     """The table's entries of the measured ``data`` (:func:`measure_settled_errors`): per kind, per regime of
     ``regimes`` ({name: {"cases": [...], "bounds": {attribute: [lo, hi]}}}, the cases pooled,
     every case in exactly one regime or in ``exclude``: cases a std fixed at the start point
     cannot tell, e.g. a throttle transient that starts from a sea-level hold) the model-form
-    std [%] and the coverage before/after."""
+    std [%] and the coverage before/after.
+
+    ``samples = "current"`` (a filter that looks the term up at each sample's operating
+    point: the prior EKF's ``model_form = "current"``): every sample of every run (no case
+    excluded) is pooled in the first regime whose bounds hold its operating point (the compiled
+    step's order); a regime's ``cases`` are then those with samples in it."""
+    if samples == "current":
+        return _fit_current(data, regimes)
+    if samples != "case":
+        raise ScenarioError(f"samples = {samples!r}: use 'case' or 'current'")
     cases = {r["case"] for r in data["runs"]}
     named = [c for g in regimes.values() for c in g["cases"]] + list(exclude)
     if sorted(named) != sorted(cases):
@@ -184,6 +221,56 @@ def fit(data: dict, regimes: dict, exclude=()) -> list:
                     "bounds": g["bounds"],
                     "std_pct": round(100.0 * mf, 4),
                     "runs": len(rr),
+                    "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
+                    "coverage": round(
+                        float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4
+                    ),
+                }
+            )
+        entries.append(
+            {
+                "definition": data["spec"]["real_engine"],
+                "onboard": data["spec"]["onboard"],
+                "kind": k,
+                "sensors": list(data["sensors"]),
+                "regimes": regs,
+            }
+        )
+    return entries
+
+
+def _fit_current(data: dict, regimes: dict) -> list:
+    entries = []
+    for k in data["kinds"]:
+        rr = [r for r in data["runs"] if k in r["err"]]
+        pools = {name: ([], [], set(), []) for name in regimes}
+        for r in rr:
+            e, s = np.asarray(r["err"][k]), np.asarray(r["std"][k])
+            left = np.ones(e.size, dtype=bool)
+            for name, g in regimes.items():
+                m = left & _regime_mask(r, g["bounds"], e.size)
+                left &= ~m
+                if m.any():
+                    pe, ps, pc, pr = pools[name]
+                    pe.append(e[m])
+                    ps.append(s[m])
+                    pc.add(r["case"])
+                    pr.append(1)
+        regs = []
+        for name, g in regimes.items():
+            pe, ps, pc, pr = pools[name]
+            if not pe:
+                continue
+            e, s = np.concatenate(pe), np.concatenate(ps)
+            mf = fit_model_form_std(e, s)
+            regs.append(
+                {
+                    "name": name,
+                    "cases": sorted(pc),
+                    "bounds": g["bounds"],
+                    "std_pct": round(100.0 * mf, 4),
+                    "runs": len(pr),
+                    "samples": "current",
                     "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
                     "coverage": round(
                         float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4
@@ -261,14 +348,15 @@ def _key(e) -> tuple:
     return (e["definition"], e["onboard"], e["kind"], tuple(e["sensors"]))
 
 
-def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> str:
+def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None, samples="case") -> str:
     """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure_settled_errors`'s,
     e.g. one per sensor suite): :func:`fit` of each with ``regimes`` (default
     :data:`REGIMES`), each measurement's spec as its provenance. ``keep``: a table
     (:func:`.calibration.model_form_table`) whose entries the new measurements do not replace
     (same definition, onboard, kind and sensors) stay, with its measurements' provenance first
     (less those whose every kind is measured again on the same sensor suite), e.g. one kind
-    measured again or added: ``kinds = ("EKF",)``; none: only the new ones."""
+    measured again or added: ``kinds = ("EKF",)``; none: only the new ones. ``samples``: see
+    :func:`fit` ("current" for a filter whose term follows the operating point)."""
     import tomllib
 
     from .calibration import check_model_form_table
@@ -276,13 +364,15 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None) -> 
     regimes = REGIMES if regimes is None else regimes
     prov, entries = [], []
     for d in datasets:
-        entries += fit(d, regimes, exclude)
+        cur = samples == "current"
+        entries += fit(d, regimes, () if cur else exclude, samples)
         prov.append(
             {
                 **d["spec"],
                 "runs": len(d["runs"]),
-                "not_fitted": list(exclude),
-                "samples": "every sample from STARTUP_S (1 s) on",
+                "not_fitted": [] if cur else list(exclude),
+                "samples": "every sample from STARTUP_S (1 s) on"
+                + (", pooled by its operating point's regime" if cur else ""),
                 "thrust_std": "prior (the term left out while measuring)",
             }
         )

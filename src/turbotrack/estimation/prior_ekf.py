@@ -65,14 +65,23 @@ MODEL_FORM_AT = ("current", "start")
 #: states in the filter's state ("state"), or read as if instantaneous ("ignore": before 0.3's
 #: lag states; the gain then over-corrects the health on a lagged sensor's slow innovation)
 SENSOR_LAGS = ("state", "ignore")
+#: the map-shape variance of the health prior: the local 1-sigma at the linearization point
+#: ("local", as the benchmark's limit) or the prior's amplitudes at the maps' corners ("edge":
+#: an upper bound, before 0.3's local prior)
+MAP_SHAPE_AT = ("local", "edge")
 
 
-def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0):
+def prior_moments(
+    health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0, map_std=None
+):
     """(mean, covariance) of the health modifiers ``health_names`` under the fleet ``prior``
     (the tables of :func:`~turbotrack.benchmark.prior.load_prior`): scatter (``eff_std`` /
     ``flow_std`` by the name's suffix), the wear pattern times a U(lo, hi) fraction (mean
     (lo + hi) / 2 times the pattern; covariance (hi - lo)^2 / 12 times pattern pattern'), and
-    ``map_weight`` times the map-shape variances. ``prior_mean`` "zero": mean 0 (a new engine;
+    ``map_weight`` times the map-shape variances: the prior's amplitudes (``eff_std`` /
+    ``flow_std``: the maps' corners), or ``map_std`` [-] (one per name, e.g. the local 1-sigma
+    at an operating point, :func:`turbotrack.engine.map_shape.local_std`) where given.
+    ``prior_mean`` "zero": mean 0 (a new engine;
     the covariance is the same)."""
     names = tuple(health_names)
     sc, mp, w = prior["scatter"], prior["map_shape"], prior["wear"]
@@ -80,7 +89,10 @@ def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weig
     def by_kind(table, n):
         return table["eff_std"] if n.endswith("_eff") else table["flow_std"]
 
-    var = np.array([by_kind(sc, n) ** 2 + map_weight * by_kind(mp, n) ** 2 for n in names])
+    ms = [by_kind(mp, n) for n in names] if map_std is None else list(map_std)
+    if len(ms) != len(names):
+        raise EstimatorError(f"map_std: one value per health name ({len(names)}), not {len(ms)}")
+    var = np.array([by_kind(sc, n) ** 2 + map_weight * s**2 for n, s in zip(names, ms)])
     pattern = np.array([float(w["pattern"].get(n, 0.0)) for n in names])
     lo, hi = float(w["fraction_lo"]), float(w["fraction_hi"])
     cov = np.diag(var) + (hi - lo) ** 2 / 12.0 * np.outer(pattern, pattern)
@@ -117,6 +129,7 @@ class PriorKalmanFilter(TrackingFilter):
     settings = {
         "prior_mean": Setting("choice", choices=("fleet", "zero"), doc="health prior mean"),
         "map_weight": Setting("float", 0.0, 10.0, "-", doc="map-shape variance weight"),
+        "map_shape": Setting("choice", choices=MAP_SHAPE_AT, doc="map-shape std at"),
         "wear_rate": Setting("float", 0.0, 0.01, "1/sqrt(s)", doc="health random walk"),
         "speed_rate": Setting("float", 0.0, 0.1, "1/sqrt(s)", doc="speed random walk"),
         "noise_std": Setting("float", 0.0, 0.05, "-", lo_open=True, doc="sensor noise, 1 sigma"),
@@ -142,6 +155,7 @@ class PriorKalmanFilter(TrackingFilter):
         prior=None,
         prior_mean="fleet",
         map_weight=1.0,
+        map_shape="local",
         wear_rate=2e-4,
         speed_rate=2e-3,
         noise_std=0.002,
@@ -180,6 +194,7 @@ class PriorKalmanFilter(TrackingFilter):
         checks = {
             "prior_mean": (prior_mean, self.settings["prior_mean"]),
             "map_weight": (map_weight, self.settings["map_weight"]),
+            "map_shape": (map_shape, self.settings["map_shape"]),
             "wear_rate": (wear_rate, self.settings["wear_rate"]),
             "speed_rate": (speed_rate, self.settings["speed_rate"]),
             "noise_std": (noise_std, self.settings["noise_std"]),
@@ -226,7 +241,10 @@ class PriorKalmanFilter(TrackingFilter):
         self.redesigns = 0
         self.redesign_failures = 0
         self._design(self.point)
-        self.h_mean, Ph = prior_moments(self.tuner_names, self.prior, self.prior_mean, map_weight)
+        self.map_shape = v["map_shape"]
+        self.h_mean, Ph = prior_moments(
+            self.tuner_names, self.prior, self.prior_mean, map_weight, self._map_std()
+        )
         nx = n + p + nb
         P0 = np.zeros((nx, nx))
         P0[:n, :n] = np.eye(n) * 0.01**2  # the speeds: measured, settled within the second
@@ -365,6 +383,18 @@ class PriorKalmanFilter(TrackingFilter):
         self.Phi, self.Hz = Phi, Hz
         self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb + nl)])
         self.linear_model = lm
+
+    def _map_std(self):
+        """The map-shape 1-sigma of each health state (``map_shape = "local"``: at the
+        linearization point's map coordinates, :func:`turbotrack.engine.map_shape.local_std`, as
+        the benchmark's limit has it; "edge": None, the prior's amplitudes at the corners)."""
+        if self.map_shape == "edge":
+            return None
+        from ..engine.map_shape import local_std
+
+        ms = self.prior["map_shape"]
+        loc = local_std(self.engine, self.point, float(ms["flow_std"]), float(ms["eff_std"]))
+        return [float(loc.get(n, 0.0)) for n in self.tuner_names]
 
     def _lag_factors(self, point) -> np.ndarray:
         """a = 1 - exp(-dt / tau) of each lagged sensor at ``point`` (the onboard sensor
