@@ -257,6 +257,11 @@ def test_the_health_walk_follows_the_measured_noise():
         np.testing.assert_allclose(add, w * 3.0 * np.diag(Qd) * [0, 1, 1, 0, 0], atol=1e-20)
 
 
+#: the production sensors (the packaged table's prior_ekf entry with a part-power and a
+#: sea-level term: with the paper's four its own covariance covers 95 % everywhere)
+PRODUCTION = ("N1", "N2", "P3", "T5", "T25", "T3", "P13", "Wf_total")
+
+
 def test_model_form_term_at_the_current_operating_point():
     """On reference-real's informed model through a throttle chop (PLA 70 -> 40 -> 70 at sea
     level), model_form = "current" (the default) looks the term up at each sample's operating
@@ -277,10 +282,21 @@ def test_model_form_term_at_the_current_operating_point():
                 "mach": 0.0,
             },
             "onboard": {"effects": "informed"},
+            "sensors": {"names": list(PRODUCTION)},
             "estimators": [
-                {"kind": "prior_ekf", "name": "cur"},
-                {"kind": "prior_ekf", "name": "start", "model_form": "start"},
-                {"kind": "prior_ekf", "name": "bare", "thrust_std": "prior"},
+                {"kind": "prior_ekf", "name": "cur", "sensors": list(PRODUCTION)},
+                {
+                    "kind": "prior_ekf",
+                    "name": "start",
+                    "model_form": "start",
+                    "sensors": list(PRODUCTION),
+                },
+                {
+                    "kind": "prior_ekf",
+                    "name": "bare",
+                    "thrust_std": "prior",
+                    "sensors": list(PRODUCTION),
+                },
             ],
         }
         return run_scenario(parse_scenario(d), loop=loop)
@@ -291,7 +307,7 @@ def test_model_form_term_at_the_current_operating_point():
         np.testing.assert_array_equal(a[c], b[c])
     np.testing.assert_array_equal(a["Fn_cur"], a["Fn_start"])
     onb = EngineModel("reference-real", effects="informed")
-    regs = model_form.regimes_of(onb, "prior_ekf", ("N1", "N2", "P3", "T5"))
+    regs = model_form.regimes_of(onb, "prior_ekf", PRODUCTION)
 
     def std_at(alt_m, fan_Nc):
         x = {"alt_m": alt_m, "fan_Nc": fan_Nc}
