@@ -5,11 +5,14 @@ engine: on the reference engine the efficiency and flow capacity of fan, HPC, HP
 b (a bias per sensor)], with four sensors fourteen unknowns. What makes it well posed is the
 prior, from the fleet (:func:`turbotrack.benchmark.prior.load_prior`): the health parameters
 start at the fleet's mean wear (``prior_mean = "fleet"``, or 0 for a new engine: ``"zero"``) with
-the covariance of the manufacturing scatter, of the wear pattern's fraction and the map-shape
-amplitudes (as extra variance of the same modifiers: a per-engine distortion of the maps is, at
-one operating point, a health offset); the sensor biases start at 0 with the fleet's bias
-variances. Wear is a slow random walk (``wear_rate``); the biases are constants. Directions the
-sensors do not see stay at the prior; the filter's thrust std follows from its covariance,
+the covariance of the manufacturing scatter, of the wear pattern's fraction and the map shape's
+local 1-sigma at the linearization point (``map_shape = "local"``, as extra variance of the same
+modifiers: a per-engine distortion of the maps is, at one operating point, a health
+offset); the sensor biases start at 0 with the fleet's bias variances. A sensor whose onboard
+sensor model lags (the informed model's T5 thermocouple and P3 line) has its lag state's error
+in z too (``sensor_lags = "state"``, :meth:`PriorKalmanFilter._design`). Wear is a slow random
+walk (``wear_rate``); the biases are constants. Directions the sensors do not see stay at the
+prior; the filter's thrust std follows from its covariance,
 ``Fn_std = F sqrt(cz P cz' + s_mf^2)`` (cz the thrust's row of the linear model: ``[Cz, M, 0]``)
 with, by default (``thrust_std = "fleet"``), the model-form term s_mf of the onboard model's
 fidelity, the sensors and the flight regime of the run's start, measured on the benchmark's dev
@@ -123,7 +126,9 @@ class PriorKalmanFilter(TrackingFilter):
     "tuners" (the given tuners only), ``noise_adapt_s`` [s] the averaging time of the measured
     sensor noise (0: R = noise_std^2), ``wear_follows_noise`` [-] w: the health's random walk
     times 1 + w (R / R0 - 1), ``model_form`` "current" | "start" where the model-form term is
-    looked up.
+    looked up, ``map_shape`` "local" | "edge" the map-shape variance at the linearization point
+    or the maps' corners', ``sensor_lags`` "state" | "ignore" the lagged sensors' lag states in
+    z (:meth:`_design`) or their readings taken as instantaneous.
     """
 
     settings = {
