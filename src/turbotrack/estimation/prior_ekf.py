@@ -260,11 +260,7 @@ class PriorKalmanFilter(TrackingFilter):
         # is that output's, dl = Hx z
         T0 = np.vstack([np.eye(nx), self._hx_lag])
         self.P0 = T0 @ P0 @ T0.T
-        Q = np.diag(np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)]))
-        Q = np.pad(Q, (0, nb)) * dt
-        # the walk of this sample reaches the lag states through the sensors' outputs
-        G = np.vstack([np.eye(nx), self._alpha[:, None] * self._hx_lag])
-        self.Qd = G @ Q @ G.T
+        self.Qd = self._process_noise()
         self.Rd = np.full(m, self.noise_std**2)
         x0 = np.concatenate(
             [np.zeros(n), np.clip(self.h_mean, self.lo, self.hi), np.zeros(nb + nl)]
@@ -389,6 +385,15 @@ class PriorKalmanFilter(TrackingFilter):
         self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb + nl)])
         self.linear_model = lm
 
+    def _process_noise(self) -> np.ndarray:
+        """Qd: the speeds' and the health's random walks over one sample (the biases' 0), and
+        their share in the lag states (this sample's walk reaches them through a Hx)."""
+        n, p, nb = self.n_shafts, len(self.tuner_names), self.n_bias
+        rates = np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)])
+        Q = np.pad(np.diag(rates), (0, nb)) * self.dt
+        G = np.vstack([np.eye(n + p + nb), self._alpha[:, None] * self._hx_lag])
+        return G @ Q @ G.T
+
     def _map_std(self):
         """The map-shape 1-sigma of each health state (``map_shape = "local"``: at the
         linearization point's map coordinates, :func:`turbotrack.engine.map_shape.local_std`, as
@@ -425,7 +430,14 @@ class PriorKalmanFilter(TrackingFilter):
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
             self.redesign_failures += 1
             return
-        for col, arr in ((L.EP_PHI, self.Phi), (L.EP_CBAR, self.Hz), (L.EP_CZ, self.cz)):
+        if self.n_lag:  # the lag states' share of the walk follows the new a and Hx
+            self.Qd = self._process_noise()
+        for col, arr in (
+            (L.EP_PHI, self.Phi),
+            (L.EP_CBAR, self.Hz),
+            (L.EP_CZ, self.cz),
+            (L.EP_K, self.Qd),
+        ):
             self._block(col, arr.size, of=self.params)[:] = np.ravel(arr)
 
     # ------------------------------------------------------------------ views
