@@ -5,11 +5,14 @@ engine: on the reference engine the efficiency and flow capacity of fan, HPC, HP
 b (a bias per sensor)], with four sensors fourteen unknowns. What makes it well posed is the
 prior, from the fleet (:func:`turbotrack.benchmark.prior.load_prior`): the health parameters
 start at the fleet's mean wear (``prior_mean = "fleet"``, or 0 for a new engine: ``"zero"``) with
-the covariance of the manufacturing scatter, of the wear pattern's fraction and the map-shape
-amplitudes (as extra variance of the same modifiers: a per-engine distortion of the maps is, at
-one operating point, a health offset); the sensor biases start at 0 with the fleet's bias
-variances. Wear is a slow random walk (``wear_rate``); the biases are constants. Directions the
-sensors do not see stay at the prior; the filter's thrust std follows from its covariance,
+the covariance of the manufacturing scatter, of the wear pattern's fraction and the map shape's
+local 1-sigma at the linearization point (``map_shape = "local"``, as extra variance of the same
+modifiers: a per-engine distortion of the maps is, at one operating point, a health
+offset); the sensor biases start at 0 with the fleet's bias variances. A sensor whose onboard
+sensor model lags (the informed model's T5 thermocouple and P3 line) has its lag state's error
+in z too (``sensor_lags = "state"``, :meth:`PriorKalmanFilter._design`). Wear is a slow random
+walk (``wear_rate``); the biases are constants. Directions the sensors do not see stay at the
+prior; the filter's thrust std follows from its covariance,
 ``Fn_std = F sqrt(cz P cz' + s_mf^2)`` (cz the thrust's row of the linear model: ``[Cz, M, 0]``)
 with, by default (``thrust_std = "fleet"``), the model-form term s_mf of the onboard model's
 fidelity, the sensors and the flight regime of the run's start, measured on the benchmark's dev
@@ -54,21 +57,34 @@ from .ekf import EKF_THRUST_STD
 from .model_form import regimes_of
 from .schema import Setting
 from ..errors import EstimatorError, TurbotrackError
-from ..sensors import DEFAULT_SENSORS
+from ..sensors import DEFAULT_SENSORS, SENSOR, lag_step
 from ..linear import linearize
 from .kernels import PRIOR_ATTR_ALT, PRIOR_ATTR_MACH, PRIOR_GAM, PRIOR_REGIME, PRIOR_XI
 
 #: where the model-form term is looked up: the run's start point, or the current operating
 #: point every sample (the compiled step reads the regime table)
 MODEL_FORM_AT = ("current", "start")
+#: the lagged sensors (a lag in the onboard sensor model, e.g. T5's thermocouple): their lag
+#: states in the filter's state ("state"), or read as if instantaneous ("ignore": before 0.3's
+#: lag states; the gain then over-corrects the health on a lagged sensor's slow innovation)
+SENSOR_LAGS = ("state", "ignore")
+#: the map-shape variance of the health prior: the local 1-sigma at the linearization point
+#: ("local", as the benchmark's limit) or the prior's amplitudes at the maps' corners ("edge":
+#: an upper bound, before 0.3's local prior)
+MAP_SHAPE_AT = ("local", "edge")
 
 
-def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0):
+def prior_moments(
+    health_names, prior: dict, prior_mean: str = "fleet", map_weight: float = 1.0, map_std=None
+):
     """(mean, covariance) of the health modifiers ``health_names`` under the fleet ``prior``
     (the tables of :func:`~turbotrack.benchmark.prior.load_prior`): scatter (``eff_std`` /
     ``flow_std`` by the name's suffix), the wear pattern times a U(lo, hi) fraction (mean
     (lo + hi) / 2 times the pattern; covariance (hi - lo)^2 / 12 times pattern pattern'), and
-    ``map_weight`` times the map-shape variances. ``prior_mean`` "zero": mean 0 (a new engine;
+    ``map_weight`` times the map-shape variances: the prior's amplitudes (``eff_std`` /
+    ``flow_std``: the maps' corners), or ``map_std`` [-] (one per name, e.g. the local 1-sigma
+    at an operating point, :func:`turbotrack.engine.map_shape.local_std`) where given.
+    ``prior_mean`` "zero": mean 0 (a new engine;
     the covariance is the same)."""
     names = tuple(health_names)
     sc, mp, w = prior["scatter"], prior["map_shape"], prior["wear"]
@@ -76,7 +92,10 @@ def prior_moments(health_names, prior: dict, prior_mean: str = "fleet", map_weig
     def by_kind(table, n):
         return table["eff_std"] if n.endswith("_eff") else table["flow_std"]
 
-    var = np.array([by_kind(sc, n) ** 2 + map_weight * by_kind(mp, n) ** 2 for n in names])
+    ms = [by_kind(mp, n) for n in names] if map_std is None else list(map_std)
+    if len(ms) != len(names):
+        raise EstimatorError(f"map_std: one value per health name ({len(names)}), not {len(ms)}")
+    var = np.array([by_kind(sc, n) ** 2 + map_weight * s**2 for n, s in zip(names, ms)])
     pattern = np.array([float(w["pattern"].get(n, 0.0)) for n in names])
     lo, hi = float(w["fraction_lo"]), float(w["fraction_hi"])
     cov = np.diag(var) + (hi - lo) ** 2 / 12.0 * np.outer(pattern, pattern)
@@ -107,12 +126,15 @@ class PriorKalmanFilter(TrackingFilter):
     "tuners" (the given tuners only), ``noise_adapt_s`` [s] the averaging time of the measured
     sensor noise (0: R = noise_std^2), ``wear_follows_noise`` [-] w: the health's random walk
     times 1 + w (R / R0 - 1), ``model_form`` "current" | "start" where the model-form term is
-    looked up.
+    looked up, ``map_shape`` "local" | "edge" the map-shape variance at the linearization point
+    or the maps' corners', ``sensor_lags`` "state" | "ignore" the lagged sensors' lag states in
+    z (:meth:`_design`) or their readings taken as instantaneous.
     """
 
     settings = {
         "prior_mean": Setting("choice", choices=("fleet", "zero"), doc="health prior mean"),
         "map_weight": Setting("float", 0.0, 10.0, "-", doc="map-shape variance weight"),
+        "map_shape": Setting("choice", choices=MAP_SHAPE_AT, doc="map-shape std at"),
         "wear_rate": Setting("float", 0.0, 0.01, "1/sqrt(s)", doc="health random walk"),
         "speed_rate": Setting("float", 0.0, 0.1, "1/sqrt(s)", doc="speed random walk"),
         "noise_std": Setting("float", 0.0, 0.05, "-", lo_open=True, doc="sensor noise, 1 sigma"),
@@ -124,6 +146,7 @@ class PriorKalmanFilter(TrackingFilter):
         "noise_adapt_s": Setting("float", 0.0, 60.0, "s", doc="measured noise (0: R0)"),
         "wear_follows_noise": Setting("float", 0.0, 1.0, "-", doc="health walk x R / R0"),
         "model_form": Setting("choice", choices=MODEL_FORM_AT, doc="model-form term at"),
+        "sensor_lags": Setting("choice", choices=SENSOR_LAGS, doc="lagged sensors' states"),
     }
     degrades = False  # a failed sensor is dropped; the prior carries the estimate on
 
@@ -137,6 +160,7 @@ class PriorKalmanFilter(TrackingFilter):
         prior=None,
         prior_mean="fleet",
         map_weight=1.0,
+        map_shape="local",
         wear_rate=2e-4,
         speed_rate=2e-3,
         noise_std=0.002,
@@ -148,6 +172,7 @@ class PriorKalmanFilter(TrackingFilter):
         noise_adapt_s=1.0,
         wear_follows_noise=1.0,
         model_form="current",
+        sensor_lags="state",
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -174,6 +199,7 @@ class PriorKalmanFilter(TrackingFilter):
         checks = {
             "prior_mean": (prior_mean, self.settings["prior_mean"]),
             "map_weight": (map_weight, self.settings["map_weight"]),
+            "map_shape": (map_shape, self.settings["map_shape"]),
             "wear_rate": (wear_rate, self.settings["wear_rate"]),
             "speed_rate": (speed_rate, self.settings["speed_rate"]),
             "noise_std": (noise_std, self.settings["noise_std"]),
@@ -184,6 +210,7 @@ class PriorKalmanFilter(TrackingFilter):
             "noise_adapt_s": (noise_adapt_s, self.settings["noise_adapt_s"]),
             "wear_follows_noise": (wear_follows_noise, self.settings["wear_follows_noise"]),
             "model_form": (model_form, self.settings["model_form"]),
+            "sensor_lags": (sensor_lags, self.settings["sensor_lags"]),
         }
         v = {k: st.check(x, f"{self.name}: {k}", EstimatorError) for k, (x, st) in checks.items()}
         self.prior = _prior(prior)
@@ -194,6 +221,7 @@ class PriorKalmanFilter(TrackingFilter):
         self.thrust_std_source = v["thrust_std"]
         self.noise_adapt_s, self.model_form_at = v["noise_adapt_s"], v["model_form"]
         self.wear_follows_noise = v["wear_follows_noise"]
+        self.sensor_lags = v["sensor_lags"]
         self.regimes = []
         if self.thrust_std_source == "prior":
             mf, src = 0.0, "left out (thrust_std = prior)"
@@ -206,25 +234,37 @@ class PriorKalmanFilter(TrackingFilter):
         self.std_parts = {"covariance": "per sample", "model_form": mf, "model_form_source": src}
         n, p, m = len(engine.arch.shafts), len(self.tuner_names), len(self.sensor_names)
         nb = m if self.sensor_bias == "estimate" else 0
-        self.n_shafts, self.n_bias = n, nb
-        nz = n + p + nb
-        self.h_mean, Ph = prior_moments(self.tuner_names, self.prior, self.prior_mean, map_weight)
-        P0 = np.zeros((nz, nz))
-        P0[:n, :n] = np.eye(n) * 0.01**2  # the speeds: measured, settled within the second
-        P0[n : n + p, n : n + p] = Ph
-        if nb:
-            P0[n + p :, n + p :] = np.diag(sensor_bias_std(self.sensor_names, self.prior) ** 2)
-        self.P0 = P0
-        self.Qd = np.diag(
-            np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)])
+        # the sensors whose onboard sensor model lags (kernels._lag_known: lag_s > 0), in order
+        lagged = self.sensor_models()[:, SENSOR.lag_s] > 0.0
+        self.lag_sensors = (
+            tuple(int(r) for r in np.flatnonzero(lagged)) if self.sensor_lags == "state" else ()
         )
-        self.Qd = np.pad(self.Qd, (0, nb)) * dt
-        self.Rd = np.full(m, self.noise_std**2)
+        nl = len(self.lag_sensors)
+        self.n_shafts, self.n_bias, self.n_lag = n, nb, nl
+        nz = n + p + nb + nl
         self.onboard = OnboardModel(engine, self.start, self.tuner_set, self.sensor_names, dt)
         self.redesigns = 0
         self.redesign_failures = 0
         self._design(self.point)
-        x0 = np.concatenate([np.zeros(n), np.clip(self.h_mean, self.lo, self.hi), np.zeros(nb)])
+        self.map_shape = v["map_shape"]
+        self.h_mean, Ph = prior_moments(
+            self.tuner_names, self.prior, self.prior_mean, map_weight, self._map_std()
+        )
+        nx = n + p + nb
+        P0 = np.zeros((nx, nx))
+        P0[:n, :n] = np.eye(n) * 0.01**2  # the speeds: measured, settled within the second
+        P0[n : n + p, n : n + p] = Ph
+        if nb:
+            P0[n + p :, n + p :] = np.diag(sensor_bias_std(self.sensor_names, self.prior) ** 2)
+        # a lag state starts at its sensor's first model output (sensors.lag_step): its error
+        # is that output's, dl = Hx z
+        T0 = np.vstack([np.eye(nx), self._hx_lag])
+        self.P0 = T0 @ P0 @ T0.T
+        self.Qd = self._process_noise()
+        self.Rd = np.full(m, self.noise_std**2)
+        x0 = np.concatenate(
+            [np.zeros(n), np.clip(self.h_mean, self.lo, self.hi), np.zeros(nb + nl)]
+        )
         self._pack(
             L.KIND_PRIOR,
             ints={
@@ -247,7 +287,7 @@ class PriorKalmanFilter(TrackingFilter):
                 L.ES_X: x0,
                 L.ES_XI: np.zeros(PRIOR_XI * m),
                 L.ES_XIP: np.zeros(nz * nz),
-                L.ES_COV: P0,
+                L.ES_COV: self.P0,
             },
             models=[self.onboard.sim],
             slots=self.onboard.sensor_slots,
@@ -309,7 +349,11 @@ class PriorKalmanFilter(TrackingFilter):
     # ------------------------------------------------------------------ design
     def _design(self, point):
         """The Jacobians at ``point``: Phi = expm([[A, G, 0], [0, 0, 0], [0, 0, 0]] dt), the
-        sensors' rows [C, H, I] (I: the biases), the thrust's row [Cz, M, 0] (normalized)."""
+        sensors' rows [C, H, I] (I: the biases), the thrust's row [Cz, M, 0] (normalized); with
+        lagged sensors (``sensor_lags = "state"``) z gains their lag states' errors dl, advanced
+        as the onboard sensor model advances them (:func:`turbotrack.sensors.lag_step`: dl' =
+        (1 - a) dl + a Hx z' with z' = Phi z, a = 1 - exp(-dt / tau) at ``point``'s flow), and
+        a lagged sensor's row reads dl (and its bias) instead of the instantaneous Hx z."""
         lm = linearize(
             self.engine,
             point,
@@ -319,13 +363,58 @@ class PriorKalmanFilter(TrackingFilter):
             step=3e-5,
         )
         n, p, nb, m = self.n_shafts, len(self.tuner_names), self.n_bias, len(self.sensor_names)
-        nz = n + p + nb
-        Ac = np.zeros((nz, nz))
+        nl, lag = self.n_lag, list(self.lag_sensors)
+        nx = n + p + nb
+        Ac = np.zeros((nx, nx))
         Ac[:n, :n], Ac[:n, n : n + p] = lm.A, lm.G
-        self.Phi = expm(Ac * self.dt)
-        self.Hz = np.hstack([lm.C, lm.H, np.eye(m)[:, :nb]])
-        self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb)])
+        Phi = expm(Ac * self.dt)
+        Hx = np.hstack([lm.C, lm.H, np.zeros((m, nb))])  # the model's outputs, unlagged
+        Hz = np.zeros((m, nx + nl))
+        Hz[:, :nx] = Hx
+        Hz[:, n + p : nx] = np.eye(m)[:, :nb]  # the biases
+        self._hx_lag = Hx[lag]
+        self._alpha = self._lag_factors(point)
+        if nl:
+            a = self._alpha
+            Phi = np.block(
+                [[Phi, np.zeros((nx, nl))], [a[:, None] * (Hx[lag] @ Phi), np.diag(1 - a)]]
+            )
+            Hz[lag, : n + p] = 0.0
+            Hz[lag, nx:] = np.eye(nl)
+        self.Phi, self.Hz = Phi, Hz
+        self.cz = np.concatenate([lm.Cz[0], lm.M[0], np.zeros(nb + nl)])
         self.linear_model = lm
+
+    def _process_noise(self) -> np.ndarray:
+        """Qd: the speeds' and the health's random walks over one sample (the biases' 0), and
+        their share in the lag states (this sample's walk reaches them through a Hx)."""
+        n, p, nb = self.n_shafts, len(self.tuner_names), self.n_bias
+        rates = np.concatenate([np.full(n, self.speed_rate**2), np.full(p, self.wear_rate**2)])
+        Q = np.pad(np.diag(rates), (0, nb)) * self.dt
+        G = np.vstack([np.eye(n + p + nb), self._alpha[:, None] * self._hx_lag])
+        return G @ Q @ G.T
+
+    def _map_std(self):
+        """The map-shape 1-sigma of each health state (``map_shape = "local"``: at the
+        linearization point's map coordinates, :func:`turbotrack.engine.map_shape.local_std`, as
+        the benchmark's limit has it; "edge": None, the prior's amplitudes at the corners)."""
+        if self.map_shape == "edge":
+            return None
+        from ..engine.map_shape import local_std
+
+        ms = self.prior["map_shape"]
+        loc = local_std(self.engine, self.point, float(ms["flow_std"]), float(ms["eff_std"]))
+        return [float(loc.get(n, 0.0)) for n in self.tuner_names]
+
+    def _lag_factors(self, point) -> np.ndarray:
+        """a = 1 - exp(-dt / tau) of each lagged sensor at ``point`` (the onboard sensor
+        model's own step, :func:`turbotrack.sensors.lag_step`, from a zero state to 1)."""
+        tab = self.sensor_models()
+        out = np.asarray(point.out, dtype=np.float64)
+        return np.array(
+            [lag_step(tab[r], np.zeros(1), out, 1.0, self.dt) for r in self.lag_sensors],
+            dtype=np.float64,
+        )
 
     def redesign(self, u, flight) -> None:
         """The Jacobian refresh the compiled update asked for (every ``jacobian_s``): trim at the
@@ -341,7 +430,14 @@ class PriorKalmanFilter(TrackingFilter):
         except (TurbotrackError, ValueError, np.linalg.LinAlgError):
             self.redesign_failures += 1
             return
-        for col, arr in ((L.EP_PHI, self.Phi), (L.EP_CBAR, self.Hz), (L.EP_CZ, self.cz)):
+        if self.n_lag:  # the lag states' share of the walk follows the new a and Hx
+            self.Qd = self._process_noise()
+        for col, arr in (
+            (L.EP_PHI, self.Phi),
+            (L.EP_CBAR, self.Hz),
+            (L.EP_CZ, self.cz),
+            (L.EP_K, self.Qd),
+        ):
             self._block(col, arr.size, of=self.params)[:] = np.ravel(arr)
 
     # ------------------------------------------------------------------ views
