@@ -348,21 +348,46 @@ JUMP_FLOOR = 0.0005
 MOVE_STEADY = 0.02
 
 
+#: an engine move seen in one reading: after a health step with the paper's four sensors (N1,
+#: N2, P3, T5) only P3 jumps within a sample (0.38 % on dev's noise-free engines at 8 km); the
+#: thermocouple's lag and the spools' inertia hold T5 and N1 to 0.02 % and 0.005 % a sample, so
+#: the two-sensor rule never fires and the filters (P3 held out as the one sensor beyond its
+#: threshold) declared P3 failed 0.06-0.2 s after the step. One reading jumping against a steady
+#: model is therefore a pending move for CONFIRM_S: that sensor is held out of the update but
+#: not declared; the move is confirmed (the SHARE_S window opens) once another reading has moved
+#: away from its value before the jump by more than JUMP_SIGMA stds of its sample-to-sample
+#: change plus RESPONSE_FLOOR in two consecutive samples (the engine's own response: a sensor
+#: fault held out of the update moves no other reading); else the sensor's count goes on (a
+#: fault that starts with a jump is declared CONFIRM_S after it at the latest, not after
+#: fault_persist_s). Measured on dev (noise-free engines, 8 km): T5 0.047 % and N1 0.010 % two
+#: samples after the step, 0.07 % and 0.015 % after three
+CONFIRM_S = 0.1
+#: a pending move's response [-]: another reading's change from before the jump, beyond its
+#: noise (JUMP_SIGMA stds of its sample-to-sample change), by at least this
+RESPONSE_FLOOR = 0.0002
+
+
 @_jit
 def _moves(S, i, y, ym):
     """Whether the engine moved this sample (:data:`SHARE_S`): at steady conditions
     (:data:`MOVE_STEADY`, no model output moving by JUMP_FLOOR, in this sample and the next),
-    the readings of at least two sensors (not failed) jumped against the model. Keeps each sensor's reading and model
-    output (ES_SIG[7m:8m], [8m:9m]) for the next sample and the variance of its
-    sample-to-sample change of d (at [9m:10m]; an exponential average, time constant
+    the readings of at least two sensors (not failed) jumped against the model, or one did and
+    another reading responded within :data:`CONFIRM_S` (a pending move). Keeps each sensor's
+    reading and model output (ES_SIG[7m:8m], [8m:9m]) for the next sample and the variance of
+    its sample-to-sample change of d (at [9m:10m]; an exponential average, time constant
     fault_window_s, of that change squared, clipped at JUMP_SIGMA stds or JUMP_FLOOR: a jump
     does not widen it); the end of the window after the last move at [10m], a jump awaiting
-    the next sample's steady model at [10m + 1]."""
+    the next sample's steady model at [10m + 1], a pending move's sensor + 1 (0: none) at
+    [10m + 2], its jump's time at [10m + 3], whether a reading responded last sample at
+    [10m + 4], the readings before the jump at [10m + 5:11m + 5]."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
     sc, sig, fail = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, ES_FAIL]
     yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
-    a = min(1.0, EP[sc + EST_PARAMS.dt] / EP[sc + EST_PARAMS.fault_window_s])
+    pk, pt, pr, yr = sig + 10 * m + 2, sig + 10 * m + 3, sig + 10 * m + 4, sig + 10 * m + 5
+    dt = EP[sc + EST_PARAMS.dt]
+    t_read = ES[EI[i, ES_SCAL] + EST_SCALARS.t] + dt
+    a = min(1.0, dt / EP[sc + EST_PARAMS.fault_window_s])
     steady = True
     for r in range(m):
         if ES[sig + m + r] > MOVE_STEADY:
@@ -374,7 +399,24 @@ def _moves(S, i, y, ym):
     cand = sig + 10 * m + 1
     moved = ES[cand] != 0.0 and steady
     ES[cand] = 0.0
+    if ES[pk] != 0.0:  # a pending move: has another reading responded?
+        k = int(ES[pk]) - 1
+        resp = False
+        for r in range(m):
+            if r != k and ES[fail + r] == 0.0 and ES[yr + r] != 0.0:
+                lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR
+                if abs(y[r] / ES[yr + r] - 1.0) > lim:
+                    resp = True
+        if resp and ES[pr] != 0.0:
+            moved = True
+        ES[pr] = 1.0 if resp else 0.0
+        first = t_read - ES[pt] < 1.5 * dt  # the sample after the jump: the model steady
+        if moved or (first and not steady) or t_read >= ES[pt] + CONFIRM_S - 1e-9:
+            ES[pk] = 0.0
+            ES[pr] = 0.0
     jumps = 0
+    jk = -1
+    learn = ES[pk] == 0.0  # a pending move's response does not widen the noise it is judged by
     for r in range(m):
         if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
             dd = y[r] / ym[r] - ES[yp + r] / ES[mp + r]
@@ -382,13 +424,29 @@ def _moves(S, i, y, ym):
             lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + JUMP_FLOOR
             if steady and abs(dd) > lim and dm <= 0.5 * abs(dd):
                 jumps += 1
+                jk = r
             q = min(dd * dd, max(JUMP_SIGMA * JUMP_SIGMA * ES[vn + r], JUMP_FLOOR * JUMP_FLOOR))
-            ES[vn + r] += a * (q - ES[vn + r])
+            if learn:
+                ES[vn + r] += a * (q - ES[vn + r])
+    if steady and jumps == 1 and ES[pk] == 0.0 and not moved:  # one reading: a pending move
+        ES[pk] = jk + 1.0
+        ES[pt] = t_read
+        ES[pr] = 0.0
+        for r in range(m):
+            ES[yr + r] = ES[yp + r]
+    for r in range(m):
         ES[yp + r] = y[r]
         ES[mp + r] = ym[r]
     if steady and jumps >= 2:
         ES[cand] = 1.0
     return moved
+
+
+@_jit
+def _pending(S, i, k):
+    """Whether sensor k's jump is a pending engine move (:data:`CONFIRM_S`): not declared."""
+    EI, _, _, ES = S
+    return ES[EI[i, ES_SIG] + 10 * EI[i, EI_M] + 2] == k + 1.0
 
 
 @_jit
@@ -568,7 +626,8 @@ def screen(S, i, y, ym, EVENTS, NEV):
             ES[over + r] = 0.0
     ES[over + k] += EP[sc + P.dt]
     ES[ss + Z.any_over] = 1.0
-    if dk > div or ES[over + k] >= EP[sc + P.fault_persist_s] - 1e-12:
+    persisted = ES[over + k] >= EP[sc + P.fault_persist_s] - 1e-12 and not _pending(S, i, k)
+    if dk > div or persisted:
         ES[fail + k] = 1.0
         ES[EI[i, ES_AGR] + k] = 0.0
         ES[ss + Z.any_failed] = 1.0
