@@ -387,7 +387,7 @@ class TrackingFilter(ABC):
     def _common(self, m, p) -> dict:
         z = np.zeros(m)
         blocks = {L.ES_TUN: np.zeros(p), L.ES_INN: z, L.ES_FAIL: z, L.ES_HELD: z, L.ES_OVER: z}
-        return {**blocks, L.ES_SIG: np.zeros(11 * m + 5), L.ES_AGR: z, L.ES_FRZ: np.full(p, np.nan)}
+        return {**blocks, L.ES_SIG: np.zeros(12 * m + 5), L.ES_AGR: z, L.ES_FRZ: np.full(p, np.nan)}
 
     def sensor_models(self) -> np.ndarray:
         """The onboard model's sensors (layout :data:`turbotrack.sensors.SENSOR`, one row per

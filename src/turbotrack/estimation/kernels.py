@@ -354,17 +354,28 @@ MOVE_STEADY = 0.02
 #: the two-sensor rule never fires and the filters (P3 held out as the one sensor beyond its
 #: threshold) declared P3 failed 0.06-0.2 s after the step. One reading jumping against a steady
 #: model is therefore a pending move for CONFIRM_S: that sensor is held out of the update but
-#: not declared; the move is confirmed (the SHARE_S window opens) once another reading has moved
-#: away from its value before the jump by more than JUMP_SIGMA stds of its sample-to-sample
-#: change plus RESPONSE_FLOOR in two consecutive samples (the engine's own response: a sensor
-#: fault held out of the update moves no other reading); else the sensor's count goes on (a
-#: fault that starts with a jump is declared CONFIRM_S after it at the latest, not after
-#: fault_persist_s). Measured on dev (noise-free engines, 8 km): T5 0.047 % and N1 0.010 % two
-#: samples after the step, 0.07 % and 0.015 % after three
+#: not declared; the move is confirmed (the SHARE_S window opens) once another sensor's
+#: deviation d has moved from its value before the jump, in two consecutive samples, by more
+#: than JUMP_SIGMA stds of its sample-to-sample change plus RESPONSE_FLOOR plus RESPONSE_MODEL
+#: times its model output's own change since the jump (the engine's response the model does not
+#: have: a sensor fault held out of the update moves no other deviation); else the sensor's
+#: count goes on (a fault that starts with a jump is declared CONFIRM_S after it, not after
+#: fault_persist_s). Measured on dev (noise-free engines, 8 km, KTF-opt): T5's d +0.041 % and
+#: N1's -0.009 % two samples after the step, +0.061 % and -0.014 % after three
 CONFIRM_S = 0.1
-#: a pending move's response [-]: another reading's change from before the jump, beyond its
-#: noise (JUMP_SIGMA stds of its sample-to-sample change), by at least this
+#: a pending move's response [-]: another sensor's change of d since the jump, beyond its noise
+#: (JUMP_SIGMA stds of its sample-to-sample change), by at least this
 RESPONSE_FLOOR = 0.0002
+#: a pending move's response: plus this fraction of the sensor's model-output change since the
+#: jump and its whole change in the sample [-/-]. Where the engine's control answers the fault
+#: (a T5 bias of +3 % at sea level meets the T5 limiter: the fuel is cut), readings and model
+#: move together; the model's prediction of a sample takes the input of the sample before, so
+#: d moves by up to the model's change in a sample plus its transient error. Measured on dev
+#: engine 0 (faults suite, CTF, as screened): P3's d moved 0.055 % and 0.086 % two and three
+#: samples after the bias while its model output moved 0.023 % and 0.070 % (0.020 % and
+#: 0.047 % in the sample); with the readings' change against RESPONSE_FLOOR alone the move
+#: was confirmed and the CTF missed that bias on 7 more of 20 dev engines
+RESPONSE_MODEL = 1.0
 
 
 @_jit
@@ -372,19 +383,21 @@ def _moves(S, i, y, ym):
     """Whether the engine moved this sample (:data:`SHARE_S`): at steady conditions
     (:data:`MOVE_STEADY`, no model output moving by JUMP_FLOOR, in this sample and the next),
     the readings of at least two sensors (not failed) jumped against the model, or one did and
-    another reading responded within :data:`CONFIRM_S` (a pending move). Keeps each sensor's
+    another sensor's deviation responded within :data:`CONFIRM_S` (a pending move). Keeps each sensor's
     reading and model output (ES_SIG[7m:8m], [8m:9m]) for the next sample and the variance of
     its sample-to-sample change of d (at [9m:10m]; an exponential average, time constant
     fault_window_s, of that change squared, clipped at JUMP_SIGMA stds or JUMP_FLOOR: a jump
     does not widen it); the end of the window after the last move at [10m], a jump awaiting
     the next sample's steady model at [10m + 1], a pending move's sensor + 1 (0: none) at
-    [10m + 2], its jump's time at [10m + 3], whether a reading responded last sample at
-    [10m + 4], the readings before the jump at [10m + 5:11m + 5]."""
+    [10m + 2], its jump's time at [10m + 3], whether a deviation responded last sample at
+    [10m + 4], each sensor's 1 + d before the jump at [10m + 5:11m + 5] and its model output
+    then at [11m + 5:12m + 5]."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
     sc, sig, fail = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, ES_FAIL]
     yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
     pk, pt, pr, yr = sig + 10 * m + 2, sig + 10 * m + 3, sig + 10 * m + 4, sig + 10 * m + 5
+    mr = yr + m
     dt = EP[sc + EST_PARAMS.dt]
     t_read = ES[EI[i, ES_SCAL] + EST_SCALARS.t] + dt
     a = min(1.0, dt / EP[sc + EST_PARAMS.fault_window_s])
@@ -403,9 +416,11 @@ def _moves(S, i, y, ym):
         k = int(ES[pk]) - 1
         resp = False
         for r in range(m):
-            if r != k and ES[fail + r] == 0.0 and ES[yr + r] != 0.0:
-                lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR
-                if abs(y[r] / ES[yr + r] - 1.0) > lim:
+            if r != k and ES[fail + r] == 0.0 and ES[yr + r] != 0.0 and ym[r] != 0.0:
+                dm = abs(ym[r] / ES[mr + r] - 1.0)  # the model's change since the jump
+                ds = abs(ym[r] / ES[mp + r] - 1.0)  # and in this sample
+                lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR + RESPONSE_MODEL * dm + ds
+                if abs(y[r] / ym[r] / ES[yr + r] - 1.0) > lim:
                     resp = True
         if resp and ES[pr] != 0.0:
             moved = True
@@ -433,7 +448,8 @@ def _moves(S, i, y, ym):
         ES[pt] = t_read
         ES[pr] = 0.0
         for r in range(m):
-            ES[yr + r] = ES[yp + r]
+            ES[yr + r] = ES[yp + r] / ES[mp + r] if ES[mp + r] != 0.0 else 0.0  # 1 + d before
+            ES[mr + r] = ES[mp + r]
     for r in range(m):
         ES[yp + r] = y[r]
         ES[mp + r] = ym[r]
