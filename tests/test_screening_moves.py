@@ -45,7 +45,8 @@ def _feed(est, S, dt, events, ys, ym):
 @pytest.mark.parametrize("together", [False, True])
 def test_a_jump_of_several_readings_is_the_engine_not_a_sensor(together):
     """P3 jumps 0.8 % (beyond its 0.5 % floor) at 3.22 s and stays there. Alone: declared
-    after the persistence (3 samples, 0.04 s). With T5 and N2 jumping 0.2 % in the same sample
+    when its pending move lapses (CONFIRM_S, 0.1 s: no other reading responded; before the
+    one-reading move, after the persistence, 3 samples, 0.04 s). With T5 and N2 jumping 0.2 % in the same sample
     (what the benchmark's health step does on a noise-free engine with the production sensors,
     P3 moving first and most): the engine moved; for SHARE_S P3 is not counted and every
     reading teaches the variances, so the new misfit is inside P3's threshold when the window
@@ -70,7 +71,8 @@ def test_a_jump_of_several_readings_is_the_engine_not_a_sensor(together):
         assert est.state[sig + 10 * m] == pytest.approx(t_jump + dt + K.SHARE_S)
     else:
         assert len(got) == 1 and got[0][1] == p3, got
-        assert got[0][0] == pytest.approx(t_jump + 2 * dt, abs=1e-9), got
+        # a pending one-reading move (kernels.CONFIRM_S): no other reading responds
+        assert got[0][0] == pytest.approx(t_jump + K.CONFIRM_S, abs=1e-9), got
 
 
 def test_no_false_alarm_after_the_health_step_of_a_noise_free_fleet_engine():

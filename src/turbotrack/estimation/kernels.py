@@ -422,11 +422,12 @@ def _moves(S, i, y, ym):
                 lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR + RESPONSE_MODEL * dm + ds
                 if abs(y[r] / ym[r] / ES[yr + r] - 1.0) > lim:
                     resp = True
-        if resp and ES[pr] != 0.0:
+        if resp and ES[pr] != 0.0 and steady:
             moved = True
         ES[pr] = 1.0 if resp else 0.0
-        first = t_read - ES[pt] < 1.5 * dt  # the sample after the jump: the model steady
-        if moved or (first and not steady) or t_read >= ES[pt] + CONFIRM_S - 1e-9:
+        # the model must stay steady until the move is confirmed (what moves the model, the
+        # control answering the fault or a throttle step, moves the readings too)
+        if moved or not steady or t_read >= ES[pt] + CONFIRM_S - 1e-9:
             ES[pk] = 0.0
             ES[pr] = 0.0
     jumps = 0

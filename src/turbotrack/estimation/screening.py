@@ -21,7 +21,11 @@ its threshold for ``fault_readmit_s`` is re-admitted (0: never). For
 :data:`~turbotrack.estimation.kernels.SHARE_S` after an engine move (the readings of two sensors
 or more jumping in one sample against a model that stays steady, as after a health step) a
 sensor alone beyond its threshold is not counted (the filter following the engine) and every
-reading teaches the variances (the filter's misfit after the move is a new one).
+reading teaches the variances (the filter's misfit after the move is a new one). With the
+paper's four sensors a health step jumps P3 alone; one reading jumping is a pending move for
+:data:`~turbotrack.estimation.kernels.CONFIRM_S` (held out, not declared), confirmed once another
+sensor's deviation responds beyond its noise and its model's own change (the engine's response),
+else counted as a fault.
 
 Two allowances: ``fault_lag_s`` (default 2 s: a thermocouple's lag, 0.5 s at design on
 ``reference-real`` and slower at low flow, with the actuator lags and the fast part of the soak
