@@ -357,16 +357,18 @@ MOVE_STEADY = 0.02
 #: not declared; the move is confirmed (the SHARE_S window opens) once another sensor's
 #: deviation d has moved from its value before the jump, in two consecutive samples while the
 #: model stays steady (MOVE_STEADY, JUMP_FLOOR: what moves the model moves the readings too; a
-#: model moving drops the pending move), by more than JUMP_SIGMA stds of its sample-to-sample change plus RESPONSE_FLOOR plus RESPONSE_MODEL
-#: times its model output's own change since the jump (the engine's response the model does not
-#: have: a sensor fault held out of the update moves no other deviation); else the sensor's
-#: count goes on (a fault that starts with a jump is declared CONFIRM_S after it, not after
+#: model moving drops the pending move), by more than JUMP_SIGMA stds of its sample-to-sample
+#: change plus RESPONSE_FLOOR plus RESPONSE_MODEL times its model output's own change since the
+#: jump plus its change in the sample (the engine's response the model does not have: a
+#: sensor fault held out of the update moves no other deviation); else the sensor's count goes
+#: on (a fault that starts with a jump is declared CONFIRM_S after it, not after
 #: fault_persist_s). Measured on dev (noise-free engines, 8 km, KTF-opt): T5's d +0.041 % and
-#: N1's -0.009 % two samples after the step, +0.061 % and -0.014 % after three. 100 dev engines,
-#: fleet holds, paper sensors: runs with a false alarm over KTF, CTF, KTF-opt, CTF-opt, EKF and
-#: OpenModel 49 -> 5 (KTF-opt 3 at 11 km, where T5 responds at 0.013 % a sample; at 0.2 s and
-#: RESPONSE_MODEL 0.5 those were confirmed but the faults suite's T5 bias was missed on 8 more
-#: of 120 filter runs instead of 2)
+#: N1's -0.009 % two samples after the step, +0.061 % and -0.014 % after three. 100 dev
+#: engines, fleet holds, paper sensors: runs with a false alarm over KTF, CTF, KTF-opt,
+#: CTF-opt, EKF and OpenModel 49 -> 5 (KTF-opt 3 at 11 km, where T5 responds at 0.013 % a
+#: sample; with 0.2 s and RESPONSE_MODEL 0.5 those were confirmed, but the faults suite's T5
+#: bias was missed in 8 more of its 240 runs, 20 dev engines, 6 filters, 2 conditions, instead
+#: of 2 more)
 CONFIRM_S = 0.1
 #: a pending move's response [-]: another sensor's change of d since the jump, beyond its noise
 #: (JUMP_SIGMA stds of its sample-to-sample change), by at least this

@@ -59,9 +59,9 @@ EI_NLP, EI_NLS, EI_LAW = 32, 33, 34  # a law's parameter and state sizes, its cf
 # allowances and lagged model outputs (sensor lag, heat soak), the divergence guard's
 # sensor-lag allowance from the measurements and their lagged values, the engine-move
 # detection's last readings, model outputs, the variances of d's sample-to-sample change and
-# the end of the window after the last move, a jump awaiting confirmation and a
-# pending one-reading move (its sensor, time, response, the deviations and model outputs before it; kernels._moves), ES_AGR [m] how long a
-# failed sensor has agreed again [s], ES_FRZ [p] the values of held tuners (NaN: free); the
+# the end of the window after the last move, a jump awaiting confirmation and a pending
+# one-reading move (its sensor, time, response, the deviations and model outputs before it;
+# kernels._moves), ES_AGR [m] how long a failed sensor has agreed again [s], ES_FRZ [p] the values of held tuners (NaN: free); the
 # prior filter's covariance ES_COV [nz, nz]
 EP_DROP, ES_SIG, ES_AGR, ES_FRZ, ES_COV = 35, 36, 37, 38, 39
 # the onboard sensor models (every kind): EP_SLAG [m, SENSOR] the nominal sensors (their lags:
