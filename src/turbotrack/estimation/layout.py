@@ -61,8 +61,8 @@ EI_NLP, EI_NLS, EI_LAW = 32, 33, 34  # a law's parameter and state sizes, its cf
 # detection's last readings, model outputs, the variances of d's sample-to-sample change and
 # the end of the window after the last move, a jump awaiting confirmation and a pending
 # one-reading move (its sensor, time, response, the deviations and model outputs before it;
-# kernels._moves), ES_AGR [m] how long a failed sensor has agreed again [s], ES_FRZ [p] the values of held tuners (NaN: free); the
-# prior filter's covariance ES_COV [nz, nz]
+# kernels._moves), ES_AGR [m] how long a failed sensor has agreed again [s], ES_FRZ [p] the
+# values of held tuners (NaN: free); the prior filter's covariance ES_COV [nz, nz]
 EP_DROP, ES_SIG, ES_AGR, ES_FRZ, ES_COV = 35, 36, 37, 38, 39
 # the onboard sensor models (every kind): EP_SLAG [m, SENSOR] the nominal sensors (their lags:
 # sensors.nominal_table), ES_LAGY [2m] their lag states (sensors.SENSOR_STATE; NaN: unlagged
