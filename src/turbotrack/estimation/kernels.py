@@ -365,7 +365,7 @@ MOVE_STEADY = 0.02
 #: fault_persist_s). Measured on dev (noise-free engines, 8 km, KTF-opt): T5's d +0.041 % and
 #: N1's -0.009 % two samples after the step, +0.061 % and -0.014 % after three. 100 dev
 #: engines, fleet holds, paper sensors: runs with a false alarm over KTF, CTF, KTF-opt,
-#: CTF-opt, EKF and OpenModel 49 -> 5 (KTF-opt 3 at 11 km, where T5 responds at 0.013 % a
+#: CTF-opt, EKF and OpenModel 59 -> 5 (KTF-opt 3 at 11 km, where T5 responds at 0.013 % a
 #: sample; with 0.2 s and RESPONSE_MODEL 0.5 those were confirmed, but the faults suite's T5
 #: bias was missed in 8 more of its 240 runs, 20 dev engines, 6 filters, 2 conditions, instead
 #: of 2 more)
