@@ -401,45 +401,101 @@ def _moves(S, i, y, ym):
     then at [11m + 5:12m + 5]."""
     EI, _, EP, ES = S
     m = EI[i, EI_M]
-    sc, sig, fail = EI[i, EP_SCAL], EI[i, ES_SIG], EI[i, ES_FAIL]
-    yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
-    pk, pt, pr, yr = sig + 10 * m + 2, sig + 10 * m + 3, sig + 10 * m + 4, sig + 10 * m + 5
-    mr = yr + m
+    sc, sig = EI[i, EP_SCAL], EI[i, ES_SIG]
+    yp, mp, pk = sig + 7 * m, sig + 8 * m, sig + 10 * m + 2
     dt = EP[sc + EST_PARAMS.dt]
     t_read = ES[EI[i, ES_SCAL] + EST_SCALARS.t] + dt
     a = min(1.0, dt / EP[sc + EST_PARAMS.fault_window_s])
-    steady = True
-    for r in range(m):
-        if ES[sig + m + r] > MOVE_STEADY:
-            steady = False
-        if ES[mp + r] != 0.0 and abs(ym[r] / ES[mp + r] - 1.0) > JUMP_FLOOR:
-            steady = False
+    steady = _move_steady(S, i, ym)
     # a jump seen last sample is a move if the model stays steady this one too (in a throttle
     # step's first sample the readings move before the model, which catches up in the next)
     cand = sig + 10 * m + 1
     moved = ES[cand] != 0.0 and steady
     ES[cand] = 0.0
     if ES[pk] != 0.0:  # a pending move: has another reading responded?
-        k = int(ES[pk]) - 1
-        resp = False
-        for r in range(m):
-            if r != k and ES[fail + r] == 0.0 and ES[yr + r] != 0.0 and ym[r] != 0.0:
-                dm = abs(ym[r] / ES[mr + r] - 1.0)  # the model's change since the jump
-                ds = abs(ym[r] / ES[mp + r] - 1.0)  # and in this sample
-                lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR + RESPONSE_MODEL * dm + ds
-                if abs(y[r] / ym[r] / ES[yr + r] - 1.0) > lim:
-                    resp = True
-        if resp and ES[pr] != 0.0 and steady:
-            moved = True
-        ES[pr] = 1.0 if resp else 0.0
-        # the model must stay steady until the move is confirmed (what moves the model, the
-        # control answering the fault or a throttle step, moves the readings too)
-        if moved or not steady or t_read >= ES[pt] + CONFIRM_S - 1e-9:
-            ES[pk] = 0.0
-            ES[pr] = 0.0
+        moved = _pending_move(S, i, y, ym, steady, moved, t_read)
+    jumps, jk = _jumps(S, i, y, ym, steady, a)
+    if steady and jumps == 1 and ES[pk] == 0.0 and not moved:  # one reading: a pending move
+        _start_pending(S, i, jk, t_read)
+    for r in range(m):
+        ES[yp + r] = y[r]
+        ES[mp + r] = ym[r]
+    if steady and jumps >= 2:
+        ES[cand] = 1.0
+    return moved
+
+
+@_jit
+def _move_steady(S, i, ym):
+    """Steady conditions for an engine move: every sensor-lag allowance below
+    :data:`MOVE_STEADY` and no model output moved by :data:`JUMP_FLOOR` since the last sample."""
+    EI, _, _, ES = S
+    m = EI[i, EI_M]
+    sig = EI[i, ES_SIG]
+    mp = sig + 8 * m
+    steady = True
+    for r in range(m):
+        if ES[sig + m + r] > MOVE_STEADY:
+            steady = False
+        if ES[mp + r] != 0.0 and abs(ym[r] / ES[mp + r] - 1.0) > JUMP_FLOOR:
+            steady = False
+    return steady
+
+
+@_jit
+def _responded(S, i, y, ym, k):
+    """Whether a sensor other than the pending move's k has moved its deviation from its value
+    before the jump by more than its noise, RESPONSE_FLOOR and the model's own changes
+    (:data:`RESPONSE_MODEL`)."""
+    EI, _, _, ES = S
+    m = EI[i, EI_M]
+    sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
+    mp, vn, yr = sig + 8 * m, sig + 9 * m, sig + 10 * m + 5
+    mr = yr + m
+    resp = False
+    for r in range(m):
+        if r != k and ES[fail + r] == 0.0 and ES[yr + r] != 0.0 and ym[r] != 0.0:
+            dm = abs(ym[r] / ES[mr + r] - 1.0)  # the model's change since the jump
+            ds = abs(ym[r] / ES[mp + r] - 1.0)  # and in this sample
+            lim = JUMP_SIGMA * math.sqrt(ES[vn + r]) + RESPONSE_FLOOR + RESPONSE_MODEL * dm + ds
+            if abs(y[r] / ym[r] / ES[yr + r] - 1.0) > lim:
+                resp = True
+    return resp
+
+
+@_jit
+def _pending_move(S, i, y, ym, steady, moved, t_read):
+    """A pending move's sample (:data:`CONFIRM_S`): confirmed (returns True) once another
+    reading has responded in two consecutive samples at steady conditions; dropped when
+    confirmed, when the model moves, or after CONFIRM_S. Returns ``moved``."""
+    EI, _, _, ES = S
+    m = EI[i, EI_M]
+    sig = EI[i, ES_SIG]
+    pk, pt, pr = sig + 10 * m + 2, sig + 10 * m + 3, sig + 10 * m + 4
+    resp = _responded(S, i, y, ym, int(ES[pk]) - 1)
+    if resp and ES[pr] != 0.0 and steady:
+        moved = True
+    ES[pr] = 1.0 if resp else 0.0
+    # the model must stay steady until the move is confirmed (what moves the model, the
+    # control answering the fault or a throttle step, moves the readings too)
+    if moved or not steady or t_read >= ES[pt] + CONFIRM_S - 1e-9:
+        ES[pk] = 0.0
+        ES[pr] = 0.0
+    return moved
+
+
+@_jit
+def _jumps(S, i, y, ym, steady, a):
+    """(how many readings jumped against a steady model this sample, the last of them); the
+    variances of the sample-to-sample change of d learn (weight ``a``, the jump clipped), not
+    while a move is pending (its response does not widen the noise it is judged by)."""
+    EI, _, _, ES = S
+    m = EI[i, EI_M]
+    sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
+    yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
     jumps = 0
     jk = -1
-    learn = ES[pk] == 0.0  # a pending move's response does not widen the noise it is judged by
+    learn = ES[sig + 10 * m + 2] == 0.0
     for r in range(m):
         if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
             dd = y[r] / ym[r] - ES[yp + r] / ES[mp + r]
@@ -451,19 +507,24 @@ def _moves(S, i, y, ym):
             q = min(dd * dd, max(JUMP_SIGMA * JUMP_SIGMA * ES[vn + r], JUMP_FLOOR * JUMP_FLOOR))
             if learn:
                 ES[vn + r] += a * (q - ES[vn + r])
-    if steady and jumps == 1 and ES[pk] == 0.0 and not moved:  # one reading: a pending move
-        ES[pk] = jk + 1.0
-        ES[pt] = t_read
-        ES[pr] = 0.0
-        for r in range(m):
-            ES[yr + r] = ES[yp + r] / ES[mp + r] if ES[mp + r] != 0.0 else 0.0  # 1 + d before
-            ES[mr + r] = ES[mp + r]
+    return jumps, jk
+
+
+@_jit
+def _start_pending(S, i, jk, t_read):
+    """Sensor jk's jump becomes a pending move: its time, and every sensor's 1 + d and model
+    output before the jump, kept."""
+    EI, _, _, ES = S
+    m = EI[i, EI_M]
+    sig = EI[i, ES_SIG]
+    yp, mp, pk = sig + 7 * m, sig + 8 * m, sig + 10 * m + 2
+    yr = sig + 10 * m + 5
+    ES[pk] = jk + 1.0
+    ES[pk + 1] = t_read
+    ES[pk + 2] = 0.0
     for r in range(m):
-        ES[yp + r] = y[r]
-        ES[mp + r] = ym[r]
-    if steady and jumps >= 2:
-        ES[cand] = 1.0
-    return moved
+        ES[yr + r] = ES[yp + r] / ES[mp + r] if ES[mp + r] != 0.0 else 0.0  # 1 + d before
+        ES[yr + m + r] = ES[mp + r]
 
 
 @_jit
