@@ -201,9 +201,10 @@ def test_a_changed_value_changes_the_row_checksum(values, i, data):
     i = i % len(values)
     names = [f"c{k}" for k in range(len(values))]
     other = data.draw(st.floats(allow_nan=True))
-    same = (math.isnan(other) and math.isnan(values[i])) or other == values[i]
-    if same and math.copysign(1, other) == math.copysign(1, values[i]):
-        return
+    if math.isnan(other) and math.isnan(values[i]):
+        return  # every NaN is written "nan" whatever its sign bit: a NaN carries no value
+    if other == values[i] and math.copysign(1, other) == math.copysign(1, values[i]):
+        return  # the same value (0.0 and -0.0 differ: their repr does)
     changed = list(values)
     changed[i] = other
     assert row_sha256(names, values) != row_sha256(names, changed)
