@@ -155,6 +155,7 @@ def test_isentropic_compression_hand_calculation():
         map_block(_flat_compressor_map(pr, 0.8)),
         0,
         1.0,
+        0.0,  # d_pts given, as the cycle gives it: an omitted default is a second compiled copy
     )
     assert PR == pytest.approx(pr, rel=1e-12) and eff == pytest.approx(0.8, rel=1e-12)
     assert dh == pytest.approx(cpm * (closed - T1) / 0.8, rel=1e-4)
