@@ -213,30 +213,36 @@ def fit(data: dict, regimes: dict, exclude=(), samples: str = "case") -> list:
                 continue
             e = np.concatenate([r["err"][k] for r in rr])
             s = np.concatenate([r["std"][k] for r in rr])
-            mf = fit_model_form_std(e, s)
-            regs.append(
-                {
-                    "name": name,
-                    "cases": list(g["cases"]),
-                    "bounds": g["bounds"],
-                    "std_pct": round(100.0 * mf, 4),
-                    "runs": len(rr),
-                    "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
-                    "coverage": round(
-                        float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4
-                    ),
-                }
-            )
-        entries.append(
-            {
-                "definition": data["spec"]["real_engine"],
-                "onboard": data["spec"]["onboard"],
-                "kind": k,
-                "sensors": list(data["sensors"]),
-                "regimes": regs,
-            }
-        )
+            regs.append(_regime_fit(name, list(g["cases"]), g["bounds"], len(rr), e, s))
+        entries.append(_entry(data, k, regs))
     return entries
+
+
+def _regime_fit(name, cases, bounds, runs, e, s, **extra) -> dict:
+    """A regime's fitted entry: its model-form std from the pooled errors e and stds s, and the
+    95 % coverage without and with it."""
+    mf = fit_model_form_std(e, s)
+    return {
+        "name": name,
+        "cases": cases,
+        "bounds": bounds,
+        "std_pct": round(100.0 * mf, 4),
+        "runs": runs,
+        **extra,
+        "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
+        "coverage": round(float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4),
+    }
+
+
+def _entry(data, kind, regs) -> dict:
+    """One estimator kind's entry of the measured table."""
+    return {
+        "definition": data["spec"]["real_engine"],
+        "onboard": data["spec"]["onboard"],
+        "kind": kind,
+        "sensors": list(data["sensors"]),
+        "regimes": regs,
+    }
 
 
 def _fit_current(data: dict, regimes: dict) -> list:
@@ -262,30 +268,10 @@ def _fit_current(data: dict, regimes: dict) -> list:
             if not pe:
                 continue
             e, s = np.concatenate(pe), np.concatenate(ps)
-            mf = fit_model_form_std(e, s)
             regs.append(
-                {
-                    "name": name,
-                    "cases": sorted(pc),
-                    "bounds": g["bounds"],
-                    "std_pct": round(100.0 * mf, 4),
-                    "runs": len(pr),
-                    "samples": "current",
-                    "coverage_prior": round(float(np.mean(np.abs(e) <= 1.96 * s)), 4),
-                    "coverage": round(
-                        float(np.mean(np.abs(e) <= 1.96 * np.sqrt(s * s + mf * mf))), 4
-                    ),
-                }
+                _regime_fit(name, sorted(pc), g["bounds"], len(pr), e, s, samples="current")
             )
-        entries.append(
-            {
-                "definition": data["spec"]["real_engine"],
-                "onboard": data["spec"]["onboard"],
-                "kind": k,
-                "sensors": list(data["sensors"]),
-                "regimes": regs,
-            }
-        )
+        entries.append(_entry(data, k, regs))
     return entries
 
 
