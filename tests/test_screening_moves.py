@@ -8,38 +8,21 @@ import numpy as np
 import pytest
 
 from turbotrack import load_engine
-from turbotrack.engine.model import EngineModel
 from turbotrack.estimation import kernels as K
 from turbotrack.estimation import layout as L
-from turbotrack.estimation import make_estimator
+from screening_setup import armed, feed
 
 
 def _armed_ctf():
-    """A CTF on the paper's sensors (N1, N2, P3, T5), armed, its innovation variances tiny
-    (a noise-free engine: every threshold at the 0.5 % floor)."""
-    est = make_estimator("CTF", EngineModel())
-    est.t = 3.0
-    est._set_scalar("armed", 1.0)
-    S = (est.table, est.sensor_table, est.params, est.state)
-    m = len(est.sensor_names)
-    sig = int(est.table[0, L.ES_SIG])
-    est.state[sig : sig + m] = 1e-10
-    dt = float(est.params[int(est.table[0, L.EP_SCAL]) + L.EST_PARAMS.dt])
-    events = (np.zeros((16, L.FAULT_EVENT.width)), np.zeros(1))
-    return est, S, m, dt, events
+    """A CTF on the paper's sensors, armed at 3 s (screening_setup.armed), with its count of
+    sensors."""
+    est, S, dt, events = armed("CTF", t=3.0)
+    return est, S, len(est.sensor_names), dt, events
 
 
 def _feed(est, S, dt, events, ys, ym):
-    """Screen the readings ys (one row a sample) against the steady model outputs ym; returns
-    the declared (time, sensor index) pairs."""
-    for y in ys:
-        K.screen(S, 0, np.asarray(y, float), ym, *events)
-        est.t = est.t + dt
-    ev, n = events
-    return [
-        (round(float(ev[k, L.FAULT_EVENT.time]), 2), int(ev[k, L.FAULT_EVENT.sensor]))
-        for k in range(int(n[0]))
-    ]
+    """The recorded (time, sensor index) pairs, the time to 0.01 s."""
+    return [(round(t, 2), j) for t, j, _ in feed(est, S, dt, events, ys, ym)]
 
 
 @pytest.mark.parametrize("together", [False, True])

@@ -12,39 +12,14 @@ import pytest
 
 from turbotrack.estimation import kernels as K
 from turbotrack.estimation import layout as L
-from turbotrack.estimation import make_estimator
-from turbotrack.engine.model import EngineModel
+from screening_setup import armed, feed
 
 
-def _armed(kind="CTF"):
-    """An estimator on the paper's sensors, armed at 2 s, its innovation variances tiny (a
-    noise-free engine: every threshold at the 0.5 % floor)."""
-    est = make_estimator(kind, EngineModel())
-    assert list(est.sensor_names) == ["N1", "N2", "P3", "T5"]
-    est.t = 2.0
-    est._set_scalar("armed", 1.0)
-    S = (est.table, est.sensor_table, est.params, est.state)
-    m = len(est.sensor_names)
-    sig = int(est.table[0, L.ES_SIG])
-    est.state[sig : sig + m] = 1e-10
-    dt = float(est.params[int(est.table[0, L.EP_SCAL]) + L.EST_PARAMS.dt])
-    events = (np.zeros((16, L.FAULT_EVENT.width)), np.zeros(1))
-    return est, S, dt, events
-
-
-def _feed(est, S, dt, events, ys, ym):
-    """Screen the readings ys (one row a sample) against the steady model outputs ym; returns
-    the declared (reading time, sensor) pairs."""
-    for y in ys:
-        K.screen(S, 0, np.asarray(y, float), ym, *events)
-        est.t = est.t + dt
-    ev, n = events
+def _declared(est, S, dt, events, ys, ym):
+    """The declared (reading time, sensor name) pairs (re-admissions left out)."""
     names = list(est.sensor_names)
-    return [
-        (float(ev[k, L.FAULT_EVENT.time]), names[int(ev[k, L.FAULT_EVENT.sensor])])
-        for k in range(int(n[0]))
-        if ev[k, L.FAULT_EVENT.gross] != L.EVENT_READMITTED
-    ]
+    got = feed(est, S, dt, events, ys, ym)
+    return [(t, names[j]) for t, j, gross in got if gross != L.EVENT_READMITTED]
 
 
 YM = np.array([9000.0, 14000.0, 2.0e6, 900.0])  # N1, N2, P3, T5
@@ -71,16 +46,16 @@ def test_a_paper_sensor_health_step_is_not_declared(kind):
     one-reading move it was declared after fault_persist_s (0.06 s); now T5 and N1 move away
     from their readings before the jump within CONFIRM_S, the move is confirmed and the
     SHARE_S window opens: nothing declared, P3 back in the update."""
-    est, S, dt, events = _armed(kind)
+    est, S, dt, events = armed(kind)
     steady = [YM.copy() for _ in range(10)]
     after = _health_step(int(round((K.SHARE_S + 0.5) / dt)), dt)
     t_jump = 2.0 + 10 * dt + dt  # the reading time of the first jumped sample
-    got = _feed(est, S, dt, events, steady + after[:3], YM)
+    got = _declared(est, S, dt, events, steady + after[:3], YM)
     assert got == []
     sig, m = int(est.table[0, L.ES_SIG]), len(YM)
     # confirmed in the third sample after the jump (T5 beyond 0.02 % in two samples running)
     assert est.state[sig + 10 * m] == pytest.approx(t_jump + 2 * dt + K.SHARE_S)
-    got = _feed(est, S, dt, events, after[3:], YM)
+    got = _declared(est, S, dt, events, after[3:], YM)
     assert got == []
 
 
@@ -89,13 +64,13 @@ def test_a_p3_bias_alone_is_still_declared(noise):
     """P3 jumps -0.8 % and stays there, N1, N2, T5 unmoved (to their noise, 0.02 % here after
     2 s of learning its sample-to-sample variance): no other reading responds, so the pending
     move lapses after CONFIRM_S and P3 is declared failed then (its count ran meanwhile)."""
-    est, S, dt, events = _armed()
+    est, S, dt, events = armed()
     rng = np.random.default_rng(3)
     n0, n1 = int(round(2.0 / dt)), int(round(1.0 / dt))
     ys = [YM * (1.0 + noise * rng.standard_normal(4)) for _ in range(n0 + n1)]
     for y in ys[n0:]:
         y[2] *= 1.0 - 0.008
-    got = _feed(est, S, dt, events, ys, YM)
+    got = _declared(est, S, dt, events, ys, YM)
     t_jump = 2.0 + n0 * dt + dt
     assert len(got) == 1 and got[0][1] == "P3", got
     assert t_jump + K.CONFIRM_S - 1e-9 <= got[0][0] <= t_jump + K.CONFIRM_S + dt + 1e-9, got
