@@ -68,13 +68,24 @@ def _residuals(
 
 @_jit
 def _lu_solve(A, b, dx, M):
-    """Solve A dx = b by Gaussian elimination with partial pivoting (A copied into M).
+    """Solve A dx = b by Gaussian elimination with partial pivoting (A copied into M):
+    :func:`_lu_solve_w` with no extra columns. Returns False when A is singular."""
+    for i in range(b.size):
+        dx[i] = b[i]
+    return _lu_solve_w(A, dx, M, 0, M)
+
+
+@_jit
+def _lu_solve_w(A, w, W, m, M):
+    """A [w W] = [w W] in place for the right-hand side w and the first m columns of W (none
+    for m = 0: then W is not read), one Gaussian elimination with partial pivoting (A copied into
+    M): the matrix factored once for all the right-hand sides (a 5 x 5 solve is about 0.35 us
+    from a compiled loop), each of them with the same pivots, multipliers and order as alone.
     Returns False when A is singular."""
-    n = b.size
+    n = w.size
     for i in range(n):
         for j in range(n):
             M[i, j] = A[i, j]
-        dx[i] = b[i]
     for k in range(n):
         p = k
         big = abs(M[k, k])
@@ -89,19 +100,30 @@ def _lu_solve(A, b, dx, M):
                 t = M[k, j]
                 M[k, j] = M[p, j]
                 M[p, j] = t
-            t = dx[k]
-            dx[k] = dx[p]
-            dx[p] = t
+            t = w[k]
+            w[k] = w[p]
+            w[p] = t
+            for c in range(m):
+                t = W[k, c]
+                W[k, c] = W[p, c]
+                W[p, c] = t
         for i in range(k + 1, n):
             f = M[i, k] / M[k, k]
             for j in range(k, n):
                 M[i, j] -= f * M[k, j]
-            dx[i] -= f * dx[k]
+            w[i] -= f * w[k]
+            for c in range(m):
+                W[i, c] -= f * W[k, c]
     for i in range(n - 1, -1, -1):
-        s = dx[i]
+        s = w[i]
         for j in range(i + 1, n):
-            s -= M[i, j] * dx[j]
-        dx[i] = s / M[i, i]
+            s -= M[i, j] * w[j]
+        w[i] = s / M[i, i]
+        for c in range(m):
+            s = W[i, c]
+            for j in range(i + 1, n):
+                s -= M[i, j] * W[j, c]
+            W[i, c] = s / M[i, i]
     return True
 
 

@@ -19,7 +19,7 @@ from numba import carray
 
 from ..layouts import declare
 from .cycle_ptr import address_as_pointer
-from .tstep import H_NACT, H_NF, H_NHP, H_NOUT, H_NP, H_NSH, H_NX, offsets
+from .tstep import H_NACT, H_NF, H_NHP, H_NOUT, H_NP, H_NSH, H_NX, offsets, retake
 from .tstep_ptr import step
 from .layout import FC_BLEED, FC_OFFTAKE, N_FC
 
@@ -114,18 +114,39 @@ def _out(FB, ENT, e):
 def eng_step(G, e, info):
     """TransientEngine.advance of engine e (the step; heat soak; the surge
     check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index in
-    info[INFO.extra]); the step's iterations and evaluations in info."""
+    info[INFO.extra]); the step's iterations and evaluations in info. A step that ends beyond a
+    surge line is taken once more from its start, solved there to tol with fresh matrices
+    (:func:`turbotrack.engine.tstep.retake`; lintrap solves an input jump only to
+    ``tstep.JUMP_TOL``): only a surge found again is reported."""
     its, ENT, EFT, FB, MB, TAB, IX, ETAB, ESTALL = G
     fb = _fb(FB, ENT, e)
     mb = MB[ENT[e, EN.mb] : ENT[e, EN.mb] + ENT[e, EN.nmb]]
     tab = TAB[ENT[e, EN.tab] : ENT[e, EN.tab] + ENT[e, EN.ntab]]
     ix = IX[ENT[e, EN.ix] : ENT[e, EN.ix] + ENT[e, EN.nix]]
     h = EFT[e, EF.dt]
-    st = step(fb, mb, tab, ix, h, ENT[e, EN.substeps], EFT[e, EF.tol], ENT[e, EN.maxit], its)
-    info[INFO.iterations] = its[ITS.iterations]
-    info[INFO.evaluations] = its[ITS.evaluations]
-    if st != 0:
-        return st
+    info[INFO.iterations] = 0
+    info[INFO.evaluations] = 0
+    for attempt in range(2):
+        st = step(fb, mb, tab, ix, h, ENT[e, EN.substeps], EFT[e, EF.tol], ENT[e, EN.maxit], its)
+        info[INFO.iterations] += its[ITS.iterations]
+        info[INFO.evaluations] += its[ITS.evaluations]
+        if st != 0:
+            return st
+        _soak(fb, ENT, ETAB, e, h)
+        j = _surging(fb, ENT, ETAB, ESTALL, e)
+        if j < 0:
+            break
+        if attempt == 1:
+            info[INFO.extra] = j
+            return SURGE
+        retake(fb)
+    EFT[e, EF.t] += h
+    return 0
+
+
+@_jit
+def _soak(fb, ENT, ETAB, e, h):
+    """The heat-soaked elements' metal temperatures advanced over the step h."""
     o = _offs0(fb)
     o_x, o_out = o[FBO.x], o[FBO.out]
     s0 = ENT[e, EN.soak]
@@ -139,13 +160,18 @@ def eng_step(G, e, info):
         else:
             tm = fb[o_x + so]
             fb[o_x + so] = tm + (1.0 - math.exp(-h / tau)) * (tg - tm)
+
+
+@_jit
+def _surging(fb, ENT, ETAB, ESTALL, e):
+    """The index of the first compressor beyond its surge line (R-line below its stall line's),
+    or -1."""
+    o_out = _offs0(fb)[FBO.out]
     s0 = ENT[e, EN.surge]
     for j in range(ENT[e, EN.nsurge]):
         if fb[o_out + ETAB[s0 + j]] < ESTALL[s0 + j]:
-            info[INFO.extra] = j
-            return SURGE
-    EFT[e, EF.t] += h
-    return 0
+            return j
+    return -1
 
 
 def table_addresses(G) -> np.ndarray:

@@ -97,6 +97,7 @@ from .solver import (
     KEEP_J,
     NO_TARGET,
     _lu_solve,
+    _lu_solve_w,
     _residuals,
     clipped_step,
     newton_iterate,
@@ -162,6 +163,18 @@ ACCEPT_1 = 3e-6
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
 JUMP = 5e-3
+# an input jump (the flight condition and non-predicted actuators unchanged; the health may have
+# moved too: an onboard model at its filter's tuners, whose fuel follows the engine's) is solved at
+# the current speeds only until its residual is below this (max-norm, normalised), not to the
+# Newton tolerance: its point, residual and torques start the step, whose prediction
+# z = z_c - J^-1 (r_c + G dp) carries the Newton correction of the residual left (as for a health
+# change, HEALTH_SOFT); the step's own evaluation is iterated to LOOSE as always. lintrap only
+# (lin1, which accepts its step's evaluation at ACCEPT_1 already, solves its jumps to tol: with
+# both, P5's first 20 s on reference-real left 1.09e-4 of thrust). A step that ends beyond a
+# surge line is taken again from its start with the jump solved to tol
+# (:func:`turbotrack.engine.stepping.eng_step`): B7's run 9151 (12 km, Ma 1.5) crossed the fan's
+# surge line at R-line 0.009 without that retry
+JUMP_TOL = 1e-4
 # a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
@@ -438,59 +451,6 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
 
 
 @_jit
-def _lu_solve_w(A, w, W, M):
-    """A [w W] = [w W] in place, one Gaussian elimination with partial pivoting for the
-    right-hand sides w and W's columns (A copied into M): for each of them the arithmetic of
-    solver._lu_solve (the same pivots, multipliers and order: the same bits), the matrix
-    factored once instead of once a right-hand side (measured: a 5 x 5 _lu_solve about 0.35 us
-    from a compiled loop). Returns False when A is singular."""
-    n = w.size
-    m = W.shape[1]
-    for i in range(n):
-        for j in range(n):
-            M[i, j] = A[i, j]
-    for k in range(n):
-        p = k
-        big = abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > big:
-                big = abs(M[i, k])
-                p = i
-        if big < 1e-14:
-            return False
-        if p != k:
-            for j in range(n):
-                t = M[k, j]
-                M[k, j] = M[p, j]
-                M[p, j] = t
-            t = w[k]
-            w[k] = w[p]
-            w[p] = t
-            for c in range(m):
-                t = W[k, c]
-                W[k, c] = W[p, c]
-                W[p, c] = t
-        for i in range(k + 1, n):
-            f = M[i, k] / M[k, k]
-            for j in range(k, n):
-                M[i, j] -= f * M[k, j]
-            w[i] -= f * w[k]
-            for c in range(m):
-                W[i, c] -= f * W[k, c]
-    for i in range(n - 1, -1, -1):
-        s = w[i]
-        for j in range(i + 1, n):
-            s -= M[i, j] * w[j]
-        w[i] = s / M[i, i]
-        for c in range(m):
-            s = W[i, c]
-            for j in range(i + 1, n):
-                s -= M[i, j] * W[j, c]
-            W[i, c] = s / M[i, i]
-    return True
-
-
-@_jit
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
@@ -510,7 +470,7 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
         w[i] = s
         for j in range(nsh):
             W[i, j] = G[i, j]
-    if not _lu_solve_w(J, w, W, M):
+    if not _lu_solve_w(J, w, W, nsh, M):
         return False, w, W, dN
     for i in range(n):
         w[i] = -w[i]
@@ -659,14 +619,14 @@ def _health_residual(
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, tol, maxit):
+def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: its residual and torques
     moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
     matrices stay, else evaluated at the new health; solved only above HEALTH_SOFT); its point,
     residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
     speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
-    needed). Returns (status, iterations, evaluations)."""
+    needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -731,7 +691,8 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
         v[16][3 * n + C_LIN] = 0.0
         if not same and not health_alone:
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
-        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
+        # an input jump (the flight condition unchanged) is solved to jtol only
+        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev
@@ -838,7 +799,9 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
     n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
     for i in range(nsh):
         n0[i] = N[i]
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit)
+    # lintrap solves an input jump to JUMP_TOL, lin1 to tol (see JUMP_TOL)
+    jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
+    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
     st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
@@ -1137,6 +1100,22 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
 def _zpure(lin, n, nsh):
     """The last step's prediction on the manifold, before the kept prediction error is added."""
     return lin[lin.size - nsh - n : lin.size - nsh]
+
+
+@_jit
+def retake(fb):
+    """The engine in ``fb`` put back to the start of its last step (speeds, unknowns, outputs),
+    its kept matrices and solution marked stale: the step taken again from there solves at its
+    start to tol (an input jump too, not to JUMP_TOL) with fresh matrices, as the retry of a
+    failed step does (:func:`_lintrap`). :func:`turbotrack.engine.stepping.eng_step` retakes a
+    step that ended beyond a surge line."""
+    v = _views(fb)
+    N, x, out, flags, save = v[0], v[1], v[5], v[15], v[21]
+    _restore(N, x, out, save, N.size, x.size)
+    flags[0] = 0.0
+    flags[2] = 0.0
+    corr = v[16]
+    corr[corr.size - 3 + C_LIN] = 0.0
 
 
 @_jit
