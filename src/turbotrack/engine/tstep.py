@@ -293,7 +293,7 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_k = o_nt + nsh
     o_tc = o_k + nsh * (nf + np_)
     o_lin = o_tc + 2 * nsh
-    o_hj = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    o_hj = o_lin + 7 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh + 1
     end = o_hj + (nf + nsh + 2) * nhp
     return (
         o_n,
@@ -750,6 +750,8 @@ def _lin_advance(v, prm, tab, mb, ix, h):
     zc, rc, dp, _, z, _, r, _, dz, _ = _lin_views(lin, scr, n, nsh, np_)
     zpure = _zpure(lin, n, nsh)
     usec = corr[3 * n + C_LIN] != 0.0
+    eprev, prev = _eprev(lin, n, nsh)
+    trend = usec and prev[0] != 0.0
     param_step(N, x, u, pslots, acts, pscale, nsh, dp)
     ok, w, W, dN = _manifold(
         J, G, K, rc, tc, dp, prm, _ix(ix, IX_INERTIA), pscale, h, lin, scr, n, nsh
@@ -763,7 +765,9 @@ def _lin_advance(v, prm, tab, mb, ix, h):
         for j in range(nsh):
             s += W[i, j] * dN[j] / pscale[j]
         zpure[i] = zc[i] + s
-        if usec:
+        if trend:
+            s += 2.0 * corr[C_LIN * n + i] - eprev[i]
+        elif usec:
             s += corr[C_LIN * n + i]
         dz[i] = s
         big = max(big, abs(s))
@@ -1057,7 +1061,10 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
     M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
+    eprev, prev = _eprev(lin, n, nsh)
+    prev[0] = corr[3 * n + C_LIN]
     for i in range(n):
+        eprev[i] = corr[C_LIN * n + i]
         corr[C_LIN * n + i] = z[i] - w[i] - zpure[i]
     corr[3 * n + C_LIN] = 1.0
     torque = _ix(ix, IX_TORQUE)
@@ -1094,6 +1101,14 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
         corr = v[16]
         corr[corr.size - 3 + C_LIN] = 0.0
     return st, its, nevs
+
+
+@_inl
+def _eprev(lin, n, nsh):
+    """The prediction error of the step before the last (n values) and whether it is valid (a
+    step whose own last error was valid kept it): the next prediction extrapolates the two."""
+    o = lin.size - nsh - 2 * n - 1
+    return lin[o : o + n], lin[o + n : o + n + 1]
 
 
 @_inl
