@@ -15,9 +15,11 @@ Jacobian A = da/dN (shafts x shafts). The speeds advance by
 
 second order in h where A is exact (A-stable; the spool eigenvalues, -1 to -10 1/s, give
 |h lambda| <= 0.2 at 0.02 s), and the unknowns are predicted at the new speeds on the same
-manifold, plus the last step's prediction error (it varies slowly along a transient; the
-residual left is then of third order). One evaluation there gives the outputs, the residual and
-the torques; with them the speeds get the trapezoidal corrector N = N_n + h/2 (a_n + a_e)
+manifold, plus the last step's prediction error extrapolated by its trend (2 e_k - e_k-1 where
+the two steps before kept one, else e_k: the error varies slowly along a transient; the residual
+left is then of third order; the trend took the 7th-16th steps after a fuel step below ``LOOSE``,
+1.45 -> 1.30 evaluations a step in the benchmark's fuel staircase). One evaluation there gives
+the outputs, the residual and the torques; with them the speeds get the trapezoidal corrector N = N_n + h/2 (a_n + a_e)
 (a_e: the accelerations of that evaluation, its torques moved onto the manifold), which makes
 the step second order whatever the error of the kept A (the linearly implicit step alone leaves
 h^2/2 dA a a step: 6.6e-5 of thrust on the throttle chop, 1.15e-4 in closed-loop P5; with the
@@ -25,9 +27,10 @@ corrector 1.5e-5 and 5.4e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved 
 more than ``SETTLE`` the step evaluates again at the corrected speeds (the unknowns moved along
 the manifold), so the reported outputs are those of the reported speeds, and applies the
 corrector again with that evaluation's accelerations (at most ``RECORRECT`` times: a
-fixed-point iteration of the trapezoidal rule); about 1.6 evaluations a step in the benchmark's
-fuel staircase (2.17 before the iteration stopped at ``LOOSE`` and the matrices were refreshed
-every 1 % of speed), Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
+fixed-point iteration of the trapezoidal rule); about 1.3 evaluations a step in the benchmark's
+fuel staircase (1.57 before the input jumps were solved to ``JUMP_TOL`` and the trend, 2.17
+before the iteration stopped at ``LOOSE`` and the matrices were refreshed every 1 % of speed),
+Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
 matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
 reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without it, 6.4e-5
 with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
@@ -37,7 +40,9 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds. A change of health alone (an onboard model at
+``JUMP``, is first solved at the current speeds (an input jump only to ``JUMP_TOL``, its residual
+carried by the prediction; a step that then ends beyond a surge line is taken again with it
+solved to tol: :func:`retake`). A change of health alone (an onboard model at
 its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
 current point are moved by the kept health Jacobian dR/dh (no evaluation, see
 :func:`_health_residual`), above it evaluated there at the new health; either is solved first
@@ -47,8 +52,8 @@ only where that residual exceeds ``HEALTH_SOFT``.
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
 residual is not lost: the next step starts its prediction from that evaluation, so the kept
 Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
-only the reported outputs keep the off-manifold error. 1.28 evaluations a step in the fuel
-staircase (lintrap 1.57); the Newton is left to the solves after large input changes (``JUMP``)
+only the reported outputs keep the off-manifold error. 1.31 evaluations a step in the fuel
+staircase (lintrap 1.30); the Newton is left to the solves after large input changes (``JUMP``)
 and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
 predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
 1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
