@@ -70,17 +70,19 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
-# rewritten at 7a69ec7 (an input jump solved at the current speeds only to tstep.JUMP_TOL,
-# lintrap): against the data of d657305 P1 and P2 equal, P5 thrust 3.6e-6, N1 1.4e-6, N2 6.1e-7,
-# estimated thrust 6.2e-6 (KTF) and 4.0e-6 (CTF), the bounds 2e-4 and 2.2e-4; the tuners 3e-3 of
-# their largest magnitude. Before: rewritten at d657305 (a change of health alone of at most
-# tstep.HEALTH_LIN moved by the kept health Jacobian dR/dh, not evaluated): against the data of
-# 602c226 the real engine equal (P1, P2, P5), estimated thrust P1 / P2 / P5 1.7e-7 / 2.8e-7 /
-# 2.8e-6 (KTF) and 2.7e-7 / 3.7e-7 / 3.6e-6 (CTF), the bound 2.2e-4; the tuners 1.4e-4 / 1.4e-4 /
-# 5.2e-4 of their largest magnitude. Before: at 602c226 (a change of health alone evaluated, not
-# solved: tstep.HEALTH_SOFT; the filters' products without BLAS) against 878c878 P1 / P2 thrust
-# 1.7e-7 / 3.6e-7, estimated thrust 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
-GOLDEN_03_COMMIT = "7a69ec72f67518a650d89b86095f5e8d906a4e67"
+# rewritten at 7ca5cff (an input jump solved at the current speeds only to tstep.JUMP_TOL, and the
+# prediction error's trend in lintrap's prediction): against the data of d657305 P1 thrust 2.0e-7,
+# N1 4.4e-9, estimated thrust 1.0e-8 (KTF) / 3.7e-8 (CTF); P2 thrust 3.6e-7, N1 1.1e-8, estimated
+# 3.1e-8 / 3.0e-8; P5 thrust 3.6e-6, N1 1.4e-6, N2 6.1e-7, estimated 6.2e-6 / 4.0e-6; the bounds
+# 2e-4 and 2.2e-4; the tuners 1.2e-4 / 1.4e-4 / 2.8e-3 of their largest magnitude. Before:
+# rewritten at d657305 (a change of health alone of at most tstep.HEALTH_LIN moved by the kept
+# health Jacobian dR/dh, not evaluated): against the data of 602c226 the real engine equal (P1,
+# P2, P5), estimated thrust P1 / P2 / P5 1.7e-7 / 2.8e-7 / 2.8e-6 (KTF) and 2.7e-7 / 3.7e-7 /
+# 3.6e-6 (CTF), the bound 2.2e-4; the tuners 1.4e-4 / 1.4e-4 / 5.2e-4 of their largest magnitude.
+# Before: at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
+# filters' products without BLAS) against 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7, estimated thrust
+# 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
+GOLDEN_03_COMMIT = "7ca5cff1726af37c1d0fd92e704f0622b7a0ac41"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5
