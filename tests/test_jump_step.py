@@ -77,3 +77,20 @@ def test_retake_restores_the_step_start():
     sim.advance()
     assert np.max(np.abs(sim.N / n1 - 1.0)) < 1e-6
     assert abs(sim.output("Fn") / fn1 - 1.0) < 1e-5
+
+
+def test_b7_run_9151_is_retaken_not_surged():
+    """B7's run 9151 (12 km, Ma 1.5): with the jumps solved to JUMP_TOL and no retake, its step
+    from t = 3.88 s crossed the fan's surge line (R-line 0.009 < 1.00) and the run failed; the
+    retake solves that step's start to tol and the run ends as with every jump solved to tol
+    (KTF final error -0.0175 %)."""
+    from turbotrack.engine.definition import load_engine
+    from turbotrack.study import fleet as F
+
+    spec = F.FleetSpec(runs=10000)
+    names = load_engine("reference").arch.health_names
+    r = F.fleet_run(
+        "reference", spec.duration_s, F.fleet_draw(spec, 9151, names), "realistic", "informed"
+    )
+    assert r["status"] == "ok", r["error"]
+    assert abs(r["KTF_final_error_pct"] - (-0.0175)) < 0.001, r["KTF_final_error_pct"]
