@@ -52,8 +52,9 @@ only where that residual exceeds ``HEALTH_SOFT``.
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
 residual is not lost: the next step starts its prediction from that evaluation, so the kept
 Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
-only the reported outputs keep the off-manifold error. 1.31 evaluations a step in the fuel
-staircase (lintrap 1.30); the Newton is left to the solves after large input changes (``JUMP``)
+only the reported outputs keep the off-manifold error (and no trend of the prediction error:
+the accepted residuals make it noisy). 1.28 evaluations a step in the fuel staircase (lintrap
+1.30); the Newton is left to the solves after large input changes (``JUMP``)
 and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
 predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
 1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
@@ -741,10 +742,11 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
 
 
 @_jit
-def _lin_advance(v, prm, tab, mb, ix, h):
+def _lin_advance(v, prm, tab, mb, ix, h, trended):
     """The speeds advanced by the linearly implicit trapezoidal rule from the current last
-    evaluation, the unknowns predicted on the manifold there, and the one evaluation. Returns
-    (status: 0, or 2 for a singular matrix, residual norm, |dp|^2)."""
+    evaluation, the unknowns predicted on the manifold there (plus the last prediction error,
+    extrapolated by its trend where ``trended``), and the one evaluation. Returns (status: 0, or
+    2 for a singular matrix, residual norm, |dp|^2)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     corr, scr, tc, lin = v[16], v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -756,7 +758,7 @@ def _lin_advance(v, prm, tab, mb, ix, h):
     zpure = _zpure(lin, n, nsh)
     usec = corr[3 * n + C_LIN] != 0.0
     eprev, prev = _eprev(lin, n, nsh)
-    trend = usec and prev[0] != 0.0
+    trend = trended and usec and prev[0] != 0.0
     param_step(N, x, u, pslots, acts, pscale, nsh, dp)
     ok, w, W, dN = _manifold(
         J, G, K, rc, tc, dp, prm, _ix(ix, IX_INERTIA), pscale, h, lin, scr, n, nsh
@@ -813,7 +815,10 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
     st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
-    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
+    # lintrap extrapolates the prediction error by its trend; lin1, whose accepted residuals (up
+    # to ACCEPT_1) make the error noisy, does not (with the trend: 1.28 -> 1.31 evaluations a
+    # step in the staircase)
+    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h, loose <= LOOSE)
     if st != 0:
         flags[0] = 0.0
         return st, its, nev
