@@ -30,21 +30,25 @@ def _staircase_evaluations(method=None, steps=600):
 
 
 def test_default_step_evaluations_in_the_staircase():
-    """The default step's Newton stops once the residual is below LOOSE (3e-7) and its matrices
-    are refreshed every 1 % of speed: measured 1.58 evaluations a step (release 0.3 before this
-    change 2.17; iterating to 1e-7 with the same refresh 1.76; Heun 4.8 here)."""
+    """The default step's Newton stops once the residual is below LOOSE (3e-7), its matrices
+    are refreshed every 1 % of speed, an input jump is solved only to JUMP_TOL and the prediction
+    extrapolates its error by its trend: measured 1.33 evaluations a step here (1.58 before the
+    last two; release 0.3 before the first 2.17; iterating to 1e-7 with the same refresh 1.76;
+    Heun 4.8 here)."""
     lin = _staircase_evaluations()
-    assert lin < 1.7, lin
+    assert lin < 1.4, lin
     assert lin < 0.5 * _staircase_evaluations("heun", steps=200)
 
 
 def test_one_evaluation_step_evaluations_in_the_staircase():
     """lin1 accepts an evaluation below ACCEPT_1 (3e-6) and carries its residual into the next
-    prediction: measured 1.28 evaluations a step (lintrap 1.57); the rest are the solves and
-    refreshes at the fuel steps and the Newton in the 2-4 steps after them."""
+    prediction: measured 1.29 evaluations a step here; the rest are the solves and refreshes at
+    the fuel steps and the Newton in the 2-4 steps after them. The default step is about as
+    cheap now (1.33 here: its input jumps solved to JUMP_TOL and its prediction error's trend,
+    which lin1 has not), no longer 0.3 evaluations dearer: lin1 is no dearer than it."""
     one = _staircase_evaluations("lin1")
     assert one < 1.4, one
-    assert one < _staircase_evaluations() - 0.15
+    assert one <= _staircase_evaluations()
 
 
 @pytest.mark.parametrize("far", [0.0, 0.02, gas.FAR_STOICH])
