@@ -15,9 +15,11 @@ Jacobian A = da/dN (shafts x shafts). The speeds advance by
 
 second order in h where A is exact (A-stable; the spool eigenvalues, -1 to -10 1/s, give
 |h lambda| <= 0.2 at 0.02 s), and the unknowns are predicted at the new speeds on the same
-manifold, plus the last step's prediction error (it varies slowly along a transient; the
-residual left is then of third order). One evaluation there gives the outputs, the residual and
-the torques; with them the speeds get the trapezoidal corrector N = N_n + h/2 (a_n + a_e)
+manifold, plus the last step's prediction error extrapolated by its trend (2 e_k - e_k-1 where
+the two steps before kept one, else e_k: the error varies slowly along a transient; the residual
+left is then of third order; the trend took the 7th-16th steps after a fuel step below ``LOOSE``,
+1.45 -> 1.30 evaluations a step in the benchmark's fuel staircase). One evaluation there gives
+the outputs, the residual and the torques; with them the speeds get the trapezoidal corrector N = N_n + h/2 (a_n + a_e)
 (a_e: the accelerations of that evaluation, its torques moved onto the manifold), which makes
 the step second order whatever the error of the kept A (the linearly implicit step alone leaves
 h^2/2 dA a a step: 6.6e-5 of thrust on the throttle chop, 1.15e-4 in closed-loop P5; with the
@@ -25,9 +27,10 @@ corrector 1.5e-5 and 5.4e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved 
 more than ``SETTLE`` the step evaluates again at the corrected speeds (the unknowns moved along
 the manifold), so the reported outputs are those of the reported speeds, and applies the
 corrector again with that evaluation's accelerations (at most ``RECORRECT`` times: a
-fixed-point iteration of the trapezoidal rule); about 1.6 evaluations a step in the benchmark's
-fuel staircase (2.17 before the iteration stopped at ``LOOSE`` and the matrices were refreshed
-every 1 % of speed), Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
+fixed-point iteration of the trapezoidal rule); about 1.3 evaluations a step in the benchmark's
+fuel staircase (1.57 before the input jumps were solved to ``JUMP_TOL`` and the trend, 2.17
+before the iteration stopped at ``LOOSE`` and the matrices were refreshed every 1 % of speed),
+Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
 matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
 reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without it, 6.4e-5
 with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
@@ -37,7 +40,9 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds. A change of health alone (an onboard model at
+``JUMP``, is first solved at the current speeds (an input jump only to ``JUMP_TOL``, its residual
+carried by the prediction; a step that then ends beyond a surge line is taken again with it
+solved to tol: :func:`retake`). A change of health alone (an onboard model at
 its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
 current point are moved by the kept health Jacobian dR/dh (no evaluation, see
 :func:`_health_residual`), above it evaluated there at the new health; either is solved first
@@ -47,8 +52,9 @@ only where that residual exceeds ``HEALTH_SOFT``.
 residual is below ``ACCEPT_1`` (3e-6, not ``LOOSE``) is accepted without Newton iterations; its
 residual is not lost: the next step starts its prediction from that evaluation, so the kept
 Jacobian's Newton correction, -J^-1 r, is part of the next step's guess (the manifold's w), and
-only the reported outputs keep the off-manifold error. 1.28 evaluations a step in the fuel
-staircase (lintrap 1.57); the Newton is left to the solves after large input changes (``JUMP``)
+only the reported outputs keep the off-manifold error (and no trend of the prediction error:
+the accepted residuals make it noisy). 1.28 evaluations a step in the fuel staircase (lintrap
+1.30); the Newton is left to the solves after large input changes (``JUMP``)
 and to residuals above ``ACCEPT_1`` (the 2-4 steps after a fuel step, where the kept matrices
 predict poorly). Errors against the reference (6 s transients, 70 s closed-loop P5): thrust
 1.5e-5 (chop), P5 5.6e-5 (reference) and 4.6e-5 (reference-real); at ACCEPT_1 = 1e-5 P5 on
@@ -97,6 +103,7 @@ from .solver import (
     KEEP_J,
     NO_TARGET,
     _lu_solve,
+    _lu_solve_w,
     _residuals,
     clipped_step,
     newton_iterate,
@@ -162,6 +169,18 @@ ACCEPT_1 = 3e-6
 # before the speeds advance: the step's linear extrapolation in the inputs errs by O(du^2)
 # (measured: 4.3e-5 of N1 after a 12 % fuel step, the time integration's error ~ 3e-3 du^2)
 JUMP = 5e-3
+# an input jump (the flight condition and non-predicted actuators unchanged; the health may have
+# moved too: an onboard model at its filter's tuners, whose fuel follows the engine's) is solved at
+# the current speeds only until its residual is below this (max-norm, normalised), not to the
+# Newton tolerance: its point, residual and torques start the step, whose prediction
+# z = z_c - J^-1 (r_c + G dp) carries the Newton correction of the residual left (as for a health
+# change, HEALTH_SOFT); the step's own evaluation is iterated to LOOSE as always. lintrap only
+# (lin1, which accepts its step's evaluation at ACCEPT_1 already, solves its jumps to tol: with
+# both, P5's first 20 s on reference-real left 1.09e-4 of thrust). A step that ends beyond a
+# surge line is taken again from its start with the jump solved to tol
+# (:func:`turbotrack.engine.stepping.eng_step`): B7's run 9151 (12 km, Ma 1.5) crossed the fan's
+# surge line at R-line 0.009 without that retry
+JUMP_TOL = 1e-4
 # a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
@@ -280,7 +299,7 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     o_k = o_nt + nsh
     o_tc = o_k + nsh * (nf + np_)
     o_lin = o_tc + 2 * nsh
-    o_hj = o_lin + 6 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh
+    o_hj = o_lin + 7 * nf + nf * nsh + np_ + 4 * nsh + 2 * nsh * nsh + 1
     end = o_hj + (nf + nsh + 2) * nhp
     return (
         o_n,
@@ -438,59 +457,6 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
 
 
 @_jit
-def _lu_solve_w(A, w, W, M):
-    """A [w W] = [w W] in place, one Gaussian elimination with partial pivoting for the
-    right-hand sides w and W's columns (A copied into M): for each of them the arithmetic of
-    solver._lu_solve (the same pivots, multipliers and order: the same bits), the matrix
-    factored once instead of once a right-hand side (measured: a 5 x 5 _lu_solve about 0.35 us
-    from a compiled loop). Returns False when A is singular."""
-    n = w.size
-    m = W.shape[1]
-    for i in range(n):
-        for j in range(n):
-            M[i, j] = A[i, j]
-    for k in range(n):
-        p = k
-        big = abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > big:
-                big = abs(M[i, k])
-                p = i
-        if big < 1e-14:
-            return False
-        if p != k:
-            for j in range(n):
-                t = M[k, j]
-                M[k, j] = M[p, j]
-                M[p, j] = t
-            t = w[k]
-            w[k] = w[p]
-            w[p] = t
-            for c in range(m):
-                t = W[k, c]
-                W[k, c] = W[p, c]
-                W[p, c] = t
-        for i in range(k + 1, n):
-            f = M[i, k] / M[k, k]
-            for j in range(k, n):
-                M[i, j] -= f * M[k, j]
-            w[i] -= f * w[k]
-            for c in range(m):
-                W[i, c] -= f * W[k, c]
-    for i in range(n - 1, -1, -1):
-        s = w[i]
-        for j in range(i + 1, n):
-            s -= M[i, j] * w[j]
-        w[i] = s / M[i, i]
-        for c in range(m):
-            s = W[i, c]
-            for j in range(i + 1, n):
-                s -= M[i, j] * W[j, c]
-            W[i, c] = s / M[i, i]
-    return True
-
-
-@_jit
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
@@ -510,7 +476,7 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
         w[i] = s
         for j in range(nsh):
             W[i, j] = G[i, j]
-    if not _lu_solve_w(J, w, W, M):
+    if not _lu_solve_w(J, w, W, nsh, M):
         return False, w, W, dN
     for i in range(n):
         w[i] = -w[i]
@@ -659,14 +625,14 @@ def _health_residual(
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, tol, maxit):
+def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: its residual and torques
     moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
     matrices stay, else evaluated at the new health; solved only above HEALTH_SOFT); its point,
     residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
     speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
-    needed). Returns (status, iterations, evaluations)."""
+    needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -731,7 +697,8 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
         v[16][3 * n + C_LIN] = 0.0
         if not same and not health_alone:
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
-        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_START)
+        # an input jump (the flight condition unchanged) is solved to jtol only
+        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev
@@ -775,10 +742,11 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit):
 
 
 @_jit
-def _lin_advance(v, prm, tab, mb, ix, h):
+def _lin_advance(v, prm, tab, mb, ix, h, trended):
     """The speeds advanced by the linearly implicit trapezoidal rule from the current last
-    evaluation, the unknowns predicted on the manifold there, and the one evaluation. Returns
-    (status: 0, or 2 for a singular matrix, residual norm, |dp|^2)."""
+    evaluation, the unknowns predicted on the manifold there (plus the last prediction error,
+    extrapolated by its trend where ``trended``), and the one evaluation. Returns (status: 0, or
+    2 for a singular matrix, residual norm, |dp|^2)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     corr, scr, tc, lin = v[16], v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -789,6 +757,8 @@ def _lin_advance(v, prm, tab, mb, ix, h):
     zc, rc, dp, _, z, _, r, _, dz, _ = _lin_views(lin, scr, n, nsh, np_)
     zpure = _zpure(lin, n, nsh)
     usec = corr[3 * n + C_LIN] != 0.0
+    eprev, prev = _eprev(lin, n, nsh)
+    trend = trended and usec and prev[0] != 0.0
     param_step(N, x, u, pslots, acts, pscale, nsh, dp)
     ok, w, W, dN = _manifold(
         J, G, K, rc, tc, dp, prm, _ix(ix, IX_INERTIA), pscale, h, lin, scr, n, nsh
@@ -802,7 +772,9 @@ def _lin_advance(v, prm, tab, mb, ix, h):
         for j in range(nsh):
             s += W[i, j] * dN[j] / pscale[j]
         zpure[i] = zc[i] + s
-        if usec:
+        if trend:
+            s += 2.0 * corr[C_LIN * n + i] - eprev[i]
+        elif usec:
             s += corr[C_LIN * n + i]
         dz[i] = s
         big = max(big, abs(s))
@@ -838,10 +810,15 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
     n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
     for i in range(nsh):
         n0[i] = N[i]
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit)
+    # lintrap solves an input jump to JUMP_TOL, lin1 to tol (see JUMP_TOL)
+    jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
+    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
-    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h)
+    # lintrap extrapolates the prediction error by its trend; lin1, whose accepted residuals (up
+    # to ACCEPT_1) make the error noisy, does not (with the trend: 1.28 -> 1.31 evaluations a
+    # step in the staircase)
+    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h, loose <= LOOSE)
     if st != 0:
         flags[0] = 0.0
         return st, its, nev
@@ -1094,7 +1071,10 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
     M = as_matrix(scr, 9 * n, n, n)
     _onto_manifold(J, r, w, M, tol, flags)
     zpure = _zpure(lin, n, nsh)
+    eprev, prev = _eprev(lin, n, nsh)
+    prev[0] = corr[3 * n + C_LIN]
     for i in range(n):
+        eprev[i] = corr[C_LIN * n + i]
         corr[C_LIN * n + i] = z[i] - w[i] - zpure[i]
     corr[3 * n + C_LIN] = 1.0
     torque = _ix(ix, IX_TORQUE)
@@ -1134,9 +1114,33 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
 
 
 @_inl
+def _eprev(lin, n, nsh):
+    """The prediction error of the step before the last (n values) and whether it is valid (a
+    step whose own last error was valid kept it): the next prediction extrapolates the two."""
+    o = lin.size - nsh - 2 * n - 1
+    return lin[o : o + n], lin[o + n : o + n + 1]
+
+
+@_inl
 def _zpure(lin, n, nsh):
     """The last step's prediction on the manifold, before the kept prediction error is added."""
     return lin[lin.size - nsh - n : lin.size - nsh]
+
+
+@_jit
+def retake(fb):
+    """The engine in ``fb`` put back to the start of its last step (speeds, unknowns, outputs),
+    its kept matrices and solution marked stale: the step taken again from there solves at its
+    start to tol (an input jump too, not to JUMP_TOL) with fresh matrices, as the retry of a
+    failed step does (:func:`_lintrap`). :func:`turbotrack.engine.stepping.eng_step` retakes a
+    step that ended beyond a surge line."""
+    v = _views(fb)
+    N, x, out, flags, save = v[0], v[1], v[5], v[15], v[21]
+    _restore(N, x, out, save, N.size, x.size)
+    flags[0] = 0.0
+    flags[2] = 0.0
+    corr = v[16]
+    corr[corr.size - 3 + C_LIN] = 0.0
 
 
 @_jit
