@@ -56,6 +56,7 @@ from ..simulation.warnlog import WarningLog
 from . import matched as MT
 from . import metrics as M
 from .claims import CONTROL_LOOPS, combine_settings, evaluate_claims
+from .forkpool import ForkPool
 
 _log = logging.getLogger(__name__)
 
@@ -545,6 +546,9 @@ def run_study(
     workers = paper_workers() if workers is None else workers
     # the cluster first: nothing is written if it is not up; paper_summary.json says whether
     # the folder is complete (an interrupt leaves it completed: false, batch.record)
+    if workers > 1 and not scheduler:  # forked workers, not a local Dask cluster (forkpool)
+        with ForkPool(workers) as pool, output_folder(out), run_record(out, "paper", PAPER_RECORDS):
+            return _study(*args, workers, pool)
     with (
         optional_client(workers, scheduler) as (client, workers),
         output_folder(out),
@@ -676,8 +680,8 @@ def _run_in_process(plan: _Plan, quick, bar):
 class _ClusterRun:
     """The study's tasks on a Dask client: the longest first (the sweep's slow KTF points, then
     the transient runs), so the workers finish together; the matched points as soon as the
-    sweep allows; the figures as soon as their runs are in, at the lowest priority (gap
-    fillers; not with ``draw`` False)."""
+    sweep allows; the runs an experiment at a time, those the figures need first; each figure
+    as soon as its runs are in, before the tasks still queued (not with ``draw`` False)."""
 
     def __init__(self, plan: _Plan, client, quick, out, draw, bar):
         self.plan, self.client, self.quick = plan, client, quick
@@ -691,11 +695,13 @@ class _ClusterRun:
     def run(self):
         """(results, points, ideal matched doc, the realistic settings' KTF points at the matched
         weight: {setting: point})."""
-        from dask.distributed import as_completed  # dask: heavy, only for a cluster run
-
         from ..batch.plain import plain_call  # batch pulls in pandas and pyarrow
 
         plan, client = self.plan, self.client
+        if isinstance(client, ForkPool):
+            as_completed = client.as_completed
+        else:
+            from dask.distributed import as_completed  # dask: heavy, only for a cluster run
         points = plan.points
         for i in sorted(range(len(points)), key=lambda i: (points[i][1] != "KTF", points[i][2])):
             st, k, w = points[i]
@@ -703,7 +709,7 @@ class _ClusterRun:
                 plain_call, _task_point, *plan.defs[st], k, w, plan.kw, pure=False, priority=3
             )
             self.futs[f] = ("point", (st, k, w))
-        for n in sorted(range(len(plan.jobs)), key=lambda n: -plan.jobs[n][4].duration_s):
+        for n in sorted(range(len(plan.jobs)), key=self._run_order):
             job = plan.jobs[n]
             f = client.submit(
                 plain_call, _task_run, *plan.defs[job[0]], job[4], pure=False, priority=2
@@ -720,6 +726,17 @@ class _ClusterRun:
         self.bar.update(n_total)
         ktf = {st: self.matched[st] for st in REALISTIC if st in self.matched}
         return self.results, self.pts, self.matched.get("ideal_doc"), ktf
+
+    def _run_order(self, n):
+        """The runs an experiment at a time, those the figures need first (in the order of
+        FIGURE_NEEDS, so the figures start early and run beside the later runs), the longest
+        first within an experiment."""
+        from ..report.figures import FIGURE_NEEDS  # report imports this package: a cycle
+
+        setting, ex, _, _, sc = self.plan.jobs[n]
+        needed = [n for need in FIGURE_NEEDS.values() for n in need if n != "matched"]
+        key = (setting, ex.id)
+        return (needed.index(key) if key in needed else len(needed), key, -sc.duration_s)
 
     def _checked(self, what, key, fut):
         """The answer of a task's future ``fut``, decoded from plain data and checked against
@@ -806,7 +823,9 @@ class _ClusterRun:
             ):
                 if FG.figure_keys(job[0]) == k:
                     new.append(job)
-        self.fig_futs += FG.submit_figure_jobs(self.client, new, self.scattered, priority=0)
+        # before the runs still queued: the figures of the first experiments draw beside the
+        # last runs instead of after them all
+        self.fig_futs += FG.submit_figure_jobs(self.client, new, self.scattered, priority=5)
 
 
 def _record_runs(plan: _Plan, results) -> tuple:
@@ -918,6 +937,8 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     bar = ProgressBar(n_tasks, "paper", enabled=progress, delay_s=0.0, stream=stream)
     t_runs = time.perf_counter()
     on_cluster = None
+    if isinstance(client, ForkPool):
+        _before_fork(plan, figures)
     if client is not None:
         on_cluster = _ClusterRun(plan, client, quick, out, figures and not remote, bar)
         results, pts, ideal_doc, b = on_cluster.run()
@@ -992,6 +1013,19 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
         "timing": timing,
         "setup": plan.setups,
     }
+
+
+def _before_fork(plan: _Plan, figures: bool) -> None:
+    """What every forked worker would otherwise do again: the study's sized engine in the
+    engine caches of the runs and of the map figures, and the figures' modules imported."""
+    from ..batch.plain import plain_call  # noqa: F401 - batch pulls in pandas and pyarrow
+
+    _ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
+    if figures:
+        from ..report import figures as FG  # report imports this package: a cycle
+
+        FG._ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
+        FG._plt()
 
 
 def paper_workers() -> int:
