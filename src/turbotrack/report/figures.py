@@ -373,30 +373,43 @@ def figure_series(fig):
     ``event: PLA step`` or ``zero``), x, y: the data behind the figure, exactly as plotted."""
     import pandas as pd  # pandas: heavy, only for this table
 
-    frames = []
+    panel, plabel, series, xs, ys = [], [], [], [], []
     for k, ax in enumerate(fig.axes):
         for j, line in enumerate(ax.get_lines()):
             x = np.asarray(line.get_xdata(), dtype=float)
             y = np.asarray(line.get_ydata(), dtype=float)
             if x.size == 0:
                 continue
+            x, y = np.broadcast_arrays(x, y)  # a scalar beside an array, as a DataFrame takes it
             label = line.get_label()
-            frames.append(
-                pd.DataFrame(
-                    {
-                        "panel": k,
-                        "panel_label": ax.get_ylabel() or ax.get_title(),
-                        "series": label
-                        if not label.startswith("_")
-                        else (line.get_gid() or f"line {j}"),
-                        "x": x,
-                        "y": y,
-                    }
-                )
-            )
-    if not frames:
+            name = label if not label.startswith("_") else (line.get_gid() or f"line {j}")
+            panel.append(np.full(x.size, k, dtype=np.int64))
+            plabel.append((ax.get_ylabel() or ax.get_title(), x.size))
+            series.append((name, x.size))
+            xs.append(x.ravel())
+            ys.append(y.ravel())
+    if not xs:
         return pd.DataFrame(columns=["panel", "panel_label", "series", "x", "y"])
-    return pd.concat(frames, ignore_index=True)
+    # one table built at once (a frame per line and a concat took 50 ms a figure)
+    return pd.DataFrame(
+        {
+            "panel": np.concatenate(panel),
+            "panel_label": _repeat_text(plabel),
+            "series": _repeat_text(series),
+            "x": np.concatenate(xs),
+            "y": np.concatenate(ys),
+        }
+    )
+
+
+def _repeat_text(pairs) -> np.ndarray:
+    """An object column of each (text, count) repeated count times."""
+    out = np.empty(sum(n for _, n in pairs), dtype=object)
+    i = 0
+    for text, n in pairs:
+        out[i : i + n] = text
+        i += n
+    return out
 
 
 def save_series(fig, path) -> Path:
@@ -448,21 +461,24 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
     return jobs
 
 
-# what each figure of the study needs: (setting, experiment) whose runs are complete, or
+# what each figure of the study needs: the runs (setting, experiment, loop) it draws, or
 # "matched" (the P6 matched comparison); the maps need the ideal P1 and P5 open-loop runs
+_BOTH = ("open_loop", "closed_loop")
 FIGURE_NEEDS = {
-    "fig_p1": (("ideal", "P1"),),
-    "fig_p2": (("ideal", "P2"),),
-    "fig_p3": (("ideal", "P1"),),
-    "fig_p4": (("ideal", "P1"),),
-    "fig_p5": (("ideal", "P5"),),
-    "fig_p6": (("ideal", "P6"),),
-    "fig_p2_realistic": (("realistic", "P2"),),
+    "fig_p1": tuple(("ideal", "P1", lp) for lp in _BOTH),
+    "fig_p2": tuple(("ideal", "P2", lp) for lp in _BOTH),
+    "fig_p3": (("ideal", "P1", "open_loop"),),
+    "fig_p4": (("ideal", "P1", "open_loop"),),
+    "fig_p5": tuple(("ideal", "P5", lp) for lp in _BOTH),
+    "fig_p6": tuple(("ideal", "P6", lp) for lp in _BOTH),
+    "fig_p2_realistic": tuple(("realistic", "P2", lp) for lp in _BOTH),
     "fig_settings": tuple(
-        (st, k) for st in ("ideal", "realistic", "realistic_lean") for k in ("P1", "P2", "P5")
+        (st, k, "open_loop")
+        for st in ("ideal", "realistic", "realistic_lean")
+        for k in ("P1", "P2", "P5")
     ),
     "fig_p6_tradeoff": ("matched",),
-    "maps": (("ideal", "P1"), ("ideal", "P5")),
+    "maps": (("ideal", "P1", "open_loop"), ("ideal", "P5", "open_loop")),
 }
 
 

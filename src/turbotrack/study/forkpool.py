@@ -18,6 +18,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import multiprocessing
+import pickle
 import signal
 import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -60,10 +61,14 @@ class ForkPool:
     def submit(self, fn, *args, pure=False, priority=0) -> Future:
         """A future of ``fn(*args)`` run in a worker (``pure`` ignored: every task runs)."""
         fut = Future()
+        # pickled now, in the caller's thread: the task sees its arguments as they are at
+        # submission (the pool's feeder thread would pickle them later, while the study adds
+        # runs to the experiments it passes)
+        blob = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)
         with self._lock:
             if self._closed:
                 raise RuntimeError("the pool is closed")
-            heapq.heappush(self._queue, (-priority, next(self._order), fut, fn, args))
+            heapq.heappush(self._queue, (-priority, next(self._order), fut, _unpickled, (blob,)))
         self._dispatch()
         return fut
 
@@ -128,3 +133,9 @@ def _worker_signals():
     ones are cancelled) and marks its folder incomplete."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _unpickled(blob: bytes):
+    """Run the task pickled in ``blob`` (in a worker)."""
+    fn, args = pickle.loads(blob)
+    return fn(*args)

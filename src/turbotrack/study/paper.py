@@ -688,8 +688,11 @@ class _ClusterRun:
         self.out, self.draw, self.bar = out, draw, bar
         self.results, self.pts, self.matched = {}, {}, {}
         self.futs, self.fig_futs, self.fig_done, self.scattered = {}, [], set(), {}
-        self.left = {
-            (st, ex.id): 1 + len(FILTERS) for st in SETTINGS for ex in plan.exps[st].values()
+        self.left = {  # runs still to come of each (setting, experiment, loop)
+            (st, ex.id, lp): 1 if lp == "open_loop" else len(FILTERS)
+            for st in SETTINGS
+            for ex in plan.exps[st].values()
+            for lp in CONTROL_LOOPS
         }
 
     def run(self):
@@ -728,15 +731,15 @@ class _ClusterRun:
         return self.results, self.pts, self.matched.get("ideal_doc"), ktf
 
     def _run_order(self, n):
-        """The runs an experiment at a time, those the figures need first (in the order of
-        FIGURE_NEEDS, so the figures start early and run beside the later runs), the longest
-        first within an experiment."""
+        """The runs the figures need first, in the order of FIGURE_NEEDS (so the figures start
+        early and draw beside the later runs), the longest first among those a figure needs
+        together; the runs no figure draws last (the gap fillers at the end)."""
         from ..report.figures import FIGURE_NEEDS  # report imports this package: a cycle
 
-        setting, ex, _, _, sc = self.plan.jobs[n]
-        needed = [n for need in FIGURE_NEEDS.values() for n in need if n != "matched"]
-        key = (setting, ex.id)
-        return (needed.index(key) if key in needed else len(needed), key, -sc.duration_s)
+        setting, ex, loop, _, sc = self.plan.jobs[n]
+        needed = [r for need in FIGURE_NEEDS.values() for r in need if r != "matched"]
+        key = (setting, ex.id, loop)
+        return (needed.index(key) if key in needed else len(needed), -sc.duration_s)
 
     def _checked(self, what, key, fut):
         """The answer of a task's future ``fut``, decoded from plain data and checked against
@@ -760,7 +763,7 @@ class _ClusterRun:
                 ex.runs[loop] = res
             else:
                 ex.runs.setdefault(loop, {})[f] = res
-            self.left[(setting, ex.id)] -= 1
+            self.left[(setting, ex.id, loop)] -= 1
         elif what == "point":
             self.pts[key] = res
         elif what == "matched":
