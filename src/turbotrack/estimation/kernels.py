@@ -916,10 +916,18 @@ def _update_ctf(G, S, i, y, u, FCT, row, info):
     return OK
 
 
+#: the EKF's speed correction (a fraction of each speed) above which its model solves at the
+#: corrected speeds before its next step; a smaller one is left to the step, whose predictor
+#: takes the speeds' change from the last evaluation as it takes the integration's (the
+#: linearly implicit step then needs no solve: about 2 evaluations a step fewer, P1 and P5)
+EKF_SOLVE_DN = 5e-3
+
+
 @_jit
 def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
     """The EKF with its stored gain L: the correction [dN (shafts), d_eta (p)] = L e of the
-    onboard model's speeds and the tuners (clipped); a gain redesign asked every relin_s (a trim
+    onboard model's speeds (a correction above EKF_SOLVE_DN solved at the corrected speeds
+    first) and the tuners (clipped); a gain redesign asked every relin_s (a trim
     and a linearization: Python does it, with the inputs and flight condition of this update;
     the gain is first used at the next update)."""
     EI, _, EP, ES = S
@@ -935,9 +943,12 @@ def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
     _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g1 : g1 + na])
     fb = _fb_of(G, EI[i, EI_ENG_A])
     o = _offs0(fb)
+    big = False
     for j in range(n):
         fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g1 + j])
-    fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0  # the N setter: x/out not a converged solution
+        big = big or abs(ES[g1 + j]) > EKF_SOLVE_DN
+    if big:  # solved at the corrected speeds first, as a set speed is (the N setter)
+        fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0
     for j in range(p):
         ES[xo + n + j] = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
     _hold(S, i, xo + n)
