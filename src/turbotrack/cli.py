@@ -359,11 +359,11 @@ def _int_in(lo, hi):
     return conv
 
 
-def _cluster_args(p, default: str) -> None:
+def _cluster_args(p, default: str, local: str = "of the local Dask cluster") -> None:
     p.add_argument(
         "--workers",
         type=_int_in(1, 256),
-        help=f"worker processes of the local Dask cluster, 1 = in this process (default {default})",
+        help=f"worker processes {local}, 1 = in this process (default {default})",
     )
     p.add_argument(
         "--scheduler",
@@ -620,7 +620,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--engine", help="engine (packaged name or TOML file); default reference (the paper's)"
     )
-    _cluster_args(p, "the machine's cores up to 4, or TURBOTRACK_WORKERS")
+    _cluster_args(p, "the machine's cores up to 4, or TURBOTRACK_WORKERS", "(forks of this one)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_paper)
 

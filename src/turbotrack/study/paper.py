@@ -532,9 +532,10 @@ def run_study(
 ) -> dict:
     """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
     ``engine``: a packaged engine name or a definition file (default the reference engine).
-    ``workers``: processes of the local Dask cluster (default :func:`paper_workers`; 1: in this
-    process); ``scheduler``: the address of an existing Dask cluster to run on instead (its
-    workers run the runs and the sweep; the figures are drawn here, where the folder is).
+    ``workers``: worker processes, forks of this one (:mod:`.forkpool`; default
+    :func:`paper_workers`; 1: in this process); ``scheduler``: the address of an existing Dask
+    cluster to run on instead (its workers run the runs and the sweep; the figures are drawn
+    here, where the folder is).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
@@ -678,10 +679,10 @@ def _run_in_process(plan: _Plan, quick, bar):
 
 
 class _ClusterRun:
-    """The study's tasks on a Dask client: the longest first (the sweep's slow KTF points, then
-    the transient runs), so the workers finish together; the matched points as soon as the
-    sweep allows; the runs an experiment at a time, those the figures need first; each figure
-    as soon as its runs are in, before the tasks still queued (not with ``draw`` False)."""
+    """The study's tasks on a Dask client or a :class:`ForkPool`: the sweep's points first (the
+    slow KTF ones), the matched points as soon as the sweep allows, the runs the figures need
+    first, each figure as soon as the runs it draws are in, before the tasks still queued (not
+    with ``draw`` False), the runs no figure draws last: the workers finish together."""
 
     def __init__(self, plan: _Plan, client, quick, out, draw, bar):
         self.plan, self.client, self.quick = plan, client, quick
@@ -931,9 +932,9 @@ def _metrics_doc(plan: _Plan, quick, timing, run_warnings, docs) -> dict:
 
 
 def _study(out, quick, progress, stream, figures, report, engine, workers, client, remote=False):
-    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks;
-    with ``remote``, a cluster whose workers may not see this folder: the figures are drawn
-    here) or, with None, in this process."""
+    """The study on ``client`` (a :class:`ForkPool` or a Dask client: runs, sweep points and
+    figures are its tasks; with ``remote``, a cluster whose workers may not see this folder:
+    the figures are drawn here) or, with None, in this process."""
     t_start = time.perf_counter()
     plan = _plan(engine, quick)
     n_tasks = len(plan.jobs) + len(plan.points) + 1
@@ -1032,8 +1033,8 @@ def _before_fork(plan: _Plan, figures: bool) -> None:
 
 
 def paper_workers() -> int:
-    """Worker processes of the study's local Dask cluster: ``TURBOTRACK_WORKERS`` or the
-    machine's cores, at most 4 (1: every run in this process, no cluster)."""
+    """Worker processes of the study (forks of this one): ``TURBOTRACK_WORKERS`` or the
+    machine's cores, at most 4 (1: every run in this process)."""
     v = os.environ.get("TURBOTRACK_WORKERS")
     if v is not None:
         if not v.isdigit() or not 1 <= int(v) <= 256:
