@@ -732,15 +732,19 @@ class _ClusterRun:
         return self.results, self.pts, self.matched.get("ideal_doc"), ktf
 
     def _run_order(self, n):
-        """The runs the figures need first, in the order of FIGURE_NEEDS (so the figures start
-        early and draw beside the later runs), the longest first among those a figure needs
-        together; the runs no figure draws last (the gap fillers at the end)."""
+        """The runs the figures draw first, their open-loop runs before their closed-loop ones
+        (the tuner, tracking, map and settings figures need only the open loops; every figure
+        then starts early and draws beside the later runs), each group in the order of
+        FIGURE_NEEDS, the longest first; the runs no figure draws last (the gap fillers at the
+        end)."""
         from ..report.figures import FIGURE_NEEDS  # report imports this package: a cycle
 
         setting, ex, loop, _, sc = self.plan.jobs[n]
         needed = [r for need in FIGURE_NEEDS.values() for r in need if r != "matched"]
         key = (setting, ex.id, loop)
-        return (needed.index(key) if key in needed else len(needed), -sc.duration_s)
+        if key not in needed:
+            return (2, 0, -sc.duration_s)
+        return (int(loop != "open_loop"), needed.index(key), -sc.duration_s)
 
     def _checked(self, what, key, fut):
         """The answer of a task's future ``fut``, decoded from plain data and checked against
