@@ -1026,10 +1026,13 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
 def _before_fork(plan: _Plan, figures: bool) -> None:
     """What every forked worker would otherwise do again: the study's sized engine in the
     engine caches of the runs and of the map figures, and the figures' modules imported."""
-    from ..batch.plain import plain_call  # noqa: F401 - batch pulls in pandas and pyarrow
+    from ..batch.plain import plain_call  # noqa: F401 - the answers' msgpack
 
     _ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
     if figures:
+        import pandas  # noqa: F401 - the figures' data tables (Parquet)
+        import pyarrow.parquet  # noqa: F401
+
         from ..report import figures as FG  # report imports this package: a cycle
 
         FG._ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
