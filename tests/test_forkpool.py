@@ -76,3 +76,15 @@ def test_closed_pool_cancels_what_waits_and_refuses_more():
     assert waiting.cancelled()
     with pytest.raises(RuntimeError, match="closed"):
         pool.submit(_sleep_then, 1)
+
+
+def test_start_forks_every_worker_before_the_first_task():
+    with ForkPool(2) as pool:
+        pool.start()
+        assert len(pool._pool._processes) == 2
+        _STATE["sized"] = "after the fork"
+        try:
+            got = pool.submit(_pid_and_state, 0).result(timeout=60)
+        finally:
+            _STATE.clear()
+    assert got[1] is None  # the workers were forked before the parent set it

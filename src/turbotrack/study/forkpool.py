@@ -18,6 +18,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import multiprocessing
+import os
 import pickle
 import signal
 import threading
@@ -25,8 +26,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 
 
 class ForkPool:
-    """``workers`` forked processes (started at the first :meth:`submit`); a context manager
-    (shut down on exit, queued tasks cancelled)."""
+    """``workers`` forked processes (forked by :meth:`start` or the first :meth:`submit`); a
+    context manager (shut down on exit, queued tasks cancelled)."""
 
     def __init__(self, workers: int):
         self.workers = int(workers)
@@ -51,8 +52,24 @@ class ForkPool:
         for _, _, fut, _, _ in queued:
             fut.cancel()
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.shutdown(wait=True)  # the tasks in flight finish (the queued: above)
             self._pool = None
+
+    def start(self) -> None:
+        """Fork the workers now (else at the first :meth:`submit`)."""
+        with self._lock:
+            self._executor()
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                self.workers,
+                mp_context=multiprocessing.get_context("fork"),
+                initializer=_worker_signals,
+            )
+            # a fork pool starts every worker at its first task: started here, at once
+            self._pool.submit(os.getpid)
+        return self._pool
 
     def scatter(self, objs, hash=False):  # noqa: A002 - Dask's signature
         """The objects themselves: a task's arguments travel with it (pickled once each)."""
@@ -81,13 +98,7 @@ class ForkPool:
                 if not fut.set_running_or_notify_cancel():
                     continue
                 self._in_flight += 1
-                if self._pool is None:  # forks now: every worker at once, before any thread
-                    self._pool = ProcessPoolExecutor(
-                        self.workers,
-                        mp_context=multiprocessing.get_context("fork"),
-                        initializer=_worker_signals,
-                    )
-                pool = self._pool
+                pool = self._executor()
             try:
                 inner = pool.submit(fn, *args)
             except Exception as exc:  # noqa: BLE001 - a broken pool: the task's failure

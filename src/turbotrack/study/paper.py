@@ -941,12 +941,13 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     the figures are drawn here) or, with None, in this process."""
     t_start = time.perf_counter()
     plan = _plan(engine, quick)
+    if isinstance(client, ForkPool):  # before the progress bar (tqdm's thread) too
+        _before_fork(plan, figures)
+        client.start()
     n_tasks = len(plan.jobs) + len(plan.points) + 1
     bar = ProgressBar(n_tasks, "paper", enabled=progress, delay_s=0.0, stream=stream)
     t_runs = time.perf_counter()
     on_cluster = None
-    if isinstance(client, ForkPool):
-        _before_fork(plan, figures)
     if client is not None:
         on_cluster = _ClusterRun(plan, client, quick, out, figures and not remote, bar)
         results, pts, ideal_doc, b = on_cluster.run()
