@@ -8,6 +8,7 @@ small against the thrust. Degradation (or transient) events are marked with vert
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -429,8 +430,8 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
     jobs = [
         ("fig_p1", thrust_figure, (exps["P1"], out / "fig_p1_design_point")),
         ("fig_p2", thrust_figure, (exps["P2"], out / "fig_p2_off_design")),
-        ("fig_p3", tuner_figure, (exps["P1"], out / "fig_p3_tuners")),
-        ("fig_p4", tracking_figure, (exps["P1"], out / "fig_p4_tracking")),
+        ("fig_p3", tuner_figure, (_open_loop(exps["P1"]), out / "fig_p3_tuners")),
+        ("fig_p4", tracking_figure, (_open_loop(exps["P1"]), out / "fig_p4_tracking")),
         ("fig_p5", _transient_figure, (exps["P5"], out / "fig_p5_transients")),
         ("fig_p6", thrust_figure, (exps["P6"], out / "fig_p6_sensor_noise")),
     ]
@@ -440,7 +441,12 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
             (
                 "fig_settings",
                 settings_figure,
-                (exps, realistic, out / "fig_settings", ("P1", "P2", "P5"), lean),
+                (
+                    *(_open_loops(d, _SETTINGS_IDS) for d in (exps, realistic)),
+                    out / "fig_settings",
+                    _SETTINGS_IDS,
+                    None if lean is None else _open_loops(lean, _SETTINGS_IDS),
+                ),
             ),
         ]
     if matched is not None:
@@ -459,6 +465,19 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
                 )
             )
     return jobs
+
+
+_SETTINGS_IDS = ("P1", "P2", "P5")
+
+
+def _open_loop(exp):
+    """``exp`` with its open-loop run alone (what a figure of it alone draws: its arguments
+    travel to a worker, the closed-loop runs need not)."""
+    return replace(exp, runs={k: r for k, r in exp.runs.items() if k == "open_loop"})
+
+
+def _open_loops(exps: dict, ids) -> dict:
+    return {k: _open_loop(exps[k]) for k in ids}
 
 
 # what each figure of the study needs: the runs (setting, experiment, loop) it draws, or
