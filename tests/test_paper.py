@@ -176,7 +176,10 @@ def test_quick_study_runs(quick_study):
         assert img.shape[0] > 300 and img.shape[1] > 600, p
         assert float(np.std(img)) > 0.01, f"{p} looks blank"
     for s in svgs:
-        assert s.read_text()[:200].lstrip().startswith(("<?xml", "<svg"))
+        text = s.read_text()
+        assert text[:200].lstrip().startswith(("<?xml", "<svg"))
+        # the labels as text (selectable; figures.SVG_RC), not glyph outlines
+        assert "<text" in text and "DejaVu Sans" in text and 'id="DejaVuSans-' not in text, s
 
 
 def _finite(v):
