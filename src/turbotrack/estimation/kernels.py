@@ -919,7 +919,7 @@ def _update_ctf(G, S, i, y, u, FCT, row, info):
 #: the EKF's speed correction (a fraction of each speed) above which its model solves at the
 #: corrected speeds before its next step; a smaller one is left to the step, whose predictor
 #: takes the speeds' change from the last evaluation as it takes the integration's (the
-#: linearly implicit step then needs no solve: about 2 evaluations a step fewer, P1 and P5)
+#: linearly implicit step then needs no solve: P1 2.97 -> 1.0 evaluations a step, P5 4.97 -> 3.56)
 EKF_SOLVE_DN = 5e-3
 
 
