@@ -8,6 +8,7 @@ small against the thrust. Degradation (or transient) events are marked with vert
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,10 @@ TUNER_LABEL = {
     "hpt_eff": "HPT efficiency",
 }
 DPI = 100
+#: the SVG files' text is text (<text> in the figure's font family, DejaVu Sans, then the
+#: viewer's sans-serif), not each glyph's outline: selectable and searchable, a fifth smaller,
+#: and a fifth cheaper to write (0.45 of the study's 2.3 CPU s of SVG saves)
+SVG_RC = {"svg.fonttype": "none"}
 
 
 def _plt():
@@ -358,9 +363,12 @@ def _save(fig, stem: Path) -> dict:
     stem.parent.mkdir(parents=True, exist_ok=True)
     png, svg = stem.with_suffix(".png"), stem.with_suffix(".svg")
     data = stem.with_suffix(".parquet")
+    import matplotlib  # matplotlib: heavy, only for figures
+
     try:
         save_figure(fig, png, dpi=DPI)
-        save_figure(fig, svg)
+        with matplotlib.rc_context(SVG_RC):
+            save_figure(fig, svg)
         save_series(fig, data)
     finally:
         plt.close(fig)
@@ -373,30 +381,43 @@ def figure_series(fig):
     ``event: PLA step`` or ``zero``), x, y: the data behind the figure, exactly as plotted."""
     import pandas as pd  # pandas: heavy, only for this table
 
-    frames = []
+    panel, plabel, series, xs, ys = [], [], [], [], []
     for k, ax in enumerate(fig.axes):
         for j, line in enumerate(ax.get_lines()):
             x = np.asarray(line.get_xdata(), dtype=float)
             y = np.asarray(line.get_ydata(), dtype=float)
             if x.size == 0:
                 continue
+            x, y = np.broadcast_arrays(x, y)  # a scalar beside an array, as a DataFrame takes it
             label = line.get_label()
-            frames.append(
-                pd.DataFrame(
-                    {
-                        "panel": k,
-                        "panel_label": ax.get_ylabel() or ax.get_title(),
-                        "series": label
-                        if not label.startswith("_")
-                        else (line.get_gid() or f"line {j}"),
-                        "x": x,
-                        "y": y,
-                    }
-                )
-            )
-    if not frames:
+            name = label if not label.startswith("_") else (line.get_gid() or f"line {j}")
+            panel.append(np.full(x.size, k, dtype=np.int64))
+            plabel.append((ax.get_ylabel() or ax.get_title(), x.size))
+            series.append((name, x.size))
+            xs.append(x.ravel())
+            ys.append(y.ravel())
+    if not xs:
         return pd.DataFrame(columns=["panel", "panel_label", "series", "x", "y"])
-    return pd.concat(frames, ignore_index=True)
+    # one table built at once (a frame per line and a concat took 50 ms a figure)
+    return pd.DataFrame(
+        {
+            "panel": np.concatenate(panel),
+            "panel_label": _repeat_text(plabel),
+            "series": _repeat_text(series),
+            "x": np.concatenate(xs),
+            "y": np.concatenate(ys),
+        }
+    )
+
+
+def _repeat_text(pairs) -> np.ndarray:
+    """An object column of each (text, count) repeated count times."""
+    out = np.empty(sum(n for _, n in pairs), dtype=object)
+    i = 0
+    for text, n in pairs:
+        out[i : i + n] = text
+        i += n
+    return out
 
 
 def save_series(fig, path) -> Path:
@@ -416,8 +437,8 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
     jobs = [
         ("fig_p1", thrust_figure, (exps["P1"], out / "fig_p1_design_point")),
         ("fig_p2", thrust_figure, (exps["P2"], out / "fig_p2_off_design")),
-        ("fig_p3", tuner_figure, (exps["P1"], out / "fig_p3_tuners")),
-        ("fig_p4", tracking_figure, (exps["P1"], out / "fig_p4_tracking")),
+        ("fig_p3", tuner_figure, (_open_loop(exps["P1"]), out / "fig_p3_tuners")),
+        ("fig_p4", tracking_figure, (_open_loop(exps["P1"]), out / "fig_p4_tracking")),
         ("fig_p5", _transient_figure, (exps["P5"], out / "fig_p5_transients")),
         ("fig_p6", thrust_figure, (exps["P6"], out / "fig_p6_sensor_noise")),
     ]
@@ -427,7 +448,12 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
             (
                 "fig_settings",
                 settings_figure,
-                (exps, realistic, out / "fig_settings", ("P1", "P2", "P5"), lean),
+                (
+                    *(_open_loops(d, _SETTINGS_IDS) for d in (exps, realistic)),
+                    out / "fig_settings",
+                    _SETTINGS_IDS,
+                    None if lean is None else _open_loops(lean, _SETTINGS_IDS),
+                ),
             ),
         ]
     if matched is not None:
@@ -448,21 +474,37 @@ def figure_jobs(exps: dict, out_dir, engine=None, matched=None, realistic=None, 
     return jobs
 
 
-# what each figure of the study needs: (setting, experiment) whose runs are complete, or
+_SETTINGS_IDS = ("P1", "P2", "P5")
+
+
+def _open_loop(exp):
+    """``exp`` with its open-loop run alone (what a figure of it alone draws: its arguments
+    travel to a worker, the closed-loop runs need not)."""
+    return replace(exp, runs={k: r for k, r in exp.runs.items() if k == "open_loop"})
+
+
+def _open_loops(exps: dict, ids) -> dict:
+    return {k: _open_loop(exps[k]) for k in ids}
+
+
+# what each figure of the study needs: the runs (setting, experiment, loop) it draws, or
 # "matched" (the P6 matched comparison); the maps need the ideal P1 and P5 open-loop runs
+_BOTH = ("open_loop", "closed_loop")
 FIGURE_NEEDS = {
-    "fig_p1": (("ideal", "P1"),),
-    "fig_p2": (("ideal", "P2"),),
-    "fig_p3": (("ideal", "P1"),),
-    "fig_p4": (("ideal", "P1"),),
-    "fig_p5": (("ideal", "P5"),),
-    "fig_p6": (("ideal", "P6"),),
-    "fig_p2_realistic": (("realistic", "P2"),),
+    "fig_p1": tuple(("ideal", "P1", lp) for lp in _BOTH),
+    "fig_p2": tuple(("ideal", "P2", lp) for lp in _BOTH),
+    "fig_p3": (("ideal", "P1", "open_loop"),),
+    "fig_p4": (("ideal", "P1", "open_loop"),),
+    "fig_p5": tuple(("ideal", "P5", lp) for lp in _BOTH),
+    "fig_p6": tuple(("ideal", "P6", lp) for lp in _BOTH),
+    "fig_p2_realistic": tuple(("realistic", "P2", lp) for lp in _BOTH),
     "fig_settings": tuple(
-        (st, k) for st in ("ideal", "realistic", "realistic_lean") for k in ("P1", "P2", "P5")
+        (st, k, "open_loop")
+        for st in ("ideal", "realistic", "realistic_lean")
+        for k in ("P1", "P2", "P5")
     ),
     "fig_p6_tradeoff": ("matched",),
-    "maps": (("ideal", "P1"), ("ideal", "P5")),
+    "maps": (("ideal", "P1", "open_loop"), ("ideal", "P5", "open_loop")),
 }
 
 

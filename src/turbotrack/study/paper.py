@@ -56,6 +56,7 @@ from ..simulation.warnlog import WarningLog
 from . import matched as MT
 from . import metrics as M
 from .claims import CONTROL_LOOPS, combine_settings, evaluate_claims
+from .forkpool import ForkPool
 
 _log = logging.getLogger(__name__)
 
@@ -531,9 +532,10 @@ def run_study(
 ) -> dict:
     """Run the whole study into ``out_dir``; returns {'metrics', 'claims', 'paths', 'timing'}.
     ``engine``: a packaged engine name or a definition file (default the reference engine).
-    ``workers``: processes of the local Dask cluster (default :func:`paper_workers`; 1: in this
-    process); ``scheduler``: the address of an existing Dask cluster to run on instead (its
-    workers run the runs and the sweep; the figures are drawn here, where the folder is).
+    ``workers``: worker processes, forks of this one (:mod:`.forkpool`; default
+    :func:`paper_workers`; 1: in this process); ``scheduler``: the address of an existing Dask
+    cluster to run on instead (its workers run the runs and the sweep; the figures are drawn
+    here, where the folder is).
     The folder is held for the run (a second run into it refuses); every file is written
     atomically (complete or absent)."""
     # deferred: batch imports pandas and pyarrow (heavy), and study.metrics (a cycle)
@@ -545,6 +547,9 @@ def run_study(
     workers = paper_workers() if workers is None else workers
     # the cluster first: nothing is written if it is not up; paper_summary.json says whether
     # the folder is complete (an interrupt leaves it completed: false, batch.record)
+    if workers > 1 and not scheduler:  # forked workers, not a local Dask cluster (forkpool)
+        with ForkPool(workers) as pool, output_folder(out), run_record(out, "paper", PAPER_RECORDS):
+            return _study(*args, workers, pool)
     with (
         optional_client(workers, scheduler) as (client, workers),
         output_folder(out),
@@ -674,28 +679,33 @@ def _run_in_process(plan: _Plan, quick, bar):
 
 
 class _ClusterRun:
-    """The study's tasks on a Dask client: the longest first (the sweep's slow KTF points, then
-    the transient runs), so the workers finish together; the matched points as soon as the
-    sweep allows; the figures as soon as their runs are in, at the lowest priority (gap
-    fillers; not with ``draw`` False)."""
+    """The study's tasks on a Dask client or a :class:`ForkPool`: the sweep's points first (the
+    slow KTF ones), the matched points as soon as the sweep allows, the runs the figures need
+    first, each figure as soon as the runs it draws are in, before the tasks still queued (not
+    with ``draw`` False), the runs no figure draws last: the workers finish together."""
 
     def __init__(self, plan: _Plan, client, quick, out, draw, bar):
         self.plan, self.client, self.quick = plan, client, quick
         self.out, self.draw, self.bar = out, draw, bar
         self.results, self.pts, self.matched = {}, {}, {}
         self.futs, self.fig_futs, self.fig_done, self.scattered = {}, [], set(), {}
-        self.left = {
-            (st, ex.id): 1 + len(FILTERS) for st in SETTINGS for ex in plan.exps[st].values()
+        self.left = {  # runs still to come of each (setting, experiment, loop)
+            (st, ex.id, lp): 1 if lp == "open_loop" else len(FILTERS)
+            for st in SETTINGS
+            for ex in plan.exps[st].values()
+            for lp in CONTROL_LOOPS
         }
 
     def run(self):
         """(results, points, ideal matched doc, the realistic settings' KTF points at the matched
         weight: {setting: point})."""
-        from dask.distributed import as_completed  # dask: heavy, only for a cluster run
-
         from ..batch.plain import plain_call  # batch pulls in pandas and pyarrow
 
         plan, client = self.plan, self.client
+        if isinstance(client, ForkPool):
+            as_completed = client.as_completed
+        else:
+            from dask.distributed import as_completed  # dask: heavy, only for a cluster run
         points = plan.points
         for i in sorted(range(len(points)), key=lambda i: (points[i][1] != "KTF", points[i][2])):
             st, k, w = points[i]
@@ -703,7 +713,7 @@ class _ClusterRun:
                 plain_call, _task_point, *plan.defs[st], k, w, plan.kw, pure=False, priority=3
             )
             self.futs[f] = ("point", (st, k, w))
-        for n in sorted(range(len(plan.jobs)), key=lambda n: -plan.jobs[n][4].duration_s):
+        for n in sorted(range(len(plan.jobs)), key=self._run_order):
             job = plan.jobs[n]
             f = client.submit(
                 plain_call, _task_run, *plan.defs[job[0]], job[4], pure=False, priority=2
@@ -720,6 +730,21 @@ class _ClusterRun:
         self.bar.update(n_total)
         ktf = {st: self.matched[st] for st in REALISTIC if st in self.matched}
         return self.results, self.pts, self.matched.get("ideal_doc"), ktf
+
+    def _run_order(self, n):
+        """The runs the figures draw first, their open-loop runs before their closed-loop ones
+        (the tuner, tracking, map and settings figures need only the open loops; every figure
+        then starts early and draws beside the later runs), each group in the order of
+        FIGURE_NEEDS, the longest first; the runs no figure draws last (the gap fillers at the
+        end)."""
+        from ..report.figures import FIGURE_NEEDS  # report imports this package: a cycle
+
+        setting, ex, loop, _, sc = self.plan.jobs[n]
+        needed = [r for need in FIGURE_NEEDS.values() for r in need if r != "matched"]
+        key = (setting, ex.id, loop)
+        if key not in needed:
+            return (2, 0, -sc.duration_s)
+        return (int(loop != "open_loop"), needed.index(key), -sc.duration_s)
 
     def _checked(self, what, key, fut):
         """The answer of a task's future ``fut``, decoded from plain data and checked against
@@ -743,7 +768,7 @@ class _ClusterRun:
                 ex.runs[loop] = res
             else:
                 ex.runs.setdefault(loop, {})[f] = res
-            self.left[(setting, ex.id)] -= 1
+            self.left[(setting, ex.id, loop)] -= 1
         elif what == "point":
             self.pts[key] = res
         elif what == "matched":
@@ -806,7 +831,9 @@ class _ClusterRun:
             ):
                 if FG.figure_keys(job[0]) == k:
                     new.append(job)
-        self.fig_futs += FG.submit_figure_jobs(self.client, new, self.scattered, priority=0)
+        # before the runs still queued: the figures of the first experiments draw beside the
+        # last runs instead of after them all
+        self.fig_futs += FG.submit_figure_jobs(self.client, new, self.scattered, priority=5)
 
 
 def _record_runs(plan: _Plan, results) -> tuple:
@@ -909,11 +936,14 @@ def _metrics_doc(plan: _Plan, quick, timing, run_warnings, docs) -> dict:
 
 
 def _study(out, quick, progress, stream, figures, report, engine, workers, client, remote=False):
-    """The study on ``client`` (a Dask client: runs, sweep points and figures are its tasks;
-    with ``remote``, a cluster whose workers may not see this folder: the figures are drawn
-    here) or, with None, in this process."""
+    """The study on ``client`` (a :class:`ForkPool` or a Dask client: runs, sweep points and
+    figures are its tasks; with ``remote``, a cluster whose workers may not see this folder:
+    the figures are drawn here) or, with None, in this process."""
     t_start = time.perf_counter()
     plan = _plan(engine, quick)
+    if isinstance(client, ForkPool):  # before the progress bar (tqdm's thread) too
+        _before_fork(plan, figures)
+        client.start()
     n_tasks = len(plan.jobs) + len(plan.points) + 1
     bar = ProgressBar(n_tasks, "paper", enabled=progress, delay_s=0.0, stream=stream)
     t_runs = time.perf_counter()
@@ -994,9 +1024,25 @@ def _study(out, quick, progress, stream, figures, report, engine, workers, clien
     }
 
 
+def _before_fork(plan: _Plan, figures: bool) -> None:
+    """What every forked worker would otherwise do again: the study's sized engine in the
+    engine caches of the runs and of the map figures, and the figures' modules imported."""
+    from ..batch.plain import plain_call  # noqa: F401 - the answers' msgpack
+
+    _ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
+    if figures:
+        import pandas  # noqa: F401 - the figures' data tables (Parquet)
+        import pyarrow.parquet  # noqa: F401
+
+        from ..report import figures as FG  # report imports this package: a cycle
+
+        FG._ENGINES.setdefault(plan.engine.definition.sha256, plan.engine)
+        FG._plt()
+
+
 def paper_workers() -> int:
-    """Worker processes of the study's local Dask cluster: ``TURBOTRACK_WORKERS`` or the
-    machine's cores, at most 4 (1: every run in this process, no cluster)."""
+    """Worker processes of the study (forks of this one): ``TURBOTRACK_WORKERS`` or the
+    machine's cores, at most 4 (1: every run in this process)."""
     v = os.environ.get("TURBOTRACK_WORKERS")
     if v is not None:
         if not v.isdigit() or not 1 <= int(v) <= 256:
