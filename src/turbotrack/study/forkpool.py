@@ -25,6 +25,11 @@ import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
 
+def available() -> bool:
+    """Whether this platform forks (not Windows): else the study runs on a local Dask cluster."""
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
 class ForkPool:
     """``workers`` forked processes (forked by :meth:`start` or the first :meth:`submit`); a
     context manager (shut down on exit, queued tasks cancelled)."""

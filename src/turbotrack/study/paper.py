@@ -57,6 +57,7 @@ from . import matched as MT
 from . import metrics as M
 from .claims import CONTROL_LOOPS, combine_settings, evaluate_claims
 from .forkpool import ForkPool
+from .forkpool import available as fork_available
 
 _log = logging.getLogger(__name__)
 
@@ -547,7 +548,7 @@ def run_study(
     workers = paper_workers() if workers is None else workers
     # the cluster first: nothing is written if it is not up; paper_summary.json says whether
     # the folder is complete (an interrupt leaves it completed: false, batch.record)
-    if workers > 1 and not scheduler:  # forked workers, not a local Dask cluster (forkpool)
+    if workers > 1 and not scheduler and fork_available():  # forks, not a local Dask cluster
         with ForkPool(workers) as pool, output_folder(out), run_record(out, "paper", PAPER_RECORDS):
             return _study(*args, workers, pool)
     with (
