@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, phi
+from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, h_cp, h_phi_cp, phi
 from ..maps.interp import compressor_read_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
@@ -54,8 +54,11 @@ def compressor(
     eff = s_eff * eff_m * (1.0 + d_eff) + d_pts
     W = wc * delta / math.sqrt(theta)
     R = gas_R(0.0)
-    h_in = h(Tt_in, 0.0)
-    T_is = T_from_phi(phi(Tt_in, 0.0) + R * math.log(pr), 0.0, Tt_in * pr**0.2857)
+    h_in, phi_in, cp_in = h_phi_cp(Tt_in, 0.0)
+    Rlnpr = R * math.log(pr)
+    # first guess at the inlet's cp, T_in pr^(R/cp_in): 1e-4 to 1e-2 off (the fixed exponent
+    # 0.2857, 2-10 % off, took one Newton iteration more)
+    T_is = T_from_phi(phi_in + Rlnpr, 0.0, Tt_in * math.exp(Rlnpr / cp_in))
     dh = (h(T_is, 0.0) - h_in) / eff
     # first guess at constant cp, T_in + (T_is - T_in) / eff: within ~1e-3 of the answer (the
     # isentropic end T_is, 5-10 % off, took one Newton iteration more)
@@ -86,8 +89,10 @@ def turbine(Tt_in, Pt_in, far, N, pr, s_np, s_wp, s_pr, s_eff, d_eff, d_flow, mb
     W = s_wp * wp_m * (1.0 + d_flow) * Pt_in / math.sqrt(Tt_in)
     eff = s_eff * eff_m * (1.0 + d_eff) + d_pts
     R = gas_R(far)
-    h_in = h(Tt_in, far)
-    T_is = T_from_phi(phi(Tt_in, far) - R * math.log(pr), far, Tt_in * pr**-0.25)
+    h_in, phi_in, cp_in = h_phi_cp(Tt_in, far)
+    Rlnpr = R * math.log(pr)
+    # first guess at the inlet's cp (as the compressor's; the fixed exponent 0.25 was 2-8 % off)
+    T_is = T_from_phi(phi_in - Rlnpr, far, Tt_in * math.exp(-Rlnpr / cp_in))
     dh = eff * (h_in - h(T_is, far))
     Tt_out = T_from_h(h_in - dh, far, Tt_in - eff * (Tt_in - T_is))  # guess at constant cp
     return W, Tt_out, Pt_in / pr, dh, eff, np_map, code
@@ -121,6 +126,17 @@ def burner(W_in, Tt_in, far_in, Wf, eff, lhv):
 
 
 @_jit
+def newton_done(dT, dT_prev, T, rtol):
+    """Whether a Newton iteration may stop after its step ``dT`` [K] (the one before it
+    ``dT_prev``, 0.0 on the first) with the solution T + dT within ``rtol`` * T: the step itself
+    below that (the test of a linearly converging iteration), or, in quadratic convergence
+    (error e' ~ C e^2, C ~ |dT| / dT_prev^2), the error left, |dT|^3 / dT_prev^2, below it. The
+    second saves the last iteration that only confirms a root already exact to the tolerance."""
+    a = abs(dT)
+    return a < rtol * T or a * a * a < rtol * T * dT_prev * dT_prev
+
+
+@_jit
 def static_from_total(Tt, Pt, far, Ts):
     """Static state on the isentrope of (Tt, Pt) at static temperature Ts [K].
 
@@ -140,6 +156,13 @@ def static_from_total_ht(Tt, Pt, far, Ts, ht, phit):
     a = math.sqrt(gamma(Ts, far) * R * Ts)
     return Ps, V, Ps / (R * Ts) * V, V / a
 
+
+#: the static-temperature Newtons of :func:`subsonic_static_ht` and :func:`mixer_h` leave an
+#: error below this (relative; see :func:`newton_done`)
+STATIC_RTOL = 1e-12
+#: the constant-gamma Mach number that starts :func:`subsonic_static_ht` is solved to this
+#: (relative; it is a first guess only)
+SUBSONIC_MACH_RTOL = 1e-4
 
 #: the sonic temperature's Newton stops after a step below this (relative): its convergence is
 #: quadratic, so the step's own error, ~ |f''/(2 f')| dT^2 < 1e-15 Ts, is round-off
@@ -212,33 +235,36 @@ def subsonic_static_ht(W, A, Tt, Pt, far):
     """
     target = W / A
     R = gas_R(far)
-    g = gamma(Tt, far)
+    ht, phit, cpt = h_phi_cp(Tt, far)
+    g = cpt / (cpt - R)
     ff = target * math.sqrt(R * Tt) / Pt
     gm = (g + 1.0) / (2.0 * (g - 1.0))
-    ff_max = math.sqrt(g) * (0.5 * (g + 1.0)) ** (-gm)
-    ht = h(Tt, far)
-    phit = phi(Tt, far)
+    sg = math.sqrt(g)
+    ff_max = sg * (0.5 * (g + 1.0)) ** (-gm)
     ln_target = math.log(target)
     if ff < 0.995 * ff_max:
+        # the constant-gamma Mach number: only the static temperature's first guess (its error
+        # from gamma's variation, 1e-4 to 1e-3, is above 1e-4 M), so to 1e-4 of M, not 1e-6
         M = min(0.3, ff / ff_max)
         for _ in range(30):
             k = 1.0 + 0.5 * (g - 1.0) * M * M
-            f = math.sqrt(g) * M * k ** (-gm)
+            f = sg * M * k ** (-gm)
             df = f * (1.0 / M - (g + 1.0) * 0.5 * M / k)
             dM = (ff - f) / df
             M = min(max(M + dM, 1e-6), 0.999)
-            if abs(dM) < 1e-6 * M:
+            if abs(dM) < SUBSONIC_MACH_RTOL * M:
                 break
         Ts = Tt / (1.0 + 0.5 * (g - 1.0) * M * M)
         ok = False
+        dT_prev = 0.0
         for _ in range(30):
-            hs = h(Ts, far)
-            cps = cp(Ts, far)
+            hs, phis, cps = h_phi_cp(Ts, far)
             V2 = 2.0 * (ht - hs)
             if V2 <= 0.0:
                 Ts = Tt * (1.0 - 1e-9)
                 V2 = 2.0 * cps * Tt * 1e-9
-            Ps = Pt * math.exp((phi(Ts, far) - phit) / R)
+                phis = phi(Ts, far)
+            Ps = Pt * math.exp((phis - phit) / R)
             lnflux = math.log(Ps / (R * Ts) * math.sqrt(V2))
             slope = cps / (R * Ts) - 1.0 / Ts - cps / V2
             if slope >= 0.0:
@@ -247,10 +273,11 @@ def subsonic_static_ht(W, A, Tt, Pt, far):
             Ts_new = Ts + dT
             if Ts_new >= Tt:
                 Ts_new = 0.5 * (Ts + Tt)
-            if abs(Ts_new - Ts) < 1e-12 * Ts:
+            if newton_done(Ts_new - Ts, dT_prev, Ts, STATIC_RTOL):
                 Ts = Ts_new
                 ok = True
                 break
+            dT_prev = Ts_new - Ts
             Ts = Ts_new
         if ok:
             Ps, V, flux, M = static_from_total_ht(Tt, Pt, far, Ts, ht, phit)
@@ -331,9 +358,9 @@ def mixer_h(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h1, h2):
     Vg = (W1 * V1 + W2 * V2) / W
     Ts = Tt - 0.5 * Vg * Vg / cp(Tt, far)
     ok = False
+    dT_prev = 0.0
     for _ in range(40):
-        hs = h(Ts, far)
-        cps = cp(Ts, far)
+        hs, cps = h_cp(Ts, far)
         V2s = 2.0 * (ht - hs)
         if V2s <= 0.0:
             Ts = Tt * (1.0 - 1e-6)
@@ -347,10 +374,11 @@ def mixer_h(W1, Tt1, far1, Ps1, V1, A1, W2, Tt2, far2, Ps2, V2, A2, h1, h2):
         Ts_new = Ts - f / df
         if Ts_new >= Tt:
             Ts_new = 0.5 * (Ts + Tt)
-        if abs(Ts_new - Ts) < 1e-12 * Ts:
+        if newton_done(Ts_new - Ts, dT_prev, Ts, STATIC_RTOL):
             Ts = Ts_new
             ok = True
             break
+        dT_prev = Ts_new - Ts
         Ts = Ts_new
     if not ok:
         Ts_s = sonic_temperature(Tt, far)

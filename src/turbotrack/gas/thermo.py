@@ -203,6 +203,51 @@ def phi(T, far):
 
 
 @numba.njit(cache=True)
+def h_cp(T, far):
+    """Sensible enthalpy and specific heat at one temperature (one range test, one reciprocal,
+    one logarithm): the same numbers as :func:`h` and :func:`cp`.
+
+    Parameters: T [K], far [kg fuel / kg air].
+    Returns: (h [J/kg], cp [J/kg/K]).
+    """
+    r = _rng(T)
+    inv = 1.0 / T
+    lnT = math.log(T)
+    if far == 0.0:
+        return _h_set(H_AIR, r, T, inv, lnT), _cp_set(CP_AIR, r, T, inv)
+    d = 1.0 + far
+    return (
+        (_h_set(H_AIR, r, T, inv, lnT) + far * _h_set(H_DELTA, r, T, inv, lnT)) / d,
+        (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) / d,
+    )
+
+
+@numba.njit(cache=True)
+def h_phi_cp(T, far):
+    """Sensible enthalpy, entropy function and specific heat at one temperature (one logarithm
+    for both): the same numbers as :func:`h`, :func:`phi` and :func:`cp`.
+
+    Parameters: T [K], far [kg fuel / kg air].
+    Returns: (h [J/kg], phi [J/kg/K], cp [J/kg/K]).
+    """
+    r = _rng(T)
+    inv = 1.0 / T
+    lnT = math.log(T)
+    if far == 0.0:
+        return (
+            _h_set(H_AIR, r, T, inv, lnT),
+            _phi_set(S_AIR, r, T, inv, lnT),
+            _cp_set(CP_AIR, r, T, inv),
+        )
+    d = 1.0 + far
+    return (
+        (_h_set(H_AIR, r, T, inv, lnT) + far * _h_set(H_DELTA, r, T, inv, lnT)) / d,
+        (_phi_set(S_AIR, r, T, inv, lnT) + far * _phi_set(S_DELTA, r, T, inv, lnT)) / d,
+        (_cp_set(CP_AIR, r, T, inv) + far * _cp_set(CP_DELTA, r, T, inv)) / d,
+    )
+
+
+@numba.njit(cache=True)
 def cp_slope(T, far):
     """Specific heat at constant pressure and its temperature derivative.
 
