@@ -70,6 +70,13 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
+# rewritten at 6e328b9 (the mixer's static-temperature Newtons stopped on the error predicted from
+# quadratic convergence, 1e-12 of Ts as before; the turbomachines' isentropic first guesses at the
+# inlet's cp: inversions converged to their tolerances from other starts): against the data of
+# 7ca5cff P1 thrust 4.6e-11, N1 6.9e-13, estimated thrust 2.0e-10 (KTF) / 1.4e-11 (CTF); P2
+# thrust 3.5e-11, N1 4.5e-13, estimated 1.5e-9 / 8.5e-12; P5 thrust 1.1e-6, N1 4.4e-7, N2
+# 8.3e-8, estimated 1.0e-6 / 9.3e-7; the bounds 2e-4 and 2.2e-4; the tuners 7.7e-7 / 5.4e-6 /
+# 6.9e-4 of their largest magnitude. Before:
 # rewritten at 7ca5cff (an input jump solved at the current speeds only to tstep.JUMP_TOL, and the
 # prediction error's trend in lintrap's prediction): against the data of d657305 P1 thrust 2.0e-7,
 # N1 4.4e-9, estimated thrust 1.0e-8 (KTF) / 3.7e-8 (CTF); P2 thrust 3.6e-7, N1 1.1e-8, estimated
@@ -82,7 +89,7 @@ GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
 # Before: at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
 # filters' products without BLAS) against 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7, estimated thrust
 # 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
-GOLDEN_03_COMMIT = "7ca5cff1726af37c1d0fd92e704f0622b7a0ac41"
+GOLDEN_03_COMMIT = "6e328b977d87b0158587ced484c9f6079dcb3cfa"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5
