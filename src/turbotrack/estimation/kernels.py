@@ -1109,6 +1109,47 @@ def _prior_model_form(G, EP, e, gam, m, FCT, row, start):
     return EP[o + 1]
 
 
+#: the heat-soak term's block in EP_GAM (after the regimes): count, the filter's memory [s]
+#: (the longest correlation time counted), then per soaking element
+#: PRIOR_SOAK values (the onboard model's output slots of its Qsoak, exit flow, Tgas and
+#: soak_tau; its relative heat-rate std), then per element m flags (1: the sensor reads behind
+#: it); :mod:`.prior_ekf` ``soak_noise``
+PRIOR_SOAK = 5
+#: the hot gas's cp [J/(kg K)] of the soak deficit Q / (W cp T) (1100-1250 from 800 to 1600 K)
+PRIOR_SOAK_CP = 1150.0
+
+
+@_jit
+def _prior_soak(G, EP, ES, e, gam, xi, m, dt):
+    """The heat soak's share of this sample's R (ES[xi + 5m:], after :func:`_prior_noise` and
+    :func:`_prior_wear`): each soaking element k of the onboard model takes from its exit gas the
+    relative enthalpy eps_k = Q_k / (W_k cp T_gas,k) (its outputs of this step); the serial's
+    soak rate is the drawing's within a relative std s_k (the fleet prior's soak scatter), so a
+    temperature sensor behind it reads an error of std s_k |eps_k| that stays as long as the
+    metal soaks: correlated over its time constant tau_k (the output soak_tau), but at most
+    over the filter's own memory T (a longer-lived error is a bias over the time the health
+    estimate averages), it counts as white noise of the same low-frequency density,
+    2 min(tau_k, T) / dt (s_k eps_k)^2, added to R (0 where the model is settled: Q = 0)."""
+    o = gam + m + PRIOR_GAM
+    b = o + 2 + int(EP[o]) * PRIOR_REGIME
+    ns = int(EP[b])
+    if ns <= 0:
+        return
+    mem = EP[b + 1]
+    out = _out_of(G, e)
+    c = b + 2
+    for _k in range(ns):
+        q, w = out[int(EP[c])], out[int(EP[c + 1])]
+        tg, tau = out[int(EP[c + 2])], min(out[int(EP[c + 3])], mem)
+        if w > 0.0 and tg > 0.0 and tau > 0.0:
+            eps = EP[c + 4] * q / (w * PRIOR_SOAK_CP * tg)
+            v = 2.0 * tau / dt * eps * eps
+            for r in range(m):
+                if EP[c + PRIOR_SOAK + r] != 0.0:
+                    ES[xi + 5 * m + r] += v
+        c += PRIOR_SOAK + m
+
+
 @_jit
 def _prior_lags(S, i, go, nl, m):
     """The correction of the onboard sensor models' lag states (ES_LAGY, the model at
@@ -1166,6 +1207,7 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
     xi, gam = EI[i, ES_XI], EI[i, EP_GAM]
     _prior_noise(EP, ES, gam, xi, inn, scr, m, EP[sc + P_.dt])
     _prior_wear(EP, ES, Pm, EI[i, EP_K], gam, xi, m, n, p, nz)
+    _prior_soak(G, EP, ES, EI[i, EI_ENG_A], gam, xi, m, EP[sc + P_.dt])
     kalman_update(
         _mat(EP, EI[i, EP_CBAR], m, nz),
         ES[xi + 5 * m : xi + 6 * m],

@@ -47,6 +47,20 @@ REGIMES = {
         "bounds": {"alt_m": [1000.0, 20000.0], "fan_Nc": [0.85, 2.0]},
     },
 }
+#: the regimes of the fit by current point (``fit(samples="current")``, the prior EKF's term looked
+#: up at each sample): :data:`REGIMES` after a first one, sea-level part power (below 90 % of the
+#: fan's design corrected speed at sea level: in the fleet suite the PLA transient's chop, low
+#: hold and re-acceleration, where the onboard model is in a thermal transient whose heat-soak
+#: rates are the drawing's and the serial's are not, and its health errors from the 70-degree
+#: hold map into thrust with other gains than at the descent's part power, 6 km, that the
+#: "part power" regime pools)
+CURRENT_REGIMES = {
+    "sea-level part power": {
+        "cases": [],
+        "bounds": {"alt_m": [-1000.0, 1000.0], "fan_Nc": [0.0, 0.9]},
+    },
+    **REGIMES,
+}
 #: measured, not fitted: a throttle transient from a sea-level hold (a std fixed at the start
 #: point cannot tell it from the hold)
 EXCLUDE = ("pla_transient",)
@@ -337,7 +351,8 @@ def _key(e) -> tuple:
 def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None, samples="case") -> str:
     """The model-form table (TOML text) of the measurements ``datasets`` (:func:`measure_settled_errors`'s,
     e.g. one per sensor suite): :func:`fit` of each with ``regimes`` (default
-    :data:`REGIMES`), each measurement's spec as its provenance. ``keep``: a table
+    :data:`REGIMES`; :data:`CURRENT_REGIMES` with ``samples = "current"``), each
+    measurement's spec as its provenance. ``keep``: a table
     (:func:`.calibration.model_form_table`) whose entries the new measurements do not replace
     (same definition, onboard, kind and sensors) stay, with its measurements' provenance first
     (less those whose every kind is measured again on the same sensor suite), e.g. one kind
@@ -347,7 +362,8 @@ def build(datasets, regimes=None, exclude=EXCLUDE, header=HEADER, keep=None, sam
 
     from .calibration import check_model_form_table
 
-    regimes = REGIMES if regimes is None else regimes
+    if regimes is None:
+        regimes = CURRENT_REGIMES if samples == "current" else REGIMES
     prov, entries = [], []
     for d in datasets:
         cur = samples == "current"
@@ -386,5 +402,6 @@ __all__ = [
     "table_toml",
     "FILTER_KINDS",
     "REGIMES",
+    "CURRENT_REGIMES",
     "EXCLUDE",
 ]

@@ -59,7 +59,14 @@ from .schema import Setting
 from ..errors import EstimatorError, TurbotrackError
 from ..sensors import DEFAULT_SENSORS, SENSOR, lag_step
 from ..linear import linearize
-from .kernels import PRIOR_ATTR_ALT, PRIOR_ATTR_MACH, PRIOR_GAM, PRIOR_REGIME, PRIOR_XI
+from .kernels import (
+    PRIOR_ATTR_ALT,
+    PRIOR_ATTR_MACH,
+    PRIOR_GAM,
+    PRIOR_REGIME,
+    PRIOR_SOAK,
+    PRIOR_XI,
+)
 
 #: where the model-form term is looked up: the run's start point, or the current operating
 #: point every sample (the compiled step reads the regime table)
@@ -72,6 +79,10 @@ SENSOR_LAGS = ("state", "ignore")
 #: ("local", as the benchmark's limit) or the prior's amplitudes at the maps' corners ("edge":
 #: an upper bound, before 0.3's local prior)
 MAP_SHAPE_AT = ("local", "edge")
+#: the heat soak's share of R (:meth:`PriorKalmanFilter._soak_block`): "colored" (a temperature
+#: sensor behind a soaking element reads the serial's unknown soak rate as an error correlated
+#: over the soak's time constant) or "off" (before 0.3's term)
+SOAK_NOISE = ("colored", "off")
 
 
 def prior_moments(
@@ -147,6 +158,10 @@ class PriorKalmanFilter(TrackingFilter):
         "wear_follows_noise": Setting("float", 0.0, 1.0, "-", doc="health walk x R / R0"),
         "model_form": Setting("choice", choices=MODEL_FORM_AT, doc="model-form term at"),
         "sensor_lags": Setting("choice", choices=SENSOR_LAGS, doc="lagged sensors' states"),
+        "soak_noise": Setting("choice", choices=SOAK_NOISE, doc="heat soak's share of R"),
+        "soak_memory_s": Setting(
+            "float", 0.0, 600.0, "s", lo_open=True, doc="its longest correlation"
+        ),
     }
     degrades = False  # a failed sensor is dropped; the prior carries the estimate on
 
@@ -162,7 +177,7 @@ class PriorKalmanFilter(TrackingFilter):
         map_weight=1.0,
         map_shape="local",
         wear_rate=2e-4,
-        speed_rate=2e-3,
+        speed_rate=1e-3,
         noise_std=0.002,
         sensor_bias="estimate",
         jacobian_s=0.0,
@@ -173,6 +188,8 @@ class PriorKalmanFilter(TrackingFilter):
         wear_follows_noise=1.0,
         model_form="current",
         sensor_lags="state",
+        soak_noise="colored",
+        soak_memory_s=1.0,
         dt=0.02,
         diverge_limit=0.05,
         name=None,
@@ -211,6 +228,8 @@ class PriorKalmanFilter(TrackingFilter):
             "wear_follows_noise": (wear_follows_noise, self.settings["wear_follows_noise"]),
             "model_form": (model_form, self.settings["model_form"]),
             "sensor_lags": (sensor_lags, self.settings["sensor_lags"]),
+            "soak_noise": (soak_noise, self.settings["soak_noise"]),
+            "soak_memory_s": (soak_memory_s, self.settings["soak_memory_s"]),
         }
         v = {k: st.check(x, f"{self.name}: {k}", EstimatorError) for k, (x, st) in checks.items()}
         self.prior = _prior(prior)
@@ -222,6 +241,8 @@ class PriorKalmanFilter(TrackingFilter):
         self.noise_adapt_s, self.model_form_at = v["noise_adapt_s"], v["model_form"]
         self.wear_follows_noise = v["wear_follows_noise"]
         self.sensor_lags = v["sensor_lags"]
+        self.soak_noise, self.soak_memory_s = v["soak_noise"], v["soak_memory_s"]
+        self.soak_elements = 0  # the soaking elements of the heat soak's share of R
         self.regimes = []
         if self.thrust_std_source == "prior":
             mf, src = 0.0, "left out (thrust_std = prior)"
@@ -329,8 +350,53 @@ class PriorKalmanFilter(TrackingFilter):
                 [self.noise_adapt_s, self.wear_follows_noise],  # kernels.PRIOR_GAM of them
                 [len(rows), big],
                 np.ravel(rows),
+                self._soak_block(),
             ]
         )
+
+    def _soak_block(self) -> np.ndarray:
+        """The heat soak's share of R (``soak_noise = "colored"``; kernels._prior_soak): count,
+        then per soaking element of the onboard model (heat soak on, its serial's soak rates
+        unknown: effect ``soak_scatter`` off) the output slots of its Qsoak, exit-station flow,
+        Tgas and soak_tau, the fleet prior's soak-rate std (``[heat_soak] tau_std``) and one
+        flag per sensor: a total temperature at or behind the element's exit station (stations
+        by the SAE numbering: 25 is 2.5, 45 is 4.5; the bypass's 1x ahead of the core)."""
+        a = self.engine.arch
+        std = float(self.prior.get("heat_soak", {}).get("tau_std", 0.0))
+        if (
+            self.soak_noise == "off"
+            or "heat_soak" not in a.effects
+            or "soak_scatter" in a.effects
+            or not std > 0.0
+        ):
+            return np.zeros(2)
+        names = {a.slot(n): n for n in a.outputs}
+        stations = [
+            names.get(int(r[SENSOR.slot]), "") for r in self.sensor_models()
+        ]  # the output each sensor reads
+        rows = []
+        for el in a.elements:
+            if el.p.get("soak_mass_kg") is None or not el.st_out:
+                continue
+            ex = _station_rank(el.st_out[0])
+            flags = [
+                1.0
+                if n.startswith("Tt") and ex is not None and (_station_rank(n[2:]) or -1.0) >= ex
+                else 0.0
+                for n in stations
+            ]
+            if not any(flags):
+                continue
+            slots = [
+                a.slot(f"{el.name}_Qsoak"),
+                a.slot(f"W{el.st_out[0]}"),
+                a.slot(f"{el.name}_Tgas"),
+                a.slot(f"{el.name}_soak_tau"),
+            ]
+            rows.append(slots + [std] + flags)
+        assert all(len(r) == PRIOR_SOAK + len(stations) for r in rows)
+        self.soak_elements = len(rows)
+        return np.concatenate([[len(rows), self.soak_memory_s], np.ravel(rows)])
 
     def _attribute(self, name) -> float:
         """A regime attribute's code for the compiled step (see :meth:`_noise_block`)."""
@@ -474,6 +540,14 @@ class PriorKalmanFilter(TrackingFilter):
     @property
     def gains(self) -> dict:
         return {"Phi": self.Phi.copy(), "H": self.Hz.copy(), "cz": self.cz.copy()}
+
+
+def _station_rank(st: str):
+    """A station's place along the gas path by the SAE numbering (``"25"`` 2.5, ``"45"`` 4.5,
+    ``"3"`` 3, the bypass's ``"13"`` 1.3); None for a name that is not a number."""
+    if not st.isdigit():
+        return None
+    return float(st[0] + "." + st[1:]) if len(st) > 1 else float(st)
 
 
 def _prior(prior) -> dict:
