@@ -94,9 +94,10 @@ def _chop(loop="compiled"):
 
 def test_soak_share_is_zero_when_settled_and_keeps_the_chop_out_of_the_health():
     """Before the chop the onboard model is settled (no heat flows to its metal but from the
-    start-up's health correction): both filters give the same thrust within 1e-4 points. Through the chop the model's metal soaks at the drawing's rates, the
-    real engine's at its serial's: without the term the filter takes T5's soak error for
-    health, with it less so (its largest |e_F| smaller); the Python loop gives the same rows."""
+    start-up's health correction): both filters give the same thrust within 1e-4 points.
+    Through the chop the model's metal soaks at the drawing's rates, the real engine's at its
+    serial's: without the term the filter takes T5's soak error for health, with it less so
+    (its largest |e_F| smaller); the Python loop gives the same rows."""
     r = _chop()
     t, F = r["t"], r["Fn"]
     e = {n: 100.0 * (r["Fn_" + n] - F) / F for n in ("soak", "off")}

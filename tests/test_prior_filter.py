@@ -265,9 +265,9 @@ PRODUCTION = ("N1", "N2", "P3", "T5", "T25", "T3", "P13", "Wf_total")
 def test_model_form_term_at_the_current_operating_point():
     """On reference-real's informed model through a throttle chop (PLA 70 -> 40 -> 70 at sea
     level), model_form = "current" (the default) looks the term up at each sample's operating
-    point in the compiled step: the table's sea-level std at the start and the end, its part-power
-    std while the fan's corrected speed is below 0.85; "start" keeps the start's; the thrust
-    itself is the same; the Python loop gives the same rows."""
+    point in the compiled step: the table's sea-level std at the start and the end, its
+    sea-level part-power std while the fan's corrected speed is below 0.9; "start" keeps the
+    start's; the thrust itself is the same; the Python loop gives the same rows."""
     from turbotrack.estimation import model_form
     from turbotrack import EngineModel
 
@@ -321,7 +321,7 @@ def test_model_form_term_at_the_current_operating_point():
     mf_start = np.sqrt(np.maximum((a["Fn_std_start"][1:] / F) ** 2 - cov**2, 0.0))
     nc = a["fan_Nc"][1:]  # the real engine's: the model's is within a few tenths of a percent
     np.testing.assert_allclose(mf_start, sea, rtol=1e-6)
-    assert np.allclose(mf_cur[nc > 0.87], sea, rtol=1e-6)
+    assert np.allclose(mf_cur[nc > 0.92], sea, rtol=1e-6)  # sea-level part power below 0.9
     assert np.allclose(mf_cur[nc < 0.83], part, rtol=1e-6) and (nc < 0.83).sum() > 20
 
 
