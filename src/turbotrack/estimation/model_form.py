@@ -53,13 +53,25 @@ REGIMES = {
 #: hold and re-acceleration, where the onboard model is in a thermal transient whose heat-soak
 #: rates are the drawing's and the serial's are not, and its health errors from the 70-degree
 #: hold map into thrust with other gains than at the descent's part power, 6 km, that the
-#: "part power" regime pools)
+#: "part power" regime pools); the altitude regime in two bands)
 CURRENT_REGIMES = {
     "sea-level part power": {
         "cases": [],
         "bounds": {"alt_m": [-1000.0, 1000.0], "fan_Nc": [0.0, 0.9]},
     },
-    **REGIMES,
+    "part power": REGIMES["part power"],
+    "sea level": REGIMES["sea level"],
+    # REGIMES' altitude in two bands: the climb's 4 km and the altitude sweep's 5-6 km below
+    # 7 km, the cruises, 12 km and the Mach sweep's 8 km above (pooled, the climb's interval
+    # covered 0.925 on 100 dev engines, the Mach sweep's 0.966)
+    "climb altitude": {
+        "cases": ["climb_4km", "alt_sweep"],
+        "bounds": {"alt_m": [1000.0, 7000.0], "fan_Nc": [0.85, 2.0]},
+    },
+    "cruise altitude": {
+        "cases": ["cruise_8km", "cruise_11km", "super_12km", "mach_sweep"],
+        "bounds": {"alt_m": [7000.0, 20000.0], "fan_Nc": [0.85, 2.0]},
+    },
 }
 #: measured, not fitted: a throttle transient from a sea-level hold (a std fixed at the start
 #: point cannot tell it from the hold)
