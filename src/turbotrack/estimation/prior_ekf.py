@@ -43,6 +43,10 @@ jitter: most of the benchmark's transient peaks on the 0.5 % engines were that);
 (the time to follow a wear step) as designed. The model-form term is looked up at each sample's
 operating point (``model_form = "current"``: the regimes of
 :func:`turbotrack.estimation.model_form.regimes_of` in the compiled step), not only at the start.
+In a thermal transient the temperatures behind a soaking element read the serial's unknown soak
+rate (the fleet prior's ``[heat_soak] tau_std``): its share of their R (``soak_noise =
+"colored"``, :meth:`PriorKalmanFilter._soak_block`, :func:`kernels._prior_soak`) keeps that
+error out of the health estimate.
 """
 
 from __future__ import annotations
@@ -533,7 +537,8 @@ class PriorKalmanFilter(TrackingFilter):
     @property
     def noise_variance(self) -> np.ndarray:
         """The R [-] of each sensor at the last update: noise_std^2, or the measured noise
-        variance where that is larger (``noise_adapt_s`` > 0)."""
+        variance where that is larger (``noise_adapt_s`` > 0), plus the heat soak's share
+        (``soak_noise``: :meth:`_soak_block`)."""
         m = len(self.sensor_names)
         return self._block(L.ES_XI, PRIOR_XI * m)[5 * m :].copy()
 
