@@ -87,6 +87,13 @@ MAP_SHAPE_AT = ("local", "edge")
 #: sensor behind a soaking element reads the serial's unknown soak rate as an error correlated
 #: over the soak's time constant) or "off" (before 0.3's term)
 SOAK_NOISE = ("colored", "off")
+#: the speeds' random walk [1/sqrt(s)] by default (``speed_rate = None``): an onboard model with
+#: the nominal actuator dynamics (effect ``actuators``, the informed one) follows the engine's
+#: speeds closely, and a larger walk only lets the N1 / N2 noise into the thrust (dev split,
+#: PLA transient, 0.5 %-noise engines: the thrust's jitter 0.077 % at 2e-3, 0.039 % at 1e-3);
+#: one without (lean: its fuel reaches the burner at once) leads the speeds in every transient
+#: and keeps 2e-3 (dev, lean: 1e-3 raised its steady p95 by 0.02-0.6 points)
+SPEED_RATE = {True: 1e-3, False: 2e-3}
 
 
 def prior_moments(
@@ -134,7 +141,7 @@ class PriorKalmanFilter(TrackingFilter):
     path to such a TOML file, or None: the packaged one), ``prior_mean`` "fleet" | "zero",
     ``map_weight`` [-] the weight of the map-shape variances in the health prior,
     ``wear_rate`` [1/sqrt(s)] the random walk of every health modifier, ``speed_rate``
-    [1/sqrt(s)] that of the speeds (the model's speed error), ``noise_std`` [-] the sensors'
+    [1/sqrt(s)] that of the speeds (the model's speed error; None: :data:`SPEED_RATE`), ``noise_std`` [-] the sensors'
     white noise (1 sigma, a fraction of the reading), ``sensor_bias`` "estimate" (bias states
     with the fleet's variances) | "ignore", ``jacobian_s`` [s] the Jacobian refresh (0: those
     of ``point``), ``health_bounds`` of the health estimates, ``states`` "all" (every health modifier) |
@@ -181,7 +188,7 @@ class PriorKalmanFilter(TrackingFilter):
         map_weight=1.0,
         map_shape="local",
         wear_rate=2e-4,
-        speed_rate=1e-3,
+        speed_rate=None,
         noise_std=0.002,
         sensor_bias="estimate",
         jacobian_s=0.0,
@@ -222,7 +229,7 @@ class PriorKalmanFilter(TrackingFilter):
             "map_weight": (map_weight, self.settings["map_weight"]),
             "map_shape": (map_shape, self.settings["map_shape"]),
             "wear_rate": (wear_rate, self.settings["wear_rate"]),
-            "speed_rate": (speed_rate, self.settings["speed_rate"]),
+            "speed_rate": (_speed_rate(engine, speed_rate), self.settings["speed_rate"]),
             "noise_std": (noise_std, self.settings["noise_std"]),
             "sensor_bias": (sensor_bias, self.settings["sensor_bias"]),
             "relin_s": (jacobian_s, self.settings["jacobian_s"]),
@@ -553,6 +560,14 @@ def _station_rank(st: str):
     if not st.isdigit():
         return None
     return float(st[0] + "." + st[1:]) if len(st) > 1 else float(st)
+
+
+def _speed_rate(engine, speed_rate):
+    """``speed_rate`` as given, or by default :data:`SPEED_RATE` of the onboard model's
+    actuator dynamics."""
+    if speed_rate is not None:
+        return speed_rate
+    return SPEED_RATE["actuators" in engine.arch.effects]
 
 
 def _prior(prior) -> dict:
