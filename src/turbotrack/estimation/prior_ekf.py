@@ -141,7 +141,8 @@ class PriorKalmanFilter(TrackingFilter):
     path to such a TOML file, or None: the packaged one), ``prior_mean`` "fleet" | "zero",
     ``map_weight`` [-] the weight of the map-shape variances in the health prior,
     ``wear_rate`` [1/sqrt(s)] the random walk of every health modifier, ``speed_rate``
-    [1/sqrt(s)] that of the speeds (the model's speed error; None: :data:`SPEED_RATE`), ``noise_std`` [-] the sensors'
+    [1/sqrt(s)] that of the speeds (the model's speed error; None: :data:`SPEED_RATE`),
+    ``noise_std`` [-] the sensors'
     white noise (1 sigma, a fraction of the reading), ``sensor_bias`` "estimate" (bias states
     with the fleet's variances) | "ignore", ``jacobian_s`` [s] the Jacobian refresh (0: those
     of ``point``), ``health_bounds`` of the health estimates, ``states`` "all" (every health modifier) |
