@@ -109,3 +109,19 @@ def test_soak_share_is_zero_when_settled_and_keeps_the_chop_out_of_the_health():
     assert peak["soak"] < peak["off"] - 0.05  # measured 0.749 against 0.837 %
     p = _chop("python")
     np.testing.assert_array_equal(r["Fn_soak"], p["Fn_soak"])
+
+
+def test_speed_walk_follows_the_models_actuator_dynamics():
+    """speed_rate None (the default): 1e-3 on a model with the nominal actuator dynamics (the
+    informed one), 2e-3 without (lean); a given value is kept; Qd's speed block is its square
+    times dt."""
+    from turbotrack.estimation.prior_ekf import SPEED_RATE
+
+    inf = PriorKalmanFilter(EngineModel("reference-real", effects="informed"), None)
+    lean = PriorKalmanFilter(EngineModel("reference-real", effects="lean"), None)
+    assert (inf.speed_rate, lean.speed_rate) == (SPEED_RATE[True], SPEED_RATE[False])
+    assert SPEED_RATE[True] == 1e-3 and SPEED_RATE[False] == 2e-3
+    g = PriorKalmanFilter(EngineModel("reference-real", effects="lean"), None, speed_rate=5e-4)
+    assert g.speed_rate == 5e-4
+    n = inf.n_shafts
+    np.testing.assert_allclose(np.diag(inf.Qd)[:n], 1e-3**2 * inf.dt, rtol=1e-12)
