@@ -916,11 +916,27 @@ def _update_ctf(G, S, i, y, u, FCT, row, info):
     return OK
 
 
-#: the EKF's speed correction (a fraction of each speed) above which its model solves at the
-#: corrected speeds before its next step; a smaller one is left to the step, whose predictor
-#: takes the speeds' change from the last evaluation as it takes the integration's (the
-#: linearly implicit step then needs no solve: P1 2.97 -> 1.0 evaluations a step, P5 4.97 -> 3.56)
+#: the EKF's (and the prior EKF's) speed correction (a fraction of each speed) above which its
+#: model solves at the corrected speeds before its next step; a smaller one is left to the
+#: step, whose predictor takes the speeds' change from the last evaluation as it takes the
+#: integration's (the linearly implicit step then needs no solve: the EKF on P1 2.97 -> 1.0
+#: evaluations a step, P5 4.97 -> 3.56)
 EKF_SOLVE_DN = 5e-3
+
+
+@_jit
+def _correct_speeds(G, EI, i, ES, g, n):
+    """The onboard model's speeds N (1 + dN), dN = ES[g : g + n]; a correction above
+    EKF_SOLVE_DN is solved at the corrected speeds first, as a set speed is (the N setter
+    clears ``converged``), a smaller one is left to the step's predictor."""
+    fb = _fb_of(G, EI[i, EI_ENG_A])
+    o = _offs0(fb)
+    big = False
+    for j in range(n):
+        fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g + j])
+        big = big or abs(ES[g + j]) > EKF_SOLVE_DN
+    if big:
+        fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0
 
 
 @_jit
@@ -941,14 +957,7 @@ def _update_ekf(G, S, i, y, u, FCT, row, info, RD):
     P, Z = EST_PARAMS, EST_SCALARS
     lo, hi = EP[sc + P.lo], EP[sc + P.hi]
     _gemv(_mat(EP, EI[i, EP_K], na, m), ES[inn : inn + m], ES[g1 : g1 + na])
-    fb = _fb_of(G, EI[i, EI_ENG_A])
-    o = _offs0(fb)
-    big = False
-    for j in range(n):
-        fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g1 + j])
-        big = big or abs(ES[g1 + j]) > EKF_SOLVE_DN
-    if big:  # solved at the corrected speeds first, as a set speed is (the N setter)
-        fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0
+    _correct_speeds(G, EI, i, ES, g1, n)
     for j in range(p):
         ES[xo + n + j] = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
     _hold(S, i, xo + n)
@@ -1230,11 +1239,7 @@ def _update_prior(G, S, i, y, u, FCT, row, info, RD):
         ES[xi : xi + m],
     )
     # the correction: speeds (the model's own), health (clipped), biases
-    fb = _fb_of(G, EI[i, EI_ENG_A])
-    o = _offs0(fb)
-    for j in range(n):
-        fb[o[FBO.N] + j] = fb[o[FBO.N] + j] * (1.0 + ES[g1 + j])
-    fb[o[FBO.flags] + FB_FLAGS.converged] = 0.0  # the N setter: x/out not a converged solution
+    _correct_speeds(G, EI, i, ES, g1, n)
     lo, hi = EP[sc + P_.lo], EP[sc + P_.hi]
     for j in range(p):
         ES[xo + n + j] = min(max(ES[xo + n + j] + ES[g1 + n + j], lo), hi)
