@@ -1,9 +1,11 @@
 """The transient step under a fuel flow that moves every step by more than tstep.JUMP (a speed
 loop fed by noisy sensors: B7's noisy runs move the fuel command by 1.5-1.75 % a step at the
-median): lintrap solves an input jump at the current speeds only to tstep.JUMP_TOL, its residual
-carried by the step's prediction; a step that ends beyond a surge line is taken again with the
-jump solved to tol (stepping.eng_step, tstep.retake). Judged against the reference solution (the
-same model at dt / 16, Heun, tight Newton tolerance) with step_accuracy's budget."""
+median), and benchmark runs with such a speed loop: judged against the reference solution (the
+same model at dt / 16, Heun, tight Newton tolerance) with step_accuracy's budget. A step that
+ends beyond a surge line is taken again from its start with fresh matrices (stepping.eng_step,
+tstep.retake). Solving an input jump only to tstep.JUMP_TOL = 1e-4 (tried in stop 34: 4.47 ->
+2.92 evaluations a step here, inside the budget) left two benchmark runs 5.9e-4 and 6.2e-2 of
+thrust off their reference: JUMP_TOL is 0 (test_fleet_runs_within_budget)."""
 
 import numpy as np
 import pytest
@@ -39,21 +41,29 @@ def test_noisy_fuel_moves_above_jump():
 
 
 @pytest.mark.parametrize("engine_name", ["reference", "reference-real"])
-def test_noisy_fuel_within_budget_and_cheaper(engine_name):
-    """Against the dt / 16 reference: inside the budget, with fewer evaluations than lin1 (which
-    solves each jump to the Newton tolerance). Measured (100 steps): 2.92 evaluations a step on
-    reference, 2.96 on reference-real (lin1 3.92 / 4.04; lintrap with the jump solved to tol
-    4.47 / 4.55); thrust 1.3e-6 / 1.5e-6 of the reference's (1.4e-6 / 1.4e-6 solved to tol)."""
+def test_noisy_fuel_within_budget(engine_name):
+    """Against the dt / 16 reference: inside the budget (measured, 100 steps: thrust 1.4e-6 of
+    the reference's on both engines; 4.47 / 4.55 evaluations a step, lin1 3.92 / 4.04)."""
     steps = 100
     fn_r, n_r, _ = _noisy(engine_name, steps, method="heun", substeps=A.REF_SUBSTEPS, tol=A.REF_TOL)
-    fn, n, ev = _noisy(engine_name, steps)
-    _, _, ev1 = _noisy(engine_name, steps, method="lin1")
+    fn, n, _ = _noisy(engine_name, steps)
     e_fn = float(np.max(np.abs(fn - fn_r) / np.abs(fn_r)))
     e_n = float(np.max(np.abs(n - n_r) / n_r))
     assert 0.0 < e_fn <= A.BUDGET["fn"], e_fn
     assert e_n <= A.BUDGET["n"], e_n
-    assert ev < 3.2, ev
-    assert ev < ev1 - 0.5, (ev, ev1)
+
+
+@pytest.mark.parametrize("case_index, engine", [(2, 417), (9, 644)])
+def test_fleet_runs_within_budget(case_index, engine):
+    """Two runs of the benchmark's test split (production sensors, informed; the climb hold's
+    engine 417, the altitude sweep's 644) against their dt / 16 reference: inside the budget
+    (measured 2.4e-6 and 7.8e-7 of thrust; with the input jumps solved to JUMP_TOL 1e-4
+    6.2e-2 and 5.9e-4)."""
+    from turbotrack.benchmark.reference_run import reference_error
+
+    err = reference_error(case_index, engine)
+    assert err["fn"] <= A.BUDGET["fn"], err
+    assert max(err["n1"], err["n2"]) <= A.BUDGET["n"], err
 
 
 def test_retake_restores_the_step_start():
@@ -80,10 +90,9 @@ def test_retake_restores_the_step_start():
 
 
 def test_b7_run_9151_is_retaken_not_surged():
-    """B7's run 9151 (12 km, Ma 1.5): with the jumps solved to JUMP_TOL and no retake, its step
-    from t = 3.88 s crossed the fan's surge line (R-line 0.009 < 1.00) and the run failed; the
-    retake solves that step's start to tol and the run ends as with every jump solved to tol
-    (KTF final error -0.0175 %)."""
+    """B7's run 9151 (12 km, Ma 1.5): with the jumps solved to JUMP_TOL 1e-4 and no retake, its
+    step from t = 3.88 s crossed the fan's surge line (R-line 0.009 < 1.00) and the run failed;
+    it runs (KTF final error -0.0175 %)."""
     from turbotrack.engine.definition import load_engine
     from turbotrack.study import fleet as F
 

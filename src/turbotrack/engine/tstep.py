@@ -179,8 +179,12 @@ JUMP = 5e-3
 # both, P5's first 20 s on reference-real left 1.09e-4 of thrust). A step that ends beyond a
 # surge line is taken again from its start with the jump solved to tol
 # (:func:`turbotrack.engine.stepping.eng_step`): B7's run 9151 (12 km, Ma 1.5) crossed the fan's
-# surge line at R-line 0.009 without that retry
-JUMP_TOL = 1e-4
+# surge line at R-line 0.009 without that retry. **0: not used** (the jump solved to tol, as in
+# release 0.3's first step): at 1e-4 the reference transients stayed inside the budget, but
+# benchmark runs did not: against the same run with Heun at dt / 16 the fleet test engine 417
+# in the 4 km climb hold (production sensors, informed) was 6.2e-2 of thrust off, engine 644 in the altitude
+# sweep 5.9e-4 (with the jump solved to tol 2.4e-6 and 7.8e-7; benchmarks/fleet_run_reference.py)
+JUMP_TOL = 0.0
 # a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
