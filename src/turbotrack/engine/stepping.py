@@ -116,8 +116,7 @@ def eng_step(G, e, info):
     check): 0 or an error status (tstep's, or 6 for a surge, the compressor's index in
     info[INFO.extra]); the step's iterations and evaluations in info. A step that ends beyond a
     surge line is taken once more from its start, solved there to tol with fresh matrices
-    (:func:`turbotrack.engine.tstep.retake`; lintrap solves an input jump only to
-    ``tstep.JUMP_TOL``): only a surge found again is reported."""
+    (:func:`turbotrack.engine.tstep.retake`): only a surge found again is reported."""
     its, ENT, EFT, FB, MB, TAB, IX, ETAB, ESTALL = G
     fb = _fb(FB, ENT, e)
     mb = MB[ENT[e, EN.mb] : ENT[e, EN.mb] + ENT[e, EN.nmb]]

@@ -27,8 +27,8 @@ corrector 1.5e-5 and 5.4e-5, Heun 2.1e-5 and 7.0e-5). Where the corrector moved 
 more than ``SETTLE`` the step evaluates again at the corrected speeds (the unknowns moved along
 the manifold), so the reported outputs are those of the reported speeds, and applies the
 corrector again with that evaluation's accelerations (at most ``RECORRECT`` times: a
-fixed-point iteration of the trapezoidal rule); about 1.3 evaluations a step in the benchmark's
-fuel staircase (1.57 before the input jumps were solved to ``JUMP_TOL`` and the trend, 2.17
+fixed-point iteration of the trapezoidal rule); about 1.45 evaluations a step in the benchmark's
+fuel staircase (1.57 before the prediction error's trend, 2.17
 before the iteration stopped at ``LOOSE`` and the matrices were refreshed every 1 % of speed),
 Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
 matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
@@ -40,9 +40,9 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds (an input jump only to ``JUMP_TOL``, its residual
-carried by the prediction; a step that then ends beyond a surge line is taken again with it
-solved to tol: :func:`retake`). A change of health alone (an onboard model at
+``JUMP``, is first solved at the current speeds (to tol: ``JUMP_TOL`` 0, a looser solve rejected,
+see its comment; a step that ends beyond a surge line is taken again from its start with fresh
+matrices: :func:`retake`). A change of health alone (an onboard model at
 its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
 current point are moved by the kept health Jacobian dR/dh (no evaluation, see
 :func:`_health_residual`), above it evaluated there at the new health; either is solved first
@@ -814,7 +814,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
     n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
     for i in range(nsh):
         n0[i] = N[i]
-    # lintrap solves an input jump to JUMP_TOL, lin1 to tol (see JUMP_TOL)
+    # lintrap solves an input jump to max(tol, JUMP_TOL) (JUMP_TOL 0: to tol), lin1 to tol
     jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
     st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
@@ -1135,7 +1135,7 @@ def _zpure(lin, n, nsh):
 def retake(fb):
     """The engine in ``fb`` put back to the start of its last step (speeds, unknowns, outputs),
     its kept matrices and solution marked stale: the step taken again from there solves at its
-    start to tol (an input jump too, not to JUMP_TOL) with fresh matrices, as the retry of a
+    start to tol (an input jump too) with fresh matrices, as the retry of a
     failed step does (:func:`_lintrap`). :func:`turbotrack.engine.stepping.eng_step` retakes a
     step that ended beyond a surge line."""
     v = _views(fb)
