@@ -151,10 +151,10 @@ def test_turbomachine_isentropic_temperatures_unchanged(far):
             assert abs(T_new - T_old) <= 1e-11 * T_old
 
 
-def test_compressor_map_surge_equals_two_reads():
+def test_compressor_read_surge_equals_two_reads():
     from turbotrack import EngineModel
     from turbotrack.engine import layout as L
-    from turbotrack.maps.interp import compressor_read_f
+    from turbotrack.maps.interp import compressor_read_f, compressor_read_surge_f
 
     e = EngineModel()
     mb = e.data.mb
@@ -162,7 +162,7 @@ def test_compressor_map_surge_equals_two_reads():
     for nc in (0.3, 0.7, 0.95, 1.05, 1.3):  # inside and beyond the speed axis
         for r in (0.5, 1.5, 2.0, 2.6, 3.5):
             for rs in (1.0, 1.2):
-                got = C.compressor_map_surge(mb, mk, nc, r, rs)
+                got = compressor_read_surge_f(mb, mk, nc, r, rs)
                 a = compressor_read_f(mb, mk, nc, r)
                 b = compressor_read_f(mb, mk, nc, rs)
                 assert got == (*a, b[0], b[1])

@@ -13,7 +13,7 @@ import math
 import numba
 
 from ..gas.thermo import T_from_h, T_from_phi, cp, cp_slope, gamma, gas_R, h, h_cp, h_phi_cp, phi
-from ..maps.interp import _apply_f, _offmap_f, _weights_f, turbine_read_f
+from ..maps.interp import compressor_read_surge_f, turbine_read_f
 
 T_STD = 288.15  # [K] reference temperature of corrected quantities
 P_STD = 101325.0  # [Pa] reference pressure of corrected quantities
@@ -28,30 +28,6 @@ def inlet_recovery(mach):
     if mach <= 1.0:
         return 1.0
     return 1.0 - 0.075 * (mach - 1.0) ** 1.35
-
-
-@_jit
-def compressor_map_surge(mb, mk, nc_map, rline, r_stall):
-    """The compressor map at header offset ``mk`` of ``mb`` read at (nc_map, rline) and on its
-    surge line r_stall at the same speed: (wc, pr, eff, off-map code, wc_surge, pr_surge), the
-    numbers of two :func:`turbotrack.maps.interp.compressor_read_f` calls with the speed's
-    interval and weights found once (and the surge line's unused efficiency not read)."""
-    ox = int(mb[mk])
-    nx = int(mb[mk + 1])
-    oy = int(mb[mk + 2])
-    ny = int(mb[mk + 3])
-    tw = int(mb[mk + 4])
-    tp = int(mb[mk + 5])
-    kx, wx0, wx1, wx2, wx3 = _weights_f(mb, ox, nx, nc_map)
-    ky, wy0, wy1, wy2, wy3 = _weights_f(mb, oy, ny, rline)
-    wc = _apply_f(mb, tw, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
-    pr = _apply_f(mb, tp, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
-    eff = _apply_f(mb, int(mb[mk + 6]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
-    code = _offmap_f(mb, ox, nx, oy, ny, nc_map, rline)
-    ks, ws0, ws1, ws2, ws3 = _weights_f(mb, oy, ny, r_stall)
-    wc_s = _apply_f(mb, tw, nx, ny, kx, wx0, wx1, wx2, wx3, ks, ws0, ws1, ws2, ws3)
-    pr_s = _apply_f(mb, tp, nx, ny, kx, wx0, wx1, wx2, wx3, ks, ws0, ws1, ws2, ws3)
-    return wc, pr, eff, code, wc_s, pr_s
 
 
 @_jit
@@ -72,7 +48,7 @@ def compressor(
     theta = Tt_in / T_STD
     delta = Pt_in / P_STD
     nc_map = s_nc * N / math.sqrt(theta)
-    wc_m, pr_m, eff_m, code, wc_s, pr_s = compressor_map_surge(mb, mk, nc_map, rline, r_stall)
+    wc_m, pr_m, eff_m, code, wc_s, pr_s = compressor_read_surge_f(mb, mk, nc_map, rline, r_stall)
     wc = s_wc * wc_m * (1.0 + d_flow)
     pr = s_pr * (pr_m - 1.0) + 1.0
     eff = s_eff * eff_m * (1.0 + d_eff) + d_pts

@@ -59,6 +59,7 @@ __all__ = [
     "compressor_read_scaled",
     "turbine_read_scaled",
     "compressor_read_f",
+    "compressor_read_surge_f",
     "turbine_read_f",
     "map_block",
     "MAP_HEADER",
@@ -326,6 +327,30 @@ def compressor_read_f(a, mk, nc_map, rline):
     pr = _apply_f(a, int(a[mk + 5]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
     eff = _apply_f(a, int(a[mk + 6]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
     return wc, pr, eff, _offmap_f(a, ox, nx, oy, ny, nc_map, rline)
+
+
+@_jit
+def compressor_read_surge_f(mb, mk, nc_map, rline, r_stall):
+    """The compressor map at header offset ``mk`` of ``mb`` read at (nc_map, rline) and on its
+    surge line r_stall at the same speed: (wc, pr, eff, off-map code, wc_surge, pr_surge), the
+    numbers of two :func:`compressor_read_f` calls with the speed's
+    interval and weights found once (and the surge line's unused efficiency not read)."""
+    ox = int(mb[mk])
+    nx = int(mb[mk + 1])
+    oy = int(mb[mk + 2])
+    ny = int(mb[mk + 3])
+    tw = int(mb[mk + 4])
+    tp = int(mb[mk + 5])
+    kx, wx0, wx1, wx2, wx3 = _weights_f(mb, ox, nx, nc_map)
+    ky, wy0, wy1, wy2, wy3 = _weights_f(mb, oy, ny, rline)
+    wc = _apply_f(mb, tw, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    pr = _apply_f(mb, tp, nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    eff = _apply_f(mb, int(mb[mk + 6]), nx, ny, kx, wx0, wx1, wx2, wx3, ky, wy0, wy1, wy2, wy3)
+    code = _offmap_f(mb, ox, nx, oy, ny, nc_map, rline)
+    ks, ws0, ws1, ws2, ws3 = _weights_f(mb, oy, ny, r_stall)
+    wc_s = _apply_f(mb, tw, nx, ny, kx, wx0, wx1, wx2, wx3, ks, ws0, ws1, ws2, ws3)
+    pr_s = _apply_f(mb, tp, nx, ny, kx, wx0, wx1, wx2, wx3, ks, ws0, ws1, ws2, ws3)
+    return wc, pr, eff, code, wc_s, pr_s
 
 
 @_jit
