@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+from figure_draws import count_draws  # noqa: E402
 
 from turbotrack.simulation.files import layout_done, save_figure  # noqa: E402
 
@@ -39,14 +39,7 @@ def test_one_draw_per_file_and_the_same_bytes(tmp_path, monkeypatch):
     ref.savefig(tmp_path / "ref.svg", **svg_kw)
     plt.close(ref)
 
-    draws = []
-    real_draw = Figure.draw
-
-    def counted(self, renderer):
-        draws.append(type(renderer).__name__)
-        return real_draw(self, renderer)
-
-    monkeypatch.setattr(Figure, "draw", counted)
+    draws = count_draws(monkeypatch)
     fig = _figure()
     save_figure(fig, tmp_path / "one.png", dpi=100)
     save_figure(fig, tmp_path / "one.svg", **svg_kw)

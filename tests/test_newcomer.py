@@ -80,16 +80,9 @@ def test_plot_returns_the_figure_and_draws_into_an_axes(short, tmp_path):
 def test_plot_saves_with_one_draw_to_a_path_and_to_a_file_object(short, tmp_path, monkeypatch):
     import io
 
-    from matplotlib.figure import Figure
+    from figure_draws import count_draws
 
-    draws = []
-    real_draw = Figure.draw
-
-    def counted(self, renderer):
-        draws.append(type(renderer).__name__)
-        return real_draw(self, renderer)
-
-    monkeypatch.setattr(Figure, "draw", counted)
+    draws = count_draws(monkeypatch)
     short.plot(tmp_path / "one.png")
     assert len(draws) == 1, draws  # matplotlib's own save of a tight_layout figure draws twice
     assert (tmp_path / "one.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
