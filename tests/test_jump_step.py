@@ -53,12 +53,14 @@ def test_noisy_fuel_within_budget(engine_name):
     assert e_n <= A.BUDGET["n"], e_n
 
 
-@pytest.mark.parametrize("case_index, engine", [(2, 417), (9, 644)])
+@pytest.mark.parametrize("case_index, engine", [(2, 417), (9, 644), (9, 383)])
 def test_fleet_runs_within_budget(case_index, engine):
-    """Two runs of the benchmark's test split (production sensors, informed; the climb hold's
-    engine 417, the altitude sweep's 644) against their dt / 16 reference: inside the budget
-    (measured 2.4e-6 and 7.8e-7 of thrust; with the input jumps solved to JUMP_TOL 1e-4
-    6.2e-2 and 5.9e-4)."""
+    """Runs of the benchmark's test split (production sensors, informed; the climb hold's
+    engine 417, the altitude sweep's 644 and 383) against their dt / 16 reference: inside the
+    budget (measured 2.4e-6, 7.8e-7 and 1.4e-6 of thrust; with the input jumps solved to
+    JUMP_TOL 1e-4 417 and 644 left 6.2e-2 and 5.9e-4; 383, a step at 4.72 s whose start the kept
+    matrices predicted poorly, left 1.8e-2 before such a step was taken again from a solve at
+    its start: tstep.STATUS_RETAKE)."""
     from turbotrack.benchmark.reference_run import reference_error
 
     err = reference_error(case_index, engine)

@@ -230,6 +230,18 @@ RECORRECT = 2
 # and even Heun's solves take 9-12 iterations) slowed the speeds by up to 2.8e-5 of N2 a step:
 # 1.0e-3 of thrust in all, ten times the budget
 POOR_ITS = 4
+# a step that did not start with a solve (its a_n, the accelerations at the step's start, were
+# the last evaluation's extrapolated to the new inputs through the kept K and W, or moved by the
+# health Jacobian) and whose evaluation at the new speeds then took more than POOR_ITS Newton
+# iterations is taken again from its start with a solve there and fresh matrices (the retry of
+# a failed step): the trapezoidal corrector keeps half of a_n, so an a_n that the kept matrices
+# got wrong stays in the speeds however well the new point is solved. Measured on the benchmark's
+# test engine 383 in the altitude sweep (production sensors, informed; t = 4.72 s, a fuel
+# command up 0.87 %, 20 Newton iterations at the new speeds): N2 leapt 110 rpm in one step,
+# 1.8e-2 of thrust and 8.5e-3 of N2 off the dt / 16 reference, the leap proportional to the
+# step (28 rpm at 0.005 s); taken again from a solve at its start the step lands within 0.2 rpm
+# of Heun's. Internal: _lin_substep's status for it, never returned by tstep
+STATUS_RETAKE = -1
 # the move onto the manifold, J^-1 r, is taken as noise where it exceeds the residual this many
 # times (normalised; see _onto_manifold)
 W_GAIN = 1e4
@@ -636,7 +648,8 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     matrices stay, else evaluated at the new health; solved only above HEALTH_SOFT); its point,
     residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
     speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
-    needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations)."""
+    needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations,
+    whether the step's start was solved: then its accelerations a_n are those of a solution)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -658,6 +671,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     nref = lin[lin.size - nsh :]
     hj = v[22]
     kept = False  # zc, rc, tc set here (the health Jacobian's residual), not from x and out
+    solved = False
     if health_alone and not jump:
         v[16][3 * n + C_LIN] = 0.0
         for i in range(n):
@@ -701,11 +715,12 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
         v[16][3 * n + C_LIN] = 0.0
         if not same and not health_alone:
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
+        solved = True
         # an input jump (the flight condition unchanged) is solved to jtol only
         st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
-            return st, its, nev
+            return st, its, nev, True
     if not kept:
         for i in range(n):
             zc[i] = x[free[i]] / xscale[i]
@@ -742,7 +757,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
             rt,
             flags,
         )
-    return 0, its, nev
+    return 0, its, nev, solved
 
 
 @_jit
@@ -800,9 +815,11 @@ def _lin_advance(v, prm, tab, mb, ix, h, trended):
 
 
 @_jit
-def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
+def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
     """One linearly implicit trapezoidal step of h (see the module docstring); an evaluation
-    whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted."""
+    whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted. With ``retake``,
+    a step that did not start with a solve and whose evaluation took more than ``POOR_ITS``
+    Newton iterations returns ``STATUS_RETAKE`` (the caller takes it again from its start)."""
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -816,7 +833,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
         n0[i] = N[i]
     # lintrap solves an input jump to max(tol, JUMP_TOL) (JUMP_TOL 0: to tol), lin1 to tol
     jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
+    st, its, nev, solved = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
     # lintrap extrapolates the prediction error by its trend; lin1, whose accepted residuals (up
@@ -899,6 +916,8 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             break
         if not _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flags):
             break
+    if retake and not solved and its > POOR_ITS:
+        return STATUS_RETAKE, its, nev
     converged(fc, hp, fcc, hpc, flags)
     if its > POOR_ITS:
         # the kept matrices predict poorly here: the next step starts with a solve at its own
@@ -1092,8 +1111,9 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
 
 @_inl
 def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
-    """``substeps`` linearly implicit steps of h; a failed one is retried once from the step's
-    start with a fresh solve and fresh matrices."""
+    """``substeps`` linearly implicit steps of h; a failed one (or one whose start the kept
+    matrices predicted poorly: ``STATUS_RETAKE``) is retried once from the step's start with a
+    fresh solve and fresh matrices."""
     N, x, out, flags = v[0], v[1], v[5], v[15]
     save = v[21]
     nsh, nx = N.size, x.size
@@ -1102,7 +1122,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     st = 0
     for attempt in range(2):
         for _ in range(substeps):
-            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose)
+            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, attempt == 0)
             its += it
             nevs += nev
             if st != 0:
