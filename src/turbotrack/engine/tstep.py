@@ -33,7 +33,8 @@ before the iteration stopped at ``LOOSE`` and the matrices were refreshed every 
 Heun 4.2. A step whose solves took more than ``POOR_ITS`` Newton iterations (the kept
 matrices predict poorly there) makes the next one start with a solve at its speeds and inputs:
 reference-real's P5 re-acceleration was 1e-3 of thrust off the reference without it, 6.4e-5
-with it (Heun 7.6e-5). The next step's prediction starts from the last evaluation. The
+with it (Heun 7.6e-5); one that did not start with a solve is itself taken again from one
+(``STATUS_RETAKE``). The next step's prediction starts from the last evaluation. The
 residual left is corrected by the next step's prediction, so a held input converges to the trim. The evaluation's change
 against the prediction updates [J G; K] (Broyden). Where the residual exceeds ``LOOSE`` the step
 iterates with the shared Newton until it is below ``LOOSE`` (so the reported outputs are those of a point within
@@ -237,7 +238,7 @@ POOR_ITS = 4
 # a failed step): the trapezoidal corrector keeps half of a_n, so an a_n that the kept matrices
 # got wrong stays in the speeds however well the new point is solved. Measured on the benchmark's
 # test engine 383 in the altitude sweep (production sensors, informed; t = 4.72 s, a fuel
-# command up 0.87 %, 20 Newton iterations at the new speeds): N2 leapt 110 rpm in one step,
+# flow up 0.38 %, below JUMP; 20 Newton iterations at the new speeds): N2 leapt 110 rpm in one step,
 # 1.8e-2 of thrust and 8.5e-3 of N2 off the dt / 16 reference, the leap proportional to the
 # step (28 rpm at 0.005 s); taken again from a solve at its start the step lands within 0.2 rpm
 # of Heun's. Internal: _lin_substep's status for it, never returned by tstep
