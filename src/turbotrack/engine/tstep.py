@@ -243,6 +243,13 @@ POOR_ITS = 4
 # step (28 rpm at 0.005 s); taken again from a solve at its start the step lands within 0.2 rpm
 # of Heun's. Internal: _lin_substep's status for it, never returned by tstep
 STATUS_RETAKE = -1
+# REFRESH_BASE (no constant: the rule of _lin_start): a refresh of the kept matrices at a step
+# that did not start with a solve first evaluates the residual and torques at x. The heat soak
+# advances the metal temperatures in x after each step, so the last evaluation's residual is not
+# that of x: the forward differences against it were off by that change over the perturbation
+# (8.3e-7 / 1e-6: the BPR column of J 2.9 times too large, its condition 56 against 7.5), and the
+# speeds drifted on that J: the Mach sweep's test engine 393 replayed open loop 2.3e-4 of thrust
+# off its dt / 16 reference after the refresh at 4.74 s, 1.1e-6 solved at every step's start
 # the move onto the manifold, J^-1 r, is taken as noise where it exceeds the residual this many
 # times (normalised; see _onto_manifold)
 W_GAIN = 1e4
@@ -734,6 +741,15 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
         for j in range(nsh):
             nref[j] = N[j]
         _health_stale(hj, hp.size)
+        if not solved:
+            # x has moved since out was evaluated (the heat soak advances the metal temperatures
+            # after each step; a health change's residual may come from dR/dh): the forward
+            # differences take the residual and torques of x itself as their base (see
+            # REFRESH_BASE)
+            _residuals(zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc)
+            nev += 1
+            for i in range(nsh):
+                tc[i] = out[torque[i]]
         nev += refresh(
             zc,
             rc,
