@@ -13,7 +13,7 @@ test engines 0-499, all ten fleet cases (5000 runs, release 0.3 after tstep.STAT
 the refresh's base at x): 4 runs over the budget in closed loop (77 before those two changes),
 the worst the PLA transient's engine 19 (1.3e-2 of thrust) and the Mach sweep's 407 (1.7e-2);
 replayed open loop they are 3.4e-5 and 4.1e-6 (the control's branch, not the step), and 154
-replayed runs (those four and 150 drawn at random) stay below 4.5e-5.
+replayed runs (those four and 150 drawn at random) stay below 4.5e-5."""
 
 from __future__ import annotations
 
