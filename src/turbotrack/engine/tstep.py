@@ -738,43 +738,62 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     if _moved(N, nref, pscale):
         flags[0] = 0.0
     if flags[0] == 0.0:
-        for j in range(nsh):
-            nref[j] = N[j]
-        _health_stale(hj, hp.size)
-        if not solved:
-            # x has moved since out was evaluated (the heat soak advances the metal temperatures
-            # after each step; a health change's residual may come from dR/dh): the forward
-            # differences take the residual and torques of x itself as their base (see
-            # REFRESH_BASE)
-            _residuals(zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc)
-            nev += 1
-            for i in range(nsh):
-                tc[i] = out[torque[i]]
-        nev += refresh(
-            zc,
-            rc,
-            x,
-            free,
-            res,
-            pslots,
-            fc,
-            hp,
-            prm,
-            tab,
-            mb,
-            out,
-            J,
-            G,
-            K,
-            torque,
-            tc,
-            xscale,
-            pscale,
-            zt,
-            rt,
-            flags,
-        )
+        nev += _lin_refresh(v, prm, tab, mb, ix, solved)
     return 0, its, nev, solved
+
+
+@_jit
+def _lin_refresh(v, prm, tab, mb, ix, solved):
+    """The kept matrices J, G, K recomputed by forward differences at the last evaluation
+    (made current by :func:`_lin_start`; its residual and torques evaluated at x first where the
+    step did not start with a solve), the speeds of the refresh kept, the health Jacobian marked
+    stale. Returns the evaluations."""
+    N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
+    flags, scr, tc, lin, hj = v[15], v[17], v[19], v[20], v[22]
+    free = _ix(ix, IX_FREE)
+    res = _ix(ix, IX_RES)
+    pslots = _ix(ix, IX_PRED)
+    torque = _ix(ix, IX_TORQUE)
+    n, nsh = free.size, N.size
+    zc, rc, _, _, _, zt, _, rt, _, _ = _lin_views(lin, scr, n, nsh, pslots.size)
+    nref = lin[lin.size - nsh :]
+    nev = 0
+    for j in range(nsh):
+        nref[j] = N[j]
+    _health_stale(hj, hp.size)
+    if not solved:
+        # x has moved since out was evaluated (the heat soak advances the metal temperatures
+        # after each step; a health change's residual may come from dR/dh): the forward
+        # differences take the residual and torques of x itself as their base (see
+        # REFRESH_BASE)
+        _residuals(zc, x, free, xscale, res, NO_TARGET, 0.0, 1.0, fc, hp, prm, tab, mb, out, rc)
+        nev += 1
+        for i in range(nsh):
+            tc[i] = out[torque[i]]
+    return nev + refresh(
+        zc,
+        rc,
+        x,
+        free,
+        res,
+        pslots,
+        fc,
+        hp,
+        prm,
+        tab,
+        mb,
+        out,
+        J,
+        G,
+        K,
+        torque,
+        tc,
+        xscale,
+        pscale,
+        zt,
+        rt,
+        flags,
+    )
 
 
 @_jit
