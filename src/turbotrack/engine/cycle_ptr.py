@@ -60,6 +60,27 @@ def readonly(typingctx, a):
     return sig, codegen
 
 
+@intrinsic
+def unowned(typingctx, a):
+    """The array ``a`` without its owner: the same data, shape and type, its meminfo and parent
+    pointers null, as a ``numba.carray`` of its data has them. Numba counts the references of an
+    array with an owner atomically (NRT_incref / NRT_decref, a ``lock`` instruction each) wherever
+    it copies the array (a tuple unpacked, an argument kept, a view made); of one without, it
+    only tests the null pointer. For arrays the caller keeps alive across the call (the compiled
+    sample loop's tables: :func:`turbotrack.simulation.loop_kernel.run_block`)."""
+    if not isinstance(a, types.Array):
+        raise TypeError(f"unowned needs an array, got {a}")
+    sig = a(a)
+
+    def codegen(cgctx, builder, sig, args):
+        ary = cgctx.make_array(sig.args[0])(cgctx, builder, value=args[0])
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        ary.parent = cgutils.get_null_value(ary.parent.type)
+        return ary._getvalue()
+
+    return sig, codegen
+
+
 def check_arrays(who: str, *arrays) -> None:
     """Typing of an intrinsic that passes arrays to a C symbol: contiguous 1-d arrays only."""
     for a in arrays:

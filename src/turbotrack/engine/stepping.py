@@ -24,7 +24,9 @@ from .tstep_ptr import step
 from .layout import FC_BLEED, FC_OFFTAKE, N_FC
 
 _jit = numba.njit(cache=True)
-_inl = numba.njit(cache=True, inline="always")  # one-line views, inlined (not one copy per literal)
+# one-line views, inlined (not one copy per literal; a view returned by a separately compiled
+# function is reference-counted across the call: _fb, _offs0, _fb_of, _out_of, _out too)
+_inl = numba.njit(cache=True, inline="always")
 
 __all__ = [
     "H_NACT",
@@ -70,12 +72,12 @@ ITS = declare("ITS", "iterations evaluations")
 SURGE = 6  # eng_step's status for a compressor beyond its surge line
 
 
-@_jit
+@_inl
 def _fb(FB, ENT, e):
     return FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]]
 
 
-@_jit
+@_inl
 def _offs0(fb):
     """tstep.offsets of the buffer fb (read from its head; fields FBO)."""
     return offsets(
@@ -89,21 +91,21 @@ def _offs0(fb):
     )
 
 
-@_jit
+@_inl
 def _fb_of(G, e):
     """Engine e's buffer in the table G."""
     _, ENT, _, FB, _, _, _, _, _ = G
     return _fb(FB, ENT, e)
 
 
-@_jit
+@_inl
 def _out_of(G, e):
     """Engine e's outputs in the table G."""
     _, ENT, _, FB, _, _, _, _, _ = G
     return _out(FB, ENT, e)
 
 
-@_jit
+@_inl
 def _out(FB, ENT, e):
     fb = _fb(FB, ENT, e)
     o = _offs0(fb)[FBO.out]

@@ -101,6 +101,10 @@ from .learned_kernel import correct as _learned_correct
 from ..sensors import SENSOR, lag_step
 
 _jit = numba.njit(cache=True)
+# the one-line accessors and the small matrix product, inlined into their callers (numba's
+# inline="always", at the IR: the same arithmetic): each call of a separately compiled function
+# passes the engine and estimator tables (13 arrays) and returns its views reference-counted
+_inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
 # argument value (a literal 0 and a run-time index were two compiled copies)
 _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
@@ -108,13 +112,13 @@ _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
 # ------------------------------------------------------------------ matrix products
 
 
-@_jit
+@_inl
 def _mat(EP, off, r, c):
     """The row-major [r, c] block of EP at off (a view)."""
     return EP[off : off + r * c].reshape((r, c))
 
 
-@_jit
+@_inl
 def _gemv(A, x, out):
     """out = A @ x for the filters' small fixed matrices (A [r, c], out not x): a plain loop
     (measured: numba's BLAS gemv call 200 ns with the view, the loop 6-25 ns; a filter step
@@ -170,7 +174,7 @@ def _sense(G, S, i, e, half):
         lag_step(EP[pl + r * w : pl + (r + 1) * w], ES[lo + r : lo + r + 1], out, x, dt)
 
 
-@_jit
+@_inl
 def _sensed(G, S, i, e, half, r):
     """Sensor r as the onboard sensor model of model e reads it (:func:`_sense`): its lag state,
     or the model's output itself where the sensor has no lag (or before the first step)."""
@@ -183,7 +187,7 @@ def _sensed(G, S, i, e, half, r):
     return v
 
 
-@_jit
+@_inl
 def _lag_known(S, i, r):
     """Whether the onboard sensor model of sensor r has a lag (then the guard gives it no
     sensor-lag allowance: the filter compares like with like)."""
@@ -230,14 +234,14 @@ def screen_step(S, i, y, ym, EVENTS, NEV):
         screen(S, i, y, ym, EVENTS, NEV)
 
 
-@_jit
+@_inl
 def _screening_on(S, i):
     """Whether estimator i screens its sensors (fault_limit > 0)."""
     EI, _, EP, _ = S
     return EP[EI[i, EP_SCAL] + EST_PARAMS.fault_limit] > 0.0
 
 
-@_jit
+@_inl
 def _bare(S, i, r):
     """Sensor r's bare threshold [-]: fault_sigma times its innovation std (the larger of the
     variance the screening measures and, for the prior filter, its own S_rr), never below
@@ -250,7 +254,7 @@ def _bare(S, i, r):
     return max(EP[sc + EST_PARAMS.fault_sigma] * math.sqrt(v), EP[sc + EST_PARAMS.fault_limit])
 
 
-@_jit
+@_inl
 def _fast(S, i, r):
     """Sensor r's bare threshold plus its sensor-lag allowance: beyond the bare one and within
     this, a reading is held out of the update (a fast transient the model cannot follow)."""
@@ -258,7 +262,7 @@ def _fast(S, i, r):
     return _bare(S, i, r) + ES[EI[i, ES_SIG] + EI[i, EI_M] + r]
 
 
-@_jit
+@_inl
 def _threshold(S, i, r):
     """Sensor r's screening threshold [-]: the bare one plus its transient allowances (sensor
     lag and heat soak: their errors add)."""
@@ -527,7 +531,7 @@ def _start_pending(S, i, jk, t_read):
         ES[yr + m + r] = ES[mp + r]
 
 
-@_jit
+@_inl
 def _pending(S, i, k):
     """Whether sensor k's jump is a pending engine move (:data:`CONFIRM_S`): not declared."""
     EI, _, _, ES = S
@@ -758,7 +762,7 @@ def _one_off(S, i, y, ym, m):
     return k
 
 
-@_jit
+@_inl
 def _hold(S, i, xo):
     """The tuners a declared fault holds (ES_FRZ finite) back at their values, in the tuner
     block of the kind's state at ES[xo:xo+p]."""
@@ -772,7 +776,7 @@ def _hold(S, i, xo):
             ES[xo + j] = v
 
 
-@_jit
+@_inl
 def _scratch(S, i):
     """The scratch of estimator i: [mask (m), residual (m), tt, g1, g2 (w each)], w = max(na, n,
     p, m); the mask (1: a sensor not to use, failed or held this sample) filled. Returns the

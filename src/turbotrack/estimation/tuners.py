@@ -32,6 +32,7 @@ no offset, so the best of them minimizes E[e^2] about zero, the fleet's mean wea
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -71,8 +72,48 @@ class Tuners:
 def linear_model_for(engine, point, tuners: Tuners, sensors, unmeasured=("Fn",)):
     """The normalized linear model of ``engine`` at ``point`` with the health matrices G, H, M
     taken with respect to ``tuners`` (projected from all 8 health parameters if they are not
-    plain health parameters)."""
+    plain health parameters).
 
+    Kept per engine and point object (the objects held with the key, as :func:`fleet_prior_design`
+    keeps its designs): the KTF and the CTF of a run are designed at the same point, and every run
+    of a scenario on one engine at its design point, from the same model. Measured on P1 (KTF
+    and CTF at the design point): 11.0 and 13.8 ms of a run's set-up, wall, on a loaded 2-core
+    machine. Each call returns its own copy (:func:`_copied`: an estimator's ``linear_model``
+    is public); a linearization that warned is not kept (the next run warns again)."""
+    key = (
+        id(engine),
+        id(point),
+        tuple(tuners.names),
+        np.asarray(tuners.matrix, float).tobytes(),
+        tuple(tuners.health),
+        tuple(sensors),
+        tuple(unmeasured),
+    )
+    hit = _MODELS.get(key)
+    if hit is not None and hit[0] is engine and hit[1] is point:
+        return _copied(hit[2])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        lm = _linear_model_for(engine, point, tuners, sensors, unmeasured)
+    for w in caught:  # given on as they were raised
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+    if not caught:
+        if len(_MODELS) >= 16:
+            _MODELS.pop(next(iter(_MODELS)))
+        _MODELS[key] = (engine, point, _copied(lm))
+    return lm
+
+
+_MODELS: dict = {}  # (engine, point, tuners, sensors) -> (engine, point, model): objects kept
+
+
+def _copied(lm):
+    """``lm`` anew: its arrays are read-only copies (LinearModel's ``__post_init__`` copies them
+    again), its units and health new dicts."""
+    return replace(lm, units=dict(lm.units), health=dict(lm.health))
+
+
+def _linear_model_for(engine, point, tuners, sensors, unmeasured):
     if tuners.is_named:
         return linearize(engine, point, tuners=tuners.names, outputs=sensors, unmeasured=unmeasured)
     lm = linearize(

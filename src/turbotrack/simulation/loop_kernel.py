@@ -31,6 +31,7 @@ from ..sensors import ERR_TRUE
 from ..sensors import OK as SENSOR_OK
 from ..sensors import measure
 from .actuators import actuate
+from ..engine.cycle_ptr import unowned as _u
 from ..engine.stepping import _fb_of, _offs0, _out_of
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
@@ -250,8 +251,78 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
     return OK
 
 
+@_inl
+def _u2(T):
+    return (_u(T[0]), _u(T[1]))
+
+
+@_inl
+def _u3(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]))
+
+
+@_inl
+def _u4(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]))
+
+
+@_inl
+def _u5(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]))
+
+
+@_inl
+def _u6(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]))
+
+
+@_inl
+def _u7(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]), _u(T[6]))
+
+
+@_inl
+def _u9(T):
+    return (
+        _u(T[0]),
+        _u(T[1]),
+        _u(T[2]),
+        _u(T[3]),
+        _u(T[4]),
+        _u(T[5]),
+        _u(T[6]),
+        _u(T[7]),
+        _u(T[8]),
+    )
+
+
 @_jit
 def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
+    """Samples k0 .. k1 - 1 of the run (:func:`_run_block`) on the same arrays without their
+    owners (:func:`turbotrack.engine.cycle_ptr.unowned`; the caller holds them): numba then
+    counts no references inside, where the atomic increments and decrements of the owned arrays'
+    were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref)."""
+    return _run_block(
+        k0,
+        k1,
+        n,
+        dt,
+        _u5(TIME),
+        _u4(SEN),
+        _u3(CTL),
+        _u2(ACTR),
+        _u(RI),
+        _u(ACTM),
+        _u9(G),
+        _u4(S),
+        _u7(OUT),
+        _u3(ROWL),
+        _u6(W),
+    )
+
+
+@_jit
+def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
     """Samples k0 .. k1 - 1 of the run (the last, n, records its row only). Returns (code, rows
     recorded so far); RS (in OUT, layout RUN) holds what carries over.
 
