@@ -271,11 +271,12 @@ def index_lists(arch) -> np.ndarray:
     return a
 
 
-@_jit
+@_inl
 def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     """Offsets in fb: N, x, u, fc, hp, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc, save_N,
     save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, hj (the health Jacobian of
-    :func:`_health_residual`), end."""
+    :func:`_health_residual`), end. Inlined: a compiled call returning the 29-tuple was about
+    0.6 % of P1's compiled loop (perf), where every engine access asks for it."""
     o_n = N_HEAD
     o_x = o_n + nsh
     o_u = o_x + nx

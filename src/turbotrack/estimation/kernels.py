@@ -32,6 +32,7 @@ from ..engine.stepping import (
     _out_of,
 )
 from ..engine.stepping import eng_step as _eng_step
+from ..engine.tstep_solve import as_matrix
 from ..engine.stepping import set_flight as _set_flight
 from .layout import (
     EI_DESIGN,
@@ -114,8 +115,10 @@ _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
 
 @_inl
 def _mat(EP, off, r, c):
-    """The row-major [r, c] block of EP at off (a view)."""
-    return EP[off : off + r * c].reshape((r, c))
+    """The row-major [r, c] block of EP at off (a view: :func:`~turbotrack.engine.tstep_solve.
+    as_matrix`, a carray of the same memory, about 1 ns, where numba's slice and reshape took
+    about 50; a filter step takes 4-5)."""
+    return as_matrix(EP, off, r, c)
 
 
 @_inl
