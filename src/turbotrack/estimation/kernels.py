@@ -102,9 +102,12 @@ from .learned_kernel import correct as _learned_correct
 from ..sensors import SENSOR, lag_step
 
 _jit = numba.njit(cache=True)
-# the one-line accessors and the small matrix product, inlined into their callers (numba's
-# inline="always", at the IR: the same arithmetic): each call of a separately compiled function
-# passes the engine and estimator tables (13 arrays) and returns its views reference-counted
+# the accessors, the small matrix product and the filters' per-sample helpers (the onboard
+# models' advance and sensing, the screening's parts, the guard), inlined into their callers
+# (numba's inline="always", at the IR: the same arithmetic): each call of a separately compiled
+# function passes the engine and estimator tables (13 arrays, about 90 scalar arguments) and
+# returns its views reference-counted; the estimators' functions were about 12 % of the CPU
+# samples of P1's compiled loop (perf), of which most outside any arithmetic
 _inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
 # argument value (a literal 0 and a run-time index were two compiled copies)
@@ -137,7 +140,7 @@ def _gemv(A, x, out):
 # ------------------------------------------------------------------ onboard models
 
 
-@_jit
+@_inl
 def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     """An onboard model's step: the inputs u, the flight condition, health = matrix @ tuners
     (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
@@ -160,7 +163,7 @@ def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _sense(G, S, i, e, half):
     """The onboard sensor models (EP_SLAG: the nominal sensors, :func:`turbotrack.sensors.
     lag_step`, the real sensors' own lag step) advanced on the outputs of model e just stepped
@@ -201,7 +204,7 @@ def _lag_known(S, i, r):
 # ------------------------------------------------------------------ estimators
 
 
-@_jit
+@_inl
 def _model_outputs(G, S, i, ym):
     """The estimator's prediction of its sensors (model_outputs) into ym[0:m], through its
     onboard sensor models (:func:`_sensed`; the prior filter's with its sensor-bias
@@ -227,7 +230,7 @@ def _model_outputs(G, S, i, ym):
                 ym[r] = ym[r] * (1.0 + ES[bo + r])
 
 
-@_jit
+@_inl
 def screen_step(S, i, y, ym, EVENTS, NEV):
     """What runs before an update against the model outputs ym: the transient allowances
     (:func:`_rates`, :func:`_measured_lag`), the screening where it is on (fault_limit > 0)."""
@@ -274,7 +277,7 @@ def _threshold(S, i, r):
     return _bare(S, i, r) + ES[o + m + r] + ES[o + 3 * m + r]
 
 
-@_jit
+@_inl
 def _rates(S, i, ym):
     """The transient allowances of every sensor: the error a dynamics of time constant tau that
     the model does not know would make, |ym - lag_tau(ym)| / |ym| (a shorter one errs less,
@@ -304,7 +307,7 @@ def _rates(S, i, ym):
 GUARD_RATE_S = 0.1
 
 
-@_jit
+@_inl
 def _measured_lag(S, i, y):
     """The divergence guard's sensor-lag allowance from the measurements (ES_SIG[5m:6m]; the
     smoothed readings at [6m:7m]): a first-order lag tau the model lacks errs by exactly
@@ -392,7 +395,7 @@ RESPONSE_FLOOR = 0.0002
 RESPONSE_MODEL = 1.0
 
 
-@_jit
+@_inl
 def _moves(S, i, y, ym):
     """Whether the engine moved this sample (:data:`SHARE_S`): at steady conditions
     (:data:`MOVE_STEADY`, no model output moving by JUMP_FLOOR, in this sample and the next),
@@ -432,7 +435,7 @@ def _moves(S, i, y, ym):
     return moved
 
 
-@_jit
+@_inl
 def _move_steady(S, i, ym):
     """Steady conditions for an engine move: every sensor-lag allowance below
     :data:`MOVE_STEADY` and no model output moved by :data:`JUMP_FLOOR` since the last sample."""
@@ -491,7 +494,7 @@ def _pending_move(S, i, y, ym, steady, moved, t_read):
     return moved
 
 
-@_jit
+@_inl
 def _jumps(S, i, y, ym, steady, a):
     """(how many readings jumped against a steady model this sample, the last of them); the
     variances of the sample-to-sample change of d learn (weight ``a``, the jump clipped), not
@@ -569,7 +572,7 @@ def _event(S, i, k, dev, kind, EVENTS, NEV):
 LEARN_GATE = 0.5
 
 
-@_jit
+@_inl
 def _learn(S, i, y, ym, tau, skip_over):
     """The measured innovation variances: an exponential average (time constant tau [s]) of
     d^2, d = y / ym - 1, over the sensors not failed (nor, ``skip_over``, beyond
@@ -733,7 +736,7 @@ def screen(S, i, y, ym, EVENTS, NEV):
         ES[ss + Z.any_held] = 1.0
 
 
-@_jit
+@_inl
 def _usual(S, i, y, ym, m):
     """No sensor beyond its threshold (relative to the model output)."""
     for r in range(m):
@@ -742,7 +745,7 @@ def _usual(S, i, y, ym, m):
     return True
 
 
-@_jit
+@_inl
 def _one_off(S, i, y, ym, m):
     """The one sensor (not failed) beyond its threshold while every other is within half of
     its own; else -1."""
@@ -853,7 +856,7 @@ def _update_ktf(G, S, i, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _track(G, S, i, vo, y, u, FCT, row, info):
     """A tracker on one onboard model (CTF, EKF, a compiled law): the model advanced with the
     health of the tuners at ES[vo:vo+p], the tracking error e = (y - y_m) / y_m (0 for a masked
@@ -1322,7 +1325,7 @@ def _update_learned(G, S, i, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _update(G, S, i, y, u, FCT, row, info, RD):
     """The estimator's update, by its kind."""
     EI, _, _, _ = S
@@ -1340,7 +1343,7 @@ def _update(G, S, i, y, u, FCT, row, info, RD):
     return _update_law(G, S, i, y, u, FCT, row, info)
 
 
-@_jit
+@_inl
 def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once,

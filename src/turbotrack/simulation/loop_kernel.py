@@ -85,7 +85,8 @@ from .loop_layout import (
 from .row import EST_ROW, ROW, ROW_CTL, ROW_HEAD, ROW_SOLVER
 
 _jit = numba.njit(cache=True)
-# _estimate, a thin loop with one caller, is inlined into run_block: a separately compiled function
+# _estimate, _control, _record, _set_inputs and _real_step, one caller each, are inlined into
+# _run_block (_estimate, a thin loop, was the first): a separately compiled function
 # is a library of its own, and numba re-optimizes and generates the machine code of a callee's
 # whole call tree (here every estimator's step) again in each caller's library
 _inl = numba.njit(cache=True, inline="always")
@@ -98,7 +99,7 @@ MODE_THRUST = 2  # CONTROL.mode of the thrust loop (1 speed, 0 the open loop)
 REAL = np.int64(0)
 
 
-@_jit
+@_inl
 def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     """The baseline control's step into cmd (wf, a8, wfab), or the open loop's inputs (CP's
     mode 0). Returns OK or ERR_THRUST_SIGNAL."""
@@ -127,7 +128,7 @@ def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     return OK
 
 
-@_jit
+@_inl
 def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym):
     """Row k of the results (the offsets of RowLayout)."""
     TABLE, _, _, _, _, RS, HPC = OUT
@@ -169,7 +170,7 @@ def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym)
             TABLE[k, ER[i, EST_ROW.failed] + j] = ES[EI[i, ES_FAIL] + j]
 
 
-@_jit
+@_inl
 def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
     """The real engine's inputs for the next step: the commands through the actuators (where
     the engine has their dynamics), checked as TransientEngine.set_inputs checks them."""
@@ -201,7 +202,7 @@ def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
     return OK
 
 
-@_jit
+@_inl
 def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
     """The real engine over [t_k, t_k+1]: flight condition, health, inputs, the step."""
     row = KT[k, K_KEY]
