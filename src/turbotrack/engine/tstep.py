@@ -341,7 +341,10 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
 
 @_inl
 def _views(fb):
-    """The named views into fb (see :func:`offsets`)."""
+    """The named views into fb (see :func:`offsets`). The step's separately compiled parts
+    (_solve_twice, _heun, _lin_start, _lin_advance, _lin_substep, _settle) take fb and make
+    these themselves (about 23 carrays from its head, a few ns): numba passes a tuple argument
+    as its fields, and the 23 views were about 170 machine words copied at every call."""
     nx = int(fb[H_NX])
     nf = int(fb[H_NF])
     np_ = int(fb[H_NP])
@@ -378,8 +381,9 @@ def _views(fb):
 
 
 @_jit
-def _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind):
+def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     """The solve at speeds Nt, retried with a fresh Jacobian on failure."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xs, xlo, xhi, ps, fcc, hpc, flags, corr, scr = v[:18]
     tc = v[19]
     its = 0
@@ -422,8 +426,9 @@ def _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind):
 
 
 @_jit
-def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
+def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
     """``substeps`` Heun steps of h (each stage's solve converged to tol)."""
+    v = _views(fb)
     N = v[0]
     out = v[5]
     kk = v[18]
@@ -444,7 +449,7 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
             kind = 2 if s == substeps else stage
             for i in range(nsh):
                 Nt[i] = N[i] if stage == 0 else n0[i] + h * k1[i]
-            st, it, nev = _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind)
+            st, it, nev = _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
             its += it
             nevs += nev
             if st != 0:
@@ -630,7 +635,7 @@ def _health_residual(
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
+def _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: its residual and torques
     moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
@@ -638,6 +643,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     residual and torques kept (zc, rc, tc); the matrices recomputed there when stale or the
     speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
     needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -703,7 +709,9 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
         if not same and not health_alone:
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         # an input jump (the flight condition unchanged) is solved to jtol only
-        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
+        st, its, k = _solve_twice(
+            N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START
+        )
         nev += k
         if st != 0:
             return st, its, nev
@@ -747,11 +755,12 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
 
 
 @_jit
-def _lin_advance(v, prm, tab, mb, ix, h, trended):
+def _lin_advance(fb, prm, tab, mb, ix, h, trended):
     """The speeds advanced by the linearly implicit trapezoidal rule from the current last
     evaluation, the unknowns predicted on the manifold there (plus the last prediction error,
     extrapolated by its trend where ``trended``), and the one evaluation. Returns (status: 0, or
     2 for a singular matrix, residual norm, |dp|^2)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     corr, scr, tc, lin = v[16], v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -801,9 +810,10 @@ def _lin_advance(v, prm, tab, mb, ix, h, trended):
 
 
 @_jit
-def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
+def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose):
     """One linearly implicit trapezoidal step of h (see the module docstring); an evaluation
     whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -817,13 +827,13 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
         n0[i] = N[i]
     # lintrap solves an input jump to max(tol, JUMP_TOL) (JUMP_TOL 0: to tol), lin1 to tol
     jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
-    st, its, nev = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
+    st, its, nev = _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
     # lintrap extrapolates the prediction error by its trend; lin1, whose accepted residuals (up
     # to ACCEPT_1) make the error noisy, does not (with the trend: 1.28 -> 1.31 evaluations a
     # step in the staircase)
-    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h, loose <= LOOSE)
+    st, norm, pp = _lin_advance(fb, prm, tab, mb, ix, h, loose <= LOOSE)
     if st != 0:
         flags[0] = 0.0
         return st, its, nev
@@ -834,7 +844,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             x[free[i]] = zc[i] * xscale[i]
         flags[2] = 0.0
         v[16][3 * n + C_LIN] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, its + it, nev + k
     ss = pp
     for i in range(n):
@@ -890,7 +900,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
             return st, its, nev
     _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, v[16], n, nsh, tol, flags)
     for p in range(RECORRECT + 1):
-        st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit, loose)
+        st, it, k = _settle(fb, prm, tab, mb, ix, tol, maxit, loose)
         its += it
         nev += k
         if st != 0:
@@ -909,7 +919,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose):
 
 
 @_jit
-def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
+def _settle(fb, prm, tab, mb, ix, tol, maxit, loose):
     """Where the corrector moved the speeds by more than ``SETTLE`` (normalised) from those of
     the evaluation, the unknowns moved along the manifold's slope W to the corrected speeds and
     evaluated there (iterated to tol where the residual exceeds ``loose``): the reported outputs
@@ -917,6 +927,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
     corrector's h^2/2 dA a, up to 1e-5 in a throttle transient, and by a different amount in
     every engine: a tracking filter's onboard model and the engine it tracks disagreed by that
     much). Returns (status, iterations, evaluations)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     scr, lin = v[17], v[20]
     free = _ix(ix, IX_FREE)
@@ -950,7 +961,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         for i in range(n):
             x[free[i]] = zt[i] * xscale[i]
         v[15][2] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, it, k + 1
     if norm <= loose:
         return 0, 0, 1
@@ -1092,9 +1103,10 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
 
 
 @_inl
-def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
+def _lintrap(fb, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     """``substeps`` linearly implicit steps of h; a failed one is retried once from the step's
     start with a fresh solve and fresh matrices."""
+    v = _views(fb)
     N, x, out, flags = v[0], v[1], v[5], v[15]
     save = v[21]
     nsh, nx = N.size, x.size
@@ -1103,7 +1115,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     st = 0
     for attempt in range(2):
         for _ in range(substeps):
-            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose)
+            st, it, nev = _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose)
             its += it
             nevs += nev
             if st != 0:
@@ -1179,10 +1191,10 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     h = dt / substeps
     method = int(fb[H_METHOD])
     if method == M_HEUN:
-        st, its, nevs = _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit)
+        st, its, nevs = _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit)
     else:
         loose = ACCEPT_1 if method == M_LIN1 else LOOSE
-        st, its, nevs = _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose)
+        st, its, nevs = _lintrap(fb, prm, tab, mb, ix, h, substeps, tol, maxit, loose)
     if st == 0:
         for i in range(nsh):
             if not (N[i] > 0.0 and N[i] < math.inf):
