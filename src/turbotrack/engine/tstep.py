@@ -140,10 +140,13 @@ _jit = numba.njit(cache=True)
 # each caller's library, so each thin level above the solve paid the step's compile once more on
 # a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
 # inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
-# every level). Same arithmetic (no fast-math anywhere). So are the small functions that only
-# return views of the buffers (_views, _lin_views, _health_views, _zpure): the arrays a
-# separately compiled function returns are reference-counted across the call (measured from a
-# compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
+# every level). Same arithmetic (no fast-math anywhere). Inlined too, for their run time: the
+# helpers with one or two callers (_manifold, _correct_speeds, _recorrect, _onto_manifold,
+# _health_residual, _jump, _moved, _small, _health_stale, _restore): a compiled call passes its
+# arrays as their fields (7-9 machine words each, 10-18 arrays a call). So are the small
+# functions that only return views of the buffers (_views, _lin_views, _health_views, _zpure): the
+# arrays a separately compiled function returns are reference-counted across the call (measured
+# from a compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
 _inl = numba.njit(cache=True, inline="always")
 
 STATUS_BAD_SPEED = 5
@@ -466,7 +469,7 @@ def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
     return st, its, nevs
 
 
-@_jit
+@_inl
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
@@ -509,7 +512,7 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     return ok, w, W, dN
 
 
-@_jit
+@_inl
 def _jump(N, x, u, pslots, acts, pscale, nsh, dp):
     """Whether an actuator moved by more than ``JUMP`` (normalised) since the last evaluation."""
     param_step(N, x, u, pslots, acts, pscale, nsh, dp)
@@ -538,7 +541,7 @@ def _lin_views(lin, scr, n, nsh, np_):
     )
 
 
-@_jit
+@_inl
 def _moved(N, nref, pscale):
     """Whether the speeds moved by more than ``REFRESH_DN`` since the matrices were computed."""
     for j in range(N.size):
@@ -547,7 +550,7 @@ def _moved(N, nref, pscale):
     return False
 
 
-@_jit
+@_inl
 def _small(hp, hpc):
     """Whether the health moved by at most ``HEALTH_LIN`` in every parameter."""
     for k in range(hp.size):
@@ -569,7 +572,7 @@ def _health_views(hj, n, nsh, nhp):
     )
 
 
-@_jit
+@_inl
 def _health_stale(hj, nhp):
     """Every column of the health Jacobian to be recomputed where next needed."""
     o = hj.size - 2 * nhp
@@ -577,7 +580,7 @@ def _health_stale(hj, nhp):
         hj[o + k] = 0.0
 
 
-@_jit
+@_inl
 def _health_residual(
     zc, rc, tc, rt, x, free, xscale, res, torque, fc, hp, hpc, prm, tab, mb, out, hj, nsh
 ):
@@ -1011,7 +1014,7 @@ def _settle(fb, prm, tab, mb, ix, tol, maxit, loose):
     return st, it, k + 1
 
 
-@_jit
+@_inl
 def _onto_manifold(J, r, w, M, tol, flags):
     """w = J^-1 r, the move of the last evaluation onto the solution manifold (its torques
     then move by -K w), or 0 where that evaluation is already on it to the solve's own tolerance
@@ -1036,7 +1039,7 @@ def _onto_manifold(J, r, w, M, tol, flags):
             w[i] = 0.0
 
 
-@_jit
+@_inl
 def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flags):
     """The trapezoidal corrector again, with the accelerations of the evaluation :func:`_settle`
     made at the corrected speeds: N = N_n + h/2 (a_n + a(N)), a fixed-point iteration of the
@@ -1066,7 +1069,7 @@ def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flag
     return big > SETTLE
 
 
-@_jit
+@_inl
 def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol, flags):
     """The trapezoidal corrector of the speeds: N = N_n + h/2 (a_n + a_e), a_e the accelerations
     at the step's last evaluation (its torques moved onto the solution manifold, K J^-1 r). The
@@ -1160,7 +1163,7 @@ def retake(fb):
     corr[corr.size - 3 + C_LIN] = 0.0
 
 
-@_jit
+@_inl
 def _restore(N, x, out, save, nsh, nx):
     for i in range(nsh):
         N[i] = save[i]

@@ -67,8 +67,9 @@ def _call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit, info):
     return sig, codegen
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def step(fb, mb, tab, ix, dt, substeps, tol, maxit, info):
     """:func:`turbotrack.engine.tstep.tstep` through the C symbol; ``info`` (int64[2]) receives
-    the iterations and evaluations. Returns the status."""
+    the iterations and evaluations. Returns the status. Inlined into its caller
+    (:func:`turbotrack.engine.stepping.eng_step`): the call of the symbol is all it does."""
     return _call_tstep(fb, mb, tab, ix, float(dt), int(substeps), float(tol), int(maxit), info)

@@ -107,7 +107,8 @@ _jit = numba.njit(cache=True)
 # (numba's inline="always", at the IR: the same arithmetic): each call of a separately compiled
 # function passes the engine and estimator tables (13 arrays, about 90 scalar arguments) and
 # returns its views reference-counted; the estimators' functions were about 12 % of the CPU
-# samples of P1's compiled loop (perf), of which most outside any arithmetic
+# samples of P1's compiled loop (perf), of which most outside any arithmetic. The KTF's and the
+# CTF's updates (one caller each, _update) too; the other kinds' stay calls
 _inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
 # argument value (a literal 0 and a run-time index were two compiled copies)
@@ -801,7 +802,7 @@ def _scratch(S, i):
     return rr, rr + m, rr + m + w, rr + m + 2 * w, anyf
 
 
-@_jit
+@_inl
 def _update_ktf(G, S, i, y, u, FCT, row, info):
     """The KTF: the nominal model's residual r = (y - y_nom) / y_nom (a masked sensor replaced
     by the prediction Cbar xhat), the innovation r - Cbar xhat, the state update (continuous
@@ -882,7 +883,7 @@ def _track(G, S, i, vo, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _update_ctf(G, S, i, y, u, FCT, row, info):
     """The CTF: eta = clip(eta + dt Ke e + Kx (xi - xi_prev)); xi the design model's state
     (internal: xi = Phi xi + Gam eta) or the onboard model's speed deviation (model)."""
