@@ -56,9 +56,13 @@ from .soak import soak_exchange
 from ..gas.thermo import T_MAX, T_MIN, T_from_h, T_from_phi, gas_R, h, phi
 
 _jit = numba.njit(cache=True)
+# the element handlers (one call each, from evaluate's loop) and their small helpers, inlined into
+# evaluate (numba's inline="always", at the IR: the same arithmetic): a compiled call passes its
+# arrays as their fields (4-7 arrays of 7 machine words a call, about 15 calls an evaluation)
+_inl = numba.njit(cache=True, inline="always")
 
 
-@_jit
+@_inl
 def _set(out, st0, s, W, Pt, Tt, far):
     base = st0 + s * L.N_SV
     out[base + L.SW] = W
@@ -67,7 +71,7 @@ def _set(out, st0, s, W, Pt, Tt, far):
     out[base + L.SFAR] = far
 
 
-@_jit
+@_inl
 def _soak(out, o, x, so, Tg, W, far, hA_d, mc, W_d):
     """Heat soak of an element's exit gas (turbotrack.engine.soak): writes Tgas, Tmetal, Qsoak,
     soak_tau at out[o:o+4] and returns the exit temperature after the exchange."""
@@ -97,7 +101,7 @@ def _table_recovery(mach, prm, po):
     return prm[rc + n - 1]
 
 
-@_jit
+@_inl
 def _schedule(prm, o, nc_map, rline):
     """A port's flow fraction from its schedule on the owner's corrected speed (a fraction of
     its design value) or on its map R-line: linear between rows, held beyond the ends."""
@@ -114,7 +118,7 @@ def _schedule(prm, o, nc_map, rline):
     return prm[ys + n - 1]
 
 
-@_jit
+@_inl
 def _ports(prm, tab, out, r, st0, W, Pt, Pt_o, h_in, dh, Tt_o, far, nc_map, rline):
     """The bleed ports of an element (turbotrack.engine.bleeds): writes their stations from the
     inlet flow W, inlet and exit Pt, inlet enthalpy h_in, specific work dh, exit Tt_o, map
@@ -137,7 +141,7 @@ def _ports(prm, tab, out, r, st0, W, Pt, Pt_o, h_in, dh, Tt_o, far, nc_map, rlin
     return taken, saved
 
 
-@_jit
+@_inl
 def _mix_inflows(tab, out, r, st0, si):
     """The inlet stream of an element with its ports' air mixed in at its total pressure, written
     to the element's mix station; returns that station's offset in out."""
@@ -160,7 +164,7 @@ def _mix_inflows(tab, out, r, st0, si):
     return st0 + sm * L.N_SV
 
 
-@_jit
+@_inl
 def _cooling(prm, tab, out, r, st0, W, Pt, Pt_o, Tt_o, far, eff):
     """A turbine's cooling flows (its inflows): each enters where the fraction ``enters`` of its
     pressure drop is ahead and expands from there to the exit at the turbine's efficiency.
@@ -191,7 +195,7 @@ def _cooling(prm, tab, out, r, st0, W, Pt, Pt_o, Tt_o, far, eff):
     return W_o, T_from_h(H / W_o, far_o, Tt_o), far_o, P, Wc_all
 
 
-@_jit
+@_inl
 def _inlet(fc, prm, tab, out, r, st0, po, oo):
     rec = 1.0
     if prm[po] == 0.0:
@@ -203,7 +207,7 @@ def _inlet(fc, prm, tab, out, r, st0, po, oo):
     out[oo] = rec
 
 
-@_jit
+@_inl
 def _compressor(x, fc, hp, prm, tab, mb, out, r, st0, po, oo, si):
     W = out[si + L.SW]
     Pt = out[si + L.SPT]
@@ -271,7 +275,7 @@ def _compressor(x, fc, hp, prm, tab, mb, out, r, st0, po, oo, si):
     out[oo + 8] = off
 
 
-@_jit
+@_inl
 def _splitter(x, tab, out, r, st0, oo, si):
     W = out[si + L.SW]
     bpr = x[tab[r + L.E_XO]]
@@ -282,7 +286,7 @@ def _splitter(x, tab, out, r, st0, oo, si):
     out[oo] = bpr
 
 
-@_jit
+@_inl
 def _duct(prm, tab, out, r, st0, po, si):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     Pt_o = Pt * (1.0 - prm[po])
@@ -291,7 +295,7 @@ def _duct(prm, tab, out, r, st0, po, si):
     _set(out, st0, tab[r + L.E_OUT], W, Pt_o, Tt, far)
 
 
-@_jit
+@_inl
 def _burner(x, prm, tab, out, r, st0, po, oo, si):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     Wf = x[tab[r + L.E_AO]]
@@ -307,7 +311,7 @@ def _burner(x, prm, tab, out, r, st0, po, oo, si):
     out[oo + 1] = far4
 
 
-@_jit
+@_inl
 def _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     sh = tab[r + L.E_SHAFT]
@@ -367,7 +371,7 @@ def _turbine(x, hp, prm, tab, mb, out, r, st0, e0, po, oo, si):
     out[oo + 5] = off
 
 
-@_jit
+@_inl
 def _mixer(prm, tab, out, r, st0, po, oo, si):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     sb = st0 + tab[r + L.E_IN2] * L.N_SV
@@ -400,7 +404,7 @@ def _mixer(prm, tab, out, r, st0, po, oo, si):
     out[oo + 8] = V6
 
 
-@_jit
+@_inl
 def _afterburner(x, prm, tab, out, r, st0, po, oo, si):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     Wfab = x[tab[r + L.E_AO]]
@@ -421,7 +425,7 @@ def _afterburner(x, prm, tab, out, r, st0, po, oo, si):
     out[oo] = Wfab
 
 
-@_jit
+@_inl
 def _nozzle(x, prm, tab, out, r, st0, po, oo, si, Pamb):
     W, Pt, Tt, far = out[si + L.SW], out[si + L.SPT], out[si + L.STT], out[si + L.SFAR]
     ao = tab[r + L.E_AO]
@@ -447,7 +451,7 @@ def _nozzle(x, prm, tab, out, r, st0, po, oo, si, Pamb):
     out[oo + 8] = M9
 
 
-@_jit
+@_inl
 def _reset(x, tab, out, nsh, s0):
     out[L.G_FG] = 0.0
     out[L.G_RAM] = 0.0
@@ -461,7 +465,7 @@ def _reset(x, tab, out, nsh, s0):
         out[so + L.SO_SPEED] = x[tab[s0 + k * L.NSH + L.SH_XO]]
 
 
-@_jit
+@_inl
 def _close(fc, prm, tab, out, nel, nsh, e0, s0, st0):
     """Inlets (the flow set downstream, its ram drag), shaft power balances, thrust, TSFC."""
     for e in range(nel):
