@@ -1,0 +1,103 @@
+"""Where P1's compiled loop spends its CPU, by compiled function: ``perf`` samples with numba's
+symbols named.
+
+    python benchmarks/perf_loop.py [RUNS] [TOP]
+
+Runs P1 once (loads the caches), writes ``/tmp/perf-<pid>.map`` (the address of every symbol
+numba's JIT engine holds, so ``perf report`` names the compiled functions; their sizes are the
+gaps to the next symbol), attaches ``perf record`` (5 kHz) to this process for RUNS more runs
+(default 20; the runs' set-up in Python is in the samples too) and prints the TOP (default 40)
+symbols by share of the samples, numba's mangled names shortened to module.function. Needs
+``perf`` and a kernel that lets this user sample its own processes (perf_event_paranoid <= 2).
+An inlined function has no samples of its own: its caller has them.
+"""
+
+import collections
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from numba.core.registry import cpu_target
+
+from turbotrack import EngineModel
+from turbotrack.simulation import run_scenario
+
+
+def write_perf_map() -> str:
+    """/tmp/perf-<pid>.map of every function symbol of numba's JIT engine."""
+    eng = cpu_target.target_context.codegen()._engine
+    syms = {}
+    for name in list(eng._defined_symbols):
+        try:
+            a = eng.get_function_address(name)
+        except Exception:
+            a = 0
+        if a:
+            syms.setdefault(a, name)
+    addrs = sorted(syms)
+    path = f"/tmp/perf-{os.getpid()}.map"
+    with open(path, "w") as fh:
+        for k, a in enumerate(addrs):
+            size = min((addrs[k + 1] - a) if k + 1 < len(addrs) else 4096, 1 << 20)
+            fh.write(f"{a:x} {size:x} {syms[a]}\n")
+    return path
+
+
+def short(sym: str) -> str:
+    """A numba symbol (_ZN<len>name...) as module.function without the package."""
+    if not sym.startswith("_ZN"):
+        return sym
+    s, parts = sym[3:], []
+    while s and s[0].isdigit():
+        n = re.match(r"\d+", s).group(0)
+        s = s[len(n) :]
+        parts.append(s[: int(n)])
+        s = s[int(n) :]
+    return ".".join(parts[1:]) or sym
+
+
+def report(data: str, top: int) -> None:
+    out = subprocess.run(
+        ["perf", "report", "-i", data, "--no-children", "--sort", "sym", "--stdio"],
+        capture_output=True,
+        text=True,
+    ).stdout
+    share = collections.Counter()
+    for line in out.splitlines():
+        m = re.match(r"\s+([\d.]+)%\s+\[.\]\s+(.*)", line)
+        if m:
+            share[short(m.group(2).strip())] += float(m.group(1))
+    for name, pct in share.most_common(top):
+        print(f"{pct:6.2f} %  {name[:100]}")
+
+
+def main():
+    runs = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+    top = int(sys.argv[2]) if len(sys.argv) > 2 else 40
+    e = EngineModel()
+    run_scenario("P1", e, loop="compiled")
+    write_perf_map()
+    with tempfile.TemporaryDirectory() as tmp:
+        data = os.path.join(tmp, "perf.data")
+        rec = subprocess.Popen(
+            ["perf", "record", "-F", "5000", "-p", str(os.getpid()), "-o", data],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        time.sleep(1.0)
+        t = time.process_time()
+        for _ in range(runs):
+            run_scenario("P1", e, loop="compiled")
+        cpu = time.process_time() - t
+        rec.send_signal(signal.SIGINT)
+        rec.wait()
+        print(f"{runs} runs of P1, {cpu:.2f} s CPU")
+        report(data, top)
+
+
+if __name__ == "__main__":
+    main()
