@@ -141,10 +141,13 @@ _jit = numba.njit(cache=True)
 # each caller's library, so each thin level above the solve paid the step's compile once more on
 # a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
 # inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
-# every level). Same arithmetic (no fast-math anywhere). So are the small functions that only
-# return views of the buffers (_views, _lin_views, _health_views, _zpure): the arrays a
-# separately compiled function returns are reference-counted across the call (measured from a
-# compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
+# every level). Same arithmetic (no fast-math anywhere). Inlined too, for their run time: the
+# helpers with one or two callers (_manifold, _correct_speeds, _recorrect, _onto_manifold,
+# _health_residual, _jump, _moved, _small, _health_stale, _restore): a compiled call passes its
+# arrays as their fields (7-9 machine words each, 10-18 arrays a call). So are the small
+# functions that only return views of the buffers (_views, _lin_views, _health_views, _zpure): the
+# arrays a separately compiled function returns are reference-counted across the call (measured
+# from a compiled loop: _views 0.85 us a call compiled apart, 0.5 us inlined).
 _inl = numba.njit(cache=True, inline="always")
 
 STATUS_BAD_SPEED = 5
@@ -291,11 +294,12 @@ def index_lists(arch) -> np.ndarray:
     return a
 
 
-@_jit
+@_inl
 def offsets(nx, nf, np_, nout, nhp, nsh, nact):
     """Offsets in fb: N, x, u, fc, hp, out, J, G, xscale, xlo, xhi, pscale, fcc, hpc, save_N,
     save_x, save_out, flags, corr, scr, k1, k2, n0, nt, K, tc, lin, hj (the health Jacobian of
-    :func:`_health_residual`), end."""
+    :func:`_health_residual`), end. Inlined: a compiled call returning the 29-tuple was about
+    0.6 % of P1's compiled loop (perf), where every engine access asks for it."""
     o_n = N_HEAD
     o_x = o_n + nsh
     o_u = o_x + nx
@@ -360,7 +364,10 @@ def offsets(nx, nf, np_, nout, nhp, nsh, nact):
 
 @_inl
 def _views(fb):
-    """The named views into fb (see :func:`offsets`)."""
+    """The named views into fb (see :func:`offsets`). The step's separately compiled parts
+    (_solve_twice, _heun, _lin_start, _lin_advance, _lin_substep, _settle) take fb and make
+    these themselves (about 23 carrays from its head, a few ns): numba passes a tuple argument
+    as its fields, and the 23 views were about 170 machine words copied at every call."""
     nx = int(fb[H_NX])
     nf = int(fb[H_NF])
     np_ = int(fb[H_NP])
@@ -397,8 +404,9 @@ def _views(fb):
 
 
 @_jit
-def _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind):
+def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     """The solve at speeds Nt, retried with a fresh Jacobian on failure."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xs, xlo, xhi, ps, fcc, hpc, flags, corr, scr = v[:18]
     tc = v[19]
     its = 0
@@ -441,8 +449,9 @@ def _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind):
 
 
 @_jit
-def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
+def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
     """``substeps`` Heun steps of h (each stage's solve converged to tol)."""
+    v = _views(fb)
     N = v[0]
     out = v[5]
     kk = v[18]
@@ -463,7 +472,7 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
             kind = 2 if s == substeps else stage
             for i in range(nsh):
                 Nt[i] = N[i] if stage == 0 else n0[i] + h * k1[i]
-            st, it, nev = _solve_twice(Nt, v, prm, tab, mb, ix, tol, maxit, kind)
+            st, it, nev = _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
             its += it
             nevs += nev
             if st != 0:
@@ -480,7 +489,7 @@ def _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit):
     return st, its, nevs
 
 
-@_jit
+@_inl
 def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     """The first-order solution manifold at the current speeds and inputs: w = dz to it
     (J w = -(rc + G dp)), W = dz/dN (normalised), and the linearly implicit speed step dN
@@ -523,7 +532,7 @@ def _manifold(J, G, K, rc, tc, dp, prm, jslots, pscale, h, lin, scr, n, nsh):
     return ok, w, W, dN
 
 
-@_jit
+@_inl
 def _jump(N, x, u, pslots, acts, pscale, nsh, dp):
     """Whether an actuator moved by more than ``JUMP`` (normalised) since the last evaluation."""
     param_step(N, x, u, pslots, acts, pscale, nsh, dp)
@@ -552,7 +561,7 @@ def _lin_views(lin, scr, n, nsh, np_):
     )
 
 
-@_jit
+@_inl
 def _moved(N, nref, pscale):
     """Whether the speeds moved by more than ``REFRESH_DN`` since the matrices were computed."""
     for j in range(N.size):
@@ -561,7 +570,7 @@ def _moved(N, nref, pscale):
     return False
 
 
-@_jit
+@_inl
 def _small(hp, hpc):
     """Whether the health moved by at most ``HEALTH_LIN`` in every parameter."""
     for k in range(hp.size):
@@ -583,7 +592,7 @@ def _health_views(hj, n, nsh, nhp):
     )
 
 
-@_jit
+@_inl
 def _health_stale(hj, nhp):
     """Every column of the health Jacobian to be recomputed where next needed."""
     o = hj.size - 2 * nhp
@@ -591,7 +600,7 @@ def _health_stale(hj, nhp):
         hj[o + k] = 0.0
 
 
-@_jit
+@_inl
 def _health_residual(
     zc, rc, tc, rt, x, free, xscale, res, torque, fc, hp, hpc, prm, tab, mb, out, hj, nsh
 ):
@@ -649,7 +658,7 @@ def _health_residual(
 
 
 @_jit
-def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
+def _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol):
     """The last evaluation made current: solved at the current speeds (to tol) after a change
     of context or a large input change (a change of health alone: its residual and torques
     moved by the health Jacobian where every parameter moved by at most HEALTH_LIN and the
@@ -658,6 +667,7 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     speeds moved by REFRESH_DN since they were (the health Jacobian's columns then where next
     needed). An input jump is solved to ``jtol``. Returns (status, iterations, evaluations,
     whether the step's start was solved: then its accelerations a_n are those of a solution)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -725,7 +735,9 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         solved = True
         # an input jump (the flight condition unchanged) is solved to jtol only
-        st, its, k = _solve_twice(N, v, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
+        st, its, k = _solve_twice(
+            N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START
+        )
         nev += k
         if st != 0:
             return st, its, nev, True
@@ -738,16 +750,17 @@ def _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol):
     if _moved(N, nref, pscale):
         flags[0] = 0.0
     if flags[0] == 0.0:
-        nev += _lin_refresh(v, prm, tab, mb, ix, solved)
+        nev += _lin_refresh(fb, prm, tab, mb, ix, solved)
     return 0, its, nev, solved
 
 
 @_jit
-def _lin_refresh(v, prm, tab, mb, ix, solved):
+def _lin_refresh(fb, prm, tab, mb, ix, solved):
     """The kept matrices J, G, K recomputed by forward differences at the last evaluation
     (made current by :func:`_lin_start`; its residual and torques evaluated at x first where the
     step did not start with a solve), the speeds of the refresh kept, the health Jacobian marked
     stale. Returns the evaluations."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     flags, scr, tc, lin, hj = v[15], v[17], v[19], v[20], v[22]
     free = _ix(ix, IX_FREE)
@@ -797,11 +810,12 @@ def _lin_refresh(v, prm, tab, mb, ix, solved):
 
 
 @_jit
-def _lin_advance(v, prm, tab, mb, ix, h, trended):
+def _lin_advance(fb, prm, tab, mb, ix, h, trended):
     """The speeds advanced by the linearly implicit trapezoidal rule from the current last
     evaluation, the unknowns predicted on the manifold there (plus the last prediction error,
     extrapolated by its trend where ``trended``), and the one evaluation. Returns (status: 0, or
     2 for a singular matrix, residual norm, |dp|^2)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     corr, scr, tc, lin = v[16], v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -851,11 +865,12 @@ def _lin_advance(v, prm, tab, mb, ix, h, trended):
 
 
 @_jit
-def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
+def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, retake):
     """One linearly implicit trapezoidal step of h (see the module docstring); an evaluation
     whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted. With ``retake``,
     a step that did not start with a solve and whose evaluation took more than ``POOR_ITS``
     Newton iterations returns ``STATUS_RETAKE`` (the caller takes it again from its start)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale, fcc, hpc, flags = v[:16]
     scr, tc, lin = v[17], v[19], v[20]
     free = _ix(ix, IX_FREE)
@@ -869,13 +884,13 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
         n0[i] = N[i]
     # lintrap solves an input jump to max(tol, JUMP_TOL) (JUMP_TOL 0: to tol), lin1 to tol
     jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
-    st, its, nev, solved = _lin_start(v, prm, tab, mb, ix, tol, maxit, jtol)
+    st, its, nev, solved = _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
         return st, its, nev
     # lintrap extrapolates the prediction error by its trend; lin1, whose accepted residuals (up
     # to ACCEPT_1) make the error noisy, does not (with the trend: 1.28 -> 1.31 evaluations a
     # step in the staircase)
-    st, norm, pp = _lin_advance(v, prm, tab, mb, ix, h, loose <= LOOSE)
+    st, norm, pp = _lin_advance(fb, prm, tab, mb, ix, h, loose <= LOOSE)
     if st != 0:
         flags[0] = 0.0
         return st, its, nev
@@ -886,7 +901,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
             x[free[i]] = zc[i] * xscale[i]
         flags[2] = 0.0
         v[16][3 * n + C_LIN] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, its + it, nev + k
     ss = pp
     for i in range(n):
@@ -942,7 +957,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
             return st, its, nev
     _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, v[16], n, nsh, tol, flags)
     for p in range(RECORRECT + 1):
-        st, it, k = _settle(v, prm, tab, mb, ix, tol, maxit, loose)
+        st, it, k = _settle(fb, prm, tab, mb, ix, tol, maxit, loose)
         its += it
         nev += k
         if st != 0:
@@ -963,7 +978,7 @@ def _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, retake):
 
 
 @_jit
-def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
+def _settle(fb, prm, tab, mb, ix, tol, maxit, loose):
     """Where the corrector moved the speeds by more than ``SETTLE`` (normalised) from those of
     the evaluation, the unknowns moved along the manifold's slope W to the corrected speeds and
     evaluated there (iterated to tol where the residual exceeds ``loose``): the reported outputs
@@ -971,6 +986,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
     corrector's h^2/2 dA a, up to 1e-5 in a throttle transient, and by a different amount in
     every engine: a tracking filter's onboard model and the engine it tracks disagreed by that
     much). Returns (status, iterations, evaluations)."""
+    v = _views(fb)
     N, x, u, fc, hp, out, J, G, K, xscale, xlo, xhi, pscale = v[:13]
     scr, lin = v[17], v[20]
     free = _ix(ix, IX_FREE)
@@ -1004,7 +1020,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
         for i in range(n):
             x[free[i]] = zt[i] * xscale[i]
         v[15][2] = 0.0
-        st, it, k = _solve_twice(N, v, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, it, k + 1
     if norm <= loose:
         return 0, 0, 1
@@ -1054,7 +1070,7 @@ def _settle(v, prm, tab, mb, ix, tol, maxit, loose):
     return st, it, k + 1
 
 
-@_jit
+@_inl
 def _onto_manifold(J, r, w, M, tol, flags):
     """w = J^-1 r, the move of the last evaluation onto the solution manifold (its torques
     then move by -K w), or 0 where that evaluation is already on it to the solve's own tolerance
@@ -1079,7 +1095,7 @@ def _onto_manifold(J, r, w, M, tol, flags):
             w[i] = 0.0
 
 
-@_jit
+@_inl
 def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flags):
     """The trapezoidal corrector again, with the accelerations of the evaluation :func:`_settle`
     made at the corrected speeds: N = N_n + h/2 (a_n + a(N)), a fixed-point iteration of the
@@ -1109,7 +1125,7 @@ def _recorrect(N, out, J, K, prm, ix, h, lin, scr, n0, pscale, n, nsh, tol, flag
     return big > SETTLE
 
 
-@_jit
+@_inl
 def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol, flags):
     """The trapezoidal corrector of the speeds: N = N_n + h/2 (a_n + a_e), a_e the accelerations
     at the step's last evaluation (its torques moved onto the solution manifold, K J^-1 r). The
@@ -1146,10 +1162,11 @@ def _correct_speeds(N, out, J, K, z, r, prm, ix, h, lin, scr, corr, n, nsh, tol,
 
 
 @_inl
-def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
+def _lintrap(fb, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     """``substeps`` linearly implicit steps of h; a failed one (or one whose start the kept
     matrices predicted poorly: ``STATUS_RETAKE``) is retried once from the step's start with a
     fresh solve and fresh matrices."""
+    v = _views(fb)
     N, x, out, flags = v[0], v[1], v[5], v[15]
     save = v[21]
     nsh, nx = N.size, x.size
@@ -1158,7 +1175,7 @@ def _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     st = 0
     for attempt in range(2):
         for _ in range(substeps):
-            st, it, nev = _lin_substep(v, prm, tab, mb, ix, h, tol, maxit, loose, attempt == 0)
+            st, it, nev = _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, attempt == 0)
             its += it
             nevs += nev
             if st != 0:
@@ -1203,7 +1220,7 @@ def retake(fb):
     corr[corr.size - 3 + C_LIN] = 0.0
 
 
-@_jit
+@_inl
 def _restore(N, x, out, save, nsh, nx):
     for i in range(nsh):
         N[i] = save[i]
@@ -1234,10 +1251,10 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
     h = dt / substeps
     method = int(fb[H_METHOD])
     if method == M_HEUN:
-        st, its, nevs = _heun(v, prm, tab, mb, ix, h, substeps, tol, maxit)
+        st, its, nevs = _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit)
     else:
         loose = ACCEPT_1 if method == M_LIN1 else LOOSE
-        st, its, nevs = _lintrap(v, prm, tab, mb, ix, h, substeps, tol, maxit, loose)
+        st, its, nevs = _lintrap(fb, prm, tab, mb, ix, h, substeps, tol, maxit, loose)
     if st == 0:
         for i in range(nsh):
             if not (N[i] > 0.0 and N[i] < math.inf):

@@ -32,6 +32,7 @@ from ..engine.stepping import (
     _out_of,
 )
 from ..engine.stepping import eng_step as _eng_step
+from ..engine.tstep_solve import as_matrix
 from ..engine.stepping import set_flight as _set_flight
 from .layout import (
     EI_DESIGN,
@@ -101,6 +102,14 @@ from .learned_kernel import correct as _learned_correct
 from ..sensors import SENSOR, lag_step
 
 _jit = numba.njit(cache=True)
+# the accessors, the small matrix product and the filters' per-sample helpers (the onboard
+# models' advance and sensing, the screening's parts, the guard), inlined into their callers
+# (numba's inline="always", at the IR: the same arithmetic): each call of a separately compiled
+# function passes the engine and estimator tables (13 arrays, about 90 scalar arguments) and
+# returns its views reference-counted; the estimators' functions were about 12 % of the CPU
+# samples of P1's compiled loop (perf), of which most outside any arithmetic. The KTF's and the
+# CTF's updates (one caller each, _update) too; the other kinds' stay calls
+_inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
 # argument value (a literal 0 and a run-time index were two compiled copies)
 _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
@@ -108,13 +117,15 @@ _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
 # ------------------------------------------------------------------ matrix products
 
 
-@_jit
+@_inl
 def _mat(EP, off, r, c):
-    """The row-major [r, c] block of EP at off (a view)."""
-    return EP[off : off + r * c].reshape((r, c))
+    """The row-major [r, c] block of EP at off (a view: :func:`~turbotrack.engine.tstep_solve.
+    as_matrix`, a carray of the same memory, about 1 ns, where numba's slice and reshape took
+    about 50; a filter step takes 4-5)."""
+    return as_matrix(EP, off, r, c)
 
 
-@_jit
+@_inl
 def _gemv(A, x, out):
     """out = A @ x for the filters' small fixed matrices (A [r, c], out not x): a plain loop
     (measured: numba's BLAS gemv call 200 ns with the view, the loop 6-25 ns; a filter step
@@ -130,7 +141,7 @@ def _gemv(A, x, out):
 # ------------------------------------------------------------------ onboard models
 
 
-@_jit
+@_inl
 def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     """An onboard model's step: the inputs u, the flight condition, health = matrix @ tuners
     (ES[vo:vo+nv]; nv = 0: health unchanged), one step."""
@@ -153,7 +164,7 @@ def _advance_model(G, S, i, e, vo, nv, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _sense(G, S, i, e, half):
     """The onboard sensor models (EP_SLAG: the nominal sensors, :func:`turbotrack.sensors.
     lag_step`, the real sensors' own lag step) advanced on the outputs of model e just stepped
@@ -170,7 +181,7 @@ def _sense(G, S, i, e, half):
         lag_step(EP[pl + r * w : pl + (r + 1) * w], ES[lo + r : lo + r + 1], out, x, dt)
 
 
-@_jit
+@_inl
 def _sensed(G, S, i, e, half, r):
     """Sensor r as the onboard sensor model of model e reads it (:func:`_sense`): its lag state,
     or the model's output itself where the sensor has no lag (or before the first step)."""
@@ -183,7 +194,7 @@ def _sensed(G, S, i, e, half, r):
     return v
 
 
-@_jit
+@_inl
 def _lag_known(S, i, r):
     """Whether the onboard sensor model of sensor r has a lag (then the guard gives it no
     sensor-lag allowance: the filter compares like with like)."""
@@ -194,7 +205,7 @@ def _lag_known(S, i, r):
 # ------------------------------------------------------------------ estimators
 
 
-@_jit
+@_inl
 def _model_outputs(G, S, i, ym):
     """The estimator's prediction of its sensors (model_outputs) into ym[0:m], through its
     onboard sensor models (:func:`_sensed`; the prior filter's with its sensor-bias
@@ -220,7 +231,7 @@ def _model_outputs(G, S, i, ym):
                 ym[r] = ym[r] * (1.0 + ES[bo + r])
 
 
-@_jit
+@_inl
 def screen_step(S, i, y, ym, EVENTS, NEV):
     """What runs before an update against the model outputs ym: the transient allowances
     (:func:`_rates`, :func:`_measured_lag`), the screening where it is on (fault_limit > 0)."""
@@ -230,14 +241,14 @@ def screen_step(S, i, y, ym, EVENTS, NEV):
         screen(S, i, y, ym, EVENTS, NEV)
 
 
-@_jit
+@_inl
 def _screening_on(S, i):
     """Whether estimator i screens its sensors (fault_limit > 0)."""
     EI, _, EP, _ = S
     return EP[EI[i, EP_SCAL] + EST_PARAMS.fault_limit] > 0.0
 
 
-@_jit
+@_inl
 def _bare(S, i, r):
     """Sensor r's bare threshold [-]: fault_sigma times its innovation std (the larger of the
     variance the screening measures and, for the prior filter, its own S_rr), never below
@@ -250,7 +261,7 @@ def _bare(S, i, r):
     return max(EP[sc + EST_PARAMS.fault_sigma] * math.sqrt(v), EP[sc + EST_PARAMS.fault_limit])
 
 
-@_jit
+@_inl
 def _fast(S, i, r):
     """Sensor r's bare threshold plus its sensor-lag allowance: beyond the bare one and within
     this, a reading is held out of the update (a fast transient the model cannot follow)."""
@@ -258,7 +269,7 @@ def _fast(S, i, r):
     return _bare(S, i, r) + ES[EI[i, ES_SIG] + EI[i, EI_M] + r]
 
 
-@_jit
+@_inl
 def _threshold(S, i, r):
     """Sensor r's screening threshold [-]: the bare one plus its transient allowances (sensor
     lag and heat soak: their errors add)."""
@@ -267,7 +278,7 @@ def _threshold(S, i, r):
     return _bare(S, i, r) + ES[o + m + r] + ES[o + 3 * m + r]
 
 
-@_jit
+@_inl
 def _rates(S, i, ym):
     """The transient allowances of every sensor: the error a dynamics of time constant tau that
     the model does not know would make, |ym - lag_tau(ym)| / |ym| (a shorter one errs less,
@@ -297,7 +308,7 @@ def _rates(S, i, ym):
 GUARD_RATE_S = 0.1
 
 
-@_jit
+@_inl
 def _measured_lag(S, i, y):
     """The divergence guard's sensor-lag allowance from the measurements (ES_SIG[5m:6m]; the
     smoothed readings at [6m:7m]): a first-order lag tau the model lacks errs by exactly
@@ -385,7 +396,7 @@ RESPONSE_FLOOR = 0.0002
 RESPONSE_MODEL = 1.0
 
 
-@_jit
+@_inl
 def _moves(S, i, y, ym):
     """Whether the engine moved this sample (:data:`SHARE_S`): at steady conditions
     (:data:`MOVE_STEADY`, no model output moving by JUMP_FLOOR, in this sample and the next),
@@ -425,7 +436,7 @@ def _moves(S, i, y, ym):
     return moved
 
 
-@_jit
+@_inl
 def _move_steady(S, i, ym):
     """Steady conditions for an engine move: every sensor-lag allowance below
     :data:`MOVE_STEADY` and no model output moved by :data:`JUMP_FLOOR` since the last sample."""
@@ -484,7 +495,7 @@ def _pending_move(S, i, y, ym, steady, moved, t_read):
     return moved
 
 
-@_jit
+@_inl
 def _jumps(S, i, y, ym, steady, a):
     """(how many readings jumped against a steady model this sample, the last of them); the
     variances of the sample-to-sample change of d learn (weight ``a``, the jump clipped), not
@@ -527,7 +538,7 @@ def _start_pending(S, i, jk, t_read):
         ES[yr + m + r] = ES[mp + r]
 
 
-@_jit
+@_inl
 def _pending(S, i, k):
     """Whether sensor k's jump is a pending engine move (:data:`CONFIRM_S`): not declared."""
     EI, _, _, ES = S
@@ -562,7 +573,7 @@ def _event(S, i, k, dev, kind, EVENTS, NEV):
 LEARN_GATE = 0.5
 
 
-@_jit
+@_inl
 def _learn(S, i, y, ym, tau, skip_over):
     """The measured innovation variances: an exponential average (time constant tau [s]) of
     d^2, d = y / ym - 1, over the sensors not failed (nor, ``skip_over``, beyond
@@ -726,7 +737,7 @@ def screen(S, i, y, ym, EVENTS, NEV):
         ES[ss + Z.any_held] = 1.0
 
 
-@_jit
+@_inl
 def _usual(S, i, y, ym, m):
     """No sensor beyond its threshold (relative to the model output)."""
     for r in range(m):
@@ -735,7 +746,7 @@ def _usual(S, i, y, ym, m):
     return True
 
 
-@_jit
+@_inl
 def _one_off(S, i, y, ym, m):
     """The one sensor (not failed) beyond its threshold while every other is within half of
     its own; else -1."""
@@ -758,7 +769,7 @@ def _one_off(S, i, y, ym, m):
     return k
 
 
-@_jit
+@_inl
 def _hold(S, i, xo):
     """The tuners a declared fault holds (ES_FRZ finite) back at their values, in the tuner
     block of the kind's state at ES[xo:xo+p]."""
@@ -772,7 +783,7 @@ def _hold(S, i, xo):
             ES[xo + j] = v
 
 
-@_jit
+@_inl
 def _scratch(S, i):
     """The scratch of estimator i: [mask (m), residual (m), tt, g1, g2 (w each)], w = max(na, n,
     p, m); the mask (1: a sensor not to use, failed or held this sample) filled. Returns the
@@ -791,7 +802,7 @@ def _scratch(S, i):
     return rr, rr + m, rr + m + w, rr + m + 2 * w, anyf
 
 
-@_jit
+@_inl
 def _update_ktf(G, S, i, y, u, FCT, row, info):
     """The KTF: the nominal model's residual r = (y - y_nom) / y_nom (a masked sensor replaced
     by the prediction Cbar xhat), the innovation r - Cbar xhat, the state update (continuous
@@ -846,7 +857,7 @@ def _update_ktf(G, S, i, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _track(G, S, i, vo, y, u, FCT, row, info):
     """A tracker on one onboard model (CTF, EKF, a compiled law): the model advanced with the
     health of the tuners at ES[vo:vo+p], the tracking error e = (y - y_m) / y_m (0 for a masked
@@ -872,7 +883,7 @@ def _track(G, S, i, vo, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _update_ctf(G, S, i, y, u, FCT, row, info):
     """The CTF: eta = clip(eta + dt Ke e + Kx (xi - xi_prev)); xi the design model's state
     (internal: xi = Phi xi + Gam eta) or the onboard model's speed deviation (model)."""
@@ -1315,7 +1326,7 @@ def _update_learned(G, S, i, y, u, FCT, row, info):
     return OK
 
 
-@_jit
+@_inl
 def _update(G, S, i, y, u, FCT, row, info, RD):
     """The estimator's update, by its kind."""
     EI, _, _, _ = S
@@ -1333,7 +1344,7 @@ def _update(G, S, i, y, u, FCT, row, info, RD):
     return _update_law(G, S, i, y, u, FCT, row, info)
 
 
-@_jit
+@_inl
 def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once,

@@ -31,6 +31,7 @@ from ..sensors import ERR_TRUE
 from ..sensors import OK as SENSOR_OK
 from ..sensors import measure
 from .actuators import actuate
+from ..engine.cycle_ptr import unowned as _u
 from ..engine.stepping import _fb_of, _offs0, _out_of
 from ..engine.stepping import eng_step as _eng_step
 from ..engine.stepping import set_flight as _set_flight
@@ -84,7 +85,8 @@ from .loop_layout import (
 from .row import EST_ROW, ROW, ROW_CTL, ROW_HEAD, ROW_SOLVER
 
 _jit = numba.njit(cache=True)
-# _estimate, a thin loop with one caller, is inlined into run_block: a separately compiled function
+# _estimate, _control, _record, _set_inputs and _real_step, one caller each, are inlined into
+# _run_block (_estimate, a thin loop, was the first): a separately compiled function
 # is a library of its own, and numba re-optimizes and generates the machine code of a callee's
 # whole call tree (here every estimator's step) again in each caller's library
 _inl = numba.njit(cache=True, inline="always")
@@ -97,7 +99,7 @@ MODE_THRUST = 2  # CONTROL.mode of the thrust loop (1 speed, 0 the open loop)
 REAL = np.int64(0)
 
 
-@_jit
+@_inl
 def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     """The baseline control's step into cmd (wf, a8, wfab), or the open loop's inputs (CP's
     mode 0). Returns OK or ERR_THRUST_SIGNAL."""
@@ -126,7 +128,7 @@ def _control(k, TT, CP, CS, CIN, RI, meas, thrust, info, cmd):
     return OK
 
 
-@_jit
+@_inl
 def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym):
     """Row k of the results (the offsets of RowLayout)."""
     TABLE, _, _, _, _, RS, HPC = OUT
@@ -168,7 +170,7 @@ def _record(k, TT, OUT, ROWL, ACTM, out, CP, CS, cmd, fn_signal, meas, G, S, ym)
             TABLE[k, ER[i, EST_ROW.failed] + j] = ES[EI[i, ES_FAIL] + j]
 
 
-@_jit
+@_inl
 def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
     """The real engine's inputs for the next step: the commands through the actuators (where
     the engine has their dynamics), checked as TransientEngine.set_inputs checks them."""
@@ -200,7 +202,7 @@ def _set_inputs(fb0, o_u, RI, cmd, AP, AS, info):
     return OK
 
 
-@_jit
+@_inl
 def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
     """The real engine over [t_k, t_k+1]: flight condition, health, inputs, the step."""
     row = KT[k, K_KEY]
@@ -250,8 +252,78 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
     return OK
 
 
+@_inl
+def _u2(T):
+    return (_u(T[0]), _u(T[1]))
+
+
+@_inl
+def _u3(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]))
+
+
+@_inl
+def _u4(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]))
+
+
+@_inl
+def _u5(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]))
+
+
+@_inl
+def _u6(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]))
+
+
+@_inl
+def _u7(T):
+    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]), _u(T[6]))
+
+
+@_inl
+def _u9(T):
+    return (
+        _u(T[0]),
+        _u(T[1]),
+        _u(T[2]),
+        _u(T[3]),
+        _u(T[4]),
+        _u(T[5]),
+        _u(T[6]),
+        _u(T[7]),
+        _u(T[8]),
+    )
+
+
 @_jit
 def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
+    """Samples k0 .. k1 - 1 of the run (:func:`_run_block`) on the same arrays without their
+    owners (:func:`turbotrack.engine.cycle_ptr.unowned`; the caller holds them): numba then
+    counts no references inside, where the atomic increments and decrements of the owned arrays'
+    were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref)."""
+    return _run_block(
+        k0,
+        k1,
+        n,
+        dt,
+        _u5(TIME),
+        _u4(SEN),
+        _u3(CTL),
+        _u2(ACTR),
+        _u(RI),
+        _u(ACTM),
+        _u9(G),
+        _u4(S),
+        _u7(OUT),
+        _u3(ROWL),
+        _u6(W),
+    )
+
+
+@_jit
+def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
     """Samples k0 .. k1 - 1 of the run (the last, n, records its row only). Returns (code, rows
     recorded so far); RS (in OUT, layout RUN) holds what carries over.
 
