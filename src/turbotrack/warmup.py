@@ -96,6 +96,23 @@ def announce_import() -> None:
 
 
 def _cached(module: str, func: str) -> bool:
+    """Whether numba's on-disk cache holds ``module.func``: a look at the index files' names in
+    the package's cache folders, before anything is imported (importing the loop's modules
+    compiles what they compile at import, the step's compiled entry point among it, before the
+    announcement: 86 s unannounced on 2 loaded cores). Where numba caches elsewhere (a read-only
+    package folder and no ``NUMBA_CACHE_DIR``: its user-wide folder) the dispatcher's own index
+    says."""
+    import os
+    from pathlib import Path
+
+    from .jit_cache import cache_folders
+
+    root = Path(__file__).resolve().parent
+    stem = module.rsplit(".", 1)[-1]
+    if any(any(f.glob(f"{stem}.{func}-*.nbi")) for f in cache_folders(root)):
+        return True
+    if os.environ.get("NUMBA_CACHE_DIR") or os.access(root, os.W_OK):
+        return False
     import importlib
 
     disp = getattr(importlib.import_module(module), func)
@@ -103,8 +120,6 @@ def _cached(module: str, func: str) -> bool:
     index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
     if index is None:  # caching off: nothing on disk to look at, so nothing to announce
         return True
-    import os
-
     return os.path.exists(index)
 
 

@@ -35,6 +35,8 @@ STATUS_TEXT = (
 )
 
 _jit = numba.njit(cache=True)
+# no extra columns for _lu_solve_w: an int64, not the literal 0 (a second compiled copy)
+_NO_EXTRA = np.int64(0)
 
 # No target residual (``target_slot``). An int64 scalar, not the literal -1: numba compiles a
 # function once per literal argument value (a literal -1 here and a run-time target slot
@@ -72,7 +74,7 @@ def _lu_solve(A, b, dx, M):
     :func:`_lu_solve_w` with no extra columns. Returns False when A is singular."""
     for i in range(b.size):
         dx[i] = b[i]
-    return _lu_solve_w(A, dx, M, 0, M)
+    return _lu_solve_w(A, dx, M, _NO_EXTRA, M)
 
 
 @_jit

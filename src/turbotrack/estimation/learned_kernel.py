@@ -120,7 +120,7 @@ def predict_one(P, x, delta, fm, q):
         for j in range(nf):
             b += P[LEARN.width + j] * x[j]
         base = delta * b
-    t0 = 0
+    t0 = np.int64(0)  # not the literal 0: one compiled _forest
     for k in range(3):
         nt = int(P[LEARN.nt0 + k])
         q[k] = _forest(P, k, x, t0, nt)
