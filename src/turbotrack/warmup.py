@@ -27,8 +27,10 @@ class Part:
     name: str
     what: str
     about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
-    # (release 0.3, `turbotrack paper` from an empty cache on 2 shared cores, load about 3:
-    # import 29 s, engine 3 s, loop 40 s wall)
+    # (release 0.3, `turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle:
+    # import about 30 s, engine 11 s, loop 186 s wall; 228 s wall, 211 s of CPU in all. The loop
+    # was about 45 s before issue 22's inlining of the step's, the filters' and the cycle's
+    # helpers, which made the sample loop 0.72x as costly: docs/api/transient.md)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
 
 
@@ -36,13 +38,13 @@ PARTS = (
     Part(
         "engine",
         "the engine model (gas properties, component maps, matching solver)",
-        5,
+        10,
         (("turbotrack.engine.solver", "newton_packed"),),
     ),
     Part(
         "loop",
         "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
-        45,
+        185,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
@@ -68,15 +70,28 @@ NEEDS = {
 IMPORT_ABOUT_S = 30  # the cycle interpreter, compiled when the package is imported
 
 
-def cycle_cached() -> bool:
-    """Whether numba's cache holds the engine cycle (``engine/cycle.py``'s ``evaluate``), which
-    the package compiles as it is imported; a look at file names, before anything is imported."""
+def _index_files(stem: str, func: str) -> bool:
+    """Whether numba's cache folders for this package hold an index of ``stem.func``: those
+    under ``NUMBA_CACHE_DIR`` where it is set (numba then caches there alone; the package's own
+    ``__pycache__`` may hold another tree's), else the package's ``__pycache__`` folders."""
+    import os
     from pathlib import Path
 
     from .jit_cache import cache_folders
 
     root = Path(__file__).resolve().parent
-    return any(any(f.glob("cycle.evaluate-*.nbi")) for f in cache_folders(root))
+    folders = cache_folders(root)
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        top = Path(os.path.abspath(user))
+        folders = [f for f in folders if top in f.parents]
+    return any(any(f.glob(f"{stem}.{func}-*.nbi")) for f in folders)
+
+
+def cycle_cached() -> bool:
+    """Whether numba's cache holds the engine cycle (``engine/cycle.py``'s ``evaluate``), which
+    the package compiles as it is imported; a look at file names, before anything is imported."""
+    return _index_files("cycle", "evaluate")
 
 
 def announce_import() -> None:
@@ -105,13 +120,9 @@ def _cached(module: str, func: str) -> bool:
     import os
     from pathlib import Path
 
-    from .jit_cache import cache_folders
-
-    root = Path(__file__).resolve().parent
-    stem = module.rsplit(".", 1)[-1]
-    if any(any(f.glob(f"{stem}.{func}-*.nbi")) for f in cache_folders(root)):
+    if _index_files(module.rsplit(".", 1)[-1], func):
         return True
-    if os.environ.get("NUMBA_CACHE_DIR") or os.access(root, os.W_OK):
+    if os.environ.get("NUMBA_CACHE_DIR") or os.access(Path(__file__).resolve().parent, os.W_OK):
         return False
     import importlib
 

@@ -1,0 +1,28 @@
+"""warmup's look at numba's cache by file name: under NUMBA_CACHE_DIR only that folder counts
+(numba caches there alone; the package's own __pycache__ may hold another tree's files). Before
+that rule an empty NUMBA_CACHE_DIR beside a compiled source tree made `turbotrack warmup` say
+everything was compiled and skip the parts."""
+
+import turbotrack  # noqa: F401  (the import compiles the engine cycle into the tree's cache)
+from turbotrack import warmup
+
+
+def test_an_empty_numba_cache_dir_holds_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not warmup.cycle_cached()
+    for part in warmup.PARTS:
+        for module, func in part.sentinels:
+            assert not warmup._cached(module, func), (module, func)
+
+
+def test_the_cache_dir_that_holds_the_index_counts(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    import hashlib
+    from pathlib import Path
+
+    engine_dir = str(Path(warmup.__file__).resolve().parent / "engine")
+    # numba's folder for a source folder under NUMBA_CACHE_DIR (jit_cache.cache_folders)
+    sub = tmp_path / f"engine_{hashlib.sha1(engine_dir.encode()).hexdigest()}"
+    sub.mkdir()
+    (sub / "cycle.evaluate-123.py311.nbi").write_bytes(b"")
+    assert warmup.cycle_cached()
