@@ -63,20 +63,32 @@ def readonly(typingctx, a):
 @intrinsic
 def unowned(typingctx, a):
     """The array ``a`` without its owner: the same data, shape and type, its meminfo and parent
-    pointers null, as a ``numba.carray`` of its data has them. Numba counts the references of an
-    array with an owner atomically (NRT_incref / NRT_decref, a ``lock`` instruction each) wherever
-    it copies the array (a tuple unpacked, an argument kept, a view made); of one without, it
-    only tests the null pointer. For arrays the caller keeps alive across the call (the compiled
-    sample loop's tables: :func:`turbotrack.simulation.loop_kernel.run_block`)."""
-    if not isinstance(a, types.Array):
-        raise TypeError(f"unowned needs an array, got {a}")
+    pointers null, as a ``numba.carray`` of its data has them; a tuple of arrays: each of them
+    so. Numba counts the references of an array with an owner atomically (NRT_incref /
+    NRT_decref, a ``lock`` instruction each) wherever it copies the array (a tuple unpacked, an
+    argument kept, a view made); of one without, it only tests the null pointer. For arrays the
+    caller keeps alive across the call (the compiled sample loop's tables:
+    :func:`turbotrack.simulation.loop_kernel.run_block`)."""
+    members = a.types if isinstance(a, types.BaseTuple) else None
+    arrays = members if members is not None else (a,)
+    if not arrays or not all(isinstance(t, types.Array) for t in arrays):
+        raise TypeError(f"unowned needs an array or a tuple of arrays, got {a}")
     sig = a(a)
 
-    def codegen(cgctx, builder, sig, args):
-        ary = cgctx.make_array(sig.args[0])(cgctx, builder, value=args[0])
+    def strip(cgctx, builder, ty, value):
+        ary = cgctx.make_array(ty)(cgctx, builder, value=value)
         ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
         ary.parent = cgutils.get_null_value(ary.parent.type)
         return ary._getvalue()
+
+    def codegen(cgctx, builder, sig, args):
+        if members is None:
+            return strip(cgctx, builder, sig.args[0], args[0])
+        tup = args[0]
+        for k, ty in enumerate(members):
+            item = builder.extract_value(tup, k)
+            tup = builder.insert_value(tup, strip(cgctx, builder, ty, item), k)
+        return tup
 
     return sig, codegen
 

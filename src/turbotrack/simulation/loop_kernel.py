@@ -252,51 +252,6 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
     return OK
 
 
-@_inl
-def _u2(T):
-    return (_u(T[0]), _u(T[1]))
-
-
-@_inl
-def _u3(T):
-    return (_u(T[0]), _u(T[1]), _u(T[2]))
-
-
-@_inl
-def _u4(T):
-    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]))
-
-
-@_inl
-def _u5(T):
-    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]))
-
-
-@_inl
-def _u6(T):
-    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]))
-
-
-@_inl
-def _u7(T):
-    return (_u(T[0]), _u(T[1]), _u(T[2]), _u(T[3]), _u(T[4]), _u(T[5]), _u(T[6]))
-
-
-@_inl
-def _u9(T):
-    return (
-        _u(T[0]),
-        _u(T[1]),
-        _u(T[2]),
-        _u(T[3]),
-        _u(T[4]),
-        _u(T[5]),
-        _u(T[6]),
-        _u(T[7]),
-        _u(T[8]),
-    )
-
-
 @_jit
 def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
     """Samples k0 .. k1 - 1 of the run (:func:`_run_block`) on the same arrays without their
@@ -308,17 +263,17 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
         k1,
         n,
         dt,
-        _u5(TIME),
-        _u4(SEN),
-        _u3(CTL),
-        _u2(ACTR),
+        _u(TIME),
+        _u(SEN),
+        _u(CTL),
+        _u(ACTR),
         _u(RI),
         _u(ACTM),
-        _u9(G),
-        _u4(S),
-        _u7(OUT),
-        _u3(ROWL),
-        _u6(W),
+        _u(G),
+        _u(S),
+        _u(OUT),
+        _u(ROWL),
+        _u(W),
     )
 
 
