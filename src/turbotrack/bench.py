@@ -107,20 +107,23 @@ def bench_transient(
     for _ in range(100):
         sim.advance()
 
-    nev = [0]
-
-    def run():
+    def run(count=False):
+        nev = 0
         for k in range(steps):
             if k % 50 == 0:
                 sim.set_inputs(wf=wf_hi if (k // 50) % 2 == 0 else wf_lo)
             sim.advance()
-            nev[0] += sim.last_evaluations
+            if count:
+                nev += sim.last_evaluations
+        return nev
 
     per_step = _median_time(run, repeats) / steps
+    # the evaluations counted in one more pass of the same staircase, outside the timed ones
+    # (reading them inside added about 0.15 us, 2 %, to a step)
     return {
         "step_us": round(per_step * 1e6, 2),
         "engine_realtime_factor": round(sim.dt / per_step, 1),
-        "step_evaluations": round(nev[0] / (repeats * steps), 3),
+        "step_evaluations": round(run(count=True) / steps, 3),
     }
 
 

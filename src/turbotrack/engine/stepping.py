@@ -38,6 +38,7 @@ __all__ = [
     "INFO",
     "eng_step",
     "eng_step_at",
+    "step_at_entry",
     "table_addresses",
     "set_flight",
 ]
@@ -215,6 +216,22 @@ def eng_step_at(A, e, info):
         _f64(A, 8, (A[17],)),
     )
     return eng_step(G, e, info)
+
+
+_STEP_AT = {}
+
+
+def step_at_entry():
+    """:func:`eng_step_at`'s compiled entry point for the types :meth:`TransientEngine.advance`
+    passes (int64 addresses, an int64 engine row, the float64 info array), called without the
+    dispatcher's type resolution: a numba dispatcher call of three arguments costs about 0.72 us
+    from Python, its entry point 0.40 us (measured on a trivial function, idle), of a held step's
+    8.6 us. Compiled (or loaded from the cache) on the first call."""
+    if not _STEP_AT:
+        sig = (numba.types.int64[::1], numba.types.int64, numba.types.float64[::1])
+        eng_step_at.compile(sig)
+        _STEP_AT[0] = eng_step_at.overloads[sig].entry_point
+    return _STEP_AT[0]
 
 
 @_jit

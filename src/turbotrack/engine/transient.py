@@ -36,11 +36,19 @@ import numpy as np
 from .design import fc_array
 from . import layout as L
 from . import tstep as T
-from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, eng_step_at, table_addresses
+from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, step_at_entry, table_addresses
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, TransientError, TransientSurgeError
 from ..health import health_vector
+
+_STEP = []  # the compiled step's entry point (stepping.step_at_entry), found on the first step
+
+
+def _step_entry():
+    _STEP.append(step_at_entry())
+    return _STEP[0]
+
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
 
@@ -356,12 +364,13 @@ class TransientEngine:
         table = self._table
         if table is None:
             table = self._own_table()
+        step = _STEP[0] if _STEP else _step_entry()
         if dt is None:
-            st = eng_step_at(table, 0, info)
+            st = step(table, 0, info)
         else:
             self.floats[EF.dt] = float(dt)
             try:
-                st = eng_step_at(table, 0, info)
+                st = step(table, 0, info)
             finally:
                 self.floats[EF.dt] = self.dt
         if st != 0:
