@@ -176,12 +176,15 @@ def _surging(fb, ENT, ETAB, ESTALL, e):
     return -1
 
 
-def table_addresses(G) -> np.ndarray:
-    """The data addresses and sizes of the arrays of the table ``G`` (layout: address, size per
-    array, in G's order) for :func:`eng_step_at`. The caller keeps ``G`` alive (the addresses
-    are its arrays')."""
-    a = np.zeros(2 * len(G), dtype=np.int64)
-    for k, arr in enumerate(G):
+def table_addresses(G, info) -> np.ndarray:
+    """The data addresses and sizes of the arrays of the table ``G`` and then of the float64
+    array ``info`` (layout :data:`INFO`; layout: address, size per array, in that order) for
+    :func:`eng_step_at`. The caller keeps ``G`` and ``info`` alive (the addresses are their
+    arrays')."""
+    if info.dtype != np.float64 or not info.flags.c_contiguous or info.size < INFO.width:
+        raise ValueError("info must be a contiguous float64 array of at least INFO.width")
+    a = np.zeros(2 * len(G) + 2, dtype=np.int64)
+    for k, arr in enumerate(tuple(G) + (info,)):
         a[2 * k] = arr.ctypes.data
         a[2 * k + 1] = arr.size
     return a
@@ -198,11 +201,12 @@ def _f64(A, k, shape):
 
 
 @_jit
-def eng_step_at(A, e, info):
+def eng_step_at(A, e):
     """:func:`eng_step` of the table whose arrays' addresses and sizes are ``A``
-    (:func:`table_addresses`): what :meth:`TransientEngine.advance` calls from Python, one
-    array to unbox instead of the table's nine (measured: about 1.9 us of a held step's 11 us
-    from Python went to unboxing the tuple)."""
+    (:func:`table_addresses`: the table's nine arrays, then the info array): what
+    :meth:`TransientEngine.advance` calls from Python, one array to unbox instead of the
+    table's nine and the info (measured: about 1.9 us of a held step's 11 us from Python went
+    to unboxing the tuple)."""
     ne = A[3] // EN.width
     G = (
         _i64(A, 0, (A[1],)),
@@ -215,7 +219,7 @@ def eng_step_at(A, e, info):
         _i64(A, 7, (A[15],)),
         _f64(A, 8, (A[17],)),
     )
-    return eng_step(G, e, info)
+    return eng_step(G, e, _f64(A, 9, (A[19],)))
 
 
 _STEP_AT = {}
@@ -223,12 +227,12 @@ _STEP_AT = {}
 
 def step_at_entry():
     """:func:`eng_step_at`'s compiled entry point for the types :meth:`TransientEngine.advance`
-    passes (int64 addresses, an int64 engine row, the float64 info array), called without the
-    dispatcher's type resolution: a numba dispatcher call of three arguments costs about 0.72 us
-    from Python, its entry point 0.40 us (measured on a trivial function, idle), of a held step's
-    8.6 us. Compiled (or loaded from the cache) on the first call."""
+    passes (the int64 addresses, an int64 engine row), called without the dispatcher's type
+    resolution: a numba dispatcher call of three arguments (two arrays) costs about 0.72 us
+    from Python, its entry point 0.40 us (measured on a trivial function, loaded machine), of a
+    held step's 8.6 us. Compiled (or loaded from the cache) on the first call."""
     if not _STEP_AT:
-        sig = (numba.types.int64[::1], numba.types.int64, numba.types.float64[::1])
+        sig = (numba.types.int64[::1], numba.types.int64)
         eng_step_at.compile(sig)
         _STEP_AT[0] = eng_step_at.overloads[sig].entry_point
     return _STEP_AT[0]

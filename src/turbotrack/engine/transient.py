@@ -43,6 +43,7 @@ from ..errors import EnvelopeError, TransientError, TransientSurgeError
 from ..health import health_vector
 
 _STEP = []  # the compiled step's entry point (stepping.step_at_entry), found on the first step
+_ITERATIONS = INFO.iterations
 
 
 def _step_entry():
@@ -360,25 +361,24 @@ class TransientEngine:
 
         Raises :class:`TransientError` when the matching fails (state left at the last good step).
         """
-        info = self._info
         table = self._table
         if table is None:
             table = self._own_table()
         step = _STEP[0] if _STEP else _step_entry()
         if dt is None:
-            st = step(table, 0, info)
+            st = step(table, 0)
         else:
             self.floats[EF.dt] = float(dt)
             try:
-                st = step(table, 0, info)
+                st = step(table, 0)
             finally:
                 self.floats[EF.dt] = self.dt
         if st != 0:
             if st != SURGE:
                 # the compiled step has restored N, x and out to the last good state
                 raise self.step_error(st)
-            raise self.surge_error(int(info[INFO.extra]))  # the state is the surge point
-        return int(info[INFO.iterations])  # the step advanced t (floats)
+            raise self.surge_error(int(self._info[INFO.extra]))  # the state is the surge point
+        return int(self._info[_ITERATIONS])  # the step advanced t (floats)
 
     # the last step's solver counts (read from the step's info; compiled runs set them)
     def _count(k):
@@ -397,7 +397,7 @@ class TransientEngine:
         alive with them, and both are dropped when the buffer or the floats move."""
         if self._table is None:
             self._table_arrays = engine_tables([self], adopt=False)
-            self._table = table_addresses(self._table_arrays)
+            self._table = table_addresses(self._table_arrays, self._info)
         return self._table
 
     def step_error(self, st: int) -> TransientError:
