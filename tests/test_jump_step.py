@@ -3,9 +3,11 @@ loop fed by noisy sensors: B7's noisy runs move the fuel command by 1.5-1.75 % a
 median), and benchmark runs with such a speed loop: judged against the reference solution (the
 same model at dt / 16, Heun, tight Newton tolerance) with step_accuracy's budget. A step that
 ends beyond a surge line is taken again from its start with fresh matrices (stepping.eng_step,
-tstep.retake). Solving an input jump only to tstep.JUMP_TOL = 1e-4 (tried in stop 34: 4.47 ->
-2.92 evaluations a step here, inside the budget) left two benchmark runs 5.9e-4 and 6.2e-2 of
-thrust off their reference: JUMP_TOL is 0 (test_fleet_runs_within_budget)."""
+tstep.retake). An input jump is solved only to tstep.JUMP_TOL = 1e-4 (4.47 -> 2.96 evaluations
+a step here against solving it to tol). Tried in stop 34, that left two benchmark runs 5.9e-4
+and 6.2e-2 of thrust off their reference and was set back to 0; with the fixes of stop 35
+(tstep.STATUS_RETAKE, the refresh's base at x) they are inside the budget
+(test_fleet_runs_within_budget)."""
 
 import numpy as np
 import pytest
@@ -42,8 +44,9 @@ def test_noisy_fuel_moves_above_jump():
 
 @pytest.mark.parametrize("engine_name", ["reference", "reference-real"])
 def test_noisy_fuel_within_budget(engine_name):
-    """Against the dt / 16 reference: inside the budget (measured, 100 steps: thrust 1.4e-6 of
-    the reference's on both engines; 4.47 / 4.55 evaluations a step, lin1 3.92 / 4.04)."""
+    """Against the dt / 16 reference: inside the budget (measured, 100 steps: thrust 1.4e-6 /
+    1.5e-6 of the reference's; 2.96 / 2.98 evaluations a step, 4.47 / 4.54 with the jumps solved
+    to tol; lin1, which solves them to tol, 3.92 / 4.04)."""
     steps = 100
     fn_r, n_r, _ = _noisy(engine_name, steps, method="heun", substeps=A.REF_SUBSTEPS, tol=A.REF_TOL)
     fn, n, _ = _noisy(engine_name, steps)
@@ -57,10 +60,11 @@ def test_noisy_fuel_within_budget(engine_name):
 def test_fleet_runs_within_budget(case_index, engine):
     """Runs of the benchmark's test split (production sensors, informed; the climb hold's
     engine 417, the altitude sweep's 644 and 383) against their dt / 16 reference: inside the
-    budget (measured 2.4e-6, 7.8e-7 and 1.4e-6 of thrust; with the input jumps solved to
-    JUMP_TOL 1e-4 417 and 644 left 6.2e-2 and 5.9e-4; 383, a step at 4.72 s whose start the kept
-    matrices predicted poorly, left 1.8e-2 before such a step was taken again from a solve at
-    its start: tstep.STATUS_RETAKE)."""
+    budget (measured 3.9e-6, 6.6e-7 and 8.3e-7 of thrust with the input jumps solved to JUMP_TOL
+    1e-4, 2.4e-6, 7.8e-7 and 1.4e-6 with them solved to tol; before the fixes of stop 35, at
+    JUMP_TOL 1e-4, 417 and 644 left 6.2e-2 and 5.9e-4; 383, a step at 4.72 s whose start the
+    kept matrices predicted poorly, left 1.8e-2 before such a step was taken again from a solve
+    at its start: tstep.STATUS_RETAKE)."""
     from turbotrack.benchmark.reference_run import reference_error
 
     err = reference_error(case_index, engine)

@@ -32,19 +32,20 @@ def _staircase_evaluations(method=None, steps=600):
 def test_default_step_evaluations_in_the_staircase():
     """The default step's Newton stops once the residual is below LOOSE (3e-7), its matrices
     are refreshed every 1 % of speed and the prediction extrapolates its error by its trend:
-    measured 1.45 evaluations a step here (1.58 before the trend; 1.33 with the input jumps
-    solved only to JUMP_TOL 1e-4, rejected: see test_jump_step; release 0.3 before the first
-    2.17; iterating to 1e-7 with the same refresh 1.76; Heun 4.8 here)."""
+    input jumps are solved only to JUMP_TOL (1e-4): measured 1.33 evaluations a step here (1.45
+    with the jumps solved to tol, 1.58 before the trend; release 0.3 before the first 2.17;
+    iterating to 1e-7 with the same refresh 1.76; Heun 4.8 here)."""
     lin = _staircase_evaluations()
-    assert lin < 1.5, lin
+    assert lin < 1.4, lin
     assert lin < 0.5 * _staircase_evaluations("heun", steps=200)
 
 
 def test_one_evaluation_step_evaluations_in_the_staircase():
     """lin1 accepts an evaluation below ACCEPT_1 (3e-6) and carries its residual into the next
     prediction: measured 1.29 evaluations a step here; the rest are the solves and refreshes at
-    the fuel steps and the Newton in the 2-4 steps after them. The default step (1.45 here, with
-    its prediction error's trend, which lin1 has not) is dearer: lin1 is no dearer than it."""
+    the fuel steps and the Newton in the 2-4 steps after them. The default step (1.33 here, with
+    its prediction error's trend, which lin1 has not, and its jumps solved to JUMP_TOL, lin1's
+    to tol) is dearer: lin1 is no dearer than it."""
     one = _staircase_evaluations("lin1")
     assert one < 1.4, one
     assert one <= _staircase_evaluations()

@@ -41,8 +41,8 @@ iterates with the shared Newton until it is below ``LOOSE`` (so the reported out
 ``LOOSE`` of the solution: at 1e-5 the residual left biased the fuel flow of P5's speed loop
 through the altitude sweep by 4.1e-4 of thrust and roughened the CTF's tuners); a change of
 flight condition or a non-predicted actuator (afterburner fuel), or an input jump above
-``JUMP``, is first solved at the current speeds (to tol: ``JUMP_TOL`` 0, a looser solve rejected,
-see its comment; a step that ends beyond a surge line is taken again from its start with fresh
+``JUMP``, is first solved at the current speeds (to ``JUMP_TOL``, looser than tol: see its
+comment; a step that ends beyond a surge line is taken again from its start with fresh
 matrices: :func:`retake`). A change of health alone (an onboard model at
 its filter's tuners, every sample) is not: below ``HEALTH_LIN`` the residual and torques at the
 current point are moved by the kept health Jacobian dR/dh (no evaluation, see
@@ -183,12 +183,18 @@ JUMP = 5e-3
 # both, P5's first 20 s on reference-real left 1.09e-4 of thrust). A step that ends beyond a
 # surge line is taken again from its start with the jump solved to tol
 # (:func:`turbotrack.engine.stepping.eng_step`): B7's run 9151 (12 km, Ma 1.5) crossed the fan's
-# surge line at R-line 0.009 without that retry. **0: not used** (the jump solved to tol, as in
-# release 0.3's first step): at 1e-4 the reference transients stayed inside the budget, but
-# benchmark runs did not: against the same run with Heun at dt / 16 the fleet test engine 417
-# in the 4 km climb hold (production sensors, informed) was 6.2e-2 of thrust off, engine 644 in the altitude
-# sweep 5.9e-4 (with the jump solved to tol 2.4e-6 and 7.8e-7; benchmarks/fleet_run_reference.py)
-JUMP_TOL = 0.0
+# surge line at R-line 0.009 without that retry. Measured against 0 (the jump solved to tol):
+# the fuel staircase 1.425 -> 1.315 evaluations a step, the 2 % noisy fuel of
+# tests/test_jump_step.py 4.47 -> 2.96 (thrust against its reference 1.39e-6 both), B7's noisy
+# runs' real engine 4.0-4.4 -> 2.85-2.9; the reference transients' worst errors unchanged
+# (thrust 1.48e-5, speeds 6.4e-6); 1500 benchmark runs replayed open loop (fleet cases 0-9,
+# test engines 0-149): none over the budget, the worst 4.96e-5; the paper study's metrics moved
+# by at most 0.00042 points. Tried in stop 34 and set back to 0 then: the benchmark's test engine
+# 417 (4 km climb hold) and 644 (altitude sweep) left 6.2e-2 and 5.9e-4 of thrust; with
+# STATUS_RETAKE and the refresh's base at x (stop 35, both fixes of steps whose start the kept
+# matrices predicted poorly) they leave 3.9e-6 and 6.6e-7 at 1e-4 (closed loop against Heun at
+# dt / 16, benchmarks/fleet_run_reference.py; the cause of the old errors not traced further)
+JUMP_TOL = 1e-4
 # a change of health alone (an onboard model at its filter's tuners: every sample) is not solved
 # at the current speeds: the residual and torques are evaluated there at the new health (one
 # evaluation), and the step's prediction, z = z_c - J^-1 (r_c + G dp), carries the Newton
@@ -882,7 +888,7 @@ def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, retake):
     n0 = v[18][2]  # the speeds at the step's start (Heun's stage buffer: unused here)
     for i in range(nsh):
         n0[i] = N[i]
-    # lintrap solves an input jump to max(tol, JUMP_TOL) (JUMP_TOL 0: to tol), lin1 to tol
+    # lintrap solves an input jump to max(tol, JUMP_TOL), lin1 to tol
     jtol = tol if loose > LOOSE else max(tol, JUMP_TOL)
     st, its, nev, solved = _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol)
     if st != 0:
