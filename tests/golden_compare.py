@@ -70,6 +70,11 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
+# rewritten at 30cb6e4 (tstep.JUMP_TOL 1e-4 again: input jumps solved only to it, with stop 35's
+# fixes inside the budget on benchmark runs against their reference): against the data of
+# 12fb940 P1 and P2 equal; P5 thrust 3.6e-6, N1 1.4e-6, N2 6.1e-7, estimated thrust 6.2e-6 (KTF)
+# / 4.4e-6 (CTF); the bounds 2e-4 and 2.2e-4; the tuners 6.5e-5 (KTF) / 2.8e-3 (CTF) of their
+# largest magnitude. Before:
 # rewritten at 12fb940 (tstep.JUMP_TOL 0: input jumps solved to tol again, rejected at 1e-4 on
 # benchmark runs against their reference): against the data of 6e328b9 P1 and P2 equal; P5
 # thrust 3.6e-6, N1 1.4e-6, N2 6.1e-7, estimated thrust 6.2e-6 (KTF) / 4.4e-6 (CTF); the bounds
@@ -93,7 +98,7 @@ GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
 # Before: at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
 # filters' products without BLAS) against 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7, estimated thrust
 # 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
-GOLDEN_03_COMMIT = "12fb940f6d847ff04b46ead58a32f1ef047b2072"
+GOLDEN_03_COMMIT = "30cb6e478a0f28b03074ddbbe818d3488b83dc9e"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5
