@@ -390,6 +390,13 @@ def _sigterm_interrupts():
     return interrupt_on_sigterm()
 
 
+def _python_loop_asked(args) -> bool:
+    """Whether the command is to run the Python loop (warmup's ``python_loop`` part): plug-ins
+    allowed (``--plugin``) or ``--loop python`` (or ``TURBOTRACK_LOOP=python``)."""
+    loop = getattr(args, "loop", None) or os.environ.get("TURBOTRACK_LOOP")
+    return bool(getattr(args, "plugin", None)) or loop == "python"
+
+
 def _allow_plugins(args) -> None:
     """The modules of --plugin: the plug-ins the user allows (turbotrack.plugins)."""
     if args.plugin:
@@ -805,7 +812,8 @@ def main(argv=None) -> int:
         if not args.quiet:
             from .warmup import first_run  # deferred: only commands that run, not --help
 
-            first_run(args.cmd)  # a cold numba cache: say what compiles, how long, then progress
+            # a cold numba cache: say what compiles, how long, then progress
+            first_run(args.cmd, python_loop=_python_loop_asked(args))
         with _check_cluster_args(args), _sigterm_interrupts():
             return args.func(args)
     except Interrupted as exc:  # SIGINT / SIGTERM: what was kept is said in the message

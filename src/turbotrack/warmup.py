@@ -6,8 +6,11 @@ part as it is done. ``turbotrack warmup`` compiles everything ahead (for contain
 The parts, in order (each includes what the ones before it compile):
 
 - ``engine``: gas properties, component maps, the matching solver (sizing and trim);
-- ``loop``: the transient step, sensors, control, the tracking filters and the compiled sample
-  loop, and the Python loop that plug-in estimators run in.
+- ``loop``: the transient step, sensors, control, the KTF and the CTF and the compiled sample
+  loop (the other estimator kinds compile on first use: ``kernels.est_step``'s kind flags);
+- ``python_loop``: the Python loop's own entry points (the step, the sensors, the filters'
+  step on their own tables), which plug-in estimators, estimator objects and
+  ``--loop python`` run in; only those runs and ``turbotrack warmup`` compile it.
 
 The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
 own and never counted in a real-time factor.
@@ -43,16 +46,23 @@ PARTS = (
     ),
     Part(
         "loop",
-        "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
+        "the sample loop (transient step, sensors, control, KTF/CTF)",
         185,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
         ),
     ),
+    Part(
+        "python_loop",
+        "the Python loop (plug-in estimators, estimator objects, --loop python)",
+        30,
+        (("turbotrack.engine.stepping", "eng_step_at"),),
+    ),
 )
 
-# the parts each command needs before it starts (the others compile nothing of their own)
+# the parts each command needs before it starts (the others compile nothing of their own); a
+# command that runs the Python loop needs "python_loop" too (first_run's python_loop)
 NEEDS = {
     "design": ("engine",),
     "trim": ("engine",),
@@ -150,15 +160,25 @@ def _compile_engine():
     engine.trim(5000.0, 0.8, n1=0.9)
 
 
+def _short_p1():
+    from .simulation import load_scenario
+
+    return load_scenario("P1").with_changes(duration_s=0.2)
+
+
 def _compile_loop():
-    from .simulation import load_scenario, run_scenario
+    from .simulation import run_scenario
 
-    sc = load_scenario("P1").with_changes(duration_s=0.2)
-    run_scenario(sc, loop="compiled")
-    run_scenario(sc, loop="python")
+    run_scenario(_short_p1(), loop="compiled")
 
 
-_RUN = {"engine": _compile_engine, "loop": _compile_loop}
+def _compile_python_loop():
+    from .simulation import run_scenario
+
+    run_scenario(_short_p1(), loop="python")
+
+
+_RUN = {"engine": _compile_engine, "loop": _compile_loop, "python_loop": _compile_python_loop}
 
 
 class compile_timer:
@@ -209,11 +229,15 @@ def compile_parts(parts, say=None, announce: bool = True) -> dict:
     return took
 
 
-def first_run(command: str) -> dict:
+def first_run(command: str, python_loop: bool = False) -> dict:
     """What the command line does before ``command``: on a cold cache, one line saying what is
-    compiled and about how long in all, then the parts one by one. Returns part -> seconds
-    (empty when everything was cached)."""
-    cold = cold_parts(NEEDS.get(command, ()))
+    compiled and about how long in all, then the parts one by one (with ``python_loop``, where
+    the command is to run the Python loop, that part too). Returns part -> seconds (empty when
+    everything was cached)."""
+    needs = NEEDS.get(command, ())
+    if python_loop and "loop" in needs:
+        needs = needs + ("python_loop",)
+    cold = cold_parts(needs)
     if not cold:
         return {}
     total = sum(p.about_s for p in cold)

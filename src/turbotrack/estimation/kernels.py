@@ -62,6 +62,7 @@ from .layout import (
     EP_TM,
     EP_X0,
     ERR_EST_DIVERGED,
+    ERR_EST_KIND,
     ERR_EST_MODEL,
     ERR_EST_NONFINITE,
     ES_AGR,
@@ -91,6 +92,7 @@ from .layout import (
     KIND_CTF,
     KIND_EKF,
     KIND_KTF,
+    KIND_LAW,
     KIND_LEARNED,
     KIND_PRIOR,
     OK,
@@ -108,7 +110,7 @@ _jit = numba.njit(cache=True)
 # function passes the engine and estimator tables (13 arrays, about 90 scalar arguments) and
 # returns its views reference-counted; the estimators' functions were about 12 % of the CPU
 # samples of P1's compiled loop (perf), of which most outside any arithmetic. The KTF's and the
-# CTF's updates (one caller each, _update) too; the other kinds' stay calls
+# CTF's updates (one caller each, est_step) too; the other kinds' stay calls
 _inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
 # argument value (a literal 0 and a run-time index were two compiled copies)
@@ -1327,24 +1329,6 @@ def _update_learned(G, S, i, y, u, FCT, row, info):
 
 
 @_inl
-def _update(G, S, i, y, u, FCT, row, info, RD):
-    """The estimator's update, by its kind."""
-    EI, _, _, _ = S
-    kind = EI[i, EI_KIND]
-    if kind == KIND_KTF:
-        return _update_ktf(G, S, i, y, u, FCT, row, info)
-    if kind == KIND_CTF:
-        return _update_ctf(G, S, i, y, u, FCT, row, info)
-    if kind == KIND_EKF:
-        return _update_ekf(G, S, i, y, u, FCT, row, info, RD)
-    if kind == KIND_PRIOR:
-        return _update_prior(G, S, i, y, u, FCT, row, info, RD)
-    if kind == KIND_LEARNED:
-        return _update_learned(G, S, i, y, u, FCT, row, info)
-    return _update_law(G, S, i, y, u, FCT, row, info)
-
-
-@_inl
 def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once,
@@ -1413,9 +1397,16 @@ def guard(S, i, info):
 
 
 @_jit
-def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
+def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD, ekf, prior, learned, law):
     """One step of estimator i (TrackingFilter.step): its measurements from meas, the
-    screening, the update, the checks."""
+    screening, the update by its kind, the checks.
+
+    ``ekf``, ``prior``, ``learned``, ``law``: None, or any integer where this compiled copy is
+    to update that kind (:func:`turbotrack.estimation.layout.kind_flags`; the KTF's and the
+    CTF's updates are always in). Numba prunes a branch on an argument typed none before type
+    inference (``if ekf is not None``, here in est_step's own body: its callees are inlined
+    after the pruning), so a copy compiled with None never types nor compiles that kind's
+    update and its callees. An estimator of a kind left out returns ERR_EST_KIND."""
     EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     s0 = EI[i, EI_SENS]
@@ -1425,8 +1416,27 @@ def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
     if ES[ss + EST_SCALARS.t] > 0.0:
         _model_outputs(G, S, i, ym)
         screen_step(S, i, y, ym, EVENTS, NEV)
-    st = _update(G, S, i, y, u, FCT, row, info, RD)
+    kind = EI[i, EI_KIND]
+    st = ERR_EST_KIND
+    if kind == KIND_KTF:
+        st = _update_ktf(G, S, i, y, u, FCT, row, info)
+    elif kind == KIND_CTF:
+        st = _update_ctf(G, S, i, y, u, FCT, row, info)
+    if ekf is not None:
+        if kind == KIND_EKF:
+            st = _update_ekf(G, S, i, y, u, FCT, row, info, RD)
+    if prior is not None:
+        if kind == KIND_PRIOR:
+            st = _update_prior(G, S, i, y, u, FCT, row, info, RD)
+    if learned is not None:
+        if kind == KIND_LEARNED:
+            st = _update_learned(G, S, i, y, u, FCT, row, info)
+    if law is not None:
+        if kind == KIND_LAW:
+            st = _update_law(G, S, i, y, u, FCT, row, info)
     if st != OK:
+        if st == ERR_EST_KIND:
+            info[INFO.who] = i
         return st
     return guard(S, i, info)
 

@@ -9,6 +9,9 @@ OK = 0
 ERR_EST_MODEL = 3  # info: estimator, engine, status (tstep status, 6 surge: compressor)
 ERR_EST_NONFINITE = 4  # info: estimator
 ERR_EST_DIVERGED = 5  # info: estimator, sensor, worst
+ERR_EST_KIND = (
+    10  # an estimator of a kind the compiled copy leaves out (kind_flags); info: estimator
+)
 GROSS = 5.0  # an innovation beyond GROSS * diverge_limit stops the filter at once
 
 # ------------------------------------------------------------------ estimator int table
@@ -17,6 +20,18 @@ KIND_PRIOR = 5  # the prior Kalman filter over all health parameters (estimation
 KIND_LEARNED = 6  # the hybrid (a CTF + a learned correction) and the direct learned estimator
 # (estimation/hybrid.py, direct.py; their model in the EP_LAW / ES_LAW blocks,
 # estimation/learned_kernel.py)
+#: the kinds kernels.est_step compiles only where asked (its ekf, prior, learned, law arguments)
+OPTIONAL_KINDS = (KIND_EKF, KIND_PRIOR, KIND_LEARNED, KIND_LAW)
+
+
+def kind_flags(kinds) -> tuple:
+    """est_step's (ekf, prior, learned, law) arguments for estimators of ``kinds``: 1 for each
+    kind among them, None for the others (numba then leaves their updates out of the compiled
+    copy; one copy per set of those kinds, the KTF and the CTF in all)."""
+    kinds = {int(k) for k in kinds}
+    return tuple(1 if k in kinds else None for k in OPTIONAL_KINDS)
+
+
 (
     EI_KIND,
     EI_M,

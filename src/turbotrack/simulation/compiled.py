@@ -273,6 +273,8 @@ class CompiledRun:
             op += e.params.size
             os += e.state.size
         self.EI = np.array(tables, dtype=np.int64).reshape(len(tables), L.EI_COLS)
+        # the optional kinds the kernel compiles in (a copy of run_block per set of them)
+        self.KF = L.kind_flags(self.EI[:, L.EI_KIND].tolist())
         self.ESN = np.array([j for x in esn for j in x], dtype=np.int64)
         self.EP = np.concatenate(eps + [np.zeros(1)])
         self.ES = np.concatenate(ess + [np.zeros(1)])
@@ -326,6 +328,7 @@ class CompiledRun:
             OUT,
             self.ROWL,
             self.W,
+            self.KF,
         )
 
     def _redesign(self):
@@ -365,6 +368,9 @@ class CompiledRun:
             return sn.nonfinite_error(t, true)
         if code in (K.ERR_EST_MODEL, K.ERR_EST_NONFINITE, K.ERR_EST_DIVERGED):
             return self._estimator_error(code)
+        if code == K.ERR_EST_KIND:  # cannot be: self.KF has every kind of the run
+            e = self.ests[int(info[F.who])]
+            return RuntimeError(f"estimator {e.name}: the loop was compiled without its kind")
         if code == K.ERR_THRUST_SIGNAL:
             ThrustController.check_thrust_signal(float(info[F.who]))  # raises its ValueError
         sim = self.sim

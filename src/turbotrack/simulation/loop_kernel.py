@@ -235,8 +235,9 @@ def _real_step(k, KT, FCT, HPC, hrow, RI, cmd, AP, AS, G, info, RS):
 
 
 @_inl
-def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
-    """Every estimator's step with the real engine's inputs of the last step."""
+def _estimate(G, S, meas, u, FCT, RS, info, W, OUT, KF):
+    """Every estimator's step with the real engine's inputs of the last step (KF: est_step's
+    kind flags)."""
     EI, _, _, _ = S
     _, y, ym, _, _, _ = W
     _, _, EVENTS, NEV, RD, _, _ = OUT
@@ -246,18 +247,21 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT):
         u[j] = fb0[o_u + j]
     prow = int(RS[RUN.flight_row])
     for i in range(EI.shape[0]):
-        st = _est_step(G, S, i, meas, u, FCT, prow, info, y, ym, EVENTS, NEV, RD)
+        st = _est_step(G, S, i, meas, u, FCT, prow, info, y, ym, EVENTS, NEV, RD, *KF)
         if st != OK:
             return st
     return OK
 
 
 @_jit
-def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
+def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W, KF):
     """Samples k0 .. k1 - 1 of the run (:func:`_run_block`) on the same arrays without their
     owners (:func:`turbotrack.engine.cycle_ptr.unowned`; the caller holds them): numba then
     counts no references inside, where the atomic increments and decrements of the owned arrays'
-    were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref)."""
+    were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref).
+
+    KF: the estimators' kind flags (:func:`turbotrack.estimation.layout.kind_flags`), a tuple of
+    None or int64: the loop compiles once per set of the optional kinds it runs."""
     return _run_block(
         k0,
         k1,
@@ -274,11 +278,12 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W)
         _u(OUT),
         _u(ROWL),
         _u(W),
+        KF,
     )
 
 
 @_jit
-def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W):
+def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W, KF):
     """Samples k0 .. k1 - 1 of the run (the last, n, records its row only). Returns (code, rows
     recorded so far); RS (in OUT, layout RUN) holds what carries over.
 
@@ -307,7 +312,7 @@ def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W
         if st != SENSOR_OK:
             return (ERR_SENSOR_TRUE if st == ERR_TRUE else ERR_SENSOR_OUT), rows
         if k > 0:
-            st = _estimate(G, S, meas, u, FCT, RS, info, W, OUT)
+            st = _estimate(G, S, meas, u, FCT, RS, info, W, OUT, KF)
             if st != OK:
                 return st, rows
         src = RI[RI_SRC]

@@ -11,7 +11,8 @@ from ..estimation.layout import OK
 from ..layouts import declare
 
 # ------------------------------------------------------------------ return codes
-# (OK and the estimators' ERR_EST_MODEL 3, ERR_EST_NONFINITE 4, ERR_EST_DIVERGED 5: estimation)
+# (OK and the estimators' ERR_EST_MODEL 3, ERR_EST_NONFINITE 4, ERR_EST_DIVERGED 5,
+# ERR_EST_KIND 10: estimation)
 ERR_SENSOR_TRUE = 1  # info: sensor, value
 ERR_SENSOR_OUT = 2  # info: sensor
 ERR_THRUST_SIGNAL = 6  # info: value

@@ -1,0 +1,76 @@
+"""The compiled estimator step holds only the kinds a run has (issue 22: the cold compile of a
+first ``make run``). ``kernels.est_step`` takes a flag per optional kind (EKF, prior, learned,
+compiled law: ``layout.kind_flags``), None where the run has none of that kind; numba prunes the
+branch on an argument typed none before type inference, so that kind's update is never typed
+nor compiled. The paper study (KTF and CTF only) compiled all six kinds' updates before (about
+30 s of its cold compile, ``benchmarks/compile_profile.py``).
+
+These tests run numba's own front end and branch pruning on est_step (what its compile does
+first, without compiling anything) and look at which functions the pruned code still calls."""
+
+from __future__ import annotations
+
+import inspect
+
+import pytest
+from numba.core import compiler, ir, types
+from numba.core.analysis import compute_cfg_from_blocks, dead_branch_prune
+
+from turbotrack.estimation import kernels
+from turbotrack.estimation import layout as L
+
+# the optional kinds' updates, in kind_flags' order
+UPDATES = ("_update_ekf", "_update_prior", "_update_learned", "_update_law")
+FLAGS = ("ekf", "prior", "learned", "law")
+
+
+def _called(flags) -> set:
+    """The names of the module-level functions the live code of est_step refers to after numba's
+    branch pruning on these argument types (int64 for the tables and indices: the pruning only
+    reads the flags' types)."""
+    params = list(inspect.signature(kernels.est_step.py_func).parameters)
+    assert params[-4:] == list(FLAGS)
+    func_ir = compiler.run_frontend(kernels.est_step.py_func)
+    args = [types.int64] * (len(params) - 4)
+    args += [types.none if f is None else types.int64 for f in flags]
+    dead_branch_prune(func_ir, args)
+    dead = compute_cfg_from_blocks(func_ir.blocks).dead_nodes()
+    names = set()
+    for label, block in func_ir.blocks.items():
+        if label in dead:
+            continue
+        for stmt in block.body:
+            if isinstance(stmt, ir.Assign) and isinstance(stmt.value, (ir.Global, ir.FreeVar)):
+                names.add(stmt.value.name)
+    return names
+
+
+def test_a_run_of_ktf_and_ctf_compiles_no_other_update():
+    flags = L.kind_flags([L.KIND_KTF, L.KIND_CTF])
+    assert flags == (None, None, None, None)
+    called = _called(flags)
+    assert {"_update_ktf", "_update_ctf", "guard"} <= called
+    assert not called & set(UPDATES), called & set(UPDATES)
+
+
+@pytest.mark.parametrize("kind, update", list(zip(L.OPTIONAL_KINDS, UPDATES)))
+def test_each_optional_kind_compiles_its_own_update_only(kind, update):
+    flags = L.kind_flags([L.KIND_KTF, kind])
+    called = _called(flags)
+    assert {"_update_ktf", "_update_ctf", update} <= called
+    assert not called & (set(UPDATES) - {update})
+
+
+def test_every_kind_together():
+    assert set(UPDATES) <= _called(L.kind_flags(L.OPTIONAL_KINDS))
+
+
+def test_p1_runs_the_loop_compiled_without_the_optional_kinds():
+    """P1 (KTF and CTF) calls the sample loop with every optional kind's flag None: its
+    compiled copy (the dispatcher's signatures after the run, compiled or loaded from the
+    cache) has no EKF, prior, learned or law update."""
+    from turbotrack.simulation import load_scenario, loop_kernel, run_scenario
+
+    run_scenario(load_scenario("P1").with_changes(duration_s=0.2), loop="compiled")
+    last = [sig[-1] for sig in loop_kernel.run_block.signatures]
+    assert types.UniTuple(types.none, 4) in last, last
