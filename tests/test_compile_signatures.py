@@ -44,6 +44,7 @@ def compiled():
 
     warmup._compile_engine()
     warmup._compile_loop()
+    warmup._compile_python_loop()
     from turbotrack import EngineModel
     from turbotrack.linear import linearize
 

@@ -25,7 +25,7 @@ from .layout import FC_BLEED, FC_OFFTAKE, N_FC
 
 _jit = numba.njit(cache=True)
 # one-line views, inlined (not one copy per literal; a view returned by a separately compiled
-# function is reference-counted across the call: _fb, _offs0, _fb_of, _out_of, _out too)
+# function is reference-counted across the call: _fb, _fb_of, _out_of, _out too)
 _inl = numba.njit(cache=True, inline="always")
 
 __all__ = [
@@ -77,9 +77,12 @@ def _fb(FB, ENT, e):
     return FB[ENT[e, EN.fb] : ENT[e, EN.fb] + ENT[e, EN.nfb]]
 
 
-@_inl
+@_jit
 def _offs0(fb):
-    """tstep.offsets of the buffer fb (read from its head; fields FBO)."""
+    """tstep.offsets of the buffer fb (read from its head; fields FBO). Compiled once, not
+    inlined: numba copied offsets' 29 sums into every caller at 44 places (the estimators'
+    step alone 14), typed and lowered each copy; LLVM still inlines the compiled one where it
+    pays (a tuple of integers, no view to count references of)."""
     return offsets(
         int(fb[H_NX]),
         int(fb[H_NF]),

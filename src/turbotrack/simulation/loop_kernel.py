@@ -255,10 +255,12 @@ def _estimate(G, S, meas, u, FCT, RS, info, W, OUT, KF):
 
 @_jit
 def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W, KF):
-    """Samples k0 .. k1 - 1 of the run (:func:`_run_block`) on the same arrays without their
-    owners (:func:`turbotrack.engine.cycle_ptr.unowned`; the caller holds them): numba then
-    counts no references inside, where the atomic increments and decrements of the owned arrays'
-    were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref).
+    """Samples k0 .. k1 - 1 of the run (:func:`_run_block`, inlined) on the same arrays without
+    their owners (:func:`turbotrack.engine.cycle_ptr.unowned`; the caller holds them): numba
+    then counts no references inside, where the atomic increments and decrements of the owned
+    arrays' were about 10 % of P1's sample loop (perf, CPU samples in NRT_incref / NRT_decref).
+    _run_block inlined: compiled as a library of its own it was optimized and compiled to
+    machine code twice, in its library and again in run_block's (3.2 s of a 144 s cold compile).
 
     KF: the estimators' kind flags (:func:`turbotrack.estimation.layout.kind_flags`), a tuple of
     None or int64: the loop compiles once per set of the optional kinds it runs."""
@@ -282,7 +284,7 @@ def run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W,
     )
 
 
-@_jit
+@_inl
 def _run_block(k0, k1, n, dt, TIME, SEN, CTL, ACTR, RI, ACTM, G, S, OUT, ROWL, W, KF):
     """Samples k0 .. k1 - 1 of the run (the last, n, records its row only). Returns (code, rows
     recorded so far); RS (in OUT, layout RUN) holds what carries over.
