@@ -113,8 +113,12 @@ _jit = numba.njit(cache=True)
 # CTF's updates (one caller each, est_step) too; the other kinds' stay calls
 _inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
-# argument value (a literal 0 and a run-time index were two compiled copies)
+# argument value (a literal 0 and a run-time index were two compiled copies); a variable that
+# starts as a literal (jk = -1, then a sensor index) is one too: numba's type inference
+# compiles the callee for the literal before it unifies the variable's definitions
+# (_start_pending, _event, _pending_move were compiled twice each)
 _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
+_NONE = np.int64(-1)
 
 # ------------------------------------------------------------------ matrix products
 
@@ -446,12 +450,12 @@ def _move_steady(S, i, ym):
     m = EI[i, EI_M]
     sig = EI[i, ES_SIG]
     mp = sig + 8 * m
-    steady = True
+    steady = _YES
     for r in range(m):
         if ES[sig + m + r] > MOVE_STEADY:
-            steady = False
+            steady = _NO
         if ES[mp + r] != 0.0 and abs(ym[r] / ES[mp + r] - 1.0) > JUMP_FLOOR:
-            steady = False
+            steady = _NO
     return steady
 
 
@@ -507,7 +511,7 @@ def _jumps(S, i, y, ym, steady, a):
     sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
     yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
     jumps = 0
-    jk = -1
+    jk = _NONE
     learn = ES[sig + 10 * m + 2] == 0.0
     for r in range(m):
         if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
@@ -755,7 +759,7 @@ def _one_off(S, i, y, ym, m):
     EI, _, _, ES = S
     fail = EI[i, ES_FAIL]
     nover = 0
-    k = -1
+    k = _NONE
     for r in range(m):
         z = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0) / _threshold(S, i, r)
         if z > 1.0:
@@ -763,11 +767,11 @@ def _one_off(S, i, y, ym, m):
             if k < 0:
                 k = r
     if nover != 1:
-        return -1
+        return _NONE
     for r in range(m):
         z = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0) / _threshold(S, i, r)
         if not (z > 1.0) and not (z < 0.5):
-            return -1
+            return _NONE
     return k
 
 
