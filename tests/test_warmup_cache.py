@@ -26,3 +26,25 @@ def test_the_cache_dir_that_holds_the_index_counts(tmp_path, monkeypatch):
     sub.mkdir()
     (sub / "cycle.evaluate-123.py311.nbi").write_bytes(b"")
     assert warmup.cycle_cached()
+
+
+def test_the_python_loop_part_only_for_runs_that_take_it(monkeypatch):
+    """``turbotrack paper`` and a plain ``simulate`` compile the engine and the compiled loop
+    only; ``--loop python`` or ``--plugin`` (the Python loop's runs) add its own part."""
+    import argparse
+
+    from turbotrack.cli import _python_loop_asked
+
+    asked = []
+    monkeypatch.setattr(warmup, "cold_parts", lambda names=None: asked.append(names) or [])
+    warmup.first_run("paper")
+    warmup.first_run("simulate", python_loop=True)
+    warmup.first_run("trim", python_loop=True)  # no sample loop at all
+    assert asked == [("engine", "loop"), ("engine", "loop", "python_loop"), ("engine",)]
+    assert {p.name for p in warmup.PARTS} == {"engine", "loop", "python_loop"}
+    monkeypatch.delenv("TURBOTRACK_LOOP", raising=False)
+    assert not _python_loop_asked(argparse.Namespace(loop=None, plugin=None))
+    assert _python_loop_asked(argparse.Namespace(loop="python", plugin=None))
+    assert _python_loop_asked(argparse.Namespace(loop=None, plugin=["my_filters"]))
+    monkeypatch.setenv("TURBOTRACK_LOOP", "python")
+    assert _python_loop_asked(argparse.Namespace(cmd="paper"))

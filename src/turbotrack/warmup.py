@@ -1,16 +1,18 @@
 """Compile ahead, and say so: the numba code of turbotrack compiles on first use and is cached on
 disk (next to the package's source, or under ``NUMBA_CACHE_DIR``). A first command on a cold cache
 used to sit silent for a minute; now it says what it compiles and about how long, then reports each
-part as it is done. ``turbotrack warmup`` compiles everything ahead (for container images and CI).
+part as it is done. ``turbotrack warmup`` compiles every part ahead (for container images and CI).
 
 The parts, in order (each includes what the ones before it compile):
 
 - ``engine``: gas properties, component maps, the matching solver (sizing and trim);
 - ``loop``: the transient step, sensors, control, the KTF and the CTF and the compiled sample
   loop (the other estimator kinds compile on first use: ``kernels.est_step``'s kind flags);
-- ``python_loop``: the Python loop's own entry points (the step, the sensors, the filters'
-  step on their own tables), which plug-in estimators, estimator objects and
-  ``--loop python`` run in; only those runs and ``turbotrack warmup`` compile it.
+- ``python_loop``: what the Python loop (plug-in estimators, estimator objects, ``--loop
+  python``) compiles beyond the compiled loop's functions, which it shares (the sensors' and
+  the filters' steps on their own tables have the same types): TransientEngine's entry point
+  into the step and the filters' model_outputs, 2 s; only those runs and ``turbotrack warmup``
+  compile it.
 
 The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
 own and never counted in a real-time factor.
@@ -30,10 +32,12 @@ class Part:
     name: str
     what: str
     about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
-    # (release 0.3, `turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle:
-    # import about 30 s, engine 11 s, loop 186 s wall; 228 s wall, 211 s of CPU in all. The loop
-    # was about 45 s before issue 22's inlining of the step's, the filters' and the cycle's
-    # helpers, which made the sample loop 0.72x as costly: docs/api/transient.md)
+    # (`turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle: import 26 s,
+    # engine 10 s, loop 100 s, python_loop 2 s; 139 s wall, 138 s of CPU in all. Before the
+    # estimator kinds were compiled only where a run has them (kernels.est_step) the loop was
+    # 186 s and the Python loop part of it: 228 s wall, 211 s of CPU; about 45 s before issue
+    # 22's inlining of the step's, the filters' and the cycle's helpers, which made the sample
+    # loop 0.72x as costly: docs/api/transient.md)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
 
 
@@ -47,7 +51,7 @@ PARTS = (
     Part(
         "loop",
         "the sample loop (transient step, sensors, control, KTF/CTF)",
-        185,
+        100,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
@@ -56,7 +60,7 @@ PARTS = (
     Part(
         "python_loop",
         "the Python loop (plug-in estimators, estimator objects, --loop python)",
-        30,
+        2,
         (("turbotrack.engine.stepping", "eng_step_at"),),
     ),
 )
@@ -77,7 +81,7 @@ NEEDS = {
 }
 
 
-IMPORT_ABOUT_S = 30  # the cycle interpreter, compiled when the package is imported
+IMPORT_ABOUT_S = 25  # the cycle interpreter, compiled when the package is imported
 
 
 def _index_files(stem: str, func: str) -> bool:
