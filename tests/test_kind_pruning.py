@@ -74,3 +74,26 @@ def test_p1_runs_the_loop_compiled_without_the_optional_kinds():
     run_scenario(load_scenario("P1").with_changes(duration_s=0.2), loop="compiled")
     last = [sig[-1] for sig in loop_kernel.run_block.signatures]
     assert types.UniTuple(types.none, 4) in last, last
+
+
+def test_a_run_takes_the_smallest_compiled_copy_that_has_its_kinds(monkeypatch):
+    """A run of fewer optional kinds than a compiled copy has takes that copy (nothing to
+    compile); a run of a kind no copy has compiles its own kinds only."""
+    from turbotrack.simulation import loop_kinds
+
+    E, P, LR, LW = L.KIND_EKF, L.KIND_PRIOR, L.KIND_LEARNED, L.KIND_LAW
+    copies = {frozenset(), frozenset({E, P, LR}), frozenset({E, P})}
+    monkeypatch.setattr(loop_kinds, "compiled_kind_sets", lambda: copies)
+    assert loop_kinds.loop_flags([L.KIND_KTF, L.KIND_CTF]) == (None, None, None, None)
+    assert loop_kinds.loop_flags([L.KIND_KTF, E]) == (1, 1, None, None)
+    assert loop_kinds.loop_flags([LR]) == (1, 1, 1, None)
+    assert loop_kinds.loop_flags([E, LW]) == (1, None, None, 1)
+
+
+def test_the_compiled_copies_are_read_from_the_dispatcher():
+    """After P1 the all-None copy is among the compiled ones (run_block's own signatures and
+    its on-disk index)."""
+    from turbotrack.simulation import load_scenario, loop_kinds, run_scenario
+
+    run_scenario(load_scenario("P1").with_changes(duration_s=0.2), loop="compiled")
+    assert frozenset() in loop_kinds.compiled_kind_sets()

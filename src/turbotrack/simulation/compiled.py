@@ -50,6 +50,7 @@ from ..estimation.base import EVENT_ROOM
 from . import loop_layout as K
 from .actuators import ACTUATOR_STATE, ACTUATORS
 from .loop_kernel import run_block
+from .loop_kinds import loop_flags
 from .scenario import Profile
 from ..errors import Interrupted
 
@@ -273,8 +274,8 @@ class CompiledRun:
             op += e.params.size
             os += e.state.size
         self.EI = np.array(tables, dtype=np.int64).reshape(len(tables), L.EI_COLS)
-        # the optional kinds the kernel compiles in (a copy of run_block per set of them)
-        self.KF = L.kind_flags(self.EI[:, L.EI_KIND].tolist())
+        # the optional kinds the kernel has (a copy of run_block per set of them: loop_kinds)
+        self.KF = loop_flags(self.EI[:, L.EI_KIND].tolist())
         self.ESN = np.array([j for x in esn for j in x], dtype=np.int64)
         self.EP = np.concatenate(eps + [np.zeros(1)])
         self.ES = np.concatenate(ess + [np.zeros(1)])

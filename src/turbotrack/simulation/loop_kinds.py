@@ -1,0 +1,42 @@
+"""Which compiled copy of the sample loop a run takes: :func:`loop_kernel.run_block` compiles once
+per set of the optional estimator kinds it updates (EKF, prior, learned, compiled law:
+:func:`turbotrack.estimation.layout.kind_flags`; the KTF and the CTF are in every copy). A run
+takes the copy already compiled (in this process or in numba's on-disk cache) with the fewest
+optional kinds that holds all of its own, else compiles one for its own kinds: a benchmark case
+rerun without an estimator that diverged, or a run of fewer kinds after a run of more, compiles
+nothing (each copy was 30-40 s of a cold compile on 2 cores). A copy with more kinds than the
+run has computes the same: the kinds' updates are only reached by estimators of those kinds.
+"""
+
+from __future__ import annotations
+
+from numba.core import types
+
+from ..estimation import layout as L
+from .loop_kernel import run_block
+
+
+def compiled_kind_sets() -> set:
+    """The optional kinds of each compiled copy of run_block (frozensets): those this process
+    compiled or loaded and those in numba's on-disk index of run_block."""
+    sigs = list(run_block.signatures)
+    try:
+        sigs += [key[0] for key in run_block._cache._cache_file._load_index()]
+    except Exception:  # no cache (caching off) or an unreadable index: the in-process copies
+        pass
+    sets = set()
+    for sig in sigs:
+        last = sig[-1] if len(sig) else None
+        if isinstance(last, types.BaseTuple) and len(last) == len(L.OPTIONAL_KINDS):
+            sets.add(frozenset(k for k, t in zip(L.OPTIONAL_KINDS, last) if t != types.none))
+    return sets
+
+
+def loop_flags(kinds) -> tuple:
+    """run_block's kind flags for a run with estimators of ``kinds`` (module docstring)."""
+    need = frozenset(int(k) for k in kinds) & frozenset(L.OPTIONAL_KINDS)
+    if not need:
+        return L.kind_flags(())
+    have = [s for s in compiled_kind_sets() if need <= s]
+    best = min(have, key=lambda s: (len(s), sorted(s))) if have else need
+    return L.kind_flags(best)
