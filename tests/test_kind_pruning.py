@@ -84,6 +84,7 @@ def test_a_run_takes_the_smallest_compiled_copy_that_has_its_kinds(monkeypatch):
     E, P, LR, LW = L.KIND_EKF, L.KIND_PRIOR, L.KIND_LEARNED, L.KIND_LAW
     copies = {frozenset(), frozenset({E, P, LR}), frozenset({E, P})}
     monkeypatch.setattr(loop_kinds, "compiled_kind_sets", lambda: copies)
+    monkeypatch.setattr(loop_kinds, "_CHOSEN", {})
     assert loop_kinds.loop_flags([L.KIND_KTF, L.KIND_CTF]) == (None, None, None, None)
     assert loop_kinds.loop_flags([L.KIND_KTF, E]) == (1, 1, None, None)
     assert loop_kinds.loop_flags([LR]) == (1, 1, 1, None)

@@ -32,11 +32,18 @@ def compiled_kind_sets() -> set:
     return sets
 
 
+# the choice for each set of kinds while this process's copies stay the same (reading the on-disk
+# index is 0.8 ms, 1.5 % of a 30 s P1 run; a fleet runs thousands)
+_CHOSEN: dict = {}
+
+
 def loop_flags(kinds) -> tuple:
     """run_block's kind flags for a run with estimators of ``kinds`` (module docstring)."""
     need = frozenset(int(k) for k in kinds) & frozenset(L.OPTIONAL_KINDS)
     if not need:
         return L.kind_flags(())
-    have = [s for s in compiled_kind_sets() if need <= s]
-    best = min(have, key=lambda s: (len(s), sorted(s))) if have else need
-    return L.kind_flags(best)
+    key = (need, len(run_block.signatures))
+    if key not in _CHOSEN:
+        have = [s for s in compiled_kind_sets() if need <= s]
+        _CHOSEN[key] = min(have, key=lambda s: (len(s), sorted(s))) if have else need
+    return L.kind_flags(_CHOSEN[key])
