@@ -1,13 +1,18 @@
 """Compile ahead, and say so: the numba code of turbotrack compiles on first use and is cached on
 disk (next to the package's source, or under ``NUMBA_CACHE_DIR``). A first command on a cold cache
 used to sit silent for a minute; now it says what it compiles and about how long, then reports each
-part as it is done. ``turbotrack warmup`` compiles everything ahead (for container images and CI).
+part as it is done. ``turbotrack warmup`` compiles every part ahead (for container images and CI).
 
 The parts, in order (each includes what the ones before it compile):
 
 - ``engine``: gas properties, component maps, the matching solver (sizing and trim);
-- ``loop``: the transient step, sensors, control, the tracking filters and the compiled sample
-  loop, and the Python loop that plug-in estimators run in.
+- ``loop``: the transient step, sensors, control, the KTF and the CTF and the compiled sample
+  loop (the other estimator kinds compile on first use: ``kernels.est_step``'s kind flags);
+- ``python_loop``: what the Python loop (plug-in estimators, estimator objects, ``--loop
+  python``) compiles beyond the compiled loop's functions, which it shares (the sensors' and
+  the filters' steps on their own tables have the same types): TransientEngine's entry point
+  into the step and the filters' model_outputs, 2 s; only those runs and ``turbotrack warmup``
+  compile it.
 
 The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
 own and never counted in a real-time factor.
@@ -27,10 +32,12 @@ class Part:
     name: str
     what: str
     about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
-    # (release 0.3, `turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle:
-    # import about 30 s, engine 11 s, loop 186 s wall; 228 s wall, 211 s of CPU in all. The loop
-    # was about 45 s before issue 22's inlining of the step's, the filters' and the cycle's
-    # helpers, which made the sample loop 0.72x as costly: docs/api/transient.md)
+    # (`turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle: import 26 s,
+    # engine 10 s, loop 100 s, python_loop 2 s; 139 s wall, 138 s of CPU in all. Before the
+    # estimator kinds were compiled only where a run has them (kernels.est_step) the loop was
+    # 186 s and the Python loop part of it: 228 s wall, 211 s of CPU; about 45 s before issue
+    # 22's inlining of the step's, the filters' and the cycle's helpers, which made the sample
+    # loop 0.72x as costly: docs/api/transient.md)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
 
 
@@ -43,16 +50,23 @@ PARTS = (
     ),
     Part(
         "loop",
-        "the sample loop (transient step, sensors, control, KTF/CTF/EKF)",
-        185,
+        "the sample loop (transient step, sensors, control, KTF/CTF)",
+        100,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
         ),
     ),
+    Part(
+        "python_loop",
+        "the Python loop (plug-in estimators, estimator objects, --loop python)",
+        2,
+        (("turbotrack.engine.stepping", "eng_step_at"),),
+    ),
 )
 
-# the parts each command needs before it starts (the others compile nothing of their own)
+# the parts each command needs before it starts (the others compile nothing of their own); a
+# command that runs the Python loop needs "python_loop" too (first_run's python_loop)
 NEEDS = {
     "design": ("engine",),
     "trim": ("engine",),
@@ -67,7 +81,7 @@ NEEDS = {
 }
 
 
-IMPORT_ABOUT_S = 30  # the cycle interpreter, compiled when the package is imported
+IMPORT_ABOUT_S = 25  # the cycle interpreter, compiled when the package is imported
 
 
 def _index_files(stem: str, func: str) -> bool:
@@ -150,15 +164,25 @@ def _compile_engine():
     engine.trim(5000.0, 0.8, n1=0.9)
 
 
+def _short_p1():
+    from .simulation import load_scenario
+
+    return load_scenario("P1").with_changes(duration_s=0.2)
+
+
 def _compile_loop():
-    from .simulation import load_scenario, run_scenario
+    from .simulation import run_scenario
 
-    sc = load_scenario("P1").with_changes(duration_s=0.2)
-    run_scenario(sc, loop="compiled")
-    run_scenario(sc, loop="python")
+    run_scenario(_short_p1(), loop="compiled")
 
 
-_RUN = {"engine": _compile_engine, "loop": _compile_loop}
+def _compile_python_loop():
+    from .simulation import run_scenario
+
+    run_scenario(_short_p1(), loop="python")
+
+
+_RUN = {"engine": _compile_engine, "loop": _compile_loop, "python_loop": _compile_python_loop}
 
 
 class compile_timer:
@@ -209,11 +233,15 @@ def compile_parts(parts, say=None, announce: bool = True) -> dict:
     return took
 
 
-def first_run(command: str) -> dict:
+def first_run(command: str, python_loop: bool = False) -> dict:
     """What the command line does before ``command``: on a cold cache, one line saying what is
-    compiled and about how long in all, then the parts one by one. Returns part -> seconds
-    (empty when everything was cached)."""
-    cold = cold_parts(NEEDS.get(command, ()))
+    compiled and about how long in all, then the parts one by one (with ``python_loop``, where
+    the command is to run the Python loop, that part too). Returns part -> seconds (empty when
+    everything was cached)."""
+    needs = NEEDS.get(command, ())
+    if python_loop and "loop" in needs:
+        needs = needs + ("python_loop",)
+    cold = cold_parts(needs)
     if not cold:
         return {}
     total = sum(p.about_s for p in cold)

@@ -62,6 +62,7 @@ from .layout import (
     EP_TM,
     EP_X0,
     ERR_EST_DIVERGED,
+    ERR_EST_KIND,
     ERR_EST_MODEL,
     ERR_EST_NONFINITE,
     ES_AGR,
@@ -91,6 +92,7 @@ from .layout import (
     KIND_CTF,
     KIND_EKF,
     KIND_KTF,
+    KIND_LAW,
     KIND_LEARNED,
     KIND_PRIOR,
     OK,
@@ -108,11 +110,15 @@ _jit = numba.njit(cache=True)
 # function passes the engine and estimator tables (13 arrays, about 90 scalar arguments) and
 # returns its views reference-counted; the estimators' functions were about 12 % of the CPU
 # samples of P1's compiled loop (perf), of which most outside any arithmetic. The KTF's and the
-# CTF's updates (one caller each, _update) too; the other kinds' stay calls
+# CTF's updates (one caller each, est_step) too; the other kinds' stay calls
 _inl = numba.njit(cache=True, inline="always")
 # int64 / bool scalars where a call passes a constant: numba compiles a function once per literal
-# argument value (a literal 0 and a run-time index were two compiled copies)
+# argument value (a literal 0 and a run-time index were two compiled copies); a variable that
+# starts as a literal (jk = -1, then a sensor index) is one too: numba's type inference
+# compiles the callee for the literal before it unifies the variable's definitions
+# (_start_pending, _event, _pending_move were compiled twice each)
 _0, _1, _NO, _YES = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
+_NONE = np.int64(-1)
 
 # ------------------------------------------------------------------ matrix products
 
@@ -444,12 +450,12 @@ def _move_steady(S, i, ym):
     m = EI[i, EI_M]
     sig = EI[i, ES_SIG]
     mp = sig + 8 * m
-    steady = True
+    steady = _YES
     for r in range(m):
         if ES[sig + m + r] > MOVE_STEADY:
-            steady = False
+            steady = _NO
         if ES[mp + r] != 0.0 and abs(ym[r] / ES[mp + r] - 1.0) > JUMP_FLOOR:
-            steady = False
+            steady = _NO
     return steady
 
 
@@ -505,7 +511,7 @@ def _jumps(S, i, y, ym, steady, a):
     sig, fail = EI[i, ES_SIG], EI[i, ES_FAIL]
     yp, mp, vn = sig + 7 * m, sig + 8 * m, sig + 9 * m
     jumps = 0
-    jk = -1
+    jk = _NONE
     learn = ES[sig + 10 * m + 2] == 0.0
     for r in range(m):
         if ES[mp + r] != 0.0 and ym[r] != 0.0 and ES[fail + r] == 0.0:
@@ -753,7 +759,7 @@ def _one_off(S, i, y, ym, m):
     EI, _, _, ES = S
     fail = EI[i, ES_FAIL]
     nover = 0
-    k = -1
+    k = _NONE
     for r in range(m):
         z = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0) / _threshold(S, i, r)
         if z > 1.0:
@@ -761,11 +767,11 @@ def _one_off(S, i, y, ym, m):
             if k < 0:
                 k = r
     if nover != 1:
-        return -1
+        return _NONE
     for r in range(m):
         z = 0.0 if ES[fail + r] != 0.0 else abs(y[r] / ym[r] - 1.0) / _threshold(S, i, r)
         if not (z > 1.0) and not (z < 0.5):
-            return -1
+            return _NONE
     return k
 
 
@@ -1327,24 +1333,6 @@ def _update_learned(G, S, i, y, u, FCT, row, info):
 
 
 @_inl
-def _update(G, S, i, y, u, FCT, row, info, RD):
-    """The estimator's update, by its kind."""
-    EI, _, _, _ = S
-    kind = EI[i, EI_KIND]
-    if kind == KIND_KTF:
-        return _update_ktf(G, S, i, y, u, FCT, row, info)
-    if kind == KIND_CTF:
-        return _update_ctf(G, S, i, y, u, FCT, row, info)
-    if kind == KIND_EKF:
-        return _update_ekf(G, S, i, y, u, FCT, row, info, RD)
-    if kind == KIND_PRIOR:
-        return _update_prior(G, S, i, y, u, FCT, row, info, RD)
-    if kind == KIND_LEARNED:
-        return _update_learned(G, S, i, y, u, FCT, row, info)
-    return _update_law(G, S, i, y, u, FCT, row, info)
-
-
-@_inl
 def guard(S, i, info):
     """After an update: the time advanced, the checks (a finite thrust and tuners; the worst
     innovation beyond diverge_limit for diverge_persist_s, or beyond GROSS times it at once,
@@ -1413,9 +1401,16 @@ def guard(S, i, info):
 
 
 @_jit
-def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
+def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD, ekf, prior, learned, law):
     """One step of estimator i (TrackingFilter.step): its measurements from meas, the
-    screening, the update, the checks."""
+    screening, the update by its kind, the checks.
+
+    ``ekf``, ``prior``, ``learned``, ``law``: None, or any integer where this compiled copy is
+    to update that kind (:func:`turbotrack.estimation.layout.kind_flags`; the KTF's and the
+    CTF's updates are always in). Numba prunes a branch on an argument typed none before type
+    inference (``if ekf is not None``, here in est_step's own body: its callees are inlined
+    after the pruning), so a copy compiled with None never types nor compiles that kind's
+    update and its callees. An estimator of a kind left out returns ERR_EST_KIND."""
     EI, ESN, EP, ES = S
     m = EI[i, EI_M]
     s0 = EI[i, EI_SENS]
@@ -1425,8 +1420,27 @@ def est_step(G, S, i, meas, u, FCT, row, info, y, ym, EVENTS, NEV, RD):
     if ES[ss + EST_SCALARS.t] > 0.0:
         _model_outputs(G, S, i, ym)
         screen_step(S, i, y, ym, EVENTS, NEV)
-    st = _update(G, S, i, y, u, FCT, row, info, RD)
+    kind = EI[i, EI_KIND]
+    st = ERR_EST_KIND
+    if kind == KIND_KTF:
+        st = _update_ktf(G, S, i, y, u, FCT, row, info)
+    elif kind == KIND_CTF:
+        st = _update_ctf(G, S, i, y, u, FCT, row, info)
+    if ekf is not None:
+        if kind == KIND_EKF:
+            st = _update_ekf(G, S, i, y, u, FCT, row, info, RD)
+    if prior is not None:
+        if kind == KIND_PRIOR:
+            st = _update_prior(G, S, i, y, u, FCT, row, info, RD)
+    if learned is not None:
+        if kind == KIND_LEARNED:
+            st = _update_learned(G, S, i, y, u, FCT, row, info)
+    if law is not None:
+        if kind == KIND_LAW:
+            st = _update_law(G, S, i, y, u, FCT, row, info)
     if st != OK:
+        if st == ERR_EST_KIND:
+            info[INFO.who] = i
         return st
     return guard(S, i, info)
 
