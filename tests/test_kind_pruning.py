@@ -2,8 +2,8 @@
 first ``make run``). ``kernels.est_step`` takes a flag per optional kind (EKF, prior, learned,
 compiled law: ``layout.kind_flags``), None where the run has none of that kind; numba prunes the
 branch on an argument typed none before type inference, so that kind's update is never typed
-nor compiled. The paper study (KTF and CTF only) compiled all six kinds' updates before (about
-30 s of its cold compile, ``benchmarks/compile_profile.py``).
+nor compiled. The paper study (KTF and CTF only) compiled all six kinds' updates before: this
+alone took ``benchmarks/compile_profile.py``'s cold compile from 193 to 142 s of CPU (2 cores).
 
 These tests run numba's own front end and branch pruning on est_step (what its compile does
 first, without compiling anything) and look at which functions the pruned code still calls."""
