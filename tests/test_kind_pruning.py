@@ -98,3 +98,23 @@ def test_the_compiled_copies_are_read_from_the_dispatcher():
 
     run_scenario(load_scenario("P1").with_changes(duration_s=0.2), loop="compiled")
     assert frozenset() in loop_kinds.compiled_kind_sets()
+
+
+def test_a_copy_to_compile_is_announced(monkeypatch, caplog):
+    """A kind set no compiled copy holds is announced before it compiles (one line, the
+    turbotrack logger); one a copy holds is not."""
+    import logging
+
+    from turbotrack.simulation import loop_kinds
+
+    monkeypatch.setattr(loop_kinds, "compiled_kind_sets", lambda: {frozenset({L.KIND_EKF})})
+    monkeypatch.setattr(loop_kinds, "_CHOSEN", {})
+    # the command line's handler stops propagation (cli.main): caplog's handler is the root's
+    monkeypatch.setattr(logging.getLogger("turbotrack"), "propagate", True)
+    with caplog.at_level(logging.INFO, logger="turbotrack"):
+        loop_kinds.loop_flags([L.KIND_KTF, L.KIND_EKF])
+        assert not caplog.records
+        loop_kinds.loop_flags([L.KIND_PRIOR])
+    assert len(caplog.records) == 1
+    msg = caplog.records[0].getMessage()
+    assert "prior EKF" in msg and f"about {loop_kinds.COPY_ABOUT_S} s" in msg, msg

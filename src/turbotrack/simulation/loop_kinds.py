@@ -10,6 +10,8 @@ run has computes the same: the kinds' updates are only reached by estimators of 
 
 from __future__ import annotations
 
+import logging
+
 from numba.core import types
 
 from ..estimation import layout as L
@@ -45,5 +47,29 @@ def loop_flags(kinds) -> tuple:
     key = (need, len(run_block.signatures))
     if key not in _CHOSEN:
         have = [s for s in compiled_kind_sets() if need <= s]
+        if not have:
+            _announce(need)
         _CHOSEN[key] = min(have, key=lambda s: (len(s), sorted(s))) if have else need
     return L.kind_flags(_CHOSEN[key])
+
+
+#: the kinds' names in the announcement of a copy's compile
+KIND_NAMES = {
+    L.KIND_EKF: "EKF",
+    L.KIND_PRIOR: "prior EKF",
+    L.KIND_LEARNED: "learned (hybrid, direct)",
+    L.KIND_LAW: "compiled law",
+}
+#: a copy's cold compile on 2 cores (an EKF beside P1's filters: 38 s, nearly idle)
+COPY_ABOUT_S = 40
+
+
+def _announce(need) -> None:
+    """One line (the ``turbotrack`` logger at INFO, which the command line prints) before a copy
+    of the loop for the kinds ``need`` compiles: the first run of those kinds on a cold cache
+    would otherwise sit silent for about COPY_ABOUT_S."""
+    names = ", ".join(KIND_NAMES[k] for k in L.OPTIONAL_KINDS if k in need)
+    logging.getLogger("turbotrack").info(
+        f"turbotrack: compiling the sample loop with the {names} update(s) with numba: about "
+        f"{COPY_ABOUT_S} s on 2 cores, once (then cached)"
+    )
