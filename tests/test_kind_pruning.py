@@ -100,7 +100,7 @@ def test_the_compiled_copies_are_read_from_the_dispatcher():
     assert frozenset() in loop_kinds.compiled_kind_sets()
 
 
-def test_a_copy_to_compile_is_announced(monkeypatch, caplog):
+def test_a_copy_to_compile_is_announced(monkeypatch):
     """A kind set no compiled copy holds is announced before it compiles (one line, the
     turbotrack logger); one a copy holds is not."""
     import logging
@@ -109,12 +109,22 @@ def test_a_copy_to_compile_is_announced(monkeypatch, caplog):
 
     monkeypatch.setattr(loop_kinds, "compiled_kind_sets", lambda: {frozenset({L.KIND_EKF})})
     monkeypatch.setattr(loop_kinds, "_CHOSEN", {})
-    # the command line's handler stops propagation (cli.main): caplog's handler is the root's
-    monkeypatch.setattr(logging.getLogger("turbotrack"), "propagate", True)
-    with caplog.at_level(logging.INFO, logger="turbotrack"):
+    said = []
+
+    class _Said(logging.Handler):
+        def emit(self, record):
+            said.append(record.getMessage())
+
+    lg = logging.getLogger("turbotrack")
+    handler, level = _Said(logging.INFO), lg.level
+    lg.addHandler(handler)
+    lg.setLevel(logging.INFO)
+    try:
         loop_kinds.loop_flags([L.KIND_KTF, L.KIND_EKF])
-        assert not caplog.records
+        assert not said
         loop_kinds.loop_flags([L.KIND_PRIOR])
-    assert len(caplog.records) == 1
-    msg = caplog.records[0].getMessage()
-    assert "prior EKF" in msg and f"about {loop_kinds.COPY_ABOUT_S} s" in msg, msg
+    finally:
+        lg.removeHandler(handler)
+        lg.setLevel(level)
+    assert len(said) == 1, said
+    assert "prior EKF" in said[0] and f"about {loop_kinds.COPY_ABOUT_S} s" in said[0], said
