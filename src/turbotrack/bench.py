@@ -119,7 +119,8 @@ def bench_transient(
 
     per_step = _median_time(run, repeats) / steps
     # the evaluations counted in one more pass of the same staircase, outside the timed ones
-    # (reading them inside added about 0.15 us, 2 %, to a step)
+    # (reading them inside added about 0.25 us, 3 %, to a step: the read and the sum, timed in a
+    # function call, 0.30 us)
     return {
         "step_us": round(per_step * 1e6, 2),
         "engine_realtime_factor": round(sim.dt / per_step, 1),
