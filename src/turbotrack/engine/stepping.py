@@ -225,7 +225,8 @@ def eng_step_at(A, e):
     return eng_step(G, e, _f64(A, 9, (A[19],)))
 
 
-_STEP_AT = {}
+#: :func:`eng_step_at`'s compiled entry point (:func:`step_at_entry`), None before its first call
+STEP_AT = None
 
 
 def step_at_entry():
@@ -234,11 +235,12 @@ def step_at_entry():
     resolution: a numba dispatcher call of three arguments (two arrays) costs about 0.72 us
     from Python, its entry point 0.40 us (measured on a trivial function, loaded machine), of a
     held step's 8.6 us. Compiled (or loaded from the cache) on the first call."""
-    if not _STEP_AT:
+    global STEP_AT
+    if STEP_AT is None:
         sig = (numba.types.int64[::1], numba.types.int64)
         eng_step_at.compile(sig)
-        _STEP_AT[0] = eng_step_at.overloads[sig].entry_point
-    return _STEP_AT[0]
+        STEP_AT = eng_step_at.overloads[sig].entry_point
+    return STEP_AT
 
 
 @_jit

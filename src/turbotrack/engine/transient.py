@@ -36,19 +36,14 @@ import numpy as np
 from .design import fc_array
 from . import layout as L
 from . import tstep as T
+from . import stepping as _stepping
 from .stepping import EF, EN, FB_FLAGS, FBO, INFO, ITS, SOAK, SURGE, step_at_entry, table_addresses
 from .solver import STATUS_TEXT
 from ..atmosphere import flight_condition
 from ..errors import EnvelopeError, TransientError, TransientSurgeError
 from ..health import health_vector
 
-_STEP = []  # the compiled step's entry point (stepping.step_at_entry), found on the first step
 _ITERATIONS = INFO.iterations
-
-
-def _step_entry():
-    _STEP.append(step_at_entry())
-    return _STEP[0]
 
 
 DT_DEFAULT = 0.02  # the paper's sample time [s]
@@ -364,7 +359,7 @@ class TransientEngine:
         table = self._table
         if table is None:
             table = self._own_table()
-        step = _STEP[0] if _STEP else _step_entry()
+        step = _stepping.STEP_AT or step_at_entry()  # the compiled step's entry point
         if dt is None:
             st = step(table, 0)
         else:

@@ -562,9 +562,8 @@ class TrackingFilter(ABC):
             self._fct_key = key
         RD = self._redesign_req
         u = np.ascontiguousarray(u, dtype=np.float64)
-        KF = L.kind_flags(
-            (self.compiled_kind,)
-        )  # one copy for the KTF and the CTF, one per other kind
+        # one compiled copy for the KTF and the CTF, one for each other kind
+        KF = L.KIND_FLAGS[self.compiled_kind]
         st = est_step(G, S, 0, y, u, self._fct, 0, info, yb, ym, *self._events, RD, *KF)
         if st == L.ERR_EST_MODEL:
             s = self.models[int(info[L.INFO.detail])]

@@ -32,6 +32,10 @@ def kind_flags(kinds) -> tuple:
     return tuple(1 if k in kinds else None for k in OPTIONAL_KINDS)
 
 
+#: the kind flags of an estimator of one kind (the Python path's est_step, every sample)
+KIND_FLAGS = {k: kind_flags((k,)) for k in (KIND_KTF, KIND_CTF) + OPTIONAL_KINDS}
+
+
 (
     EI_KIND,
     EI_M,
