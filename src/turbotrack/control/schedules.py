@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from ..engine.components import T_STD  # reference temperature of corrected speeds [K]
+from ..memo import Memo, engine_alive
 
 PLA_IDLE = 20.0
 PLA_MAX_DRY = 70.0
@@ -88,6 +89,15 @@ class WfP3Schedule:
     @classmethod
     def from_engine(cls, engine, n1c=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05), **kw):
         """Build the schedule from sea-level static trims of the healthy engine at ``n1c``."""
+        key = tuple(float(n) for n in n1c)
+        hit = _SCHEDULES.get(key, engine_alive(engine))
+        if hit is None:
+            hit = _SCHEDULES.put(key, engine_alive(engine), cls._grid(engine, n1c))
+        return cls(hit[0].copy(), hit[1].copy(), **kw)
+
+    @staticmethod
+    def _grid(engine, n1c) -> tuple:
+        """(n2c, ratio) of the schedule's trims (see :meth:`from_engine`)."""
         from .baseline import control_signals  # baseline imports this module: a cycle
 
         _, sig_n2, sig_p3, _ = control_signals(engine)
@@ -105,7 +115,12 @@ class WfP3Schedule:
             xs.append(p.output(sig_n2) / n2d)
             rs.append(p.output("Wf") / p.output(sig_p3))
         order = np.argsort(xs)
-        return cls(np.array(xs)[order], np.array(rs)[order], **kw)
+        return np.array(xs)[order], np.array(rs)[order]
+
+
+#: an engine's schedule grid per speed list (turbotrack.memo): the eight trims are made once per
+#: process and engine (each run of a fleet builds a controller on the same onboard model)
+_SCHEDULES = Memo(16)
 
 
 __all__ = [

@@ -60,6 +60,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
 from ..errors import ScenarioError
+from ..memo import Memo, array_key
 from .design import ctf_discrete_closed_loop, zoh
 from .learned_kernel import Z95  # the 97.5 % normal quantile, defined once
 
@@ -95,7 +96,29 @@ def ktf_noise_variance(core, lm, noise_std, dt, mode="indirect") -> float:
     """The stationary variance of the KTF's normalized thrust under white sensor noise of
     ``noise_std`` (per sample, one per sensor or a scalar); ``lm`` its design linear model
     (tuner-projected). ``indirect``: thrust from the onboard model, its speeds driven by the
-    tuners (ZOH of (A, G)); ``direct``: from the augmented model's thrust row."""
+    tuners (ZOH of (A, G)); ``direct``: from the augmented model's thrust row. Computed once per
+    process for equal inputs (:mod:`turbotrack.memo`: every run of a fleet at one noise level)."""
+    key = ("ktf", core.design, int(core.n), mode, float(dt)) + array_key(
+        np.asarray(noise_std, float),
+        core.Abar,
+        core.Cbar,
+        core.K,
+        core.Czbar[0],
+        getattr(core, "Phi", None),
+        getattr(core, "Gamma", None),
+        getattr(core, "Phi_p", None),
+        lm.A,
+        lm.G,
+        lm.M[0],
+        lm.Cz[0],
+    )
+    hit = _VARIANCES.get(key)
+    if hit is None:
+        hit = _VARIANCES.put(key, (), _ktf_noise_variance(core, lm, noise_std, dt, mode))
+    return hit
+
+
+def _ktf_noise_variance(core, lm, noise_std, dt, mode):
     m = core.Cbar.shape[0]
     nv = np.broadcast_to(np.asarray(noise_std, float) ** 2, (m,))
     na, n = core.Abar.shape[0], core.n
@@ -119,7 +142,22 @@ def ktf_noise_variance(core, lm, noise_std, dt, mode="indirect") -> float:
 def ctf_noise_variance(lm, Ke, Kx, S, noise_std, dt) -> float:
     """The stationary variance of the CTF's normalized thrust (the onboard model's, state
     ``internal``) under white sensor noise; ``S`` its error projection (I with as many sensors
-    as tuners), ``Ke`` [p x m] = Ke_r S its integral gain."""
+    as tuners), ``Ke`` [p x m] = Ke_r S its integral gain. Once per process for equal inputs, as
+    :func:`ktf_noise_variance`."""
+    key = ("ctf", float(dt)) + array_key(
+        np.asarray(noise_std, float), Ke, Kx, S, lm.A, lm.G, lm.C, lm.H, lm.M[0], lm.Cz[0]
+    )
+    hit = _VARIANCES.get(key)
+    if hit is None:
+        hit = _VARIANCES.put(key, (), _ctf_noise_variance(lm, Ke, Kx, S, noise_std, dt))
+    return hit
+
+
+#: the filters' stationary noise variances by the content of their inputs (turbotrack.memo)
+_VARIANCES = Memo(64)
+
+
+def _ctf_noise_variance(lm, Ke, Kx, S, noise_std, dt):
     Ke, S = np.asarray(Ke, float), np.asarray(S, float)
     m, n = Ke.shape[1], lm.A.shape[0]
     nv = np.broadcast_to(np.asarray(noise_std, float) ** 2, (m,))

@@ -41,6 +41,7 @@ from ..engine.layout import HEALTH_NAMES
 from ..control.baseline import control_signals
 from ..linear.linearize import linearize
 from ..errors import InputError
+from ..memo import Memo, engine_alive, point_key
 
 
 @dataclass(frozen=True)
@@ -238,10 +239,10 @@ def fleet_prior_design(
 
     point = engine.design_point if point is None else point
     key = None
-    if prior is None:  # the packaged prior: the filters of one run share their start's design
+    if prior is None:  # the packaged prior: equal start points (every run of a fleet at one
+        # flight condition, the filters of one run) share one design
         key = (
-            id(engine),
-            id(point),
+            point_key(point),
             None if sensors is None else tuple(sensors),
             map_shape,
             noise_std,
@@ -249,18 +250,17 @@ def fleet_prior_design(
             dt,
             step,
         )
-        hit = _DESIGNS.get(key)
-        if hit is not None and hit[0] is engine and hit[1] is point:
-            return hit[2]
+        hit = _DESIGNS.get(key, engine_alive(engine))
+        if hit is not None:
+            return hit
     d = _fleet_prior_design(engine, point, sensors, prior, map_shape, noise_std, window_s, dt, step)
     if key is not None:
-        if len(_DESIGNS) >= 16:
-            _DESIGNS.pop(next(iter(_DESIGNS)))
-        _DESIGNS[key] = (engine, point, d)
+        _DESIGNS.put(key, engine_alive(engine), d)
     return d
 
 
-_DESIGNS: dict = {}  # (engine, point, ...) -> (engine, point, design): the objects kept alive
+#: (point content, sensors, settings) of an engine -> its design (turbotrack.memo)
+_DESIGNS = Memo(32)
 
 
 def start_design(engine, start, sensors=None, prior=None) -> FleetPriorDesign:
@@ -280,10 +280,9 @@ def design_step(engine, sensors=None) -> float:
     at ``engine``'s design point for the fleet design's linear model (all health parameters,
     ``sensors`` measured, Fn unmeasured); one sweep per engine object and sensor set."""
     sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else tuple(sensors)
-    key = (id(engine), sensors)
-    hit = _STEPS.get(key)
-    if hit is not None and hit[0] is engine:
-        return hit[1]
+    hit = _STEPS.get(sensors, engine_alive(engine))
+    if hit is not None:
+        return hit
     lm = linearize(
         engine,
         engine.design_point,
@@ -291,13 +290,10 @@ def design_step(engine, sensors=None) -> float:
         outputs=sensors,
         unmeasured=("Fn",),
     )
-    if len(_STEPS) >= 16:
-        _STEPS.pop(next(iter(_STEPS)))
-    _STEPS[key] = (engine, float(lm.step))
-    return float(lm.step)
+    return _STEPS.put(sensors, engine_alive(engine), float(lm.step))
 
 
-_STEPS: dict = {}  # (engine, sensors) -> (engine, step): the engine kept alive with its key
+_STEPS = Memo(16)  # sensors of an engine -> the step (turbotrack.memo)
 
 
 def _fleet_prior_design(
@@ -310,7 +306,8 @@ def _fleet_prior_design(
         raise InputError(f"map_shape = {map_shape!r} is not one of local, ignore")
     if not (isinstance(window_s, (int, float)) and 0.0 <= window_s <= 3600.0):
         raise InputError(f"window_s = {window_s!r} must be in [0, 3600] s")
-    prior = prior if isinstance(prior, dict) else load_prior(prior)
+    if not isinstance(prior, dict):
+        prior = _packaged() if prior is None else load_prior(prior)
     sensors = tuple(dict.fromkeys(control_signals(engine))) if sensors is None else tuple(sensors)
     health = tuple(engine.health_names)
     lm = linearize(engine, point, tuners=health, outputs=sensors, unmeasured=("Fn",), step=step)
@@ -343,6 +340,18 @@ def _fleet_prior_design(
         sensors=sensors,
         health=health,
     )
+
+
+def _packaged() -> dict:
+    """The packaged fleet prior, parsed once per process (read here, never changed: every run's
+    start design read it, 1 ms of TOML a B7 run)."""
+    from ..benchmark.prior import load_prior
+
+    hit = _PRIOR.get(None)
+    return hit if hit is not None else _PRIOR.put(None, (), load_prior(None))
+
+
+_PRIOR = Memo(1)
 
 
 def fleet_optimal_tuners(design: FleetPriorDesign) -> Tuners:
