@@ -303,7 +303,8 @@ def cooling_work(Tc, Pc_at, Pt_o, farc, eff):
     if Pc_at <= Pt_o:
         return 0.0
     R = gas_R(farc)
-    T_is = T_from_phi(phi(Tc, farc) - R * math.log(Pc_at / Pt_o), farc, Tc * (Pt_o / Pc_at) ** 0.25)
+    guess = Tc * math.sqrt(math.sqrt(Pt_o / Pc_at))  # (Pt_o / Pc_at) ** 0.25 without a pow
+    T_is = T_from_phi(phi(Tc, farc) - R * math.log(Pc_at / Pt_o), farc, guess)
     return eff * (h(Tc, farc) - h(T_is, farc))
 
 

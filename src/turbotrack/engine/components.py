@@ -239,7 +239,9 @@ def subsonic_static_ht(W, A, Tt, Pt, far):
     ff = target * math.sqrt(R * Tt) / Pt
     gm = (g + 1.0) / (2.0 * (g - 1.0))
     sg = math.sqrt(g)
-    ff_max = sg * (0.5 * (g + 1.0)) ** (-gm)
+    # x ** (-gm) below as exp(-gm log x): a first guess only, and cheaper than pow (pow and log
+    # were 7 % and 8 % of B7's samples, the Mach guess's pow most of the former)
+    ff_max = sg * math.exp(-gm * math.log(0.5 * (g + 1.0)))
     ln_target = math.log(target)
     if ff < 0.995 * ff_max:
         # the constant-gamma Mach number: only the static temperature's first guess (its error
@@ -247,7 +249,7 @@ def subsonic_static_ht(W, A, Tt, Pt, far):
         M = min(0.3, ff / ff_max)
         for _ in range(30):
             k = 1.0 + 0.5 * (g - 1.0) * M * M
-            f = sg * M * k ** (-gm)
+            f = sg * M * math.exp(-gm * math.log(k))
             df = f * (1.0 / M - (g + 1.0) * 0.5 * M / k)
             dM = (ff - f) / df
             M = min(max(M + dM, 1e-6), 0.999)
@@ -433,7 +435,7 @@ def nozzle_convergent(Tt, Pt, far, A8, Pamb, cv):
         # no expansion possible: reverse-flow guard, a continuous negative capacity
         W = -A8 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * math.sqrt(math.sqrt(Pamb / Pt)))
     V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A8
     V8 = cv * V
@@ -490,7 +492,7 @@ def nozzle_cd(Tt, Pt, far, A8, A9, Pamb, cv):
     if Pt <= Pamb:
         W = -A9 * math.sqrt(2.0 * (Pamb - Pt) * Pamb / (R * Tt))
         return W, 0.0, Pamb, 0.0, 0.0, Pamb, 0.0, 0.0
-    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * (Pamb / Pt) ** 0.25)
+    Ts = T_from_phi(phit + R * math.log(Pamb / Pt), far, Tt * math.sqrt(math.sqrt(Pamb / Pt)))
     V = math.sqrt(2.0 * max(ht - h(Ts, far), 0.0))
     W = Pamb / (R * Ts) * V * A9
     V9a = cv * V

@@ -197,7 +197,8 @@ SENSOR_BIAS_MAX = 0.05
 @numba.njit(cache=True)
 def viscosity(T):
     """Air dynamic viscosity [Pa s] at T [K] (Sutherland's law)."""
-    return MU_REF * (T / 288.15) ** 1.5 * (288.15 + SUTHERLAND_S) / (T + SUTHERLAND_S)
+    t = T / 288.15  # t ** 1.5 as t sqrt(t): a sqrt, not a pow (one per turbomachine evaluation)
+    return MU_REF * t * math.sqrt(t) * (288.15 + SUTHERLAND_S) / (T + SUTHERLAND_S)
 
 
 @numba.njit(cache=True)
