@@ -70,6 +70,13 @@ import numpy as np
 GOLDEN = Path(__file__).parent / "data" / "golden"
 GOLDEN_COMMIT = "994afb6a0ddf7881cbf2c24c215bc4294455bf18"  # release 0.1
 GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
+# rewritten at 6480cba (the cycle's first guesses without pow: Sutherland's t ** 1.5 as t sqrt(t),
+# the static temperatures' ** 0.25 as two square roots, the constant-gamma Mach guess's powers as
+# exp(log); inversions converged to their tolerances from other starts): against the data of
+# 30cb6e4 P1 thrust 2.5e-8, N1 1.4e-10, estimated thrust 2.9e-10 (KTF) / 7.4e-10 (CTF); P2 thrust
+# 8e-11, estimated 1.5e-9 / 6.8e-12; P5 thrust 1.1e-6, N1 4.9e-7, N2 8.7e-8, estimated 7.7e-7 /
+# 8.5e-7; the bounds 2e-4 and 2.2e-4; the tuners 1.6e-5 (KTF) / 6.5e-4 (CTF) of their largest
+# magnitude. Before:
 # rewritten at 30cb6e4 (tstep.JUMP_TOL 1e-4 again: input jumps solved only to it, with stop 35's
 # fixes inside the budget on benchmark runs against their reference): against the data of
 # 12fb940 P1 and P2 equal; P5 thrust 3.6e-6, N1 1.4e-6, N2 6.1e-7, estimated thrust 6.2e-6 (KTF)
@@ -98,7 +105,7 @@ GOLDEN_03 = GOLDEN / "0.3"  # release 0.3: the default step (lintrap)
 # Before: at 602c226 (a change of health alone evaluated, not solved: tstep.HEALTH_SOFT; the
 # filters' products without BLAS) against 878c878 P1 / P2 thrust 1.7e-7 / 3.6e-7, estimated thrust
 # 2.2e-7 / 3.2e-7, P5 thrust equal and estimated thrust 1.3e-5
-GOLDEN_03_COMMIT = "30cb6e478a0f28b03074ddbbe818d3488b83dc9e"
+GOLDEN_03_COMMIT = "6480cba180471fe47fce07718b766361a4ce946e"
 BUDGET = 1e-4  # turbotrack.engine.step_accuracy.BUDGET["fn"] and ["n"]
 ENGINE_BUDGET = 2 * BUDGET
 THRUST_BUDGET = 2 * BUDGET + 2e-5
