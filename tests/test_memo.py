@@ -79,24 +79,45 @@ def test_noise_variance_keyed_by_noise(engine):
     assert v2 == pytest.approx(4.0 * v1, rel=1e-9)  # white noise: the variance scales with s^2
 
 
-def test_a_fleet_run_is_the_same_with_and_without_the_caches():
-    from turbotrack.study.fleet import FleetSpec, fleet_draw, fleet_engines, fleet_run
+def _fleet_row(b, spec):
+    from turbotrack.study.fleet import fleet_run
+
+    r = fleet_run("reference-real", spec.duration_s, b, spec.setting, spec.onboard)
+    r.pop("wall_s")
+    assert r["status"] == "ok", r["error"]
+    return r
+
+
+@pytest.fixture(scope="module")
+def noisy_run():
+    from turbotrack.study.fleet import FleetSpec, fleet_draw, fleet_engines
 
     spec = FleetSpec(runs=8, duration_s=7.0)
     eng, _ = fleet_engines("reference-real", spec.setting, spec.onboard)
     b = fleet_draw(spec, 1, eng.health_names)
-    assert b["noise_amplitude"] > 0.0  # a noisy run: every estimator's calibration is used
+    assert b["noise_amplitude"] > 0.0
+    return b, spec
 
-    def row():
-        r = fleet_run("reference-real", spec.duration_s, b, spec.setting, spec.onboard)
-        r.pop("wall_s")
-        assert r["status"] == "ok", r["error"]
-        return r
 
-    first = row()
-    cached = row()
+def test_a_fleet_run_is_the_same_with_and_without_the_caches(noisy_run, monkeypatch):
+    from turbotrack.study import fleet
+
+    # the filters' default thrust-std calibration, which uses every cache above
+    monkeypatch.setattr(fleet, "FILTER_SETTINGS", {"KTF": {}, "CTF": {}})
+    first = _fleet_row(*noisy_run)
+    cached = _fleet_row(*noisy_run)
     for m in (tuners._DESIGNS, tuners._STEPS, tuners._PRIOR, schedules._SCHEDULES):
         m.clear()
     calibration._VARIANCES.clear()
-    fresh = row()
+    fresh = _fleet_row(*noisy_run)
     assert cached == first and fresh == first
+
+
+def test_b7_filters_without_calibration_estimate_the_same(noisy_run, monkeypatch):
+    """B7's filters calibrate no thrust std (fleet.FILTER_SETTINGS: the study reads only their
+    estimates); the estimates are those of the calibrated filters, to the bit."""
+    from turbotrack.study import fleet
+
+    lean = _fleet_row(*noisy_run)
+    monkeypatch.setattr(fleet, "FILTER_SETTINGS", {"KTF": {}, "CTF": {}})
+    assert _fleet_row(*noisy_run) == lean

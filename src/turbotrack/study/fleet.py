@@ -13,7 +13,8 @@ Each run is one engine of a fleet at one flight condition:
   :func:`fleet_soak_factors`); the onboard model keeps the nominal soak (``full``: the serial's).
 
 The KTF and the CTF (designed at the design point, onboard models started from the healthy
-engine at the run's initial point) run side by side under speed control. Setting ``realistic``
+engine at the run's initial point, no thrust-std calibration: :data:`FILTER_SETTINGS`) run side
+by side under speed control. Setting ``realistic``
 (the default): every engine of the fleet is the real engine reference-real (every effect on but
 its own fixed ``[scatter]``: the fleet draws each engine's scatter) and the filters' onboard
 models are its model of fidelity ``onboard`` (default ``informed``); ``ideal``: the real
@@ -54,6 +55,11 @@ _log = logging.getLogger(__name__)
 #: flight conditions of the fleet (altitude [m], Mach [-], PLA [deg]), from study B2's grid
 CONDITIONS = ((0.0, 0.0, 70.0), (4000.0, 0.5, 70.0), (8000.0, 1.0, 55.0), (12000.0, 1.5, 70.0))
 NOISE_AMPLITUDES = (0.0, 0.002, 0.005)
+#: the filters' settings beyond their defaults: the study reads their thrust estimates only, so
+#: they calibrate no thrust std (``Fn_std``: the KTF's own design covariance, none for the CTF)
+#: instead of the fleet calibration at each run's start (a linearization there and the noise
+#: variances: about 4 ms of a 70 ms run); the estimates are the same to the bit
+FILTER_SETTINGS = {"KTF": {"thrust_std": "design"}, "CTF": {"thrust_std": "none"}}
 WEAR_T = 4.0  # s
 FINAL_WINDOW_S = 2.0
 
@@ -179,7 +185,7 @@ def fleet_run(
             "amplitude": base["noise_amplitude"],
             "seed": base["noise_seed"],
         },
-        "estimators": [{"kind": f, "design_point": "design"} for f in FILTERS],
+        "estimators": [dict(kind=f, design_point="design", **FILTER_SETTINGS[f]) for f in FILTERS],
     }
     row = dict(base)
     t0 = time.perf_counter()
@@ -369,6 +375,7 @@ def study_b7(spec: FleetSpec, out_dir, progress=None, *, resume=False, scheduler
             "noise_amplitudes": list(NOISE_AMPLITUDES),
             "wear_at_s": WEAR_T,
             "wear": WEAR,
+            "filter_settings": FILTER_SETTINGS,
             "finished": int(len(df)),
             "failed": int((df["status"] != "ok").sum()),
             "completed": bool(not interrupted and len(df) == spec.runs),
