@@ -1,9 +1,11 @@
 """Per-process caches of a run's set-up products, keyed by what they are computed from.
 
 A fleet study runs thousands of short runs of one onboard model in each worker; every run used to
-redesign the same things from the same inputs (the controller's Wf/P3 schedule from eight trims,
-the fleet prior's design at the run's start point, the filters' stationary noise variances):
-about 8 of 70 ms a B7 run. These caches hand back the first result for equal inputs:
+redesign the same things from the same inputs: the controller's Wf/P3 schedule from eight trims
+of the onboard model, the filters' stationary noise variances (one design, a few noise levels),
+the packaged fleet prior parsed from its TOML, the fleet prior's design where runs start at the
+same point. Measured on B7's runs in one process: about 4 of 77 ms of CPU a run. These caches
+hand back the first result for equal inputs:
 
 - an engine is keyed by identity, with its ``data`` (the maps, scales and parameters
   :meth:`~turbotrack.engine.model.EngineModel.set_map_shape` and ``set_soak_factors`` replace,
