@@ -9,15 +9,24 @@ with the one stamped next to the caches; when they differ it removes the package
 (``*.nbi``, ``*.nbc``) and stamps the new hash: the next calls compile afresh (about a minute).
 An installed, unchanged package finds its stamp and does nothing beyond the hash (a few ms); a
 package folder that cannot be written is left as it is (its source cannot have changed either).
+
+:func:`serialize_saves` makes numba's write of a cache entry whole and exclusive between
+processes: a first run compiles in worker processes beside its own
+(:mod:`turbotrack.compile_workers`), and numba's own save (read the index, pick the first free
+data file name, write the index, then the data) lets two processes that save different
+signatures of one function at once both pick ``<name>.1.nbc`` (the index then names the other's
+code), and a reader between the two writes finds the entry without its data.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 from pathlib import Path
 
 STAMP = "turbotrack-jit.stamp"
+SAVE_LOCK = "turbotrack-save.lock"  # in each numba cache folder (serialize_saves)
 
 
 def source_hash(root: Path) -> str:
@@ -66,4 +75,46 @@ def check(root: Path | None = None) -> bool:
         return False
 
 
+def _locked_save(self, key, data):
+    """numba's ``IndexDataCacheFile.save`` under an exclusive lock on the cache folder's
+    :data:`SAVE_LOCK`, the data file written before the index that names it."""
+    import fcntl
+
+    try:
+        fd = os.open(os.path.join(self._cache_path, SAVE_LOCK), os.O_CREAT | os.O_RDWR, 0o644)
+    except OSError:  # no lock to be had: numba's own save
+        return _numba_save(self, key, data)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        overloads = self._load_index()
+        name = overloads.get(key)
+        if name is None:
+            used = set(overloads.values())
+            name = next(n for n in map(self._data_name, itertools.count(1)) if n not in used)
+        self._save_data(name, data)
+        overloads[key] = name
+        self._save_index(overloads)
+    finally:
+        os.close(fd)  # releases the lock
+
+
+_numba_save = None
+
+
+def serialize_saves() -> None:
+    """Put :func:`_locked_save` in the place of numba's save of a cache entry (once; not where
+    there is no ``fcntl``, off Unix)."""
+    global _numba_save
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:
+        return
+    from numba.core.caching import IndexDataCacheFile
+
+    if IndexDataCacheFile.save is not _locked_save:
+        _numba_save = IndexDataCacheFile.save
+        IndexDataCacheFile.save = _locked_save
+
+
 check()  # on import (turbotrack/__init__ imports this module first)
+serialize_saves()

@@ -111,9 +111,10 @@ def cycle_cached() -> bool:
 def announce_import() -> None:
     """On a cold cache, one line on stderr as the package is imported (before any logging is
     set up): what is compiled and about how long."""
+    import os
     import sys
 
-    if cycle_cached():
+    if os.environ.get("TURBOTRACK_COMPILE_WORKER") or cycle_cached():  # a worker compiles no cycle
         return
     print(
         f"turbotrack: first import: compiling the engine cycle with numba (about "
@@ -129,23 +130,22 @@ def _cached(module: str, func: str) -> bool:
     the package's cache folders, before anything is imported (importing the loop's modules
     compiles what they compile at import, the step's compiled entry point among it, before the
     announcement: 86 s unannounced on 2 loaded cores). Where numba caches elsewhere (a read-only
-    package folder and no ``NUMBA_CACHE_DIR``: its user-wide folder) the dispatcher's own index
-    says."""
+    package folder and no ``NUMBA_CACHE_DIR``: its user-wide folder) the index's name is looked
+    for there, in the folder numba's own locator names for the module's file."""
     import os
     from pathlib import Path
 
     if _index_files(module.rsplit(".", 1)[-1], func):
         return True
-    if os.environ.get("NUMBA_CACHE_DIR") or os.access(Path(__file__).resolve().parent, os.W_OK):
+    root = Path(__file__).resolve().parent
+    if os.environ.get("NUMBA_CACHE_DIR") or os.access(root, os.W_OK):
         return False
-    import importlib
+    from numba.core import caching
 
-    disp = getattr(importlib.import_module(module), func)
-    cache = getattr(disp, "_cache", None)
-    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    if index is None:  # caching off: nothing on disk to look at, so nothing to announce
-        return True
-    return os.path.exists(index)
+    locator = getattr(caching, "UserWideCacheLocator", None) or caching._UserWideCacheLocator
+    src = root.joinpath(*module.split(".")[1:]).with_suffix(".py")
+    folder = Path(locator(_cached, str(src)).get_cache_path())
+    return any(folder.glob(f"{src.stem}.{func}-*.nbi"))
 
 
 def cold_parts(names=None) -> list[Part]:
@@ -218,18 +218,74 @@ class compile_timer:
         return False
 
 
+def _worker_units(parts) -> list:
+    """The units of :mod:`turbotrack.compile_workers` to compile in worker processes beside
+    ``parts``: the step and the loop kernel where the ``loop`` part is among them, the
+    machine has two cores or more, and the unit is not cached yet."""
+    from . import compile_workers as cw
+
+    if not any(p.name == "loop" for p in parts) or not cw.can_run():
+        return []
+    return [u for u in cw.UNITS if not _cached(*cw.SENTINELS[u])]
+
+
+def _cfuncs() -> str:
+    """Where this process has the cycle's and the step's C functions from: compiled here or
+    loaded from numba's cache (for the debug log of :func:`compile_parts`)."""
+    import sys
+
+    out = []
+    for mod, name in (("engine.cycle_ptr", "evaluate_cfunc"), ("engine.tstep_ptr", "tstep_cfunc")):
+        f = getattr(sys.modules.get(f"turbotrack.{mod}"), name, None)
+        if f is not None:
+            out.append(f"{name} {'loaded' if f.cache_hits else 'compiled'}")
+    return f"; {', '.join(out)}" if out else ""
+
+
 def compile_parts(parts, say=None, announce: bool = True) -> dict:
     """Compile ``parts`` (a list of :class:`Part`), announcing each (``announce``) and its time
-    through ``say`` (default the ``turbotrack`` logger at INFO). Returns part name -> seconds."""
+    through ``say`` (default the ``turbotrack`` logger at INFO). Returns part name -> seconds.
+
+    With the ``loop`` part, on two cores or more, the transient step and the loop kernel are
+    compiled in two worker processes (:mod:`turbotrack.compile_workers`) while this process
+    compiles the parts before it; the ``loop`` part then loads them from numba's cache (a
+    worker that failed: this process compiles its unit there, as without workers)."""
+    from . import compile_workers as cw
+
     say = say or _log.info
     took = {}
-    for p in parts:
-        if announce:
-            say(f"turbotrack: compiling {p.what} with numba: about {p.about_s} s on 2 cores ...")
-        t = time.perf_counter()
-        _RUN[p.name]()
-        took[p.name] = time.perf_counter() - t
-        say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
+    workers, early = list(PRESTARTED), bool(PRESTARTED)
+    PRESTARTED.clear()
+    if not any(p.name == "loop" for p in parts):
+        cw.stop(workers)
+        workers = []
+    if not workers:
+        workers = cw.start(_worker_units(parts))
+    if workers:
+        say(
+            f"turbotrack:   compiling {' and '.join(cw.UNITS[w.unit][1] for w in workers)} in "
+            f"{len(workers)} worker processes meanwhile"
+            + (" (started as the package was imported)" if early else "")
+        )
+    try:
+        for p in parts:
+            if p.name == "loop" and workers:
+                cw.join(workers, say)
+            if announce:
+                say(
+                    f"turbotrack: compiling {p.what} with numba: about {p.about_s} s on 2 cores ..."
+                )
+            t, cpu = time.perf_counter(), time.process_time()
+            with cw.Compiled() as here:
+                _RUN[p.name]()
+            took[p.name] = time.perf_counter() - t
+            _log.debug(
+                f"turbotrack:   {p.name} in this process: {time.process_time() - cpu:.1f} s of "
+                f"CPU (this process {time.process_time():.1f} s), {here.summary()}{_cfuncs()}"
+            )
+            say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
+    finally:
+        cw.stop(workers)
     return took
 
 
@@ -269,4 +325,56 @@ def warmup_command(force: bool = False) -> int:
 
 __all__ = ["PARTS", "cold_parts", "compile_parts", "compile_timer", "first_run", "warmup_command"]
 
+
+def command_line_command() -> str | None:
+    """The subcommand this process runs where it is the ``turbotrack`` command line (the
+    console script, or ``python -m turbotrack.cli``) and will call :func:`first_run` (not
+    ``--quiet``, not ``--help`` or ``--version``); else None. Read from ``sys.argv`` as the
+    package is imported, before the command line's own parser exists."""
+    import os
+    import sys
+
+    argv = list(sys.argv)
+    orig = list(getattr(sys, "orig_argv", []))
+    if "-m" in orig and orig[orig.index("-m") + 1 : orig.index("-m") + 2] == ["turbotrack.cli"]:
+        argv = orig[orig.index("-m") + 1 :]
+    elif os.path.basename(argv[0] if argv else "") != "turbotrack":
+        return None
+    args = iter(argv[1:])
+    for a in args:
+        if a in ("-q", "--quiet", "-h", "--help", "--version"):
+            return None
+        if a == "--plugin":
+            next(args, None)  # its value
+        elif not a.startswith("-"):
+            return a
+    return None
+
+
+#: the compile workers started as the package was imported (:func:`prestart`), for first_run
+PRESTARTED: list = []
+
+
+def prestart() -> None:
+    """On a cold cache, as the package is imported by a command line that will compile the
+    sample loop (``NEEDS``, or ``warmup``), start the compile workers of the step and the loop
+    (:mod:`turbotrack.compile_workers`) now, beside the import's own compile of the cycle (25 s
+    on one core, the other idle); :func:`compile_parts` takes them over. Workers not taken over
+    are stopped as the process exits."""
+    import atexit
+
+    cmd = command_line_command()
+    if cmd != "warmup" and "loop" not in NEEDS.get(cmd, ()):
+        return
+    from . import compile_workers as cw
+
+    loop = next(p for p in PARTS if p.name == "loop")
+    if all(_cached(*s) for s in loop.sentinels):
+        return
+    PRESTARTED.extend(cw.start(_worker_units([loop])))
+    atexit.register(cw.stop, PRESTARTED)
+
+
 announce_import()  # on import (turbotrack/__init__ imports this module second)
+if not cycle_cached():
+    prestart()

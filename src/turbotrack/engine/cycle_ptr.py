@@ -23,6 +23,7 @@ from numba.core import cgutils
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 
+from ..compile_workers import stubbed
 from .cycle import evaluate
 
 SYMBOL = "turbotrack_cycle_evaluate_v1"
@@ -111,7 +112,6 @@ def array_args(cgctx, builder, ty, val) -> list:
     ]
 
 
-@cfunc(SIGNATURE, cache=True)
 def evaluate_cfunc(px, nx, pfc, nfc, php, nhp, pprm, nprm, ptab, ntab, pmb, nmb, pout, nout):
     x = carray(address_as_pointer(px), (nx,), np.float64)
     fc = carray(address_as_pointer(pfc), (nfc,), np.float64)
@@ -123,8 +123,13 @@ def evaluate_cfunc(px, nx, pfc, nfc, php, nhp, pprm, nprm, ptab, ntab, pmb, nmb,
     evaluate(x, fc, hp, prm, tab, mb, out)
 
 
-# the process-wide name the callers' machine code (cached or not) is linked against
-llvm.add_symbol(SYMBOL, evaluate_cfunc.address)
+# the process-wide name the callers' machine code (cached or not) is linked against; in a compile
+# worker of the step or the loop (turbotrack.compile_workers) a stub, and nothing compiled here
+if stubbed(SYMBOL):
+    evaluate_cfunc = None
+else:
+    evaluate_cfunc = cfunc(SIGNATURE, cache=True)(evaluate_cfunc)
+    llvm.add_symbol(SYMBOL, evaluate_cfunc.address)
 
 
 @intrinsic

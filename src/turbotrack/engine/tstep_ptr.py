@@ -23,6 +23,7 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from ..compile_workers import stubbed
 from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 from .tstep import tstep
 
@@ -31,7 +32,6 @@ P, N, F = types.uintp, types.int64, types.float64
 SIGNATURE = types.int64(P, N, P, N, P, N, P, N, F, N, F, N, P)
 
 
-@cfunc(SIGNATURE, cache=True)
 def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, maxit, pinfo):
     fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
     mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
@@ -45,7 +45,13 @@ def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, max
 
 
 SYMBOL = "turbotrack_tstep_v1"
-llvm.add_symbol(SYMBOL, tstep_cfunc.address)
+# compiled (or loaded from numba's cache) here; in a compile worker of the loop
+# (turbotrack.compile_workers) the symbol is a stub, and nothing is compiled
+if stubbed(SYMBOL):
+    tstep_cfunc = None
+else:
+    tstep_cfunc = cfunc(SIGNATURE, cache=True)(tstep_cfunc)
+    llvm.add_symbol(SYMBOL, tstep_cfunc.address)
 
 
 @intrinsic
