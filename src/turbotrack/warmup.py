@@ -25,6 +25,12 @@ import time
 from dataclasses import dataclass
 
 _log = logging.getLogger("turbotrack")
+_T0 = time.perf_counter()  # as the package's import begins (it imports this module second)
+
+
+#: with the compile workers (Part.workers_s): measured cold, `turbotrack warmup` from an empty
+#: NUMBA_CACHE_DIR (docs/guide/troubleshooting.md)
+WORKERS_ENGINE_S, WORKERS_LOOP_S = 18, 30
 
 
 @dataclass(frozen=True)
@@ -39,6 +45,10 @@ class Part:
     # 22's inlining of the step's, the filters' and the cycle's helpers, which made the sample
     # loop 0.72x as costly: docs/api/transient.md)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
+    # the part's wall time where the step and the loop kernel compile in two worker processes
+    # beside this one (turbotrack.compile_workers, 2 cores): the engine shares the cores with
+    # them, the loop is what is left of their compile after the engine, then loads them
+    workers_s: int = 0
 
 
 PARTS = (
@@ -47,6 +57,7 @@ PARTS = (
         "the engine model (gas properties, component maps, matching solver)",
         10,
         (("turbotrack.engine.solver", "newton_packed"),),
+        WORKERS_ENGINE_S,
     ),
     Part(
         "loop",
@@ -56,12 +67,14 @@ PARTS = (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
         ),
+        WORKERS_LOOP_S,
     ),
     Part(
         "python_loop",
         "the Python loop (plug-in estimators, estimator objects, --loop python)",
         2,
         (("turbotrack.engine.stepping", "eng_step_at"),),
+        2,
     ),
 )
 
@@ -269,19 +282,19 @@ def compile_parts(parts, say=None, announce: bool = True) -> dict:
         )
     try:
         for p in parts:
-            if p.name == "loop" and workers:
-                cw.join(workers, say)
             if announce:
-                say(
-                    f"turbotrack: compiling {p.what} with numba: about {p.about_s} s on 2 cores ..."
-                )
+                about = p.workers_s if workers else p.about_s
+                say(f"turbotrack: compiling {p.what} with numba: about {about} s on 2 cores ...")
             t, cpu = time.perf_counter(), time.process_time()
+            if p.name == "loop" and workers:
+                cw.join(workers, say)  # the step and the kernel, then the rest here
             with cw.Compiled() as here:
                 _RUN[p.name]()
             took[p.name] = time.perf_counter() - t
             _log.debug(
                 f"turbotrack:   {p.name} in this process: {time.process_time() - cpu:.1f} s of "
-                f"CPU (this process {time.process_time():.1f} s), {here.summary()}{_cfuncs()}"
+                f"CPU (this process {time.process_time():.1f} s; {time.perf_counter() - _T0:.1f} s "
+                f"since the package's import began), {here.summary()}{_cfuncs()}"
             )
             say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
     finally:
@@ -300,7 +313,8 @@ def first_run(command: str, python_loop: bool = False) -> dict:
     cold = cold_parts(needs)
     if not cold:
         return {}
-    total = sum(p.about_s for p in cold)
+    workers = bool(PRESTARTED) or bool(_worker_units(cold))
+    total = sum(p.workers_s if workers else p.about_s for p in cold)
     _log.info(
         f"turbotrack: first run: compiling {' and '.join(p.what for p in cold)} with numba: "
         f"about {total} s on 2 cores, once (then cached; `turbotrack warmup` does this ahead)"
