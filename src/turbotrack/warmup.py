@@ -30,7 +30,9 @@ _T0 = time.perf_counter()  # as the package's import begins (it imports this mod
 
 #: with the compile workers (Part.workers_s): measured cold, `turbotrack warmup` from an empty
 #: NUMBA_CACHE_DIR (docs/guide/troubleshooting.md)
-WORKERS_ENGINE_S, WORKERS_LOOP_S = 18, 30
+#: (2 cores, the neighbours' load 0.26 cores: import 43 s, engine 7 s, loop 43 s, python_loop
+#: 2 s; 97 s wall, 159 s of CPU in all: the parent 38 s, the step's worker 71 s, the loop's 48 s)
+WORKERS_ENGINE_S, WORKERS_LOOP_S = 7, 43
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,7 @@ NEEDS = {
 
 
 IMPORT_ABOUT_S = 25  # the cycle interpreter, compiled when the package is imported
+IMPORT_WORKERS_ABOUT_S = 40  # the same beside the compile workers (:func:`prestart`)
 
 
 def _index_files(stem: str, func: str) -> bool:
@@ -129,9 +132,10 @@ def announce_import() -> None:
 
     if os.environ.get("TURBOTRACK_COMPILE_WORKER") or cycle_cached():  # a worker compiles no cycle
         return
+    about = IMPORT_WORKERS_ABOUT_S if PRESTARTED else IMPORT_ABOUT_S
     print(
         f"turbotrack: first import: compiling the engine cycle with numba (about "
-        f"{IMPORT_ABOUT_S} s on 2 cores, once; then cached; `turbotrack warmup` compiles "
+        f"{about} s on 2 cores, once; then cached; `turbotrack warmup` compiles "
         "everything ahead)",
         file=sys.stderr,
         flush=True,
@@ -389,6 +393,6 @@ def prestart() -> None:
     atexit.register(cw.stop, PRESTARTED)
 
 
-announce_import()  # on import (turbotrack/__init__ imports this module second)
-if not cycle_cached():
+if not cycle_cached():  # on import (turbotrack/__init__ imports this module second)
     prestart()
+announce_import()
