@@ -262,7 +262,9 @@ def join(workers, say=None) -> dict:
                     f"turbotrack:   worker {w.unit}: {r['cpu_s']:.1f} s of CPU, "
                     f"{len(r['compiled'])} functions compiled (s, inner first): {names}"
                 )
-                say(f"turbotrack:   {what} compiled in {w.seconds:.0f} s (in a worker process)")
+                say(
+                    f"turbotrack:   {what} compiled (a worker process, {w.seconds:.0f} s from its start)"
+                )
             else:
                 say(
                     f"turbotrack:   the worker compiling {what} failed ({w.why()}); "
