@@ -110,10 +110,10 @@ def test_an_interrupt_stops_the_workers(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "executable", _fake_python(tmp_path, "sleep 60"))
     workers = cw.start(["step", "loop"])
 
-    def interrupted(self):
+    def interrupted(seconds):  # Ctrl-C where join waits for the workers
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cw.Worker, "wait", interrupted)
+    monkeypatch.setattr(cw.time, "sleep", interrupted)
     with pytest.raises(KeyboardInterrupt):
         cw.join(workers)
     assert all(w.proc.returncode is not None for w in workers)  # killed and reaped

@@ -249,27 +249,31 @@ def join(workers, say=None) -> dict:
     for those that compiled. An interrupt stops them all."""
     say = say or _log.info
     done = {}
+    pending = list(workers)
     try:
-        for w in workers:
-            what = UNITS[w.unit][1]
-            if w.wait():
-                done[w.unit] = w.seconds
-                r = w.report
-                names = ", ".join(
-                    f"{c[0].removeprefix('turbotrack.')} {c[1]:.1f}" for c in r["compiled"]
-                )
-                _log.debug(
-                    f"turbotrack:   worker {w.unit}: {r['cpu_s']:.1f} s of CPU, "
-                    f"{len(r['compiled'])} functions compiled (s, inner first): {names}"
-                )
-                say(
-                    f"turbotrack:   {what} compiled (a worker process, {w.seconds:.0f} s from its start)"
-                )
-            else:
-                say(
-                    f"turbotrack:   the worker compiling {what} failed ({w.why()}); "
-                    "compiling it in this process"
-                )
+        while pending:  # each one said as it ends (its time that of its exit, to 50 ms)
+            ended = [w for w in pending if w.proc.poll() is not None]
+            if not ended:
+                time.sleep(0.05)
+            for w in ended:
+                pending.remove(w)
+                what = UNITS[w.unit][1]
+                if w.wait():
+                    done[w.unit] = w.seconds
+                    r = w.report
+                    names = ", ".join(
+                        f"{c[0].removeprefix('turbotrack.')} {c[1]:.1f}" for c in r["compiled"]
+                    )
+                    _log.debug(
+                        f"turbotrack:   worker {w.unit}: {r['cpu_s']:.1f} s of CPU, "
+                        f"{len(r['compiled'])} functions compiled (s, inner first): {names}"
+                    )
+                    say(f"turbotrack:   {what} compiled in a worker process in {w.seconds:.0f} s")
+                else:
+                    say(
+                        f"turbotrack:   the worker compiling {what} failed ({w.why()}); "
+                        "compiling it in this process"
+                    )
     finally:
         stop(workers)
     return done
