@@ -48,3 +48,26 @@ def test_the_python_loop_part_only_for_runs_that_take_it(monkeypatch):
     assert _python_loop_asked(argparse.Namespace(loop=None, plugin=["my_filters"]))
     monkeypatch.setenv("TURBOTRACK_LOOP", "python")
     assert _python_loop_asked(argparse.Namespace(cmd="paper"))
+
+
+def test_a_read_only_package_looks_in_numbas_user_wide_folder(tmp_path, monkeypatch):
+    """A package folder that cannot be written, no NUMBA_CACHE_DIR: numba caches under its
+    user-wide folder, and warmup looks for the index there by name (importing the loop's
+    modules to ask their dispatchers compiled the step in this process, before the compile
+    workers could)."""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = Path(warmup.__file__).resolve().parent
+    access = os.access
+    monkeypatch.setattr(os, "access", lambda p, m: False if Path(p) == root else access(p, m))
+    func = ("turbotrack.engine.tstep_ptr", "not_compiled_anywhere")
+    assert not warmup._cached(*func)
+    engine_dir = str(root / "engine")
+    sub = tmp_path / "numba" / f"engine_{hashlib.sha1(engine_dir.encode()).hexdigest()}"
+    sub.mkdir(parents=True)
+    (sub / "tstep_ptr.not_compiled_anywhere-12.py311.nbi").write_bytes(b"")
+    assert warmup._cached(*func)
