@@ -14,6 +14,11 @@ The parts, in order (each includes what the ones before it compile):
   into the step and the filters' model_outputs, 2 s; only those runs and ``turbotrack warmup``
   compile it.
 
+On two cores or more the transient step and the sample loop kernel compile in two worker
+processes (:mod:`turbotrack.compile_workers`), started as the command line imports the package
+(:func:`prestart`) or with the parts (:func:`compile_parts`); the ``loop`` part then loads them
+from numba's cache. ``Part.workers_s`` are the parts' times so, ``Part.about_s`` in one process.
+
 The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
 own and never counted in a real-time factor.
 """
