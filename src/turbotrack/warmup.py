@@ -14,6 +14,11 @@ The parts, in order (each includes what the ones before it compile):
   into the step and the filters' model_outputs, 2 s; only those runs and ``turbotrack warmup``
   compile it.
 
+On two cores or more the transient step and the sample loop kernel compile in two worker
+processes (:mod:`turbotrack.compile_workers`), started as the command line imports the package
+(:func:`prestart`) or with the parts (:func:`compile_parts`); the ``loop`` part then loads them
+from numba's cache. ``Part.workers_s`` are the parts' times so, ``Part.about_s`` in one process.
+
 The time a run spends compiling (numba's compile events, :func:`compile_timer`) is measured on its
 own and never counted in a real-time factor.
 """
@@ -25,6 +30,14 @@ import time
 from dataclasses import dataclass
 
 _log = logging.getLogger("turbotrack")
+_T0 = time.perf_counter()  # as the package's import begins (it imports this module second)
+
+
+#: with the compile workers (Part.workers_s): measured cold, `turbotrack warmup` from an empty
+#: NUMBA_CACHE_DIR (docs/guide/troubleshooting.md)
+#: (2 cores, the neighbours' load 0.26 cores: import 43 s, engine 7 s, loop 43 s, python_loop
+#: 2 s; 97 s wall, 159 s of CPU in all: the parent 38 s, the step's worker 71 s, the loop's 48 s)
+WORKERS_ENGINE_S, WORKERS_LOOP_S = 7, 43
 
 
 @dataclass(frozen=True)
@@ -39,6 +52,10 @@ class Part:
     # 22's inlining of the step's, the filters' and the cycle's helpers, which made the sample
     # loop 0.72x as costly: docs/api/transient.md)
     sentinels: tuple  # (module, function) whose on-disk cache says the part is compiled
+    # the part's wall time where the step and the loop kernel compile in two worker processes
+    # beside this one (turbotrack.compile_workers, 2 cores): the engine shares the cores with
+    # them, the loop is what is left of their compile after the engine, then loads them
+    workers_s: int = 0
 
 
 PARTS = (
@@ -47,6 +64,7 @@ PARTS = (
         "the engine model (gas properties, component maps, matching solver)",
         10,
         (("turbotrack.engine.solver", "newton_packed"),),
+        WORKERS_ENGINE_S,
     ),
     Part(
         "loop",
@@ -56,12 +74,14 @@ PARTS = (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
         ),
+        WORKERS_LOOP_S,
     ),
     Part(
         "python_loop",
         "the Python loop (plug-in estimators, estimator objects, --loop python)",
         2,
         (("turbotrack.engine.stepping", "eng_step_at"),),
+        2,
     ),
 )
 
@@ -82,6 +102,7 @@ NEEDS = {
 
 
 IMPORT_ABOUT_S = 25  # the cycle interpreter, compiled when the package is imported
+IMPORT_WORKERS_ABOUT_S = 40  # the same beside the compile workers (:func:`prestart`)
 
 
 def _index_files(stem: str, func: str) -> bool:
@@ -111,13 +132,15 @@ def cycle_cached() -> bool:
 def announce_import() -> None:
     """On a cold cache, one line on stderr as the package is imported (before any logging is
     set up): what is compiled and about how long."""
+    import os
     import sys
 
-    if cycle_cached():
+    if os.environ.get("TURBOTRACK_COMPILE_WORKER") or cycle_cached():  # a worker compiles no cycle
         return
+    about = IMPORT_WORKERS_ABOUT_S if PRESTARTED else IMPORT_ABOUT_S
     print(
         f"turbotrack: first import: compiling the engine cycle with numba (about "
-        f"{IMPORT_ABOUT_S} s on 2 cores, once; then cached; `turbotrack warmup` compiles "
+        f"{about} s on 2 cores, once; then cached; `turbotrack warmup` compiles "
         "everything ahead)",
         file=sys.stderr,
         flush=True,
@@ -129,23 +152,22 @@ def _cached(module: str, func: str) -> bool:
     the package's cache folders, before anything is imported (importing the loop's modules
     compiles what they compile at import, the step's compiled entry point among it, before the
     announcement: 86 s unannounced on 2 loaded cores). Where numba caches elsewhere (a read-only
-    package folder and no ``NUMBA_CACHE_DIR``: its user-wide folder) the dispatcher's own index
-    says."""
+    package folder and no ``NUMBA_CACHE_DIR``: its user-wide folder) the index's name is looked
+    for there, in the folder numba's own locator names for the module's file."""
     import os
     from pathlib import Path
 
     if _index_files(module.rsplit(".", 1)[-1], func):
         return True
-    if os.environ.get("NUMBA_CACHE_DIR") or os.access(Path(__file__).resolve().parent, os.W_OK):
+    root = Path(__file__).resolve().parent
+    if os.environ.get("NUMBA_CACHE_DIR") or os.access(root, os.W_OK):
         return False
-    import importlib
+    from numba.core import caching
 
-    disp = getattr(importlib.import_module(module), func)
-    cache = getattr(disp, "_cache", None)
-    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    if index is None:  # caching off: nothing on disk to look at, so nothing to announce
-        return True
-    return os.path.exists(index)
+    locator = getattr(caching, "UserWideCacheLocator", None) or caching._UserWideCacheLocator
+    src = root.joinpath(*module.split(".")[1:]).with_suffix(".py")
+    folder = Path(locator(_cached, str(src)).get_cache_path())
+    return any(folder.glob(f"{src.stem}.{func}-*.nbi"))
 
 
 def cold_parts(names=None) -> list[Part]:
@@ -218,18 +240,74 @@ class compile_timer:
         return False
 
 
+def _worker_units(parts) -> list:
+    """The units of :mod:`turbotrack.compile_workers` to compile in worker processes beside
+    ``parts``: the step and the loop kernel where the ``loop`` part is among them, the
+    machine has two cores or more, and the unit is not cached yet."""
+    from . import compile_workers as cw
+
+    if not any(p.name == "loop" for p in parts) or not cw.can_run():
+        return []
+    return [u for u in cw.UNITS if not _cached(*cw.SENTINELS[u])]
+
+
+def _cfuncs() -> str:
+    """Where this process has the cycle's and the step's C functions from: compiled here or
+    loaded from numba's cache (for the debug log of :func:`compile_parts`)."""
+    import sys
+
+    out = []
+    for mod, name in (("engine.cycle_ptr", "evaluate_cfunc"), ("engine.tstep_ptr", "tstep_cfunc")):
+        f = getattr(sys.modules.get(f"turbotrack.{mod}"), name, None)
+        if f is not None:
+            out.append(f"{name} {'loaded' if f.cache_hits else 'compiled'}")
+    return f"; {', '.join(out)}" if out else ""
+
+
 def compile_parts(parts, say=None, announce: bool = True) -> dict:
     """Compile ``parts`` (a list of :class:`Part`), announcing each (``announce``) and its time
-    through ``say`` (default the ``turbotrack`` logger at INFO). Returns part name -> seconds."""
+    through ``say`` (default the ``turbotrack`` logger at INFO). Returns part name -> seconds.
+
+    With the ``loop`` part, on two cores or more, the transient step and the loop kernel are
+    compiled in two worker processes (:mod:`turbotrack.compile_workers`) while this process
+    compiles the parts before it; the ``loop`` part then loads them from numba's cache (a
+    worker that failed: this process compiles its unit there, as without workers)."""
+    from . import compile_workers as cw
+
     say = say or _log.info
     took = {}
-    for p in parts:
-        if announce:
-            say(f"turbotrack: compiling {p.what} with numba: about {p.about_s} s on 2 cores ...")
-        t = time.perf_counter()
-        _RUN[p.name]()
-        took[p.name] = time.perf_counter() - t
-        say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
+    workers, early = list(PRESTARTED), bool(PRESTARTED)
+    PRESTARTED.clear()
+    if not any(p.name == "loop" for p in parts):
+        cw.stop(workers)
+        workers = []
+    if not workers:
+        workers = cw.start(_worker_units(parts))
+    if workers:
+        say(
+            f"turbotrack:   compiling {' and '.join(cw.UNITS[w.unit][1] for w in workers)} in "
+            f"{len(workers)} worker processes meanwhile"
+            + (" (started as the package was imported)" if early else "")
+        )
+    try:
+        for p in parts:
+            if announce:
+                about = p.workers_s if workers else p.about_s
+                say(f"turbotrack: compiling {p.what} with numba: about {about} s on 2 cores ...")
+            t, cpu = time.perf_counter(), time.process_time()
+            if p.name == "loop" and workers:
+                cw.join(workers, say)  # the step and the kernel, then the rest here
+            with cw.Compiled() as here:
+                _RUN[p.name]()
+            took[p.name] = time.perf_counter() - t
+            _log.debug(
+                f"turbotrack:   {p.name} in this process: {time.process_time() - cpu:.1f} s of "
+                f"CPU (this process {time.process_time():.1f} s; {time.perf_counter() - _T0:.1f} s "
+                f"since the package's import began), {here.summary()}{_cfuncs()}"
+            )
+            say(f"turbotrack:   {p.name} compiled in {took[p.name]:.0f} s")
+    finally:
+        cw.stop(workers)
     return took
 
 
@@ -244,7 +322,8 @@ def first_run(command: str, python_loop: bool = False) -> dict:
     cold = cold_parts(needs)
     if not cold:
         return {}
-    total = sum(p.about_s for p in cold)
+    workers = bool(PRESTARTED) or bool(_worker_units(cold))
+    total = sum(p.workers_s if workers else p.about_s for p in cold)
     _log.info(
         f"turbotrack: first run: compiling {' and '.join(p.what for p in cold)} with numba: "
         f"about {total} s on 2 cores, once (then cached; `turbotrack warmup` does this ahead)"
@@ -269,4 +348,56 @@ def warmup_command(force: bool = False) -> int:
 
 __all__ = ["PARTS", "cold_parts", "compile_parts", "compile_timer", "first_run", "warmup_command"]
 
-announce_import()  # on import (turbotrack/__init__ imports this module second)
+
+def command_line_command() -> str | None:
+    """The subcommand this process runs where it is the ``turbotrack`` command line (the
+    console script, or ``python -m turbotrack.cli``) and will call :func:`first_run` (not
+    ``--quiet``, not ``--help`` or ``--version``); else None. Read from ``sys.argv`` as the
+    package is imported, before the command line's own parser exists."""
+    import os
+    import sys
+
+    argv = list(sys.argv)
+    orig = list(getattr(sys, "orig_argv", []))
+    if "-m" in orig and orig[orig.index("-m") + 1 : orig.index("-m") + 2] == ["turbotrack.cli"]:
+        argv = orig[orig.index("-m") + 1 :]
+    elif os.path.basename(argv[0] if argv else "") != "turbotrack":
+        return None
+    args = iter(argv[1:])
+    for a in args:
+        if a in ("-q", "--quiet", "-h", "--help", "--version"):
+            return None
+        if a == "--plugin":
+            next(args, None)  # its value
+        elif not a.startswith("-"):
+            return a
+    return None
+
+
+#: the compile workers started as the package was imported (:func:`prestart`), for first_run
+PRESTARTED: list = []
+
+
+def prestart() -> None:
+    """On a cold cache, as the package is imported by a command line that will compile the
+    sample loop (``NEEDS``, or ``warmup``), start the compile workers of the step and the loop
+    (:mod:`turbotrack.compile_workers`) now, beside the import's own compile of the cycle (25 s
+    on one core, the other idle); :func:`compile_parts` takes them over. Workers not taken over
+    are stopped as the process exits."""
+    import atexit
+
+    cmd = command_line_command()
+    if cmd != "warmup" and "loop" not in NEEDS.get(cmd, ()):
+        return
+    from . import compile_workers as cw
+
+    loop = next(p for p in PARTS if p.name == "loop")
+    if all(_cached(*s) for s in loop.sentinels):
+        return
+    PRESTARTED.extend(cw.start(_worker_units([loop])))
+    atexit.register(cw.stop, PRESTARTED)
+
+
+if not cycle_cached():  # on import (turbotrack/__init__ imports this module second)
+    prestart()
+announce_import()
