@@ -40,7 +40,7 @@ WORKER_ENV = "TURBOTRACK_COMPILE_WORKER"
 CYCLE_SYMBOL = "turbotrack_cycle_evaluate_v1"  # engine.cycle_ptr.SYMBOL
 STEP_SYMBOL = "turbotrack_tstep_v1"  # engine.tstep_ptr.SYMBOL
 #: each unit's stubbed symbols (the units compiled elsewhere) and what it is, for the log
-UNITS = {
+COMPILE_UNITS = {
     "step": ((CYCLE_SYMBOL,), "the transient step"),
     "loop": ((CYCLE_SYMBOL, STEP_SYMBOL), "the sample loop kernel"),
 }
@@ -67,7 +67,7 @@ def stubbed(symbol: str) -> bool:
     """Whether ``symbol`` is compiled in another process (this one a worker whose unit calls
     it); if so it is registered to :func:`stub_address` here, and its module compiles nothing."""
     unit = worker_unit()
-    if unit is None or symbol not in UNITS.get(unit, ((), ""))[0]:
+    if unit is None or symbol not in COMPILE_UNITS.get(unit, ((), ""))[0]:
         return False
     import llvmlite.binding as llvm
 
@@ -88,7 +88,7 @@ def _compile(unit: str) -> None:
 
         run_block.compile(run_block_signature())
     else:
-        raise ValueError(f"no compile unit {unit!r} (units: {', '.join(UNITS)})")
+        raise ValueError(f"no compile unit {unit!r} (units: {', '.join(COMPILE_UNITS)})")
 
 
 def _exit_with_parent() -> None:
@@ -143,7 +143,7 @@ class Compiled:
         return f"{len(self.done)} functions ({top or 'none'})"
 
 
-def main(argv=None) -> int:
+def worker_main(argv=None) -> int:
     """A worker: compile the unit ``argv[0]`` (also in the environment, :data:`WORKER_ENV`,
     which the package's import reads first) and print what it compiled as one JSON line."""
     unit = (argv if argv is not None else sys.argv[1:])[0]
@@ -178,8 +178,8 @@ class Worker:
         # this process's turbotrack first (sys.path may have been set up inside the process)
         here = os.path.dirname(os.path.dirname(os.path.abspath(turbotrack.__file__)))
         env["PYTHONPATH"] = os.pathsep.join([here] + [p for p in [env.get("PYTHONPATH")] if p])
-        cmd = [sys.executable, "-c", "import sys; from turbotrack.compile_workers import main; "
-               "sys.exit(main())", unit]  # fmt: skip
+        code = "import sys; from turbotrack.compile_workers import worker_main; "
+        cmd = [sys.executable, "-c", code + "sys.exit(worker_main())", unit]
         self.t0 = time.perf_counter()
         self.proc = subprocess.Popen(
             cmd, stdin=subprocess.DEVNULL, stdout=self.out, stderr=self.err, env=env
@@ -232,7 +232,7 @@ def can_run() -> bool:
 
 
 def start(units) -> list[Worker]:
-    """A worker for each of ``units`` (names of :data:`UNITS`), started now."""
+    """A worker for each of ``units`` (names of :data:`COMPILE_UNITS`), started now."""
     workers = []
     try:
         for u in units:
@@ -257,7 +257,7 @@ def join(workers, say=None) -> dict:
                 time.sleep(0.05)
             for w in ended:
                 pending.remove(w)
-                what = UNITS[w.unit][1]
+                what = COMPILE_UNITS[w.unit][1]
                 if w.wait():
                     done[w.unit] = w.seconds
                     r = w.report

@@ -248,7 +248,7 @@ def _worker_units(parts) -> list:
 
     if not any(p.name == "loop" for p in parts) or not cw.can_run():
         return []
-    return [u for u in cw.UNITS if not _cached(*cw.SENTINELS[u])]
+    return [u for u in cw.COMPILE_UNITS if not _cached(*cw.SENTINELS[u])]
 
 
 def _cfuncs() -> str:
@@ -285,7 +285,7 @@ def compile_parts(parts, say=None, announce: bool = True) -> dict:
         workers = cw.start(_worker_units(parts))
     if workers:
         say(
-            f"turbotrack:   compiling {' and '.join(cw.UNITS[w.unit][1] for w in workers)} in "
+            f"turbotrack:   compiling {' and '.join(cw.COMPILE_UNITS[w.unit][1] for w in workers)} in "
             f"{len(workers)} worker processes meanwhile"
             + (" (started as the package was imported)" if early else "")
         )
