@@ -37,8 +37,10 @@ _log = logging.getLogger("turbotrack")
 
 #: the environment variable that makes a process a compile worker: the unit it compiles
 WORKER_ENV = "TURBOTRACK_COMPILE_WORKER"
-CYCLE_SYMBOL = "turbotrack_cycle_evaluate_v1"  # engine.cycle_ptr.SYMBOL
-STEP_SYMBOL = "turbotrack_tstep_v1"  # engine.tstep_ptr.SYMBOL
+# the units' C symbols, named here once (engine.cycle_ptr.SYMBOL, engine.tstep_ptr.SYMBOL): this
+# module imports nothing of the package, so the workers' stubs are set before those modules load
+CYCLE_SYMBOL = "turbotrack_cycle_evaluate_v1"
+STEP_SYMBOL = "turbotrack_tstep_v1"
 #: each unit's stubbed symbols (the units compiled elsewhere) and what it is, for the log
 COMPILE_UNITS = {
     "step": ((CYCLE_SYMBOL,), "the transient step"),

@@ -23,10 +23,10 @@ from numba.core import cgutils
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 
-from ..compile_workers import stubbed
+from ..compile_workers import CYCLE_SYMBOL, stubbed
 from .cycle import evaluate
 
-SYMBOL = "turbotrack_cycle_evaluate_v1"
+SYMBOL = CYCLE_SYMBOL  # named once, in compile_workers (which a worker reads before this module)
 
 P, N = types.uintp, types.int64
 SIGNATURE = types.void(P, N, P, N, P, N, P, N, P, N, P, N, P, N)

@@ -23,7 +23,7 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ..compile_workers import stubbed
+from ..compile_workers import STEP_SYMBOL, stubbed
 from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 from .tstep import tstep
 
@@ -44,7 +44,7 @@ def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, max
     return st
 
 
-SYMBOL = "turbotrack_tstep_v1"
+SYMBOL = STEP_SYMBOL  # named once, in compile_workers (which a worker reads before this module)
 # compiled (or loaded from numba's cache) here; in a compile worker of the loop
 # (turbotrack.compile_workers) the symbol is a stub, and nothing is compiled
 if stubbed(SYMBOL):
