@@ -96,8 +96,16 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import carray, cfunc, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ..compile_workers import SOLVE_SYMBOL, stubbed
+from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 
 from .solver import (
     JAC_BROYDEN,
@@ -454,6 +462,60 @@ def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     return st, its, nevs
 
 
+
+_P, _N, _F = types.uintp, types.int64, types.float64
+SOLVE_SIGNATURE = types.int64(_P, _N, _P, _N, _P, _N, _P, _N, _P, _N, _F, _N, _N, _P)
+
+
+def solve_twice_cfunc(pnt, nnt, pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, tol, maxit, kind, pinfo):
+    Nt = carray(address_as_pointer(pnt), (nnt,), np.float64)
+    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
+    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    st, its, nevs = _solve_twice(Nt, fb, prm_view(mb), tab, mb, ix, tol, maxit, kind)
+    info[0] = its
+    info[1] = nevs
+    return st
+
+
+if stubbed(SOLVE_SYMBOL):
+    solve_twice_cfunc = None
+else:
+    solve_twice_cfunc = cfunc(SOLVE_SIGNATURE, cache=True)(solve_twice_cfunc)
+    llvm.add_symbol(SOLVE_SYMBOL, solve_twice_cfunc.address)
+
+
+@intrinsic
+def _call_solve_twice(typingctx, Nt, fb, mb, tab, ix, tol, maxit, kind):
+    check_arrays("solve", Nt, fb, mb, tab, ix)
+    sig = types.UniTuple(types.int64, 3)(Nt, fb, mb, tab, ix, types.float64, types.int64, types.int64)
+
+    def codegen(cgctx, builder, sig, args):
+        intp = cgctx.get_value_type(types.uintp)
+        i64, f64 = ir.IntType(64), ir.DoubleType()
+        fnty = ir.FunctionType(i64, [intp, i64] * 5 + [f64, i64, i64, intp])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, SOLVE_SYMBOL)
+        info = cgutils.alloca_once(builder, i64, size=2)
+        cargs = []
+        for k in range(5):
+            cargs += array_args(cgctx, builder, sig.args[k], args[k])
+        cargs += [*args[5:8], builder.ptrtoint(info, intp)]
+        st = builder.call(fn, cargs)
+        its = builder.load(info)
+        nevs = builder.load(builder.gep(info, [ir.Constant(i64, 1)]))
+        return cgctx.make_tuple(builder, sig.return_type, [st, its, nevs])
+
+    return sig, codegen
+
+
+@_inl
+def _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
+    """:func:`_solve_twice` through its C symbol."""
+    return _call_solve_twice(Nt, fb, mb, tab, ix, float(tol), int(maxit), int(kind))
+
+
 @_jit
 def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
     """``substeps`` Heun steps of h (each stage's solve converged to tol)."""
@@ -478,7 +540,7 @@ def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
             kind = 2 if s == substeps else stage
             for i in range(nsh):
                 Nt[i] = N[i] if stage == 0 else n0[i] + h * k1[i]
-            st, it, nev = _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
+            st, it, nev = _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
             its += it
             nevs += nev
             if st != 0:
@@ -741,7 +803,7 @@ def _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol):
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         solved = True
         # an input jump (the flight condition unchanged) is solved to jtol only
-        st, its, k = _solve_twice(
+        st, its, k = _solve2(
             N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START
         )
         nev += k
@@ -907,7 +969,7 @@ def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, retake):
             x[free[i]] = zc[i] * xscale[i]
         flags[2] = 0.0
         v[16][3 * n + C_LIN] = 0.0
-        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve2(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, its + it, nev + k
     ss = pp
     for i in range(n):
@@ -1026,7 +1088,7 @@ def _settle(fb, prm, tab, mb, ix, tol, maxit, loose):
         for i in range(n):
             x[free[i]] = zt[i] * xscale[i]
         v[15][2] = 0.0
-        st, it, k = _solve_twice(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve2(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, it, k + 1
     if norm <= loose:
         return 0, 0, 1

@@ -34,7 +34,7 @@ from .solver import (
 _jit = numba.njit(cache=True)
 
 
-@numba.njit(cache=True, inline="always")
+@_jit
 def as_matrix(a, start, rows, cols):
     """The rows x cols values of the contiguous float64 array ``a`` from ``start`` on as a C-order
     matrix, the same memory (what ``a[start : start + rows * cols].reshape((rows, cols))``
@@ -46,7 +46,7 @@ def as_matrix(a, start, rows, cols):
     )
 
 
-@numba.njit(cache=True, inline="always")
+@_jit
 def as_vector(a, start, n):
     """``a[start : start + n]`` of the contiguous float64 array ``a`` as :func:`as_matrix` makes
     it (a slice costs numba 5-10 ns: bounds fix-ups and a reference count; the step takes
