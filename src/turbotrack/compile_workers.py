@@ -42,10 +42,11 @@ WORKER_ENV = "TURBOTRACK_COMPILE_WORKER"
 CYCLE_SYMBOL = "turbotrack_cycle_evaluate_v1"
 STEP_SYMBOL = "turbotrack_tstep_v1"
 SOLVE_SYMBOL = "turbotrack_tstep_solve_v1"
+LIN_SUBSTEP_SYMBOL = "turbotrack_tstep_lin_substep_v1"
 #: each unit's stubbed symbols (the units compiled elsewhere) and what it is, for the log
 COMPILE_UNITS = {
     "step": ((CYCLE_SYMBOL,), "the transient step"),
-    "loop": ((CYCLE_SYMBOL, STEP_SYMBOL, SOLVE_SYMBOL), "the sample loop kernel"),
+    "loop": ((CYCLE_SYMBOL, STEP_SYMBOL, SOLVE_SYMBOL, LIN_SUBSTEP_SYMBOL), "the sample loop kernel"),
 }
 #: the cache index that says a unit is compiled (module, function), as warmup's sentinels
 SENTINELS = {

@@ -99,13 +99,17 @@ import math
 import llvmlite.binding as llvm
 import numba
 import numpy as np
-from llvmlite import ir
-from numba import carray, cfunc, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import carray, cfunc
 
-from ..compile_workers import SOLVE_SYMBOL, stubbed
-from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
+from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL, stubbed
+from .c_calls import (
+    LIN_SUBSTEP_SCALARS,
+    SOLVE_SCALARS,
+    c_signature,
+    call_lin_substep,
+    call_solve_twice,
+)
+from .cycle_ptr import address_as_pointer, readonly
 
 from .solver import (
     JAC_BROYDEN,
@@ -417,7 +421,7 @@ def _views(fb):
     )
 
 
-@_jit
+@_inl
 def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     """The solve at speeds Nt, retried with a fresh Jacobian on failure."""
     v = _views(fb)
@@ -463,57 +467,11 @@ def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
 
 
 
-_P, _N, _F = types.uintp, types.int64, types.float64
-SOLVE_SIGNATURE = types.int64(_P, _N, _P, _N, _P, _N, _P, _N, _P, _N, _F, _N, _N, _P)
-
-
-def solve_twice_cfunc(pnt, nnt, pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, tol, maxit, kind, pinfo):
-    Nt = carray(address_as_pointer(pnt), (nnt,), np.float64)
-    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
-    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
-    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
-    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
-    info = carray(address_as_pointer(pinfo), (2,), np.int64)
-    st, its, nevs = _solve_twice(Nt, fb, prm_view(mb), tab, mb, ix, tol, maxit, kind)
-    info[0] = its
-    info[1] = nevs
-    return st
-
-
-if stubbed(SOLVE_SYMBOL):
-    solve_twice_cfunc = None
-else:
-    solve_twice_cfunc = cfunc(SOLVE_SIGNATURE, cache=True)(solve_twice_cfunc)
-    llvm.add_symbol(SOLVE_SYMBOL, solve_twice_cfunc.address)
-
-
-@intrinsic
-def _call_solve_twice(typingctx, Nt, fb, mb, tab, ix, tol, maxit, kind):
-    check_arrays("solve", Nt, fb, mb, tab, ix)
-    sig = types.UniTuple(types.int64, 3)(Nt, fb, mb, tab, ix, types.float64, types.int64, types.int64)
-
-    def codegen(cgctx, builder, sig, args):
-        intp = cgctx.get_value_type(types.uintp)
-        i64, f64 = ir.IntType(64), ir.DoubleType()
-        fnty = ir.FunctionType(i64, [intp, i64] * 5 + [f64, i64, i64, intp])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, SOLVE_SYMBOL)
-        info = cgutils.alloca_once(builder, i64, size=2)
-        cargs = []
-        for k in range(5):
-            cargs += array_args(cgctx, builder, sig.args[k], args[k])
-        cargs += [*args[5:8], builder.ptrtoint(info, intp)]
-        st = builder.call(fn, cargs)
-        its = builder.load(info)
-        nevs = builder.load(builder.gep(info, [ir.Constant(i64, 1)]))
-        return cgctx.make_tuple(builder, sig.return_type, [st, its, nevs])
-
-    return sig, codegen
-
 
 @_inl
 def _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     """:func:`_solve_twice` through its C symbol."""
-    return _call_solve_twice(Nt, fb, mb, tab, ix, float(tol), int(maxit), int(kind))
+    return call_solve_twice(Nt, fb, mb, tab, ix, float(tol), int(maxit), int(kind))
 
 
 @_jit
@@ -932,7 +890,7 @@ def _lin_advance(fb, prm, tab, mb, ix, h, trended):
     return 0, norm, pp
 
 
-@_jit
+@_inl
 def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, retake):
     """One linearly implicit trapezoidal step of h (see the module docstring); an evaluation
     whose residual is below ``loose`` (LOOSE, or ACCEPT_1 for lin1) is accepted. With ``retake``,
@@ -1243,7 +1201,9 @@ def _lintrap(fb, prm, tab, mb, ix, h, substeps, tol, maxit, loose):
     st = 0
     for attempt in range(2):
         for _ in range(substeps):
-            st, it, nev = _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, attempt == 0)
+            st, it, nev = call_lin_substep(
+                fb, mb, tab, ix, float(h), float(tol), int(maxit), float(loose), int(attempt == 0)
+            )
             its += it
             nevs += nev
             if st != 0:
@@ -1332,3 +1292,45 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
         flags[0] = 0.0
         flags[2] = 0.0
     return st, its, nevs
+
+
+# ------------------------------------------------------------------- the parts' C functions
+# (compiled, or loaded from numba's cache, as the module is imported; stubs in the loop's compile
+# worker: turbotrack.compile_workers)
+def solve_twice_cfunc(pnt, nnt, pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, tol, maxit, kind, pinfo):
+    Nt = carray(address_as_pointer(pnt), (nnt,), np.float64)
+    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
+    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    st, its, nevs = _solve_twice(Nt, fb, prm_view(mb), tab, mb, ix, tol, maxit, kind)
+    info[0] = its
+    info[1] = nevs
+    return st
+
+
+if stubbed(SOLVE_SYMBOL):
+    solve_twice_cfunc = None
+else:
+    solve_twice_cfunc = cfunc(c_signature(5, SOLVE_SCALARS), cache=True)(solve_twice_cfunc)
+    llvm.add_symbol(SOLVE_SYMBOL, solve_twice_cfunc.address)
+
+
+def lin_substep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, h, tol, maxit, loose, retake, pinfo):
+    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
+    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    st, its, nevs = _lin_substep(fb, prm_view(mb), tab, mb, ix, h, tol, maxit, loose, retake != 0)
+    info[0] = its
+    info[1] = nevs
+    return st
+
+
+if stubbed(LIN_SUBSTEP_SYMBOL):
+    lin_substep_cfunc = None
+else:
+    lin_substep_cfunc = cfunc(c_signature(4, LIN_SUBSTEP_SCALARS), cache=True)(lin_substep_cfunc)
+    llvm.add_symbol(LIN_SUBSTEP_SYMBOL, lin_substep_cfunc.address)

@@ -1,0 +1,79 @@
+"""Calls of the transient step's large parts through C symbols (issue 22, the cold compile).
+
+Numba compiles every function into a library of its own and links a callee's library into each
+caller's, where LLVM optimizes it again: each level of a call tree re-optimizes everything
+beneath it. The step's large parts are therefore compiled once as ``numba.cfunc`` s, registered
+under the symbol names of :mod:`turbotrack.compile_workers`, and called through those names (as
+the cycle, :mod:`turbotrack.engine.cycle_ptr`): measured in the step's compile worker, 60 s of
+compile with the solve and the linearly implicit substep linked into their callers, 45 s with
+the solve behind :data:`~turbotrack.compile_workers.SOLVE_SYMBOL`. The machine code that runs is
+the same (no fast-math: the same arithmetic); a call passes each array as its data address and
+length, the scalars as they are, and an int64[2] on the caller's stack that receives the
+iterations and evaluations; it returns the status.
+
+The C functions themselves are defined in :mod:`turbotrack.engine.tstep`, after the functions
+they wrap; the intrinsics here only name them.
+"""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL
+from .cycle_ptr import array_args, check_arrays
+
+_P, _N, _F = types.uintp, types.int64, types.float64
+
+
+def c_signature(n_arrays: int, scalars) -> types.Signature:
+    """The C signature of a part: ``n_arrays`` (address, length) pairs, ``scalars`` (numba
+    types: float64 or int64), the address of the int64[2] that receives the iterations and
+    evaluations; int64 status."""
+    return types.int64(*([_P, _N] * n_arrays), *scalars, _P)
+
+
+def _codegen(symbol: str, n_arrays: int, scalars):
+    irs = [ir.DoubleType() if s == _F else ir.IntType(64) for s in scalars]
+
+    def codegen(cgctx, builder, sig, args):
+        intp = cgctx.get_value_type(types.uintp)
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(i64, [intp, i64] * n_arrays + irs + [intp])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, symbol)
+        info = cgutils.alloca_once(builder, i64, size=2)  # in the entry block
+        cargs = []
+        for k in range(n_arrays):
+            cargs += array_args(cgctx, builder, sig.args[k], args[k])
+        cargs += [*args[n_arrays:], builder.ptrtoint(info, intp)]
+        st = builder.call(fn, cargs)
+        its = builder.load(info)
+        nevs = builder.load(builder.gep(info, [ir.Constant(i64, 1)]))
+        return cgctx.make_tuple(builder, sig.return_type, [st, its, nevs])
+
+    return codegen
+
+
+_STATUS = types.UniTuple(types.int64, 3)  # (status, iterations, evaluations)
+SOLVE_SCALARS = (_F, _N, _N)  # tol, maxit, kind
+LIN_SUBSTEP_SCALARS = (_F, _F, _N, _F, _N)  # h, tol, maxit, loose, retake
+
+
+@intrinsic
+def call_solve_twice(typingctx, Nt, fb, mb, tab, ix, tol, maxit, kind):
+    """``tstep._solve_twice(Nt, fb, prm_view(mb), tab, mb, ix, tol, maxit, kind)`` through
+    :data:`~turbotrack.compile_workers.SOLVE_SYMBOL` (tol float64, maxit and kind int64)."""
+    check_arrays("the solve", Nt, fb, mb, tab, ix)
+    sig = _STATUS(Nt, fb, mb, tab, ix, *SOLVE_SCALARS)
+    return sig, _codegen(SOLVE_SYMBOL, 5, SOLVE_SCALARS)
+
+
+@intrinsic
+def call_lin_substep(typingctx, fb, mb, tab, ix, h, tol, maxit, loose, retake):
+    """``tstep._lin_substep(fb, prm_view(mb), tab, mb, ix, h, tol, maxit, loose, retake)``
+    through :data:`~turbotrack.compile_workers.LIN_SUBSTEP_SYMBOL` (retake int64 0/1)."""
+    check_arrays("the linearly implicit substep", fb, mb, tab, ix)
+    sig = _STATUS(fb, mb, tab, ix, *LIN_SUBSTEP_SCALARS)
+    return sig, _codegen(LIN_SUBSTEP_SYMBOL, 4, LIN_SUBSTEP_SCALARS)
