@@ -32,10 +32,14 @@ def test_the_loop_signature_is_the_one_a_run_compiles():
 
 
 def test_the_symbol_names_are_the_modules():
-    from turbotrack.engine import cycle_ptr, tstep_ptr
+    import llvmlite.binding as llvm
+    from turbotrack.engine import cycle_ptr, tstep, tstep_ptr
 
     assert cw.CYCLE_SYMBOL == cycle_ptr.SYMBOL and cw.STEP_SYMBOL == tstep_ptr.SYMBOL
     assert cycle_ptr.evaluate_cfunc is not None and tstep_ptr.tstep_cfunc is not None
+    # the step's parts behind their own symbols (engine.c_calls), registered to their cfuncs
+    assert llvm.address_of_symbol(cw.SOLVE_SYMBOL) == tstep.solve_twice_cfunc.address
+    assert llvm.address_of_symbol(cw.LIN_SUBSTEP_SYMBOL) == tstep.lin_substep_cfunc.address
 
 
 def _in_worker(unit: str, code: str, tmp_path) -> subprocess.CompletedProcess:
@@ -50,10 +54,11 @@ def test_a_loop_worker_stubs_the_cycle_and_the_step(tmp_path):
     code = (
         "import llvmlite.binding as llvm\n"
         "from turbotrack import compile_workers as cw\n"
-        "from turbotrack.engine import cycle_ptr, tstep_ptr\n"
+        "from turbotrack.engine import cycle_ptr, tstep, tstep_ptr\n"
         "from turbotrack.simulation import loop_kernel\n"  # imports the step's module too
         "assert cycle_ptr.evaluate_cfunc is None and tstep_ptr.tstep_cfunc is None\n"
-        "for s in (cycle_ptr.SYMBOL, tstep_ptr.SYMBOL):\n"
+        "assert tstep.solve_twice_cfunc is None and tstep.lin_substep_cfunc is None\n"
+        "for s in (cycle_ptr.SYMBOL, tstep_ptr.SYMBOL, cw.SOLVE_SYMBOL, cw.LIN_SUBSTEP_SYMBOL):\n"
         "    assert llvm.address_of_symbol(s) == cw.stub_address(), s\n"
         "print('ok')\n"
     )
@@ -70,7 +75,8 @@ def test_a_step_worker_stubs_the_cycle_only(tmp_path):
         "from turbotrack.engine import cycle_ptr\n"
         "assert cycle_ptr.evaluate_cfunc is None\n"
         "assert llvm.address_of_symbol(cycle_ptr.SYMBOL) == cw.stub_address()\n"
-        "assert not cw.stubbed(cw.STEP_SYMBOL)\n"
+        "for s in (cw.STEP_SYMBOL, cw.SOLVE_SYMBOL, cw.LIN_SUBSTEP_SYMBOL):\n"
+        "    assert not cw.stubbed(s), s\n"
         "print('ok')\n"
     )
     r = _in_worker("step", code, tmp_path)

@@ -11,7 +11,9 @@ call would stop it rather than compute), writes it to the cache and exits; the p
 the real symbols, loads it from there. The units:
 
 - ``step``: :func:`turbotrack.engine.tstep_ptr.tstep_cfunc` (compiled as its module is
-  imported; the cycle a stub);
+  imported; the cycle a stub), with the step's two large parts before it, each a C function of
+  its own behind its symbol (:data:`SOLVE_SYMBOL`, :data:`LIN_SUBSTEP_SYMBOL`:
+  :mod:`turbotrack.engine.c_calls`), compiled as :mod:`turbotrack.engine.tstep` is imported;
 - ``loop``: run_block for the types of a P1 run
   (:func:`turbotrack.simulation.loop_signature.run_block_signature`; the cycle and the step
   stubs), with every estimator step, the sensors, the control beneath it.
@@ -41,6 +43,8 @@ WORKER_ENV = "TURBOTRACK_COMPILE_WORKER"
 # module imports nothing of the package, so the workers' stubs are set before those modules load
 CYCLE_SYMBOL = "turbotrack_cycle_evaluate_v1"
 STEP_SYMBOL = "turbotrack_tstep_v1"
+# the step's parts (engine.tstep.solve_twice_cfunc, lin_substep_cfunc; engine.c_calls), compiled
+# with the step and stubs in the loop's worker
 SOLVE_SYMBOL = "turbotrack_tstep_solve_v1"
 LIN_SUBSTEP_SYMBOL = "turbotrack_tstep_lin_substep_v1"
 #: each unit's stubbed symbols (the units compiled elsewhere) and what it is, for the log

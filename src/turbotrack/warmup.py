@@ -257,7 +257,12 @@ def _cfuncs() -> str:
     import sys
 
     out = []
-    for mod, name in (("engine.cycle_ptr", "evaluate_cfunc"), ("engine.tstep_ptr", "tstep_cfunc")):
+    for mod, name in (
+        ("engine.cycle_ptr", "evaluate_cfunc"),
+        ("engine.tstep", "solve_twice_cfunc"),
+        ("engine.tstep", "lin_substep_cfunc"),
+        ("engine.tstep_ptr", "tstep_cfunc"),
+    ):
         f = getattr(sys.modules.get(f"turbotrack.{mod}"), name, None)
         if f is not None:
             out.append(f"{name} {'loaded' if f.cache_hits else 'compiled'}")

@@ -110,7 +110,6 @@ from .c_calls import (
     call_solve_twice,
 )
 from .cycle_ptr import address_as_pointer, readonly
-
 from .solver import (
     JAC_BROYDEN,
     KEEP_J,
@@ -153,7 +152,19 @@ _jit = numba.njit(cache=True)
 # each caller's library, so each thin level above the solve paid the step's compile once more on
 # a cold cache (measured: the step's compile 34 s of CPU with no inlining, 28 s with these two;
 # inlining the large parts too was slower, 38 s: numba deep-copies an inlined function's IR at
-# every level). Same arithmetic (no fast-math anywhere). Inlined too, for their run time: the
+# every level). The two large parts every step reaches, the solve (_solve_twice, from Heun's
+# stages, _lin_start, _lin_substep and _settle) and the linearly implicit substep (_lin_substep,
+# from _lintrap), are C functions of their own (solve_twice_cfunc, lin_substep_cfunc, at the end
+# of this module) called through their symbols (:mod:`turbotrack.engine.c_calls`), each inlined
+# into its C function: their callers link neither, and nothing re-optimizes their call trees
+# (measured in the step's compile worker, cold: 60 s with both linked into their callers; 51 s
+# with as_vector and as_matrix plain calls, which LLVM inlines, instead of inlined at the IR
+# into _views' 23 views in each of the step's parts; 45 s with the solve behind its symbol;
+# 37 s with the substep too and both inlined into their cfuncs; inlining _solve, _lin_start,
+# _lin_advance and _settle into their one caller each was slower again, 47 s). The results are
+# the same to the bit (P1, P2 and P5 in the compiled loop and the short reference transients of
+# every method against the step linked in). Same arithmetic (no fast-math anywhere). Inlined
+# too, for their run time: the
 # helpers with one or two callers (_manifold, _correct_speeds, _recorrect, _onto_manifold,
 # _health_residual, _jump, _moved, _small, _health_stale, _restore): a compiled call passes its
 # arrays as their fields (7-9 machine words each, 10-18 arrays a call). So are the small
