@@ -35,9 +35,11 @@ _T0 = time.perf_counter()  # as the package's import begins (it imports this mod
 
 #: with the compile workers (Part.workers_s): measured cold, `turbotrack warmup` from an empty
 #: NUMBA_CACHE_DIR (docs/guide/troubleshooting.md)
-#: (2 cores, the neighbours' load 0.26 cores: import 43 s, engine 7 s, loop 43 s, python_loop
-#: 2 s; 97 s wall, 159 s of CPU in all: the parent 38 s, the step's worker 71 s, the loop's 48 s)
-WORKERS_ENGINE_S, WORKERS_LOOP_S = 7, 43
+#: (2 cores, nearly idle, stop 38: import 36 s, engine 6 s, loop 16 s, python_loop 2 s; 61 s
+#: wall, 106 s of CPU in all: the parent 33 s, the step's worker 39 s, the loop's 40 s. Stop 37,
+#: before the step's parts were C functions of their own (engine.c_calls): import 43 s, engine
+#: 7 s, loop 43 s; 97 s wall, 159 s of CPU, the step's worker 71 s)
+WORKERS_ENGINE_S, WORKERS_LOOP_S = 6, 16
 
 
 @dataclass(frozen=True)
@@ -45,8 +47,9 @@ class Part:
     name: str
     what: str
     about_s: int  # measured cold on a 2-core machine (see docs/guide/troubleshooting.md)
-    # (`turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle: import 26 s,
-    # engine 10 s, loop 100 s, python_loop 2 s; 139 s wall, 138 s of CPU in all. Before the
+    # (`turbotrack warmup` from an empty NUMBA_CACHE_DIR on 2 cores, nearly idle, stop 38:
+    # import 24 s, engine 10 s, loop 85 s, python_loop 2 s; 123 s wall, 107 s of CPU in all;
+    # stop 37: import 26 s, engine 10 s, loop 100 s, 139 s wall, 138 s of CPU. Before the
     # estimator kinds were compiled only where a run has them (kernels.est_step) the loop was
     # 186 s and the Python loop part of it: 228 s wall, 211 s of CPU; about 45 s before issue
     # 22's inlining of the step's, the filters' and the cycle's helpers, which made the sample
@@ -69,7 +72,7 @@ PARTS = (
     Part(
         "loop",
         "the sample loop (transient step, sensors, control, KTF/CTF)",
-        100,
+        85,
         (
             ("turbotrack.simulation.loop_kernel", "run_block"),
             ("turbotrack.engine.solver", "newton"),
@@ -102,7 +105,7 @@ NEEDS = {
 
 
 IMPORT_ABOUT_S = 25  # the cycle interpreter, compiled when the package is imported
-IMPORT_WORKERS_ABOUT_S = 40  # the same beside the compile workers (:func:`prestart`)
+IMPORT_WORKERS_ABOUT_S = 35  # the same beside the compile workers (:func:`prestart`)
 
 
 def _index_files(stem: str, func: str) -> bool:
