@@ -50,7 +50,10 @@ LIN_SUBSTEP_SYMBOL = "turbotrack_tstep_lin_substep_v1"
 #: each unit's stubbed symbols (the units compiled elsewhere) and what it is, for the log
 COMPILE_UNITS = {
     "step": ((CYCLE_SYMBOL,), "the transient step"),
-    "loop": ((CYCLE_SYMBOL, STEP_SYMBOL, SOLVE_SYMBOL, LIN_SUBSTEP_SYMBOL), "the sample loop kernel"),
+    "loop": (
+        (CYCLE_SYMBOL, STEP_SYMBOL, SOLVE_SYMBOL, LIN_SUBSTEP_SYMBOL),
+        "the sample loop kernel",
+    ),
 }
 #: the cache index that says a unit is compiled (module, function), as warmup's sentinels
 SENTINELS = {

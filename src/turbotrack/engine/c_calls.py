@@ -11,19 +11,23 @@ the same (no fast-math: the same arithmetic); a call passes each array as its da
 length, the scalars as they are, and an int64[2] on the caller's stack that receives the
 iterations and evaluations; it returns the status.
 
-The C functions themselves are defined in :mod:`turbotrack.engine.tstep`, after the functions
-they wrap; the intrinsics here only name them.
+The C functions themselves are defined in :mod:`turbotrack.engine.tstep` (and the step's own in
+:mod:`turbotrack.engine.tstep_ptr`), after the functions they wrap, with :func:`step_buffers`,
+:func:`report` and :func:`compile_part`; the intrinsics here only name them.
 """
 
 from __future__ import annotations
 
+import llvmlite.binding as llvm
+import numba
+import numpy as np
 from llvmlite import ir
-from numba import types
+from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL
-from .cycle_ptr import array_args, check_arrays
+from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL, stubbed
+from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 
 _P, _N, _F = types.uintp, types.int64, types.float64
 
@@ -77,3 +81,38 @@ def call_lin_substep(typingctx, fb, mb, tab, ix, h, tol, maxit, loose, retake):
     check_arrays("the linearly implicit substep", fb, mb, tab, ix)
     sig = _STATUS(fb, mb, tab, ix, *LIN_SUBSTEP_SCALARS)
     return sig, _codegen(LIN_SUBSTEP_SYMBOL, 4, LIN_SUBSTEP_SCALARS)
+
+
+# ---------------------------------------------------------------------- in the C functions
+_inl = numba.njit(cache=True, inline="always")
+
+
+@_inl
+def step_buffers(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix):
+    """The step's buffers from their C arguments: ``fb`` (writable), ``mb``, ``tab`` and ``ix``
+    (read-only, the types of the step's callers: :func:`~turbotrack.engine.cycle_ptr.readonly`)."""
+    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
+    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
+    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
+    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
+    return fb, mb, tab, ix
+
+
+@_inl
+def report(pinfo, st, its, nevs):
+    """Write the iterations and evaluations to the caller's int64[2] at ``pinfo``; the status."""
+    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    info[0] = its
+    info[1] = nevs
+    return st
+
+
+def compile_part(symbol: str, signature, pyfunc):
+    """``pyfunc`` compiled (or loaded from numba's cache) as a C function of ``signature`` and
+    registered with LLVM under ``symbol``; None in a compile worker where ``symbol`` is another
+    unit's (a stub there: :func:`turbotrack.compile_workers.stubbed`)."""
+    if stubbed(symbol):
+        return None
+    compiled = cfunc(signature, cache=True)(pyfunc)
+    llvm.add_symbol(symbol, compiled.address)
+    return compiled

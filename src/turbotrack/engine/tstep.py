@@ -96,20 +96,22 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as llvm
 import numba
 import numpy as np
-from numba import carray, cfunc
+from numba import carray
 
-from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL, stubbed
+from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL
 from .c_calls import (
     LIN_SUBSTEP_SCALARS,
     SOLVE_SCALARS,
     c_signature,
     call_lin_substep,
     call_solve_twice,
+    compile_part,
+    report,
+    step_buffers,
 )
-from .cycle_ptr import address_as_pointer, readonly
+from .cycle_ptr import address_as_pointer
 from .solver import (
     JAC_BROYDEN,
     KEEP_J,
@@ -477,8 +479,6 @@ def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     return st, its, nevs
 
 
-
-
 @_inl
 def _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
     """:func:`_solve_twice` through its C symbol."""
@@ -772,9 +772,7 @@ def _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol):
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         solved = True
         # an input jump (the flight condition unchanged) is solved to jtol only
-        st, its, k = _solve2(
-            N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START
-        )
+        st, its, k = _solve2(N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
         nev += k
         if st != 0:
             return st, its, nev, True
@@ -1310,38 +1308,22 @@ def tstep(fb, mb, tab, ix, dt, substeps, tol, maxit):
 # worker: turbotrack.compile_workers)
 def solve_twice_cfunc(pnt, nnt, pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, tol, maxit, kind, pinfo):
     Nt = carray(address_as_pointer(pnt), (nnt,), np.float64)
-    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
-    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
-    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
-    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
-    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    fb, mb, tab, ix = step_buffers(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix)
     st, its, nevs = _solve_twice(Nt, fb, prm_view(mb), tab, mb, ix, tol, maxit, kind)
-    info[0] = its
-    info[1] = nevs
-    return st
+    return report(pinfo, st, its, nevs)
 
 
-if stubbed(SOLVE_SYMBOL):
-    solve_twice_cfunc = None
-else:
-    solve_twice_cfunc = cfunc(c_signature(5, SOLVE_SCALARS), cache=True)(solve_twice_cfunc)
-    llvm.add_symbol(SOLVE_SYMBOL, solve_twice_cfunc.address)
+solve_twice_cfunc = compile_part(SOLVE_SYMBOL, c_signature(5, SOLVE_SCALARS), solve_twice_cfunc)
 
 
-def lin_substep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, h, tol, maxit, loose, retake, pinfo):
-    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
-    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
-    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
-    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
-    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+def lin_substep_cfunc(
+    pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, h, tol, maxit, loose, retake, pinfo
+):
+    fb, mb, tab, ix = step_buffers(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix)
     st, its, nevs = _lin_substep(fb, prm_view(mb), tab, mb, ix, h, tol, maxit, loose, retake != 0)
-    info[0] = its
-    info[1] = nevs
-    return st
+    return report(pinfo, st, its, nevs)
 
 
-if stubbed(LIN_SUBSTEP_SYMBOL):
-    lin_substep_cfunc = None
-else:
-    lin_substep_cfunc = cfunc(c_signature(4, LIN_SUBSTEP_SCALARS), cache=True)(lin_substep_cfunc)
-    llvm.add_symbol(LIN_SUBSTEP_SYMBOL, lin_substep_cfunc.address)
+lin_substep_cfunc = compile_part(
+    LIN_SUBSTEP_SYMBOL, c_signature(4, LIN_SUBSTEP_SCALARS), lin_substep_cfunc
+)

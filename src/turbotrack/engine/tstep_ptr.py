@@ -15,16 +15,15 @@ it through that name: the step's machine code exists once, compiled once on a co
 
 from __future__ import annotations
 
-import llvmlite.binding as llvm
 import numba
-import numpy as np
 from llvmlite import ir
-from numba import carray, cfunc, types
+from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ..compile_workers import STEP_SYMBOL, stubbed
-from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
+from ..compile_workers import STEP_SYMBOL
+from .c_calls import compile_part, report, step_buffers
+from .cycle_ptr import array_args, check_arrays
 from .tstep import tstep
 
 
@@ -33,25 +32,15 @@ SIGNATURE = types.int64(P, N, P, N, P, N, P, N, F, N, F, N, P)
 
 
 def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, maxit, pinfo):
-    fb = carray(address_as_pointer(pfb), (nfb,), np.float64)
-    mb = readonly(carray(address_as_pointer(pmb), (nmb,), np.float64))
-    tab = readonly(carray(address_as_pointer(ptab), (ntab,), np.int64))
-    ix = readonly(carray(address_as_pointer(pix), (nix,), np.int64))
-    info = carray(address_as_pointer(pinfo), (2,), np.int64)
+    fb, mb, tab, ix = step_buffers(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix)
     st, it, nev = tstep(fb, mb, tab, ix, dt, substeps, tol, maxit)
-    info[0] = it
-    info[1] = nev
-    return st
+    return report(pinfo, st, it, nev)
 
 
 SYMBOL = STEP_SYMBOL  # named once, in compile_workers (which a worker reads before this module)
 # compiled (or loaded from numba's cache) here; in a compile worker of the loop
 # (turbotrack.compile_workers) the symbol is a stub, and nothing is compiled
-if stubbed(SYMBOL):
-    tstep_cfunc = None
-else:
-    tstep_cfunc = cfunc(SIGNATURE, cache=True)(tstep_cfunc)
-    llvm.add_symbol(SYMBOL, tstep_cfunc.address)
+tstep_cfunc = compile_part(SYMBOL, SIGNATURE, tstep_cfunc)
 
 
 @intrinsic
