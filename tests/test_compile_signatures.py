@@ -12,11 +12,15 @@ import importlib
 
 import pytest
 
+# the solve's and the substep's entry points (tstep._solve_twice, tstep._lin_substep) are inlined
+# into their C functions (engine.c_calls), one signature each by construction; what they call is
+# held here
 ONE_SIGNATURE = [
-    ("turbotrack.engine.tstep", "_solve_twice"),
     ("turbotrack.engine.tstep_solve", "_solve"),
     ("turbotrack.engine.tstep_solve", "_first_evaluation"),
     ("turbotrack.engine.tstep_solve", "_ix"),
+    ("turbotrack.engine.tstep", "_lin_start"),
+    ("turbotrack.engine.tstep", "_settle"),
     ("turbotrack.engine.solver", "newton"),
     ("turbotrack.engine.solver", "newton_iterate"),
     ("turbotrack.engine.solver", "newton_jacobians"),
