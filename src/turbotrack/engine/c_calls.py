@@ -4,9 +4,11 @@ Numba compiles every function into a library of its own and links a callee's lib
 caller's, where LLVM optimizes it again: each level of a call tree re-optimizes everything
 beneath it. The step's large parts are therefore compiled once as ``numba.cfunc`` s, registered
 under the symbol names of :mod:`turbotrack.compile_workers`, and called through those names (as
-the cycle, :mod:`turbotrack.engine.cycle_ptr`): measured in the step's compile worker, 60 s of
-compile with the solve and the linearly implicit substep linked into their callers, 45 s with
-the solve behind :data:`~turbotrack.compile_workers.SOLVE_SYMBOL`. The machine code that runs is
+the cycle, :mod:`turbotrack.engine.cycle_ptr`): measured in the step's compile worker, cold,
+60 s of compile with the solve and the linearly implicit substep linked into their callers, 45 s
+with the solve behind :data:`~turbotrack.compile_workers.SOLVE_SYMBOL`, 37 s with the substep
+behind :data:`~turbotrack.compile_workers.LIN_SUBSTEP_SYMBOL` too (each part inlined into its C
+function; the steps of that descent in :mod:`turbotrack.engine.tstep`). The machine code that runs is
 the same (no fast-math: the same arithmetic); a call passes each array as its data address and
 length, the scalars as they are, and an int64[2] on the caller's stack that receives the
 iterations and evaluations; it returns the status.

@@ -480,8 +480,9 @@ def _solve_twice(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
 
 
 @_inl
-def _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
-    """:func:`_solve_twice` through its C symbol."""
+def _solve_via_symbol(Nt, fb, prm, tab, mb, ix, tol, maxit, kind):
+    """:func:`_solve_twice` through its C symbol (``solve_twice_cfunc``, the one compiled copy of
+    the solve: Heun's stages, _lin_start, _lin_substep and _settle call it here)."""
     return call_solve_twice(Nt, fb, mb, tab, ix, float(tol), int(maxit), int(kind))
 
 
@@ -509,7 +510,7 @@ def _heun(fb, prm, tab, mb, ix, h, substeps, tol, maxit):
             kind = 2 if s == substeps else stage
             for i in range(nsh):
                 Nt[i] = N[i] if stage == 0 else n0[i] + h * k1[i]
-            st, it, nev = _solve2(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
+            st, it, nev = _solve_via_symbol(Nt, fb, prm, tab, mb, ix, tol, maxit, kind)
             its += it
             nevs += nev
             if st != 0:
@@ -772,7 +773,9 @@ def _lin_start(fb, prm, tab, mb, ix, tol, maxit, jtol):
             _health_stale(hj, hp.size)  # a new flight condition or non-predicted actuator
         solved = True
         # an input jump (the flight condition unchanged) is solved to jtol only
-        st, its, k = _solve2(N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START)
+        st, its, k = _solve_via_symbol(
+            N, fb, prm, tab, mb, ix, jtol if jump else tol, maxit, SOLVE_START
+        )
         nev += k
         if st != 0:
             return st, its, nev, True
@@ -936,7 +939,7 @@ def _lin_substep(fb, prm, tab, mb, ix, h, tol, maxit, loose, retake):
             x[free[i]] = zc[i] * xscale[i]
         flags[2] = 0.0
         v[16][3 * n + C_LIN] = 0.0
-        st, it, k = _solve2(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_via_symbol(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, its + it, nev + k
     ss = pp
     for i in range(n):
@@ -1055,7 +1058,7 @@ def _settle(fb, prm, tab, mb, ix, tol, maxit, loose):
         for i in range(n):
             x[free[i]] = zt[i] * xscale[i]
         v[15][2] = 0.0
-        st, it, k = _solve2(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
+        st, it, k = _solve_via_symbol(N, fb, prm, tab, mb, ix, tol, maxit, SOLVE_FINAL)
         return st, it, k + 1
     if norm <= loose:
         return 0, 0, 1
