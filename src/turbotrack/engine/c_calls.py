@@ -28,7 +28,7 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL, stubbed
+from ..compile_workers import LIN_SUBSTEP_SYMBOL, SOLVE_SYMBOL, STEP_SYMBOL, stubbed
 from .cycle_ptr import address_as_pointer, array_args, check_arrays, readonly
 
 _P, _N, _F = types.uintp, types.int64, types.float64
@@ -65,6 +65,7 @@ def _codegen(symbol: str, n_arrays: int, scalars):
 _STATUS = types.UniTuple(types.int64, 3)  # (status, iterations, evaluations)
 SOLVE_SCALARS = (_F, _N, _N)  # tol, maxit, kind
 LIN_SUBSTEP_SCALARS = (_F, _F, _N, _F, _N)  # h, tol, maxit, loose, retake
+STEP_SCALARS = (_F, _N, _F, _N)  # dt, substeps, tol, maxit
 
 
 @intrinsic
@@ -83,6 +84,15 @@ def call_lin_substep(typingctx, fb, mb, tab, ix, h, tol, maxit, loose, retake):
     check_arrays("the linearly implicit substep", fb, mb, tab, ix)
     sig = _STATUS(fb, mb, tab, ix, *LIN_SUBSTEP_SCALARS)
     return sig, _codegen(LIN_SUBSTEP_SYMBOL, 4, LIN_SUBSTEP_SCALARS)
+
+
+@intrinsic
+def call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit):
+    """``tstep.tstep(fb, mb, tab, ix, dt, substeps, tol, maxit)`` through
+    :data:`~turbotrack.compile_workers.STEP_SYMBOL` (:mod:`turbotrack.engine.tstep_ptr`)."""
+    check_arrays("the step", fb, mb, tab, ix)
+    sig = _STATUS(fb, mb, tab, ix, *STEP_SCALARS)
+    return sig, _codegen(STEP_SYMBOL, 4, STEP_SCALARS)
 
 
 # ---------------------------------------------------------------------- in the C functions

@@ -16,19 +16,14 @@ it through that name: the step's machine code exists once, compiled once on a co
 from __future__ import annotations
 
 import numba
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.extending import intrinsic
 
 from ..compile_workers import STEP_SYMBOL
-from .c_calls import compile_part, report, step_buffers
-from .cycle_ptr import array_args, check_arrays
+from .c_calls import STEP_SCALARS, c_signature, call_tstep, compile_part, report, step_buffers
 from .tstep import tstep
 
 
-P, N, F = types.uintp, types.int64, types.float64
-SIGNATURE = types.int64(P, N, P, N, P, N, P, N, F, N, F, N, P)
+SIGNATURE = c_signature(4, STEP_SCALARS)  # int64(fb, mb, tab, ix as address and length, the
+# scalars, the address of the int64[2] that receives the iterations and evaluations)
 
 
 def tstep_cfunc(pfb, nfb, pmb, nmb, ptab, ntab, pix, nix, dt, substeps, tol, maxit, pinfo):
@@ -43,28 +38,12 @@ SYMBOL = STEP_SYMBOL  # named once, in compile_workers (which a worker reads bef
 tstep_cfunc = compile_part(SYMBOL, SIGNATURE, tstep_cfunc)
 
 
-@intrinsic
-def _call_tstep(typingctx, fb, mb, tab, ix, dt, substeps, tol, maxit, info):
-    check_arrays("step", fb, mb, tab, ix, info)
-    sig = types.int64(fb, mb, tab, ix, types.float64, types.int64, types.float64, types.int64, info)
-
-    def codegen(cgctx, builder, sig, args):
-        intp = cgctx.get_value_type(types.uintp)
-        i64, f64 = ir.IntType(64), ir.DoubleType()
-        fnty = ir.FunctionType(i64, [intp, i64] * 4 + [f64, i64, f64, i64, intp])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, SYMBOL)
-        cargs = []
-        for k in range(4):
-            cargs += array_args(cgctx, builder, sig.args[k], args[k])
-        cargs += [*args[4:8], array_args(cgctx, builder, sig.args[8], args[8])[0]]
-        return builder.call(fn, cargs)
-
-    return sig, codegen
-
-
 @numba.njit(cache=True, inline="always")
 def step(fb, mb, tab, ix, dt, substeps, tol, maxit, info):
     """:func:`turbotrack.engine.tstep.tstep` through the C symbol; ``info`` (int64[2]) receives
     the iterations and evaluations. Returns the status. Inlined into its caller
     (:func:`turbotrack.engine.stepping.eng_step`): the call of the symbol is all it does."""
-    return _call_tstep(fb, mb, tab, ix, float(dt), int(substeps), float(tol), int(maxit), info)
+    st, its, nevs = call_tstep(fb, mb, tab, ix, float(dt), int(substeps), float(tol), int(maxit))
+    info[0] = its
+    info[1] = nevs
+    return st
